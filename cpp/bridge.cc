@@ -1,0 +1,186 @@
+// rfslam's Ceres backend: builds a ceres::Problem from flat arrays with the residuals of
+// rfslam/pose_graph_2d.h, solves it with Levenberg–Marquardt and reports Ceres's summary back.
+#include "rfslam/cpp/bridge.h"
+
+#include <memory>
+#include <sstream>
+#include <stdexcept>
+#include <string>
+#include <vector>
+
+#include "rfslam/cpp/rfslam/pose_graph_2d.h"
+#include "rfslam/src/ceres/mod.rs.h"
+
+namespace rfslam {
+namespace ffi {
+namespace {
+
+ceres::LinearSolverType LinearSolverFromCode(uint8_t code) {
+  switch (code) {
+    case 0: return ceres::SPARSE_NORMAL_CHOLESKY;
+    case 1: return ceres::DENSE_NORMAL_CHOLESKY;
+    case 2: return ceres::DENSE_QR;
+    case 3: return ceres::CGNR;
+    default: throw std::invalid_argument("unknown linear solver code " + std::to_string(code));
+  }
+}
+
+std::unique_ptr<ceres::LossFunction> MakeLoss(const LossSpec& spec) {
+  if (!(spec.scale > 0.0) || !std::isfinite(spec.scale)) {
+    throw std::invalid_argument("robust loss scale must be positive and finite");
+  }
+  switch (spec.kind) {
+    case 1: return std::make_unique<ceres::HuberLoss>(spec.scale);
+    case 2: return std::make_unique<ceres::CauchyLoss>(spec.scale);
+    default: throw std::invalid_argument("unknown robust loss code " + std::to_string(spec.kind));
+  }
+}
+
+void Check(bool ok, const std::string& what) {
+  if (!ok) throw std::invalid_argument(what);
+}
+
+CeresSummary Solve(rust::Slice<double> poses, rust::Slice<const uint8_t> fixed,
+                   rust::Slice<const int64_t> edge_from, rust::Slice<const uint32_t> edge_to,
+                   rust::Slice<const double> measurements, rust::Slice<const double> sqrt_info,
+                   rust::Slice<const uint8_t> edge_loss, rust::Slice<const LossSpec> losses,
+                   const CeresOptions& o) {
+  // Everything Ceres would CHECK-fail (abort) on is checked here first, so it becomes an exception.
+  const size_t n = fixed.size();
+  const size_t m = edge_to.size();
+  Check(poses.size() == 3 * n, "poses must hold 3 values per vertex");
+  Check(edge_from.size() == m && measurements.size() == 3 * m && sqrt_info.size() == 9 * m &&
+            edge_loss.size() == m,
+        "edge arrays have inconsistent lengths");
+  for (double v : poses) Check(std::isfinite(v), "a pose is not finite");
+  for (double v : measurements) Check(std::isfinite(v), "a measurement is not finite");
+  for (double v : sqrt_info) Check(std::isfinite(v), "a square-root information entry is not finite");
+
+  std::vector<std::unique_ptr<ceres::LossFunction>> loss_objects;
+  for (const LossSpec& spec : losses) loss_objects.push_back(MakeLoss(spec));
+  Pose2Manifold manifold;
+
+  ceres::Problem::Options problem_options;
+  problem_options.manifold_ownership = ceres::DO_NOT_TAKE_OWNERSHIP;
+  problem_options.loss_function_ownership = ceres::DO_NOT_TAKE_OWNERSHIP;
+  problem_options.cost_function_ownership = ceres::TAKE_OWNERSHIP;
+  ceres::Problem problem(problem_options);
+
+  double* p = poses.data();
+  for (size_t i = 0; i < n; ++i) {
+    problem.AddParameterBlock(p + 3 * i, 3, &manifold);
+    if (fixed[i] != 0) problem.SetParameterBlockConstant(p + 3 * i);
+  }
+  for (size_t k = 0; k < m; ++k) {
+    const int64_t from = edge_from[k];
+    const uint32_t to = edge_to[k];
+    Check(to < n, "edge " + std::to_string(k) + " refers to a vertex out of range");
+    Check(from >= -1 && from < static_cast<int64_t>(n), "edge " + std::to_string(k) + " has a bad start");
+    Check(from != static_cast<int64_t>(to), "edge " + std::to_string(k) + " joins a vertex to itself");
+    ceres::LossFunction* loss = nullptr;
+    if (edge_loss[k] != 255) {
+      Check(edge_loss[k] < loss_objects.size(), "edge " + std::to_string(k) + " has a bad loss index");
+      loss = loss_objects[edge_loss[k]].get();
+    }
+    const Eigen::Vector3d z(measurements[3 * k], measurements[3 * k + 1], measurements[3 * k + 2]);
+    const Eigen::Map<const Eigen::Matrix<double, 3, 3, Eigen::RowMajor>> u(sqrt_info.data() + 9 * k);
+    if (from < 0) {
+      problem.AddResidualBlock(new PosePrior2Error(z, u), loss, p + 3 * to);
+    } else {
+      problem.AddResidualBlock(new RelativePose2Error(z, u), loss, p + 3 * from, p + 3 * to);
+    }
+  }
+
+  ceres::Solver::Options options;
+  options.minimizer_type = ceres::TRUST_REGION;
+  options.trust_region_strategy_type = ceres::LEVENBERG_MARQUARDT;
+  options.linear_solver_type = LinearSolverFromCode(o.linear_solver);
+  options.sparse_linear_algebra_library_type = ceres::SUITE_SPARSE;
+  options.max_num_iterations = o.max_iterations;
+  options.num_threads = o.threads;
+  options.function_tolerance = o.function_tolerance;
+  options.gradient_tolerance = o.gradient_tolerance;
+  options.parameter_tolerance = o.parameter_tolerance;
+  options.initial_trust_region_radius = o.initial_trust_region_radius;
+  options.max_trust_region_radius = o.max_trust_region_radius;
+  options.min_trust_region_radius = o.min_trust_region_radius;
+  options.min_relative_decrease = o.min_relative_decrease;
+  options.min_lm_diagonal = o.min_lm_diagonal;
+  options.max_lm_diagonal = o.max_lm_diagonal;
+  options.max_solver_time_in_seconds = o.max_solver_time_seconds;
+  options.logging_type = ceres::SILENT;
+  options.minimizer_progress_to_stdout = false;
+  if (options.linear_solver_type == ceres::SPARSE_NORMAL_CHOLESKY &&
+      !ceres::IsSparseLinearAlgebraLibraryTypeAvailable(ceres::SUITE_SPARSE)) {
+    throw std::runtime_error("this Ceres was built without SuiteSparse (install Debian's libceres-dev)");
+  }
+  std::string why;
+  if (!options.IsValid(&why)) throw std::invalid_argument("invalid Ceres options: " + why);
+
+  ceres::Solver::Summary s;
+  ceres::Solve(options, &problem, &s);
+
+  CeresSummary out;
+  switch (s.termination_type) {
+    case ceres::CONVERGENCE: out.termination = 0; break;
+    case ceres::NO_CONVERGENCE: out.termination = 1; break;
+    case ceres::FAILURE: out.termination = 2; break;
+    case ceres::USER_SUCCESS: out.termination = 3; break;
+    case ceres::USER_FAILURE: out.termination = 4; break;
+  }
+  out.message = s.message;
+  out.initial_cost = s.initial_cost;
+  out.final_cost = s.final_cost;
+  out.successful_steps = s.num_successful_steps;
+  out.unsuccessful_steps = s.num_unsuccessful_steps;
+  out.free_parameter_blocks = s.num_parameter_blocks_reduced;
+  out.preprocessor_seconds = s.preprocessor_time_in_seconds;
+  out.minimizer_seconds = s.minimizer_time_in_seconds;
+  out.postprocessor_seconds = s.postprocessor_time_in_seconds;
+  out.total_seconds = s.total_time_in_seconds;
+  out.residual_evaluation_seconds = s.residual_evaluation_time_in_seconds;
+  out.jacobian_evaluation_seconds = s.jacobian_evaluation_time_in_seconds;
+  out.linear_solver_seconds = s.linear_solver_time_in_seconds;
+  std::ostringstream ls;
+  ls << ceres::LinearSolverTypeToString(s.linear_solver_type_used);
+  if (s.linear_solver_type_used == ceres::SPARSE_NORMAL_CHOLESKY) {
+    ls << " (" << ceres::SparseLinearAlgebraLibraryTypeToString(s.sparse_linear_algebra_library_type)
+       << ")";
+  }
+  out.linear_solver = ls.str();
+  out.full_report = s.FullReport();
+  for (const ceres::IterationSummary& it : s.iterations) {
+    CeresIteration row;
+    row.iteration = it.iteration;
+    row.cost = it.cost;
+    row.cost_change = it.cost_change;
+    row.gradient_max_norm = it.gradient_max_norm;
+    row.step_norm = it.step_norm;
+    row.relative_decrease = it.relative_decrease;
+    row.trust_region_radius = it.trust_region_radius;
+    row.step_is_successful = it.step_is_successful;
+    row.iteration_seconds = it.iteration_time_in_seconds;
+    out.iterations.push_back(row);
+  }
+  return out;
+}
+
+}  // namespace
+
+CeresSummary solve_pose_graph_2d(rust::Slice<double> poses, rust::Slice<const uint8_t> fixed,
+                                 rust::Slice<const int64_t> edge_from, rust::Slice<const uint32_t> edge_to,
+                                 rust::Slice<const double> measurements, rust::Slice<const double> sqrt_info,
+                                 rust::Slice<const uint8_t> edge_loss, rust::Slice<const LossSpec> losses,
+                                 const CeresOptions& options) {
+  // cxx converts std::exception into Err; anything else is wrapped so nothing escapes unhandled.
+  try {
+    return Solve(poses, fixed, edge_from, edge_to, measurements, sqrt_info, edge_loss, losses, options);
+  } catch (const std::exception&) {
+    throw;
+  } catch (...) {
+    throw std::runtime_error("unknown C++ exception in the Ceres backend");
+  }
+}
+
+}  // namespace ffi
+}  // namespace rfslam

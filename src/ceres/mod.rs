@@ -1,0 +1,259 @@
+//! The Ceres Solver backend: the graph crosses into C++ (`cpp/bridge.cc`) in one call as flat arrays and
+//! comes back as poses plus Ceres's `Solver::Summary`. C++ exceptions become `Err`; inputs Ceres would
+//! abort on are rejected before the call.
+use crate::error::{Error, Result};
+use crate::graph::{EdgeKind, PoseGraph};
+use crate::optimizers::{
+    Backend, IterationLog, LinearSolver, Solution, SolveSummary, SolverOptions, Termination,
+    Timings,
+};
+use crate::robust::RobustLoss;
+use crate::variables::Pose2;
+use std::time::Instant;
+
+#[cxx::bridge(namespace = "rfslam::ffi")]
+mod ffi {
+    struct CeresOptions {
+        max_iterations: i32,
+        threads: i32,
+        function_tolerance: f64,
+        gradient_tolerance: f64,
+        parameter_tolerance: f64,
+        initial_trust_region_radius: f64,
+        max_trust_region_radius: f64,
+        min_trust_region_radius: f64,
+        min_relative_decrease: f64,
+        min_lm_diagonal: f64,
+        max_lm_diagonal: f64,
+        max_solver_time_seconds: f64,
+        /// 0 sparse normal Cholesky, 1 dense normal Cholesky, 2 dense QR, 3 CGNR.
+        linear_solver: u8,
+    }
+
+    struct LossSpec {
+        /// 1 Huber, 2 Cauchy.
+        kind: u8,
+        scale: f64,
+    }
+
+    struct CeresIteration {
+        iteration: i32,
+        cost: f64,
+        cost_change: f64,
+        gradient_max_norm: f64,
+        step_norm: f64,
+        relative_decrease: f64,
+        trust_region_radius: f64,
+        step_is_successful: bool,
+        iteration_seconds: f64,
+    }
+
+    struct CeresSummary {
+        /// 0 convergence, 1 no convergence, 2 failure, 3 user success, 4 user failure.
+        termination: u8,
+        message: String,
+        initial_cost: f64,
+        final_cost: f64,
+        successful_steps: i32,
+        unsuccessful_steps: i32,
+        free_parameter_blocks: i32,
+        preprocessor_seconds: f64,
+        minimizer_seconds: f64,
+        postprocessor_seconds: f64,
+        total_seconds: f64,
+        residual_evaluation_seconds: f64,
+        jacobian_evaluation_seconds: f64,
+        linear_solver_seconds: f64,
+        linear_solver: String,
+        full_report: String,
+        iterations: Vec<CeresIteration>,
+    }
+
+    unsafe extern "C++" {
+        include!("rfslam/cpp/bridge.h");
+
+        #[allow(clippy::too_many_arguments)]
+        fn solve_pose_graph_2d(
+            poses: &mut [f64],
+            fixed: &[u8],
+            edge_from: &[i64],
+            edge_to: &[u32],
+            measurements: &[f64],
+            sqrt_info: &[f64],
+            edge_loss: &[u8],
+            losses: &[LossSpec],
+            options: &CeresOptions,
+        ) -> Result<CeresSummary>;
+    }
+}
+
+/// Ceres 2.1+ (Debian's libceres-dev: SuiteSparse CHOLMOD) through the C++ bridge.
+#[derive(Clone, Copy, Debug, Default)]
+pub struct CeresBackend;
+
+/// The flat arrays the bridge takes.
+struct FlatGraph {
+    poses: Vec<f64>,
+    fixed: Vec<u8>,
+    from: Vec<i64>,
+    to: Vec<u32>,
+    z: Vec<f64>,
+    sqrt_info: Vec<f64>,
+    loss_of_edge: Vec<u8>,
+    losses: Vec<ffi::LossSpec>,
+}
+
+fn flatten(graph: &PoseGraph, options: &SolverOptions) -> Result<FlatGraph> {
+    if graph.vertices().len() > u32::MAX as usize {
+        return Err(Error::Invalid(
+            "too many vertices for the Ceres backend".into(),
+        ));
+    }
+    let mut poses = Vec::with_capacity(3 * graph.vertices().len());
+    let mut fixed = Vec::with_capacity(graph.vertices().len());
+    for v in graph.vertices() {
+        poses.extend(v.pose.to_array());
+        fixed.push(v.fixed as u8);
+    }
+    // One loss object per edge kind that has one.
+    let mut losses = Vec::new();
+    let mut loss_index = [255u8; EdgeKind::ALL.len()];
+    for k in EdgeKind::ALL {
+        if let Some(l) = options.robust.get(k) {
+            loss_index[k.index()] = losses.len() as u8;
+            losses.push(match l {
+                RobustLoss::Huber(a) => ffi::LossSpec { kind: 1, scale: a },
+                RobustLoss::Cauchy(a) => ffi::LossSpec { kind: 2, scale: a },
+            });
+        }
+    }
+    let m = graph.edges().len();
+    let mut flat = FlatGraph {
+        poses,
+        fixed,
+        from: Vec::with_capacity(m),
+        to: Vec::with_capacity(m),
+        z: Vec::with_capacity(3 * m),
+        sqrt_info: Vec::with_capacity(9 * m),
+        loss_of_edge: Vec::with_capacity(m),
+        losses,
+    };
+    for e in graph.edges() {
+        flat.from.push(e.from.map_or(-1, |i| i as i64));
+        flat.to.push(e.to as u32);
+        flat.z.extend(e.measurement.to_array());
+        let u = e.information.sqrt_upper();
+        for r in 0..3 {
+            for c in 0..3 {
+                flat.sqrt_info.push(u[(r, c)]);
+            }
+        }
+        flat.loss_of_edge.push(loss_index[e.kind.index()]);
+    }
+    Ok(flat)
+}
+
+fn ceres_options(o: &SolverOptions) -> ffi::CeresOptions {
+    ffi::CeresOptions {
+        max_iterations: o.max_iterations as i32,
+        threads: o.threads as i32,
+        function_tolerance: o.function_tolerance,
+        gradient_tolerance: o.gradient_tolerance,
+        parameter_tolerance: o.parameter_tolerance,
+        initial_trust_region_radius: o.initial_trust_region_radius,
+        max_trust_region_radius: o.max_trust_region_radius,
+        min_trust_region_radius: o.min_trust_region_radius,
+        min_relative_decrease: o.min_relative_decrease,
+        min_lm_diagonal: o.min_lm_diagonal,
+        max_lm_diagonal: o.max_lm_diagonal,
+        max_solver_time_seconds: o.max_solver_time_seconds,
+        linear_solver: match o.linear_solver {
+            LinearSolver::SparseNormalCholesky => 0,
+            LinearSolver::DenseNormalCholesky => 1,
+            LinearSolver::DenseQr => 2,
+            LinearSolver::Cgnr => 3,
+        },
+    }
+}
+
+impl Backend for CeresBackend {
+    fn name(&self) -> &'static str {
+        "ceres"
+    }
+
+    fn solve(&self, graph: &PoseGraph, options: &SolverOptions) -> Result<Solution> {
+        let start = Instant::now();
+        let mut flat = flatten(graph, options)?;
+        let fail = |message: String| Error::Solve {
+            backend: "ceres",
+            message,
+        };
+        let s = ffi::solve_pose_graph_2d(
+            &mut flat.poses,
+            &flat.fixed,
+            &flat.from,
+            &flat.to,
+            &flat.z,
+            &flat.sqrt_info,
+            &flat.loss_of_edge,
+            &flat.losses,
+            &ceres_options(options),
+        )
+        .map_err(|e| fail(e.what().to_string()))?;
+        let termination = match s.termination {
+            0 | 3 => Termination::Convergence,
+            1 => Termination::NoConvergence,
+            _ => return Err(fail(s.message.clone())),
+        };
+        let poses: Vec<Pose2> = flat
+            .poses
+            .chunks_exact(3)
+            .map(|c| Pose2::new(c[0], c[1], c[2]))
+            .collect();
+        let solve_seconds = start.elapsed().as_secs_f64();
+        let summary = SolveSummary {
+            backend: "ceres".into(),
+            linear_solver: s.linear_solver.clone(),
+            threads: options.threads,
+            robust: options.robust.describe(),
+            vertices: graph.vertices().len(),
+            free_vertices: graph.vertices().iter().filter(|v| !v.fixed).count(),
+            edges: graph.edges().len(),
+            initial_cost: s.initial_cost,
+            final_cost: s.final_cost,
+            iterations: (s.successful_steps + s.unsuccessful_steps) as usize,
+            successful_steps: s.successful_steps as usize,
+            unsuccessful_steps: s.unsuccessful_steps as usize,
+            termination: Some(termination),
+            message: s.message.clone(),
+            timings: Timings {
+                preprocess_seconds: s.preprocessor_seconds,
+                residual_evaluation_seconds: s.residual_evaluation_seconds,
+                jacobian_evaluation_seconds: s.jacobian_evaluation_seconds,
+                linear_solver_seconds: s.linear_solver_seconds,
+                minimizer_seconds: s.minimizer_seconds,
+                postprocess_seconds: s.postprocessor_seconds,
+                solve_seconds,
+                total_seconds: solve_seconds,
+            },
+            iterations_log: s
+                .iterations
+                .iter()
+                .map(|it| IterationLog {
+                    iteration: it.iteration as usize,
+                    cost: it.cost,
+                    cost_change: it.cost_change,
+                    gradient_max_norm: it.gradient_max_norm,
+                    step_norm: it.step_norm,
+                    relative_decrease: it.relative_decrease,
+                    trust_region_radius: it.trust_region_radius,
+                    step_is_successful: it.step_is_successful,
+                    iteration_seconds: it.iteration_seconds,
+                })
+                .collect(),
+            native_report: s.full_report.clone(),
+            ..Default::default()
+        };
+        Ok(Solution { poses, summary })
+    }
+}

@@ -1,0 +1,386 @@
+//! The SE(2) pose graph: vertices (poses), edges (relative measurements with information) and the gauge.
+use crate::noise::Information;
+use crate::residuals::edge_error;
+use crate::variables::Pose2;
+use serde::{Deserialize, Serialize};
+use std::collections::BTreeMap;
+
+/// What produced an edge. Robust losses are chosen per kind.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord, Hash, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum EdgeKind {
+    /// Consecutive poses of one track (dead reckoning / VIO).
+    Odometry,
+    /// A loop claimed from WiFi fingerprint similarity.
+    FingerprintLoop,
+    /// A loop claimed from matching turns of two tracks.
+    TurningLoop,
+    /// An edge joining the tracks of two users.
+    TrackLink,
+    /// A unary prior on one pose (relative to the world origin).
+    Prior,
+    /// A loop closure of unknown origin: non-consecutive vertices of a g2o/TORO file.
+    Loop,
+}
+
+impl EdgeKind {
+    pub const ALL: [EdgeKind; 6] = [
+        EdgeKind::Odometry,
+        EdgeKind::FingerprintLoop,
+        EdgeKind::TurningLoop,
+        EdgeKind::TrackLink,
+        EdgeKind::Prior,
+        EdgeKind::Loop,
+    ];
+
+    pub fn name(self) -> &'static str {
+        match self {
+            EdgeKind::Odometry => "odometry",
+            EdgeKind::FingerprintLoop => "fingerprint_loop",
+            EdgeKind::TurningLoop => "turning_loop",
+            EdgeKind::TrackLink => "track_link",
+            EdgeKind::Prior => "prior",
+            EdgeKind::Loop => "loop",
+        }
+    }
+
+    pub fn index(self) -> usize {
+        self as usize
+    }
+
+    pub fn from_name(s: &str) -> Option<EdgeKind> {
+        EdgeKind::ALL.into_iter().find(|k| k.name() == s)
+    }
+}
+
+#[derive(Clone, Debug, PartialEq)]
+pub struct Vertex {
+    /// The id the input gave (g2o/TORO vertex id).
+    pub id: u64,
+    pub pose: Pose2,
+    /// Held constant by every backend.
+    pub fixed: bool,
+}
+
+/// A measurement `z` of `Xi^-1 Xj`, or of `Xj` itself when `from` is `None` (a prior).
+#[derive(Clone, Debug, PartialEq)]
+pub struct Edge {
+    /// Vertex index (not id) of `Xi`; `None` for a unary prior.
+    pub from: Option<usize>,
+    /// Vertex index (not id) of `Xj`.
+    pub to: usize,
+    pub measurement: Pose2,
+    pub information: Information,
+    pub kind: EdgeKind,
+}
+
+/// Why a graph cannot be built.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum GraphError {
+    #[error("duplicate vertex id {0}")]
+    DuplicateVertex(u64),
+    #[error("edge refers to unknown vertex id {0}")]
+    UnknownVertex(u64),
+    #[error("edge joins vertex {0} to itself")]
+    SelfLoop(u64),
+    #[error("vertex {0} has a non-finite pose")]
+    NonFinitePose(u64),
+    #[error("edge measurement is not finite")]
+    NonFiniteMeasurement,
+}
+
+/// A connected component of the graph, for gauge handling and reports.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct Component {
+    /// Vertex ids of the component's first vertex (in input order) and the count.
+    pub first_id: u64,
+    pub vertices: usize,
+    /// Whether something already anchors it (a fixed vertex or a prior edge).
+    pub anchored: bool,
+}
+
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct PoseGraph {
+    vertices: Vec<Vertex>,
+    edges: Vec<Edge>,
+    index: BTreeMap<u64, usize>,
+}
+
+impl PoseGraph {
+    pub fn new() -> Self {
+        Self::default()
+    }
+
+    /// Adds a vertex; returns its index.
+    pub fn add_vertex(&mut self, id: u64, pose: Pose2) -> Result<usize, GraphError> {
+        if !pose.is_finite() {
+            return Err(GraphError::NonFinitePose(id));
+        }
+        if self.index.contains_key(&id) {
+            return Err(GraphError::DuplicateVertex(id));
+        }
+        let idx = self.vertices.len();
+        self.vertices.push(Vertex {
+            id,
+            pose,
+            fixed: false,
+        });
+        self.index.insert(id, idx);
+        Ok(idx)
+    }
+
+    /// Adds an edge between vertex ids (`from = None` for a prior on `to`).
+    pub fn add_edge(
+        &mut self,
+        from: Option<u64>,
+        to: u64,
+        measurement: Pose2,
+        information: Information,
+        kind: EdgeKind,
+    ) -> Result<usize, GraphError> {
+        if !measurement.is_finite() {
+            return Err(GraphError::NonFiniteMeasurement);
+        }
+        if from == Some(to) {
+            return Err(GraphError::SelfLoop(to));
+        }
+        let from = match from {
+            Some(id) => Some(self.vertex_index(id).ok_or(GraphError::UnknownVertex(id))?),
+            None => None,
+        };
+        let to = self.vertex_index(to).ok_or(GraphError::UnknownVertex(to))?;
+        self.edges.push(Edge {
+            from,
+            to,
+            measurement,
+            information,
+            kind,
+        });
+        Ok(self.edges.len() - 1)
+    }
+
+    pub fn set_fixed(&mut self, id: u64, fixed: bool) -> Result<(), GraphError> {
+        let i = self.vertex_index(id).ok_or(GraphError::UnknownVertex(id))?;
+        self.vertices[i].fixed = fixed;
+        Ok(())
+    }
+
+    pub fn vertex_index(&self, id: u64) -> Option<usize> {
+        self.index.get(&id).copied()
+    }
+
+    pub fn vertices(&self) -> &[Vertex] {
+        &self.vertices
+    }
+
+    pub fn edges(&self) -> &[Edge] {
+        &self.edges
+    }
+
+    pub fn num_fixed(&self) -> usize {
+        self.vertices.iter().filter(|v| v.fixed).count()
+    }
+
+    pub fn poses(&self) -> Vec<Pose2> {
+        self.vertices.iter().map(|v| v.pose).collect()
+    }
+
+    /// Replaces every pose (e.g. with a solver's result). Panics if the length differs: a programming error.
+    pub fn set_poses(&mut self, poses: &[Pose2]) {
+        assert_eq!(
+            poses.len(),
+            self.vertices.len(),
+            "pose count must match vertex count"
+        );
+        for (v, p) in self.vertices.iter_mut().zip(poses) {
+            v.pose = *p;
+        }
+    }
+
+    /// The objective `sum e^T Omega e` at the given poses.
+    pub fn chi2_at(&self, poses: &[Pose2]) -> f64 {
+        self.edges.iter().map(|e| edge_chi2(e, poses)).sum()
+    }
+
+    /// The objective at the graph's own poses.
+    pub fn chi2(&self) -> f64 {
+        self.chi2_at(&self.poses())
+    }
+
+    /// Connected components (through edges; priors anchor), in order of their first vertex.
+    pub fn components(&self) -> Vec<Component> {
+        let n = self.vertices.len();
+        let mut parent: Vec<usize> = (0..n).collect();
+        fn find(p: &mut [usize], mut x: usize) -> usize {
+            while p[x] != x {
+                p[x] = p[p[x]];
+                x = p[x];
+            }
+            x
+        }
+        for e in &self.edges {
+            if let Some(f) = e.from {
+                let (a, b) = (find(&mut parent, f), find(&mut parent, e.to));
+                if a != b {
+                    // The smaller index becomes the root, so roots are first vertices.
+                    let (lo, hi) = if a < b { (a, b) } else { (b, a) };
+                    parent[hi] = lo;
+                }
+            }
+        }
+        let mut root_of = vec![0; n];
+        for (i, r) in root_of.iter_mut().enumerate() {
+            *r = find(&mut parent, i);
+        }
+        let mut anchored = vec![false; n];
+        for (i, v) in self.vertices.iter().enumerate() {
+            if v.fixed {
+                anchored[root_of[i]] = true;
+            }
+        }
+        for e in &self.edges {
+            if e.from.is_none() {
+                anchored[root_of[e.to]] = true;
+            }
+        }
+        let mut count = vec![0usize; n];
+        for &r in &root_of {
+            count[r] += 1;
+        }
+        (0..n)
+            .filter(|&i| root_of[i] == i)
+            .map(|r| Component {
+                first_id: self.vertices[r].id,
+                vertices: count[r],
+                anchored: anchored[r],
+            })
+            .collect()
+    }
+
+    /// Holds the first vertex of every component that nothing anchors, so the problem has a unique
+    /// minimum. Returns the ids it fixed.
+    pub fn fix_gauge(&mut self) -> Vec<u64> {
+        let mut fixed = Vec::new();
+        for c in self.components() {
+            if !c.anchored {
+                let i = self.index[&c.first_id];
+                self.vertices[i].fixed = true;
+                fixed.push(c.first_id);
+            }
+        }
+        fixed
+    }
+
+    /// A human-readable warning when the graph falls apart into several components, else `None`.
+    pub fn components_warning(&self) -> Option<String> {
+        let comps = self.components();
+        if comps.len() <= 1 {
+            return None;
+        }
+        let shown: Vec<String> = comps
+            .iter()
+            .take(10)
+            .map(|c| format!("from vertex {} ({} vertices)", c.first_id, c.vertices))
+            .collect();
+        let more = if comps.len() > 10 {
+            format!(" and {} more", comps.len() - 10)
+        } else {
+            String::new()
+        };
+        Some(format!(
+            "the graph has {} connected components, each solved in its own frame: {}{}",
+            comps.len(),
+            shown.join(", "),
+            more
+        ))
+    }
+}
+
+/// One edge's contribution `e^T Omega e`.
+pub fn edge_chi2(edge: &Edge, poses: &[Pose2]) -> f64 {
+    let e = edge_error(
+        edge.from.map(|i| &poses[i]),
+        &poses[edge.to],
+        &edge.measurement,
+    );
+    edge.information.mahalanobis_sq(&e)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn info() -> Information {
+        Information::identity()
+    }
+
+    #[test]
+    fn rejects_bad_structure() {
+        let mut g = PoseGraph::new();
+        g.add_vertex(0, Pose2::IDENTITY).unwrap();
+        assert_eq!(
+            g.add_vertex(0, Pose2::IDENTITY),
+            Err(GraphError::DuplicateVertex(0))
+        );
+        assert_eq!(
+            g.add_vertex(1, Pose2::new(f64::NAN, 0.0, 0.0)),
+            Err(GraphError::NonFinitePose(1))
+        );
+        assert_eq!(
+            g.add_edge(Some(0), 7, Pose2::IDENTITY, info(), EdgeKind::Odometry),
+            Err(GraphError::UnknownVertex(7))
+        );
+        assert_eq!(
+            g.add_edge(Some(0), 0, Pose2::IDENTITY, info(), EdgeKind::Odometry),
+            Err(GraphError::SelfLoop(0))
+        );
+    }
+
+    #[test]
+    fn gauge_fixes_first_vertex_of_each_free_component() {
+        let mut g = PoseGraph::new();
+        for id in [10, 11, 12, 20, 21, 30] {
+            g.add_vertex(id, Pose2::IDENTITY).unwrap();
+        }
+        g.add_edge(Some(10), 11, Pose2::IDENTITY, info(), EdgeKind::Odometry)
+            .unwrap();
+        g.add_edge(Some(12), 11, Pose2::IDENTITY, info(), EdgeKind::Odometry)
+            .unwrap();
+        g.add_edge(Some(21), 20, Pose2::IDENTITY, info(), EdgeKind::Odometry)
+            .unwrap();
+        g.add_edge(None, 30, Pose2::IDENTITY, info(), EdgeKind::Prior)
+            .unwrap();
+        let comps = g.components();
+        assert_eq!(comps.len(), 3);
+        assert_eq!((comps[0].first_id, comps[0].vertices), (10, 3));
+        assert_eq!((comps[1].first_id, comps[1].vertices), (20, 2));
+        assert!(comps[2].anchored);
+        assert_eq!(g.fix_gauge(), vec![10, 20]);
+        assert!(g
+            .components_warning()
+            .unwrap()
+            .contains("3 connected components"));
+    }
+
+    #[test]
+    fn chi2_by_value() {
+        let mut g = PoseGraph::new();
+        g.add_vertex(0, Pose2::IDENTITY).unwrap();
+        g.add_vertex(1, Pose2::new(1.0, 0.0, 0.0)).unwrap();
+        let inf = Information::from_upper_triangle([2.0, 0.0, 0.0, 3.0, 0.0, 4.0]).unwrap();
+        g.add_edge(
+            Some(0),
+            1,
+            Pose2::new(1.5, 0.5, 0.1),
+            inf,
+            EdgeKind::Odometry,
+        )
+        .unwrap();
+        // e = R(-0.1) (-0.5, -0.5), wrap(-0.1)
+        let (s, c) = 0.1f64.sin_cos();
+        let ex = c * -0.5 + s * -0.5;
+        let ey = -s * -0.5 + c * -0.5;
+        let expect = 2.0 * ex * ex + 3.0 * ey * ey + 4.0 * 0.01;
+        assert!((g.chi2() - expect).abs() < 1e-12);
+    }
+}

@@ -1,0 +1,79 @@
+//! Reading and writing pose graphs: g2o (`VERTEX_SE2`, `EDGE_SE2`, `EDGE_SE2_PRIOR`, `FIX`) and TORO
+//! (`VERTEX2`, `EDGE2`).
+pub mod g2o;
+mod records;
+pub mod toro;
+
+use crate::error::{Error, Result};
+use crate::graph::PoseGraph;
+use std::io::{BufRead, BufReader};
+use std::path::Path;
+
+/// A graph file format.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum GraphFormat {
+    G2o,
+    Toro,
+}
+
+/// A graph as read from a file, with what the reader noticed along the way.
+#[derive(Debug)]
+pub struct LoadedGraph {
+    pub graph: PoseGraph,
+    pub format: GraphFormat,
+    /// True when the file had no vertices and the initial guess was composed from the odometry chain.
+    pub composed_initial_guess: bool,
+    pub warnings: Vec<String>,
+}
+
+/// Reads a g2o or TORO file, choosing the format from its first record.
+pub fn read_graph(path: &Path) -> Result<LoadedGraph> {
+    let format = sniff_format(path)?;
+    let file = std::fs::File::open(path).map_err(|e| Error::io(path, e))?;
+    let reader = BufReader::new(file);
+    match format {
+        GraphFormat::G2o => g2o::read(reader, path),
+        GraphFormat::Toro => toro::read(reader, path),
+    }
+}
+
+fn sniff_format(path: &Path) -> Result<GraphFormat> {
+    let file = std::fs::File::open(path).map_err(|e| Error::io(path, e))?;
+    let mut reader = BufReader::new(file);
+    let mut line = String::new();
+    let mut lineno = 0;
+    loop {
+        line.clear();
+        let n = reader
+            .read_line(&mut line)
+            .map_err(|e| Error::io(path, e))?;
+        lineno += 1;
+        if n == 0 {
+            return Err(Error::parse(
+                path,
+                lineno,
+                "empty file: no vertices or edges",
+            ));
+        }
+        let tag = line.split_whitespace().next();
+        match tag {
+            None => continue,
+            Some(t) if t.starts_with('#') => continue,
+            Some("VERTEX2") | Some("EDGE2") => return Ok(GraphFormat::Toro),
+            Some(_) => return Ok(GraphFormat::G2o),
+        }
+    }
+}
+
+/// Writes a graph as g2o.
+pub fn write_g2o(graph: &PoseGraph, path: &Path) -> Result<()> {
+    let tmp = path.with_extension("g2o.tmp");
+    let file = std::fs::File::create(&tmp).map_err(|e| Error::io(&tmp, e))?;
+    let mut w = std::io::BufWriter::new(file);
+    g2o::write(graph, &mut w).map_err(|e| Error::io(&tmp, e))?;
+    use std::io::Write;
+    w.flush().map_err(|e| Error::io(&tmp, e))?;
+    drop(w);
+    // Written whole, then moved into place: a failed write never leaves a truncated graph.
+    std::fs::rename(&tmp, path).map_err(|e| Error::io(path, e))
+}

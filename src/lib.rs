@@ -1,0 +1,31 @@
+//! rfslam: collaborative SLAM from WiFi fingerprints and pedestrian motion.
+//!
+//! The pose-graph core: an SE(2) [`graph::PoseGraph`] with g2o's objective ([`residuals`]), g2o/TORO I/O
+//! ([`io`]), and interchangeable solver backends behind [`optimizers::Backend`]: Ceres Solver through a
+//! C++ bridge (feature `ceres`) and a pure-Rust Levenberg–Marquardt on faer's sparse Cholesky.
+//!
+//! ```no_run
+//! use rfslam::{io, optimizers};
+//! let loaded = io::read_graph("M3500.g2o".as_ref()).unwrap();
+//! let backend = optimizers::backend_by_name("rust").unwrap();
+//! let sol = optimizers::solve(&loaded.graph, backend.as_ref(), &Default::default()).unwrap();
+//! println!("{}", sol.summary.full_report());
+//! ```
+#[cfg(feature = "ceres")]
+pub mod ceres;
+pub mod error;
+pub mod graph;
+pub mod io;
+pub mod linear;
+pub mod noise;
+pub mod optimizers;
+pub mod report;
+pub mod residuals;
+pub mod robust;
+pub mod variables;
+
+pub use error::{Error, Result};
+pub use graph::{Edge, EdgeKind, PoseGraph, Vertex};
+pub use noise::Information;
+pub use optimizers::{Backend, Solution, SolveSummary, SolverOptions};
+pub use variables::Pose2;

@@ -1,0 +1,179 @@
+//! The sparsity of `J^T J` for a pose graph: one 3x3 block per pair of free poses joined by an edge, stored
+//! as the upper triangle of a scalar CSC matrix so each block's entries have fixed, precomputed slots.
+use faer::sparse::SymbolicSparseColMatRef;
+
+/// Upper-triangular CSC pattern of a symmetric matrix made of 3x3 blocks.
+#[derive(Clone, Debug)]
+pub struct BlockPattern {
+    n_blocks: usize,
+    /// For block column `b`, the blocks `a < b` with a nonzero block `(a, b)`, ascending.
+    above: Vec<Vec<u32>>,
+    col_ptr: Vec<usize>,
+    row_idx: Vec<usize>,
+    /// Same structure at block level (with diagonal), for the fill-reducing ordering.
+    block_col_ptr: Vec<usize>,
+    block_row_idx: Vec<usize>,
+}
+
+impl BlockPattern {
+    /// From the block pairs that interact (any order, duplicates allowed).
+    pub fn new(n_blocks: usize, pairs: impl IntoIterator<Item = (u32, u32)>) -> Self {
+        let mut above: Vec<Vec<u32>> = vec![Vec::new(); n_blocks];
+        for (a, b) in pairs {
+            if a == b {
+                continue;
+            }
+            let (lo, hi) = if a < b { (a, b) } else { (b, a) };
+            above[hi as usize].push(lo);
+        }
+        for col in &mut above {
+            col.sort_unstable();
+            col.dedup();
+        }
+        let mut col_ptr = Vec::with_capacity(3 * n_blocks + 1);
+        let mut row_idx = Vec::new();
+        col_ptr.push(0);
+        for (b, col) in above.iter().enumerate() {
+            for c in 0..3 {
+                for &a in col {
+                    row_idx.extend((0..3).map(|r| 3 * a as usize + r));
+                }
+                row_idx.extend((0..=c).map(|r| 3 * b + r));
+                col_ptr.push(row_idx.len());
+            }
+        }
+        let mut block_col_ptr = Vec::with_capacity(n_blocks + 1);
+        let mut block_row_idx = Vec::new();
+        block_col_ptr.push(0);
+        for (b, col) in above.iter().enumerate() {
+            block_row_idx.extend(col.iter().map(|&a| a as usize));
+            block_row_idx.push(b);
+            block_col_ptr.push(block_row_idx.len());
+        }
+        BlockPattern {
+            n_blocks,
+            above,
+            col_ptr,
+            row_idx,
+            block_col_ptr,
+            block_row_idx,
+        }
+    }
+
+    pub fn n_blocks(&self) -> usize {
+        self.n_blocks
+    }
+
+    /// Scalar dimension (3 per block).
+    pub fn dim(&self) -> usize {
+        3 * self.n_blocks
+    }
+
+    /// Number of stored (upper-triangle) scalar entries.
+    pub fn nnz(&self) -> usize {
+        self.row_idx.len()
+    }
+
+    pub fn symbolic(&self) -> SymbolicSparseColMatRef<'_, usize> {
+        SymbolicSparseColMatRef::new_checked(
+            self.dim(),
+            self.dim(),
+            &self.col_ptr,
+            None,
+            &self.row_idx,
+        )
+    }
+
+    pub fn block_symbolic(&self) -> SymbolicSparseColMatRef<'_, usize> {
+        SymbolicSparseColMatRef::new_checked(
+            self.n_blocks,
+            self.n_blocks,
+            &self.block_col_ptr,
+            None,
+            &self.block_row_idx,
+        )
+    }
+
+    /// Where block `(a, b)`, `a < b`, starts in column `3b + c`: entry `(3a + r, 3b + c)` is at
+    /// `col_ptr[3b + c] + off + r` with `off` returned here. `None` if the pair does not interact.
+    pub fn off_diagonal_offset(&self, a: u32, b: u32) -> Option<usize> {
+        debug_assert!(a < b);
+        self.above[b as usize].binary_search(&a).ok().map(|k| 3 * k)
+    }
+
+    /// Offset of the diagonal block within each of its columns.
+    pub fn diagonal_offset(&self, b: u32) -> usize {
+        3 * self.above[b as usize].len()
+    }
+
+    pub fn col_start(&self, scalar_col: usize) -> usize {
+        self.col_ptr[scalar_col]
+    }
+
+    /// Index of the diagonal entry of scalar column `k` (the last entry of an upper-triangular column).
+    pub fn diagonal_index(&self, k: usize) -> usize {
+        self.col_ptr[k + 1] - 1
+    }
+
+    /// Adds a 3x3 block `m` (row-major) at block `(a, b)` with `a <= b`, into `values`. For the diagonal
+    /// only the upper triangle is stored.
+    #[inline]
+    pub fn add_block(&self, values: &mut [f64], a: u32, b: u32, off: usize, m: &[[f64; 3]; 3]) {
+        let base = 3 * b as usize;
+        if a == b {
+            for c in 0..3 {
+                let start = self.col_ptr[base + c] + off;
+                for (r, row) in m.iter().enumerate().take(c + 1) {
+                    values[start + r] += row[c];
+                }
+            }
+        } else {
+            for c in 0..3 {
+                let start = self.col_ptr[base + c] + off;
+                for (r, row) in m.iter().enumerate() {
+                    values[start + r] += row[c];
+                }
+            }
+        }
+    }
+
+    /// Dense copy (full symmetric), row-major, for the dense solver and tests.
+    pub fn to_dense(&self, values: &[f64]) -> Vec<f64> {
+        let n = self.dim();
+        let mut d = vec![0.0; n * n];
+        for c in 0..n {
+            for k in self.col_ptr[c]..self.col_ptr[c + 1] {
+                let r = self.row_idx[k];
+                d[r * n + c] = values[k];
+                d[c * n + r] = values[k];
+            }
+        }
+        d
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn slots_are_consistent_with_the_csc_pattern() {
+        let p = BlockPattern::new(3, [(0, 2), (2, 0), (1, 2)]);
+        assert_eq!(p.dim(), 9);
+        // Column block 2 has blocks 0 and 1 above it, plus its diagonal.
+        assert_eq!(p.off_diagonal_offset(0, 2), Some(0));
+        assert_eq!(p.off_diagonal_offset(1, 2), Some(3));
+        assert_eq!(p.off_diagonal_offset(0, 1), None);
+        assert_eq!(p.diagonal_offset(2), 6);
+        let mut v = vec![0.0; p.nnz()];
+        let m = [[1.0, 2.0, 3.0], [4.0, 5.0, 6.0], [7.0, 8.0, 9.0]];
+        p.add_block(&mut v, 0, 2, 0, &m);
+        p.add_block(&mut v, 2, 2, p.diagonal_offset(2), &m);
+        let d = p.to_dense(&v);
+        assert_eq!(d[6], 1.0); // (0, 6)
+        assert_eq!(d[2 * 9 + 8], 9.0); // (2, 8)
+        assert_eq!(d[6 * 9 + 7], 2.0); // (6, 7) from the upper triangle of the diagonal block
+        assert_eq!(d[7 * 9 + 6], 2.0);
+        assert_eq!(v[p.diagonal_index(8)], 9.0);
+    }
+}

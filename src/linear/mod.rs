@@ -1,0 +1,19 @@
+//! Linear algebra for the normal equations `(J^T J + D) dx = -J^T r`: the 3x3 block sparsity pattern of
+//! `J^T J`, and Cholesky factorisations of it (faer's supernodal sparse LLT, or dense for small graphs).
+pub mod block_pattern;
+pub mod dense_cholesky;
+pub mod sparse_cholesky;
+
+pub use block_pattern::BlockPattern;
+pub use dense_cholesky::DenseCholesky;
+pub use sparse_cholesky::SparseCholesky;
+
+/// A factorisation of the (damped) normal matrix, given as the upper triangle in the pattern's CSC order.
+pub trait NormalSolver {
+    /// Factorises; `false` when the matrix is not numerically positive definite.
+    fn factorize(&mut self, upper_values: &[f64]) -> bool;
+    /// Solves in place with the last successful factorisation.
+    fn solve_in_place(&mut self, rhs: &mut [f64]);
+    /// What to call it in reports.
+    fn describe(&self) -> String;
+}

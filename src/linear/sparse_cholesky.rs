@@ -1,0 +1,163 @@
+//! Sparse Cholesky of the normal matrix with faer: the fill-reducing ordering (AMD on the 3x3 block graph,
+//! expanded to scalars) and the supernodal symbolic analysis are done once per solve; each iteration only
+//! refactorises numerically.
+use super::{BlockPattern, NormalSolver};
+use faer::dyn_stack::{MemBuffer, MemStack, StackReq};
+use faer::linalg::cholesky::llt::factor::LltRegularization;
+use faer::perm::PermRef;
+use faer::sparse::linalg::amd;
+use faer::sparse::linalg::cholesky::{
+    factorize_symbolic_cholesky, CholeskySymbolicParams, LltRef, SymbolicCholesky,
+    SymmetricOrdering,
+};
+use faer::sparse::linalg::SupernodalThreshold;
+use faer::sparse::SparseColMatRef;
+use faer::{Conj, MatMut, Par, Side};
+
+pub struct SparseCholesky {
+    pattern: BlockPattern,
+    symbolic: SymbolicCholesky<usize>,
+    l_values: Vec<f64>,
+    mem: MemBuffer,
+    par: Par,
+    factored: bool,
+}
+
+impl SparseCholesky {
+    /// Orders and analyses the pattern. Fails only when memory cannot be had.
+    pub fn new(pattern: BlockPattern, threads: usize) -> Result<Self, String> {
+        let par = if threads > 1 {
+            Par::rayon(threads)
+        } else {
+            Par::Seq
+        };
+        let nb = pattern.n_blocks();
+        let mut bperm = vec![0usize; nb];
+        let mut bperm_inv = vec![0usize; nb];
+        {
+            let bsym = pattern.block_symbolic();
+            let mut mem = MemBuffer::try_new(amd::order_scratch::<usize>(nb, bsym.row_idx().len()))
+                .map_err(|_| "out of memory computing the AMD ordering".to_string())?;
+            amd::order(
+                &mut bperm,
+                &mut bperm_inv,
+                bsym,
+                amd::Control::default(),
+                MemStack::new(&mut mem),
+            )
+            .map_err(|e| format!("AMD ordering failed: {e:?}"))?;
+        }
+        // Keep each pose's three scalars together: supernodes stay aligned to blocks.
+        let n = pattern.dim();
+        let mut perm = vec![0usize; n];
+        let mut perm_inv = vec![0usize; n];
+        for (k, &b) in bperm.iter().enumerate() {
+            for r in 0..3 {
+                perm[3 * k + r] = 3 * b + r;
+                perm_inv[3 * b + r] = 3 * k + r;
+            }
+        }
+        let params = CholeskySymbolicParams {
+            supernodal_flop_ratio_threshold: SupernodalThreshold::FORCE_SUPERNODAL,
+            ..Default::default()
+        };
+        let symbolic = factorize_symbolic_cholesky(
+            pattern.symbolic(),
+            Side::Upper,
+            SymmetricOrdering::Custom(PermRef::new_checked(&perm, &perm_inv, n)),
+            params,
+        )
+        .map_err(|e| format!("symbolic Cholesky failed: {e:?}"))?;
+        let req = StackReq::any_of(&[
+            symbolic.factorize_numeric_llt_scratch::<f64>(par, Default::default()),
+            symbolic.solve_in_place_scratch::<f64>(1, par),
+        ]);
+        let mem = MemBuffer::try_new(req)
+            .map_err(|_| "out of memory for the factorisation".to_string())?;
+        let l_values = vec![0.0; symbolic.len_val()];
+        Ok(SparseCholesky {
+            pattern,
+            symbolic,
+            l_values,
+            mem,
+            par,
+            factored: false,
+        })
+    }
+
+    /// Nonzeros of the factor `L`.
+    pub fn factor_nnz(&self) -> usize {
+        self.symbolic.len_val()
+    }
+}
+
+impl NormalSolver for SparseCholesky {
+    fn factorize(&mut self, upper_values: &[f64]) -> bool {
+        let a = SparseColMatRef::new(self.pattern.symbolic(), upper_values);
+        let ok = self
+            .symbolic
+            .factorize_numeric_llt(
+                &mut self.l_values,
+                a,
+                Side::Upper,
+                LltRegularization::default(),
+                self.par,
+                MemStack::new(&mut self.mem),
+                Default::default(),
+            )
+            .is_ok();
+        self.factored = ok;
+        ok
+    }
+
+    fn solve_in_place(&mut self, rhs: &mut [f64]) {
+        assert!(self.factored, "solve before a successful factorisation");
+        let llt = LltRef::<'_, usize, f64>::new(&self.symbolic, &self.l_values);
+        let n = rhs.len();
+        llt.solve_in_place_with_conj(
+            Conj::No,
+            MatMut::from_column_major_slice_mut(rhs, n, 1),
+            self.par,
+            MemStack::new(&mut self.mem),
+        );
+    }
+
+    fn describe(&self) -> String {
+        "sparse_normal_cholesky (faer supernodal LLT, block AMD)".into()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn solves_a_small_spd_system() {
+        // Blocks 0-1-2 in a chain; A = 4 I + off-diagonal coupling -I between neighbours.
+        let p = BlockPattern::new(3, [(0, 1), (1, 2)]);
+        let mut v = vec![0.0; p.nnz()];
+        let eye4 = [[4.0, 0.0, 0.0], [0.0, 4.0, 0.0], [0.0, 0.0, 4.0]];
+        let neg = [[-1.0, 0.0, 0.0], [0.0, -1.0, 0.0], [0.0, 0.0, -1.0]];
+        for b in 0..3 {
+            p.add_block(&mut v, b, b, p.diagonal_offset(b), &eye4);
+        }
+        p.add_block(&mut v, 0, 1, p.off_diagonal_offset(0, 1).unwrap(), &neg);
+        p.add_block(&mut v, 1, 2, p.off_diagonal_offset(1, 2).unwrap(), &neg);
+        let dense = p.to_dense(&v);
+        let mut s = SparseCholesky::new(p, 1).unwrap();
+        assert!(s.factorize(&v));
+        let x_true: Vec<f64> = (0..9).map(|i| i as f64 - 3.0).collect();
+        let mut b: Vec<f64> = (0..9)
+            .map(|r| (0..9).map(|c| dense[r * 9 + c] * x_true[c]).sum())
+            .collect();
+        s.solve_in_place(&mut b);
+        for (x, t) in b.iter().zip(&x_true) {
+            assert!((x - t).abs() < 1e-12);
+        }
+        // Not positive definite: reported, not a panic.
+        let mut bad = v.clone();
+        let d0 = s.pattern.diagonal_index(0);
+        bad[d0] = -10.0;
+        assert!(!s.factorize(&bad));
+    }
+}

@@ -1,0 +1,288 @@
+//! The `rfslam` command line.
+use clap::{Args, Parser, Subcommand};
+use rfslam::error::{Error, Result};
+use rfslam::optimizers::{self, LinearSolver, SolverOptions};
+use rfslam::report::SolveReport;
+use rfslam::robust::RobustPolicy;
+use std::path::{Path, PathBuf};
+use std::process::ExitCode;
+use std::time::Instant;
+
+#[derive(Parser)]
+#[command(
+    name = "rfslam",
+    version,
+    about = "Collaborative SLAM from WiFi fingerprints and pedestrian motion"
+)]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Subcommand)]
+enum Command {
+    /// Optimise a pose graph (g2o or TORO) and print a Ceres-like summary.
+    Solve(SolveArgs),
+    /// Solve several graphs with several backends, each run in its own process, and print one table
+    /// (dataset, backend, final chi2, iterations, solve time, peak memory).
+    Compare(CompareArgs),
+}
+
+#[derive(Args)]
+struct SolverArgs {
+    /// Solver backend: ceres or rust.
+    #[arg(long, default_value = "ceres")]
+    backend: String,
+    /// Maximum iterations (Ceres default 50).
+    #[arg(long, default_value_t = 50)]
+    max_iterations: usize,
+    /// Threads for evaluation and factorisation.
+    #[arg(long, default_value_t = 1)]
+    threads: usize,
+    /// Linear solver: sparse_normal_cholesky, dense_normal_cholesky (both backends); dense_qr, cgnr (ceres).
+    #[arg(long, default_value = "sparse_normal_cholesky")]
+    linear_solver: String,
+    /// Relative cost-change tolerance.
+    #[arg(long, default_value_t = 1e-6)]
+    function_tolerance: f64,
+    /// Gradient max-norm tolerance.
+    #[arg(long, default_value_t = 1e-10)]
+    gradient_tolerance: f64,
+    /// Relative step-size tolerance.
+    #[arg(long, default_value_t = 1e-8)]
+    parameter_tolerance: f64,
+    /// Robust loss, repeatable: `huber:1.0` (every loop-like edge kind) or `KIND=LOSS:SCALE` with KIND one
+    /// of odometry, fingerprint_loop, turning_loop, track_link, prior, loop (`KIND=none` removes it).
+    #[arg(long)]
+    robust: Vec<String>,
+}
+
+impl SolverArgs {
+    fn options(&self) -> Result<SolverOptions> {
+        let mut robust = RobustPolicy::none();
+        for r in &self.robust {
+            robust
+                .apply_arg(r)
+                .map_err(|e| Error::Options(format!("--robust {r}: {e}")))?;
+        }
+        let linear_solver = LinearSolver::from_name(&self.linear_solver).ok_or_else(|| {
+            Error::Options(format!("unknown --linear-solver {:?}", self.linear_solver))
+        })?;
+        let o = SolverOptions {
+            max_iterations: self.max_iterations,
+            threads: self.threads,
+            function_tolerance: self.function_tolerance,
+            gradient_tolerance: self.gradient_tolerance,
+            parameter_tolerance: self.parameter_tolerance,
+            linear_solver,
+            robust,
+            ..SolverOptions::default()
+        };
+        o.validate()?;
+        Ok(o)
+    }
+}
+
+#[derive(Args)]
+struct SolveArgs {
+    /// The graph: g2o (VERTEX_SE2/EDGE_SE2/FIX) or TORO (VERTEX2/EDGE2).
+    file: PathBuf,
+    #[command(flatten)]
+    solver: SolverArgs,
+    /// Write the optimised graph as g2o.
+    #[arg(long)]
+    out: Option<PathBuf>,
+    /// Write a JSON report (summary, timings, peak memory).
+    #[arg(long)]
+    report_json: Option<PathBuf>,
+    /// Print the per-iteration table.
+    #[arg(long)]
+    iterations: bool,
+    /// Also print the backend's own report (Ceres's FullReport()).
+    #[arg(long)]
+    native_report: bool,
+    /// Print only warnings and errors.
+    #[arg(long, short)]
+    quiet: bool,
+}
+
+#[derive(Args)]
+struct CompareArgs {
+    /// Graph files.
+    #[arg(required = true)]
+    files: Vec<PathBuf>,
+    /// Backends to compare, comma separated.
+    #[arg(long, default_value = "ceres,rust", value_delimiter = ',')]
+    backends: Vec<String>,
+    /// Runs per file and backend; the table shows the median solve time.
+    #[arg(long, default_value_t = 3)]
+    repeat: usize,
+    #[arg(long, default_value_t = 50)]
+    max_iterations: usize,
+    /// Also write the table as CSV.
+    #[arg(long)]
+    csv: Option<PathBuf>,
+}
+
+fn main() -> ExitCode {
+    let cli = Cli::parse();
+    let result = match cli.command {
+        Command::Solve(a) => run_solve(a),
+        Command::Compare(a) => run_compare(a),
+    };
+    match result {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("rfslam: error: {e}");
+            ExitCode::FAILURE
+        }
+    }
+}
+
+fn same_file(a: &Path, b: &Path) -> bool {
+    match (a.canonicalize(), b.canonicalize()) {
+        (Ok(x), Ok(y)) => x == y,
+        _ => false,
+    }
+}
+
+fn write_atomically(path: &Path, text: &str) -> Result<()> {
+    let tmp = path.with_extension("tmp");
+    std::fs::write(&tmp, text).map_err(|e| Error::io(&tmp, e))?;
+    std::fs::rename(&tmp, path).map_err(|e| Error::io(path, e))
+}
+
+fn run_solve(a: SolveArgs) -> Result<()> {
+    let start = Instant::now();
+    let options = a.solver.options()?;
+    let backend = optimizers::backend_by_name(&a.solver.backend)?;
+    for out in [&a.out, &a.report_json].into_iter().flatten() {
+        if same_file(out, &a.file) {
+            return Err(Error::Invalid(format!(
+                "refusing to overwrite the input {}",
+                a.file.display()
+            )));
+        }
+    }
+    let loaded = rfslam::io::read_graph(&a.file)?;
+    let load_seconds = start.elapsed().as_secs_f64();
+    for w in &loaded.warnings {
+        eprintln!("rfslam: warning: {w}");
+    }
+    let mut sol = optimizers::solve(&loaded.graph, backend.as_ref(), &options)?;
+    for w in &sol.summary.warnings {
+        eprintln!("rfslam: warning: {w}");
+    }
+    if let Some(out) = &a.out {
+        let mut g = loaded.graph.clone();
+        g.set_poses(&sol.poses);
+        rfslam::io::write_g2o(&g, out)?;
+    }
+    sol.summary.timings.total_seconds = start.elapsed().as_secs_f64();
+    if !a.quiet {
+        if a.iterations {
+            println!("{}", sol.summary.iteration_table());
+        }
+        if a.native_report && !sol.summary.native_report.is_empty() {
+            println!("{}", sol.summary.native_report);
+        }
+        print!("{}", sol.summary.full_report());
+        println!(
+            "Load (read {}):{:>w$.6}",
+            a.file.display(),
+            load_seconds,
+            w = 10
+        );
+    }
+    if let Some(path) = &a.report_json {
+        let total = start.elapsed().as_secs_f64();
+        let report = SolveReport::new(&a.file, sol.summary.clone(), load_seconds, total);
+        let text = serde_json::to_string_pretty(&report).expect("report serialises");
+        write_atomically(path, &text)?;
+    }
+    Ok(())
+}
+
+/// One row of `rfslam compare`.
+struct Row {
+    dataset: String,
+    backend: String,
+    final_chi2: f64,
+    iterations: usize,
+    median_solve: f64,
+    peak_mib: f64,
+}
+
+fn run_compare(a: CompareArgs) -> Result<()> {
+    let exe = std::env::current_exe()
+        .map_err(|e| Error::Invalid(format!("cannot find the rfslam binary: {e}")))?;
+    let dir = std::env::temp_dir().join(format!("rfslam-compare-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).map_err(|e| Error::io(&dir, e))?;
+    let mut rows = Vec::new();
+    for file in &a.files {
+        for backend in &a.backends {
+            let mut times = Vec::new();
+            let mut last: Option<serde_json::Value> = None;
+            let mut peak: u64 = 0;
+            for run in 0..a.repeat.max(1) {
+                let report = dir.join(format!("{backend}-{run}.json"));
+                let status = std::process::Command::new(&exe)
+                    .arg("solve")
+                    .arg(file)
+                    .args(["--backend", backend, "--quiet"])
+                    .args(["--max-iterations", &a.max_iterations.to_string()])
+                    .arg("--report-json")
+                    .arg(&report)
+                    .status()
+                    .map_err(|e| Error::Invalid(format!("cannot run {}: {e}", exe.display())))?;
+                if !status.success() {
+                    return Err(Error::Invalid(format!(
+                        "solving {} with {backend} failed",
+                        file.display()
+                    )));
+                }
+                let text = std::fs::read_to_string(&report).map_err(|e| Error::io(&report, e))?;
+                let v: serde_json::Value = serde_json::from_str(&text)
+                    .map_err(|e| Error::Invalid(format!("{}: {e}", report.display())))?;
+                times.push(v["solve_seconds"].as_f64().unwrap_or(f64::NAN));
+                peak = peak.max(v["peak_rss_bytes"].as_u64().unwrap_or(0));
+                last = Some(v);
+            }
+            times.sort_by(f64::total_cmp);
+            let v = last.expect("at least one run");
+            rows.push(Row {
+                dataset: file
+                    .file_name()
+                    .map(|n| n.to_string_lossy().into_owned())
+                    .unwrap_or_default(),
+                backend: backend.clone(),
+                final_chi2: v["final_chi2"].as_f64().unwrap_or(f64::NAN),
+                iterations: v["iterations"].as_u64().unwrap_or(0) as usize,
+                median_solve: times[times.len() / 2],
+                peak_mib: peak as f64 / (1024.0 * 1024.0),
+            });
+        }
+    }
+    let _ = std::fs::remove_dir_all(&dir);
+    println!("| dataset | backend | final chi2 | iterations | solve time (s, median of {}) | peak memory (MiB) |", a.repeat.max(1));
+    println!("|---|---|---|---|---|---|");
+    for r in &rows {
+        println!(
+            "| {} | {} | {:.6} | {} | {:.4} | {:.1} |",
+            r.dataset, r.backend, r.final_chi2, r.iterations, r.median_solve, r.peak_mib
+        );
+    }
+    if let Some(csv) = &a.csv {
+        let mut text = String::from(
+            "dataset,backend,final_chi2,iterations,median_solve_seconds,peak_rss_mib\n",
+        );
+        for r in &rows {
+            text += &format!(
+                "{},{},{},{},{},{}\n",
+                r.dataset, r.backend, r.final_chi2, r.iterations, r.median_solve, r.peak_mib
+            );
+        }
+        write_atomically(csv, &text)?;
+    }
+    Ok(())
+}

@@ -1,0 +1,645 @@
+//! The pure-Rust backend: Levenberg–Marquardt under Ceres's trust-region rules (step quality, radius
+//! update, Jacobi scaling, LM diagonal clamping, the same termination tests in the same order), so its
+//! iteration counts can be compared with the Ceres backend's one for one.
+use super::{
+    Backend, IterationLog, LinearSolver, Solution, SolveSummary, SolverOptions, Termination,
+};
+use crate::error::{Error, Result};
+use crate::graph::PoseGraph;
+use crate::linear::{BlockPattern, DenseCholesky, NormalSolver, SparseCholesky};
+use crate::residuals::edge_error_and_jacobians;
+use crate::robust::RobustLoss;
+use crate::variables::{wrap_angle, Pose2};
+use nalgebra::{Matrix3, Vector3};
+use std::time::Instant;
+
+/// Consecutive invalid steps tolerated before giving up (Ceres's default).
+const MAX_CONSECUTIVE_INVALID_STEPS: usize = 5;
+
+/// Levenberg–Marquardt in Rust with faer's sparse Cholesky.
+#[derive(Clone, Copy, Debug, Default)]
+pub struct RustBackend;
+
+impl Backend for RustBackend {
+    fn name(&self) -> &'static str {
+        "rust"
+    }
+
+    fn solve(&self, graph: &PoseGraph, options: &SolverOptions) -> Result<Solution> {
+        let start = Instant::now();
+        let problem = Problem::new(graph, options);
+        let solver: Box<dyn NormalSolver> = match options.linear_solver {
+            LinearSolver::SparseNormalCholesky => Box::new(
+                SparseCholesky::new(problem.pattern.clone(), options.threads)
+                    .map_err(|message| Error::Solve { backend: "rust", message })?,
+            ),
+            LinearSolver::DenseNormalCholesky => Box::new(DenseCholesky::new(problem.pattern.clone())),
+            other => {
+                return Err(Error::Options(format!(
+                    "the rust backend supports sparse_normal_cholesky and dense_normal_cholesky, not {}",
+                    other.name()
+                )))
+            }
+        };
+        let preprocess = start.elapsed().as_secs_f64();
+        let mut lm = Minimizer::new(&problem, solver, options, graph.poses());
+        lm.summary.timings.preprocess_seconds = preprocess;
+        lm.run()?;
+        let Minimizer { x, mut summary, .. } = lm;
+        summary.timings.solve_seconds = start.elapsed().as_secs_f64();
+        summary.timings.total_seconds = summary.timings.solve_seconds;
+        Ok(Solution { poses: x, summary })
+    }
+}
+
+/// One edge, resolved to free-block indices and pattern slots.
+struct CompiledEdge {
+    vi: Option<usize>,
+    vj: usize,
+    bi: Option<u32>,
+    bj: Option<u32>,
+    /// Offset of block `(min, max)` of `(bi, bj)` in its columns, when both ends are free.
+    off: Option<usize>,
+    z: Pose2,
+    sqrt_info: Matrix3<f64>,
+    loss: Option<RobustLoss>,
+}
+
+struct Problem {
+    edges: Vec<CompiledEdge>,
+    /// Free block -> vertex index.
+    free: Vec<usize>,
+    pattern: BlockPattern,
+}
+
+impl Problem {
+    fn new(graph: &PoseGraph, options: &SolverOptions) -> Self {
+        let mut block_of = vec![None; graph.vertices().len()];
+        let mut free = Vec::new();
+        for (i, v) in graph.vertices().iter().enumerate() {
+            if !v.fixed {
+                block_of[i] = Some(free.len() as u32);
+                free.push(i);
+            }
+        }
+        let pairs: Vec<(u32, u32)> = graph
+            .edges()
+            .iter()
+            .filter_map(|e| Some((block_of[e.from?]?, block_of[e.to]?)))
+            .collect();
+        let pattern = BlockPattern::new(free.len(), pairs);
+        let edges = graph
+            .edges()
+            .iter()
+            .map(|e| {
+                let bi = e.from.and_then(|i| block_of[i]);
+                let bj = block_of[e.to];
+                let off = match (bi, bj) {
+                    (Some(a), Some(b)) => pattern.off_diagonal_offset(a.min(b), a.max(b)),
+                    _ => None,
+                };
+                CompiledEdge {
+                    vi: e.from,
+                    vj: e.to,
+                    bi,
+                    bj,
+                    off,
+                    z: e.measurement,
+                    sqrt_info: *e.information.sqrt_upper(),
+                    loss: options.robust.get(e.kind),
+                }
+            })
+            .collect();
+        Problem {
+            edges,
+            free,
+            pattern,
+        }
+    }
+
+    fn dim(&self) -> usize {
+        3 * self.free.len()
+    }
+
+    /// Ceres's cost `1/2 sum rho(|U e|^2)`; non-finite costs come back as `f64::MAX` (Ceres's convention
+    /// for a candidate that cannot be evaluated).
+    fn cost(&self, poses: &[Pose2]) -> f64 {
+        let mut c = 0.0;
+        for e in &self.edges {
+            let r = e.sqrt_info
+                * edge_error_and_jacobians(e.vi.map(|i| &poses[i]), &poses[e.vj], &e.z).e;
+            let s = r.norm_squared();
+            c += match e.loss {
+                Some(l) => l.evaluate(s)[0],
+                None => s,
+            };
+        }
+        let c = 0.5 * c;
+        if c.is_finite() {
+            c
+        } else {
+            f64::MAX
+        }
+    }
+}
+
+/// A linearisation: the (robust-corrected) whitened residuals and Jacobians per edge, `J^T J` in the
+/// pattern's upper CSC values and the gradient `J^T r`.
+struct Linearization {
+    r: Vec<Vector3<f64>>,
+    ji: Vec<Matrix3<f64>>,
+    jj: Vec<Matrix3<f64>>,
+    h: Vec<f64>,
+    g: Vec<f64>,
+    cost: f64,
+}
+
+impl Linearization {
+    fn new(p: &Problem) -> Self {
+        let m = p.edges.len();
+        Linearization {
+            r: vec![Vector3::zeros(); m],
+            ji: vec![Matrix3::zeros(); m],
+            jj: vec![Matrix3::zeros(); m],
+            h: vec![0.0; p.pattern.nnz()],
+            g: vec![0.0; p.dim()],
+            cost: 0.0,
+        }
+    }
+
+    /// Evaluates at `poses`; returns false when anything is non-finite.
+    fn evaluate(
+        &mut self,
+        p: &Problem,
+        poses: &[Pose2],
+        residual_secs: &mut f64,
+        jacobian_secs: &mut f64,
+    ) -> bool {
+        let t0 = Instant::now();
+        self.h.iter_mut().for_each(|v| *v = 0.0);
+        self.g.iter_mut().for_each(|v| *v = 0.0);
+        let mut cost = 0.0;
+        for (k, e) in p.edges.iter().enumerate() {
+            let lin = edge_error_and_jacobians(e.vi.map(|i| &poses[i]), &poses[e.vj], &e.z);
+            let mut r = e.sqrt_info * lin.e;
+            let mut ai = e.sqrt_info * lin.d_xi;
+            let mut aj = e.sqrt_info * lin.d_xj;
+            let s = r.norm_squared();
+            match e.loss {
+                None => cost += s,
+                Some(loss) => {
+                    let rho = loss.evaluate(s);
+                    cost += rho[0];
+                    apply_corrector(rho, s, &mut r, &mut ai, &mut aj);
+                }
+            }
+            self.r[k] = r;
+            self.ji[k] = ai;
+            self.jj[k] = aj;
+        }
+        *residual_secs += t0.elapsed().as_secs_f64();
+        let t1 = Instant::now();
+        for (k, e) in p.edges.iter().enumerate() {
+            let (r, ai, aj) = (&self.r[k], &self.ji[k], &self.jj[k]);
+            if let Some(b) = e.bi {
+                add_gradient(&mut self.g, b, ai, r);
+                p.pattern.add_block(
+                    &mut self.h,
+                    b,
+                    b,
+                    p.pattern.diagonal_offset(b),
+                    &rows(&(ai.transpose() * ai)),
+                );
+            }
+            if let Some(b) = e.bj {
+                add_gradient(&mut self.g, b, aj, r);
+                p.pattern.add_block(
+                    &mut self.h,
+                    b,
+                    b,
+                    p.pattern.diagonal_offset(b),
+                    &rows(&(aj.transpose() * aj)),
+                );
+            }
+            if let (Some(a), Some(b), Some(off)) = (e.bi, e.bj, e.off) {
+                if a < b {
+                    p.pattern
+                        .add_block(&mut self.h, a, b, off, &rows(&(ai.transpose() * aj)));
+                } else {
+                    p.pattern
+                        .add_block(&mut self.h, b, a, off, &rows(&(aj.transpose() * ai)));
+                }
+            }
+        }
+        *jacobian_secs += t1.elapsed().as_secs_f64();
+        self.cost = 0.5 * cost;
+        self.cost.is_finite() && self.g.iter().all(|v| v.is_finite())
+    }
+
+    /// `J dx` per edge, and `-(J dx)^T (r + J dx / 2)`: the decrease the linear model predicts.
+    fn model_cost_change(&self, p: &Problem, dx: &[f64]) -> f64 {
+        let mut change = 0.0;
+        for (k, e) in p.edges.iter().enumerate() {
+            let mut m = Vector3::zeros();
+            if let Some(b) = e.bi {
+                m += self.ji[k] * block(dx, b);
+            }
+            if let Some(b) = e.bj {
+                m += self.jj[k] * block(dx, b);
+            }
+            change -= m.dot(&(self.r[k] + 0.5 * m));
+        }
+        change
+    }
+}
+
+/// Ceres's `Corrector`: rescales residual and Jacobians so the Gauss–Newton model matches the robustified
+/// cost to second order (Triggs et al.).
+fn apply_corrector(
+    rho: [f64; 3],
+    s: f64,
+    r: &mut Vector3<f64>,
+    ai: &mut Matrix3<f64>,
+    aj: &mut Matrix3<f64>,
+) {
+    let sqrt_rho1 = rho[1].sqrt();
+    let (residual_scaling, alpha_sq_norm) = if s == 0.0 || rho[2] <= 0.0 {
+        (sqrt_rho1, 0.0)
+    } else {
+        let d = 1.0 + 2.0 * s * rho[2] / rho[1];
+        let alpha = 1.0 - d.sqrt();
+        (sqrt_rho1 / (1.0 - alpha), alpha / s)
+    };
+    for a in [ai, aj] {
+        if alpha_sq_norm != 0.0 {
+            let rt_a = r.transpose() * *a;
+            *a -= alpha_sq_norm * (*r * rt_a);
+        }
+        *a *= sqrt_rho1;
+    }
+    *r *= residual_scaling;
+}
+
+#[inline]
+fn block(v: &[f64], b: u32) -> Vector3<f64> {
+    let o = 3 * b as usize;
+    Vector3::new(v[o], v[o + 1], v[o + 2])
+}
+
+#[inline]
+fn add_gradient(g: &mut [f64], b: u32, a: &Matrix3<f64>, r: &Vector3<f64>) {
+    let v = a.transpose() * r;
+    let o = 3 * b as usize;
+    g[o] += v[0];
+    g[o + 1] += v[1];
+    g[o + 2] += v[2];
+}
+
+#[inline]
+fn rows(m: &Matrix3<f64>) -> [[f64; 3]; 3] {
+    [
+        [m[(0, 0)], m[(0, 1)], m[(0, 2)]],
+        [m[(1, 0)], m[(1, 1)], m[(1, 2)]],
+        [m[(2, 0)], m[(2, 1)], m[(2, 2)]],
+    ]
+}
+
+/// Ceres's `Plus` for our manifold: Euclidean in x, y; the angle wrapped.
+fn plus(x: &[Pose2], free: &[usize], dx: &[f64], out: &mut [Pose2]) {
+    out.copy_from_slice(x);
+    for (b, &v) in free.iter().enumerate() {
+        let p = &x[v];
+        out[v] = Pose2::new(
+            p.x + dx[3 * b],
+            p.y + dx[3 * b + 1],
+            wrap_angle(p.theta + dx[3 * b + 2]),
+        );
+    }
+}
+
+fn free_norm(x: &[Pose2], free: &[usize]) -> f64 {
+    free.iter()
+        .map(|&v| x[v].x * x[v].x + x[v].y * x[v].y + x[v].theta * x[v].theta)
+        .sum::<f64>()
+        .sqrt()
+}
+
+fn free_distance(a: &[Pose2], b: &[Pose2], free: &[usize]) -> f64 {
+    free.iter()
+        .map(|&v| {
+            let (p, q) = (a[v], b[v]);
+            (p.x - q.x).powi(2) + (p.y - q.y).powi(2) + (p.theta - q.theta).powi(2)
+        })
+        .sum::<f64>()
+        .sqrt()
+}
+
+/// The trust-region loop, state for state as Ceres's `TrustRegionMinimizer` with the
+/// `LevenbergMarquardtStrategy`.
+struct Minimizer<'a> {
+    p: &'a Problem,
+    solver: Box<dyn NormalSolver>,
+    o: &'a SolverOptions,
+    x: Vec<Pose2>,
+    /// Norm of the current point; -1 until the first accepted step, as in Ceres.
+    x_norm: f64,
+    lin: Linearization,
+    scaling: Vec<f64>,
+    radius: f64,
+    decrease_factor: f64,
+    summary: SolveSummary,
+    start: Instant,
+}
+
+impl<'a> Minimizer<'a> {
+    fn new(
+        p: &'a Problem,
+        solver: Box<dyn NormalSolver>,
+        o: &'a SolverOptions,
+        x: Vec<Pose2>,
+    ) -> Self {
+        let summary = SolveSummary {
+            backend: "rust".into(),
+            linear_solver: solver.describe(),
+            threads: o.threads,
+            robust: o.robust.describe(),
+            free_vertices: p.free.len(),
+            edges: p.edges.len(),
+            ..Default::default()
+        };
+        Minimizer {
+            lin: Linearization::new(p),
+            scaling: vec![1.0; p.dim()],
+            p,
+            solver,
+            o,
+            x,
+            x_norm: -1.0,
+            radius: o.initial_trust_region_radius,
+            decrease_factor: 2.0,
+            summary,
+            start: Instant::now(),
+        }
+    }
+
+    fn fail(&self, message: String) -> Error {
+        Error::Solve {
+            backend: "rust",
+            message,
+        }
+    }
+
+    fn linearize(&mut self) -> Result<()> {
+        let t = &mut self.summary.timings;
+        let (mut rs, mut js) = (t.residual_evaluation_seconds, t.jacobian_evaluation_seconds);
+        let ok = self.lin.evaluate(self.p, &self.x, &mut rs, &mut js);
+        t.residual_evaluation_seconds = rs;
+        t.jacobian_evaluation_seconds = js;
+        if ok {
+            Ok(())
+        } else {
+            Err(self.fail("residual and Jacobian evaluation gave non-finite values".into()))
+        }
+    }
+
+    /// `max |x - Plus(x, -g)|`.
+    fn gradient_max_norm(&self) -> f64 {
+        let g = &self.lin.g;
+        let mut m: f64 = 0.0;
+        for (b, &v) in self.p.free.iter().enumerate() {
+            let th = self.x[v].theta;
+            m = m
+                .max(g[3 * b].abs())
+                .max(g[3 * b + 1].abs())
+                .max((th - wrap_angle(th - g[3 * b + 2])).abs());
+        }
+        m
+    }
+
+    fn log(
+        &mut self,
+        iteration: usize,
+        cost: f64,
+        cost_change: f64,
+        step_norm: f64,
+        rel: f64,
+        ok: bool,
+        t: Instant,
+    ) {
+        self.summary.iterations_log.push(IterationLog {
+            iteration,
+            cost,
+            cost_change,
+            gradient_max_norm: self.gradient_max_norm(),
+            step_norm,
+            relative_decrease: rel,
+            trust_region_radius: self.radius,
+            step_is_successful: ok,
+            iteration_seconds: t.elapsed().as_secs_f64(),
+        });
+        if ok {
+            self.summary.successful_steps += 1;
+        } else {
+            self.summary.unsuccessful_steps += 1;
+        }
+    }
+
+    fn converge(&mut self, termination: Termination, message: String) {
+        self.summary.termination = Some(termination);
+        self.summary.message = message;
+    }
+
+    /// After each iteration: time, iteration count, gradient (successful steps only), radius.
+    fn can_continue(&mut self, iteration: usize, successful: bool) -> bool {
+        let elapsed = self.start.elapsed().as_secs_f64() + self.summary.timings.preprocess_seconds;
+        if elapsed >= self.o.max_solver_time_seconds {
+            self.converge(
+                Termination::NoConvergence,
+                format!(
+                    "Maximum solver time reached. Total solver time: {elapsed:e} >= {:e}.",
+                    self.o.max_solver_time_seconds
+                ),
+            );
+            return false;
+        }
+        if iteration >= self.o.max_iterations {
+            self.converge(
+                Termination::NoConvergence,
+                format!("Maximum number of iterations reached. Number of iterations: {iteration}."),
+            );
+            return false;
+        }
+        let gmax = self
+            .summary
+            .iterations_log
+            .last()
+            .map_or(f64::INFINITY, |l| l.gradient_max_norm);
+        if successful && gmax <= self.o.gradient_tolerance {
+            self.converge(
+                Termination::Convergence,
+                format!(
+                    "Gradient tolerance reached. Gradient max norm: {gmax:e} <= {:e}",
+                    self.o.gradient_tolerance
+                ),
+            );
+            return false;
+        }
+        if self.radius <= self.o.min_trust_region_radius {
+            self.converge(
+                Termination::Convergence,
+                format!(
+                    "Minimum trust region radius reached. Trust region radius: {:e} <= {:e}",
+                    self.radius, self.o.min_trust_region_radius
+                ),
+            );
+            return false;
+        }
+        true
+    }
+
+    fn step_accepted(&mut self, quality: f64) {
+        self.radius /= (1.0f64 / 3.0).max(1.0 - (2.0 * quality - 1.0).powi(3));
+        self.radius = self.radius.min(self.o.max_trust_region_radius);
+        self.decrease_factor = 2.0;
+    }
+
+    fn step_rejected(&mut self) {
+        self.radius /= self.decrease_factor;
+        self.decrease_factor *= 2.0;
+    }
+
+    /// Solves the damped, Jacobi-scaled normal equations; `None` if the factorisation fails.
+    fn compute_step(&mut self, a: &mut [f64], dx: &mut [f64]) -> Option<()> {
+        let pat = &self.p.pattern;
+        a.copy_from_slice(&self.lin.h);
+        for k in 0..self.p.dim() {
+            let d = pat.diagonal_index(k);
+            let s = self.scaling[k];
+            // Ceres clamps diag((J S)^T (J S)) and divides by the radius; undo S to stay unscaled.
+            let diag =
+                (s * s * self.lin.h[d]).clamp(self.o.min_lm_diagonal, self.o.max_lm_diagonal);
+            a[d] += diag / self.radius / (s * s);
+        }
+        if !self.solver.factorize(a) {
+            return None;
+        }
+        for (d, g) in dx.iter_mut().zip(&self.lin.g) {
+            *d = -g;
+        }
+        self.solver.solve_in_place(dx);
+        dx.iter().all(|v| v.is_finite()).then_some(())
+    }
+
+    fn run(&mut self) -> Result<()> {
+        self.start = Instant::now();
+        let n = self.p.dim();
+        let t0 = Instant::now();
+        self.linearize()?;
+        let init_cost = self.lin.cost;
+        self.summary.initial_cost = init_cost;
+        if n == 0 {
+            self.summary.final_cost = init_cost;
+            self.converge(
+                Termination::Convergence,
+                "No free vertices: nothing to optimise.".into(),
+            );
+            return Ok(());
+        }
+        // Jacobi scaling from the first Jacobian's column norms.
+        for k in 0..n {
+            self.scaling[k] = 1.0 / (1.0 + self.lin.h[self.p.pattern.diagonal_index(k)].sqrt());
+        }
+        self.log(0, init_cost, 0.0, 0.0, 0.0, true, t0);
+        let mut a = vec![0.0; self.p.pattern.nnz()];
+        let mut dx = vec![0.0; n];
+        let mut candidate = self.x.clone();
+        let mut iteration = 0;
+        let mut successful = true;
+        let mut invalid_steps = 0;
+        let minimizer_start = Instant::now();
+        while self.can_continue(iteration, successful) {
+            iteration += 1;
+            let it_start = Instant::now();
+            let cost = self.lin.cost;
+            let ls = Instant::now();
+            let step = self.compute_step(&mut a, &mut dx);
+            self.summary.timings.linear_solver_seconds += ls.elapsed().as_secs_f64();
+            let model_change = step.map(|_| self.lin.model_cost_change(self.p, &dx));
+            let Some(model_change) = model_change.filter(|m| *m > 0.0) else {
+                invalid_steps += 1;
+                if invalid_steps >= MAX_CONSECUTIVE_INVALID_STEPS {
+                    return Err(self.fail(format!(
+                        "Number of consecutive invalid steps more than Solver::Options::max_num_consecutive_invalid_steps: {MAX_CONSECUTIVE_INVALID_STEPS}"
+                    )));
+                }
+                self.step_rejected();
+                successful = false;
+                self.log(iteration, cost, 0.0, 0.0, 0.0, false, it_start);
+                continue;
+            };
+            invalid_steps = 0;
+            plus(&self.x, &self.p.free, &dx, &mut candidate);
+            let rt = Instant::now();
+            let candidate_cost = self.p.cost(&candidate);
+            self.summary.timings.residual_evaluation_seconds += rt.elapsed().as_secs_f64();
+            let step_norm = free_distance(&self.x, &candidate, &self.p.free);
+            if step_norm <= self.o.parameter_tolerance * (self.x_norm + self.o.parameter_tolerance)
+            {
+                let rel = step_norm / (self.x_norm + self.o.parameter_tolerance);
+                self.converge(
+                    Termination::Convergence,
+                    format!(
+                        "Parameter tolerance reached. Relative step_norm: {rel:e} <= {:e}.",
+                        self.o.parameter_tolerance
+                    ),
+                );
+                break;
+            }
+            let cost_change = cost - candidate_cost;
+            if cost_change.abs() <= self.o.function_tolerance * cost {
+                self.converge(
+                    Termination::Convergence,
+                    format!(
+                        "Function tolerance reached. |cost_change|/cost: {:e} <= {:e}",
+                        cost_change.abs() / cost,
+                        self.o.function_tolerance
+                    ),
+                );
+                break;
+            }
+            let quality = cost_change / model_change;
+            if quality > self.o.min_relative_decrease {
+                std::mem::swap(&mut self.x, &mut candidate);
+                self.x_norm = free_norm(&self.x, &self.p.free);
+                self.linearize()?;
+                self.step_accepted(quality);
+                successful = true;
+                self.log(
+                    iteration,
+                    self.lin.cost,
+                    cost_change,
+                    step_norm,
+                    quality,
+                    true,
+                    it_start,
+                );
+            } else {
+                self.step_rejected();
+                successful = false;
+                self.log(
+                    iteration,
+                    candidate_cost,
+                    cost_change,
+                    step_norm,
+                    quality,
+                    false,
+                    it_start,
+                );
+            }
+        }
+        self.summary.timings.minimizer_seconds = minimizer_start.elapsed().as_secs_f64();
+        self.summary.final_cost = self.lin.cost;
+        self.summary.iterations = self.summary.successful_steps + self.summary.unsuccessful_steps;
+        Ok(())
+    }
+}

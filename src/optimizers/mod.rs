@@ -1,0 +1,241 @@
+//! Solving a pose graph: the options every backend takes, the summary every backend returns, and the
+//! [`Backend`] trait that makes backends interchangeable.
+pub mod levenberg_marquardt;
+mod summary;
+
+pub use levenberg_marquardt::RustBackend;
+pub use summary::{IterationLog, SolveSummary, Termination, Timings};
+
+use crate::error::{Error, Result};
+use crate::graph::PoseGraph;
+use crate::robust::RobustPolicy;
+use crate::variables::Pose2;
+use serde::{Deserialize, Serialize};
+use std::time::Instant;
+
+/// The linear solver used for each Levenberg–Marquardt step.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum LinearSolver {
+    /// Sparse Cholesky of the normal equations (Ceres: SuiteSparse CHOLMOD; Rust: faer supernodal LLT).
+    SparseNormalCholesky,
+    /// Dense Cholesky of the normal equations: only for small graphs.
+    DenseNormalCholesky,
+    /// Dense QR of the Jacobian (Ceres only).
+    DenseQr,
+    /// Conjugate gradients on the normal equations (Ceres only; inexact steps).
+    Cgnr,
+}
+
+impl LinearSolver {
+    pub fn name(self) -> &'static str {
+        match self {
+            LinearSolver::SparseNormalCholesky => "sparse_normal_cholesky",
+            LinearSolver::DenseNormalCholesky => "dense_normal_cholesky",
+            LinearSolver::DenseQr => "dense_qr",
+            LinearSolver::Cgnr => "cgnr",
+        }
+    }
+
+    pub fn from_name(s: &str) -> Option<Self> {
+        [
+            LinearSolver::SparseNormalCholesky,
+            LinearSolver::DenseNormalCholesky,
+            LinearSolver::DenseQr,
+            LinearSolver::Cgnr,
+        ]
+        .into_iter()
+        .find(|l| l.name() == s)
+    }
+}
+
+/// Solver options. Defaults are Ceres 2.1's `Solver::Options` defaults for Levenberg–Marquardt, so both
+/// backends stop under the same rules.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct SolverOptions {
+    /// Maximum number of iterations (successful plus unsuccessful steps). Ceres: 50.
+    pub max_iterations: usize,
+    /// Threads for evaluation and factorisation. Ceres: 1.
+    pub threads: usize,
+    /// Stop when `|cost change| <= function_tolerance * cost`. Ceres: 1e-6.
+    pub function_tolerance: f64,
+    /// Stop when `max |x - Plus(x, -gradient)| <= gradient_tolerance`. Ceres: 1e-10.
+    pub gradient_tolerance: f64,
+    /// Stop when `|dx| <= parameter_tolerance * (|x| + parameter_tolerance)`. Ceres: 1e-8.
+    pub parameter_tolerance: f64,
+    /// Initial trust region radius (the inverse of LM's initial damping). Ceres: 1e4.
+    pub initial_trust_region_radius: f64,
+    /// Ceres: 1e16.
+    pub max_trust_region_radius: f64,
+    /// Stop when the radius falls below this. Ceres: 1e-32.
+    pub min_trust_region_radius: f64,
+    /// A step is accepted when actual/predicted decrease exceeds this. Ceres: 1e-3.
+    pub min_relative_decrease: f64,
+    /// Clamp of the LM diagonal `diag(J^T J)`. Ceres: 1e-6 and 1e32.
+    pub min_lm_diagonal: f64,
+    pub max_lm_diagonal: f64,
+    /// Wall-clock limit for the minimiser. Ceres: 1e9 s.
+    pub max_solver_time_seconds: f64,
+    pub linear_solver: LinearSolver,
+    /// Robust loss per edge kind.
+    pub robust: RobustPolicy,
+}
+
+impl Default for SolverOptions {
+    fn default() -> Self {
+        SolverOptions {
+            max_iterations: 50,
+            threads: 1,
+            function_tolerance: 1e-6,
+            gradient_tolerance: 1e-10,
+            parameter_tolerance: 1e-8,
+            initial_trust_region_radius: 1e4,
+            max_trust_region_radius: 1e16,
+            min_trust_region_radius: 1e-32,
+            min_relative_decrease: 1e-3,
+            min_lm_diagonal: 1e-6,
+            max_lm_diagonal: 1e32,
+            max_solver_time_seconds: 1e9,
+            linear_solver: LinearSolver::SparseNormalCholesky,
+            robust: RobustPolicy::none(),
+        }
+    }
+}
+
+impl SolverOptions {
+    /// Rejects options no backend can act on, before anything crosses into C++.
+    pub fn validate(&self) -> Result<()> {
+        let positive = [
+            (
+                "initial_trust_region_radius",
+                self.initial_trust_region_radius,
+            ),
+            ("max_trust_region_radius", self.max_trust_region_radius),
+            ("min_trust_region_radius", self.min_trust_region_radius),
+            ("min_lm_diagonal", self.min_lm_diagonal),
+            ("max_lm_diagonal", self.max_lm_diagonal),
+            ("max_solver_time_seconds", self.max_solver_time_seconds),
+        ];
+        for (name, v) in positive {
+            if !(v.is_finite() && v > 0.0) {
+                return Err(Error::Options(format!(
+                    "{name} must be positive and finite, got {v}"
+                )));
+            }
+        }
+        let non_negative = [
+            ("function_tolerance", self.function_tolerance),
+            ("gradient_tolerance", self.gradient_tolerance),
+            ("parameter_tolerance", self.parameter_tolerance),
+        ];
+        for (name, v) in non_negative {
+            if !(v.is_finite() && v >= 0.0) {
+                return Err(Error::Options(format!(
+                    "{name} must be non-negative and finite, got {v}"
+                )));
+            }
+        }
+        if !(self.min_relative_decrease > 0.0 && self.min_relative_decrease < 1.0) {
+            return Err(Error::Options(format!(
+                "min_relative_decrease must lie in (0, 1), got {}",
+                self.min_relative_decrease
+            )));
+        }
+        if self.initial_trust_region_radius > self.max_trust_region_radius
+            || self.min_trust_region_radius > self.initial_trust_region_radius
+        {
+            return Err(Error::Options(
+                "need min_trust_region_radius <= initial_trust_region_radius <= max_trust_region_radius".into(),
+            ));
+        }
+        if self.min_lm_diagonal > self.max_lm_diagonal {
+            return Err(Error::Options(
+                "min_lm_diagonal must not exceed max_lm_diagonal".into(),
+            ));
+        }
+        if self.threads == 0 || self.threads > 1024 {
+            return Err(Error::Options(format!(
+                "threads must be in 1..=1024, got {}",
+                self.threads
+            )));
+        }
+        if self.max_iterations > i32::MAX as usize {
+            return Err(Error::Options("max_iterations is too large".into()));
+        }
+        Ok(())
+    }
+}
+
+/// A solved graph: one pose per vertex (in vertex order) and the summary.
+#[derive(Clone, Debug)]
+pub struct Solution {
+    pub poses: Vec<Pose2>,
+    pub summary: SolveSummary,
+}
+
+/// A pose-graph solver. Implementations minimise the objective of [`crate::residuals`] with the
+/// graph's fixed vertices held constant; [`solve`] handles the gauge and validation for them.
+pub trait Backend: Sync {
+    /// Short name used on the command line and in reports (`ceres`, `rust`).
+    fn name(&self) -> &'static str;
+    /// Minimises the objective from the graph's poses. The graph is valid and its gauge fixed.
+    fn solve(&self, graph: &PoseGraph, options: &SolverOptions) -> Result<Solution>;
+}
+
+/// The backends compiled into this build, by name.
+pub fn backend_by_name(name: &str) -> Result<Box<dyn Backend>> {
+    match name {
+        "rust" => Ok(Box::new(RustBackend)),
+        #[cfg(feature = "ceres")]
+        "ceres" => Ok(Box::new(crate::ceres::CeresBackend)),
+        #[cfg(not(feature = "ceres"))]
+        "ceres" => Err(Error::Invalid(
+            "this rfslam was built without the `ceres` feature: rebuild with default features (needs libceres-dev)".into(),
+        )),
+        other => Err(Error::Invalid(format!("unknown backend {other:?} (use ceres or rust)"))),
+    }
+}
+
+/// Names of the backends in this build.
+pub fn available_backends() -> Vec<&'static str> {
+    let mut v = vec!["rust"];
+    if cfg!(feature = "ceres") {
+        v.insert(0, "ceres");
+    }
+    v
+}
+
+/// Solves a graph with any backend: validates the options, fixes the gauge (the first vertex of every
+/// component nothing anchors), warns about disconnected graphs, and checks the result is finite.
+pub fn solve(
+    graph: &PoseGraph,
+    backend: &dyn Backend,
+    options: &SolverOptions,
+) -> Result<Solution> {
+    let start = Instant::now();
+    options.validate()?;
+    if graph.vertices().is_empty() {
+        return Err(Error::Invalid("the graph has no vertices".into()));
+    }
+    let mut g = graph.clone();
+    let gauge = g.fix_gauge();
+    let mut warnings = Vec::new();
+    if let Some(w) = g.components_warning() {
+        warnings.push(w);
+    }
+    let mut sol = backend.solve(&g, options)?;
+    if sol.poses.iter().any(|p| !p.is_finite()) {
+        return Err(Error::Solve {
+            backend: backend.name(),
+            message: "the solution has non-finite poses".into(),
+        });
+    }
+    // chi2 is computed here, by one definition, whatever the backend minimised internally.
+    sol.summary.vertices = g.vertices().len();
+    sol.summary.initial_chi2 = g.chi2();
+    sol.summary.final_chi2 = g.chi2_at(&sol.poses);
+    sol.summary.gauge_fixed = gauge;
+    sol.summary.warnings.extend(warnings);
+    sol.summary.timings.total_seconds = start.elapsed().as_secs_f64();
+    Ok(sol)
+}

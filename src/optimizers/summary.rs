@@ -1,0 +1,210 @@
+//! What a solve reports: Ceres's `Solver::Summary`, for every backend.
+use serde::Serialize;
+use std::fmt::Write;
+
+/// Why the minimiser stopped. Failures are errors, not terminations.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Termination {
+    /// A tolerance was met (see the message for which).
+    Convergence,
+    /// The iteration or time limit was reached first.
+    NoConvergence,
+}
+
+impl Termination {
+    pub fn name(self) -> &'static str {
+        match self {
+            Termination::Convergence => "CONVERGENCE",
+            Termination::NoConvergence => "NO_CONVERGENCE",
+        }
+    }
+}
+
+/// One row of the minimiser's progress, as Ceres prints it.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct IterationLog {
+    pub iteration: usize,
+    /// Ceres's cost, `1/2 sum rho(e^T Omega e)`.
+    pub cost: f64,
+    pub cost_change: f64,
+    pub gradient_max_norm: f64,
+    pub step_norm: f64,
+    pub relative_decrease: f64,
+    pub trust_region_radius: f64,
+    pub step_is_successful: bool,
+    pub iteration_seconds: f64,
+}
+
+/// Time spent per phase, in seconds.
+#[derive(Clone, Debug, Default, PartialEq, Serialize)]
+pub struct Timings {
+    /// Building the problem (Ceres: preprocessor; Rust: structure and symbolic factorisation).
+    pub preprocess_seconds: f64,
+    pub residual_evaluation_seconds: f64,
+    pub jacobian_evaluation_seconds: f64,
+    pub linear_solver_seconds: f64,
+    /// The whole minimiser loop.
+    pub minimizer_seconds: f64,
+    pub postprocess_seconds: f64,
+    /// The backend's own total (what `solve_seconds` reports).
+    pub solve_seconds: f64,
+    /// Everything from validation to the checked result (reading a file is added by the CLI).
+    pub total_seconds: f64,
+}
+
+/// The summary of one solve.
+#[derive(Clone, Debug, Default, PartialEq, Serialize)]
+pub struct SolveSummary {
+    pub backend: String,
+    /// The linear solver actually used, with its library.
+    pub linear_solver: String,
+    pub threads: usize,
+    pub robust: String,
+    pub vertices: usize,
+    pub free_vertices: usize,
+    pub edges: usize,
+    /// `sum e^T Omega e` before and after, without robust losses (the g2o objective).
+    pub initial_chi2: f64,
+    pub final_chi2: f64,
+    /// The backend's minimised cost, `1/2 sum rho(e^T Omega e)` (equals chi2/2 without robust losses).
+    pub initial_cost: f64,
+    pub final_cost: f64,
+    /// Successful plus unsuccessful steps (Ceres's "Iterations").
+    pub iterations: usize,
+    pub successful_steps: usize,
+    pub unsuccessful_steps: usize,
+    pub termination: Option<Termination>,
+    pub message: String,
+    pub timings: Timings,
+    pub iterations_log: Vec<IterationLog>,
+    /// Vertex ids held fixed to remove the gauge freedom.
+    pub gauge_fixed: Vec<u64>,
+    pub warnings: Vec<String>,
+    /// The backend's own report, verbatim (Ceres's `FullReport()`); empty for the Rust backend.
+    #[serde(skip)]
+    pub native_report: String,
+}
+
+impl SolveSummary {
+    /// A Ceres-like `FullReport()`.
+    pub fn full_report(&self) -> String {
+        let mut s = String::new();
+        let t = &self.timings;
+        let _ = writeln!(s, "rfslam solver summary ({} backend)", self.backend);
+        let _ = writeln!(s);
+        let _ = writeln!(s, "{:<34}{:>16}", "Vertices", self.vertices);
+        let _ = writeln!(
+            s,
+            "{:<34}{:>16}",
+            "  free (parameter blocks)", self.free_vertices
+        );
+        let _ = writeln!(
+            s,
+            "{:<34}{:>16}",
+            "  fixed",
+            self.vertices - self.free_vertices
+        );
+        let _ = writeln!(s, "{:<34}{:>16}", "Edges (residual blocks)", self.edges);
+        let _ = writeln!(
+            s,
+            "{:<34}{:>16}",
+            "Minimizer", "TRUST_REGION (LEVENBERG_MARQUARDT)"
+        );
+        let _ = writeln!(s, "{:<34}{:>16}", "Linear solver", self.linear_solver);
+        let _ = writeln!(s, "{:<34}{:>16}", "Threads", self.threads);
+        let _ = writeln!(s, "{:<34}{:>16}", "Robust losses", self.robust);
+        let _ = writeln!(s);
+        let _ = writeln!(s, "{:<34}{:>16.9e}", "Initial chi2", self.initial_chi2);
+        let _ = writeln!(s, "{:<34}{:>16.9e}", "Final chi2", self.final_chi2);
+        let _ = writeln!(
+            s,
+            "{:<34}{:>16.9e}",
+            "Initial cost (1/2 sum rho)", self.initial_cost
+        );
+        let _ = writeln!(s, "{:<34}{:>16.9e}", "Final cost", self.final_cost);
+        let _ = writeln!(
+            s,
+            "{:<34}{:>16.9e}",
+            "Change",
+            self.initial_cost - self.final_cost
+        );
+        let _ = writeln!(s);
+        let _ = writeln!(s, "{:<34}{:>16}", "Iterations", self.iterations);
+        let _ = writeln!(
+            s,
+            "{:<34}{:>16}",
+            "  successful steps", self.successful_steps
+        );
+        let _ = writeln!(
+            s,
+            "{:<34}{:>16}",
+            "  unsuccessful steps", self.unsuccessful_steps
+        );
+        let _ = writeln!(s);
+        let _ = writeln!(s, "Time (in seconds):");
+        let _ = writeln!(s, "{:<34}{:>16.6}", "Preprocessor", t.preprocess_seconds);
+        let _ = writeln!(
+            s,
+            "{:<34}{:>16.6}",
+            "  Residual evaluation", t.residual_evaluation_seconds
+        );
+        let _ = writeln!(
+            s,
+            "{:<34}{:>16.6}",
+            "  Jacobian evaluation", t.jacobian_evaluation_seconds
+        );
+        let _ = writeln!(
+            s,
+            "{:<34}{:>16.6}",
+            "  Linear solver", t.linear_solver_seconds
+        );
+        let _ = writeln!(s, "{:<34}{:>16.6}", "Minimizer", t.minimizer_seconds);
+        let _ = writeln!(s, "{:<34}{:>16.6}", "Postprocessor", t.postprocess_seconds);
+        let _ = writeln!(s, "{:<34}{:>16.6}", "Solve", t.solve_seconds);
+        let _ = writeln!(s, "{:<34}{:>16.6}", "Total", t.total_seconds);
+        let _ = writeln!(s);
+        let term = self.termination.map(|t| t.name()).unwrap_or("NOT RUN");
+        let _ = writeln!(s, "Termination: {:>24} ({})", term, self.message);
+        if !self.gauge_fixed.is_empty() {
+            let ids: Vec<String> = self
+                .gauge_fixed
+                .iter()
+                .take(10)
+                .map(|i| i.to_string())
+                .collect();
+            let more = if self.gauge_fixed.len() > 10 {
+                ", ..."
+            } else {
+                ""
+            };
+            let _ = writeln!(s, "Gauge: held fixed vertex {}{}", ids.join(", "), more);
+        }
+        for w in &self.warnings {
+            let _ = writeln!(s, "warning: {w}");
+        }
+        s
+    }
+
+    /// The per-iteration table, as Ceres's `minimizer_progress_to_stdout`.
+    pub fn iteration_table(&self) -> String {
+        let mut s = String::from(
+            "iter      cost      cost_change  |gradient|   |step|    tr_ratio  tr_radius  iter_time\n",
+        );
+        for it in &self.iterations_log {
+            let _ = writeln!(
+                s,
+                "{:>4} {:>12.6e} {:>12.2e} {:>10.2e} {:>9.2e} {:>9.2e} {:>10.2e} {:>9.2e}",
+                it.iteration,
+                it.cost,
+                it.cost_change,
+                it.gradient_max_norm,
+                it.step_norm,
+                it.relative_decrease,
+                it.trust_region_radius,
+                it.iteration_seconds
+            );
+        }
+        s
+    }
+}
