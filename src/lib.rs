@@ -22,6 +22,7 @@ pub mod optimizers;
 pub mod report;
 pub mod residuals;
 pub mod robust;
+pub mod synth;
 pub mod variables;
 
 pub use error::{Error, Result};

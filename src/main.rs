@@ -176,6 +176,11 @@ fn run_solve(a: SolveArgs) -> Result<()> {
     if let Some(out) = &a.out {
         let mut g = loaded.graph.clone();
         g.set_poses(&sol.poses);
+        // Keep the gauge the solve used, so solving the written graph again changes nothing.
+        for id in &sol.summary.gauge_fixed {
+            g.set_fixed(*id, true)
+                .expect("gauge ids are vertices of the graph");
+        }
         rfslam::io::write_g2o(&g, out)?;
     }
     sol.summary.timings.total_seconds = start.elapsed().as_secs_f64();

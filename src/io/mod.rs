@@ -44,10 +44,10 @@ fn sniff_format(path: &Path) -> Result<GraphFormat> {
     let mut lineno = 0;
     loop {
         line.clear();
+        lineno += 1;
         let n = reader
             .read_line(&mut line)
-            .map_err(|e| Error::io(path, e))?;
-        lineno += 1;
+            .map_err(|e| records::read_error(path, lineno, e))?;
         if n == 0 {
             return Err(Error::parse(
                 path,

@@ -78,6 +78,16 @@ impl<'a> Fields<'a> {
     }
 }
 
+/// A read failure at `line`: bytes that are not text are the file's fault, anything else the system's.
+pub(crate) fn read_error(file: &Path, line: usize, e: std::io::Error) -> Error {
+    match e.kind() {
+        std::io::ErrorKind::InvalidData => {
+            Error::parse(file, line, "the line is not valid UTF-8 text")
+        }
+        _ => Error::io(file, e),
+    }
+}
+
 /// Iterates the records of a stream: skips blank lines and `#` comments, reports I/O errors with the path.
 pub(crate) fn for_each_record<R: std::io::BufRead>(
     mut reader: R,
@@ -88,12 +98,9 @@ pub(crate) fn for_each_record<R: std::io::BufRead>(
     let mut line = 0usize;
     loop {
         buf.clear();
-        let n = reader.read_line(&mut buf).map_err(|e| match e.kind() {
-            std::io::ErrorKind::InvalidData => {
-                Error::parse(file, line + 1, "the line is not valid UTF-8 text")
-            }
-            _ => Error::io(file, e),
-        })?;
+        let n = reader
+            .read_line(&mut buf)
+            .map_err(|e| read_error(file, line + 1, e))?;
         if n == 0 {
             return Ok(());
         }

@@ -56,9 +56,10 @@ mod tests {
 
     #[test]
     fn information_order_is_toros() {
-        let text = "VERTEX2 0 0 0 0\nVERTEX2 1 1 0 0\nEDGE2 0 1 1 0 0 11 12 22 33 13 23\n";
-        // Not SPD as given, so use a valid one: I11=4 I12=1 I22=3 I33=2 I13=0.5 I23=0.2.
+        // Read in g2o's order this would be SPD; in TORO's order I12 = 12 > sqrt(I11 I22), so it is not.
+        let text = "VERTEX2 0 0 0 0\nVERTEX2 1 1 0 0\nEDGE2 0 1 1 0 0 11 12 1 33 0 0\n";
         assert!(read(text.as_bytes(), Path::new("t.graph")).is_err());
+        // I11=4 I12=1 I22=3 I33=2 I13=0.5 I23=0.2.
         let text = "VERTEX2 0 0 0 0\nVERTEX2 1 1 0 0\nEDGE2 0 1 1 0 0 4 1 3 2 0.5 0.2\n";
         let g = read(text.as_bytes(), Path::new("t.graph")).unwrap().graph;
         let m = g.edges()[0].information.matrix();

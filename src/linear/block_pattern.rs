@@ -142,10 +142,10 @@ impl BlockPattern {
         let n = self.dim();
         let mut d = vec![0.0; n * n];
         for c in 0..n {
-            for k in self.col_ptr[c]..self.col_ptr[c + 1] {
-                let r = self.row_idx[k];
-                d[r * n + c] = values[k];
-                d[c * n + r] = values[k];
+            let range = self.col_ptr[c]..self.col_ptr[c + 1];
+            for (&r, &v) in self.row_idx[range.clone()].iter().zip(&values[range]) {
+                d[r * n + c] = v;
+                d[c * n + r] = v;
             }
         }
         d

@@ -334,6 +334,27 @@ fn free_distance(a: &[Pose2], b: &[Pose2], free: &[usize]) -> f64 {
         .sqrt()
 }
 
+/// What one iteration did.
+struct Step {
+    cost: f64,
+    cost_change: f64,
+    step_norm: f64,
+    relative_decrease: f64,
+    successful: bool,
+}
+
+impl Step {
+    fn rejected(cost: f64) -> Self {
+        Step {
+            cost,
+            cost_change: 0.0,
+            step_norm: 0.0,
+            relative_decrease: 0.0,
+            successful: false,
+        }
+    }
+}
+
 /// The trust-region loop, state for state as Ceres's `TrustRegionMinimizer` with the
 /// `LevenbergMarquardtStrategy`.
 struct Minimizer<'a> {
@@ -416,28 +437,20 @@ impl<'a> Minimizer<'a> {
         m
     }
 
-    fn log(
-        &mut self,
-        iteration: usize,
-        cost: f64,
-        cost_change: f64,
-        step_norm: f64,
-        rel: f64,
-        ok: bool,
-        t: Instant,
-    ) {
+    /// Records an iteration, as Ceres's `IterationSummary`, after the radius was updated.
+    fn log(&mut self, iteration: usize, step: Step, t: Instant) {
         self.summary.iterations_log.push(IterationLog {
             iteration,
-            cost,
-            cost_change,
+            cost: step.cost,
+            cost_change: step.cost_change,
             gradient_max_norm: self.gradient_max_norm(),
-            step_norm,
-            relative_decrease: rel,
+            step_norm: step.step_norm,
+            relative_decrease: step.relative_decrease,
             trust_region_radius: self.radius,
-            step_is_successful: ok,
+            step_is_successful: step.successful,
             iteration_seconds: t.elapsed().as_secs_f64(),
         });
-        if ok {
+        if step.successful {
             self.summary.successful_steps += 1;
         } else {
             self.summary.unsuccessful_steps += 1;
@@ -549,7 +562,14 @@ impl<'a> Minimizer<'a> {
         for k in 0..n {
             self.scaling[k] = 1.0 / (1.0 + self.lin.h[self.p.pattern.diagonal_index(k)].sqrt());
         }
-        self.log(0, init_cost, 0.0, 0.0, 0.0, true, t0);
+        self.log(
+            0,
+            Step {
+                successful: true,
+                ..Step::rejected(init_cost)
+            },
+            t0,
+        );
         let mut a = vec![0.0; self.p.pattern.nnz()];
         let mut dx = vec![0.0; n];
         let mut candidate = self.x.clone();
@@ -574,7 +594,7 @@ impl<'a> Minimizer<'a> {
                 }
                 self.step_rejected();
                 successful = false;
-                self.log(iteration, cost, 0.0, 0.0, 0.0, false, it_start);
+                self.log(iteration, Step::rejected(cost), it_start);
                 continue;
             };
             invalid_steps = 0;
@@ -614,27 +634,25 @@ impl<'a> Minimizer<'a> {
                 self.linearize()?;
                 self.step_accepted(quality);
                 successful = true;
-                self.log(
-                    iteration,
-                    self.lin.cost,
+                let step = Step {
+                    cost: self.lin.cost,
                     cost_change,
                     step_norm,
-                    quality,
-                    true,
-                    it_start,
-                );
+                    relative_decrease: quality,
+                    successful: true,
+                };
+                self.log(iteration, step, it_start);
             } else {
                 self.step_rejected();
                 successful = false;
-                self.log(
-                    iteration,
-                    candidate_cost,
+                let step = Step {
+                    cost: candidate_cost,
                     cost_change,
                     step_norm,
-                    quality,
-                    false,
-                    it_start,
-                );
+                    relative_decrease: quality,
+                    successful: false,
+                };
+                self.log(iteration, step, it_start);
             }
         }
         self.summary.timings.minimizer_seconds = minimizer_start.elapsed().as_secs_f64();

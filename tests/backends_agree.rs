@@ -1,0 +1,181 @@
+//! The Rust and Ceres backends minimise the same objective: on random graphs they agree on chi2 and poses,
+//! step for step under default options and to 1e-6 at a tight optimum.
+#![cfg(feature = "ceres")]
+mod common;
+
+use proptest::prelude::*;
+use proptest::test_runner::RngSeed;
+use rfslam::ceres::CeresBackend;
+use rfslam::optimizers::{self, Backend, RustBackend, SolverOptions, Termination};
+use rfslam::robust::{RobustLoss, RobustPolicy};
+use rfslam::synth::GridWorld;
+use rfslam::variables::wrap_angle;
+
+fn tight() -> SolverOptions {
+    SolverOptions {
+        max_iterations: 500,
+        function_tolerance: 1e-14,
+        gradient_tolerance: 1e-14,
+        parameter_tolerance: 1e-14,
+        ..Default::default()
+    }
+}
+
+fn max_pose_difference(a: &[rfslam::Pose2], b: &[rfslam::Pose2]) -> f64 {
+    a.iter()
+        .zip(b)
+        .map(|(p, q)| {
+            (p.x - q.x)
+                .abs()
+                .max((p.y - q.y).abs())
+                .max(wrap_angle(p.theta - q.theta).abs())
+        })
+        .fold(0.0, f64::max)
+}
+
+proptest! {
+    // A fixed seed: the same cases on every run.
+    #![proptest_config(ProptestConfig { cases: 24, rng_seed: RngSeed::Fixed(20261213), ..ProptestConfig::default() })]
+
+    #[test]
+    fn same_optimum_on_random_graphs(
+        seed in 0u64..10_000,
+        poses in 20usize..300,
+        sx in 0.01f64..0.2,
+        st in 0.002f64..0.05,
+        correlation in -0.8f64..0.8,
+        robust in prop::bool::ANY,
+    ) {
+        let world = GridWorld { poses, seed, sigma: [sx, 0.5 * sx, st], correlation, ..Default::default() };
+        let g = world.generate().graph;
+        let mut o = tight();
+        if robust {
+            o.robust = RobustPolicy::on_loops(RobustLoss::Huber(1.0));
+        }
+        let r = optimizers::solve(&g, &RustBackend, &o).unwrap();
+        let c = optimizers::solve(&g, &CeresBackend, &o).unwrap();
+        prop_assert_eq!(r.summary.termination, Some(Termination::Convergence), "{}", r.summary.message);
+        prop_assert_eq!(c.summary.termination, Some(Termination::Convergence), "{}", c.summary.message);
+        // The objective is the same function on both sides of the FFI.
+        prop_assert!((r.summary.initial_cost - c.summary.initial_cost).abs() <= 1e-9 * c.summary.initial_cost.max(1.0));
+        let rel = (r.summary.final_cost - c.summary.final_cost).abs() / c.summary.final_cost.max(1e-12);
+        prop_assert!(rel <= 1e-6, "final cost rust {} ceres {}", r.summary.final_cost, c.summary.final_cost);
+        let d = max_pose_difference(&r.poses, &c.poses);
+        prop_assert!(d <= 1e-6, "poses differ by {d}");
+    }
+}
+
+#[test]
+fn same_iterations_under_default_options() {
+    for seed in 1..6 {
+        let g = GridWorld {
+            poses: 400,
+            seed,
+            ..Default::default()
+        }
+        .generate()
+        .graph;
+        let o = SolverOptions::default();
+        let r = optimizers::solve(&g, &RustBackend, &o).unwrap();
+        let c = optimizers::solve(&g, &CeresBackend, &o).unwrap();
+        assert_eq!(r.summary.iterations, c.summary.iterations, "seed {seed}");
+        assert_eq!(
+            r.summary.successful_steps, c.summary.successful_steps,
+            "seed {seed}"
+        );
+        let rel = (r.summary.final_chi2 - c.summary.final_chi2).abs() / c.summary.final_chi2;
+        assert!(
+            rel < 1e-8,
+            "seed {seed}: {} vs {}",
+            r.summary.final_chi2,
+            c.summary.final_chi2
+        );
+    }
+}
+
+#[test]
+fn initial_cost_is_half_chi2_on_both_sides() {
+    let g = GridWorld {
+        poses: 300,
+        seed: 9,
+        correlation: 0.7,
+        ..Default::default()
+    }
+    .generate()
+    .graph;
+    let o = SolverOptions {
+        max_iterations: 0,
+        ..Default::default()
+    };
+    let c = optimizers::solve(&g, &CeresBackend, &o).unwrap();
+    let r = optimizers::solve(&g, &RustBackend, &o).unwrap();
+    let chi2 = g.chi2();
+    assert!((2.0 * c.summary.initial_cost - chi2).abs() <= 1e-10 * chi2);
+    assert!((2.0 * r.summary.initial_cost - chi2).abs() <= 1e-10 * chi2);
+    assert_eq!(c.summary.initial_chi2, chi2);
+}
+
+#[test]
+fn robust_loss_resists_outliers_on_both_backends() {
+    let w = GridWorld {
+        poses: 400,
+        seed: 3,
+        outlier_fraction: 0.15,
+        ..Default::default()
+    };
+    let gen = w.generate();
+    assert!(gen.outliers > 3, "the generator made outliers");
+    let truth_error = |poses: &[rfslam::Pose2]| {
+        poses
+            .iter()
+            .zip(&gen.truth)
+            .map(|(p, t)| ((p.x - t.x).powi(2) + (p.y - t.y).powi(2)).sqrt())
+            .fold(0.0, f64::max)
+    };
+    let plain = optimizers::solve(&gen.graph, &RustBackend, &tight()).unwrap();
+    for backend in [&RustBackend as &dyn Backend, &CeresBackend] {
+        let o = SolverOptions {
+            robust: RobustPolicy::on_loops(RobustLoss::Cauchy(1.0)),
+            ..tight()
+        };
+        let robust = optimizers::solve(&gen.graph, backend, &o).unwrap();
+        let (e_plain, e_robust) = (truth_error(&plain.poses), truth_error(&robust.poses));
+        eprintln!(
+            "{}: max error plain {e_plain:.3} m, cauchy {e_robust:.3} m",
+            backend.name()
+        );
+        assert!(
+            e_robust < 0.5 * e_plain,
+            "{}: {e_robust} vs {e_plain}",
+            backend.name()
+        );
+    }
+}
+
+#[test]
+fn ceres_failures_come_back_as_errors() {
+    let g = GridWorld {
+        poses: 30,
+        ..Default::default()
+    }
+    .generate()
+    .graph;
+    // Bypassing `optimizers::solve`'s validation: Ceres rejects the options in C++, which must be an Err.
+    let bad = SolverOptions {
+        min_lm_diagonal: 1.0,
+        max_lm_diagonal: 0.5,
+        ..Default::default()
+    };
+    let mut g = g;
+    g.fix_gauge();
+    let err = CeresBackend.solve(&g, &bad).unwrap_err().to_string();
+    assert!(
+        err.contains("ceres backend failed") && err.contains("invalid Ceres options"),
+        "{err}"
+    );
+    // The same options through the front door are rejected before any C++ runs.
+    let err = optimizers::solve(&g, &CeresBackend, &bad)
+        .unwrap_err()
+        .to_string();
+    assert!(err.contains("min_lm_diagonal"), "{err}");
+}
