@@ -1,1 +1,51 @@
-fn main() {}
+//! `cargo bench --bench solvers`: both backends on M3500, intel and city10000 from ../shared/data
+//! (Levenberg–Marquardt, default options, one thread), timed from the file's initial guess to the optimum.
+//! A synthetic grid graph is benchmarked too, so the bench runs without the shared data.
+use criterion::{criterion_group, criterion_main, BenchmarkId, Criterion};
+use rfslam::optimizers::{self, SolverOptions};
+use rfslam::synth::GridWorld;
+use rfslam::PoseGraph;
+use std::path::PathBuf;
+use std::time::Duration;
+
+fn graphs() -> Vec<(String, PoseGraph)> {
+    let mut out = vec![(
+        "grid2000".to_string(),
+        GridWorld {
+            poses: 2000,
+            ..Default::default()
+        }
+        .generate()
+        .graph,
+    )];
+    let dir = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../shared/data/posegraph");
+    for name in ["M3500", "intel", "city10000"] {
+        let path = dir.join(format!("{name}.g2o"));
+        match rfslam::io::read_graph(&path) {
+            Ok(l) => out.push((name.to_string(), l.graph)),
+            Err(e) => eprintln!("SKIPPED {name}: {e}"),
+        }
+    }
+    out
+}
+
+fn solvers(c: &mut Criterion) {
+    let options = SolverOptions::default();
+    let mut group = c.benchmark_group("solvers");
+    group
+        .sample_size(10)
+        .measurement_time(Duration::from_secs(8))
+        .warm_up_time(Duration::from_secs(1));
+    for (name, graph) in graphs() {
+        for backend in optimizers::available_backends() {
+            let b = optimizers::backend_by_name(backend).unwrap();
+            group.bench_with_input(BenchmarkId::new(backend, &name), &graph, |bench, g| {
+                bench.iter(|| optimizers::solve(g, b.as_ref(), &options).unwrap())
+            });
+        }
+    }
+    group.finish();
+}
+
+criterion_group!(benches, solvers);
+criterion_main!(benches);

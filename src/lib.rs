@@ -13,12 +13,14 @@
 //! ```
 #[cfg(feature = "ceres")]
 pub mod ceres;
+pub mod demo;
 pub mod error;
 pub mod graph;
 pub mod io;
 pub mod linear;
 pub mod noise;
 pub mod optimizers;
+pub mod plot;
 pub mod report;
 pub mod residuals;
 pub mod robust;

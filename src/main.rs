@@ -23,6 +23,9 @@ struct Cli {
 enum Command {
     /// Optimise a pose graph (g2o or TORO) and print a Ceres-like summary.
     Solve(SolveArgs),
+    /// Generate a Manhattan-world pose graph with ground truth, solve it with every backend, and write
+    /// the graphs, JSON reports, a summary table and an SVG plot into OUT.
+    Demo(DemoArgs),
     /// Solve several graphs with several backends, each run in its own process, and print one table
     /// (dataset, backend, final chi2, iterations, solve time, peak memory).
     Compare(CompareArgs),
@@ -107,6 +110,18 @@ struct SolveArgs {
 }
 
 #[derive(Args)]
+struct DemoArgs {
+    /// Output folder (must not exist or be empty).
+    #[arg(long, default_value = "rfslam-demo")]
+    out: PathBuf,
+    /// Number of poses.
+    #[arg(long, default_value_t = 3500)]
+    poses: usize,
+    #[arg(long, default_value_t = 1)]
+    seed: u64,
+}
+
+#[derive(Args)]
 struct CompareArgs {
     /// Graph files.
     #[arg(required = true)]
@@ -129,6 +144,7 @@ fn main() -> ExitCode {
     let result = match cli.command {
         Command::Solve(a) => run_solve(a),
         Command::Compare(a) => run_compare(a),
+        Command::Demo(a) => run_demo(a),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,
@@ -205,6 +221,19 @@ fn run_solve(a: SolveArgs) -> Result<()> {
         let text = serde_json::to_string_pretty(&report).expect("report serialises");
         write_atomically(path, &text)?;
     }
+    Ok(())
+}
+
+fn run_demo(a: DemoArgs) -> Result<()> {
+    if a.poses < 2 {
+        return Err(Error::Invalid("--poses must be at least 2".into()));
+    }
+    let r = rfslam::demo::run(&a.out, a.poses, a.seed)?;
+    print!("{}", r.table);
+    println!(
+        "\nwrote {}/ (input.g2o, optimised_*.g2o, report_*.json, summary.md, trajectories.svg)",
+        r.out.display()
+    );
     Ok(())
 }
 

@@ -134,7 +134,7 @@ impl GridWorld {
             };
             // Keep the walk near the start so it revisits places.
             let ahead = p.compose(&Pose2::new(self.step, 0.0, 0.0));
-            let r = (self.poses as f64).sqrt() * self.step;
+            let r = 0.5 * (self.poses as f64).sqrt() * self.step;
             let turn = if turn == 0.0 && (ahead.x.abs() > r || ahead.y.abs() > r) {
                 FRAC_PI_2
             } else {

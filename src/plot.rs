@@ -1,0 +1,282 @@
+//! SVG plots of planar trajectories (ground truth, odometry, estimates) and of graph edges, with equal
+//! axis scales, a metre grid and a legend. Output is deterministic.
+use svg::node::element::{Group, Line, Polyline, Rectangle, Text};
+use svg::Document;
+
+/// One polyline of the plot.
+#[derive(Clone, Debug)]
+pub struct Series {
+    pub name: String,
+    pub color: String,
+    pub points: Vec<[f64; 2]>,
+    pub dashed: bool,
+    pub width: f64,
+}
+
+impl Series {
+    pub fn new(name: &str, color: &str, points: Vec<[f64; 2]>) -> Self {
+        Series {
+            name: name.into(),
+            color: color.into(),
+            points,
+            dashed: false,
+            width: 1.5,
+        }
+    }
+
+    pub fn dashed(mut self) -> Self {
+        self.dashed = true;
+        self
+    }
+}
+
+/// A set of segments drawn thin (loop closures, correspondences).
+#[derive(Clone, Debug)]
+pub struct Segments {
+    pub name: String,
+    pub color: String,
+    pub segments: Vec<([f64; 2], [f64; 2])>,
+}
+
+/// A trajectory plot in metres.
+#[derive(Clone, Debug, Default)]
+pub struct TrajectoryPlot {
+    pub title: String,
+    pub series: Vec<Series>,
+    pub segments: Vec<Segments>,
+    /// Wall segments or outlines drawn grey underneath everything.
+    pub background: Vec<([f64; 2], [f64; 2])>,
+}
+
+const WIDTH: f64 = 900.0;
+const MARGIN: f64 = 50.0;
+
+impl TrajectoryPlot {
+    pub fn new(title: &str) -> Self {
+        TrajectoryPlot {
+            title: title.into(),
+            ..Default::default()
+        }
+    }
+
+    fn bounds(&self) -> Option<[f64; 4]> {
+        let pts = self
+            .series
+            .iter()
+            .flat_map(|s| s.points.iter().copied())
+            .chain(
+                self.segments
+                    .iter()
+                    .flat_map(|s| s.segments.iter().flat_map(|(a, b)| [*a, *b])),
+            )
+            .chain(self.background.iter().flat_map(|(a, b)| [*a, *b]))
+            .filter(|p| p[0].is_finite() && p[1].is_finite());
+        let mut b: Option<[f64; 4]> = None;
+        for p in pts {
+            let v = b.get_or_insert([p[0], p[1], p[0], p[1]]);
+            v[0] = v[0].min(p[0]);
+            v[1] = v[1].min(p[1]);
+            v[2] = v[2].max(p[0]);
+            v[3] = v[3].max(p[1]);
+        }
+        b
+    }
+
+    /// Renders the SVG document as text.
+    pub fn render(&self) -> String {
+        let [x0, y0, x1, y1] = self.bounds().unwrap_or([0.0, 0.0, 1.0, 1.0]);
+        let span = (x1 - x0).max(y1 - y0).max(1e-9);
+        let scale = (WIDTH - 2.0 * MARGIN) / span;
+        let height = (y1 - y0) * scale + 2.0 * MARGIN + 20.0 * self.series.len() as f64 + 30.0;
+        // y grows upwards in the plot.
+        let tx = |x: f64| MARGIN + (x - x0) * scale;
+        let ty = |y: f64| MARGIN + (y1 - y) * scale;
+        let mut doc = Document::new()
+            .set("viewBox", (0, 0, WIDTH, height.round()))
+            .set("width", WIDTH)
+            .set("height", height.round())
+            .set("font-family", "sans-serif")
+            .add(
+                Rectangle::new()
+                    .set("width", "100%")
+                    .set("height", "100%")
+                    .set("fill", "white"),
+            );
+        doc = doc.add(
+            Text::new(self.title.clone())
+                .set("x", MARGIN)
+                .set("y", 25)
+                .set("font-size", 16),
+        );
+        // A metre grid at a round spacing.
+        let step = nice_step(span / 8.0);
+        let mut grid = Group::new().set("stroke", "#e4e4e4").set("stroke-width", 1);
+        let mut labels = Group::new().set("font-size", 10).set("fill", "#888");
+        let mut gx = (x0 / step).ceil() * step;
+        while gx <= x1 {
+            grid = grid.add(
+                Line::new()
+                    .set("x1", r(tx(gx)))
+                    .set("x2", r(tx(gx)))
+                    .set("y1", r(ty(y0)))
+                    .set("y2", r(ty(y1))),
+            );
+            labels = labels.add(
+                Text::new(format!("{gx:.0}"))
+                    .set("x", r(tx(gx)))
+                    .set("y", r(ty(y0) + 14.0)),
+            );
+            gx += step;
+        }
+        let mut gy = (y0 / step).ceil() * step;
+        while gy <= y1 {
+            grid = grid.add(
+                Line::new()
+                    .set("x1", r(tx(x0)))
+                    .set("x2", r(tx(x1)))
+                    .set("y1", r(ty(gy)))
+                    .set("y2", r(ty(gy))),
+            );
+            labels = labels.add(
+                Text::new(format!("{gy:.0}"))
+                    .set("x", r(tx(x0) - 30.0))
+                    .set("y", r(ty(gy))),
+            );
+            gy += step;
+        }
+        doc = doc.add(grid).add(labels);
+        if !self.background.is_empty() {
+            let mut g = Group::new().set("stroke", "#999").set("stroke-width", 2);
+            for (a, b) in &self.background {
+                g = g.add(
+                    Line::new()
+                        .set("x1", r(tx(a[0])))
+                        .set("y1", r(ty(a[1])))
+                        .set("x2", r(tx(b[0])))
+                        .set("y2", r(ty(b[1]))),
+                );
+            }
+            doc = doc.add(g);
+        }
+        for s in &self.segments {
+            let mut g = Group::new()
+                .set("stroke", s.color.as_str())
+                .set("stroke-width", 0.6)
+                .set("opacity", 0.6);
+            for (a, b) in &s.segments {
+                g = g.add(
+                    Line::new()
+                        .set("x1", r(tx(a[0])))
+                        .set("y1", r(ty(a[1])))
+                        .set("x2", r(tx(b[0])))
+                        .set("y2", r(ty(b[1]))),
+                );
+            }
+            doc = doc.add(g);
+        }
+        for s in &self.series {
+            let pts: Vec<String> = s
+                .points
+                .iter()
+                .filter(|p| p[0].is_finite() && p[1].is_finite())
+                .map(|p| format!("{},{}", r(tx(p[0])), r(ty(p[1]))))
+                .collect();
+            let mut line = Polyline::new()
+                .set("points", pts.join(" "))
+                .set("fill", "none")
+                .set("stroke", s.color.as_str())
+                .set("stroke-width", s.width)
+                .set("stroke-linejoin", "round");
+            if s.dashed {
+                line = line.set("stroke-dasharray", "6,4");
+            }
+            doc = doc.add(line);
+        }
+        // Legend below the plot.
+        let mut y = ty(y0) + 35.0;
+        let legend: Vec<(&str, &str)> = self
+            .series
+            .iter()
+            .map(|s| (s.name.as_str(), s.color.as_str()))
+            .chain(
+                self.segments
+                    .iter()
+                    .map(|s| (s.name.as_str(), s.color.as_str())),
+            )
+            .collect();
+        for (name, color) in legend {
+            doc = doc
+                .add(
+                    Line::new()
+                        .set("x1", MARGIN)
+                        .set("x2", MARGIN + 30.0)
+                        .set("y1", r(y))
+                        .set("y2", r(y))
+                        .set("stroke", color)
+                        .set("stroke-width", 3),
+                )
+                .add(
+                    Text::new(name.to_string())
+                        .set("x", MARGIN + 40.0)
+                        .set("y", r(y + 4.0))
+                        .set("font-size", 12),
+                );
+            y += 20.0;
+        }
+        doc = doc.add(
+            Text::new(format!("grid: {step} m"))
+                .set("x", WIDTH - MARGIN - 80.0)
+                .set("y", 25)
+                .set("font-size", 11)
+                .set("fill", "#888"),
+        );
+        doc.to_string()
+    }
+}
+
+/// Rounds to 0.01 px so the text stays small and stable.
+fn r(v: f64) -> f64 {
+    (v * 100.0).round() / 100.0
+}
+
+/// 1, 2 or 5 times a power of ten, at least `x`.
+fn nice_step(x: f64) -> f64 {
+    let p = 10f64.powf(x.max(1e-9).log10().floor());
+    [1.0, 2.0, 5.0, 10.0]
+        .into_iter()
+        .map(|m| m * p)
+        .find(|s| *s >= x)
+        .unwrap_or(10.0 * p)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn renders_series_segments_and_legend() {
+        let mut p = TrajectoryPlot::new("test");
+        p.series.push(Series::new(
+            "truth",
+            "black",
+            vec![[0.0, 0.0], [10.0, 0.0], [10.0, 5.0]],
+        ));
+        p.series
+            .push(Series::new("odometry", "red", vec![[0.0, 0.0], [9.0, 1.0]]).dashed());
+        p.segments.push(Segments {
+            name: "loops".into(),
+            color: "green".into(),
+            segments: vec![([0.0, 0.0], [10.0, 5.0])],
+        });
+        let svg = p.render();
+        assert!(svg.starts_with("<svg"));
+        assert_eq!(svg.matches("<polyline").count(), 2);
+        assert!(svg.contains("stroke-dasharray"));
+        assert!(svg.contains("truth") && svg.contains("loops"));
+        // x = 10 maps to the right margin: the plot spans 800 px for 10 m.
+        assert!(svg.contains("850,50"), "{svg}");
+        assert_eq!(svg, p.render(), "deterministic");
+        assert_eq!(nice_step(1.3), 2.0);
+        assert_eq!(nice_step(0.04), 0.05);
+    }
+}
