@@ -3,6 +3,7 @@
 //! the ground truth and drawn.
 use crate::error::{Error, Result};
 use crate::optimizers::{self, SolverOptions};
+use crate::output::write_dir_atomically;
 use crate::plot::{Segments, Series, TrajectoryPlot};
 use crate::report::SolveReport;
 use crate::synth::GridWorld;
@@ -41,50 +42,6 @@ fn rmse(a: &[Pose2], b: &[Pose2]) -> f64 {
 
 fn xy(p: &[Pose2]) -> Vec<[f64; 2]> {
     p.iter().map(|p| [p.x, p.y]).collect()
-}
-
-/// Refuses to write into a folder that already holds something: nothing the user has is overwritten.
-pub fn check_output_dir(out: &Path) -> Result<()> {
-    if let Ok(mut entries) = std::fs::read_dir(out) {
-        if entries.next().is_some() {
-            return Err(Error::Invalid(format!(
-                "{} exists and is not empty: choose another --out or remove it",
-                out.display()
-            )));
-        }
-    } else if out.exists() {
-        return Err(Error::Invalid(format!(
-            "{} exists and is not a folder",
-            out.display()
-        )));
-    }
-    Ok(())
-}
-
-/// Writes the files into a fresh folder beside `out`, then renames it into place, so a failed run never
-/// leaves half a result.
-pub fn write_atomically(out: &Path, write: impl FnOnce(&Path) -> Result<()>) -> Result<()> {
-    check_output_dir(out)?;
-    let parent = out
-        .parent()
-        .filter(|p| !p.as_os_str().is_empty())
-        .unwrap_or(Path::new("."));
-    std::fs::create_dir_all(parent).map_err(|e| Error::io(parent, e))?;
-    let name = out
-        .file_name()
-        .map(|n| n.to_string_lossy().into_owned())
-        .unwrap_or_else(|| "out".into());
-    let tmp = parent.join(format!(".{name}.partial-{}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&tmp);
-    std::fs::create_dir_all(&tmp).map_err(|e| Error::io(&tmp, e))?;
-    if let Err(e) = write(&tmp) {
-        let _ = std::fs::remove_dir_all(&tmp);
-        return Err(e);
-    }
-    if out.exists() {
-        std::fs::remove_dir(out).map_err(|e| Error::io(out, e))?;
-    }
-    std::fs::rename(&tmp, out).map_err(|e| Error::io(out, e))
 }
 
 /// Runs the demo into `out` with `poses` poses.
@@ -134,7 +91,7 @@ pub fn run(out: &Path, poses: usize, seed: u64) -> Result<DemoResult> {
             r.backend, r.initial_chi2, r.final_chi2, r.iterations, r.solve_seconds, r.rmse
         );
     }
-    write_atomically(out, |dir| {
+    write_dir_atomically(out, |dir| {
         crate::io::write_g2o(graph, &dir.join("input.g2o"))?;
         let mut plot =
             TrajectoryPlot::new(&format!("rfslam demo: {} poses", graph.vertices().len()));

@@ -13,6 +13,7 @@
 //! ```
 #[cfg(feature = "ceres")]
 pub mod ceres;
+pub mod dataset;
 pub mod demo;
 pub mod error;
 pub mod graph;
@@ -20,6 +21,7 @@ pub mod io;
 pub mod linear;
 pub mod noise;
 pub mod optimizers;
+pub mod output;
 pub mod plot;
 pub mod report;
 pub mod residuals;

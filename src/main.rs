@@ -162,12 +162,6 @@ fn same_file(a: &Path, b: &Path) -> bool {
     }
 }
 
-fn write_atomically(path: &Path, text: &str) -> Result<()> {
-    let tmp = path.with_extension("tmp");
-    std::fs::write(&tmp, text).map_err(|e| Error::io(&tmp, e))?;
-    std::fs::rename(&tmp, path).map_err(|e| Error::io(path, e))
-}
-
 fn run_solve(a: SolveArgs) -> Result<()> {
     let start = Instant::now();
     let options = a.solver.options()?;
@@ -219,7 +213,7 @@ fn run_solve(a: SolveArgs) -> Result<()> {
         let total = start.elapsed().as_secs_f64();
         let report = SolveReport::new(&a.file, sol.summary.clone(), load_seconds, total);
         let text = serde_json::to_string_pretty(&report).expect("report serialises");
-        write_atomically(path, &text)?;
+        rfslam::output::write_file_atomically(path, text.as_bytes())?;
     }
     Ok(())
 }
@@ -316,7 +310,7 @@ fn run_compare(a: CompareArgs) -> Result<()> {
                 r.dataset, r.backend, r.final_chi2, r.iterations, r.median_solve, r.peak_mib
             );
         }
-        write_atomically(csv, &text)?;
+        rfslam::output::write_file_atomically(csv, text.as_bytes())?;
     }
     Ok(())
 }

@@ -1,0 +1,450 @@
+//! rfslam's own dataset format (see `docs/FORMAT.md`): a folder per dataset, a folder per user, one CSV
+//! file with a header per stream, SI units, times in seconds, headings counter-clockwise from +x (east).
+use super::{
+    ilc::merge_duplicates, sort_and_dedup, AccelSample, BssidTable, Dataset, GroundTruth,
+    HeadingSample, Reading, Scan, TimedPose, UserLog,
+};
+use crate::error::{Error, Result};
+use crate::output::write_dir_atomically;
+use crate::variables::Pose2;
+use std::path::Path;
+
+pub const WIFI: &str = "wifi.csv";
+pub const ODOMETRY: &str = "odometry.csv";
+pub const ACCELEROMETER: &str = "accelerometer.csv";
+pub const HEADING: &str = "heading.csv";
+pub const GROUND_TRUTH: &str = "ground_truth.csv";
+
+/// Reads every CSV row of `file` (if it exists) as numbers after checking the header; the closure gets the
+/// line number, the text fields and the parsed numbers of the numeric columns.
+fn read_csv(
+    file: &Path,
+    header: &[&str],
+    text_columns: &[usize],
+    mut row: impl FnMut(usize, &csv::StringRecord, &[f64]) -> Result<()>,
+) -> Result<bool> {
+    if !file.is_file() {
+        return Ok(false);
+    }
+    let mut r = csv::ReaderBuilder::new()
+        .has_headers(true)
+        .trim(csv::Trim::All)
+        .from_path(file)
+        .map_err(|e| Error::Invalid(format!("{}: {e}", file.display())))?;
+    let got: Vec<String> = r
+        .headers()
+        .map_err(|e| Error::parse(file, 1, e.to_string()))?
+        .iter()
+        .map(|h| h.to_string())
+        .collect();
+    if got != header {
+        return Err(Error::parse(
+            file,
+            1,
+            format!(
+                "header must be `{}`, found `{}`",
+                header.join(","),
+                got.join(",")
+            ),
+        ));
+    }
+    let mut nums = Vec::with_capacity(header.len());
+    for rec in r.records() {
+        let rec = rec.map_err(|e| {
+            let line = e.position().map_or(0, |p| p.line() as usize);
+            Error::parse(file, line, format!("malformed CSV row: {e}"))
+        })?;
+        let line = rec.position().map_or(0, |p| p.line() as usize);
+        if rec.len() != header.len() {
+            return Err(Error::parse(
+                file,
+                line,
+                format!("expected {} columns, found {}", header.len(), rec.len()),
+            ));
+        }
+        nums.clear();
+        for (k, field) in rec.iter().enumerate() {
+            if text_columns.contains(&k) {
+                nums.push(f64::NAN);
+                continue;
+            }
+            let v: f64 = field.parse().map_err(|_| {
+                Error::parse(
+                    file,
+                    line,
+                    format!("column {} ({field:?}) is not a number", header[k]),
+                )
+            })?;
+            if !v.is_finite() {
+                return Err(Error::parse(
+                    file,
+                    line,
+                    format!(
+                        "column {} is {field} (NaN and infinity are not allowed)",
+                        header[k]
+                    ),
+                ));
+            }
+            nums.push(v);
+        }
+        row(line, &rec, &nums)?;
+    }
+    Ok(true)
+}
+
+fn warn_order(
+    warnings: &mut Vec<String>,
+    file: &Path,
+    what: &str,
+    (out_of_order, dups): (usize, usize),
+) {
+    if out_of_order > 0 {
+        warnings.push(format!(
+            "{}: {out_of_order} {what} row(s) out of time order: sorted",
+            file.display()
+        ));
+    }
+    if dups > 0 {
+        warnings.push(format!(
+            "{}: dropped {dups} {what} row(s) repeating a time",
+            file.display()
+        ));
+    }
+}
+
+/// Reads one user folder.
+pub fn read_user(
+    dir: &Path,
+    bssids: &mut BssidTable,
+    warnings: &mut Vec<String>,
+) -> Result<UserLog> {
+    let name = dir
+        .file_name()
+        .map(|n| n.to_string_lossy().into_owned())
+        .unwrap_or_default();
+    let mut u = UserLog {
+        name,
+        source: dir.to_path_buf(),
+        ..Default::default()
+    };
+    let mut wifi: Vec<(f64, Reading)> = Vec::new();
+    let f = dir.join(WIFI);
+    let has_wifi = read_csv(&f, &["t", "bssid", "rss_dbm"], &[1], |line, rec, n| {
+        let bssid = rec.get(1).unwrap_or("");
+        if bssid.is_empty() {
+            return Err(Error::parse(&f, line, "empty bssid"));
+        }
+        if n[2] > 0.0 {
+            return Err(Error::parse(
+                &f,
+                line,
+                format!("rss_dbm {} is positive: RSS is in dBm, below 0", n[2]),
+            ));
+        }
+        wifi.push((
+            n[0],
+            Reading {
+                bssid: bssids.intern(bssid),
+                rss_dbm: n[2],
+            },
+        ));
+        Ok(())
+    })?;
+    let disorder = wifi.windows(2).filter(|w| w[1].0 < w[0].0).count();
+    warn_order(warnings, &f, "wifi", (disorder, 0));
+    wifi.sort_by(|a, b| a.0.total_cmp(&b.0));
+    for chunk in wifi.chunk_by(|a, b| a.0 == b.0) {
+        let mut readings: Vec<Reading> = chunk.iter().map(|(_, r)| *r).collect();
+        merge_duplicates(&mut readings);
+        u.scans.push(Scan {
+            t: chunk[0].0,
+            readings,
+        });
+    }
+    let f = dir.join(ODOMETRY);
+    read_csv(&f, &["t", "x", "y", "theta"], &[], |_, _, n| {
+        u.odometry.push(TimedPose {
+            t: n[0],
+            pose: Pose2::new(n[1], n[2], n[3]),
+        });
+        Ok(())
+    })?;
+    warn_order(
+        warnings,
+        &f,
+        "odometry",
+        sort_and_dedup(&mut u.odometry, |p| p.t),
+    );
+    let f = dir.join(ACCELEROMETER);
+    read_csv(&f, &["t", "ax", "ay", "az"], &[], |_, _, n| {
+        u.accelerometer.push(AccelSample {
+            t: n[0],
+            a: [n[1], n[2], n[3]],
+        });
+        Ok(())
+    })?;
+    warn_order(
+        warnings,
+        &f,
+        "accelerometer",
+        sort_and_dedup(&mut u.accelerometer, |a| a.t),
+    );
+    let f = dir.join(HEADING);
+    read_csv(&f, &["t", "heading"], &[], |_, _, n| {
+        u.heading.push(HeadingSample {
+            t: n[0],
+            heading: crate::variables::wrap_angle(n[1]),
+        });
+        Ok(())
+    })?;
+    warn_order(
+        warnings,
+        &f,
+        "heading",
+        sort_and_dedup(&mut u.heading, |h| h.t),
+    );
+    let f = dir.join(GROUND_TRUTH);
+    read_csv(&f, &["t", "x", "y"], &[], |_, _, n| {
+        u.ground_truth.push(GroundTruth {
+            t: n[0],
+            x: n[1],
+            y: n[2],
+        });
+        Ok(())
+    })?;
+    let disorder = u
+        .ground_truth
+        .windows(2)
+        .filter(|w| w[1].t < w[0].t)
+        .count();
+    warn_order(warnings, &f, "ground_truth", (disorder, 0));
+    u.ground_truth.sort_by(|a, b| a.t.total_cmp(&b.t));
+    if !has_wifi || u.scans.is_empty() {
+        warnings.push(format!("{}: user has no WiFi scans", dir.display()));
+    }
+    if u.odometry.is_empty() && u.accelerometer.is_empty() {
+        warnings.push(format!(
+            "{}: user has neither odometry.csv nor accelerometer.csv: no motion",
+            dir.display()
+        ));
+    }
+    Ok(u)
+}
+
+/// Reads a dataset folder: each sub-folder (in name order) is a user.
+pub fn read_dataset(dir: &Path) -> Result<Dataset> {
+    let mut users: Vec<_> = std::fs::read_dir(dir)
+        .map_err(|e| Error::io(dir, e))?
+        .filter_map(|e| e.ok().map(|e| e.path()))
+        .filter(|p| {
+            p.is_dir()
+                && !p
+                    .file_name()
+                    .is_some_and(|n| n.to_string_lossy().starts_with('.'))
+        })
+        .collect();
+    users.sort();
+    if users.is_empty() {
+        return Err(Error::Invalid(format!(
+            "{}: not a dataset: no user folders (see docs/FORMAT.md), no ILC path_data_files/",
+            dir.display()
+        )));
+    }
+    let mut ds = Dataset {
+        name: dir
+            .file_name()
+            .map(|n| n.to_string_lossy().into_owned())
+            .unwrap_or_default(),
+        source: dir.to_path_buf(),
+        ..Default::default()
+    };
+    for u in users {
+        let log = read_user(&u, &mut ds.bssids, &mut ds.warnings)?;
+        ds.users.push(log);
+    }
+    Ok(ds)
+}
+
+fn csv_writer(path: &Path) -> Result<csv::Writer<std::fs::File>> {
+    csv::Writer::from_path(path).map_err(|e| Error::Invalid(format!("{}: {e}", path.display())))
+}
+
+fn csv_err(path: &Path) -> impl Fn(csv::Error) -> Error + '_ {
+    move |e| Error::Invalid(format!("{}: {e}", path.display()))
+}
+
+/// Writes a dataset in rfslam's format into `out` (which must not exist or be empty), atomically.
+pub fn write_dataset(ds: &Dataset, out: &Path) -> Result<()> {
+    write_dir_atomically(out, |root| {
+        for u in &ds.users {
+            let dir = root.join(sanitize(&u.name));
+            std::fs::create_dir_all(&dir).map_err(|e| Error::io(&dir, e))?;
+            let p = dir.join(WIFI);
+            let mut w = csv_writer(&p)?;
+            w.write_record(["t", "bssid", "rss_dbm"])
+                .map_err(csv_err(&p))?;
+            for s in &u.scans {
+                for r in &s.readings {
+                    w.write_record([
+                        s.t.to_string(),
+                        ds.bssids.name(r.bssid).to_string(),
+                        r.rss_dbm.to_string(),
+                    ])
+                    .map_err(csv_err(&p))?;
+                }
+            }
+            w.flush().map_err(|e| Error::io(&p, e))?;
+            write_rows(
+                &dir.join(ODOMETRY),
+                &["t", "x", "y", "theta"],
+                u.odometry
+                    .iter()
+                    .map(|p| vec![p.t, p.pose.x, p.pose.y, p.pose.theta]),
+            )?;
+            write_rows(
+                &dir.join(ACCELEROMETER),
+                &["t", "ax", "ay", "az"],
+                u.accelerometer
+                    .iter()
+                    .map(|a| vec![a.t, a.a[0], a.a[1], a.a[2]]),
+            )?;
+            write_rows(
+                &dir.join(HEADING),
+                &["t", "heading"],
+                u.heading.iter().map(|h| vec![h.t, h.heading]),
+            )?;
+            write_rows(
+                &dir.join(GROUND_TRUTH),
+                &["t", "x", "y"],
+                u.ground_truth.iter().map(|g| vec![g.t, g.x, g.y]),
+            )?;
+        }
+        Ok(())
+    })
+}
+
+/// Writes a numeric CSV (nothing for an empty stream).
+fn write_rows(path: &Path, header: &[&str], rows: impl Iterator<Item = Vec<f64>>) -> Result<()> {
+    let mut rows = rows.peekable();
+    if rows.peek().is_none() {
+        return Ok(());
+    }
+    let mut w = csv_writer(path)?;
+    w.write_record(header).map_err(csv_err(path))?;
+    for r in rows {
+        w.write_record(r.iter().map(|v| v.to_string()))
+            .map_err(csv_err(path))?;
+    }
+    w.flush().map_err(|e| Error::io(path, e))
+}
+
+/// A user name usable as a folder name.
+fn sanitize(name: &str) -> String {
+    let s: String = name
+        .chars()
+        .map(|c| {
+            if c.is_alphanumeric() || "-_.".contains(c) {
+                c
+            } else {
+                '_'
+            }
+        })
+        .collect();
+    if s.is_empty() || s.starts_with('.') {
+        format!("user_{s}")
+    } else {
+        s
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn tmp(name: &str) -> std::path::PathBuf {
+        let d = std::env::temp_dir().join(format!("rfslam-format-{name}-{}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&d);
+        d
+    }
+
+    #[test]
+    fn round_trips_and_reports_bad_rows() {
+        let root = tmp("rt");
+        let u = root.join("alice");
+        std::fs::create_dir_all(&u).unwrap();
+        std::fs::write(
+            u.join(WIFI),
+            "t,bssid,rss_dbm\n2.0,AA:01,-60\n1.0,aa:02,-70\n1.0,AA:02,-65\n2.0,aa:02,-80\n",
+        )
+        .unwrap();
+        std::fs::write(
+            u.join(ODOMETRY),
+            "t,x,y,theta\n0,0,0,0\n1,1,0,0.1\n1,1,0,0.1\n",
+        )
+        .unwrap();
+        std::fs::write(u.join(HEADING), "t,heading\n0,7.0\n").unwrap();
+        let ds = read_dataset(&root).unwrap();
+        let a = &ds.users[0];
+        assert_eq!(a.scans.len(), 2);
+        assert_eq!(a.scans[0].t, 1.0);
+        assert_eq!(
+            a.scans[0].readings,
+            vec![Reading {
+                bssid: 1,
+                rss_dbm: -65.0
+            }]
+        );
+        assert_eq!(a.odometry.len(), 2);
+        assert!((a.heading[0].heading - (7.0 - 2.0 * std::f64::consts::PI)).abs() < 1e-12);
+        assert!(
+            ds.warnings.iter().any(|w| w.contains("out of time order")),
+            "{:?}",
+            ds.warnings
+        );
+        assert!(
+            ds.warnings.iter().any(|w| w.contains("dropped 1 odometry")),
+            "{:?}",
+            ds.warnings
+        );
+        let out = tmp("rt-out");
+        write_dataset(&ds, &out).unwrap();
+        let back = read_dataset(&out).unwrap();
+        // Ids are assigned in reading order, so compare by name.
+        let named = |d: &Dataset| -> Vec<(u64, String, f64)> {
+            let mut v: Vec<_> = d.users[0]
+                .scans
+                .iter()
+                .flat_map(|s| {
+                    s.readings.iter().map(move |r| {
+                        (s.t.to_bits(), d.bssids.name(r.bssid).to_string(), r.rss_dbm)
+                    })
+                })
+                .collect();
+            v.sort_by(|a, b| a.partial_cmp(b).unwrap());
+            v
+        };
+        assert_eq!(named(&back), named(&ds));
+        assert_eq!(back.users[0].odometry, a.odometry);
+        // Bad rows name file, line and problem.
+        std::fs::write(u.join(ODOMETRY), "t,x,y,theta\n0,0,0,0\n1,NaN,0,0\n").unwrap();
+        let e = read_dataset(&root).unwrap_err().to_string();
+        assert!(e.contains("odometry.csv:3:") && e.contains("NaN"), "{e}");
+        std::fs::write(u.join(ODOMETRY), "t,x,y\n0,0,0\n").unwrap();
+        let e = read_dataset(&root).unwrap_err().to_string();
+        assert!(
+            e.contains("odometry.csv:1:") && e.contains("header must be"),
+            "{e}"
+        );
+        std::fs::write(u.join(ODOMETRY), "t,x,y,theta\n0,0,0\n").unwrap();
+        let e = read_dataset(&root).unwrap_err().to_string();
+        assert!(e.contains("odometry.csv:2:"), "{e}");
+        std::fs::write(u.join(ODOMETRY), "t,x,y,theta\n0,zero,0,0\n").unwrap();
+        let e = read_dataset(&root).unwrap_err().to_string();
+        assert!(
+            e.contains("odometry.csv:2:") && e.contains("not a number"),
+            "{e}"
+        );
+        std::fs::remove_dir_all(&root).unwrap();
+        std::fs::remove_dir_all(&out).unwrap();
+    }
+}
