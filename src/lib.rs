@@ -19,6 +19,7 @@ pub mod error;
 pub mod graph;
 pub mod io;
 pub mod linear;
+pub mod motion;
 pub mod noise;
 pub mod optimizers;
 pub mod output;
