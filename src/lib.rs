@@ -16,6 +16,7 @@ pub mod ceres;
 pub mod dataset;
 pub mod demo;
 pub mod error;
+pub mod evaluate;
 pub mod graph;
 pub mod io;
 pub mod linear;

@@ -26,6 +26,11 @@ enum Command {
     /// Generate a Manhattan-world pose graph with ground truth, solve it with every backend, and write
     /// the graphs, JSON reports, a summary table and an SVG plot into OUT.
     Demo(DemoArgs),
+    /// Read a dataset (rfslam folder, ILC floor or walk file) and write it in rfslam's format.
+    Convert(ConvertArgs),
+    /// Dead-reckon every walk of a dataset with the step counter and measure it at the ground-truth
+    /// waypoints (start on the first waypoint, heading from the compass).
+    Pdr(PdrArgs),
     /// Solve several graphs with several backends, each run in its own process, and print one table
     /// (dataset, backend, final chi2, iterations, solve time, peak memory).
     Compare(CompareArgs),
@@ -110,6 +115,36 @@ struct SolveArgs {
 }
 
 #[derive(Args)]
+struct ConvertArgs {
+    /// Input dataset.
+    input: PathBuf,
+    /// Output folder (must not exist or be empty).
+    #[arg(long)]
+    out: PathBuf,
+    /// ILC: keep WiFi entries re-reported from the phone's cache.
+    #[arg(long)]
+    keep_cached: bool,
+}
+
+#[derive(Args)]
+struct PdrArgs {
+    /// Input dataset with ground truth.
+    input: PathBuf,
+    /// Step length model: fixed or weinberg.
+    #[arg(long, default_value = "fixed")]
+    step_model: String,
+    /// Fixed step length, metres.
+    #[arg(long, default_value_t = 0.7)]
+    step_length: f64,
+    /// Weinberg's K.
+    #[arg(long, default_value_t = 0.45)]
+    weinberg_k: f64,
+    /// Write the per-walk evaluation as JSON.
+    #[arg(long)]
+    report_json: Option<PathBuf>,
+}
+
+#[derive(Args)]
 struct DemoArgs {
     /// Output folder (must not exist or be empty).
     #[arg(long, default_value = "rfslam-demo")]
@@ -145,6 +180,8 @@ fn main() -> ExitCode {
         Command::Solve(a) => run_solve(a),
         Command::Compare(a) => run_compare(a),
         Command::Demo(a) => run_demo(a),
+        Command::Convert(a) => run_convert(a),
+        Command::Pdr(a) => run_pdr(a),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,
@@ -213,6 +250,97 @@ fn run_solve(a: SolveArgs) -> Result<()> {
         let total = start.elapsed().as_secs_f64();
         let report = SolveReport::new(&a.file, sol.summary.clone(), load_seconds, total);
         let text = serde_json::to_string_pretty(&report).expect("report serialises");
+        rfslam::output::write_file_atomically(path, text.as_bytes())?;
+    }
+    Ok(())
+}
+
+fn open_dataset(input: &Path, keep_cached: bool) -> Result<rfslam::dataset::Dataset> {
+    let ds =
+        rfslam::dataset::Dataset::open(input, &rfslam::dataset::ilc::IlcOptions { keep_cached })?;
+    let shown = 20;
+    for w in ds.warnings.iter().take(shown) {
+        eprintln!("rfslam: warning: {w}");
+    }
+    if ds.warnings.len() > shown {
+        eprintln!(
+            "rfslam: warning: ... and {} more warnings",
+            ds.warnings.len() - shown
+        );
+    }
+    Ok(ds)
+}
+
+fn run_convert(a: ConvertArgs) -> Result<()> {
+    if same_file(&a.out, &a.input) {
+        return Err(Error::Invalid(format!(
+            "refusing to overwrite the input {}",
+            a.input.display()
+        )));
+    }
+    let ds = open_dataset(&a.input, a.keep_cached)?;
+    rfslam::dataset::format::write_dataset(&ds, &a.out)?;
+    let readings: usize = ds
+        .users
+        .iter()
+        .flat_map(|u| &u.scans)
+        .map(|s| s.readings.len())
+        .sum();
+    println!(
+        "{}: {} users, {} scans ({:.1} APs per scan), {} BSSIDs -> {}",
+        ds.name,
+        ds.users.len(),
+        ds.num_scans(),
+        readings as f64 / ds.num_scans().max(1) as f64,
+        ds.bssids.len(),
+        a.out.display()
+    );
+    Ok(())
+}
+
+fn run_pdr(a: PdrArgs) -> Result<()> {
+    use rfslam::motion::{Pdr, StepLength};
+    let step_length = match a.step_model.as_str() {
+        "fixed" => StepLength::Fixed {
+            metres: a.step_length,
+        },
+        "weinberg" => StepLength::Weinberg {
+            k: a.weinberg_k,
+            min: 0.3,
+            max: 1.2,
+        },
+        other => {
+            return Err(Error::Options(format!(
+                "unknown --step-model {other:?} (fixed or weinberg)"
+            )))
+        }
+    };
+    let ds = open_dataset(&a.input, false)?;
+    let pdr = Pdr {
+        step_length,
+        ..Default::default()
+    };
+    let ev = rfslam::evaluate::pdr_at_waypoints(&ds, &pdr);
+    let e = &ev.errors;
+    println!(
+        "{}: {} walks dead-reckoned, {} skipped",
+        ds.name,
+        ev.walks.len(),
+        ev.skipped.len()
+    );
+    println!("protocol: {}", ev.protocol);
+    println!("| waypoints | mean | std | median | p90 | max | RMSE |");
+    println!("|---|---|---|---|---|---|---|");
+    println!(
+        "| {} | {:.2} | {:.2} | {:.2} | {:.2} | {:.2} | {:.2} |",
+        e.count, e.mean, e.std, e.median, e.p90, e.max, e.rmse
+    );
+    println!(
+        "PDR distance / waypoint polyline: median {:.3} (quartiles {:.3} - {:.3})",
+        ev.distance_ratio_median, ev.distance_ratio_q1, ev.distance_ratio_q3
+    );
+    if let Some(path) = &a.report_json {
+        let text = serde_json::to_string_pretty(&ev).expect("serialises");
         rfslam::output::write_file_atomically(path, text.as_bytes())?;
     }
     Ok(())

@@ -188,12 +188,7 @@ impl StepCounter {
                 tau_opt = Some(best_tau);
             }
             if is_walking {
-                let half = best_tau / 2;
-                let period = if half >= 2 && autocorrelation(&x, &mo, m, half) > 0.0 {
-                    half
-                } else {
-                    best_tau
-                };
+                let period = self.step_period(&x, &mo, m, best_tau, rate);
                 // A confident window vouches for all of itself; a held state only for its own stride.
                 let end = if confident { m + 2 * best_tau } else { m + hop };
                 for k in m..end.min(n) {
@@ -222,6 +217,32 @@ impl StepCounter {
             }
         }
         self.count_peaks(&x, &walking, &step_period, t0, rate, out);
+    }
+
+    /// The step period within a gait window: every multiple of the step period correlates, so take the
+    /// shortest lag in `[0.3 s, min(tau_opt, 1.2 s)]` that is a local maximum of `R` reaching half the
+    /// best correlation there (and at least 0.3); failing that, `tau_opt / 2` when positively correlated
+    /// (a gait cycle is two steps), else `tau_opt`.
+    fn step_period(&self, x: &[f64], mo: &Moments, m: usize, tau_opt: usize, rate: f64) -> usize {
+        let lo = ((0.3 * rate).round() as usize).max(2);
+        let hi = ((1.2 * rate).round() as usize)
+            .min(tau_opt)
+            .min((x.len() - m) / 2);
+        if lo + 2 <= hi {
+            let r: Vec<f64> = (lo..=hi).map(|l| autocorrelation(x, mo, m, l)).collect();
+            let best = r.iter().copied().fold(f64::NEG_INFINITY, f64::max);
+            for i in 1..r.len() - 1 {
+                if r[i] >= r[i - 1] && r[i] >= r[i + 1] && r[i] >= (0.5 * best).max(0.3) {
+                    return lo + i;
+                }
+            }
+        }
+        let half = tau_opt / 2;
+        if half >= 2 && autocorrelation(x, mo, m, half) > 0.0 {
+            half
+        } else {
+            tau_opt
+        }
     }
 
     /// Peaks of the lightly smoothed magnitude inside walking windows: local maxima over half a step
