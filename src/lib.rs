@@ -29,6 +29,7 @@ pub mod report;
 pub mod residuals;
 pub mod robust;
 pub mod synth;
+pub mod turning;
 pub mod variables;
 
 pub use error::{Error, Result};
