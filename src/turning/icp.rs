@@ -68,9 +68,13 @@ impl Icp {
         target: &[[f64; 2]],
         rotations: &[f64],
     ) -> Option<IcpResult> {
+        if source.len() < 3 || target.len() < 3 {
+            return None;
+        }
+        let tree: ImmutableKdTree<f64, 2> = ImmutableKdTree::new_from_slice(target);
         rotations
             .iter()
-            .filter_map(|&th| self.align(source, target, Pose2::new(0.0, 0.0, th)))
+            .map(|&th| self.align_to_tree(source, target, &tree, Pose2::new(0.0, 0.0, th)))
             .min_by(|x, y| x.fitness.total_cmp(&y.fitness))
     }
 
@@ -85,6 +89,16 @@ impl Icp {
             return None;
         }
         let tree: ImmutableKdTree<f64, 2> = ImmutableKdTree::new_from_slice(target);
+        Some(self.align_to_tree(source, target, &tree, initial))
+    }
+
+    fn align_to_tree(
+        &self,
+        source: &[[f64; 2]],
+        target: &[[f64; 2]],
+        tree: &ImmutableKdTree<f64, 2>,
+        initial: Pose2,
+    ) -> IcpResult {
         let mut t = initial;
         let mut moved: Vec<[f64; 2]> = Vec::with_capacity(source.len());
         let mut matched: Vec<[f64; 2]> = Vec::with_capacity(source.len());
@@ -115,12 +129,12 @@ impl Icp {
             .map(|p| tree.nearest_one::<SquaredEuclidean>(p).distance)
             .sum::<f64>()
             / moved.len() as f64;
-        Some(IcpResult {
+        IcpResult {
             transform: t,
             fitness,
             iterations,
             converged,
-        })
+        }
     }
 }
 

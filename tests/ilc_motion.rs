@@ -1,0 +1,193 @@
+//! Phone logs to motion on real data: the ILC 2.0 floors of ../shared/data/ilc20 (skipped when absent).
+mod common;
+
+use rfslam::dataset::{ilc::IlcOptions, Dataset};
+use rfslam::evaluate::pdr_at_waypoints;
+use rfslam::motion::{Pdr, StepLength};
+use rfslam::turning::TurnDetector;
+
+fn floor(name: &str, test: &str) -> Option<Dataset> {
+    let dir = common::shared_or_skip(&format!("ilc20/site1/{name}"), test)?;
+    Some(Dataset::open(&dir, &IlcOptions::default()).unwrap())
+}
+
+#[test]
+fn reads_whole_floors() {
+    let Some(f4) = floor("F4", "reads_whole_floors") else {
+        return;
+    };
+    assert_eq!(f4.users.len(), 109);
+    assert_eq!(f4.num_scans(), 1940);
+    let readings: usize = f4
+        .users
+        .iter()
+        .flat_map(|u| &u.scans)
+        .map(|s| s.readings.len())
+        .sum();
+    assert!((100.0..140.0).contains(&(readings as f64 / f4.num_scans() as f64)));
+    for u in &f4.users {
+        assert!(
+            u.accelerometer.windows(2).all(|w| w[0].t < w[1].t),
+            "{} accelerometer sorted",
+            u.name
+        );
+        assert!(u.scans.windows(2).all(|w| w[0].t < w[1].t));
+        assert!(
+            u.scans
+                .iter()
+                .all(|s| s.readings.windows(2).all(|r| r[0].bssid < r[1].bssid)),
+            "one reading per BSSID"
+        );
+        assert!(u.ground_truth.len() >= 2);
+    }
+    let Some(b1) = floor("B1", "reads_whole_floors") else {
+        return;
+    };
+    assert_eq!(b1.users.len(), 157);
+    // One B1 walk has no WiFi at all: loaded, with a warning naming it.
+    assert!(b1
+        .warnings
+        .iter()
+        .any(|w| w.contains("5ddb93079191710006b5763b") && w.contains("no WiFi")));
+}
+
+/// Measured on this project's machine (see docs/MOTION.md); the bounds leave about 10 % of margin.
+#[test]
+fn step_counter_pdr_at_the_waypoints() {
+    for (name, median_max, rmse_max) in [("F4", 3.2, 5.1), ("B1", 3.45, 5.25)] {
+        let Some(ds) = floor(name, "step_counter_pdr_at_the_waypoints") else {
+            return;
+        };
+        let ev = pdr_at_waypoints(&ds, &Pdr::default());
+        let e = ev.errors;
+        eprintln!(
+            "{name}: {} waypoints, mean {:.2} median {:.2} p90 {:.2} max {:.2} rmse {:.2}; distance ratio {:.3} ({:.3}-{:.3})",
+            e.count, e.mean, e.median, e.p90, e.max, e.rmse, ev.distance_ratio_median, ev.distance_ratio_q1, ev.distance_ratio_q3
+        );
+        assert!(ev.skipped.is_empty(), "{:?}", ev.skipped);
+        assert!(
+            e.median <= median_max && e.rmse <= rmse_max,
+            "{name}: median {} rmse {}",
+            e.median,
+            e.rmse
+        );
+        // The step counter neither misses nor invents many steps: distance within 10 % of the waypoints'.
+        assert!(
+            (0.9..=1.1).contains(&ev.distance_ratio_median),
+            "{name}: ratio {}",
+            ev.distance_ratio_median
+        );
+        assert!(ev.distance_ratio_q3 - ev.distance_ratio_q1 < 0.25);
+        let weinberg = pdr_at_waypoints(
+            &ds,
+            &Pdr {
+                step_length: StepLength::Weinberg {
+                    k: 0.45,
+                    min: 0.3,
+                    max: 1.2,
+                },
+                ..Default::default()
+            },
+        );
+        eprintln!(
+            "{name} weinberg: median {:.2} rmse {:.2} ratio {:.3}",
+            weinberg.errors.median, weinberg.errors.rmse, weinberg.distance_ratio_median
+        );
+        assert!(weinberg.errors.median <= median_max + 0.3);
+    }
+}
+
+#[test]
+fn turns_on_real_walks_are_few_and_real() {
+    let Some(ds) = floor("F4", "turns_on_real_walks_are_few_and_real") else {
+        return;
+    };
+    // The paper's w = 40 exceeds most ILC walks (median ~15 scans); a window of 10 poses fits them.
+    let det = TurnDetector {
+        window: 10,
+        ..Default::default()
+    };
+    let mut turns = 0;
+    let mut nodes = 0;
+    for u in &ds.users {
+        let h: Vec<f64> = u.scans.iter().filter_map(|s| u.heading_at(s.t)).collect();
+        nodes += h.len();
+        turns += det.detect(&h).len();
+    }
+    eprintln!("F4: {turns} turns over {nodes} scan poses");
+    assert!(
+        turns > 20 && turns < nodes / 5,
+        "{turns} turns in {nodes} poses"
+    );
+}
+
+#[test]
+fn bad_walks_do_not_stop_a_floor() {
+    let Some(dir) = common::shared_or_skip("ilc20/site1/F4", "bad_walks_do_not_stop_a_floor")
+    else {
+        return;
+    };
+    let scratch = common::scratch("ilc_bad");
+    let floor = scratch.join("floor");
+    let walks = floor.join("path_data_files");
+    std::fs::create_dir_all(&walks).unwrap();
+    let src = std::fs::read_dir(dir.join("path_data_files"))
+        .unwrap()
+        .map(|e| e.unwrap().path())
+        .min()
+        .unwrap();
+    let bytes = std::fs::read(&src).unwrap();
+    std::fs::write(walks.join("a_good.txt.gz"), &bytes).unwrap();
+    std::fs::write(walks.join("b_truncated.txt.gz"), &bytes[..bytes.len() / 3]).unwrap();
+    std::fs::write(walks.join("c_noaccel.txt"), "1000\tTYPE_WAYPOINT\t1\t2\n5000\tTYPE_WAYPOINT\t4\t2\n3000\tTYPE_WIFI\tx\taa:bb:cc:dd:ee:ff\t-50\t2412\t2999\n").unwrap();
+    std::fs::write(walks.join("d_garbage.txt"), "not a log\n\u{1}\u{2}\n").unwrap();
+    let ds = Dataset::open(&floor, &IlcOptions::default()).unwrap();
+    let names: Vec<&str> = ds.users.iter().map(|u| u.name.as_str()).collect();
+    assert_eq!(names, ["a_good", "c_noaccel"]);
+    let w = ds.warnings.join("\n");
+    assert!(
+        w.contains("b_truncated.txt.gz") && w.contains("truncated"),
+        "{w}"
+    );
+    assert!(w.contains("c_noaccel.txt: no accelerometer"), "{w}");
+    assert!(w.contains("d_garbage.txt"), "{w}");
+    // Dead reckoning the walk without an accelerometer is an error naming it, not a panic.
+    let ev = pdr_at_waypoints(&ds, &Pdr::default());
+    assert_eq!(ev.walks.len(), 1);
+    assert!(ev
+        .skipped
+        .iter()
+        .any(|s| s.contains("c_noaccel") && s.contains("accelerometer")));
+}
+
+#[test]
+fn convert_round_trips_a_floor() {
+    let Some(dir) = common::shared_or_skip("ilc20/site1/F4", "convert_round_trips_a_floor") else {
+        return;
+    };
+    let out = common::scratch("ilc_convert").join("f4");
+    let o = std::process::Command::new(common::rfslam_bin())
+        .arg("convert")
+        .arg(&dir)
+        .arg("--out")
+        .arg(&out)
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let a = Dataset::open(&dir, &IlcOptions::default()).unwrap();
+    let b = Dataset::open(&out, &IlcOptions::default()).unwrap();
+    assert_eq!(a.users.len(), b.users.len());
+    assert_eq!(a.num_scans(), b.num_scans());
+    assert_eq!(a.bssids.len(), b.bssids.len());
+    assert_eq!(a.users[5].accelerometer, b.users[5].accelerometer);
+    assert_eq!(a.users[5].ground_truth, b.users[5].ground_truth);
+    // Converting into an existing, non-empty folder is refused.
+    let o = std::process::Command::new(common::rfslam_bin())
+        .arg("convert")
+        .arg(&dir)
+        .arg("--out")
+        .arg(&out)
+        .output()
+        .unwrap();
+    assert!(!o.status.success());
+}
