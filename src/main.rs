@@ -295,6 +295,14 @@ fn run_convert(a: ConvertArgs) -> Result<()> {
         ds.bssids.len(),
         a.out.display()
     );
+    if !ds.skipped_records.is_empty() {
+        let s: Vec<String> = ds
+            .skipped_records
+            .iter()
+            .map(|(k, v)| format!("{k} {v}"))
+            .collect();
+        println!("skipped record types: {}", s.join(", "));
+    }
     Ok(())
 }
 

@@ -29,6 +29,7 @@ struct Walk {
     /// Per scan, the (BSSID, RSS) readings with BSSIDs as text.
     scans: Vec<(f64, Vec<(String, f64)>)>,
     warnings: Vec<String>,
+    skipped: BTreeMap<String, usize>,
 }
 
 /// Reads a floor folder: every `path_data_files/*.txt[.gz]` in name order. Walks that cannot be read
@@ -85,6 +86,9 @@ pub fn read_walks(files: &[PathBuf], source: &Path, options: &IlcOptions) -> Res
                     })
                     .collect();
                 ds.warnings.extend(walk.warnings);
+                for (k, v) in walk.skipped {
+                    *ds.skipped_records.entry(k).or_default() += v;
+                }
                 ds.users.push(log);
             }
             Err(e) => {

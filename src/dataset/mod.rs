@@ -121,6 +121,8 @@ pub struct Dataset {
     pub bssids: BssidTable,
     /// Things skipped or repaired while reading, each naming its file.
     pub warnings: Vec<String>,
+    /// Records of types rfslam does not use (ILC `TYPE_BEACON`, ...), skipped, counted by type.
+    pub skipped_records: std::collections::BTreeMap<String, usize>,
 }
 
 impl Dataset {
