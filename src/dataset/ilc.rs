@@ -304,6 +304,7 @@ fn read_walk(file: &Path, options: &IlcOptions) -> Result<Walk> {
         log,
         scans,
         warnings,
+        skipped,
     })
 }
 
