@@ -13,6 +13,7 @@
 //! ```
 #[cfg(feature = "ceres")]
 pub mod ceres;
+pub mod config;
 pub mod dataset;
 pub mod demo;
 pub mod error;

@@ -1,0 +1,323 @@
+//! Every parameter of the pipeline in one place, with the paper's values as defaults (its Table of
+//! parameters: `theta_s`, `theta_r`, `r`, `w`, `theta_f`) and what each means. Read from TOML
+//! (`--config rfslam.toml`), where an unknown key is an error; `rfslam config --print` shows the defaults.
+use crate::error::{Error, Result};
+use crate::motion::{MotionNoise, StepLength};
+use crate::robust::RobustLoss;
+use serde::{Deserialize, Serialize};
+use std::path::Path;
+
+/// How RSS values (dBm) enter the cosine similarity.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum RssWeighting {
+    /// The paper: the raw (negative) dBm values.
+    Raw,
+    /// `rss - offset_floor`: a positive strength, 0 at the floor, so strong APs weigh more.
+    Offset,
+}
+
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct FingerprintConfig {
+    pub rss_threshold: f64,
+    pub weighting: RssWeighting,
+    pub offset_floor: f64,
+}
+
+impl Default for FingerprintConfig {
+    fn default() -> Self {
+        FingerprintConfig { rss_threshold: -70.0, weighting: RssWeighting::Raw, offset_floor: -100.0 }
+    }
+}
+
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct ModelConfig {
+    pub bin_size: f64,
+    pub max_training_distance: f64,
+    pub min_bin_samples: usize,
+    pub max_pairs_per_track: usize,
+}
+
+impl Default for ModelConfig {
+    fn default() -> Self {
+        ModelConfig { bin_size: 0.2, max_training_distance: 100.0, min_bin_samples: 20, max_pairs_per_track: 2_000_000 }
+    }
+}
+
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct LoopConfig {
+    pub similarity_threshold: f64,
+    pub max_distance: f64,
+    pub max_heading_difference: f64,
+    pub min_travel_same_track: f64,
+    pub orientation_variance: f64,
+    pub link_tracks: bool,
+}
+
+impl Default for LoopConfig {
+    fn default() -> Self {
+        LoopConfig {
+            similarity_threshold: 0.7,
+            max_distance: 50.0,
+            max_heading_difference: 0.3,
+            min_travel_same_track: 10.0,
+            orientation_variance: 1000.0,
+            link_tracks: true,
+        }
+    }
+}
+
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct TurningConfig {
+    pub enabled: bool,
+    pub window: usize,
+    pub angle_threshold: f64,
+    pub fitness_threshold: f64,
+    pub xy_variance: f64,
+    pub near_turn: usize,
+}
+
+impl Default for TurningConfig {
+    fn default() -> Self {
+        TurningConfig {
+            enabled: true,
+            window: 40,
+            angle_threshold: std::f64::consts::FRAC_PI_3,
+            fitness_threshold: 0.5,
+            xy_variance: 5.0,
+            near_turn: 2,
+        }
+    }
+}
+
+/// Which motion source a user's track is built from.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum MotionSource {
+    /// Tango-style odometry when the user has it, else the step counter.
+    Auto,
+    Tango,
+    Step,
+}
+
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct MotionConfig {
+    pub source: MotionSource,
+    pub step_length: StepLength,
+    pub tango_noise: MotionNoise,
+    pub pdr_noise: MotionNoise,
+}
+
+impl Default for MotionConfig {
+    fn default() -> Self {
+        MotionConfig {
+            source: MotionSource::Auto,
+            step_length: StepLength::default(),
+            tango_noise: MotionNoise::TANGO,
+            pdr_noise: MotionNoise::PDR,
+        }
+    }
+}
+
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct SolverConfig {
+    pub backend: String,
+    pub max_iterations: usize,
+    pub threads: usize,
+    /// Robust loss on loop and track-link edges (beyond the paper, which adds no consistency check).
+    pub loop_loss: Option<RobustLoss>,
+}
+
+impl Default for SolverConfig {
+    fn default() -> Self {
+        SolverConfig {
+            backend: if cfg!(feature = "ceres") { "ceres".into() } else { "rust".into() },
+            max_iterations: 100,
+            threads: 1,
+            loop_loss: None,
+        }
+    }
+}
+
+/// The whole pipeline's parameters.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct Config {
+    pub fingerprint: FingerprintConfig,
+    pub model: ModelConfig,
+    pub loops: LoopConfig,
+    pub turning: TurningConfig,
+    pub motion: MotionConfig,
+    pub solver: SolverConfig,
+}
+
+/// What each key means, printed beside its default.
+pub const DOCS: &[(&str, &str)] = &[
+    ("fingerprint.rss_threshold", "theta_r: readings weaker than this are dropped, dBm (paper: -70)"),
+    ("fingerprint.weighting", "how RSS enters the cosine similarity: raw (paper, dBm as is) or offset (rss - offset_floor)"),
+    ("fingerprint.offset_floor", "the floor subtracted under `offset` weighting, dBm"),
+    ("model.bin_size", "r: width of the similarity bins of var(d|s) (paper: 0.2)"),
+    ("model.max_training_distance", "training pairs travel less than this along one track, m (paper: 100)"),
+    ("model.min_bin_samples", "a bin with fewer samples borrows the variance of its nearest well-filled bin towards lower similarity"),
+    ("model.max_pairs_per_track", "training pairs per track at most (evenly thinned beyond)"),
+    ("loops.similarity_threshold", "theta_s: a pair at least this similar is a loop candidate (paper: 0.7)"),
+    ("loops.max_distance", "candidates are at most this far apart in odometry, m (paper: 50)"),
+    ("loops.max_heading_difference", "candidates differ by at most this in heading, rad (paper: 0.3)"),
+    ("loops.min_travel_same_track", "pairs of one track must be at least this far apart along it, m (beyond the paper: nearer pairs are odometry's job)"),
+    ("loops.orientation_variance", "heading variance of loop and link edges, rad^2 (paper: 1000, i.e. unknown)"),
+    ("loops.link_tracks", "join the first nodes of all tracks (the paper's common start)"),
+    ("turning.enabled", "look for turning-based loops"),
+    ("turning.window", "w: poses per turning window (paper: 40)"),
+    ("turning.angle_threshold", "heading change that makes a turn, rad (paper: pi/3)"),
+    ("turning.fitness_threshold", "theta_f: ICP fitness below this makes a turning loop, m^2 (paper: 0.5)"),
+    ("turning.xy_variance", "position variance of turning loops, m^2 (paper: 5.0)"),
+    ("turning.near_turn", "a candidate pose within this many poses of a detected turn is at that turn"),
+    ("motion.source", "auto (tango when the user has odometry.csv, else step), tango or step"),
+    ("motion.step_length", "step-counter step length: {model = \"fixed\", metres = 0.7} (paper) or {model = \"weinberg\", k, min, max}"),
+    ("motion.tango_noise", "odometry noise of Tango-style tracks: sigma_xy0 + sigma_xy_per_m * sqrt(d), ... (see src/motion/noise.rs)"),
+    ("motion.pdr_noise", "odometry noise of step-counter tracks"),
+    ("solver.backend", "ceres or rust"),
+    ("solver.max_iterations", "Levenberg-Marquardt iterations at most"),
+    ("solver.threads", "solver threads"),
+    ("solver.loop_loss", "robust loss on loop edges, e.g. {loss = \"huber\", scale = 1.0}; absent: none (paper)"),
+];
+
+impl Config {
+    /// Reads a TOML file; missing keys take their defaults, unknown keys are errors.
+    pub fn load(path: &Path) -> Result<Config> {
+        let text = std::fs::read_to_string(path).map_err(|e| Error::io(path, e))?;
+        Self::parse(&text, path)
+    }
+
+    pub fn parse(text: &str, path: &Path) -> Result<Config> {
+        let c: Config = toml::from_str(text).map_err(|e| {
+            let line = e.span().map(|s| text[..s.start.min(text.len())].matches('\n').count() + 1).unwrap_or(0);
+            Error::parse(path, line, e.message().to_string())
+        })?;
+        c.validate().map_err(|m| Error::parse(path, 0, m))?;
+        Ok(c)
+    }
+
+    /// Values that make no sense are errors before anything runs.
+    pub fn validate(&self) -> std::result::Result<(), String> {
+        let f = &self.fingerprint;
+        if !(f.rss_threshold.is_finite() && f.rss_threshold < 0.0) {
+            return Err(format!("fingerprint.rss_threshold must be a negative dBm value, got {}", f.rss_threshold));
+        }
+        if f.weighting == RssWeighting::Offset && f.offset_floor >= f.rss_threshold {
+            return Err("fingerprint.offset_floor must lie below fingerprint.rss_threshold".into());
+        }
+        if !(self.model.bin_size > 0.0 && self.model.bin_size <= 1.0) {
+            return Err(format!("model.bin_size must be in (0, 1], got {}", self.model.bin_size));
+        }
+        if !(0.0..=1.0).contains(&self.loops.similarity_threshold) {
+            return Err(format!("loops.similarity_threshold must be in [0, 1], got {}", self.loops.similarity_threshold));
+        }
+        for (k, v) in [
+            ("model.max_training_distance", self.model.max_training_distance),
+            ("loops.max_distance", self.loops.max_distance),
+            ("loops.max_heading_difference", self.loops.max_heading_difference),
+            ("loops.orientation_variance", self.loops.orientation_variance),
+            ("turning.fitness_threshold", self.turning.fitness_threshold),
+            ("turning.xy_variance", self.turning.xy_variance),
+            ("turning.angle_threshold", self.turning.angle_threshold),
+        ] {
+            if !(v.is_finite() && v > 0.0) {
+                return Err(format!("{k} must be positive, got {v}"));
+            }
+        }
+        if self.turning.window < 4 {
+            return Err(format!("turning.window must be at least 4 poses, got {}", self.turning.window));
+        }
+        if self.solver.threads == 0 {
+            return Err("solver.threads must be at least 1".into());
+        }
+        Ok(())
+    }
+
+    /// The defaults (or this config) as TOML, each key with its meaning.
+    pub fn to_commented_toml(&self) -> String {
+        let text = toml::to_string_pretty(self).expect("config serialises");
+        let mut out = String::from("# rfslam configuration: every key, its value and what it means.\n");
+        let mut section = String::new();
+        for line in text.lines() {
+            let t = line.trim();
+            if t.starts_with('[') {
+                section = t.trim_matches(|c| c == '[' || c == ']').split('.').next().unwrap_or("").to_string();
+            }
+            let key = t.split('=').next().unwrap_or("").trim();
+            let full = if t.starts_with('[') {
+                t.trim_matches(|c| c == '[' || c == ']').to_string()
+            } else {
+                format!("{section}.{key}")
+            };
+            if let Some((_, doc)) = DOCS.iter().find(|(k, _)| *k == full) {
+                out += &format!("# {doc}\n");
+            }
+            out += line;
+            out.push('\n');
+        }
+        // Optional keys left unset do not serialise: list them, commented out, so every key is shown.
+        for (k, doc) in DOCS {
+            let key = k.rsplit('.').next().unwrap_or(k);
+            if !text.lines().any(|l| l.trim_start().starts_with(&format!("{key} ="))) {
+                out += &format!("# {doc}\n# {k} is unset\n");
+            }
+        }
+        out
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn defaults_are_the_papers() {
+        let c = Config::default();
+        assert_eq!(c.loops.similarity_threshold, 0.7);
+        assert_eq!(c.fingerprint.rss_threshold, -70.0);
+        assert_eq!(c.model.bin_size, 0.2);
+        assert_eq!(c.turning.window, 40);
+        assert_eq!(c.turning.fitness_threshold, 0.5);
+        assert_eq!(c.turning.xy_variance, 5.0);
+        assert_eq!(c.loops.orientation_variance, 1000.0);
+    }
+
+    #[test]
+    fn printed_defaults_document_every_key_and_read_back() {
+        let c = Config::default();
+        let text = c.to_commented_toml();
+        for (k, _) in DOCS {
+            assert!(text.contains(&format!("# {}", DOCS.iter().find(|d| d.0 == *k).unwrap().1)), "{k}");
+        }
+        assert_eq!(Config::parse(&text, Path::new("x.toml")).unwrap(), c);
+        // Every serialised key has a doc.
+        let value: toml::Value = toml::from_str(&toml::to_string(&c).unwrap()).unwrap();
+        for (section, table) in value.as_table().unwrap() {
+            for key in table.as_table().unwrap().keys() {
+                let full = format!("{section}.{key}");
+                assert!(DOCS.iter().any(|(k, _)| *k == full), "{full} has no documentation");
+            }
+        }
+    }
+
+    #[test]
+    fn unknown_keys_and_bad_values_are_errors_with_lines() {
+        let e = Config::parse("[loops]\nsimilarity_threshold = 0.8\nsimilarity_treshold = 0.8\n", Path::new("c.toml")).unwrap_err().to_string();
+        assert!(e.contains("c.toml:3:") && e.contains("unknown field"), "{e}");
+        let e = Config::parse("[model]\nbin_size = -1.0\n", Path::new("c.toml")).unwrap_err().to_string();
+        assert!(e.contains("bin_size"), "{e}");
+        let e = Config::parse("[fingerprint]\nrss_threshold = \"low\"\n", Path::new("c.toml")).unwrap_err().to_string();
+        assert!(e.contains("c.toml:2:"), "{e}");
+        let c = Config::parse("[fingerprint]\nrss_threshold = -80.0\n", Path::new("c.toml")).unwrap();
+        assert_eq!(c.fingerprint.rss_threshold, -80.0);
+        assert_eq!(c.loops, LoopConfig::default());
+    }
+}
