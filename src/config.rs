@@ -27,7 +27,11 @@ pub struct FingerprintConfig {
 
 impl Default for FingerprintConfig {
     fn default() -> Self {
-        FingerprintConfig { rss_threshold: -70.0, weighting: RssWeighting::Raw, offset_floor: -100.0 }
+        FingerprintConfig {
+            rss_threshold: -70.0,
+            weighting: RssWeighting::Raw,
+            offset_floor: -100.0,
+        }
     }
 }
 
@@ -42,7 +46,12 @@ pub struct ModelConfig {
 
 impl Default for ModelConfig {
     fn default() -> Self {
-        ModelConfig { bin_size: 0.2, max_training_distance: 100.0, min_bin_samples: 20, max_pairs_per_track: 2_000_000 }
+        ModelConfig {
+            bin_size: 0.2,
+            max_training_distance: 100.0,
+            min_bin_samples: 20,
+            max_pairs_per_track: 2_000_000,
+        }
     }
 }
 
@@ -137,7 +146,11 @@ pub struct SolverConfig {
 impl Default for SolverConfig {
     fn default() -> Self {
         SolverConfig {
-            backend: if cfg!(feature = "ceres") { "ceres".into() } else { "rust".into() },
+            backend: if cfg!(feature = "ceres") {
+                "ceres".into()
+            } else {
+                "rust".into()
+            },
             max_iterations: 100,
             threads: 1,
             loop_loss: None,
@@ -197,7 +210,10 @@ impl Config {
 
     pub fn parse(text: &str, path: &Path) -> Result<Config> {
         let c: Config = toml::from_str(text).map_err(|e| {
-            let line = e.span().map(|s| text[..s.start.min(text.len())].matches('\n').count() + 1).unwrap_or(0);
+            let line = e
+                .span()
+                .map(|s| text[..s.start.min(text.len())].matches('\n').count() + 1)
+                .unwrap_or(0);
             Error::parse(path, line, e.message().to_string())
         })?;
         c.validate().map_err(|m| Error::parse(path, 0, m))?;
@@ -208,22 +224,40 @@ impl Config {
     pub fn validate(&self) -> std::result::Result<(), String> {
         let f = &self.fingerprint;
         if !(f.rss_threshold.is_finite() && f.rss_threshold < 0.0) {
-            return Err(format!("fingerprint.rss_threshold must be a negative dBm value, got {}", f.rss_threshold));
+            return Err(format!(
+                "fingerprint.rss_threshold must be a negative dBm value, got {}",
+                f.rss_threshold
+            ));
         }
         if f.weighting == RssWeighting::Offset && f.offset_floor >= f.rss_threshold {
             return Err("fingerprint.offset_floor must lie below fingerprint.rss_threshold".into());
         }
         if !(self.model.bin_size > 0.0 && self.model.bin_size <= 1.0) {
-            return Err(format!("model.bin_size must be in (0, 1], got {}", self.model.bin_size));
+            return Err(format!(
+                "model.bin_size must be in (0, 1], got {}",
+                self.model.bin_size
+            ));
         }
         if !(0.0..=1.0).contains(&self.loops.similarity_threshold) {
-            return Err(format!("loops.similarity_threshold must be in [0, 1], got {}", self.loops.similarity_threshold));
+            return Err(format!(
+                "loops.similarity_threshold must be in [0, 1], got {}",
+                self.loops.similarity_threshold
+            ));
         }
         for (k, v) in [
-            ("model.max_training_distance", self.model.max_training_distance),
+            (
+                "model.max_training_distance",
+                self.model.max_training_distance,
+            ),
             ("loops.max_distance", self.loops.max_distance),
-            ("loops.max_heading_difference", self.loops.max_heading_difference),
-            ("loops.orientation_variance", self.loops.orientation_variance),
+            (
+                "loops.max_heading_difference",
+                self.loops.max_heading_difference,
+            ),
+            (
+                "loops.orientation_variance",
+                self.loops.orientation_variance,
+            ),
             ("turning.fitness_threshold", self.turning.fitness_threshold),
             ("turning.xy_variance", self.turning.xy_variance),
             ("turning.angle_threshold", self.turning.angle_threshold),
@@ -233,7 +267,10 @@ impl Config {
             }
         }
         if self.turning.window < 4 {
-            return Err(format!("turning.window must be at least 4 poses, got {}", self.turning.window));
+            return Err(format!(
+                "turning.window must be at least 4 poses, got {}",
+                self.turning.window
+            ));
         }
         if self.solver.threads == 0 {
             return Err("solver.threads must be at least 1".into());
@@ -244,12 +281,18 @@ impl Config {
     /// The defaults (or this config) as TOML, each key with its meaning.
     pub fn to_commented_toml(&self) -> String {
         let text = toml::to_string_pretty(self).expect("config serialises");
-        let mut out = String::from("# rfslam configuration: every key, its value and what it means.\n");
+        let mut out =
+            String::from("# rfslam configuration: every key, its value and what it means.\n");
         let mut section = String::new();
         for line in text.lines() {
             let t = line.trim();
             if t.starts_with('[') {
-                section = t.trim_matches(|c| c == '[' || c == ']').split('.').next().unwrap_or("").to_string();
+                section = t
+                    .trim_matches(|c| c == '[' || c == ']')
+                    .split('.')
+                    .next()
+                    .unwrap_or("")
+                    .to_string();
             }
             let key = t.split('=').next().unwrap_or("").trim();
             let full = if t.starts_with('[') {
@@ -266,7 +309,10 @@ impl Config {
         // Optional keys left unset do not serialise: list them, commented out, so every key is shown.
         for (k, doc) in DOCS {
             let key = k.rsplit('.').next().unwrap_or(k);
-            if !text.lines().any(|l| l.trim_start().starts_with(&format!("{key} ="))) {
+            if !text
+                .lines()
+                .any(|l| l.trim_start().starts_with(&format!("{key} =")))
+            {
                 out += &format!("# {doc}\n# {k} is unset\n");
             }
         }
@@ -295,7 +341,10 @@ mod tests {
         let c = Config::default();
         let text = c.to_commented_toml();
         for (k, _) in DOCS {
-            assert!(text.contains(&format!("# {}", DOCS.iter().find(|d| d.0 == *k).unwrap().1)), "{k}");
+            assert!(
+                text.contains(&format!("# {}", DOCS.iter().find(|d| d.0 == *k).unwrap().1)),
+                "{k}"
+            );
         }
         assert_eq!(Config::parse(&text, Path::new("x.toml")).unwrap(), c);
         // Every serialised key has a doc.
@@ -303,20 +352,42 @@ mod tests {
         for (section, table) in value.as_table().unwrap() {
             for key in table.as_table().unwrap().keys() {
                 let full = format!("{section}.{key}");
-                assert!(DOCS.iter().any(|(k, _)| *k == full), "{full} has no documentation");
+                assert!(
+                    DOCS.iter().any(|(k, _)| *k == full),
+                    "{full} has no documentation"
+                );
             }
         }
     }
 
     #[test]
     fn unknown_keys_and_bad_values_are_errors_with_lines() {
-        let e = Config::parse("[loops]\nsimilarity_threshold = 0.8\nsimilarity_treshold = 0.8\n", Path::new("c.toml")).unwrap_err().to_string();
-        assert!(e.contains("c.toml:3:") && e.contains("unknown field"), "{e}");
-        let e = Config::parse("[model]\nbin_size = -1.0\n", Path::new("c.toml")).unwrap_err().to_string();
+        let e = Config::parse(
+            "[loops]\nsimilarity_threshold = 0.8\nsimilarity_treshold = 0.8\n",
+            Path::new("c.toml"),
+        )
+        .unwrap_err()
+        .to_string();
+        assert!(
+            e.contains("c.toml:3:") && e.contains("unknown field"),
+            "{e}"
+        );
+        let e = Config::parse("[model]\nbin_size = -1.0\n", Path::new("c.toml"))
+            .unwrap_err()
+            .to_string();
         assert!(e.contains("bin_size"), "{e}");
-        let e = Config::parse("[fingerprint]\nrss_threshold = \"low\"\n", Path::new("c.toml")).unwrap_err().to_string();
+        let e = Config::parse(
+            "[fingerprint]\nrss_threshold = \"low\"\n",
+            Path::new("c.toml"),
+        )
+        .unwrap_err()
+        .to_string();
         assert!(e.contains("c.toml:2:"), "{e}");
-        let c = Config::parse("[fingerprint]\nrss_threshold = -80.0\n", Path::new("c.toml")).unwrap();
+        let c = Config::parse(
+            "[fingerprint]\nrss_threshold = -80.0\n",
+            Path::new("c.toml"),
+        )
+        .unwrap();
         assert_eq!(c.fingerprint.rss_threshold, -80.0);
         assert_eq!(c.loops, LoopConfig::default());
     }

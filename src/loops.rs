@@ -1,0 +1,299 @@
+//! Loop closures (the paper's "Finding Loop Closure Candidates" and the loop edges): fingerprint pairs
+//! within and across users, gated by odometric distance (50 m) and heading difference (0.3 rad), similar
+//! to at least theta_s; then each is a turning loop (both poses at detected turns whose segments match by
+//! ICP, xy variance 5.0) or a fingerprint loop (xy variance var(d|s) from the model). Both have a zero
+//! transform and orientation variance 1000.
+//!
+//! The search never compares all pairs: an inverted index maps each AP to the fingerprints that hear it,
+//! and each fingerprint accumulates dot products only with later fingerprints sharing an AP, so the cost
+//! grows with the number of co-visible pairs. Fingerprints are processed in parallel.
+use crate::config::{LoopConfig, TurningConfig};
+use crate::fingerprint::Fingerprint;
+use crate::model::VarianceModel;
+use crate::motion::Track;
+use crate::turning::{Turn, TurnDetector, TurnMatcher};
+use crate::variables::{wrap_angle, Pose2};
+use rayon::prelude::*;
+use serde::Serialize;
+
+/// A node of a track.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord, Hash, Serialize)]
+pub struct NodeRef {
+    pub track: usize,
+    pub node: usize,
+}
+
+/// A pair similar enough to be a loop.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize)]
+pub struct LoopCandidate {
+    pub a: NodeRef,
+    pub b: NodeRef,
+    pub similarity: f64,
+}
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum LoopKind {
+    Fingerprint,
+    Turning,
+}
+
+/// A loop edge: zero transform between `a` and `b` with the given position variance.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize)]
+pub struct LoopEdge {
+    pub a: NodeRef,
+    pub b: NodeRef,
+    pub kind: LoopKind,
+    pub similarity: f64,
+    pub xy_variance: f64,
+    /// ICP fitness, when the pair was matched as a turn.
+    pub fitness: Option<f64>,
+}
+
+/// All nodes of all tracks in one flat list, with what the gates need.
+struct Flat {
+    refs: Vec<NodeRef>,
+    pose: Vec<Pose2>,
+    distance: Vec<f64>,
+}
+
+impl Flat {
+    fn new(tracks: &[Track]) -> Self {
+        let mut f = Flat {
+            refs: Vec::new(),
+            pose: Vec::new(),
+            distance: Vec::new(),
+        };
+        for (t, tr) in tracks.iter().enumerate() {
+            for (k, n) in tr.nodes.iter().enumerate() {
+                f.refs.push(NodeRef { track: t, node: k });
+                f.pose.push(n.pose);
+                f.distance.push(n.distance);
+            }
+        }
+        f
+    }
+}
+
+/// Finds loop candidates. `fingerprints[t][k]` belongs to `tracks[t].nodes[k]`.
+pub fn find_candidates(
+    tracks: &[Track],
+    fingerprints: &[Vec<Fingerprint>],
+    cfg: &LoopConfig,
+) -> Vec<LoopCandidate> {
+    let flat = Flat::new(tracks);
+    let fps: Vec<&Fingerprint> = fingerprints.iter().flatten().collect();
+    assert_eq!(fps.len(), flat.refs.len(), "one fingerprint per node");
+    let n = fps.len();
+    let n_aps = fps
+        .iter()
+        .flat_map(|f| f.ids.iter())
+        .max()
+        .map_or(0, |m| *m as usize + 1);
+    // Inverted index: AP -> (fingerprint, value), by fingerprint.
+    let mut postings: Vec<Vec<(u32, f32)>> = vec![Vec::new(); n_aps];
+    for (g, f) in fps.iter().enumerate() {
+        for (id, v) in f.ids.iter().zip(&f.values) {
+            postings[*id as usize].push((g as u32, *v));
+        }
+    }
+    let max_d2 = cfg.max_distance * cfg.max_distance;
+    let per_node: Vec<Vec<LoopCandidate>> = (0..n)
+        .into_par_iter()
+        .map_init(
+            || (vec![0f64; n], Vec::<u32>::new()),
+            |(acc, touched), i| {
+                let fi = fps[i];
+                if fi.is_empty() {
+                    return Vec::new();
+                }
+                for (id, vi) in fi.ids.iter().zip(&fi.values) {
+                    let list = &postings[*id as usize];
+                    let start = list.partition_point(|(g, _)| *g as usize <= i);
+                    for &(g, vj) in &list[start..] {
+                        let a = &mut acc[g as usize];
+                        if *a == 0.0 {
+                            touched.push(g);
+                        }
+                        *a += *vi as f64 * vj as f64;
+                    }
+                }
+                let mut out = Vec::new();
+                let (ri, pi) = (flat.refs[i], flat.pose[i]);
+                for &g in touched.iter() {
+                    let g = g as usize;
+                    let dot = std::mem::take(&mut acc[g]);
+                    let s = dot / (fi.norm * fps[g].norm);
+                    if s < cfg.similarity_threshold {
+                        continue;
+                    }
+                    let (rg, pg) = (flat.refs[g], flat.pose[g]);
+                    if ri.track == rg.track
+                        && (flat.distance[g] - flat.distance[i]).abs() < cfg.min_travel_same_track
+                    {
+                        continue;
+                    }
+                    if (pi.x - pg.x).powi(2) + (pi.y - pg.y).powi(2) > max_d2 {
+                        continue;
+                    }
+                    if wrap_angle(pi.theta - pg.theta).abs() > cfg.max_heading_difference {
+                        continue;
+                    }
+                    out.push(LoopCandidate {
+                        a: ri,
+                        b: rg,
+                        similarity: s.min(1.0),
+                    });
+                }
+                touched.clear();
+                out.sort_by_key(|c| c.b);
+                out
+            },
+        )
+        .collect();
+    per_node.into_iter().flatten().collect()
+}
+
+/// The turns of every track (on its node headings).
+pub fn detect_turns(tracks: &[Track], cfg: &TurningConfig) -> Vec<Vec<Turn>> {
+    let det = TurnDetector {
+        window: cfg.window,
+        threshold: cfg.angle_threshold,
+    };
+    tracks
+        .iter()
+        .map(|t| det.detect(&t.nodes.iter().map(|n| n.pose.theta).collect::<Vec<_>>()))
+        .collect()
+}
+
+/// Turns candidates into loop edges: turning loops where both poses sit at matching turns.
+pub fn classify(
+    candidates: &[LoopCandidate],
+    tracks: &[Track],
+    turns: &[Vec<Turn>],
+    model: &VarianceModel,
+    cfg: &TurningConfig,
+) -> Vec<LoopEdge> {
+    let poses: Vec<Vec<Pose2>> = tracks
+        .iter()
+        .map(|t| t.nodes.iter().map(|n| n.pose).collect())
+        .collect();
+    let matcher = TurnMatcher {
+        window: cfg.window,
+        fitness_threshold: cfg.fitness_threshold,
+        ..Default::default()
+    };
+    let at_turn = |r: NodeRef| {
+        turns[r.track]
+            .iter()
+            .any(|t| t.index.abs_diff(r.node) <= cfg.near_turn)
+    };
+    candidates
+        .par_iter()
+        .map(|c| {
+            let mut edge = LoopEdge {
+                a: c.a,
+                b: c.b,
+                kind: LoopKind::Fingerprint,
+                similarity: c.similarity,
+                xy_variance: model.variance(c.similarity),
+                fitness: None,
+            };
+            if cfg.enabled && at_turn(c.a) && at_turn(c.b) {
+                if let Some(m) =
+                    matcher.compare(&poses[c.a.track], c.a.node, &poses[c.b.track], c.b.node)
+                {
+                    edge.fitness = Some(m.icp.fitness);
+                    if m.is_match {
+                        edge.kind = LoopKind::Turning;
+                        edge.xy_variance = cfg.xy_variance;
+                    }
+                }
+            }
+            edge
+        })
+        .collect()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::config::ModelConfig;
+    use crate::motion::Node;
+
+    fn track(points: &[(f64, f64, f64)]) -> Track {
+        let mut d = 0.0;
+        let mut nodes = Vec::new();
+        for (k, &(x, y, th)) in points.iter().enumerate() {
+            if k > 0 {
+                let (px, py, _) = points[k - 1];
+                d += ((x - px).powi(2) + (y - py).powi(2)).sqrt();
+            }
+            nodes.push(Node {
+                t: k as f64,
+                scan: k,
+                pose: Pose2::new(x, y, th),
+                distance: d,
+            });
+        }
+        Track {
+            nodes,
+            ..Default::default()
+        }
+    }
+
+    fn fp(ids: &[u32]) -> Fingerprint {
+        Fingerprint::new(ids.to_vec(), ids.iter().map(|_| -60.0).collect())
+    }
+
+    #[test]
+    fn gating_by_similarity_distance_heading_and_travel() {
+        // Track 0 walks east; track 1 has one pose near track 0's first (same heading), one far away, one
+        // near but facing the other way.
+        let t0 = track(&[(0.0, 0.0, 0.0), (5.0, 0.0, 0.0), (20.0, 0.0, 0.0)]);
+        let t1 = track(&[(1.0, 0.0, 0.1), (100.0, 0.0, 0.0), (2.0, 0.0, 3.0)]);
+        let fps = vec![
+            vec![fp(&[1, 2, 3]), fp(&[1, 2, 3]), fp(&[1, 2, 3])],
+            vec![fp(&[1, 2, 3]), fp(&[1, 2, 3]), fp(&[1, 2, 3])],
+        ];
+        let cfg = LoopConfig::default();
+        let c = find_candidates(&[t0, t1], &fps, &cfg);
+        let pairs: Vec<(NodeRef, NodeRef)> = c.iter().map(|c| (c.a, c.b)).collect();
+        let r = |track, node| NodeRef { track, node };
+        // (0,0)-(0,1): same track, 5 m of travel < 10 m: odometry's job. (0,0)-(0,2): 20 m travel, 20 m
+        // apart: a same-track loop, as (0,1)-(0,2) with 15 m. (0,0)-(1,0): yes. (1,1): 100 m away. (1,2):
+        // heading differs by 3 rad.
+        assert_eq!(
+            pairs,
+            vec![
+                (r(0, 0), r(0, 2)),
+                (r(0, 0), r(1, 0)),
+                (r(0, 1), r(0, 2)),
+                (r(0, 1), r(1, 0)),
+                (r(0, 2), r(1, 0))
+            ]
+        );
+        assert!(c.iter().all(|c| (c.similarity - 1.0).abs() < 1e-12));
+        // A dissimilar pair is dropped by theta_s: one shared AP of three -> similarity 1/3.
+        let fps2 = vec![vec![fp(&[1, 2, 3])], vec![fp(&[3, 4, 5])]];
+        let t0 = track(&[(0.0, 0.0, 0.0)]);
+        let t1 = track(&[(1.0, 0.0, 0.0)]);
+        assert!(find_candidates(&[t0, t1], &fps2, &cfg).is_empty());
+    }
+
+    #[test]
+    fn fingerprint_loops_take_the_model_variance() {
+        let samples: Vec<(f64, f64)> = (0..100).map(|k| (0.75 + 0.002 * k as f64, 3.0)).collect();
+        let model = VarianceModel::train(&samples, &ModelConfig::default()).unwrap();
+        let t = track(&[(0.0, 0.0, 0.0), (30.0, 0.0, 0.0)]);
+        let c = LoopCandidate {
+            a: NodeRef { track: 0, node: 0 },
+            b: NodeRef { track: 0, node: 1 },
+            similarity: 0.8,
+        };
+        let e = classify(&[c], &[t], &[vec![]], &model, &TurningConfig::default());
+        assert_eq!(e[0].kind, LoopKind::Fingerprint);
+        assert_eq!(e[0].xy_variance, 9.0);
+        assert_eq!(e[0].fitness, None);
+    }
+}
