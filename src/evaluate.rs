@@ -149,6 +149,195 @@ fn walk_pdr(log: &UserLog, pdr: &Pdr) -> crate::Result<Option<WalkPdr>> {
     }))
 }
 
+/// Ground truth at time `t`, interpolated linearly between the two surrounding samples; `None` outside
+/// the ground truth's span.
+pub fn ground_truth_at(gt: &[crate::dataset::GroundTruth], t: f64) -> Option<[f64; 2]> {
+    let (first, last) = (gt.first()?, gt.last()?);
+    if t < first.t || t > last.t {
+        return None;
+    }
+    let k = gt
+        .partition_point(|g| g.t <= t)
+        .clamp(1, gt.len().max(2) - 1);
+    if gt.len() == 1 {
+        return Some([first.x, first.y]);
+    }
+    let (a, b) = (gt[k - 1], gt[k]);
+    let f = if b.t > a.t {
+        (t - a.t) / (b.t - a.t)
+    } else {
+        1.0
+    };
+    Some([a.x + f * (b.x - a.x), a.y + f * (b.y - a.y)])
+}
+
+/// One user's figures.
+#[derive(Clone, Debug, Serialize)]
+pub struct UserAccuracy {
+    pub user: String,
+    pub estimate: ErrorStats,
+    pub odometry: ErrorStats,
+}
+
+/// Accuracy of the estimate and of the raw odometry against ground truth.
+#[derive(Clone, Debug, Serialize)]
+pub struct Accuracy {
+    pub protocol: String,
+    pub estimate: ErrorStats,
+    pub odometry: ErrorStats,
+    pub per_user: Vec<UserAccuracy>,
+    /// The rigid transforms applied (estimate frame to ground truth, odometry frame to ground truth).
+    pub estimate_alignment: Pose2,
+    pub odometry_alignment: Pose2,
+    /// Error of each evaluated node, `(track, node, estimate error, odometry error)`.
+    #[serde(skip)]
+    pub node_errors: Vec<(usize, usize, f64, f64)>,
+}
+
+/// Position error per node after one rigid SE(2) alignment of all users together (least squares over
+/// every node with ground truth), for the estimate and, aligned the same way on its own, the raw
+/// odometry. `None` when no node has ground truth.
+pub fn accuracy(tracks: &[Track], estimate: &[Vec<Pose2>], logs: &[&UserLog]) -> Option<Accuracy> {
+    let mut est_pts = Vec::new();
+    let mut odo_pts = Vec::new();
+    let mut gt_pts = Vec::new();
+    let mut index = Vec::new();
+    for (t, (track, log)) in tracks.iter().zip(logs).enumerate() {
+        for (k, n) in track.nodes.iter().enumerate() {
+            if let Some(g) = ground_truth_at(&log.ground_truth, n.t) {
+                est_pts.push([estimate[t][k].x, estimate[t][k].y]);
+                odo_pts.push([n.pose.x, n.pose.y]);
+                gt_pts.push(g);
+                index.push((t, k));
+            }
+        }
+    }
+    if gt_pts.len() < 2 {
+        return None;
+    }
+    let ae = crate::turning::icp::best_rigid_transform(&est_pts, &gt_pts);
+    let ao = crate::turning::icp::best_rigid_transform(&odo_pts, &gt_pts);
+    let err = |a: &Pose2, p: &[f64; 2], g: &[f64; 2]| {
+        let q = a.transform_point(*p);
+        ((q[0] - g[0]).powi(2) + (q[1] - g[1]).powi(2)).sqrt()
+    };
+    let node_errors: Vec<(usize, usize, f64, f64)> = index
+        .iter()
+        .enumerate()
+        .map(|(i, &(t, k))| {
+            (
+                t,
+                k,
+                err(&ae, &est_pts[i], &gt_pts[i]),
+                err(&ao, &odo_pts[i], &gt_pts[i]),
+            )
+        })
+        .collect();
+    let per_user = tracks
+        .iter()
+        .enumerate()
+        .filter_map(|(t, tr)| {
+            let e: Vec<f64> = node_errors
+                .iter()
+                .filter(|n| n.0 == t)
+                .map(|n| n.2)
+                .collect();
+            let o: Vec<f64> = node_errors
+                .iter()
+                .filter(|n| n.0 == t)
+                .map(|n| n.3)
+                .collect();
+            (!e.is_empty()).then(|| UserAccuracy {
+                user: tr.user.clone(),
+                estimate: ErrorStats::from_errors(&e),
+                odometry: ErrorStats::from_errors(&o),
+            })
+        })
+        .collect();
+    let e: Vec<f64> = node_errors.iter().map(|n| n.2).collect();
+    let o: Vec<f64> = node_errors.iter().map(|n| n.3).collect();
+    Some(Accuracy {
+        protocol: "position error at every node with ground truth (interpolated at the node time), after one rigid SE(2) \
+                   alignment of all users together (least squares); the raw odometry is aligned the same way on its own"
+            .into(),
+        estimate: ErrorStats::from_errors(&e),
+        odometry: ErrorStats::from_errors(&o),
+        per_user,
+        estimate_alignment: ae,
+        odometry_alignment: ao,
+        node_errors,
+    })
+}
+
+/// Reads `OUT/trajectories/*.csv` of a run back as tracks (odometry poses) and estimates, matched to the
+/// dataset's users by name; returns them with the index of each track's user.
+#[allow(clippy::type_complexity)]
+pub fn read_run(
+    out: &std::path::Path,
+    ds: &Dataset,
+) -> crate::Result<(Vec<Track>, Vec<Vec<Pose2>>, Vec<usize>)> {
+    use crate::error::Error;
+    use crate::motion::Node;
+    let dir = out.join("trajectories");
+    let mut files: Vec<_> = std::fs::read_dir(&dir)
+        .map_err(|e| Error::io(&dir, e))?
+        .filter_map(|e| e.ok().map(|e| e.path()))
+        .filter(|p| p.extension().is_some_and(|x| x == "csv"))
+        .collect();
+    files.sort();
+    let (mut tracks, mut est, mut users) = (Vec::new(), Vec::new(), Vec::new());
+    for f in files {
+        let name = f
+            .file_stem()
+            .map(|s| s.to_string_lossy().into_owned())
+            .unwrap_or_default();
+        let Some(u) = ds.users.iter().position(|u| u.name == name) else {
+            return Err(Error::Invalid(format!(
+                "{}: no user {name:?} in the dataset",
+                f.display()
+            )));
+        };
+        let mut r = csv::Reader::from_path(&f)
+            .map_err(|e| Error::Invalid(format!("{}: {e}", f.display())))?;
+        let mut nodes = Vec::new();
+        let mut e = Vec::new();
+        for (k, rec) in r.records().enumerate() {
+            let rec = rec.map_err(|e| Error::parse(&f, k + 2, e.to_string()))?;
+            let v: Vec<f64> = (0..7)
+                .map(|i| {
+                    rec.get(i)
+                        .and_then(|s| s.parse().ok())
+                        .filter(|x: &f64| x.is_finite())
+                })
+                .collect::<Option<Vec<f64>>>()
+                .ok_or_else(|| {
+                    Error::parse(&f, k + 2, "expected numbers in the first 7 columns")
+                })?;
+            e.push(Pose2::new(v[1], v[2], v[3]));
+            nodes.push(Node {
+                t: v[0],
+                scan: k,
+                pose: Pose2::new(v[4], v[5], v[6]),
+                distance: 0.0,
+            });
+        }
+        tracks.push(Track {
+            user: name,
+            nodes,
+            ..Default::default()
+        });
+        est.push(e);
+        users.push(u);
+    }
+    if tracks.is_empty() {
+        return Err(Error::Invalid(format!(
+            "{}: no trajectories",
+            dir.display()
+        )));
+    }
+    Ok((tracks, est, users))
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -164,5 +353,64 @@ mod tests {
         assert!((s.rmse - 7.5f64.sqrt()).abs() < 1e-12);
         assert!((s.p90 - 3.7).abs() < 1e-12);
         assert_eq!(ErrorStats::from_errors(&[]).count, 0);
+    }
+
+    #[test]
+    fn one_alignment_for_all_users() {
+        use crate::dataset::GroundTruth;
+        use crate::motion::Node;
+        // Two users whose estimate is the truth rotated by 90 degrees and shifted: after alignment, zero.
+        let a = Pose2::new(3.0, -2.0, std::f64::consts::FRAC_PI_2);
+        let truth = [
+            vec![[0.0, 0.0], [1.0, 0.0], [2.0, 0.0]],
+            vec![[0.0, 1.0], [0.0, 2.0]],
+        ];
+        let mut tracks = Vec::new();
+        let mut est = Vec::new();
+        let mut logs = Vec::new();
+        for (u, pts) in truth.iter().enumerate() {
+            let nodes: Vec<Node> = pts
+                .iter()
+                .enumerate()
+                .map(|(k, p)| {
+                    let q = a.inverse().transform_point(*p);
+                    Node {
+                        t: k as f64,
+                        scan: k,
+                        pose: Pose2::new(q[0], q[1], 0.0),
+                        distance: 0.0,
+                    }
+                })
+                .collect();
+            est.push(nodes.iter().map(|n| n.pose).collect::<Vec<_>>());
+            tracks.push(Track {
+                user: format!("u{u}"),
+                nodes,
+                ..Default::default()
+            });
+            logs.push(UserLog {
+                ground_truth: pts
+                    .iter()
+                    .enumerate()
+                    .map(|(k, p)| GroundTruth {
+                        t: k as f64,
+                        x: p[0],
+                        y: p[1],
+                    })
+                    .collect(),
+                ..Default::default()
+            });
+        }
+        let refs: Vec<&UserLog> = logs.iter().collect();
+        let acc = accuracy(&tracks, &est, &refs).unwrap();
+        assert!(acc.estimate.max < 1e-9, "{:?}", acc.estimate);
+        assert_eq!(acc.per_user.len(), 2);
+        assert_eq!(acc.estimate.count, 5);
+        // Interpolation between ground-truth samples.
+        assert_eq!(
+            ground_truth_at(&logs[0].ground_truth, 0.5),
+            Some([0.5, 0.0])
+        );
+        assert_eq!(ground_truth_at(&logs[0].ground_truth, 5.0), None);
     }
 }

@@ -26,6 +26,15 @@ enum Command {
     /// Generate a Manhattan-world pose graph with ground truth, solve it with every backend, and write
     /// the graphs, JSON reports, a summary table and an SVG plot into OUT.
     Demo(DemoArgs),
+    /// Run the C-SLAM-RF pipeline on a dataset (rfslam folder, ILC floor or walk file) and write every
+    /// output into OUT.
+    Run(RunArgs),
+    /// Print the configuration (defaults, or a file merged over them) with the meaning of every key.
+    Config(ConfigArgs),
+    /// Measure a run's trajectories (OUT/trajectories/*.csv) against the dataset's ground truth.
+    Eval(EvalArgs),
+    /// Write a simulated dataset (rfslam's format, with ground truth).
+    Simulate(SimulateArgs),
     /// Read a dataset (rfslam folder, ILC floor or walk file) and write it in rfslam's format.
     Convert(ConvertArgs),
     /// Dead-reckon every walk of a dataset with the step counter and measure it at the ground-truth
@@ -115,6 +124,60 @@ struct SolveArgs {
 }
 
 #[derive(Args)]
+struct RunArgs {
+    /// The dataset.
+    dataset: PathBuf,
+    /// Output folder (must not exist or be empty).
+    #[arg(long)]
+    out: PathBuf,
+    /// Configuration file (TOML); see `rfslam config --print`.
+    #[arg(long)]
+    config: Option<PathBuf>,
+    /// Solver backend (overrides the configuration).
+    #[arg(long)]
+    backend: Option<String>,
+    /// A variance model trained elsewhere (model.json of another run) instead of training here.
+    #[arg(long)]
+    model: Option<PathBuf>,
+    /// Motion source (overrides the configuration): auto, tango or step.
+    #[arg(long)]
+    motion: Option<String>,
+}
+
+#[derive(Args)]
+struct ConfigArgs {
+    /// Print the configuration as commented TOML.
+    #[arg(long)]
+    print: bool,
+    /// A configuration file to check and print merged over the defaults.
+    #[arg(long)]
+    config: Option<PathBuf>,
+}
+
+#[derive(Args)]
+struct EvalArgs {
+    /// The dataset with ground truth.
+    dataset: PathBuf,
+    /// The output folder of `rfslam run`.
+    #[arg(long)]
+    estimate: PathBuf,
+}
+
+#[derive(Args)]
+struct SimulateArgs {
+    /// Output folder (must not exist or be empty).
+    #[arg(long)]
+    out: PathBuf,
+    #[arg(long, default_value_t = 1)]
+    seed: u64,
+    #[arg(long, default_value_t = 4)]
+    users: usize,
+    /// Walking time per user, seconds.
+    #[arg(long, default_value_t = 600.0)]
+    duration: f64,
+}
+
+#[derive(Args)]
 struct ConvertArgs {
     /// Input dataset.
     input: PathBuf,
@@ -181,6 +244,10 @@ fn main() -> ExitCode {
         Command::Compare(a) => run_compare(a),
         Command::Demo(a) => run_demo(a),
         Command::Convert(a) => run_convert(a),
+        Command::Run(a) => run_pipeline(a),
+        Command::Config(a) => run_config(a),
+        Command::Eval(a) => run_eval(a),
+        Command::Simulate(a) => run_simulate(a),
         Command::Pdr(a) => run_pdr(a),
     };
     match result {
@@ -269,6 +336,158 @@ fn open_dataset(input: &Path, keep_cached: bool) -> Result<rfslam::dataset::Data
         );
     }
     Ok(ds)
+}
+
+fn load_config(path: Option<&Path>) -> Result<rfslam::config::Config> {
+    match path {
+        Some(p) => rfslam::config::Config::load(p),
+        None => Ok(rfslam::config::Config::default()),
+    }
+}
+
+fn print_accuracy(a: &rfslam::evaluate::Accuracy) {
+    println!("accuracy ({}):", a.protocol);
+    println!("| estimate | mean +/- std | max / median | RMSE | nodes |");
+    println!("|---|---|---|---|---|");
+    for (name, e) in [("C-SLAM-RF", &a.estimate), ("raw odometry", &a.odometry)] {
+        println!(
+            "| {name} | {:.2} +/- {:.2} | {:.2} / {:.2} | {:.2} | {} |",
+            e.mean, e.std, e.max, e.median, e.rmse, e.count
+        );
+    }
+    if a.per_user.len() <= 12 {
+        for u in &a.per_user {
+            println!(
+                "  {}: estimate {:.2} +/- {:.2} (max {:.2}), odometry {:.2} +/- {:.2} (max {:.2})",
+                u.user,
+                u.estimate.mean,
+                u.estimate.std,
+                u.estimate.max,
+                u.odometry.mean,
+                u.odometry.std,
+                u.odometry.max
+            );
+        }
+    }
+}
+
+fn run_pipeline(a: RunArgs) -> Result<()> {
+    use rfslam::config::MotionSource;
+    let mut config = load_config(a.config.as_deref())?;
+    if let Some(b) = &a.backend {
+        config.solver.backend = b.clone();
+    }
+    if let Some(m) = &a.motion {
+        config.motion.source = match m.as_str() {
+            "auto" => MotionSource::Auto,
+            "tango" => MotionSource::Tango,
+            "step" => MotionSource::Step,
+            other => {
+                return Err(Error::Options(format!(
+                    "unknown --motion {other:?} (auto, tango or step)"
+                )))
+            }
+        };
+    }
+    optimizers::backend_by_name(&config.solver.backend)?;
+    rfslam::output::check_output_dir(&a.out)?;
+    let model = a
+        .model
+        .as_deref()
+        .map(rfslam::model::VarianceModel::load)
+        .transpose()?;
+    let ds = open_dataset(&a.dataset, false)?;
+    use std::io::IsTerminal;
+    let opts = rfslam::pipeline::PipelineOptions {
+        config: config.clone(),
+        model,
+        progress: std::io::stderr().is_terminal(),
+    };
+    let r = rfslam::pipeline::run(&ds, &opts)?;
+    for w in &r.warnings {
+        eprintln!("rfslam: warning: {w}");
+    }
+    rfslam::pipeline::outputs::write_outputs(&r, &ds, &config, &a.out)?;
+    let c = &r.counts;
+    println!(
+        "{}: {} users, {} nodes, {:.1} APs per fingerprint (theta_r {} dBm); {} loop candidates: {} fingerprint loops, {} turning loops ({} turns); {} track links",
+        ds.name, c.users, c.nodes, c.mean_aps_per_fingerprint, config.fingerprint.rss_threshold, c.loop_candidates, c.fingerprint_loops, c.turning_loops, c.turns_detected, c.track_links
+    );
+    let s = &r.solution.summary;
+    println!(
+        "solver ({}): chi2 {:.4e} -> {:.4e} in {} iterations, {} ({})",
+        s.backend,
+        s.initial_chi2,
+        s.final_chi2,
+        s.iterations,
+        s.termination.map(|t| t.name()).unwrap_or(""),
+        s.message
+    );
+    let t = &r.times;
+    println!(
+        "time (s): motion {:.3}, training {:.3}, loop detection {:.3}, turning matching {:.3}, optimization {:.3}, total {:.3}",
+        t.motion, t.training, t.loop_detection, t.turning_matching, t.optimization, t.total
+    );
+    if let Some(acc) = &r.accuracy {
+        print_accuracy(acc);
+    }
+    println!("wrote {}", a.out.display());
+    Ok(())
+}
+
+fn run_config(a: ConfigArgs) -> Result<()> {
+    let c = load_config(a.config.as_deref())?;
+    if a.print || a.config.is_none() {
+        print!("{}", c.to_commented_toml());
+    } else {
+        println!(
+            "{}: valid",
+            a.config
+                .as_ref()
+                .map(|p| p.display().to_string())
+                .unwrap_or_default()
+        );
+    }
+    Ok(())
+}
+
+fn run_eval(a: EvalArgs) -> Result<()> {
+    let ds = open_dataset(&a.dataset, false)?;
+    let (tracks, estimate, logs) = rfslam::evaluate::read_run(&a.estimate, &ds)?;
+    let logs: Vec<&rfslam::dataset::UserLog> = logs.iter().map(|&i| &ds.users[i]).collect();
+    match rfslam::evaluate::accuracy(&tracks, &estimate, &logs) {
+        Some(acc) => {
+            print_accuracy(&acc);
+            Ok(())
+        }
+        None => Err(Error::Invalid(format!(
+            "{}: no ground truth at the estimate's times",
+            a.dataset.display()
+        ))),
+    }
+}
+
+fn run_simulate(a: SimulateArgs) -> Result<()> {
+    let cfg = rfslam::simulate::SimConfig {
+        seed: a.seed,
+        users: a.users,
+        duration: a.duration,
+        ..Default::default()
+    };
+    if a.users == 0 || !(a.duration > 0.0) {
+        return Err(Error::Options(
+            "--users and --duration must be positive".into(),
+        ));
+    }
+    let ds = rfslam::simulate::simulate(&cfg);
+    rfslam::dataset::format::write_dataset(&ds, &a.out)?;
+    println!(
+        "simulated {} users, {} scans -> {}",
+        ds.users.len(),
+        ds.num_scans(),
+        a.out.display()
+    );
+    Ok(())
 }
 
 fn run_convert(a: ConvertArgs) -> Result<()> {

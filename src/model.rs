@@ -73,7 +73,7 @@ pub fn training_samples(
             }
             for b in (a + 1)..end {
                 k += 1;
-                if k % stride != 0 || fps[a].is_empty() || fps[b].is_empty() {
+                if !k.is_multiple_of(stride) || fps[a].is_empty() || fps[b].is_empty() {
                     continue;
                 }
                 let (pa, pb) = (nodes[a].pose, nodes[b].pose);

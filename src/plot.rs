@@ -234,6 +234,162 @@ impl TrajectoryPlot {
     }
 }
 
+/// A plot with independent x and y axes: lines and scatter points (for curves such as var(d|s)).
+#[derive(Clone, Debug, Default)]
+pub struct XyPlot {
+    pub title: String,
+    pub x_label: String,
+    pub y_label: String,
+    pub lines: Vec<Series>,
+    /// `(name, colour, points)` drawn as small dots.
+    pub scatter: Vec<(String, String, Vec<[f64; 2]>)>,
+}
+
+impl XyPlot {
+    pub fn render(&self) -> String {
+        let (w, h, m) = (720.0, 480.0, 60.0);
+        let pts = self
+            .lines
+            .iter()
+            .flat_map(|s| s.points.iter())
+            .chain(self.scatter.iter().flat_map(|s| s.2.iter()));
+        let pts: Vec<[f64; 2]> = pts
+            .copied()
+            .filter(|p| p[0].is_finite() && p[1].is_finite())
+            .collect();
+        let x0 = pts
+            .iter()
+            .map(|p| p[0])
+            .fold(f64::INFINITY, f64::min)
+            .min(0.0);
+        let x1 = pts
+            .iter()
+            .map(|p| p[0])
+            .fold(f64::NEG_INFINITY, f64::max)
+            .max(x0 + 1e-9);
+        let y0 = 0.0f64.min(pts.iter().map(|p| p[1]).fold(f64::INFINITY, f64::min));
+        let y1 = pts
+            .iter()
+            .map(|p| p[1])
+            .fold(f64::NEG_INFINITY, f64::max)
+            .max(y0 + 1e-9);
+        let tx = |x: f64| m + (x - x0) / (x1 - x0) * (w - 2.0 * m);
+        let ty = |y: f64| h - m - (y - y0) / (y1 - y0) * (h - 2.0 * m);
+        let mut doc = Document::new()
+            .set("viewBox", (0, 0, w, h))
+            .set("width", w)
+            .set("height", h)
+            .set("font-family", "sans-serif")
+            .add(
+                Rectangle::new()
+                    .set("width", "100%")
+                    .set("height", "100%")
+                    .set("fill", "white"),
+            )
+            .add(
+                Text::new(self.title.clone())
+                    .set("x", m)
+                    .set("y", 25)
+                    .set("font-size", 15),
+            )
+            .add(
+                Text::new(self.x_label.clone())
+                    .set("x", w / 2.0)
+                    .set("y", h - 15.0)
+                    .set("font-size", 12),
+            )
+            .add(
+                Text::new(self.y_label.clone())
+                    .set("x", 10)
+                    .set("y", m - 12.0)
+                    .set("font-size", 12),
+            );
+        let mut axes = Group::new().set("stroke", "#444").set("stroke-width", 1);
+        axes = axes
+            .add(
+                Line::new()
+                    .set("x1", m)
+                    .set("y1", r(ty(y0)))
+                    .set("x2", w - m)
+                    .set("y2", r(ty(y0))),
+            )
+            .add(
+                Line::new()
+                    .set("x1", m)
+                    .set("y1", r(ty(y0)))
+                    .set("x2", m)
+                    .set("y2", m),
+            );
+        let mut labels = Group::new().set("font-size", 10).set("fill", "#666");
+        let (sx, sy) = (nice_step((x1 - x0) / 6.0), nice_step((y1 - y0) / 6.0));
+        let mut v = (x0 / sx).ceil() * sx;
+        while v <= x1 + 1e-12 {
+            labels = labels.add(
+                Text::new(format!("{}", r(v)))
+                    .set("x", r(tx(v) - 8.0))
+                    .set("y", r(ty(y0) + 14.0)),
+            );
+            v += sx;
+        }
+        let mut v = (y0 / sy).ceil() * sy;
+        while v <= y1 + 1e-12 {
+            labels = labels.add(
+                Text::new(format!("{}", r(v)))
+                    .set("x", 15)
+                    .set("y", r(ty(v) + 3.0)),
+            );
+            v += sy;
+        }
+        doc = doc.add(axes).add(labels);
+        let mut legend_y = m;
+        for (name, color, p) in &self.scatter {
+            let mut g = Group::new()
+                .set("fill", color.as_str())
+                .set("opacity", 0.35);
+            for q in p {
+                g = g.add(
+                    svg::node::element::Circle::new()
+                        .set("cx", r(tx(q[0])))
+                        .set("cy", r(ty(q[1])))
+                        .set("r", 1.5),
+                );
+            }
+            doc = doc.add(g).add(
+                Text::new(name.clone())
+                    .set("x", w - m - 200.0)
+                    .set("y", r(legend_y))
+                    .set("font-size", 11)
+                    .set("fill", color.as_str()),
+            );
+            legend_y += 16.0;
+        }
+        for s in &self.lines {
+            let pts: Vec<String> = s
+                .points
+                .iter()
+                .map(|p| format!("{},{}", r(tx(p[0])), r(ty(p[1]))))
+                .collect();
+            doc = doc
+                .add(
+                    Polyline::new()
+                        .set("points", pts.join(" "))
+                        .set("fill", "none")
+                        .set("stroke", s.color.as_str())
+                        .set("stroke-width", 2.5),
+                )
+                .add(
+                    Text::new(s.name.clone())
+                        .set("x", w - m - 200.0)
+                        .set("y", r(legend_y))
+                        .set("font-size", 11)
+                        .set("fill", s.color.as_str()),
+                );
+            legend_y += 16.0;
+        }
+        doc.to_string()
+    }
+}
+
 /// Rounds to 0.01 px so the text stays small and stable.
 fn r(v: f64) -> f64 {
     (v * 100.0).round() / 100.0

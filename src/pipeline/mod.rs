@@ -1,0 +1,360 @@
+//! The C-SLAM-RF pipeline as a short sequence of named stages:
+//! motion -> fingerprints -> model training -> loop detection -> turning matching -> graph -> solve ->
+//! evaluation. `outputs` writes the results.
+pub mod outputs;
+mod progress;
+
+use crate::config::{Config, MotionSource};
+use crate::dataset::{Dataset, UserLog};
+use crate::error::{Error, Result};
+use crate::evaluate::{accuracy, Accuracy};
+use crate::fingerprint::Fingerprint;
+use crate::graph::{EdgeKind, PoseGraph};
+use crate::loops::{self, LoopEdge, LoopKind};
+use crate::model::{training_samples, VarianceModel};
+use crate::motion::{tango, Pdr, Track};
+use crate::noise::Information;
+use crate::optimizers::{self, Solution, SolverOptions};
+use crate::robust::RobustPolicy;
+use crate::turning::Turn;
+use crate::variables::Pose2;
+use progress::Stage;
+use rayon::prelude::*;
+use serde::Serialize;
+use std::time::Instant;
+
+/// Seconds per stage (the paper's "computational time" table has training, loop detection, turning
+/// matching and optimisation).
+#[derive(Clone, Debug, Default, Serialize)]
+pub struct StageTimes {
+    pub motion: f64,
+    pub fingerprints: f64,
+    pub training: f64,
+    pub loop_detection: f64,
+    pub turning_matching: f64,
+    pub graph: f64,
+    pub optimization: f64,
+    pub evaluation: f64,
+    pub total: f64,
+}
+
+/// Counts for the report.
+#[derive(Clone, Debug, Default, Serialize)]
+pub struct Counts {
+    pub users: usize,
+    pub nodes: usize,
+    pub scans: usize,
+    pub mean_aps_per_fingerprint: f64,
+    pub loop_candidates: usize,
+    pub fingerprint_loops: usize,
+    pub turning_loops: usize,
+    pub track_links: usize,
+    pub turns_detected: usize,
+    pub training_pairs: usize,
+}
+
+/// Everything the pipeline produced.
+pub struct PipelineResult {
+    pub tracks: Vec<Track>,
+    /// Index into the dataset's users of each track.
+    pub user_of_track: Vec<usize>,
+    pub fingerprints: Vec<Vec<Fingerprint>>,
+    pub model: VarianceModel,
+    pub turns: Vec<Vec<Turn>>,
+    pub loops: Vec<LoopEdge>,
+    /// Track links `(track, xy variance)` to track 0.
+    pub links: Vec<(usize, f64)>,
+    pub graph: PoseGraph,
+    /// First vertex of each track (its nodes are consecutive vertices).
+    pub first_vertex: Vec<usize>,
+    pub solution: Solution,
+    /// Optimised node poses per track.
+    pub estimate: Vec<Vec<Pose2>>,
+    pub accuracy: Option<Accuracy>,
+    pub counts: Counts,
+    pub times: StageTimes,
+    pub warnings: Vec<String>,
+}
+
+/// What to run with.
+#[derive(Clone, Debug, Default)]
+pub struct PipelineOptions {
+    pub config: Config,
+    /// A model trained elsewhere (`--model`), used instead of training on this dataset.
+    pub model: Option<VarianceModel>,
+    /// Show progress on a terminal.
+    pub progress: bool,
+}
+
+fn user_track(log: &UserLog, cfg: &Config) -> Result<Track> {
+    let m = &cfg.motion;
+    let use_tango = match m.source {
+        MotionSource::Tango => true,
+        MotionSource::Step => false,
+        MotionSource::Auto => !log.odometry.is_empty(),
+    };
+    if use_tango {
+        tango::track(log, &m.tango_noise)
+    } else {
+        let pdr = Pdr {
+            step_length: m.step_length,
+            ..Default::default()
+        };
+        pdr.track(log, Pose2::IDENTITY, &m.pdr_noise)
+    }
+}
+
+/// Runs the pipeline on a dataset.
+pub fn run(ds: &Dataset, opts: &PipelineOptions) -> Result<PipelineResult> {
+    let cfg = &opts.config;
+    cfg.validate().map_err(Error::Options)?;
+    let start = Instant::now();
+    let mut times = StageTimes::default();
+    let mut warnings = Vec::new();
+
+    // Motion: one track per user with scans and motion.
+    let stage = Stage::start(opts.progress, "motion", ds.users.len());
+    let t = Instant::now();
+    let built: Vec<Result<Track>> = ds.users.par_iter().map(|u| user_track(u, cfg)).collect();
+    let mut tracks = Vec::new();
+    let mut user_of_track = Vec::new();
+    for (k, r) in built.into_iter().enumerate() {
+        match r {
+            Ok(tr) if tr.nodes.len() >= 2 => {
+                warnings.extend(tr.warnings.iter().cloned());
+                tracks.push(tr);
+                user_of_track.push(k);
+            }
+            Ok(_) => warnings.push(format!(
+                "{}: fewer than two scans with motion: user left out",
+                ds.users[k].name
+            )),
+            Err(e) => warnings.push(format!("{}: user left out: {e}", ds.users[k].name)),
+        }
+    }
+    if tracks.is_empty() {
+        return Err(Error::Invalid(format!(
+            "{}: no user has both WiFi scans and motion",
+            ds.source.display()
+        )));
+    }
+    times.motion = t.elapsed().as_secs_f64();
+    stage.finish();
+
+    // Fingerprints at every node.
+    let stage = Stage::start(opts.progress, "fingerprints", tracks.len());
+    let t = Instant::now();
+    let fingerprints: Vec<Vec<Fingerprint>> = tracks
+        .iter()
+        .zip(&user_of_track)
+        .map(|(tr, &u)| {
+            tr.nodes
+                .iter()
+                .map(|n| Fingerprint::from_scan(&ds.users[u].scans[n.scan], &cfg.fingerprint))
+                .collect()
+        })
+        .collect();
+    times.fingerprints = t.elapsed().as_secs_f64();
+    stage.finish();
+
+    // The variance model.
+    let stage = Stage::start(opts.progress, "model training", 1);
+    let t = Instant::now();
+    let model = match &opts.model {
+        Some(m) => m.clone(),
+        None => VarianceModel::train(
+            &training_samples(&tracks, &fingerprints, &cfg.model),
+            &cfg.model,
+        )?,
+    };
+    let thin: Vec<String> = model
+        .bins
+        .iter()
+        .filter(|b| b.borrowed_from.is_some())
+        .map(|b| format!("[{:.2}, {:.2})", b.lo, b.hi))
+        .collect();
+    if !thin.is_empty() {
+        warnings.push(format!(
+            "variance model: {} bin(s) with fewer than {} samples borrow a neighbour's variance: {}",
+            thin.len(),
+            model.min_bin_samples,
+            thin.join(" ")
+        ));
+    }
+    times.training = t.elapsed().as_secs_f64();
+    stage.finish();
+
+    // Loop candidates.
+    let stage = Stage::start(opts.progress, "loop detection", 1);
+    let t = Instant::now();
+    let candidates = loops::find_candidates(&tracks, &fingerprints, &cfg.loops);
+    times.loop_detection = t.elapsed().as_secs_f64();
+    stage.finish();
+
+    // Turning matching.
+    let stage = Stage::start(opts.progress, "turning matching", candidates.len());
+    let t = Instant::now();
+    let turns = loops::detect_turns(&tracks, &cfg.turning);
+    let loop_edges = loops::classify(&candidates, &tracks, &turns, &model, &cfg.turning);
+    times.turning_matching = t.elapsed().as_secs_f64();
+    stage.finish();
+    if loop_edges.is_empty() {
+        warnings.push(
+            "no loop closure was found: the estimate is the odometry joined by the track links"
+                .into(),
+        );
+    }
+
+    // The pose graph.
+    let t = Instant::now();
+    let (graph, first_vertex, links) =
+        build_graph(&tracks, &fingerprints, &loop_edges, &model, cfg)?;
+    times.graph = t.elapsed().as_secs_f64();
+
+    // Solve.
+    let stage = Stage::start(opts.progress, "optimization", 1);
+    let t = Instant::now();
+    let backend = optimizers::backend_by_name(&cfg.solver.backend)?;
+    let solver_options = SolverOptions {
+        max_iterations: cfg.solver.max_iterations,
+        threads: cfg.solver.threads,
+        robust: cfg
+            .solver
+            .loop_loss
+            .map(RobustPolicy::on_loops)
+            .unwrap_or_default(),
+        ..Default::default()
+    };
+    let solution = optimizers::solve(&graph, backend.as_ref(), &solver_options)?;
+    warnings.extend(solution.summary.warnings.iter().cloned());
+    times.optimization = t.elapsed().as_secs_f64();
+    stage.finish();
+    let estimate: Vec<Vec<Pose2>> = tracks
+        .iter()
+        .zip(&first_vertex)
+        .map(|(tr, &v)| solution.poses[v..v + tr.nodes.len()].to_vec())
+        .collect();
+
+    // Evaluation against ground truth, when there is some.
+    let t = Instant::now();
+    let logs: Vec<&UserLog> = user_of_track.iter().map(|&u| &ds.users[u]).collect();
+    let accuracy = accuracy(&tracks, &estimate, &logs);
+    times.evaluation = t.elapsed().as_secs_f64();
+    times.total = start.elapsed().as_secs_f64();
+
+    let n_fp: usize = fingerprints.iter().map(|f| f.len()).sum();
+    let counts = Counts {
+        users: tracks.len(),
+        nodes: n_fp,
+        scans: ds.num_scans(),
+        mean_aps_per_fingerprint: fingerprints
+            .iter()
+            .flatten()
+            .map(|f| f.len())
+            .sum::<usize>() as f64
+            / n_fp.max(1) as f64,
+        loop_candidates: candidates.len(),
+        fingerprint_loops: loop_edges
+            .iter()
+            .filter(|e| e.kind == LoopKind::Fingerprint)
+            .count(),
+        turning_loops: loop_edges
+            .iter()
+            .filter(|e| e.kind == LoopKind::Turning)
+            .count(),
+        track_links: links.len(),
+        turns_detected: turns.iter().map(|t| t.len()).sum(),
+        training_pairs: model.training_pairs,
+    };
+    Ok(PipelineResult {
+        tracks,
+        user_of_track,
+        fingerprints,
+        model,
+        turns,
+        loops: loop_edges,
+        links,
+        graph,
+        first_vertex,
+        solution,
+        estimate,
+        accuracy,
+        counts,
+        times,
+        warnings,
+    })
+}
+
+/// Loop-edge information: the position variance given, the heading nearly unknown.
+fn loop_information(xy_variance: f64, orientation_variance: f64) -> Result<Information> {
+    Information::from_variances([xy_variance, xy_variance, orientation_variance])
+        .map_err(|e| Error::Invalid(format!("loop edge variance {xy_variance} m^2: {e}")))
+}
+
+/// Vertices are the nodes, track after track; edges the odometry, the loops and the track links (the
+/// first node of every track joined to the first node of track 0, the paper's common start).
+#[allow(clippy::type_complexity)]
+fn build_graph(
+    tracks: &[Track],
+    fingerprints: &[Vec<Fingerprint>],
+    loops: &[LoopEdge],
+    model: &VarianceModel,
+    cfg: &Config,
+) -> Result<(PoseGraph, Vec<usize>, Vec<(usize, f64)>)> {
+    let mut g = PoseGraph::new();
+    let mut first = Vec::with_capacity(tracks.len());
+    for tr in tracks {
+        first.push(g.vertices().len());
+        for n in &tr.nodes {
+            let id = g.vertices().len() as u64;
+            g.add_vertex(id, n.pose)
+                .map_err(|e| Error::Invalid(format!("{}: {e}", tr.user)))?;
+        }
+    }
+    let vid = |track: usize, node: usize| (first[track] + node) as u64;
+    for (t, tr) in tracks.iter().enumerate() {
+        for e in &tr.edges {
+            g.add_edge(
+                Some(vid(t, e.from)),
+                vid(t, e.from + 1),
+                e.measurement,
+                e.information,
+                EdgeKind::Odometry,
+            )
+            .map_err(|err| Error::Invalid(format!("{}: {err}", tr.user)))?;
+        }
+    }
+    let orient = cfg.loops.orientation_variance;
+    for l in loops {
+        let kind = match l.kind {
+            LoopKind::Fingerprint => EdgeKind::FingerprintLoop,
+            LoopKind::Turning => EdgeKind::TurningLoop,
+        };
+        g.add_edge(
+            Some(vid(l.a.track, l.a.node)),
+            vid(l.b.track, l.b.node),
+            Pose2::IDENTITY,
+            loop_information(l.xy_variance, orient)?,
+            kind,
+        )
+        .map_err(|e| Error::Invalid(format!("loop edge: {e}")))?;
+    }
+    let mut links = Vec::new();
+    if cfg.loops.link_tracks {
+        for t in 1..tracks.len() {
+            // The variance the model gives the two first fingerprints' similarity.
+            let s = fingerprints[0][0].similarity(&fingerprints[t][0]);
+            let var = model.variance(s);
+            g.add_edge(
+                Some(vid(0, 0)),
+                vid(t, 0),
+                Pose2::IDENTITY,
+                loop_information(var, orient)?,
+                EdgeKind::TrackLink,
+            )
+            .map_err(|e| Error::Invalid(format!("track link: {e}")))?;
+            links.push((t, var));
+        }
+    }
+    Ok((g, first, links))
+}

@@ -1,0 +1,306 @@
+//! Writing a pipeline run into `OUT/` (atomically: all or nothing): trajectories per user, the radio map
+//! (CSV and JSON), the pose graph (g2o), the loops (CSV), the variance model (JSON), `report.json`, and
+//! SVG plots.
+use super::PipelineResult;
+use crate::config::Config;
+use crate::dataset::Dataset;
+use crate::error::{Error, Result};
+use crate::evaluate::ground_truth_at;
+use crate::loops::LoopKind;
+use crate::optimizers::SolveSummary;
+use crate::output::write_dir_atomically;
+use crate::plot::{Segments, Series, TrajectoryPlot, XyPlot};
+use crate::variables::Pose2;
+use serde::Serialize;
+use std::fmt::Write as _;
+use std::path::Path;
+
+const COLORS: [&str; 8] = [
+    "#1f77b4", "#ff7f0e", "#2ca02c", "#d62728", "#9467bd", "#8c564b", "#e377c2", "#17becf",
+];
+
+/// `report.json`.
+#[derive(Serialize)]
+struct Report<'a> {
+    dataset: String,
+    parameters: &'a Config,
+    counts: &'a super::Counts,
+    /// Seconds per stage.
+    times: &'a super::StageTimes,
+    solver: &'a SolveSummary,
+    accuracy: Option<&'a crate::evaluate::Accuracy>,
+    warnings: &'a [String],
+    /// The frame of every position written: the graph frame (track 0 starts at the origin), or, with
+    /// ground truth, that frame as is (alignments are in `accuracy`).
+    frame: &'static str,
+}
+
+fn io(path: &Path) -> impl Fn(std::io::Error) -> Error + '_ {
+    move |e| Error::io(path, e)
+}
+
+fn write(path: &Path, text: &str) -> Result<()> {
+    std::fs::write(path, text).map_err(io(path))
+}
+
+fn safe(name: &str) -> String {
+    name.chars()
+        .map(|c| {
+            if c.is_alphanumeric() || "-_.".contains(c) {
+                c
+            } else {
+                '_'
+            }
+        })
+        .collect()
+}
+
+/// Writes everything into `out`, which must not exist or be empty.
+pub fn write_outputs(r: &PipelineResult, ds: &Dataset, cfg: &Config, out: &Path) -> Result<()> {
+    write_dir_atomically(out, |dir| {
+        let traj = dir.join("trajectories");
+        std::fs::create_dir_all(&traj).map_err(io(&traj))?;
+        for (t, tr) in r.tracks.iter().enumerate() {
+            let log = &ds.users[r.user_of_track[t]];
+            let mut s =
+                String::from("t,x,y,theta,odometry_x,odometry_y,odometry_theta,truth_x,truth_y\n");
+            for (k, n) in tr.nodes.iter().enumerate() {
+                let e = r.estimate[t][k];
+                let g = ground_truth_at(&log.ground_truth, n.t);
+                let _ = writeln!(
+                    s,
+                    "{},{},{},{},{},{},{},{},{}",
+                    n.t,
+                    e.x,
+                    e.y,
+                    e.theta,
+                    n.pose.x,
+                    n.pose.y,
+                    n.pose.theta,
+                    g.map_or(String::new(), |g| g[0].to_string()),
+                    g.map_or(String::new(), |g| g[1].to_string())
+                );
+            }
+            write(&traj.join(format!("{}.csv", safe(&tr.user))), &s)?;
+        }
+        write_radio_map(r, ds, dir)?;
+        let mut g = r.graph.clone();
+        g.set_poses(&r.solution.poses);
+        for id in &r.solution.summary.gauge_fixed {
+            let _ = g.set_fixed(*id, true);
+        }
+        crate::io::write_g2o(&g, &dir.join("graph.g2o"))?;
+        let mut s = String::from("kind,user_a,t_a,user_b,t_b,similarity,xy_variance,fitness\n");
+        for l in &r.loops {
+            let (ta, tb) = (&r.tracks[l.a.track], &r.tracks[l.b.track]);
+            let kind = match l.kind {
+                LoopKind::Fingerprint => "fingerprint",
+                LoopKind::Turning => "turning",
+            };
+            let _ = writeln!(
+                s,
+                "{kind},{},{},{},{},{},{},{}",
+                ta.user,
+                ta.nodes[l.a.node].t,
+                tb.user,
+                tb.nodes[l.b.node].t,
+                l.similarity,
+                l.xy_variance,
+                l.fitness.map_or(String::new(), |f| f.to_string())
+            );
+        }
+        for &(t, var) in &r.links {
+            let _ = writeln!(
+                s,
+                "track_link,{},{},{},{},,{},",
+                r.tracks[0].user,
+                r.tracks[0].nodes[0].t,
+                r.tracks[t].user,
+                r.tracks[t].nodes[0].t,
+                var
+            );
+        }
+        write(&dir.join("loops.csv"), &s)?;
+        r.model.save(&dir.join("model.json"))?;
+        let report = Report {
+            dataset: ds.source.display().to_string(),
+            parameters: cfg,
+            counts: &r.counts,
+            times: &r.times,
+            solver: &r.solution.summary,
+            accuracy: r.accuracy.as_ref(),
+            warnings: &r.warnings,
+            frame: "graph frame: the first node of the first track is held at its odometry pose",
+        };
+        write(
+            &dir.join("report.json"),
+            &serde_json::to_string_pretty(&report).expect("report serialises"),
+        )?;
+        write_plots(r, ds, dir)
+    })
+}
+
+fn write_radio_map(r: &PipelineResult, ds: &Dataset, dir: &Path) -> Result<()> {
+    #[derive(Serialize)]
+    struct Entry<'a> {
+        user: &'a str,
+        t: f64,
+        x: f64,
+        y: f64,
+        theta: f64,
+        /// `[bssid index, rss dBm]`, all readings of the scan (not only those above theta_r).
+        readings: Vec<(u32, f64)>,
+    }
+    #[derive(Serialize)]
+    struct RadioMap<'a> {
+        frame: &'static str,
+        bssids: Vec<&'a str>,
+        fingerprints: Vec<Entry<'a>>,
+    }
+    let mut csv = String::from("user,t,x,y,bssid,rss_dbm\n");
+    let mut map = RadioMap {
+        frame: "graph frame (see report.json)",
+        bssids: (0..ds.bssids.len() as u32)
+            .map(|i| ds.bssids.name(i))
+            .collect(),
+        fingerprints: Vec::new(),
+    };
+    for (t, tr) in r.tracks.iter().enumerate() {
+        let log = &ds.users[r.user_of_track[t]];
+        for (k, n) in tr.nodes.iter().enumerate() {
+            let p = r.estimate[t][k];
+            let scan = &log.scans[n.scan];
+            for rd in &scan.readings {
+                let _ = writeln!(
+                    csv,
+                    "{},{},{},{},{},{}",
+                    tr.user,
+                    n.t,
+                    p.x,
+                    p.y,
+                    ds.bssids.name(rd.bssid),
+                    rd.rss_dbm
+                );
+            }
+            map.fingerprints.push(Entry {
+                user: &tr.user,
+                t: n.t,
+                x: p.x,
+                y: p.y,
+                theta: p.theta,
+                readings: scan.readings.iter().map(|r| (r.bssid, r.rss_dbm)).collect(),
+            });
+        }
+    }
+    write(&dir.join("radio_map.csv"), &csv)?;
+    write(
+        &dir.join("radio_map.json"),
+        &serde_json::to_string(&map).expect("radio map serialises"),
+    )
+}
+
+fn write_plots(r: &PipelineResult, ds: &Dataset, dir: &Path) -> Result<()> {
+    let plots = dir.join("plots");
+    std::fs::create_dir_all(&plots).map_err(io(&plots))?;
+    // With ground truth, draw everything in its frame through the alignments of the evaluation.
+    let (ae, ao) = r
+        .accuracy
+        .as_ref()
+        .map_or((Pose2::IDENTITY, Pose2::IDENTITY), |a| {
+            (a.estimate_alignment, a.odometry_alignment)
+        });
+    let moved = |a: &Pose2, p: &[Pose2]| -> Vec<[f64; 2]> {
+        p.iter().map(|q| a.transform_point([q.x, q.y])).collect()
+    };
+    let mut all = TrajectoryPlot::new(&format!(
+        "{}: all users, estimate and loop closures",
+        ds.name
+    ));
+    for (t, tr) in r.tracks.iter().enumerate() {
+        let log = &ds.users[r.user_of_track[t]];
+        let odo: Vec<Pose2> = tr.nodes.iter().map(|n| n.pose).collect();
+        let mut p = TrajectoryPlot::new(&format!(
+            "{}: ground truth, raw odometry and estimate",
+            tr.user
+        ));
+        if !log.ground_truth.is_empty() {
+            p.series.push(Series::new(
+                "ground truth",
+                "#222222",
+                log.ground_truth.iter().map(|g| [g.x, g.y]).collect(),
+            ));
+        }
+        p.series
+            .push(Series::new("raw odometry", "#d62728", moved(&ao, &odo)).dashed());
+        p.series.push(Series::new(
+            "estimate",
+            "#1f77b4",
+            moved(&ae, &r.estimate[t]),
+        ));
+        write(
+            &plots.join(format!("user_{}.svg", safe(&tr.user))),
+            &p.render(),
+        )?;
+        // A crowd of walks gets no legend entries (unnamed series are left out of it).
+        let name = if r.tracks.len() <= 40 {
+            tr.user.as_str()
+        } else {
+            ""
+        };
+        all.series.push(Series::new(
+            name,
+            COLORS[t % COLORS.len()],
+            moved(&ae, &r.estimate[t]),
+        ));
+    }
+    let pos = |n: crate::loops::NodeRef| {
+        let p = r.estimate[n.track][n.node];
+        ae.transform_point([p.x, p.y])
+    };
+    for (kind, color, name) in [
+        (LoopKind::Fingerprint, "#9467bd", "fingerprint loops"),
+        (LoopKind::Turning, "#2ca02c", "turning loops"),
+    ] {
+        let segs: Vec<_> = r
+            .loops
+            .iter()
+            .filter(|l| l.kind == kind)
+            .take(3000)
+            .map(|l| (pos(l.a), pos(l.b)))
+            .collect();
+        all.segments.push(Segments {
+            name: name.into(),
+            color: color.into(),
+            segments: segs,
+        });
+    }
+    write(&plots.join("all_users.svg"), &all.render())?;
+    // var(d|s): the RMS distance per bin over the training scatter.
+    let mut v = XyPlot {
+        title: format!(
+            "variance model: bin size {}, {} training pairs",
+            r.model.bin_size, r.model.training_pairs
+        ),
+        x_label: "similarity s".into(),
+        y_label: "distance d (m)".into(),
+        ..Default::default()
+    };
+    v.scatter.push((
+        "training pairs (s, d)".into(),
+        "#7f7f7f".into(),
+        r.model
+            .scatter
+            .iter()
+            .map(|&(s, d)| [s as f64, d as f64])
+            .collect(),
+    ));
+    let curve: Vec<[f64; 2]> = r
+        .model
+        .bins
+        .iter()
+        .flat_map(|b| [[b.lo, b.variance.sqrt()], [b.hi, b.variance.sqrt()]])
+        .collect();
+    v.lines.push(Series::new("sqrt var(d|s)", "#d62728", curve));
+    write(&plots.join("variance_model.svg"), &v.render())?;
+    Ok(())
+}

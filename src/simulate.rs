@@ -1,0 +1,314 @@
+//! A simulated building and its walkers, in rfslam's own data model, with ground truth: corridors on a
+//! grid, access points with log-distance path loss, spatially correlated shadowing, per-scan fading, a
+//! detection floor and missed detections; users walking the corridors from a common start with pauses;
+//! Tango-like odometry (scale error, heading drift) and a raw 50 Hz accelerometer of walking plus a biased,
+//! locally disturbed compass for the step counter. Deterministic for a seed.
+use crate::dataset::{
+    AccelSample, BssidTable, Dataset, GroundTruth, HeadingSample, Reading, Scan, TimedPose, UserLog,
+};
+use crate::variables::{wrap_angle, Pose2};
+use rand::{RngExt, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+use rand_distr::{Distribution, Normal};
+use serde::{Deserialize, Serialize};
+use std::f64::consts::{PI, TAU};
+
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct SimConfig {
+    pub seed: u64,
+    pub users: usize,
+    /// Walking time per user, seconds.
+    pub duration: f64,
+    /// Floor size, metres, with corridors every `corridor_spacing` along both axes.
+    pub width: f64,
+    pub height: f64,
+    pub corridor_spacing: [f64; 2],
+    pub access_points: usize,
+    /// RSS at 1 m, dBm, and the path-loss exponent.
+    pub tx_power: f64,
+    pub path_loss_exponent: f64,
+    /// Spatially correlated shadowing: standard deviation (dB) and correlation length (m).
+    pub shadowing_db: f64,
+    pub shadowing_length: f64,
+    /// Per-scan fading, dB.
+    pub fading_db: f64,
+    /// Readings below this are never reported, dBm.
+    pub detection_floor: f64,
+    pub miss_probability: f64,
+    pub scan_interval: f64,
+    pub speed: f64,
+    /// Probability per second of starting a pause (3-8 s).
+    pub pause_rate: f64,
+    /// Tango-like odometry: scale error (fraction, per user), heading drift (rad per sqrt(s)).
+    pub tango_scale_sigma: f64,
+    pub tango_heading_drift: f64,
+    /// Step-counter data: mean step length (m) and its per-step spread.
+    pub step_length: f64,
+    pub step_length_sigma: f64,
+    /// Compass: per-user bias and the amplitude of local magnetic disturbance, radians.
+    pub compass_bias_sigma: f64,
+    pub compass_disturbance: f64,
+}
+
+impl Default for SimConfig {
+    fn default() -> Self {
+        SimConfig {
+            seed: 1,
+            users: 4,
+            duration: 600.0,
+            width: 130.0,
+            height: 70.0,
+            corridor_spacing: [26.0, 17.5],
+            access_points: 400,
+            tx_power: -38.0,
+            path_loss_exponent: 3.0,
+            shadowing_db: 5.0,
+            shadowing_length: 8.0,
+            fading_db: 3.0,
+            detection_floor: -95.0,
+            miss_probability: 0.1,
+            scan_interval: 1.0,
+            speed: 1.2,
+            pause_rate: 0.01,
+            tango_scale_sigma: 0.02,
+            tango_heading_drift: 0.004,
+            step_length: 0.7,
+            step_length_sigma: 0.05,
+            compass_bias_sigma: 0.08,
+            compass_disturbance: 0.15,
+        }
+    }
+}
+
+/// A smooth random field (sum of random plane waves), unit variance.
+struct Field {
+    waves: Vec<(f64, f64, f64)>,
+}
+
+impl Field {
+    fn new(rng: &mut ChaCha8Rng, length: f64) -> Self {
+        let waves = (0..8)
+            .map(|_| {
+                let dir = rng.random_range(0.0..TAU);
+                let k = TAU / (length * rng.random_range(1.0..3.0));
+                (k * dir.cos(), k * dir.sin(), rng.random_range(0.0..TAU))
+            })
+            .collect();
+        Field { waves }
+    }
+
+    fn at(&self, x: f64, y: f64) -> f64 {
+        let s: f64 = self
+            .waves
+            .iter()
+            .map(|(kx, ky, ph)| (kx * x + ky * y + ph).cos())
+            .sum();
+        s * (2.0 / self.waves.len() as f64).sqrt()
+    }
+}
+
+struct Ap {
+    x: f64,
+    y: f64,
+    shadow: Field,
+}
+
+/// The corridor grid's intersections.
+fn intersections(cfg: &SimConfig) -> (Vec<f64>, Vec<f64>) {
+    let xs: Vec<f64> = (0..)
+        .map(|k| k as f64 * cfg.corridor_spacing[0])
+        .take_while(|x| *x <= cfg.width + 1e-9)
+        .collect();
+    let ys: Vec<f64> = (0..)
+        .map(|k| k as f64 * cfg.corridor_spacing[1])
+        .take_while(|y| *y <= cfg.height + 1e-9)
+        .collect();
+    (xs, ys)
+}
+
+/// Ground truth of one walk: `(t, pose, walking)` at 50 Hz.
+fn walk(cfg: &SimConfig, rng: &mut ChaCha8Rng) -> Vec<(f64, Pose2, bool)> {
+    let (xs, ys) = intersections(cfg);
+    let dt = 0.02;
+    let mut out = Vec::new();
+    let (mut i, mut j) = (0usize, 0usize);
+    let mut t = 0.0;
+    let mut heading = 0.0;
+    let mut came_from: Option<(usize, usize)> = None;
+    while t < cfg.duration {
+        // Choose the next intersection, avoiding going straight back.
+        let mut next = Vec::new();
+        if i + 1 < xs.len() {
+            next.push((i + 1, j));
+        }
+        if i > 0 {
+            next.push((i - 1, j));
+        }
+        if j + 1 < ys.len() {
+            next.push((i, j + 1));
+        }
+        if j > 0 {
+            next.push((i, j - 1));
+        }
+        if next.len() > 1 {
+            next.retain(|n| Some(*n) != came_from);
+        }
+        let (ni, nj) = next[rng.random_range(0..next.len())];
+        let (x0, y0, x1, y1) = (xs[i], ys[j], xs[ni], ys[nj]);
+        let len = ((x1 - x0).powi(2) + (y1 - y0).powi(2)).sqrt();
+        let target = (y1 - y0).atan2(x1 - x0);
+        // Turn on the spot over ~1 s, then walk the corridor.
+        let turn = wrap_angle(target - heading);
+        let turn_steps = ((turn.abs() / (PI / 2.0)) * 50.0).ceil() as usize;
+        for k in 0..turn_steps {
+            heading = wrap_angle(heading + turn / turn_steps as f64);
+            out.push((
+                t,
+                Pose2::new(x0, y0, heading),
+                k % 2 == 0 && turn_steps > 10,
+            ));
+            t += dt;
+        }
+        heading = target;
+        let mut s = 0.0;
+        while s < len && t < cfg.duration {
+            if rng.random::<f64>() < cfg.pause_rate * dt {
+                let pause = rng.random_range(3.0..8.0);
+                let f = s / len;
+                for _ in 0..(pause / dt) as usize {
+                    out.push((
+                        t,
+                        Pose2::new(x0 + f * (x1 - x0), y0 + f * (y1 - y0), heading),
+                        false,
+                    ));
+                    t += dt;
+                }
+            }
+            let f = s / len;
+            out.push((
+                t,
+                Pose2::new(x0 + f * (x1 - x0), y0 + f * (y1 - y0), heading),
+                true,
+            ));
+            s += cfg.speed * dt;
+            t += dt;
+        }
+        came_from = Some((i, j));
+        (i, j) = (ni, nj);
+    }
+    out
+}
+
+/// Simulates the dataset.
+pub fn simulate(cfg: &SimConfig) -> Dataset {
+    let mut rng = ChaCha8Rng::seed_from_u64(cfg.seed);
+    let mut bssids = BssidTable::default();
+    let aps: Vec<Ap> = (0..cfg.access_points)
+        .map(|k| {
+            bssids.intern(&format!(
+                "02:00:00:{:02x}:{:02x}:{:02x}",
+                (k >> 16) & 0xff,
+                (k >> 8) & 0xff,
+                k & 0xff
+            ));
+            Ap {
+                x: rng.random_range(-10.0..cfg.width + 10.0),
+                y: rng.random_range(-10.0..cfg.height + 10.0),
+                shadow: Field::new(&mut rng, cfg.shadowing_length),
+            }
+        })
+        .collect();
+    let disturbance = Field::new(&mut rng, 10.0);
+    let fading = Normal::new(0.0, cfg.fading_db).expect("finite");
+    let unit = Normal::new(0.0, 1.0).expect("finite");
+    let mut users = Vec::new();
+    for u in 0..cfg.users {
+        let truth = walk(cfg, &mut rng);
+        let mut log = UserLog {
+            name: format!("user{}", u + 1),
+            source: format!("simulated user {}", u + 1).into(),
+            ..Default::default()
+        };
+        // Scans and ground truth.
+        let every = (cfg.scan_interval / 0.02).round().max(1.0) as usize;
+        for (t, p, _) in truth.iter().step_by(every) {
+            let mut readings = Vec::new();
+            for (id, ap) in aps.iter().enumerate() {
+                let d = ((ap.x - p.x).powi(2) + (ap.y - p.y).powi(2))
+                    .sqrt()
+                    .max(1.0);
+                let rss = cfg.tx_power - 10.0 * cfg.path_loss_exponent * d.log10()
+                    + cfg.shadowing_db * ap.shadow.at(p.x, p.y)
+                    + fading.sample(&mut rng);
+                if rss >= cfg.detection_floor && rng.random::<f64>() >= cfg.miss_probability {
+                    readings.push(Reading {
+                        bssid: id as u32,
+                        rss_dbm: rss.round().min(-1.0),
+                    });
+                }
+            }
+            log.scans.push(Scan { t: *t, readings });
+            log.ground_truth.push(GroundTruth {
+                t: *t,
+                x: p.x,
+                y: p.y,
+            });
+        }
+        // Tango-like odometry at the scan times: true increments, scaled, with a drifting heading.
+        let scale = 1.0 + cfg.tango_scale_sigma * unit.sample(&mut rng);
+        let mut odo = Pose2::IDENTITY;
+        let mut prev = truth[0].1;
+        for (t, p, _) in truth.iter().step_by(every) {
+            let z = prev.between(p);
+            // The heading error is a random walk: each increment's rotation picks up its change.
+            let drift = cfg.tango_heading_drift * cfg.scan_interval.sqrt() * unit.sample(&mut rng);
+            odo = odo.compose(&Pose2::new(z.x * scale, z.y * scale, z.theta + drift));
+            log.odometry.push(TimedPose { t: *t, pose: odo });
+            prev = *p;
+        }
+        // Step-counter data: a 50 Hz accelerometer magnitude of walking, one bump per step.
+        let bias = cfg.compass_bias_sigma * unit.sample(&mut rng);
+        let mut phase = 0.0f64;
+        let mut step_len = cfg.step_length;
+        for (k, (t, p, walking)) in truth.iter().enumerate() {
+            let m = if *walking {
+                let cadence = cfg.speed / step_len;
+                let before = phase;
+                phase += cadence * 0.02;
+                if phase.floor() > before.floor() {
+                    step_len = (cfg.step_length + cfg.step_length_sigma * unit.sample(&mut rng))
+                        .clamp(0.4, 1.0);
+                }
+                9.81 + 2.5 * (TAU * phase - PI / 2.0).sin()
+                    + 0.6 * (PI * phase).sin()
+                    + 0.2 * unit.sample(&mut rng)
+            } else {
+                phase = phase.ceil();
+                9.81 + 0.03 * unit.sample(&mut rng)
+            };
+            log.accelerometer.push(AccelSample {
+                t: *t,
+                a: [0.1 * unit.sample(&mut rng), 0.1 * unit.sample(&mut rng), m],
+            });
+            if k.is_multiple_of(5) {
+                let h = p.theta
+                    + bias
+                    + cfg.compass_disturbance * disturbance.at(p.x, p.y)
+                    + 0.03 * unit.sample(&mut rng);
+                log.heading.push(HeadingSample {
+                    t: *t,
+                    heading: wrap_angle(h),
+                });
+            }
+        }
+        users.push(log);
+    }
+    Dataset {
+        name: format!("simulated (seed {})", cfg.seed),
+        source: "simulation".into(),
+        users,
+        bssids,
+        ..Default::default()
+    }
+}
