@@ -474,7 +474,7 @@ fn run_simulate(a: SimulateArgs) -> Result<()> {
         duration: a.duration,
         ..Default::default()
     };
-    if a.users == 0 || !(a.duration > 0.0) {
+    if a.users == 0 || a.duration.is_nan() || a.duration <= 0.0 {
         return Err(Error::Options(
             "--users and --duration must be positive".into(),
         ));
