@@ -1,0 +1,292 @@
+//! The C-SLAM-RF pipeline end to end on generated data with known ground truth, and on a real ILC floor.
+mod common;
+
+use rfslam::config::{Config, MotionSource};
+use rfslam::dataset::{ilc::IlcOptions, Dataset};
+use rfslam::pipeline::{outputs::write_outputs, run, PipelineOptions};
+use rfslam::simulate::{simulate, SimConfig};
+use std::process::Command;
+
+fn small() -> Dataset {
+    simulate(&SimConfig {
+        users: 3,
+        duration: 300.0,
+        seed: 7,
+        ..Default::default()
+    })
+}
+
+fn with(source: MotionSource, backend: &str) -> PipelineOptions {
+    let mut config = Config::default();
+    config.motion.source = source;
+    config.solver.backend = backend.into();
+    PipelineOptions {
+        config,
+        ..Default::default()
+    }
+}
+
+#[test]
+fn optimised_error_is_far_below_odometry_for_both_motion_sources() {
+    let ds = simulate(&SimConfig {
+        users: 4,
+        duration: 500.0,
+        seed: 3,
+        ..Default::default()
+    });
+    for (source, factor) in [(MotionSource::Tango, 0.4), (MotionSource::Step, 0.7)] {
+        let r = run(&ds, &with(source, "rust")).unwrap();
+        let a = r.accuracy.as_ref().unwrap();
+        eprintln!(
+            "{source:?}: estimate {:.2} +/- {:.2} (max {:.2}), odometry {:.2} +/- {:.2} (max {:.2}); loops {} fingerprint, {} turning",
+            a.estimate.mean, a.estimate.std, a.estimate.max, a.odometry.mean, a.odometry.std, a.odometry.max,
+            r.counts.fingerprint_loops, r.counts.turning_loops
+        );
+        assert!(
+            a.estimate.mean < factor * a.odometry.mean,
+            "{source:?}: {} vs {}",
+            a.estimate.mean,
+            a.odometry.mean
+        );
+        assert!(a.estimate.rmse < factor * a.odometry.rmse);
+        assert_eq!(a.per_user.len(), 4);
+        assert!(r.counts.fingerprint_loops > 100);
+        assert_eq!(r.counts.track_links, 3);
+    }
+}
+
+#[cfg(feature = "ceres")]
+#[test]
+fn both_backends_give_the_same_result() {
+    let ds = small();
+    let a = run(&ds, &with(MotionSource::Tango, "rust")).unwrap();
+    let b = run(&ds, &with(MotionSource::Tango, "ceres")).unwrap();
+    assert_eq!(a.solution.summary.iterations, b.solution.summary.iterations);
+    let mut worst = 0.0f64;
+    for (p, q) in a.solution.poses.iter().zip(&b.solution.poses) {
+        worst = worst
+            .max((p.x - q.x).abs())
+            .max((p.y - q.y).abs())
+            .max(rfslam::variables::wrap_angle(p.theta - q.theta).abs());
+    }
+    assert!(worst < 1e-6, "poses differ by {worst}");
+    let (ea, eb) = (a.accuracy.unwrap().estimate, b.accuracy.unwrap().estimate);
+    assert!((ea.mean - eb.mean).abs() < 1e-6);
+}
+
+#[test]
+fn same_input_same_output_bit_for_bit() {
+    let ds = small();
+    let dirs: Vec<_> = (0..2)
+        .map(|k| {
+            let out = common::scratch(&format!("pipeline_repeat_{k}")).join("out");
+            let opts = with(MotionSource::Tango, "rust");
+            let r = run(&ds, &opts).unwrap();
+            write_outputs(&r, &ds, &opts.config, &out).unwrap();
+            out
+        })
+        .collect();
+    for f in [
+        "graph.g2o",
+        "loops.csv",
+        "radio_map.csv",
+        "model.json",
+        "trajectories/user1.csv",
+        "plots/all_users.svg",
+    ] {
+        let a = std::fs::read(dirs[0].join(f)).unwrap();
+        let b = std::fs::read(dirs[1].join(f)).unwrap();
+        assert!(a == b, "{f} differs between two identical runs");
+    }
+}
+
+#[test]
+fn run_writes_every_output_and_refuses_to_overwrite() {
+    let dir = common::scratch("pipeline_cli");
+    let data = dir.join("data");
+    let st = Command::new(common::rfslam_bin())
+        .args(["simulate", "--users", "2", "--duration", "200", "--out"])
+        .arg(&data)
+        .status()
+        .unwrap();
+    assert!(st.success());
+    let out = dir.join("out");
+    let o = Command::new(common::rfslam_bin())
+        .arg("run")
+        .arg(&data)
+        .arg("--out")
+        .arg(&out)
+        .args(["--backend", "rust"])
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let text = String::from_utf8_lossy(&o.stdout);
+    assert!(
+        text.contains("C-SLAM-RF") && text.contains("raw odometry"),
+        "{text}"
+    );
+    for f in [
+        "trajectories/user1.csv",
+        "trajectories/user2.csv",
+        "radio_map.csv",
+        "radio_map.json",
+        "graph.g2o",
+        "loops.csv",
+        "model.json",
+        "report.json",
+        "plots/user_user1.svg",
+        "plots/all_users.svg",
+        "plots/variance_model.svg",
+    ] {
+        assert!(out.join(f).is_file(), "{f} missing");
+    }
+    let report: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("report.json")).unwrap()).unwrap();
+    for key in ["parameters", "counts", "times", "solver", "accuracy"] {
+        assert!(!report[key].is_null(), "report lacks {key}");
+    }
+    assert!(report["times"]["loop_detection"].as_f64().is_some());
+    assert!(report["counts"]["fingerprint_loops"].as_u64().unwrap() > 0);
+    // The written graph solves to the same optimum again.
+    let g = rfslam::io::read_graph(&out.join("graph.g2o"))
+        .unwrap()
+        .graph;
+    let chi2 = report["solver"]["final_chi2"].as_f64().unwrap();
+    assert!((g.chi2() - chi2).abs() <= 1e-9 * chi2);
+    // eval reads the run back and agrees with the report.
+    let o = Command::new(common::rfslam_bin())
+        .arg("eval")
+        .arg(&data)
+        .arg("--estimate")
+        .arg(&out)
+        .output()
+        .unwrap();
+    assert!(o.status.success());
+    let mean = report["accuracy"]["estimate"]["mean"].as_f64().unwrap();
+    assert!(String::from_utf8_lossy(&o.stdout).contains(&format!("| C-SLAM-RF | {mean:.2} +/-")));
+    // A second run into the same folder is refused; a model from the first can be reused.
+    let again = Command::new(common::rfslam_bin())
+        .arg("run")
+        .arg(&data)
+        .arg("--out")
+        .arg(&out)
+        .output()
+        .unwrap();
+    assert!(!again.status.success());
+    let out2 = dir.join("out2");
+    let o = Command::new(common::rfslam_bin())
+        .arg("run")
+        .arg(&data)
+        .arg("--out")
+        .arg(&out2)
+        .args(["--backend", "rust", "--model"])
+        .arg(out.join("model.json"))
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+}
+
+#[test]
+fn bad_runs_fail_clearly_and_leave_nothing() {
+    let dir = common::scratch("pipeline_bad");
+    // A dataset whose users have scans but no motion.
+    let data = dir.join("data");
+    std::fs::create_dir_all(data.join("alice")).unwrap();
+    std::fs::write(
+        data.join("alice/wifi.csv"),
+        "t,bssid,rss_dbm\n1,aa:bb:cc:dd:ee:ff,-50\n",
+    )
+    .unwrap();
+    let out = dir.join("out");
+    let o = Command::new(common::rfslam_bin())
+        .arg("run")
+        .arg(&data)
+        .arg("--out")
+        .arg(&out)
+        .output()
+        .unwrap();
+    let e = String::from_utf8_lossy(&o.stderr);
+    assert!(!o.status.success());
+    assert!(
+        e.contains("no user has both WiFi scans and motion") && e.contains("alice"),
+        "{e}"
+    );
+    assert!(!out.exists(), "a failed run leaves no output folder");
+    assert_eq!(
+        std::fs::read_dir(&dir).unwrap().count(),
+        1,
+        "and no partial folder"
+    );
+    // A config with a misspelt key.
+    let cfg = dir.join("bad.toml");
+    std::fs::write(&cfg, "[loops]\nsimilarity = 0.8\n").unwrap();
+    let o = Command::new(common::rfslam_bin())
+        .arg("config")
+        .arg("--config")
+        .arg(&cfg)
+        .output()
+        .unwrap();
+    let e = String::from_utf8_lossy(&o.stderr);
+    assert!(
+        !o.status.success()
+            && e.contains("bad.toml:2:")
+            && e.contains("unknown field `similarity`"),
+        "{e}"
+    );
+}
+
+#[test]
+fn no_loop_found_is_a_warning_not_a_failure() {
+    let mut ds = small();
+    // Give every scan of every user its own private APs: nothing is ever similar.
+    let mut next = ds.bssids.len() as u32;
+    for u in &mut ds.users {
+        for s in &mut u.scans {
+            for r in &mut s.readings {
+                r.bssid = next;
+                next += 1;
+            }
+        }
+    }
+    let mut opts = with(MotionSource::Tango, "rust");
+    opts.config.model.min_bin_samples = 1;
+    let r = run(&ds, &opts).unwrap();
+    assert_eq!(r.loops.len(), 0);
+    assert!(
+        r.warnings.iter().any(|w| w.contains("no loop closure")),
+        "{:?}",
+        r.warnings
+    );
+    assert!(
+        r.warnings.iter().any(|w| w.contains("borrow")),
+        "thin model bins are reported: {:?}",
+        r.warnings
+    );
+}
+
+#[test]
+fn runs_on_a_real_ilc_floor() {
+    let Some(dir) = common::shared_or_skip("ilc20/site1/F4", "runs_on_a_real_ilc_floor") else {
+        return;
+    };
+    let ds = Dataset::open(&dir, &IlcOptions::default()).unwrap();
+    let mut opts = with(MotionSource::Step, "rust");
+    opts.config.turning.window = 10;
+    let r = run(&ds, &opts).unwrap();
+    let a = r.accuracy.unwrap();
+    eprintln!(
+        "ILC F4 (common-start protocol): {} walks, {} loops; estimate {:.2} +/- {:.2} m, odometry {:.2} +/- {:.2} m",
+        r.counts.users, r.loops.len(), a.estimate.mean, a.estimate.std, a.odometry.mean, a.odometry.std
+    );
+    // One of the 109 walks has no WiFi at all and is left out with a warning.
+    assert_eq!(r.counts.users, 108);
+    assert!(
+        r.warnings
+            .iter()
+            .any(|w| w.contains("5ddb93079191710006b5763b") || w.contains("left out")),
+        "{:?}",
+        &r.warnings[..3.min(r.warnings.len())]
+    );
+    assert!(a.estimate.count > 1000);
+    assert!(a.estimate.mean.is_finite());
+}
