@@ -64,6 +64,7 @@ pub struct LoopConfig {
     pub min_travel_same_track: f64,
     pub orientation_variance: f64,
     pub link_tracks: bool,
+    pub max_per_node: usize,
 }
 
 impl Default for LoopConfig {
@@ -75,6 +76,7 @@ impl Default for LoopConfig {
             min_travel_same_track: 10.0,
             orientation_variance: 1000.0,
             link_tracks: true,
+            max_per_node: 3,
         }
     }
 }
@@ -185,6 +187,7 @@ pub const DOCS: &[(&str, &str)] = &[
     ("loops.min_travel_same_track", "pairs of one track must be at least this far apart along it, m (beyond the paper: nearer pairs are odometry's job)"),
     ("loops.orientation_variance", "heading variance of loop and link edges, rad^2 (paper: 1000, i.e. unknown)"),
     ("loops.link_tracks", "join the first nodes of all tracks (the paper's common start)"),
+    ("loops.max_per_node", "keep each fingerprint's most similar candidates only, at most this many (beyond the paper: a crowd revisiting one place would otherwise add loops quadratically); 0: no limit"),
     ("turning.enabled", "look for turning-based loops"),
     ("turning.window", "w: poses per turning window (paper: 40)"),
     ("turning.angle_threshold", "heading change that makes a turn, rad (paper: pi/3)"),

@@ -146,6 +146,11 @@ pub fn find_candidates(
                     });
                 }
                 touched.clear();
+                if cfg.max_per_node > 0 && out.len() > cfg.max_per_node {
+                    // The most similar first; ties by node, so the choice is deterministic.
+                    out.sort_by(|x, y| y.similarity.total_cmp(&x.similarity).then(x.b.cmp(&y.b)));
+                    out.truncate(cfg.max_per_node);
+                }
                 out.sort_by_key(|c| c.b);
                 out
             },
@@ -166,7 +171,9 @@ pub fn detect_turns(tracks: &[Track], cfg: &TurningConfig) -> Vec<Vec<Turn>> {
         .collect()
 }
 
-/// Turns candidates into loop edges: turning loops where both poses sit at matching turns.
+/// Turns candidates into loop edges: turning loops where both poses sit at turns whose segments match.
+/// Each pair of turns is matched once (segments centred on the detected turns), however many candidates
+/// fall near it.
 pub fn classify(
     candidates: &[LoopCandidate],
     tracks: &[Track],
@@ -174,23 +181,37 @@ pub fn classify(
     model: &VarianceModel,
     cfg: &TurningConfig,
 ) -> Vec<LoopEdge> {
-    let poses: Vec<Vec<Pose2>> = tracks
-        .iter()
-        .map(|t| t.nodes.iter().map(|n| n.pose).collect())
-        .collect();
-    let matcher = TurnMatcher {
-        window: cfg.window,
-        fitness_threshold: cfg.fitness_threshold,
-        ..Default::default()
-    };
-    let at_turn = |r: NodeRef| {
+    let poses: Vec<Vec<Pose2>> = tracks.iter().map(|t| t.nodes.iter().map(|n| n.pose).collect()).collect();
+    let matcher = TurnMatcher { window: cfg.window, fitness_threshold: cfg.fitness_threshold, ..Default::default() };
+    // The detected turn a node sits at, if any.
+    let turn_of = |r: NodeRef| {
         turns[r.track]
             .iter()
-            .any(|t| t.index.abs_diff(r.node) <= cfg.near_turn)
+            .filter(|t| t.index.abs_diff(r.node) <= cfg.near_turn)
+            .min_by_key(|t| t.index.abs_diff(r.node))
+            .map(|t| t.index)
     };
-    candidates
-        .par_iter()
+    let keyed: Vec<Option<(NodeRef, NodeRef)>> = candidates
+        .iter()
         .map(|c| {
+            if !cfg.enabled {
+                return None;
+            }
+            let (ta, tb) = (turn_of(c.a)?, turn_of(c.b)?);
+            Some((NodeRef { track: c.a.track, node: ta }, NodeRef { track: c.b.track, node: tb }))
+        })
+        .collect();
+    let mut pairs: Vec<(NodeRef, NodeRef)> = keyed.iter().flatten().copied().collect();
+    pairs.sort();
+    pairs.dedup();
+    let matched: Vec<Option<crate::turning::TurnMatch>> = pairs
+        .par_iter()
+        .map(|(a, b)| matcher.compare(&poses[a.track], a.node, &poses[b.track], b.node))
+        .collect();
+    candidates
+        .iter()
+        .zip(&keyed)
+        .map(|(c, key)| {
             let mut edge = LoopEdge {
                 a: c.a,
                 b: c.b,
@@ -199,10 +220,9 @@ pub fn classify(
                 xy_variance: model.variance(c.similarity),
                 fitness: None,
             };
-            if cfg.enabled && at_turn(c.a) && at_turn(c.b) {
-                if let Some(m) =
-                    matcher.compare(&poses[c.a.track], c.a.node, &poses[c.b.track], c.b.node)
-                {
+            if let Some(k) = key {
+                let i = pairs.binary_search(k).expect("every key was matched");
+                if let Some(m) = matched[i] {
                     edge.fitness = Some(m.icp.fitness);
                     if m.is_match {
                         edge.kind = LoopKind::Turning;
@@ -257,7 +277,10 @@ mod tests {
             vec![fp(&[1, 2, 3]), fp(&[1, 2, 3]), fp(&[1, 2, 3])],
         ];
         let cfg = LoopConfig::default();
-        let c = find_candidates(&[t0, t1], &fps, &cfg);
+        let c = find_candidates(&[t0.clone(), t1.clone()], &fps, &cfg);
+        // With at most one candidate per node, each node keeps its most similar (ties: the first node).
+        let one = find_candidates(&[t0, t1], &fps, &LoopConfig { max_per_node: 1, ..LoopConfig::default() });
+        assert_eq!(one.len(), 3);
         let pairs: Vec<(NodeRef, NodeRef)> = c.iter().map(|c| (c.a, c.b)).collect();
         let r = |track, node| NodeRef { track, node };
         // (0,0)-(0,1): same track, 5 m of travel < 10 m: odometry's job. (0,0)-(0,2): 20 m travel, 20 m

@@ -234,11 +234,17 @@ pub fn simulate(cfg: &SimConfig) -> Dataset {
         let every = (cfg.scan_interval / 0.02).round().max(1.0) as usize;
         for (t, p, _) in truth.iter().step_by(every) {
             let mut readings = Vec::new();
+            // Beyond this margin, even 4 sigma of shadowing and fading cannot lift an AP above the floor.
+            let margin = 4.0 * (cfg.shadowing_db * 1.5 + cfg.fading_db);
             for (id, ap) in aps.iter().enumerate() {
                 let d = ((ap.x - p.x).powi(2) + (ap.y - p.y).powi(2))
                     .sqrt()
                     .max(1.0);
-                let rss = cfg.tx_power - 10.0 * cfg.path_loss_exponent * d.log10()
+                let mean = cfg.tx_power - 10.0 * cfg.path_loss_exponent * d.log10();
+                if mean + margin < cfg.detection_floor {
+                    continue;
+                }
+                let rss = mean
                     + cfg.shadowing_db * ap.shadow.at(p.x, p.y)
                     + fading.sample(&mut rng);
                 if rss >= cfg.detection_floor && rng.random::<f64>() >= cfg.miss_probability {

@@ -15,8 +15,8 @@ pub struct Icp {
 impl Default for Icp {
     fn default() -> Self {
         Icp {
-            max_iterations: 50,
-            tolerance: 1e-6,
+            max_iterations: 30,
+            tolerance: 1e-4,
         }
     }
 }
