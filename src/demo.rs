@@ -1,155 +1,112 @@
-//! `rfslam demo`: a self-contained run on data rfslam generates itself. A robot-style Manhattan walk with
-//! loop closures (the M3500 family) is solved by every backend in this build; the result is compared with
-//! the ground truth and drawn.
-use crate::error::{Error, Result};
-use crate::optimizers::{self, SolverOptions};
+//! `rfslam demo`: the paper's experiment on a simulated building (nobody has its data): four users with
+//! Tango-like odometry and with step-counter PDR, the whole pipeline with the paper's parameters for
+//! both, and the accuracy table of the paper (C-SLAM-RF against raw odometry). Everything is written into
+//! one folder: the dataset, each run's outputs and plots, and `summary.md`.
+use crate::config::{Config, MotionSource};
+use crate::error::Result;
+use crate::evaluate::ErrorStats;
 use crate::output::write_dir_atomically;
-use crate::plot::{Segments, Series, TrajectoryPlot};
-use crate::report::SolveReport;
-use crate::synth::GridWorld;
-use crate::variables::Pose2;
+use crate::pipeline::{outputs::write_outputs, run as run_pipeline, PipelineOptions};
+use crate::simulate::{simulate, SimConfig};
 use std::fmt::Write as _;
-use std::path::{Path, PathBuf};
+use std::path::Path;
 
-/// One backend's line of the demo table.
+/// One odometry kind's result.
 #[derive(Clone, Debug)]
-pub struct DemoRow {
-    pub backend: String,
-    pub initial_chi2: f64,
-    pub final_chi2: f64,
-    pub iterations: usize,
-    pub solve_seconds: f64,
-    /// Position RMSE against the ground truth, metres.
-    pub rmse: f64,
+pub struct DemoRun {
+    pub source: MotionSource,
+    pub estimate: ErrorStats,
+    pub odometry: ErrorStats,
+    pub fingerprint_loops: usize,
+    pub turning_loops: usize,
+    pub seconds: f64,
 }
 
-#[derive(Clone, Debug)]
-pub struct DemoResult {
-    pub out: PathBuf,
-    pub odometry_rmse: f64,
-    pub rows: Vec<DemoRow>,
-    pub table: String,
-}
-
-fn rmse(a: &[Pose2], b: &[Pose2]) -> f64 {
-    let s: f64 = a
-        .iter()
-        .zip(b)
-        .map(|(p, q)| (p.x - q.x).powi(2) + (p.y - q.y).powi(2))
-        .sum();
-    (s / a.len().max(1) as f64).sqrt()
-}
-
-fn xy(p: &[Pose2]) -> Vec<[f64; 2]> {
-    p.iter().map(|p| [p.x, p.y]).collect()
-}
-
-/// Runs the demo into `out` with `poses` poses.
-pub fn run(out: &Path, poses: usize, seed: u64) -> Result<DemoResult> {
-    let world = GridWorld {
-        poses,
-        seed,
-        ..Default::default()
-    };
-    let generated = world.generate();
-    let graph = &generated.graph;
-    let odometry = graph.poses();
-    let odometry_rmse = rmse(&odometry, &generated.truth);
-    let options = SolverOptions {
-        max_iterations: 200,
-        ..Default::default()
-    };
-    let mut rows = Vec::new();
-    let mut solutions = Vec::new();
-    for name in optimizers::available_backends() {
-        let backend = optimizers::backend_by_name(name)?;
-        let sol = optimizers::solve(graph, backend.as_ref(), &options)?;
-        rows.push(DemoRow {
-            backend: name.into(),
-            initial_chi2: sol.summary.initial_chi2,
-            final_chi2: sol.summary.final_chi2,
-            iterations: sol.summary.iterations,
-            solve_seconds: sol.summary.timings.solve_seconds,
-            rmse: rmse(&sol.poses, &generated.truth),
-        });
-        solutions.push((name, sol));
+impl DemoRun {
+    /// Error reduction of the mean, percent.
+    pub fn reduction(&self) -> f64 {
+        100.0 * (1.0 - self.estimate.mean / self.odometry.mean)
     }
-    let mut table = format!(
-        "rfslam demo: Manhattan walk of {} poses, {} edges ({} loop closures), seed {}\n\n",
-        graph.vertices().len(),
-        graph.edges().len(),
-        graph.edges().len() + 1 - graph.vertices().len(),
-        seed
+}
+
+/// Simulates, runs both odometry kinds, writes everything into `out` (which must not exist or be empty)
+/// and returns the results with the summary table.
+pub fn run(out: &Path, sim: &SimConfig, backend: &str) -> Result<(Vec<DemoRun>, String)> {
+    let ds = simulate(sim);
+    let mut runs = Vec::new();
+    let mut table = String::new();
+    write_dir_atomically(out, |dir| {
+        crate::dataset::format::write_dataset(&ds, &dir.join("dataset"))?;
+        for (source, name) in [(MotionSource::Tango, "tango"), (MotionSource::Step, "step")] {
+            let mut config = Config::default();
+            config.motion.source = source;
+            config.solver.backend = backend.into();
+            let r = run_pipeline(
+                &ds,
+                &PipelineOptions {
+                    config: config.clone(),
+                    ..Default::default()
+                },
+            )?;
+            write_outputs(&r, &ds, &config, &dir.join(name))?;
+            let a = r
+                .accuracy
+                .as_ref()
+                .expect("the simulation has ground truth");
+            runs.push(DemoRun {
+                source,
+                estimate: a.estimate,
+                odometry: a.odometry,
+                fingerprint_loops: r.counts.fingerprint_loops,
+                turning_loops: r.counts.turning_loops,
+                seconds: r.times.total,
+            });
+        }
+        table = summary(sim, &ds, &runs);
+        std::fs::write(dir.join("summary.md"), &table)
+            .map_err(|e| crate::error::Error::io(dir.join("summary.md"), e))
+    })?;
+    Ok((runs, table))
+}
+
+fn summary(sim: &SimConfig, ds: &crate::dataset::Dataset, runs: &[DemoRun]) -> String {
+    let mut s = format!(
+        "rfslam demo: simulated building {} m x {} m, {} users, {} scans, {} access points (seed {})\n\n",
+        sim.width,
+        sim.height,
+        ds.users.len(),
+        ds.num_scans(),
+        sim.access_points,
+        sim.seed
     );
-    table += "| estimate | initial chi2 | final chi2 | iterations | solve time (s) | position RMSE (m) |\n";
-    table += "|---|---|---|---|---|---|\n";
-    let _ = writeln!(table, "| odometry | | | | | {odometry_rmse:.3} |");
-    for r in &rows {
+    s += "| odometry | estimate | mean +/- std (m) | max / median (m) | RMSE (m) | loops (fingerprint / turning) | error reduction |\n";
+    s += "|---|---|---|---|---|---|---|\n";
+    for r in runs {
+        let kind = match r.source {
+            MotionSource::Tango => "Tango-like",
+            _ => "step counter",
+        };
+        let (e, o) = (&r.estimate, &r.odometry);
         let _ = writeln!(
-            table,
-            "| {} | {:.1} | {:.4} | {} | {:.4} | {:.3} |",
-            r.backend, r.initial_chi2, r.final_chi2, r.iterations, r.solve_seconds, r.rmse
+            s,
+            "| {kind} | C-SLAM-RF | {:.2} +/- {:.2} | {:.2} / {:.2} | {:.2} | {} / {} | {:.1} % |",
+            e.mean,
+            e.std,
+            e.max,
+            e.median,
+            e.rmse,
+            r.fingerprint_loops,
+            r.turning_loops,
+            r.reduction()
+        );
+        let _ = writeln!(
+            s,
+            "| {kind} | raw odometry | {:.2} +/- {:.2} | {:.2} / {:.2} | {:.2} | | |",
+            o.mean, o.std, o.max, o.median, o.rmse
         );
     }
-    write_dir_atomically(out, |dir| {
-        crate::io::write_g2o(graph, &dir.join("input.g2o"))?;
-        let mut plot =
-            TrajectoryPlot::new(&format!("rfslam demo: {} poses", graph.vertices().len()));
-        plot.series
-            .push(Series::new("ground truth", "#222222", xy(&generated.truth)));
-        plot.series
-            .push(Series::new("odometry (initial guess)", "#d62728", xy(&odometry)).dashed());
-        let colors = ["#1f77b4", "#2ca02c"];
-        for (k, (name, sol)) in solutions.iter().enumerate() {
-            let mut g = graph.clone();
-            g.set_poses(&sol.poses);
-            crate::io::write_g2o(&g, &dir.join(format!("optimised_{name}.g2o")))?;
-            let report = SolveReport::new(
-                &dir.join("input.g2o"),
-                sol.summary.clone(),
-                0.0,
-                sol.summary.timings.total_seconds,
-            );
-            let json = serde_json::to_string_pretty(&report).expect("report serialises");
-            let path = dir.join(format!("report_{name}.json"));
-            std::fs::write(&path, json).map_err(|e| Error::io(&path, e))?;
-            let mut series = Series::new(
-                &format!("estimate ({name} backend)"),
-                colors[k % 2],
-                xy(&sol.poses),
-            );
-            if k > 0 {
-                // Backends agree: draw later ones dashed so the first stays visible underneath.
-                series = series.dashed();
-            }
-            plot.series.push(series);
-        }
-        let loops: Vec<([f64; 2], [f64; 2])> = graph
-            .edges()
-            .iter()
-            .filter(|e| e.kind == crate::graph::EdgeKind::Loop)
-            .filter_map(|e| {
-                let (a, b) = (generated.truth[e.from?], generated.truth[e.to]);
-                Some(([a.x, a.y], [b.x, b.y]))
-            })
-            .take(2000)
-            .collect();
-        plot.segments.push(Segments {
-            name: "loop closures (on ground truth)".into(),
-            color: "#9467bd".into(),
-            segments: loops,
-        });
-        let path = dir.join("trajectories.svg");
-        std::fs::write(&path, plot.render()).map_err(|e| Error::io(&path, e))?;
-        let path = dir.join("summary.md");
-        std::fs::write(&path, &table).map_err(|e| Error::io(&path, e))
-    })?;
-    Ok(DemoResult {
-        out: out.to_path_buf(),
-        odometry_rmse,
-        rows,
-        table,
-    })
+    s += "\nPaper (real data, 4 users): Tango 0.77 +/- 0.46 vs odometry 8.03 +/- 7.80 (90.4 %); step counter 4.76 vs 15.39 +/- 7.89 (66.3 %).\n";
+    s
 }
 
 #[cfg(test)]
@@ -158,33 +115,33 @@ mod tests {
 
     #[test]
     fn demo_writes_everything_and_beats_odometry() {
-        let out = std::env::temp_dir().join(format!("rfslam-demo-test-{}", std::process::id()));
+        let out = std::env::temp_dir().join(format!("rfslam-demo-{}", std::process::id()));
         let _ = std::fs::remove_dir_all(&out);
-        let r = run(&out, 1000, 3).unwrap();
+        let sim = SimConfig {
+            users: 3,
+            duration: 300.0,
+            seed: 5,
+            ..Default::default()
+        };
+        let (runs, table) = run(&out, &sim, "rust").unwrap();
+        eprintln!("{table}");
         for f in [
-            "input.g2o",
-            "optimised_rust.g2o",
-            "report_rust.json",
-            "trajectories.svg",
+            "dataset/user1/wifi.csv",
+            "tango/report.json",
+            "step/report.json",
+            "tango/plots/all_users.svg",
             "summary.md",
         ] {
             assert!(out.join(f).is_file(), "{f} missing");
         }
-        eprintln!("{}", r.table);
-        for row in &r.rows {
-            assert!(
-                row.rmse < 0.25 * r.odometry_rmse,
-                "{}: {} vs odometry {}",
-                row.backend,
-                row.rmse,
-                r.odometry_rmse
-            );
-        }
-        // A second run into the same folder is refused: nothing is overwritten.
-        assert!(run(&out, 50, 3)
-            .unwrap_err()
-            .to_string()
-            .contains("not empty"));
+        assert_eq!(runs.len(), 2);
+        // Measured 77.7 % and 57.1 % (see docs/RESULTS.md).
+        assert!(runs[0].reduction() > 70.0, "{}", runs[0].reduction());
+        assert!(runs[1].reduction() > 50.0, "{}", runs[1].reduction());
+        assert!(
+            run(&out, &sim, "rust").is_err(),
+            "the folder is not overwritten"
+        );
         std::fs::remove_dir_all(&out).unwrap();
     }
 }

@@ -34,6 +34,7 @@ pub mod report;
 pub mod residuals;
 pub mod robust;
 pub mod simulate;
+pub mod solver_demo;
 pub mod synth;
 pub mod turning;
 pub mod variables;

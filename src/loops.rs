@@ -181,8 +181,15 @@ pub fn classify(
     model: &VarianceModel,
     cfg: &TurningConfig,
 ) -> Vec<LoopEdge> {
-    let poses: Vec<Vec<Pose2>> = tracks.iter().map(|t| t.nodes.iter().map(|n| n.pose).collect()).collect();
-    let matcher = TurnMatcher { window: cfg.window, fitness_threshold: cfg.fitness_threshold, ..Default::default() };
+    let poses: Vec<Vec<Pose2>> = tracks
+        .iter()
+        .map(|t| t.nodes.iter().map(|n| n.pose).collect())
+        .collect();
+    let matcher = TurnMatcher {
+        window: cfg.window,
+        fitness_threshold: cfg.fitness_threshold,
+        ..Default::default()
+    };
     // The detected turn a node sits at, if any.
     let turn_of = |r: NodeRef| {
         turns[r.track]
@@ -198,7 +205,16 @@ pub fn classify(
                 return None;
             }
             let (ta, tb) = (turn_of(c.a)?, turn_of(c.b)?);
-            Some((NodeRef { track: c.a.track, node: ta }, NodeRef { track: c.b.track, node: tb }))
+            Some((
+                NodeRef {
+                    track: c.a.track,
+                    node: ta,
+                },
+                NodeRef {
+                    track: c.b.track,
+                    node: tb,
+                },
+            ))
         })
         .collect();
     let mut pairs: Vec<(NodeRef, NodeRef)> = keyed.iter().flatten().copied().collect();
@@ -279,7 +295,14 @@ mod tests {
         let cfg = LoopConfig::default();
         let c = find_candidates(&[t0.clone(), t1.clone()], &fps, &cfg);
         // With at most one candidate per node, each node keeps its most similar (ties: the first node).
-        let one = find_candidates(&[t0, t1], &fps, &LoopConfig { max_per_node: 1, ..LoopConfig::default() });
+        let one = find_candidates(
+            &[t0, t1],
+            &fps,
+            &LoopConfig {
+                max_per_node: 1,
+                ..LoopConfig::default()
+            },
+        );
         assert_eq!(one.len(), 3);
         let pairs: Vec<(NodeRef, NodeRef)> = c.iter().map(|c| (c.a, c.b)).collect();
         let r = |track, node| NodeRef { track, node };

@@ -23,9 +23,12 @@ struct Cli {
 enum Command {
     /// Optimise a pose graph (g2o or TORO) and print a Ceres-like summary.
     Solve(SolveArgs),
+    /// The paper's experiment on a simulated building: both odometry kinds through the whole pipeline,
+    /// the accuracy table, and every output and plot written into OUT.
+    Demo(DemoArgs),
     /// Generate a Manhattan-world pose graph with ground truth, solve it with every backend, and write
     /// the graphs, JSON reports, a summary table and an SVG plot into OUT.
-    Demo(DemoArgs),
+    SolverDemo(SolverDemoArgs),
     /// Run the C-SLAM-RF pipeline on a dataset (rfslam folder, ILC floor or walk file) and write every
     /// output into OUT.
     Run(RunArgs),
@@ -212,6 +215,18 @@ struct DemoArgs {
     /// Output folder (must not exist or be empty).
     #[arg(long, default_value = "rfslam-demo")]
     out: PathBuf,
+    #[arg(long, default_value_t = 1)]
+    seed: u64,
+    /// Solver backend.
+    #[arg(long, default_value = if cfg!(feature = "ceres") { "ceres" } else { "rust" })]
+    backend: String,
+}
+
+#[derive(Args)]
+struct SolverDemoArgs {
+    /// Output folder (must not exist or be empty).
+    #[arg(long, default_value = "rfslam-solver-demo")]
+    out: PathBuf,
     /// Number of poses.
     #[arg(long, default_value_t = 3500)]
     poses: usize,
@@ -243,6 +258,7 @@ fn main() -> ExitCode {
         Command::Solve(a) => run_solve(a),
         Command::Compare(a) => run_compare(a),
         Command::Demo(a) => run_demo(a),
+        Command::SolverDemo(a) => run_solver_demo(a),
         Command::Convert(a) => run_convert(a),
         Command::Run(a) => run_pipeline(a),
         Command::Config(a) => run_config(a),
@@ -574,10 +590,25 @@ fn run_pdr(a: PdrArgs) -> Result<()> {
 }
 
 fn run_demo(a: DemoArgs) -> Result<()> {
+    optimizers::backend_by_name(&a.backend)?;
+    let sim = rfslam::simulate::SimConfig {
+        seed: a.seed,
+        ..Default::default()
+    };
+    let (_, table) = rfslam::demo::run(&a.out, &sim, &a.backend)?;
+    print!("{table}");
+    println!(
+        "\nwrote {}/ (dataset/, tango/ and step/ with trajectories, radio map, graph.g2o, loops.csv, report.json, plots/; summary.md)",
+        a.out.display()
+    );
+    Ok(())
+}
+
+fn run_solver_demo(a: SolverDemoArgs) -> Result<()> {
     if a.poses < 2 {
         return Err(Error::Invalid("--poses must be at least 2".into()));
     }
-    let r = rfslam::demo::run(&a.out, a.poses, a.seed)?;
+    let r = rfslam::solver_demo::run(&a.out, a.poses, a.seed)?;
     print!("{}", r.table);
     println!(
         "\nwrote {}/ (input.g2o, optimised_*.g2o, report_*.json, summary.md, trajectories.svg)",

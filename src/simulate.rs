@@ -244,9 +244,8 @@ pub fn simulate(cfg: &SimConfig) -> Dataset {
                 if mean + margin < cfg.detection_floor {
                     continue;
                 }
-                let rss = mean
-                    + cfg.shadowing_db * ap.shadow.at(p.x, p.y)
-                    + fading.sample(&mut rng);
+                let rss =
+                    mean + cfg.shadowing_db * ap.shadow.at(p.x, p.y) + fading.sample(&mut rng);
                 if rss >= cfg.detection_floor && rng.random::<f64>() >= cfg.miss_probability {
                     readings.push(Reading {
                         bssid: id as u32,

@@ -1,0 +1,95 @@
+//! `cargo bench --bench pipeline`: fingerprint similarity, loop-candidate search and the whole pipeline
+//! on a simulated 4-user dataset of the paper's size (~2200 scans, 1700 APs), and candidate search on a
+//! simulated crowd of 100k scans. The whole crowd run is timed by `rfslam run` itself (see README).
+use criterion::{criterion_group, criterion_main, Criterion, Throughput};
+use rfslam::config::{Config, MotionSource};
+use rfslam::fingerprint::Fingerprint;
+use rfslam::loops::find_candidates;
+use rfslam::motion::{tango, MotionNoise};
+use rfslam::pipeline::{run, PipelineOptions};
+use rfslam::simulate::{simulate, SimConfig};
+use std::time::Duration;
+
+fn paper_size() -> SimConfig {
+    SimConfig {
+        users: 4,
+        duration: 550.0,
+        access_points: 1700,
+        tx_power: -48.0,
+        ..Default::default()
+    }
+}
+
+fn prepare(sim: &SimConfig) -> (Vec<rfslam::motion::Track>, Vec<Vec<Fingerprint>>) {
+    let ds = simulate(sim);
+    let cfg = Config::default();
+    let tracks: Vec<_> = ds
+        .users
+        .iter()
+        .map(|u| tango::track(u, &MotionNoise::TANGO).unwrap())
+        .collect();
+    let fps = tracks
+        .iter()
+        .zip(&ds.users)
+        .map(|(t, u)| {
+            t.nodes
+                .iter()
+                .map(|n| Fingerprint::from_scan(&u.scans[n.scan], &cfg.fingerprint))
+                .collect()
+        })
+        .collect();
+    (tracks, fps)
+}
+
+fn benches(c: &mut Criterion) {
+    let mut g = c.benchmark_group("pipeline");
+    g.sample_size(10).measurement_time(Duration::from_secs(8));
+    let (tracks, fps) = prepare(&paper_size());
+    let flat: Vec<&Fingerprint> = fps.iter().flatten().collect();
+    let pairs = 1000usize;
+    g.throughput(Throughput::Elements((pairs * pairs) as u64));
+    g.bench_function("similarity_1000x1000", |b| {
+        b.iter(|| {
+            let mut s = 0.0;
+            for a in flat.iter().take(pairs) {
+                for c in flat.iter().skip(pairs).take(pairs) {
+                    s += a.similarity(c);
+                }
+            }
+            s
+        })
+    });
+    g.throughput(Throughput::Elements(flat.len() as u64));
+    let cfg = Config::default();
+    g.bench_function("candidates_paper_size", |b| {
+        b.iter(|| find_candidates(&tracks, &fps, &cfg.loops).len())
+    });
+    let ds = simulate(&paper_size());
+    for source in [MotionSource::Tango, MotionSource::Step] {
+        let mut config = Config::default();
+        config.motion.source = source;
+        config.solver.backend = "rust".into();
+        let opts = PipelineOptions {
+            config,
+            ..Default::default()
+        };
+        g.bench_function(
+            format!("whole_pipeline_paper_size_{source:?}").to_lowercase(),
+            |b| b.iter(|| run(&ds, &opts).unwrap().loops.len()),
+        );
+    }
+    let (tracks, fps) = prepare(&SimConfig {
+        users: 100,
+        duration: 1000.0,
+        ..paper_size()
+    });
+    let n: usize = fps.iter().map(|f| f.len()).sum();
+    g.throughput(Throughput::Elements(n as u64));
+    g.bench_function("candidates_crowd_100k", |b| {
+        b.iter(|| find_candidates(&tracks, &fps, &cfg.loops).len())
+    });
+    g.finish();
+}
+
+criterion_group!(pipeline, benches);
+criterion_main!(pipeline);
