@@ -117,12 +117,8 @@ mod tests {
     fn demo_writes_everything_and_beats_odometry() {
         let out = std::env::temp_dir().join(format!("rfslam-demo-{}", std::process::id()));
         let _ = std::fs::remove_dir_all(&out);
-        let sim = SimConfig {
-            users: 3,
-            duration: 300.0,
-            seed: 5,
-            ..Default::default()
-        };
+        // What `rfslam demo` runs.
+        let sim = SimConfig::default();
         let (runs, table) = run(&out, &sim, "rust").unwrap();
         eprintln!("{table}");
         for f in [
