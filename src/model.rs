@@ -49,8 +49,8 @@ pub fn training_samples(
     let mut out = Vec::new();
     for (track, fps) in tracks.iter().zip(fingerprints) {
         let nodes = &track.nodes;
-        // Count first, so a long track is thinned evenly rather than cut.
-        let mut count = 0usize;
+        // For each node, the end of the nodes less than `max_training_distance` further along the track.
+        let mut ends = Vec::with_capacity(nodes.len());
         let mut end = 0;
         for a in 0..nodes.len() {
             end = end.max(a + 1);
@@ -59,18 +59,13 @@ pub fn training_samples(
             {
                 end += 1;
             }
-            count += end - a - 1;
+            ends.push(end);
         }
+        // Thin evenly, not cut, when a long track has too many pairs.
+        let count: usize = ends.iter().enumerate().map(|(a, e)| e - a - 1).sum();
         let stride = count.div_ceil(cfg.max_pairs_per_track.max(1)).max(1);
         let mut k = 0usize;
-        let mut end = 0;
-        for a in 0..nodes.len() {
-            end = end.max(a + 1);
-            while end < nodes.len()
-                && nodes[end].distance - nodes[a].distance < cfg.max_training_distance
-            {
-                end += 1;
-            }
+        for (a, &end) in ends.iter().enumerate() {
             for b in (a + 1)..end {
                 k += 1;
                 if !k.is_multiple_of(stride) || fps[a].is_empty() || fps[b].is_empty() {

@@ -49,20 +49,7 @@ pub fn read<R: BufRead>(reader: R, file: &Path) -> Result<LoadedGraph> {
         }
         Ok(())
     })?;
-    let (graph, composed) = b.finish(file)?;
-    let mut warnings = Vec::new();
-    if composed {
-        warnings.push(format!(
-            "{}: no vertices: initial guess composed from the odometry chain",
-            file.display()
-        ));
-    }
-    Ok(LoadedGraph {
-        graph,
-        format: GraphFormat::G2o,
-        composed_initial_guess: composed,
-        warnings,
-    })
+    b.finish(file, GraphFormat::G2o)
 }
 
 /// Writes vertices, `FIX` lines for fixed vertices, then edges. Numbers use Rust's shortest exact

@@ -173,7 +173,24 @@ impl GraphBuilder {
     }
 
     /// Resolves ids, composes an initial guess when the file has no vertices, applies `FIX`.
-    pub fn finish(mut self, file: &Path) -> Result<(PoseGraph, bool)> {
+    pub fn finish(self, file: &Path, format: super::GraphFormat) -> Result<super::LoadedGraph> {
+        let (graph, composed) = self.build(file)?;
+        let mut warnings = Vec::new();
+        if composed {
+            warnings.push(format!(
+                "{}: no vertices: initial guess composed from the odometry chain",
+                file.display()
+            ));
+        }
+        Ok(super::LoadedGraph {
+            graph,
+            format,
+            composed_initial_guess: composed,
+            warnings,
+        })
+    }
+
+    fn build(mut self, file: &Path) -> Result<(PoseGraph, bool)> {
         let composed = self.graph.vertices().is_empty();
         if composed {
             if self.edges.is_empty() {

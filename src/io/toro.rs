@@ -34,20 +34,7 @@ pub fn read<R: BufRead>(reader: R, file: &Path) -> Result<LoadedGraph> {
         }
         Ok(())
     })?;
-    let (graph, composed) = b.finish(file)?;
-    let mut warnings = Vec::new();
-    if composed {
-        warnings.push(format!(
-            "{}: no vertices: initial guess composed from the odometry chain",
-            file.display()
-        ));
-    }
-    Ok(LoadedGraph {
-        graph,
-        format: GraphFormat::Toro,
-        composed_initial_guess: composed,
-        warnings,
-    })
+    b.finish(file, GraphFormat::Toro)
 }
 
 #[cfg(test)]
