@@ -131,9 +131,9 @@ mod tests {
             assert!(out.join(f).is_file(), "{f} missing");
         }
         assert_eq!(runs.len(), 2);
-        // Measured 77.7 % and 57.1 % (see docs/RESULTS.md).
-        assert!(runs[0].reduction() > 70.0, "{}", runs[0].reduction());
-        assert!(runs[1].reduction() > 50.0, "{}", runs[1].reduction());
+        // Measured 87.1 % and 87.4 % (docs/SIMULATOR.md); the paper reports 90.4 % and 66.3 %.
+        assert!(runs[0].reduction() > 80.0, "{}", runs[0].reduction());
+        assert!(runs[1].reduction() > 75.0, "{}", runs[1].reduction());
         assert!(
             run(&out, &sim, "rust").is_err(),
             "the folder is not overwritten"

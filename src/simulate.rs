@@ -13,6 +13,10 @@ use rand_distr::{Distribution, Normal};
 use serde::{Deserialize, Serialize};
 use std::f64::consts::{PI, TAU};
 
+/// The defaults are calibrated so that rfslam's own measurements match the paper's (see
+/// `docs/SIMULATOR.md`): 48 APs per scan at -70 dBm and 200 at -90 dBm (paper: 48 and 179), raw Tango-like
+/// odometry error 8.1 +/- 5.4 m, max 29 m (paper: 8.03 +/- 7.80, 31.55) and step-counter PDR
+/// 16.6 +/- 9.7 m, max 43 m (paper: 15.39 +/- 7.89, 41.23) over the four default users.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct SimConfig {
@@ -35,6 +39,9 @@ pub struct SimConfig {
     pub fading_db: f64,
     /// Readings below this are never reported, dBm.
     pub detection_floor: f64,
+    /// Over this many dB above the floor the chance of hearing an AP falls linearly to zero (phones lose
+    /// weak APs well before the floor).
+    pub detection_ramp_db: f64,
     pub miss_probability: f64,
     pub scan_interval: f64,
     pub speed: f64,
@@ -60,23 +67,24 @@ impl Default for SimConfig {
             width: 130.0,
             height: 70.0,
             corridor_spacing: [26.0, 17.5],
-            access_points: 400,
-            tx_power: -38.0,
-            path_loss_exponent: 3.0,
+            access_points: 1702,
+            tx_power: -18.5,
+            path_loss_exponent: 5.0,
             shadowing_db: 5.0,
             shadowing_length: 8.0,
             fading_db: 3.0,
             detection_floor: -95.0,
+            detection_ramp_db: 15.0,
             miss_probability: 0.1,
             scan_interval: 1.0,
             speed: 1.2,
             pause_rate: 0.01,
-            tango_scale_sigma: 0.02,
-            tango_heading_drift: 0.004,
+            tango_scale_sigma: 0.035,
+            tango_heading_drift: 0.014,
             step_length: 0.7,
             step_length_sigma: 0.05,
-            compass_bias_sigma: 0.08,
-            compass_disturbance: 0.15,
+            compass_bias_sigma: 0.13,
+            compass_disturbance: 0.22,
         }
     }
 }
@@ -200,8 +208,21 @@ fn walk(cfg: &SimConfig, rng: &mut ChaCha8Rng) -> Vec<(f64, Pose2, bool)> {
     out
 }
 
+/// What the simulation knows that a phone does not.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct SimTruth {
+    /// Steps each user really took.
+    pub steps: Vec<usize>,
+}
+
 /// Simulates the dataset.
 pub fn simulate(cfg: &SimConfig) -> Dataset {
+    simulate_with_truth(cfg).0
+}
+
+/// Simulates the dataset and returns what only the simulation knows.
+pub fn simulate_with_truth(cfg: &SimConfig) -> (Dataset, SimTruth) {
+    let mut sim_truth = SimTruth::default();
     let mut rng = ChaCha8Rng::seed_from_u64(cfg.seed);
     let mut bssids = BssidTable::default();
     let aps: Vec<Ap> = (0..cfg.access_points)
@@ -246,7 +267,11 @@ pub fn simulate(cfg: &SimConfig) -> Dataset {
                 }
                 let rss =
                     mean + cfg.shadowing_db * ap.shadow.at(p.x, p.y) + fading.sample(&mut rng);
-                if rss >= cfg.detection_floor && rng.random::<f64>() >= cfg.miss_probability {
+                let ramp =
+                    ((rss - cfg.detection_floor) / cfg.detection_ramp_db.max(1e-9)).clamp(0.0, 1.0);
+                if rss >= cfg.detection_floor
+                    && rng.random::<f64>() < ramp * (1.0 - cfg.miss_probability)
+                {
                     readings.push(Reading {
                         bssid: id as u32,
                         rss_dbm: rss.round().min(-1.0),
@@ -276,11 +301,16 @@ pub fn simulate(cfg: &SimConfig) -> Dataset {
         let bias = cfg.compass_bias_sigma * unit.sample(&mut rng);
         let mut phase = 0.0f64;
         let mut step_len = cfg.step_length;
+        let mut steps = 0usize;
         for (k, (t, p, walking)) in truth.iter().enumerate() {
             let m = if *walking {
                 let cadence = cfg.speed / step_len;
                 let before = phase;
                 phase += cadence * 0.02;
+                // A step's peak is at phase k + 1/2.
+                if (phase - 0.5).floor() > (before - 0.5).floor() {
+                    steps += 1;
+                }
                 if phase.floor() > before.floor() {
                     step_len = (cfg.step_length + cfg.step_length_sigma * unit.sample(&mut rng))
                         .clamp(0.4, 1.0);
@@ -308,12 +338,14 @@ pub fn simulate(cfg: &SimConfig) -> Dataset {
             }
         }
         users.push(log);
+        sim_truth.steps.push(steps);
     }
-    Dataset {
+    let ds = Dataset {
         name: format!("simulated (seed {})", cfg.seed),
         source: "simulation".into(),
         users,
         bssids,
         ..Default::default()
-    }
+    };
+    (ds, sim_truth)
 }
