@@ -145,9 +145,9 @@ impl TrajectoryPlot {
             gy += step;
         }
         doc = doc.add(grid).add(labels);
-        if !self.background.is_empty() {
-            let mut g = Group::new().set("stroke", "#999").set("stroke-width", 2);
-            for (a, b) in &self.background {
+        // Segments in plot coordinates, added to a styled group.
+        let lines = |mut g: Group, segs: &[([f64; 2], [f64; 2])]| {
+            for (a, b) in segs {
                 g = g.add(
                     Line::new()
                         .set("x1", r(tx(a[0])))
@@ -156,23 +156,20 @@ impl TrajectoryPlot {
                         .set("y2", r(ty(b[1]))),
                 );
             }
-            doc = doc.add(g);
+            g
+        };
+        if !self.background.is_empty() {
+            doc = doc.add(lines(
+                Group::new().set("stroke", "#999").set("stroke-width", 2),
+                &self.background,
+            ));
         }
         for s in &self.segments {
-            let mut g = Group::new()
+            let g = Group::new()
                 .set("stroke", s.color.as_str())
                 .set("stroke-width", 0.6)
                 .set("opacity", 0.6);
-            for (a, b) in &s.segments {
-                g = g.add(
-                    Line::new()
-                        .set("x1", r(tx(a[0])))
-                        .set("y1", r(ty(a[1])))
-                        .set("x2", r(tx(b[0])))
-                        .set("y2", r(ty(b[1]))),
-                );
-            }
-            doc = doc.add(g);
+            doc = doc.add(lines(g, &s.segments));
         }
         for s in &self.series {
             let pts: Vec<String> = s
