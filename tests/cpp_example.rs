@@ -7,26 +7,68 @@ use rfslam::optimizers::{self, SolverOptions};
 use rfslam::synth::GridWorld;
 use std::process::Command;
 
-#[test]
-fn cpp_example_compiles_runs_and_matches_the_bridge() {
-    let dir = common::scratch("cpp_example");
+/// Compiles `cpp/examples/NAME.cc` against Debian's Ceres into the scratch folder.
+fn compile(name: &str, dir: &std::path::Path) -> std::path::PathBuf {
     let root = env!("CARGO_MANIFEST_DIR");
-    let exe = dir.join("pose_graph_example");
+    let exe = dir.join(name);
     let cxx = std::env::var("CXX").unwrap_or_else(|_| "c++".into());
     let out = Command::new(&cxx)
         .args(["-std=c++17", "-O2", "-I"])
         .arg(format!("{root}/cpp"))
         .args(["-I", "/usr/include/eigen3"])
-        .arg(format!("{root}/cpp/examples/pose_graph_example.cc"))
+        .arg(format!("{root}/cpp/examples/{name}.cc"))
         .args(["-lceres", "-lglog", "-o"])
         .arg(&exe)
         .output()
         .expect("a C++ compiler is installed");
     assert!(
         out.status.success(),
-        "compiling the example failed:\n{}",
+        "compiling {name} failed:\n{}",
         String::from_utf8_lossy(&out.stderr)
     );
+    exe
+}
+
+/// The value after `key` on a line of `stdout`.
+fn value(stdout: &str, key: &str) -> f64 {
+    stdout
+        .lines()
+        .find_map(|l| l.strip_prefix(key)?.trim().parse().ok())
+        .unwrap_or_else(|| panic!("no {key} in:\n{stdout}"))
+}
+
+#[test]
+fn scalar_block_baseline_reaches_the_same_optimum() {
+    let dir = common::scratch("cpp_baseline");
+    let exe = compile("scalar_blocks_baseline", &dir);
+    let g = GridWorld {
+        poses: 300,
+        seed: 12,
+        correlation: 0.5,
+        ..Default::default()
+    }
+    .generate()
+    .graph;
+    let file = dir.join("grid.g2o");
+    rfslam::io::write_g2o(&g, &file).unwrap();
+    let run = Command::new(&exe).arg(&file).output().unwrap();
+    let stdout = String::from_utf8_lossy(&run.stdout).into_owned();
+    assert!(run.status.success(), "{stdout}");
+    let ours =
+        optimizers::solve(&g, &rfslam::ceres::CeresBackend, &SolverOptions::default()).unwrap();
+    let rel =
+        (value(&stdout, "final_chi2 ") - ours.summary.final_chi2).abs() / ours.summary.final_chi2;
+    assert!(
+        rel < 1e-6,
+        "baseline {stdout} vs ours {}",
+        ours.summary.final_chi2
+    );
+}
+
+#[test]
+fn cpp_example_compiles_runs_and_matches_the_bridge() {
+    let dir = common::scratch("cpp_example");
+    let exe = compile("pose_graph_example", &dir);
 
     let g = GridWorld {
         poses: 300,
@@ -45,12 +87,7 @@ fn cpp_example_compiles_runs_and_matches_the_bridge() {
         "example failed:\n{stdout}\n{}",
         String::from_utf8_lossy(&run.stderr)
     );
-    let value = |key: &str| -> f64 {
-        stdout
-            .lines()
-            .find_map(|l| l.strip_prefix(key)?.trim().parse().ok())
-            .unwrap_or_else(|| panic!("no {key} in:\n{stdout}"))
-    };
+    let value = |key: &str| value(&stdout, key);
     let ours =
         optimizers::solve(&g, &rfslam::ceres::CeresBackend, &SolverOptions::default()).unwrap();
     assert!(
