@@ -35,6 +35,7 @@ pub mod residuals;
 pub mod robust;
 pub mod simulate;
 pub mod solver_demo;
+pub mod sweep;
 pub mod synth;
 pub mod turning;
 pub mod variables;

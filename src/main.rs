@@ -36,6 +36,9 @@ enum Command {
     Config(ConfigArgs),
     /// Measure a run's trajectories (OUT/trajectories/*.csv) against the dataset's ground truth.
     Eval(EvalArgs),
+    /// Run the pipeline over a grid of parameter settings and write a CSV, a markdown table in the paper's
+    /// layout and an SVG plot.
+    Sweep(SweepArgs),
     /// Write a simulated dataset (rfslam's format, with ground truth).
     Simulate(SimulateArgs),
     /// Read a dataset (rfslam folder, ILC floor or walk file) and write it in rfslam's format.
@@ -167,6 +170,28 @@ struct EvalArgs {
 }
 
 #[derive(Args)]
+struct SweepArgs {
+    /// The dataset (with ground truth).
+    dataset: PathBuf,
+    /// Parameter to vary (theta_r, theta_s, r, w, theta_f); repeat with --values for a grid.
+    #[arg(long, required = true)]
+    param: Vec<String>,
+    /// Comma-separated values, one --values per --param.
+    #[arg(long, required = true, allow_hyphen_values = true)]
+    values: Vec<String>,
+    /// Output folder (must not exist or be empty).
+    #[arg(long)]
+    out: PathBuf,
+    #[arg(long)]
+    config: Option<PathBuf>,
+    #[arg(long)]
+    backend: Option<String>,
+    /// Motion source: auto, tango or step.
+    #[arg(long)]
+    motion: Option<String>,
+}
+
+#[derive(Args)]
 struct SimulateArgs {
     /// Output folder (must not exist or be empty).
     #[arg(long)]
@@ -264,6 +289,7 @@ fn main() -> ExitCode {
         Command::Config(a) => run_config(a),
         Command::Eval(a) => run_eval(a),
         Command::Simulate(a) => run_simulate(a),
+        Command::Sweep(a) => run_sweep(a),
         Command::Pdr(a) => run_pdr(a),
     };
     match result {
@@ -388,22 +414,12 @@ fn print_accuracy(a: &rfslam::evaluate::Accuracy) {
 }
 
 fn run_pipeline(a: RunArgs) -> Result<()> {
-    use rfslam::config::MotionSource;
     let mut config = load_config(a.config.as_deref())?;
     if let Some(b) = &a.backend {
         config.solver.backend = b.clone();
     }
     if let Some(m) = &a.motion {
-        config.motion.source = match m.as_str() {
-            "auto" => MotionSource::Auto,
-            "tango" => MotionSource::Tango,
-            "step" => MotionSource::Step,
-            other => {
-                return Err(Error::Options(format!(
-                    "unknown --motion {other:?} (auto, tango or step)"
-                )))
-            }
-        };
+        config.motion.source = motion_source(m)?;
     }
     optimizers::backend_by_name(&config.solver.backend)?;
     rfslam::output::check_output_dir(&a.out)?;
@@ -481,6 +497,63 @@ fn run_eval(a: EvalArgs) -> Result<()> {
             a.dataset.display()
         ))),
     }
+}
+
+fn motion_source(m: &str) -> Result<rfslam::config::MotionSource> {
+    use rfslam::config::MotionSource;
+    Ok(match m {
+        "auto" => MotionSource::Auto,
+        "tango" => MotionSource::Tango,
+        "step" => MotionSource::Step,
+        other => {
+            return Err(Error::Options(format!(
+                "unknown --motion {other:?} (auto, tango or step)"
+            )))
+        }
+    })
+}
+
+fn run_sweep(a: SweepArgs) -> Result<()> {
+    use rfslam::sweep::{self, Param};
+    if a.param.len() != a.values.len() {
+        return Err(Error::Options("give one --values per --param".into()));
+    }
+    let mut grid = Vec::new();
+    for (p, v) in a.param.iter().zip(&a.values) {
+        let values = v
+            .split(',')
+            .map(|x| {
+                x.trim()
+                    .parse::<f64>()
+                    .map_err(|_| Error::Options(format!("--values {v:?}: {x:?} is not a number")))
+            })
+            .collect::<Result<Vec<f64>>>()?;
+        grid.push((Param::from_name(p)?, values));
+    }
+    let mut config = load_config(a.config.as_deref())?;
+    if let Some(b) = &a.backend {
+        config.solver.backend = b.clone();
+    }
+    if let Some(m) = &a.motion {
+        config.motion.source = motion_source(m)?;
+    }
+    optimizers::backend_by_name(&config.solver.backend)?;
+    rfslam::output::check_output_dir(&a.out)?;
+    let ds = open_dataset(&a.dataset, false)?;
+    let rows = sweep::sweep(&ds, &config, &grid)?;
+    let table = sweep::markdown(&rows);
+    rfslam::output::write_dir_atomically(&a.out, |dir| {
+        for (name, text) in [
+            ("sweep.csv", sweep::csv(&rows)),
+            ("sweep.md", table.clone()),
+            ("sweep.svg", sweep::plot(&rows)),
+        ] {
+            std::fs::write(dir.join(name), text).map_err(|e| Error::io(dir.join(name), e))?;
+        }
+        Ok(())
+    })?;
+    print!("{table}");
+    Ok(())
 }
 
 fn run_simulate(a: SimulateArgs) -> Result<()> {
