@@ -124,12 +124,17 @@ struct Ap {
 
 /// The corridor grid's intersections.
 fn intersections(cfg: &SimConfig) -> (Vec<f64>, Vec<f64>) {
+    // A spacing below a metre would mean corridors everywhere (and zero, an endless grid).
+    let (sx, sy) = (
+        cfg.corridor_spacing[0].max(1.0),
+        cfg.corridor_spacing[1].max(1.0),
+    );
     let xs: Vec<f64> = (0..)
-        .map(|k| k as f64 * cfg.corridor_spacing[0])
+        .map(|k| k as f64 * sx)
         .take_while(|x| *x <= cfg.width + 1e-9)
         .collect();
     let ys: Vec<f64> = (0..)
-        .map(|k| k as f64 * cfg.corridor_spacing[1])
+        .map(|k| k as f64 * sy)
         .take_while(|y| *y <= cfg.height + 1e-9)
         .collect();
     (xs, ys)
@@ -161,6 +166,10 @@ fn walk(cfg: &SimConfig, rng: &mut ChaCha8Rng) -> Vec<(f64, Pose2, bool)> {
         }
         if next.len() > 1 {
             next.retain(|n| Some(*n) != came_from);
+        }
+        if next.is_empty() {
+            // A floor with a single intersection: nowhere to walk.
+            break;
         }
         let (ni, nj) = next[rng.random_range(0..next.len())];
         let (x0, y0, x1, y1) = (xs[i], ys[j], xs[ni], ys[nj]);
@@ -251,6 +260,12 @@ pub fn simulate_with_truth(cfg: &SimConfig) -> (Dataset, SimTruth) {
             source: format!("simulated user {}", u + 1).into(),
             ..Default::default()
         };
+        if truth.is_empty() {
+            // Nowhere to walk (a degenerate floor): the user logs nothing.
+            users.push(log);
+            sim_truth.steps.push(0);
+            continue;
+        }
         // Scans and ground truth.
         let every = (cfg.scan_interval / 0.02).round().max(1.0) as usize;
         for (t, p, _) in truth.iter().step_by(every) {
