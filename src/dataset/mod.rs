@@ -130,7 +130,10 @@ impl Dataset {
     /// `path_data_files/`), or a single ILC walk file (`.txt` or `.txt.gz`).
     pub fn open(path: &Path, options: &ilc::IlcOptions) -> Result<Dataset> {
         if path.is_file() {
-            if path.extension().is_some_and(|e| e == "g2o" || e == "graph" || e == "toro") {
+            if path
+                .extension()
+                .is_some_and(|e| e == "g2o" || e == "graph" || e == "toro")
+            {
                 return Err(Error::Invalid(format!(
                     "{} is a pose graph, not a dataset of phone logs: solve it with `rfslam solve`",
                     path.display()
