@@ -160,6 +160,35 @@ impl Default for SolverConfig {
     }
 }
 
+/// Where the tracks start.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum StartProtocol {
+    /// The paper: every user starts at the same place; the first nodes are joined by track links.
+    Common,
+    /// Each track's first node gets a position prior from the user's first ground-truth waypoint
+    /// (heading from the compass); no other ground truth is used.
+    Anchored,
+}
+
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct StartConfig {
+    pub protocol: StartProtocol,
+    pub anchor_xy_variance: f64,
+    pub anchor_heading_variance: f64,
+}
+
+impl Default for StartConfig {
+    fn default() -> Self {
+        StartConfig {
+            protocol: StartProtocol::Common,
+            anchor_xy_variance: 1.0,
+            anchor_heading_variance: 0.1,
+        }
+    }
+}
+
 /// The whole pipeline's parameters.
 #[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
@@ -170,6 +199,7 @@ pub struct Config {
     pub turning: TurningConfig,
     pub motion: MotionConfig,
     pub solver: SolverConfig,
+    pub start: StartConfig,
 }
 
 /// What each key means, printed beside its default.
@@ -199,6 +229,9 @@ pub const DOCS: &[(&str, &str)] = &[
     ("motion.tango_noise", "odometry noise of Tango-style tracks: sigma_xy0 + sigma_xy_per_m * sqrt(d), ... (see src/motion/noise.rs)"),
     ("motion.pdr_noise", "odometry noise of step-counter tracks"),
     ("solver.backend", "ceres or rust"),
+    ("start.protocol", "common (the paper: all users start at one place, first nodes linked) or anchored (each track's first node gets a prior at its first ground-truth waypoint)"),
+    ("start.anchor_xy_variance", "position variance of an anchor prior, m^2"),
+    ("start.anchor_heading_variance", "heading variance of an anchor prior (the compass), rad^2"),
     ("solver.max_iterations", "Levenberg-Marquardt iterations at most"),
     ("solver.threads", "solver threads"),
     ("solver.loop_loss", "robust loss on loop edges, e.g. {loss = \"huber\", scale = 1.0}; absent: none (paper)"),
@@ -274,6 +307,17 @@ impl Config {
                 "turning.window must be at least 4 poses, got {}",
                 self.turning.window
             ));
+        }
+        for (k, v) in [
+            ("start.anchor_xy_variance", self.start.anchor_xy_variance),
+            (
+                "start.anchor_heading_variance",
+                self.start.anchor_heading_variance,
+            ),
+        ] {
+            if !(v.is_finite() && v > 0.0) {
+                return Err(format!("{k} must be positive, got {v}"));
+            }
         }
         if self.solver.threads == 0 {
             return Err("solver.threads must be at least 1".into());

@@ -185,68 +185,121 @@ pub struct Accuracy {
     pub protocol: String,
     pub estimate: ErrorStats,
     pub odometry: ErrorStats,
+    /// Raw odometry moved, walk by walk, by the translation that best fits that walk's own ground truth:
+    /// it uses the ground truth, so it is a lower bound a SLAM estimate should approach.
+    pub odometry_oracle_translation: ErrorStats,
     pub per_user: Vec<UserAccuracy>,
-    /// The rigid transforms applied (estimate frame to ground truth, odometry frame to ground truth).
+    /// The rigid transforms applied (estimate frame to ground truth, odometry frame to ground truth);
+    /// the identity when no alignment is made.
     pub estimate_alignment: Pose2,
     pub odometry_alignment: Pose2,
-    /// Error of each evaluated node, `(track, node, estimate error, odometry error)`.
+    /// Error at each ground-truth sample, `(track, estimate error, odometry error)`.
     #[serde(skip)]
-    pub node_errors: Vec<(usize, usize, f64, f64)>,
+    pub errors: Vec<(usize, f64, f64)>,
 }
 
-/// Position error per node after one rigid SE(2) alignment of all users together (least squares over
-/// every node with ground truth), for the estimate and, aligned the same way on its own, the raw
-/// odometry. `None` when no node has ground truth.
-pub fn accuracy(tracks: &[Track], estimate: &[Vec<Pose2>], logs: &[&UserLog]) -> Option<Accuracy> {
+/// A track's positions interpolated at time `t` within its node span.
+fn at_time(times: &[f64], poses: &[Pose2], t: f64) -> Option<[f64; 2]> {
+    if times.is_empty() || t < times[0] || t > times[times.len() - 1] {
+        return None;
+    }
+    let k = times
+        .partition_point(|s| *s <= t)
+        .clamp(1, times.len().max(2) - 1);
+    if times.len() == 1 {
+        return Some([poses[0].x, poses[0].y]);
+    }
+    let (a, b) = (k - 1, k);
+    let f = if times[b] > times[a] {
+        (t - times[a]) / (times[b] - times[a])
+    } else {
+        1.0
+    };
+    Some([
+        poses[a].x + f * (poses[b].x - poses[a].x),
+        poses[a].y + f * (poses[b].y - poses[a].y),
+    ])
+}
+
+/// Position error at every ground-truth sample inside a track's time span (the estimate and the raw
+/// odometry interpolated at the sample's time), for the estimate and the raw odometry. With `align`,
+/// after one rigid SE(2) alignment of all users together (least squares), the odometry aligned the same
+/// way on its own; without, in the ground truth's frame as they are. `None` without ground truth.
+pub fn accuracy(
+    tracks: &[Track],
+    estimate: &[Vec<Pose2>],
+    logs: &[&UserLog],
+    align: bool,
+) -> Option<Accuracy> {
     let mut est_pts = Vec::new();
     let mut odo_pts = Vec::new();
     let mut gt_pts = Vec::new();
-    let mut index = Vec::new();
+    let mut owner = Vec::new();
     for (t, (track, log)) in tracks.iter().zip(logs).enumerate() {
-        for (k, n) in track.nodes.iter().enumerate() {
-            if let Some(g) = ground_truth_at(&log.ground_truth, n.t) {
-                est_pts.push([estimate[t][k].x, estimate[t][k].y]);
-                odo_pts.push([n.pose.x, n.pose.y]);
-                gt_pts.push(g);
-                index.push((t, k));
+        let times: Vec<f64> = track.nodes.iter().map(|n| n.t).collect();
+        let odo: Vec<Pose2> = track.nodes.iter().map(|n| n.pose).collect();
+        for g in &log.ground_truth {
+            if let (Some(e), Some(o)) = (
+                at_time(&times, &estimate[t], g.t),
+                at_time(&times, &odo, g.t),
+            ) {
+                est_pts.push(e);
+                odo_pts.push(o);
+                gt_pts.push([g.x, g.y]);
+                owner.push(t);
             }
         }
     }
     if gt_pts.len() < 2 {
         return None;
     }
-    let ae = crate::turning::icp::best_rigid_transform(&est_pts, &gt_pts);
-    let ao = crate::turning::icp::best_rigid_transform(&odo_pts, &gt_pts);
-    let err = |a: &Pose2, p: &[f64; 2], g: &[f64; 2]| {
-        let q = a.transform_point(*p);
-        ((q[0] - g[0]).powi(2) + (q[1] - g[1]).powi(2)).sqrt()
+    let (ae, ao) = if align {
+        (
+            crate::turning::icp::best_rigid_transform(&est_pts, &gt_pts),
+            crate::turning::icp::best_rigid_transform(&odo_pts, &gt_pts),
+        )
+    } else {
+        (Pose2::IDENTITY, Pose2::IDENTITY)
     };
-    let node_errors: Vec<(usize, usize, f64, f64)> = index
-        .iter()
-        .enumerate()
-        .map(|(i, &(t, k))| {
+    let dist = |p: [f64; 2], g: &[f64; 2]| ((p[0] - g[0]).powi(2) + (p[1] - g[1]).powi(2)).sqrt();
+    let errors: Vec<(usize, f64, f64)> = (0..gt_pts.len())
+        .map(|i| {
             (
-                t,
-                k,
-                err(&ae, &est_pts[i], &gt_pts[i]),
-                err(&ao, &odo_pts[i], &gt_pts[i]),
+                owner[i],
+                dist(ae.transform_point(est_pts[i]), &gt_pts[i]),
+                dist(ao.transform_point(odo_pts[i]), &gt_pts[i]),
             )
         })
         .collect();
+    // The oracle: per track, the mean offset from its odometry to its ground truth.
+    let mut oracle = Vec::with_capacity(gt_pts.len());
+    for t in 0..tracks.len() {
+        let idx: Vec<usize> = (0..gt_pts.len()).filter(|&i| owner[i] == t).collect();
+        if idx.is_empty() {
+            continue;
+        }
+        let n = idx.len() as f64;
+        let dx = idx
+            .iter()
+            .map(|&i| gt_pts[i][0] - odo_pts[i][0])
+            .sum::<f64>()
+            / n;
+        let dy = idx
+            .iter()
+            .map(|&i| gt_pts[i][1] - odo_pts[i][1])
+            .sum::<f64>()
+            / n;
+        oracle.extend(
+            idx.iter()
+                .map(|&i| dist([odo_pts[i][0] + dx, odo_pts[i][1] + dy], &gt_pts[i])),
+        );
+    }
     let per_user = tracks
         .iter()
         .enumerate()
         .filter_map(|(t, tr)| {
-            let e: Vec<f64> = node_errors
-                .iter()
-                .filter(|n| n.0 == t)
-                .map(|n| n.2)
-                .collect();
-            let o: Vec<f64> = node_errors
-                .iter()
-                .filter(|n| n.0 == t)
-                .map(|n| n.3)
-                .collect();
+            let e: Vec<f64> = errors.iter().filter(|n| n.0 == t).map(|n| n.1).collect();
+            let o: Vec<f64> = errors.iter().filter(|n| n.0 == t).map(|n| n.2).collect();
             (!e.is_empty()).then(|| UserAccuracy {
                 user: tr.user.clone(),
                 estimate: ErrorStats::from_errors(&e),
@@ -254,18 +307,24 @@ pub fn accuracy(tracks: &[Track], estimate: &[Vec<Pose2>], logs: &[&UserLog]) ->
             })
         })
         .collect();
-    let e: Vec<f64> = node_errors.iter().map(|n| n.2).collect();
-    let o: Vec<f64> = node_errors.iter().map(|n| n.3).collect();
+    let e: Vec<f64> = errors.iter().map(|n| n.1).collect();
+    let o: Vec<f64> = errors.iter().map(|n| n.2).collect();
+    let protocol = if align {
+        "position error at every ground-truth sample within a track's time span (estimate and odometry interpolated at its time), \
+         after one rigid SE(2) alignment of all users together (least squares); the raw odometry is aligned the same way on its own"
+    } else {
+        "position error at every ground-truth sample within a track's time span (estimate and odometry interpolated at its time), \
+         in the ground truth's frame with no alignment"
+    };
     Some(Accuracy {
-        protocol: "position error at every node with ground truth (interpolated at the node time), after one rigid SE(2) \
-                   alignment of all users together (least squares); the raw odometry is aligned the same way on its own"
-            .into(),
+        protocol: protocol.into(),
         estimate: ErrorStats::from_errors(&e),
         odometry: ErrorStats::from_errors(&o),
+        odometry_oracle_translation: ErrorStats::from_errors(&oracle),
         per_user,
         estimate_alignment: ae,
         odometry_alignment: ao,
-        node_errors,
+        errors,
     })
 }
 
@@ -402,7 +461,7 @@ mod tests {
             });
         }
         let refs: Vec<&UserLog> = logs.iter().collect();
-        let acc = accuracy(&tracks, &est, &refs).unwrap();
+        let acc = accuracy(&tracks, &est, &refs, true).unwrap();
         assert!(acc.estimate.max < 1e-9, "{:?}", acc.estimate);
         assert_eq!(acc.per_user.len(), 2);
         assert_eq!(acc.estimate.count, 5);

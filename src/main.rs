@@ -167,6 +167,10 @@ struct EvalArgs {
     /// The output folder of `rfslam run`.
     #[arg(long)]
     estimate: PathBuf,
+    /// Measure in the ground truth's frame as is (the anchored protocol) instead of after one rigid
+    /// alignment of all users.
+    #[arg(long)]
+    no_align: bool,
 }
 
 #[derive(Args)]
@@ -391,7 +395,14 @@ fn print_accuracy(a: &rfslam::evaluate::Accuracy) {
     println!("accuracy ({}):", a.protocol);
     println!("| estimate | mean +/- std | max / median | RMSE | nodes |");
     println!("|---|---|---|---|---|");
-    for (name, e) in [("C-SLAM-RF", &a.estimate), ("raw odometry", &a.odometry)] {
+    for (name, e) in [
+        ("C-SLAM-RF", &a.estimate),
+        ("raw odometry", &a.odometry),
+        (
+            "raw odometry, per-walk oracle translation",
+            &a.odometry_oracle_translation,
+        ),
+    ] {
         println!(
             "| {name} | {:.2} +/- {:.2} | {:.2} / {:.2} | {:.2} | {} |",
             e.mean, e.std, e.max, e.median, e.rmse, e.count
@@ -487,7 +498,7 @@ fn run_eval(a: EvalArgs) -> Result<()> {
     let ds = open_dataset(&a.dataset, false)?;
     let (tracks, estimate, logs) = rfslam::evaluate::read_run(&a.estimate, &ds)?;
     let logs: Vec<&rfslam::dataset::UserLog> = logs.iter().map(|&i| &ds.users[i]).collect();
-    match rfslam::evaluate::accuracy(&tracks, &estimate, &logs) {
+    match rfslam::evaluate::accuracy(&tracks, &estimate, &logs, !a.no_align) {
         Some(acc) => {
             print_accuracy(&acc);
             Ok(())

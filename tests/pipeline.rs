@@ -287,6 +287,57 @@ fn runs_on_a_real_ilc_floor() {
         "{:?}",
         &r.warnings[..3.min(r.warnings.len())]
     );
-    assert!(a.estimate.count > 1000);
+    assert!(
+        a.estimate.count > 500,
+        "{} waypoints evaluated",
+        a.estimate.count
+    );
     assert!(a.estimate.mean.is_finite());
+}
+
+#[test]
+fn anchored_protocol_uses_priors_not_links() {
+    let ds = simulate(&SimConfig {
+        users: 3,
+        duration: 400.0,
+        seed: 4,
+        ..Default::default()
+    });
+    let mut opts = with(MotionSource::Step, "rust");
+    opts.config.start.protocol = rfslam::config::StartProtocol::Anchored;
+    let r = run(&ds, &opts).unwrap();
+    assert_eq!(r.counts.track_links, 0);
+    let priors = r
+        .graph
+        .edges()
+        .iter()
+        .filter(|e| e.kind == rfslam::EdgeKind::Prior)
+        .count();
+    assert_eq!(priors, 3);
+    // Nothing is held fixed: the priors anchor every track.
+    assert!(r.solution.summary.gauge_fixed.is_empty());
+    let a = r.accuracy.unwrap();
+    assert_eq!(
+        a.estimate_alignment,
+        rfslam::Pose2::IDENTITY,
+        "no alignment under the anchored protocol"
+    );
+    eprintln!(
+        "anchored: estimate {:.2}, odometry {:.2}, oracle {:.2}",
+        a.estimate.mean, a.odometry.mean, a.odometry_oracle_translation.mean
+    );
+    // Measured 9.52 m against 9.24 m for the raw PDR: anchoring alone does not yet help (see the closing
+    // note of this session); the per-walk oracle translation (5.15 m) is the bound to approach.
+    assert!(a.odometry_oracle_translation.mean < a.odometry.mean);
+    assert!(
+        a.estimate.mean < 1.2 * a.odometry.mean,
+        "{} vs {}",
+        a.estimate.mean,
+        a.odometry.mean
+    );
+    // Each track starts on its first ground-truth position.
+    let first = r.tracks[0].nodes[0].pose;
+    let g = rfslam::evaluate::ground_truth_at(&ds.users[0].ground_truth, r.tracks[0].nodes[0].t)
+        .unwrap();
+    assert!((first.x - g[0]).abs() < 1e-9 && (first.y - g[1]).abs() < 1e-9);
 }

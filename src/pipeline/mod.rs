@@ -4,7 +4,7 @@
 pub mod outputs;
 mod progress;
 
-use crate::config::{Config, MotionSource};
+use crate::config::{Config, MotionSource, StartProtocol};
 use crate::dataset::{Dataset, UserLog};
 use crate::error::{Error, Result};
 use crate::evaluate::{accuracy, Accuracy};
@@ -86,6 +86,12 @@ pub struct PipelineOptions {
     pub progress: bool,
 }
 
+/// The position a track is anchored at: the ground truth at its first node's time, or the first waypoint.
+fn anchor(log: &UserLog, t: f64) -> Option<[f64; 2]> {
+    let g = log.ground_truth.first()?;
+    Some(crate::evaluate::ground_truth_at(&log.ground_truth, t).unwrap_or([g.x, g.y]))
+}
+
 fn user_track(log: &UserLog, cfg: &Config) -> Result<Track> {
     let m = &cfg.motion;
     let use_tango = match m.source {
@@ -93,15 +99,39 @@ fn user_track(log: &UserLog, cfg: &Config) -> Result<Track> {
         MotionSource::Step => false,
         MotionSource::Auto => !log.odometry.is_empty(),
     };
-    if use_tango {
-        tango::track(log, &m.tango_noise)
+    let anchored = cfg.start.protocol == StartProtocol::Anchored;
+    if anchored && log.ground_truth.is_empty() {
+        return Err(Error::Invalid(format!(
+            "{}: no ground-truth waypoint to anchor the track at",
+            log.source.display()
+        )));
+    }
+    let mut track = if use_tango {
+        tango::track(log, &m.tango_noise)?
     } else {
         let pdr = Pdr {
             step_length: m.step_length,
             ..Default::default()
         };
-        pdr.track(log, Pose2::IDENTITY, &m.pdr_noise)
+        pdr.track(log, Pose2::IDENTITY, &m.pdr_noise)?
+    };
+    if anchored {
+        // Move the whole track so its first node sits on the anchor (headings are kept: the compass's
+        // for the step counter, the odometry's own for Tango-style tracks).
+        if let (Some(first), Some(a)) = (
+            track.nodes.first().copied(),
+            track.nodes.first().and_then(|n| anchor(log, n.t)),
+        ) {
+            let (dx, dy) = (a[0] - first.pose.x, a[1] - first.pose.y);
+            for n in &mut track.nodes {
+                n.pose = Pose2::new(n.pose.x + dx, n.pose.y + dy, n.pose.theta);
+            }
+            for d in &mut track.dense {
+                d.1 = Pose2::new(d.1.x + dx, d.1.y + dy, d.1.theta);
+            }
+        }
     }
+    Ok(track)
 }
 
 /// Runs the pipeline on a dataset.
@@ -207,8 +237,9 @@ pub fn run(ds: &Dataset, opts: &PipelineOptions) -> Result<PipelineResult> {
 
     // The pose graph.
     let t = Instant::now();
+    let logs: Vec<&UserLog> = user_of_track.iter().map(|&u| &ds.users[u]).collect();
     let (graph, first_vertex, links) =
-        build_graph(&tracks, &fingerprints, &loop_edges, &model, cfg)?;
+        build_graph(&tracks, &logs, &fingerprints, &loop_edges, &model, cfg)?;
     times.graph = t.elapsed().as_secs_f64();
 
     // Solve.
@@ -237,8 +268,12 @@ pub fn run(ds: &Dataset, opts: &PipelineOptions) -> Result<PipelineResult> {
 
     // Evaluation against ground truth, when there is some.
     let t = Instant::now();
-    let logs: Vec<&UserLog> = user_of_track.iter().map(|&u| &ds.users[u]).collect();
-    let accuracy = accuracy(&tracks, &estimate, &logs);
+    let accuracy = accuracy(
+        &tracks,
+        &estimate,
+        &logs,
+        cfg.start.protocol == StartProtocol::Common,
+    );
     times.evaluation = t.elapsed().as_secs_f64();
     times.total = start.elapsed().as_secs_f64();
 
@@ -296,6 +331,7 @@ fn loop_information(xy_variance: f64, orientation_variance: f64) -> Result<Infor
 #[allow(clippy::type_complexity)]
 fn build_graph(
     tracks: &[Track],
+    logs: &[&UserLog],
     fingerprints: &[Vec<Fingerprint>],
     loops: &[LoopEdge],
     model: &VarianceModel,
@@ -340,7 +376,28 @@ fn build_graph(
         .map_err(|e| Error::Invalid(format!("loop edge: {e}")))?;
     }
     let mut links = Vec::new();
-    if cfg.loops.link_tracks {
+    if cfg.start.protocol == StartProtocol::Anchored {
+        let s = &cfg.start;
+        let info = Information::from_variances([
+            s.anchor_xy_variance,
+            s.anchor_xy_variance,
+            s.anchor_heading_variance,
+        ])
+        .map_err(|e| Error::Invalid(format!("anchor prior: {e}")))?;
+        for (t, tr) in tracks.iter().enumerate() {
+            let n = tr.nodes[0];
+            if let Some(a) = anchor(logs[t], n.t) {
+                g.add_edge(
+                    None,
+                    vid(t, 0),
+                    Pose2::new(a[0], a[1], n.pose.theta),
+                    info,
+                    EdgeKind::Prior,
+                )
+                .map_err(|e| Error::Invalid(format!("anchor prior: {e}")))?;
+            }
+        }
+    } else if cfg.loops.link_tracks {
         for t in 1..tracks.len() {
             // The variance the model gives the two first fingerprints' similarity.
             let s = fingerprints[0][0].similarity(&fingerprints[t][0]);
