@@ -129,6 +129,34 @@ struct SolveArgs {
     quiet: bool,
 }
 
+/// The configuration of a pipeline run: a file, and overrides for the most used keys.
+#[derive(Args)]
+struct PipelineArgs {
+    /// Configuration file (TOML); see `rfslam config --print`.
+    #[arg(long)]
+    config: Option<PathBuf>,
+    /// Solver backend (overrides the configuration).
+    #[arg(long)]
+    backend: Option<String>,
+    /// Motion source (overrides the configuration): auto, tango or step.
+    #[arg(long)]
+    motion: Option<String>,
+}
+
+impl PipelineArgs {
+    fn config(&self) -> Result<rfslam::config::Config> {
+        let mut config = load_config(self.config.as_deref())?;
+        if let Some(b) = &self.backend {
+            config.solver.backend = b.clone();
+        }
+        if let Some(m) = &self.motion {
+            config.motion.source = motion_source(m)?;
+        }
+        optimizers::backend_by_name(&config.solver.backend)?;
+        Ok(config)
+    }
+}
+
 #[derive(Args)]
 struct RunArgs {
     /// The dataset.
@@ -136,18 +164,11 @@ struct RunArgs {
     /// Output folder (must not exist or be empty).
     #[arg(long)]
     out: PathBuf,
-    /// Configuration file (TOML); see `rfslam config --print`.
-    #[arg(long)]
-    config: Option<PathBuf>,
-    /// Solver backend (overrides the configuration).
-    #[arg(long)]
-    backend: Option<String>,
+    #[command(flatten)]
+    pipeline: PipelineArgs,
     /// A variance model trained elsewhere (model.json of another run) instead of training here.
     #[arg(long)]
     model: Option<PathBuf>,
-    /// Motion source (overrides the configuration): auto, tango or step.
-    #[arg(long)]
-    motion: Option<String>,
 }
 
 #[derive(Args)]
@@ -186,13 +207,8 @@ struct SweepArgs {
     /// Output folder (must not exist or be empty).
     #[arg(long)]
     out: PathBuf,
-    #[arg(long)]
-    config: Option<PathBuf>,
-    #[arg(long)]
-    backend: Option<String>,
-    /// Motion source: auto, tango or step.
-    #[arg(long)]
-    motion: Option<String>,
+    #[command(flatten)]
+    pipeline: PipelineArgs,
 }
 
 #[derive(Args)]
@@ -425,14 +441,7 @@ fn print_accuracy(a: &rfslam::evaluate::Accuracy) {
 }
 
 fn run_pipeline(a: RunArgs) -> Result<()> {
-    let mut config = load_config(a.config.as_deref())?;
-    if let Some(b) = &a.backend {
-        config.solver.backend = b.clone();
-    }
-    if let Some(m) = &a.motion {
-        config.motion.source = motion_source(m)?;
-    }
-    optimizers::backend_by_name(&config.solver.backend)?;
+    let config = a.pipeline.config()?;
     rfslam::output::check_output_dir(&a.out)?;
     let model = a
         .model
@@ -541,14 +550,7 @@ fn run_sweep(a: SweepArgs) -> Result<()> {
             .collect::<Result<Vec<f64>>>()?;
         grid.push((Param::from_name(p)?, values));
     }
-    let mut config = load_config(a.config.as_deref())?;
-    if let Some(b) = &a.backend {
-        config.solver.backend = b.clone();
-    }
-    if let Some(m) = &a.motion {
-        config.motion.source = motion_source(m)?;
-    }
-    optimizers::backend_by_name(&config.solver.backend)?;
+    let config = a.pipeline.config()?;
     rfslam::output::check_output_dir(&a.out)?;
     let ds = open_dataset(&a.dataset, false)?;
     let rows = sweep::sweep(&ds, &config, &grid)?;
