@@ -198,29 +198,6 @@ pub struct Accuracy {
     pub errors: Vec<(usize, f64, f64)>,
 }
 
-/// A track's positions interpolated at time `t` within its node span.
-fn at_time(times: &[f64], poses: &[Pose2], t: f64) -> Option<[f64; 2]> {
-    if times.is_empty() || t < times[0] || t > times[times.len() - 1] {
-        return None;
-    }
-    let k = times
-        .partition_point(|s| *s <= t)
-        .clamp(1, times.len().max(2) - 1);
-    if times.len() == 1 {
-        return Some([poses[0].x, poses[0].y]);
-    }
-    let (a, b) = (k - 1, k);
-    let f = if times[b] > times[a] {
-        (t - times[a]) / (times[b] - times[a])
-    } else {
-        1.0
-    };
-    Some([
-        poses[a].x + f * (poses[b].x - poses[a].x),
-        poses[a].y + f * (poses[b].y - poses[a].y),
-    ])
-}
-
 /// Position error at every ground-truth sample inside a track's time span (the estimate and the raw
 /// odometry interpolated at the sample's time), for the estimate and the raw odometry. With `align`,
 /// after one rigid SE(2) alignment of all users together (least squares), the odometry aligned the same
@@ -236,15 +213,17 @@ pub fn accuracy(
     let mut gt_pts = Vec::new();
     let mut owner = Vec::new();
     for (t, (track, log)) in tracks.iter().zip(logs).enumerate() {
-        let times: Vec<f64> = track.nodes.iter().map(|n| n.t).collect();
-        let odo: Vec<Pose2> = track.nodes.iter().map(|n| n.pose).collect();
+        let est: Vec<(f64, Pose2)> = track
+            .nodes
+            .iter()
+            .zip(&estimate[t])
+            .map(|(n, p)| (n.t, *p))
+            .collect();
+        let odo: Vec<(f64, Pose2)> = track.nodes.iter().map(|n| (n.t, n.pose)).collect();
         for g in &log.ground_truth {
-            if let (Some(e), Some(o)) = (
-                at_time(&times, &estimate[t], g.t),
-                at_time(&times, &odo, g.t),
-            ) {
-                est_pts.push(e);
-                odo_pts.push(o);
+            if let (Some(e), Some(o)) = (interpolate_pose(&est, g.t), interpolate_pose(&odo, g.t)) {
+                est_pts.push([e.x, e.y]);
+                odo_pts.push([o.x, o.y]);
                 gt_pts.push([g.x, g.y]);
                 owner.push(t);
             }

@@ -37,25 +37,41 @@ fn value(stdout: &str, key: &str) -> f64 {
         .unwrap_or_else(|| panic!("no {key} in:\n{stdout}"))
 }
 
-#[test]
-fn scalar_block_baseline_reaches_the_same_optimum() {
-    let dir = common::scratch("cpp_baseline");
-    let exe = compile("scalar_blocks_baseline", &dir);
+/// Runs a compiled program on a generated grid graph; returns its output and our Ceres solution.
+fn run_on_grid(
+    exe: &std::path::Path,
+    dir: &std::path::Path,
+    seed: u64,
+    correlation: f64,
+) -> (String, rfslam::Solution) {
     let g = GridWorld {
         poses: 300,
-        seed: 12,
-        correlation: 0.5,
+        seed,
+        correlation,
         ..Default::default()
     }
     .generate()
     .graph;
     let file = dir.join("grid.g2o");
     rfslam::io::write_g2o(&g, &file).unwrap();
-    let run = Command::new(&exe).arg(&file).output().unwrap();
+    let run = Command::new(exe).arg(&file).output().unwrap();
     let stdout = String::from_utf8_lossy(&run.stdout).into_owned();
-    assert!(run.status.success(), "{stdout}");
+    assert!(
+        run.status.success(),
+        "{} failed:\n{stdout}\n{}",
+        exe.display(),
+        String::from_utf8_lossy(&run.stderr)
+    );
     let ours =
         optimizers::solve(&g, &rfslam::ceres::CeresBackend, &SolverOptions::default()).unwrap();
+    (stdout, ours)
+}
+
+#[test]
+fn scalar_block_baseline_reaches_the_same_optimum() {
+    let dir = common::scratch("cpp_baseline");
+    let exe = compile("scalar_blocks_baseline", &dir);
+    let (stdout, ours) = run_on_grid(&exe, &dir, 12, 0.5);
     let rel =
         (value(&stdout, "final_chi2 ") - ours.summary.final_chi2).abs() / ours.summary.final_chi2;
     assert!(
@@ -69,27 +85,8 @@ fn scalar_block_baseline_reaches_the_same_optimum() {
 fn cpp_example_compiles_runs_and_matches_the_bridge() {
     let dir = common::scratch("cpp_example");
     let exe = compile("pose_graph_example", &dir);
-
-    let g = GridWorld {
-        poses: 300,
-        seed: 11,
-        correlation: 0.6,
-        ..Default::default()
-    }
-    .generate()
-    .graph;
-    let file = dir.join("grid.g2o");
-    rfslam::io::write_g2o(&g, &file).unwrap();
-    let run = Command::new(&exe).arg(&file).output().unwrap();
-    let stdout = String::from_utf8_lossy(&run.stdout);
-    assert!(
-        run.status.success(),
-        "example failed:\n{stdout}\n{}",
-        String::from_utf8_lossy(&run.stderr)
-    );
+    let (stdout, ours) = run_on_grid(&exe, &dir, 11, 0.6);
     let value = |key: &str| value(&stdout, key);
-    let ours =
-        optimizers::solve(&g, &rfslam::ceres::CeresBackend, &SolverOptions::default()).unwrap();
     assert!(
         (value("initial_chi2 ") - ours.summary.initial_chi2).abs()
             <= 1e-9 * ours.summary.initial_chi2

@@ -67,13 +67,8 @@ fn sniff_format(path: &Path) -> Result<GraphFormat> {
 
 /// Writes a graph as g2o.
 pub fn write_g2o(graph: &PoseGraph, path: &Path) -> Result<()> {
-    let tmp = path.with_extension("g2o.tmp");
-    let file = std::fs::File::create(&tmp).map_err(|e| Error::io(&tmp, e))?;
-    let mut w = std::io::BufWriter::new(file);
-    g2o::write(graph, &mut w).map_err(|e| Error::io(&tmp, e))?;
-    use std::io::Write;
-    w.flush().map_err(|e| Error::io(&tmp, e))?;
-    drop(w);
+    let mut bytes = Vec::new();
+    g2o::write(graph, &mut bytes).expect("writing into memory cannot fail");
     // Written whole, then moved into place: a failed write never leaves a truncated graph.
-    std::fs::rename(&tmp, path).map_err(|e| Error::io(path, e))
+    crate::output::write_file_atomically(path, &bytes)
 }

@@ -143,7 +143,7 @@ pub fn run(ds: &Dataset, opts: &PipelineOptions) -> Result<PipelineResult> {
     let mut warnings = Vec::new();
 
     // Motion: one track per user with scans and motion.
-    let stage = Stage::start(opts.progress, "motion", ds.users.len());
+    let stage = Stage::start(opts.progress, "motion");
     let t = Instant::now();
     let built: Vec<Result<Track>> = ds.users.par_iter().map(|u| user_track(u, cfg)).collect();
     let mut tracks = Vec::new();
@@ -172,7 +172,7 @@ pub fn run(ds: &Dataset, opts: &PipelineOptions) -> Result<PipelineResult> {
     stage.finish();
 
     // Fingerprints at every node.
-    let stage = Stage::start(opts.progress, "fingerprints", tracks.len());
+    let stage = Stage::start(opts.progress, "fingerprints");
     let t = Instant::now();
     let fingerprints: Vec<Vec<Fingerprint>> = tracks
         .iter()
@@ -188,7 +188,7 @@ pub fn run(ds: &Dataset, opts: &PipelineOptions) -> Result<PipelineResult> {
     stage.finish();
 
     // The variance model.
-    let stage = Stage::start(opts.progress, "model training", 1);
+    let stage = Stage::start(opts.progress, "model training");
     let t = Instant::now();
     let model = match &opts.model {
         Some(m) => m.clone(),
@@ -215,14 +215,14 @@ pub fn run(ds: &Dataset, opts: &PipelineOptions) -> Result<PipelineResult> {
     stage.finish();
 
     // Loop candidates.
-    let stage = Stage::start(opts.progress, "loop detection", 1);
+    let stage = Stage::start(opts.progress, "loop detection");
     let t = Instant::now();
     let candidates = loops::find_candidates(&tracks, &fingerprints, &cfg.loops);
     times.loop_detection = t.elapsed().as_secs_f64();
     stage.finish();
 
     // Turning matching.
-    let stage = Stage::start(opts.progress, "turning matching", candidates.len());
+    let stage = Stage::start(opts.progress, "turning matching");
     let t = Instant::now();
     let turns = loops::detect_turns(&tracks, &cfg.turning);
     let loop_edges = loops::classify(&candidates, &tracks, &turns, &model, &cfg.turning);
@@ -243,7 +243,7 @@ pub fn run(ds: &Dataset, opts: &PipelineOptions) -> Result<PipelineResult> {
     times.graph = t.elapsed().as_secs_f64();
 
     // Solve.
-    let stage = Stage::start(opts.progress, "optimization", 1);
+    let stage = Stage::start(opts.progress, "optimization");
     let t = Instant::now();
     let backend = optimizers::backend_by_name(&cfg.solver.backend)?;
     let solver_options = SolverOptions {

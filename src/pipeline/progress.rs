@@ -6,7 +6,7 @@ pub(crate) struct Stage {
 }
 
 impl Stage {
-    pub fn start(show: bool, name: &str, _len: usize) -> Self {
+    pub fn start(show: bool, name: &str) -> Self {
         if !show {
             return Stage { bar: None };
         }
