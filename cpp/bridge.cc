@@ -44,7 +44,7 @@ CeresSummary Solve(rust::Slice<double> poses, rust::Slice<const uint8_t> fixed,
                    rust::Slice<const int64_t> edge_from, rust::Slice<const uint32_t> edge_to,
                    rust::Slice<const double> measurements, rust::Slice<const double> sqrt_info,
                    rust::Slice<const uint8_t> edge_loss, rust::Slice<const LossSpec> losses,
-                   const CeresOptions& o) {
+                   const CeresOptions& o, rust::Slice<const int32_t> elimination_group) {
   // Everything Ceres would CHECK-fail (abort) on is checked here first, so it becomes an exception.
   const size_t n = fixed.size();
   const size_t m = edge_to.size();
@@ -96,6 +96,12 @@ CeresSummary Solve(rust::Slice<double> poses, rust::Slice<const uint8_t> fixed,
   options.trust_region_strategy_type = ceres::LEVENBERG_MARQUARDT;
   options.linear_solver_type = LinearSolverFromCode(o.linear_solver);
   options.sparse_linear_algebra_library_type = ceres::SUITE_SPARSE;
+  if (!elimination_group.empty()) {
+    Check(elimination_group.size() == n, "elimination groups must be given for every vertex");
+    auto ordering = std::make_shared<ceres::ParameterBlockOrdering>();
+    for (size_t i = 0; i < n; ++i) ordering->AddElementToGroup(p + 3 * i, elimination_group[i]);
+    options.linear_solver_ordering = ordering;
+  }
   options.max_num_iterations = o.max_iterations;
   options.num_threads = o.threads;
   options.function_tolerance = o.function_tolerance;
@@ -145,7 +151,7 @@ CeresSummary Solve(rust::Slice<double> poses, rust::Slice<const uint8_t> fixed,
   ls << ceres::LinearSolverTypeToString(s.linear_solver_type_used);
   if (s.linear_solver_type_used == ceres::SPARSE_NORMAL_CHOLESKY) {
     ls << " (" << ceres::SparseLinearAlgebraLibraryTypeToString(s.sparse_linear_algebra_library_type)
-       << ")";
+       << (elimination_group.empty() ? ", AMD" : ", rfslam nested dissection") << ")";
   }
   out.linear_solver = ls.str();
   out.full_report = s.FullReport();
@@ -171,10 +177,11 @@ CeresSummary solve_pose_graph_2d(rust::Slice<double> poses, rust::Slice<const ui
                                  rust::Slice<const int64_t> edge_from, rust::Slice<const uint32_t> edge_to,
                                  rust::Slice<const double> measurements, rust::Slice<const double> sqrt_info,
                                  rust::Slice<const uint8_t> edge_loss, rust::Slice<const LossSpec> losses,
-                                 const CeresOptions& options) {
+                                 const CeresOptions& options, rust::Slice<const int32_t> elimination_group) {
   // cxx converts std::exception into Err; anything else is wrapped so nothing escapes unhandled.
   try {
-    return Solve(poses, fixed, edge_from, edge_to, measurements, sqrt_info, edge_loss, losses, options);
+    return Solve(poses, fixed, edge_from, edge_to, measurements, sqrt_info, edge_loss, losses, options,
+                 elimination_group);
   } catch (const std::exception&) {
     throw;
   } catch (...) {

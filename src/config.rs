@@ -2,6 +2,7 @@
 //! parameters: `theta_s`, `theta_r`, `r`, `w`, `theta_f`) and what each means. Read from TOML
 //! (`--config rfslam.toml`), where an unknown key is an error; `rfslam config --print` shows the defaults.
 use crate::error::{Error, Result};
+use crate::linear::FillOrdering;
 use crate::motion::{MotionNoise, StepLength};
 use crate::robust::RobustLoss;
 use serde::{Deserialize, Serialize};
@@ -141,6 +142,8 @@ pub struct SolverConfig {
     pub backend: String,
     pub max_iterations: usize,
     pub threads: usize,
+    /// Fill-reducing ordering of the sparse Cholesky (beyond the paper: a crowd needs nested dissection).
+    pub ordering: FillOrdering,
     /// Robust loss on loop and track-link edges (beyond the paper, which adds no consistency check).
     pub loop_loss: Option<RobustLoss>,
 }
@@ -155,6 +158,7 @@ impl Default for SolverConfig {
             },
             max_iterations: 100,
             threads: 1,
+            ordering: FillOrdering::Auto,
             loop_loss: None,
         }
     }
@@ -234,6 +238,7 @@ pub const DOCS: &[(&str, &str)] = &[
     ("start.anchor_heading_variance", "heading variance of an anchor prior (the compass), rad^2"),
     ("solver.max_iterations", "Levenberg-Marquardt iterations at most"),
     ("solver.threads", "solver threads"),
+    ("solver.ordering", "sparse Cholesky ordering: auto (the smaller factor of amd and nested_dissection), amd (Ceres's default), nested_dissection (METIS; crowds)"),
     ("solver.loop_loss", "robust loss on loop edges, e.g. {loss = \"huber\", scale = 1.0}; absent: none (paper)"),
 ];
 

@@ -1,7 +1,7 @@
 //! The `rfslam` command line.
 use clap::{Args, Parser, Subcommand};
 use rfslam::error::{Error, Result};
-use rfslam::optimizers::{self, LinearSolver, SolverOptions};
+use rfslam::optimizers::{self, FillOrdering, LinearSolver, SolverOptions};
 use rfslam::report::SolveReport;
 use rfslam::robust::RobustPolicy;
 use std::path::{Path, PathBuf};
@@ -65,6 +65,10 @@ struct SolverArgs {
     /// Linear solver: sparse_normal_cholesky, dense_normal_cholesky (both backends); dense_qr, cgnr (ceres).
     #[arg(long, default_value = "sparse_normal_cholesky")]
     linear_solver: String,
+    /// Fill-reducing ordering of the sparse Cholesky: auto (the smaller factor of the two), amd,
+    /// nested_dissection (METIS).
+    #[arg(long, default_value = "auto")]
+    ordering: String,
     /// Relative cost-change tolerance.
     #[arg(long, default_value_t = 1e-6)]
     function_tolerance: f64,

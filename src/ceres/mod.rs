@@ -3,6 +3,8 @@
 //! abort on are rejected before the call.
 use crate::error::{Error, Result};
 use crate::graph::{EdgeKind, PoseGraph};
+use crate::linear::ordering::analyse;
+use crate::linear::{BlockPattern, FillOrdering};
 use crate::optimizers::{
     Backend, IterationLog, LinearSolver, Solution, SolveSummary, SolverOptions, Termination,
     Timings,
@@ -83,6 +85,7 @@ mod ffi {
             edge_loss: &[u8],
             losses: &[LossSpec],
             options: &CeresOptions,
+            elimination_group: &[i32],
         ) -> Result<CeresSummary>;
     }
 }
@@ -153,6 +156,28 @@ fn flatten(graph: &PoseGraph, options: &SolverOptions) -> Result<FlatGraph> {
     Ok(flat)
 }
 
+/// The elimination group of each vertex for Ceres's `linear_solver_ordering` (empty: Ceres's own AMD).
+/// `Auto` is decided by the analysis the Rust backend makes; a nested-dissection order is handed over as
+/// one group per pose, which Ceres 2.1 (it has no `NESDIS` option) follows exactly.
+fn ceres_ordering(graph: &PoseGraph, o: &SolverOptions) -> Result<Vec<i32>> {
+    if o.linear_solver != LinearSolver::SparseNormalCholesky || o.ordering == FillOrdering::Amd {
+        return Ok(Vec::new());
+    }
+    let (pattern, block_of, _) = BlockPattern::of_free_poses(graph);
+    let analysis = analyse(&pattern, o.ordering).map_err(|message| Error::Solve {
+        backend: "ceres",
+        message,
+    })?;
+    if analysis.ordering == FillOrdering::Amd || pattern.n_blocks() >= i32::MAX as usize {
+        return Ok(Vec::new());
+    }
+    // Fixed poses in group 0 (Ceres drops them), free pose at elimination step k in group k + 1.
+    Ok(block_of
+        .iter()
+        .map(|b| b.map_or(0, |b| analysis.blocks.perm_inv[b as usize] as i32 + 1))
+        .collect())
+}
+
 fn ceres_options(o: &SolverOptions) -> ffi::CeresOptions {
     ffi::CeresOptions {
         max_iterations: o.max_iterations as i32,
@@ -198,6 +223,7 @@ impl Backend for CeresBackend {
             &flat.loss_of_edge,
             &flat.losses,
             &ceres_options(options),
+            &ceres_ordering(graph, options)?,
         )
         .map_err(|e| fail(e.what().to_string()))?;
         let termination = match s.termination {

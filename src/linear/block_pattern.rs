@@ -1,5 +1,6 @@
 //! The sparsity of `J^T J` for a pose graph: one 3x3 block per pair of free poses joined by an edge, stored
 //! as the upper triangle of a scalar CSC matrix so each block's entries have fixed, precomputed slots.
+use crate::graph::PoseGraph;
 use faer::sparse::SymbolicSparseColMatRef;
 
 /// Upper-triangular CSC pattern of a symmetric matrix made of 3x3 blocks.
@@ -16,6 +17,25 @@ pub struct BlockPattern {
 }
 
 impl BlockPattern {
+    /// The pattern of a pose graph's free poses, with each vertex's block (`None` when fixed) and each
+    /// block's vertex.
+    pub fn of_free_poses(graph: &PoseGraph) -> (Self, Vec<Option<u32>>, Vec<usize>) {
+        let mut block_of = vec![None; graph.vertices().len()];
+        let mut free = Vec::new();
+        for (i, v) in graph.vertices().iter().enumerate() {
+            if !v.fixed {
+                block_of[i] = Some(free.len() as u32);
+                free.push(i);
+            }
+        }
+        let pairs: Vec<(u32, u32)> = graph
+            .edges()
+            .iter()
+            .filter_map(|e| Some((block_of[e.from?]?, block_of[e.to]?)))
+            .collect();
+        (BlockPattern::new(free.len(), pairs), block_of, free)
+    }
+
     /// From the block pairs that interact (any order, duplicates allowed).
     pub fn new(n_blocks: usize, pairs: impl IntoIterator<Item = (u32, u32)>) -> Self {
         let mut above: Vec<Vec<u32>> = vec![Vec::new(); n_blocks];

@@ -2,10 +2,12 @@
 //! `J^T J`, and Cholesky factorisations of it (faer's supernodal sparse LLT, or dense for small graphs).
 pub mod block_pattern;
 pub mod dense_cholesky;
+pub mod ordering;
 pub mod sparse_cholesky;
 
 pub use block_pattern::BlockPattern;
 pub use dense_cholesky::DenseCholesky;
+pub use ordering::FillOrdering;
 pub use sparse_cholesky::SparseCholesky;
 
 /// A factorisation of the (damped) normal matrix, given as the upper triangle in the pattern's CSC order.

@@ -1,16 +1,11 @@
-//! Sparse Cholesky of the normal matrix with faer: the fill-reducing ordering (AMD on the 3x3 block graph,
-//! expanded to scalars) and the supernodal symbolic analysis are done once per solve; each iteration only
-//! refactorises numerically.
+//! Sparse Cholesky of the normal matrix with faer: the fill-reducing ordering (on the 3x3 block graph,
+//! expanded to scalars; see [`super::ordering`]) and the supernodal symbolic analysis are done once per
+//! solve; each iteration only refactorises numerically.
+use super::ordering::{analyse, Analysis, FillOrdering};
 use super::{BlockPattern, NormalSolver};
 use faer::dyn_stack::{MemBuffer, MemStack, StackReq};
 use faer::linalg::cholesky::llt::factor::LltRegularization;
-use faer::perm::PermRef;
-use faer::sparse::linalg::amd;
-use faer::sparse::linalg::cholesky::{
-    factorize_symbolic_cholesky, CholeskySymbolicParams, LltRef, SymbolicCholesky,
-    SymmetricOrdering,
-};
-use faer::sparse::linalg::SupernodalThreshold;
+use faer::sparse::linalg::cholesky::{LltRef, SymbolicCholesky};
 use faer::sparse::SparseColMatRef;
 use faer::{Conj, MatMut, Par, Side};
 
@@ -20,54 +15,25 @@ pub struct SparseCholesky {
     l_values: Vec<f64>,
     mem: MemBuffer,
     par: Par,
+    ordering: FillOrdering,
     factored: bool,
 }
 
 impl SparseCholesky {
-    /// Orders and analyses the pattern. Fails only when memory cannot be had.
-    pub fn new(pattern: BlockPattern, threads: usize) -> Result<Self, String> {
+    /// Orders and analyses the pattern. Fails only when memory cannot be had or METIS fails.
+    pub fn new(
+        pattern: BlockPattern,
+        threads: usize,
+        ordering: FillOrdering,
+    ) -> Result<Self, String> {
         let par = if threads > 1 {
             Par::rayon(threads)
         } else {
             Par::Seq
         };
-        let nb = pattern.n_blocks();
-        let mut bperm = vec![0usize; nb];
-        let mut bperm_inv = vec![0usize; nb];
-        {
-            let bsym = pattern.block_symbolic();
-            let mut mem = MemBuffer::try_new(amd::order_scratch::<usize>(nb, bsym.row_idx().len()))
-                .map_err(|_| "out of memory computing the AMD ordering".to_string())?;
-            amd::order(
-                &mut bperm,
-                &mut bperm_inv,
-                bsym,
-                amd::Control::default(),
-                MemStack::new(&mut mem),
-            )
-            .map_err(|e| format!("AMD ordering failed: {e:?}"))?;
-        }
-        // Keep each pose's three scalars together: supernodes stay aligned to blocks.
-        let n = pattern.dim();
-        let mut perm = vec![0usize; n];
-        let mut perm_inv = vec![0usize; n];
-        for (k, &b) in bperm.iter().enumerate() {
-            for r in 0..3 {
-                perm[3 * k + r] = 3 * b + r;
-                perm_inv[3 * b + r] = 3 * k + r;
-            }
-        }
-        let params = CholeskySymbolicParams {
-            supernodal_flop_ratio_threshold: SupernodalThreshold::FORCE_SUPERNODAL,
-            ..Default::default()
-        };
-        let symbolic = factorize_symbolic_cholesky(
-            pattern.symbolic(),
-            Side::Upper,
-            SymmetricOrdering::Custom(PermRef::new_checked(&perm, &perm_inv, n)),
-            params,
-        )
-        .map_err(|e| format!("symbolic Cholesky failed: {e:?}"))?;
+        let Analysis {
+            ordering, symbolic, ..
+        } = analyse(&pattern, ordering)?;
         let req = StackReq::any_of(&[
             symbolic.factorize_numeric_llt_scratch::<f64>(par, Default::default()),
             symbolic.solve_in_place_scratch::<f64>(1, par),
@@ -81,8 +47,14 @@ impl SparseCholesky {
             l_values,
             mem,
             par,
+            ordering,
             factored: false,
         })
+    }
+
+    /// The ordering in use (never `Auto`).
+    pub fn ordering(&self) -> FillOrdering {
+        self.ordering
     }
 
     /// Nonzeros of the factor `L`.
@@ -123,7 +95,10 @@ impl NormalSolver for SparseCholesky {
     }
 
     fn describe(&self) -> String {
-        "sparse_normal_cholesky (faer supernodal LLT, block AMD)".into()
+        format!(
+            "sparse_normal_cholesky (faer supernodal LLT, {})",
+            self.ordering.describe()
+        )
     }
 }
 
@@ -144,7 +119,7 @@ mod tests {
         p.add_block(&mut v, 0, 1, p.off_diagonal_offset(0, 1).unwrap(), &neg);
         p.add_block(&mut v, 1, 2, p.off_diagonal_offset(1, 2).unwrap(), &neg);
         let dense = p.to_dense(&v);
-        let mut s = SparseCholesky::new(p, 1).unwrap();
+        let mut s = SparseCholesky::new(p, 1, FillOrdering::Auto).unwrap();
         assert!(s.factorize(&v));
         let x_true: Vec<f64> = (0..9).map(|i| i as f64 - 3.0).collect();
         let mut b: Vec<f64> = (0..9)

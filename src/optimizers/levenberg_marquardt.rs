@@ -30,7 +30,7 @@ impl Backend for RustBackend {
         let problem = Problem::new(graph, options);
         let solver: Box<dyn NormalSolver> = match options.linear_solver {
             LinearSolver::SparseNormalCholesky => Box::new(
-                SparseCholesky::new(problem.pattern.clone(), options.threads)
+                SparseCholesky::new(problem.pattern.clone(), options.threads, options.ordering)
                     .map_err(|message| Error::Solve { backend: "rust", message })?,
             ),
             LinearSolver::DenseNormalCholesky => Box::new(DenseCholesky::new(problem.pattern.clone())),
@@ -74,20 +74,7 @@ struct Problem {
 
 impl Problem {
     fn new(graph: &PoseGraph, options: &SolverOptions) -> Self {
-        let mut block_of = vec![None; graph.vertices().len()];
-        let mut free = Vec::new();
-        for (i, v) in graph.vertices().iter().enumerate() {
-            if !v.fixed {
-                block_of[i] = Some(free.len() as u32);
-                free.push(i);
-            }
-        }
-        let pairs: Vec<(u32, u32)> = graph
-            .edges()
-            .iter()
-            .filter_map(|e| Some((block_of[e.from?]?, block_of[e.to]?)))
-            .collect();
-        let pattern = BlockPattern::new(free.len(), pairs);
+        let (pattern, block_of, free) = BlockPattern::of_free_poses(graph);
         let edges = graph
             .edges()
             .iter()

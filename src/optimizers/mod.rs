@@ -8,6 +8,7 @@ pub use summary::{IterationLog, SolveSummary, Termination, Timings};
 
 use crate::error::{Error, Result};
 use crate::graph::PoseGraph;
+pub use crate::linear::FillOrdering;
 use crate::robust::RobustPolicy;
 use crate::variables::Pose2;
 use serde::{Deserialize, Serialize};
@@ -77,6 +78,10 @@ pub struct SolverOptions {
     /// Wall-clock limit for the minimiser. Ceres: 1e9 s.
     pub max_solver_time_seconds: f64,
     pub linear_solver: LinearSolver,
+    /// Fill-reducing ordering of the sparse Cholesky. Ceres: AMD; here `auto` (the smaller factor of AMD
+    /// and nested dissection), passed to both backends.
+    #[serde(default)]
+    pub ordering: FillOrdering,
     /// Robust loss per edge kind.
     pub robust: RobustPolicy,
 }
@@ -97,6 +102,7 @@ impl Default for SolverOptions {
             max_lm_diagonal: 1e32,
             max_solver_time_seconds: 1e9,
             linear_solver: LinearSolver::SparseNormalCholesky,
+            ordering: FillOrdering::Auto,
             robust: RobustPolicy::none(),
         }
     }

@@ -249,6 +249,7 @@ pub fn run(ds: &Dataset, opts: &PipelineOptions) -> Result<PipelineResult> {
     let solver_options = SolverOptions {
         max_iterations: cfg.solver.max_iterations,
         threads: cfg.solver.threads,
+        ordering: cfg.solver.ordering,
         robust: cfg
             .solver
             .loop_loss

@@ -1,0 +1,272 @@
+//! Fill-reducing orderings of the 3x3 block graph of `J^T J`. AMD is Ceres's default and best on sparse
+//! trajectories; nested dissection (METIS) wins by a wide margin on crowd graphs, where many walks pass
+//! every corridor and every separator is thick (100k scans: 99M instead of 233M nonzeros in `L`, a
+//! factorisation 6x faster). `Auto` analyses both and keeps the smaller factor.
+use super::BlockPattern;
+use faer::dyn_stack::{MemBuffer, MemStack};
+use faer::perm::PermRef;
+use faer::sparse::linalg::amd;
+use faer::sparse::linalg::cholesky::{
+    factorize_symbolic_cholesky, CholeskySymbolicParams, SymbolicCholesky, SymmetricOrdering,
+};
+use faer::sparse::linalg::SupernodalThreshold;
+use faer::sparse::SymbolicSparseColMatRef;
+use faer::Side;
+use serde::{Deserialize, Serialize};
+
+/// Which fill-reducing ordering the sparse Cholesky uses.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum FillOrdering {
+    /// Both orderings are analysed (symbolically: no numeric work) and the one with fewer nonzeros in the
+    /// factor is kept; ties go to AMD.
+    #[default]
+    Auto,
+    /// Approximate minimum degree (Ceres: `linear_solver_ordering_type = AMD`).
+    Amd,
+    /// METIS nested dissection (Ceres: `NESDIS`).
+    NestedDissection,
+}
+
+impl FillOrdering {
+    pub fn name(self) -> &'static str {
+        match self {
+            FillOrdering::Auto => "auto",
+            FillOrdering::Amd => "amd",
+            FillOrdering::NestedDissection => "nested_dissection",
+        }
+    }
+
+    pub fn from_name(s: &str) -> Option<Self> {
+        [
+            FillOrdering::Auto,
+            FillOrdering::Amd,
+            FillOrdering::NestedDissection,
+        ]
+        .into_iter()
+        .find(|o| o.name() == s)
+    }
+
+    /// How reports call a concrete (not `Auto`) ordering.
+    pub fn describe(self) -> &'static str {
+        match self {
+            FillOrdering::Auto => "auto",
+            FillOrdering::Amd => "block AMD",
+            FillOrdering::NestedDissection => "block METIS nested dissection",
+        }
+    }
+}
+
+/// A permutation of blocks: `perm[new] = old`, `perm_inv[old] = new`.
+pub struct BlockPermutation {
+    pub perm: Vec<usize>,
+    pub perm_inv: Vec<usize>,
+}
+
+/// AMD on a symmetric block pattern (upper triangle with diagonal, CSC).
+pub fn amd_order(blocks: SymbolicSparseColMatRef<'_, usize>) -> Result<BlockPermutation, String> {
+    let nb = blocks.ncols();
+    let mut perm = vec![0usize; nb];
+    let mut perm_inv = vec![0usize; nb];
+    let mut mem = MemBuffer::try_new(amd::order_scratch::<usize>(nb, blocks.row_idx().len()))
+        .map_err(|_| "out of memory computing the AMD ordering".to_string())?;
+    amd::order(
+        &mut perm,
+        &mut perm_inv,
+        blocks,
+        amd::Control::default(),
+        MemStack::new(&mut mem),
+    )
+    .map_err(|e| format!("AMD ordering failed: {e:?}"))?;
+    Ok(BlockPermutation { perm, perm_inv })
+}
+
+/// METIS `NodeND` on the same pattern, with a fixed seed so the ordering (and so the solution, bit for
+/// bit) repeats.
+pub fn nested_dissection_order(
+    blocks: SymbolicSparseColMatRef<'_, usize>,
+) -> Result<BlockPermutation, String> {
+    let nb = blocks.ncols();
+    if nb == 0 {
+        return Ok(BlockPermutation {
+            perm: vec![],
+            perm_inv: vec![],
+        });
+    }
+    let too_big = || "graph too large for METIS's 32-bit indices".to_string();
+    // METIS wants the full adjacency without self loops.
+    let mut degree = vec![0usize; nb];
+    for c in 0..nb {
+        for r in blocks.row_idx_of_col(c) {
+            if r != c {
+                degree[r] += 1;
+                degree[c] += 1;
+            }
+        }
+    }
+    let mut xadj = Vec::with_capacity(nb + 1);
+    xadj.push(0i32);
+    let mut total = 0usize;
+    for d in &degree {
+        total += d;
+        xadj.push(i32::try_from(total).map_err(|_| too_big())?);
+    }
+    let mut fill: Vec<usize> = xadj[..nb].iter().map(|&x| x as usize).collect();
+    let mut adjncy = vec![0i32; total];
+    for c in 0..nb {
+        for r in blocks.row_idx_of_col(c) {
+            if r != c {
+                adjncy[fill[r]] = c as i32;
+                fill[r] += 1;
+                adjncy[fill[c]] = r as i32;
+                fill[c] += 1;
+            }
+        }
+    }
+    let mut n = i32::try_from(nb).map_err(|_| too_big())?;
+    let mut options = [0 as metis_sys::idx_t; metis_sys::METIS_NOPTIONS as usize];
+    let mut perm = vec![0i32; nb];
+    let mut iperm = vec![0i32; nb];
+    // SAFETY: the arrays have the sizes METIS_NodeND documents (xadj n+1, adjncy xadj[n], perm and iperm
+    // n, options METIS_NOPTIONS); METIS only reads xadj/adjncy and writes perm/iperm.
+    let status = unsafe {
+        metis_sys::METIS_SetDefaultOptions(options.as_mut_ptr());
+        options[metis_sys::moptions_et_METIS_OPTION_SEED as usize] = 1;
+        metis_sys::METIS_NodeND(
+            &mut n,
+            xadj.as_mut_ptr(),
+            adjncy.as_mut_ptr(),
+            std::ptr::null_mut(),
+            options.as_mut_ptr(),
+            perm.as_mut_ptr(),
+            iperm.as_mut_ptr(),
+        )
+    };
+    if status != metis_sys::rstatus_et_METIS_OK {
+        return Err(format!("METIS nested dissection failed (status {status})"));
+    }
+    // As measured (and as CHOLMOD reads it): `perm[new] = old`, `iperm[old] = new`.
+    let perm: Vec<usize> = perm.iter().map(|&p| p as usize).collect();
+    let perm_inv: Vec<usize> = iperm.iter().map(|&p| p as usize).collect();
+    let mut seen = vec![false; nb];
+    for &p in &perm {
+        if p >= nb || std::mem::replace(&mut seen[p], true) {
+            return Err("METIS returned an invalid permutation".into());
+        }
+    }
+    Ok(BlockPermutation { perm, perm_inv })
+}
+
+/// A concrete ordering of a pattern, with its supernodal analysis.
+pub struct Analysis {
+    /// Never `Auto`.
+    pub ordering: FillOrdering,
+    pub blocks: BlockPermutation,
+    pub symbolic: SymbolicCholesky<usize>,
+}
+
+/// Orders and analyses `pattern` as `ordering` says (for `Auto`, both and the smaller factor).
+pub fn analyse(pattern: &BlockPattern, ordering: FillOrdering) -> Result<Analysis, String> {
+    let with = |ordering: FillOrdering| -> Result<Analysis, String> {
+        let blocks = match ordering {
+            FillOrdering::NestedDissection => nested_dissection_order(pattern.block_symbolic())?,
+            _ => amd_order(pattern.block_symbolic())?,
+        };
+        let symbolic = symbolic_for(pattern, &blocks)?;
+        Ok(Analysis {
+            ordering,
+            blocks,
+            symbolic,
+        })
+    };
+    match ordering {
+        FillOrdering::Auto => {
+            let amd = with(FillOrdering::Amd)?;
+            let nd = with(FillOrdering::NestedDissection)?;
+            Ok(if nd.symbolic.len_val() < amd.symbolic.len_val() {
+                nd
+            } else {
+                amd
+            })
+        }
+        o => with(o),
+    }
+}
+
+/// Supernodal analysis of the scalar pattern under a block permutation, each pose's three scalars kept
+/// together so supernodes stay aligned to blocks.
+fn symbolic_for(
+    pattern: &BlockPattern,
+    bperm: &BlockPermutation,
+) -> Result<SymbolicCholesky<usize>, String> {
+    let n = pattern.dim();
+    let mut perm = vec![0usize; n];
+    let mut perm_inv = vec![0usize; n];
+    for (k, &b) in bperm.perm.iter().enumerate() {
+        for r in 0..3 {
+            perm[3 * k + r] = 3 * b + r;
+            perm_inv[3 * b + r] = 3 * k + r;
+        }
+    }
+    let params = CholeskySymbolicParams {
+        supernodal_flop_ratio_threshold: SupernodalThreshold::FORCE_SUPERNODAL,
+        ..Default::default()
+    };
+    factorize_symbolic_cholesky(
+        pattern.symbolic(),
+        Side::Upper,
+        SymmetricOrdering::Custom(PermRef::new_checked(&perm, &perm_inv, n)),
+        params,
+    )
+    .map_err(|e| format!("symbolic Cholesky failed: {e:?}"))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::linear::BlockPattern;
+
+    fn is_permutation(p: &BlockPermutation) -> bool {
+        let n = p.perm.len();
+        (0..n).all(|k| p.perm_inv[p.perm[k]] == k)
+    }
+
+    #[test]
+    fn both_orderings_are_permutations_and_repeat() {
+        // A 60 x 60 grid of blocks.
+        let w = 60u32;
+        let mut pairs = vec![];
+        for i in 0..w {
+            for j in 0..w {
+                if i + 1 < w {
+                    pairs.push((i * w + j, (i + 1) * w + j));
+                }
+                if j + 1 < w {
+                    pairs.push((i * w + j, i * w + j + 1));
+                }
+            }
+        }
+        let p = BlockPattern::new((w * w) as usize, pairs);
+        let a = amd_order(p.block_symbolic()).unwrap();
+        let n1 = nested_dissection_order(p.block_symbolic()).unwrap();
+        let n2 = nested_dissection_order(p.block_symbolic()).unwrap();
+        assert!(is_permutation(&a) && is_permutation(&n1));
+        assert_eq!(n1.perm, n2.perm);
+        // On a grid nested dissection beats minimum degree, and `Auto` sees it.
+        let fill = |o| analyse(&p, o).unwrap().symbolic.len_val();
+        let (amd, nd) = (
+            fill(FillOrdering::Amd),
+            fill(FillOrdering::NestedDissection),
+        );
+        eprintln!("grid fill: amd {amd}, nd {nd}");
+        assert!(nd < amd);
+        assert_eq!(
+            analyse(&p, FillOrdering::Auto).unwrap().ordering,
+            FillOrdering::NestedDissection
+        );
+        assert_eq!(
+            FillOrdering::from_name("nested_dissection"),
+            Some(FillOrdering::NestedDissection)
+        );
+    }
+}
