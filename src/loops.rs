@@ -5,8 +5,9 @@
 //! transform and orientation variance 1000.
 //!
 //! The search never compares all pairs: an inverted index maps each AP to the fingerprints that hear it,
-//! and each fingerprint accumulates dot products only with later fingerprints sharing an AP, so the cost
-//! grows with the number of co-visible pairs. Fingerprints are processed in parallel.
+//! and each fingerprint accumulates dot products only with later fingerprints sharing an AP and heading
+//! roughly the same way (the index is split by heading sector), so the cost grows with the number of
+//! co-visible pairs that can pass the heading gate. Fingerprints are processed in parallel.
 use crate::config::{LoopConfig, TurningConfig};
 use crate::fingerprint::Fingerprint;
 use crate::model::VarianceModel;
@@ -75,6 +76,43 @@ impl Flat {
     }
 }
 
+/// Heading sectors at least as wide as the heading gate: a pair within the gate lies in the same or
+/// neighbouring sectors, so each fingerprint only visits a fraction of the inverted index (walks in a
+/// building follow a few corridor directions; the heading gate alone rejects most co-visible pairs).
+struct HeadingSectors {
+    count: usize,
+    width: f64,
+}
+
+impl HeadingSectors {
+    fn new(max_heading_difference: f64) -> Self {
+        let tau = std::f64::consts::TAU;
+        // Below 3 sectors the neighbours are everything: one sector, no pruning.
+        let count = if max_heading_difference > 0.0 && max_heading_difference < tau / 3.0 {
+            ((tau / max_heading_difference).floor() as usize).clamp(3, 64)
+        } else {
+            1
+        };
+        HeadingSectors {
+            count,
+            width: tau / count as f64,
+        }
+    }
+
+    fn of(&self, theta: f64) -> usize {
+        let a = wrap_angle(theta) + std::f64::consts::PI;
+        ((a / self.width) as usize).min(self.count - 1)
+    }
+
+    /// The sector and its two neighbours (all sectors when there is one).
+    fn around(&self, s: usize) -> Vec<usize> {
+        if self.count == 1 {
+            return vec![0];
+        }
+        vec![(s + self.count - 1) % self.count, s, (s + 1) % self.count]
+    }
+}
+
 /// Finds loop candidates. `fingerprints[t][k]` belongs to `tracks[t].nodes[k]`.
 pub fn find_candidates(
     tracks: &[Track],
@@ -90,11 +128,40 @@ pub fn find_candidates(
         .flat_map(|f| f.ids.iter())
         .max()
         .map_or(0, |m| *m as usize + 1);
-    // Inverted index: AP -> (fingerprint, value), by fingerprint.
+    let sectors = HeadingSectors::new(cfg.max_heading_difference);
+    let sector: Vec<usize> = flat.pose.iter().map(|p| sectors.of(p.theta)).collect();
+    // Inverted index: AP -> (fingerprint, value), by heading sector then fingerprint; `offsets[ap]` gives
+    // each sector's range.
     let mut postings: Vec<Vec<(u32, f32)>> = vec![Vec::new(); n_aps];
+    let mut counts = vec![vec![0usize; sectors.count]; n_aps];
+    for (g, f) in fps.iter().enumerate() {
+        for id in &f.ids {
+            counts[*id as usize][sector[g]] += 1;
+        }
+    }
+    let offsets: Vec<Vec<usize>> = counts
+        .iter()
+        .map(|c| {
+            std::iter::once(0)
+                .chain(c.iter().scan(0, |acc, k| {
+                    *acc += k;
+                    Some(*acc)
+                }))
+                .collect()
+        })
+        .collect();
+    for (ap, list) in postings.iter_mut().enumerate() {
+        list.resize(offsets[ap][sectors.count], (0, 0.0));
+    }
+    let mut next: Vec<Vec<usize>> = offsets
+        .iter()
+        .map(|o| o[..sectors.count].to_vec())
+        .collect();
     for (g, f) in fps.iter().enumerate() {
         for (id, v) in f.ids.iter().zip(&f.values) {
-            postings[*id as usize].push((g as u32, *v));
+            let slot = &mut next[*id as usize][sector[g]];
+            postings[*id as usize][*slot] = (g as u32, *v);
+            *slot += 1;
         }
     }
     let max_d2 = cfg.max_distance * cfg.max_distance;
@@ -107,15 +174,19 @@ pub fn find_candidates(
                 if fi.is_empty() {
                     return Vec::new();
                 }
+                let near = sectors.around(sector[i]);
                 for (id, vi) in fi.ids.iter().zip(&fi.values) {
-                    let list = &postings[*id as usize];
-                    let start = list.partition_point(|(g, _)| *g as usize <= i);
-                    for &(g, vj) in &list[start..] {
-                        let a = &mut acc[g as usize];
-                        if *a == 0.0 {
-                            touched.push(g);
+                    let (list, off) = (&postings[*id as usize], &offsets[*id as usize]);
+                    for &s in &near {
+                        let list = &list[off[s]..off[s + 1]];
+                        let start = list.partition_point(|(g, _)| *g as usize <= i);
+                        for &(g, vj) in &list[start..] {
+                            let a = &mut acc[g as usize];
+                            if *a == 0.0 {
+                                touched.push(g);
+                            }
+                            *a += *vi as f64 * vj as f64;
                         }
-                        *a += *vi as f64 * vj as f64;
                     }
                 }
                 let mut out = Vec::new();

@@ -95,8 +95,11 @@ impl SolverArgs {
         let linear_solver = LinearSolver::from_name(&self.linear_solver).ok_or_else(|| {
             Error::Options(format!("unknown --linear-solver {:?}", self.linear_solver))
         })?;
+        let ordering = FillOrdering::from_name(&self.ordering)
+            .ok_or_else(|| Error::Options(format!("unknown --ordering {:?}", self.ordering)))?;
         let o = SolverOptions {
             max_iterations: self.max_iterations,
+            ordering,
             threads: self.threads,
             function_tolerance: self.function_tolerance,
             gradient_tolerance: self.gradient_tolerance,
@@ -452,7 +455,9 @@ fn run_pipeline(a: RunArgs) -> Result<()> {
         .as_deref()
         .map(rfslam::model::VarianceModel::load)
         .transpose()?;
+    let read = std::time::Instant::now();
     let ds = open_dataset(&a.dataset, false)?;
+    let read = read.elapsed().as_secs_f64();
     use std::io::IsTerminal;
     let opts = rfslam::pipeline::PipelineOptions {
         config: config.clone(),
@@ -463,7 +468,9 @@ fn run_pipeline(a: RunArgs) -> Result<()> {
     for w in &r.warnings {
         eprintln!("rfslam: warning: {w}");
     }
+    let write = std::time::Instant::now();
     rfslam::pipeline::outputs::write_outputs(&r, &ds, &config, &a.out)?;
+    let write = write.elapsed().as_secs_f64();
     let c = &r.counts;
     println!(
         "{}: {} users, {} nodes, {:.1} APs per fingerprint (theta_r {} dBm); {} loop candidates: {} fingerprint loops, {} turning loops ({} turns); {} track links",
@@ -481,7 +488,7 @@ fn run_pipeline(a: RunArgs) -> Result<()> {
     );
     let t = &r.times;
     println!(
-        "time (s): motion {:.3}, training {:.3}, loop detection {:.3}, turning matching {:.3}, optimization {:.3}, total {:.3}",
+        "time (s): reading {read:.3}; motion {:.3}, training {:.3}, loop detection {:.3}, turning matching {:.3}, optimization {:.3}, pipeline total {:.3}; writing {write:.3}",
         t.motion, t.training, t.loop_detection, t.turning_matching, t.optimization, t.total
     );
     if let Some(acc) = &r.accuracy {

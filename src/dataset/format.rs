@@ -7,6 +7,7 @@ use super::{
 use crate::error::{Error, Result};
 use crate::output::write_dir_atomically;
 use crate::variables::Pose2;
+use rayon::prelude::*;
 use std::path::Path;
 
 pub const WIFI: &str = "wifi.csv";
@@ -258,9 +259,26 @@ pub fn read_dataset(dir: &Path) -> Result<Dataset> {
         source: dir.to_path_buf(),
         ..Default::default()
     };
-    for u in users {
-        let log = read_user(&u, &mut ds.bssids, &mut ds.warnings)?;
+    // Users are read in parallel, each with its own BSSID table, then merged in name order.
+    let parts: Vec<Result<(UserLog, BssidTable, Vec<String>)>> = users
+        .par_iter()
+        .map(|u| {
+            let (mut table, mut warnings) = (BssidTable::default(), Vec::new());
+            let log = read_user(u, &mut table, &mut warnings)?;
+            Ok((log, table, warnings))
+        })
+        .collect();
+    for part in parts {
+        let (mut log, table, warnings) = part?;
+        let remap = ds.bssids.absorb(&table);
+        for scan in &mut log.scans {
+            for r in &mut scan.readings {
+                r.bssid = remap[r.bssid as usize];
+            }
+            scan.readings.sort_by_key(|r| r.bssid);
+        }
         ds.users.push(log);
+        ds.warnings.extend(warnings);
     }
     Ok(ds)
 }

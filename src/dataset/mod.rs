@@ -20,6 +20,10 @@ pub struct BssidTable {
 
 impl BssidTable {
     pub fn intern(&mut self, bssid: &str) -> u32 {
+        // Most names come normalised already: look them up without allocating.
+        if let Some(&id) = self.index.get(bssid) {
+            return id;
+        }
         let key = bssid.trim().to_ascii_lowercase();
         if let Some(&id) = self.index.get(&key) {
             return id;
@@ -28,6 +32,13 @@ impl BssidTable {
         self.names.push(key.clone());
         self.index.insert(key, id);
         id
+    }
+
+    /// Interns every name of `other` in its id order; returns the new id of each of `other`'s ids. Tables
+    /// filled apart (one per user, in parallel) and absorbed in user order give the ids one sequential
+    /// pass would have given.
+    pub fn absorb(&mut self, other: &BssidTable) -> Vec<u32> {
+        other.names.iter().map(|n| self.intern(n)).collect()
     }
 
     pub fn name(&self, id: u32) -> &str {

@@ -141,6 +141,50 @@ pub fn write_outputs(r: &PipelineResult, ds: &Dataset, cfg: &Config, out: &Path)
 }
 
 fn write_radio_map(r: &PipelineResult, ds: &Dataset, dir: &Path) -> Result<()> {
+    // A crowd's map is gigabytes: both files are streamed, side by side.
+    let (csv, json) = rayon::join(
+        || write_radio_map_csv(r, ds, &dir.join("radio_map.csv")),
+        || write_radio_map_json(r, ds, &dir.join("radio_map.json")),
+    );
+    csv.and(json)
+}
+
+/// One row per reading (all readings of each scan, not only those above theta_r).
+fn write_radio_map_csv(r: &PipelineResult, ds: &Dataset, path: &Path) -> Result<()> {
+    use std::io::Write as _;
+    let file = std::fs::File::create(path).map_err(io(path))?;
+    let mut w = std::io::BufWriter::with_capacity(1 << 20, file);
+    let mut f = ryu::Buffer::new();
+    let mut row = String::new();
+    w.write_all(b"user,t,x,y,bssid,rss_dbm\n")
+        .map_err(io(path))?;
+    for (t, tr) in r.tracks.iter().enumerate() {
+        let log = &ds.users[r.user_of_track[t]];
+        for (k, n) in tr.nodes.iter().enumerate() {
+            let p = r.estimate[t][k];
+            // The node's part of every row, formatted once.
+            row.clear();
+            row.push_str(&tr.user);
+            for v in [n.t, p.x, p.y] {
+                row.push(',');
+                row.push_str(f.format(v));
+            }
+            row.push(',');
+            for rd in &log.scans[n.scan].readings {
+                w.write_all(row.as_bytes()).map_err(io(path))?;
+                w.write_all(ds.bssids.name(rd.bssid).as_bytes())
+                    .map_err(io(path))?;
+                w.write_all(b",").map_err(io(path))?;
+                w.write_all(f.format(rd.rss_dbm).as_bytes())
+                    .map_err(io(path))?;
+                w.write_all(b"\n").map_err(io(path))?;
+            }
+        }
+    }
+    w.flush().map_err(io(path))
+}
+
+fn write_radio_map_json(r: &PipelineResult, ds: &Dataset, path: &Path) -> Result<()> {
     #[derive(Serialize)]
     struct Entry<'a> {
         user: &'a str,
@@ -157,7 +201,6 @@ fn write_radio_map(r: &PipelineResult, ds: &Dataset, dir: &Path) -> Result<()> {
         bssids: Vec<&'a str>,
         fingerprints: Vec<Entry<'a>>,
     }
-    let mut csv = String::from("user,t,x,y,bssid,rss_dbm\n");
     let mut map = RadioMap {
         frame: "graph frame (see report.json)",
         bssids: (0..ds.bssids.len() as u32)
@@ -170,18 +213,6 @@ fn write_radio_map(r: &PipelineResult, ds: &Dataset, dir: &Path) -> Result<()> {
         for (k, n) in tr.nodes.iter().enumerate() {
             let p = r.estimate[t][k];
             let scan = &log.scans[n.scan];
-            for rd in &scan.readings {
-                let _ = writeln!(
-                    csv,
-                    "{},{},{},{},{},{}",
-                    tr.user,
-                    n.t,
-                    p.x,
-                    p.y,
-                    ds.bssids.name(rd.bssid),
-                    rd.rss_dbm
-                );
-            }
             map.fingerprints.push(Entry {
                 user: &tr.user,
                 t: n.t,
@@ -192,11 +223,11 @@ fn write_radio_map(r: &PipelineResult, ds: &Dataset, dir: &Path) -> Result<()> {
             });
         }
     }
-    write(&dir.join("radio_map.csv"), &csv)?;
-    write(
-        &dir.join("radio_map.json"),
-        &serde_json::to_string(&map).expect("radio map serialises"),
-    )
+    use std::io::Write as _;
+    let file = std::fs::File::create(path).map_err(io(path))?;
+    let mut w = std::io::BufWriter::with_capacity(1 << 20, file);
+    serde_json::to_writer(&mut w, &map).map_err(|e| Error::io(path, std::io::Error::other(e)))?;
+    w.flush().map_err(io(path))
 }
 
 fn write_plots(r: &PipelineResult, ds: &Dataset, dir: &Path) -> Result<()> {

@@ -5,6 +5,9 @@ use crate::variables::Pose2;
 use kiddo::{ImmutableKdTree, SquaredEuclidean};
 use serde::{Deserialize, Serialize};
 
+/// Source subsampling of the multi-start stage.
+const COARSE_STRIDE: usize = 4;
+
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 pub struct Icp {
     pub max_iterations: usize,
@@ -61,7 +64,9 @@ pub fn best_rigid_transform(p: &[[f64; 2]], q: &[[f64; 2]]) -> Pose2 {
 
 impl Icp {
     /// Aligns from each of the initial rotations (about the origin) and keeps the best fitness: ICP only
-    /// finds the nearest minimum, so a large rotation needs a start near it.
+    /// finds the nearest minimum, so a large rotation needs a start near it. The starts run on every
+    /// `COARSE_STRIDE`-th source point; only the best is refined on all of them (most of the cost of a
+    /// multi-start ICP is spent in the basins that lose).
     pub fn align_multi_start(
         &self,
         source: &[[f64; 2]],
@@ -72,10 +77,19 @@ impl Icp {
             return None;
         }
         let tree: ImmutableKdTree<f64, 2> = ImmutableKdTree::new_from_slice(target);
-        rotations
+        let coarse: Vec<[f64; 2]> = source.iter().step_by(COARSE_STRIDE).copied().collect();
+        let starts = if coarse.len() >= 3 {
+            &coarse[..]
+        } else {
+            source
+        };
+        let best = rotations
             .iter()
-            .map(|&th| self.align_to_tree(source, target, &tree, Pose2::new(0.0, 0.0, th)))
-            .min_by(|x, y| x.fitness.total_cmp(&y.fitness))
+            .map(|&th| self.align_to_tree(starts, target, &tree, Pose2::new(0.0, 0.0, th)))
+            .min_by(|x, y| x.fitness.total_cmp(&y.fitness))?;
+        let mut refined = self.align_to_tree(source, target, &tree, best.transform);
+        refined.iterations += best.iterations;
+        Some(refined)
     }
 
     /// Aligns `source` to `target` from `initial`. Needs at least three points on each side.
