@@ -238,7 +238,7 @@ pub const DOCS: &[(&str, &str)] = &[
     ("start.anchor_heading_variance", "heading variance of an anchor prior (the compass), rad^2"),
     ("solver.max_iterations", "Levenberg-Marquardt iterations at most"),
     ("solver.threads", "solver threads"),
-    ("solver.ordering", "sparse Cholesky ordering: auto (the smaller factor of amd and nested_dissection), amd (Ceres's default), nested_dissection (METIS; crowds)"),
+    ("solver.ordering", "sparse Cholesky ordering: auto (nested_dissection when its factor has under 0.6 of amd's nonzeros), amd (Ceres's default), nested_dissection (METIS; crowds)"),
     ("solver.loop_loss", "robust loss on loop edges, e.g. {loss = \"huber\", scale = 1.0}; absent: none (paper)"),
 ];
 

@@ -65,8 +65,8 @@ struct SolverArgs {
     /// Linear solver: sparse_normal_cholesky, dense_normal_cholesky (both backends); dense_qr, cgnr (ceres).
     #[arg(long, default_value = "sparse_normal_cholesky")]
     linear_solver: String,
-    /// Fill-reducing ordering of the sparse Cholesky: auto (the smaller factor of the two), amd,
-    /// nested_dissection (METIS).
+    /// Fill-reducing ordering of the sparse Cholesky: auto (nested_dissection when its factor has under
+    /// 0.6 of amd's nonzeros), amd, nested_dissection (METIS).
     #[arg(long, default_value = "auto")]
     ordering: String,
     /// Relative cost-change tolerance.

@@ -1,7 +1,7 @@
 //! Fill-reducing orderings of the 3x3 block graph of `J^T J`. AMD is Ceres's default and best on sparse
 //! trajectories; nested dissection (METIS) wins by a wide margin on crowd graphs, where many walks pass
 //! every corridor and every separator is thick (100k scans: 99M instead of 233M nonzeros in `L`, a
-//! factorisation 6x faster). `Auto` analyses both and keeps the smaller factor.
+//! factorisation 6x faster). `Auto` analyses both and keeps nested dissection when it is clearly smaller.
 use super::BlockPattern;
 use faer::dyn_stack::{MemBuffer, MemStack};
 use faer::perm::PermRef;
@@ -14,12 +14,19 @@ use faer::sparse::SymbolicSparseColMatRef;
 use faer::Side;
 use serde::{Deserialize, Serialize};
 
+/// `Auto` takes nested dissection only when its factor has less than this share of AMD's nonzeros.
+/// METIS's factor is smaller on every reference graph (M3500 0.80, city10000 0.84, intel 0.71, FR079
+/// 0.59, CSAIL 0.52, MITb 0.47) but no faster there, and Ceres follows a handed-over order through
+/// constrained AMD at a cost (M3500: 0.25 -> 0.91 s); on a 100k-scan crowd the share is 0.42 and the
+/// factorisation 6x faster.
+pub const AUTO_ND_RATIO: f64 = 0.6;
+
 /// Which fill-reducing ordering the sparse Cholesky uses.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
 pub enum FillOrdering {
-    /// Both orderings are analysed (symbolically: no numeric work) and the one with fewer nonzeros in the
-    /// factor is kept; ties go to AMD.
+    /// Both orderings are analysed (symbolically: no numeric work); nested dissection is kept when its
+    /// factor has fewer than [`AUTO_ND_RATIO`] times AMD's nonzeros, AMD otherwise.
     #[default]
     Auto,
     /// Approximate minimum degree (Ceres: `linear_solver_ordering_type = AMD`).
@@ -165,7 +172,7 @@ pub struct Analysis {
     pub symbolic: SymbolicCholesky<usize>,
 }
 
-/// Orders and analyses `pattern` as `ordering` says (for `Auto`, both and the smaller factor).
+/// Orders and analyses `pattern` as `ordering` says (for `Auto`, both, see [`AUTO_ND_RATIO`]).
 pub fn analyse(pattern: &BlockPattern, ordering: FillOrdering) -> Result<Analysis, String> {
     let with = |ordering: FillOrdering| -> Result<Analysis, String> {
         let blocks = match ordering {
@@ -183,11 +190,13 @@ pub fn analyse(pattern: &BlockPattern, ordering: FillOrdering) -> Result<Analysi
         FillOrdering::Auto => {
             let amd = with(FillOrdering::Amd)?;
             let nd = with(FillOrdering::NestedDissection)?;
-            Ok(if nd.symbolic.len_val() < amd.symbolic.len_val() {
-                nd
-            } else {
-                amd
-            })
+            Ok(
+                if (nd.symbolic.len_val() as f64) < AUTO_ND_RATIO * amd.symbolic.len_val() as f64 {
+                    nd
+                } else {
+                    amd
+                },
+            )
         }
         o => with(o),
     }
@@ -252,21 +261,73 @@ mod tests {
         let n2 = nested_dissection_order(p.block_symbolic()).unwrap();
         assert!(is_permutation(&a) && is_permutation(&n1));
         assert_eq!(n1.perm, n2.perm);
-        // On a grid nested dissection beats minimum degree, and `Auto` sees it.
+        // On a grid nested dissection beats minimum degree, but not by enough for `Auto`.
         let fill = |o| analyse(&p, o).unwrap().symbolic.len_val();
         let (amd, nd) = (
             fill(FillOrdering::Amd),
             fill(FillOrdering::NestedDissection),
         );
-        eprintln!("grid fill: amd {amd}, nd {nd}");
-        assert!(nd < amd);
+        assert!(
+            nd < amd && nd as f64 > AUTO_ND_RATIO * amd as f64,
+            "{nd} {amd}"
+        );
         assert_eq!(
             analyse(&p, FillOrdering::Auto).unwrap().ordering,
-            FillOrdering::NestedDissection
+            FillOrdering::Amd
         );
         assert_eq!(
             FillOrdering::from_name("nested_dissection"),
             Some(FillOrdering::NestedDissection)
+        );
+    }
+
+    #[test]
+    fn a_crowd_on_one_floor_gets_nested_dissection() {
+        // 100 walkers, 300 poses each, wandering a 20 x 20 grid of places; each pose is looped to the
+        // last 3 poses of other walks seen at its place, as a crowd's fingerprint loops are.
+        let (walkers, steps, side) = (100usize, 300usize, 20i64);
+        let mut seed = 12345u64;
+        let mut rand = move |n: u64| {
+            seed = seed
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            (seed >> 33) % n
+        };
+        let mut at_place: Vec<Vec<(usize, u32)>> = vec![Vec::new(); (side * side) as usize];
+        let mut pairs = vec![];
+        for w in 0..walkers {
+            let (mut x, mut y) = (rand(side as u64) as i64, rand(side as u64) as i64);
+            for k in 0..steps {
+                let id = (w * steps + k) as u32;
+                if k > 0 {
+                    pairs.push((id - 1, id));
+                }
+                let place = &mut at_place[(y * side + x) as usize];
+                pairs.extend(
+                    place
+                        .iter()
+                        .rev()
+                        .filter(|(o, _)| *o != w)
+                        .take(3)
+                        .map(|&(_, p)| (p, id)),
+                );
+                place.push((w, id));
+                let (dx, dy) = [(1, 0), (-1, 0), (0, 1), (0, -1)][rand(4) as usize];
+                x = (x + dx).clamp(0, side - 1);
+                y = (y + dy).clamp(0, side - 1);
+            }
+        }
+        let p = BlockPattern::new(walkers * steps, pairs);
+        let fill = |o| analyse(&p, o).unwrap().symbolic.len_val();
+        let (amd, nd) = (
+            fill(FillOrdering::Amd),
+            fill(FillOrdering::NestedDissection),
+        );
+        eprintln!("floor fill: amd {amd}, nd {nd}");
+        assert!((nd as f64) < AUTO_ND_RATIO * amd as f64, "{nd} {amd}");
+        assert_eq!(
+            analyse(&p, FillOrdering::Auto).unwrap().ordering,
+            FillOrdering::NestedDissection
         );
     }
 }

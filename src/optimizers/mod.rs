@@ -78,8 +78,8 @@ pub struct SolverOptions {
     /// Wall-clock limit for the minimiser. Ceres: 1e9 s.
     pub max_solver_time_seconds: f64,
     pub linear_solver: LinearSolver,
-    /// Fill-reducing ordering of the sparse Cholesky. Ceres: AMD; here `auto` (the smaller factor of AMD
-    /// and nested dissection), passed to both backends.
+    /// Fill-reducing ordering of the sparse Cholesky. Ceres: AMD; here `auto` (nested dissection when its
+    /// factor has under 0.6 of AMD's nonzeros), decided once for both backends.
     #[serde(default)]
     pub ordering: FillOrdering,
     /// Robust loss per edge kind.
