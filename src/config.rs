@@ -173,6 +173,42 @@ pub enum StartProtocol {
     /// Each track's first node gets a position prior from the user's first ground-truth waypoint
     /// (heading from the compass); no other ground truth is used.
     Anchored,
+    /// No ground truth at all: walks are placed relative to each other from WiFi (`[placement]`), those
+    /// that cannot be linked are reported as unplaced.
+    Unknown,
+}
+
+/// Placing walks with unknown starts (`start.protocol = "unknown"`).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct PlacementConfig {
+    pub similarity_threshold: f64,
+    pub max_per_node: usize,
+    pub consensus_radius: f64,
+    pub min_inliers: usize,
+    pub min_inlier_fraction: f64,
+    pub robust_scale: f64,
+    pub reject_residual: f64,
+    pub iterations: usize,
+    pub link_xy_variance: f64,
+    pub loop_loss: RobustLoss,
+}
+
+impl Default for PlacementConfig {
+    fn default() -> Self {
+        PlacementConfig {
+            similarity_threshold: 0.8,
+            max_per_node: 5,
+            consensus_radius: 3.0,
+            min_inliers: 3,
+            min_inlier_fraction: 0.0,
+            robust_scale: 3.0,
+            reject_residual: 8.0,
+            iterations: 50,
+            link_xy_variance: 4.0,
+            loop_loss: RobustLoss::Cauchy(1.0),
+        }
+    }
 }
 
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -204,6 +240,7 @@ pub struct Config {
     pub motion: MotionConfig,
     pub solver: SolverConfig,
     pub start: StartConfig,
+    pub placement: PlacementConfig,
 }
 
 /// What each key means, printed beside its default.
@@ -233,9 +270,19 @@ pub const DOCS: &[(&str, &str)] = &[
     ("motion.tango_noise", "odometry noise of Tango-style tracks: sigma_xy0 + sigma_xy_per_m * sqrt(d), ... (see src/motion/noise.rs)"),
     ("motion.pdr_noise", "odometry noise of step-counter tracks"),
     ("solver.backend", "ceres or rust"),
-    ("start.protocol", "common (the paper: all users start at one place, first nodes linked) or anchored (each track's first node gets a prior at its first ground-truth waypoint)"),
+    ("start.protocol", "common (the paper: all users start at one place, first nodes linked), anchored (each track's first node gets a prior at its first ground-truth waypoint) or unknown (no ground truth: walks placed from WiFi, see [placement])"),
     ("start.anchor_xy_variance", "position variance of an anchor prior, m^2"),
-    ("start.anchor_heading_variance", "heading variance of an anchor prior (the compass), rad^2"),
+    ("start.anchor_heading_variance", "heading variance of an anchor prior (the compass), rad^2; under `unknown`, of the compass prior on each walk's first node"),
+    ("placement.similarity_threshold", "unknown starts: fingerprint pairs of two walks at least this similar give translation hypotheses (no odometric gating)"),
+    ("placement.max_per_node", "unknown starts: hypotheses per fingerprint at most (its most similar matches)"),
+    ("placement.consensus_radius", "unknown starts: hypotheses of a pair of walks within this of each other agree, m"),
+    ("placement.min_inliers", "unknown starts: agreeing hypotheses a pair of walks needs for an offset"),
+    ("placement.min_inlier_fraction", "unknown starts: and the share of the pair's hypotheses they must be"),
+    ("placement.robust_scale", "unknown starts: Cauchy scale of the synchronisation of pair offsets into walk translations, m"),
+    ("placement.reject_residual", "unknown starts: pair offsets farther than this from the synchronised translations are dropped, m"),
+    ("placement.iterations", "unknown starts: reweighting iterations of the synchronisation at most"),
+    ("placement.link_xy_variance", "unknown starts: position variance of the edge joining the first nodes of two placed walks, m^2"),
+    ("placement.loop_loss", "unknown starts: robust loss on loop and link edges (unless solver.loop_loss is set)"),
     ("solver.max_iterations", "Levenberg-Marquardt iterations at most"),
     ("solver.threads", "solver threads"),
     ("solver.ordering", "sparse Cholesky ordering: auto (nested_dissection when its factor has under 0.6 of amd's nonzeros), amd (Ceres's default), nested_dissection (METIS; crowds)"),
@@ -326,6 +373,27 @@ impl Config {
         }
         if self.solver.threads == 0 {
             return Err("solver.threads must be at least 1".into());
+        }
+        let pl = &self.placement;
+        if !(0.0..=1.0).contains(&pl.similarity_threshold)
+            || !(0.0..=1.0).contains(&pl.min_inlier_fraction)
+        {
+            return Err(
+                "placement.similarity_threshold and min_inlier_fraction must be in [0, 1]".into(),
+            );
+        }
+        for (k, v) in [
+            ("placement.consensus_radius", pl.consensus_radius),
+            ("placement.robust_scale", pl.robust_scale),
+            ("placement.reject_residual", pl.reject_residual),
+            ("placement.link_xy_variance", pl.link_xy_variance),
+        ] {
+            if !(v.is_finite() && v > 0.0) {
+                return Err(format!("{k} must be positive, got {v}"));
+            }
+        }
+        if pl.min_inliers == 0 {
+            return Err("placement.min_inliers must be at least 1".into());
         }
         Ok(())
     }

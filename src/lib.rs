@@ -29,6 +29,7 @@ pub mod noise;
 pub mod optimizers;
 pub mod output;
 pub mod pipeline;
+pub mod placement;
 pub mod plot;
 pub mod report;
 pub mod residuals;

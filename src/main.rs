@@ -476,6 +476,16 @@ fn run_pipeline(a: RunArgs) -> Result<()> {
         "{}: {} users, {} nodes, {:.1} APs per fingerprint (theta_r {} dBm); {} loop candidates: {} fingerprint loops, {} turning loops ({} turns); {} track links",
         ds.name, c.users, c.nodes, c.mean_aps_per_fingerprint, config.fingerprint.rss_threshold, c.loop_candidates, c.fingerprint_loops, c.turning_loops, c.turns_detected, c.track_links
     );
+    if let Some(p) = &r.placement {
+        println!(
+            "placement: {} of {} walks placed from WiFi ({} matches; {} walk pairs with a consensus offset, {} kept)",
+            p.placed(),
+            p.offsets.len(),
+            p.matches,
+            p.pairs.len(),
+            p.pairs.iter().filter(|q| q.used).count()
+        );
+    }
     let s = &r.solution.summary;
     println!(
         "solver ({}): chi2 {:.4e} -> {:.4e} in {} iterations, {} ({})",

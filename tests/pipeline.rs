@@ -341,3 +341,61 @@ fn anchored_protocol_uses_priors_not_links() {
         .unwrap();
     assert!((first.x - g[0]).abs() < 1e-9 && (first.y - g[1]).abs() < 1e-9);
 }
+
+#[test]
+fn unknown_starts_place_walks_from_wifi_alone() {
+    let ds = simulate(&SimConfig {
+        users: 4,
+        duration: 500.0,
+        seed: 3,
+        ..Default::default()
+    });
+    let mut opts = with(MotionSource::Tango, "rust");
+    opts.config.start.protocol = rfslam::config::StartProtocol::Unknown;
+    let r = run(&ds, &opts).unwrap();
+    let p = r.placement.as_ref().unwrap();
+    assert_eq!(p.placed(), 4, "{p:?}");
+    assert!(r.unplaced.is_empty());
+    // Every placed walk is joined by the placement's links, and gets a compass prior on its first node.
+    assert!(r.counts.track_links >= 3);
+    let priors = r
+        .graph
+        .edges()
+        .iter()
+        .filter(|e| e.kind == rfslam::EdgeKind::Prior)
+        .count();
+    assert_eq!(priors, 4);
+    let a = r.accuracy.unwrap();
+    eprintln!(
+        "unknown starts: estimate {:.2}, odometry placed by WiFi {:.2}",
+        a.estimate.mean, a.odometry.mean
+    );
+    assert!(a.estimate.mean < 0.4 * a.odometry.mean);
+}
+
+#[test]
+fn unknown_starts_on_a_real_floor_report_unplaced_walks() {
+    let Some(dir) = common::shared_or_skip("ilc20/site1/F4", "unknown_starts_on_a_real_floor")
+    else {
+        return;
+    };
+    let ds = Dataset::open(&dir, &IlcOptions::default()).unwrap();
+    let mut opts = with(MotionSource::Step, "rust");
+    opts.config.turning.window = 10;
+    opts.config.start.protocol = rfslam::config::StartProtocol::Unknown;
+    let r = run(&ds, &opts).unwrap();
+    let p = r.placement.as_ref().unwrap();
+    let a = r.accuracy.unwrap();
+    eprintln!(
+        "ILC F4, unknown starts: {} of {} walks placed; estimate median {:.2} m, mean {:.2} m",
+        p.placed(),
+        p.offsets.len(),
+        a.estimate.median,
+        a.estimate.mean
+    );
+    // Measured: 8 of 108 placed (median 2.90 m, mean 3.52 m): far from the 95 %.
+    assert_eq!(p.placed() + r.unplaced.len(), 108);
+    assert!(p.placed() >= 5);
+    assert!(a.estimate.median < 5.0);
+    assert!(r.warnings.iter().any(|w| w.contains("could not be placed")));
+}

@@ -15,6 +15,7 @@ use crate::model::{training_samples, VarianceModel};
 use crate::motion::{tango, Pdr, Track};
 use crate::noise::Information;
 use crate::optimizers::{self, Solution, SolverOptions};
+use crate::placement::Placement;
 use crate::robust::RobustPolicy;
 use crate::turning::Turn;
 use crate::variables::Pose2;
@@ -30,6 +31,7 @@ pub struct StageTimes {
     pub motion: f64,
     pub fingerprints: f64,
     pub training: f64,
+    pub placement: f64,
     pub loop_detection: f64,
     pub turning_matching: f64,
     pub graph: f64,
@@ -62,8 +64,13 @@ pub struct PipelineResult {
     pub model: VarianceModel,
     pub turns: Vec<Vec<Turn>>,
     pub loops: Vec<LoopEdge>,
-    /// Track links `(track, xy variance)` to track 0.
-    pub links: Vec<(usize, f64)>,
+    /// Track links `(from track, to track, xy variance)` between first nodes: every track to track 0
+    /// under the common start, placed walks to each other under unknown starts.
+    pub links: Vec<(usize, usize, f64)>,
+    /// Under unknown starts, how the walks were placed (track indices of the dataset's usable users,
+    /// before the unplaced ones were left out) and the names of those left unplaced.
+    pub placement: Option<Placement>,
+    pub unplaced: Vec<String>,
     pub graph: PoseGraph,
     /// First vertex of each track (its nodes are consecutive vertices).
     pub first_vertex: Vec<usize>,
@@ -122,16 +129,19 @@ fn user_track(log: &UserLog, cfg: &Config) -> Result<Track> {
             track.nodes.first().copied(),
             track.nodes.first().and_then(|n| anchor(log, n.t)),
         ) {
-            let (dx, dy) = (a[0] - first.pose.x, a[1] - first.pose.y);
-            for n in &mut track.nodes {
-                n.pose = Pose2::new(n.pose.x + dx, n.pose.y + dy, n.pose.theta);
-            }
-            for d in &mut track.dense {
-                d.1 = Pose2::new(d.1.x + dx, d.1.y + dy, d.1.theta);
-            }
+            translate(&mut track, a[0] - first.pose.x, a[1] - first.pose.y);
         }
     }
     Ok(track)
+}
+
+fn translate(track: &mut Track, dx: f64, dy: f64) {
+    for n in &mut track.nodes {
+        n.pose = Pose2::new(n.pose.x + dx, n.pose.y + dy, n.pose.theta);
+    }
+    for d in &mut track.dense {
+        d.1 = Pose2::new(d.1.x + dx, d.1.y + dy, d.1.theta);
+    }
 }
 
 /// Runs the pipeline on a dataset.
@@ -174,7 +184,7 @@ pub fn run(ds: &Dataset, opts: &PipelineOptions) -> Result<PipelineResult> {
     // Fingerprints at every node.
     let stage = Stage::start(opts.progress, "fingerprints");
     let t = Instant::now();
-    let fingerprints: Vec<Vec<Fingerprint>> = tracks
+    let mut fingerprints: Vec<Vec<Fingerprint>> = tracks
         .iter()
         .zip(&user_of_track)
         .map(|(tr, &u)| {
@@ -214,6 +224,59 @@ pub fn run(ds: &Dataset, opts: &PipelineOptions) -> Result<PipelineResult> {
     times.training = t.elapsed().as_secs_f64();
     stage.finish();
 
+    // Unknown starts: place the walks from WiFi, leave out those that cannot be linked.
+    let mut placement = None;
+    let mut unplaced = Vec::new();
+    let mut placed_pairs = Vec::new();
+    if cfg.start.protocol == StartProtocol::Unknown {
+        let stage = Stage::start(opts.progress, "placement");
+        let t = Instant::now();
+        let p = crate::placement::place(&tracks, &fingerprints, &cfg.placement);
+        let mut new_index = vec![None; tracks.len()];
+        let (mut kept_tracks, mut kept_users, mut kept_fps) = (Vec::new(), Vec::new(), Vec::new());
+        for (k, ((mut tr, u), f)) in tracks
+            .into_iter()
+            .zip(user_of_track)
+            .zip(fingerprints)
+            .enumerate()
+        {
+            match p.offsets[k] {
+                Some(o) => {
+                    translate(&mut tr, o[0], o[1]);
+                    new_index[k] = Some(kept_tracks.len());
+                    kept_tracks.push(tr);
+                    kept_users.push(u);
+                    kept_fps.push(f);
+                }
+                None => unplaced.push(tr.user.clone()),
+            }
+        }
+        if kept_tracks.is_empty() {
+            return Err(Error::Invalid(format!(
+                "{}: no walk could be placed from WiFi (no two walks share enough similar fingerprints; see [placement] in rfslam config --print)",
+                ds.source.display()
+            )));
+        }
+        (tracks, user_of_track, fingerprints) = (kept_tracks, kept_users, kept_fps);
+        placed_pairs = p
+            .pairs
+            .iter()
+            .filter(|q| q.used)
+            .filter_map(|q| Some((new_index[q.a]?, new_index[q.b]?)))
+            .collect();
+        if !unplaced.is_empty() {
+            warnings.push(format!(
+                "{} of {} walks could not be placed from WiFi and are left out: {}",
+                unplaced.len(),
+                p.offsets.len(),
+                unplaced.join(" ")
+            ));
+        }
+        placement = Some(p);
+        times.placement = t.elapsed().as_secs_f64();
+        stage.finish();
+    }
+
     // Loop candidates.
     let stage = Stage::start(opts.progress, "loop detection");
     let t = Instant::now();
@@ -238,8 +301,15 @@ pub fn run(ds: &Dataset, opts: &PipelineOptions) -> Result<PipelineResult> {
     // The pose graph.
     let t = Instant::now();
     let logs: Vec<&UserLog> = user_of_track.iter().map(|&u| &ds.users[u]).collect();
-    let (graph, first_vertex, links) =
-        build_graph(&tracks, &logs, &fingerprints, &loop_edges, &model, cfg)?;
+    let (graph, first_vertex, links) = build_graph(
+        &tracks,
+        &logs,
+        &fingerprints,
+        &loop_edges,
+        &placed_pairs,
+        &model,
+        cfg,
+    )?;
     times.graph = t.elapsed().as_secs_f64();
 
     // Solve.
@@ -253,6 +323,7 @@ pub fn run(ds: &Dataset, opts: &PipelineOptions) -> Result<PipelineResult> {
         robust: cfg
             .solver
             .loop_loss
+            .or((cfg.start.protocol == StartProtocol::Unknown).then_some(cfg.placement.loop_loss))
             .map(RobustPolicy::on_loops)
             .unwrap_or_default(),
         ..Default::default()
@@ -273,7 +344,7 @@ pub fn run(ds: &Dataset, opts: &PipelineOptions) -> Result<PipelineResult> {
         &tracks,
         &estimate,
         &logs,
-        cfg.start.protocol == StartProtocol::Common,
+        cfg.start.protocol != StartProtocol::Anchored,
     );
     times.evaluation = t.elapsed().as_secs_f64();
     times.total = start.elapsed().as_secs_f64();
@@ -310,6 +381,8 @@ pub fn run(ds: &Dataset, opts: &PipelineOptions) -> Result<PipelineResult> {
         turns,
         loops: loop_edges,
         links,
+        placement,
+        unplaced,
         graph,
         first_vertex,
         solution,
@@ -335,9 +408,10 @@ fn build_graph(
     logs: &[&UserLog],
     fingerprints: &[Vec<Fingerprint>],
     loops: &[LoopEdge],
+    placed_pairs: &[(usize, usize)],
     model: &VarianceModel,
     cfg: &Config,
-) -> Result<(PoseGraph, Vec<usize>, Vec<(usize, f64)>)> {
+) -> Result<(PoseGraph, Vec<usize>, Vec<(usize, usize, f64)>)> {
     let mut g = PoseGraph::new();
     let mut first = Vec::with_capacity(tracks.len());
     for tr in tracks {
@@ -398,6 +472,27 @@ fn build_graph(
                 .map_err(|e| Error::Invalid(format!("anchor prior: {e}")))?;
             }
         }
+    } else if cfg.start.protocol == StartProtocol::Unknown {
+        // The compass on each walk's first node (its position left free: a 100 m deviation), and the
+        // placement's pair offsets as edges between first nodes.
+        let compass = Information::from_variances([1e4, 1e4, cfg.start.anchor_heading_variance])
+            .map_err(|e| Error::Invalid(format!("compass prior: {e}")))?;
+        for (t, tr) in tracks.iter().enumerate() {
+            g.add_edge(None, vid(t, 0), tr.nodes[0].pose, compass, EdgeKind::Prior)
+                .map_err(|e| Error::Invalid(format!("compass prior: {e}")))?;
+        }
+        let var = cfg.placement.link_xy_variance;
+        for &(a, b) in placed_pairs {
+            g.add_edge(
+                Some(vid(a, 0)),
+                vid(b, 0),
+                tracks[a].nodes[0].pose.between(&tracks[b].nodes[0].pose),
+                loop_information(var, orient)?,
+                EdgeKind::TrackLink,
+            )
+            .map_err(|e| Error::Invalid(format!("placement link: {e}")))?;
+            links.push((a, b, var));
+        }
     } else if cfg.loops.link_tracks {
         for t in 1..tracks.len() {
             // The variance the model gives the two first fingerprints' similarity.
@@ -411,7 +506,7 @@ fn build_graph(
                 EdgeKind::TrackLink,
             )
             .map_err(|e| Error::Invalid(format!("track link: {e}")))?;
-            links.push((t, var));
+            links.push((0, t, var));
         }
     }
     Ok((g, first, links))

@@ -30,6 +30,10 @@ struct Report<'a> {
     solver: &'a SolveSummary,
     accuracy: Option<&'a crate::evaluate::Accuracy>,
     warnings: &'a [String],
+    /// Unknown starts: the pair offsets and walk translations found from WiFi (track indices count the
+    /// usable users in dataset order), and the walks left unplaced.
+    placement: Option<&'a crate::placement::Placement>,
+    unplaced: &'a [String],
     /// The frame of every position written: the graph frame (track 0 starts at the origin), or, with
     /// ground truth, that frame as is (alignments are in `accuracy`).
     frame: &'static str,
@@ -109,12 +113,12 @@ pub fn write_outputs(r: &PipelineResult, ds: &Dataset, cfg: &Config, out: &Path)
                 l.fitness.map_or(String::new(), |f| f.to_string())
             );
         }
-        for &(t, var) in &r.links {
+        for &(a, t, var) in &r.links {
             let _ = writeln!(
                 s,
                 "track_link,{},{},{},{},,{},",
-                r.tracks[0].user,
-                r.tracks[0].nodes[0].t,
+                r.tracks[a].user,
+                r.tracks[a].nodes[0].t,
                 r.tracks[t].user,
                 r.tracks[t].nodes[0].t,
                 var
@@ -130,6 +134,8 @@ pub fn write_outputs(r: &PipelineResult, ds: &Dataset, cfg: &Config, out: &Path)
             solver: &r.solution.summary,
             accuracy: r.accuracy.as_ref(),
             warnings: &r.warnings,
+            placement: r.placement.as_ref(),
+            unplaced: &r.unplaced,
             frame: "graph frame: the first node of the first track is held at its odometry pose",
         };
         write(
