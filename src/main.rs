@@ -230,6 +230,15 @@ struct SimulateArgs {
     /// Walking time per user, seconds.
     #[arg(long, default_value_t = 600.0)]
     duration: f64,
+    /// Which motion to write: tango (odometry.csv), step (accelerometer.csv and heading.csv) or both.
+    #[arg(long, default_value = "both")]
+    pdr: String,
+    /// Seconds between Tango-like poses (default: at every scan, as calibrated).
+    #[arg(long, default_value_t = 1.0)]
+    tango_interval: f64,
+    /// Mobile hotspots: phones sharing WiFi, carried along walks of their own.
+    #[arg(long, default_value_t = 0)]
+    hotspots: usize,
 }
 
 #[derive(Args)]
@@ -595,6 +604,8 @@ fn run_simulate(a: SimulateArgs) -> Result<()> {
         seed: a.seed,
         users: a.users,
         duration: a.duration,
+        tango_interval: a.tango_interval,
+        mobile_hotspots: a.hotspots,
         ..Default::default()
     };
     if a.users == 0 || a.duration.is_nan() || a.duration <= 0.0 {
@@ -602,7 +613,33 @@ fn run_simulate(a: SimulateArgs) -> Result<()> {
             "--users and --duration must be positive".into(),
         ));
     }
-    let ds = rfslam::simulate::simulate(&cfg);
+    if !(a.tango_interval.is_finite() && a.tango_interval >= 0.02 && a.tango_interval <= a.duration)
+    {
+        return Err(Error::Options(format!(
+            "--tango-interval must lie between 0.02 s and the duration, got {}",
+            a.tango_interval
+        )));
+    }
+    let (tango, step) = match a.pdr.as_str() {
+        "both" => (true, true),
+        "tango" => (true, false),
+        "step" => (false, true),
+        other => {
+            return Err(Error::Options(format!(
+                "--pdr must be tango, step or both, got {other:?}"
+            )))
+        }
+    };
+    let mut ds = rfslam::simulate::simulate(&cfg);
+    for u in &mut ds.users {
+        if !tango {
+            u.odometry.clear();
+        }
+        if !step {
+            u.accelerometer.clear();
+            u.heading.clear();
+        }
+    }
     rfslam::dataset::format::write_dataset(&ds, &a.out)?;
     println!(
         "simulated {} users, {} scans -> {}",

@@ -56,6 +56,15 @@ pub struct SimConfig {
     /// Compass: per-user bias and the amplitude of local magnetic disturbance, radians.
     pub compass_bias_sigma: f64,
     pub compass_disturbance: f64,
+    /// Seconds between Tango-like poses, rounded to whole scan intervals (the calibration used poses at
+    /// the scan times; a real Tango logs every few seconds and rfslam interpolates at the scans).
+    pub tango_interval: f64,
+    /// Phones acting as WiFi hotspots, carried along walks of their own: a BSSID heard in different
+    /// places at different times. Drawn from their own random stream, so the rest of the data is the same
+    /// with or without them.
+    pub mobile_hotspots: usize,
+    /// RSS of a hotspot at 1 m, dBm.
+    pub hotspot_tx_power: f64,
 }
 
 impl Default for SimConfig {
@@ -85,6 +94,9 @@ impl Default for SimConfig {
             step_length_sigma: 0.05,
             compass_bias_sigma: 0.13,
             compass_disturbance: 0.22,
+            tango_interval: 1.0,
+            mobile_hotspots: 0,
+            hotspot_tx_power: -30.0,
         }
     }
 }
@@ -250,6 +262,19 @@ pub fn simulate_with_truth(cfg: &SimConfig) -> (Dataset, SimTruth) {
         })
         .collect();
     let disturbance = Field::new(&mut rng, 10.0);
+    // Hotspots: their own stream, their own walks (as long as the users' walks, then standing still).
+    let mut hot_rng = ChaCha8Rng::seed_from_u64(cfg.seed ^ 0x486f_7473_706f_7473);
+    let hotspots: Vec<Vec<(f64, Pose2, bool)>> = (0..cfg.mobile_hotspots)
+        .map(|k| {
+            bssids.intern(&format!(
+                "06:00:00:00:{:02x}:{:02x}",
+                (k >> 8) & 0xff,
+                k & 0xff
+            ));
+            walk(cfg, &mut hot_rng)
+        })
+        .collect();
+    let first_hotspot = cfg.access_points as u32;
     let fading = Normal::new(0.0, cfg.fading_db).expect("finite");
     let unit = Normal::new(0.0, 1.0).expect("finite");
     let mut users = Vec::new();
@@ -293,6 +318,26 @@ pub fn simulate_with_truth(cfg: &SimConfig) -> (Dataset, SimTruth) {
                     });
                 }
             }
+            for (k, route) in hotspots.iter().enumerate() {
+                let Some(&(_, h, _)) =
+                    route.get(((*t / 0.02).round() as usize).min(route.len().saturating_sub(1)))
+                else {
+                    continue;
+                };
+                let d = ((h.x - p.x).powi(2) + (h.y - p.y).powi(2)).sqrt().max(1.0);
+                let rss = cfg.hotspot_tx_power - 10.0 * cfg.path_loss_exponent * d.log10()
+                    + fading.sample(&mut hot_rng);
+                let ramp =
+                    ((rss - cfg.detection_floor) / cfg.detection_ramp_db.max(1e-9)).clamp(0.0, 1.0);
+                if rss >= cfg.detection_floor
+                    && hot_rng.random::<f64>() < ramp * (1.0 - cfg.miss_probability)
+                {
+                    readings.push(Reading {
+                        bssid: first_hotspot + k as u32,
+                        rss_dbm: rss.round().min(-1.0),
+                    });
+                }
+            }
             log.scans.push(Scan { t: *t, readings });
             log.ground_truth.push(GroundTruth {
                 t: *t,
@@ -300,16 +345,21 @@ pub fn simulate_with_truth(cfg: &SimConfig) -> (Dataset, SimTruth) {
                 y: p.y,
             });
         }
-        // Tango-like odometry at the scan times: true increments, scaled, with a drifting heading.
+        // Tango-like odometry: true increments, scaled, with a heading drifting by a random walk at the
+        // scan rate, reported every `tango_interval` (and at the end); the same random draws whatever the
+        // interval, so the rest of the simulation does not change with it.
         let scale = 1.0 + cfg.tango_scale_sigma * unit.sample(&mut rng);
         let mut odo = Pose2::IDENTITY;
         let mut prev = truth[0].1;
-        for (t, p, _) in truth.iter().step_by(every) {
+        let report_every = ((cfg.tango_interval / cfg.scan_interval).round() as usize).max(1);
+        let samples: Vec<&(f64, Pose2, bool)> = truth.iter().step_by(every).collect();
+        for (k, (t, p, _)) in samples.iter().enumerate() {
             let z = prev.between(p);
-            // The heading error is a random walk: each increment's rotation picks up its change.
             let drift = cfg.tango_heading_drift * cfg.scan_interval.sqrt() * unit.sample(&mut rng);
             odo = odo.compose(&Pose2::new(z.x * scale, z.y * scale, z.theta + drift));
-            log.odometry.push(TimedPose { t: *t, pose: odo });
+            if k % report_every == 0 || k + 1 == samples.len() {
+                log.odometry.push(TimedPose { t: *t, pose: odo });
+            }
             prev = *p;
         }
         // Step-counter data: a 50 Hz accelerometer magnitude of walking, one bump per step.

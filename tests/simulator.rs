@@ -1,5 +1,7 @@
 //! The simulator is deterministic and stays calibrated to the paper (docs/SIMULATOR.md): APs per scan per
 //! RSS threshold, raw odometry error of both kinds, and a walking signal the real step counter counts.
+mod common;
+
 use rfslam::config::{Config, MotionSource};
 use rfslam::motion::StepCounter;
 use rfslam::pipeline::{run, PipelineOptions};
@@ -81,4 +83,118 @@ fn calibration_stays_within_tolerance() {
         eprintln!("{}: {counted} steps counted, {steps} true", u.name);
         assert!(rel <= 0.02, "{}: {counted} counted vs {steps} true", u.name);
     }
+}
+
+#[test]
+fn mobile_hotspots_move_and_leave_the_rest_unchanged() {
+    let base = SimConfig {
+        users: 2,
+        duration: 200.0,
+        seed: 5,
+        ..Default::default()
+    };
+    let plain = simulate(&base);
+    let with = simulate(&SimConfig {
+        mobile_hotspots: 3,
+        ..base.clone()
+    });
+    assert_eq!(with.bssids.len(), plain.bssids.len() + 3);
+    let first_hotspot = base.access_points as u32;
+    let mut heard_at: Vec<[f64; 2]> = Vec::new();
+    for (u, v) in plain.users.iter().zip(&with.users) {
+        assert_eq!(u.odometry, v.odometry);
+        assert_eq!(u.accelerometer, v.accelerometer);
+        for ((s, w), g) in u.scans.iter().zip(&v.scans).zip(&v.ground_truth) {
+            let fixed: Vec<_> = w
+                .readings
+                .iter()
+                .filter(|r| r.bssid < first_hotspot)
+                .copied()
+                .collect();
+            assert_eq!(
+                fixed, s.readings,
+                "the access points are heard as without hotspots"
+            );
+            if w.readings.iter().any(|r| r.bssid == first_hotspot) {
+                heard_at.push([g.x, g.y]);
+            }
+        }
+    }
+    // The first hotspot is heard, and in places far apart: it moves.
+    assert!(heard_at.len() > 5, "{}", heard_at.len());
+    let spread = heard_at
+        .iter()
+        .flat_map(|a| {
+            heard_at
+                .iter()
+                .map(move |b| ((a[0] - b[0]).powi(2) + (a[1] - b[1]).powi(2)).sqrt())
+        })
+        .fold(0.0, f64::max);
+    assert!(spread > 30.0, "heard within {spread:.1} m only");
+}
+
+#[test]
+fn tango_poses_every_five_seconds_are_interpolated_at_the_scans() {
+    let ds = simulate(&SimConfig {
+        users: 3,
+        duration: 400.0,
+        seed: 4,
+        tango_interval: 5.0,
+        ..Default::default()
+    });
+    let odo = &ds.users[0].odometry;
+    assert!((odo[1].t - odo[0].t - 5.0).abs() < 1e-9);
+    assert_eq!(
+        odo.last().unwrap().t,
+        ds.users[0].ground_truth.last().unwrap().t
+    );
+    let mut config = Config::default();
+    config.motion.source = MotionSource::Tango;
+    config.solver.backend = "rust".into();
+    let r = run(
+        &ds,
+        &PipelineOptions {
+            config,
+            ..Default::default()
+        },
+    )
+    .unwrap();
+    // Every scan is a node, and the map still beats the odometry by far.
+    assert_eq!(r.counts.nodes, ds.num_scans());
+    let a = r.accuracy.unwrap();
+    eprintln!(
+        "tango every 5 s: estimate {:.2}, odometry {:.2}",
+        a.estimate.mean, a.odometry.mean
+    );
+    assert!(a.estimate.mean < 0.4 * a.odometry.mean);
+}
+
+#[test]
+fn simulate_writes_only_the_motion_asked_for() {
+    let out = common::scratch("simulate_pdr_tango");
+    let o = std::process::Command::new(common::rfslam_bin())
+        .args([
+            "simulate",
+            "--users",
+            "1",
+            "--duration",
+            "60",
+            "--pdr",
+            "tango",
+            "--out",
+        ])
+        .arg(&out)
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    assert!(out.join("user1/odometry.csv").is_file());
+    assert!(!out.join("user1/accelerometer.csv").exists());
+    assert!(!out.join("user1/heading.csv").exists());
+    let bad = std::process::Command::new(common::rfslam_bin())
+        .args(["simulate", "--pdr", "wheel", "--out"])
+        .arg(common::scratch("simulate_pdr_bad"))
+        .output()
+        .unwrap();
+    assert!(!bad.status.success());
+    assert!(String::from_utf8_lossy(&bad.stderr).contains("--pdr must be tango, step or both"));
 }
