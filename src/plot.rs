@@ -87,7 +87,10 @@ impl TrajectoryPlot {
         let [x0, y0, x1, y1] = self.bounds().unwrap_or([0.0, 0.0, 1.0, 1.0]);
         let span = (x1 - x0).max(y1 - y0).max(1e-9);
         let scale = (WIDTH - 2.0 * MARGIN) / span;
-        let height = (y1 - y0) * scale + 2.0 * MARGIN + 20.0 * self.series.len() as f64 + 30.0;
+        // Unnamed series (a crowd's walks) have no legend entry.
+        let entries =
+            self.series.iter().filter(|s| !s.name.is_empty()).count() + self.segments.len();
+        let height = (y1 - y0) * scale + 2.0 * MARGIN + 20.0 * entries as f64 + 30.0;
         // y grows upwards in the plot.
         let tx = |x: f64| MARGIN + (x - x0) * scale;
         let ty = |y: f64| MARGIN + (y1 - y) * scale;
@@ -200,6 +203,7 @@ impl TrajectoryPlot {
                     .iter()
                     .map(|s| (s.name.as_str(), s.color.as_str())),
             )
+            .filter(|(name, _)| !name.is_empty())
             .collect();
         for (name, color) in legend {
             doc = doc

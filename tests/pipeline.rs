@@ -270,6 +270,14 @@ fn runs_on_a_real_ilc_floor() {
         return;
     };
     let ds = Dataset::open(&dir, &IlcOptions::default()).unwrap();
+    // The floor plan: floor_info.json's size, the GeoJSON's floor and shop outlines in its metres.
+    let plan = ds.floor_plan.as_ref().expect("F4 has floor_info.json");
+    assert!((plan.width - 241.6437586249384).abs() < 1e-9);
+    assert!(plan.rings.len() > 100, "{} rings", plan.rings.len());
+    let inside = plan.rings.iter().flatten().all(|p| {
+        (-1e-6..=plan.width + 1e-6).contains(&p[0]) && (-1e-6..=plan.height + 1e-6).contains(&p[1])
+    });
+    assert!(inside, "every outline lies on the floor");
     let mut opts = with(MotionSource::Step, "rust");
     opts.config.turning.window = 10;
     let r = run(&ds, &opts).unwrap();

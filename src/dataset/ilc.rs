@@ -54,7 +54,9 @@ pub fn read_floor(floor: &Path, options: &IlcOptions) -> Result<Dataset> {
             dir.display()
         )));
     }
-    read_walks(&files, floor, options)
+    let mut ds = read_walks(&files, floor, options)?;
+    ds.floor_plan = super::floor_plan::FloorPlan::read_ilc(floor, &mut ds.warnings)?;
+    Ok(ds)
 }
 
 /// Reads the given walk files (in parallel), one user per walk, in the given order.

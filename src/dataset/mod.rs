@@ -1,6 +1,7 @@
 //! Phone logs: what each user's phone recorded (WiFi scans, motion, compass, ground truth), read from
 //! rfslam's own format (`docs/FORMAT.md`) or the ILC 2.0 competition logs, all in one convention:
 //! times in seconds, positions in metres, headings in radians counter-clockwise from +x (east).
+pub mod floor_plan;
 pub mod format;
 pub mod ilc;
 
@@ -134,6 +135,8 @@ pub struct Dataset {
     pub warnings: Vec<String>,
     /// Records of types rfslam does not use (ILC `TYPE_BEACON`, ...), skipped, counted by type.
     pub skipped_records: std::collections::BTreeMap<String, usize>,
+    /// The floor's outlines in its metres, when the dataset has them (ILC floors).
+    pub floor_plan: Option<floor_plan::FloorPlan>,
 }
 
 impl Dataset {

@@ -253,6 +253,13 @@ fn write_plots(r: &PipelineResult, ds: &Dataset, dir: &Path) -> Result<()> {
         "{}: all users, estimate and loop closures",
         ds.name
     ));
+    let floor = ds
+        .floor_plan
+        .as_ref()
+        .map(|f| f.segments())
+        .unwrap_or_default();
+    // The floor's outlines under the walks (per-user plots stay zoomed on their walk).
+    all.background = floor;
     for (t, tr) in r.tracks.iter().enumerate() {
         let log = &ds.users[r.user_of_track[t]];
         let odo: Vec<Pose2> = tr.nodes.iter().map(|n| n.pose).collect();
