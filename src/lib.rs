@@ -22,6 +22,7 @@ pub mod fingerprint;
 pub mod graph;
 pub mod io;
 pub mod linear;
+pub mod localize;
 pub mod loops;
 pub mod model;
 pub mod motion;

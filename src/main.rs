@@ -46,6 +46,9 @@ enum Command {
     /// Dead-reckon every walk of a dataset with the step counter and measure it at the ground-truth
     /// waypoints (start on the first waypoint, heading from the compass).
     Pdr(PdrArgs),
+    /// Place a new walk on an existing radio map (fingerprint kNN fused with its PDR in a small pose
+    /// graph), or measure that leave-one-walk-out on a floor.
+    Localize(LocalizeArgs),
     /// Solve several graphs with several backends, each run in its own process, and print one table
     /// (dataset, backend, final chi2, iterations, solve time, peak memory).
     Compare(CompareArgs),
@@ -162,6 +165,27 @@ impl PipelineArgs {
         optimizers::backend_by_name(&config.solver.backend)?;
         Ok(config)
     }
+}
+
+#[derive(Args)]
+struct LocalizeArgs {
+    /// The walk(s) to place (ILC walk file or rfslam dataset); with --leave-one-out, a floor.
+    input: PathBuf,
+    /// The radio map (`radio_map.json` of `rfslam run`).
+    #[arg(long, required_unless_present = "leave_one_out")]
+    map: Option<PathBuf>,
+    /// The variance model (`model.json` of the same run).
+    #[arg(long, required_unless_present = "leave_one_out")]
+    model: Option<PathBuf>,
+    /// Each walk of the floor in turn: left out of a pipeline run (with --config) whose estimate is
+    /// the map, then placed on it; prints the errors beside the anchored raw PDR of the same walks.
+    #[arg(long)]
+    leave_one_out: bool,
+    /// Write the placed walks here (CSV: user, t, x, y, theta).
+    #[arg(long)]
+    out: Option<PathBuf>,
+    #[command(flatten)]
+    pipeline: PipelineArgs,
 }
 
 #[derive(Args)]
@@ -327,6 +351,7 @@ fn main() -> ExitCode {
         Command::Simulate(a) => run_simulate(a),
         Command::Sweep(a) => run_sweep(a),
         Command::Pdr(a) => run_pdr(a),
+        Command::Localize(a) => run_localize(a),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,
@@ -514,6 +539,96 @@ fn run_pipeline(a: RunArgs) -> Result<()> {
         print_accuracy(acc);
     }
     println!("wrote {}", a.out.display());
+    Ok(())
+}
+
+fn run_localize(a: LocalizeArgs) -> Result<()> {
+    let config = a.pipeline.config()?;
+    let opts = rfslam::localize::LocalizeOptions::default();
+    let mut ds = open_dataset(&a.input, false)?;
+    if a.leave_one_out {
+        let r = rfslam::localize::leave_one_out(&ds, &config, &opts)?;
+        for f in &r.failed {
+            eprintln!("rfslam: warning: not localised: {f}");
+        }
+        println!(
+            "{}: leave-one-walk-out over {} walks ({} not localised), errors at the ground-truth waypoints:",
+            ds.name,
+            r.walks,
+            r.failed.len()
+        );
+        println!("| estimate | mean +/- std | median | p90 | max | RMSE | waypoints |");
+        println!("|---|---|---|---|---|---|---|");
+        for (name, e) in [
+            ("localised on the map", &r.localized),
+            ("raw PDR, anchored at its first waypoint", &r.anchored_pdr),
+        ] {
+            println!(
+                "| {name} | {:.2} +/- {:.2} | {:.2} | {:.2} | {:.2} | {:.2} | {} |",
+                e.mean, e.std, e.median, e.p90, e.max, e.rmse, e.count
+            );
+        }
+        return Ok(());
+    }
+    if let Some(out) = a.out.as_ref().filter(|o| o.exists()) {
+        return Err(Error::Invalid(format!(
+            "{} exists: rfslam does not overwrite it",
+            out.display()
+        )));
+    }
+    let (map_path, model_path) = (
+        a.map.expect("clap requires it"),
+        a.model.expect("clap requires it"),
+    );
+    let map = rfslam::localize::RadioMap::load(&map_path, &mut ds.bssids, &config)?;
+    let model = rfslam::model::VarianceModel::load(&model_path)?;
+    let mut csv = String::from("user,t,x,y,theta\n");
+    for log in &ds.users {
+        let track = match rfslam::pipeline::user_track(log, &config) {
+            Ok(t) if t.nodes.len() >= 2 => t,
+            Ok(_) => {
+                eprintln!(
+                    "rfslam: warning: {}: fewer than two scans with motion",
+                    log.name
+                );
+                continue;
+            }
+            Err(e) => {
+                eprintln!("rfslam: warning: {}: {e}", log.name);
+                continue;
+            }
+        };
+        let fps: Vec<_> = track
+            .nodes
+            .iter()
+            .map(|n| {
+                rfslam::fingerprint::Fingerprint::from_scan(&log.scans[n.scan], &config.fingerprint)
+            })
+            .collect();
+        let l = rfslam::localize::localize(&track, &fps, &map, &model, &opts)?;
+        for (t, p) in l.times.iter().zip(&l.poses) {
+            csv += &format!("{},{t},{},{},{}\n", log.name, p.x, p.y, p.theta);
+        }
+        let errors = rfslam::localize::errors_at_ground_truth(&l.times, &l.poses, log);
+        let e = rfslam::evaluate::ErrorStats::from_errors(&errors);
+        if e.count > 0 {
+            println!(
+                "{}: {} of {} nodes matched the map; error at {} waypoints: mean {:.2}, median {:.2}, max {:.2} m",
+                log.name, l.matched, l.poses.len(), e.count, e.mean, e.median, e.max
+            );
+        } else {
+            println!(
+                "{}: {} of {} nodes matched the map",
+                log.name,
+                l.matched,
+                l.poses.len()
+            );
+        }
+    }
+    if let Some(out) = &a.out {
+        rfslam::output::write_file_atomically(out, csv.as_bytes())?;
+        println!("wrote {}", out.display());
+    }
     Ok(())
 }
 

@@ -99,7 +99,8 @@ fn anchor(log: &UserLog, t: f64) -> Option<[f64; 2]> {
     Some(crate::evaluate::ground_truth_at(&log.ground_truth, t).unwrap_or([g.x, g.y]))
 }
 
-fn user_track(log: &UserLog, cfg: &Config) -> Result<Track> {
+/// The track of one user under `cfg` (motion source, step model, start protocol).
+pub fn user_track(log: &UserLog, cfg: &Config) -> Result<Track> {
     let m = &cfg.motion;
     let use_tango = match m.source {
         MotionSource::Tango => true,
