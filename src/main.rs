@@ -263,6 +263,15 @@ struct SimulateArgs {
     /// Mobile hotspots: phones sharing WiFi, carried along walks of their own.
     #[arg(long, default_value_t = 0)]
     hotspots: usize,
+    /// Attenuation per wall, dB: walls are simulated (and written to walls.csv) when positive.
+    #[arg(long, default_value_t = 0.0)]
+    wall_loss_db: f64,
+    /// Path-loss exponent (default: the calibrated 5, which folds the walls in).
+    #[arg(long)]
+    path_loss_exponent: Option<f64>,
+    /// RSS at 1 m, dBm (default: the calibrated -18.5).
+    #[arg(long, allow_negative_numbers = true)]
+    tx_power: Option<f64>,
 }
 
 #[derive(Args)]
@@ -721,8 +730,27 @@ fn run_simulate(a: SimulateArgs) -> Result<()> {
         duration: a.duration,
         tango_interval: a.tango_interval,
         mobile_hotspots: a.hotspots,
+        wall_loss_db: a.wall_loss_db,
         ..Default::default()
     };
+    let cfg = rfslam::simulate::SimConfig {
+        path_loss_exponent: a.path_loss_exponent.unwrap_or(cfg.path_loss_exponent),
+        tx_power: a.tx_power.unwrap_or(cfg.tx_power),
+        ..cfg
+    };
+    for (name, v) in [
+        ("--wall-loss-db", cfg.wall_loss_db),
+        ("--path-loss-exponent", cfg.path_loss_exponent),
+    ] {
+        if !(v.is_finite() && v >= 0.0) {
+            return Err(Error::Options(format!(
+                "{name} must be non-negative, got {v}"
+            )));
+        }
+    }
+    if !cfg.tx_power.is_finite() {
+        return Err(Error::Options("--tx-power must be finite".into()));
+    }
     if a.users == 0 || a.duration.is_nan() || a.duration <= 0.0 {
         return Err(Error::Options(
             "--users and --duration must be positive".into(),

@@ -65,6 +65,11 @@ pub struct SimConfig {
     pub mobile_hotspots: usize,
     /// RSS of a hotspot at 1 m, dBm.
     pub hotspot_tx_power: f64,
+    /// Attenuation per wall crossed between an AP and the phone, dB (0: no walls, the calibrated
+    /// default, their loss folded into the path-loss exponent). With walls the floor plan is written out.
+    pub wall_loss_db: f64,
+    /// Corridor width, m: rooms between corridors are walled this far from the corridor lines.
+    pub corridor_width: f64,
 }
 
 impl Default for SimConfig {
@@ -97,6 +102,8 @@ impl Default for SimConfig {
             tango_interval: 1.0,
             mobile_hotspots: 0,
             hotspot_tx_power: -30.0,
+            wall_loss_db: 0.0,
+            corridor_width: 3.0,
         }
     }
 }
@@ -150,6 +157,44 @@ fn intersections(cfg: &SimConfig) -> (Vec<f64>, Vec<f64>) {
         .take_while(|y| *y <= cfg.height + 1e-9)
         .collect();
     (xs, ys)
+}
+
+/// The building's walls: the outer walls, and between the corridors concrete rooms (each block of the
+/// corridor grid walled in and split in two) or, every fourth block, open space.
+pub fn walls(cfg: &SimConfig) -> Vec<([f64; 2], [f64; 2])> {
+    let (xs, ys) = intersections(cfg);
+    let c = cfg.corridor_width / 2.0;
+    let rect = |x0: f64, y0: f64, x1: f64, y1: f64| {
+        [
+            ([x0, y0], [x1, y0]),
+            ([x1, y0], [x1, y1]),
+            ([x1, y1], [x0, y1]),
+            ([x0, y1], [x0, y0]),
+        ]
+    };
+    let mut out = rect(-c, -c, cfg.width + c, cfg.height + c).to_vec();
+    for i in 0..xs.len().saturating_sub(1) {
+        for j in 0..ys.len().saturating_sub(1) {
+            let (x0, x1, y0, y1) = (xs[i] + c, xs[i + 1] - c, ys[j] + c, ys[j + 1] - c);
+            if (i + 2 * j) % 4 == 3 || x1 <= x0 || y1 <= y0 {
+                continue;
+            }
+            out.extend(rect(x0, y0, x1, y1));
+            let xm = (x0 + x1) / 2.0;
+            out.push(([xm, y0], [xm, y1]));
+        }
+    }
+    out
+}
+
+/// Whether segments `a-b` and `c-d` cross (touching counts).
+fn crosses(a: [f64; 2], b: [f64; 2], c: [f64; 2], d: [f64; 2]) -> bool {
+    let orient = |p: [f64; 2], q: [f64; 2], r: [f64; 2]| {
+        (q[0] - p[0]) * (r[1] - p[1]) - (q[1] - p[1]) * (r[0] - p[0])
+    };
+    let (d1, d2) = (orient(c, d, a), orient(c, d, b));
+    let (d3, d4) = (orient(a, b, c), orient(a, b, d));
+    d1 * d2 <= 0.0 && d3 * d4 <= 0.0
 }
 
 /// Ground truth of one walk: `(t, pose, walking)` at 50 Hz.
@@ -275,6 +320,11 @@ pub fn simulate_with_truth(cfg: &SimConfig) -> (Dataset, SimTruth) {
         })
         .collect();
     let first_hotspot = cfg.access_points as u32;
+    let wall_list = if cfg.wall_loss_db > 0.0 {
+        walls(cfg)
+    } else {
+        Vec::new()
+    };
     let fading = Normal::new(0.0, cfg.fading_db).expect("finite");
     let unit = Normal::new(0.0, 1.0).expect("finite");
     let mut users = Vec::new();
@@ -305,13 +355,22 @@ pub fn simulate_with_truth(cfg: &SimConfig) -> (Dataset, SimTruth) {
                 if mean + margin < cfg.detection_floor {
                     continue;
                 }
-                let rss =
+                let open_air =
                     mean + cfg.shadowing_db * ap.shadow.at(p.x, p.y) + fading.sample(&mut rng);
+                // The detection draw depends on the wall-free RSS only, so walls change what is heard,
+                // never the random stream (the walks and odometry stay the same with or without them).
+                if open_air < cfg.detection_floor {
+                    continue;
+                }
+                let u: f64 = rng.random();
+                let crossed = wall_list
+                    .iter()
+                    .filter(|(a, b)| crosses([ap.x, ap.y], [p.x, p.y], *a, *b))
+                    .count();
+                let rss = open_air - cfg.wall_loss_db * crossed as f64;
                 let ramp =
                     ((rss - cfg.detection_floor) / cfg.detection_ramp_db.max(1e-9)).clamp(0.0, 1.0);
-                if rss >= cfg.detection_floor
-                    && rng.random::<f64>() < ramp * (1.0 - cfg.miss_probability)
-                {
+                if rss >= cfg.detection_floor && u < ramp * (1.0 - cfg.miss_probability) {
                     readings.push(Reading {
                         bssid: id as u32,
                         rss_dbm: rss.round().min(-1.0),
@@ -405,11 +464,18 @@ pub fn simulate_with_truth(cfg: &SimConfig) -> (Dataset, SimTruth) {
         users.push(log);
         sim_truth.steps.push(steps);
     }
+    let floor_plan = (!wall_list.is_empty()).then(|| crate::dataset::floor_plan::FloorPlan {
+        width: cfg.width,
+        height: cfg.height,
+        rings: Vec::new(),
+        walls: wall_list.clone(),
+    });
     let ds = Dataset {
         name: format!("simulated (seed {})", cfg.seed),
         source: "simulation".into(),
         users,
         bssids,
+        floor_plan,
         ..Default::default()
     };
     (ds, sim_truth)

@@ -198,3 +198,65 @@ fn simulate_writes_only_the_motion_asked_for() {
     assert!(!bad.status.success());
     assert!(String::from_utf8_lossy(&bad.stderr).contains("--pdr must be tango, step or both"));
 }
+
+#[test]
+fn walls_attenuate_are_written_out_and_read_back() {
+    let base = SimConfig {
+        users: 2,
+        duration: 150.0,
+        seed: 2,
+        ..Default::default()
+    };
+    let plain = simulate(&base);
+    // Walls alone change what is heard, never the walks or the motion.
+    let walled = simulate(&SimConfig {
+        wall_loss_db: 8.0,
+        ..base.clone()
+    });
+    let heard = |ds: &rfslam::dataset::Dataset| -> usize {
+        ds.users
+            .iter()
+            .flat_map(|u| &u.scans)
+            .map(|s| s.readings.len())
+            .sum()
+    };
+    assert!(heard(&walled) < heard(&plain));
+    for (u, v) in plain.users.iter().zip(&walled.users) {
+        assert_eq!(u.odometry, v.odometry);
+        assert_eq!(u.accelerometer, v.accelerometer);
+        assert_eq!(u.ground_truth, v.ground_truth);
+    }
+    let plan = walled.floor_plan.as_ref().expect("walls make a floor plan");
+    assert_eq!(plan.walls.len(), rfslam::simulate::walls(&base).len());
+    assert!(plain.floor_plan.is_none());
+    // The documented calibration with walls: n = 3.5, 8 dB a wall, -28 dBm at 1 m.
+    let calibrated = simulate(&SimConfig {
+        wall_loss_db: 8.0,
+        path_loss_exponent: 3.5,
+        tx_power: -28.0,
+        ..base
+    });
+    let per_scan = |th: f64| {
+        let scans: Vec<_> = calibrated.users.iter().flat_map(|u| &u.scans).collect();
+        scans
+            .iter()
+            .map(|s| s.readings.iter().filter(|r| r.rss_dbm >= th).count())
+            .sum::<usize>() as f64
+            / scans.len() as f64
+    };
+    let (a70, a90) = (per_scan(-70.0), per_scan(-90.0));
+    eprintln!("with walls: {a90:.1} APs per scan at -90 dBm, {a70:.1} at -70 dBm");
+    assert!((a70 - 47.97).abs() < 0.25 * 47.97, "{a70}");
+    assert!((a90 - 179.23).abs() < 0.25 * 179.23, "{a90}");
+    // Written with the dataset and read back with it.
+    let dir = common::scratch("walls_round_trip");
+    let out = dir.join("ds");
+    rfslam::dataset::format::write_dataset(&calibrated, &out).unwrap();
+    assert!(out.join("walls.csv").is_file());
+    let back = rfslam::dataset::format::read_dataset(&out).unwrap();
+    assert_eq!(back.users.len(), 2, "walls.csv is not a user");
+    assert_eq!(
+        back.floor_plan.unwrap().walls,
+        calibrated.floor_plan.unwrap().walls
+    );
+}

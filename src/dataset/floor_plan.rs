@@ -13,6 +13,8 @@ pub struct FloorPlan {
     pub height: f64,
     /// Closed rings (floor outline first when there is one), each as its vertices.
     pub rings: Vec<Vec<[f64; 2]>>,
+    /// Wall segments (a simulated building's).
+    pub walls: Vec<([f64; 2], [f64; 2])>,
 }
 
 impl FloorPlan {
@@ -40,6 +42,7 @@ impl FloorPlan {
             width,
             height,
             rings: vec![rect],
+            walls: Vec::new(),
         };
         let geo = floor.join("geojson_map.json");
         if geo.is_file() {
@@ -52,11 +55,12 @@ impl FloorPlan {
         Ok(Some(plan))
     }
 
-    /// Every ring edge, for a plot's background.
+    /// Every ring edge and wall, for a plot's background.
     pub fn segments(&self) -> Vec<([f64; 2], [f64; 2])> {
         self.rings
             .iter()
             .flat_map(|r| (0..r.len()).map(move |k| (r[k], r[(k + 1) % r.len()])))
+            .chain(self.walls.iter().copied())
             .collect()
     }
 }

@@ -15,6 +15,8 @@ pub const ODOMETRY: &str = "odometry.csv";
 pub const ACCELEROMETER: &str = "accelerometer.csv";
 pub const HEADING: &str = "heading.csv";
 pub const GROUND_TRUTH: &str = "ground_truth.csv";
+/// The building's wall segments, in the dataset folder itself (optional).
+pub const WALLS: &str = "walls.csv";
 
 /// Reads every CSV row of `file` (if it exists) as numbers after checking the header; the closure gets the
 /// line number, the text fields and the parsed numbers of the numeric columns.
@@ -280,6 +282,24 @@ pub fn read_dataset(dir: &Path) -> Result<Dataset> {
         ds.users.push(log);
         ds.warnings.extend(warnings);
     }
+    let f = dir.join(WALLS);
+    let mut walls = Vec::new();
+    read_csv(&f, &["x0", "y0", "x1", "y1"], &[], |_, _, n| {
+        walls.push(([n[0], n[1]], [n[2], n[3]]));
+        Ok(())
+    })?;
+    if !walls.is_empty() {
+        let (w, h) = walls
+            .iter()
+            .flat_map(|(a, b)| [a, b])
+            .fold((0.0f64, 0.0f64), |m, p| (m.0.max(p[0]), m.1.max(p[1])));
+        ds.floor_plan = Some(super::floor_plan::FloorPlan {
+            width: w,
+            height: h,
+            rings: Vec::new(),
+            walls,
+        });
+    }
     Ok(ds)
 }
 
@@ -335,6 +355,13 @@ pub fn write_dataset(ds: &Dataset, out: &Path) -> Result<()> {
                 &dir.join(GROUND_TRUTH),
                 &["t", "x", "y"],
                 u.ground_truth.iter().map(|g| vec![g.t, g.x, g.y]),
+            )?;
+        }
+        if let Some(plan) = ds.floor_plan.as_ref().filter(|p| !p.walls.is_empty()) {
+            write_rows(
+                &root.join(WALLS),
+                &["x0", "y0", "x1", "y1"],
+                plan.walls.iter().map(|(a, b)| vec![a[0], a[1], b[0], b[1]]),
             )?;
         }
         Ok(())
