@@ -16,6 +16,10 @@ fn small() -> Dataset {
     })
 }
 
+fn count_edges(r: &rfslam::pipeline::PipelineResult, kind: rfslam::EdgeKind) -> usize {
+    r.graph.edges().iter().filter(|e| e.kind == kind).count()
+}
+
 fn with(source: MotionSource, backend: &str) -> PipelineOptions {
     let mut config = Config::default();
     config.motion.source = source;
@@ -315,12 +319,7 @@ fn anchored_protocol_uses_priors_not_links() {
     opts.config.start.protocol = rfslam::config::StartProtocol::Anchored;
     let r = run(&ds, &opts).unwrap();
     assert_eq!(r.counts.track_links, 0);
-    let priors = r
-        .graph
-        .edges()
-        .iter()
-        .filter(|e| e.kind == rfslam::EdgeKind::Prior)
-        .count();
+    let priors = count_edges(&r, rfslam::EdgeKind::Prior);
     assert_eq!(priors, 3);
     // Nothing is held fixed: the priors anchor every track.
     assert!(r.solution.summary.gauge_fixed.is_empty());
@@ -366,12 +365,7 @@ fn unknown_starts_place_walks_from_wifi_alone() {
     assert!(r.unplaced.is_empty());
     // Every placed walk is joined by the placement's links, and gets a compass prior on its first node.
     assert!(r.counts.track_links >= 3);
-    let priors = r
-        .graph
-        .edges()
-        .iter()
-        .filter(|e| e.kind == rfslam::EdgeKind::Prior)
-        .count();
+    let priors = count_edges(&r, rfslam::EdgeKind::Prior);
     assert_eq!(priors, 4);
     let a = r.accuracy.unwrap();
     eprintln!(

@@ -85,6 +85,16 @@ fn calibration_stays_within_tolerance() {
     }
 }
 
+/// The walks and both kinds of motion are the same in two simulations.
+fn assert_same_motion(a: &rfslam::dataset::Dataset, b: &rfslam::dataset::Dataset) {
+    for (u, v) in a.users.iter().zip(&b.users) {
+        assert_eq!(u.ground_truth, v.ground_truth);
+        assert_eq!(u.odometry, v.odometry);
+        assert_eq!(u.accelerometer, v.accelerometer);
+        assert_eq!(u.heading, v.heading);
+    }
+}
+
 #[test]
 fn mobile_hotspots_move_and_leave_the_rest_unchanged() {
     let base = SimConfig {
@@ -101,9 +111,8 @@ fn mobile_hotspots_move_and_leave_the_rest_unchanged() {
     assert_eq!(with.bssids.len(), plain.bssids.len() + 3);
     let first_hotspot = base.access_points as u32;
     let mut heard_at: Vec<[f64; 2]> = Vec::new();
+    assert_same_motion(&plain, &with);
     for (u, v) in plain.users.iter().zip(&with.users) {
-        assert_eq!(u.odometry, v.odometry);
-        assert_eq!(u.accelerometer, v.accelerometer);
         for ((s, w), g) in u.scans.iter().zip(&v.scans).zip(&v.ground_truth) {
             let fixed: Vec<_> = w
                 .readings
@@ -221,11 +230,7 @@ fn walls_attenuate_are_written_out_and_read_back() {
             .sum()
     };
     assert!(heard(&walled) < heard(&plain));
-    for (u, v) in plain.users.iter().zip(&walled.users) {
-        assert_eq!(u.odometry, v.odometry);
-        assert_eq!(u.accelerometer, v.accelerometer);
-        assert_eq!(u.ground_truth, v.ground_truth);
-    }
+    assert_same_motion(&plain, &walled);
     let plan = walled.floor_plan.as_ref().expect("walls make a floor plan");
     assert_eq!(plan.walls.len(), rfslam::simulate::walls(&base).len());
     assert!(plain.floor_plan.is_none());
