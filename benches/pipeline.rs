@@ -1,6 +1,7 @@
 //! `cargo bench --bench pipeline`: fingerprint similarity, loop-candidate search and the whole pipeline
 //! on a simulated 4-user dataset of the paper's size (~2200 scans, 1700 APs), and candidate search on a
-//! simulated crowd of 100k scans. The whole crowd run is timed by `rfslam run` itself (see README).
+//! simulated crowd of 100k scans, candidate search and the whole pipeline (the latter also timed stage by
+//! stage, with reading and writing, by `rfslam run` itself: see README).
 use criterion::{criterion_group, criterion_main, Criterion, Throughput};
 use rfslam::config::{Config, MotionSource};
 use rfslam::fingerprint::Fingerprint;
@@ -87,6 +88,23 @@ fn benches(c: &mut Criterion) {
     g.throughput(Throughput::Elements(n as u64));
     g.bench_function("candidates_crowd_100k", |b| {
         b.iter(|| find_candidates(&tracks, &fps, &cfg.loops).len())
+    });
+    // The whole crowd (Tango-like, Rust backend): ~25 s a run, so the fewest samples criterion allows.
+    let crowd = simulate(&SimConfig {
+        users: 100,
+        duration: 1000.0,
+        ..paper_size()
+    });
+    let mut config = Config::default();
+    config.motion.source = MotionSource::Tango;
+    config.solver.backend = "rust".into();
+    let opts = PipelineOptions {
+        config,
+        ..Default::default()
+    };
+    g.sample_size(10).measurement_time(Duration::from_secs(60));
+    g.bench_function("whole_pipeline_crowd_100k_tango", |b| {
+        b.iter(|| run(&crowd, &opts).unwrap().loops.len())
     });
     g.finish();
 }
