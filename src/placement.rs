@@ -311,6 +311,12 @@ pub fn place(
         .max_by_key(|p| (p.inliers, std::cmp::Reverse((p.a, p.b))))
         .copied()
     else {
+        // No two walks agree anywhere: the longest walk alone sets the frame, the others stay unplaced.
+        if let Some(longest) = (0..n).max_by_key(|&v| (tracks[v].nodes.len(), std::cmp::Reverse(v)))
+        {
+            out.offsets[longest] = Some([0.0, 0.0]);
+            out.anchor = Some(longest);
+        }
         out.pairs = pairs;
         return out;
     };

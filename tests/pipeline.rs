@@ -541,3 +541,19 @@ fn localize_command_places_walks_on_a_written_map() {
     assert!(!o.status.success());
     assert!(String::from_utf8_lossy(&o.stderr).contains("not a radio map"));
 }
+
+#[test]
+fn unknown_starts_with_one_walk_place_it_alone() {
+    let ds = simulate(&SimConfig {
+        users: 1,
+        duration: 200.0,
+        seed: 2,
+        ..Default::default()
+    });
+    let mut opts = with(MotionSource::Tango, "rust");
+    opts.config.start.protocol = rfslam::config::StartProtocol::Unknown;
+    let r = run(&ds, &opts).unwrap();
+    assert_eq!(r.placement.as_ref().unwrap().placed(), 1);
+    assert!(r.unplaced.is_empty());
+    assert_eq!(r.counts.track_links, 0);
+}
