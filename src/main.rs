@@ -269,6 +269,10 @@ struct SimulateArgs {
     /// Path-loss exponent (default: the calibrated 5, which folds the walls in).
     #[arg(long)]
     path_loss_exponent: Option<f64>,
+    /// Start each user at a random intersection instead of the common start (for `start.protocol =
+    /// "unknown"`).
+    #[arg(long)]
+    start_anywhere: bool,
     /// RSS at 1 m, dBm (default: the calibrated -18.5).
     #[arg(long, allow_negative_numbers = true)]
     tx_power: Option<f64>,
@@ -731,6 +735,7 @@ fn run_simulate(a: SimulateArgs) -> Result<()> {
         tango_interval: a.tango_interval,
         mobile_hotspots: a.hotspots,
         wall_loss_db: a.wall_loss_db,
+        start_anywhere: a.start_anywhere,
         ..Default::default()
     };
     let cfg = rfslam::simulate::SimConfig {

@@ -70,6 +70,9 @@ pub struct SimConfig {
     pub wall_loss_db: f64,
     /// Corridor width, m: rooms between corridors are walled this far from the corridor lines.
     pub corridor_width: f64,
+    /// Each user starts at a random intersection instead of the paper's common start (crowdsourced
+    /// walks; rfslam's `unknown` start protocol).
+    pub start_anywhere: bool,
 }
 
 impl Default for SimConfig {
@@ -104,6 +107,7 @@ impl Default for SimConfig {
             hotspot_tx_power: -30.0,
             wall_loss_db: 0.0,
             corridor_width: 3.0,
+            start_anywhere: false,
         }
     }
 }
@@ -198,11 +202,14 @@ fn crosses(a: [f64; 2], b: [f64; 2], c: [f64; 2], d: [f64; 2]) -> bool {
 }
 
 /// Ground truth of one walk: `(t, pose, walking)` at 50 Hz.
-fn walk(cfg: &SimConfig, rng: &mut ChaCha8Rng) -> Vec<(f64, Pose2, bool)> {
+fn walk(cfg: &SimConfig, rng: &mut ChaCha8Rng, start: (usize, usize)) -> Vec<(f64, Pose2, bool)> {
     let (xs, ys) = intersections(cfg);
     let dt = 0.02;
     let mut out = Vec::new();
-    let (mut i, mut j) = (0usize, 0usize);
+    let (mut i, mut j) = (
+        start.0.min(xs.len().saturating_sub(1)),
+        start.1.min(ys.len().saturating_sub(1)),
+    );
     let mut t = 0.0;
     let mut heading = 0.0;
     let mut came_from: Option<(usize, usize)> = None;
@@ -316,7 +323,7 @@ pub fn simulate_with_truth(cfg: &SimConfig) -> (Dataset, SimTruth) {
                 (k >> 8) & 0xff,
                 k & 0xff
             ));
-            walk(cfg, &mut hot_rng)
+            walk(cfg, &mut hot_rng, (0, 0))
         })
         .collect();
     let first_hotspot = cfg.access_points as u32;
@@ -327,9 +334,21 @@ pub fn simulate_with_truth(cfg: &SimConfig) -> (Dataset, SimTruth) {
     };
     let fading = Normal::new(0.0, cfg.fading_db).expect("finite");
     let unit = Normal::new(0.0, 1.0).expect("finite");
+    // Start intersections: the paper's common start, or (crowdsourcing) anywhere, drawn from a stream of
+    // their own so the rest of the simulation keeps its random draws.
+    let mut start_rng = ChaCha8Rng::seed_from_u64(cfg.seed ^ 0x5374_6172_7473);
+    let (xs, ys) = intersections(cfg);
     let mut users = Vec::new();
     for u in 0..cfg.users {
-        let truth = walk(cfg, &mut rng);
+        let start = if cfg.start_anywhere {
+            (
+                start_rng.random_range(0..xs.len().max(1)),
+                start_rng.random_range(0..ys.len().max(1)),
+            )
+        } else {
+            (0, 0)
+        };
+        let truth = walk(cfg, &mut rng, start);
         let mut log = UserLog {
             name: format!("user{}", u + 1),
             source: format!("simulated user {}", u + 1).into(),

@@ -351,12 +351,20 @@ fn anchored_protocol_uses_priors_not_links() {
 
 #[test]
 fn unknown_starts_place_walks_from_wifi_alone() {
+    // Walks starting at different intersections, as crowdsourced walks do.
     let ds = simulate(&SimConfig {
         users: 4,
         duration: 500.0,
         seed: 3,
+        start_anywhere: true,
         ..Default::default()
     });
+    let starts: Vec<[f64; 2]> = ds
+        .users
+        .iter()
+        .map(|u| [u.ground_truth[0].x, u.ground_truth[0].y])
+        .collect();
+    assert!(starts.windows(2).any(|w| w[0] != w[1]), "{starts:?}");
     let mut opts = with(MotionSource::Tango, "rust");
     opts.config.start.protocol = rfslam::config::StartProtocol::Unknown;
     let r = run(&ds, &opts).unwrap();
@@ -556,4 +564,33 @@ fn unknown_starts_with_one_walk_place_it_alone() {
     assert_eq!(r.placement.as_ref().unwrap().placed(), 1);
     assert!(r.unplaced.is_empty());
     assert_eq!(r.counts.track_links, 0);
+}
+
+#[test]
+fn unknown_starts_place_a_simulated_crowd_of_short_walks() {
+    // 60 walks of a minute each, starting anywhere: the shape of crowdsourced data, with informative WiFi.
+    let ds = simulate(&SimConfig {
+        users: 60,
+        duration: 60.0,
+        seed: 9,
+        start_anywhere: true,
+        ..Default::default()
+    });
+    let mut opts = with(MotionSource::Step, "rust");
+    opts.config.start.protocol = rfslam::config::StartProtocol::Unknown;
+    opts.config.turning.window = 10;
+    let r = run(&ds, &opts).unwrap();
+    let p = r.placement.as_ref().unwrap();
+    let a = r.accuracy.unwrap();
+    eprintln!(
+        "simulated crowd, unknown starts: {} of {} placed; estimate {:.2} m (median {:.2}), placed raw PDR {:.2} m",
+        p.placed(),
+        p.offsets.len(),
+        a.estimate.mean,
+        a.estimate.median,
+        a.odometry.mean
+    );
+    assert!(p.placed() as f64 >= 0.95 * p.offsets.len() as f64);
+    assert!(a.estimate.mean < 4.76 && a.estimate.median < 3.0);
+    assert!(a.estimate.mean < 0.6 * a.odometry.mean);
 }
