@@ -201,6 +201,26 @@ fn ceres_options(o: &SolverOptions) -> ffi::CeresOptions {
     }
 }
 
+/// Ceres's report lists an ordering's group sizes one by one; a nested-dissection order handed over as one
+/// group per pose makes that line as long as the graph: it is cut to its first groups and a count.
+fn shorten_orderings(report: &str) -> String {
+    report
+        .lines()
+        .map(|l| {
+            let long = l.trim_start().starts_with("Linear solver ordering") && l.len() > 120;
+            match (long, l.rfind(' ')) {
+                (true, Some(k)) => {
+                    let groups = l[k + 1..].split(',').count();
+                    format!("{} ... ({groups} groups)", &l[..100.min(l.len())])
+                }
+                _ => l.to_string(),
+            }
+        })
+        .collect::<Vec<_>>()
+        .join("\n")
+        + if report.ends_with('\n') { "\n" } else { "" }
+}
+
 impl Backend for CeresBackend {
     fn name(&self) -> &'static str {
         "ceres"
@@ -277,9 +297,26 @@ impl Backend for CeresBackend {
                     iteration_seconds: it.iteration_seconds,
                 })
                 .collect(),
-            native_report: s.full_report.clone(),
+            native_report: shorten_orderings(&s.full_report),
             ..Default::default()
         };
         Ok(Solution { poses, summary })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn long_ordering_lines_are_cut() {
+        let groups = vec!["1"; 5000].join(",");
+        let report = format!(
+            "Solver Summary\nLinear solver ordering              AUTOMATIC {groups}\nTotal 1\n"
+        );
+        let short = shorten_orderings(&report);
+        assert!(short.len() < 300, "{short}");
+        assert!(short.contains("(5000 groups)") && short.ends_with("Total 1\n"));
+        assert_eq!(shorten_orderings("a\nb"), "a\nb");
     }
 }
