@@ -185,7 +185,7 @@ fn grow(
                 .iter()
                 .filter_map(|&(v, d, w, nu, nv)| {
                     let tv = t[v]?;
-                    Some(([tv[0] + d[0], tv[1] + d[1]], w, nu, v * 1_000_000 + nv))
+                    Some(([tv[0] + d[0], tv[1] + d[1]], w, nu, (v << 32) | nv))
                 })
                 .collect();
             if hyps.is_empty() {
