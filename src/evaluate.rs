@@ -229,7 +229,8 @@ pub fn accuracy(
             }
         }
     }
-    if gt_pts.len() < 2 {
+    // An alignment needs two points; measuring as is, one.
+    if gt_pts.len() < if align { 2 } else { 1 } {
         return None;
     }
     let (ae, ao) = if align {

@@ -10,7 +10,7 @@ use crate::evaluate::ErrorStats;
 use crate::fingerprint::Fingerprint;
 use crate::graph::{EdgeKind, PoseGraph};
 use crate::model::VarianceModel;
-use crate::motion::{interpolate_pose, Track};
+use crate::motion::Track;
 use crate::noise::Information;
 use crate::optimizers::{self, RustBackend, SolverOptions};
 use crate::robust::{RobustLoss, RobustPolicy};
@@ -228,16 +228,17 @@ pub fn localize(
     })
 }
 
-/// Errors at every ground-truth sample within the walk's time span, the estimate interpolated at it.
-pub fn errors_at_ground_truth(times: &[f64], poses: &[Pose2], log: &UserLog) -> Vec<f64> {
-    let series: Vec<(f64, Pose2)> = times.iter().copied().zip(poses.iter().copied()).collect();
-    log.ground_truth
-        .iter()
-        .filter_map(|g| {
-            let p = interpolate_pose(&series, g.t)?;
-            Some(((p.x - g.x).powi(2) + (p.y - g.y).powi(2)).sqrt())
-        })
-        .collect()
+/// Errors at every ground-truth sample within the track's time span, `poses` (one per node) interpolated
+/// at it, in the ground truth's frame (the evaluation of [`crate::evaluate::accuracy`], unaligned).
+pub fn errors_at_ground_truth(track: &Track, poses: &[Pose2], log: &UserLog) -> Vec<f64> {
+    crate::evaluate::accuracy(
+        std::slice::from_ref(track),
+        &[poses.to_vec()],
+        &[log],
+        false,
+    )
+    .map(|a| a.errors.iter().map(|e| e.1).collect())
+    .unwrap_or_default()
 }
 
 /// Leave-one-walk-out on a floor: each walk in turn is left out of a pipeline run (with `cfg`) whose
@@ -295,13 +296,10 @@ pub fn leave_one_out(
                 Ok(a) => a,
                 Err(e) => return fail(e),
             };
-            let pdr = errors_at_ground_truth(
-                &anchored.nodes.iter().map(|n| n.t).collect::<Vec<_>>(),
-                &anchored.nodes.iter().map(|n| n.pose).collect::<Vec<_>>(),
-                log,
-            );
+            let raw: Vec<Pose2> = anchored.nodes.iter().map(|n| n.pose).collect();
+            let pdr = errors_at_ground_truth(&anchored, &raw, log);
             match localize(&track, &fps, &map, &r.model, opts) {
-                Ok(l) => (errors_at_ground_truth(&l.times, &l.poses, log), pdr, None),
+                Ok(l) => (errors_at_ground_truth(&track, &l.poses, log), pdr, None),
                 Err(e) => fail(e),
             }
         })

@@ -622,7 +622,7 @@ fn run_localize(a: LocalizeArgs) -> Result<()> {
         for (t, p) in l.times.iter().zip(&l.poses) {
             csv += &format!("{},{t},{},{},{}\n", log.name, p.x, p.y, p.theta);
         }
-        let errors = rfslam::localize::errors_at_ground_truth(&l.times, &l.poses, log);
+        let errors = rfslam::localize::errors_at_ground_truth(&track, &l.poses, log);
         let e = rfslam::evaluate::ErrorStats::from_errors(&errors);
         if e.count > 0 {
             println!(

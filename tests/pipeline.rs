@@ -452,11 +452,10 @@ fn a_walk_is_localised_on_a_radio_map() {
         .collect();
     let l = localize(&track, &fps, &map, &r.model, &LocalizeOptions::default()).unwrap();
     let e =
-        rfslam::evaluate::ErrorStats::from_errors(&errors_at_ground_truth(&l.times, &l.poses, log));
+        rfslam::evaluate::ErrorStats::from_errors(&errors_at_ground_truth(&track, &l.poses, log));
     let raw: Vec<_> = track.nodes.iter().map(|n| n.pose).collect();
-    let times: Vec<_> = track.nodes.iter().map(|n| n.t).collect();
     let unplaced =
-        rfslam::evaluate::ErrorStats::from_errors(&errors_at_ground_truth(&times, &raw, log));
+        rfslam::evaluate::ErrorStats::from_errors(&errors_at_ground_truth(&track, &raw, log));
     eprintln!(
         "localised: {} of {} nodes matched; median {:.2} m, mean {:.2} m (PDR from the origin: {:.2} m)",
         l.matched,
