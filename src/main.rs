@@ -525,12 +525,12 @@ fn run_pipeline(a: RunArgs) -> Result<()> {
     );
     if let Some(p) = &r.placement {
         println!(
-            "placement: {} of {} walks placed from WiFi ({} matches; {} walk pairs with a consensus offset, {} kept)",
+            "placement: {} of {} walks placed from WiFi ({} matches; {} walk pairs with a consensus offset; {} links between placed walks)",
             p.placed(),
             p.offsets.len(),
             p.matches,
             p.pairs.len(),
-            p.pairs.iter().filter(|q| q.used).count()
+            p.links.len()
         );
     }
     let s = &r.solution.summary;

@@ -27,7 +27,8 @@ pub struct PairOffset {
     pub matches: usize,
     /// Distance between the offset and the synchronised translations, m.
     pub residual: f64,
-    /// Kept in the synchronisation.
+    /// Agrees with the placement (both walks placed, within `reject_residual` of it before the
+    /// synchronisation), so it was used in it.
     pub used: bool,
 }
 
@@ -38,7 +39,11 @@ pub struct Placement {
     pub offsets: Vec<Option<[f64; 2]>>,
     /// The track the frame is fixed to.
     pub anchor: Option<usize>,
+    /// Every pair of walks with a consensus offset, as found.
     pub pairs: Vec<PairOffset>,
+    /// The links the placed walks are joined by (the walk each leaned on when it joined, and every pair
+    /// offset agreeing with the placement), with their residuals after the synchronisation.
+    pub links: Vec<PairOffset>,
     pub matches: usize,
 }
 
@@ -303,6 +308,7 @@ pub fn place(
         offsets: vec![None; n],
         anchor: None,
         pairs: Vec::new(),
+        links: Vec::new(),
         matches,
     };
     // The seed: the pair of walks agreeing on the most nodes (ties by pair, so the result repeats).
@@ -358,12 +364,13 @@ pub fn place(
             .filter(|p| p.used && !linked.contains(&(p.a, p.b))),
     );
     let t = synchronise(n, &links, &member, seed.a, &init, cfg);
-    for p in &mut links {
+    for p in links.iter_mut().chain(pairs.iter_mut()) {
         p.residual = residual(p, &t);
     }
     out.offsets = (0..n).map(|v| member[v].then_some(t[v])).collect();
     out.anchor = Some(seed.a);
-    out.pairs = links;
+    out.pairs = pairs;
+    out.links = links;
     out
 }
 

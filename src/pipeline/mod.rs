@@ -260,7 +260,7 @@ pub fn run(ds: &Dataset, opts: &PipelineOptions) -> Result<PipelineResult> {
         }
         (tracks, user_of_track, fingerprints) = (kept_tracks, kept_users, kept_fps);
         placed_pairs = p
-            .pairs
+            .links
             .iter()
             .filter(|q| q.used)
             .filter_map(|q| Some((new_index[q.a]?, new_index[q.b]?)))
