@@ -125,10 +125,9 @@ impl Default for LocalizeOptions {
     }
 }
 
-/// A walk placed on the map: a pose per node and how many nodes had a match.
+/// A walk placed on the map: a pose per node of its track and how many nodes had a match.
 #[derive(Clone, Debug)]
 pub struct Localized {
-    pub times: Vec<f64>,
     pub poses: Vec<Pose2>,
     pub matched: usize,
 }
@@ -222,7 +221,6 @@ pub fn localize(
     };
     let solution = optimizers::solve(&g, &RustBackend, &options)?;
     Ok(Localized {
-        times: track.nodes.iter().map(|n| n.t).collect(),
         poses: solution.poses,
         matched,
     })

@@ -619,8 +619,8 @@ fn run_localize(a: LocalizeArgs) -> Result<()> {
             })
             .collect();
         let l = rfslam::localize::localize(&track, &fps, &map, &model, &opts)?;
-        for (t, p) in l.times.iter().zip(&l.poses) {
-            csv += &format!("{},{t},{},{},{}\n", log.name, p.x, p.y, p.theta);
+        for (n, p) in track.nodes.iter().zip(&l.poses) {
+            csv += &format!("{},{},{},{},{}\n", log.name, n.t, p.x, p.y, p.theta);
         }
         let errors = rfslam::localize::errors_at_ground_truth(&track, &l.poses, log);
         let e = rfslam::evaluate::ErrorStats::from_errors(&errors);

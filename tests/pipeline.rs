@@ -1,7 +1,7 @@
 //! The C-SLAM-RF pipeline end to end on generated data with known ground truth, and on a real ILC floor.
 mod common;
 
-use rfslam::config::{Config, MotionSource};
+use rfslam::config::{Config, MotionSource, StartProtocol};
 use rfslam::dataset::{ilc::IlcOptions, Dataset};
 use rfslam::pipeline::{outputs::write_outputs, run, PipelineOptions};
 use rfslam::simulate::{simulate, SimConfig};
@@ -18,6 +18,13 @@ fn small() -> Dataset {
 
 fn count_edges(r: &rfslam::pipeline::PipelineResult, kind: rfslam::EdgeKind) -> usize {
     r.graph.edges().iter().filter(|e| e.kind == kind).count()
+}
+
+/// The Rust backend under a start protocol.
+fn with_start(source: MotionSource, protocol: StartProtocol) -> PipelineOptions {
+    let mut opts = with(source, "rust");
+    opts.config.start.protocol = protocol;
+    opts
 }
 
 fn with(source: MotionSource, backend: &str) -> PipelineOptions {
@@ -315,8 +322,7 @@ fn anchored_protocol_uses_priors_not_links() {
         seed: 4,
         ..Default::default()
     });
-    let mut opts = with(MotionSource::Step, "rust");
-    opts.config.start.protocol = rfslam::config::StartProtocol::Anchored;
+    let opts = with_start(MotionSource::Step, StartProtocol::Anchored);
     let r = run(&ds, &opts).unwrap();
     assert_eq!(r.counts.track_links, 0);
     let priors = count_edges(&r, rfslam::EdgeKind::Prior);
@@ -365,8 +371,7 @@ fn unknown_starts_place_walks_from_wifi_alone() {
         .map(|u| [u.ground_truth[0].x, u.ground_truth[0].y])
         .collect();
     assert!(starts.windows(2).any(|w| w[0] != w[1]), "{starts:?}");
-    let mut opts = with(MotionSource::Tango, "rust");
-    opts.config.start.protocol = rfslam::config::StartProtocol::Unknown;
+    let opts = with_start(MotionSource::Tango, StartProtocol::Unknown);
     let r = run(&ds, &opts).unwrap();
     let p = r.placement.as_ref().unwrap();
     assert_eq!(p.placed(), 4, "{p:?}");
@@ -390,9 +395,8 @@ fn unknown_starts_on_a_real_floor_report_unplaced_walks() {
         return;
     };
     let ds = Dataset::open(&dir, &IlcOptions::default()).unwrap();
-    let mut opts = with(MotionSource::Step, "rust");
+    let mut opts = with_start(MotionSource::Step, StartProtocol::Unknown);
     opts.config.turning.window = 10;
-    opts.config.start.protocol = rfslam::config::StartProtocol::Unknown;
     let r = run(&ds, &opts).unwrap();
     let p = r.placement.as_ref().unwrap();
     let a = r.accuracy.unwrap();
@@ -437,7 +441,7 @@ fn a_walk_is_localised_on_a_radio_map() {
         }
     }
     // The third walk, from its own PDR (started at the origin) and WiFi only.
-    opts.config.start.protocol = rfslam::config::StartProtocol::Common;
+    opts.config.start.protocol = StartProtocol::Common;
     let log = &ds.users[2];
     let track = rfslam::pipeline::user_track(log, &opts.config).unwrap();
     let fps: Vec<_> = track
@@ -475,9 +479,8 @@ fn localisation_leave_one_walk_out_on_a_real_floor() {
         return;
     };
     let ds = Dataset::open(&dir, &IlcOptions::default()).unwrap();
-    let mut opts = with(MotionSource::Step, "rust");
+    let mut opts = with_start(MotionSource::Step, StartProtocol::Anchored);
     opts.config.turning.window = 10;
-    opts.config.start.protocol = rfslam::config::StartProtocol::Anchored;
     let r = rfslam::localize::leave_one_out(&ds, &opts.config, &Default::default()).unwrap();
     eprintln!(
         "ILC F4 leave-one-walk-out: {} walks, localised median {:.2} m (mean {:.2}), anchored raw PDR median {:.2} m",
@@ -557,8 +560,7 @@ fn unknown_starts_with_one_walk_place_it_alone() {
         seed: 2,
         ..Default::default()
     });
-    let mut opts = with(MotionSource::Tango, "rust");
-    opts.config.start.protocol = rfslam::config::StartProtocol::Unknown;
+    let opts = with_start(MotionSource::Tango, StartProtocol::Unknown);
     let r = run(&ds, &opts).unwrap();
     assert_eq!(r.placement.as_ref().unwrap().placed(), 1);
     assert!(r.unplaced.is_empty());
@@ -575,8 +577,7 @@ fn unknown_starts_place_a_simulated_crowd_of_short_walks() {
         start_anywhere: true,
         ..Default::default()
     });
-    let mut opts = with(MotionSource::Step, "rust");
-    opts.config.start.protocol = rfslam::config::StartProtocol::Unknown;
+    let mut opts = with_start(MotionSource::Step, StartProtocol::Unknown);
     opts.config.turning.window = 10;
     let r = run(&ds, &opts).unwrap();
     let p = r.placement.as_ref().unwrap();
