@@ -66,6 +66,9 @@ pub struct LoopConfig {
     pub orientation_variance: f64,
     pub link_tracks: bool,
     pub max_per_node: usize,
+    /// Beyond the paper: the information the loops of one pair of tracks carry together, in loops;
+    /// `None`: the protocol's default (`Config::pair_cap`).
+    pub pair_cap: Option<f64>,
 }
 
 impl Default for LoopConfig {
@@ -78,6 +81,7 @@ impl Default for LoopConfig {
             orientation_variance: 1000.0,
             link_tracks: true,
             max_per_node: 3,
+            pair_cap: None,
         }
     }
 }
@@ -259,6 +263,7 @@ pub const DOCS: &[(&str, &str)] = &[
     ("loops.orientation_variance", "heading variance of loop and link edges, rad^2 (paper: 1000, i.e. unknown)"),
     ("loops.link_tracks", "join the first nodes of all tracks (the paper's common start)"),
     ("loops.max_per_node", "keep each fingerprint's most similar candidates only, at most this many (beyond the paper: a crowd revisiting one place would otherwise add loops quadratically); 0: no limit"),
+    ("loops.pair_cap", "the loops joining one pair of tracks carry together at most the information of this many loops: with n > pair_cap loops each variance is multiplied by n / pair_cap (beyond the paper: two short crowdsourced walks through one place give many near-identical matches whose errors are one error, not n); absent: 1 under start.protocol = anchored, no limit under common (paper) and unknown"),
     ("turning.enabled", "look for turning-based loops"),
     ("turning.window", "w: poses per turning window (paper: 40)"),
     ("turning.angle_threshold", "heading change that makes a turn, rad (paper: pi/3)"),
@@ -282,14 +287,34 @@ pub const DOCS: &[(&str, &str)] = &[
     ("placement.reject_residual", "unknown starts: pair offsets farther than this from the synchronised translations are dropped, m"),
     ("placement.iterations", "unknown starts: reweighting iterations of the synchronisation at most"),
     ("placement.link_xy_variance", "unknown starts: position variance of the edge joining the first nodes of two placed walks, m^2"),
-    ("placement.loop_loss", "unknown starts: robust loss on loop and link edges (unless solver.loop_loss is set)"),
+    ("placement.loop_loss", "walks without a common start (start.protocol anchored or unknown): robust loss on loop and link edges (unless solver.loop_loss is set)"),
     ("solver.max_iterations", "Levenberg-Marquardt iterations at most"),
     ("solver.threads", "solver threads"),
     ("solver.ordering", "sparse Cholesky ordering: auto (nested_dissection when its factor has under 0.6 of amd's nonzeros), amd (Ceres's default), nested_dissection (METIS; crowds)"),
-    ("solver.loop_loss", "robust loss on loop edges, e.g. {loss = \"huber\", scale = 1.0}; absent: none (paper)"),
+    ("solver.loop_loss", "robust loss on loop edges, e.g. {loss = \"huber\", scale = 1.0}; absent: none under start.protocol = common (paper), placement.loop_loss under anchored and unknown"),
 ];
 
 impl Config {
+    /// The robust loss on loop edges: `solver.loop_loss`, else none for a common start (the paper) and
+    /// `placement.loop_loss` for walks that start apart.
+    pub fn loop_loss(&self) -> Option<RobustLoss> {
+        self.solver.loop_loss.or(match self.start.protocol {
+            StartProtocol::Common => None,
+            StartProtocol::Anchored | StartProtocol::Unknown => Some(self.placement.loop_loss),
+        })
+    }
+
+    /// `loops.pair_cap`, else one loop's worth under `anchored`, where each walk's prior holds it and
+    /// loops only refine, and none otherwise (the paper; under `unknown` the loops are what holds the
+    /// walks together, and capping them loosened the simulated crowds).
+    pub fn pair_cap(&self) -> Option<f64> {
+        self.loops.pair_cap.or(match self.start.protocol {
+            StartProtocol::Common => None,
+            StartProtocol::Anchored => Some(1.0),
+            StartProtocol::Unknown => None,
+        })
+    }
+
     /// Reads a TOML file; missing keys take their defaults, unknown keys are errors.
     pub fn load(path: &Path) -> Result<Config> {
         let text = std::fs::read_to_string(path).map_err(|e| Error::io(path, e))?;
@@ -352,6 +377,11 @@ impl Config {
         ] {
             if !(v.is_finite() && v > 0.0) {
                 return Err(format!("{k} must be positive, got {v}"));
+            }
+        }
+        if let Some(c) = self.loops.pair_cap {
+            if !(c.is_finite() && c > 0.0) {
+                return Err(format!("loops.pair_cap must be positive, got {c}"));
             }
         }
         if self.turning.window < 4 {

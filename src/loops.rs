@@ -16,6 +16,7 @@ use crate::turning::{Turn, TurnDetector, TurnMatcher};
 use crate::variables::{wrap_angle, Pose2};
 use rayon::prelude::*;
 use serde::Serialize;
+use std::collections::BTreeMap;
 
 /// A node of a track.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord, Hash, Serialize)]
@@ -322,6 +323,23 @@ pub fn classify(
         .collect()
 }
 
+/// Caps the information of the loops joining each pair of tracks (a track with itself included) at
+/// `cap` loops' worth: a pair with `n > cap` loops has every variance multiplied by `n / cap`. Two short
+/// walks through one place match at many near-identical fingerprints, and those matches share one error.
+pub fn share_pair_information(edges: &mut [LoopEdge], cap: f64) {
+    let pair = |e: &LoopEdge| (e.a.track.min(e.b.track), e.a.track.max(e.b.track));
+    let mut count: BTreeMap<(usize, usize), usize> = BTreeMap::new();
+    for e in edges.iter() {
+        *count.entry(pair(e)).or_default() += 1;
+    }
+    for e in edges.iter_mut() {
+        let n = count[&pair(e)] as f64;
+        if n > cap {
+            e.xy_variance *= n / cap;
+        }
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -351,6 +369,30 @@ mod tests {
 
     fn fp(ids: &[u32]) -> Fingerprint {
         Fingerprint::new(ids.to_vec(), ids.iter().map(|_| -60.0).collect())
+    }
+
+    #[test]
+    fn pairs_of_tracks_share_their_loops_information() {
+        let edge = |ta, tb| LoopEdge {
+            a: NodeRef { track: ta, node: 0 },
+            b: NodeRef { track: tb, node: 1 },
+            kind: LoopKind::Fingerprint,
+            similarity: 0.9,
+            xy_variance: 2.0,
+            fitness: None,
+        };
+        // Tracks 0 and 1 joined four times (either way round), 1 and 2 once.
+        let mut e = vec![edge(0, 1), edge(1, 0), edge(0, 1), edge(1, 2), edge(0, 1)];
+        share_pair_information(&mut e, 2.0);
+        let v: Vec<f64> = e.iter().map(|e| e.xy_variance).collect();
+        assert_eq!(v, [4.0, 4.0, 4.0, 2.0, 4.0]);
+        // Four loops of variance 4 inform like two of variance 2.
+        let info: f64 = e[..3]
+            .iter()
+            .chain(&e[4..])
+            .map(|e| 1.0 / e.xy_variance)
+            .sum();
+        assert_eq!(info, 1.0);
     }
 
     #[test]

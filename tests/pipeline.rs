@@ -339,11 +339,11 @@ fn anchored_protocol_uses_priors_not_links() {
         "anchored: estimate {:.2}, odometry {:.2}, oracle {:.2}",
         a.estimate.mean, a.odometry.mean, a.odometry_oracle_translation.mean
     );
-    // Measured 9.52 m against 9.24 m for the raw PDR: anchoring alone does not yet help (see the closing
-    // note of this session); the per-walk oracle translation (5.15 m) is the bound to approach.
+    // Measured 7.49 m against 9.24 m for the raw PDR (9.52 m before the loops of a pair of walks shared
+    // one loop's information); the per-walk oracle translation (5.15 m) is the bound to approach.
     assert!(a.odometry_oracle_translation.mean < a.odometry.mean);
     assert!(
-        a.estimate.mean < 1.2 * a.odometry.mean,
+        a.estimate.mean < 0.9 * a.odometry.mean,
         "{} vs {}",
         a.estimate.mean,
         a.odometry.mean
@@ -353,6 +353,38 @@ fn anchored_protocol_uses_priors_not_links() {
     let g = rfslam::evaluate::ground_truth_at(&ds.users[0].ground_truth, r.tracks[0].nodes[0].t)
         .unwrap();
     assert!((first.x - g[0]).abs() < 1e-9 && (first.y - g[1]).abs() < 1e-9);
+}
+
+#[test]
+fn anchored_walks_on_real_floors_end_better_than_their_dead_reckoning() {
+    for floor in ["F4", "B1"] {
+        let Some(dir) = common::shared_or_skip(&format!("ilc20/site1/{floor}"), "anchored_walks")
+        else {
+            return;
+        };
+        let ds = Dataset::open(&dir, &IlcOptions::default()).unwrap();
+        let mut opts = with_start(MotionSource::Step, StartProtocol::Anchored);
+        opts.config.turning.window = 10;
+        let r = run(&ds, &opts).unwrap();
+        let a = r.accuracy.unwrap();
+        eprintln!(
+            "ILC {floor}, anchored: estimate RMSE {:.2} (median {:.2}), raw PDR RMSE {:.2} (median {:.2}), oracle {:.2}",
+            a.estimate.rmse,
+            a.estimate.median,
+            a.odometry.rmse,
+            a.odometry.median,
+            a.odometry_oracle_translation.rmse
+        );
+        // Measured: F4 3.86 against 4.14 m, B1 3.94 against 4.42 m (the issue asks for 30 % below:
+        // not met). Without the per-pair cap and the Cauchy loss the loops made it worse: 7.67 and 6.33.
+        assert!(
+            a.estimate.rmse < 0.97 * a.odometry.rmse,
+            "{floor}: {} vs {}",
+            a.estimate.rmse,
+            a.odometry.rmse
+        );
+        assert!(a.estimate.median < a.odometry.median);
+    }
 }
 
 #[test]
@@ -486,10 +518,10 @@ fn localisation_leave_one_walk_out_on_a_real_floor() {
         "ILC F4 leave-one-walk-out: {} walks, localised median {:.2} m (mean {:.2}), anchored raw PDR median {:.2} m",
         r.walks, r.localized.median, r.localized.mean, r.anchored_pdr.median
     );
-    // Measured: 102 walks, median 4.69 m against 2.42 m for the anchored raw PDR (the issue asks for
-    // below it: not met).
+    // Measured: 102 walks, median 4.24 m (4.69 m before the anchored map's loops were capped per pair)
+    // against 2.42 m for the anchored raw PDR (the issue asks for below it: not met).
     assert!(r.walks >= 95);
-    assert!(r.localized.median < 6.0);
+    assert!(r.localized.median < 5.0);
 }
 
 #[test]

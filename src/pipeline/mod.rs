@@ -266,11 +266,19 @@ pub fn run(ds: &Dataset, opts: &PipelineOptions) -> Result<PipelineResult> {
             .filter_map(|q| Some((new_index[q.a]?, new_index[q.b]?)))
             .collect();
         if !unplaced.is_empty() {
+            // A crowd can leave hundreds out: name a few, report.json lists them all.
+            const SHOWN: usize = 10;
+            let more = unplaced.len().saturating_sub(SHOWN);
             warnings.push(format!(
-                "{} of {} walks could not be placed from WiFi and are left out: {}",
+                "{} of {} walks could not be placed from WiFi and are left out: {}{}",
                 unplaced.len(),
                 p.offsets.len(),
-                unplaced.join(" ")
+                unplaced[..unplaced.len().min(SHOWN)].join(" "),
+                if more > 0 {
+                    format!(" and {more} more (all in report.json, \"unplaced\")")
+                } else {
+                    String::new()
+                }
             ));
         }
         placement = Some(p);
@@ -289,7 +297,10 @@ pub fn run(ds: &Dataset, opts: &PipelineOptions) -> Result<PipelineResult> {
     let stage = Stage::start(opts.progress, "turning matching");
     let t = Instant::now();
     let turns = loops::detect_turns(&tracks, &cfg.turning);
-    let loop_edges = loops::classify(&candidates, &tracks, &turns, &model, &cfg.turning);
+    let mut loop_edges = loops::classify(&candidates, &tracks, &turns, &model, &cfg.turning);
+    if let Some(cap) = cfg.pair_cap() {
+        loops::share_pair_information(&mut loop_edges, cap);
+    }
     times.turning_matching = t.elapsed().as_secs_f64();
     stage.finish();
     if loop_edges.is_empty() {
@@ -322,9 +333,7 @@ pub fn run(ds: &Dataset, opts: &PipelineOptions) -> Result<PipelineResult> {
         threads: cfg.solver.threads,
         ordering: cfg.solver.ordering,
         robust: cfg
-            .solver
-            .loop_loss
-            .or((cfg.start.protocol == StartProtocol::Unknown).then_some(cfg.placement.loop_loss))
+            .loop_loss()
             .map(RobustPolicy::on_loops)
             .unwrap_or_default(),
         ..Default::default()
