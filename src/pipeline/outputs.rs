@@ -301,9 +301,10 @@ fn write_plots(r: &PipelineResult, ds: &Dataset, dir: &Path) -> Result<()> {
         let p = r.estimate[n.track][n.node];
         ae.transform_point([p.x, p.y])
     };
+    // Greys and black: no user's colour (COLORS has neither).
     for (kind, color, name) in [
-        (LoopKind::Fingerprint, "#9467bd", "fingerprint loops"),
-        (LoopKind::Turning, "#2ca02c", "turning loops"),
+        (LoopKind::Fingerprint, "#7f7f7f", "fingerprint loops"),
+        (LoopKind::Turning, "#000000", "turning loops"),
     ] {
         let segs: Vec<_> = r
             .loops
