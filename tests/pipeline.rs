@@ -27,6 +27,14 @@ fn with_start(source: MotionSource, protocol: StartProtocol) -> PipelineOptions 
     opts
 }
 
+/// The settings used for short crowdsourced walks (docs/MOTION.md): the step counter and a turning window
+/// of 10 poses, under a start protocol.
+fn short_walks(protocol: StartProtocol) -> PipelineOptions {
+    let mut opts = with_start(MotionSource::Step, protocol);
+    opts.config.turning.window = 10;
+    opts
+}
+
 fn with(source: MotionSource, backend: &str) -> PipelineOptions {
     let mut config = Config::default();
     config.motion.source = source;
@@ -289,8 +297,7 @@ fn runs_on_a_real_ilc_floor() {
         (-1e-6..=plan.width + 1e-6).contains(&p[0]) && (-1e-6..=plan.height + 1e-6).contains(&p[1])
     });
     assert!(inside, "every outline lies on the floor");
-    let mut opts = with(MotionSource::Step, "rust");
-    opts.config.turning.window = 10;
+    let opts = short_walks(StartProtocol::Common);
     let r = run(&ds, &opts).unwrap();
     let a = r.accuracy.unwrap();
     eprintln!(
@@ -363,8 +370,7 @@ fn anchored_walks_on_real_floors_end_better_than_their_dead_reckoning() {
             return;
         };
         let ds = Dataset::open(&dir, &IlcOptions::default()).unwrap();
-        let mut opts = with_start(MotionSource::Step, StartProtocol::Anchored);
-        opts.config.turning.window = 10;
+        let opts = short_walks(StartProtocol::Anchored);
         let r = run(&ds, &opts).unwrap();
         let a = r.accuracy.unwrap();
         eprintln!(
@@ -427,8 +433,7 @@ fn unknown_starts_on_a_real_floor_report_unplaced_walks() {
         return;
     };
     let ds = Dataset::open(&dir, &IlcOptions::default()).unwrap();
-    let mut opts = with_start(MotionSource::Step, StartProtocol::Unknown);
-    opts.config.turning.window = 10;
+    let opts = short_walks(StartProtocol::Unknown);
     let r = run(&ds, &opts).unwrap();
     let p = r.placement.as_ref().unwrap();
     let a = r.accuracy.unwrap();
@@ -511,8 +516,7 @@ fn localisation_leave_one_walk_out_on_a_real_floor() {
         return;
     };
     let ds = Dataset::open(&dir, &IlcOptions::default()).unwrap();
-    let mut opts = with_start(MotionSource::Step, StartProtocol::Anchored);
-    opts.config.turning.window = 10;
+    let opts = short_walks(StartProtocol::Anchored);
     let r = rfslam::localize::leave_one_out(&ds, &opts.config, &Default::default()).unwrap();
     eprintln!(
         "ILC F4 leave-one-walk-out: {} walks, localised median {:.2} m (mean {:.2}), anchored raw PDR median {:.2} m",
@@ -609,8 +613,7 @@ fn unknown_starts_place_a_simulated_crowd_of_short_walks() {
         start_anywhere: true,
         ..Default::default()
     });
-    let mut opts = with_start(MotionSource::Step, StartProtocol::Unknown);
-    opts.config.turning.window = 10;
+    let opts = short_walks(StartProtocol::Unknown);
     let r = run(&ds, &opts).unwrap();
     let p = r.placement.as_ref().unwrap();
     let a = r.accuracy.unwrap();
