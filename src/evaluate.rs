@@ -171,6 +171,99 @@ pub fn ground_truth_at(gt: &[crate::dataset::GroundTruth], t: f64) -> Option<[f6
     Some([a.x + f * (b.x - a.x), a.y + f * (b.y - a.y)])
 }
 
+/// How the walks overlap according to the ground truth (evaluation only, never used for estimation): two
+/// walks overlap where at least `min_nodes` of one's nodes come within `radius` of the other's; the groups
+/// are the connected sets of overlapping walks. A placement from WiFi links walks through places they share,
+/// so the largest group bounds how many walks one frame can hold at that precision.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct Overlap {
+    pub radius: f64,
+    pub min_nodes: usize,
+    /// Walks with ground truth at two nodes or more.
+    pub walks: usize,
+    /// Group sizes, largest first.
+    pub groups: Vec<usize>,
+}
+
+impl Overlap {
+    pub fn largest(&self) -> usize {
+        self.groups.first().copied().unwrap_or(0)
+    }
+}
+
+/// The ground-truth overlap groups of `tracks` (`logs[k]` is `tracks[k]`'s log); `None` when fewer than two
+/// walks have ground truth.
+pub fn overlap_groups(
+    tracks: &[Track],
+    logs: &[&UserLog],
+    radius: f64,
+    min_nodes: usize,
+) -> Option<Overlap> {
+    use kiddo::{ImmutableKdTree, SquaredEuclidean};
+    let mut points = Vec::new();
+    let mut owner = Vec::new();
+    let mut walks = 0;
+    for (k, (tr, log)) in tracks.iter().zip(logs).enumerate() {
+        let at: Vec<[f64; 2]> = tr
+            .nodes
+            .iter()
+            .filter_map(|n| ground_truth_at(&log.ground_truth, n.t))
+            .collect();
+        if at.len() >= 2 {
+            walks += 1;
+            owner.extend(std::iter::repeat_n(k, at.len()));
+            points.extend(at);
+        }
+    }
+    if walks < 2 {
+        return None;
+    }
+    let tree: ImmutableKdTree<f64, 2> = ImmutableKdTree::new_from_slice(&points);
+    // Per ordered pair of walks, the nodes of the first near the second.
+    let mut near: std::collections::BTreeMap<(usize, usize), usize> = Default::default();
+    for (i, p) in points.iter().enumerate() {
+        let mut others: Vec<usize> = tree
+            .within_unsorted::<SquaredEuclidean>(p, radius * radius)
+            .iter()
+            .map(|nb| owner[nb.item as usize])
+            .filter(|&w| w != owner[i])
+            .collect();
+        others.sort_unstable();
+        others.dedup();
+        for w in others {
+            *near.entry((owner[i], w)).or_default() += 1;
+        }
+    }
+    let mut root: Vec<usize> = (0..tracks.len()).collect();
+    fn find(root: &mut [usize], mut x: usize) -> usize {
+        while root[x] != x {
+            root[x] = root[root[x]];
+            x = root[x];
+        }
+        x
+    }
+    for (&(a, b), &count) in &near {
+        if count >= min_nodes {
+            let (ra, rb) = (find(&mut root, a), find(&mut root, b));
+            root[ra.max(rb)] = ra.min(rb);
+        }
+    }
+    let mut size = vec![0usize; tracks.len()];
+    let with_truth: std::collections::BTreeSet<usize> = owner.iter().copied().collect();
+    for &k in &with_truth {
+        let r = find(&mut root, k);
+        size[r] += 1;
+    }
+    let mut groups: Vec<usize> = size.into_iter().filter(|&s| s > 0).collect();
+    groups.sort_unstable_by(|a, b| b.cmp(a));
+    Some(Overlap {
+        radius,
+        min_nodes,
+        walks,
+        groups,
+    })
+}
+
 /// One user's figures.
 #[derive(Clone, Debug, Serialize)]
 pub struct UserAccuracy {
@@ -451,5 +544,55 @@ mod tests {
             Some([0.5, 0.0])
         );
         assert_eq!(ground_truth_at(&logs[0].ground_truth, 5.0), None);
+    }
+
+    #[test]
+    fn overlap_groups_link_walks_through_shared_places() {
+        use crate::dataset::GroundTruth;
+        use crate::motion::Node;
+        // Walks along y = 0 (x 0..10), y = 1 (x 8..18: 1 m from the first at x 8, 9, 10) and y = 50.
+        let walk = |x0: f64, y: f64| -> (Track, UserLog) {
+            let nodes: Vec<Node> = (0..11)
+                .map(|k| Node {
+                    t: k as f64,
+                    scan: k,
+                    pose: Pose2::IDENTITY,
+                    distance: 0.0,
+                })
+                .collect();
+            let log = UserLog {
+                ground_truth: (0..11)
+                    .map(|k| GroundTruth {
+                        t: k as f64,
+                        x: x0 + k as f64,
+                        y,
+                    })
+                    .collect(),
+                ..Default::default()
+            };
+            (
+                Track {
+                    nodes,
+                    ..Default::default()
+                },
+                log,
+            )
+        };
+        let (tracks, logs): (Vec<Track>, Vec<UserLog>) =
+            [walk(0.0, 0.0), walk(8.0, 1.0), walk(0.0, 50.0)]
+                .into_iter()
+                .unzip();
+        let refs: Vec<&UserLog> = logs.iter().collect();
+        let o = overlap_groups(&tracks, &refs, 1.2, 3).unwrap();
+        assert_eq!((o.walks, o.groups.clone(), o.largest()), (3, vec![2, 1], 2));
+        // Nowhere closer than 1 m, and only three nodes within 1.2 m.
+        assert_eq!(
+            overlap_groups(&tracks, &refs, 0.9, 1).unwrap().groups,
+            vec![1, 1, 1]
+        );
+        assert_eq!(
+            overlap_groups(&tracks, &refs, 1.2, 4).unwrap().groups,
+            vec![1, 1, 1]
+        );
     }
 }

@@ -533,6 +533,16 @@ fn run_pipeline(a: RunArgs) -> Result<()> {
             p.links.len()
         );
     }
+    if let Some(o) = &r.overlap {
+        println!(
+            "overlap (ground truth, evaluation only): walks within {} m of each other at {}+ nodes form {} groups; the largest holds {} of {} walks, the most one frame can link at that precision",
+            o.radius,
+            o.min_nodes,
+            o.groups.len(),
+            o.largest(),
+            o.walks
+        );
+    }
     let s = &r.solution.summary;
     println!(
         "solver ({}): chi2 {:.4e} -> {:.4e} in {} iterations, {} ({})",

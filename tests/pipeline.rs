@@ -446,6 +446,14 @@ fn unknown_starts_on_a_real_floor_report_unplaced_walks() {
     );
     // Measured: 8 of 108 placed (median 2.90 m, mean 3.52 m): far from the 95 %.
     assert_eq!(p.placed() + r.unplaced.len(), 108);
+    // The ground truth bounds it: walks meeting within 3 m at 3+ nodes form 4 groups, the largest of
+    // 96 of the 106 walks with ground truth.
+    let o = r.overlap.as_ref().unwrap();
+    assert_eq!(
+        (o.walks, o.groups.len(), o.largest()),
+        (106, 4, 96),
+        "{o:?}"
+    );
     assert!(p.placed() >= 5);
     assert!(a.estimate.median < 5.0);
     assert!(r.warnings.iter().any(|w| w.contains("could not be placed")));

@@ -71,6 +71,9 @@ pub struct PipelineResult {
     /// before the unplaced ones were left out) and the names of those left unplaced.
     pub placement: Option<Placement>,
     pub unplaced: Vec<String>,
+    /// Under unknown starts with ground truth: how the walks overlap (evaluation only), the bound on how
+    /// many walks one frame can hold.
+    pub overlap: Option<crate::evaluate::Overlap>,
     pub graph: PoseGraph,
     /// First vertex of each track (its nodes are consecutive vertices).
     pub first_vertex: Vec<usize>,
@@ -229,7 +232,16 @@ pub fn run(ds: &Dataset, opts: &PipelineOptions) -> Result<PipelineResult> {
     let mut placement = None;
     let mut unplaced = Vec::new();
     let mut placed_pairs = Vec::new();
+    let mut overlap = None;
     if cfg.start.protocol == StartProtocol::Unknown {
+        // Evaluation only (ground truth), so outside the placement's time.
+        let logs: Vec<&UserLog> = user_of_track.iter().map(|&u| &ds.users[u]).collect();
+        overlap = crate::evaluate::overlap_groups(
+            &tracks,
+            &logs,
+            cfg.placement.consensus_radius,
+            cfg.placement.min_inliers,
+        );
         let stage = Stage::start(opts.progress, "placement");
         let t = Instant::now();
         let p = crate::placement::place(&tracks, &fingerprints, &cfg.placement);
@@ -393,6 +405,7 @@ pub fn run(ds: &Dataset, opts: &PipelineOptions) -> Result<PipelineResult> {
         links,
         placement,
         unplaced,
+        overlap,
         graph,
         first_vertex,
         solution,

@@ -34,6 +34,8 @@ struct Report<'a> {
     /// usable users in dataset order), and the walks left unplaced.
     placement: Option<&'a crate::placement::Placement>,
     unplaced: &'a [String],
+    /// Unknown starts with ground truth: the walks' overlap groups (evaluation only).
+    overlap: Option<&'a crate::evaluate::Overlap>,
     /// The frame of every position written: the graph frame (track 0 starts at the origin), or, with
     /// ground truth, that frame as is (alignments are in `accuracy`).
     frame: &'static str,
@@ -135,6 +137,7 @@ pub fn write_outputs(r: &PipelineResult, ds: &Dataset, cfg: &Config, out: &Path)
             accuracy: r.accuracy.as_ref(),
             warnings: &r.warnings,
             placement: r.placement.as_ref(),
+            overlap: r.overlap.as_ref(),
             unplaced: &r.unplaced,
             frame: "graph frame: the first node of the first track is held at its odometry pose",
         };
