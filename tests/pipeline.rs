@@ -74,6 +74,45 @@ fn optimised_error_is_far_below_odometry_for_both_motion_sources() {
     }
 }
 
+#[test]
+fn the_paper_experiment_holds_over_five_simulated_buildings() {
+    // Seed 1 is the demo; the error reduction of one 4-walker realisation varies widely with the seed
+    // (docs/SIMULATOR.md, "Seed spread"), so the bounds are per seed and on the mean.
+    let mut reductions = [Vec::new(), Vec::new()];
+    for seed in 1..=5 {
+        let ds = simulate(&SimConfig {
+            seed,
+            ..Default::default()
+        });
+        for (k, source) in [MotionSource::Tango, MotionSource::Step]
+            .into_iter()
+            .enumerate()
+        {
+            let r = run(&ds, &with(source, "rust")).unwrap();
+            let a = r.accuracy.as_ref().unwrap();
+            reductions[k].push(1.0 - a.estimate.mean / a.odometry.mean);
+        }
+    }
+    let mean = |v: &[f64]| v.iter().sum::<f64>() / v.len() as f64;
+    eprintln!(
+        "error reductions, seeds 1-5: Tango-like {:?}, step counter {:?}",
+        reductions[0], reductions[1]
+    );
+    // Measured: Tango-like 87.1, 90.7, 80.6, 86.9, 91.6 % (mean 87.4); step counter 87.4, 64.7, 70.5,
+    // 80.4, 58.6 % (mean 72.3). Paper: 90.4 and 66.3 %.
+    assert!(
+        reductions[0].iter().all(|&r| r > 0.78),
+        "{:?}",
+        reductions[0]
+    );
+    assert!(
+        reductions[1].iter().all(|&r| r > 0.55),
+        "{:?}",
+        reductions[1]
+    );
+    assert!(mean(&reductions[0]) > 0.86 && mean(&reductions[1]) > 0.70);
+}
+
 #[cfg(feature = "ceres")]
 #[test]
 fn both_backends_give_the_same_result() {
