@@ -287,21 +287,25 @@ pub const DOCS: &[(&str, &str)] = &[
     ("placement.reject_residual", "unknown starts: pair offsets farther than this from the synchronised translations are dropped, m"),
     ("placement.iterations", "unknown starts: reweighting iterations of the synchronisation at most"),
     ("placement.link_xy_variance", "unknown starts: position variance of the edge joining the first nodes of two placed walks, m^2"),
-    ("placement.loop_loss", "walks without a common start (start.protocol anchored or unknown): robust loss on loop and link edges (unless solver.loop_loss is set)"),
+    ("placement.loop_loss", "walks without a common start (start.protocol anchored or unknown): robust loss on loop and link edges (unless solver.loop_loss is set); {loss = \"none\"} for plain least squares"),
     ("solver.max_iterations", "Levenberg-Marquardt iterations at most"),
     ("solver.threads", "solver threads"),
     ("solver.ordering", "sparse Cholesky ordering: auto (nested_dissection when its factor has under 0.6 of amd's nonzeros), amd (Ceres's default), nested_dissection (METIS; crowds)"),
-    ("solver.loop_loss", "robust loss on loop edges, e.g. {loss = \"huber\", scale = 1.0}; absent: none under start.protocol = common (paper), placement.loop_loss under anchored and unknown"),
+    ("solver.loop_loss", "robust loss on loop edges, e.g. {loss = \"huber\", scale = 1.0}, or {loss = \"none\"}; absent: none under start.protocol = common (paper), placement.loop_loss under anchored and unknown"),
 ];
 
 impl Config {
     /// The robust loss on loop edges: `solver.loop_loss`, else none for a common start (the paper) and
     /// `placement.loop_loss` for walks that start apart.
+    /// `{loss = "none"}` in either switches it off.
     pub fn loop_loss(&self) -> Option<RobustLoss> {
-        self.solver.loop_loss.or(match self.start.protocol {
-            StartProtocol::Common => None,
-            StartProtocol::Anchored | StartProtocol::Unknown => Some(self.placement.loop_loss),
-        })
+        self.solver
+            .loop_loss
+            .or(match self.start.protocol {
+                StartProtocol::Common => None,
+                StartProtocol::Anchored | StartProtocol::Unknown => Some(self.placement.loop_loss),
+            })
+            .and_then(RobustLoss::nontrivial)
     }
 
     /// `loops.pair_cap`, else one loop's worth under `anchored`, where each walk's prior holds it and
@@ -425,6 +429,16 @@ impl Config {
         if pl.min_inliers == 0 {
             return Err("placement.min_inliers must be at least 1".into());
         }
+        for (k, loss) in [
+            ("solver.loop_loss", self.solver.loop_loss),
+            ("placement.loop_loss", Some(pl.loop_loss)),
+        ] {
+            if let Some(a) = loss.and_then(|l| l.scale()) {
+                if !(a.is_finite() && a > 0.0) {
+                    return Err(format!("{k}: the scale must be positive, got {a}"));
+                }
+            }
+        }
         Ok(())
     }
 
@@ -540,5 +554,29 @@ mod tests {
         .unwrap();
         assert_eq!(c.fingerprint.rss_threshold, -80.0);
         assert_eq!(c.loops, LoopConfig::default());
+    }
+
+    #[test]
+    fn loop_loss_defaults_by_protocol_and_switches_off() {
+        let parse = |t: &str| Config::parse(t, Path::new("c.toml"));
+        assert_eq!(parse("").unwrap().loop_loss(), None);
+        let anchored = "[start]\nprotocol = \"anchored\"\n";
+        assert_eq!(
+            parse(anchored).unwrap().loop_loss(),
+            Some(RobustLoss::Cauchy(1.0))
+        );
+        for off in [
+            "[solver]\nloop_loss = { loss = \"none\" }\n",
+            "[placement]\nloop_loss = { loss = \"trivial\" }\n",
+        ] {
+            let c = parse(&format!("{anchored}{off}")).unwrap();
+            assert_eq!(c.loop_loss(), None, "{off}");
+            // It reads back as it was written.
+            assert_eq!(parse(&c.to_commented_toml()).unwrap(), c);
+        }
+        let e = parse("[solver]\nloop_loss = { loss = \"huber\", scale = -1.0 }\n")
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("solver.loop_loss") && e.contains("-1"), "{e}");
     }
 }

@@ -81,8 +81,8 @@ struct SolverArgs {
     /// Relative step-size tolerance.
     #[arg(long, default_value_t = 1e-8)]
     parameter_tolerance: f64,
-    /// Robust loss, repeatable: `huber:1.0` (every loop-like edge kind) or `KIND=LOSS:SCALE` with KIND one
-    /// of odometry, fingerprint_loop, turning_loop, track_link, prior, loop (`KIND=none` removes it).
+    /// Robust loss, repeatable: `huber:1.0` or `none` (every loop-like edge kind) or `KIND=LOSS:SCALE` with
+    /// KIND one of odometry, fingerprint_loop, turning_loop, track_link, prior, loop (`KIND=none` removes it).
     #[arg(long)]
     robust: Vec<String>,
 }

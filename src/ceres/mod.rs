@@ -122,13 +122,14 @@ fn flatten(graph: &PoseGraph, options: &SolverOptions) -> Result<FlatGraph> {
     let mut losses = Vec::new();
     let mut loss_index = [255u8; EdgeKind::ALL.len()];
     for k in EdgeKind::ALL {
-        if let Some(l) = options.robust.get(k) {
-            loss_index[k.index()] = losses.len() as u8;
-            losses.push(match l {
-                RobustLoss::Huber(a) => ffi::LossSpec { kind: 1, scale: a },
-                RobustLoss::Cauchy(a) => ffi::LossSpec { kind: 2, scale: a },
-            });
-        }
+        let spec = match options.robust.get(k) {
+            Some(RobustLoss::Huber(a)) => ffi::LossSpec { kind: 1, scale: a },
+            Some(RobustLoss::Cauchy(a)) => ffi::LossSpec { kind: 2, scale: a },
+            // A policy stores the trivial loss as none: no loss object.
+            Some(RobustLoss::Trivial) | None => continue,
+        };
+        loss_index[k.index()] = losses.len() as u8;
+        losses.push(spec);
     }
     let m = graph.edges().len();
     let mut flat = FlatGraph {

@@ -13,6 +13,10 @@ pub enum RobustLoss {
     Huber(f64),
     /// `rho(s) = a^2 log(1 + s / a^2)`.
     Cauchy(f64),
+    /// `rho(s) = s`: plain least squares (Ceres's `TrivialLoss`), to switch a default loss off. A policy
+    /// stores it as no loss at all.
+    #[serde(rename = "none", alias = "trivial")]
+    Trivial,
 }
 
 impl RobustLoss {
@@ -39,12 +43,15 @@ impl RobustLoss {
                 let inv = 1.0 / sum;
                 [b * sum.ln(), inv.max(f64::MIN_POSITIVE), -c * inv * inv]
             }
+            RobustLoss::Trivial => [s, 1.0, 0.0],
         }
     }
 
-    pub fn scale(&self) -> f64 {
+    /// The scale `a`; none for the trivial loss.
+    pub fn scale(&self) -> Option<f64> {
         match *self {
-            RobustLoss::Huber(a) | RobustLoss::Cauchy(a) => a,
+            RobustLoss::Huber(a) | RobustLoss::Cauchy(a) => Some(a),
+            RobustLoss::Trivial => None,
         }
     }
 
@@ -52,20 +59,32 @@ impl RobustLoss {
         match self {
             RobustLoss::Huber(_) => "huber",
             RobustLoss::Cauchy(_) => "cauchy",
+            RobustLoss::Trivial => "none",
         }
+    }
+
+    /// `None` for the trivial loss: what a policy stores.
+    pub fn nontrivial(self) -> Option<RobustLoss> {
+        (self != RobustLoss::Trivial).then_some(self)
     }
 }
 
 impl fmt::Display for RobustLoss {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        write!(f, "{}:{}", self.name(), self.scale())
+        match self.scale() {
+            Some(a) => write!(f, "{}:{a}", self.name()),
+            None => f.write_str(self.name()),
+        }
     }
 }
 
 impl FromStr for RobustLoss {
     type Err = String;
-    /// `huber:1.0` or `cauchy:2.5` (scale defaults to 1).
+    /// `huber:1.0` or `cauchy:2.5` (scale defaults to 1), or `none`.
     fn from_str(s: &str) -> Result<Self, Self::Err> {
+        if s == "none" || s == "trivial" {
+            return Ok(RobustLoss::Trivial);
+        }
         let (name, scale) = match s.split_once(':') {
             Some((n, v)) => (
                 n,
@@ -83,7 +102,7 @@ impl FromStr for RobustLoss {
             "huber" => Ok(RobustLoss::Huber(scale)),
             "cauchy" => Ok(RobustLoss::Cauchy(scale)),
             other => Err(format!(
-                "unknown robust loss {other:?} (use huber or cauchy)"
+                "unknown robust loss {other:?} (use huber, cauchy or none)"
             )),
         }
     }
@@ -100,15 +119,17 @@ impl RobustPolicy {
         Self::default()
     }
 
+    /// Sets the loss of one edge kind (the trivial loss is stored as none).
     pub fn set(&mut self, kind: EdgeKind, loss: Option<RobustLoss>) {
-        self.per_kind[kind.index()] = loss;
+        self.per_kind[kind.index()] = loss.and_then(RobustLoss::nontrivial);
     }
 
     pub fn get(&self, kind: EdgeKind) -> Option<RobustLoss> {
         self.per_kind[kind.index()]
     }
 
-    /// The loss on every loop-like kind (everything but odometry and priors).
+    /// The loss on every loop-like kind (everything but odometry and priors); no loss at all for the
+    /// trivial one.
     pub fn on_loops(loss: RobustLoss) -> Self {
         let mut p = Self::default();
         for k in EdgeKind::ALL {
@@ -131,20 +152,13 @@ impl RobustPolicy {
                     let names: Vec<&str> = EdgeKind::ALL.iter().map(|k| k.name()).collect();
                     format!("unknown edge kind {kind:?} (one of {})", names.join(", "))
                 })?;
-                self.set(
-                    k,
-                    if loss == "none" {
-                        None
-                    } else {
-                        Some(loss.parse()?)
-                    },
-                );
+                self.set(k, Some(loss.parse()?));
             }
             None => {
                 let loss: RobustLoss = arg.parse()?;
                 for k in EdgeKind::ALL {
-                    if let Some(l) = Self::on_loops(loss).get(k) {
-                        self.set(k, Some(l));
+                    if !matches!(k, EdgeKind::Odometry | EdgeKind::Prior) {
+                        self.set(k, Some(loss));
                     }
                 }
             }
@@ -192,6 +206,13 @@ mod tests {
         assert_eq!(p.get(EdgeKind::Odometry), Some(RobustLoss::Cauchy(2.0)));
         p.apply_arg("loop=none").unwrap();
         assert_eq!(p.get(EdgeKind::Loop), None);
+        // `none` alone clears every loop kind, and leaves odometry as set.
+        p.apply_arg("none").unwrap();
+        assert_eq!(p.get(EdgeKind::TrackLink), None);
+        assert_eq!(p.get(EdgeKind::Odometry), Some(RobustLoss::Cauchy(2.0)));
+        assert!(RobustPolicy::on_loops(RobustLoss::Trivial).is_empty());
+        assert_eq!(RobustLoss::Trivial.evaluate(3.0), [3.0, 1.0, 0.0]);
+        assert_eq!(RobustLoss::Trivial.to_string(), "none");
         assert!(p.apply_arg("tukey:1").is_err());
         assert!(p.apply_arg("huber:-1").is_err());
         assert!(p.apply_arg("walls=huber:1").is_err());
