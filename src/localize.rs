@@ -249,59 +249,31 @@ pub struct LeaveOneOut {
     pub failed: Vec<String>,
 }
 
+/// `progress`: count the walks done on a terminal.
 pub fn leave_one_out(
     ds: &crate::dataset::Dataset,
     cfg: &Config,
     opts: &LocalizeOptions,
+    progress: bool,
 ) -> Result<LeaveOneOut> {
     use rayon::prelude::*;
-    let per_walk: Vec<(Vec<f64>, Vec<f64>, Option<String>)> = (0..ds.users.len())
-        .into_par_iter()
+    let walks_with_truth: Vec<usize> = (0..ds.users.len())
         .filter(|&w| !ds.users[w].ground_truth.is_empty())
+        .collect();
+    let counter = crate::pipeline::progress::Counter::start(
+        progress,
+        "leave-one-walk-out",
+        walks_with_truth.len(),
+    );
+    let per_walk: Vec<WalkErrors> = walks_with_truth
+        .into_par_iter()
         .map(|w| {
-            let log = &ds.users[w];
-            let fail = |e: Error| (Vec::new(), Vec::new(), Some(format!("{}: {e}", log.name)));
-            let Ok(track) = crate::pipeline::user_track(log, &with_protocol(cfg, false)) else {
-                return (Vec::new(), Vec::new(), None);
-            };
-            if track.nodes.len() < 2 {
-                return (Vec::new(), Vec::new(), None);
-            }
-            let mut rest = ds.clone();
-            rest.users.remove(w);
-            let pipeline = crate::pipeline::PipelineOptions {
-                config: cfg.clone(),
-                ..Default::default()
-            };
-            let r = match crate::pipeline::run(&rest, &pipeline) {
-                Ok(r) => r,
-                Err(e) => return fail(e),
-            };
-            let mut map = RadioMap::default();
-            for (t, tr) in r.tracks.iter().enumerate() {
-                let u = &rest.users[r.user_of_track[t]];
-                for (k, n) in tr.nodes.iter().enumerate() {
-                    let p = r.estimate[t][k];
-                    map.push([p.x, p.y], &u.scans[n.scan], cfg);
-                }
-            }
-            let fps: Vec<Fingerprint> = track
-                .nodes
-                .iter()
-                .map(|n| Fingerprint::from_scan(&log.scans[n.scan], &cfg.fingerprint))
-                .collect();
-            let anchored = match crate::pipeline::user_track(log, &with_protocol(cfg, true)) {
-                Ok(a) => a,
-                Err(e) => return fail(e),
-            };
-            let raw: Vec<Pose2> = anchored.nodes.iter().map(|n| n.pose).collect();
-            let pdr = errors_at_ground_truth(&anchored, &raw, log);
-            match localize(&track, &fps, &map, &r.model, opts) {
-                Ok(l) => (errors_at_ground_truth(&track, &l.poses, log), pdr, None),
-                Err(e) => fail(e),
-            }
+            let out = leave_out(ds, w, cfg, opts);
+            counter.tick();
+            out
         })
         .collect();
+    counter.finish();
     let (mut loc, mut pdr, mut failed, mut walks) = (Vec::new(), Vec::new(), Vec::new(), 0);
     for (l, p, f) in per_walk {
         if let Some(f) = f {
@@ -318,6 +290,68 @@ pub fn leave_one_out(
         walks,
         failed,
     })
+}
+
+/// One walk left out: its errors localised on the map of the others and as anchored PDR, or why it failed
+/// (nothing at all for a walk without two scans with motion).
+type WalkErrors = (Vec<f64>, Vec<f64>, Option<String>);
+
+fn leave_out(
+    ds: &crate::dataset::Dataset,
+    w: usize,
+    cfg: &Config,
+    opts: &LocalizeOptions,
+) -> WalkErrors {
+    let log = &ds.users[w];
+    let fail = |e: Error| {
+        let e = e.to_string();
+        // Localisation errors name the walk already; those of the map's run do not.
+        let why = if e.starts_with(&format!("{}:", log.name)) {
+            e
+        } else {
+            format!("{}: {e}", log.name)
+        };
+        (Vec::new(), Vec::new(), Some(why))
+    };
+    let Ok(track) = crate::pipeline::user_track(log, &with_protocol(cfg, false)) else {
+        return (Vec::new(), Vec::new(), None);
+    };
+    if track.nodes.len() < 2 {
+        return (Vec::new(), Vec::new(), None);
+    }
+    let mut rest = ds.clone();
+    rest.users.remove(w);
+    let pipeline = crate::pipeline::PipelineOptions {
+        config: cfg.clone(),
+        ..Default::default()
+    };
+    let r = match crate::pipeline::run(&rest, &pipeline) {
+        Ok(r) => r,
+        Err(e) => return fail(e),
+    };
+    let mut map = RadioMap::default();
+    for (t, tr) in r.tracks.iter().enumerate() {
+        let u = &rest.users[r.user_of_track[t]];
+        for (k, n) in tr.nodes.iter().enumerate() {
+            let p = r.estimate[t][k];
+            map.push([p.x, p.y], &u.scans[n.scan], cfg);
+        }
+    }
+    let fps: Vec<Fingerprint> = track
+        .nodes
+        .iter()
+        .map(|n| Fingerprint::from_scan(&log.scans[n.scan], &cfg.fingerprint))
+        .collect();
+    let anchored = match crate::pipeline::user_track(log, &with_protocol(cfg, true)) {
+        Ok(a) => a,
+        Err(e) => return fail(e),
+    };
+    let raw: Vec<Pose2> = anchored.nodes.iter().map(|n| n.pose).collect();
+    let pdr = errors_at_ground_truth(&anchored, &raw, log);
+    match localize(&track, &fps, &map, &r.model, opts) {
+        Ok(l) => (errors_at_ground_truth(&track, &l.poses, log), pdr, None),
+        Err(e) => fail(e),
+    }
 }
 
 fn with_protocol(cfg: &Config, anchored: bool) -> Config {

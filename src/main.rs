@@ -4,6 +4,7 @@ use rfslam::error::{Error, Result};
 use rfslam::optimizers::{self, FillOrdering, LinearSolver, SolverOptions};
 use rfslam::report::SolveReport;
 use rfslam::robust::RobustPolicy;
+use std::io::IsTerminal;
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 use std::time::Instant;
@@ -505,7 +506,7 @@ fn run_pipeline(a: RunArgs) -> Result<()> {
     let read = std::time::Instant::now();
     let ds = open_dataset(&a.dataset, false)?;
     let read = read.elapsed().as_secs_f64();
-    use std::io::IsTerminal;
+
     let opts = rfslam::pipeline::PipelineOptions {
         config: config.clone(),
         model,
@@ -570,7 +571,8 @@ fn run_localize(a: LocalizeArgs) -> Result<()> {
     let opts = rfslam::localize::LocalizeOptions::default();
     let mut ds = open_dataset(&a.input, false)?;
     if a.leave_one_out {
-        let r = rfslam::localize::leave_one_out(&ds, &config, &opts)?;
+        let r =
+            rfslam::localize::leave_one_out(&ds, &config, &opts, std::io::stderr().is_terminal())?;
         for f in &r.failed {
             eprintln!("rfslam: warning: not localised: {f}");
         }
@@ -721,7 +723,7 @@ fn run_sweep(a: SweepArgs) -> Result<()> {
     let config = a.pipeline.config()?;
     rfslam::output::check_output_dir(&a.out)?;
     let ds = open_dataset(&a.dataset, false)?;
-    let rows = sweep::sweep(&ds, &config, &grid)?;
+    let rows = sweep::sweep(&ds, &config, &grid, std::io::stderr().is_terminal())?;
     let table = sweep::markdown(&rows);
     rfslam::output::write_dir_atomically(&a.out, |dir| {
         for (name, text) in [

@@ -84,8 +84,14 @@ pub struct SweepRow {
     pub odometry_mean: f64,
 }
 
-/// Runs every combination of the values (the first parameter varies slowest).
-pub fn sweep(ds: &Dataset, base: &Config, grid: &[(Param, Vec<f64>)]) -> Result<Vec<SweepRow>> {
+/// Runs every combination of the values (the first parameter varies slowest); `progress`: count the
+/// settings done on a terminal.
+pub fn sweep(
+    ds: &Dataset,
+    base: &Config,
+    grid: &[(Param, Vec<f64>)],
+    progress: bool,
+) -> Result<Vec<SweepRow>> {
     if grid.is_empty() || grid.iter().any(|(_, v)| v.is_empty()) {
         return Err(Error::Options(
             "sweep needs at least one parameter with values".into(),
@@ -112,7 +118,8 @@ pub fn sweep(ds: &Dataset, base: &Config, grid: &[(Param, Vec<f64>)]) -> Result<
             Ok(c)
         })
         .collect::<Result<_>>()?;
-    settings
+    let counter = crate::pipeline::progress::Counter::start(progress, "sweep", settings.len());
+    let rows = settings
         .par_iter()
         .zip(configs.par_iter())
         .map(|(s, c)| {
@@ -141,7 +148,10 @@ pub fn sweep(ds: &Dataset, base: &Config, grid: &[(Param, Vec<f64>)]) -> Result<
                 odometry_mean: a.odometry.mean,
             })
         })
-        .collect()
+        .inspect(|_| counter.tick())
+        .collect();
+    counter.finish();
+    rows
 }
 
 fn label(s: &[(Param, f64)]) -> String {
@@ -268,6 +278,7 @@ mod tests {
                 (Param::ThetaR, vec![-80.0, -60.0]),
                 (Param::ThetaS, vec![0.7, 0.9]),
             ],
+            false,
         )
         .unwrap();
         assert_eq!(rows.len(), 4);
@@ -281,7 +292,7 @@ mod tests {
         assert!(markdown(&rows).contains("| theta_r = -80, theta_s = 0.9 |"));
         assert_eq!(csv(&rows).lines().count(), 5);
         assert!(plot(&rows).contains("theta_s = 0.7"));
-        assert!(sweep(&ds, &base, &[(Param::W, vec![2.5])]).is_err());
+        assert!(sweep(&ds, &base, &[(Param::W, vec![2.5])], false).is_err());
         assert!(Param::from_name("theta_x").is_err());
     }
 }

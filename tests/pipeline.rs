@@ -564,7 +564,7 @@ fn localisation_leave_one_walk_out_on_a_real_floor() {
     };
     let ds = Dataset::open(&dir, &IlcOptions::default()).unwrap();
     let opts = short_walks(StartProtocol::Anchored);
-    let r = rfslam::localize::leave_one_out(&ds, &opts.config, &Default::default()).unwrap();
+    let r = rfslam::localize::leave_one_out(&ds, &opts.config, &Default::default(), false).unwrap();
     eprintln!(
         "ILC F4 leave-one-walk-out: {} walks, localised median {:.2} m (mean {:.2}), anchored raw PDR median {:.2} m",
         r.walks, r.localized.median, r.localized.mean, r.anchored_pdr.median

@@ -2,7 +2,7 @@
 //! motion -> fingerprints -> model training -> loop detection -> turning matching -> graph -> solve ->
 //! evaluation. `outputs` writes the results.
 pub mod outputs;
-mod progress;
+pub(crate) mod progress;
 
 use crate::config::{Config, MotionSource, StartProtocol};
 use crate::dataset::{Dataset, UserLog};
