@@ -134,6 +134,12 @@ pub fn nested_dissection_order(
     let mut options = [0 as metis_sys::idx_t; metis_sys::METIS_NOPTIONS as usize];
     let mut perm = vec![0i32; nb];
     let mut iperm = vec![0i32; nb];
+    // METIS keeps its random state in globals: two calls at once (a sweep or a batch solving graphs in
+    // parallel) would interleave it and order differently from run to run. One call at a time.
+    static METIS: std::sync::Mutex<()> = std::sync::Mutex::new(());
+    let _one_at_a_time = METIS
+        .lock()
+        .unwrap_or_else(|poisoned| poisoned.into_inner());
     // SAFETY: the arrays have the sizes METIS_NodeND documents (xadj n+1, adjncy xadj[n], perm and iperm
     // n, options METIS_NOPTIONS); METIS only reads xadj/adjncy and writes perm/iperm.
     let status = unsafe {
@@ -261,6 +267,15 @@ mod tests {
         let n2 = nested_dissection_order(p.block_symbolic()).unwrap();
         assert!(is_permutation(&a) && is_permutation(&n1));
         assert_eq!(n1.perm, n2.perm);
+        // The same from several threads at once.
+        std::thread::scope(|s| {
+            let runs: Vec<_> = (0..4)
+                .map(|_| s.spawn(|| nested_dissection_order(p.block_symbolic()).unwrap().perm))
+                .collect();
+            for r in runs {
+                assert_eq!(r.join().unwrap(), n1.perm);
+            }
+        });
         // On a grid nested dissection beats minimum degree, but not by enough for `Auto`.
         let fill = |o| analyse(&p, o).unwrap().symbolic.len_val();
         let (amd, nd) = (
