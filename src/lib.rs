@@ -11,6 +11,7 @@
 //! let sol = optimizers::solve(&loaded.graph, backend.as_ref(), &Default::default()).unwrap();
 //! println!("{}", sol.summary.full_report());
 //! ```
+pub mod batch;
 #[cfg(feature = "ceres")]
 pub mod ceres;
 pub mod config;

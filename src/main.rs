@@ -33,6 +33,9 @@ enum Command {
     /// Run the C-SLAM-RF pipeline on a dataset (rfslam folder, ILC floor or walk file) and write every
     /// output into OUT.
     Run(RunArgs),
+    /// Run the pipeline on many datasets (buildings, floors), each into OUT/NAME/ as `run` would, and write
+    /// a summary table; a dataset that fails is reported and the others go on.
+    Batch(BatchArgs),
     /// Print the configuration (defaults, or a file merged over them) with the meaning of every key.
     Config(ConfigArgs),
     /// Measure a run's trajectories (OUT/trajectories/*.csv) against the dataset's ground truth.
@@ -204,6 +207,24 @@ struct RunArgs {
 }
 
 #[derive(Args)]
+struct BatchArgs {
+    /// The datasets (rfslam folders, ILC floors or walk files), e.g. `ilc20/*/*`.
+    #[arg(required = true)]
+    datasets: Vec<PathBuf>,
+    /// Output folder (must not exist or be empty): one folder per dataset, summary.md and summary.csv.
+    #[arg(long)]
+    out: PathBuf,
+    #[command(flatten)]
+    pipeline: PipelineArgs,
+    /// One variance model (model.json of another run) for every dataset instead of training on each.
+    #[arg(long)]
+    model: Option<PathBuf>,
+    /// Datasets run at once (each run is parallel inside as well).
+    #[arg(long, default_value_t = 1)]
+    jobs: usize,
+}
+
+#[derive(Args)]
 struct ConfigArgs {
     /// Print the configuration as commented TOML.
     #[arg(long)]
@@ -360,6 +381,7 @@ fn main() -> ExitCode {
         Command::SolverDemo(a) => run_solver_demo(a),
         Command::Convert(a) => run_convert(a),
         Command::Run(a) => run_pipeline(a),
+        Command::Batch(a) => run_batch(a),
         Command::Config(a) => run_config(a),
         Command::Eval(a) => run_eval(a),
         Command::Simulate(a) => run_simulate(a),
@@ -492,6 +514,44 @@ fn print_accuracy(a: &rfslam::evaluate::Accuracy) {
                 u.odometry.max
             );
         }
+    }
+}
+
+fn run_batch(a: BatchArgs) -> Result<()> {
+    if a.jobs == 0 {
+        return Err(Error::Options("--jobs must be at least 1".into()));
+    }
+    let opts = rfslam::batch::BatchOptions {
+        config: a.pipeline.config()?,
+        model: a
+            .model
+            .as_deref()
+            .map(rfslam::model::VarianceModel::load)
+            .transpose()?,
+        jobs: a.jobs,
+        progress: std::io::stderr().is_terminal(),
+    };
+    rfslam::output::check_output_dir(&a.out)?;
+    let rows = rfslam::batch::run_batch(&a.datasets, &opts, &a.out)?;
+    print!("{}", rfslam::batch::markdown(&rows));
+    let failed: Vec<&str> = rows
+        .iter()
+        .filter(|r| r.outcome.is_err())
+        .map(|r| r.name.as_str())
+        .collect();
+    println!(
+        "wrote {}/ (one folder per dataset, summary.md, summary.csv)",
+        a.out.display()
+    );
+    if failed.is_empty() {
+        Ok(())
+    } else {
+        Err(Error::Invalid(format!(
+            "{} of {} datasets failed: {} (see the summary)",
+            failed.len(),
+            rows.len(),
+            failed.join(" ")
+        )))
     }
 }
 

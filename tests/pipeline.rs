@@ -245,6 +245,96 @@ fn run_writes_every_output_and_refuses_to_overwrite() {
 }
 
 #[test]
+fn batch_runs_each_dataset_as_run_does_and_reports_the_one_that_fails() {
+    let dir = common::scratch("pipeline_batch");
+    let rfslam = || Command::new(common::rfslam_bin());
+    let mut inputs = Vec::new();
+    for (name, seed) in [("a", "1"), ("b", "2")] {
+        let data = dir.join("sites").join(name).join("floor");
+        let o = rfslam()
+            .args([
+                "simulate",
+                "--users",
+                "2",
+                "--duration",
+                "150",
+                "--seed",
+                seed,
+                "--out",
+            ])
+            .arg(&data)
+            .output()
+            .unwrap();
+        assert!(o.status.success());
+        inputs.push(data);
+    }
+    let bad = dir.join("not_a_dataset");
+    std::fs::create_dir_all(&bad).unwrap();
+    std::fs::write(bad.join("notes.txt"), "nothing here").unwrap();
+    let out = dir.join("out");
+    let batch = || {
+        rfslam()
+            .arg("batch")
+            .args(&inputs)
+            .arg(&bad)
+            .args(["--backend", "rust", "--jobs", "2", "--out"])
+            .arg(&out)
+            .output()
+            .unwrap()
+    };
+    let o = batch();
+    // One failure fails the command, after the others are written.
+    assert!(!o.status.success());
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(
+        err.contains("1 of 3 datasets failed: not_a_dataset"),
+        "{err}"
+    );
+    let summary = std::fs::read_to_string(out.join("summary.csv")).unwrap();
+    let rows: Vec<&str> = summary.lines().collect();
+    assert_eq!(rows.len(), 4, "{summary}");
+    assert!(
+        rows[1].starts_with("a_floor,") && rows[1].contains(",ok,"),
+        "{summary}"
+    );
+    assert!(
+        rows[2].starts_with("b_floor,") && rows[2].contains(",ok,"),
+        "{summary}"
+    );
+    assert!(
+        rows[3].starts_with("not_a_dataset,") && rows[3].contains("not a dataset"),
+        "{summary}"
+    );
+    assert!(out.join("summary.md").is_file() && !out.join("not_a_dataset").exists());
+    // Each dataset's outputs are those of `rfslam run`, bit for bit.
+    let single = dir.join("single");
+    let o = rfslam()
+        .arg("run")
+        .arg(&inputs[1])
+        .args(["--backend", "rust", "--out"])
+        .arg(&single)
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    for f in [
+        "graph.g2o",
+        "loops.csv",
+        "radio_map.csv",
+        "trajectories/user1.csv",
+        "plots/all_users.svg",
+    ] {
+        assert!(
+            std::fs::read(out.join("b_floor").join(f)).unwrap()
+                == std::fs::read(single.join(f)).unwrap(),
+            "{f} differs from rfslam run's"
+        );
+    }
+    // The output folder is not reused.
+    let o = batch();
+    assert!(String::from_utf8_lossy(&o.stderr).contains("not empty"));
+}
+
+#[test]
 fn bad_runs_fail_clearly_and_leave_nothing() {
     let dir = common::scratch("pipeline_bad");
     // A dataset whose users have scans but no motion.

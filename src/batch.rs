@@ -1,0 +1,323 @@
+//! Many datasets in one go (offline reprocessing of many buildings): each runs through the pipeline as
+//! `rfslam run` would and gets its own output folder; one that fails is reported and the others go on. A
+//! summary table lists every dataset's outcome in the order given.
+use crate::config::Config;
+use crate::dataset::{ilc::IlcOptions, Dataset};
+use crate::error::{Error, Result};
+use crate::evaluate::ErrorStats;
+use crate::model::VarianceModel;
+use crate::pipeline::{self, outputs::write_outputs, PipelineOptions};
+use std::fmt::Write as _;
+use std::path::{Path, PathBuf};
+use std::sync::atomic::{AtomicUsize, Ordering};
+use std::sync::Mutex;
+
+/// What every dataset is run with.
+#[derive(Clone, Debug, Default)]
+pub struct BatchOptions {
+    pub config: Config,
+    /// One variance model for every dataset instead of training on each.
+    pub model: Option<VarianceModel>,
+    /// Datasets run at once (each run is parallel inside too); at least 1.
+    pub jobs: usize,
+    /// Count the datasets done on a terminal.
+    pub progress: bool,
+}
+
+/// The figures of a dataset that ran.
+#[derive(Clone, Debug, PartialEq)]
+pub struct BatchFigures {
+    pub users: usize,
+    pub nodes: usize,
+    pub fingerprint_loops: usize,
+    pub turning_loops: usize,
+    /// Under unknown starts: walks placed and walks usable.
+    pub placed: Option<(usize, usize)>,
+    /// Against ground truth, when the dataset has it: the estimate and the raw odometry.
+    pub accuracy: Option<(ErrorStats, ErrorStats)>,
+    /// Seconds of the pipeline (reading and writing excluded).
+    pub seconds: f64,
+    pub warnings: usize,
+}
+
+/// One dataset's line of the summary.
+#[derive(Clone, Debug)]
+pub struct BatchRow {
+    /// Its output folder's name inside the batch's.
+    pub name: String,
+    pub input: PathBuf,
+    /// The figures, or why it failed.
+    pub outcome: std::result::Result<BatchFigures, String>,
+}
+
+/// Output folder names: each input's last path component, with its parent's in front when two inputs
+/// share it (`site1_F4`), and a number after when even that repeats.
+pub fn names(inputs: &[PathBuf]) -> Vec<String> {
+    let part = |p: &Path, n: usize| -> String {
+        let comps: Vec<String> = p
+            .components()
+            .filter_map(|c| match c {
+                std::path::Component::Normal(s) => Some(s.to_string_lossy().into_owned()),
+                _ => None,
+            })
+            .collect();
+        let start = comps.len().saturating_sub(n);
+        let joined = comps[start..].join("_");
+        let safe: String = joined
+            .chars()
+            .map(|c| {
+                if c.is_alphanumeric() || "-_.".contains(c) {
+                    c
+                } else {
+                    '_'
+                }
+            })
+            .collect();
+        if safe.is_empty() || safe.starts_with('.') {
+            format!("dataset{safe}")
+        } else {
+            safe
+        }
+    };
+    let short: Vec<String> = inputs.iter().map(|p| part(p, 1)).collect();
+    let mut names: Vec<String> = inputs
+        .iter()
+        .zip(&short)
+        .map(|(p, s)| {
+            if short.iter().filter(|t| *t == s).count() > 1 {
+                part(p, 2)
+            } else {
+                s.clone()
+            }
+        })
+        .collect();
+    let mut seen = std::collections::BTreeMap::<String, usize>::new();
+    for n in &mut names {
+        let k = seen.entry(n.clone()).or_insert(0);
+        *k += 1;
+        if *k > 1 {
+            n.push_str(&format!("-{k}"));
+        }
+    }
+    names
+}
+
+/// Reads, runs and writes one dataset into `out`.
+fn run_one(input: &Path, out: &Path, opts: &BatchOptions) -> Result<BatchFigures> {
+    let ds = Dataset::open(input, &IlcOptions::default())?;
+    let popts = PipelineOptions {
+        config: opts.config.clone(),
+        model: opts.model.clone(),
+        progress: false,
+    };
+    let r = pipeline::run(&ds, &popts)?;
+    write_outputs(&r, &ds, &opts.config, out)?;
+    // What `rfslam run` prints to the terminal goes beside the outputs here.
+    let warnings: Vec<&String> = ds.warnings.iter().chain(&r.warnings).collect();
+    if !warnings.is_empty() {
+        let path = out.join("warnings.txt");
+        let text: String = warnings.iter().map(|w| format!("{w}\n")).collect();
+        std::fs::write(&path, text).map_err(|e| Error::io(&path, e))?;
+    }
+    Ok(BatchFigures {
+        users: r.counts.users,
+        nodes: r.counts.nodes,
+        fingerprint_loops: r.counts.fingerprint_loops,
+        turning_loops: r.counts.turning_loops,
+        placed: r.placement.as_ref().map(|p| (p.placed(), p.offsets.len())),
+        accuracy: r.accuracy.as_ref().map(|a| (a.estimate, a.odometry)),
+        seconds: r.times.total,
+        warnings: warnings.len(),
+    })
+}
+
+/// Runs every input into `out/<name>/` and writes `out/summary.md` and `out/summary.csv`; `out` must not
+/// exist or be empty and appears whole at the end. Fails only when `out` cannot be written: a dataset's
+/// failure (or a panic in its run) is its row's outcome.
+pub fn run_batch(inputs: &[PathBuf], opts: &BatchOptions, out: &Path) -> Result<Vec<BatchRow>> {
+    if inputs.is_empty() {
+        return Err(Error::Invalid("batch: no dataset given".into()));
+    }
+    let names = names(inputs);
+    let mut rows = Vec::new();
+    crate::output::write_dir_atomically(out, |dir| {
+        let next = AtomicUsize::new(0);
+        let done: Mutex<Vec<Option<BatchRow>>> = Mutex::new(vec![None; inputs.len()]);
+        let counter = pipeline::progress::Counter::start(opts.progress, "batch", inputs.len());
+        std::thread::scope(|s| {
+            for _ in 0..opts.jobs.clamp(1, inputs.len()) {
+                s.spawn(|| loop {
+                    let k = next.fetch_add(1, Ordering::SeqCst);
+                    if k >= inputs.len() {
+                        break;
+                    }
+                    let target = dir.join(&names[k]);
+                    let outcome = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
+                        run_one(&inputs[k], &target, opts)
+                    }));
+                    let outcome = match outcome {
+                        Ok(Ok(f)) => Ok(f),
+                        Ok(Err(e)) => Err(e.to_string()),
+                        Err(_) => Err(format!(
+                            "{}: internal error (a panic, please report it)",
+                            inputs[k].display()
+                        )),
+                    };
+                    counter.tick();
+                    done.lock().expect("no panic holds the lock")[k] = Some(BatchRow {
+                        name: names[k].clone(),
+                        input: inputs[k].clone(),
+                        outcome,
+                    });
+                });
+            }
+        });
+        counter.finish();
+        rows = done
+            .into_inner()
+            .expect("no panic holds the lock")
+            .into_iter()
+            .flatten()
+            .collect();
+        for (name, text) in [("summary.md", markdown(&rows)), ("summary.csv", csv(&rows))] {
+            let path = dir.join(name);
+            std::fs::write(&path, text).map_err(|e| Error::io(&path, e))?;
+        }
+        Ok(())
+    })?;
+    Ok(rows)
+}
+
+fn placed(f: &BatchFigures) -> String {
+    f.placed
+        .map(|(p, n)| format!("{p} of {n}"))
+        .unwrap_or_default()
+}
+
+/// The summary as a markdown table.
+pub fn markdown(rows: &[BatchRow]) -> String {
+    let mut s = String::from(
+        "| dataset | status | users | nodes | loops (fingerprint / turning) | walks placed | C-SLAM-RF mean / median / RMSE (m) | raw odometry mean / median / RMSE (m) | seconds |\n|---|---|---|---|---|---|---|---|---|\n",
+    );
+    for r in rows {
+        match &r.outcome {
+            Ok(f) => {
+                let acc =
+                    |e: &ErrorStats| format!("{:.2} / {:.2} / {:.2}", e.mean, e.median, e.rmse);
+                let (est, odo) = f
+                    .accuracy
+                    .as_ref()
+                    .map(|(e, o)| (acc(e), acc(o)))
+                    .unwrap_or_else(|| ("no ground truth".into(), String::new()));
+                let _ = writeln!(
+                    s,
+                    "| {} | ok{} | {} | {} | {} / {} | {} | {} | {} | {:.2} |",
+                    r.name,
+                    if f.warnings > 0 {
+                        format!(" ({} warnings)", f.warnings)
+                    } else {
+                        String::new()
+                    },
+                    f.users,
+                    f.nodes,
+                    f.fingerprint_loops,
+                    f.turning_loops,
+                    placed(f),
+                    est,
+                    odo,
+                    f.seconds
+                );
+            }
+            Err(e) => {
+                let _ = writeln!(
+                    s,
+                    "| {} | failed: {} | | | | | | | |",
+                    r.name,
+                    e.replace('|', "\\|")
+                );
+            }
+        }
+    }
+    s
+}
+
+/// The summary as CSV, one row per dataset (empty fields where a figure does not apply).
+pub fn csv(rows: &[BatchRow]) -> String {
+    let mut w = csv::Writer::from_writer(Vec::new());
+    let _ = w.write_record([
+        "dataset",
+        "input",
+        "status",
+        "error",
+        "users",
+        "nodes",
+        "fingerprint_loops",
+        "turning_loops",
+        "walks_placed",
+        "walks",
+        "estimate_mean",
+        "estimate_median",
+        "estimate_rmse",
+        "odometry_mean",
+        "odometry_median",
+        "odometry_rmse",
+        "seconds",
+        "warnings",
+    ]);
+    for r in rows {
+        let input = r.input.display().to_string();
+        let rec: Vec<String> = match &r.outcome {
+            Ok(f) => {
+                let (p, n) = f
+                    .placed
+                    .map(|(p, n)| (p.to_string(), n.to_string()))
+                    .unwrap_or_default();
+                let stats = |e: Option<&ErrorStats>| -> [String; 3] {
+                    e.map(|e| [e.mean, e.median, e.rmse].map(|v| v.to_string()))
+                        .unwrap_or_default()
+                };
+                let est = stats(f.accuracy.as_ref().map(|a| &a.0));
+                let odo = stats(f.accuracy.as_ref().map(|a| &a.1));
+                [
+                    vec![r.name.clone(), input, "ok".into(), String::new()],
+                    [f.users, f.nodes, f.fingerprint_loops, f.turning_loops]
+                        .map(|v| v.to_string())
+                        .to_vec(),
+                    vec![p, n],
+                    est.to_vec(),
+                    odo.to_vec(),
+                    vec![f.seconds.to_string(), f.warnings.to_string()],
+                ]
+                .concat()
+            }
+            Err(e) => {
+                let mut v = vec![r.name.clone(), input, "failed".into(), e.clone()];
+                v.resize(18, String::new());
+                v
+            }
+        };
+        let _ = w.write_record(&rec);
+    }
+    String::from_utf8(w.into_inner().unwrap_or_default()).unwrap_or_default()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn names_are_unique_and_readable() {
+        let p = |s: &str| PathBuf::from(s);
+        assert_eq!(
+            names(&[
+                p("data/ilc20/site1/F4"),
+                p("data/ilc20/site2/F4"),
+                p("sim/"),
+                p("other/site1/F4"),
+                p("a b/walk.txt"),
+            ]),
+            vec!["site1_F4", "site2_F4", "sim", "site1_F4-2", "walk.txt"]
+        );
+        assert_eq!(names(&[p("/"), p(".")]), vec!["dataset", "dataset-2"]);
+    }
+}
