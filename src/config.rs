@@ -268,7 +268,7 @@ pub const DOCS: &[(&str, &str)] = &[
     ("turning.window", "w: poses per turning window (paper: 40)"),
     ("turning.angle_threshold", "heading change that makes a turn, rad (paper: pi/3)"),
     ("turning.fitness_threshold", "theta_f: ICP fitness below this makes a turning loop, m^2 (paper: 0.5)"),
-    ("turning.xy_variance", "position variance of turning loops, m^2 (paper: 5.0)"),
+    ("turning.xy_variance", "position variance of turning loops, m^2 (paper: 5.0); a loop the model already gives less keeps its own"),
     ("turning.near_turn", "a candidate pose within this many poses of a detected turn is at that turn"),
     ("motion.source", "auto (tango when the user has odometry.csv, else step), tango or step"),
     ("motion.step_length", "step-counter step length: {model = \"fixed\", metres = 0.7} (paper) or {model = \"weinberg\", k, min, max}"),

@@ -313,8 +313,10 @@ pub fn classify(
                 if let Some(m) = matched[i] {
                     edge.fitness = Some(m.icp.fitness);
                     if m.is_match {
+                        // A matched turning confirms the loop, never makes it less certain: the
+                        // paper's 5.0 is below every fingerprint variance of its model.
                         edge.kind = LoopKind::Turning;
-                        edge.xy_variance = cfg.xy_variance;
+                        edge.xy_variance = edge.xy_variance.min(cfg.xy_variance);
                     }
                 }
             }
@@ -454,5 +456,40 @@ mod tests {
         assert_eq!(e[0].kind, LoopKind::Fingerprint);
         assert_eq!(e[0].xy_variance, 9.0);
         assert_eq!(e[0].fitness, None);
+    }
+
+    #[test]
+    fn a_matched_turning_never_weakens_a_loop() {
+        // Two walks turning left at the same corner (1 m steps east, then north).
+        let l: Vec<(f64, f64, f64)> = (0..40)
+            .map(|k| {
+                if k <= 20 {
+                    (k as f64, 0.0, 0.0)
+                } else {
+                    (20.0, (k - 20) as f64, std::f64::consts::FRAC_PI_2)
+                }
+            })
+            .collect();
+        let tracks = [track(&l), track(&l)];
+        let cfg = TurningConfig {
+            window: 10,
+            ..Default::default()
+        };
+        let turns = detect_turns(&tracks, &cfg);
+        let c = LoopCandidate {
+            a: NodeRef { track: 0, node: 20 },
+            b: NodeRef { track: 1, node: 20 },
+            similarity: 0.8,
+        };
+        for (distance, expected) in [(3.0, 5.0), (1.0, 1.0)] {
+            let samples: Vec<(f64, f64)> = (0..100)
+                .map(|k| (0.75 + 0.002 * k as f64, distance))
+                .collect();
+            let model = VarianceModel::train(&samples, &ModelConfig::default()).unwrap();
+            let e = classify(&[c], &tracks, &turns, &model, &cfg);
+            assert_eq!(e[0].kind, LoopKind::Turning, "{turns:?}");
+            // The paper's 5.0 for a loop the model gives 9.0; the model's own 1.0 when it is smaller.
+            assert_eq!(e[0].xy_variance, expected);
+        }
     }
 }
