@@ -98,7 +98,7 @@ fn the_paper_experiment_holds_over_five_simulated_buildings() {
         "error reductions, seeds 1-5: Tango-like {:?}, step counter {:?}",
         reductions[0], reductions[1]
     );
-    // Measured: Tango-like 87.1, 90.7, 80.6, 86.9, 91.6 % (mean 87.4); step counter 87.4, 64.7, 70.5,
+    // Measured: Tango-like 87.1, 90.7, 80.6, 87.0, 91.6 % (mean 87.4); step counter 87.4, 64.7, 70.5,
     // 80.4, 58.6 % (mean 72.3). Paper: 90.4 and 66.3 %.
     assert!(
         reductions[0].iter().all(|&r| r > 0.78),
