@@ -62,17 +62,7 @@ pub fn names(inputs: &[PathBuf]) -> Vec<String> {
             })
             .collect();
         let start = comps.len().saturating_sub(n);
-        let joined = comps[start..].join("_");
-        let safe: String = joined
-            .chars()
-            .map(|c| {
-                if c.is_alphanumeric() || "-_.".contains(c) {
-                    c
-                } else {
-                    '_'
-                }
-            })
-            .collect();
+        let safe = crate::pipeline::outputs::safe(&comps[start..].join("_"));
         if safe.is_empty() || safe.starts_with('.') {
             format!("dataset{safe}")
         } else {

@@ -202,7 +202,7 @@ pub fn overlap_groups(
     use kiddo::{ImmutableKdTree, SquaredEuclidean};
     let mut points = Vec::new();
     let mut owner = Vec::new();
-    let mut walks = 0;
+    let mut with_truth = Vec::new();
     for (k, (tr, log)) in tracks.iter().zip(logs).enumerate() {
         let at: Vec<[f64; 2]> = tr
             .nodes
@@ -210,12 +210,12 @@ pub fn overlap_groups(
             .filter_map(|n| ground_truth_at(&log.ground_truth, n.t))
             .collect();
         if at.len() >= 2 {
-            walks += 1;
+            with_truth.push(k);
             owner.extend(std::iter::repeat_n(k, at.len()));
             points.extend(at);
         }
     }
-    if walks < 2 {
+    if with_truth.len() < 2 {
         return None;
     }
     let tree: ImmutableKdTree<f64, 2> = ImmutableKdTree::new_from_slice(&points);
@@ -249,7 +249,6 @@ pub fn overlap_groups(
         }
     }
     let mut size = vec![0usize; tracks.len()];
-    let with_truth: std::collections::BTreeSet<usize> = owner.iter().copied().collect();
     for &k in &with_truth {
         let r = find(&mut root, k);
         size[r] += 1;
@@ -259,7 +258,7 @@ pub fn overlap_groups(
     Some(Overlap {
         radius,
         min_nodes,
-        walks,
+        walks: with_truth.len(),
         groups,
     })
 }

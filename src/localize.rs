@@ -303,16 +303,7 @@ fn leave_out(
     opts: &LocalizeOptions,
 ) -> WalkErrors {
     let log = &ds.users[w];
-    let fail = |e: Error| {
-        let e = e.to_string();
-        // Localisation errors name the walk already; those of the map's run do not.
-        let why = if e.starts_with(&format!("{}:", log.name)) {
-            e
-        } else {
-            format!("{}: {e}", log.name)
-        };
-        (Vec::new(), Vec::new(), Some(why))
-    };
+    let fail = |e: Error| (Vec::new(), Vec::new(), Some(format!("{}: {e}", log.name)));
     let Ok(track) = crate::pipeline::user_track(log, &with_protocol(cfg, false)) else {
         return (Vec::new(), Vec::new(), None);
     };
@@ -350,7 +341,8 @@ fn leave_out(
     let pdr = errors_at_ground_truth(&anchored, &raw, log);
     match localize(&track, &fps, &map, &r.model, opts) {
         Ok(l) => (errors_at_ground_truth(&track, &l.poses, log), pdr, None),
-        Err(e) => fail(e),
+        // Its errors name the walk already.
+        Err(e) => (Vec::new(), Vec::new(), Some(e.to_string())),
     }
 }
 

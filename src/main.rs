@@ -531,7 +531,6 @@ fn run_batch(a: BatchArgs) -> Result<()> {
         jobs: a.jobs,
         progress: std::io::stderr().is_terminal(),
     };
-    rfslam::output::check_output_dir(&a.out)?;
     let rows = rfslam::batch::run_batch(&a.datasets, &opts, &a.out)?;
     print!("{}", rfslam::batch::markdown(&rows));
     let failed: Vec<&str> = rows
@@ -566,7 +565,6 @@ fn run_pipeline(a: RunArgs) -> Result<()> {
     let read = std::time::Instant::now();
     let ds = open_dataset(&a.dataset, false)?;
     let read = read.elapsed().as_secs_f64();
-
     let opts = rfslam::pipeline::PipelineOptions {
         config: config.clone(),
         model,

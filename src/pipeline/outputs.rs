@@ -49,7 +49,8 @@ fn write(path: &Path, text: &str) -> Result<()> {
     std::fs::write(path, text).map_err(io(path))
 }
 
-fn safe(name: &str) -> String {
+/// `name` as a file name: anything but letters, digits and `-_.` becomes `_`.
+pub(crate) fn safe(name: &str) -> String {
     name.chars()
         .map(|c| {
             if c.is_alphanumeric() || "-_.".contains(c) {
