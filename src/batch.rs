@@ -121,7 +121,7 @@ fn run_one(input: &Path, out: &Path, opts: &BatchOptions) -> Result<BatchFigures
     })
 }
 
-/// Runs every input into `out/<name>/` and writes `out/summary.md` and `out/summary.csv`; `out` must not
+/// Runs every input into `out/<name>/` and writes `out/summary.md`, `summary.csv` and `summary.svg`; `out` must not
 /// exist or be empty and appears whole at the end. Fails only when `out` cannot be written: a dataset's
 /// failure (or a panic in its run) is its row's outcome.
 pub fn run_batch(inputs: &[PathBuf], opts: &BatchOptions, out: &Path) -> Result<Vec<BatchRow>> {
@@ -169,7 +169,11 @@ pub fn run_batch(inputs: &[PathBuf], opts: &BatchOptions, out: &Path) -> Result<
             .into_iter()
             .flatten()
             .collect();
-        for (name, text) in [("summary.md", markdown(&rows)), ("summary.csv", csv(&rows))] {
+        for (name, text) in [
+            ("summary.md", markdown(&rows)),
+            ("summary.csv", csv(&rows)),
+            ("summary.svg", plot(&rows)),
+        ] {
             let path = dir.join(name);
             std::fs::write(&path, text).map_err(|e| Error::io(&path, e))?;
         }
@@ -229,6 +233,35 @@ pub fn markdown(rows: &[BatchRow]) -> String {
         }
     }
     s
+}
+
+/// The datasets' mean errors beside their raw odometry's (those with ground truth).
+pub fn plot(rows: &[BatchRow]) -> String {
+    let measured: Vec<(&str, &ErrorStats, &ErrorStats)> = rows
+        .iter()
+        .filter_map(|r| {
+            let (e, o) = r.outcome.as_ref().ok()?.accuracy.as_ref()?;
+            Some((r.name.as_str(), e, o))
+        })
+        .collect();
+    crate::plot::BarPlot {
+        title: "mean position error per dataset".into(),
+        x_label: "mean error (m)".into(),
+        categories: measured.iter().map(|m| m.0.to_string()).collect(),
+        series: vec![
+            (
+                "C-SLAM-RF".into(),
+                "#1f77b4".into(),
+                measured.iter().map(|m| m.1.mean).collect(),
+            ),
+            (
+                "raw odometry".into(),
+                "#7f7f7f".into(),
+                measured.iter().map(|m| m.2.mean).collect(),
+            ),
+        ],
+    }
+    .render()
 }
 
 /// The summary as CSV, one row per dataset (empty fields where a figure does not apply).

@@ -211,7 +211,7 @@ struct BatchArgs {
     /// The datasets (rfslam folders, ILC floors or walk files), e.g. `ilc20/*/*`.
     #[arg(required = true)]
     datasets: Vec<PathBuf>,
-    /// Output folder (must not exist or be empty): one folder per dataset, summary.md and summary.csv.
+    /// Output folder (must not exist or be empty): one folder per dataset, summary.md, .csv and .svg.
     #[arg(long)]
     out: PathBuf,
     #[command(flatten)]
@@ -539,7 +539,7 @@ fn run_batch(a: BatchArgs) -> Result<()> {
         .map(|r| r.name.as_str())
         .collect();
     println!(
-        "wrote {}/ (one folder per dataset, summary.md, summary.csv)",
+        "wrote {}/ (one folder per dataset, summary.md, summary.csv, summary.svg)",
         a.out.display()
     );
     if failed.is_empty() {

@@ -391,6 +391,112 @@ impl XyPlot {
     }
 }
 
+/// Horizontal bars: one row per category, one bar per series in it (e.g. each dataset's error for the
+/// estimate and the raw odometry), the value written at the bar's end.
+#[derive(Clone, Debug, Default)]
+pub struct BarPlot {
+    pub title: String,
+    pub x_label: String,
+    pub categories: Vec<String>,
+    /// `(name, colour, one value per category)`; a non-finite value draws no bar.
+    pub series: Vec<(String, String, Vec<f64>)>,
+}
+
+impl BarPlot {
+    pub fn render(&self) -> String {
+        let (label_w, m, bar_h) = (160.0, 40.0, 12.0);
+        let row_h = bar_h * self.series.len().max(1) as f64 + 10.0;
+        let w = 760.0;
+        let h =
+            2.0 * m + 30.0 + row_h * self.categories.len() as f64 + 16.0 * self.series.len() as f64;
+        let max = self
+            .series
+            .iter()
+            .flat_map(|s| s.2.iter())
+            .copied()
+            .filter(|v| v.is_finite())
+            .fold(0.0f64, f64::max)
+            .max(1e-9);
+        let plot_w = w - label_w - 2.0 * m;
+        let tx = |v: f64| label_w + m + v / max * plot_w;
+        let mut doc = Document::new()
+            .set("viewBox", (0, 0, w, r(h)))
+            .set("width", w)
+            .set("height", r(h))
+            .set("font-family", "sans-serif")
+            .add(
+                Rectangle::new()
+                    .set("width", "100%")
+                    .set("height", "100%")
+                    .set("fill", "white"),
+            )
+            .add(
+                Text::new(self.title.clone())
+                    .set("x", m)
+                    .set("y", 25)
+                    .set("font-size", 15),
+            );
+        let top = m + 10.0;
+        for (k, cat) in self.categories.iter().enumerate() {
+            let y = top + k as f64 * row_h;
+            doc = doc.add(
+                Text::new(cat.clone())
+                    .set("x", m)
+                    .set("y", r(y + row_h / 2.0))
+                    .set("font-size", 11),
+            );
+            for (j, (_, color, values)) in self.series.iter().enumerate() {
+                let Some(v) = values.get(k).copied().filter(|v| v.is_finite()) else {
+                    continue;
+                };
+                let yb = y + j as f64 * bar_h;
+                doc = doc
+                    .add(
+                        Rectangle::new()
+                            .set("x", r(label_w + m))
+                            .set("y", r(yb))
+                            .set("width", r(tx(v) - label_w - m))
+                            .set("height", bar_h - 2.0)
+                            .set("fill", color.as_str()),
+                    )
+                    .add(
+                        Text::new(format!("{v:.2}"))
+                            .set("x", r(tx(v) + 4.0))
+                            .set("y", r(yb + bar_h - 3.0))
+                            .set("font-size", 9)
+                            .set("fill", "#444"),
+                    );
+            }
+        }
+        let axis_y = top + row_h * self.categories.len() as f64;
+        doc = doc
+            .add(
+                Line::new()
+                    .set("x1", label_w + m)
+                    .set("y1", r(axis_y))
+                    .set("x2", w - m)
+                    .set("y2", r(axis_y))
+                    .set("stroke", "#444"),
+            )
+            .add(
+                Text::new(self.x_label.clone())
+                    .set("x", label_w + m)
+                    .set("y", r(axis_y + 18.0))
+                    .set("font-size", 12),
+            );
+        for (j, (name, color, _)) in self.series.iter().enumerate() {
+            doc = doc.add(
+                Text::new(name.clone())
+                    .set("x", label_w + m)
+                    .set("y", r(axis_y + 36.0 + 16.0 * j as f64))
+                    .set("font-size", 11)
+                    .set("fill", color.as_str()),
+            );
+        }
+        doc.to_string()
+    }
+}
+
 /// Rounds to 0.01 px so the text stays small and stable.
 fn r(v: f64) -> f64 {
     (v * 100.0).round() / 100.0
@@ -435,5 +541,28 @@ mod tests {
         assert_eq!(svg, p.render(), "deterministic");
         assert_eq!(nice_step(1.3), 2.0);
         assert_eq!(nice_step(0.04), 0.05);
+    }
+
+    #[test]
+    fn bars_per_category_and_series() {
+        let p = BarPlot {
+            title: "errors".into(),
+            x_label: "mean error (m)".into(),
+            categories: vec!["F4".into(), "B1".into()],
+            series: vec![
+                ("estimate".into(), "#1f77b4".into(), vec![2.0, f64::NAN]),
+                ("odometry".into(), "#7f7f7f".into(), vec![4.0, 3.0]),
+            ],
+        };
+        let svg = p.render();
+        // Three bars (the NaN draws none) plus the background.
+        assert_eq!(svg.matches("<rect").count(), 4, "{svg}");
+        assert!(
+            svg.contains("4.00") && svg.contains("F4") && svg.contains("estimate"),
+            "{svg}"
+        );
+        // The longest bar spans the plot: 760 - 160 - 2 * 40 = 520 px.
+        assert!(svg.contains("width=\"520\""), "{svg}");
+        assert_eq!(svg, p.render(), "deterministic");
     }
 }

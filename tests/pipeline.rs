@@ -306,6 +306,8 @@ fn batch_runs_each_dataset_as_run_does_and_reports_the_one_that_fails() {
         "{summary}"
     );
     assert!(out.join("summary.md").is_file() && !out.join("not_a_dataset").exists());
+    let svg = std::fs::read_to_string(out.join("summary.svg")).unwrap();
+    assert!(svg.contains("a_floor") && svg.contains("b_floor") && !svg.contains("not_a_dataset"));
     // Each dataset's outputs are those of `rfslam run`, bit for bit.
     let single = dir.join("single");
     let o = rfslam()
