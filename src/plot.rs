@@ -94,23 +94,7 @@ impl TrajectoryPlot {
         // y grows upwards in the plot.
         let tx = |x: f64| MARGIN + (x - x0) * scale;
         let ty = |y: f64| MARGIN + (y1 - y) * scale;
-        let mut doc = Document::new()
-            .set("viewBox", (0, 0, WIDTH, height.round()))
-            .set("width", WIDTH)
-            .set("height", height.round())
-            .set("font-family", "sans-serif")
-            .add(
-                Rectangle::new()
-                    .set("width", "100%")
-                    .set("height", "100%")
-                    .set("fill", "white"),
-            );
-        doc = doc.add(
-            Text::new(self.title.clone())
-                .set("x", MARGIN)
-                .set("y", 25)
-                .set("font-size", 16),
-        );
+        let mut doc = page(WIDTH, height.round(), &self.title, MARGIN, 16);
         // A metre grid at a round spacing.
         let step = nice_step(span / 8.0);
         let mut grid = Group::new().set("stroke", "#e4e4e4").set("stroke-width", 1);
@@ -276,23 +260,7 @@ impl XyPlot {
             .max(y0 + 1e-9);
         let tx = |x: f64| m + (x - x0) / (x1 - x0) * (w - 2.0 * m);
         let ty = |y: f64| h - m - (y - y0) / (y1 - y0) * (h - 2.0 * m);
-        let mut doc = Document::new()
-            .set("viewBox", (0, 0, w, h))
-            .set("width", w)
-            .set("height", h)
-            .set("font-family", "sans-serif")
-            .add(
-                Rectangle::new()
-                    .set("width", "100%")
-                    .set("height", "100%")
-                    .set("fill", "white"),
-            )
-            .add(
-                Text::new(self.title.clone())
-                    .set("x", m)
-                    .set("y", 25)
-                    .set("font-size", 15),
-            )
+        let mut doc = page(w, h, &self.title, m, 15)
             .add(
                 Text::new(self.x_label.clone())
                     .set("x", w / 2.0)
@@ -419,23 +387,7 @@ impl BarPlot {
             .max(1e-9);
         let plot_w = w - label_w - 2.0 * m;
         let tx = |v: f64| label_w + m + v / max * plot_w;
-        let mut doc = Document::new()
-            .set("viewBox", (0, 0, w, r(h)))
-            .set("width", w)
-            .set("height", r(h))
-            .set("font-family", "sans-serif")
-            .add(
-                Rectangle::new()
-                    .set("width", "100%")
-                    .set("height", "100%")
-                    .set("fill", "white"),
-            )
-            .add(
-                Text::new(self.title.clone())
-                    .set("x", m)
-                    .set("y", 25)
-                    .set("font-size", 15),
-            );
+        let mut doc = page(w, r(h), &self.title, m, 15);
         let top = m + 10.0;
         for (k, cat) in self.categories.iter().enumerate() {
             let y = top + k as f64 * row_h;
@@ -495,6 +447,27 @@ impl BarPlot {
         }
         doc.to_string()
     }
+}
+
+/// A white page of `w` x `h` px with its title at (`x`, 25).
+fn page(w: f64, h: f64, title: &str, x: f64, font_size: u32) -> Document {
+    Document::new()
+        .set("viewBox", (0, 0, w, h))
+        .set("width", w)
+        .set("height", h)
+        .set("font-family", "sans-serif")
+        .add(
+            Rectangle::new()
+                .set("width", "100%")
+                .set("height", "100%")
+                .set("fill", "white"),
+        )
+        .add(
+            Text::new(title.to_string())
+                .set("x", x)
+                .set("y", 25)
+                .set("font-size", font_size),
+        )
 }
 
 /// Rounds to 0.01 px so the text stays small and stable.
