@@ -62,12 +62,17 @@ impl GridWorld {
             .iter()
             .map(|&s| Normal::new(0.0, s).expect("sigma is finite and non-negative"))
             .collect();
+        // The noise is drawn in the frame the residual `Z^-1 (Xi^-1 Xj)` is expressed in (`z` composed
+        // with it), so the stated information is the noise's own; adding it to `z`'s translation instead
+        // would rotate anisotropic noise by `z`'s angle.
         let noisy = |rng: &mut ChaCha8Rng, z: Pose2| {
-            Pose2::new(
-                z.x + noise[0].sample(rng),
-                z.y + noise[1].sample(rng),
-                wrap_angle(z.theta + noise[2].sample(rng)),
-            )
+            let n = Pose2::new(
+                noise[0].sample(rng),
+                noise[1].sample(rng),
+                noise[2].sample(rng),
+            );
+            let p = z.compose(&n);
+            Pose2::new(p.x, p.y, wrap_angle(p.theta))
         };
         let mut graph = PoseGraph::new();
         let mut guess = Pose2::IDENTITY;
