@@ -2,6 +2,7 @@
 //! parameters: `theta_s`, `theta_r`, `r`, `w`, `theta_f`) and what each means. Read from TOML
 //! (`--config rfslam.toml`), where an unknown key is an error; `rfslam config --print` shows the defaults.
 use crate::error::{Error, Result};
+use crate::graph::EdgeKind;
 use crate::linear::FillOrdering;
 use crate::motion::{MotionNoise, StepLength};
 use crate::robust::RobustLoss;
@@ -36,10 +37,23 @@ impl Default for FingerprintConfig {
     }
 }
 
+/// Which training samples give `var(d|s)`.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum ModelWindow {
+    /// Fixed bins `[k r, (k + 1) r)`: every `s` of a bin gets the bin's variance.
+    #[default]
+    Fixed,
+    /// The samples within `r / 2` of `s` (the paper's "interval r around s"), tabulated every 0.01.
+    Centered,
+}
+
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct ModelConfig {
     pub bin_size: f64,
+    /// How the samples of `var(d|s)` are chosen: fixed bins, or the interval of width `r` centred on `s`.
+    pub window: ModelWindow,
     pub max_training_distance: f64,
     pub min_bin_samples: usize,
     pub max_pairs_per_track: usize,
@@ -49,6 +63,7 @@ impl Default for ModelConfig {
     fn default() -> Self {
         ModelConfig {
             bin_size: 0.2,
+            window: ModelWindow::Fixed,
             max_training_distance: 100.0,
             min_bin_samples: 20,
             max_pairs_per_track: 2_000_000,
@@ -150,6 +165,8 @@ pub struct SolverConfig {
     pub ordering: FillOrdering,
     /// Robust loss on loop and track-link edges (beyond the paper, which adds no consistency check).
     pub loop_loss: Option<RobustLoss>,
+    /// Edge kinds whose variances are estimated from the data (variance components; beyond the paper).
+    pub estimate_variances: Vec<EdgeKind>,
 }
 
 impl Default for SolverConfig {
@@ -164,6 +181,7 @@ impl Default for SolverConfig {
             threads: 1,
             ordering: FillOrdering::Auto,
             loop_loss: None,
+            estimate_variances: Vec::new(),
         }
     }
 }
@@ -253,6 +271,7 @@ pub const DOCS: &[(&str, &str)] = &[
     ("fingerprint.weighting", "how RSS enters the cosine similarity: raw (paper, dBm as is) or offset (rss - offset_floor)"),
     ("fingerprint.offset_floor", "the floor subtracted under `offset` weighting, dBm"),
     ("model.bin_size", "r: width of the similarity bins of var(d|s) (paper: 0.2)"),
+    ("model.window", "fixed: bins [k r, (k+1) r); centered: the samples within r/2 of s (the paper's \"interval r around s\"), tabulated every 0.01"),
     ("model.max_training_distance", "training pairs travel less than this along one track, m (paper: 100)"),
     ("model.min_bin_samples", "a bin with fewer samples borrows the variance of its nearest well-filled bin towards lower similarity"),
     ("model.max_pairs_per_track", "training pairs per track at most (evenly thinned beyond)"),
@@ -288,6 +307,7 @@ pub const DOCS: &[(&str, &str)] = &[
     ("placement.iterations", "unknown starts: reweighting iterations of the synchronisation at most"),
     ("placement.link_xy_variance", "unknown starts: position variance of the edge joining the first nodes of two placed walks, m^2"),
     ("placement.loop_loss", "walks without a common start (start.protocol anchored or unknown): robust loss on loop and link edges (unless solver.loop_loss is set); {loss = \"none\"} for plain least squares"),
+    ("solver.estimate_variances", "edge kinds whose variances are estimated from the solved graph (variance components, Foerstner), e.g. [\"odometry\", \"fingerprint_loop\", \"turning_loop\"]: odometry and prior scale position and heading, loops and links position; empty: the noise models as given (paper)"),
     ("solver.max_iterations", "Levenberg-Marquardt iterations at most"),
     ("solver.threads", "solver threads"),
     ("solver.ordering", "sparse Cholesky ordering: auto (nested_dissection when its factor has under 0.6 of amd's nonzeros), amd (Ceres's default), nested_dissection (METIS; crowds)"),
@@ -295,6 +315,25 @@ pub const DOCS: &[(&str, &str)] = &[
 ];
 
 impl Config {
+    /// The variance-component groups of `solver.estimate_variances`: position and heading of odometry and
+    /// priors, position only of loops and links (their heading is unknown by construction).
+    pub fn variance_groups(&self) -> Vec<crate::noise::variance_components::Group> {
+        use crate::noise::variance_components::{Group, Part};
+        let mut kinds = self.solver.estimate_variances.clone();
+        kinds.sort();
+        kinds.dedup();
+        kinds
+            .into_iter()
+            .flat_map(|kind| {
+                let parts: &[Part] = match kind {
+                    EdgeKind::Odometry | EdgeKind::Prior => &[Part::Position, Part::Heading],
+                    _ => &[Part::Position],
+                };
+                parts.iter().map(move |&part| Group { kind, part })
+            })
+            .collect()
+    }
+
     /// The robust loss on loop edges: `solver.loop_loss`, else none for a common start (the paper) and
     /// `placement.loop_loss` for walks that start apart.
     /// `{loss = "none"}` in either switches it off.

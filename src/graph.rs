@@ -177,6 +177,11 @@ impl PoseGraph {
         &self.edges
     }
 
+    /// Replaces one edge's information (e.g. reweighted by variance-component estimation).
+    pub fn set_information(&mut self, edge: usize, information: Information) {
+        self.edges[edge].information = information;
+    }
+
     pub fn num_fixed(&self) -> usize {
         self.vertices.iter().filter(|v| v.fixed).count()
     }

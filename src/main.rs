@@ -612,6 +612,18 @@ fn run_pipeline(a: RunArgs) -> Result<()> {
         s.termination.map(|t| t.name()).unwrap_or(""),
         s.message
     );
+    if let Some(v) = &r.variances {
+        println!(
+            "variance components ({} rounds, {}):",
+            v.rounds.len(),
+            if v.converged {
+                "converged"
+            } else {
+                "not converged"
+            }
+        );
+        print!("{}", v.table());
+    }
     let t = &r.times;
     println!(
         "time (s): reading {read:.3}; motion {:.3}, training {:.3}, loop detection {:.3}, turning matching {:.3}, optimization {:.3}, pipeline total {:.3}; writing {write:.3}",

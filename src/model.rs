@@ -7,7 +7,7 @@
 //! nearest trusted bin towards *lower* similarity (a larger, conservative variance), or towards higher
 //! similarity when there is none below. A model with no trusted bin is an error. Models are saved and
 //! loaded as JSON (`--model FILE`) so one building's model can serve another.
-use crate::config::ModelConfig;
+use crate::config::{ModelConfig, ModelWindow};
 use crate::error::{Error, Result};
 use crate::fingerprint::Fingerprint;
 use crate::motion::Track;
@@ -33,12 +33,18 @@ pub struct ModelBin {
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct VarianceModel {
     pub bin_size: f64,
+    /// Fixed bins of width `bin_size`, or centred windows tabulated every [`CENTERED_STEP`].
+    #[serde(default)]
+    pub window: ModelWindow,
     pub bins: Vec<ModelBin>,
     pub training_pairs: usize,
     pub min_bin_samples: usize,
     /// A thinned sample of the training pairs `(s, d)` for plots.
     pub scatter: Vec<(f32, f32)>,
 }
+
+/// The lookup step of a model with centred windows.
+pub const CENTERED_STEP: f64 = 0.01;
 
 /// Training samples of one or more tracks: `(similarity, odometric distance)`.
 pub fn training_samples(
@@ -84,18 +90,41 @@ impl VarianceModel {
     /// Bins the samples.
     pub fn train(samples: &[(f64, f64)], cfg: &ModelConfig) -> Result<Self> {
         let r = cfg.bin_size;
-        let n = (1.0 / r).ceil() as usize;
+        let step = Self::step_of(cfg.window, r);
+        let n = (1.0 / step).ceil() as usize;
         let mut sum = vec![0.0f64; n];
         let mut count = vec![0usize; n];
-        for &(s, d) in samples {
-            let k = Self::index(s, r, n);
-            sum[k] += d * d;
-            count[k] += 1;
+        match cfg.window {
+            ModelWindow::Fixed => {
+                for &(s, d) in samples {
+                    let k = Self::index(s, step, n);
+                    sum[k] += d * d;
+                    count[k] += 1;
+                }
+            }
+            ModelWindow::Centered => {
+                // Prefix sums over the samples sorted by similarity: each window is two binary searches.
+                let mut sorted: Vec<(f64, f64)> =
+                    samples.iter().map(|&(s, d)| (s, d * d)).collect();
+                sorted.sort_by(|a, b| a.0.total_cmp(&b.0).then(a.1.total_cmp(&b.1)));
+                let mut prefix = Vec::with_capacity(sorted.len() + 1);
+                prefix.push(0.0);
+                for &(_, d2) in &sorted {
+                    prefix.push(prefix.last().unwrap() + d2);
+                }
+                for k in 0..n {
+                    let c = (k as f64 + 0.5) * step;
+                    let lo = sorted.partition_point(|p| p.0 < c - 0.5 * r);
+                    let hi = sorted.partition_point(|p| p.0 <= c + 0.5 * r);
+                    count[k] = hi - lo;
+                    sum[k] = prefix[hi] - prefix[lo];
+                }
+            }
         }
         let mut bins: Vec<ModelBin> = (0..n)
             .map(|k| ModelBin {
-                lo: k as f64 * r,
-                hi: ((k + 1) as f64 * r).min(1.0),
+                lo: k as f64 * step,
+                hi: ((k + 1) as f64 * step).min(1.0),
                 count: count[k],
                 mean_sq_distance: (count[k] > 0).then(|| sum[k] / count[k] as f64),
                 variance: f64::NAN,
@@ -135,6 +164,7 @@ impl VarianceModel {
             .collect();
         Ok(VarianceModel {
             bin_size: r,
+            window: cfg.window,
             bins,
             training_pairs: samples.len(),
             min_bin_samples: cfg.min_bin_samples,
@@ -142,13 +172,22 @@ impl VarianceModel {
         })
     }
 
-    fn index(s: f64, r: f64, n: usize) -> usize {
-        ((s.max(0.0) / r).floor() as usize).min(n - 1)
+    fn index(s: f64, step: f64, n: usize) -> usize {
+        // The nudge puts a similarity on a bin edge into the bin it opens (0.6 / 0.2 is 2.9999999999999996).
+        ((s.max(0.0) / step + 1e-9).floor() as usize).min(n - 1)
+    }
+
+    fn step_of(window: ModelWindow, r: f64) -> f64 {
+        match window {
+            ModelWindow::Fixed => r,
+            ModelWindow::Centered => CENTERED_STEP,
+        }
     }
 
     /// `var(d|s)`, m^2.
     pub fn variance(&self, s: f64) -> f64 {
-        self.bins[Self::index(s, self.bin_size, self.bins.len())].variance
+        let step = Self::step_of(self.window, self.bin_size);
+        self.bins[Self::index(s, step, self.bins.len())].variance
     }
 
     pub fn save(&self, path: &Path) -> Result<()> {
@@ -160,7 +199,7 @@ impl VarianceModel {
         let text = std::fs::read_to_string(path).map_err(|e| Error::io(path, e))?;
         let m: VarianceModel = serde_json::from_str(&text)
             .map_err(|e| Error::parse(path, e.line(), format!("not a variance model: {e}")))?;
-        let n = (1.0 / m.bin_size).ceil() as usize;
+        let n = (1.0 / Self::step_of(m.window, m.bin_size)).ceil() as usize;
         if !(m.bin_size > 0.0 && m.bin_size <= 1.0) || m.bins.len() != n {
             return Err(Error::parse(
                 path,
@@ -223,6 +262,52 @@ mod tests {
         assert_eq!(m.bins[0].borrowed_from, Some(3));
         // No trusted bin at all is an error, not garbage.
         assert!(VarianceModel::train(&[(0.9, 2.0)], &cfg).is_err());
+    }
+
+    #[test]
+    fn centred_windows_take_the_samples_around_s() {
+        let cfg = ModelConfig {
+            bin_size: 0.2,
+            window: ModelWindow::Centered,
+            min_bin_samples: 2,
+            ..Default::default()
+        };
+        // Around 0.755 (lookup [0.75, 0.76), window [0.655, 0.855]): 0.7 and 0.8 -> (4 + 1) / 2. Fixed
+        // bins would give [0.6, 0.8) its 0.6 and 0.7 samples: (100 + 4) / 2.
+        let samples = [
+            (0.6, 10.0),
+            (0.7, 2.0),
+            (0.8, 1.0),
+            (0.95, 1.0),
+            (0.99, 1.0),
+        ];
+        let m = VarianceModel::train(&samples, &cfg).unwrap();
+        assert_eq!(m.bins.len(), 100);
+        assert_eq!(m.variance(0.755), 2.5);
+        // Around 0.975 ([0.875, 1]): the two top samples.
+        assert_eq!(m.variance(0.975), 1.0);
+        // Below every sample: nothing trusted below, so the nearest trusted window above is borrowed.
+        let low = m.variance(0.1);
+        assert!(m.bins[10].borrowed_from.is_some());
+        assert_eq!(low, m.bins[m.bins[10].borrowed_from.unwrap()].variance);
+        let fixed = VarianceModel::train(
+            &samples,
+            &ModelConfig {
+                window: ModelWindow::Fixed,
+                ..cfg.clone()
+            },
+        )
+        .unwrap();
+        assert_eq!(fixed.variance(0.755), 52.0);
+        // Saved and loaded with its window.
+        let p = std::env::temp_dir().join(format!("rfslam-model-c-{}.json", std::process::id()));
+        m.save(&p).unwrap();
+        let back = VarianceModel::load(&p).unwrap();
+        assert_eq!(back.window, ModelWindow::Centered);
+        for s in [0.0, 0.31, 0.755, 0.86, 0.975, 1.0] {
+            assert_eq!(back.variance(s), m.variance(s));
+        }
+        std::fs::remove_file(&p).unwrap();
     }
 
     #[test]

@@ -768,3 +768,41 @@ fn unknown_starts_place_a_simulated_crowd_of_short_walks() {
     assert!(a.estimate.mean < 4.76 && a.estimate.median < 3.0);
     assert!(a.estimate.mean < 0.6 * a.odometry.mean);
 }
+
+#[test]
+fn loop_variances_estimated_from_the_solution_reweight_the_graph() {
+    // The demo's building (seed 1), Tango-like odometry: the learned var(d|s) overstates how far apart
+    // the accepted loops' fingerprints are, and variance-component estimation measures by how much.
+    let ds = simulate(&SimConfig::default());
+    let mut opts = with(MotionSource::Tango, "rust");
+    let plain = run(&ds, &opts).unwrap();
+    opts.config.solver.estimate_variances = vec![
+        rfslam::EdgeKind::FingerprintLoop,
+        rfslam::EdgeKind::TurningLoop,
+    ];
+    let r = run(&ds, &opts).unwrap();
+    let v = r.variances.as_ref().expect("a variance report");
+    eprint!("{}", v.table());
+    assert!(v.converged);
+    let (group, factor) = v.factors[0];
+    assert_eq!(group.kind, rfslam::EdgeKind::FingerprintLoop);
+    // Measured: 0.124 (the model's variances about 8x the loops' scatter at the solution).
+    assert!((0.08..0.2).contains(&factor), "{factor}");
+    // The graph carries the reweighted loops: position variance = model variance x factor.
+    let first = r
+        .graph
+        .edges()
+        .iter()
+        .find(|e| e.kind == rfslam::EdgeKind::FingerprintLoop)
+        .unwrap();
+    let var = 1.0 / first.information.matrix()[(0, 0)];
+    assert!((var / (r.loops[0].xy_variance * factor) - 1.0).abs() < 1e-9);
+    // Measured: 0.78 m against 1.05 m with the model's variances as learned.
+    let (a, b) = (
+        r.accuracy.as_ref().unwrap().estimate.mean,
+        plain.accuracy.as_ref().unwrap().estimate.mean,
+    );
+    eprintln!("estimated loop variances {a:.3} m, learned {b:.3} m");
+    assert!(a < 0.85 && b > 1.0, "{a} vs {b}");
+    assert!(plain.variances.is_none());
+}

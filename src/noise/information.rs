@@ -100,6 +100,22 @@ impl Information {
         ]
     }
 
+    /// The same noise with the position variances multiplied by `position` and the heading variance by
+    /// `heading`: `S Omega S` with `S = diag(p, p, h)^(-1/2)` (exact for information block-diagonal
+    /// between position and heading).
+    pub fn with_variances_scaled(
+        &self,
+        position: f64,
+        heading: f64,
+    ) -> Result<Self, InformationError> {
+        if !(position.is_finite() && position > 0.0 && heading.is_finite() && heading > 0.0) {
+            return Err(InformationError::NotPositiveDefinite);
+        }
+        let s = Vector3::new(position, position, heading).map(|v| 1.0 / v.sqrt());
+        let d = Matrix3::from_diagonal(&s);
+        Self::new(d * self.m * d)
+    }
+
     /// `e^T Omega e`.
     pub fn mahalanobis_sq(&self, e: &Vector3<f64>) -> f64 {
         (self.sqrt * e).norm_squared()
@@ -161,5 +177,16 @@ mod tests {
             Err(InformationError::NotSymmetric(0, 1))
         );
         assert!(Information::from_variances([1.0, 0.0, 1.0]).is_err());
+    }
+
+    #[test]
+    fn scaling_variances_scales_the_diagonal_covariance() {
+        let info = Information::from_variances([2.0, 2.0, 0.1]).unwrap();
+        let s = info.with_variances_scaled(4.0, 10.0).unwrap();
+        let cov = s.matrix().try_inverse().unwrap();
+        assert!((cov[(0, 0)] - 8.0).abs() < 1e-12);
+        assert!((cov[(1, 1)] - 8.0).abs() < 1e-12);
+        assert!((cov[(2, 2)] - 1.0).abs() < 1e-12);
+        assert!(info.with_variances_scaled(0.0, 1.0).is_err());
     }
 }

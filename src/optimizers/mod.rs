@@ -2,9 +2,11 @@
 //! [`Backend`] trait that makes backends interchangeable.
 pub mod levenberg_marquardt;
 mod summary;
+pub mod variance_components;
 
 pub use levenberg_marquardt::RustBackend;
 pub use summary::{IterationLog, SolveSummary, Termination, Timings};
+pub use variance_components::{solve_estimating_variances, VarianceOptions, VarianceReport};
 
 use crate::error::{Error, Result};
 use crate::graph::PoseGraph;

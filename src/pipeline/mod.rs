@@ -14,7 +14,7 @@ use crate::loops::{self, LoopEdge, LoopKind};
 use crate::model::{training_samples, VarianceModel};
 use crate::motion::{tango, Pdr, Track};
 use crate::noise::Information;
-use crate::optimizers::{self, Solution, SolverOptions};
+use crate::optimizers::{self, Solution, SolverOptions, VarianceOptions, VarianceReport};
 use crate::placement::Placement;
 use crate::robust::RobustPolicy;
 use crate::turning::Turn;
@@ -78,6 +78,8 @@ pub struct PipelineResult {
     /// First vertex of each track (its nodes are consecutive vertices).
     pub first_vertex: Vec<usize>,
     pub solution: Solution,
+    /// With `solver.estimate_variances`: the estimated variance factors (`graph` is then reweighted).
+    pub variances: Option<VarianceReport>,
     /// Optimised node poses per track.
     pub estimate: Vec<Vec<Pose2>>,
     pub accuracy: Option<Accuracy>,
@@ -350,7 +352,34 @@ pub fn run(ds: &Dataset, opts: &PipelineOptions) -> Result<PipelineResult> {
             .unwrap_or_default(),
         ..Default::default()
     };
-    let solution = optimizers::solve(&graph, backend.as_ref(), &solver_options)?;
+    let groups = cfg.variance_groups();
+    let (solution, graph, variances) = if groups.is_empty() {
+        let solution = optimizers::solve(&graph, backend.as_ref(), &solver_options)?;
+        (solution, graph, None)
+    } else {
+        let vopts = VarianceOptions {
+            groups,
+            ..Default::default()
+        };
+        let (solution, graph, report) = optimizers::solve_estimating_variances(
+            &graph,
+            backend.as_ref(),
+            &solver_options,
+            &vopts,
+        )?;
+        if !report.skipped_robust.is_empty() {
+            let names: Vec<&str> = report
+                .skipped_robust
+                .iter()
+                .map(|g| g.kind.name())
+                .collect();
+            warnings.push(format!(
+                "solver.estimate_variances: {} keep their learned variances because they have a robust loss (set solver.loop_loss = {{loss = \"none\"}} to estimate them)",
+                names.join(", ")
+            ));
+        }
+        (solution, graph, Some(report))
+    };
     warnings.extend(solution.summary.warnings.iter().cloned());
     times.optimization = t.elapsed().as_secs_f64();
     stage.finish();
@@ -409,6 +438,7 @@ pub fn run(ds: &Dataset, opts: &PipelineOptions) -> Result<PipelineResult> {
         graph,
         first_vertex,
         solution,
+        variances,
         estimate,
         accuracy,
         counts,

@@ -28,6 +28,8 @@ struct Report<'a> {
     /// Seconds per stage.
     times: &'a super::StageTimes,
     solver: &'a SolveSummary,
+    /// With `solver.estimate_variances`: each round's variance components and the total factors.
+    variances: Option<&'a crate::optimizers::VarianceReport>,
     accuracy: Option<&'a crate::evaluate::Accuracy>,
     warnings: &'a [String],
     /// Unknown starts: the pair offsets and walk translations found from WiFi (track indices count the
@@ -135,6 +137,7 @@ pub fn write_outputs(r: &PipelineResult, ds: &Dataset, cfg: &Config, out: &Path)
             counts: &r.counts,
             times: &r.times,
             solver: &r.solution.summary,
+            variances: r.variances.as_ref(),
             accuracy: r.accuracy.as_ref(),
             warnings: &r.warnings,
             placement: r.placement.as_ref(),
