@@ -2,6 +2,17 @@
 //! as the upper triangle of a scalar CSC matrix so each block's entries have fixed, precomputed slots.
 use crate::graph::PoseGraph;
 use faer::sparse::SymbolicSparseColMatRef;
+use nalgebra::Matrix3;
+
+/// A 3x3 matrix as the row arrays [`BlockPattern::add_block`] takes.
+#[inline]
+pub fn block_rows(m: &Matrix3<f64>) -> [[f64; 3]; 3] {
+    [
+        [m[(0, 0)], m[(0, 1)], m[(0, 2)]],
+        [m[(1, 0)], m[(1, 1)], m[(1, 2)]],
+        [m[(2, 0)], m[(2, 1)], m[(2, 2)]],
+    ]
+}
 
 /// Upper-triangular CSC pattern of a symmetric matrix made of 3x3 blocks.
 #[derive(Clone, Debug)]

@@ -5,7 +5,7 @@ pub mod dense_cholesky;
 pub mod ordering;
 pub mod sparse_cholesky;
 
-pub use block_pattern::BlockPattern;
+pub use block_pattern::{block_rows, BlockPattern};
 pub use dense_cholesky::DenseCholesky;
 pub use ordering::FillOrdering;
 pub use sparse_cholesky::SparseCholesky;

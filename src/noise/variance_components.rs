@@ -7,7 +7,7 @@
 //! every edge the pipeline builds is. The trace is estimated with Hutchinson's estimator over seeded
 //! Rademacher probes, so the estimate is deterministic.
 use crate::graph::{EdgeKind, PoseGraph};
-use crate::linear::{BlockPattern, FillOrdering, NormalSolver, SparseCholesky};
+use crate::linear::{block_rows, BlockPattern, FillOrdering, NormalSolver, SparseCholesky};
 use crate::residuals::edge_error_and_jacobians;
 use crate::robust::RobustPolicy;
 use crate::variables::Pose2;
@@ -106,7 +106,7 @@ pub fn estimate(
                     .off_diagonal_offset(a, b)
                     .expect("the pattern has every edge's block")
             };
-            pattern.add_block(&mut h, a, b, off, &to_rows(&m));
+            pattern.add_block(&mut h, a, b, off, &block_rows(&m));
         };
         if let Some(a) = *bi {
             add(a, a, ai.transpose() * ai);
@@ -179,12 +179,4 @@ pub fn estimate(
         });
     }
     Ok(out)
-}
-
-fn to_rows(m: &Matrix3<f64>) -> [[f64; 3]; 3] {
-    [
-        [m[(0, 0)], m[(0, 1)], m[(0, 2)]],
-        [m[(1, 0)], m[(1, 1)], m[(1, 2)]],
-        [m[(2, 0)], m[(2, 1)], m[(2, 2)]],
-    ]
 }

@@ -6,7 +6,7 @@ use super::{
 };
 use crate::error::{Error, Result};
 use crate::graph::PoseGraph;
-use crate::linear::{BlockPattern, DenseCholesky, NormalSolver, SparseCholesky};
+use crate::linear::{block_rows, BlockPattern, DenseCholesky, NormalSolver, SparseCholesky};
 use crate::residuals::edge_error_and_jacobians;
 use crate::robust::RobustLoss;
 use crate::variables::{wrap_angle, Pose2};
@@ -195,7 +195,7 @@ impl Linearization {
                     b,
                     b,
                     p.pattern.diagonal_offset(b),
-                    &rows(&(ai.transpose() * ai)),
+                    &block_rows(&(ai.transpose() * ai)),
                 );
             }
             if let Some(b) = e.bj {
@@ -205,16 +205,26 @@ impl Linearization {
                     b,
                     b,
                     p.pattern.diagonal_offset(b),
-                    &rows(&(aj.transpose() * aj)),
+                    &block_rows(&(aj.transpose() * aj)),
                 );
             }
             if let (Some(a), Some(b), Some(off)) = (e.bi, e.bj, e.off) {
                 if a < b {
-                    p.pattern
-                        .add_block(&mut self.h, a, b, off, &rows(&(ai.transpose() * aj)));
+                    p.pattern.add_block(
+                        &mut self.h,
+                        a,
+                        b,
+                        off,
+                        &block_rows(&(ai.transpose() * aj)),
+                    );
                 } else {
-                    p.pattern
-                        .add_block(&mut self.h, b, a, off, &rows(&(aj.transpose() * ai)));
+                    p.pattern.add_block(
+                        &mut self.h,
+                        b,
+                        a,
+                        off,
+                        &block_rows(&(aj.transpose() * ai)),
+                    );
                 }
             }
         }
@@ -280,15 +290,6 @@ fn add_gradient(g: &mut [f64], b: u32, a: &Matrix3<f64>, r: &Vector3<f64>) {
     g[o] += v[0];
     g[o + 1] += v[1];
     g[o + 2] += v[2];
-}
-
-#[inline]
-fn rows(m: &Matrix3<f64>) -> [[f64; 3]; 3] {
-    [
-        [m[(0, 0)], m[(0, 1)], m[(0, 2)]],
-        [m[(1, 0)], m[(1, 1)], m[(1, 2)]],
-        [m[(2, 0)], m[(2, 1)], m[(2, 2)]],
-    ]
 }
 
 /// Ceres's `Plus` for our manifold: Euclidean in x, y; the angle wrapped.
