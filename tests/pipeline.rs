@@ -796,7 +796,14 @@ fn loop_variances_estimated_from_the_solution_reweight_the_graph() {
         .find(|e| e.kind == rfslam::EdgeKind::FingerprintLoop)
         .unwrap();
     let var = 1.0 / first.information.matrix()[(0, 0)];
-    assert!((var / (r.loops[0].xy_variance * factor) - 1.0).abs() < 1e-9);
+    // Loop edges enter the graph in `r.loops` order.
+    let learned = r
+        .loops
+        .iter()
+        .find(|l| l.kind == rfslam::loops::LoopKind::Fingerprint)
+        .unwrap()
+        .xy_variance;
+    assert!((var / (learned * factor) - 1.0).abs() < 1e-9);
     // Measured: 0.78 m against 1.05 m with the model's variances as learned.
     let (a, b) = (
         r.accuracy.as_ref().unwrap().estimate.mean,
