@@ -142,6 +142,10 @@ pub struct MotionConfig {
     pub step_length: StepLength,
     pub tango_noise: MotionNoise,
     pub pdr_noise: MotionNoise,
+    /// Estimate one odometry scale per track with the poses (beyond the paper).
+    pub estimate_scale: bool,
+    /// Standard deviation of the scale prior around 1.
+    pub scale_sigma: f64,
 }
 
 impl Default for MotionConfig {
@@ -151,6 +155,8 @@ impl Default for MotionConfig {
             step_length: StepLength::default(),
             tango_noise: MotionNoise::TANGO,
             pdr_noise: MotionNoise::PDR,
+            estimate_scale: false,
+            scale_sigma: 0.05,
         }
     }
 }
@@ -293,6 +299,8 @@ pub const DOCS: &[(&str, &str)] = &[
     ("motion.step_length", "step-counter step length: {model = \"fixed\", metres = 0.7} (paper) or {model = \"weinberg\", k, min, max}"),
     ("motion.tango_noise", "odometry noise of Tango-style tracks: sigma_xy0 + sigma_xy_per_m * sqrt(d), ... (see src/motion/noise.rs)"),
     ("motion.pdr_noise", "odometry noise of step-counter tracks"),
+    ("motion.estimate_scale", "estimate one odometry scale per track with the poses (beyond the paper: a step length or VIO scale error stretches a whole track, which odometry edges cannot express)"),
+    ("motion.scale_sigma", "standard deviation of the per-track scale's prior around 1 (0.05: good to about 5 %)"),
     ("solver.backend", "ceres or rust"),
     ("start.protocol", "common (the paper: all users start at one place, first nodes linked), anchored (each track's first node gets a prior at its first ground-truth waypoint) or unknown (no ground truth: walks placed from WiFi, see [placement])"),
     ("start.anchor_xy_variance", "position variance of an anchor prior, m^2"),
@@ -417,6 +425,7 @@ impl Config {
             ("turning.fitness_threshold", self.turning.fitness_threshold),
             ("turning.xy_variance", self.turning.xy_variance),
             ("turning.angle_threshold", self.turning.angle_threshold),
+            ("motion.scale_sigma", self.motion.scale_sigma),
         ] {
             if !(v.is_finite() && v > 0.0) {
                 return Err(format!("{k} must be positive, got {v}"));
@@ -443,6 +452,11 @@ impl Config {
             if !(v.is_finite() && v > 0.0) {
                 return Err(format!("{k} must be positive, got {v}"));
             }
+        }
+        if self.motion.estimate_scale && !self.solver.estimate_variances.is_empty() {
+            return Err(
+                "motion.estimate_scale and solver.estimate_variances cannot be combined".into(),
+            );
         }
         if self.solver.threads == 0 {
             return Err("solver.threads must be at least 1".into());
@@ -512,10 +526,11 @@ impl Config {
         // Optional keys left unset do not serialise: list them, commented out, so every key is shown.
         for (k, doc) in DOCS {
             let key = k.rsplit('.').next().unwrap_or(k);
-            if !text
-                .lines()
-                .any(|l| l.trim_start().starts_with(&format!("{key} =")))
-            {
+            let header = format!("[{k}]");
+            if !text.lines().any(|l| {
+                let l = l.trim_start();
+                l.starts_with(&format!("{key} =")) || l == header
+            }) {
                 out += &format!("# {doc}\n# {k} is unset\n");
             }
         }

@@ -182,6 +182,11 @@ impl PoseGraph {
         self.edges[edge].information = information;
     }
 
+    /// Replaces one edge's measurement (e.g. odometry rescaled by an estimated track scale).
+    pub fn set_measurement(&mut self, edge: usize, measurement: Pose2) {
+        self.edges[edge].measurement = measurement;
+    }
+
     pub fn num_fixed(&self) -> usize {
         self.vertices.iter().filter(|v| v.fixed).count()
     }

@@ -624,6 +624,10 @@ fn run_pipeline(a: RunArgs) -> Result<()> {
         );
         print!("{}", v.table());
     }
+    if let Some(sc) = &r.scales {
+        let users: Vec<&str> = r.tracks.iter().map(|t| t.user.as_str()).collect();
+        println!("{}", sc.summary_line(&users));
+    }
     let t = &r.times;
     println!(
         "time (s): reading {read:.3}; motion {:.3}, training {:.3}, loop detection {:.3}, turning matching {:.3}, optimization {:.3}, pipeline total {:.3}; writing {write:.3}",

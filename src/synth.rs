@@ -161,6 +161,81 @@ impl GridWorld {
     }
 }
 
+/// Two tracks around one 20 m x 10 m rectangle from a common corner, with exact odometry whose
+/// translations are stretched by `stretch` per track (track A twice around, track B once), and exact
+/// zero-transform loops wherever B passes A. The first nodes are joined by a track link; with
+/// `anchored`, A's nodes at two opposite corners also get position priors at the truth (one anchor
+/// fixes where the tracks are, not how large). Returns the graph (poses composed
+/// from the stretched odometry) and each track's odometry edge range.
+pub fn stretched_tracks(
+    stretch: [f64; 2],
+    anchored: bool,
+) -> (PoseGraph, Vec<std::ops::Range<usize>>) {
+    let corner = |k: usize| -> Pose2 {
+        let s = (k % 60) as f64;
+        let (x, y, th) = if s < 20.0 {
+            (s, 0.0, 0.0)
+        } else if s < 30.0 {
+            (20.0, s - 20.0, FRAC_PI_2)
+        } else if s < 50.0 {
+            (50.0 - s, 10.0, 2.0 * FRAC_PI_2)
+        } else {
+            (0.0, 60.0 - s, -FRAC_PI_2)
+        };
+        Pose2::new(x, y, th)
+    };
+    let lengths = [120usize, 60];
+    let odo = Information::from_variances([0.01, 0.01, 0.001]).expect("positive");
+    let near = Information::from_variances([0.25, 0.25, 1000.0]).expect("positive");
+    let mut g = PoseGraph::new();
+    let mut first = [0u64; 2];
+    let mut ranges = Vec::new();
+    for (t, (&n, &s)) in lengths.iter().zip(&stretch).enumerate() {
+        first[t] = g.vertices().len() as u64;
+        let mut pose = corner(0);
+        g.add_vertex(first[t], pose).expect("new vertex");
+        let begin = g.edges().len();
+        for k in 0..n {
+            let z = corner(k).between(&corner(k + 1));
+            let z = Pose2::new(z.x * s, z.y * s, z.theta);
+            pose = pose.compose(&z);
+            let id = first[t] + k as u64 + 1;
+            g.add_vertex(id, pose).expect("new vertex");
+            g.add_edge(Some(id - 1), id, z, odo, EdgeKind::Odometry)
+                .expect("known vertices");
+        }
+        ranges.push(begin..g.edges().len());
+    }
+    g.add_edge(
+        Some(first[0]),
+        first[1],
+        Pose2::IDENTITY,
+        near,
+        EdgeKind::TrackLink,
+    )
+    .expect("known vertices");
+    for k in 1..60u64 {
+        for lap in [0, 60] {
+            g.add_edge(
+                Some(k + lap),
+                first[1] + k,
+                Pose2::IDENTITY,
+                near,
+                EdgeKind::FingerprintLoop,
+            )
+            .expect("known vertices");
+        }
+    }
+    if anchored {
+        let prior = Information::from_variances([0.01, 0.01, 1000.0]).expect("positive");
+        for k in [0, 30] {
+            g.add_edge(None, first[0] + k as u64, corner(k), prior, EdgeKind::Prior)
+                .expect("known vertex");
+        }
+    }
+    (g, ranges)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

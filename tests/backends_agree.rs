@@ -179,3 +179,28 @@ fn ceres_failures_come_back_as_errors() {
         .to_string();
     assert!(err.contains("min_lm_diagonal"), "{err}");
 }
+
+/// Estimating odometry scales alternates solves with closed-form scale updates: with both backends
+/// solving each round, the scales agree.
+#[test]
+fn odometry_scales_agree() {
+    let (g, tracks) = rfslam::synth::stretched_tracks([1.05, 0.92], true);
+    let sopts = optimizers::ScaleOptions {
+        mean_fixed: false,
+        tolerance: 1e-9,
+        max_rounds: 500,
+        ..Default::default()
+    };
+    let mut out = Vec::new();
+    for backend in [&RustBackend as &dyn Backend, &CeresBackend] {
+        let (sol, _, report) =
+            optimizers::solve_estimating_scales(&g, &tracks, backend, &tight(), &sopts).unwrap();
+        assert!(report.converged, "{}: {report:?}", backend.name());
+        out.push((sol, report));
+    }
+    let (a, b) = (&out[0], &out[1]);
+    for (x, y) in a.1.scales.iter().zip(&b.1.scales) {
+        assert!((x - y).abs() < 1e-6, "rust {:?} ceres {:?}", a.1, b.1);
+    }
+    assert!(max_pose_difference(&a.0.poses, &b.0.poses) < 1e-5);
+}

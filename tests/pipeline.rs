@@ -813,3 +813,55 @@ fn loop_variances_estimated_from_the_solution_reweight_the_graph() {
     assert!(a < 0.85 && b > 1.0, "{a} vs {b}");
     assert!(plain.variances.is_none());
 }
+
+#[test]
+fn odometry_scales_estimated_with_the_poses_match_the_simulated_ones() {
+    // The demo's building (seed 1), Tango-like odometry: each user's odometry is stretched by its own
+    // scale error (SIMULATOR.md). From the common start only the ratios are observable (mean held at 1).
+    let ds = simulate(&SimConfig::default());
+    let mut opts = with(MotionSource::Tango, "rust");
+    let plain = run(&ds, &opts).unwrap();
+    opts.config.motion.estimate_scale = true;
+    let r = run(&ds, &opts).unwrap();
+    let report = r.scales.as_ref().expect("a scale report");
+    assert!(report.converged, "{report:?}");
+    let length = |p: &mut dyn Iterator<Item = (f64, f64)>| {
+        let pts: Vec<(f64, f64)> = p.collect();
+        pts.windows(2)
+            .map(|w| (w[1].0 - w[0].0).hypot(w[1].1 - w[0].1))
+            .sum::<f64>()
+    };
+    // The scale that undoes each user's stretch, normalised to mean 1 as the estimate is.
+    let truth: Vec<f64> = ds
+        .users
+        .iter()
+        .map(|u| {
+            length(&mut u.ground_truth.iter().map(|g| (g.x, g.y)))
+                / length(&mut u.odometry.iter().map(|o| (o.pose.x, o.pose.y)))
+        })
+        .collect();
+    let mean = truth.iter().sum::<f64>() / truth.len() as f64;
+    for (est, t) in report.scales.iter().zip(&truth) {
+        // Measured: within 0.6 % on every user.
+        assert!(
+            (est - t / mean).abs() < 0.01,
+            "{:?} vs {truth:?}",
+            report.scales
+        );
+    }
+    // Measured: 0.97 m against 1.05 m with the odometry's scale as given.
+    let (a, b) = (
+        r.accuracy.as_ref().unwrap().estimate.mean,
+        plain.accuracy.as_ref().unwrap().estimate.mean,
+    );
+    eprintln!("with scales {a:.3} m, without {b:.3} m");
+    assert!(a < 1.0 && b > 1.03, "{a} vs {b}");
+    assert!(plain.scales.is_none());
+    // Scales and variance components are one or the other.
+    opts.config.solver.estimate_variances = vec![rfslam::EdgeKind::Odometry];
+    let err = match run(&ds, &opts) {
+        Ok(_) => panic!("scales and variance components together must be refused"),
+        Err(e) => e.to_string(),
+    };
+    assert!(err.contains("cannot be combined"), "{err}");
+}

@@ -1,10 +1,12 @@
 //! Solving a pose graph: the options every backend takes, the summary every backend returns, and the
 //! [`Backend`] trait that makes backends interchangeable.
 pub mod levenberg_marquardt;
+pub mod odometry_scale;
 mod summary;
 pub mod variance_components;
 
 pub use levenberg_marquardt::RustBackend;
+pub use odometry_scale::{solve_estimating_scales, ScaleOptions, ScaleReport};
 pub use summary::{IterationLog, SolveSummary, Termination, Timings};
 pub use variance_components::{solve_estimating_variances, VarianceOptions, VarianceReport};
 

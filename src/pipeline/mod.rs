@@ -14,7 +14,9 @@ use crate::loops::{self, LoopEdge, LoopKind};
 use crate::model::{training_samples, VarianceModel};
 use crate::motion::{tango, Pdr, Track};
 use crate::noise::Information;
-use crate::optimizers::{self, Solution, SolverOptions, VarianceOptions, VarianceReport};
+use crate::optimizers::{
+    self, ScaleOptions, ScaleReport, Solution, SolverOptions, VarianceOptions, VarianceReport,
+};
 use crate::placement::Placement;
 use crate::robust::RobustPolicy;
 use crate::turning::Turn;
@@ -80,6 +82,8 @@ pub struct PipelineResult {
     pub solution: Solution,
     /// With `solver.estimate_variances`: the estimated variance factors (`graph` is then reweighted).
     pub variances: Option<VarianceReport>,
+    /// With `motion.estimate_scale`: each track's odometry scale (`graph`'s odometry is then rescaled).
+    pub scales: Option<ScaleReport>,
     /// Optimised node poses per track.
     pub estimate: Vec<Vec<Pose2>>,
     pub accuracy: Option<Accuracy>,
@@ -327,7 +331,7 @@ pub fn run(ds: &Dataset, opts: &PipelineOptions) -> Result<PipelineResult> {
     // The pose graph.
     let t = Instant::now();
     let logs: Vec<&UserLog> = user_of_track.iter().map(|&u| &ds.users[u]).collect();
-    let (graph, first_vertex, links) = build_graph(
+    let (graph, first_vertex, links, odometry_edges) = build_graph(
         &tracks,
         &logs,
         &fingerprints,
@@ -353,9 +357,24 @@ pub fn run(ds: &Dataset, opts: &PipelineOptions) -> Result<PipelineResult> {
         ..Default::default()
     };
     let groups = cfg.variance_groups();
-    let (solution, graph, variances) = if groups.is_empty() {
+    let (solution, graph, variances, scales) = if cfg.motion.estimate_scale {
+        let sopts = ScaleOptions {
+            sigma: cfg.motion.scale_sigma,
+            // Anchors measure positions; otherwise the loops cannot tell all tracks' common scale.
+            mean_fixed: cfg.start.protocol != StartProtocol::Anchored,
+            ..Default::default()
+        };
+        let (solution, graph, report) = optimizers::solve_estimating_scales(
+            &graph,
+            &odometry_edges,
+            backend.as_ref(),
+            &solver_options,
+            &sopts,
+        )?;
+        (solution, graph, None, Some(report))
+    } else if groups.is_empty() {
         let solution = optimizers::solve(&graph, backend.as_ref(), &solver_options)?;
-        (solution, graph, None)
+        (solution, graph, None, None)
     } else {
         let vopts = VarianceOptions {
             groups,
@@ -378,7 +397,7 @@ pub fn run(ds: &Dataset, opts: &PipelineOptions) -> Result<PipelineResult> {
                 names.join(", ")
             ));
         }
-        (solution, graph, Some(report))
+        (solution, graph, Some(report), None)
     };
     warnings.extend(solution.summary.warnings.iter().cloned());
     times.optimization = t.elapsed().as_secs_f64();
@@ -439,6 +458,7 @@ pub fn run(ds: &Dataset, opts: &PipelineOptions) -> Result<PipelineResult> {
         first_vertex,
         solution,
         variances,
+        scales,
         estimate,
         accuracy,
         counts,
@@ -454,7 +474,8 @@ fn loop_information(xy_variance: f64, orientation_variance: f64) -> Result<Infor
 }
 
 /// Vertices are the nodes, track after track; edges the odometry, the loops and the track links (the
-/// first node of every track joined to the first node of track 0, the paper's common start).
+/// first node of every track joined to the first node of track 0, the paper's common start). Also
+/// returns each track's first vertex, the links and each track's odometry edges (edge indices).
 #[allow(clippy::type_complexity)]
 fn build_graph(
     tracks: &[Track],
@@ -464,7 +485,12 @@ fn build_graph(
     placed_pairs: &[(usize, usize)],
     model: &VarianceModel,
     cfg: &Config,
-) -> Result<(PoseGraph, Vec<usize>, Vec<(usize, usize, f64)>)> {
+) -> Result<(
+    PoseGraph,
+    Vec<usize>,
+    Vec<(usize, usize, f64)>,
+    Vec<std::ops::Range<usize>>,
+)> {
     let mut g = PoseGraph::new();
     let mut first = Vec::with_capacity(tracks.len());
     for tr in tracks {
@@ -476,7 +502,9 @@ fn build_graph(
         }
     }
     let vid = |track: usize, node: usize| (first[track] + node) as u64;
+    let mut odometry = Vec::with_capacity(tracks.len());
     for (t, tr) in tracks.iter().enumerate() {
+        let begin = g.edges().len();
         for e in &tr.edges {
             g.add_edge(
                 Some(vid(t, e.from)),
@@ -487,6 +515,7 @@ fn build_graph(
             )
             .map_err(|err| Error::Invalid(format!("{}: {err}", tr.user)))?;
         }
+        odometry.push(begin..g.edges().len());
     }
     let orient = cfg.loops.orientation_variance;
     for l in loops {
@@ -562,5 +591,5 @@ fn build_graph(
             links.push((0, t, var));
         }
     }
-    Ok((g, first, links))
+    Ok((g, first, links, odometry))
 }

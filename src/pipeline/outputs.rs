@@ -19,6 +19,21 @@ const COLORS: [&str; 8] = [
     "#1f77b4", "#ff7f0e", "#2ca02c", "#d62728", "#9467bd", "#8c564b", "#e377c2", "#17becf",
 ];
 
+/// The estimated odometry scales, named by user.
+#[derive(Serialize)]
+struct OdometryScales<'a> {
+    rounds: usize,
+    converged: bool,
+    last_change: f64,
+    per_track: Vec<TrackScale<'a>>,
+}
+
+#[derive(Serialize)]
+struct TrackScale<'a> {
+    user: &'a str,
+    scale: f64,
+}
+
 /// `report.json`.
 #[derive(Serialize)]
 struct Report<'a> {
@@ -30,6 +45,8 @@ struct Report<'a> {
     solver: &'a SolveSummary,
     /// With `solver.estimate_variances`: each round's variance components and the total factors.
     variances: Option<&'a crate::optimizers::VarianceReport>,
+    /// With `motion.estimate_scale`: each track's odometry scale.
+    odometry_scales: Option<OdometryScales<'a>>,
     accuracy: Option<&'a crate::evaluate::Accuracy>,
     warnings: &'a [String],
     /// Unknown starts: the pair offsets and walk translations found from WiFi (track indices count the
@@ -138,6 +155,20 @@ pub fn write_outputs(r: &PipelineResult, ds: &Dataset, cfg: &Config, out: &Path)
             times: &r.times,
             solver: &r.solution.summary,
             variances: r.variances.as_ref(),
+            odometry_scales: r.scales.as_ref().map(|s| OdometryScales {
+                rounds: s.rounds,
+                converged: s.converged,
+                last_change: s.last_change,
+                per_track: r
+                    .tracks
+                    .iter()
+                    .zip(&s.scales)
+                    .map(|(t, &scale)| TrackScale {
+                        user: &t.user,
+                        scale,
+                    })
+                    .collect(),
+            }),
             accuracy: r.accuracy.as_ref(),
             warnings: &r.warnings,
             placement: r.placement.as_ref(),

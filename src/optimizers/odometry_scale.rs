@@ -1,0 +1,295 @@
+//! Solving with one odometry scale per track estimated with the poses. A step counter's fixed step
+//! length or a VIO tracker's scale error stretches a whole track by one factor; the relative-pose graph
+//! can bend a track but not stretch it without paying on every odometry edge, so the error stays. Each
+//! track's odometry translations are multiplied by its scale `s`, with a Gaussian prior
+//! `(s - 1)^2 / sigma^2` on it (chi2 units, as the edges). The joint minimum over poses and scales is
+//! found by alternation: solve the poses with the scales fixed, then each scale in closed form with the
+//! poses fixed (the objective is quadratic in `s`), until no scale moves by more than the tolerance.
+use super::{solve, Backend, Solution, SolverOptions};
+use crate::error::{Error, Result};
+use crate::graph::{EdgeKind, PoseGraph};
+use crate::variables::{wrap_angle, Pose2};
+use nalgebra::Vector3;
+use serde::{Deserialize, Serialize};
+use std::ops::Range;
+
+/// How track scales are estimated.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct ScaleOptions {
+    /// Standard deviation of the scale prior around 1 (e.g. 0.05: step lengths or VIO scale good to
+    /// about 5 %).
+    pub sigma: f64,
+    /// Alternation rounds at most (each one pose solve and one scale update).
+    pub max_rounds: usize,
+    /// Stop when no scale changes by more than this in a round.
+    pub tolerance: f64,
+    /// Hold the mean scale at 1 and estimate only the tracks' ratios. Right when nothing measures
+    /// absolute positions: zero-transform loops from a common start are met as well by all tracks
+    /// shrunk together, and loop noise then shrinks them (measured: 12 % on step-counter tracks).
+    pub mean_fixed: bool,
+}
+
+impl Default for ScaleOptions {
+    fn default() -> Self {
+        ScaleOptions {
+            sigma: 0.05,
+            max_rounds: 50,
+            tolerance: 1e-4,
+            mean_fixed: true,
+        }
+    }
+}
+
+/// What the estimation found.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct ScaleReport {
+    /// Each track's scale, in the order the tracks were given.
+    pub scales: Vec<f64>,
+    /// Pose solves alternated with scale updates (the final solve of the rescaled graph not counted).
+    pub rounds: usize,
+    /// Whether the last round moved no scale by more than the tolerance.
+    pub converged: bool,
+    /// The largest change of a scale in the last round.
+    pub last_change: f64,
+}
+
+impl ScaleReport {
+    /// One line for a terminal: every track's scale when there are few, else their range and median.
+    pub fn summary_line(&self, users: &[&str]) -> String {
+        let state = if self.converged {
+            "converged"
+        } else {
+            "not converged"
+        };
+        let mut s = format!("odometry scales ({} rounds, {state}): ", self.rounds);
+        if self.scales.len() <= 8 {
+            let each: Vec<String> = users
+                .iter()
+                .zip(&self.scales)
+                .map(|(u, v)| format!("{u} {v:.4}"))
+                .collect();
+            s += &each.join(", ");
+        } else {
+            let mut v = self.scales.clone();
+            v.sort_by(f64::total_cmp);
+            s += &format!(
+                "{} tracks, min {:.4}, median {:.4}, max {:.4}",
+                v.len(),
+                v[0],
+                v[v.len() / 2],
+                v[v.len() - 1]
+            );
+        }
+        s
+    }
+}
+
+/// Solves `graph` with one scale per track. `tracks[k]` is the range of edge indices holding track
+/// `k`'s odometry edges. Returns the solution, the graph with its odometry rescaled (its poses the given
+/// ones) and the report.
+pub fn solve_estimating_scales(
+    graph: &PoseGraph,
+    tracks: &[Range<usize>],
+    backend: &dyn Backend,
+    options: &SolverOptions,
+    sopts: &ScaleOptions,
+) -> Result<(Solution, PoseGraph, ScaleReport)> {
+    if !(sopts.sigma.is_finite() && sopts.sigma > 0.0) {
+        return Err(Error::Options(format!(
+            "odometry scale sigma must be positive, got {}",
+            sopts.sigma
+        )));
+    }
+    if !(sopts.tolerance.is_finite() && sopts.tolerance > 0.0) {
+        return Err(Error::Options(format!(
+            "odometry scale tolerance must be positive, got {}",
+            sopts.tolerance
+        )));
+    }
+    for (k, r) in tracks.iter().enumerate() {
+        let bad = graph.edges().get(r.clone()).is_none_or(|es| {
+            es.iter()
+                .any(|e| e.kind != EdgeKind::Odometry || e.from.is_none())
+        });
+        if bad {
+            return Err(Error::Invalid(format!(
+                "track {k}: edges {r:?} are not all odometry edges of the graph"
+            )));
+        }
+    }
+    let mut scales = vec![1.0; tracks.len()];
+    let mut solution = solve(graph, backend, options)?;
+    let mut rounds = 1;
+    let (current, last_change) = loop {
+        let best: Vec<(f64, f64)> = tracks
+            .iter()
+            .map(|r| best_scale(graph, r.clone(), &solution.poses, sopts.sigma))
+            .collect();
+        let shift = if sopts.mean_fixed {
+            // The constrained minimum of sum den_k (s_k - best_k)^2 with mean s_k = 1.
+            let excess: f64 = best.iter().map(|(s, _)| s - 1.0).sum();
+            let spread: f64 = best.iter().map(|(_, den)| 1.0 / den).sum();
+            excess / spread
+        } else {
+            0.0
+        };
+        let mut change: f64 = 0.0;
+        for (s, (b, den)) in scales.iter_mut().zip(&best) {
+            let new = b - shift / den;
+            change = change.max((new - *s).abs());
+            *s = new;
+        }
+        let current = rescaled(graph, tracks, &scales);
+        if change <= sopts.tolerance || rounds >= sopts.max_rounds {
+            break (current, change);
+        }
+        // Warm start: the next round begins where this one ended.
+        let mut warm = current;
+        warm.set_poses(&solution.poses);
+        solution = solve(&warm, backend, options)?;
+        rounds += 1;
+    };
+    // The returned summary is a plain solve of the rescaled graph from its given poses.
+    let solution = solve(&current, backend, options)?;
+    let report = ScaleReport {
+        converged: last_change <= sopts.tolerance,
+        scales,
+        rounds,
+        last_change,
+    };
+    Ok((solution, current, report))
+}
+
+/// The scale minimising the track's odometry chi2 at `poses` plus the prior, in closed form: with
+/// `e(s) = e0 - s g` (only the translation depends on `s`), `s = (sum g'W e0 + 1/sigma^2) /
+/// (sum g'W g + 1/sigma^2)`.
+/// Also returns the curvature `den` (the objective is `den (s - best)^2` plus a constant).
+fn best_scale(graph: &PoseGraph, edges: Range<usize>, poses: &[Pose2], sigma: f64) -> (f64, f64) {
+    let prior = 1.0 / (sigma * sigma);
+    let (mut num, mut den) = (prior, prior);
+    for e in &graph.edges()[edges] {
+        let (xi, xj, z) = (
+            &poses[e.from.expect("odometry edge")],
+            &poses[e.to],
+            &e.measurement,
+        );
+        let (si, ci) = xi.theta.sin_cos();
+        let (sz, cz) = z.theta.sin_cos();
+        let (dx, dy) = (xj.x - xi.x, xj.y - xi.y);
+        let (ax, ay) = (ci * dx + si * dy, -si * dx + ci * dy);
+        let rot = |x: f64, y: f64| (cz * x + sz * y, -sz * x + cz * y);
+        let (a0, a1) = rot(ax, ay);
+        let (b0, b1) = rot(z.x, z.y);
+        let e0 = Vector3::new(a0, a1, wrap_angle(xj.theta - xi.theta - z.theta));
+        let g = Vector3::new(b0, b1, 0.0);
+        let w = e.information.matrix();
+        num += g.dot(&(w * e0));
+        den += g.dot(&(w * g));
+    }
+    (num / den, den)
+}
+
+/// `graph` with each track's odometry translations multiplied by its scale.
+fn rescaled(graph: &PoseGraph, tracks: &[Range<usize>], scales: &[f64]) -> PoseGraph {
+    let mut g = graph.clone();
+    for (r, &s) in tracks.iter().zip(scales) {
+        for k in r.clone() {
+            let z = graph.edges()[k].measurement;
+            g.set_measurement(k, Pose2::new(z.x * s, z.y * s, z.theta));
+        }
+    }
+    g
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::optimizers::RustBackend;
+    use crate::synth::stretched_tracks;
+
+    fn weak_prior(mean_fixed: bool) -> ScaleOptions {
+        ScaleOptions {
+            sigma: 1.0,
+            mean_fixed,
+            tolerance: 1e-7,
+            max_rounds: 200,
+        }
+    }
+
+    /// Track B's odometry is 10 % long; with A anchored, A keeps scale 1 and B gets 1 / 1.1, and the
+    /// rescaled graph then fits the loops exactly.
+    #[test]
+    fn recovers_a_stretched_track() {
+        let (g, tracks) = stretched_tracks([1.0, 1.1], true);
+        let options = SolverOptions::default();
+        let (sol, rescaled, report) =
+            solve_estimating_scales(&g, &tracks, &RustBackend, &options, &weak_prior(false))
+                .unwrap();
+        assert!(report.converged, "{report:?}");
+        assert!((report.scales[0] - 1.0).abs() < 2e-3, "{report:?}");
+        assert!((report.scales[1] - 1.0 / 1.1).abs() < 2e-3, "{report:?}");
+        assert!(sol.summary.final_chi2 < 1e-2, "{}", sol.summary.final_chi2);
+        let z = rescaled.edges()[tracks[1].start].measurement;
+        assert!((z.x - 1.1 * report.scales[1]).abs() < 1e-12);
+        // Without the scales the graph cannot fit: the stretch stays in the residuals.
+        let plain = solve(&g, &RustBackend, &options).unwrap();
+        assert!(plain.summary.final_chi2 > 100.0 * sol.summary.final_chi2);
+        // Deterministic, bit for bit.
+        let (_, _, again) =
+            solve_estimating_scales(&g, &tracks, &RustBackend, &options, &weak_prior(false))
+                .unwrap();
+        assert_eq!(again, report);
+    }
+
+    /// From a common start nothing measures the common scale: the ratio is found, the mean held at 1.
+    #[test]
+    fn common_start_estimates_the_ratio_only() {
+        let (g, tracks) = stretched_tracks([1.0, 1.1], false);
+        let (_, _, report) = solve_estimating_scales(
+            &g,
+            &tracks,
+            &RustBackend,
+            &SolverOptions::default(),
+            &weak_prior(true),
+        )
+        .unwrap();
+        let [a, b] = [report.scales[0], report.scales[1]];
+        assert!((b / a - 1.0 / 1.1).abs() < 2e-3, "{report:?}");
+        assert!(((a + b) / 2.0 - 1.0).abs() < 1e-9, "{report:?}");
+    }
+
+    /// A tight prior keeps the scales near 1.
+    #[test]
+    fn the_prior_holds_scales_near_one() {
+        let (g, tracks) = stretched_tracks([1.0, 1.1], true);
+        let tight = ScaleOptions {
+            sigma: 1e-4,
+            mean_fixed: false,
+            ..Default::default()
+        };
+        let (_, _, report) =
+            solve_estimating_scales(&g, &tracks, &RustBackend, &SolverOptions::default(), &tight)
+                .unwrap();
+        assert!(
+            report.scales.iter().all(|s| (s - 1.0).abs() < 1e-3),
+            "{report:?}"
+        );
+    }
+
+    #[test]
+    fn rejects_bad_input() {
+        let (g, tracks) = stretched_tracks([1.0, 1.0], true);
+        let o = SolverOptions::default();
+        let bad_sigma = ScaleOptions {
+            sigma: f64::NAN,
+            ..Default::default()
+        };
+        assert!(solve_estimating_scales(&g, &tracks, &RustBackend, &o, &bad_sigma).is_err());
+        // A range reaching past the odometry (into the loops) is refused.
+        let wrong = vec![tracks[0].clone(), tracks[1].start..tracks[1].end + 1];
+        let err = solve_estimating_scales(&g, &wrong, &RustBackend, &o, &ScaleOptions::default())
+            .unwrap_err()
+            .to_string();
+        assert!(err.contains("not all odometry edges"), "{err}");
+    }
+}
