@@ -244,6 +244,8 @@ impl Default for PlacementConfig {
 pub struct StartConfig {
     pub protocol: StartProtocol,
     pub anchor_xy_variance: f64,
+    /// The compass at a walk's first node: 0.04 rad^2 (12 degrees), from the ILC phones' measured
+    /// median deviation of ~8 degrees from the walking direction.
     pub anchor_heading_variance: f64,
 }
 
@@ -252,7 +254,7 @@ impl Default for StartConfig {
         StartConfig {
             protocol: StartProtocol::Common,
             anchor_xy_variance: 1.0,
-            anchor_heading_variance: 0.1,
+            anchor_heading_variance: 0.04,
         }
     }
 }
@@ -304,7 +306,7 @@ pub const DOCS: &[(&str, &str)] = &[
     ("solver.backend", "ceres or rust"),
     ("start.protocol", "common (the paper: all users start at one place, first nodes linked), anchored (each track's first node gets a prior at its first ground-truth waypoint) or unknown (no ground truth: walks placed from WiFi, see [placement])"),
     ("start.anchor_xy_variance", "position variance of an anchor prior, m^2"),
-    ("start.anchor_heading_variance", "heading variance of an anchor prior (the compass), rad^2; under `unknown`, of the compass prior on each walk's first node"),
+    ("start.anchor_heading_variance", "heading variance of an anchor prior (the compass: 0.04 is 12 degrees, from a phone compass's median deviation of ~8 degrees from the walking direction), rad^2; under `unknown`, of the compass prior on each walk's first node"),
     ("placement.similarity_threshold", "unknown starts: fingerprint pairs of two walks at least this similar give translation hypotheses (no odometric gating)"),
     ("placement.max_per_node", "unknown starts: hypotheses per fingerprint at most (its most similar matches)"),
     ("placement.consensus_radius", "unknown starts: hypotheses of a pair of walks within this of each other agree, m"),

@@ -477,8 +477,8 @@ fn anchored_protocol_uses_priors_not_links() {
         "anchored: estimate {:.2}, odometry {:.2}, oracle {:.2}",
         a.estimate.mean, a.odometry.mean, a.odometry_oracle_translation.mean
     );
-    // Measured 7.49 m against 9.24 m for the raw PDR (9.52 m before the loops of a pair of walks shared
-    // one loop's information); the per-walk oracle translation (5.15 m) is the bound to approach.
+    // Measured 7.24 m against 9.24 m for the raw PDR (9.20 m without the per-pair cap and the Cauchy
+    // loss); the per-walk oracle translation (5.15 m) is the bound to approach.
     assert!(a.odometry_oracle_translation.mean < a.odometry.mean);
     assert!(
         a.estimate.mean < 0.9 * a.odometry.mean,
@@ -512,10 +512,10 @@ fn anchored_walks_on_real_floors_end_better_than_their_dead_reckoning() {
             a.odometry.median,
             a.odometry_oracle_translation.rmse
         );
-        // Measured: F4 3.86 against 4.14 m, B1 3.94 against 4.42 m (the issue asks for 30 % below:
-        // not met). Without the per-pair cap and the Cauchy loss the loops made it worse: 7.67 and 6.33.
+        // Measured: F4 3.63 against 4.14 m, B1 3.79 against 4.42 m (the issue asks for 30 % below:
+        // not met). Without the per-pair cap and the Cauchy loss the loops made it worse: 6.21 and 5.76.
         assert!(
-            a.estimate.rmse < 0.97 * a.odometry.rmse,
+            a.estimate.rmse < 0.92 * a.odometry.rmse,
             "{floor}: {} vs {}",
             a.estimate.rmse,
             a.odometry.rmse
@@ -575,7 +575,7 @@ fn unknown_starts_on_a_real_floor_report_unplaced_walks() {
         a.estimate.median,
         a.estimate.mean
     );
-    // Measured: 8 of 108 placed (median 2.90 m, mean 3.52 m): far from the issue's 95 %.
+    // Measured: 8 of 108 placed (median 2.73 m, mean 3.37 m): far from the issue's 95 %.
     assert_eq!(p.placed() + r.unplaced.len(), 108);
     // The ground truth bounds it: walks meeting within 3 m at 3+ nodes form 4 groups, the largest of
     // 96 of the 106 walks with ground truth.
@@ -661,7 +661,7 @@ fn localisation_leave_one_walk_out_on_a_real_floor() {
         "ILC F4 leave-one-walk-out: {} walks, localised median {:.2} m (mean {:.2}), anchored raw PDR median {:.2} m",
         r.walks, r.localized.median, r.localized.mean, r.anchored_pdr.median
     );
-    // Measured: 102 walks, median 4.24 m (4.69 m before the anchored map's loops were capped per pair)
+    // Measured: 102 walks, median 4.20 m (4.69 m before the anchored map's loops were capped per pair)
     // against 2.42 m for the anchored raw PDR (the issue asks for below it: not met).
     assert!(r.walks >= 95);
     assert!(r.localized.median < 5.0);
