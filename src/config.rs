@@ -455,11 +455,6 @@ impl Config {
                 return Err(format!("{k} must be positive, got {v}"));
             }
         }
-        if self.motion.estimate_scale && !self.solver.estimate_variances.is_empty() {
-            return Err(
-                "motion.estimate_scale and solver.estimate_variances cannot be combined".into(),
-            );
-        }
         if self.solver.threads == 0 {
             return Err("solver.threads must be at least 1".into());
         }

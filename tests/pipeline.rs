@@ -857,11 +857,15 @@ fn odometry_scales_estimated_with_the_poses_match_the_simulated_ones() {
     eprintln!("with scales {a:.3} m, without {b:.3} m");
     assert!(a < 1.0 && b > 1.03, "{a} vs {b}");
     assert!(plain.scales.is_none());
-    // Scales and variance components are one or the other.
-    opts.config.solver.estimate_variances = vec![rfslam::EdgeKind::Odometry];
-    let err = match run(&ds, &opts) {
-        Ok(_) => panic!("scales and variance components together must be refused"),
-        Err(e) => e.to_string(),
-    };
-    assert!(err.contains("cannot be combined"), "{err}");
+    // With the scales estimated the odometry model is right enough for the loops' variance components:
+    // measured 0.71 m (91.3 % below the raw 8.13 m; the paper: 90.4 %).
+    opts.config.solver.estimate_variances = vec![
+        rfslam::EdgeKind::FingerprintLoop,
+        rfslam::EdgeKind::TurningLoop,
+    ];
+    let both = run(&ds, &opts).unwrap();
+    assert!(both.scales.is_some() && both.variances.is_some());
+    let c = both.accuracy.as_ref().unwrap();
+    eprintln!("with scales and loop variances {:.3} m", c.estimate.mean);
+    assert!(c.estimate.mean < 0.78 && c.estimate.mean < 0.096 * c.odometry.mean);
 }

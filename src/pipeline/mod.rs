@@ -356,8 +356,8 @@ pub fn run(ds: &Dataset, opts: &PipelineOptions) -> Result<PipelineResult> {
             .unwrap_or_default(),
         ..Default::default()
     };
-    let groups = cfg.variance_groups();
-    let (solution, graph, variances, scales) = if cfg.motion.estimate_scale {
+    // Odometry scales first (they change the odometry), then variance components on the rescaled graph.
+    let (scaled, graph, scales) = if cfg.motion.estimate_scale {
         let sopts = ScaleOptions {
             sigma: cfg.motion.scale_sigma,
             // Anchors measure positions; otherwise the loops cannot tell all tracks' common scale.
@@ -371,10 +371,17 @@ pub fn run(ds: &Dataset, opts: &PipelineOptions) -> Result<PipelineResult> {
             &solver_options,
             &sopts,
         )?;
-        (solution, graph, None, Some(report))
-    } else if groups.is_empty() {
-        let solution = optimizers::solve(&graph, backend.as_ref(), &solver_options)?;
-        (solution, graph, None, None)
+        (Some(solution), graph, Some(report))
+    } else {
+        (None, graph, None)
+    };
+    let groups = cfg.variance_groups();
+    let (solution, graph, variances) = if groups.is_empty() {
+        let solution = match scaled {
+            Some(s) => s,
+            None => optimizers::solve(&graph, backend.as_ref(), &solver_options)?,
+        };
+        (solution, graph, None)
     } else {
         let vopts = VarianceOptions {
             groups,
@@ -397,7 +404,7 @@ pub fn run(ds: &Dataset, opts: &PipelineOptions) -> Result<PipelineResult> {
                 names.join(", ")
             ));
         }
-        (solution, graph, Some(report), None)
+        (solution, graph, Some(report))
     };
     warnings.extend(solution.summary.warnings.iter().cloned());
     times.optimization = t.elapsed().as_secs_f64();
