@@ -134,8 +134,16 @@ pub fn solve_estimating_scales(
             0.0
         };
         let mut change: f64 = 0.0;
-        for (s, (b, den)) in scales.iter_mut().zip(&best) {
+        for (k, (s, (b, den))) in scales.iter_mut().zip(&best).enumerate() {
             let new = b - shift / den;
+            if !(new.is_finite() && new > 0.0) {
+                return Err(Error::Solve {
+                    backend: backend.name(),
+                    message: format!(
+                        "odometry scale of track {k} went to {new}: its loops contradict its odometry (a tighter motion.scale_sigma keeps scales near 1)"
+                    ),
+                });
+            }
             change = change.max((new - *s).abs());
             *s = new;
         }
