@@ -79,6 +79,27 @@ fn benches(c: &mut Criterion) {
             |b| b.iter(|| run(&ds, &opts).unwrap().loops.len()),
         );
     }
+    // Beyond the paper: per-track odometry scales (tens of alternated solves) and, on top, the loops'
+    // variance components.
+    for (name, variances) in [("scales", false), ("scales_and_loop_variances", true)] {
+        let mut config = Config::default();
+        config.motion.source = MotionSource::Tango;
+        config.solver.backend = "rust".into();
+        config.motion.estimate_scale = true;
+        if variances {
+            config.solver.estimate_variances = vec![
+                rfslam::EdgeKind::FingerprintLoop,
+                rfslam::EdgeKind::TurningLoop,
+            ];
+        }
+        let opts = PipelineOptions {
+            config,
+            ..Default::default()
+        };
+        g.bench_function(format!("whole_pipeline_paper_size_tango_{name}"), |b| {
+            b.iter(|| run(&ds, &opts).unwrap().loops.len())
+        });
+    }
     let (tracks, fps) = prepare(&SimConfig {
         users: 100,
         duration: 1000.0,

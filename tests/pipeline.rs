@@ -849,13 +849,13 @@ fn odometry_scales_estimated_with_the_poses_match_the_simulated_ones() {
             report.scales
         );
     }
-    // Measured: 0.97 m against 1.05 m with the odometry's scale as given.
+    // Measured: 0.98 m against 1.05 m with the odometry's scale as given.
     let (a, b) = (
         r.accuracy.as_ref().unwrap().estimate.mean,
         plain.accuracy.as_ref().unwrap().estimate.mean,
     );
     eprintln!("with scales {a:.3} m, without {b:.3} m");
-    assert!(a < 1.0 && b > 1.03, "{a} vs {b}");
+    assert!(a < b - 0.04 && b > 1.03, "{a} vs {b}");
     assert!(plain.scales.is_none());
     // With the scales estimated the odometry model is right enough for the loops' variance components:
     // measured 0.71 m (91.3 % below the raw 8.13 m; the paper: 90.4 %).

@@ -3,13 +3,16 @@
 //! can bend a track but not stretch it without paying on every odometry edge, so the error stays. Each
 //! track's odometry translations are multiplied by its scale `s`, with a Gaussian prior
 //! `(s - 1)^2 / sigma^2` on it (chi2 units, as the edges). The joint minimum over poses and scales is
-//! found by alternation: solve the poses with the scales fixed, then each scale in closed form with the
-//! poses fixed (the objective is quadratic in `s`), until no scale moves by more than the tolerance.
+//! found by alternation: solve the poses with the scales fixed (any backend), then each scale in closed
+//! form with the poses fixed (the objective is quadratic in `s`). Plain alternation creeps (tens of
+//! rounds), so each next scale is Anderson's extrapolation from the last rounds' updates; it stops when
+//! an update would move no scale by more than the tolerance. A last solve of the rescaled graph from its
+//! given poses makes the returned summary a plain solve.
 use super::{solve, Backend, Solution, SolverOptions};
 use crate::error::{Error, Result};
 use crate::graph::{EdgeKind, PoseGraph};
 use crate::variables::{wrap_angle, Pose2};
-use nalgebra::Vector3;
+use nalgebra::{DMatrix, DVector, Vector3};
 use serde::{Deserialize, Serialize};
 use std::ops::Range;
 
@@ -21,7 +24,7 @@ pub struct ScaleOptions {
     pub sigma: f64,
     /// Alternation rounds at most (each one pose solve and one scale update).
     pub max_rounds: usize,
-    /// Stop when no scale changes by more than this in a round.
+    /// Stop when a round's closed-form update would move no scale by more than this.
     pub tolerance: f64,
     /// Hold the mean scale at 1 and estimate only the tracks' ratios. Right when nothing measures
     /// absolute positions: zero-transform loops from a common start are met as well by all tracks
@@ -34,7 +37,7 @@ impl Default for ScaleOptions {
         ScaleOptions {
             sigma: 0.05,
             max_rounds: 50,
-            tolerance: 1e-4,
+            tolerance: 1e-5,
             mean_fixed: true,
         }
     }
@@ -47,9 +50,9 @@ pub struct ScaleReport {
     pub scales: Vec<f64>,
     /// Pose solves alternated with scale updates (the final solve of the rescaled graph not counted).
     pub rounds: usize,
-    /// Whether the last round moved no scale by more than the tolerance.
+    /// Whether the last round's update moved no scale by more than the tolerance.
     pub converged: bool,
-    /// The largest change of a scale in the last round.
+    /// The largest change of a scale in the last round's update.
     pub last_change: f64,
 }
 
@@ -117,10 +120,14 @@ pub fn solve_estimating_scales(
             )));
         }
     }
+    // Each round's closed-form update G(s) is a fixed-point map whose fixed point is the joint minimum;
+    // plain iteration s <- G(s) creeps along the coupling of scales and poses (tens of rounds), so the
+    // next iterate is Anderson's extrapolation from the last few rounds.
     let mut scales = vec![1.0; tracks.len()];
+    let mut history: Vec<(DVector<f64>, DVector<f64>)> = Vec::new();
     let mut solution = solve(graph, backend, options)?;
     let mut rounds = 1;
-    let (current, last_change) = loop {
+    let last_change = loop {
         let best: Vec<(f64, f64)> = tracks
             .iter()
             .map(|r| best_scale(graph, r.clone(), &solution.poses, sopts.sigma))
@@ -133,30 +140,45 @@ pub fn solve_estimating_scales(
         } else {
             0.0
         };
-        let mut change: f64 = 0.0;
-        for (k, (s, (b, den))) in scales.iter_mut().zip(&best).enumerate() {
-            let new = b - shift / den;
-            if !(new.is_finite() && new > 0.0) {
-                return Err(Error::Solve {
-                    backend: backend.name(),
-                    message: format!(
-                        "odometry scale of track {k} went to {new}: its loops contradict its odometry (a tighter motion.scale_sigma keeps scales near 1)"
-                    ),
-                });
-            }
-            change = change.max((new - *s).abs());
-            *s = new;
+        let update: Vec<f64> = best.iter().map(|(b, den)| b - shift / den).collect();
+        if let Some((k, v)) = update
+            .iter()
+            .enumerate()
+            .find(|(_, v)| !(v.is_finite() && **v > 0.0))
+        {
+            return Err(Error::Solve {
+                backend: backend.name(),
+                message: format!(
+                    "odometry scale of track {k} went to {v}: its loops contradict its odometry (a tighter motion.scale_sigma keeps scales near 1)"
+                ),
+            });
         }
-        let current = rescaled(graph, tracks, &scales);
+        let change = update
+            .iter()
+            .zip(&scales)
+            .map(|(u, s)| (u - s).abs())
+            .fold(0.0, f64::max);
         if change <= sopts.tolerance || rounds >= sopts.max_rounds {
-            break (current, change);
+            scales = update;
+            break change;
         }
+        history.push((
+            DVector::from_vec(scales.clone()),
+            DVector::from_vec(update.clone()),
+        ));
+        if history.len() > ANDERSON_DEPTH + 1 {
+            history.remove(0);
+        }
+        scales = anderson(&history)
+            .filter(|next| next.iter().all(|v| v.is_finite() && *v > 0.0))
+            .unwrap_or(update);
         // Warm start: the next round begins where this one ended.
-        let mut warm = current;
+        let mut warm = rescaled(graph, tracks, &scales);
         warm.set_poses(&solution.poses);
         solution = solve(&warm, backend, options)?;
         rounds += 1;
     };
+    let current = rescaled(graph, tracks, &scales);
     // The returned summary is a plain solve of the rescaled graph from its given poses.
     let solution = solve(&current, backend, options)?;
     let report = ScaleReport {
@@ -195,6 +217,29 @@ fn best_scale(graph: &PoseGraph, edges: Range<usize>, poses: &[Pose2], sigma: f6
         den += g.dot(&(w * g));
     }
     (num / den, den)
+}
+
+/// Rounds of history Anderson's extrapolation uses.
+const ANDERSON_DEPTH: usize = 3;
+
+/// Anderson's extrapolation (type II) from iterates `s_i` and their updates `g_i = G(s_i)`: the affine
+/// combination of the updates whose residuals `g_i - s_i` combine smallest. `None` with one round.
+fn anderson(history: &[(DVector<f64>, DVector<f64>)]) -> Option<Vec<f64>> {
+    let n = history.len();
+    if n < 2 {
+        return None;
+    }
+    let residual = |i: usize| &history[i].1 - &history[i].0;
+    let dim = history[0].0.len();
+    let mut df = DMatrix::zeros(dim, n - 1);
+    let mut dg = DMatrix::zeros(dim, n - 1);
+    for i in 0..n - 1 {
+        df.set_column(i, &(residual(i + 1) - residual(i)));
+        dg.set_column(i, &(&history[i + 1].1 - &history[i].1));
+    }
+    let gamma = df.svd(true, true).solve(&residual(n - 1), 1e-12).ok()?;
+    let next = &history[n - 1].1 - dg * gamma;
+    Some(next.iter().copied().collect())
 }
 
 /// `graph` with each track's odometry translations multiplied by its scale.
@@ -282,6 +327,39 @@ mod tests {
             report.scales.iter().all(|s| (s - 1.0).abs() < 1e-3),
             "{report:?}"
         );
+    }
+
+    /// On a slowly contracting linear map (rate 0.97) Anderson's extrapolation reaches the fixed point
+    /// in a few rounds, where plain iteration needs hundreds.
+    #[test]
+    fn anderson_reaches_a_linear_fixed_point_quickly() {
+        let map = |s: &DVector<f64>| {
+            DVector::from_vec(vec![
+                0.95 * s[0] + 0.02 * s[1] + 0.03,
+                0.01 * s[0] + 0.96 * s[1] + 0.05,
+            ])
+        };
+        let fixed = {
+            // (I - A) x = c
+            let a = DMatrix::from_row_slice(2, 2, &[0.05, -0.02, -0.01, 0.04]);
+            a.lu().solve(&DVector::from_vec(vec![0.03, 0.05])).unwrap()
+        };
+        let mut s = DVector::from_vec(vec![1.0, 1.0]);
+        let mut history = Vec::new();
+        let mut rounds = 0;
+        while (map(&s) - &s).amax() > 1e-10 {
+            let g = map(&s);
+            history.push((s.clone(), g.clone()));
+            if history.len() > ANDERSON_DEPTH + 1 {
+                history.remove(0);
+            }
+            s = DVector::from_vec(
+                anderson(&history).unwrap_or_else(|| g.iter().copied().collect()),
+            );
+            rounds += 1;
+            assert!(rounds < 10, "not converged: {s:?}");
+        }
+        assert!((s - fixed).amax() < 1e-8);
     }
 
     #[test]
