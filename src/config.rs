@@ -562,6 +562,9 @@ mod tests {
             );
         }
         assert_eq!(Config::parse(&text, Path::new("x.toml")).unwrap(), c);
+        // Tables that are printed are not also listed as unset; options that are unset are.
+        assert!(!text.contains("# motion.step_length is unset"), "{text}");
+        assert!(text.contains("# loops.pair_cap is unset"), "{text}");
         // Every serialised key has a doc.
         let value: toml::Value = toml::from_str(&toml::to_string(&c).unwrap()).unwrap();
         for (section, table) in value.as_table().unwrap() {
@@ -591,6 +594,10 @@ mod tests {
             .unwrap_err()
             .to_string();
         assert!(e.contains("bin_size"), "{e}");
+        let e = Config::parse("[motion]\nscale_sigma = 0.0\n", Path::new("c.toml"))
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("motion.scale_sigma must be positive"), "{e}");
         let e = Config::parse(
             "[fingerprint]\nrss_threshold = \"low\"\n",
             Path::new("c.toml"),
