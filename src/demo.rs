@@ -105,7 +105,7 @@ fn summary(sim: &SimConfig, ds: &crate::dataset::Dataset, runs: &[DemoRun]) -> S
             o.mean, o.std, o.max, o.median, o.rmse
         );
     }
-    s += "\nPaper (real data, 4 users): Tango 0.77 +/- 0.46 vs odometry 8.03 +/- 7.80 (90.4 %); step counter 4.76 vs 15.39 +/- 7.89 (66.3 %).\n";
+    s += "\nPaper (real data, 4 users), fingerprint loops: Tango 0.77 +/- 0.46 vs odometry 8.03 +/- 7.80 (90.4 %); step counter 5.19 +/- 3.48 vs 15.39 +/- 7.89 (66.3 %). With its turning loops (w = 40, theta_f = 0.5): 0.60 and 4.76 m.\n";
     s
 }
 
