@@ -8,7 +8,9 @@ pub mod variance_components;
 pub use levenberg_marquardt::RustBackend;
 pub use odometry_scale::{solve_estimating_scales, ScaleOptions, ScaleReport};
 pub use summary::{IterationLog, SolveSummary, Termination, Timings};
-pub use variance_components::{solve_estimating_variances, VarianceOptions, VarianceReport};
+pub use variance_components::{
+    solve_estimating_variances, solve_estimating_variances_from, VarianceOptions, VarianceReport,
+};
 
 use crate::error::{Error, Result};
 use crate::graph::PoseGraph;
@@ -193,6 +195,17 @@ pub trait Backend: Sync {
 }
 
 /// The backends compiled into this build, by name.
+/// An option that must be a positive finite number: an options error naming it otherwise.
+pub(crate) fn require_positive(what: &str, value: f64) -> Result<()> {
+    if value.is_finite() && value > 0.0 {
+        Ok(())
+    } else {
+        Err(Error::Options(format!(
+            "{what} must be positive, got {value}"
+        )))
+    }
+}
+
 pub fn backend_by_name(name: &str) -> Result<Box<dyn Backend>> {
     match name {
         "rust" => Ok(Box::new(RustBackend)),

@@ -8,7 +8,7 @@
 //! rounds), so each next scale is Anderson's extrapolation from the last rounds' updates; it stops when
 //! an update would move no scale by more than the tolerance. A last solve of the rescaled graph from its
 //! given poses makes the returned summary a plain solve.
-use super::{solve, Backend, Solution, SolverOptions};
+use super::{require_positive, solve, Backend, Solution, SolverOptions};
 use crate::error::{Error, Result};
 use crate::graph::{EdgeKind, PoseGraph};
 use crate::variables::{wrap_angle, Pose2};
@@ -97,18 +97,8 @@ pub fn solve_estimating_scales(
     options: &SolverOptions,
     sopts: &ScaleOptions,
 ) -> Result<(Solution, PoseGraph, ScaleReport)> {
-    if !(sopts.sigma.is_finite() && sopts.sigma > 0.0) {
-        return Err(Error::Options(format!(
-            "odometry scale sigma must be positive, got {}",
-            sopts.sigma
-        )));
-    }
-    if !(sopts.tolerance.is_finite() && sopts.tolerance > 0.0) {
-        return Err(Error::Options(format!(
-            "odometry scale tolerance must be positive, got {}",
-            sopts.tolerance
-        )));
-    }
+    require_positive("odometry scale sigma", sopts.sigma)?;
+    require_positive("odometry scale tolerance", sopts.tolerance)?;
     for (k, r) in tracks.iter().enumerate() {
         let bad = graph.edges().get(r.clone()).is_none_or(|es| {
             es.iter()

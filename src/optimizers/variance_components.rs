@@ -2,7 +2,7 @@
 //! the solution ([`crate::noise::variance_components`]), rescale the group's variances, and solve again
 //! from there, until every factor of a round is within the tolerance of 1. A last solve from the given
 //! poses with the final variances makes the returned summary a plain solve of the reweighted graph.
-use super::{solve, Backend, Solution, SolverOptions};
+use super::{require_positive, solve, Backend, Solution, SolverOptions};
 use crate::error::{Error, Result};
 use crate::graph::PoseGraph;
 use crate::noise::variance_components::{estimate, ComponentEstimate, Group, Part};
@@ -79,12 +79,19 @@ pub fn solve_estimating_variances(
     options: &SolverOptions,
     vopts: &VarianceOptions,
 ) -> Result<(Solution, PoseGraph, VarianceReport)> {
-    if !(vopts.tolerance.is_finite() && vopts.tolerance > 0.0) {
-        return Err(Error::Options(format!(
-            "variance-component tolerance must be positive, got {}",
-            vopts.tolerance
-        )));
-    }
+    solve_estimating_variances_from(graph, None, backend, options, vopts)
+}
+
+/// As [`solve_estimating_variances`], with `first` the solve of `graph` from its poses when the caller
+/// already has it (it is done here otherwise).
+pub fn solve_estimating_variances_from(
+    graph: &PoseGraph,
+    first: Option<Solution>,
+    backend: &dyn Backend,
+    options: &SolverOptions,
+    vopts: &VarianceOptions,
+) -> Result<(Solution, PoseGraph, VarianceReport)> {
+    require_positive("variance-component tolerance", vopts.tolerance)?;
     if !(vopts.max_factor.is_finite() && vopts.max_factor > 1.0) {
         return Err(Error::Options(format!(
             "variance-component max_factor must exceed 1, got {}",
@@ -103,7 +110,10 @@ pub fn solve_estimating_variances(
     let mut rounds = Vec::new();
     let mut converged = vopts.groups.is_empty();
     let mut current = graph.clone();
-    let mut solution = solve(&current, backend, options)?;
+    let mut solution = match first {
+        Some(s) => s,
+        None => solve(&current, backend, options)?,
+    };
     for _ in 0..vopts.max_rounds {
         if converged {
             break;

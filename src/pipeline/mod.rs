@@ -383,12 +383,14 @@ pub fn run(ds: &Dataset, opts: &PipelineOptions) -> Result<PipelineResult> {
         };
         (solution, graph, None)
     } else {
+        // The scale stage's last solve is the rescaled graph's solve from its poses: reused.
         let vopts = VarianceOptions {
             groups,
             ..Default::default()
         };
-        let (solution, graph, report) = optimizers::solve_estimating_variances(
+        let (solution, graph, report) = optimizers::solve_estimating_variances_from(
             &graph,
+            scaled,
             backend.as_ref(),
             &solver_options,
             &vopts,
