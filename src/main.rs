@@ -269,33 +269,39 @@ struct SimulateArgs {
     /// Output folder (must not exist or be empty).
     #[arg(long)]
     out: PathBuf,
-    #[arg(long, default_value_t = 1)]
-    seed: u64,
-    #[arg(long, default_value_t = 4)]
-    users: usize,
-    /// Walking time per user, seconds.
-    #[arg(long, default_value_t = 600.0)]
-    duration: f64,
+    /// A simulation config (TOML with the fields of docs/SIMULATOR.md's model; missing fields keep the
+    /// calibrated defaults). The options below override it.
+    #[arg(long)]
+    config: Option<PathBuf>,
+    /// Random seed [config default: 1].
+    #[arg(long)]
+    seed: Option<u64>,
+    /// Number of walkers [config default: 4].
+    #[arg(long)]
+    users: Option<usize>,
+    /// Walking time per user, seconds [config default: 600].
+    #[arg(long)]
+    duration: Option<f64>,
     /// Which motion to write: tango (odometry.csv), step (accelerometer.csv and heading.csv) or both.
     #[arg(long, default_value = "both")]
     pdr: String,
-    /// Seconds between Tango-like poses (default: at every scan, as calibrated).
-    #[arg(long, default_value_t = 1.0)]
-    tango_interval: f64,
-    /// Mobile hotspots: phones sharing WiFi, carried along walks of their own.
-    #[arg(long, default_value_t = 0)]
-    hotspots: usize,
-    /// Attenuation per wall, dB: walls are simulated (and written to walls.csv) when positive.
-    #[arg(long, default_value_t = 0.0)]
-    wall_loss_db: f64,
-    /// Path-loss exponent (default: the calibrated 5, which folds the walls in).
+    /// Seconds between Tango-like poses [config default: 1, a pose at every scan, as calibrated].
+    #[arg(long)]
+    tango_interval: Option<f64>,
+    /// Mobile hotspots: phones sharing WiFi, carried along walks of their own [config default: 0].
+    #[arg(long)]
+    hotspots: Option<usize>,
+    /// Attenuation per wall, dB; 0 simulates no walls [config default: the calibrated 8].
+    #[arg(long)]
+    wall_loss_db: Option<f64>,
+    /// Path-loss exponent [config default: the calibrated 3.5].
     #[arg(long)]
     path_loss_exponent: Option<f64>,
     /// Start each user at a random intersection instead of the common start (for `start.protocol =
     /// "unknown"`).
     #[arg(long)]
     start_anywhere: bool,
-    /// RSS at 1 m, dBm (default: the calibrated -18.5).
+    /// RSS at 1 m, dBm [config default: the calibrated -28].
     #[arg(long, allow_negative_numbers = true)]
     tx_power: Option<f64>,
 }
@@ -814,46 +820,23 @@ fn run_sweep(a: SweepArgs) -> Result<()> {
 }
 
 fn run_simulate(a: SimulateArgs) -> Result<()> {
-    let cfg = rfslam::simulate::SimConfig {
-        seed: a.seed,
-        users: a.users,
-        duration: a.duration,
-        tango_interval: a.tango_interval,
-        mobile_hotspots: a.hotspots,
-        wall_loss_db: a.wall_loss_db,
-        start_anywhere: a.start_anywhere,
-        ..Default::default()
+    let base = match &a.config {
+        Some(path) => rfslam::simulate::SimConfig::load(path)?,
+        None => rfslam::simulate::SimConfig::default(),
     };
     let cfg = rfslam::simulate::SimConfig {
-        path_loss_exponent: a.path_loss_exponent.unwrap_or(cfg.path_loss_exponent),
-        tx_power: a.tx_power.unwrap_or(cfg.tx_power),
-        ..cfg
+        seed: a.seed.unwrap_or(base.seed),
+        users: a.users.unwrap_or(base.users),
+        duration: a.duration.unwrap_or(base.duration),
+        tango_interval: a.tango_interval.unwrap_or(base.tango_interval),
+        mobile_hotspots: a.hotspots.unwrap_or(base.mobile_hotspots),
+        wall_loss_db: a.wall_loss_db.unwrap_or(base.wall_loss_db),
+        path_loss_exponent: a.path_loss_exponent.unwrap_or(base.path_loss_exponent),
+        tx_power: a.tx_power.unwrap_or(base.tx_power),
+        start_anywhere: a.start_anywhere || base.start_anywhere,
+        ..base
     };
-    for (name, v) in [
-        ("--wall-loss-db", cfg.wall_loss_db),
-        ("--path-loss-exponent", cfg.path_loss_exponent),
-    ] {
-        if !(v.is_finite() && v >= 0.0) {
-            return Err(Error::Options(format!(
-                "{name} must be non-negative, got {v}"
-            )));
-        }
-    }
-    if !cfg.tx_power.is_finite() {
-        return Err(Error::Options("--tx-power must be finite".into()));
-    }
-    if a.users == 0 || a.duration.is_nan() || a.duration <= 0.0 {
-        return Err(Error::Options(
-            "--users and --duration must be positive".into(),
-        ));
-    }
-    if !(a.tango_interval.is_finite() && a.tango_interval >= 0.02 && a.tango_interval <= a.duration)
-    {
-        return Err(Error::Options(format!(
-            "--tango-interval must lie between 0.02 s and the duration, got {}",
-            a.tango_interval
-        )));
-    }
+    cfg.validate().map_err(Error::Options)?;
     let (tango, step) = match a.pdr.as_str() {
         "both" => (true, true),
         "tango" => (true, false),
@@ -874,7 +857,17 @@ fn run_simulate(a: SimulateArgs) -> Result<()> {
             u.heading.clear();
         }
     }
-    rfslam::dataset::format::write_dataset(&ds, &a.out)?;
+    // The config used, so the dataset says how it was made.
+    let made = format!(
+        "# rfslam simulate{}, motion written: {}\n{}",
+        a.config
+            .as_ref()
+            .map(|p| format!(" --config {}", p.display()))
+            .unwrap_or_default(),
+        a.pdr,
+        cfg.to_toml()
+    );
+    rfslam::dataset::format::write_dataset_with(&ds, &a.out, &[("simulation.toml", made)])?;
     println!(
         "simulated {} users, {} scans -> {}",
         ds.users.len(),

@@ -65,8 +65,8 @@ pub struct SimConfig {
     pub mobile_hotspots: usize,
     /// RSS of a hotspot at 1 m, dBm.
     pub hotspot_tx_power: f64,
-    /// Attenuation per wall crossed between an AP and the phone, dB (0: no walls, the calibrated
-    /// default, their loss folded into the path-loss exponent). With walls the floor plan is written out.
+    /// Attenuation per wall crossed between an AP and the phone, dB (0: no walls, their loss to be folded
+    /// into the path-loss exponent). With walls the floor plan is written out.
     pub wall_loss_db: f64,
     /// Corridor width, m: rooms between corridors are walled this far from the corridor lines.
     pub corridor_width: f64,
@@ -85,8 +85,8 @@ impl Default for SimConfig {
             height: 70.0,
             corridor_spacing: [26.0, 17.5],
             access_points: 1702,
-            tx_power: -18.5,
-            path_loss_exponent: 5.0,
+            tx_power: -28.0,
+            path_loss_exponent: 3.5,
             shadowing_db: 5.0,
             shadowing_length: 8.0,
             fading_db: 3.0,
@@ -96,19 +96,111 @@ impl Default for SimConfig {
             scan_interval: 1.0,
             speed: 1.2,
             pause_rate: 0.01,
-            tango_scale_sigma: 0.035,
-            tango_heading_drift: 0.014,
+            tango_scale_sigma: 0.028,
+            tango_heading_drift: 0.011,
             step_length: 0.7,
             step_length_sigma: 0.05,
-            compass_bias_sigma: 0.13,
-            compass_disturbance: 0.22,
+            compass_bias_sigma: 0.21,
+            compass_disturbance: 0.32,
             tango_interval: 1.0,
             mobile_hotspots: 0,
             hotspot_tx_power: -30.0,
-            wall_loss_db: 0.0,
+            wall_loss_db: 8.0,
             corridor_width: 3.0,
             start_anywhere: false,
         }
+    }
+}
+
+impl SimConfig {
+    /// Reads a simulation config (TOML, the fields of `SimConfig`; missing ones keep their defaults).
+    pub fn load(path: &std::path::Path) -> crate::Result<SimConfig> {
+        let text = std::fs::read_to_string(path).map_err(|e| crate::Error::io(path, e))?;
+        let c: SimConfig = toml::from_str(&text).map_err(|e| {
+            let line = e
+                .span()
+                .map(|s| text[..s.start.min(text.len())].matches('\n').count() + 1)
+                .unwrap_or(0);
+            crate::Error::parse(path, line, e.message().to_string())
+        })?;
+        c.validate().map_err(|m| crate::Error::parse(path, 0, m))?;
+        Ok(c)
+    }
+
+    /// The config as TOML, as written beside a simulated dataset (`simulation.toml`).
+    pub fn to_toml(&self) -> String {
+        toml::to_string_pretty(self).expect("simulation config serialises")
+    }
+
+    /// Values that make no sense are errors before anything is simulated.
+    pub fn validate(&self) -> Result<(), String> {
+        let positive = [
+            ("duration", self.duration),
+            ("width", self.width),
+            ("height", self.height),
+            ("corridor_spacing[0]", self.corridor_spacing[0]),
+            ("corridor_spacing[1]", self.corridor_spacing[1]),
+            ("shadowing_length", self.shadowing_length),
+            ("scan_interval", self.scan_interval),
+            ("speed", self.speed),
+            ("step_length", self.step_length),
+            ("tango_interval", self.tango_interval),
+        ];
+        for (name, v) in positive {
+            if !(v.is_finite() && v > 0.0) {
+                return Err(format!("{name} must be positive, got {v}"));
+            }
+        }
+        let non_negative = [
+            ("path_loss_exponent", self.path_loss_exponent),
+            ("shadowing_db", self.shadowing_db),
+            ("fading_db", self.fading_db),
+            ("detection_ramp_db", self.detection_ramp_db),
+            ("pause_rate", self.pause_rate),
+            ("tango_scale_sigma", self.tango_scale_sigma),
+            ("tango_heading_drift", self.tango_heading_drift),
+            ("step_length_sigma", self.step_length_sigma),
+            ("compass_bias_sigma", self.compass_bias_sigma),
+            ("compass_disturbance", self.compass_disturbance),
+            ("wall_loss_db", self.wall_loss_db),
+            ("corridor_width", self.corridor_width),
+        ];
+        for (name, v) in non_negative {
+            if !(v.is_finite() && v >= 0.0) {
+                return Err(format!("{name} must be non-negative, got {v}"));
+            }
+        }
+        for (name, v) in [
+            ("tx_power", self.tx_power),
+            ("hotspot_tx_power", self.hotspot_tx_power),
+            ("detection_floor", self.detection_floor),
+        ] {
+            if !v.is_finite() {
+                return Err(format!("{name} must be finite, got {v}"));
+            }
+        }
+        if self.users == 0 {
+            return Err("users must be at least 1".into());
+        }
+        if !(0.0..1.0).contains(&self.miss_probability) {
+            return Err(format!(
+                "miss_probability must lie in [0, 1), got {}",
+                self.miss_probability
+            ));
+        }
+        // The 50 Hz ground truth is sampled at the scan and Tango intervals.
+        for (name, v) in [
+            ("scan_interval", self.scan_interval),
+            ("tango_interval", self.tango_interval),
+        ] {
+            if v < 0.02 || v > self.duration {
+                return Err(format!(
+                    "{name} must lie between 0.02 s and the duration ({} s), got {v}",
+                    self.duration
+                ));
+            }
+        }
+        Ok(())
     }
 }
 
@@ -288,6 +380,31 @@ pub struct SimTruth {
     pub steps: Vec<usize>,
 }
 
+/// The simulation's independent random streams: changing one part (the radio model, the number of
+/// hotspots, where users start) leaves every other part's draws as they were, so two simulations that
+/// differ in one option are a paired comparison.
+#[derive(Clone, Copy)]
+enum Stream {
+    /// Access points and their shadowing, the magnetic disturbance.
+    World = 1,
+    Hotspots = 2,
+    Starts = 3,
+    /// A user's route and pauses.
+    Walk = 4,
+    /// One scan's fading and missed detections.
+    Radio = 5,
+    /// A user's Tango-like scale and heading drift.
+    Tango = 6,
+    /// A user's steps, accelerometer noise and compass.
+    Steps = 7,
+}
+
+fn stream(seed: u64, part: Stream, index: u64) -> ChaCha8Rng {
+    let mut rng = ChaCha8Rng::seed_from_u64(seed);
+    rng.set_stream(((part as u64) << 56) | index);
+    rng
+}
+
 /// Simulates the dataset.
 pub fn simulate(cfg: &SimConfig) -> Dataset {
     simulate_with_truth(cfg).0
@@ -296,7 +413,7 @@ pub fn simulate(cfg: &SimConfig) -> Dataset {
 /// Simulates the dataset and returns what only the simulation knows.
 pub fn simulate_with_truth(cfg: &SimConfig) -> (Dataset, SimTruth) {
     let mut sim_truth = SimTruth::default();
-    let mut rng = ChaCha8Rng::seed_from_u64(cfg.seed);
+    let mut rng = stream(cfg.seed, Stream::World, 0);
     let mut bssids = BssidTable::default();
     let aps: Vec<Ap> = (0..cfg.access_points)
         .map(|k| {
@@ -315,7 +432,7 @@ pub fn simulate_with_truth(cfg: &SimConfig) -> (Dataset, SimTruth) {
         .collect();
     let disturbance = Field::new(&mut rng, 10.0);
     // Hotspots: their own stream, their own walks (as long as the users' walks, then standing still).
-    let mut hot_rng = ChaCha8Rng::seed_from_u64(cfg.seed ^ 0x486f_7473_706f_7473);
+    let mut hot_rng = stream(cfg.seed, Stream::Hotspots, 0);
     let hotspots: Vec<Vec<(f64, Pose2, bool)>> = (0..cfg.mobile_hotspots)
         .map(|k| {
             bssids.intern(&format!(
@@ -334,9 +451,8 @@ pub fn simulate_with_truth(cfg: &SimConfig) -> (Dataset, SimTruth) {
     };
     let fading = Normal::new(0.0, cfg.fading_db).expect("finite");
     let unit = Normal::new(0.0, 1.0).expect("finite");
-    // Start intersections: the paper's common start, or (crowdsourcing) anywhere, drawn from a stream of
-    // their own so the rest of the simulation keeps its random draws.
-    let mut start_rng = ChaCha8Rng::seed_from_u64(cfg.seed ^ 0x5374_6172_7473);
+    // Start intersections: the paper's common start, or (crowdsourcing) anywhere.
+    let mut start_rng = stream(cfg.seed, Stream::Starts, 0);
     let (xs, ys) = intersections(cfg);
     let mut users = Vec::new();
     for u in 0..cfg.users {
@@ -348,7 +464,8 @@ pub fn simulate_with_truth(cfg: &SimConfig) -> (Dataset, SimTruth) {
         } else {
             (0, 0)
         };
-        let truth = walk(cfg, &mut rng, start);
+        let user = u as u64;
+        let truth = walk(cfg, &mut stream(cfg.seed, Stream::Walk, user), start);
         let mut log = UserLog {
             name: format!("user{}", u + 1),
             source: format!("simulated user {}", u + 1).into(),
@@ -362,7 +479,8 @@ pub fn simulate_with_truth(cfg: &SimConfig) -> (Dataset, SimTruth) {
         }
         // Scans and ground truth.
         let every = (cfg.scan_interval / 0.02).round().max(1.0) as usize;
-        for (t, p, _) in truth.iter().step_by(every) {
+        for (k, (t, p, _)) in truth.iter().step_by(every).enumerate() {
+            let mut rng = stream(cfg.seed, Stream::Radio, (user << 32) | k as u64);
             let mut readings = Vec::new();
             // Beyond this margin, even 4 sigma of shadowing and fading cannot lift an AP above the floor.
             let margin = 4.0 * (cfg.shadowing_db * 1.5 + cfg.fading_db);
@@ -377,7 +495,7 @@ pub fn simulate_with_truth(cfg: &SimConfig) -> (Dataset, SimTruth) {
                 let open_air =
                     mean + cfg.shadowing_db * ap.shadow.at(p.x, p.y) + fading.sample(&mut rng);
                 // The detection draw depends on the wall-free RSS only, so walls change what is heard,
-                // never the random stream (the walks and odometry stay the same with or without them).
+                // not the draws of the scan.
                 if open_air < cfg.detection_floor {
                     continue;
                 }
@@ -426,6 +544,7 @@ pub fn simulate_with_truth(cfg: &SimConfig) -> (Dataset, SimTruth) {
         // Tango-like odometry: true increments, scaled, with a heading drifting by a random walk at the
         // scan rate, reported every `tango_interval` (and at the end); the same random draws whatever the
         // interval, so the rest of the simulation does not change with it.
+        let mut rng = stream(cfg.seed, Stream::Tango, user);
         let scale = 1.0 + cfg.tango_scale_sigma * unit.sample(&mut rng);
         let mut odo = Pose2::IDENTITY;
         let mut prev = truth[0].1;
@@ -441,6 +560,7 @@ pub fn simulate_with_truth(cfg: &SimConfig) -> (Dataset, SimTruth) {
             prev = *p;
         }
         // Step-counter data: a 50 Hz accelerometer magnitude of walking, one bump per step.
+        let mut rng = stream(cfg.seed, Stream::Steps, user);
         let bias = cfg.compass_bias_sigma * unit.sample(&mut rng);
         let mut phase = 0.0f64;
         let mut step_len = cfg.step_length;

@@ -313,7 +313,17 @@ fn csv_err(path: &Path) -> impl Fn(csv::Error) -> Error + '_ {
 
 /// Writes a dataset in rfslam's format into `out` (which must not exist or be empty), atomically.
 pub fn write_dataset(ds: &Dataset, out: &Path) -> Result<()> {
+    write_dataset_with(ds, out, &[])
+}
+
+/// Writes the dataset and, beside the user folders, the given `(file name, text)` files (the reader
+/// ignores top-level files other than `walls.csv`).
+pub fn write_dataset_with(ds: &Dataset, out: &Path, extra: &[(&str, String)]) -> Result<()> {
     write_dir_atomically(out, |root| {
+        for (name, text) in extra {
+            let p = root.join(name);
+            std::fs::write(&p, text).map_err(|e| Error::io(&p, e))?;
+        }
         for u in &ds.users {
             let dir = root.join(sanitize(&u.name));
             std::fs::create_dir_all(&dir).map_err(|e| Error::io(&dir, e))?;
