@@ -17,8 +17,8 @@ pub enum Error {
         #[source]
         source: std::io::Error,
     },
-    /// Options that no backend can act on.
-    #[error("invalid solver options: {0}")]
+    /// Options or parameters that make no sense (solver, pipeline, simulation or command-line).
+    #[error("invalid options: {0}")]
     Options(String),
     /// The backend failed (linear solver breakdown, Ceres failure, C++ exception).
     #[error("{backend} backend failed: {message}")]

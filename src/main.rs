@@ -292,10 +292,10 @@ struct SimulateArgs {
     #[arg(long)]
     hotspots: Option<usize>,
     /// Attenuation per wall, dB; 0 simulates no walls [config default: the calibrated 8].
-    #[arg(long)]
+    #[arg(long, allow_negative_numbers = true)]
     wall_loss_db: Option<f64>,
     /// Path-loss exponent [config default: the calibrated 3.5].
-    #[arg(long)]
+    #[arg(long, allow_negative_numbers = true)]
     path_loss_exponent: Option<f64>,
     /// Start each user at a random intersection instead of the common start (for `start.protocol =
     /// "unknown"`).
@@ -836,7 +836,8 @@ fn run_simulate(a: SimulateArgs) -> Result<()> {
         start_anywhere: a.start_anywhere || base.start_anywhere,
         ..base
     };
-    cfg.validate().map_err(Error::Options)?;
+    cfg.validate()
+        .map_err(|m| Error::Options(format!("simulation: {m}")))?;
     let (tango, step) = match a.pdr.as_str() {
         "both" => (true, true),
         "tango" => (true, false),

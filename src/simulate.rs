@@ -14,9 +14,9 @@ use serde::{Deserialize, Serialize};
 use std::f64::consts::{PI, TAU};
 
 /// The defaults are calibrated so that rfslam's own measurements match the paper's (see
-/// `docs/SIMULATOR.md`): 48 APs per scan at -70 dBm and 200 at -90 dBm (paper: 48 and 179), raw Tango-like
-/// odometry error 8.1 +/- 5.4 m, max 29 m (paper: 8.03 +/- 7.80, 31.55) and step-counter PDR
-/// 16.6 +/- 9.7 m, max 43 m (paper: 15.39 +/- 7.89, 41.23) over the four default users.
+/// `docs/SIMULATOR.md`): 48 APs per scan at -70 dBm and 158 at -90 dBm (paper: 48 and 179), and over seeds
+/// 1-10 a raw Tango-like odometry error of 8.06 m, max 28 m (paper: 8.03, 31.55) and step-counter PDR
+/// 15.3 m, max 39 m (paper: 15.39, 41.23) over the four default users.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct SimConfig {
@@ -385,7 +385,8 @@ pub struct SimTruth {
 /// differ in one option are a paired comparison.
 #[derive(Clone, Copy)]
 enum Stream {
-    /// Access points and their shadowing, the magnetic disturbance.
+    /// Access points and their shadowing, then the magnetic disturbance (so the number of access
+    /// points changes the compass too).
     World = 1,
     Hotspots = 2,
     Starts = 3,
@@ -467,7 +468,8 @@ pub fn simulate_with_truth(cfg: &SimConfig) -> (Dataset, SimTruth) {
         let user = u as u64;
         let truth = walk(cfg, &mut stream(cfg.seed, Stream::Walk, user), start);
         let mut log = UserLog {
-            name: format!("user{}", u + 1),
+            // Zero-padded, so the folders read back in name order are the users in simulation order.
+            name: format!("user{:0width$}", u + 1, width = cfg.users.to_string().len()),
             source: format!("simulated user {}", u + 1).into(),
             ..Default::default()
         };

@@ -477,8 +477,8 @@ fn anchored_protocol_uses_priors_not_links() {
         "anchored: estimate {:.2}, odometry {:.2}, oracle {:.2}",
         a.estimate.mean, a.odometry.mean, a.odometry_oracle_translation.mean
     );
-    // Measured 7.24 m against 9.24 m for the raw PDR (9.20 m without the per-pair cap and the Cauchy
-    // loss); the per-walk oracle translation (5.15 m) is the bound to approach.
+    // Measured 6.31 m against 15.57 m for the raw PDR (7.40 m without the per-pair cap and the Cauchy
+    // loss); the per-walk oracle translation of the raw PDR gives 8.35 m.
     assert!(a.odometry_oracle_translation.mean < a.odometry.mean);
     assert!(
         a.estimate.mean < 0.9 * a.odometry.mean,
@@ -788,7 +788,7 @@ fn loop_variances_estimated_from_the_solution_reweight_the_graph() {
     assert!(v.converged);
     let (group, factor) = v.factors[0];
     assert_eq!(group.kind, rfslam::EdgeKind::FingerprintLoop);
-    // Measured: 0.124 (the model's variances about 8x the loops' scatter at the solution).
+    // Measured: 0.106 (the model's variances about 10x the loops' scatter at the solution).
     assert!((0.08..0.2).contains(&factor), "{factor}");
     // The graph carries the reweighted loops: position variance = model variance x factor.
     let first = r
@@ -806,7 +806,7 @@ fn loop_variances_estimated_from_the_solution_reweight_the_graph() {
         .unwrap()
         .xy_variance;
     assert!((var / (learned * factor) - 1.0).abs() < 1e-9);
-    // Measured: 0.78 m against 1.05 m with the model's variances as learned.
+    // Measured: 0.79 m against 1.05 m with the model's variances as learned.
     let (a, b) = (
         r.accuracy.as_ref().unwrap().estimate.mean,
         plain.accuracy.as_ref().unwrap().estimate.mean,

@@ -71,6 +71,10 @@ fn calibration_stays_within_tolerance() {
         for (u, &steps) in ds.users.iter().zip(&truth.steps) {
             let counted = StepCounter::default().detect(&u.accelerometer).steps.len();
             let rel = (counted as f64 - steps as f64).abs() / steps as f64;
+            eprintln!(
+                "seed {seed}, {}: {counted} steps counted, {steps} true",
+                u.name
+            );
             assert!(
                 rel <= 0.02,
                 "seed {seed}, {}: {counted} counted vs {steps} true",
