@@ -341,8 +341,12 @@ struct DemoArgs {
     /// Output folder (must not exist or be empty).
     #[arg(long, default_value = "rfslam-demo")]
     out: PathBuf,
-    #[arg(long, default_value_t = 1)]
-    seed: u64,
+    /// Random seed [default: 1, or the simulation config's].
+    #[arg(long)]
+    seed: Option<u64>,
+    /// A simulation config (as `rfslam simulate --config`): the demo on another building or noise level.
+    #[arg(long)]
+    sim_config: Option<PathBuf>,
     /// Solver backend.
     #[arg(long, default_value = if cfg!(feature = "ceres") { "ceres" } else { "rust" })]
     backend: String,
@@ -963,9 +967,13 @@ fn run_pdr(a: PdrArgs) -> Result<()> {
 
 fn run_demo(a: DemoArgs) -> Result<()> {
     optimizers::backend_by_name(&a.backend)?;
+    let base = match &a.sim_config {
+        Some(path) => rfslam::simulate::SimConfig::load(path)?,
+        None => rfslam::simulate::SimConfig::default(),
+    };
     let sim = rfslam::simulate::SimConfig {
-        seed: a.seed,
-        ..Default::default()
+        seed: a.seed.unwrap_or(base.seed),
+        ..base
     };
     let (_, table) = rfslam::demo::run(&a.out, &sim, &a.backend)?;
     print!("{table}");

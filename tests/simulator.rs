@@ -345,3 +345,41 @@ fn simulate_reads_a_config_records_it_and_rejects_bad_values() {
         assert!(!dir.join("bad").exists());
     }
 }
+
+#[test]
+fn demo_runs_on_another_simulated_building() {
+    let dir = common::scratch("demo_sim_config");
+    std::fs::create_dir_all(&dir).unwrap();
+    let cfg = dir.join("small.toml");
+    std::fs::write(&cfg, "users = 2\nduration = 120.0\nwall_loss_db = 0.0\n").unwrap();
+    let out = dir.join("demo");
+    let o = std::process::Command::new(common::rfslam_bin())
+        .args(["demo", "--backend", "rust", "--seed", "2", "--sim-config"])
+        .arg(&cfg)
+        .arg("--out")
+        .arg(&out)
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let stdout = String::from_utf8_lossy(&o.stdout);
+    assert!(
+        stdout.contains("2 users") && stdout.contains("(seed 2)"),
+        "{stdout}"
+    );
+    let made: SimConfig =
+        toml::from_str(&std::fs::read_to_string(out.join("dataset/simulation.toml")).unwrap())
+            .unwrap();
+    assert_eq!(
+        made,
+        SimConfig {
+            seed: 2,
+            users: 2,
+            duration: 120.0,
+            wall_loss_db: 0.0,
+            ..Default::default()
+        }
+    );
+    // No walls asked for: none written.
+    assert!(!out.join("dataset/walls.csv").exists());
+    assert!(out.join("tango/report.json").is_file() && out.join("step/report.json").is_file());
+}
