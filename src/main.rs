@@ -288,7 +288,7 @@ struct SimulateArgs {
     /// Seconds between Tango-like poses [config default: 1, a pose at every scan, as calibrated].
     #[arg(long)]
     tango_interval: Option<f64>,
-    /// Mobile hotspots: phones sharing WiFi, carried along walks of their own [config default: 0].
+    /// Mobile hotspots: phones sharing WiFi, carried along walks of their own [config default: 5].
     #[arg(long)]
     hotspots: Option<usize>,
     /// Attenuation per wall, dB; 0 simulates no walls [config default: the calibrated 8].

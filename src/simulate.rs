@@ -103,7 +103,7 @@ impl Default for SimConfig {
             compass_bias_sigma: 0.21,
             compass_disturbance: 0.32,
             tango_interval: 1.0,
-            mobile_hotspots: 0,
+            mobile_hotspots: 5,
             hotspot_tx_power: -30.0,
             wall_loss_db: 8.0,
             corridor_width: 3.0,
@@ -378,6 +378,8 @@ fn walk(cfg: &SimConfig, rng: &mut ChaCha8Rng, start: (usize, usize)) -> Vec<(f6
 pub struct SimTruth {
     /// Steps each user really took.
     pub steps: Vec<usize>,
+    /// Each mobile hotspot's position once a second, `(t, [x, y])`.
+    pub hotspots: Vec<Vec<(f64, [f64; 2])>>,
 }
 
 /// The simulation's independent random streams: changing one part (the radio model, the number of
@@ -432,8 +434,10 @@ pub fn simulate_with_truth(cfg: &SimConfig) -> (Dataset, SimTruth) {
         })
         .collect();
     let disturbance = Field::new(&mut rng, 10.0);
-    // Hotspots: their own stream, their own walks (as long as the users' walks, then standing still).
+    // Hotspots: their own stream, their own walks from random intersections (as long as the users'
+    // walks, then standing still).
     let mut hot_rng = stream(cfg.seed, Stream::Hotspots, 0);
+    let (xs, ys) = intersections(cfg);
     let hotspots: Vec<Vec<(f64, Pose2, bool)>> = (0..cfg.mobile_hotspots)
         .map(|k| {
             bssids.intern(&format!(
@@ -441,7 +445,21 @@ pub fn simulate_with_truth(cfg: &SimConfig) -> (Dataset, SimTruth) {
                 (k >> 8) & 0xff,
                 k & 0xff
             ));
-            walk(cfg, &mut hot_rng, (0, 0))
+            let start = (
+                hot_rng.random_range(0..xs.len().max(1)),
+                hot_rng.random_range(0..ys.len().max(1)),
+            );
+            walk(cfg, &mut hot_rng, start)
+        })
+        .collect();
+    sim_truth.hotspots = hotspots
+        .iter()
+        .map(|route| {
+            route
+                .iter()
+                .step_by(50)
+                .map(|(t, p, _)| (*t, [p.x, p.y]))
+                .collect()
         })
         .collect();
     let first_hotspot = cfg.access_points as u32;
@@ -454,7 +472,6 @@ pub fn simulate_with_truth(cfg: &SimConfig) -> (Dataset, SimTruth) {
     let unit = Normal::new(0.0, 1.0).expect("finite");
     // Start intersections: the paper's common start, or (crowdsourcing) anywhere.
     let mut start_rng = stream(cfg.seed, Stream::Starts, 0);
-    let (xs, ys) = intersections(cfg);
     let mut users = Vec::new();
     for u in 0..cfg.users {
         let start = if cfg.start_anywhere {
@@ -523,7 +540,13 @@ pub fn simulate_with_truth(cfg: &SimConfig) -> (Dataset, SimTruth) {
                     continue;
                 };
                 let d = ((h.x - p.x).powi(2) + (h.y - p.y).powi(2)).sqrt().max(1.0);
-                let rss = cfg.hotspot_tx_power - 10.0 * cfg.path_loss_exponent * d.log10()
+                let crossed = wall_list
+                    .iter()
+                    .filter(|(a, b)| crosses([h.x, h.y], [p.x, p.y], *a, *b))
+                    .count();
+                let rss = cfg.hotspot_tx_power
+                    - 10.0 * cfg.path_loss_exponent * d.log10()
+                    - cfg.wall_loss_db * crossed as f64
                     + fading.sample(&mut hot_rng);
                 let ramp =
                     ((rss - cfg.detection_floor) / cfg.detection_ramp_db.max(1e-9)).clamp(0.0, 1.0);

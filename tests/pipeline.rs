@@ -98,8 +98,8 @@ fn the_paper_experiment_holds_over_five_simulated_buildings() {
         "error reductions, seeds 1-5: Tango-like {:?}, step counter {:?}",
         reductions[0], reductions[1]
     );
-    // Measured: Tango-like 84.6, 84.9, 87.0, 84.4, 85.8 % (mean 85.3); step counter 72.9, 55.4, 68.0,
-    // 76.0, 81.7 % (mean 70.8). Paper: 90.4 and 66.3 %.
+    // Measured: Tango-like 84.4, 84.8, 86.8, 84.4, 85.8 % (mean 85.2); step counter 72.8, 55.4, 68.1,
+    // 76.1, 81.7 % (mean 70.8). Paper: 90.4 and 66.3 %.
     assert!(
         reductions[0].iter().all(|&r| r > 0.82),
         "{:?}",
@@ -477,7 +477,7 @@ fn anchored_protocol_uses_priors_not_links() {
         "anchored: estimate {:.2}, odometry {:.2}, oracle {:.2}",
         a.estimate.mean, a.odometry.mean, a.odometry_oracle_translation.mean
     );
-    // Measured 6.31 m against 15.57 m for the raw PDR (7.40 m without the per-pair cap and the Cauchy
+    // Measured 5.94 m against 15.57 m for the raw PDR (6.94 m without the per-pair cap and the Cauchy
     // loss); the per-walk oracle translation of the raw PDR gives 8.35 m.
     assert!(a.odometry_oracle_translation.mean < a.odometry.mean);
     assert!(
@@ -644,7 +644,7 @@ fn a_walk_is_localised_on_a_radio_map() {
         e.mean,
         unplaced.mean
     );
-    // Measured: 184 of 401 nodes, median 3.86 m.
+    // Measured: 183 of 401 nodes, median 3.87 m.
     assert!(5 * l.matched > 2 * l.poses.len());
     assert!(e.median < 4.5, "median {}", e.median);
 }
@@ -765,7 +765,7 @@ fn unknown_starts_place_a_simulated_crowd_of_short_walks() {
         a.estimate.median,
         a.odometry.mean
     );
-    // Measured: 59 of 60 placed, 3.36 m (median 3.14) against 6.03 m.
+    // Measured: 58 of 60 placed, 3.40 m (median 3.17) against 7.28 m.
     assert!(p.placed() as f64 >= 0.95 * p.offsets.len() as f64);
     assert!(a.estimate.mean < 4.0 && a.estimate.median < 3.6);
     assert!(a.estimate.mean < 0.6 * a.odometry.mean);
@@ -806,7 +806,7 @@ fn loop_variances_estimated_from_the_solution_reweight_the_graph() {
         .unwrap()
         .xy_variance;
     assert!((var / (learned * factor) - 1.0).abs() < 1e-9);
-    // Measured: 0.79 m against 1.05 m with the model's variances as learned.
+    // Measured: 0.80 m against 1.06 m with the model's variances as learned.
     let (a, b) = (
         r.accuracy.as_ref().unwrap().estimate.mean,
         plain.accuracy.as_ref().unwrap().estimate.mean,
@@ -852,7 +852,7 @@ fn odometry_scales_estimated_with_the_poses_match_the_simulated_ones() {
             report.scales
         );
     }
-    // Measured: 0.87 m against 1.05 m with the odometry's scale as given.
+    // Measured: 0.87 m against 1.06 m with the odometry's scale as given.
     let (a, b) = (
         r.accuracy.as_ref().unwrap().estimate.mean,
         plain.accuracy.as_ref().unwrap().estimate.mean,
@@ -861,7 +861,7 @@ fn odometry_scales_estimated_with_the_poses_match_the_simulated_ones() {
     assert!(a < b - 0.1 && b > 1.0, "{a} vs {b}");
     assert!(plain.scales.is_none());
     // With the scales estimated the odometry model is right enough for the loops' variance components:
-    // measured 0.66 m (90.3 % below the raw 6.81 m; the paper: 90.4 %).
+    // measured 0.67 m (90.1 % below the raw 6.81 m; the paper: 90.4 %).
     opts.config.solver.estimate_variances = vec![
         rfslam::EdgeKind::FingerprintLoop,
         rfslam::EdgeKind::TurningLoop,

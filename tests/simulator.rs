@@ -122,17 +122,23 @@ fn mobile_hotspots_move_and_leave_the_rest_unchanged() {
         users: 2,
         duration: 200.0,
         seed: 5,
+        mobile_hotspots: 0,
         ..Default::default()
     };
     let plain = simulate(&base);
-    let with = simulate(&SimConfig {
+    let (with, truth) = simulate_with_truth(&SimConfig {
         mobile_hotspots: 3,
         ..base.clone()
     });
     assert_eq!(with.bssids.len(), plain.bssids.len() + 3);
-    let first_hotspot = base.access_points as u32;
-    let mut heard_at: Vec<[f64; 2]> = Vec::new();
     assert_same_motion(&plain, &with);
+    let first_hotspot = base.access_points as u32;
+    // Where each hotspot is at a time (its route sampled once a second).
+    let at = |k: usize, t: f64| -> [f64; 2] {
+        let route = &truth.hotspots[k];
+        route[(t.round() as usize).min(route.len() - 1)].1
+    };
+    let (mut heard, mut unheard) = (Vec::new(), Vec::new());
     for (u, v) in plain.users.iter().zip(&with.users) {
         for ((s, w), g) in u.scans.iter().zip(&v.scans).zip(&v.ground_truth) {
             let fixed: Vec<_> = w
@@ -145,22 +151,35 @@ fn mobile_hotspots_move_and_leave_the_rest_unchanged() {
                 fixed, s.readings,
                 "the access points are heard as without hotspots"
             );
-            if w.readings.iter().any(|r| r.bssid == first_hotspot) {
-                heard_at.push([g.x, g.y]);
+            for k in 0..3 {
+                let h = at(k, w.t);
+                let d = (h[0] - g.x).hypot(h[1] - g.y);
+                if w.readings
+                    .iter()
+                    .any(|r| r.bssid == first_hotspot + k as u32)
+                {
+                    heard.push(d);
+                } else {
+                    unheard.push(d);
+                }
             }
         }
     }
-    // The first hotspot is heard, and in places far apart: it moves.
-    assert!(heard_at.len() > 5, "{}", heard_at.len());
-    let spread = heard_at
-        .iter()
-        .flat_map(|a| {
-            heard_at
-                .iter()
-                .map(move |b| ((a[0] - b[0]).powi(2) + (a[1] - b[1]).powi(2)).sqrt())
-        })
-        .fold(0.0, f64::max);
-    assert!(spread > 30.0, "heard within {spread:.1} m only");
+    // The hotspots walk: each ends far from where it started.
+    for route in &truth.hotspots {
+        let (a, b) = (route[0].1, route.last().unwrap().1);
+        assert!((a[0] - b[0]).hypot(a[1] - b[1]) > 20.0, "{a:?} -> {b:?}");
+    }
+    // And a phone hears a hotspot where the hotspot is then: near it.
+    let mean = |v: &[f64]| v.iter().sum::<f64>() / v.len() as f64;
+    eprintln!(
+        "hotspots heard {} times at {:.1} m on average, not heard at {:.1} m",
+        heard.len(),
+        mean(&heard),
+        mean(&unheard)
+    );
+    assert!(heard.len() > 5, "{}", heard.len());
+    assert!(mean(&heard) < 0.5 * mean(&unheard));
 }
 
 #[test]
@@ -196,7 +215,7 @@ fn tango_poses_every_five_seconds_are_interpolated_at_the_scans() {
         "tango every 5 s: estimate {:.2}, odometry {:.2}",
         a.estimate.mean, a.odometry.mean
     );
-    // Measured 2.36 against 5.86 m (2.17 m with a pose at every scan).
+    // Measured 2.34 against 5.86 m (2.27 m with a pose at every scan).
     assert!(a.estimate.mean < 0.45 * a.odometry.mean);
 }
 
