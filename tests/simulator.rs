@@ -7,6 +7,24 @@ use rfslam::motion::StepCounter;
 use rfslam::pipeline::{run, PipelineOptions};
 use rfslam::simulate::{simulate, simulate_with_truth, SimConfig};
 
+/// The pipeline with the paper's parameters on the Rust backend.
+fn run_with(
+    ds: &rfslam::dataset::Dataset,
+    source: MotionSource,
+) -> rfslam::pipeline::PipelineResult {
+    let mut config = Config::default();
+    config.motion.source = source;
+    config.solver.backend = "rust".into();
+    run(
+        ds,
+        &PipelineOptions {
+            config,
+            ..Default::default()
+        },
+    )
+    .unwrap()
+}
+
 #[test]
 fn deterministic_for_a_seed() {
     let c = SimConfig {
@@ -48,18 +66,7 @@ fn calibration_stays_within_tolerance() {
             .into_iter()
             .enumerate()
         {
-            let mut config = Config::default();
-            config.motion.source = source;
-            config.solver.backend = "rust".into();
-            let r = run(
-                &ds,
-                &PipelineOptions {
-                    config,
-                    ..Default::default()
-                },
-            )
-            .unwrap();
-            let o = r.accuracy.unwrap().odometry;
+            let o = run_with(&ds, source).accuracy.unwrap().odometry;
             eprintln!(
                 "seed {seed}, {source:?}: raw odometry {:.2} +/- {:.2}, max {:.2}",
                 o.mean, o.std, o.max
@@ -197,17 +204,7 @@ fn tango_poses_every_five_seconds_are_interpolated_at_the_scans() {
         odo.last().unwrap().t,
         ds.users[0].ground_truth.last().unwrap().t
     );
-    let mut config = Config::default();
-    config.motion.source = MotionSource::Tango;
-    config.solver.backend = "rust".into();
-    let r = run(
-        &ds,
-        &PipelineOptions {
-            config,
-            ..Default::default()
-        },
-    )
-    .unwrap();
+    let r = run_with(&ds, MotionSource::Tango);
     // Every scan is a node, and the map still beats the odometry by far.
     assert_eq!(r.counts.nodes, ds.num_scans());
     let a = r.accuracy.unwrap();
