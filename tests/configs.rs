@@ -1,0 +1,76 @@
+//! The configs shipped in `configs/` load, say what the docs say they do, and are the settings the
+//! documented figures were measured with.
+use rfslam::config::{Config, MotionSource, RssWeighting, StartProtocol};
+use std::path::{Path, PathBuf};
+
+fn shipped(name: &str) -> Config {
+    let path = Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("configs")
+        .join(name);
+    Config::load(&path).unwrap_or_else(|e| panic!("{name}: {e}"))
+}
+
+/// What `tests/pipeline.rs` runs the ILC floors with (docs/MOTION.md's figures).
+fn short_walks(protocol: StartProtocol) -> Config {
+    let mut c = Config::default();
+    c.start.protocol = protocol;
+    c.motion.source = MotionSource::Step;
+    c.turning.window = 10;
+    c
+}
+
+#[test]
+fn every_shipped_config_is_what_its_name_says() {
+    assert_eq!(
+        shipped("anchored.toml"),
+        short_walks(StartProtocol::Anchored)
+    );
+    assert_eq!(shipped("unknown.toml"), short_walks(StartProtocol::Unknown));
+    let mut map = short_walks(StartProtocol::Anchored);
+    map.fingerprint.weighting = RssWeighting::Offset;
+    map.fingerprint.rss_threshold = -80.0;
+    assert_eq!(shipped("localization_map.toml"), map);
+    let mut noturn = Config::default();
+    noturn.turning.enabled = false;
+    assert_eq!(shipped("noturn.toml"), noturn);
+    let mut scales = Config::default();
+    scales.motion.estimate_scale = true;
+    assert_eq!(shipped("scales.toml"), scales);
+    scales.solver.estimate_variances = vec![
+        rfslam::EdgeKind::FingerprintLoop,
+        rfslam::EdgeKind::TurningLoop,
+    ];
+    assert_eq!(shipped("scales_loop_variances.toml"), scales);
+}
+
+#[test]
+fn every_config_the_docs_name_is_shipped() {
+    let root = PathBuf::from(env!("CARGO_MANIFEST_DIR"));
+    let mut named = Vec::new();
+    for doc in [
+        "README.md",
+        "docs/MOTION.md",
+        "docs/RESULTS.md",
+        "docs/SIMULATOR.md",
+    ] {
+        let text = std::fs::read_to_string(root.join(doc)).unwrap();
+        for (i, _) in text.match_indices("configs/") {
+            let name: String = text[i + 8..]
+                .chars()
+                .take_while(|c| c.is_alphanumeric() || *c == '_' || *c == '.')
+                .collect();
+            if let Some(name) = name.strip_suffix('.').or(Some(&name)) {
+                if name.ends_with(".toml") {
+                    named.push((doc, name.to_string()));
+                }
+            }
+        }
+    }
+    assert!(named.len() >= 5, "{named:?}");
+    for (doc, name) in named {
+        assert!(
+            root.join("configs").join(&name).is_file(),
+            "{doc} names configs/{name}, which is not shipped"
+        );
+    }
+}
