@@ -38,6 +38,44 @@ pub struct Segments {
     pub segments: Vec<([f64; 2], [f64; 2])>,
 }
 
+/// The parts of `segments` inside the box `[x0, y0, x1, y1]` (Liang-Barsky clipping): a floor plan cut
+/// to the neighbourhood of one walk.
+pub fn clip_segments(
+    segments: &[([f64; 2], [f64; 2])],
+    bbox: [f64; 4],
+) -> Vec<([f64; 2], [f64; 2])> {
+    let [x0, y0, x1, y1] = bbox;
+    segments
+        .iter()
+        .filter_map(|&(a, b)| {
+            let (dx, dy) = (b[0] - a[0], b[1] - a[1]);
+            let (mut lo, mut hi) = (0.0f64, 1.0f64);
+            for (p, q) in [
+                (-dx, a[0] - x0),
+                (dx, x1 - a[0]),
+                (-dy, a[1] - y0),
+                (dy, y1 - a[1]),
+            ] {
+                if p == 0.0 {
+                    if q < 0.0 {
+                        return None;
+                    }
+                } else if p < 0.0 {
+                    lo = lo.max(q / p);
+                } else {
+                    hi = hi.min(q / p);
+                }
+            }
+            (lo <= hi).then(|| {
+                (
+                    [a[0] + lo * dx, a[1] + lo * dy],
+                    [a[0] + hi * dx, a[1] + hi * dy],
+                )
+            })
+        })
+        .collect()
+}
+
 /// A trajectory plot in metres.
 #[derive(Clone, Debug, Default)]
 pub struct TrajectoryPlot {
@@ -59,7 +97,8 @@ impl TrajectoryPlot {
         }
     }
 
-    fn bounds(&self) -> Option<[f64; 4]> {
+    /// The box around everything drawn, `[x0, y0, x1, y1]`.
+    pub fn bounds(&self) -> Option<[f64; 4]> {
         let pts = self
             .series
             .iter()
@@ -99,8 +138,7 @@ impl TrajectoryPlot {
         let step = nice_step(span / 8.0);
         let mut grid = Group::new().set("stroke", "#e4e4e4").set("stroke-width", 1);
         let mut labels = Group::new().set("font-size", 10).set("fill", "#888");
-        let mut gx = (x0 / step).ceil() * step;
-        while gx <= x1 {
+        for gx in ticks(x0, x1, step) {
             grid = grid.add(
                 Line::new()
                     .set("x1", r(tx(gx)))
@@ -113,10 +151,8 @@ impl TrajectoryPlot {
                     .set("x", r(tx(gx)))
                     .set("y", r(ty(y0) + 14.0)),
             );
-            gx += step;
         }
-        let mut gy = (y0 / step).ceil() * step;
-        while gy <= y1 {
+        for gy in ticks(y0, y1, step) {
             grid = grid.add(
                 Line::new()
                     .set("x1", r(tx(x0)))
@@ -129,7 +165,6 @@ impl TrajectoryPlot {
                     .set("x", r(tx(x0) - 30.0))
                     .set("y", r(ty(gy))),
             );
-            gy += step;
         }
         doc = doc.add(grid).add(labels);
         // Segments in plot coordinates, added to a styled group.
@@ -291,23 +326,19 @@ impl XyPlot {
             );
         let mut labels = Group::new().set("font-size", 10).set("fill", "#666");
         let (sx, sy) = (nice_step((x1 - x0) / 6.0), nice_step((y1 - y0) / 6.0));
-        let mut v = (x0 / sx).ceil() * sx;
-        while v <= x1 + 1e-12 {
+        for v in ticks(x0, x1 + 1e-12, sx) {
             labels = labels.add(
                 Text::new(format!("{}", r(v)))
                     .set("x", r(tx(v) - 8.0))
                     .set("y", r(ty(y0) + 14.0)),
             );
-            v += sx;
         }
-        let mut v = (y0 / sy).ceil() * sy;
-        while v <= y1 + 1e-12 {
+        for v in ticks(y0, y1 + 1e-12, sy) {
             labels = labels.add(
                 Text::new(format!("{}", r(v)))
                     .set("x", 15)
                     .set("y", r(ty(v) + 3.0)),
             );
-            v += sy;
         }
         doc = doc.add(axes).add(labels);
         let mut legend_y = m;
@@ -475,6 +506,16 @@ fn r(v: f64) -> f64 {
     (v * 100.0).round() / 100.0
 }
 
+/// The multiples of `step` in `[lo, hi]`, computed from integers so they neither drift nor print as
+/// "-0".
+fn ticks(lo: f64, hi: f64, step: f64) -> Vec<f64> {
+    let first = (lo / step).ceil() as i64;
+    (first..)
+        .map(|k| k as f64 * step + 0.0)
+        .take_while(|v| *v <= hi)
+        .collect()
+}
+
 /// 1, 2 or 5 times a power of ten, at least `x`.
 fn nice_step(x: f64) -> f64 {
     let p = 10f64.powf(x.max(1e-9).log10().floor());
@@ -488,6 +529,31 @@ fn nice_step(x: f64) -> f64 {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn segments_are_clipped_to_the_box() {
+        let segs = [
+            ([-5.0, 5.0], [15.0, 5.0]), // crosses the box
+            ([2.0, 2.0], [3.0, 3.0]),   // inside
+            ([20.0, 0.0], [30.0, 0.0]), // outside
+            ([-1.0, 0.0], [-1.0, 9.0]), // parallel to an edge, outside
+        ];
+        let c = clip_segments(&segs, [0.0, 0.0, 10.0, 10.0]);
+        assert_eq!(c, vec![([0.0, 5.0], [10.0, 5.0]), ([2.0, 2.0], [3.0, 3.0])]);
+    }
+
+    #[test]
+    fn ticks_are_exact_multiples_and_never_negative_zero() {
+        let t = ticks(-2.0, 61.0, 20.0);
+        assert_eq!(t, vec![0.0, 20.0, 40.0, 60.0]);
+        assert!(t[0].is_sign_positive());
+        assert_eq!(format!("{:.0}", t[0]), "0");
+        // 0.1 does not add up to 0.3 by repeated addition; multiples of it land on the printed values.
+        let t = ticks(0.0, 0.3 + 1e-12, 0.1);
+        assert_eq!(t.len(), 4);
+        assert_eq!(format!("{}", r(t[3])), "0.3");
+        assert!(ticks(0.0, f64::NAN, 1.0).is_empty());
+    }
 
     #[test]
     fn renders_series_segments_and_legend() {

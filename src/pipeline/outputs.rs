@@ -296,8 +296,8 @@ fn write_plots(r: &PipelineResult, ds: &Dataset, dir: &Path) -> Result<()> {
         .as_ref()
         .map(|f| f.segments())
         .unwrap_or_default();
-    // The floor's outlines under the walks (per-user plots stay zoomed on their walk).
-    all.background = floor;
+    // The floor's outlines under the walks; a user's plot gets the part around its walk.
+    all.background = floor.clone();
     for (t, tr) in r.tracks.iter().enumerate() {
         let log = &ds.users[r.user_of_track[t]];
         let odo: Vec<Pose2> = tr.nodes.iter().map(|n| n.pose).collect();
@@ -319,6 +319,10 @@ fn write_plots(r: &PipelineResult, ds: &Dataset, dir: &Path) -> Result<()> {
             "#1f77b4",
             moved(&ae, &r.estimate[t]),
         ));
+        if let Some([x0, y0, x1, y1]) = p.bounds() {
+            p.background =
+                crate::plot::clip_segments(&floor, [x0 - 5.0, y0 - 5.0, x1 + 5.0, y1 + 5.0]);
+        }
         write(
             &plots.join(format!("user_{}.svg", safe(&tr.user))),
             &p.render(),
