@@ -375,13 +375,7 @@ impl Config {
     }
 
     pub fn parse(text: &str, path: &Path) -> Result<Config> {
-        let c: Config = toml::from_str(text).map_err(|e| {
-            let line = e
-                .span()
-                .map(|s| text[..s.start.min(text.len())].matches('\n').count() + 1)
-                .unwrap_or(0);
-            Error::parse(path, line, e.message().to_string())
-        })?;
+        let c: Config = from_toml(text, path)?;
         c.validate().map_err(|m| Error::parse(path, 0, m))?;
         Ok(c)
     }
@@ -533,6 +527,17 @@ impl Config {
         }
         out
     }
+}
+
+/// Deserialises a TOML file's text, an error naming the file and the line.
+pub fn from_toml<T: serde::de::DeserializeOwned>(text: &str, path: &Path) -> Result<T> {
+    toml::from_str(text).map_err(|e| {
+        let line = e
+            .span()
+            .map(|s| text[..s.start.min(text.len())].matches('\n').count() + 1)
+            .unwrap_or(0);
+        Error::parse(path, line, e.message().to_string())
+    })
 }
 
 #[cfg(test)]

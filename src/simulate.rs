@@ -116,13 +116,7 @@ impl SimConfig {
     /// Reads a simulation config (TOML, the fields of `SimConfig`; missing ones keep their defaults).
     pub fn load(path: &std::path::Path) -> crate::Result<SimConfig> {
         let text = std::fs::read_to_string(path).map_err(|e| crate::Error::io(path, e))?;
-        let c: SimConfig = toml::from_str(&text).map_err(|e| {
-            let line = e
-                .span()
-                .map(|s| text[..s.start.min(text.len())].matches('\n').count() + 1)
-                .unwrap_or(0);
-            crate::Error::parse(path, line, e.message().to_string())
-        })?;
+        let c: SimConfig = crate::config::from_toml(&text, path)?;
         c.validate().map_err(|m| crate::Error::parse(path, 0, m))?;
         Ok(c)
     }
