@@ -138,7 +138,7 @@ mod tests {
             assert!(out.join(f).is_file(), "{f} missing");
         }
         assert_eq!(runs.len(), 2);
-        // Measured 84.4 % and 72.8 % (docs/SIMULATOR.md); the paper reports 90.4 % and 66.3 %.
+        // Measured 84.6 % and 72.8 % (docs/SIMULATOR.md); the paper reports 90.4 % and 66.3 %.
         assert!(runs[0].reduction() > 80.0, "{}", runs[0].reduction());
         assert!(runs[1].reduction() > 68.0, "{}", runs[1].reduction());
         assert!(

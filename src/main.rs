@@ -285,7 +285,7 @@ struct SimulateArgs {
     /// Which motion to write: tango (odometry.csv), step (accelerometer.csv and heading.csv) or both.
     #[arg(long, default_value = "both")]
     pdr: String,
-    /// Seconds between Tango-like poses [config default: 1, a pose at every scan, as calibrated].
+    /// Seconds between Tango-like poses [config default: 5, as the paper's Tango logged].
     #[arg(long)]
     tango_interval: Option<f64>,
     /// Mobile hotspots: phones sharing WiFi, carried along walks of their own [config default: 5].

@@ -56,8 +56,8 @@ pub struct SimConfig {
     /// Compass: per-user bias and the amplitude of local magnetic disturbance, radians.
     pub compass_bias_sigma: f64,
     pub compass_disturbance: f64,
-    /// Seconds between Tango-like poses, rounded to whole scan intervals (the calibration used poses at
-    /// the scan times; a real Tango logs every few seconds and rfslam interpolates at the scans).
+    /// Seconds between Tango-like poses, rounded to whole scan intervals (the paper's Tango logged every
+    /// 5 s; rfslam interpolates the poses at the scans).
     pub tango_interval: f64,
     /// Phones acting as WiFi hotspots, carried along walks of their own: a BSSID heard in different
     /// places at different times. Drawn from their own random stream, so the rest of the data is the same
@@ -102,7 +102,7 @@ impl Default for SimConfig {
             step_length_sigma: 0.05,
             compass_bias_sigma: 0.21,
             compass_disturbance: 0.32,
-            tango_interval: 1.0,
+            tango_interval: 5.0,
             mobile_hotspots: 5,
             hotspot_tx_power: -30.0,
             wall_loss_db: 8.0,

@@ -98,7 +98,7 @@ fn the_paper_experiment_holds_over_five_simulated_buildings() {
         "error reductions, seeds 1-5: Tango-like {:?}, step counter {:?}",
         reductions[0], reductions[1]
     );
-    // Measured: Tango-like 84.4, 84.8, 86.8, 84.4, 85.8 % (mean 85.2); step counter 72.8, 55.4, 68.1,
+    // Measured: Tango-like 84.6, 86.8, 85.8, 83.7, 86.0 % (mean 85.4); step counter 72.8, 55.4, 68.1,
     // 76.1, 81.7 % (mean 70.8). Paper: 90.4 and 66.3 %.
     assert!(
         reductions[0].iter().all(|&r| r > 0.82),
@@ -554,6 +554,7 @@ fn unknown_starts_place_walks_from_wifi_alone() {
         "unknown starts: estimate {:.2}, odometry placed by WiFi {:.2}",
         a.estimate.mean, a.odometry.mean
     );
+    // Measured: 1.33 m against 7.00 m.
     assert!(a.estimate.mean < 0.4 * a.odometry.mean);
 }
 
@@ -788,7 +789,7 @@ fn loop_variances_estimated_from_the_solution_reweight_the_graph() {
     assert!(v.converged);
     let (group, factor) = v.factors[0];
     assert_eq!(group.kind, rfslam::EdgeKind::FingerprintLoop);
-    // Measured: 0.106 (the model's variances about 10x the loops' scatter at the solution).
+    // Measured: 0.112 (the model's variances about 9x the loops' scatter at the solution).
     assert!((0.08..0.2).contains(&factor), "{factor}");
     // The graph carries the reweighted loops: position variance = model variance x factor.
     let first = r
@@ -806,7 +807,7 @@ fn loop_variances_estimated_from_the_solution_reweight_the_graph() {
         .unwrap()
         .xy_variance;
     assert!((var / (learned * factor) - 1.0).abs() < 1e-9);
-    // Measured: 0.80 m against 1.06 m with the model's variances as learned.
+    // Measured: 0.80 m against 1.05 m with the model's variances as learned.
     let (a, b) = (
         r.accuracy.as_ref().unwrap().estimate.mean,
         plain.accuracy.as_ref().unwrap().estimate.mean,
@@ -845,14 +846,14 @@ fn odometry_scales_estimated_with_the_poses_match_the_simulated_ones() {
     let mean = truth.iter().sum::<f64>() / truth.len() as f64;
     for (est, t) in report.scales.iter().zip(&truth) {
         eprintln!("scale {est:.4}, simulated {:.4}", t / mean);
-        // Measured: within 0.4 % on every user.
+        // Measured: within 0.7 % on every user (Tango-like poses every 5 s, interpolated at the scans).
         assert!(
             (est - t / mean).abs() < 0.01,
             "{:?} vs {truth:?}",
             report.scales
         );
     }
-    // Measured: 0.87 m against 1.06 m with the odometry's scale as given.
+    // Measured: 0.87 m against 1.05 m with the odometry's scale as given.
     let (a, b) = (
         r.accuracy.as_ref().unwrap().estimate.mean,
         plain.accuracy.as_ref().unwrap().estimate.mean,
@@ -861,7 +862,7 @@ fn odometry_scales_estimated_with_the_poses_match_the_simulated_ones() {
     assert!(a < b - 0.1 && b > 1.0, "{a} vs {b}");
     assert!(plain.scales.is_none());
     // With the scales estimated the odometry model is right enough for the loops' variance components:
-    // measured 0.67 m (90.1 % below the raw 6.81 m; the paper: 90.4 %).
+    // measured 0.69 m (89.9 % below the raw 6.81 m; the paper: 90.4 %).
     opts.config.solver.estimate_variances = vec![
         rfslam::EdgeKind::FingerprintLoop,
         rfslam::EdgeKind::TurningLoop,

@@ -101,7 +101,7 @@ fn calibration_stays_within_tolerance() {
     }
     // Raw odometry error over the four users, as rfslam measures it, averaged over the seeds. Paper: Tango
     // 8.03 +/- 7.80 (max 31.55), step counter 15.39 +/- 7.89 (max 41.23). Tolerance: mean +/- 15 %, max
-    // +/- 30 %. Measured: 7.48 (max 28.19) and 16.06 (max 41.76).
+    // +/- 30 %. Measured: 7.49 (max 28.40) and 16.06 (max 41.76).
     for (r, (name, mean, max)) in raw
         .iter()
         .zip([("Tango", 8.03, 31.55), ("step", 15.39, 41.23)])
