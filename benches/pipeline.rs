@@ -1,5 +1,5 @@
 //! `cargo bench --bench pipeline`: fingerprint similarity, loop-candidate search and the whole pipeline
-//! on a simulated 4-user dataset of the paper's size (~2200 scans, 1700 APs), and candidate search on a
+//! on a simulated 4-user dataset of the paper's size (~2200 scans, 1702 APs), and candidate search on a
 //! simulated crowd of 100k scans, candidate search and the whole pipeline (the latter also timed stage by
 //! stage, with reading and writing, by `rfslam run` itself: see README).
 use criterion::{criterion_group, criterion_main, Criterion, Throughput};
@@ -11,12 +11,12 @@ use rfslam::pipeline::{run, PipelineOptions};
 use rfslam::simulate::{simulate, SimConfig};
 use std::time::Duration;
 
+/// The paper's experiment: 4 walks of ~550 s (it recorded 2179 s in all) in the calibrated building
+/// (1702 APs, ~48 per fingerprint at -70 dBm).
 fn paper_size() -> SimConfig {
     SimConfig {
         users: 4,
         duration: 550.0,
-        access_points: 1700,
-        tx_power: -48.0,
         ..Default::default()
     }
 }
