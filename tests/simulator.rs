@@ -7,6 +7,12 @@ use rfslam::motion::StepCounter;
 use rfslam::pipeline::{run, PipelineOptions};
 use rfslam::simulate::{simulate, simulate_with_truth, SimConfig};
 
+/// The simulation config a dataset records (`simulation.toml`).
+fn recorded(dataset: &std::path::Path) -> SimConfig {
+    let text = std::fs::read_to_string(dataset.join("simulation.toml")).unwrap();
+    toml::from_str(&text).unwrap()
+}
+
 /// The pipeline with the paper's parameters on the Rust backend.
 fn run_with(
     ds: &rfslam::dataset::Dataset,
@@ -319,8 +325,7 @@ fn simulate_reads_a_config_records_it_and_rejects_bad_values() {
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     assert!(out.join("user2").is_dir() && !out.join("user3").exists());
     // The dataset records the config it was made with (the option overriding the file).
-    let made: SimConfig =
-        toml::from_str(&std::fs::read_to_string(out.join("simulation.toml")).unwrap()).unwrap();
+    let made = recorded(&out);
     let expected = SimConfig {
         seed: 3,
         users: 2,
@@ -382,9 +387,7 @@ fn demo_runs_on_another_simulated_building() {
         stdout.contains("2 users") && stdout.contains("(seed 2)"),
         "{stdout}"
     );
-    let made: SimConfig =
-        toml::from_str(&std::fs::read_to_string(out.join("dataset/simulation.toml")).unwrap())
-            .unwrap();
+    let made = recorded(&out.join("dataset"));
     assert_eq!(
         made,
         SimConfig {
