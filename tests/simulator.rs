@@ -7,6 +7,23 @@ use rfslam::motion::StepCounter;
 use rfslam::pipeline::{run, PipelineOptions};
 use rfslam::simulate::{simulate, simulate_with_truth, SimConfig};
 
+/// `rfslam ARGS FLAG CONFIG --out OUT`.
+fn rfslam_with_config(
+    args: &[&str],
+    flag: &str,
+    config: &std::path::Path,
+    out: &std::path::Path,
+) -> std::process::Output {
+    std::process::Command::new(common::rfslam_bin())
+        .args(args)
+        .arg(flag)
+        .arg(config)
+        .arg("--out")
+        .arg(out)
+        .output()
+        .unwrap()
+}
+
 /// The simulation config a dataset records (`simulation.toml`).
 fn recorded(dataset: &std::path::Path) -> SimConfig {
     let text = std::fs::read_to_string(dataset.join("simulation.toml")).unwrap();
@@ -315,13 +332,7 @@ fn simulate_reads_a_config_records_it_and_rejects_bad_values() {
     )
     .unwrap();
     let out = dir.join("ds");
-    let o = std::process::Command::new(common::rfslam_bin())
-        .args(["simulate", "--seed", "3", "--config"])
-        .arg(&cfg)
-        .arg("--out")
-        .arg(&out)
-        .output()
-        .unwrap();
+    let o = rfslam_with_config(&["simulate", "--seed", "3"], "--config", &cfg, &out);
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     assert!(out.join("user2").is_dir() && !out.join("user3").exists());
     // The dataset records the config it was made with (the option overriding the file).
@@ -349,14 +360,7 @@ fn simulate_reads_a_config_records_it_and_rejects_bad_values() {
         ("walls = 3\n", "unknown field"),
     ] {
         std::fs::write(&cfg, text).unwrap();
-        let o = std::process::Command::new(common::rfslam_bin())
-            .arg("simulate")
-            .arg("--config")
-            .arg(&cfg)
-            .arg("--out")
-            .arg(dir.join("bad"))
-            .output()
-            .unwrap();
+        let o = rfslam_with_config(&["simulate"], "--config", &cfg, &dir.join("bad"));
         let err = String::from_utf8_lossy(&o.stderr);
         assert!(!o.status.success());
         assert!(
@@ -374,13 +378,12 @@ fn demo_runs_on_another_simulated_building() {
     let cfg = dir.join("small.toml");
     std::fs::write(&cfg, "users = 2\nduration = 120.0\nwall_loss_db = 0.0\n").unwrap();
     let out = dir.join("demo");
-    let o = std::process::Command::new(common::rfslam_bin())
-        .args(["demo", "--backend", "rust", "--seed", "2", "--sim-config"])
-        .arg(&cfg)
-        .arg("--out")
-        .arg(&out)
-        .output()
-        .unwrap();
+    let o = rfslam_with_config(
+        &["demo", "--backend", "rust", "--seed", "2"],
+        "--sim-config",
+        &cfg,
+        &out,
+    );
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     let stdout = String::from_utf8_lossy(&o.stdout);
     assert!(
