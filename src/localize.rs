@@ -1,15 +1,17 @@
 //! Radio-map localisation (the paper's stated next step): a new walk is placed on an existing map. Each
-//! of its fingerprints is matched to the map's most similar ones (weighted kNN); their mean position,
-//! with the learned var(d|s) of the best similarity as its variance, becomes a position prior on the node
-//! (Cauchy-robust: a wrong match must not drag the walk), the compass a heading prior; the walk's PDR
-//! joins the nodes, and the small pose graph is solved.
+//! of its fingerprints finds the map's most similar ones; the walk's PDR is first fitted whole, by the
+//! rotation and translation under which all its fingerprints' matches agree best (a kernel likelihood,
+//! robust to matches elsewhere); then each node gets a position prior at its matches near that place
+//! (Cauchy-robust), the compass a heading prior, the PDR joins the nodes, and the small pose graph is
+//! solved, the priors taken again around the solved walk until it settles. Averaging each node's matches
+//! instead (weighted kNN) mixes the corridors its matches come from: on ILC F4 that left the walks 4.2 m
+//! off at the median, the fit 3.2 m.
 use crate::config::Config;
 use crate::dataset::{BssidTable, Reading, Scan, UserLog};
 use crate::error::{Error, Result};
 use crate::evaluate::ErrorStats;
 use crate::fingerprint::Fingerprint;
 use crate::graph::{EdgeKind, PoseGraph};
-use crate::model::VarianceModel;
 use crate::motion::Track;
 use crate::noise::Information;
 use crate::optimizers::{self, RustBackend, SolverOptions};
@@ -104,91 +106,302 @@ impl RadioMap {
 /// Localisation settings.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct LocalizeOptions {
-    /// Map fingerprints averaged per node.
-    pub k: usize,
+    /// Map fingerprints considered per node: its most similar ones.
+    pub matches: usize,
     /// Matches below this similarity are ignored.
     pub similarity_threshold: f64,
+    /// The kernel a match supports a position with: a map fingerprint of similarity `s` at distance `d`
+    /// counts `s^similarity_power * exp(-d^2 / (2 kernel_sigma^2))`. A high power lets the best matches
+    /// speak; a narrow kernel asks them to agree on one place.
+    pub kernel_sigma: f64,
+    pub similarity_power: f64,
+    /// The walk's rotation about its centroid is searched within +-`max_rotation` in steps of
+    /// `rotation_step`, rad: the compass is biased by a few degrees per walk.
+    pub max_rotation: f64,
+    pub rotation_step: f64,
+    /// Position variance of a node's prior (its matches near the fitted walk), m^2.
+    pub fix_variance: f64,
     /// Cauchy scale on the position priors (whitened).
     pub prior_loss: f64,
     /// Heading variance of the compass prior, rad^2.
     pub heading_variance: f64,
+    /// At most this many rounds of taking the priors again around the solved walk.
+    pub rounds: usize,
 }
 
 impl Default for LocalizeOptions {
     fn default() -> Self {
         LocalizeOptions {
-            k: 5,
-            similarity_threshold: 0.7,
+            matches: 30,
+            similarity_threshold: 0.0,
+            kernel_sigma: 1.5,
+            similarity_power: 8.0,
+            max_rotation: 0.3,
+            rotation_step: 0.05,
+            fix_variance: 4.0,
             prior_loss: 1.0,
             heading_variance: 0.1,
+            rounds: 5,
         }
     }
 }
 
-/// A walk placed on the map: a pose per node of its track and how many nodes had a match.
+/// A walk placed on the map: a pose per node of its track, how many nodes had a match, and the rigid fit
+/// that placed its PDR before the pose graph bent it.
 #[derive(Clone, Debug)]
 pub struct Localized {
     pub poses: Vec<Pose2>,
     pub matched: usize,
+    pub fit: WalkFit,
 }
 
-/// Places `track` (its fingerprints `fps`, one per node) on `map`.
+/// A rigid placement of a walk's PDR: rotated by `rotation` about `centre` (its centroid), then moved by
+/// `translation`; `score` is the log-likelihood of its fingerprints on the map.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct WalkFit {
+    pub centre: [f64; 2],
+    pub rotation: f64,
+    pub translation: [f64; 2],
+    pub score: f64,
+}
+
+impl WalkFit {
+    pub fn apply(&self, p: &Pose2) -> Pose2 {
+        let (s, c) = self.rotation.sin_cos();
+        let (x, y) = (p.x - self.centre[0], p.y - self.centre[1]);
+        Pose2::new(
+            self.centre[0] + c * x - s * y + self.translation[0],
+            self.centre[1] + s * x + c * y + self.translation[1],
+            p.theta + self.rotation,
+        )
+    }
+}
+
+/// A node with no support costs `ln(SUPPORT_FLOOR)` in the fit: the bound that keeps a few wrong matches
+/// from pulling the walk; below it a node gets no prior.
+const SUPPORT_FLOOR: f64 = 1e-3;
+
+/// Per node, its most similar map fingerprints `(similarity, map index)`.
+type Matches = Vec<Vec<(f64, usize)>>;
+
+/// The kernel support of the matches `m` for the position `q`.
+fn support(map: &RadioMap, m: &[(f64, usize)], q: [f64; 2], opts: &LocalizeOptions) -> f64 {
+    let two_s2 = 2.0 * opts.kernel_sigma * opts.kernel_sigma;
+    m.iter()
+        .map(|&(s, j)| {
+            let p = map.positions[j];
+            let d2 = (p[0] - q[0]).powi(2) + (p[1] - q[1]).powi(2);
+            s.max(0.0).powf(opts.similarity_power) * (-d2 / two_s2).exp()
+        })
+        .sum()
+}
+
+/// The rigid placement of the walk's PDR that best explains all its fingerprints at once: the sum over
+/// nodes of the log kernel support (a node whose matches all lie elsewhere costs a bounded amount, so a
+/// few wrong matches cannot pull the walk). Candidates are the offsets from each node to its five best
+/// matches, at every searched rotation; the best is refined by a pattern search. Fitting the whole walk,
+/// rather than averaging each node's matches, keeps a node's matches in other corridors from biasing it.
+pub fn fit_walk(
+    track: &Track,
+    matches: &Matches,
+    map: &RadioMap,
+    opts: &LocalizeOptions,
+) -> Option<WalkFit> {
+    let used: Vec<usize> = (0..matches.len())
+        .filter(|&i| !matches[i].is_empty())
+        .collect();
+    if used.is_empty() {
+        return None;
+    }
+    let centre = centroid(track);
+    let score = |f: &WalkFit| -> f64 {
+        used.iter()
+            .map(|&i| {
+                let p = f.apply(&track.nodes[i].pose);
+                (SUPPORT_FLOOR + support(map, &matches[i], [p.x, p.y], opts)).ln()
+            })
+            .sum()
+    };
+    let steps = if opts.rotation_step > 0.0 {
+        (opts.max_rotation / opts.rotation_step).floor() as i64
+    } else {
+        0
+    };
+    let mut best: Option<WalkFit> = None;
+    for k in -steps..=steps {
+        let rotation = k as f64 * opts.rotation_step;
+        let turned = WalkFit {
+            centre,
+            rotation,
+            translation: [0.0, 0.0],
+            score: 0.0,
+        };
+        let mut candidates: Vec<[f64; 2]> = used
+            .iter()
+            .flat_map(|&i| {
+                let p = turned.apply(&track.nodes[i].pose);
+                matches[i].iter().take(5).map(move |&(_, j)| {
+                    let m = map.positions[j];
+                    [(m[0] - p.x).round(), (m[1] - p.y).round()]
+                })
+            })
+            .collect();
+        candidates.sort_by(|a, b| a[0].total_cmp(&b[0]).then(a[1].total_cmp(&b[1])));
+        candidates.dedup();
+        for translation in candidates {
+            let mut f = WalkFit {
+                translation,
+                ..turned
+            };
+            f.score = score(&f);
+            if best.is_none_or(|b| f.score > b.score) {
+                best = Some(f);
+            }
+        }
+    }
+    let mut best = best?;
+    let turn = if steps > 0 { opts.rotation_step } else { 0.0 };
+    for step in [1.0, 0.5, 0.25] {
+        loop {
+            let mut moved = false;
+            for d in [
+                [step, 0.0, 0.0],
+                [-step, 0.0, 0.0],
+                [0.0, step, 0.0],
+                [0.0, -step, 0.0],
+                [0.0, 0.0, turn * step / 2.0],
+                [0.0, 0.0, -turn * step / 2.0],
+            ] {
+                if d == [0.0; 3] {
+                    continue;
+                }
+                let mut f = WalkFit {
+                    translation: [best.translation[0] + d[0], best.translation[1] + d[1]],
+                    rotation: best.rotation + d[2],
+                    ..best
+                };
+                f.score = score(&f);
+                if f.score > best.score {
+                    best = f;
+                    moved = true;
+                }
+            }
+            if !moved {
+                break;
+            }
+        }
+    }
+    Some(best)
+}
+
+fn centroid(track: &Track) -> [f64; 2] {
+    let n = track.nodes.len().max(1) as f64;
+    [
+        track.nodes.iter().map(|n| n.pose.x).sum::<f64>() / n,
+        track.nodes.iter().map(|n| n.pose.y).sum::<f64>() / n,
+    ]
+}
+
+/// Places `track` (its fingerprints `fps`, one per node) on `map`: the whole walk is fitted rigidly
+/// ([`fit_walk`]), then each node gets a position prior at the kernel-weighted mean of its matches
+/// around its fitted place (Cauchy-robust), the compass a heading prior, the PDR joins the nodes, and
+/// the small pose graph, started from the fit, is solved.
 pub fn localize(
     track: &Track,
     fps: &[Fingerprint],
     map: &RadioMap,
-    model: &VarianceModel,
     opts: &LocalizeOptions,
 ) -> Result<Localized> {
-    // Per node: the weighted mean of its matches and the variance of its best similarity.
-    let fixes: Vec<Option<([f64; 2], f64)>> = fps
+    let matches: Matches = fps
         .iter()
-        .map(|f| {
-            let near = map.nearest(f, opts.k, opts.similarity_threshold);
-            let (s0, _) = *near.first()?;
-            let w: f64 = near.iter().map(|(s, _)| s).sum();
-            let x = near
-                .iter()
-                .map(|(s, i)| s * map.positions[*i][0])
-                .sum::<f64>()
-                / w;
-            let y = near
-                .iter()
-                .map(|(s, i)| s * map.positions[*i][1])
-                .sum::<f64>()
-                / w;
-            Some(([x, y], model.variance(s0)))
-        })
+        .map(|f| map.nearest(f, opts.matches, opts.similarity_threshold))
+        .map(|m| m.into_iter().filter(|(s, _)| *s > 0.0).collect())
         .collect();
-    let matched = fixes.iter().flatten().count();
-    if matched == 0 {
+    let Some(fit) = fit_walk(track, &matches, map, opts) else {
         return Err(Error::Invalid(format!(
-            "{}: no fingerprint of the walk matches the map (similarity >= {})",
-            track.user, opts.similarity_threshold
+            "{}: no fingerprint of the walk matches the map (similarity > {})",
+            track.user,
+            opts.similarity_threshold.max(0.0)
         )));
-    }
-    // Initial guess: the PDR moved by the median offset to its fixes.
-    let median = |mut v: Vec<f64>| {
-        v.sort_by(|a, b| a.total_cmp(b));
-        v[v.len() / 2]
     };
-    let offsets: Vec<[f64; 2]> = track
-        .nodes
+    let placed: Vec<Pose2> = track.nodes.iter().map(|n| fit.apply(&n.pose)).collect();
+    let info =
+        Information::from_variances([opts.fix_variance, opts.fix_variance, opts.heading_variance])
+            .map_err(|e| Error::Invalid(format!("localisation prior: {e}")))?;
+    let mut robust = RobustPolicy::none();
+    robust.set(EdgeKind::Prior, Some(RobustLoss::Cauchy(opts.prior_loss)));
+    let options = SolverOptions {
+        robust,
+        ..Default::default()
+    };
+    // Expectation-maximisation: each node's prior is the mean of its matches near where the walk is now,
+    // the graph moves the walk, and the priors are taken again, so a long walk whose PDR bends away from
+    // its rigid fit is followed rather than cut off.
+    let (mut poses, mut matched) = (placed, 0);
+    for _ in 0..opts.rounds.max(1) {
+        let fixes = local_fixes(&poses, &matches, map, opts);
+        matched = fixes.iter().flatten().count();
+        if matched == 0 {
+            break;
+        }
+        let g = walk_graph(track, &poses, &fixes, info)?;
+        let next = optimizers::solve(&g, &RustBackend, &options)?.poses;
+        let moved = poses
+            .iter()
+            .zip(&next)
+            .map(|(a, b)| (a.x - b.x).hypot(a.y - b.y))
+            .fold(0.0, f64::max);
+        poses = next;
+        if moved < 0.05 {
+            break;
+        }
+    }
+    Ok(Localized {
+        poses,
+        matched,
+        fit,
+    })
+}
+
+/// Per node at `poses`, the kernel-weighted mean of its matches, when they support it more than the
+/// fit's floor (matches all elsewhere give no prior).
+fn local_fixes(
+    poses: &[Pose2],
+    matches: &Matches,
+    map: &RadioMap,
+    opts: &LocalizeOptions,
+) -> Vec<Option<[f64; 2]>> {
+    let two_s2 = 2.0 * opts.kernel_sigma * opts.kernel_sigma;
+    poses
         .iter()
-        .zip(&fixes)
-        .filter_map(|(n, f)| f.map(|(p, _)| [p[0] - n.pose.x, p[1] - n.pose.y]))
-        .collect();
-    let (dx, dy) = (
-        median(offsets.iter().map(|o| o[0]).collect()),
-        median(offsets.iter().map(|o| o[1]).collect()),
-    );
+        .zip(matches)
+        .map(|(q, m)| {
+            let (mut sx, mut sy, mut sw) = (0.0, 0.0, 0.0);
+            for &(s, j) in m {
+                let p = map.positions[j];
+                let d2 = (p[0] - q.x).powi(2) + (p[1] - q.y).powi(2);
+                let w = s.powf(opts.similarity_power) * (-d2 / two_s2).exp();
+                sx += w * p[0];
+                sy += w * p[1];
+                sw += w;
+            }
+            (sw > SUPPORT_FLOOR).then(|| [sx / sw, sy / sw])
+        })
+        .collect()
+}
+
+/// The walk's pose graph: its PDR edges, a prior at each fix (with the compass heading), started at
+/// `poses`.
+fn walk_graph(
+    track: &Track,
+    poses: &[Pose2],
+    fixes: &[Option<[f64; 2]>],
+    info: Information,
+) -> Result<PoseGraph> {
     let mut g = PoseGraph::new();
-    for (k, n) in track.nodes.iter().enumerate() {
-        g.add_vertex(
-            k as u64,
-            Pose2::new(n.pose.x + dx, n.pose.y + dy, n.pose.theta),
-        )
-        .map_err(|e| Error::Invalid(format!("{}: {e}", track.user)))?;
+    for (k, p) in poses.iter().enumerate() {
+        g.add_vertex(k as u64, *p)
+            .map_err(|e| Error::Invalid(format!("{}: {e}", track.user)))?;
     }
     for e in &track.edges {
         g.add_edge(
@@ -200,10 +413,9 @@ pub fn localize(
         )
         .map_err(|e| Error::Invalid(format!("{}: {e}", track.user)))?;
     }
-    for (k, (n, f)) in track.nodes.iter().zip(&fixes).enumerate() {
-        let Some((p, var)) = f else { continue };
-        let info = Information::from_variances([*var, *var, opts.heading_variance])
-            .map_err(|e| Error::Invalid(format!("fix variance {var}: {e}")))?;
+    for (k, (n, f)) in track.nodes.iter().zip(fixes).enumerate() {
+        let Some(p) = f else { continue };
+        // The compass stays the heading measurement: the fit's rotation is a coarse search.
         g.add_edge(
             None,
             k as u64,
@@ -213,17 +425,7 @@ pub fn localize(
         )
         .map_err(|e| Error::Invalid(format!("{}: {e}", track.user)))?;
     }
-    let mut robust = RobustPolicy::none();
-    robust.set(EdgeKind::Prior, Some(RobustLoss::Cauchy(opts.prior_loss)));
-    let options = SolverOptions {
-        robust,
-        ..Default::default()
-    };
-    let solution = optimizers::solve(&g, &RustBackend, &options)?;
-    Ok(Localized {
-        poses: solution.poses,
-        matched,
-    })
+    Ok(g)
 }
 
 /// Errors at every ground-truth sample within the track's time span, `poses` (one per node) interpolated
@@ -237,6 +439,17 @@ pub fn errors_at_ground_truth(track: &Track, poses: &[Pose2], log: &UserLog) -> 
     )
     .map(|a| a.errors.iter().map(|e| e.1).collect())
     .unwrap_or_default()
+}
+
+/// Where the leave-one-out map's fingerprints are.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum MapPositions {
+    /// The pipeline's estimate of the other walks (what a user would have).
+    #[default]
+    Estimate,
+    /// The other walks' ground truth at each fingerprint's time (evaluation only): a perfect map, so the
+    /// errors are what the WiFi matching itself allows.
+    GroundTruth,
 }
 
 /// Leave-one-walk-out on a floor: each walk in turn is left out of a pipeline run (with `cfg`) whose
@@ -254,6 +467,7 @@ pub fn leave_one_out(
     ds: &crate::dataset::Dataset,
     cfg: &Config,
     opts: &LocalizeOptions,
+    positions: MapPositions,
     progress: bool,
 ) -> Result<LeaveOneOut> {
     use rayon::prelude::*;
@@ -268,7 +482,7 @@ pub fn leave_one_out(
     let per_walk: Vec<WalkErrors> = walks_with_truth
         .into_par_iter()
         .map(|w| {
-            let out = leave_out(ds, w, cfg, opts);
+            let out = leave_out(ds, w, cfg, opts, positions);
             counter.tick();
             out
         })
@@ -301,6 +515,7 @@ fn leave_out(
     w: usize,
     cfg: &Config,
     opts: &LocalizeOptions,
+    positions: MapPositions,
 ) -> WalkErrors {
     let log = &ds.users[w];
     let fail = |e: Error| (Vec::new(), Vec::new(), Some(format!("{}: {e}", log.name)));
@@ -324,8 +539,16 @@ fn leave_out(
     for (t, tr) in r.tracks.iter().enumerate() {
         let u = &rest.users[r.user_of_track[t]];
         for (k, n) in tr.nodes.iter().enumerate() {
-            let p = r.estimate[t][k];
-            map.push([p.x, p.y], &u.scans[n.scan], cfg);
+            let p = match positions {
+                MapPositions::Estimate => [r.estimate[t][k].x, r.estimate[t][k].y],
+                MapPositions::GroundTruth => {
+                    match crate::evaluate::ground_truth_at(&u.ground_truth, n.t) {
+                        Some(p) => p,
+                        None => continue,
+                    }
+                }
+            };
+            map.push(p, &u.scans[n.scan], cfg);
         }
     }
     let fps: Vec<Fingerprint> = track
@@ -339,7 +562,7 @@ fn leave_out(
     };
     let raw: Vec<Pose2> = anchored.nodes.iter().map(|n| n.pose).collect();
     let pdr = errors_at_ground_truth(&anchored, &raw, log);
-    match localize(&track, &fps, &map, &r.model, opts) {
+    match localize(&track, &fps, &map, opts) {
         Ok(l) => (errors_at_ground_truth(&track, &l.poses, log), pdr, None),
         // Its errors name the walk already.
         Err(e) => (Vec::new(), Vec::new(), Some(e.to_string())),
@@ -354,4 +577,127 @@ fn with_protocol(cfg: &Config, anchored: bool) -> Config {
         crate::config::StartProtocol::Common
     };
     c
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::motion::{MotionNoise, Node};
+
+    /// A fingerprint at `p` from APs on a 10 m grid over 60 m x 40 m (log-distance path loss).
+    fn fingerprint_at(p: [f64; 2]) -> Fingerprint {
+        let (mut ids, mut values) = (Vec::new(), Vec::new());
+        for (k, (i, j)) in (0..7).flat_map(|i| (0..5).map(move |j| (i, j))).enumerate() {
+            let d = ((p[0] - 10.0 * i as f64).powi(2) + (p[1] - 10.0 * j as f64).powi(2))
+                .sqrt()
+                .max(1.0);
+            let rss = -30.0 - 30.0 * d.log10();
+            if rss > -80.0 {
+                ids.push(k as u32);
+                values.push((rss + 100.0) as f32);
+            }
+        }
+        Fingerprint::new(ids, values)
+    }
+
+    /// An L-shaped walk: 30 m east along y = 10, then 15 m north along x = 40, a node per metre.
+    fn l_walk() -> Vec<[f64; 2]> {
+        let east = (0..=30).map(|k| [10.0 + k as f64, 10.0]);
+        let north = (1..=15).map(|k| [40.0, 10.0 + k as f64]);
+        east.chain(north).collect()
+    }
+
+    /// A map of fingerprints every 0.5 m along both corridors of the L.
+    fn corridor_map() -> RadioMap {
+        let mut map = RadioMap::default();
+        for k in 0..=80 {
+            let p = [5.0 + 0.5 * k as f64, 10.0];
+            map.positions.push(p);
+            map.fingerprints.push(fingerprint_at(p));
+        }
+        for k in 1..=50 {
+            let p = [40.0, 10.0 + 0.5 * k as f64];
+            map.positions.push(p);
+            map.fingerprints.push(fingerprint_at(p));
+        }
+        map
+    }
+
+    /// The walk's track as a PDR would give it: the truth rotated by `rot` about the start, moved to
+    /// start at the origin.
+    fn pdr_track(truth: &[[f64; 2]], rot: f64) -> Track {
+        let (s, c) = rot.sin_cos();
+        let o = truth[0];
+        let pts: Vec<[f64; 2]> = truth
+            .iter()
+            .map(|p| {
+                let (x, y) = (p[0] - o[0], p[1] - o[1]);
+                [c * x - s * y, s * x + c * y]
+            })
+            .collect();
+        let nodes = pts
+            .iter()
+            .enumerate()
+            .map(|(k, p)| {
+                let next = pts[(k + 1).min(pts.len() - 1)];
+                let prev = pts[k.saturating_sub(1)];
+                let theta = (next[1] - prev[1]).atan2(next[0] - prev[0]);
+                Node {
+                    t: k as f64,
+                    scan: k,
+                    pose: Pose2::new(p[0], p[1], theta),
+                    distance: k as f64,
+                }
+            })
+            .collect();
+        let mut track = Track {
+            user: "walker".into(),
+            nodes,
+            edges: Vec::new(),
+            dense: Vec::new(),
+            warnings: Vec::new(),
+        };
+        track.connect(&MotionNoise::PDR);
+        track
+    }
+
+    #[test]
+    fn a_walk_is_fitted_rigidly_then_placed_on_the_map() {
+        let truth = l_walk();
+        // A compass 0.12 rad off: the fit must find the rotation as well as the translation.
+        let track = pdr_track(&truth, -0.12);
+        let fps: Vec<Fingerprint> = truth.iter().map(|p| fingerprint_at(*p)).collect();
+        let map = corridor_map();
+        let l = localize(&track, &fps, &map, &LocalizeOptions::default()).unwrap();
+        assert!(
+            (l.fit.rotation - 0.12).abs() < 0.03,
+            "rotation {}",
+            l.fit.rotation
+        );
+        assert_eq!(l.matched, truth.len());
+        let errors: Vec<f64> = l
+            .poses
+            .iter()
+            .zip(&truth)
+            .map(|(p, t)| (p.x - t[0]).hypot(p.y - t[1]))
+            .collect();
+        let mean = errors.iter().sum::<f64>() / errors.len() as f64;
+        let max = errors.iter().copied().fold(0.0, f64::max);
+        // Measured: mean 0.34 m, max 0.71 m at the walk's far end, where the biased compass prior still
+        // pulls (the PDR rotated by 0.12 rad about its start is 4 m off there).
+        assert!(mean < 0.45 && max < 1.0, "mean {mean} m, max {max} m");
+    }
+
+    #[test]
+    fn a_walk_that_matches_nothing_is_an_error() {
+        let track = pdr_track(&l_walk(), 0.0);
+        let fps = vec![Fingerprint::new(vec![99], vec![20.0]); track.nodes.len()];
+        let err = localize(&track, &fps, &corridor_map(), &LocalizeOptions::default())
+            .unwrap_err()
+            .to_string();
+        assert!(
+            err.contains("walker") && err.contains("matches the map"),
+            "{err}"
+        );
+    }
 }

@@ -178,13 +178,14 @@ struct LocalizeArgs {
     /// The radio map (`radio_map.json` of `rfslam run`).
     #[arg(long, required_unless_present = "leave_one_out")]
     map: Option<PathBuf>,
-    /// The variance model (`model.json` of the same run).
-    #[arg(long, required_unless_present = "leave_one_out")]
-    model: Option<PathBuf>,
     /// Each walk of the floor in turn: left out of a pipeline run (with --config) whose estimate is
     /// the map, then placed on it; prints the errors beside the anchored raw PDR of the same walks.
     #[arg(long)]
     leave_one_out: bool,
+    /// With --leave-one-out: put the map's fingerprints at the other walks' ground truth instead of
+    /// the pipeline's estimate (evaluation only: what the WiFi matching allows on a perfect map).
+    #[arg(long, requires = "leave_one_out")]
+    truth_map: bool,
     /// Write the placed walks here (CSV: user, t, x, y, theta).
     #[arg(long)]
     out: Option<PathBuf>,
@@ -655,16 +656,31 @@ fn run_localize(a: LocalizeArgs) -> Result<()> {
     let opts = rfslam::localize::LocalizeOptions::default();
     let mut ds = open_dataset(&a.input, false)?;
     if a.leave_one_out {
-        let r =
-            rfslam::localize::leave_one_out(&ds, &config, &opts, std::io::stderr().is_terminal())?;
+        let positions = if a.truth_map {
+            rfslam::localize::MapPositions::GroundTruth
+        } else {
+            rfslam::localize::MapPositions::Estimate
+        };
+        let r = rfslam::localize::leave_one_out(
+            &ds,
+            &config,
+            &opts,
+            positions,
+            std::io::stderr().is_terminal(),
+        )?;
         for f in &r.failed {
             eprintln!("rfslam: warning: not localised: {f}");
         }
         println!(
-            "{}: leave-one-walk-out over {} walks ({} not localised), errors at the ground-truth waypoints:",
+            "{}: leave-one-walk-out over {} walks ({} not localised), {}, errors at the ground-truth waypoints:",
             ds.name,
             r.walks,
-            r.failed.len()
+            r.failed.len(),
+            if a.truth_map {
+                "the map at the other walks' ground truth (evaluation only)"
+            } else {
+                "the map the pipeline's estimate of the other walks"
+            }
         );
         println!("| estimate | mean +/- std | median | p90 | max | RMSE | waypoints |");
         println!("|---|---|---|---|---|---|---|");
@@ -685,12 +701,8 @@ fn run_localize(a: LocalizeArgs) -> Result<()> {
             out.display()
         )));
     }
-    let (map_path, model_path) = (
-        a.map.expect("clap requires it"),
-        a.model.expect("clap requires it"),
-    );
+    let map_path = a.map.expect("clap requires it");
     let map = rfslam::localize::RadioMap::load(&map_path, &mut ds.bssids, &config)?;
-    let model = rfslam::model::VarianceModel::load(&model_path)?;
     let mut csv = String::from("user,t,x,y,theta\n");
     for log in &ds.users {
         let track = match rfslam::pipeline::user_track(log, &config) {
@@ -714,7 +726,7 @@ fn run_localize(a: LocalizeArgs) -> Result<()> {
                 rfslam::fingerprint::Fingerprint::from_scan(&log.scans[n.scan], &config.fingerprint)
             })
             .collect();
-        let l = rfslam::localize::localize(&track, &fps, &map, &model, &opts)?;
+        let l = rfslam::localize::localize(&track, &fps, &map, &opts)?;
         for (n, p) in track.nodes.iter().zip(&l.poses) {
             csv += &format!("{},{},{},{},{}\n", log.name, n.t, p.x, p.y, p.theta);
         }

@@ -631,7 +631,7 @@ fn a_walk_is_localised_on_a_radio_map() {
             )
         })
         .collect();
-    let l = localize(&track, &fps, &map, &r.model, &LocalizeOptions::default()).unwrap();
+    let l = localize(&track, &fps, &map, &LocalizeOptions::default()).unwrap();
     let e =
         rfslam::evaluate::ErrorStats::from_errors(&errors_at_ground_truth(&track, &l.poses, log));
     let raw: Vec<_> = track.nodes.iter().map(|n| n.pose).collect();
@@ -645,9 +645,9 @@ fn a_walk_is_localised_on_a_radio_map() {
         e.mean,
         unplaced.mean
     );
-    // Measured: 183 of 401 nodes, median 3.87 m.
+    // Measured: 185 of 401 nodes, median 3.72 m (3.87 m averaging each node's matches).
     assert!(5 * l.matched > 2 * l.poses.len());
-    assert!(e.median < 4.5, "median {}", e.median);
+    assert!(e.median < 4.2, "median {}", e.median);
 }
 
 #[test]
@@ -658,15 +658,22 @@ fn localisation_leave_one_walk_out_on_a_real_floor() {
     };
     let ds = Dataset::open(&dir, &IlcOptions::default()).unwrap();
     let opts = short_walks(StartProtocol::Anchored);
-    let r = rfslam::localize::leave_one_out(&ds, &opts.config, &Default::default(), false).unwrap();
+    let r = rfslam::localize::leave_one_out(
+        &ds,
+        &opts.config,
+        &Default::default(),
+        Default::default(),
+        false,
+    )
+    .unwrap();
     eprintln!(
         "ILC F4 leave-one-walk-out: {} walks, localised median {:.2} m (mean {:.2}), anchored raw PDR median {:.2} m",
         r.walks, r.localized.median, r.localized.mean, r.anchored_pdr.median
     );
-    // Measured: 102 walks, median 4.20 m (4.69 m before the anchored map's loops were capped per pair)
-    // against 2.42 m for the anchored raw PDR (the issue asks for below it: not met).
-    assert!(r.walks >= 95);
-    assert!(r.localized.median < 5.0);
+    // Measured: 104 walks, median 3.17 m with the walk fitted whole (4.20 m averaging each node's
+    // matches) against 2.40 m for the anchored raw PDR (the issue asks for below it: not met).
+    assert!(r.walks >= 100);
+    assert!(r.localized.median < 3.6, "median {}", r.localized.median);
 }
 
 #[test]
@@ -705,8 +712,6 @@ fn localize_command_places_walks_on_a_written_map() {
         data.as_os_str(),
         &s("--map"),
         out.join("radio_map.json").as_os_str(),
-        &s("--model"),
-        out.join("model.json").as_os_str(),
         &s("--out"),
         placed.as_os_str(),
     ]);
@@ -719,8 +724,6 @@ fn localize_command_places_walks_on_a_written_map() {
             s("localize"),
             data.clone().into(),
             s("--map"),
-            out.join("model.json").into(),
-            s("--model"),
             out.join("model.json").into(),
         ])
         .output()
