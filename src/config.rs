@@ -259,6 +259,37 @@ impl Default for StartConfig {
     }
 }
 
+/// The walk refit after the solve (beyond the paper, `src/refit.rs`).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct RefitConfig {
+    pub enabled: bool,
+    pub matches: usize,
+    pub min_similarity: f64,
+    pub kernel_sigma: f64,
+    pub similarity_power: f64,
+    pub rotation_sigma: f64,
+    pub scale_sigma: f64,
+    pub translation_sigma: f64,
+    pub damping: f64,
+}
+
+impl Default for RefitConfig {
+    fn default() -> Self {
+        RefitConfig {
+            enabled: false,
+            matches: 30,
+            min_similarity: 0.5,
+            kernel_sigma: 1.5,
+            similarity_power: 8.0,
+            rotation_sigma: 0.2,
+            scale_sigma: 0.1,
+            translation_sigma: 1.0,
+            damping: 0.5,
+        }
+    }
+}
+
 /// The whole pipeline's parameters.
 #[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
@@ -271,6 +302,7 @@ pub struct Config {
     pub solver: SolverConfig,
     pub start: StartConfig,
     pub placement: PlacementConfig,
+    pub refit: RefitConfig,
 }
 
 /// What each key means, printed beside its default.
@@ -317,6 +349,15 @@ pub const DOCS: &[(&str, &str)] = &[
     ("placement.iterations", "unknown starts: reweighting iterations of the synchronisation at most"),
     ("placement.link_xy_variance", "unknown starts: position variance of the edge joining the first nodes of two placed walks, m^2"),
     ("placement.loop_loss", "walks without a common start (start.protocol anchored or unknown): robust loss on loop and link edges (unless solver.loop_loss is set); {loss = \"none\"} for plain least squares"),
+    ("refit.enabled", "after the solve, move each walk as a whole (rotation and scale about its first node, a small translation) to where its fingerprints agree best with every other walk's (beyond the paper: corrects a short walk's compass bias and step length from all its matches at once; for crowdsourced walks, see docs/MOTION.md)"),
+    ("refit.matches", "refit: most similar nodes of other walks per node"),
+    ("refit.min_similarity", "refit: matches below this similarity are ignored"),
+    ("refit.kernel_sigma", "refit: a match of similarity s at distance d supports a place by s^similarity_power * exp(-d^2 / (2 kernel_sigma^2)), m"),
+    ("refit.similarity_power", "refit: see kernel_sigma"),
+    ("refit.rotation_sigma", "refit: prior standard deviation of a walk's rotation, rad"),
+    ("refit.scale_sigma", "refit: prior standard deviation of a walk's scale around 1"),
+    ("refit.translation_sigma", "refit: prior standard deviation of a walk's translation, m"),
+    ("refit.damping", "refit: each walk moves (1 - damping) of its fitted move (0.5: two walks that disagree meet half way instead of swapping)"),
     ("solver.estimate_variances", "edge kinds whose variances are estimated from the solved graph (variance components, Foerstner), e.g. [\"odometry\", \"fingerprint_loop\", \"turning_loop\"]: odometry and prior scale position and heading, loops and links position; empty: the noise models as given (paper)"),
     ("solver.max_iterations", "Levenberg-Marquardt iterations at most"),
     ("solver.threads", "solver threads"),
@@ -472,6 +513,27 @@ impl Config {
         }
         if pl.min_inliers == 0 {
             return Err("placement.min_inliers must be at least 1".into());
+        }
+        let r = &self.refit;
+        for (k, v) in [
+            ("refit.kernel_sigma", r.kernel_sigma),
+            ("refit.similarity_power", r.similarity_power),
+            ("refit.rotation_sigma", r.rotation_sigma),
+            ("refit.scale_sigma", r.scale_sigma),
+            ("refit.translation_sigma", r.translation_sigma),
+        ] {
+            if !(v.is_finite() && v > 0.0) {
+                return Err(format!("{k} must be positive, got {v}"));
+            }
+        }
+        if !(0.0..1.0).contains(&r.damping) || !(0.0..1.0).contains(&r.min_similarity) {
+            return Err(format!(
+                "refit.damping and refit.min_similarity must be in [0, 1), got {} and {}",
+                r.damping, r.min_similarity
+            ));
+        }
+        if r.matches == 0 {
+            return Err("refit.matches must be at least 1".into());
         }
         for (k, loss) in [
             ("solver.loop_loss", self.solver.loop_loss),

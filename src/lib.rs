@@ -33,6 +33,7 @@ pub mod output;
 pub mod pipeline;
 pub mod placement;
 pub mod plot;
+pub mod refit;
 pub mod report;
 pub mod residuals;
 pub mod robust;

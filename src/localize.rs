@@ -146,6 +146,15 @@ impl Default for LocalizeOptions {
     }
 }
 
+impl LocalizeOptions {
+    pub fn kernel(&self) -> Kernel {
+        Kernel {
+            sigma: self.kernel_sigma,
+            similarity_power: self.similarity_power,
+        }
+    }
+}
+
 /// A walk placed on the map: a pose per node of its track, how many nodes had a match, and the rigid fit
 /// that placed its PDR before the pose graph bent it.
 #[derive(Clone, Debug)]
@@ -177,21 +186,33 @@ impl WalkFit {
     }
 }
 
-/// A node with no support costs `ln(SUPPORT_FLOOR)` in the fit: the bound that keeps a few wrong matches
-/// from pulling the walk; below it a node gets no prior.
-const SUPPORT_FLOOR: f64 = 1e-3;
+/// A node with no support costs `ln(SUPPORT_FLOOR)` in a fit: the bound that keeps a few wrong matches
+/// from pulling a walk; below it a node gets no prior.
+pub const SUPPORT_FLOOR: f64 = 1e-3;
+
+/// How much a match supports a position: a fingerprint of similarity `s` at squared distance `d2`
+/// counts `s^similarity_power * exp(-d2 / (2 sigma^2))`.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Kernel {
+    pub sigma: f64,
+    pub similarity_power: f64,
+}
+
+impl Kernel {
+    pub fn weight(&self, s: f64, d2: f64) -> f64 {
+        s.max(0.0).powf(self.similarity_power) * (-d2 / (2.0 * self.sigma * self.sigma)).exp()
+    }
+}
 
 /// Per node, its most similar map fingerprints `(similarity, map index)`.
 type Matches = Vec<Vec<(f64, usize)>>;
 
 /// The kernel support of the matches `m` for the position `q`.
-fn support(map: &RadioMap, m: &[(f64, usize)], q: [f64; 2], opts: &LocalizeOptions) -> f64 {
-    let two_s2 = 2.0 * opts.kernel_sigma * opts.kernel_sigma;
+fn support(map: &RadioMap, m: &[(f64, usize)], q: [f64; 2], kernel: &Kernel) -> f64 {
     m.iter()
         .map(|&(s, j)| {
             let p = map.positions[j];
-            let d2 = (p[0] - q[0]).powi(2) + (p[1] - q[1]).powi(2);
-            s.max(0.0).powf(opts.similarity_power) * (-d2 / two_s2).exp()
+            kernel.weight(s, (p[0] - q[0]).powi(2) + (p[1] - q[1]).powi(2))
         })
         .sum()
 }
@@ -214,11 +235,12 @@ pub fn fit_walk(
         return None;
     }
     let centre = centroid(track);
+    let kernel = opts.kernel();
     let score = |f: &WalkFit| -> f64 {
         used.iter()
             .map(|&i| {
                 let p = f.apply(&track.nodes[i].pose);
-                (SUPPORT_FLOOR + support(map, &matches[i], [p.x, p.y], opts)).ln()
+                (SUPPORT_FLOOR + support(map, &matches[i], [p.x, p.y], &kernel)).ln()
             })
             .sum()
     };
@@ -371,7 +393,7 @@ fn local_fixes(
     map: &RadioMap,
     opts: &LocalizeOptions,
 ) -> Vec<Option<[f64; 2]>> {
-    let two_s2 = 2.0 * opts.kernel_sigma * opts.kernel_sigma;
+    let kernel = opts.kernel();
     poses
         .iter()
         .zip(matches)
@@ -379,8 +401,7 @@ fn local_fixes(
             let (mut sx, mut sy, mut sw) = (0.0, 0.0, 0.0);
             for &(s, j) in m {
                 let p = map.positions[j];
-                let d2 = (p[0] - q.x).powi(2) + (p[1] - q.y).powi(2);
-                let w = s.powf(opts.similarity_power) * (-d2 / two_s2).exp();
+                let w = kernel.weight(s, (p[0] - q.x).powi(2) + (p[1] - q.y).powi(2));
                 sx += w * p[0];
                 sy += w * p[1];
                 sw += w;
@@ -580,12 +601,12 @@ fn with_protocol(cfg: &Config, anchored: bool) -> Config {
 }
 
 #[cfg(test)]
-mod tests {
+pub(crate) mod tests {
     use super::*;
     use crate::motion::{MotionNoise, Node};
 
     /// A fingerprint at `p` from APs on a 10 m grid over 60 m x 40 m (log-distance path loss).
-    fn fingerprint_at(p: [f64; 2]) -> Fingerprint {
+    pub(crate) fn fingerprint_at(p: [f64; 2]) -> Fingerprint {
         let (mut ids, mut values) = (Vec::new(), Vec::new());
         for (k, (i, j)) in (0..7).flat_map(|i| (0..5).map(move |j| (i, j))).enumerate() {
             let d = ((p[0] - 10.0 * i as f64).powi(2) + (p[1] - 10.0 * j as f64).powi(2))
@@ -625,7 +646,7 @@ mod tests {
 
     /// The walk's track as a PDR would give it: the truth rotated by `rot` about the start, moved to
     /// start at the origin.
-    fn pdr_track(truth: &[[f64; 2]], rot: f64) -> Track {
+    pub(crate) fn pdr_track(truth: &[[f64; 2]], rot: f64) -> Track {
         let (s, c) = rot.sin_cos();
         let o = truth[0];
         let pts: Vec<[f64; 2]> = truth

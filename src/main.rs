@@ -639,10 +639,22 @@ fn run_pipeline(a: RunArgs) -> Result<()> {
         let users: Vec<&str> = r.tracks.iter().map(|t| t.user.as_str()).collect();
         println!("{}", sc.summary_line(&users));
     }
+    if let Some(f) = &r.refit {
+        let rot: Vec<f64> = f.moves.iter().map(|m| m.rotation.abs()).collect();
+        let scale: Vec<f64> = f.moves.iter().map(|m| (m.scale - 1.0).abs()).collect();
+        let mean = |v: &[f64]| v.iter().sum::<f64>() / v.len().max(1) as f64;
+        println!(
+            "walk refit: {} walks moved {:.2} m on average (mean |rotation| {:.3} rad, mean |scale - 1| {:.3})",
+            f.moves.len(),
+            f.mean_shift,
+            mean(&rot),
+            mean(&scale)
+        );
+    }
     let t = &r.times;
     println!(
-        "time (s): reading {read:.3}; motion {:.3}, training {:.3}, loop detection {:.3}, turning matching {:.3}, optimization {:.3}, pipeline total {:.3}; writing {write:.3}",
-        t.motion, t.training, t.loop_detection, t.turning_matching, t.optimization, t.total
+        "time (s): reading {read:.3}; motion {:.3}, training {:.3}, loop detection {:.3}, turning matching {:.3}, optimization {:.3}, refit {:.3}, pipeline total {:.3}; writing {write:.3}",
+        t.motion, t.training, t.loop_detection, t.turning_matching, t.optimization, t.refit, t.total
     );
     if let Some(acc) = &r.accuracy {
         print_accuracy(acc);

@@ -30,6 +30,9 @@ fn every_shipped_config_is_what_its_name_says() {
     map.fingerprint.weighting = RssWeighting::Offset;
     map.fingerprint.rss_threshold = -80.0;
     assert_eq!(shipped("localization_map.toml"), map);
+    let mut refit = short_walks(StartProtocol::Anchored);
+    refit.refit.enabled = true;
+    assert_eq!(shipped("anchored_refit.toml"), refit);
     let mut noturn = Config::default();
     noturn.turning.enabled = false;
     assert_eq!(shipped("noturn.toml"), noturn);

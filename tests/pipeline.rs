@@ -521,6 +521,25 @@ fn anchored_walks_on_real_floors_end_better_than_their_dead_reckoning() {
             a.odometry.rmse
         );
         assert!(a.estimate.median < a.odometry.median);
+        // With the walk refit (configs/anchored_refit.toml). Measured: F4 3.31, B1 3.56 m (20 % below
+        // the raw PDR on both).
+        let mut refit = opts.clone();
+        refit.config.refit.enabled = true;
+        let rr = run(&ds, &refit).unwrap();
+        let b = rr.accuracy.unwrap();
+        eprintln!(
+            "ILC {floor}, anchored with the walk refit: RMSE {:.2} (median {:.2}), walks moved {:.2} m on average",
+            b.estimate.rmse,
+            b.estimate.median,
+            rr.refit.as_ref().unwrap().mean_shift
+        );
+        assert!(
+            b.estimate.rmse < 0.84 * a.odometry.rmse && b.estimate.rmse < a.estimate.rmse,
+            "{floor}: refit {} vs plain {} and raw {}",
+            b.estimate.rmse,
+            a.estimate.rmse,
+            a.odometry.rmse
+        );
     }
 }
 

@@ -38,6 +38,7 @@ pub struct StageTimes {
     pub turning_matching: f64,
     pub graph: f64,
     pub optimization: f64,
+    pub refit: f64,
     pub evaluation: f64,
     pub total: f64,
 }
@@ -84,6 +85,8 @@ pub struct PipelineResult {
     pub variances: Option<VarianceReport>,
     /// With `motion.estimate_scale`: each track's odometry scale (`graph`'s odometry is then rescaled).
     pub scales: Option<ScaleReport>,
+    /// With `refit.enabled`: how each walk was moved after the solve (`estimate` is then the moved one).
+    pub refit: Option<crate::refit::RefitReport>,
     /// Optimised node poses per track.
     pub estimate: Vec<Vec<Pose2>>,
     pub accuracy: Option<Accuracy>,
@@ -417,6 +420,18 @@ pub fn run(ds: &Dataset, opts: &PipelineOptions) -> Result<PipelineResult> {
         .map(|(tr, &v)| solution.poses[v..v + tr.nodes.len()].to_vec())
         .collect();
 
+    // Walk refit (beyond the paper).
+    let (estimate, refit) = if cfg.refit.enabled {
+        let stage = Stage::start(opts.progress, "walk refit");
+        let t = Instant::now();
+        let (moved, report) = crate::refit::refit(&tracks, &estimate, &fingerprints, &cfg.refit);
+        times.refit = t.elapsed().as_secs_f64();
+        stage.finish();
+        (moved, Some(report))
+    } else {
+        (estimate, None)
+    };
+
     // Evaluation against ground truth, when there is some.
     let t = Instant::now();
     let accuracy = accuracy(
@@ -468,6 +483,7 @@ pub fn run(ds: &Dataset, opts: &PipelineOptions) -> Result<PipelineResult> {
         solution,
         variances,
         scales,
+        refit,
         estimate,
         accuracy,
         counts,

@@ -34,6 +34,19 @@ struct TrackScale<'a> {
     scale: f64,
 }
 
+#[derive(Serialize)]
+struct WalkRefit<'a> {
+    user: &'a str,
+    #[serde(flatten)]
+    moved: crate::refit::WalkMove,
+}
+
+#[derive(Serialize)]
+struct Refit<'a> {
+    mean_shift: f64,
+    per_track: Vec<WalkRefit<'a>>,
+}
+
 /// `report.json`.
 #[derive(Serialize)]
 struct Report<'a> {
@@ -47,6 +60,9 @@ struct Report<'a> {
     variances: Option<&'a crate::optimizers::VarianceReport>,
     /// With `motion.estimate_scale`: each track's odometry scale.
     odometry_scales: Option<OdometryScales<'a>>,
+    /// With `refit.enabled`: how each walk was moved after the solve (rotation and scale about its first
+    /// node, then a translation; the positions written are the moved ones).
+    refit: Option<Refit<'a>>,
     accuracy: Option<&'a crate::evaluate::Accuracy>,
     warnings: &'a [String],
     /// Unknown starts: the pair offsets and walk translations found from WiFi (track indices count the
@@ -166,6 +182,18 @@ pub fn write_outputs(r: &PipelineResult, ds: &Dataset, cfg: &Config, out: &Path)
                     .map(|(t, &scale)| TrackScale {
                         user: &t.user,
                         scale,
+                    })
+                    .collect(),
+            }),
+            refit: r.refit.as_ref().map(|f| Refit {
+                mean_shift: f.mean_shift,
+                per_track: r
+                    .tracks
+                    .iter()
+                    .zip(&f.moves)
+                    .map(|(t, m)| WalkRefit {
+                        user: &t.user,
+                        moved: *m,
                     })
                     .collect(),
             }),

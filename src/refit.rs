@@ -1,0 +1,414 @@
+//! Walk refit (beyond the paper): after the solve, each walk is moved as a whole, by the rotation and
+//! scale about its first node and the small translation under which its fingerprints agree best with
+//! every other walk's at their solved positions: the kernel likelihood of `crate::localize` (each node's
+//! log support floored, so matches in other corridors cost a bounded amount) plus Gaussian priors on the
+//! rotation, scale and translation. The loops pin walks at single matches, each often metres off on real
+//! floors; the refit weighs all of a walk's matches at once, and what it corrects is what a short
+//! crowdsourced walk gets wrong as a whole: its compass bias and its step length.
+//!
+//! All walks are refitted against the same solved map, and each moves half way (`damping`): two walks
+//! that disagree would otherwise each move the whole way onto the other and swap their error.
+use crate::config::{LoopConfig, RefitConfig};
+use crate::fingerprint::Fingerprint;
+use crate::localize::{Kernel, SUPPORT_FLOOR};
+use crate::loops::find_candidates;
+use crate::motion::Track;
+use crate::variables::Pose2;
+use rayon::prelude::*;
+use serde::Serialize;
+
+/// How one walk was moved: rotated by `rotation` and scaled by `scale` about its first node, then moved
+/// by `translation`.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize)]
+pub struct WalkMove {
+    pub rotation: f64,
+    pub scale: f64,
+    pub translation: [f64; 2],
+}
+
+impl WalkMove {
+    pub const IDENTITY: WalkMove = WalkMove {
+        rotation: 0.0,
+        scale: 1.0,
+        translation: [0.0, 0.0],
+    };
+
+    pub fn apply(&self, pivot: [f64; 2], p: &Pose2) -> Pose2 {
+        let (s, c) = self.rotation.sin_cos();
+        let (x, y) = (p.x - pivot[0], p.y - pivot[1]);
+        Pose2::new(
+            pivot[0] + self.translation[0] + self.scale * (c * x - s * y),
+            pivot[1] + self.translation[1] + self.scale * (s * x + c * y),
+            p.theta + self.rotation,
+        )
+    }
+
+    /// The move `fraction` of the way from the identity.
+    pub fn part(&self, fraction: f64) -> WalkMove {
+        WalkMove {
+            rotation: fraction * self.rotation,
+            scale: 1.0 + fraction * (self.scale - 1.0),
+            translation: [
+                fraction * self.translation[0],
+                fraction * self.translation[1],
+            ],
+        }
+    }
+}
+
+/// What the refit did, walk by walk (the move applied, after damping).
+#[derive(Clone, Debug, Default, Serialize)]
+pub struct RefitReport {
+    pub moves: Vec<WalkMove>,
+    /// Mean distance a node moved, m.
+    pub mean_shift: f64,
+}
+
+/// Per node, its most similar nodes of other tracks: `(similarity, track, node)`, best first.
+fn matches_of(
+    tracks: &[Track],
+    fingerprints: &[Vec<Fingerprint>],
+    cfg: &RefitConfig,
+) -> Vec<Vec<Vec<(f64, usize, usize)>>> {
+    let ungated = LoopConfig {
+        similarity_threshold: cfg.min_similarity,
+        max_distance: f64::INFINITY,
+        max_heading_difference: std::f64::consts::PI,
+        // Pairs within one track are never matches here.
+        min_travel_same_track: f64::INFINITY,
+        max_per_node: 0,
+        ..Default::default()
+    };
+    let mut out: Vec<Vec<Vec<(f64, usize, usize)>>> = tracks
+        .iter()
+        .map(|t| vec![Vec::new(); t.nodes.len()])
+        .collect();
+    for c in find_candidates(tracks, fingerprints, &ungated) {
+        out[c.a.track][c.a.node].push((c.similarity, c.b.track, c.b.node));
+        out[c.b.track][c.b.node].push((c.similarity, c.a.track, c.a.node));
+    }
+    for m in out.iter_mut().flatten() {
+        m.sort_by(|x, y| y.0.total_cmp(&x.0).then((x.1, x.2).cmp(&(y.1, y.2))));
+        m.truncate(cfg.matches);
+    }
+    out
+}
+
+/// Refits every walk of `estimate` (one pose per node of `tracks`) against the others; returns the moved
+/// estimate.
+pub fn refit(
+    tracks: &[Track],
+    estimate: &[Vec<Pose2>],
+    fingerprints: &[Vec<Fingerprint>],
+    cfg: &RefitConfig,
+) -> (Vec<Vec<Pose2>>, RefitReport) {
+    let matches = matches_of(tracks, fingerprints, cfg);
+    let kernel = Kernel {
+        sigma: cfg.kernel_sigma,
+        similarity_power: cfg.similarity_power,
+    };
+    let moves: Vec<WalkMove> = (0..tracks.len())
+        .into_par_iter()
+        .map(|t| fit_move(t, estimate, &matches[t], &kernel, cfg).part(1.0 - cfg.damping))
+        .collect();
+    let moved: Vec<Vec<Pose2>> = estimate
+        .iter()
+        .zip(&moves)
+        .map(|(walk, m)| {
+            let pivot = walk.first().map_or([0.0, 0.0], |p| [p.x, p.y]);
+            walk.iter().map(|p| m.apply(pivot, p)).collect()
+        })
+        .collect();
+    let (mut sum, mut n) = (0.0, 0usize);
+    for (a, b) in estimate.iter().flatten().zip(moved.iter().flatten()) {
+        sum += (a.x - b.x).hypot(a.y - b.y);
+        n += 1;
+    }
+    let report = RefitReport {
+        moves,
+        mean_shift: sum / n.max(1) as f64,
+    };
+    (moved, report)
+}
+
+/// The move of walk `t` maximising its kernel likelihood on the other walks plus the priors: grids over
+/// rotation and scale, then translation, within two prior deviations, then a pattern search.
+fn fit_move(
+    t: usize,
+    estimate: &[Vec<Pose2>],
+    matches: &[Vec<(f64, usize, usize)>],
+    kernel: &Kernel,
+    cfg: &RefitConfig,
+) -> WalkMove {
+    let walk = &estimate[t];
+    let Some(first) = walk.first() else {
+        return WalkMove::IDENTITY;
+    };
+    let pivot = [first.x, first.y];
+    let used: Vec<usize> = (0..walk.len())
+        .filter(|&k| !matches[k].is_empty())
+        .collect();
+    if used.is_empty() {
+        return WalkMove::IDENTITY;
+    }
+    let score = |m: &WalkMove| -> f64 {
+        let prior = -(m.translation[0].powi(2) + m.translation[1].powi(2))
+            / (2.0 * cfg.translation_sigma.powi(2))
+            - m.rotation.powi(2) / (2.0 * cfg.rotation_sigma.powi(2))
+            - (m.scale - 1.0).powi(2) / (2.0 * cfg.scale_sigma.powi(2));
+        let data: f64 = used
+            .iter()
+            .map(|&k| {
+                let q = m.apply(pivot, &walk[k]);
+                // Each other walk supports a node by its best match only: summing all its matches
+                // would count its nodes' density, and a walk whose PDR is too short (its nodes
+                // crowded) would pull every other walk onto it.
+                let mut best: Vec<(usize, f64)> = Vec::with_capacity(matches[k].len());
+                for &(sim, u, j) in &matches[k] {
+                    let o = estimate[u][j];
+                    let w = kernel.weight(sim, (o.x - q.x).powi(2) + (o.y - q.y).powi(2));
+                    match best.iter_mut().find(|(v, _)| *v == u) {
+                        Some(b) => b.1 = b.1.max(w),
+                        None => best.push((u, w)),
+                    }
+                }
+                (SUPPORT_FLOOR + best.iter().map(|b| b.1).sum::<f64>()).ln()
+            })
+            .sum();
+        prior + data
+    };
+    // Grid steps: a quarter of the rotation's prior deviation, half the scale's, 1 m for translation.
+    let grid = |sigma: f64, step: f64| -> Vec<f64> {
+        let n = if step > 0.0 {
+            (2.0 * sigma / step).floor() as i64
+        } else {
+            0
+        };
+        (-n..=n).map(|k| k as f64 * step).collect()
+    };
+    let (rot_step, scale_step) = (cfg.rotation_sigma / 4.0, cfg.scale_sigma / 2.0);
+    let rotations = grid(cfg.rotation_sigma, rot_step);
+    let scales = grid(cfg.scale_sigma, scale_step);
+    let shifts = grid(cfg.translation_sigma, 1.0);
+    // Rotation and scale first (they move the far end of a walk most), then the translation, then all
+    // together by the pattern search.
+    let mut best = (score(&WalkMove::IDENTITY), WalkMove::IDENTITY);
+    for &rotation in &rotations {
+        for &ds in &scales {
+            let m = WalkMove {
+                rotation,
+                scale: 1.0 + ds,
+                ..WalkMove::IDENTITY
+            };
+            let s = score(&m);
+            if s > best.0 {
+                best = (s, m);
+            }
+        }
+    }
+    let turned = best.1;
+    for &dx in &shifts {
+        for &dy in &shifts {
+            let m = WalkMove {
+                translation: [dx, dy],
+                ..turned
+            };
+            let s = score(&m);
+            if s > best.0 {
+                best = (s, m);
+            }
+        }
+    }
+    for f in [0.5, 0.25, 0.1] {
+        loop {
+            let mut moved = false;
+            let b = best.1;
+            for m in [
+                WalkMove {
+                    translation: [b.translation[0] + f, b.translation[1]],
+                    ..b
+                },
+                WalkMove {
+                    translation: [b.translation[0] - f, b.translation[1]],
+                    ..b
+                },
+                WalkMove {
+                    translation: [b.translation[0], b.translation[1] + f],
+                    ..b
+                },
+                WalkMove {
+                    translation: [b.translation[0], b.translation[1] - f],
+                    ..b
+                },
+                WalkMove {
+                    rotation: b.rotation + f * rot_step,
+                    ..b
+                },
+                WalkMove {
+                    rotation: b.rotation - f * rot_step,
+                    ..b
+                },
+                WalkMove {
+                    scale: b.scale + f * scale_step,
+                    ..b
+                },
+                WalkMove {
+                    scale: b.scale - f * scale_step,
+                    ..b
+                },
+            ] {
+                let s = score(&m);
+                if s > best.0 {
+                    best = (s, m);
+                    moved = true;
+                }
+            }
+            if !moved {
+                break;
+            }
+        }
+    }
+    best.1
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::localize::tests::pdr_track;
+
+    /// A fingerprint at `p` from APs every 2 m along the corridor (y = 10.5), heard within ~10 m: a
+    /// fingerprint that changes within a metre or two, as real ones do (a smooth field would make every
+    /// match near-identical and the refit a density estimate).
+    fn fingerprint_at(p: [f64; 2]) -> Fingerprint {
+        let (mut ids, mut values) = (Vec::new(), Vec::new());
+        for k in 0..=30 {
+            let d = (p[0] - 2.0 * k as f64).hypot(p[1] - 10.5).max(0.5);
+            let rss = -30.0 - 40.0 * d.log10();
+            if rss > -70.0 {
+                ids.push(k as u32);
+                values.push((rss + 75.0) as f32);
+            }
+        }
+        Fingerprint::new(ids, values)
+    }
+
+    /// Where four walks east along one corridor (y = 10) went, a node per metre over 40 m, starting at
+    /// x = 10.3 (`b`), 10, 9.7 and 10.15 (no two nodes at one place: identical fingerprints would outweigh
+    /// everything).
+    fn truth() -> Vec<Vec<[f64; 2]>> {
+        [10.3, 10.0, 9.7, 10.15]
+            .iter()
+            .map(|x0| (0..=40).map(|k| [x0 + k as f64, 10.0]).collect())
+            .collect()
+    }
+
+    /// The four walks: `b` (walk 0) as its PDR left it, rotated by 0.1 rad and shortened by 8 % about its
+    /// start; the others where they walked.
+    fn walks() -> (Vec<Track>, Vec<Vec<Fingerprint>>, Vec<Vec<Pose2>>) {
+        let truth = truth();
+        let wrong = WalkMove {
+            rotation: 0.1,
+            scale: 0.92,
+            translation: [0.0, 0.0],
+        };
+        let est = truth
+            .iter()
+            .enumerate()
+            .map(|(w, walk)| {
+                let m = if w == 0 { wrong } else { WalkMove::IDENTITY };
+                walk.iter()
+                    .map(|p| m.apply(walk[0], &Pose2::new(p[0], p[1], 0.0)))
+                    .collect()
+            })
+            .collect();
+        let tracks = truth.iter().map(|w| pdr_track(w, 0.0)).collect();
+        let fps = truth
+            .iter()
+            .map(|w| w.iter().map(|p| fingerprint_at(*p)).collect())
+            .collect();
+        (tracks, fps, est)
+    }
+
+    #[test]
+    fn a_walk_is_turned_and_stretched_onto_the_others() {
+        let (tracks, fps, est) = walks();
+        let cfg = RefitConfig {
+            enabled: true,
+            damping: 0.0,
+            ..Default::default()
+        };
+        let matches = matches_of(&tracks, &fps, &cfg);
+        assert!(matches[0].iter().all(|m| !m.is_empty()));
+        let kernel = Kernel {
+            sigma: cfg.kernel_sigma,
+            similarity_power: cfg.similarity_power,
+        };
+        let m = fit_move(0, &est, &matches[0], &kernel, &cfg);
+        // The inverse of what the PDR did: -0.1 rad and 1 / 0.92 = 1.087 (the priors pull a little
+        // towards the identity).
+        assert!((m.rotation + 0.1).abs() < 0.02, "{m:?}");
+        assert!((m.scale - 1.087).abs() < 0.03, "{m:?}");
+        let pivot = [est[0][0].x, est[0][0].y];
+        let end = m.apply(pivot, est[0].last().unwrap());
+        let truth = *truth()[0].last().unwrap();
+        assert!((end.x - truth[0]).hypot(end.y - truth[1]) < 1.0, "{end:?}");
+    }
+
+    #[test]
+    fn the_refit_brings_the_walks_nearer_where_they_walked() {
+        let (tracks, fps, est) = walks();
+        let truth = truth();
+        let mean_error = |walks: &[Vec<Pose2>]| {
+            let e: Vec<f64> = walks
+                .iter()
+                .flatten()
+                .zip(truth.iter().flatten())
+                .map(|(p, t)| (p.x - t[0]).hypot(p.y - t[1]))
+                .collect();
+            e.iter().sum::<f64>() / e.len() as f64
+        };
+        let cfg = RefitConfig {
+            enabled: true,
+            ..Default::default()
+        };
+        let (moved, report) = refit(&tracks, &est, &fps, &cfg);
+        let (before, after) = (mean_error(&est), mean_error(&moved));
+        // Measured: 0.62 -> 0.43 m, the wrong walk moving half way (damping 0.5) and the others staying
+        // within 0.2 m of where they walked.
+        assert!(after < 0.75 * before, "{before} -> {after} m");
+        for m in &report.moves[1..] {
+            assert!(
+                m.rotation.abs() < 0.01
+                    && (m.scale - 1.0).abs() < 0.01
+                    && m.translation[0].hypot(m.translation[1]) < 0.2,
+                "{m:?}"
+            );
+        }
+    }
+
+    #[test]
+    fn damping_moves_each_walk_part_of_the_way() {
+        let (tracks, fps, est) = walks();
+        let full = RefitConfig {
+            enabled: true,
+            damping: 0.0,
+            ..Default::default()
+        };
+        let half = RefitConfig {
+            damping: 0.5,
+            ..full.clone()
+        };
+        let (_, f) = refit(&tracks, &est, &fps, &full);
+        let (moved, h) = refit(&tracks, &est, &fps, &half);
+        assert!((h.moves[0].rotation - 0.5 * f.moves[0].rotation).abs() < 1e-12);
+        assert!((h.moves[0].scale - 1.0 - 0.5 * (f.moves[0].scale - 1.0)).abs() < 1e-12);
+        assert!(h.mean_shift > 0.0 && h.mean_shift < f.mean_shift);
+        assert_eq!(moved[0].len(), est[0].len());
+        // A walk's first node is its pivot: only the translation moves it.
+        let t = h.moves[0].translation;
+        assert!(
+            ((moved[0][0].x - est[0][0].x) - t[0]).abs() < 1e-9
+                && ((moved[0][0].y - est[0][0].y) - t[1]).abs() < 1e-9
+        );
+    }
+}
