@@ -223,40 +223,23 @@ fn fit_move(
         loop {
             let mut moved = false;
             let b = best.1;
-            for m in [
-                WalkMove {
-                    translation: [b.translation[0] + f, b.translation[1]],
-                    ..b
-                },
-                WalkMove {
-                    translation: [b.translation[0] - f, b.translation[1]],
-                    ..b
-                },
-                WalkMove {
-                    translation: [b.translation[0], b.translation[1] + f],
-                    ..b
-                },
-                WalkMove {
-                    translation: [b.translation[0], b.translation[1] - f],
-                    ..b
-                },
-                WalkMove {
-                    rotation: b.rotation + f * rot_step,
-                    ..b
-                },
-                WalkMove {
-                    rotation: b.rotation - f * rot_step,
-                    ..b
-                },
-                WalkMove {
-                    scale: b.scale + f * scale_step,
-                    ..b
-                },
-                WalkMove {
-                    scale: b.scale - f * scale_step,
-                    ..b
-                },
+            // One step along each parameter, both ways: (dx, dy, rotation, scale).
+            let (t, r, c) = (f, f * rot_step, f * scale_step);
+            for d in [
+                [t, 0.0, 0.0, 0.0],
+                [-t, 0.0, 0.0, 0.0],
+                [0.0, t, 0.0, 0.0],
+                [0.0, -t, 0.0, 0.0],
+                [0.0, 0.0, r, 0.0],
+                [0.0, 0.0, -r, 0.0],
+                [0.0, 0.0, 0.0, c],
+                [0.0, 0.0, 0.0, -c],
             ] {
+                let m = WalkMove {
+                    rotation: b.rotation + d[2],
+                    scale: b.scale + d[3],
+                    translation: [b.translation[0] + d[0], b.translation[1] + d[1]],
+                };
                 let s = score(&m);
                 if s > best.0 {
                     best = (s, m);
