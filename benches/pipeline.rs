@@ -1,7 +1,8 @@
 //! `cargo bench --bench pipeline`: fingerprint similarity, loop-candidate search and the whole pipeline
 //! on a simulated 4-user dataset of the paper's size (~2200 scans, 1702 APs), and candidate search on a
 //! simulated crowd of 100k scans, candidate search and the whole pipeline (the latter also timed stage by
-//! stage, with reading and writing, by `rfslam run` itself: see README).
+//! stage, with reading and writing, by `rfslam run` itself: see README); and the walk refit on 100 short
+//! walks.
 use criterion::{criterion_group, criterion_main, Criterion, Throughput};
 use rfslam::config::{Config, MotionSource};
 use rfslam::fingerprint::Fingerprint;
@@ -100,6 +101,40 @@ fn benches(c: &mut Criterion) {
             b.iter(|| run(&ds, &opts).unwrap().loops.len())
         });
     }
+    // Beyond the paper: the walk refit, on a crowdsourced floor's shape (100 one-minute step-counter
+    // walks from anywhere, anchored at their first ground-truth position), after the pipeline's solve.
+    let floor = simulate(&SimConfig {
+        users: 100,
+        duration: 60.0,
+        start_anywhere: true,
+        ..paper_size()
+    });
+    let mut config = Config::default();
+    config.motion.source = MotionSource::Step;
+    config.start.protocol = rfslam::config::StartProtocol::Anchored;
+    config.turning.window = 10;
+    config.solver.backend = "rust".into();
+    let solved = run(
+        &floor,
+        &PipelineOptions {
+            config: config.clone(),
+            ..Default::default()
+        },
+    )
+    .unwrap();
+    g.throughput(Throughput::Elements(solved.counts.nodes as u64));
+    g.bench_function("refit_100_walks_of_60s", |b| {
+        b.iter(|| {
+            rfslam::refit::refit(
+                &solved.tracks,
+                &solved.estimate,
+                &solved.fingerprints,
+                &config.refit,
+            )
+            .1
+            .mean_shift
+        })
+    });
     let (tracks, fps) = prepare(&SimConfig {
         users: 100,
         duration: 1000.0,
