@@ -207,7 +207,8 @@ impl Kernel {
 /// Per node, its most similar map fingerprints `(similarity, map index)`.
 type Matches = Vec<Vec<(f64, usize)>>;
 
-/// The kernel support of the matches `m` for the position `q`.
+/// The kernel support of the matches `m` for the position `q`. (Counting each map walk by its best
+/// match only, as the walk refit does, measured mixed here: better on B1, worse on F4 and the simulation.)
 fn support(map: &RadioMap, m: &[(f64, usize)], q: [f64; 2], kernel: &Kernel) -> f64 {
     m.iter()
         .map(|&(s, j)| {

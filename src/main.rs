@@ -746,15 +746,16 @@ fn run_localize(a: LocalizeArgs) -> Result<()> {
         let e = rfslam::evaluate::ErrorStats::from_errors(&errors);
         if e.count > 0 {
             println!(
-                "{}: {} of {} nodes matched the map; error at {} waypoints: mean {:.2}, median {:.2}, max {:.2} m",
-                log.name, l.matched, l.poses.len(), e.count, e.mean, e.median, e.max
+                "{}: {} of {} nodes matched the map (PDR turned {:+.3} rad by the fit); error at {} waypoints: mean {:.2}, median {:.2}, max {:.2} m",
+                log.name, l.matched, l.poses.len(), l.fit.rotation, e.count, e.mean, e.median, e.max
             );
         } else {
             println!(
-                "{}: {} of {} nodes matched the map",
+                "{}: {} of {} nodes matched the map (PDR turned {:+.3} rad by the fit)",
                 log.name,
                 l.matched,
-                l.poses.len()
+                l.poses.len(),
+                l.fit.rotation
             );
         }
     }
