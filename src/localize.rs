@@ -176,13 +176,12 @@ pub struct WalkFit {
 
 impl WalkFit {
     pub fn apply(&self, p: &Pose2) -> Pose2 {
-        let (s, c) = self.rotation.sin_cos();
-        let (x, y) = (p.x - self.centre[0], p.y - self.centre[1]);
-        Pose2::new(
-            self.centre[0] + c * x - s * y + self.translation[0],
-            self.centre[1] + s * x + c * y + self.translation[1],
-            p.theta + self.rotation,
-        )
+        crate::refit::WalkMove {
+            rotation: self.rotation,
+            scale: 1.0,
+            translation: self.translation,
+        }
+        .apply(self.centre, p)
     }
 }
 
