@@ -691,7 +691,7 @@ fn run_localize(a: LocalizeArgs) -> Result<()> {
             if a.truth_map {
                 "the map at the other walks' ground truth (evaluation only)"
             } else {
-                "the map the pipeline's estimate of the other walks"
+                "the map at the pipeline's estimate of the other walks"
             }
         );
         println!("| estimate | mean +/- std | median | p90 | max | RMSE | waypoints |");

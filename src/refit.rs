@@ -178,12 +178,9 @@ fn fit_move(
         prior + data
     };
     // Grid steps: a quarter of the rotation's prior deviation, half the scale's, 1 m for translation.
+    // (The config's validation keeps every deviation positive.)
     let grid = |sigma: f64, step: f64| -> Vec<f64> {
-        let n = if step > 0.0 {
-            (2.0 * sigma / step).floor() as i64
-        } else {
-            0
-        };
+        let n = (2.0 * sigma / step).floor() as i64;
         (-n..=n).map(|k| k as f64 * step).collect()
     };
     let (rot_step, scale_step) = (cfg.rotation_sigma / 4.0, cfg.scale_sigma / 2.0);
