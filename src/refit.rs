@@ -8,10 +8,10 @@
 //!
 //! All walks are refitted against the same solved map, and each moves half way (`damping`): two walks
 //! that disagree would otherwise each move the whole way onto the other and swap their error.
-use crate::config::{LoopConfig, RefitConfig};
+use crate::config::RefitConfig;
 use crate::fingerprint::Fingerprint;
 use crate::localize::{Kernel, SUPPORT_FLOOR};
-use crate::loops::find_candidates;
+use crate::loops::nearest_of_other_tracks;
 use crate::motion::Track;
 use crate::variables::Pose2;
 use rayon::prelude::*;
@@ -70,28 +70,15 @@ fn matches_of(
     fingerprints: &[Vec<Fingerprint>],
     cfg: &RefitConfig,
 ) -> Vec<Vec<Vec<(f64, usize, usize)>>> {
-    let ungated = LoopConfig {
-        similarity_threshold: cfg.min_similarity,
-        max_distance: f64::INFINITY,
-        max_heading_difference: std::f64::consts::PI,
-        // Pairs within one track are never matches here.
-        min_travel_same_track: f64::INFINITY,
-        max_per_node: 0,
-        ..Default::default()
-    };
-    let mut out: Vec<Vec<Vec<(f64, usize, usize)>>> = tracks
-        .iter()
-        .map(|t| vec![Vec::new(); t.nodes.len()])
-        .collect();
-    for c in find_candidates(tracks, fingerprints, &ungated) {
-        out[c.a.track][c.a.node].push((c.similarity, c.b.track, c.b.node));
-        out[c.b.track][c.b.node].push((c.similarity, c.a.track, c.a.node));
-    }
-    for m in out.iter_mut().flatten() {
-        m.sort_by(|x, y| y.0.total_cmp(&x.0).then((x.1, x.2).cmp(&(y.1, y.2))));
-        m.truncate(cfg.matches);
-    }
-    out
+    nearest_of_other_tracks(tracks, fingerprints, cfg.min_similarity, cfg.matches)
+        .into_iter()
+        .map(|track| {
+            track
+                .into_iter()
+                .map(|m| m.into_iter().map(|(s, r)| (s, r.track, r.node)).collect())
+                .collect()
+        })
+        .collect()
 }
 
 /// Refits every walk of `estimate` (one pose per node of `tracks`) against the others; returns the moved
