@@ -146,6 +146,11 @@ pub struct MotionConfig {
     pub estimate_scale: bool,
     /// Standard deviation of the scale prior around 1.
     pub scale_sigma: f64,
+    /// Snap step-counter headings to the floor's walking directions, learned from all walks' steps
+    /// (`crate::motion::axes`; beyond the paper).
+    pub building_axes: bool,
+    pub axis_gate: f64,
+    pub axis_min_strength: f64,
 }
 
 impl Default for MotionConfig {
@@ -157,6 +162,9 @@ impl Default for MotionConfig {
             pdr_noise: MotionNoise::PDR,
             estimate_scale: false,
             scale_sigma: 0.05,
+            building_axes: false,
+            axis_gate: 0.35,
+            axis_min_strength: 0.3,
         }
     }
 }
@@ -335,6 +343,9 @@ pub const DOCS: &[(&str, &str)] = &[
     ("motion.pdr_noise", "odometry noise of step-counter tracks"),
     ("motion.estimate_scale", "estimate one odometry scale per track with the poses (beyond the paper: a step length or VIO scale error stretches a whole track, which odometry edges cannot express)"),
     ("motion.scale_sigma", "standard deviation of the per-track scale's prior around 1 (0.05: good to about 5 %)"),
+    ("motion.building_axes", "step-counter PDR: learn the floor's four walking directions from all walks' steps and snap compass headings near one onto it (beyond the paper: removes the compass's bias and local disturbance along corridors; no map used)"),
+    ("motion.axis_gate", "building axes: a heading within this of a walking direction is snapped to it, rad (0.35: 20 degrees)"),
+    ("motion.axis_min_strength", "building axes: below this strength (the mean of exp(4i heading) over the steps, 1 for a perfectly rectilinear floor) headings are left as measured"),
     ("solver.backend", "ceres or rust"),
     ("start.protocol", "common (the paper: all users start at one place, first nodes linked), anchored (each track's first node gets a prior at its first ground-truth waypoint) or unknown (no ground truth: walks placed from WiFi, see [placement])"),
     ("start.anchor_xy_variance", "position variance of an anchor prior, m^2"),
@@ -463,10 +474,23 @@ impl Config {
             ("turning.xy_variance", self.turning.xy_variance),
             ("turning.angle_threshold", self.turning.angle_threshold),
             ("motion.scale_sigma", self.motion.scale_sigma),
+            ("motion.axis_gate", self.motion.axis_gate),
         ] {
             if !(v.is_finite() && v > 0.0) {
                 return Err(format!("{k} must be positive, got {v}"));
             }
+        }
+        if self.motion.axis_gate >= std::f64::consts::FRAC_PI_4 {
+            return Err(format!(
+                "motion.axis_gate must be below pi/4 (half the angle between two walking directions), got {}",
+                self.motion.axis_gate
+            ));
+        }
+        if !(0.0..=1.0).contains(&self.motion.axis_min_strength) {
+            return Err(format!(
+                "motion.axis_min_strength must be in [0, 1], got {}",
+                self.motion.axis_min_strength
+            ));
         }
         if let Some(c) = self.loops.pair_cap {
             if !(c.is_finite() && c > 0.0) {

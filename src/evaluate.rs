@@ -280,6 +280,10 @@ pub struct Accuracy {
     /// Raw odometry moved, walk by walk, by the translation that best fits that walk's own ground truth:
     /// it uses the ground truth, so it is a lower bound a SLAM estimate should approach.
     pub odometry_oracle_translation: ErrorStats,
+    /// With `motion.building_axes`: the raw odometry with the compass headings as measured (`odometry`
+    /// then has them snapped to the floor's walking directions).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub odometry_measured_headings: Option<ErrorStats>,
     pub per_user: Vec<UserAccuracy>,
     /// The rigid transforms applied (estimate frame to ground truth, odometry frame to ground truth);
     /// the identity when no alignment is made.
@@ -393,6 +397,7 @@ pub fn accuracy(
         estimate: ErrorStats::from_errors(&e),
         odometry: ErrorStats::from_errors(&o),
         odometry_oracle_translation: ErrorStats::from_errors(&oracle),
+        odometry_measured_headings: None,
         per_user,
         estimate_alignment: ae,
         odometry_alignment: ao,

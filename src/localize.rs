@@ -540,7 +540,7 @@ fn leave_out(
 ) -> WalkErrors {
     let log = &ds.users[w];
     let fail = |e: Error| (Vec::new(), Vec::new(), Some(format!("{}: {e}", log.name)));
-    let Ok(track) = crate::pipeline::user_track(log, &with_protocol(cfg, false)) else {
+    let Ok(track) = crate::pipeline::user_track(log, &with_protocol(cfg, false), None) else {
         return (Vec::new(), Vec::new(), None);
     };
     if track.nodes.len() < 2 {
@@ -577,7 +577,7 @@ fn leave_out(
         .iter()
         .map(|n| Fingerprint::from_scan(&log.scans[n.scan], &cfg.fingerprint))
         .collect();
-    let anchored = match crate::pipeline::user_track(log, &with_protocol(cfg, true)) {
+    let anchored = match crate::pipeline::user_track(log, &with_protocol(cfg, true), None) {
         Ok(a) => a,
         Err(e) => return fail(e),
     };

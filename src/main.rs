@@ -499,14 +499,27 @@ fn print_accuracy(a: &rfslam::evaluate::Accuracy) {
     println!("accuracy ({}):", a.protocol);
     println!("| estimate | mean +/- std | max / median | RMSE | nodes |");
     println!("|---|---|---|---|---|");
-    for (name, e) in [
-        ("C-SLAM-RF", &a.estimate),
-        ("raw odometry", &a.odometry),
+    let snapped = a.odometry_measured_headings.is_some();
+    let rows = [
+        ("C-SLAM-RF", Some(&a.estimate)),
+        (
+            if snapped {
+                "raw odometry, headings snapped to the building axes"
+            } else {
+                "raw odometry"
+            },
+            Some(&a.odometry),
+        ),
+        (
+            "raw odometry, compass headings as measured",
+            a.odometry_measured_headings.as_ref(),
+        ),
         (
             "raw odometry, per-walk oracle translation",
-            &a.odometry_oracle_translation,
+            Some(&a.odometry_oracle_translation),
         ),
-    ] {
+    ];
+    for (name, e) in rows.into_iter().filter_map(|(n, e)| Some((n, e?))) {
         println!(
             "| {name} | {:.2} +/- {:.2} | {:.2} / {:.2} | {:.2} | {} |",
             e.mean, e.std, e.max, e.median, e.rmse, e.count
@@ -639,6 +652,14 @@ fn run_pipeline(a: RunArgs) -> Result<()> {
         let users: Vec<&str> = r.tracks.iter().map(|t| t.user.as_str()).collect();
         println!("{}", sc.summary_line(&users));
     }
+    if let Some(a) = &r.axes {
+        println!(
+            "building axes: walking directions {:.1} deg + k x 90 (strength {:.2}); step headings within {:.1} deg of one snapped to it",
+            a.theta.to_degrees(),
+            a.strength,
+            a.gate.to_degrees()
+        );
+    }
     if let Some(f) = &r.refit {
         let rot: Vec<f64> = f.moves.iter().map(|m| m.rotation.abs()).collect();
         let scale: Vec<f64> = f.moves.iter().map(|m| (m.scale - 1.0).abs()).collect();
@@ -717,7 +738,7 @@ fn run_localize(a: LocalizeArgs) -> Result<()> {
     let map = rfslam::localize::RadioMap::load(&map_path, &mut ds.bssids, &config)?;
     let mut csv = String::from("user,t,x,y,theta\n");
     for log in &ds.users {
-        let track = match rfslam::pipeline::user_track(log, &config) {
+        let track = match rfslam::pipeline::user_track(log, &config, None) {
             Ok(t) if t.nodes.len() >= 2 => t,
             Ok(_) => {
                 eprintln!(

@@ -540,6 +540,37 @@ fn anchored_walks_on_real_floors_end_better_than_their_dead_reckoning() {
             a.estimate.rmse,
             a.odometry.rmse
         );
+        // Step headings snapped to the floor's walking directions (`motion.building_axes`), alone and with
+        // the refit (configs/anchored_axes_refit.toml). Measured: F4 3.30 and 2.98 m (28 % below the raw
+        // PDR), B1 3.63 and 3.49 m (21 %); the axes at -13.3 and -10.7 degrees, strength 0.45 and 0.44.
+        let mut axes = opts.clone();
+        axes.config.motion.building_axes = true;
+        let ra = run(&ds, &axes).unwrap();
+        let strength = ra.axes.as_ref().map_or(0.0, |x| x.strength);
+        let c = ra.accuracy.unwrap();
+        axes.config.refit.enabled = true;
+        let d = run(&ds, &axes).unwrap().accuracy.unwrap();
+        eprintln!(
+            "ILC {floor}, anchored with building axes (strength {strength:.2}): RMSE {:.2}, and the walk refit {:.2}; raw PDR snapped {:.2}",
+            c.estimate.rmse, d.estimate.rmse, c.odometry.rmse
+        );
+        assert!(strength > 0.4, "{floor}: strength {strength}");
+        // The baseline stays the PDR with the compass as measured.
+        assert_eq!(
+            c.odometry_measured_headings.as_ref().map(|m| m.rmse),
+            Some(a.odometry.rmse)
+        );
+        assert!(
+            c.estimate.rmse < a.estimate.rmse
+                && d.estimate.rmse < b.estimate.rmse
+                && d.estimate.rmse < 0.81 * a.odometry.rmse,
+            "{floor}: axes {} and axes + refit {} vs plain {}, refit {} and raw {}",
+            c.estimate.rmse,
+            d.estimate.rmse,
+            a.estimate.rmse,
+            b.estimate.rmse,
+            a.odometry.rmse
+        );
     }
 }
 
@@ -639,7 +670,7 @@ fn a_walk_is_localised_on_a_radio_map() {
     // The third walk, from its own PDR (started at the origin) and WiFi only.
     opts.config.start.protocol = StartProtocol::Common;
     let log = &ds.users[2];
-    let track = rfslam::pipeline::user_track(log, &opts.config).unwrap();
+    let track = rfslam::pipeline::user_track(log, &opts.config, None).unwrap();
     let fps: Vec<_> = track
         .nodes
         .iter()

@@ -1,10 +1,12 @@
 //! Motion: from a user's log to a track of graph nodes (one per WiFi scan) with odometry between them.
 //! Two sources, as the paper: step-counter PDR (accelerometer + compass) and Tango-style poses.
+pub mod axes;
 pub mod noise;
 pub mod pdr;
 pub mod step_counter;
 pub mod tango;
 
+pub use axes::BuildingAxes;
 pub use noise::MotionNoise;
 pub use pdr::{Pdr, StepLength};
 pub use step_counter::{StepCounter, StepDetection};

@@ -37,6 +37,9 @@ impl StepLength {
 pub struct Pdr {
     pub counter: StepCounter,
     pub step_length: StepLength,
+    /// The floor's walking directions: compass headings near one are snapped to it (`super::axes`).
+    #[serde(skip)]
+    pub axes: Option<super::BuildingAxes>,
 }
 
 impl Pdr {
@@ -63,13 +66,13 @@ impl Pdr {
         let t_start = log.accelerometer[0]
             .t
             .min(log.scans.first().map_or(f64::INFINITY, |s| s.t));
-        let h0 = log.heading_at(t_start).unwrap_or(start.theta);
+        let h0 = self.heading(log, t_start).unwrap_or(start.theta);
         let mut p = Pose2::new(start.x, start.y, h0);
         let mut dist = 0.0;
         let mut distances = vec![0.0];
         track.dense.push((t_start, p));
         for s in &detection.steps {
-            let h = log.heading_at(s.t).unwrap_or(p.theta);
+            let h = self.heading(log, s.t).unwrap_or(p.theta);
             let l = self.step_length.length(s.range);
             // After a pause, hold the position until the step that ends it begins.
             let (last_t, last_p) = *track.dense.last().expect("starts with the start pose");
@@ -85,7 +88,7 @@ impl Pdr {
         // Nodes: the dense track interpolated at the scan time, heading from the compass then.
         for (k, scan) in log.scans.iter().enumerate() {
             let (pos, d) = position_at(&track.dense, &distances, scan.t);
-            let h = log.heading_at(scan.t).unwrap_or(pos.theta);
+            let h = self.heading(log, scan.t).unwrap_or(pos.theta);
             track.nodes.push(Node {
                 t: scan.t,
                 scan: k,
@@ -100,6 +103,12 @@ impl Pdr {
         }
         track.connect(noise);
         Ok(track)
+    }
+
+    /// The compass heading at `t`, snapped to the floor's walking directions when they are known.
+    fn heading(&self, log: &UserLog, t: f64) -> Option<f64> {
+        let h = log.heading_at(t)?;
+        Some(self.axes.map_or(h, |a| a.snap(h)))
     }
 }
 

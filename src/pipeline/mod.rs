@@ -12,7 +12,7 @@ use crate::fingerprint::Fingerprint;
 use crate::graph::{EdgeKind, PoseGraph};
 use crate::loops::{self, LoopEdge, LoopKind};
 use crate::model::{training_samples, VarianceModel};
-use crate::motion::{tango, Pdr, Track};
+use crate::motion::{tango, BuildingAxes, Pdr, Track};
 use crate::noise::Information;
 use crate::optimizers::{
     self, ScaleOptions, ScaleReport, Solution, SolverOptions, VarianceOptions, VarianceReport,
@@ -87,6 +87,8 @@ pub struct PipelineResult {
     pub scales: Option<ScaleReport>,
     /// With `refit.enabled`: how each walk was moved after the solve (`estimate` is then the moved one).
     pub refit: Option<crate::refit::RefitReport>,
+    /// With `motion.building_axes`: the walking directions the headings were snapped to.
+    pub axes: Option<BuildingAxes>,
     /// Optimised node poses per track.
     pub estimate: Vec<Vec<Pose2>>,
     pub accuracy: Option<Accuracy>,
@@ -111,14 +113,20 @@ fn anchor(log: &UserLog, t: f64) -> Option<[f64; 2]> {
     Some(crate::evaluate::ground_truth_at(&log.ground_truth, t).unwrap_or([g.x, g.y]))
 }
 
-/// The track of one user under `cfg` (motion source, step model, start protocol).
-pub fn user_track(log: &UserLog, cfg: &Config) -> Result<Track> {
-    let m = &cfg.motion;
-    let use_tango = match m.source {
+/// Whether a user's track comes from Tango-style poses (else from the step counter).
+fn uses_tango(log: &UserLog, cfg: &Config) -> bool {
+    match cfg.motion.source {
         MotionSource::Tango => true,
         MotionSource::Step => false,
         MotionSource::Auto => !log.odometry.is_empty(),
-    };
+    }
+}
+
+/// The track of one user under `cfg` (motion source, step model, start protocol), its step-counter
+/// headings snapped to `axes` when given.
+pub fn user_track(log: &UserLog, cfg: &Config, axes: Option<&BuildingAxes>) -> Result<Track> {
+    let m = &cfg.motion;
+    let use_tango = uses_tango(log, cfg);
     let anchored = cfg.start.protocol == StartProtocol::Anchored;
     if anchored && log.ground_truth.is_empty() {
         return Err(Error::Invalid(format!(
@@ -131,6 +139,7 @@ pub fn user_track(log: &UserLog, cfg: &Config) -> Result<Track> {
     } else {
         let pdr = Pdr {
             step_length: m.step_length,
+            axes: axes.copied(),
             ..Default::default()
         };
         pdr.track(log, Pose2::IDENTITY, &m.pdr_noise)?
@@ -168,7 +177,11 @@ pub fn run(ds: &Dataset, opts: &PipelineOptions) -> Result<PipelineResult> {
     // Motion: one track per user with scans and motion.
     let stage = Stage::start(opts.progress, "motion");
     let t = Instant::now();
-    let built: Vec<Result<Track>> = ds.users.par_iter().map(|u| user_track(u, cfg)).collect();
+    let built: Vec<Result<Track>> = ds
+        .users
+        .par_iter()
+        .map(|u| user_track(u, cfg, None))
+        .collect();
     let mut tracks = Vec::new();
     let mut user_of_track = Vec::new();
     for (k, r) in built.into_iter().enumerate() {
@@ -190,6 +203,32 @@ pub fn run(ds: &Dataset, opts: &PipelineOptions) -> Result<PipelineResult> {
             "{}: no user has both WiFi scans and motion",
             ds.source.display()
         )));
+    }
+    // The floor's walking directions (beyond the paper): learned from the step-counter tracks, which are
+    // then rebuilt with their headings snapped; the tracks as measured stay for the raw baseline.
+    let mut axes = None;
+    let mut measured = None;
+    if cfg.motion.building_axes {
+        let pdr_tracks = tracks
+            .iter()
+            .zip(&user_of_track)
+            .filter(|(_, &u)| !uses_tango(&ds.users[u], cfg))
+            .map(|(t, _)| t);
+        match BuildingAxes::learn(pdr_tracks, cfg.motion.axis_gate) {
+            Some(a) if a.strength >= cfg.motion.axis_min_strength => {
+                let rebuilt: Result<Vec<Track>> = user_of_track
+                    .par_iter()
+                    .map(|&u| user_track(&ds.users[u], cfg, Some(&a)))
+                    .collect();
+                measured = Some(std::mem::replace(&mut tracks, rebuilt?));
+                axes = Some(a);
+            }
+            Some(a) => warnings.push(format!(
+                "motion.building_axes: the steps follow no four directions (strength {:.2}, below motion.axis_min_strength = {}): headings left as measured",
+                a.strength, cfg.motion.axis_min_strength
+            )),
+            None => {}
+        }
     }
     times.motion = t.elapsed().as_secs_f64();
     stage.finish();
@@ -434,12 +473,16 @@ pub fn run(ds: &Dataset, opts: &PipelineOptions) -> Result<PipelineResult> {
 
     // Evaluation against ground truth, when there is some.
     let t = Instant::now();
-    let accuracy = accuracy(
-        &tracks,
-        &estimate,
-        &logs,
-        cfg.start.protocol != StartProtocol::Anchored,
-    );
+    let align = cfg.start.protocol != StartProtocol::Anchored;
+    let mut accuracy = accuracy(&tracks, &estimate, &logs, align);
+    // With snapped headings, the raw baseline with the compass as measured too (walks placed under
+    // unknown starts were moved, so there only the snapped one).
+    if let (Some(acc), Some(m)) = (accuracy.as_mut(), &measured) {
+        if cfg.start.protocol != StartProtocol::Unknown {
+            acc.odometry_measured_headings =
+                crate::evaluate::accuracy(m, &estimate, &logs, align).map(|a| a.odometry);
+        }
+    }
     times.evaluation = t.elapsed().as_secs_f64();
     times.total = start.elapsed().as_secs_f64();
 
@@ -484,6 +527,7 @@ pub fn run(ds: &Dataset, opts: &PipelineOptions) -> Result<PipelineResult> {
         variances,
         scales,
         refit,
+        axes,
         estimate,
         accuracy,
         counts,

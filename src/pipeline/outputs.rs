@@ -63,6 +63,8 @@ struct Report<'a> {
     /// With `refit.enabled`: how each walk was moved after the solve (rotation and scale about its first
     /// node, then a translation; the positions written are the moved ones).
     refit: Option<Refit<'a>>,
+    /// With `motion.building_axes`: the walking directions the step headings were snapped to.
+    building_axes: Option<&'a crate::motion::BuildingAxes>,
     accuracy: Option<&'a crate::evaluate::Accuracy>,
     warnings: &'a [String],
     /// Unknown starts: the pair offsets and walk translations found from WiFi (track indices count the
@@ -197,6 +199,7 @@ pub fn write_outputs(r: &PipelineResult, ds: &Dataset, cfg: &Config, out: &Path)
                     })
                     .collect(),
             }),
+            building_axes: r.axes.as_ref(),
             accuracy: r.accuracy.as_ref(),
             warnings: &r.warnings,
             placement: r.placement.as_ref(),
