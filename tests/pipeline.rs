@@ -46,6 +46,46 @@ fn with(source: MotionSource, backend: &str) -> PipelineOptions {
 }
 
 #[test]
+fn building_axes_are_learned_from_the_steps_and_keep_the_measured_baseline() {
+    // The simulated floor's corridors run along x and y. Seed 1, the demo's building.
+    let ds = simulate(&SimConfig {
+        seed: 1,
+        ..Default::default()
+    });
+    let plain = run(&ds, &with(MotionSource::Step, "rust")).unwrap();
+    let mut opts = with(MotionSource::Step, "rust");
+    opts.config.motion.building_axes = true;
+    let r = run(&ds, &opts).unwrap();
+    let axes = r.axes.expect("the steps follow the corridors");
+    let (a, p) = (r.accuracy.unwrap(), plain.accuracy.unwrap());
+    eprintln!(
+        "building axes {:.1} deg (strength {:.2}): estimate {:.2} (plain {:.2}), raw snapped {:.2}, as measured {:.2}",
+        axes.theta.to_degrees(),
+        axes.strength,
+        a.estimate.mean,
+        p.estimate.mean,
+        a.odometry.mean,
+        p.odometry.mean
+    );
+    // Measured: 7.0 degrees (4 walkers' mean compass bias is in it), strength 0.40; estimate 4.26 m
+    // against 4.82, raw PDR 13.14 against 17.73 m.
+    assert!(axes.theta.abs() < 10f64.to_radians() && axes.strength > 0.3);
+    assert_eq!(a.odometry_measured_headings.unwrap().mean, p.odometry.mean);
+    assert!(a.odometry.mean < 0.8 * p.odometry.mean);
+    assert!(a.estimate.mean < p.estimate.mean);
+    // Tango-style tracks keep their headings, with a warning saying so.
+    let mut tango = with(MotionSource::Tango, "rust");
+    tango.config.motion.building_axes = true;
+    let t = run(&ds, &tango).unwrap();
+    assert!(t.axes.is_none());
+    assert!(
+        t.warnings.iter().any(|w| w.contains("building_axes")),
+        "{:?}",
+        t.warnings
+    );
+}
+
+#[test]
 fn optimised_error_is_far_below_odometry_for_both_motion_sources() {
     let ds = simulate(&SimConfig {
         users: 4,

@@ -227,7 +227,9 @@ pub fn run(ds: &Dataset, opts: &PipelineOptions) -> Result<PipelineResult> {
                 "motion.building_axes: the steps follow no four directions (strength {:.2}, below motion.axis_min_strength = {}): headings left as measured",
                 a.strength, cfg.motion.axis_min_strength
             )),
-            None => {}
+            None => warnings.push(
+                "motion.building_axes: no step-counter steps to learn the walking directions from (Tango-style tracks keep their own headings)".into(),
+            ),
         }
     }
     times.motion = t.elapsed().as_secs_f64();
