@@ -204,6 +204,10 @@ impl Default for SolverConfig {
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
 pub enum StartProtocol {
+    /// By the dataset (`StartProtocol::resolve`): `common` when its users start together (the paper's
+    /// experiment, rfslam datasets), else `anchored` when every walk has a ground-truth waypoint, else
+    /// `unknown`.
+    Auto,
     /// The paper: every user starts at the same place; the first nodes are joined by track links.
     Common,
     /// Each track's first node gets a position prior from the user's first ground-truth waypoint
@@ -212,6 +216,42 @@ pub enum StartProtocol {
     /// No ground truth at all: walks are placed relative to each other from WiFi (`[placement]`), those
     /// that cannot be linked are reported as unplaced.
     Unknown,
+}
+
+impl StartProtocol {
+    pub fn name(self) -> &'static str {
+        match self {
+            StartProtocol::Auto => "auto",
+            StartProtocol::Common => "common",
+            StartProtocol::Anchored => "anchored",
+            StartProtocol::Unknown => "unknown",
+        }
+    }
+
+    /// The protocol to run `ds` with: `Auto` resolved by the dataset, the others as they are; with why,
+    /// when it was resolved.
+    pub fn resolve(self, ds: &crate::dataset::Dataset) -> (StartProtocol, Option<&'static str>) {
+        if self != StartProtocol::Auto {
+            return (self, None);
+        }
+        if !ds.walks_start_apart {
+            return (
+                StartProtocol::Common,
+                Some("the users start together, as in the paper"),
+            );
+        }
+        if ds.users.iter().all(|u| !u.ground_truth.is_empty()) {
+            (
+                StartProtocol::Anchored,
+                Some("the walks start apart and each has a ground-truth waypoint to start at"),
+            )
+        } else {
+            (
+                StartProtocol::Unknown,
+                Some("the walks start apart and not every one has a ground-truth waypoint"),
+            )
+        }
+    }
 }
 
 /// Placing walks with unknown starts (`start.protocol = "unknown"`).
@@ -260,7 +300,7 @@ pub struct StartConfig {
 impl Default for StartConfig {
     fn default() -> Self {
         StartConfig {
-            protocol: StartProtocol::Common,
+            protocol: StartProtocol::Auto,
             anchor_xy_variance: 1.0,
             anchor_heading_variance: 0.04,
         }
@@ -347,7 +387,7 @@ pub const DOCS: &[(&str, &str)] = &[
     ("motion.axis_gate", "building axes: a heading within this of a walking direction is snapped to it, rad (0.35: 20 degrees)"),
     ("motion.axis_min_strength", "building axes: below this strength (the mean of exp(4i heading) over the steps, 1 for a perfectly rectilinear floor) headings are left as measured"),
     ("solver.backend", "ceres or rust"),
-    ("start.protocol", "common (the paper: all users start at one place, first nodes linked), anchored (each track's first node gets a prior at its first ground-truth waypoint) or unknown (no ground truth: walks placed from WiFi, see [placement])"),
+    ("start.protocol", "auto (default: common for datasets whose users start together, as rfslam datasets do; for walks that start apart, as ILC floors' and `rfslam simulate --start-anywhere`'s, anchored when every walk has a waypoint, else unknown), common (the paper: all users start at one place, first nodes linked), anchored (each track's first node gets a prior at its first ground-truth waypoint) or unknown (no ground truth: walks placed from WiFi, see [placement])"),
     ("start.anchor_xy_variance", "position variance of an anchor prior, m^2"),
     ("start.anchor_heading_variance", "heading variance of an anchor prior (the compass: 0.04 is 12 degrees, from a phone compass's median deviation of ~8 degrees from the walking direction), rad^2; under `unknown`, of the compass prior on each walk's first node"),
     ("placement.similarity_threshold", "unknown starts: fingerprint pairs of two walks at least this similar give translation hypotheses (no odometric gating)"),
@@ -403,7 +443,7 @@ impl Config {
         self.solver
             .loop_loss
             .or(match self.start.protocol {
-                StartProtocol::Common => None,
+                StartProtocol::Auto | StartProtocol::Common => None,
                 StartProtocol::Anchored | StartProtocol::Unknown => Some(self.placement.loop_loss),
             })
             .and_then(RobustLoss::nontrivial)
@@ -414,7 +454,7 @@ impl Config {
     /// walks together, and capping them loosened the simulated crowds).
     pub fn pair_cap(&self) -> Option<f64> {
         self.loops.pair_cap.or(match self.start.protocol {
-            StartProtocol::Common => None,
+            StartProtocol::Auto | StartProtocol::Common => None,
             StartProtocol::Anchored => Some(1.0),
             StartProtocol::Unknown => None,
         })
@@ -629,6 +669,40 @@ pub fn from_toml<T: serde::de::DeserializeOwned>(text: &str, path: &Path) -> Res
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn auto_start_protocol_follows_the_dataset() {
+        use crate::dataset::{Dataset, GroundTruth, UserLog};
+        let walk = |gt: bool| UserLog {
+            ground_truth: if gt {
+                vec![GroundTruth {
+                    t: 0.0,
+                    x: 1.0,
+                    y: 2.0,
+                }]
+            } else {
+                Vec::new()
+            },
+            ..Default::default()
+        };
+        let mut ds = Dataset {
+            users: vec![walk(true), walk(false)],
+            ..Default::default()
+        };
+        let auto = StartProtocol::Auto;
+        assert_eq!(Config::default().start.protocol, auto);
+        assert_eq!(auto.resolve(&ds).0, StartProtocol::Common);
+        ds.walks_start_apart = true;
+        assert_eq!(auto.resolve(&ds).0, StartProtocol::Unknown);
+        ds.users.pop();
+        assert_eq!(auto.resolve(&ds).0, StartProtocol::Anchored);
+        assert!(auto.resolve(&ds).1.is_some());
+        // A protocol that is set stays.
+        assert_eq!(
+            StartProtocol::Common.resolve(&ds),
+            (StartProtocol::Common, None)
+        );
+    }
 
     #[test]
     fn defaults_are_the_papers() {

@@ -606,6 +606,12 @@ fn run_pipeline(a: RunArgs) -> Result<()> {
         "{}: {} users, {} nodes, {:.1} APs per fingerprint (theta_r {} dBm); {} loop candidates: {} fingerprint loops, {} turning loops ({} turns); {} track links",
         ds.name, c.users, c.nodes, c.mean_aps_per_fingerprint, config.fingerprint.rss_threshold, c.loop_candidates, c.fingerprint_loops, c.turning_loops, c.turns_detected, c.track_links
     );
+    if let Some(why) = r.protocol_reason {
+        println!(
+            "start protocol: {} (start.protocol = \"auto\": {why}; set it to choose)",
+            r.protocol.name()
+        );
+    }
     if let Some(p) = &r.placement {
         println!(
             "placement: {} of {} walks placed from WiFi ({} matches; {} walk pairs with a consensus offset; {} links between placed walks)",

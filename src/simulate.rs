@@ -634,6 +634,7 @@ pub fn simulate_with_truth(cfg: &SimConfig) -> (Dataset, SimTruth) {
         users,
         bssids,
         floor_plan,
+        walks_start_apart: cfg.start_anywhere,
         ..Default::default()
     };
     (ds, sim_truth)

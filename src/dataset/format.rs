@@ -17,6 +17,8 @@ pub const HEADING: &str = "heading.csv";
 pub const GROUND_TRUTH: &str = "ground_truth.csv";
 /// The building's wall segments, in the dataset folder itself (optional).
 pub const WALLS: &str = "walls.csv";
+/// Optional, beside the user folders: facts about the whole dataset (`DatasetInfo`).
+pub const INFO: &str = "dataset.toml";
 
 /// Reads every CSV row of `file` (if it exists) as numbers after checking the header; the closure gets the
 /// line number, the text fields and the parsed numbers of the numeric columns.
@@ -300,6 +302,19 @@ pub fn read_dataset(dir: &Path) -> Result<Dataset> {
             walls,
         });
     }
+    let info = dir.join(INFO);
+    if info.exists() {
+        let text = std::fs::read_to_string(&info).map_err(|e| Error::io(&info, e))?;
+        let i: DatasetInfo = toml::from_str(&text).map_err(|e| {
+            Error::parse(
+                &info,
+                e.span()
+                    .map_or(0, |s| text[..s.start].lines().count().max(1)),
+                e.message(),
+            )
+        })?;
+        ds.walks_start_apart = i.walks_start_apart;
+    }
     Ok(ds)
 }
 
@@ -309,6 +324,14 @@ fn csv_writer(path: &Path) -> Result<csv::Writer<std::fs::File>> {
 
 fn csv_err(path: &Path) -> impl Fn(csv::Error) -> Error + '_ {
     move |e| Error::Invalid(format!("{}: {e}", path.display()))
+}
+
+/// What `dataset.toml` says about the whole dataset (all optional).
+#[derive(Debug, Default, serde::Deserialize)]
+#[serde(deny_unknown_fields, default)]
+struct DatasetInfo {
+    /// The walks start at different places (crowdsourced walks), not together as the paper's users.
+    walks_start_apart: bool,
 }
 
 /// Writes a dataset in rfslam's format into `out` (which must not exist or be empty), atomically.
@@ -366,6 +389,10 @@ pub fn write_dataset_with(ds: &Dataset, out: &Path, extra: &[(&str, String)]) ->
                 &["t", "x", "y"],
                 u.ground_truth.iter().map(|g| vec![g.t, g.x, g.y]),
             )?;
+        }
+        if ds.walks_start_apart {
+            let p = root.join(INFO);
+            std::fs::write(&p, "walks_start_apart = true\n").map_err(|e| Error::io(&p, e))?;
         }
         if let Some(plan) = ds.floor_plan.as_ref().filter(|p| !p.walls.is_empty()) {
             write_rows(
@@ -480,6 +507,19 @@ mod tests {
         };
         assert_eq!(named(&back), named(&ds));
         assert_eq!(back.users[0].odometry, a.odometry);
+        assert!(!back.walks_start_apart && !out.join(INFO).exists());
+        // Walks that start apart say so in dataset.toml, and keep saying so when written again.
+        let apart = Dataset {
+            walks_start_apart: true,
+            ..ds.clone()
+        };
+        let out2 = tmp("rt-apart");
+        write_dataset(&apart, &out2).unwrap();
+        assert!(read_dataset(&out2).unwrap().walks_start_apart);
+        std::fs::write(out2.join(INFO), "walks_start_apart = 1\n").unwrap();
+        let e = read_dataset(&out2).unwrap_err().to_string();
+        assert!(e.contains("dataset.toml:1:"), "{e}");
+        std::fs::remove_dir_all(&out2).unwrap();
         // Bad rows name file, line and problem.
         std::fs::write(u.join(ODOMETRY), "t,x,y,theta\n0,0,0,0\n1,NaN,0,0\n").unwrap();
         let e = read_dataset(&root).unwrap_err().to_string();

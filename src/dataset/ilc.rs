@@ -65,6 +65,8 @@ pub fn read_walks(files: &[PathBuf], source: &Path, options: &IlcOptions) -> Res
     let mut ds = Dataset {
         name: dataset_name(source),
         source: source.to_path_buf(),
+        // Crowdsourced walks, each from wherever its recording began.
+        walks_start_apart: true,
         ..Default::default()
     };
     let mut errors = Vec::new();
@@ -390,6 +392,7 @@ mod tests {
         let ds = read_walks(std::slice::from_ref(&file), &dir, &IlcOptions::default()).unwrap();
         let u = &ds.users[0];
         assert_eq!(u.name, "walk");
+        assert!(ds.walks_start_apart);
         // Sorted streams.
         assert_eq!(
             u.accelerometer.iter().map(|a| a.t).collect::<Vec<_>>(),

@@ -137,6 +137,9 @@ pub struct Dataset {
     pub skipped_records: std::collections::BTreeMap<String, usize>,
     /// The floor's outlines in its metres, when the dataset has them (ILC floors).
     pub floor_plan: Option<floor_plan::FloorPlan>,
+    /// Its users' walks start at different places (ILC floors, simulations with `--start-anywhere`), not
+    /// together as in the paper's experiment: `start.protocol = "auto"` then does not join them.
+    pub walks_start_apart: bool,
 }
 
 impl Dataset {

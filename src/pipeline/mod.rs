@@ -89,6 +89,9 @@ pub struct PipelineResult {
     pub refit: Option<crate::refit::RefitReport>,
     /// With `motion.building_axes`: the walking directions the headings were snapped to.
     pub axes: Option<BuildingAxes>,
+    /// The start protocol run with, and why when `start.protocol = "auto"` chose it.
+    pub protocol: StartProtocol,
+    pub protocol_reason: Option<&'static str>,
     /// Optimised node poses per track.
     pub estimate: Vec<Vec<Pose2>>,
     pub accuracy: Option<Accuracy>,
@@ -168,8 +171,11 @@ fn translate(track: &mut Track, dx: f64, dy: f64) {
 
 /// Runs the pipeline on a dataset.
 pub fn run(ds: &Dataset, opts: &PipelineOptions) -> Result<PipelineResult> {
-    let cfg = &opts.config;
-    cfg.validate().map_err(Error::Options)?;
+    opts.config.validate().map_err(Error::Options)?;
+    let (protocol, protocol_reason) = opts.config.start.protocol.resolve(ds);
+    let mut resolved = opts.config.clone();
+    resolved.start.protocol = protocol;
+    let cfg = &resolved;
     let start = Instant::now();
     let mut times = StageTimes::default();
     let mut warnings = Vec::new();
@@ -530,6 +536,8 @@ pub fn run(ds: &Dataset, opts: &PipelineOptions) -> Result<PipelineResult> {
         scales,
         refit,
         axes,
+        protocol,
+        protocol_reason,
         estimate,
         accuracy,
         counts,

@@ -101,6 +101,10 @@ pub(crate) fn safe(name: &str) -> String {
 
 /// Writes everything into `out`, which must not exist or be empty.
 pub fn write_outputs(r: &PipelineResult, ds: &Dataset, cfg: &Config, out: &Path) -> Result<()> {
+    // The parameters as run: an `auto` start protocol as the pipeline resolved it.
+    let mut cfg = cfg.clone();
+    cfg.start.protocol = r.protocol;
+    let cfg = &cfg;
     write_dir_atomically(out, |dir| {
         let traj = dir.join("trajectories");
         std::fs::create_dir_all(&traj).map_err(io(&traj))?;
