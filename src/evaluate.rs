@@ -112,6 +112,20 @@ pub fn pdr_at_waypoints(ds: &Dataset, pdr: &Pdr) -> PdrEvaluation {
     }
 }
 
+/// The walking directions of the floor's walks dead-reckoned with `pdr` (`crate::motion::axes`).
+pub fn learn_building_axes(
+    ds: &Dataset,
+    pdr: &Pdr,
+    gate: f64,
+) -> Option<crate::motion::BuildingAxes> {
+    let tracks: Vec<Track> = ds
+        .users
+        .iter()
+        .filter_map(|log| pdr.track(log, Pose2::IDENTITY, &MotionNoise::PDR).ok())
+        .collect();
+    crate::motion::BuildingAxes::learn(&tracks, gate)
+}
+
 fn walk_pdr(log: &UserLog, pdr: &Pdr) -> crate::Result<Option<WalkPdr>> {
     let gt = &log.ground_truth;
     if gt.len() < 2 {

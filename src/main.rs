@@ -332,6 +332,10 @@ struct PdrArgs {
     /// Weinberg's K.
     #[arg(long, default_value_t = 0.45)]
     weinberg_k: f64,
+    /// Snap headings to the floor's walking directions, learned from all walks' steps (as
+    /// `[motion] building_axes`, with its default gate).
+    #[arg(long)]
+    building_axes: bool,
     /// Write the per-walk evaluation as JSON.
     #[arg(long)]
     report_json: Option<PathBuf>,
@@ -987,10 +991,29 @@ fn run_pdr(a: PdrArgs) -> Result<()> {
         }
     };
     let ds = open_dataset(&a.input, false)?;
-    let pdr = Pdr {
+    let mut pdr = Pdr {
         step_length,
         ..Default::default()
     };
+    if a.building_axes {
+        let m = rfslam::config::MotionConfig::default();
+        match rfslam::evaluate::learn_building_axes(&ds, &pdr, m.axis_gate) {
+            Some(axes) if axes.strength >= m.axis_min_strength => {
+                println!(
+                    "building axes: walking directions {:.1} deg + k x 90 (strength {:.2}); headings within {:.1} deg snapped",
+                    axes.theta.to_degrees(),
+                    axes.strength,
+                    axes.gate.to_degrees()
+                );
+                pdr.axes = Some(axes);
+            }
+            other => eprintln!(
+                "rfslam: warning: the steps follow no four walking directions (strength {:.2}, below {}): headings left as measured",
+                other.map_or(0.0, |x| x.strength),
+                m.axis_min_strength
+            ),
+        }
+    }
     let ev = rfslam::evaluate::pdr_at_waypoints(&ds, &pdr);
     let e = &ev.errors;
     println!(

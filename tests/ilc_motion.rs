@@ -94,6 +94,23 @@ fn step_counter_pdr_at_the_waypoints() {
             weinberg.errors.median, weinberg.errors.rmse, weinberg.distance_ratio_median
         );
         assert!(weinberg.errors.median <= median_max + 0.3);
+        // Headings snapped to the floor's walking directions (`rfslam pdr --building-axes`). Measured:
+        // RMSE 4.62 -> 3.96 m (F4), 4.76 -> 4.50 m (B1); medians 2.85 -> 2.63, 3.11 -> 2.89 m.
+        let axes = rfslam::evaluate::learn_building_axes(&ds, &Pdr::default(), 0.35).unwrap();
+        let snapped = pdr_at_waypoints(
+            &ds,
+            &Pdr {
+                axes: Some(axes),
+                ..Default::default()
+            },
+        );
+        eprintln!(
+            "{name} building axes {:.1} deg: median {:.2} rmse {:.2}",
+            axes.theta.to_degrees(),
+            snapped.errors.median,
+            snapped.errors.rmse
+        );
+        assert!(snapped.errors.rmse < 0.97 * e.rmse && snapped.errors.median < e.median);
     }
 }
 
