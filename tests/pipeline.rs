@@ -582,7 +582,7 @@ fn anchored_walks_on_real_floors_end_better_than_their_dead_reckoning() {
         );
         // Step headings snapped to the floor's walking directions (`motion.building_axes`), alone and with
         // the refit (configs/anchored_axes_refit.toml). Measured: F4 3.30 and 2.98 m (28 % below the raw
-        // PDR), B1 3.63 and 3.49 m (21 %); the axes at -13.3 and -10.7 degrees, strength 0.45 and 0.44.
+        // PDR), B1 3.63 and 3.49 m (21 %); the axes at -13.3 and -10.8 degrees, strength 0.45 and 0.44.
         let mut axes = opts.clone();
         axes.config.motion.building_axes = true;
         let ra = run(&ds, &axes).unwrap();
