@@ -115,7 +115,13 @@ fn run_one(input: &Path, out: &Path, opts: &BatchOptions) -> Result<BatchFigures
         fingerprint_loops: r.counts.fingerprint_loops,
         turning_loops: r.counts.turning_loops,
         placed: r.placement.as_ref().map(|p| (p.placed(), p.offsets.len())),
-        accuracy: r.accuracy.as_ref().map(|a| (a.estimate, a.odometry)),
+        // The raw odometry as measured (with `motion.building_axes` the snapped one is not the baseline).
+        accuracy: r.accuracy.as_ref().map(|a| {
+            (
+                a.estimate,
+                a.odometry_measured_headings.unwrap_or(a.odometry),
+            )
+        }),
         seconds: r.times.total,
         warnings: warnings.len(),
     })
