@@ -112,18 +112,20 @@ pub fn pdr_at_waypoints(ds: &Dataset, pdr: &Pdr) -> PdrEvaluation {
     }
 }
 
-/// The walking directions of the floor's walks dead-reckoned with `pdr` (`crate::motion::axes`).
+/// The walking directions of the floor's walks dead-reckoned with `pdr` (`crate::motion::axes`), or why
+/// there are none.
 pub fn learn_building_axes(
     ds: &Dataset,
     pdr: &Pdr,
     gate: f64,
-) -> Option<crate::motion::BuildingAxes> {
+    min_strength: f64,
+) -> Result<crate::motion::BuildingAxes, String> {
     let tracks: Vec<Track> = ds
         .users
         .iter()
         .filter_map(|log| pdr.track(log, Pose2::IDENTITY, &MotionNoise::PDR).ok())
         .collect();
-    crate::motion::BuildingAxes::learn(&tracks, gate)
+    crate::motion::BuildingAxes::learn_checked(&tracks, gate, min_strength)
 }
 
 fn walk_pdr(log: &UserLog, pdr: &Pdr) -> crate::Result<Option<WalkPdr>> {

@@ -997,8 +997,8 @@ fn run_pdr(a: PdrArgs) -> Result<()> {
     };
     if a.building_axes {
         let m = rfslam::config::MotionConfig::default();
-        match rfslam::evaluate::learn_building_axes(&ds, &pdr, m.axis_gate) {
-            Some(axes) if axes.strength >= m.axis_min_strength => {
+        match rfslam::evaluate::learn_building_axes(&ds, &pdr, m.axis_gate, m.axis_min_strength) {
+            Ok(axes) => {
                 println!(
                     "building axes: walking directions {:.1} deg + k x 90 (strength {:.2}); headings within {:.1} deg snapped",
                     axes.theta.to_degrees(),
@@ -1007,11 +1007,7 @@ fn run_pdr(a: PdrArgs) -> Result<()> {
                 );
                 pdr.axes = Some(axes);
             }
-            other => eprintln!(
-                "rfslam: warning: the steps follow no four walking directions (strength {:.2}, below {}): headings left as measured",
-                other.map_or(0.0, |x| x.strength),
-                m.axis_min_strength
-            ),
+            Err(why) => eprintln!("rfslam: warning: --building-axes: {why}"),
         }
     }
     let ev = rfslam::evaluate::pdr_at_waypoints(&ds, &pdr);

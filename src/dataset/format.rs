@@ -309,7 +309,7 @@ pub fn read_dataset(dir: &Path) -> Result<Dataset> {
             Error::parse(
                 &info,
                 e.span()
-                    .map_or(0, |s| text[..s.start].lines().count().max(1)),
+                    .map_or(0, |s| text[..s.start].matches('\n').count() + 1),
                 e.message(),
             )
         })?;
@@ -516,9 +516,9 @@ mod tests {
         let out2 = tmp("rt-apart");
         write_dataset(&apart, &out2).unwrap();
         assert!(read_dataset(&out2).unwrap().walks_start_apart);
-        std::fs::write(out2.join(INFO), "walks_start_apart = 1\n").unwrap();
+        std::fs::write(out2.join(INFO), "# crowdsourced\nwalks_start_apart = 1\n").unwrap();
         let e = read_dataset(&out2).unwrap_err().to_string();
-        assert!(e.contains("dataset.toml:1:"), "{e}");
+        assert!(e.contains("dataset.toml:2:"), "{e}");
         std::fs::remove_dir_all(&out2).unwrap();
         // Bad rows name file, line and problem.
         std::fs::write(u.join(ODOMETRY), "t,x,y,theta\n0,0,0,0\n1,NaN,0,0\n").unwrap();

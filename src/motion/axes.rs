@@ -52,6 +52,23 @@ impl BuildingAxes {
         })
     }
 
+    /// The directions, when the steps follow them at least `min_strength` strongly; else why not (a
+    /// warning: the headings are then left as measured).
+    pub fn learn_checked<'a>(
+        tracks: impl IntoIterator<Item = &'a Track>,
+        gate: f64,
+        min_strength: f64,
+    ) -> Result<BuildingAxes, String> {
+        match Self::learn(tracks, gate) {
+            Some(a) if a.strength >= min_strength => Ok(a),
+            Some(a) => Err(format!(
+                "the steps follow no four walking directions (strength {:.2}, below {min_strength}): headings left as measured",
+                a.strength
+            )),
+            None => Err("no step-counter steps to learn the walking directions from: headings left as measured".into()),
+        }
+    }
+
     /// An angle folded into `(-pi/4, pi/4]`.
     fn fold(a: f64) -> f64 {
         let k = ((a - FRAC_PI_2 / 2.0) / FRAC_PI_2).ceil();
@@ -117,5 +134,12 @@ mod tests {
             assert!((((x - f) / FRAC_PI_2).round() * FRAC_PI_2 - (x - f)).abs() < 1e-9);
         }
         assert!(BuildingAxes::learn(std::iter::empty(), 0.3).is_none());
+        let track = Track {
+            dense: vec![(0.0, Pose2::IDENTITY), (1.0, Pose2::new(0.7, 0.0, 0.0))],
+            ..Default::default()
+        };
+        assert!(BuildingAxes::learn_checked([&track], 0.3, 0.3).is_ok());
+        let e = BuildingAxes::learn_checked([&track], 0.3, 1.1).unwrap_err();
+        assert!(e.contains("strength 1.00, below 1.1"), "{e}");
     }
 }

@@ -220,8 +220,9 @@ pub fn run(ds: &Dataset, opts: &PipelineOptions) -> Result<PipelineResult> {
             .zip(&user_of_track)
             .filter(|(_, &u)| !uses_tango(&ds.users[u], cfg))
             .map(|(t, _)| t);
-        match BuildingAxes::learn(pdr_tracks, cfg.motion.axis_gate) {
-            Some(a) if a.strength >= cfg.motion.axis_min_strength => {
+        let m = &cfg.motion;
+        match BuildingAxes::learn_checked(pdr_tracks, m.axis_gate, m.axis_min_strength) {
+            Ok(a) => {
                 let rebuilt: Result<Vec<Track>> = user_of_track
                     .par_iter()
                     .map(|&u| user_track(&ds.users[u], cfg, Some(&a)))
@@ -229,13 +230,7 @@ pub fn run(ds: &Dataset, opts: &PipelineOptions) -> Result<PipelineResult> {
                 measured = Some(std::mem::replace(&mut tracks, rebuilt?));
                 axes = Some(a);
             }
-            Some(a) => warnings.push(format!(
-                "motion.building_axes: the steps follow no four directions (strength {:.2}, below motion.axis_min_strength = {}): headings left as measured",
-                a.strength, cfg.motion.axis_min_strength
-            )),
-            None => warnings.push(
-                "motion.building_axes: no step-counter steps to learn the walking directions from (Tango-style tracks keep their own headings)".into(),
-            ),
+            Err(why) => warnings.push(format!("motion.building_axes: {why}")),
         }
     }
     times.motion = t.elapsed().as_secs_f64();
