@@ -294,7 +294,8 @@ pub fn fit_walk(
                 [0.0, 0.0, turn * step / 2.0],
                 [0.0, 0.0, -turn * step / 2.0],
             ] {
-                if d == [0.0; 3] {
+                // The rotation stays within the searched range: the compass bounds it.
+                if d == [0.0; 3] || (best.rotation + d[2]).abs() > opts.max_rotation + 1e-9 {
                     continue;
                 }
                 let mut f = WalkFit {
@@ -707,6 +708,27 @@ pub(crate) mod tests {
         // Measured: mean 0.34 m, max 0.71 m at the walk's far end, where the biased compass prior still
         // pulls (the PDR rotated by 0.12 rad about its start is 4 m off there).
         assert!(mean < 0.45 && max < 1.0, "mean {mean} m, max {max} m");
+    }
+
+    #[test]
+    fn the_fit_rotation_stays_within_the_searched_range() {
+        // A compass 0.5 rad off, beyond the +-0.3 searched: the refinement must not walk past the bound
+        // (it used to, by half a step at a time).
+        let truth = l_walk();
+        let track = pdr_track(&truth, -0.5);
+        let fps: Vec<Fingerprint> = truth.iter().map(|p| fingerprint_at(*p)).collect();
+        let map = corridor_map();
+        let opts = LocalizeOptions::default();
+        let matches: Matches = fps
+            .iter()
+            .map(|f| map.nearest(f, opts.matches, 0.0))
+            .collect();
+        let fit = fit_walk(&track, &matches, &map, &opts).unwrap();
+        assert!(
+            (fit.rotation - opts.max_rotation).abs() < 1e-9,
+            "rotation {}",
+            fit.rotation
+        );
     }
 
     #[test]
