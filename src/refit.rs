@@ -119,7 +119,7 @@ pub fn refit(
 }
 
 /// The move of walk `t` maximising its kernel likelihood on the other walks plus the priors: grids over
-/// rotation and scale, then translation, within two prior deviations, then a pattern search.
+/// rotation and scale, then translation, within two prior deviations, then a pattern search inside the same box.
 fn fit_move(
     t: usize,
     estimate: &[Vec<Pose2>],
@@ -191,6 +191,16 @@ fn fit_move(
         }
     }
     let turned = best.1;
+    // The pattern search stays in the grids' box, two prior deviations each way: beyond it the priors
+    // are too weak against a walk's many matches to stop it (on ILC B1 a walk went 0.48 rad and 41 %
+    // in scale).
+    let box_edge = |sigma: f64| 2.0 * sigma + 1e-9;
+    let within = |m: &WalkMove| {
+        m.rotation.abs() <= box_edge(cfg.rotation_sigma)
+            && (m.scale - 1.0).abs() <= box_edge(cfg.scale_sigma)
+            && m.translation[0].abs() <= box_edge(cfg.translation_sigma)
+            && m.translation[1].abs() <= box_edge(cfg.translation_sigma)
+    };
     for &dx in &shifts {
         for &dy in &shifts {
             let m = WalkMove {
@@ -224,6 +234,9 @@ fn fit_move(
                     scale: b.scale + d[3],
                     translation: [b.translation[0] + d[0], b.translation[1] + d[1]],
                 };
+                if !within(&m) {
+                    continue;
+                }
                 let s = score(&m);
                 if s > best.0 {
                     best = (s, m);
@@ -319,6 +332,32 @@ mod tests {
         let end = m.apply(pivot, est[0].last().unwrap());
         let truth = *truth()[0].last().unwrap();
         assert!((end.x - truth[0]).hypot(end.y - truth[1]) < 1.0, "{end:?}");
+    }
+
+    #[test]
+    fn the_move_stays_within_two_prior_deviations() {
+        // Priors far tighter than the walk's error (0.1 rad, 8 %): the matches pull it all the way, but
+        // the search must stop at the box's edge, +-2 deviations.
+        let (tracks, fps, est) = walks();
+        let cfg = RefitConfig {
+            enabled: true,
+            damping: 0.0,
+            rotation_sigma: 0.01,
+            scale_sigma: 0.01,
+            translation_sigma: 0.1,
+            ..Default::default()
+        };
+        let matches = matches_of(&tracks, &fps, &cfg);
+        let kernel = Kernel {
+            sigma: cfg.kernel_sigma,
+            similarity_power: cfg.similarity_power,
+        };
+        let m = fit_move(0, &est, &matches[0], &kernel, &cfg);
+        assert!(m.rotation.abs() <= 0.02 + 1e-9, "{m:?}");
+        assert!((m.scale - 1.0).abs() <= 0.02 + 1e-9, "{m:?}");
+        assert!(m.translation.iter().all(|t| t.abs() <= 0.2 + 1e-9), "{m:?}");
+        // And it goes as far as the box lets it: the matches outweigh such tight priors.
+        assert!(m.rotation < -0.015 && m.scale > 1.015, "{m:?}");
     }
 
     #[test]

@@ -561,7 +561,7 @@ fn anchored_walks_on_real_floors_end_better_than_their_dead_reckoning() {
             a.odometry.rmse
         );
         assert!(a.estimate.median < a.odometry.median);
-        // With the walk refit (configs/anchored_refit.toml). Measured: F4 3.31, B1 3.56 m (20 % below
+        // With the walk refit (configs/anchored_refit.toml). Measured: F4 3.30, B1 3.55 m (20 % below
         // the raw PDR on both).
         let mut refit = opts.clone();
         refit.config.refit.enabled = true;
@@ -582,7 +582,7 @@ fn anchored_walks_on_real_floors_end_better_than_their_dead_reckoning() {
         );
         // Step headings snapped to the floor's walking directions (`motion.building_axes`), alone and with
         // the refit (configs/anchored_axes_refit.toml). Measured: F4 3.30 and 2.98 m (28 % below the raw
-        // PDR), B1 3.63 and 3.49 m (21 %); the axes at -13.3 and -10.8 degrees, strength 0.45 and 0.44.
+        // PDR), B1 3.63 and 3.48 m (21 %); the axes at -13.3 and -10.8 degrees, strength 0.45 and 0.44.
         let mut axes = opts.clone();
         axes.config.motion.building_axes = true;
         let ra = run(&ds, &axes).unwrap();
