@@ -263,6 +263,9 @@ pub struct XyPlot {
     pub lines: Vec<Series>,
     /// `(name, colour, points)` drawn as small dots.
     pub scatter: Vec<(String, String, Vec<[f64; 2]>)>,
+    /// The legend in the lower right corner instead of the upper right (for rising curves such as a
+    /// distribution function).
+    pub legend_low: bool,
 }
 
 impl XyPlot {
@@ -341,7 +344,14 @@ impl XyPlot {
             );
         }
         doc = doc.add(axes).add(labels);
-        let mut legend_y = m;
+        // Legend entries right-aligned at the plot's right edge, so long names stay on the page.
+        let entries = (self.scatter.len() + self.lines.len()) as f64;
+        let mut legend_y = if self.legend_low {
+            h - m - 12.0 - 16.0 * (entries - 1.0).max(0.0)
+        } else {
+            m
+        };
+        let legend_x = w - m;
         for (name, color, p) in &self.scatter {
             let mut g = Group::new()
                 .set("fill", color.as_str())
@@ -356,8 +366,9 @@ impl XyPlot {
             }
             doc = doc.add(g).add(
                 Text::new(name.clone())
-                    .set("x", w - m - 200.0)
+                    .set("x", legend_x)
                     .set("y", r(legend_y))
+                    .set("text-anchor", "end")
                     .set("font-size", 11)
                     .set("fill", color.as_str()),
             );
@@ -379,8 +390,9 @@ impl XyPlot {
                 )
                 .add(
                     Text::new(s.name.clone())
-                        .set("x", w - m - 200.0)
+                        .set("x", legend_x)
                         .set("y", r(legend_y))
+                        .set("text-anchor", "end")
                         .set("font-size", 11)
                         .set("fill", s.color.as_str()),
                 );
@@ -517,6 +529,30 @@ fn ticks(lo: f64, hi: f64, step: f64) -> Vec<f64> {
 }
 
 /// 1, 2 or 5 times a power of ten, at least `x`.
+/// The empirical distribution function of `values` (the non-finite ones left out) as a staircase:
+/// `(value, fraction of values at or below it)`, at most `max_steps` steps (quantiles evenly spaced in
+/// rank, the largest value always kept, so a crowd's thousands of errors stay a small plot).
+pub fn cdf(values: &[f64], max_steps: usize) -> Vec<[f64; 2]> {
+    let mut v: Vec<f64> = values.iter().copied().filter(|x| x.is_finite()).collect();
+    v.sort_by(f64::total_cmp);
+    let n = v.len();
+    if n == 0 || max_steps == 0 {
+        return Vec::new();
+    }
+    let steps = n.min(max_steps);
+    let mut out = vec![[v[0], 0.0]];
+    let mut prev = 0.0;
+    for k in 1..=steps {
+        // The k-th of `steps` rank positions, the last one being the largest value.
+        let i = (k * n).div_ceil(steps) - 1;
+        let f = (i + 1) as f64 / n as f64;
+        out.push([v[i], prev]);
+        out.push([v[i], f]);
+        prev = f;
+    }
+    out
+}
+
 fn nice_step(x: f64) -> f64 {
     let p = 10f64.powf(x.max(1e-9).log10().floor());
     [1.0, 2.0, 5.0, 10.0]
@@ -580,6 +616,32 @@ mod tests {
         assert_eq!(svg, p.render(), "deterministic");
         assert_eq!(nice_step(1.3), 2.0);
         assert_eq!(nice_step(0.04), 0.05);
+    }
+
+    #[test]
+    fn cdf_is_a_staircase_to_one() {
+        let c = cdf(&[3.0, 1.0, f64::NAN, 2.0, 4.0], 10);
+        assert_eq!(
+            c,
+            vec![
+                [1.0, 0.0],
+                [1.0, 0.0],
+                [1.0, 0.25],
+                [2.0, 0.25],
+                [2.0, 0.5],
+                [3.0, 0.5],
+                [3.0, 0.75],
+                [4.0, 0.75],
+                [4.0, 1.0]
+            ]
+        );
+        // Thinned to 2 steps: the median and the maximum.
+        let c = cdf(&[3.0, 1.0, 2.0, 4.0], 2);
+        assert_eq!(
+            c,
+            vec![[1.0, 0.0], [2.0, 0.0], [2.0, 0.5], [4.0, 0.5], [4.0, 1.0]]
+        );
+        assert!(cdf(&[f64::NAN], 5).is_empty());
     }
 
     #[test]

@@ -191,6 +191,7 @@ fn same_input_same_output_bit_for_bit() {
         "model.json",
         "trajectories/user1.csv",
         "plots/all_users.svg",
+        "plots/errors.svg",
     ] {
         let a = std::fs::read(dirs[0].join(f)).unwrap();
         let b = std::fs::read(dirs[1].join(f)).unwrap();
@@ -235,6 +236,7 @@ fn run_writes_every_output_and_refuses_to_overwrite() {
         "plots/user_user1.svg",
         "plots/all_users.svg",
         "plots/variance_model.svg",
+        "plots/errors.svg",
     ] {
         assert!(out.join(f).is_file(), "{f} missing");
     }

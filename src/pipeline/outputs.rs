@@ -424,5 +424,50 @@ fn write_plots(r: &PipelineResult, ds: &Dataset, dir: &Path) -> Result<()> {
         .collect();
     v.lines.push(Series::new("sqrt var(d|s)", "#d62728", curve));
     write(&plots.join("variance_model.svg"), &v.render())?;
+    if let Some(a) = r.accuracy.as_ref().filter(|a| !a.errors.is_empty()) {
+        write(&plots.join("errors.svg"), &error_plot(&ds.name, a).render())?;
+    }
     Ok(())
+}
+
+/// The distribution of the position errors at the ground-truth samples, the estimate's beside the raw
+/// odometry's (the accuracy table's first two rows, as curves).
+fn error_plot(name: &str, a: &crate::evaluate::Accuracy) -> XyPlot {
+    let est: Vec<f64> = a.errors.iter().map(|e| e.1).collect();
+    let odo: Vec<f64> = a.errors.iter().map(|e| e.2).collect();
+    let mut p = XyPlot {
+        title: format!(
+            "{name}: position error at {} ground-truth samples{}",
+            est.len(),
+            if a.estimate_alignment == Pose2::IDENTITY {
+                ""
+            } else {
+                ", after one rigid alignment"
+            }
+        ),
+        x_label: "position error (m)".into(),
+        y_label: "fraction of samples at or below".into(),
+        legend_low: true,
+        ..Default::default()
+    };
+    // With building axes the odometry row is the snapped PDR (the measured one has no per-sample errors).
+    let odometry = if a.odometry_measured_headings.is_some() {
+        "raw odometry, headings snapped to the building axes"
+    } else {
+        "raw odometry"
+    };
+    for (label, color, stats, errors) in [
+        ("C-SLAM-RF", "#1f77b4", &a.estimate, &est),
+        (odometry, "#d62728", &a.odometry, &odo),
+    ] {
+        p.lines.push(Series::new(
+            &format!(
+                "{label}: median {:.2} m, RMSE {:.2} m",
+                stats.median, stats.rmse
+            ),
+            color,
+            crate::plot::cdf(errors, 400),
+        ));
+    }
+    p
 }
