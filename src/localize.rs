@@ -482,6 +482,82 @@ pub struct LeaveOneOut {
     pub anchored_pdr: ErrorStats,
     pub walks: usize,
     pub failed: Vec<String>,
+    /// Each localised walk, in the dataset's order.
+    pub per_walk: Vec<LeftOut>,
+}
+
+/// One walk of a leave-one-out: its errors at its waypoints, localised and as anchored raw PDR, and how
+/// its fit turned it and how many of its nodes matched the map.
+#[derive(Clone, Debug)]
+pub struct LeftOut {
+    pub user: String,
+    pub localized: Vec<f64>,
+    pub anchored_pdr: Vec<f64>,
+    pub rotation: f64,
+    pub matched: usize,
+    pub nodes: usize,
+}
+
+impl LeaveOneOut {
+    /// One row per walk: its waypoints' errors localised and as anchored raw PDR, and its fit.
+    pub fn csv(&self) -> String {
+        let mut out = String::from(
+            "user,nodes,matched,fit_rotation,waypoints,localized_mean,localized_median,localized_max,anchored_pdr_mean,anchored_pdr_median,anchored_pdr_max\n",
+        );
+        for w in &self.per_walk {
+            let (l, p) = (
+                ErrorStats::from_errors(&w.localized),
+                ErrorStats::from_errors(&w.anchored_pdr),
+            );
+            out += &format!(
+                "{},{},{},{:.4},{},{:.3},{:.3},{:.3},{:.3},{:.3},{:.3}\n",
+                w.user,
+                w.nodes,
+                w.matched,
+                w.rotation,
+                l.count,
+                l.mean,
+                l.median,
+                l.max,
+                p.mean,
+                p.median,
+                p.max
+            );
+        }
+        out
+    }
+
+    /// The distribution of the localised walks' errors beside their anchored raw PDR's.
+    pub fn error_plot(&self, title: &str) -> crate::plot::XyPlot {
+        let all = |f: fn(&LeftOut) -> &Vec<f64>| -> Vec<f64> {
+            self.per_walk
+                .iter()
+                .flat_map(|w| f(w).iter().copied())
+                .collect()
+        };
+        let (loc, pdr) = (all(|w| &w.localized), all(|w| &w.anchored_pdr));
+        let label = |name: &str, s: &ErrorStats| {
+            format!("{name}: median {:.2} m, RMSE {:.2} m", s.median, s.rmse)
+        };
+        crate::plot::error_distribution(
+            title,
+            &[
+                (
+                    label("localised on the map", &self.localized),
+                    "#1f77b4",
+                    &loc,
+                ),
+                (
+                    label(
+                        "raw PDR, anchored at its first waypoint",
+                        &self.anchored_pdr,
+                    ),
+                    "#d62728",
+                    &pdr,
+                ),
+            ],
+        )
+    }
 }
 
 /// `progress`: count the walks done on a terminal.
@@ -510,27 +586,30 @@ pub fn leave_one_out(
         })
         .collect();
     counter.finish();
-    let (mut loc, mut pdr, mut failed, mut walks) = (Vec::new(), Vec::new(), Vec::new(), 0);
-    for (l, p, f) in per_walk {
-        if let Some(f) = f {
-            failed.push(f);
-        } else if !l.is_empty() {
-            walks += 1;
-            loc.extend(l);
-            pdr.extend(p);
+    let (mut loc, mut pdr, mut failed, mut kept) = (Vec::new(), Vec::new(), Vec::new(), Vec::new());
+    for w in per_walk {
+        match w {
+            Ok(Some(l)) if !l.localized.is_empty() => {
+                loc.extend(&l.localized);
+                pdr.extend(&l.anchored_pdr);
+                kept.push(l);
+            }
+            Ok(_) => {}
+            Err(f) => failed.push(f),
         }
     }
     Ok(LeaveOneOut {
         localized: ErrorStats::from_errors(&loc),
         anchored_pdr: ErrorStats::from_errors(&pdr),
-        walks,
+        walks: kept.len(),
         failed,
+        per_walk: kept,
     })
 }
 
-/// One walk left out: its errors localised on the map of the others and as anchored PDR, or why it failed
-/// (nothing at all for a walk without two scans with motion).
-type WalkErrors = (Vec<f64>, Vec<f64>, Option<String>);
+/// One walk left out: localised on the map of the others (nothing for a walk without two scans with
+/// motion), or why it failed.
+type WalkErrors = std::result::Result<Option<LeftOut>, String>;
 
 fn leave_out(
     ds: &crate::dataset::Dataset,
@@ -540,12 +619,12 @@ fn leave_out(
     positions: MapPositions,
 ) -> WalkErrors {
     let log = &ds.users[w];
-    let fail = |e: Error| (Vec::new(), Vec::new(), Some(format!("{}: {e}", log.name)));
+    let fail = |e: Error| Err(format!("{}: {e}", log.name));
     let Ok(track) = crate::pipeline::user_track(log, &with_protocol(cfg, false), None) else {
-        return (Vec::new(), Vec::new(), None);
+        return Ok(None);
     };
     if track.nodes.len() < 2 {
-        return (Vec::new(), Vec::new(), None);
+        return Ok(None);
     }
     let mut rest = ds.clone();
     rest.users.remove(w);
@@ -585,9 +664,16 @@ fn leave_out(
     let raw: Vec<Pose2> = anchored.nodes.iter().map(|n| n.pose).collect();
     let pdr = errors_at_ground_truth(&anchored, &raw, log);
     match localize(&track, &fps, &map, opts) {
-        Ok(l) => (errors_at_ground_truth(&track, &l.poses, log), pdr, None),
+        Ok(l) => Ok(Some(LeftOut {
+            user: log.name.clone(),
+            localized: errors_at_ground_truth(&track, &l.poses, log),
+            anchored_pdr: pdr,
+            rotation: l.fit.rotation,
+            matched: l.matched,
+            nodes: l.poses.len(),
+        })),
         // Its errors name the walk already.
-        Err(e) => (Vec::new(), Vec::new(), Some(e.to_string())),
+        Err(e) => Err(e.to_string()),
     }
 }
 

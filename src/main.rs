@@ -186,7 +186,8 @@ struct LocalizeArgs {
     /// the pipeline's estimate (evaluation only: what the WiFi matching allows on a perfect map).
     #[arg(long, requires = "leave_one_out")]
     truth_map: bool,
-    /// Write the placed walks here (CSV: user, t, x, y, theta).
+    /// Write the placed walks here (CSV: user, t, x, y, theta); with --leave-one-out, a folder (which
+    /// must not exist or be empty) for `leave_one_out.csv` (per walk), `errors.svg` and `summary.md`.
     #[arg(long)]
     out: Option<PathBuf>,
     #[command(flatten)]
@@ -699,6 +700,9 @@ fn run_localize(a: LocalizeArgs) -> Result<()> {
     let opts = rfslam::localize::LocalizeOptions::default();
     let mut ds = open_dataset(&a.input, false)?;
     if a.leave_one_out {
+        if let Some(out) = &a.out {
+            rfslam::output::check_output_dir(out)?;
+        }
         let positions = if a.truth_map {
             rfslam::localize::MapPositions::GroundTruth
         } else {
@@ -714,8 +718,8 @@ fn run_localize(a: LocalizeArgs) -> Result<()> {
         for f in &r.failed {
             eprintln!("rfslam: warning: not localised: {f}");
         }
-        println!(
-            "{}: leave-one-walk-out over {} walks ({} not localised), {}, errors at the ground-truth waypoints:",
+        let mut summary = format!(
+            "{}: leave-one-walk-out over {} walks ({} not localised), {}, errors at the ground-truth waypoints:\n",
             ds.name,
             r.walks,
             r.failed.len(),
@@ -725,16 +729,38 @@ fn run_localize(a: LocalizeArgs) -> Result<()> {
                 "the map at the pipeline's estimate of the other walks"
             }
         );
-        println!("| estimate | mean +/- std | median | p90 | max | RMSE | waypoints |");
-        println!("|---|---|---|---|---|---|---|");
+        summary += "| estimate | mean +/- std | median | p90 | max | RMSE | waypoints |\n|---|---|---|---|---|---|---|\n";
         for (name, e) in [
             ("localised on the map", &r.localized),
             ("raw PDR, anchored at its first waypoint", &r.anchored_pdr),
         ] {
-            println!(
-                "| {name} | {:.2} +/- {:.2} | {:.2} | {:.2} | {:.2} | {:.2} | {} |",
+            summary += &format!(
+                "| {name} | {:.2} +/- {:.2} | {:.2} | {:.2} | {:.2} | {:.2} | {} |\n",
                 e.mean, e.std, e.median, e.p90, e.max, e.rmse, e.count
             );
+        }
+        print!("{summary}");
+        if let Some(out) = &a.out {
+            let title = format!(
+                "{}: leave-one-walk-out, {} walks{}",
+                ds.name,
+                r.walks,
+                if a.truth_map {
+                    ", map at the ground truth"
+                } else {
+                    ""
+                }
+            );
+            rfslam::output::write_dir_atomically(out, |dir| {
+                let w = |name: &str, text: &str| {
+                    let p = dir.join(name);
+                    std::fs::write(&p, text).map_err(|e| Error::io(&p, e))
+                };
+                w("leave_one_out.csv", &r.csv())?;
+                w("errors.svg", &r.error_plot(&title).render())?;
+                w("summary.md", &summary)
+            })?;
+            println!("wrote {}", out.display());
         }
         return Ok(());
     }

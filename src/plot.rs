@@ -553,6 +553,22 @@ pub fn cdf(values: &[f64], max_steps: usize) -> Vec<[f64; 2]> {
     out
 }
 
+/// The distribution functions of several sets of errors in one plot, `(legend, colour, errors)` each,
+/// metres along x.
+pub fn error_distribution(title: &str, curves: &[(String, &str, &[f64])]) -> XyPlot {
+    XyPlot {
+        title: title.into(),
+        x_label: "position error (m)".into(),
+        y_label: "fraction of samples at or below".into(),
+        lines: curves
+            .iter()
+            .map(|(name, color, errors)| Series::new(name, color, cdf(errors, 400)))
+            .collect(),
+        legend_low: true,
+        ..Default::default()
+    }
+}
+
 fn nice_step(x: f64) -> f64 {
     let p = 10f64.powf(x.max(1e-9).log10().floor());
     [1.0, 2.0, 5.0, 10.0]

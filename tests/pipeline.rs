@@ -766,6 +766,14 @@ fn localisation_leave_one_walk_out_on_a_real_floor() {
     // matches) against 2.40 m for the anchored raw PDR (the issue asks for below it: not met).
     assert!(r.walks >= 100);
     assert!(r.localized.median < 3.6, "median {}", r.localized.median);
+    // The per-walk rows add up to the table.
+    assert_eq!(r.per_walk.len(), r.walks);
+    let waypoints: usize = r.per_walk.iter().map(|w| w.localized.len()).sum();
+    assert_eq!(waypoints, r.localized.count);
+    assert!(r
+        .per_walk
+        .iter()
+        .all(|w| w.localized.len() == w.anchored_pdr.len() && w.rotation.abs() <= 0.3 + 1e-9));
 }
 
 #[test]
@@ -822,6 +830,36 @@ fn localize_command_places_walks_on_a_written_map() {
         .unwrap();
     assert!(!o.status.success());
     assert!(String::from_utf8_lossy(&o.stderr).contains("not a radio map"));
+    // Leave-one-walk-out into a folder: per-walk rows, the error distributions and the table.
+    let loo = base.join("loo");
+    let args = [
+        s("localize"),
+        s("--leave-one-out"),
+        data.clone().into(),
+        s("--backend"),
+        s("rust"),
+        s("--out"),
+        loo.clone().into(),
+    ];
+    let refs: Vec<&std::ffi::OsStr> = args.iter().map(|a| a.as_os_str()).collect();
+    let text = ok(&refs);
+    let rows = std::fs::read_to_string(loo.join("leave_one_out.csv")).unwrap();
+    assert!(
+        rows.starts_with("user,nodes,matched,fit_rotation,waypoints,"),
+        "{rows}"
+    );
+    assert_eq!(rows.lines().count(), 3, "a row per walk: {rows}");
+    let summary = std::fs::read_to_string(loo.join("summary.md")).unwrap();
+    assert!(summary.contains("leave-one-walk-out over 2 walks") && text.contains(&summary));
+    let svg = std::fs::read_to_string(loo.join("errors.svg")).unwrap();
+    assert!(svg.contains("localised on the map") && svg.matches("<polyline").count() == 2);
+    // The folder is not written over.
+    let o = Command::new(common::rfslam_bin())
+        .args(&args)
+        .output()
+        .unwrap();
+    assert!(!o.status.success());
+    assert!(String::from_utf8_lossy(&o.stderr).contains("not empty"));
 }
 
 #[test]

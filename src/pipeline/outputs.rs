@@ -435,8 +435,17 @@ fn write_plots(r: &PipelineResult, ds: &Dataset, dir: &Path) -> Result<()> {
 fn error_plot(name: &str, a: &crate::evaluate::Accuracy) -> XyPlot {
     let est: Vec<f64> = a.errors.iter().map(|e| e.1).collect();
     let odo: Vec<f64> = a.errors.iter().map(|e| e.2).collect();
-    let mut p = XyPlot {
-        title: format!(
+    // With building axes the odometry row is the snapped PDR (the measured one has no per-sample errors).
+    let odometry = if a.odometry_measured_headings.is_some() {
+        "raw odometry, headings snapped to the building axes"
+    } else {
+        "raw odometry"
+    };
+    let label = |name: &str, s: &crate::evaluate::ErrorStats| {
+        format!("{name}: median {:.2} m, RMSE {:.2} m", s.median, s.rmse)
+    };
+    crate::plot::error_distribution(
+        &format!(
             "{name}: position error at {} ground-truth samples{}",
             est.len(),
             if a.estimate_alignment == Pose2::IDENTITY {
@@ -445,29 +454,9 @@ fn error_plot(name: &str, a: &crate::evaluate::Accuracy) -> XyPlot {
                 ", after one rigid alignment"
             }
         ),
-        x_label: "position error (m)".into(),
-        y_label: "fraction of samples at or below".into(),
-        legend_low: true,
-        ..Default::default()
-    };
-    // With building axes the odometry row is the snapped PDR (the measured one has no per-sample errors).
-    let odometry = if a.odometry_measured_headings.is_some() {
-        "raw odometry, headings snapped to the building axes"
-    } else {
-        "raw odometry"
-    };
-    for (label, color, stats, errors) in [
-        ("C-SLAM-RF", "#1f77b4", &a.estimate, &est),
-        (odometry, "#d62728", &a.odometry, &odo),
-    ] {
-        p.lines.push(Series::new(
-            &format!(
-                "{label}: median {:.2} m, RMSE {:.2} m",
-                stats.median, stats.rmse
-            ),
-            color,
-            crate::plot::cdf(errors, 400),
-        ));
-    }
-    p
+        &[
+            (label("C-SLAM-RF", &a.estimate), "#1f77b4", &est),
+            (label(odometry, &a.odometry), "#d62728", &odo),
+        ],
+    )
 }
