@@ -176,7 +176,11 @@ struct LocalizeArgs {
     /// The walk(s) to place (ILC walk file or rfslam dataset); with --leave-one-out, a floor.
     input: PathBuf,
     /// The radio map (`radio_map.json` of `rfslam run`).
-    #[arg(long, required_unless_present = "leave_one_out", conflicts_with = "leave_one_out")]
+    #[arg(
+        long,
+        required_unless_present = "leave_one_out",
+        conflicts_with = "leave_one_out"
+    )]
     map: Option<PathBuf>,
     /// Each walk of the floor in turn: left out of a pipeline run (with --config) whose estimate is
     /// the map, then placed on it; prints the errors beside the anchored raw PDR of the same walks.
