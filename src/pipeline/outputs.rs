@@ -446,12 +446,12 @@ fn error_plot(name: &str, a: &crate::evaluate::Accuracy) -> XyPlot {
     };
     crate::plot::error_distribution(
         &format!(
-            "{name}: position error at {} ground-truth samples{}",
+            "{name}: position errors, {} samples{}",
             est.len(),
             if a.estimate_alignment == Pose2::IDENTITY {
                 ""
             } else {
-                ", after one rigid alignment"
+                ", one rigid alignment"
             }
         ),
         &[
