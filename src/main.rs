@@ -506,8 +506,8 @@ fn load_config(path: Option<&Path>) -> Result<rfslam::config::Config> {
 
 fn print_accuracy(a: &rfslam::evaluate::Accuracy) {
     println!("accuracy ({}):", a.protocol);
-    println!("| estimate | mean +/- std | max / median | RMSE | nodes |");
-    println!("|---|---|---|---|---|");
+    println!("| estimate | mean +/- std | max / median | p90 | RMSE | samples |");
+    println!("|---|---|---|---|---|---|");
     let snapped = a.odometry_measured_headings.is_some();
     let rows = [
         ("C-SLAM-RF", Some(&a.estimate)),
@@ -530,8 +530,8 @@ fn print_accuracy(a: &rfslam::evaluate::Accuracy) {
     ];
     for (name, e) in rows.into_iter().filter_map(|(n, e)| Some((n, e?))) {
         println!(
-            "| {name} | {:.2} +/- {:.2} | {:.2} / {:.2} | {:.2} | {} |",
-            e.mean, e.std, e.max, e.median, e.rmse, e.count
+            "| {name} | {:.2} +/- {:.2} | {:.2} / {:.2} | {:.2} | {:.2} | {} |",
+            e.mean, e.std, e.max, e.median, e.p90, e.rmse, e.count
         );
     }
     if a.per_user.len() <= 12 {
