@@ -210,8 +210,9 @@ pub enum StartProtocol {
     Auto,
     /// The paper: every user starts at the same place; the first nodes are joined by track links.
     Common,
-    /// Each track's first node gets a position prior from the user's first ground-truth waypoint
-    /// (heading from the compass); no other ground truth is used.
+    /// Each track's first node gets a position prior from the user's first ground-truth waypoint,
+    /// carried to the node's time by the track's own odometry (heading from the compass); no other
+    /// ground truth is used.
     Anchored,
     /// No ground truth at all: walks are placed relative to each other from WiFi (`[placement]`), those
     /// that cannot be linked are reported as unplaced.

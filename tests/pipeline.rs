@@ -528,11 +528,17 @@ fn anchored_protocol_uses_priors_not_links() {
         a.estimate.mean,
         a.odometry.mean
     );
-    // Each track starts on its first ground-truth position.
-    let first = r.tracks[0].nodes[0].pose;
-    let g = rfslam::evaluate::ground_truth_at(&ds.users[0].ground_truth, r.tracks[0].nodes[0].t)
-        .unwrap();
-    assert!((first.x - g[0]).abs() < 1e-9 && (first.y - g[1]).abs() < 1e-9);
+    // Each track's dead reckoning passes its first waypoint at that waypoint's time: no other ground
+    // truth places it (interpolating the ground truth at the first node's time would use the second).
+    for (t, tr) in r.tracks.iter().enumerate() {
+        let g = ds.users[r.user_of_track[t]].ground_truth[0];
+        let p = rfslam::motion::interpolate_pose(&tr.dense, g.t).unwrap_or(tr.dense[0].1);
+        assert!(
+            (p.x - g.x).abs() < 1e-9 && (p.y - g.y).abs() < 1e-9,
+            "{}: {p:?} at the first waypoint {g:?}",
+            tr.user
+        );
+    }
 }
 
 #[test]
@@ -554,8 +560,16 @@ fn anchored_walks_on_real_floors_end_better_than_their_dead_reckoning() {
             a.odometry.median,
             a.odometry_oracle_translation.rmse
         );
-        // Measured: F4 3.63 against 4.14 m, B1 3.79 against 4.42 m (the issue asks for 30 % below:
-        // not met). Without the per-pair cap and the Cauchy loss the loops made it worse: 6.21 and 5.76.
+        // The anchor is the first waypoint alone: each walk's first scan comes ~2 s after it, and the
+        // dead reckoning carries it there (the ground truth interpolated at the scan would use the
+        // second waypoint too).
+        for (t, tr) in r.tracks.iter().enumerate() {
+            let g = ds.users[r.user_of_track[t]].ground_truth[0];
+            let p = rfslam::motion::interpolate_pose(&tr.dense, g.t).unwrap_or(tr.dense[0].1);
+            assert!((p.x - g.x).hypot(p.y - g.y) < 1e-6, "{}", tr.user);
+        }
+        // Measured: F4 3.85 against 4.48 m, B1 4.08 against 4.79 m (the issue asks for 30 % below:
+        // not met). Without the per-pair cap and the Cauchy loss the loops made it worse: 6.22 and 5.90.
         assert!(
             a.estimate.rmse < 0.92 * a.odometry.rmse,
             "{floor}: {} vs {}",
@@ -563,8 +577,8 @@ fn anchored_walks_on_real_floors_end_better_than_their_dead_reckoning() {
             a.odometry.rmse
         );
         assert!(a.estimate.median < a.odometry.median);
-        // With the walk refit (configs/anchored_refit.toml). Measured: F4 3.30, B1 3.55 m (20 % below
-        // the raw PDR on both).
+        // With the walk refit (configs/anchored_refit.toml). Measured: F4 3.55, B1 3.92 m (21 % and 18 %
+        // below the raw PDR).
         let mut refit = opts.clone();
         refit.config.refit.enabled = true;
         let rr = run(&ds, &refit).unwrap();
@@ -583,8 +597,8 @@ fn anchored_walks_on_real_floors_end_better_than_their_dead_reckoning() {
             a.odometry.rmse
         );
         // Step headings snapped to the floor's walking directions (`motion.building_axes`), alone and with
-        // the refit (configs/anchored_axes_refit.toml). Measured: F4 3.30 and 2.98 m (28 % below the raw
-        // PDR), B1 3.63 and 3.48 m (21 %); the axes at -13.3 and -10.8 degrees, strength 0.45 and 0.44.
+        // the refit (configs/anchored_axes_refit.toml). Measured: F4 3.53 and 3.28 m (27 % below the raw
+        // PDR), B1 3.88 and 3.76 m (21.5 %); the axes at -13.3 and -10.8 degrees, strength 0.45 and 0.44.
         let mut axes = opts.clone();
         axes.config.motion.building_axes = true;
         let ra = run(&ds, &axes).unwrap();
@@ -762,10 +776,10 @@ fn localisation_leave_one_walk_out_on_a_real_floor() {
         "ILC F4 leave-one-walk-out: {} walks, localised median {:.2} m (mean {:.2}), anchored raw PDR median {:.2} m",
         r.walks, r.localized.median, r.localized.mean, r.anchored_pdr.median
     );
-    // Measured: 104 walks, median 3.17 m with the walk fitted whole (4.20 m averaging each node's
-    // matches) against 2.40 m for the anchored raw PDR (the issue asks for below it: not met).
+    // Measured: 104 walks, median 3.44 m with the walk fitted whole against 2.80 m for the anchored raw
+    // PDR (the issue asks for below it: not met).
     assert!(r.walks >= 100);
-    assert!(r.localized.median < 3.6, "median {}", r.localized.median);
+    assert!(r.localized.median < 3.8, "median {}", r.localized.median);
     // The per-walk rows add up to the table.
     assert_eq!(r.per_walk.len(), r.walks);
     let waypoints: usize = r.per_walk.iter().map(|w| w.localized.len()).sum();

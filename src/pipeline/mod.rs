@@ -110,10 +110,20 @@ pub struct PipelineOptions {
     pub progress: bool,
 }
 
-/// The position a track is anchored at: the ground truth at its first node's time, or the first waypoint.
-fn anchor(log: &UserLog, t: f64) -> Option<[f64; 2]> {
+/// The position a track's first node is anchored at: the first waypoint, carried to the node's time by
+/// the track's own odometry (the walk between the two), so no other waypoint is used.
+fn anchor(log: &UserLog, track: &Track) -> Option<[f64; 2]> {
     let g = log.ground_truth.first()?;
-    Some(crate::evaluate::ground_truth_at(&log.ground_truth, t).unwrap_or([g.x, g.y]))
+    let first = track.nodes.first()?;
+    // Odometry at the waypoint's time; before or after the odometry's span, its first or last pose.
+    let at = |t: f64| {
+        crate::motion::interpolate_pose(&track.dense, t).or_else(|| {
+            let (a, b) = (track.dense.first()?, track.dense.last()?);
+            Some(if t < a.0 { a.1 } else { b.1 })
+        })
+    };
+    let p = at(g.t).unwrap_or(first.pose);
+    Some([g.x + first.pose.x - p.x, g.y + first.pose.y - p.y])
 }
 
 /// Whether a user's track comes from Tango-style poses (else from the step counter).
@@ -150,10 +160,7 @@ pub fn user_track(log: &UserLog, cfg: &Config, axes: Option<&BuildingAxes>) -> R
     if anchored {
         // Move the whole track so its first node sits on the anchor (headings are kept: the compass's
         // for the step counter, the odometry's own for Tango-style tracks).
-        if let (Some(first), Some(a)) = (
-            track.nodes.first().copied(),
-            track.nodes.first().and_then(|n| anchor(log, n.t)),
-        ) {
+        if let (Some(first), Some(a)) = (track.nodes.first().copied(), anchor(log, &track)) {
             translate(&mut track, a[0] - first.pose.x, a[1] - first.pose.y);
         }
     }
@@ -617,7 +624,7 @@ fn build_graph(
         .map_err(|e| Error::Invalid(format!("anchor prior: {e}")))?;
         for (t, tr) in tracks.iter().enumerate() {
             let n = tr.nodes[0];
-            if let Some(a) = anchor(logs[t], n.t) {
+            if let Some(a) = anchor(logs[t], tr) {
                 g.add_edge(
                     None,
                     vid(t, 0),
