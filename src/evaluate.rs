@@ -18,6 +18,14 @@ pub struct ErrorStats {
 }
 
 impl ErrorStats {
+    /// `name: median M m, RMSE R m`, a plot's legend entry.
+    pub fn legend(&self, name: &str) -> String {
+        format!(
+            "{name}: median {:.2} m, RMSE {:.2} m",
+            self.median, self.rmse
+        )
+    }
+
     pub fn from_errors(errors: &[f64]) -> Self {
         if errors.is_empty() {
             return ErrorStats::default();

@@ -536,22 +536,17 @@ impl LeaveOneOut {
                 .collect()
         };
         let (loc, pdr) = (all(|w| &w.localized), all(|w| &w.anchored_pdr));
-        let label = |name: &str, s: &ErrorStats| {
-            format!("{name}: median {:.2} m, RMSE {:.2} m", s.median, s.rmse)
-        };
         crate::plot::error_distribution(
             title,
             &[
                 (
-                    label("localised on the map", &self.localized),
+                    self.localized.legend("localised on the map"),
                     "#1f77b4",
                     &loc,
                 ),
                 (
-                    label(
-                        "raw PDR, anchored at its first waypoint",
-                        &self.anchored_pdr,
-                    ),
+                    self.anchored_pdr
+                        .legend("raw PDR, anchored at its first waypoint"),
                     "#d62728",
                     &pdr,
                 ),

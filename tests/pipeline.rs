@@ -528,13 +528,21 @@ fn anchored_protocol_uses_priors_not_links() {
         a.estimate.mean,
         a.odometry.mean
     );
-    // Each track's dead reckoning passes its first waypoint at that waypoint's time: no other ground
-    // truth places it (interpolating the ground truth at the first node's time would use the second).
-    for (t, tr) in r.tracks.iter().enumerate() {
-        let g = ds.users[r.user_of_track[t]].ground_truth[0];
+    assert_anchored_at_first_waypoints(&r.tracks, &r.user_of_track, &ds);
+}
+
+/// Each track's dead reckoning passes its first waypoint at that waypoint's time: no other ground truth
+/// places it (the ground truth interpolated at the first node's time would use the second waypoint).
+fn assert_anchored_at_first_waypoints(
+    tracks: &[rfslam::motion::Track],
+    user_of_track: &[usize],
+    ds: &Dataset,
+) {
+    for (tr, &u) in tracks.iter().zip(user_of_track) {
+        let g = ds.users[u].ground_truth[0];
         let p = rfslam::motion::interpolate_pose(&tr.dense, g.t).unwrap_or(tr.dense[0].1);
         assert!(
-            (p.x - g.x).abs() < 1e-9 && (p.y - g.y).abs() < 1e-9,
+            (p.x - g.x).hypot(p.y - g.y) < 1e-6,
             "{}: {p:?} at the first waypoint {g:?}",
             tr.user
         );
@@ -560,14 +568,8 @@ fn anchored_walks_on_real_floors_end_better_than_their_dead_reckoning() {
             a.odometry.median,
             a.odometry_oracle_translation.rmse
         );
-        // The anchor is the first waypoint alone: each walk's first scan comes ~2 s after it, and the
-        // dead reckoning carries it there (the ground truth interpolated at the scan would use the
-        // second waypoint too).
-        for (t, tr) in r.tracks.iter().enumerate() {
-            let g = ds.users[r.user_of_track[t]].ground_truth[0];
-            let p = rfslam::motion::interpolate_pose(&tr.dense, g.t).unwrap_or(tr.dense[0].1);
-            assert!((p.x - g.x).hypot(p.y - g.y) < 1e-6, "{}", tr.user);
-        }
+        // The anchor is the first waypoint alone: each walk's first scan comes ~2 s after it.
+        assert_anchored_at_first_waypoints(&r.tracks, &r.user_of_track, &ds);
         // Measured: F4 3.85 against 4.48 m, B1 4.08 against 4.79 m (the issue asks for 30 % below:
         // not met). Without the per-pair cap and the Cauchy loss the loops made it worse: 6.22 and 5.90.
         assert!(

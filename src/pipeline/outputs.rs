@@ -441,9 +441,6 @@ fn error_plot(name: &str, a: &crate::evaluate::Accuracy) -> XyPlot {
     } else {
         "raw odometry"
     };
-    let label = |name: &str, s: &crate::evaluate::ErrorStats| {
-        format!("{name}: median {:.2} m, RMSE {:.2} m", s.median, s.rmse)
-    };
     crate::plot::error_distribution(
         &format!(
             "{name}: position errors, {} samples{}",
@@ -455,8 +452,8 @@ fn error_plot(name: &str, a: &crate::evaluate::Accuracy) -> XyPlot {
             }
         ),
         &[
-            (label("C-SLAM-RF", &a.estimate), "#1f77b4", &est),
-            (label(odometry, &a.odometry), "#d62728", &odo),
+            (a.estimate.legend("C-SLAM-RF"), "#1f77b4", &est),
+            (a.odometry.legend(odometry), "#d62728", &odo),
         ],
     )
 }
