@@ -119,7 +119,8 @@ pub fn refit(
 }
 
 /// The move of walk `t` maximising its kernel likelihood on the other walks plus the priors: grids over
-/// rotation and scale, then translation, within two prior deviations, then a pattern search inside the same box.
+/// rotation and scale, then translation, within two prior deviations, then a pattern search inside the
+/// same box.
 fn fit_move(
     t: usize,
     estimate: &[Vec<Pose2>],

@@ -622,17 +622,11 @@ fn build_graph(
             s.anchor_heading_variance,
         ])
         .map_err(|e| Error::Invalid(format!("anchor prior: {e}")))?;
+        // `user_track` moved each track onto its anchor: the prior holds its first node there.
         for (t, tr) in tracks.iter().enumerate() {
-            let n = tr.nodes[0];
-            if let Some(a) = anchor(logs[t], tr) {
-                g.add_edge(
-                    None,
-                    vid(t, 0),
-                    Pose2::new(a[0], a[1], n.pose.theta),
-                    info,
-                    EdgeKind::Prior,
-                )
-                .map_err(|e| Error::Invalid(format!("anchor prior: {e}")))?;
+            if !logs[t].ground_truth.is_empty() {
+                g.add_edge(None, vid(t, 0), tr.nodes[0].pose, info, EdgeKind::Prior)
+                    .map_err(|e| Error::Invalid(format!("anchor prior: {e}")))?;
             }
         }
     } else if cfg.start.protocol == StartProtocol::Unknown {
