@@ -81,6 +81,14 @@ fn matches_of(
         .collect()
 }
 
+/// The kernel a match supports a position with, from the refit's settings.
+fn kernel_of(cfg: &RefitConfig) -> Kernel {
+    Kernel {
+        sigma: cfg.kernel_sigma,
+        similarity_power: cfg.similarity_power,
+    }
+}
+
 /// Refits every walk of `estimate` (one pose per node of `tracks`) against the others; returns the moved
 /// estimate.
 pub fn refit(
@@ -90,10 +98,7 @@ pub fn refit(
     cfg: &RefitConfig,
 ) -> (Vec<Vec<Pose2>>, RefitReport) {
     let matches = matches_of(tracks, fingerprints, cfg);
-    let kernel = Kernel {
-        sigma: cfg.kernel_sigma,
-        similarity_power: cfg.similarity_power,
-    };
+    let kernel = kernel_of(cfg);
     let moves: Vec<WalkMove> = (0..tracks.len())
         .into_par_iter()
         .map(|t| fit_move(t, estimate, &matches[t], &kernel, cfg).part(1.0 - cfg.damping))
@@ -320,10 +325,7 @@ mod tests {
         };
         let matches = matches_of(&tracks, &fps, &cfg);
         assert!(matches[0].iter().all(|m| !m.is_empty()));
-        let kernel = Kernel {
-            sigma: cfg.kernel_sigma,
-            similarity_power: cfg.similarity_power,
-        };
+        let kernel = kernel_of(&cfg);
         let m = fit_move(0, &est, &matches[0], &kernel, &cfg);
         // The inverse of what the PDR did: -0.1 rad and 1 / 0.92 = 1.087 (the priors pull a little
         // towards the identity).
@@ -349,10 +351,7 @@ mod tests {
             ..Default::default()
         };
         let matches = matches_of(&tracks, &fps, &cfg);
-        let kernel = Kernel {
-            sigma: cfg.kernel_sigma,
-            similarity_power: cfg.similarity_power,
-        };
+        let kernel = kernel_of(&cfg);
         let m = fit_move(0, &est, &matches[0], &kernel, &cfg);
         assert!(m.rotation.abs() <= 0.02 + 1e-9, "{m:?}");
         assert!((m.scale - 1.0).abs() <= 0.02 + 1e-9, "{m:?}");
