@@ -521,6 +521,16 @@ impl Config {
                 return Err(format!("{k} must be positive, got {v}"));
             }
         }
+        self.motion
+            .step_length
+            .validate()
+            .map_err(|e| format!("motion.step_length: {e}"))?;
+        for (k, n) in [
+            ("motion.tango_noise", &self.motion.tango_noise),
+            ("motion.pdr_noise", &self.motion.pdr_noise),
+        ] {
+            n.validate().map_err(|e| format!("{k}: {e}"))?;
+        }
         if self.motion.axis_gate >= std::f64::consts::FRAC_PI_4 {
             return Err(format!(
                 "motion.axis_gate must be below pi/4 (half the angle between two walking directions), got {}",
@@ -764,6 +774,22 @@ mod tests {
             .unwrap_err()
             .to_string();
         assert!(e.contains("motion.scale_sigma must be positive"), "{e}");
+        for (text, wanted) in [
+            (
+                "[motion.step_length]\nmodel = \"fixed\"\nmetres = 0.0\n",
+                "c.toml: motion.step_length: a fixed step length must be in (0, 3] m, got 0",
+            ),
+            (
+                "[motion.tango_noise]\nsigma_xy0 = 0.0\nsigma_xy_per_m = 0.05\nsigma_theta0 = 0.0\n\
+                 sigma_theta_per_rad = 0.02\nsigma_theta_per_m = 0.005\n",
+                "c.toml: motion.tango_noise: sigma_xy0 and sigma_theta0 must be positive",
+            ),
+        ] {
+            let e = Config::parse(text, Path::new("c.toml"))
+                .unwrap_err()
+                .to_string();
+            assert!(e.contains(wanted), "{e}");
+        }
         let e = Config::parse(
             "[fingerprint]\nrss_threshold = \"low\"\n",
             Path::new("c.toml"),

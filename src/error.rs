@@ -3,8 +3,8 @@ use std::path::PathBuf;
 
 #[derive(Debug, thiserror::Error)]
 pub enum Error {
-    /// Malformed input at a line of a file.
-    #[error("{}:{line}: {reason}", file.display())]
+    /// Malformed input at a line of a file (line 0: the file as a whole).
+    #[error("{}{}: {reason}", file.display(), line_suffix(*line))]
     Parse {
         file: PathBuf,
         line: usize,
@@ -45,6 +45,15 @@ impl Error {
             path: path.into(),
             source,
         }
+    }
+}
+
+/// `:LINE`, or nothing for line 0 (an error about the whole file, such as a config value out of range).
+fn line_suffix(line: usize) -> String {
+    if line == 0 {
+        String::new()
+    } else {
+        format!(":{line}")
     }
 }
 

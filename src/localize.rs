@@ -760,7 +760,7 @@ pub(crate) mod tests {
             dense: Vec::new(),
             warnings: Vec::new(),
         };
-        track.connect(&MotionNoise::PDR);
+        track.connect(&MotionNoise::PDR).unwrap();
         track
     }
 

@@ -1,8 +1,8 @@
 //! rfslam's own dataset format (see `docs/FORMAT.md`): a folder per dataset, a folder per user, one CSV
 //! file with a header per stream, SI units, times in seconds, headings counter-clockwise from +x (east).
 use super::{
-    ilc::merge_duplicates, sort_and_dedup, AccelSample, BssidTable, Dataset, GroundTruth,
-    HeadingSample, Reading, Scan, TimedPose, UserLog,
+    ilc::merge_duplicates, limits::Quantity, sort_and_dedup, AccelSample, BssidTable, Dataset,
+    GroundTruth, HeadingSample, Reading, Scan, TimedPose, UserLog,
 };
 use crate::error::{Error, Result};
 use crate::output::write_dir_atomically;
@@ -90,11 +90,30 @@ fn read_csv(
                     ),
                 ));
             }
+            if let Some(why) = quantity_of(header[k]).and_then(|q| q.out_of_range(v)) {
+                return Err(Error::parse(
+                    file,
+                    line,
+                    format!("column {}: {why}", header[k]),
+                ));
+            }
             nums.push(v);
         }
         row(line, &rec, &nums)?;
     }
     Ok(true)
+}
+
+/// The physical quantity of a numeric column, by its header name.
+fn quantity_of(column: &str) -> Option<Quantity> {
+    Some(match column {
+        "t" => Quantity::Time,
+        "x" | "y" | "x0" | "y0" | "x1" | "y1" => Quantity::Coordinate,
+        "theta" | "heading" => Quantity::Angle,
+        "ax" | "ay" | "az" => Quantity::Acceleration,
+        "rss_dbm" => Quantity::Rss,
+        _ => return None,
+    })
 }
 
 fn warn_order(
@@ -138,13 +157,6 @@ pub fn read_user(
         let bssid = rec.get(1).unwrap_or("");
         if bssid.is_empty() {
             return Err(Error::parse(&f, line, "empty bssid"));
-        }
-        if n[2] > 0.0 {
-            return Err(Error::parse(
-                &f,
-                line,
-                format!("rss_dbm {} is positive: RSS is in dBm, below 0", n[2]),
-            ));
         }
         wifi.push((
             n[0],
@@ -537,6 +549,31 @@ mod tests {
         let e = read_dataset(&root).unwrap_err().to_string();
         assert!(
             e.contains("odometry.csv:2:") && e.contains("not a number"),
+            "{e}"
+        );
+        // Finite values outside what a phone can log are errors too, not garbage for later stages.
+        std::fs::write(u.join(ODOMETRY), "t,x,y,theta\n0,0,0,0\n1,1e308,0,0\n").unwrap();
+        let e = read_dataset(&root).unwrap_err().to_string();
+        assert!(
+            e.contains("odometry.csv:3: column x: 1e308 is beyond 1e6 m"),
+            "{e}"
+        );
+        std::fs::write(u.join(ODOMETRY), "t,x,y,theta\n0,0,0,0\n").unwrap();
+        std::fs::write(
+            u.join(ACCELEROMETER),
+            "t,ax,ay,az\n0,0,0,9.8\n0.02,0,-2e3,9.8\n",
+        )
+        .unwrap();
+        let e = read_dataset(&root).unwrap_err().to_string();
+        assert!(
+            e.contains("accelerometer.csv:3: column ay: -2000 is beyond 1000 m/s^2"),
+            "{e}"
+        );
+        std::fs::remove_file(u.join(ACCELEROMETER)).unwrap();
+        std::fs::write(u.join(WIFI), "t,bssid,rss_dbm\n0,aa:01,5\n").unwrap();
+        let e = read_dataset(&root).unwrap_err().to_string();
+        assert!(
+            e.contains("wifi.csv:2: column rss_dbm: 5 is outside"),
             "{e}"
         );
         std::fs::remove_dir_all(&root).unwrap();

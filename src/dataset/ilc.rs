@@ -6,6 +6,7 @@
 //! for, a BSSID heard twice in a scan (two bands) keeps its stronger reading, the heading is the Android
 //! azimuth of the rotation vector converted to the map convention, and waypoints are the ground truth.
 //! Unknown record types are skipped and counted.
+use super::limits::Quantity;
 use super::{
     sort_and_dedup, AccelSample, Dataset, GroundTruth, HeadingSample, Reading, Scan, UserLog,
 };
@@ -220,33 +221,46 @@ fn read_walk(file: &Path, options: &IlcOptions) -> Result<Walk> {
             continue;
         };
         let t = t_ms as f64 / 1000.0;
-        let num = |k: usize| {
+        if Quantity::Time.out_of_range(t).is_some() {
+            malformed.push(lineno);
+            continue;
+        }
+        // A number of the record's quantity within its physical range (`limits`), else the line is malformed.
+        let num = |k: usize, q: Quantity| {
             f.get(k)
                 .and_then(|s| s.trim().parse::<f64>().ok())
-                .filter(|v| v.is_finite())
+                .filter(|v| v.is_finite() && q.out_of_range(*v).is_none())
         };
+        let acc = |k: usize| num(k, Quantity::Acceleration);
+        // Rotation-vector components are a unit quaternion's vector part: |v| <= 1.
+        let rot = |k: usize| {
+            f.get(k)
+                .and_then(|s| s.trim().parse::<f64>().ok())
+                .filter(|v| v.abs() <= 1.01)
+        };
+        let xy = |k: usize| num(k, Quantity::Coordinate);
         match f[1] {
-            "TYPE_ACCELEROMETER" => match (num(2), num(3), num(4)) {
+            "TYPE_ACCELEROMETER" => match (acc(2), acc(3), acc(4)) {
                 (Some(x), Some(y), Some(z)) => {
                     log.accelerometer.push(AccelSample { t, a: [x, y, z] })
                 }
                 _ => malformed.push(lineno),
             },
-            "TYPE_ROTATION_VECTOR" => match (num(2), num(3), num(4)) {
+            "TYPE_ROTATION_VECTOR" => match (rot(2), rot(3), rot(4)) {
                 (Some(x), Some(y), Some(z)) => match heading_from_rotation_vector(x, y, z) {
                     Some(h) => log.heading.push(HeadingSample { t, heading: h }),
                     None => malformed.push(lineno),
                 },
                 _ => malformed.push(lineno),
             },
-            "TYPE_WAYPOINT" => match (num(2), num(3)) {
+            "TYPE_WAYPOINT" => match (xy(2), xy(3)) {
                 (Some(x), Some(y)) => log.ground_truth.push(GroundTruth { t, x, y }),
                 _ => malformed.push(lineno),
             },
             "TYPE_WIFI" => {
                 let bssid = f.get(3).map(|s| s.trim()).unwrap_or("");
                 let last_seen = f.get(6).and_then(|s| s.trim().parse::<i64>().ok());
-                match (num(4), last_seen) {
+                match (num(4, Quantity::Rss), last_seen) {
                     (Some(rss), Some(ls)) if !bssid.is_empty() => {
                         wifi.push((t_ms, bssid.to_string(), rss, ls))
                     }

@@ -4,6 +4,7 @@
 pub mod floor_plan;
 pub mod format;
 pub mod ilc;
+pub mod limits;
 
 use crate::error::{Error, Result};
 use crate::variables::Pose2;

@@ -47,21 +47,36 @@ pub struct Track {
 }
 
 impl Track {
-    /// Builds odometry edges between consecutive nodes from their poses and travelled distances.
-    pub fn connect(&mut self, noise: &MotionNoise) {
+    /// Builds odometry edges between consecutive nodes from their poses and travelled distances. Fails,
+    /// naming the two nodes' times, when a relative motion is not finite (positions so large their
+    /// differences overflow) or the noise model gives it no positive variance.
+    pub fn connect(&mut self, noise: &MotionNoise) -> std::result::Result<(), String> {
         self.edges = self
             .nodes
             .windows(2)
             .enumerate()
             .map(|(k, w)| {
                 let z = w[0].pose.between(&w[1].pose);
-                OdometryEdge {
+                let distance = w[1].distance - w[0].distance;
+                let finite = z.x.is_finite() && z.y.is_finite() && z.theta.is_finite();
+                let information = noise
+                    .information(distance, z.theta.abs())
+                    .filter(|_| finite && distance.is_finite())
+                    .ok_or_else(|| {
+                        format!(
+                            "the motion from t = {} to t = {} is not finite or has no positive variance \
+                             (positions too large, or a noise model without constant terms)",
+                            w[0].t, w[1].t
+                        )
+                    })?;
+                Ok(OdometryEdge {
                     from: k,
                     measurement: z,
-                    information: noise.information(w[1].distance - w[0].distance, z.theta.abs()),
-                }
+                    information,
+                })
             })
-            .collect();
+            .collect::<std::result::Result<_, String>>()?;
+        Ok(())
     }
 
     /// Total distance travelled, metres.
@@ -99,6 +114,30 @@ pub fn interpolate_pose(series: &[(f64, Pose2)], t: f64) -> Option<Pose2> {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn a_track_whose_motion_overflows_is_an_error_naming_the_times() {
+        let node = |t: f64, x: f64| Node {
+            t,
+            scan: 0,
+            pose: Pose2::new(x, 0.0, 0.0),
+            distance: x.abs(),
+        };
+        let mut track = Track {
+            nodes: vec![
+                node(0.0, 0.0),
+                node(1.0, 1.0),
+                node(2.0, 1e308),
+                node(3.0, -1e308),
+            ],
+            ..Default::default()
+        };
+        let e = track.connect(&MotionNoise::TANGO).unwrap_err();
+        assert!(e.contains("from t = 2 to t = 3"), "{e}");
+        track.nodes.truncate(2);
+        track.connect(&MotionNoise::TANGO).unwrap();
+        assert_eq!(track.edges.len(), 1);
+    }
 
     #[test]
     fn interpolates_poses() {

@@ -24,6 +24,24 @@ impl Default for StepLength {
 }
 
 impl StepLength {
+    /// A fixed length in (0, 3] m; Weinberg's `k` positive and `0 < min <= max <= 3` m (no stride is longer).
+    pub fn validate(&self) -> std::result::Result<(), String> {
+        let step = |v: f64| v.is_finite() && v > 0.0 && v <= 3.0;
+        match *self {
+            StepLength::Fixed { metres } if !step(metres) => Err(format!(
+                "a fixed step length must be in (0, 3] m, got {metres}"
+            )),
+            StepLength::Weinberg { k, min, max }
+                if !(k.is_finite() && k > 0.0 && step(min) && step(max) && min <= max) =>
+            {
+                Err(format!(
+                    "Weinberg needs k > 0 and 0 < min <= max <= 3 m, got k = {k}, min = {min}, max = {max}"
+                ))
+            }
+            _ => Ok(()),
+        }
+    }
+
     pub fn length(&self, range: f64) -> f64 {
         match *self {
             StepLength::Fixed { metres } => metres,
@@ -101,7 +119,9 @@ impl Pdr {
                 .warnings
                 .push(format!("{src}: no steps detected: the user never walks"));
         }
-        track.connect(noise);
+        track
+            .connect(noise)
+            .map_err(|e| Error::Invalid(format!("{src}: {e}")))?;
         Ok(track)
     }
 

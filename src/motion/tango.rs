@@ -55,7 +55,8 @@ pub fn track(log: &UserLog, noise: &MotionNoise) -> Result<Track> {
             log.source.display()
         ));
     }
-    t.connect(noise);
+    t.connect(noise)
+        .map_err(|e| Error::Invalid(format!("{}: {e}", log.source.display())))?;
     Ok(t)
 }
 
@@ -106,8 +107,8 @@ mod tests {
         assert_eq!(z, expect);
         assert!(tr.warnings[0].contains("1 scan(s) outside"));
         // Larger motions get less information.
-        let small = MotionNoise::TANGO.information(1.0, 0.0).matrix()[(0, 0)];
-        let large = MotionNoise::TANGO.information(10.0, 0.0).matrix()[(0, 0)];
+        let small = MotionNoise::TANGO.information(1.0, 0.0).unwrap().matrix()[(0, 0)];
+        let large = MotionNoise::TANGO.information(10.0, 0.0).unwrap().matrix()[(0, 0)];
         assert!(large < small);
     }
 }

@@ -212,9 +212,24 @@ pub fn run(ds: &Dataset, opts: &PipelineOptions) -> Result<PipelineResult> {
         }
     }
     if tracks.is_empty() {
+        // The reasons each user was left out are the error's substance: say them (the first few).
+        let mut why = warnings
+            .iter()
+            .take(5)
+            .cloned()
+            .collect::<Vec<_>>()
+            .join("; ");
+        if warnings.len() > 5 {
+            why.push_str(&format!("; and {} more", warnings.len() - 5));
+        }
         return Err(Error::Invalid(format!(
-            "{}: no user has both WiFi scans and motion",
-            ds.source.display()
+            "{}: no user has both WiFi scans and motion{}",
+            ds.source.display(),
+            if why.is_empty() {
+                String::new()
+            } else {
+                format!(" ({why})")
+            }
         )));
     }
     // The floor's walking directions (beyond the paper): learned from the step-counter tracks, which are

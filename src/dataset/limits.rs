@@ -1,0 +1,71 @@
+//! The physical range of every logged quantity. A finite value far outside it (a sensor glitch, a wrong
+//! unit, a corrupted file) would not fail any later stage loudly: 1e308 m overflows an odometry edge, one
+//! 1e308 m/s^2 sample flattens a whole walk's step counter. Readers reject such values where they read them,
+//! naming the file and line.
+
+/// A quantity read from a log, with the largest magnitude a phone can report.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Quantity {
+    /// Seconds since any epoch: up to about year 5000 in Unix seconds (milliseconds or nanoseconds are
+    /// beyond it).
+    Time,
+    /// Metres from the dataset's origin: 1000 km, far beyond any building.
+    Coordinate,
+    /// Radians: up to 1e6, room for headings accumulated over many turns.
+    Angle,
+    /// Accelerometer component, m/s^2: 1000 (about 100 g; phone accelerometers saturate at 16-32 g).
+    Acceleration,
+    /// Received signal strength, dBm: from -200 (no receiver reports less) to 0.
+    Rss,
+}
+
+impl Quantity {
+    /// `None` when `v` is a value the quantity can take, else the reason (for an error message).
+    pub fn out_of_range(self, v: f64) -> Option<String> {
+        let (ok, reason) = match self {
+            Quantity::Time => (v.abs() <= 1e11, "beyond 1e11 s: times are in seconds"),
+            Quantity::Coordinate => (v.abs() <= 1e6, "beyond 1e6 m: positions are in metres"),
+            Quantity::Angle => (v.abs() <= 1e6, "beyond 1e6 rad: angles are in radians"),
+            Quantity::Acceleration => (
+                v.abs() <= 1e3,
+                "beyond 1000 m/s^2 (about 100 g), more than any phone reports",
+            ),
+            Quantity::Rss => (
+                (-200.0..=0.0).contains(&v),
+                "outside -200..0 dBm: RSS is in dBm, below 0",
+            ),
+        };
+        // Short exponent form for huge values, as a user would type them.
+        let shown = if v.abs() >= 1e6 {
+            format!("{v:e}")
+        } else {
+            format!("{v}")
+        };
+        (!ok).then(|| format!("{shown} is {reason}"))
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::Quantity::*;
+
+    #[test]
+    fn values_a_phone_logs_pass_and_glitches_do_not() {
+        assert!(Time.out_of_range(1_574_655_841.99).is_none());
+        assert!(
+            Time.out_of_range(1_574_655_841_990.0).is_some(),
+            "milliseconds"
+        );
+        assert!(Coordinate.out_of_range(-250.0).is_none());
+        assert_eq!(
+            Coordinate.out_of_range(1e308).unwrap(),
+            "1e308 is beyond 1e6 m: positions are in metres"
+        );
+        assert!(Angle.out_of_range(-37.7).is_none());
+        assert!(Acceleration.out_of_range(9.81).is_none());
+        assert!(Acceleration.out_of_range(-1e308).is_some());
+        assert!(Rss.out_of_range(-93.0).is_none());
+        assert!(Rss.out_of_range(3.0).is_some());
+        assert!(Rss.out_of_range(-1e9).is_some());
+    }
+}
