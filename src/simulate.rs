@@ -182,6 +182,32 @@ impl SimConfig {
                 self.miss_probability
             ));
         }
+        // Sizes beyond what anyone can write or read (the 100-user crowd of the README, 1e5 scans, is
+        // 1.1 GB) are refused up front instead of running for days.
+        let scans = self.users as f64 * self.duration / self.scan_interval;
+        if scans > 1e7 {
+            return Err(format!(
+                "{} users x {} s at one scan per {} s is {scans:.3e} scans (~{:.0} GB of logs); at most 1e7",
+                self.users,
+                self.duration,
+                self.scan_interval,
+                scans * 1.1e-5
+            ));
+        }
+        if self.access_points + self.mobile_hotspots > 1_000_000 {
+            return Err(format!(
+                "access_points + mobile_hotspots must be at most 1e6, got {}",
+                self.access_points + self.mobile_hotspots
+            ));
+        }
+        let corridors = [0, 1].map(|k| [self.width, self.height][k] / self.corridor_spacing[k]);
+        if corridors.iter().any(|&c| c > 10_000.0) {
+            return Err(format!(
+                "the floor would have {:.0} x {:.0} corridors (width / corridor_spacing[0], height / \
+                 corridor_spacing[1]); at most 10000 each way",
+                corridors[0], corridors[1]
+            ));
+        }
         // The 50 Hz ground truth is sampled at the scan and Tango intervals.
         for (name, v) in [
             ("scan_interval", self.scan_interval),

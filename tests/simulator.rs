@@ -358,6 +358,14 @@ fn simulate_reads_a_config_records_it_and_rejects_bad_values() {
             "miss_probability must lie in [0, 1)",
         ),
         ("walls = 3\n", "unknown field"),
+        (
+            "duration = 1e12\n",
+            "4 users x 1000000000000 s at one scan per 1 s is 4.000e12 scans",
+        ),
+        (
+            "mobile_hotspots = 100000000\n",
+            "at most 1e6, got 100001702",
+        ),
     ] {
         std::fs::write(&cfg, text).unwrap();
         let o = rfslam_with_config(&["simulate"], "--config", &cfg, &dir.join("bad"));
