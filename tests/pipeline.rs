@@ -247,6 +247,15 @@ fn run_writes_every_output_and_refuses_to_overwrite() {
     }
     assert!(report["times"]["loop_detection"].as_f64().is_some());
     assert!(report["counts"]["fingerprint_loops"].as_u64().unwrap() > 0);
+    // The report and the radio map say the same frame: under the common start, the graph's.
+    let map: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("radio_map.json")).unwrap())
+            .unwrap();
+    assert_eq!(map["frame"], report["frame"]);
+    assert!(map["frame"]
+        .as_str()
+        .unwrap()
+        .starts_with("graph frame: the first node"));
     // The written graph solves to the same optimum again.
     let g = rfslam::io::read_graph(&out.join("graph.g2o"))
         .unwrap()

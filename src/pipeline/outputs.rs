@@ -2,7 +2,7 @@
 //! (CSV and JSON), the pose graph (g2o), the loops (CSV), the variance model (JSON), `report.json`, and
 //! SVG plots.
 use super::PipelineResult;
-use crate::config::Config;
+use crate::config::{Config, StartProtocol};
 use crate::dataset::Dataset;
 use crate::error::{Error, Result};
 use crate::evaluate::ground_truth_at;
@@ -209,7 +209,7 @@ pub fn write_outputs(r: &PipelineResult, ds: &Dataset, cfg: &Config, out: &Path)
             placement: r.placement.as_ref(),
             overlap: r.overlap.as_ref(),
             unplaced: &r.unplaced,
-            frame: "graph frame: the first node of the first track is held at its odometry pose",
+            frame: frame_of(r.protocol),
         };
         write(
             &dir.join("report.json"),
@@ -217,6 +217,23 @@ pub fn write_outputs(r: &PipelineResult, ds: &Dataset, cfg: &Config, out: &Path)
         )?;
         write_plots(r, ds, dir)
     })
+}
+
+/// What the written positions are relative to, by the start protocol the run used.
+fn frame_of(protocol: StartProtocol) -> &'static str {
+    match protocol {
+        StartProtocol::Anchored => {
+            "the floor's frame, metres (as the ground truth): each walk's first node is anchored at its \
+             first waypoint"
+        }
+        StartProtocol::Unknown => {
+            "graph frame: the placement's, fixed to one placed walk at its own odometry (no ground truth \
+             used; report.json's placement names it)"
+        }
+        StartProtocol::Common | StartProtocol::Auto => {
+            "graph frame: the first node of the first track is held at its odometry pose"
+        }
+    }
 }
 
 fn write_radio_map(r: &PipelineResult, ds: &Dataset, dir: &Path) -> Result<()> {
@@ -281,7 +298,7 @@ fn write_radio_map_json(r: &PipelineResult, ds: &Dataset, path: &Path) -> Result
         fingerprints: Vec<Entry<'a>>,
     }
     let mut map = RadioMap {
-        frame: "graph frame (see report.json)",
+        frame: frame_of(r.protocol),
         bssids: (0..ds.bssids.len() as u32)
             .map(|i| ds.bssids.name(i))
             .collect(),
