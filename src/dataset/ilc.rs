@@ -387,6 +387,8 @@ mod tests {
             "5000\tTYPE_WIFI\tx\tAA:00:00:00:00:03\t-65\t2412\t2990",
             "5000\tTYPE_BEACON\tuuid\t1\t2",
             "5000\tTYPE_ACCELEROMETER\tnan\t0\t9.8\t3",
+            "6000\tTYPE_ACCELEROMETER\t1e308\t0\t9.8\t3",
+            "6000\tTYPE_ROTATION_VECTOR\t3.0\t0\t0\t3",
             "9000\tTYPE_WAYPOINT\t5.0\t2.0",
         ]
         .join("\n")
@@ -433,7 +435,7 @@ mod tests {
         assert!(
             ds.warnings
                 .iter()
-                .any(|w| w.contains("1 malformed line(s) (lines 12)")),
+                .any(|w| w.contains("3 malformed line(s) (lines 12, 13, 14)")),
             "{:?}",
             ds.warnings
         );
