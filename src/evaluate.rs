@@ -295,6 +295,13 @@ pub struct UserAccuracy {
     pub odometry: ErrorStats,
 }
 
+/// The estimate's errors after a similarity alignment, and the scale it took (ground truth over map).
+#[derive(Clone, Debug, Serialize)]
+pub struct ScaledAccuracy {
+    pub scale: f64,
+    pub errors: ErrorStats,
+}
+
 /// Accuracy of the estimate and of the raw odometry against ground truth.
 #[derive(Clone, Debug, Serialize)]
 pub struct Accuracy {
@@ -309,6 +316,11 @@ pub struct Accuracy {
     #[serde(skip_serializing_if = "Option::is_none")]
     pub odometry_measured_headings: Option<ErrorStats>,
     pub per_user: Vec<UserAccuracy>,
+    /// With an alignment, a diagnostic: the estimate aligned by a similarity transform (one scale as
+    /// well). A common start (or WiFi alone) cannot observe the map's common scale, which is the tracks'
+    /// mean odometry scale; this shows how much of the error it is.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub estimate_scaled: Option<ScaledAccuracy>,
     /// The rigid transforms applied (estimate frame to ground truth, odometry frame to ground truth);
     /// the identity when no alignment is made.
     pub estimate_alignment: Pose2,
@@ -371,6 +383,18 @@ pub fn accuracy(
             )
         })
         .collect();
+    let estimate_scaled = align.then(|| {
+        let (t, scale) = crate::turning::icp::best_similarity_transform(&est_pts, &gt_pts);
+        let e: Vec<f64> = est_pts
+            .iter()
+            .zip(&gt_pts)
+            .map(|(p, g)| dist(t.transform_point([scale * p[0], scale * p[1]]), g))
+            .collect();
+        ScaledAccuracy {
+            scale,
+            errors: ErrorStats::from_errors(&e),
+        }
+    });
     // The oracle: per track, the mean offset from its odometry to its ground truth.
     let mut oracle = Vec::with_capacity(gt_pts.len());
     for t in 0..tracks.len() {
@@ -423,6 +447,7 @@ pub fn accuracy(
         odometry_oracle_translation: ErrorStats::from_errors(&oracle),
         odometry_measured_headings: None,
         per_user,
+        estimate_scaled,
         estimate_alignment: ae,
         odometry_alignment: ao,
         errors,
@@ -564,7 +589,26 @@ mod tests {
         let refs: Vec<&UserLog> = logs.iter().collect();
         let acc = accuracy(&tracks, &est, &refs, true).unwrap();
         assert!(acc.estimate.max < 1e-9, "{:?}", acc.estimate);
+        let scaled = acc.estimate_scaled.as_ref().unwrap();
+        assert!((scaled.scale - 1.0).abs() < 1e-9 && scaled.errors.max < 1e-9);
         assert_eq!(acc.per_user.len(), 2);
+        // A map 2 % too large: the rigid alignment leaves an error the similarity alignment removes.
+        let big: Vec<Vec<Pose2>> = est
+            .iter()
+            .map(|t| {
+                t.iter()
+                    .map(|p| Pose2::new(1.02 * p.x, 1.02 * p.y, p.theta))
+                    .collect()
+            })
+            .collect();
+        let acc_big = accuracy(&tracks, &big, &refs, true).unwrap();
+        let scaled = acc_big.estimate_scaled.unwrap();
+        assert!(acc_big.estimate.max > 1e-3, "{:?}", acc_big.estimate);
+        assert!((scaled.scale - 1.0 / 1.02).abs() < 1e-9 && scaled.errors.max < 1e-9);
+        assert!(accuracy(&tracks, &est, &refs, false)
+            .unwrap()
+            .estimate_scaled
+            .is_none());
         assert_eq!(acc.estimate.count, 5);
         // Interpolation between ground-truth samples.
         assert_eq!(

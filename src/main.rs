@@ -509,8 +509,18 @@ fn print_accuracy(a: &rfslam::evaluate::Accuracy) {
     println!("| estimate | mean +/- std | max / median | p90 | RMSE | samples |");
     println!("|---|---|---|---|---|---|");
     let snapped = a.odometry_measured_headings.is_some();
+    let scaled_name = a.estimate_scaled.as_ref().map(|s| {
+        format!(
+            "C-SLAM-RF, similarity-aligned (scale {:.4}; diagnostic)",
+            s.scale
+        )
+    });
     let rows = [
         ("C-SLAM-RF", Some(&a.estimate)),
+        (
+            scaled_name.as_deref().unwrap_or(""),
+            a.estimate_scaled.as_ref().map(|s| &s.errors),
+        ),
         (
             if snapped {
                 "raw odometry, headings snapped to the building axes"

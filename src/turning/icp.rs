@@ -36,6 +36,16 @@ pub struct IcpResult {
 
 /// The rigid transform minimising `sum |T p_i - q_i|^2` for matched pairs.
 pub fn best_rigid_transform(p: &[[f64; 2]], q: &[[f64; 2]]) -> Pose2 {
+    best_similarity(p, q, false).0
+}
+
+/// The similarity transform (rotation, translation and one scale) minimising `sum |s R p_i + t - q_i|^2`
+/// (Umeyama 1991): the rigid part as a pose (`t`, the rotation) and the scale.
+pub fn best_similarity_transform(p: &[[f64; 2]], q: &[[f64; 2]]) -> (Pose2, f64) {
+    best_similarity(p, q, true)
+}
+
+fn best_similarity(p: &[[f64; 2]], q: &[[f64; 2]], scaled: bool) -> (Pose2, f64) {
     let n = p.len().min(q.len()) as f64;
     let (mut pc, mut qc) = ([0.0; 2], [0.0; 2]);
     for (a, b) in p.iter().zip(q) {
@@ -46,20 +56,27 @@ pub fn best_rigid_transform(p: &[[f64; 2]], q: &[[f64; 2]]) -> Pose2 {
     }
     pc = [pc[0] / n, pc[1] / n];
     qc = [qc[0] / n, qc[1] / n];
-    let (mut dot, mut cross) = (0.0, 0.0);
+    let (mut dot, mut cross, mut spread) = (0.0, 0.0, 0.0);
     for (a, b) in p.iter().zip(q) {
         let (px, py) = (a[0] - pc[0], a[1] - pc[1]);
         let (qx, qy) = (b[0] - qc[0], b[1] - qc[1]);
         dot += px * qx + py * qy;
         cross += px * qy - py * qx;
+        spread += px * px + py * py;
     }
     let th = cross.atan2(dot);
+    let scale = if scaled && spread > 0.0 {
+        dot.hypot(cross) / spread
+    } else {
+        1.0
+    };
     let (s, c) = th.sin_cos();
-    Pose2::new(
-        qc[0] - (c * pc[0] - s * pc[1]),
-        qc[1] - (s * pc[0] + c * pc[1]),
+    let pose = Pose2::new(
+        qc[0] - scale * (c * pc[0] - s * pc[1]),
+        qc[1] - scale * (s * pc[0] + c * pc[1]),
         th,
-    )
+    );
+    (pose, scale)
 }
 
 impl Icp {
@@ -167,5 +184,13 @@ mod tests {
                 && (est.y - t.y).abs() < 1e-12
                 && (est.theta - t.theta).abs() < 1e-12
         );
+        // Scaled by 1.03 about the origin, then moved: the similarity recovers both, the rigid fit not.
+        let q: Vec<[f64; 2]> = p
+            .iter()
+            .map(|x| t.transform_point([1.03 * x[0], 1.03 * x[1]]))
+            .collect();
+        let (est, scale) = best_similarity_transform(&p, &q);
+        assert!((scale - 1.03).abs() < 1e-12, "{scale}");
+        assert!((est.x - t.x).abs() < 1e-12 && (est.theta - t.theta).abs() < 1e-12);
     }
 }
