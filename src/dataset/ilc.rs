@@ -225,19 +225,16 @@ fn read_walk(file: &Path, options: &IlcOptions) -> Result<Walk> {
             malformed.push(lineno);
             continue;
         }
-        // A number of the record's quantity within its physical range (`limits`), else the line is malformed.
-        let num = |k: usize, q: Quantity| {
+        // A finite number within the column's physical range (`limits`), else the line is malformed.
+        let parsed = |k: usize| {
             f.get(k)
                 .and_then(|s| s.trim().parse::<f64>().ok())
-                .filter(|v| v.is_finite() && q.out_of_range(*v).is_none())
+                .filter(|v| v.is_finite())
         };
+        let num = |k: usize, q: Quantity| parsed(k).filter(|v| q.out_of_range(*v).is_none());
         let acc = |k: usize| num(k, Quantity::Acceleration);
         // Rotation-vector components are a unit quaternion's vector part: |v| <= 1.
-        let rot = |k: usize| {
-            f.get(k)
-                .and_then(|s| s.trim().parse::<f64>().ok())
-                .filter(|v| v.abs() <= 1.01)
-        };
+        let rot = |k: usize| parsed(k).filter(|v| v.abs() <= 1.01);
         let xy = |k: usize| num(k, Quantity::Coordinate);
         match f[1] {
             "TYPE_ACCELEROMETER" => match (acc(2), acc(3), acc(4)) {
