@@ -454,6 +454,28 @@ pub fn accuracy(
     })
 }
 
+/// Refuses a run whose `report.json` records another ground truth than `ds`'s (an estimate of one building
+/// scored against another's truth would give plausible-looking garbage). Runs without a report, or from
+/// versions that did not record it, are let through.
+fn check_truth_fingerprint(out: &std::path::Path, ds: &Dataset) -> crate::Result<()> {
+    let path = out.join("report.json");
+    let Ok(text) = std::fs::read_to_string(&path) else {
+        return Ok(());
+    };
+    let report: serde_json::Value = serde_json::from_str(&text)
+        .map_err(|e| crate::Error::parse(&path, e.line(), format!("not a run report: {e}")))?;
+    match report.get("truth_fingerprint").and_then(|v| v.as_str()) {
+        Some(recorded) if recorded != ds.truth_fingerprint() => Err(crate::Error::Invalid(format!(
+            "{}: this run was made from a dataset with another ground truth than {} (fingerprint {recorded}, \
+             here {}); evaluate it against the dataset it was run on",
+            path.display(),
+            ds.source.display(),
+            ds.truth_fingerprint()
+        ))),
+        _ => Ok(()),
+    }
+}
+
 /// Reads `OUT/trajectories/*.csv` of a run back as tracks (odometry poses) and estimates, matched to the
 /// dataset's users by name; returns them with the index of each track's user.
 #[allow(clippy::type_complexity)]
@@ -463,6 +485,7 @@ pub fn read_run(
 ) -> crate::Result<(Vec<Track>, Vec<Vec<Pose2>>, Vec<usize>)> {
     use crate::error::Error;
     use crate::motion::Node;
+    check_truth_fingerprint(out, ds)?;
     let dir = out.join("trajectories");
     let mut files: Vec<_> = std::fs::read_dir(&dir)
         .map_err(|e| Error::io(&dir, e))?

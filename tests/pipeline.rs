@@ -273,6 +273,36 @@ fn run_writes_every_output_and_refuses_to_overwrite() {
     assert!(o.status.success());
     let mean = report["accuracy"]["estimate"]["mean"].as_f64().unwrap();
     assert!(String::from_utf8_lossy(&o.stdout).contains(&format!("| C-SLAM-RF | {mean:.2} +/-")));
+    // ... and refuses to score it against another building's ground truth (same users, same scan times).
+    let other = dir.join("other");
+    let st = Command::new(common::rfslam_bin())
+        .args([
+            "simulate",
+            "--users",
+            "2",
+            "--duration",
+            "200",
+            "--seed",
+            "2",
+            "--out",
+        ])
+        .arg(&other)
+        .status()
+        .unwrap();
+    assert!(st.success());
+    let o = Command::new(common::rfslam_bin())
+        .arg("eval")
+        .arg(&other)
+        .arg("--estimate")
+        .arg(&out)
+        .output()
+        .unwrap();
+    assert!(!o.status.success());
+    assert!(
+        String::from_utf8_lossy(&o.stderr).contains("another ground truth"),
+        "{}",
+        String::from_utf8_lossy(&o.stderr)
+    );
     // A second run into the same folder is refused; a model from the first can be reused.
     let again = Command::new(common::rfslam_bin())
         .arg("run")

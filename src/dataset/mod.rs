@@ -144,6 +144,29 @@ pub struct Dataset {
 }
 
 impl Dataset {
+    /// A 64-bit FNV-1a hash of every user's name and ground truth (times and positions, bit for bit), in
+    /// hex: what an estimate is measured against. `rfslam run` records it and `rfslam eval` checks it, so
+    /// an estimate is never scored against another building's truth. It leaves out the scans, which reader
+    /// options (such as ILC's cached entries) change.
+    pub fn truth_fingerprint(&self) -> String {
+        let mut h: u64 = 0xcbf2_9ce4_8422_2325;
+        let mut eat = |bytes: &[u8]| {
+            for b in bytes {
+                h = (h ^ u64::from(*b)).wrapping_mul(0x0100_0000_01b3);
+            }
+        };
+        for u in &self.users {
+            eat(u.name.as_bytes());
+            eat(&(u.ground_truth.len() as u64).to_le_bytes());
+            for g in &u.ground_truth {
+                for v in [g.t, g.x, g.y] {
+                    eat(&v.to_bits().to_le_bytes());
+                }
+            }
+        }
+        format!("{h:016x}")
+    }
+
     /// Opens a dataset, recognising the layout: an rfslam dataset folder, an ILC floor folder (with
     /// `path_data_files/`), or a single ILC walk file (`.txt` or `.txt.gz`).
     pub fn open(path: &Path, options: &ilc::IlcOptions) -> Result<Dataset> {

@@ -51,6 +51,8 @@ struct Refit<'a> {
 #[derive(Serialize)]
 struct Report<'a> {
     dataset: String,
+    /// `Dataset::truth_fingerprint`: `rfslam eval` refuses a dataset whose ground truth differs.
+    truth_fingerprint: String,
     parameters: &'a Config,
     counts: &'a super::Counts,
     /// Seconds per stage.
@@ -172,6 +174,7 @@ pub fn write_outputs(r: &PipelineResult, ds: &Dataset, cfg: &Config, out: &Path)
         r.model.save(&dir.join("model.json"))?;
         let report = Report {
             dataset: ds.source.display().to_string(),
+            truth_fingerprint: ds.truth_fingerprint(),
             parameters: cfg,
             counts: &r.counts,
             times: &r.times,
