@@ -20,6 +20,8 @@ pub struct DemoRun {
     pub fingerprint_loops: usize,
     pub turning_loops: usize,
     pub seconds: f64,
+    /// The estimate aligned with one scale as well, and that scale (`Accuracy::estimate_scaled`).
+    pub scaled: Option<crate::evaluate::ScaledAccuracy>,
 }
 
 impl DemoRun {
@@ -65,6 +67,7 @@ pub fn run(out: &Path, sim: &SimConfig, backend: &str) -> Result<(Vec<DemoRun>, 
                 fingerprint_loops: r.counts.fingerprint_loops,
                 turning_loops: r.counts.turning_loops,
                 seconds: r.times.total,
+                scaled: a.estimate_scaled.clone(),
             });
         }
         table = summary(sim, &ds, &runs);
@@ -110,6 +113,28 @@ fn summary(sim: &SimConfig, ds: &crate::dataset::Dataset, runs: &[DemoRun]) -> S
             o.mean, o.std, o.max, o.median, o.rmse
         );
     }
+    let scaled: Vec<String> = runs
+        .iter()
+        .filter_map(|r| {
+            let sc = r.scaled.as_ref()?;
+            Some(format!(
+                "{} {:.2} m (the map scaled by {:.3})",
+                match r.source {
+                    MotionSource::Tango => "Tango-like",
+                    _ => "step counter",
+                },
+                sc.errors.mean,
+                sc.scale
+            ))
+        })
+        .collect();
+    if !scaled.is_empty() {
+        let _ = writeln!(
+            s,
+            "\nAligned with one scale as well (a diagnostic: from a common start nothing observes the map's scale): {}.",
+            scaled.join(", ")
+        );
+    }
     s += "\nPaper (real data, 4 users), fingerprint loops: Tango 0.77 +/- 0.46 vs odometry 8.03 +/- 7.80 (90.4 %); step counter 5.19 +/- 3.48 vs 15.39 +/- 7.89 (66.3 %). With its turning loops (w = 40, theta_f = 0.5): 0.60 and 4.76 m.\n";
     s += "\nPictures: `tango/plots/` and `step/plots/`: `all_users.svg` (the estimate over the floor plan with its loops), `errors.svg` (the distribution of the position errors beside the raw odometry's), `variance_model.svg` (the learned var(d|s)) and one plot per user.\n";
     s
@@ -143,6 +168,15 @@ mod tests {
         // Measured 84.6 % and 72.8 % (docs/SIMULATOR.md); the paper reports 90.4 % and 66.3 %.
         assert!(runs[0].reduction() > 80.0, "{}", runs[0].reduction());
         assert!(runs[1].reduction() > 68.0, "{}", runs[1].reduction());
+        // The scale diagnostic: measured 0.68 m with the map scaled by 0.983 (Tango-like, seed 1), below
+        // the rigidly aligned 1.05 m.
+        let scaled = runs[0].scaled.as_ref().unwrap();
+        assert!(scaled.errors.mean < runs[0].estimate.mean, "{scaled:?}");
+        assert!((scaled.scale - 0.983).abs() < 0.005, "{}", scaled.scale);
+        assert!(
+            table.contains("Tango-like 0.68 m (the map scaled by 0.983)"),
+            "{table}"
+        );
         assert!(
             run(&out, &sim, "rust").is_err(),
             "the folder is not overwritten"
