@@ -77,6 +77,14 @@ pub fn run(out: &Path, sim: &SimConfig, backend: &str) -> Result<(Vec<DemoRun>, 
     Ok((runs, table))
 }
 
+/// How the summary names an odometry kind.
+fn kind_name(source: MotionSource) -> &'static str {
+    match source {
+        MotionSource::Tango => "Tango-like",
+        _ => "step counter",
+    }
+}
+
 fn summary(sim: &SimConfig, ds: &crate::dataset::Dataset, runs: &[DemoRun]) -> String {
     let mut s = format!(
         "rfslam demo: simulated building {} m x {} m, {} users, {} scans, {} access points (seed {})\n\n",
@@ -90,10 +98,7 @@ fn summary(sim: &SimConfig, ds: &crate::dataset::Dataset, runs: &[DemoRun]) -> S
     s += "| odometry | estimate | mean +/- std (m) | max / median (m) | RMSE (m) | loops (fingerprint / turning) | error reduction |\n";
     s += "|---|---|---|---|---|---|---|\n";
     for r in runs {
-        let kind = match r.source {
-            MotionSource::Tango => "Tango-like",
-            _ => "step counter",
-        };
+        let kind = kind_name(r.source);
         let (e, o) = (&r.estimate, &r.odometry);
         let _ = writeln!(
             s,
@@ -119,10 +124,7 @@ fn summary(sim: &SimConfig, ds: &crate::dataset::Dataset, runs: &[DemoRun]) -> S
             let sc = r.scaled.as_ref()?;
             Some(format!(
                 "{} {:.2} m (the map scaled by {:.3})",
-                match r.source {
-                    MotionSource::Tango => "Tango-like",
-                    _ => "step counter",
-                },
+                kind_name(r.source),
                 sc.errors.mean,
                 sc.scale
             ))
