@@ -82,6 +82,10 @@ pub struct SweepRow {
     pub loop_detection_seconds: f64,
     pub turning_seconds: f64,
     pub odometry_mean: f64,
+    /// The estimate's mean error aligned with one scale as well, and that scale (a diagnostic,
+    /// `Accuracy::estimate_scaled`; none without an alignment).
+    pub scaled_mean: Option<f64>,
+    pub scale: Option<f64>,
 }
 
 /// Runs every combination of the values (the first parameter varies slowest); `progress`: count the
@@ -146,6 +150,8 @@ pub fn sweep(
                 loop_detection_seconds: r.times.loop_detection,
                 turning_seconds: r.times.turning_matching,
                 odometry_mean: a.odometry.mean,
+                scaled_mean: a.estimate_scaled.as_ref().map(|x| x.errors.mean),
+                scale: a.estimate_scaled.as_ref().map(|x| x.scale),
             })
         })
         .inspect(|_| counter.tick())
@@ -195,14 +201,15 @@ pub fn csv(rows: &[SweepRow]) -> String {
             s.push(',');
         }
     }
-    s += "mean,std,max,median,fingerprint_loops,turning_loops,turns,macs_per_fingerprint,loop_detection_seconds,turning_seconds,odometry_mean\n";
+    s += "mean,std,max,median,fingerprint_loops,turning_loops,turns,macs_per_fingerprint,loop_detection_seconds,turning_seconds,odometry_mean,scaled_mean,scale\n";
     for r in rows {
         for (_, v) in &r.setting {
             let _ = write!(s, "{v},");
         }
+        let opt = |v: Option<f64>| v.map_or(String::new(), |v| v.to_string());
         let _ = writeln!(
             s,
-            "{},{},{},{},{},{},{},{},{},{},{}",
+            "{},{},{},{},{},{},{},{},{},{},{},{},{}",
             r.mean,
             r.std,
             r.max,
@@ -213,7 +220,9 @@ pub fn csv(rows: &[SweepRow]) -> String {
             r.macs_per_fingerprint,
             r.loop_detection_seconds,
             r.turning_seconds,
-            r.odometry_mean
+            r.odometry_mean,
+            opt(r.scaled_mean),
+            opt(r.scale)
         );
     }
     s
@@ -291,6 +300,15 @@ mod tests {
         assert!(rows[0].fingerprint_loops > rows[1].fingerprint_loops);
         assert!(markdown(&rows).contains("| theta_r = -80, theta_s = 0.9 |"));
         assert_eq!(csv(&rows).lines().count(), 5);
+        // Every row carries the scale diagnostic (a common start: aligned), and the CSV its columns.
+        assert!(rows
+            .iter()
+            .all(|r| r.scaled_mean.is_some_and(|m| m > 0.0) && r.scale.is_some_and(|s| s > 0.0)));
+        assert!(csv(&rows)
+            .lines()
+            .next()
+            .unwrap()
+            .ends_with(",odometry_mean,scaled_mean,scale"));
         assert!(plot(&rows).contains("theta_s = 0.7"));
         assert!(sweep(&ds, &base, &[(Param::W, vec![2.5])], false).is_err());
         assert!(Param::from_name("theta_x").is_err());
