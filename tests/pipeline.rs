@@ -496,6 +496,36 @@ fn no_loop_found_is_a_warning_not_a_failure() {
 }
 
 #[test]
+fn a_track_linked_to_the_others_only_at_the_start_is_reported_as_unoriented() {
+    // Two users of 200 s who share only the common start (3 loops there, all within 2 m): the solve turns
+    // one track about the start (measured: 30 m mean error against 1.7 m for the raw odometry), and the
+    // run must say that their relative heading is not observed.
+    let ds = simulate(&SimConfig {
+        users: 2,
+        duration: 200.0,
+        ..Default::default()
+    });
+    let r = run(&ds, &with(MotionSource::Tango, "rust")).unwrap();
+    let unoriented: Vec<&String> = r
+        .warnings
+        .iter()
+        .filter(|w| w.contains("heading relative to the other users is barely observed"))
+        .collect();
+    assert_eq!(unoriented.len(), 2, "{:?}", r.warnings);
+    // The paper's four users of 600 s meet all over the building: no such warning.
+    let r = run(
+        &simulate(&SimConfig::default()),
+        &with(MotionSource::Tango, "rust"),
+    )
+    .unwrap();
+    assert!(
+        !r.warnings.iter().any(|w| w.contains("barely observed")),
+        "{:?}",
+        r.warnings
+    );
+}
+
+#[test]
 fn runs_on_a_real_ilc_floor() {
     let Some(dir) = common::shared_or_skip("ilc20/site1/F4", "runs_on_a_real_ilc_floor") else {
         return;

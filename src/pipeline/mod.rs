@@ -407,6 +407,10 @@ pub fn run(ds: &Dataset, opts: &PipelineOptions) -> Result<PipelineResult> {
         &model,
         cfg,
     )?;
+    // Under anchored and unknown starts each walk's first node has a compass heading prior.
+    if cfg.start.protocol == StartProtocol::Common {
+        warnings.extend(weakly_oriented_tracks(&tracks, &loop_edges, &links));
+    }
     times.graph = t.elapsed().as_secs_f64();
 
     // Solve.
@@ -561,6 +565,74 @@ pub fn run(ds: &Dataset, opts: &PipelineOptions) -> Result<PipelineResult> {
         times,
         warnings,
     })
+}
+
+/// Above this standard deviation (rad, ~17 degrees) a track's heading relative to the others is called
+/// unobserved.
+const MAX_RELATIVE_HEADING_SIGMA: f64 = 0.3;
+
+/// Tracks whose rotation relative to the other tracks the graph barely constrains, as warnings. Loops and
+/// links fix positions only (their heading variance is the paper's 1000), so a track is turned against the
+/// others only through the spread of its constraints to them: as a rigid body held at points `p_k` with
+/// variances `v_k`, its rotation's information is `sum |p_k - p_mean|^2 / v_k` (weighted mean). When all of
+/// them sit in one place, such as a common start and nothing else, the zero-transform loops there can
+/// turn the whole track at no cost elsewhere.
+fn weakly_oriented_tracks(
+    tracks: &[Track],
+    loops: &[LoopEdge],
+    links: &[(usize, usize, f64)],
+) -> Vec<String> {
+    let mut held: Vec<Vec<([f64; 2], f64)>> = vec![Vec::new(); tracks.len()];
+    let mut hold = |t: usize, node: usize, var: f64| {
+        let p = tracks[t].nodes[node].pose;
+        held[t].push(([p.x, p.y], var));
+    };
+    for l in loops.iter().filter(|l| l.a.track != l.b.track) {
+        hold(l.a.track, l.a.node, l.xy_variance);
+        hold(l.b.track, l.b.node, l.xy_variance);
+    }
+    for &(a, b, var) in links {
+        hold(a, 0, var);
+        hold(b, 0, var);
+    }
+    let mut out = Vec::new();
+    for (t, pts) in held.iter().enumerate() {
+        if pts.is_empty() {
+            continue;
+        }
+        let w: f64 = pts.iter().map(|(_, v)| 1.0 / v).sum();
+        let c = pts.iter().fold([0.0, 0.0], |c, (p, v)| {
+            [c[0] + p[0] / (v * w), c[1] + p[1] / (v * w)]
+        });
+        let info: f64 = pts
+            .iter()
+            .map(|(p, v)| ((p[0] - c[0]).powi(2) + (p[1] - c[1]).powi(2)) / v)
+            .sum();
+        let sigma = if info > 0.0 {
+            info.sqrt().recip()
+        } else {
+            f64::INFINITY
+        };
+        if sigma > MAX_RELATIVE_HEADING_SIGMA {
+            let spread = pts
+                .iter()
+                .map(|(p, _)| (p[0] - c[0]).hypot(p[1] - c[1]))
+                .fold(0.0, f64::max);
+            out.push(format!(
+                "{}: its heading relative to the other users is barely observed (+-{} deg): its {} \
+                 constraints to other users all lie within {spread:.1} m of one place, so the solve may \
+                 turn the whole track; evaluate it with care or give it loops elsewhere",
+                tracks[t].user,
+                if sigma.is_finite() {
+                    format!("{:.0}", sigma.to_degrees().min(180.0))
+                } else {
+                    "180".into()
+                },
+                pts.len()
+            ));
+        }
+    }
+    out
 }
 
 /// Loop-edge information: the position variance given, the heading nearly unknown.
