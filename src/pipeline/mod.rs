@@ -212,24 +212,15 @@ pub fn run(ds: &Dataset, opts: &PipelineOptions) -> Result<PipelineResult> {
         }
     }
     if tracks.is_empty() {
-        // The reasons each user was left out are the error's substance: say them (the first few).
-        let mut why = warnings
-            .iter()
-            .take(5)
-            .cloned()
-            .collect::<Vec<_>>()
-            .join("; ");
-        if warnings.len() > 5 {
-            why.push_str(&format!("; and {} more", warnings.len() - 5));
-        }
+        // Why the users were left out is the error's substance: the first reason, and how many more.
+        let why = match warnings.as_slice() {
+            [] => String::new(),
+            [only] => format!(" ({only})"),
+            [first, rest @ ..] => format!(" ({first}; and {} more user(s) left out)", rest.len()),
+        };
         return Err(Error::Invalid(format!(
-            "{}: no user has both WiFi scans and motion{}",
-            ds.source.display(),
-            if why.is_empty() {
-                String::new()
-            } else {
-                format!(" ({why})")
-            }
+            "{}: no user has both WiFi scans and motion{why}",
+            ds.source.display()
         )));
     }
     // The floor's walking directions (beyond the paper): learned from the step-counter tracks, which are
