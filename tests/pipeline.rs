@@ -526,6 +526,25 @@ fn a_track_linked_to_the_others_only_at_the_start_is_reported_as_unoriented() {
 }
 
 #[test]
+fn a_building_of_few_access_points_is_reported() {
+    // Three APs: 0.3 per fingerprint at -70 dBm, and one-AP cosines of 1 join distant places (measured:
+    // 28 m against 15 m raw odometry). The run must say why its loops cannot be trusted.
+    let ds = simulate(&SimConfig {
+        access_points: 3,
+        mobile_hotspots: 0,
+        ..Default::default()
+    });
+    let r = run(&ds, &with(MotionSource::Tango, "rust")).unwrap();
+    assert!(
+        r.warnings
+            .iter()
+            .any(|w| w.contains("access points on average above theta_r = -70 dBm")),
+        "{:?}",
+        r.warnings
+    );
+}
+
+#[test]
 fn runs_on_a_real_ilc_floor() {
     let Some(dir) = common::shared_or_skip("ilc20/site1/F4", "runs_on_a_real_ilc_floor") else {
         return;

@@ -264,6 +264,9 @@ pub fn run(ds: &Dataset, opts: &PipelineOptions) -> Result<PipelineResult> {
         .collect();
     times.fingerprints = t.elapsed().as_secs_f64();
     stage.finish();
+    if let Some(w) = thin_fingerprints(&fingerprints, cfg.fingerprint.rss_threshold) {
+        warnings.push(w);
+    }
 
     // The variance model.
     let stage = Stage::start(opts.progress, "model training");
@@ -555,6 +558,26 @@ pub fn run(ds: &Dataset, opts: &PipelineOptions) -> Result<PipelineResult> {
         counts,
         times,
         warnings,
+    })
+}
+
+/// Below this many access points per fingerprint on average, similarities say little.
+const MIN_MEAN_APS: f64 = 3.0;
+
+/// A warning when the fingerprints hold too few access points above the threshold: the cosine of two
+/// one-AP fingerprints is 1 wherever that AP is heard, so such loops join places far apart (measured: a
+/// simulated building of 3 APs, 0.3 per fingerprint at -70 dBm, ends at 28 m against 15 m raw odometry).
+fn thin_fingerprints(fingerprints: &[Vec<Fingerprint>], rss_threshold: f64) -> Option<String> {
+    let all: Vec<&Fingerprint> = fingerprints.iter().flatten().collect();
+    let mean = all.iter().map(|f| f.len()).sum::<usize>() as f64 / all.len().max(1) as f64;
+    (mean < MIN_MEAN_APS).then(|| {
+        let empty = all.iter().filter(|f| f.is_empty()).count();
+        format!(
+            "fingerprints hold {mean:.1} access points on average above theta_r = {rss_threshold} dBm \
+             ({empty} of {} hold none): similarities of so few APs say little about place, so loops may \
+             join distant places; a lower fingerprint.rss_threshold keeps more",
+            all.len()
+        )
     })
 }
 
