@@ -207,13 +207,25 @@ pub fn read_user(
         sort_and_dedup(&mut u.accelerometer, |a| a.t),
     );
     let f = dir.join(HEADING);
+    // A compass reads within one turn; most values beyond 2 pi (and none beyond 360) are degrees.
+    let (mut beyond_turn, mut beyond_360) = (0usize, false);
     read_csv(&f, &["t", "heading"], &[], |_, _, n| {
+        beyond_turn += usize::from(n[1].abs() > std::f64::consts::TAU + 1e-6);
+        beyond_360 |= n[1].abs() > 360.0;
         u.heading.push(HeadingSample {
             t: n[0],
             heading: crate::variables::wrap_angle(n[1]),
         });
         Ok(())
     })?;
+    if !beyond_360 && 2 * beyond_turn > u.heading.len() {
+        warnings.push(format!(
+            "{}: {beyond_turn} of {} headings exceed 2 pi and none 360: are they degrees? Headings are \
+             radians (docs/FORMAT.md)",
+            f.display(),
+            u.heading.len()
+        ));
+    }
     warn_order(
         warnings,
         &f,
@@ -551,6 +563,18 @@ mod tests {
             e.contains("odometry.csv:2:") && e.contains("not a number"),
             "{e}"
         );
+        // Headings in degrees are flagged.
+        std::fs::write(u.join(ODOMETRY), "t,x,y,theta\n0,0,0,0\n").unwrap();
+        std::fs::write(u.join(HEADING), "t,heading\n0,90\n1,180\n2,270\n").unwrap();
+        let mut bt = BssidTable::default();
+        let mut w = Vec::new();
+        read_user(&u, &mut bt, &mut w).unwrap();
+        assert!(
+            w.iter()
+                .any(|w| w.contains("3 of 3 headings exceed 2 pi") && w.contains("degrees")),
+            "{w:?}"
+        );
+        std::fs::remove_file(u.join(HEADING)).unwrap();
         // Finite values outside what a phone can log are errors too, not garbage for later stages.
         std::fs::write(u.join(ODOMETRY), "t,x,y,theta\n0,0,0,0\n1,1e308,0,0\n").unwrap();
         let e = read_dataset(&root).unwrap_err().to_string();
