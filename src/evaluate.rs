@@ -464,13 +464,13 @@ fn check_truth_fingerprint(out: &std::path::Path, ds: &Dataset) -> crate::Result
     };
     let report: serde_json::Value = serde_json::from_str(&text)
         .map_err(|e| crate::Error::parse(&path, e.line(), format!("not a run report: {e}")))?;
+    let here = ds.truth_fingerprint();
     match report.get("truth_fingerprint").and_then(|v| v.as_str()) {
-        Some(recorded) if recorded != ds.truth_fingerprint() => Err(crate::Error::Invalid(format!(
+        Some(recorded) if recorded != here => Err(crate::Error::Invalid(format!(
             "{}: this run was made from a dataset with another ground truth than {} (fingerprint {recorded}, \
-             here {}); evaluate it against the dataset it was run on",
+             here {here}); evaluate it against the dataset it was run on",
             path.display(),
             ds.source.display(),
-            ds.truth_fingerprint()
         ))),
         _ => Ok(()),
     }

@@ -622,26 +622,19 @@ fn weakly_oriented_tracks(
             .iter()
             .map(|(p, v)| ((p[0] - c[0]).powi(2) + (p[1] - c[1]).powi(2)) / v)
             .sum();
-        let sigma = if info > 0.0 {
-            info.sqrt().recip()
-        } else {
-            f64::INFINITY
-        };
+        // No spread at all gives an infinite deviation, shown as 180 degrees.
+        let sigma = info.sqrt().recip();
         if sigma > MAX_RELATIVE_HEADING_SIGMA {
             let spread = pts
                 .iter()
                 .map(|(p, _)| (p[0] - c[0]).hypot(p[1] - c[1]))
                 .fold(0.0, f64::max);
             out.push(format!(
-                "{}: its heading relative to the other users is barely observed (+-{} deg): its {} \
+                "{}: its heading relative to the other users is barely observed (+-{:.0} deg): its {} \
                  constraints to other users all lie within {spread:.1} m of one place, so the solve may \
                  turn the whole track; evaluate it with care or give it loops elsewhere",
                 tracks[t].user,
-                if sigma.is_finite() {
-                    format!("{:.0}", sigma.to_degrees().min(180.0))
-                } else {
-                    "180".into()
-                },
+                sigma.to_degrees().min(180.0),
                 pts.len()
             ));
         }
