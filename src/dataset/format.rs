@@ -19,6 +19,8 @@ pub const GROUND_TRUTH: &str = "ground_truth.csv";
 pub const WALLS: &str = "walls.csv";
 /// Optional, beside the user folders: facts about the whole dataset (`DatasetInfo`).
 pub const INFO: &str = "dataset.toml";
+/// Optional, in a user folder: facts about that user's log (`UserInfo`).
+pub const USER_INFO: &str = "user.toml";
 
 /// Reads every CSV row of `file` (if it exists) as numbers after checking the header; the closure gets the
 /// line number, the text fields and the parsed numbers of the numeric columns.
@@ -151,6 +153,9 @@ pub fn read_user(
         source: dir.to_path_buf(),
         ..Default::default()
     };
+    if let Some(i) = read_toml::<UserInfo>(&dir.join(USER_INFO))? {
+        u.device = i.device;
+    }
     let mut wifi: Vec<(f64, Reading)> = Vec::new();
     let f = dir.join(WIFI);
     let has_wifi = read_csv(&f, &["t", "bssid", "rss_dbm"], &[1], |line, rec, n| {
@@ -326,20 +331,26 @@ pub fn read_dataset(dir: &Path) -> Result<Dataset> {
             walls,
         });
     }
-    let info = dir.join(INFO);
-    if info.exists() {
-        let text = std::fs::read_to_string(&info).map_err(|e| Error::io(&info, e))?;
-        let i: DatasetInfo = toml::from_str(&text).map_err(|e| {
-            Error::parse(
-                &info,
-                e.span()
-                    .map_or(0, |s| text[..s.start].matches('\n').count() + 1),
-                e.message(),
-            )
-        })?;
+    if let Some(i) = read_toml::<DatasetInfo>(&dir.join(INFO))? {
         ds.walks_start_apart = i.walks_start_apart;
     }
     Ok(ds)
+}
+
+/// Reads an optional TOML file; an error names the file and line.
+fn read_toml<T: serde::de::DeserializeOwned>(path: &Path) -> Result<Option<T>> {
+    if !path.exists() {
+        return Ok(None);
+    }
+    let text = std::fs::read_to_string(path).map_err(|e| Error::io(path, e))?;
+    toml::from_str(&text).map(Some).map_err(|e| {
+        Error::parse(
+            path,
+            e.span()
+                .map_or(0, |s| text[..s.start].matches('\n').count() + 1),
+            e.message(),
+        )
+    })
 }
 
 fn csv_writer(path: &Path) -> Result<csv::Writer<std::fs::File>> {
@@ -356,6 +367,14 @@ fn csv_err(path: &Path) -> impl Fn(csv::Error) -> Error + '_ {
 struct DatasetInfo {
     /// The walks start at different places (crowdsourced walks), not together as the paper's users.
     walks_start_apart: bool,
+}
+
+/// What a user folder's `user.toml` says about its log (all optional).
+#[derive(Debug, Default, serde::Deserialize)]
+#[serde(deny_unknown_fields, default)]
+struct UserInfo {
+    /// The phone that recorded the log: one phone's walks recorded back to back can be chained.
+    device: Option<String>,
 }
 
 /// Writes a dataset in rfslam's format into `out` (which must not exist or be empty), atomically.
@@ -408,6 +427,15 @@ pub fn write_dataset_with(ds: &Dataset, out: &Path, extra: &[(&str, String)]) ->
                 &["t", "heading"],
                 u.heading.iter().map(|h| vec![h.t, h.heading]),
             )?;
+            if let Some(d) = &u.device {
+                let p = dir.join(USER_INFO);
+                let text = toml::to_string(&toml::Table::from_iter([(
+                    "device".to_string(),
+                    toml::Value::String(d.clone()),
+                )]))
+                .map_err(|e| Error::Invalid(format!("{}: {e}", p.display())))?;
+                std::fs::write(&p, text).map_err(|e| Error::io(&p, e))?;
+            }
             write_rows(
                 &dir.join(GROUND_TRUTH),
                 &["t", "x", "y"],
@@ -544,6 +572,20 @@ mod tests {
         let e = read_dataset(&out2).unwrap_err().to_string();
         assert!(e.contains("dataset.toml:2:"), "{e}");
         std::fs::remove_dir_all(&out2).unwrap();
+        // The phone that recorded a log round-trips through user.toml; a bad key names file and line.
+        let mut phone = ds.clone();
+        phone.users[0].device = Some("OPPO \"PBCM10\"".into());
+        let out3 = tmp("rt-device");
+        write_dataset(&phone, &out3).unwrap();
+        assert_eq!(
+            read_dataset(&out3).unwrap().users[0].device.as_deref(),
+            Some("OPPO \"PBCM10\"")
+        );
+        assert_eq!(back.users[0].device, None);
+        std::fs::write(out3.join("alice").join(USER_INFO), "\nphone = \"x\"\n").unwrap();
+        let e = read_dataset(&out3).unwrap_err().to_string();
+        assert!(e.contains("user.toml:2:") && e.contains("phone"), "{e}");
+        std::fs::remove_dir_all(&out3).unwrap();
         // Bad rows name file, line and problem.
         std::fs::write(u.join(ODOMETRY), "t,x,y,theta\n0,0,0,0\n1,NaN,0,0\n").unwrap();
         let e = read_dataset(&root).unwrap_err().to_string();

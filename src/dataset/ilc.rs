@@ -181,6 +181,7 @@ fn read_walk(file: &Path, options: &IlcOptions) -> Result<Walk> {
     // (scan time ms, bssid, rss, last_seen ms)
     let mut wifi: Vec<(i64, String, f64, i64)> = Vec::new();
     let mut start_ms: Option<i64> = None;
+    let (mut brand, mut model): (Option<String>, Option<String>) = (None, None);
     let mut skipped: BTreeMap<String, usize> = BTreeMap::new();
     let mut malformed: Vec<usize> = Vec::new();
     let mut buf = Vec::new();
@@ -207,6 +208,10 @@ fn read_walk(file: &Path, options: &IlcOptions) -> Result<Walk> {
             for kv in line.split('\t') {
                 if let Some(v) = kv.strip_prefix("startTime:") {
                     start_ms = v.trim().parse().ok();
+                } else if let Some(v) = kv.strip_prefix("Brand:") {
+                    brand = Some(v.trim().to_string());
+                } else if let Some(v) = kv.strip_prefix("Model:") {
+                    model = Some(v.trim().to_string());
                 }
             }
             continue;
@@ -307,6 +312,15 @@ fn read_walk(file: &Path, options: &IlcOptions) -> Result<Walk> {
         ));
     }
     let scans = group_scans(wifi, start_ms, options);
+    // The header names the phone's make and model, not the phone itself (no serial number).
+    log.device = match (brand, model) {
+        (None, None) => None,
+        (b, m) => Some(
+            format!("{} {}", b.unwrap_or_default(), m.unwrap_or_default())
+                .trim()
+                .to_string(),
+        ),
+    };
     if scans.is_empty() {
         warnings.push(format!("{fname}: no WiFi scans"));
     }
@@ -373,6 +387,7 @@ mod tests {
     fn walk_text() -> String {
         [
             "#\tstartTime:1000",
+            "#\tBrand:OPPO\tModel:PBCM10\tAndroidName:8.1.0",
             "1000\tTYPE_WAYPOINT\t1.0\t2.0",
             "1020\tTYPE_ACCELEROMETER\t0.1\t0.2\t9.8\t3",
             "1000\tTYPE_ACCELEROMETER\t0.0\t0.0\t9.8\t3",
@@ -405,6 +420,7 @@ mod tests {
         let ds = read_walks(std::slice::from_ref(&file), &dir, &IlcOptions::default()).unwrap();
         let u = &ds.users[0];
         assert_eq!(u.name, "walk");
+        assert_eq!(u.device.as_deref(), Some("OPPO PBCM10"));
         assert!(ds.walks_start_apart);
         // Sorted streams.
         assert_eq!(
@@ -432,7 +448,7 @@ mod tests {
         assert!(
             ds.warnings
                 .iter()
-                .any(|w| w.contains("3 malformed line(s) (lines 12, 13, 14)")),
+                .any(|w| w.contains("3 malformed line(s) (lines 13, 14, 15)")),
             "{:?}",
             ds.warnings
         );

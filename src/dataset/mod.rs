@@ -111,6 +111,9 @@ pub struct UserLog {
     pub name: String,
     /// Where it came from (a folder or a walk file), for messages.
     pub source: PathBuf,
+    /// The phone that recorded it, when the log says (ILC headers' brand and model, `user.toml`): one
+    /// phone's walks recorded back to back can be chained (`[chain]`).
+    pub device: Option<String>,
     pub scans: Vec<Scan>,
     pub odometry: Vec<TimedPose>,
     pub accelerometer: Vec<AccelSample>,
