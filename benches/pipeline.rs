@@ -129,6 +129,7 @@ fn benches(c: &mut Criterion) {
                 &solved.tracks,
                 &solved.estimate,
                 &solved.fingerprints,
+                &[],
                 &config.refit,
             )
             .1

@@ -308,6 +308,32 @@ impl Default for StartConfig {
     }
 }
 
+/// Walk chains (beyond the paper, `src/chain.rs`): which of one phone's consecutive walks are linked,
+/// and how loosely. Defaults: off; a pause of 30 s at most; a standard deviation of 1 m plus 0.5 m per
+/// second of pause.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct ChainConfig {
+    pub enabled: bool,
+    /// The longest pause (last node of one walk to the first node of the next), s.
+    pub max_gap: f64,
+    /// Standard deviation of the link's position at no pause, m.
+    pub sigma: f64,
+    /// And its growth per second of pause, m/s.
+    pub speed: f64,
+}
+
+impl Default for ChainConfig {
+    fn default() -> Self {
+        ChainConfig {
+            enabled: false,
+            max_gap: 30.0,
+            sigma: 1.0,
+            speed: 0.5,
+        }
+    }
+}
+
 /// The walk refit after the solve (beyond the paper, `src/refit.rs`).
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
@@ -352,6 +378,7 @@ pub struct Config {
     pub start: StartConfig,
     pub placement: PlacementConfig,
     pub refit: RefitConfig,
+    pub chain: ChainConfig,
 }
 
 /// What each key means, printed beside its default.
@@ -410,6 +437,10 @@ pub const DOCS: &[(&str, &str)] = &[
     ("refit.scale_sigma", "refit: prior standard deviation of a walk's scale around 1"),
     ("refit.translation_sigma", "refit: prior standard deviation of a walk's translation, m"),
     ("refit.damping", "refit: each walk moves (1 - damping) of its fitted move (0.5: two walks that disagree meet half way instead of swapping)"),
+    ("chain.enabled", "anchored starts: link each phone's walks recorded back to back, the end of one to the start of the next (beyond the paper: pins a walk's turn and stretch about its anchor; walks need their phone, from ILC headers or user.toml; a phone whose walks overlap in time is not chained)"),
+    ("chain.max_gap", "chain: walks at most this long apart (last node to first node) are linked, s"),
+    ("chain.sigma", "chain: standard deviation of a link's position at no pause, m"),
+    ("chain.speed", "chain: and its growth per second of pause (the walker may have moved), m/s"),
     ("solver.estimate_variances", "edge kinds whose variances are estimated from the solved graph (variance components, Foerstner), e.g. [\"odometry\", \"fingerprint_loop\", \"turning_loop\"]: odometry and prior scale position and heading, loops and links position; empty: the noise models as given (paper)"),
     ("solver.max_iterations", "Levenberg-Marquardt iterations at most"),
     ("solver.threads", "solver threads"),
@@ -610,6 +641,18 @@ impl Config {
         if r.matches == 0 {
             return Err("refit.matches must be at least 1".into());
         }
+        let ch = &self.chain;
+        for (k, v) in [("chain.max_gap", ch.max_gap), ("chain.sigma", ch.sigma)] {
+            if !(v.is_finite() && v > 0.0) {
+                return Err(format!("{k} must be positive, got {v}"));
+            }
+        }
+        if !(ch.speed.is_finite() && ch.speed >= 0.0) {
+            return Err(format!(
+                "chain.speed must be zero or positive, got {}",
+                ch.speed
+            ));
+        }
         for (k, loss) in [
             ("solver.loop_loss", self.solver.loop_loss),
             ("placement.loop_loss", Some(pl.loop_loss)),
@@ -778,6 +821,14 @@ mod tests {
             (
                 "[motion.step_length]\nmodel = \"fixed\"\nmetres = 0.0\n",
                 "c.toml: motion.step_length: a fixed step length must be in (0, 3] m, got 0",
+            ),
+            (
+                "[chain]\nenabled = true\nsigma = 0.0\n",
+                "c.toml: chain.sigma must be positive, got 0",
+            ),
+            (
+                "[chain]\nspeed = -1.0\n",
+                "c.toml: chain.speed must be zero or positive, got -1",
             ),
             (
                 "[motion.tango_noise]\nsigma_xy0 = 0.0\nsigma_xy_per_m = 0.05\nsigma_theta0 = 0.0\n\

@@ -14,6 +14,7 @@
 pub mod batch;
 #[cfg(feature = "ceres")]
 pub mod ceres;
+pub mod chain;
 pub mod config;
 pub mod dataset;
 pub mod demo;

@@ -625,6 +625,13 @@ fn run_pipeline(a: RunArgs) -> Result<()> {
         "{}: {} users, {} nodes, {:.1} APs per fingerprint (theta_r {} dBm); {} loop candidates: {} fingerprint loops, {} turning loops ({} turns); {} track links",
         ds.name, c.users, c.nodes, c.mean_aps_per_fingerprint, config.fingerprint.rss_threshold, c.loop_candidates, c.fingerprint_loops, c.turning_loops, c.turns_detected, c.track_links
     );
+    if c.chain_links > 0 {
+        let longest = r.chain.iter().map(|l| l.gap).fold(0.0, f64::max);
+        println!(
+            "chain: {} links between one phone's consecutive walks (pauses up to {longest:.1} s)",
+            c.chain_links
+        );
+    }
     if let Some(why) = r.protocol_reason {
         println!(
             "start protocol: {} (start.protocol = \"auto\": {why}; set it to choose)",

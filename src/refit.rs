@@ -89,19 +89,34 @@ fn kernel_of(cfg: &RefitConfig) -> Kernel {
     }
 }
 
+/// A node of a walk held near a place of another walk by a Gaussian (a chain link, `crate::chain`):
+/// node `node` of the refitted walk, node `other_node` of walk `other`, standard deviation `sigma`.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Tie {
+    pub node: usize,
+    pub other: usize,
+    pub other_node: usize,
+    pub sigma: f64,
+}
+
 /// Refits every walk of `estimate` (one pose per node of `tracks`) against the others; returns the moved
-/// estimate.
+/// estimate. `ties` (one list per walk, or empty) hold nodes near other walks' solved nodes.
 pub fn refit(
     tracks: &[Track],
     estimate: &[Vec<Pose2>],
     fingerprints: &[Vec<Fingerprint>],
+    ties: &[Vec<Tie>],
     cfg: &RefitConfig,
 ) -> (Vec<Vec<Pose2>>, RefitReport) {
     let matches = matches_of(tracks, fingerprints, cfg);
     let kernel = kernel_of(cfg);
+    let none = Vec::new();
     let moves: Vec<WalkMove> = (0..tracks.len())
         .into_par_iter()
-        .map(|t| fit_move(t, estimate, &matches[t], &kernel, cfg).part(1.0 - cfg.damping))
+        .map(|t| {
+            let ties = ties.get(t).unwrap_or(&none);
+            fit_move(t, estimate, &matches[t], ties, &kernel, cfg).part(1.0 - cfg.damping)
+        })
         .collect();
     let moved: Vec<Vec<Pose2>> = estimate
         .iter()
@@ -130,6 +145,7 @@ fn fit_move(
     t: usize,
     estimate: &[Vec<Pose2>],
     matches: &[Vec<(f64, usize, usize)>],
+    ties: &[Tie],
     kernel: &Kernel,
     cfg: &RefitConfig,
 ) -> WalkMove {
@@ -141,7 +157,7 @@ fn fit_move(
     let used: Vec<usize> = (0..walk.len())
         .filter(|&k| !matches[k].is_empty())
         .collect();
-    if used.is_empty() {
+    if used.is_empty() && ties.is_empty() {
         return WalkMove::IDENTITY;
     }
     let score = |m: &WalkMove| -> f64 {
@@ -149,6 +165,16 @@ fn fit_move(
             / (2.0 * cfg.translation_sigma.powi(2))
             - m.rotation.powi(2) / (2.0 * cfg.rotation_sigma.powi(2))
             - (m.scale - 1.0).powi(2) / (2.0 * cfg.scale_sigma.powi(2));
+        let tied: f64 = ties
+            .iter()
+            .map(|tie| {
+                let (q, o) = (
+                    m.apply(pivot, &walk[tie.node]),
+                    estimate[tie.other][tie.other_node],
+                );
+                -((q.x - o.x).powi(2) + (q.y - o.y).powi(2)) / (2.0 * tie.sigma.powi(2))
+            })
+            .sum();
         let data: f64 = used
             .iter()
             .map(|&k| {
@@ -168,7 +194,7 @@ fn fit_move(
                 (SUPPORT_FLOOR + best.iter().map(|b| b.1).sum::<f64>()).ln()
             })
             .sum();
-        prior + data
+        prior + tied + data
     };
     // Grid steps: a quarter of the rotation's prior deviation, half the scale's, 1 m for translation.
     // (The config's validation keeps every deviation positive.)
@@ -326,7 +352,7 @@ mod tests {
         let matches = matches_of(&tracks, &fps, &cfg);
         assert!(matches[0].iter().all(|m| !m.is_empty()));
         let kernel = kernel_of(&cfg);
-        let m = fit_move(0, &est, &matches[0], &kernel, &cfg);
+        let m = fit_move(0, &est, &matches[0], &[], &kernel, &cfg);
         // The inverse of what the PDR did: -0.1 rad and 1 / 0.92 = 1.087 (the priors pull a little
         // towards the identity).
         assert!((m.rotation + 0.1).abs() < 0.02, "{m:?}");
@@ -335,6 +361,36 @@ mod tests {
         let end = m.apply(pivot, est[0].last().unwrap());
         let truth = *truth()[0].last().unwrap();
         assert!((end.x - truth[0]).hypot(end.y - truth[1]) < 1.0, "{end:?}");
+    }
+
+    #[test]
+    fn a_tie_alone_turns_and_stretches_a_walk() {
+        // No fingerprint matches at all: only walk 0's end tied to walk 1's end (x = 50, where walk 0
+        // truly ended at 50.3), as a chain link to the next walk's start would.
+        let (_, _, est) = walks();
+        let cfg = RefitConfig {
+            enabled: true,
+            damping: 0.0,
+            ..Default::default()
+        };
+        let tie = Tie {
+            node: 40,
+            other: 1,
+            other_node: 40,
+            sigma: 0.5,
+        };
+        let m = fit_move(
+            0,
+            &est,
+            &vec![Vec::new(); 41],
+            &[tie],
+            &kernel_of(&cfg),
+            &cfg,
+        );
+        let pivot = [est[0][0].x, est[0][0].y];
+        let end = m.apply(pivot, &est[0][40]);
+        assert!((end.x - 50.0).hypot(end.y - 10.0) < 0.5, "{end:?} {m:?}");
+        assert!((m.rotation + 0.1).abs() < 0.03 && m.scale > 1.05, "{m:?}");
     }
 
     #[test]
@@ -352,7 +408,7 @@ mod tests {
         };
         let matches = matches_of(&tracks, &fps, &cfg);
         let kernel = kernel_of(&cfg);
-        let m = fit_move(0, &est, &matches[0], &kernel, &cfg);
+        let m = fit_move(0, &est, &matches[0], &[], &kernel, &cfg);
         assert!(m.rotation.abs() <= 0.02 + 1e-9, "{m:?}");
         assert!((m.scale - 1.0).abs() <= 0.02 + 1e-9, "{m:?}");
         assert!(m.translation.iter().all(|t| t.abs() <= 0.2 + 1e-9), "{m:?}");
@@ -377,7 +433,7 @@ mod tests {
             enabled: true,
             ..Default::default()
         };
-        let (moved, report) = refit(&tracks, &est, &fps, &cfg);
+        let (moved, report) = refit(&tracks, &est, &fps, &[], &cfg);
         let (before, after) = (mean_error(&est), mean_error(&moved));
         // Measured: 0.62 -> 0.43 m, the wrong walk moving half way (damping 0.5) and the others staying
         // within 0.2 m of where they walked.
@@ -404,8 +460,8 @@ mod tests {
             damping: 0.5,
             ..full.clone()
         };
-        let (_, f) = refit(&tracks, &est, &fps, &full);
-        let (moved, h) = refit(&tracks, &est, &fps, &half);
+        let (_, f) = refit(&tracks, &est, &fps, &[], &full);
+        let (moved, h) = refit(&tracks, &est, &fps, &[], &half);
         assert!((h.moves[0].rotation - 0.5 * f.moves[0].rotation).abs() < 1e-12);
         assert!((h.moves[0].scale - 1.0 - 0.5 * (f.moves[0].scale - 1.0)).abs() < 1e-12);
         assert!(h.mean_shift > 0.0 && h.mean_shift < f.mean_shift);

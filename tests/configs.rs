@@ -35,6 +35,8 @@ fn every_shipped_config_is_what_its_name_says() {
     assert_eq!(shipped("anchored_refit.toml"), refit);
     refit.motion.building_axes = true;
     assert_eq!(shipped("anchored_axes_refit.toml"), refit);
+    refit.chain.enabled = true;
+    assert_eq!(shipped("anchored_axes_refit_chain.toml"), refit);
     let mut noturn = Config::default();
     noturn.turning.enabled = false;
     assert_eq!(shipped("noturn.toml"), noturn);

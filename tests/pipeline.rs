@@ -717,6 +717,35 @@ fn anchored_walks_on_real_floors_end_better_than_their_dead_reckoning() {
             b.estimate.rmse,
             a.odometry.rmse
         );
+        // One phone's walks recorded back to back, chained (`[chain]`): alone, and with the axes and the
+        // refit (configs/anchored_axes_refit_chain.toml). Measured: F4 84 links, 3.40 and 3.14 m (30 %
+        // below the raw PDR); B1 82 links, 3.93 and 3.68 m (23 %).
+        let mut chain = opts.clone();
+        chain.config.chain.enabled = true;
+        let rc = run(&ds, &chain).unwrap();
+        assert!(
+            rc.counts.chain_links > 70,
+            "{floor}: {}",
+            rc.counts.chain_links
+        );
+        let e = rc.accuracy.unwrap();
+        axes.config.chain.enabled = true;
+        let f = run(&ds, &axes).unwrap().accuracy.unwrap();
+        eprintln!(
+            "ILC {floor}, anchored with walk chains ({} links): RMSE {:.2}; with the axes and the refit {:.2}",
+            rc.counts.chain_links, e.estimate.rmse, f.estimate.rmse
+        );
+        assert!(
+            e.estimate.rmse < 0.98 * a.estimate.rmse
+                && f.estimate.rmse < d.estimate.rmse
+                && f.estimate.rmse < 0.79 * a.odometry.rmse,
+            "{floor}: chained {} and with axes + refit {} vs plain {}, axes + refit {} and raw {}",
+            e.estimate.rmse,
+            f.estimate.rmse,
+            a.estimate.rmse,
+            d.estimate.rmse,
+            a.odometry.rmse
+        );
     }
 }
 
@@ -1109,4 +1138,92 @@ fn odometry_scales_estimated_with_the_poses_match_the_simulated_ones() {
     let c = both.accuracy.as_ref().unwrap();
     eprintln!("with scales and loop variances {:.3} m", c.estimate.mean);
     assert!(c.estimate.mean < 0.72 && c.estimate.mean < 0.105 * c.odometry.mean);
+}
+
+/// One simulated phone's long walk cut into walks of 60 s with 5 s pauses, as crowdsourced walks are:
+/// each piece a user of its own, recorded by one device, starting where the previous one ended.
+fn one_phone_in_pieces(seed: u64, device: Option<&str>) -> Dataset {
+    let whole = simulate(&SimConfig {
+        users: 1,
+        duration: 600.0,
+        seed,
+        ..Default::default()
+    });
+    let u = &whole.users[0];
+    let mut ds = Dataset {
+        name: "pieces".into(),
+        walks_start_apart: true,
+        bssids: whole.bssids.clone(),
+        ..Default::default()
+    };
+    for k in 0..9 {
+        let (t0, t1) = (k as f64 * 65.0, k as f64 * 65.0 + 60.0);
+        let within = |t: f64| t >= t0 && t < t1;
+        ds.users.push(rfslam::dataset::UserLog {
+            name: format!("walk{k}"),
+            device: device.map(str::to_string),
+            scans: u.scans.iter().filter(|s| within(s.t)).cloned().collect(),
+            accelerometer: u
+                .accelerometer
+                .iter()
+                .filter(|a| within(a.t))
+                .copied()
+                .collect(),
+            heading: u.heading.iter().filter(|h| within(h.t)).copied().collect(),
+            ground_truth: u
+                .ground_truth
+                .iter()
+                .filter(|g| within(g.t))
+                .copied()
+                .collect(),
+            ..Default::default()
+        });
+    }
+    ds
+}
+
+#[test]
+fn one_phones_consecutive_walks_are_chained() {
+    let mut opts = short_walks(StartProtocol::Anchored);
+    let plain = run(&one_phone_in_pieces(2, Some("phone")), &opts).unwrap();
+    opts.config.chain.enabled = true;
+    let r = run(&one_phone_in_pieces(2, Some("phone")), &opts).unwrap();
+    // Eight pauses of 5 s (plus the scan spacing): eight links, from each walk's last node to the next
+    // walk's first, as track-link edges.
+    assert_eq!(r.counts.chain_links, 8);
+    assert_eq!(count_edges(&r, rfslam::EdgeKind::TrackLink), 8);
+    for (k, c) in r.chain.iter().enumerate() {
+        assert_eq!((c.from, c.to), (k, k + 1));
+        assert!(c.gap >= 5.0 && c.gap < 8.0 && (c.sigma - (1.0 + 0.5 * c.gap)).abs() < 1e-12);
+    }
+    let (a, p) = (r.accuracy.unwrap(), plain.accuracy.unwrap());
+    eprintln!(
+        "one phone in 9 pieces: chained RMSE {:.2}, not chained {:.2}, raw PDR {:.2}",
+        a.estimate.rmse, p.estimate.rmse, p.odometry.rmse
+    );
+    // Measured: 3.91 m against 4.53 m not chained (raw PDR 4.56 m).
+    assert!(
+        a.estimate.rmse < 0.92 * p.estimate.rmse,
+        "{} vs {}",
+        a.estimate.rmse,
+        p.estimate.rmse
+    );
+    // Without their phone the walks are not chained, and the run says why.
+    let r = run(&one_phone_in_pieces(2, None), &opts).unwrap();
+    assert_eq!(r.counts.chain_links, 0);
+    assert!(r
+        .warnings
+        .iter()
+        .any(|w| w.contains("chain.enabled: no two walks of one phone")));
+    // Chains are for anchored starts only.
+    opts.config.start.protocol = StartProtocol::Unknown;
+    let r = run(&one_phone_in_pieces(2, Some("phone")), &opts).unwrap();
+    assert_eq!(r.counts.chain_links, 0);
+    assert!(
+        r.warnings
+            .iter()
+            .any(|w| w.contains("ignored under unknown")),
+        "{:?}",
+        r.warnings
+    );
 }

@@ -4,6 +4,7 @@
 pub mod outputs;
 pub(crate) mod progress;
 
+use crate::chain::ChainLink;
 use crate::config::{Config, MotionSource, StartProtocol};
 use crate::dataset::{Dataset, UserLog};
 use crate::error::{Error, Result};
@@ -54,6 +55,8 @@ pub struct Counts {
     pub fingerprint_loops: usize,
     pub turning_loops: usize,
     pub track_links: usize,
+    /// Links between one phone's consecutive walks (`[chain]`).
+    pub chain_links: usize,
     pub turns_detected: usize,
     pub training_pairs: usize,
 }
@@ -70,6 +73,8 @@ pub struct PipelineResult {
     /// Track links `(from track, to track, xy variance)` between first nodes: every track to track 0
     /// under the common start, placed walks to each other under unknown starts.
     pub links: Vec<(usize, usize, f64)>,
+    /// Links from the end of one walk to the start of the same phone's next walk (`[chain]`).
+    pub chain: Vec<ChainLink>,
     /// Under unknown starts, how the walks were placed (track indices of the dataset's usable users,
     /// before the unplaced ones were left out) and the names of those left unplaced.
     pub placement: Option<Placement>,
@@ -365,6 +370,31 @@ pub fn run(ds: &Dataset, opts: &PipelineOptions) -> Result<PipelineResult> {
         stage.finish();
     }
 
+    // Walk chains (beyond the paper): one phone's walks recorded back to back.
+    let chain = if !cfg.chain.enabled {
+        Vec::new()
+    } else if cfg.start.protocol == StartProtocol::Anchored {
+        let devices: Vec<Option<&str>> = user_of_track
+            .iter()
+            .map(|&u| ds.users[u].device.as_deref())
+            .collect();
+        let (links, why) = crate::chain::chain_links(&tracks, &devices, &cfg.chain);
+        warnings.extend(why);
+        if links.is_empty() {
+            warnings.push(format!(
+                "chain.enabled: no two walks of one phone are within {} s of each other (walks need their phone: ILC headers or user.toml)",
+                cfg.chain.max_gap
+            ));
+        }
+        links
+    } else {
+        warnings.push(format!(
+            "chain.enabled applies under start.protocol = \"anchored\" only: ignored under {}",
+            cfg.start.protocol.name()
+        ));
+        Vec::new()
+    };
+
     // Loop candidates.
     let stage = Stage::start(opts.progress, "loop detection");
     let t = Instant::now();
@@ -396,8 +426,11 @@ pub fn run(ds: &Dataset, opts: &PipelineOptions) -> Result<PipelineResult> {
         &tracks,
         &logs,
         &fingerprints,
-        &loop_edges,
-        &placed_pairs,
+        Joins {
+            loops: &loop_edges,
+            placed_pairs: &placed_pairs,
+            chain: &chain,
+        },
         &model,
         cfg,
     )?;
@@ -486,7 +519,9 @@ pub fn run(ds: &Dataset, opts: &PipelineOptions) -> Result<PipelineResult> {
     let (estimate, refit) = if cfg.refit.enabled {
         let stage = Stage::start(opts.progress, "walk refit");
         let t = Instant::now();
-        let (moved, report) = crate::refit::refit(&tracks, &estimate, &fingerprints, &cfg.refit);
+        let ties = chain_ties(&tracks, &chain);
+        let (moved, report) =
+            crate::refit::refit(&tracks, &estimate, &fingerprints, &ties, &cfg.refit);
         times.refit = t.elapsed().as_secs_f64();
         stage.finish();
         (moved, Some(report))
@@ -530,6 +565,7 @@ pub fn run(ds: &Dataset, opts: &PipelineOptions) -> Result<PipelineResult> {
             .filter(|e| e.kind == LoopKind::Turning)
             .count(),
         track_links: links.len(),
+        chain_links: chain.len(),
         turns_detected: turns.iter().map(|t| t.len()).sum(),
         training_pairs: model.training_pairs,
     };
@@ -541,6 +577,7 @@ pub fn run(ds: &Dataset, opts: &PipelineOptions) -> Result<PipelineResult> {
         turns,
         loops: loop_edges,
         links,
+        chain,
         placement,
         unplaced,
         overlap,
@@ -559,6 +596,28 @@ pub fn run(ds: &Dataset, opts: &PipelineOptions) -> Result<PipelineResult> {
         times,
         warnings,
     })
+}
+
+/// The chain links as the refit's ties: each linked walk's end held near the next walk's start, and that
+/// start near the end.
+fn chain_ties(tracks: &[Track], chain: &[ChainLink]) -> Vec<Vec<crate::refit::Tie>> {
+    let mut ties = vec![Vec::new(); tracks.len()];
+    for c in chain {
+        let last = tracks[c.from].nodes.len() - 1;
+        ties[c.from].push(crate::refit::Tie {
+            node: last,
+            other: c.to,
+            other_node: 0,
+            sigma: c.sigma,
+        });
+        ties[c.to].push(crate::refit::Tie {
+            node: 0,
+            other: c.from,
+            other_node: last,
+            sigma: c.sigma,
+        });
+    }
+    ties
 }
 
 /// Below this many access points per fingerprint on average, similarities say little.
@@ -648,16 +707,24 @@ fn loop_information(xy_variance: f64, orientation_variance: f64) -> Result<Infor
         .map_err(|e| Error::Invalid(format!("loop edge variance {xy_variance} m^2: {e}")))
 }
 
+/// What joins the tracks besides their odometry: the loops, the placement's pairs of walks (unknown
+/// starts) and the chain links (anchored starts).
+struct Joins<'a> {
+    loops: &'a [LoopEdge],
+    placed_pairs: &'a [(usize, usize)],
+    chain: &'a [ChainLink],
+}
+
 /// Vertices are the nodes, track after track; edges the odometry, the loops and the track links (the
-/// first node of every track joined to the first node of track 0, the paper's common start). Also
+/// first node of every track joined to the first node of track 0, the paper's common start; under
+/// anchored starts the anchors and the chain links; under unknown ones the placement's links). Also
 /// returns each track's first vertex, the links and each track's odometry edges (edge indices).
 #[allow(clippy::type_complexity)]
 fn build_graph(
     tracks: &[Track],
     logs: &[&UserLog],
     fingerprints: &[Vec<Fingerprint>],
-    loops: &[LoopEdge],
-    placed_pairs: &[(usize, usize)],
+    joins: Joins,
     model: &VarianceModel,
     cfg: &Config,
 ) -> Result<(
@@ -666,6 +733,11 @@ fn build_graph(
     Vec<(usize, usize, f64)>,
     Vec<std::ops::Range<usize>>,
 )> {
+    let Joins {
+        loops,
+        placed_pairs,
+        chain,
+    } = joins;
     let mut g = PoseGraph::new();
     let mut first = Vec::with_capacity(tracks.len());
     for tr in tracks {
@@ -722,6 +794,18 @@ fn build_graph(
                 g.add_edge(None, vid(t, 0), tr.nodes[0].pose, info, EdgeKind::Prior)
                     .map_err(|e| Error::Invalid(format!("anchor prior: {e}")))?;
             }
+        }
+        // One walk's end at the next walk's start: a position, the heading free like a loop's.
+        for c in chain {
+            let last = tracks[c.from].nodes.len() - 1;
+            g.add_edge(
+                Some(vid(c.from, last)),
+                vid(c.to, 0),
+                Pose2::IDENTITY,
+                loop_information(c.sigma * c.sigma, orient)?,
+                EdgeKind::TrackLink,
+            )
+            .map_err(|e| Error::Invalid(format!("chain link: {e}")))?;
         }
     } else if cfg.start.protocol == StartProtocol::Unknown {
         // The compass on each walk's first node (its position left free: a 100 m deviation), and the

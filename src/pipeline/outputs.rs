@@ -170,6 +170,18 @@ pub fn write_outputs(r: &PipelineResult, ds: &Dataset, cfg: &Config, out: &Path)
                 var
             );
         }
+        for c in &r.chain {
+            let (a, b) = (&r.tracks[c.from], &r.tracks[c.to]);
+            let _ = writeln!(
+                s,
+                "chain_link,{},{},{},{},,{},",
+                a.user,
+                a.nodes[a.nodes.len() - 1].t,
+                b.user,
+                b.nodes[0].t,
+                c.sigma * c.sigma
+            );
+        }
         write(&dir.join("loops.csv"), &s)?;
         r.model.save(&dir.join("model.json"))?;
         let report = Report {
@@ -414,6 +426,22 @@ fn write_plots(r: &PipelineResult, ds: &Dataset, dir: &Path) -> Result<()> {
             name: name.into(),
             color: color.into(),
             segments: segs,
+        });
+    }
+    if !r.chain.is_empty() {
+        let end = |t: usize| crate::loops::NodeRef {
+            track: t,
+            node: r.tracks[t].nodes.len() - 1,
+        };
+        let start = |t: usize| crate::loops::NodeRef { track: t, node: 0 };
+        all.segments.push(Segments {
+            name: "chain links (one phone's consecutive walks)".into(),
+            color: "#bcbd22".into(),
+            segments: r
+                .chain
+                .iter()
+                .map(|c| (pos(end(c.from)), pos(start(c.to))))
+                .collect(),
         });
     }
     write(&plots.join("all_users.svg"), &all.render())?;
