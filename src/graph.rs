@@ -281,24 +281,36 @@ impl PoseGraph {
         fixed
     }
 
-    /// A human-readable warning when the graph falls apart into several components, else `None`.
+    /// A human-readable warning when the graph falls apart into components that cannot share one frame,
+    /// else `None`. Components with a prior all sit in the priors' frame; each one without is solved in
+    /// a frame of its own, and those are the ones named. (Call it before `fix_gauge`, which anchors
+    /// every component.)
     pub fn components_warning(&self) -> Option<String> {
         let comps = self.components();
-        if comps.len() <= 1 {
+        let free: Vec<&Component> = comps.iter().filter(|c| !c.anchored).collect();
+        if comps.len() <= 1 || free.is_empty() {
             return None;
         }
-        let shown: Vec<String> = comps
+        let shown: Vec<String> = free
             .iter()
             .take(10)
             .map(|c| format!("from vertex {} ({} vertices)", c.first_id, c.vertices))
             .collect();
-        let more = if comps.len() > 10 {
-            format!(" and {} more", comps.len() - 10)
+        let more = if free.len() > 10 {
+            format!(" and {} more", free.len() - 10)
         } else {
             String::new()
         };
+        let which = if free.len() == comps.len() {
+            "each solved in its own frame".to_string()
+        } else {
+            format!(
+                "{} with no prior, each solved in its own frame (the others are held in one frame by priors or fixed vertices)",
+                free.len()
+            )
+        };
         Some(format!(
-            "the graph has {} connected components, each solved in its own frame: {}{}",
+            "the graph has {} connected components, {which}: {}{}",
             comps.len(),
             shown.join(", "),
             more
@@ -365,11 +377,24 @@ mod tests {
         assert_eq!((comps[0].first_id, comps[0].vertices), (10, 3));
         assert_eq!((comps[1].first_id, comps[1].vertices), (20, 2));
         assert!(comps[2].anchored);
+        let w = g.components_warning().unwrap();
         assert_eq!(g.fix_gauge(), vec![10, 20]);
-        assert!(g
-            .components_warning()
-            .unwrap()
-            .contains("3 connected components"));
+        assert!(
+            w.contains("3 connected components, 2 with no prior")
+                && w.contains("from vertex 10 (3 vertices), from vertex 20 (2 vertices)")
+                && !w.contains("vertex 30"),
+            "{w}"
+        );
+        // Components that all have priors share the priors' frame: nothing to warn about.
+        let mut anchored = PoseGraph::new();
+        for id in [1, 2] {
+            anchored.add_vertex(id, Pose2::IDENTITY).unwrap();
+            anchored
+                .add_edge(None, id, Pose2::IDENTITY, info(), EdgeKind::Prior)
+                .unwrap();
+        }
+        assert_eq!(anchored.components().len(), 2);
+        assert_eq!(anchored.components_warning(), None);
     }
 
     #[test]

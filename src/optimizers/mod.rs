@@ -240,12 +240,10 @@ pub fn solve(
     if graph.vertices().is_empty() {
         return Err(Error::Invalid("the graph has no vertices".into()));
     }
+    // Warned before the gauge is fixed: the components it holds are the ones in frames of their own.
+    let warnings: Vec<String> = graph.components_warning().into_iter().collect();
     let mut g = graph.clone();
     let gauge = g.fix_gauge();
-    let mut warnings = Vec::new();
-    if let Some(w) = g.components_warning() {
-        warnings.push(w);
-    }
     let mut sol = backend.solve(&g, options)?;
     if sol.poses.iter().any(|p| !p.is_finite()) {
         return Err(Error::Solve {
