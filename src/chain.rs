@@ -6,6 +6,7 @@
 //! what anchors and WiFi leave most open (`docs/MOTION.md`).
 use crate::config::ChainConfig;
 use crate::motion::Track;
+use crate::refit::Tie;
 use serde::Serialize;
 use std::collections::BTreeMap;
 
@@ -71,6 +72,28 @@ pub fn chain_links(
     (links, warnings)
 }
 
+/// The chain links as the refit's ties (one list per track), so the refit, which moves each walk as a
+/// whole, keeps a linked walk's end near the next walk's start and that start near the end.
+pub fn refit_ties(tracks: &[Track], chain: &[ChainLink]) -> Vec<Vec<Tie>> {
+    let mut ties = vec![Vec::new(); tracks.len()];
+    for c in chain {
+        let last = tracks[c.from].nodes.len() - 1;
+        ties[c.from].push(Tie {
+            node: last,
+            other: c.to,
+            other_node: 0,
+            sigma: c.sigma,
+        });
+        ties[c.to].push(Tie {
+            node: 0,
+            other: c.from,
+            other_node: last,
+            sigma: c.sigma,
+        });
+    }
+    ties
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -116,6 +139,21 @@ mod tests {
                 sigma: 6.0
             }]
         );
+    }
+
+    #[test]
+    fn each_link_ties_both_of_its_walks() {
+        let tracks = [walk("a2", 40.0, 70.0), walk("a1", 0.0, 30.0)];
+        let (links, _) = chain_links(&tracks, &[Some("a"), Some("a")], &ChainConfig::default());
+        let ties = refit_ties(&tracks, &links);
+        let tie = |node, other, other_node| Tie {
+            node,
+            other,
+            other_node,
+            sigma: 6.0,
+        };
+        // a1's end (node 1) near a2's start, and a2's start near a1's end.
+        assert_eq!(ties, vec![vec![tie(0, 1, 1)], vec![tie(1, 0, 0)]]);
     }
 
     #[test]

@@ -519,7 +519,7 @@ pub fn run(ds: &Dataset, opts: &PipelineOptions) -> Result<PipelineResult> {
     let (estimate, refit) = if cfg.refit.enabled {
         let stage = Stage::start(opts.progress, "walk refit");
         let t = Instant::now();
-        let ties = chain_ties(&tracks, &chain);
+        let ties = crate::chain::refit_ties(&tracks, &chain);
         let (moved, report) =
             crate::refit::refit(&tracks, &estimate, &fingerprints, &ties, &cfg.refit);
         times.refit = t.elapsed().as_secs_f64();
@@ -596,28 +596,6 @@ pub fn run(ds: &Dataset, opts: &PipelineOptions) -> Result<PipelineResult> {
         times,
         warnings,
     })
-}
-
-/// The chain links as the refit's ties: each linked walk's end held near the next walk's start, and that
-/// start near the end.
-fn chain_ties(tracks: &[Track], chain: &[ChainLink]) -> Vec<Vec<crate::refit::Tie>> {
-    let mut ties = vec![Vec::new(); tracks.len()];
-    for c in chain {
-        let last = tracks[c.from].nodes.len() - 1;
-        ties[c.from].push(crate::refit::Tie {
-            node: last,
-            other: c.to,
-            other_node: 0,
-            sigma: c.sigma,
-        });
-        ties[c.to].push(crate::refit::Tie {
-            node: 0,
-            other: c.from,
-            other_node: last,
-            sigma: c.sigma,
-        });
-    }
-    ties
 }
 
 /// Below this many access points per fingerprint on average, similarities say little.
