@@ -343,14 +343,7 @@ fn read_toml<T: serde::de::DeserializeOwned>(path: &Path) -> Result<Option<T>> {
         return Ok(None);
     }
     let text = std::fs::read_to_string(path).map_err(|e| Error::io(path, e))?;
-    toml::from_str(&text).map(Some).map_err(|e| {
-        Error::parse(
-            path,
-            e.span()
-                .map_or(0, |s| text[..s.start].matches('\n').count() + 1),
-            e.message(),
-        )
-    })
+    crate::config::from_toml(&text, path).map(Some)
 }
 
 fn csv_writer(path: &Path) -> Result<csv::Writer<std::fs::File>> {
