@@ -1196,7 +1196,7 @@ fn one_phones_consecutive_walks_are_chained() {
         assert_eq!((c.from, c.to), (k, k + 1));
         assert!(c.gap >= 5.0 && c.gap < 8.0 && (c.sigma - (1.0 + 0.5 * c.gap)).abs() < 1e-12);
     }
-    let (a, p) = (r.accuracy.unwrap(), plain.accuracy.unwrap());
+    let (a, p) = (r.accuracy.clone().unwrap(), plain.accuracy.unwrap());
     eprintln!(
         "one phone in 9 pieces: chained RMSE {:.2}, not chained {:.2}, raw PDR {:.2}",
         a.estimate.rmse, p.estimate.rmse, p.odometry.rmse
@@ -1208,6 +1208,26 @@ fn one_phones_consecutive_walks_are_chained() {
         a.estimate.rmse,
         p.estimate.rmse
     );
+    // The links are in loops.csv (position variance) and drawn with the walks.
+    let out = common::scratch("pipeline_chain").join("out");
+    let ds = one_phone_in_pieces(2, Some("phone"));
+    write_outputs(&r, &ds, &opts.config, &out).unwrap();
+    let loops = std::fs::read_to_string(out.join("loops.csv")).unwrap();
+    let rows: Vec<&str> = loops
+        .lines()
+        .filter(|l| l.starts_with("chain_link,"))
+        .collect();
+    assert_eq!(rows.len(), 8);
+    let c = r.chain[0];
+    assert!(
+        rows[0].starts_with("chain_link,walk0,")
+            && rows[0].contains(",walk1,")
+            && rows[0].ends_with(&format!(",,{},", c.sigma * c.sigma)),
+        "{}",
+        rows[0]
+    );
+    let svg = std::fs::read_to_string(out.join("plots/all_users.svg")).unwrap();
+    assert!(svg.contains("chain links (one phone's consecutive walks)"));
     // Without their phone the walks are not chained, and the run says why.
     let r = run(&one_phone_in_pieces(2, None), &opts).unwrap();
     assert_eq!(r.counts.chain_links, 0);
