@@ -437,7 +437,7 @@ pub const DOCS: &[(&str, &str)] = &[
     ("refit.scale_sigma", "refit: prior standard deviation of a walk's scale around 1"),
     ("refit.translation_sigma", "refit: prior standard deviation of a walk's translation, m"),
     ("refit.damping", "refit: each walk moves (1 - damping) of its fitted move (0.5: two walks that disagree meet half way instead of swapping)"),
-    ("chain.enabled", "anchored starts: link each phone's walks recorded back to back, the end of one to the start of the next (beyond the paper: pins a walk's turn and stretch about its anchor; walks need their phone, from ILC headers or user.toml; a phone whose walks overlap in time is not chained)"),
+    ("chain.enabled", "anchored starts: link each phone's walks recorded back to back, the end of one to the start of the next (beyond the paper: pins a walk's turn and stretch about its anchor; walks need their phone, from ILC headers or user.toml; a phone whose walks overlap in time is not chained; the links take no robust loss: they come from clocks, not WiFi)"),
     ("chain.max_gap", "chain: walks at most this long apart (last node to first node) are linked, s"),
     ("chain.sigma", "chain: standard deviation of a link's position at no pause, m"),
     ("chain.speed", "chain: and its growth per second of pause (the walker may have moved), m/s"),

@@ -21,16 +21,19 @@ pub enum EdgeKind {
     Prior,
     /// A loop closure of unknown origin: non-consecutive vertices of a g2o/TORO file.
     Loop,
+    /// One walk's end joined to the start of the same phone's next walk (`crate::chain`).
+    ChainLink,
 }
 
 impl EdgeKind {
-    pub const ALL: [EdgeKind; 6] = [
+    pub const ALL: [EdgeKind; 7] = [
         EdgeKind::Odometry,
         EdgeKind::FingerprintLoop,
         EdgeKind::TurningLoop,
         EdgeKind::TrackLink,
         EdgeKind::Prior,
         EdgeKind::Loop,
+        EdgeKind::ChainLink,
     ];
 
     pub fn name(self) -> &'static str {
@@ -41,7 +44,18 @@ impl EdgeKind {
             EdgeKind::TrackLink => "track_link",
             EdgeKind::Prior => "prior",
             EdgeKind::Loop => "loop",
+            EdgeKind::ChainLink => "chain_link",
         }
+    }
+
+    /// Whether the loop loss applies to it: loops and links claimed from WiFi can be wrong outright.
+    /// Odometry, priors and chain links come from motion sensors, anchors and clocks, whose errors
+    /// their noise models describe.
+    pub fn is_loop_like(self) -> bool {
+        !matches!(
+            self,
+            EdgeKind::Odometry | EdgeKind::Prior | EdgeKind::ChainLink
+        )
     }
 
     pub fn index(self) -> usize {

@@ -718,8 +718,8 @@ fn anchored_walks_on_real_floors_end_better_than_their_dead_reckoning() {
             a.odometry.rmse
         );
         // One phone's walks recorded back to back, chained (`[chain]`): alone, and with the axes and the
-        // refit (configs/anchored_axes_refit_chain.toml). Measured: F4 84 links, 3.40 and 3.14 m (30 %
-        // below the raw PDR); B1 82 links, 3.93 and 3.68 m (23 %).
+        // refit (configs/anchored_axes_refit_chain.toml). Measured: F4 84 links, 3.29 and 3.05 m (32 %
+        // below the raw PDR); B1 82 links, 3.88 and 3.69 m (23 %).
         let mut chain = opts.clone();
         chain.config.chain.enabled = true;
         let rc = run(&ds, &chain).unwrap();
@@ -736,9 +736,9 @@ fn anchored_walks_on_real_floors_end_better_than_their_dead_reckoning() {
             rc.counts.chain_links, e.estimate.rmse, f.estimate.rmse
         );
         assert!(
-            e.estimate.rmse < 0.98 * a.estimate.rmse
+            e.estimate.rmse < 0.97 * a.estimate.rmse
                 && f.estimate.rmse < d.estimate.rmse
-                && f.estimate.rmse < 0.79 * a.odometry.rmse,
+                && f.estimate.rmse < 0.78 * a.odometry.rmse,
             "{floor}: chained {} and with axes + refit {} vs plain {}, axes + refit {} and raw {}",
             e.estimate.rmse,
             f.estimate.rmse,
@@ -1189,9 +1189,10 @@ fn one_phones_consecutive_walks_are_chained() {
     opts.config.chain.enabled = true;
     let r = run(&one_phone_in_pieces(2, Some("phone")), &opts).unwrap();
     // Eight pauses of 5 s (plus the scan spacing): eight links, from each walk's last node to the next
-    // walk's first, as track-link edges.
+    // walk's first, as chain-link edges.
     assert_eq!(r.counts.chain_links, 8);
-    assert_eq!(count_edges(&r, rfslam::EdgeKind::TrackLink), 8);
+    assert_eq!(count_edges(&r, rfslam::EdgeKind::ChainLink), 8);
+    assert_eq!(count_edges(&r, rfslam::EdgeKind::TrackLink), 0);
     for (k, c) in r.chain.iter().enumerate() {
         assert_eq!((c.from, c.to), (k, k + 1));
         assert!(c.gap >= 5.0 && c.gap < 8.0 && (c.sigma - (1.0 + 0.5 * c.gap)).abs() < 1e-12);
@@ -1201,9 +1202,9 @@ fn one_phones_consecutive_walks_are_chained() {
         "one phone in 9 pieces: chained RMSE {:.2}, not chained {:.2}, raw PDR {:.2}",
         a.estimate.rmse, p.estimate.rmse, p.odometry.rmse
     );
-    // Measured: 3.91 m against 4.53 m not chained (raw PDR 4.56 m).
+    // Measured: 3.54 m against 4.53 m not chained (raw PDR 4.56 m).
     assert!(
-        a.estimate.rmse < 0.92 * p.estimate.rmse,
+        a.estimate.rmse < 0.85 * p.estimate.rmse,
         "{} vs {}",
         a.estimate.rmse,
         p.estimate.rmse

@@ -781,7 +781,7 @@ fn build_graph(
                 vid(c.to, 0),
                 Pose2::IDENTITY,
                 loop_information(c.sigma * c.sigma, orient)?,
-                EdgeKind::TrackLink,
+                EdgeKind::ChainLink,
             )
             .map_err(|e| Error::Invalid(format!("chain link: {e}")))?;
         }

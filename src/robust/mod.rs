@@ -128,14 +128,12 @@ impl RobustPolicy {
         self.per_kind[kind.index()]
     }
 
-    /// The loss on every loop-like kind (everything but odometry and priors); no loss at all for the
-    /// trivial one.
+    /// The loss on every loop-like kind (`EdgeKind::is_loop_like`: not odometry, priors or chain
+    /// links); no loss at all for the trivial one.
     pub fn on_loops(loss: RobustLoss) -> Self {
         let mut p = Self::default();
-        for k in EdgeKind::ALL {
-            if !matches!(k, EdgeKind::Odometry | EdgeKind::Prior) {
-                p.set(k, Some(loss));
-            }
+        for k in EdgeKind::ALL.into_iter().filter(|k| k.is_loop_like()) {
+            p.set(k, Some(loss));
         }
         p
     }
@@ -156,10 +154,8 @@ impl RobustPolicy {
             }
             None => {
                 let loss: RobustLoss = arg.parse()?;
-                for k in EdgeKind::ALL {
-                    if !matches!(k, EdgeKind::Odometry | EdgeKind::Prior) {
-                        self.set(k, Some(loss));
-                    }
+                for k in EdgeKind::ALL.into_iter().filter(|k| k.is_loop_like()) {
+                    self.set(k, Some(loss));
                 }
             }
         }
@@ -201,7 +197,16 @@ mod tests {
         let mut p = RobustPolicy::none();
         p.apply_arg("huber:0.5").unwrap();
         assert_eq!(p.get(EdgeKind::Loop), Some(RobustLoss::Huber(0.5)));
+        assert_eq!(p.get(EdgeKind::TrackLink), Some(RobustLoss::Huber(0.5)));
         assert_eq!(p.get(EdgeKind::Odometry), None);
+        // Chain links come from clocks, not WiFi: no loop loss, unless asked for by name.
+        assert_eq!(p.get(EdgeKind::ChainLink), None);
+        assert_eq!(
+            RobustPolicy::on_loops(RobustLoss::Cauchy(1.0)).get(EdgeKind::ChainLink),
+            None
+        );
+        p.apply_arg("chain_link=cauchy:3").unwrap();
+        assert_eq!(p.get(EdgeKind::ChainLink), Some(RobustLoss::Cauchy(3.0)));
         p.apply_arg("odometry=cauchy:2").unwrap();
         assert_eq!(p.get(EdgeKind::Odometry), Some(RobustLoss::Cauchy(2.0)));
         p.apply_arg("loop=none").unwrap();
