@@ -3,7 +3,9 @@
 //! A link joins the end of one walk to the start of the next, its position spread growing with the pause
 //! between them (the walker may have moved), its heading free. With each walk anchored at its start, the
 //! link also pins the previous walk's end: it fixes that walk's turn and stretch about its start, which is
-//! what anchors and WiFi leave most open (`docs/MOTION.md`).
+//! what anchors and WiFi leave most open (`docs/MOTION.md`). The links take no robust loss
+//! (`EdgeKind::is_loop_like`): they come from clocks, whose error the spread describes, not from WiFi
+//! matches that can be wrong outright.
 use crate::config::ChainConfig;
 use crate::motion::Track;
 use crate::refit::Tie;
