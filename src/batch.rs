@@ -31,6 +31,8 @@ pub struct BatchFigures {
     pub nodes: usize,
     pub fingerprint_loops: usize,
     pub turning_loops: usize,
+    /// Links between one phone's consecutive walks (`[chain]`).
+    pub chain_links: usize,
     /// Under unknown starts: walks placed and walks usable.
     pub placed: Option<(usize, usize)>,
     /// Against ground truth, when the dataset has it: the estimate and the raw odometry.
@@ -114,6 +116,7 @@ fn run_one(input: &Path, out: &Path, opts: &BatchOptions) -> Result<BatchFigures
         nodes: r.counts.nodes,
         fingerprint_loops: r.counts.fingerprint_loops,
         turning_loops: r.counts.turning_loops,
+        chain_links: r.counts.chain_links,
         placed: r.placement.as_ref().map(|p| (p.placed(), p.offsets.len())),
         // The raw odometry as measured (with `motion.building_axes` the snapped one is not the baseline).
         accuracy: r.accuracy.as_ref().map(|a| {
@@ -197,7 +200,7 @@ fn placed(f: &BatchFigures) -> String {
 /// The summary as a markdown table.
 pub fn markdown(rows: &[BatchRow]) -> String {
     let mut s = String::from(
-        "| dataset | status | users | nodes | loops (fingerprint / turning) | walks placed | C-SLAM-RF mean / median / RMSE (m) | raw odometry mean / median / RMSE (m) | seconds |\n|---|---|---|---|---|---|---|---|---|\n",
+        "| dataset | status | users | nodes | loops (fingerprint / turning) | chain links | walks placed | C-SLAM-RF mean / median / RMSE (m) | raw odometry mean / median / RMSE (m) | seconds |\n|---|---|---|---|---|---|---|---|---|---|\n",
     );
     for r in rows {
         match &r.outcome {
@@ -211,7 +214,7 @@ pub fn markdown(rows: &[BatchRow]) -> String {
                     .unwrap_or_else(|| ("no ground truth".into(), String::new()));
                 let _ = writeln!(
                     s,
-                    "| {} | ok{} | {} | {} | {} / {} | {} | {} | {} | {:.2} |",
+                    "| {} | ok{} | {} | {} | {} / {} | {} | {} | {} | {} | {:.2} |",
                     r.name,
                     if f.warnings > 0 {
                         format!(" ({} warnings)", f.warnings)
@@ -222,6 +225,7 @@ pub fn markdown(rows: &[BatchRow]) -> String {
                     f.nodes,
                     f.fingerprint_loops,
                     f.turning_loops,
+                    f.chain_links,
                     placed(f),
                     est,
                     odo,
@@ -231,7 +235,7 @@ pub fn markdown(rows: &[BatchRow]) -> String {
             Err(e) => {
                 let _ = writeln!(
                     s,
-                    "| {} | failed: {} | | | | | | | |",
+                    "| {} | failed: {} | | | | | | | | |",
                     r.name,
                     e.replace('|', "\\|")
                 );
@@ -282,6 +286,7 @@ pub fn csv(rows: &[BatchRow]) -> String {
         "nodes",
         "fingerprint_loops",
         "turning_loops",
+        "chain_links",
         "walks_placed",
         "walks",
         "estimate_mean",
@@ -309,9 +314,15 @@ pub fn csv(rows: &[BatchRow]) -> String {
                 let odo = stats(f.accuracy.as_ref().map(|a| &a.1));
                 [
                     vec![r.name.clone(), input, "ok".into(), String::new()],
-                    [f.users, f.nodes, f.fingerprint_loops, f.turning_loops]
-                        .map(|v| v.to_string())
-                        .to_vec(),
+                    [
+                        f.users,
+                        f.nodes,
+                        f.fingerprint_loops,
+                        f.turning_loops,
+                        f.chain_links,
+                    ]
+                    .map(|v| v.to_string())
+                    .to_vec(),
                     vec![p, n],
                     est.to_vec(),
                     odo.to_vec(),
@@ -321,7 +332,7 @@ pub fn csv(rows: &[BatchRow]) -> String {
             }
             Err(e) => {
                 let mut v = vec![r.name.clone(), input, "failed".into(), e.clone()];
-                v.resize(18, String::new());
+                v.resize(19, String::new());
                 v
             }
         };
@@ -348,5 +359,56 @@ mod tests {
             vec!["site1_F4", "site2_F4", "sim", "site1_F4-2", "walk.txt"]
         );
         assert_eq!(names(&[p("/"), p(".")]), vec!["dataset", "dataset-2"]);
+    }
+
+    /// Every row of the summaries has the header's columns, and the figures land under their names.
+    #[test]
+    fn summary_rows_match_their_headers() {
+        let stats = |m: f64| ErrorStats {
+            count: 10,
+            mean: m,
+            std: 1.0,
+            median: m - 0.5,
+            p90: m + 2.0,
+            max: m + 5.0,
+            rmse: m + 0.5,
+        };
+        let rows = vec![
+            BatchRow {
+                name: "F4".into(),
+                input: PathBuf::from("site1/F4"),
+                outcome: Ok(BatchFigures {
+                    users: 108,
+                    nodes: 1600,
+                    fingerprint_loops: 900,
+                    turning_loops: 40,
+                    chain_links: 84,
+                    placed: Some((100, 108)),
+                    accuracy: Some((stats(2.5), stats(3.5))),
+                    seconds: 0.25,
+                    warnings: 2,
+                }),
+            },
+            BatchRow {
+                name: "bad".into(),
+                input: PathBuf::from("bad"),
+                outcome: Err("no walk files".into()),
+            },
+        ];
+        let md = markdown(&rows);
+        let bars: Vec<usize> = md.lines().map(|l| l.matches('|').count()).collect();
+        assert!(bars.iter().all(|&n| n == bars[0]), "{md}");
+        assert!(md.contains("| 900 / 40 | 84 | 100 of 108 |"), "{md}");
+        let text = csv(&rows);
+        let mut r = csv::Reader::from_reader(text.as_bytes());
+        let header = r.headers().unwrap().clone();
+        let records: Vec<csv::StringRecord> = r.records().map(|x| x.unwrap()).collect();
+        assert_eq!(records.len(), 2);
+        assert!(records.iter().all(|x| x.len() == header.len()));
+        let col = |name: &str| header.iter().position(|h| h == name).unwrap();
+        assert_eq!(&records[0][col("chain_links")], "84");
+        assert_eq!(&records[0][col("walks_placed")], "100");
+        assert_eq!(&records[0][col("estimate_rmse")], "3");
+        assert_eq!(&records[1][col("error")], "no walk files");
     }
 }
