@@ -334,6 +334,34 @@ impl Default for ChainConfig {
     }
 }
 
+/// Frame alignment under the common start (beyond the paper, `src/frames.rs`): which WiFi matches vote
+/// for the yaw between two Tango-style tracks' frames, and how many distinct nodes must agree.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct FramesConfig {
+    pub enabled: bool,
+    /// A match votes when it is at least this similar (the paper's theta_s).
+    pub min_similarity: f64,
+    /// The most similar nodes of other tracks each node takes.
+    pub matches: usize,
+    /// Both nodes at least this far from their track's start, m (nearer, a position error is a large angle).
+    pub min_distance: f64,
+    /// A pair of tracks joins when this many distinct nodes of each agree.
+    pub min_support: usize,
+}
+
+impl Default for FramesConfig {
+    fn default() -> Self {
+        FramesConfig {
+            enabled: false,
+            min_similarity: 0.7,
+            matches: 5,
+            min_distance: 10.0,
+            min_support: 5,
+        }
+    }
+}
+
 /// The walk refit after the solve (beyond the paper, `src/refit.rs`).
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
@@ -379,6 +407,7 @@ pub struct Config {
     pub placement: PlacementConfig,
     pub refit: RefitConfig,
     pub chain: ChainConfig,
+    pub frames: FramesConfig,
 }
 
 /// What each key means, printed beside its default.
@@ -440,6 +469,11 @@ pub const DOCS: &[(&str, &str)] = &[
     ("chain.enabled", "anchored starts: link each phone's walks recorded back to back, the end of one to the start of the next (beyond the paper: pins a walk's turn and stretch about its anchor; walks need their phone, from ILC headers or user.toml; a phone whose walks overlap in time is not chained; the links take no robust loss: they come from clocks, not WiFi)"),
     ("chain.max_gap", "chain: walks at most this long apart (last node to first node) are linked, s"),
     ("chain.sigma", "chain: standard deviation of a link's position at no pause, m"),
+    ("frames.enabled", "common start: turn each Tango-style track's frame about its start so its WiFi matches agree with the other tracks' (beyond the paper: a VIO session starts in a yaw of its own, which the loop gates cannot bridge; step-counter tracks share the compass's north and hold it)"),
+    ("frames.min_similarity", "frames: a match votes for the yaw between two frames when at least this similar"),
+    ("frames.matches", "frames: the most similar nodes of other tracks each node takes"),
+    ("frames.min_distance", "frames: both nodes of a vote at least this far from their track's start, m"),
+    ("frames.min_support", "frames: two tracks' yaw is used when this many distinct nodes of each agree on it"),
     ("chain.speed", "chain: and its growth per second of pause (the walker may have moved), m/s"),
     ("solver.estimate_variances", "edge kinds whose variances are estimated from the solved graph (variance components, Foerstner), e.g. [\"odometry\", \"fingerprint_loop\", \"turning_loop\"]: odometry and prior scale position and heading, loops and links position; empty: the noise models as given (paper)"),
     ("solver.max_iterations", "Levenberg-Marquardt iterations at most"),
@@ -652,6 +686,22 @@ impl Config {
                 "chain.speed must be zero or positive, got {}",
                 ch.speed
             ));
+        }
+        let fr = &self.frames;
+        if !(0.0..1.0).contains(&fr.min_similarity) {
+            return Err(format!(
+                "frames.min_similarity must be in [0, 1), got {}",
+                fr.min_similarity
+            ));
+        }
+        if !(fr.min_distance.is_finite() && fr.min_distance > 0.0) {
+            return Err(format!(
+                "frames.min_distance must be positive, got {}",
+                fr.min_distance
+            ));
+        }
+        if fr.matches == 0 || fr.min_support == 0 {
+            return Err("frames.matches and frames.min_support must be at least 1".into());
         }
         for (k, loss) in [
             ("solver.loop_loss", self.solver.loop_loss),

@@ -315,6 +315,9 @@ pub struct Accuracy {
     /// then has them snapped to the floor's walking directions).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub odometry_measured_headings: Option<ErrorStats>,
+    /// With `frames.enabled`: the raw odometry is in the frames the WiFi alignment turned it into.
+    #[serde(skip_serializing_if = "std::ops::Not::not")]
+    pub odometry_frames_aligned: bool,
     pub per_user: Vec<UserAccuracy>,
     /// With an alignment, a diagnostic: the estimate aligned by a similarity transform (one scale as
     /// well). A common start (or WiFi alone) cannot observe the map's common scale, which is the tracks'
@@ -328,6 +331,19 @@ pub struct Accuracy {
     /// Error at each ground-truth sample, `(track, estimate error, odometry error)`.
     #[serde(skip)]
     pub errors: Vec<(usize, f64, f64)>,
+}
+
+impl Accuracy {
+    /// What the `odometry` row is: the raw odometry, with its headings snapped or its frames aligned.
+    pub fn odometry_label(&self) -> &'static str {
+        if self.odometry_measured_headings.is_some() {
+            "raw odometry, headings snapped to the building axes"
+        } else if self.odometry_frames_aligned {
+            "raw odometry, frames aligned by WiFi"
+        } else {
+            "raw odometry"
+        }
+    }
 }
 
 /// Position error at every ground-truth sample inside a track's time span (the estimate and the raw
@@ -446,6 +462,7 @@ pub fn accuracy(
         odometry: ErrorStats::from_errors(&o),
         odometry_oracle_translation: ErrorStats::from_errors(&oracle),
         odometry_measured_headings: None,
+        odometry_frames_aligned: false,
         per_user,
         estimate_scaled,
         estimate_alignment: ae,

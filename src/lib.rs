@@ -21,6 +21,7 @@ pub mod demo;
 pub mod error;
 pub mod evaluate;
 pub mod fingerprint;
+pub mod frames;
 pub mod graph;
 pub mod io;
 pub mod linear;

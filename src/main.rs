@@ -307,6 +307,10 @@ struct SimulateArgs {
     /// "unknown"`).
     #[arg(long)]
     start_anywhere: bool,
+    /// Start every Tango-like frame but the first user's in a random yaw, as VIO sessions do (for
+    /// `[frames] enabled = true`).
+    #[arg(long)]
+    turn_tango_frames: bool,
     /// RSS at 1 m, dBm [config default: the calibrated -28].
     #[arg(long, allow_negative_numbers = true)]
     tx_power: Option<f64>,
@@ -508,7 +512,6 @@ fn print_accuracy(a: &rfslam::evaluate::Accuracy) {
     println!("accuracy ({}):", a.protocol);
     println!("| estimate | mean +/- std | max / median | p90 | RMSE | samples |");
     println!("|---|---|---|---|---|---|");
-    let snapped = a.odometry_measured_headings.is_some();
     let scaled_name = a.estimate_scaled.as_ref().map(|s| {
         format!(
             "C-SLAM-RF, similarity-aligned (scale {:.4}; diagnostic)",
@@ -521,14 +524,7 @@ fn print_accuracy(a: &rfslam::evaluate::Accuracy) {
             scaled_name.as_deref().unwrap_or(""),
             a.estimate_scaled.as_ref().map(|s| &s.errors),
         ),
-        (
-            if snapped {
-                "raw odometry, headings snapped to the building axes"
-            } else {
-                "raw odometry"
-            },
-            Some(&a.odometry),
-        ),
+        (a.odometry_label(), Some(&a.odometry)),
         (
             "raw odometry, compass headings as measured",
             a.odometry_measured_headings.as_ref(),
@@ -704,10 +700,41 @@ fn run_pipeline(a: RunArgs) -> Result<()> {
             mean(&scale)
         );
     }
+    if let Some(f) = r.frames.as_ref().filter(|f| f.aligned() > 0) {
+        let turned: Vec<String> = r
+            .tracks
+            .iter()
+            .zip(&f.yaws)
+            .enumerate()
+            .filter(|(k, _)| Some(*k) != f.reference)
+            .filter_map(|(_, (t, y))| y.map(|y| format!("{} {y:+.3}", t.user)))
+            .collect();
+        println!(
+            "frames: {} track(s) turned into {}'s frame by WiFi ({} votes, {} supported pairs), rad: {}",
+            turned.len(),
+            f.reference
+                .map(|k| r.tracks[k].user.as_str())
+                .unwrap_or("the compass"),
+            f.votes,
+            f.pairs.len(),
+            turned.join(", ")
+        );
+    }
     let t = &r.times;
     println!(
-        "time (s): reading {read:.3}; motion {:.3}, training {:.3}, loop detection {:.3}, turning matching {:.3}, optimization {:.3}, refit {:.3}, pipeline total {:.3}; writing {write:.3}",
-        t.motion, t.training, t.loop_detection, t.turning_matching, t.optimization, t.refit, t.total
+        "time (s): reading {read:.3}; motion {:.3}, training {:.3}{}, loop detection {:.3}, turning matching {:.3}, optimization {:.3}, refit {:.3}, pipeline total {:.3}; writing {write:.3}",
+        t.motion,
+        t.training,
+        if r.frames.is_some() {
+            format!(", frames {:.3}", t.frames)
+        } else {
+            String::new()
+        },
+        t.loop_detection,
+        t.turning_matching,
+        t.optimization,
+        t.refit,
+        t.total
     );
     if let Some(acc) = &r.accuracy {
         print_accuracy(acc);
@@ -941,6 +968,7 @@ fn run_simulate(a: SimulateArgs) -> Result<()> {
         path_loss_exponent: a.path_loss_exponent.unwrap_or(base.path_loss_exponent),
         tx_power: a.tx_power.unwrap_or(base.tx_power),
         start_anywhere: a.start_anywhere || base.start_anywhere,
+        tango_frames_turned: a.turn_tango_frames || base.tango_frames_turned,
         ..base
     };
     cfg.validate()

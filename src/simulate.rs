@@ -73,6 +73,9 @@ pub struct SimConfig {
     /// Each user starts at a random intersection instead of the paper's common start (crowdsourced
     /// walks; rfslam's `unknown` start protocol).
     pub start_anywhere: bool,
+    /// Each user's Tango-like frame but the first starts in a random yaw, as a VIO session does (drawn
+    /// after the odometry's own errors, so the rest of the data is the same; rfslam's `[frames]`).
+    pub tango_frames_turned: bool,
 }
 
 impl Default for SimConfig {
@@ -108,6 +111,7 @@ impl Default for SimConfig {
             wall_loss_db: 8.0,
             corridor_width: 3.0,
             start_anywhere: false,
+            tango_frames_turned: false,
         }
     }
 }
@@ -603,6 +607,18 @@ pub fn simulate_with_truth(cfg: &SimConfig) -> (Dataset, SimTruth) {
                 log.odometry.push(TimedPose { t: *t, pose: odo });
             }
             prev = *p;
+        }
+        if cfg.tango_frames_turned && user > 0 {
+            let yaw: f64 = rng.random_range(-PI..PI);
+            let (s, c) = yaw.sin_cos();
+            for o in &mut log.odometry {
+                let q = o.pose;
+                o.pose = Pose2::new(
+                    c * q.x - s * q.y,
+                    s * q.x + c * q.y,
+                    wrap_angle(q.theta + yaw),
+                );
+            }
         }
         // Step-counter data: a 50 Hz accelerometer magnitude of walking, one bump per step.
         let mut rng = stream(cfg.seed, Stream::Steps, user);

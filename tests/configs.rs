@@ -48,6 +48,9 @@ fn every_shipped_config_is_what_its_name_says() {
         rfslam::EdgeKind::TurningLoop,
     ];
     assert_eq!(shipped("scales_loop_variances.toml"), scales);
+    let mut frames = Config::default();
+    frames.frames.enabled = true;
+    assert_eq!(shipped("frames.toml"), frames);
 }
 
 #[test]

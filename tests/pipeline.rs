@@ -1248,3 +1248,69 @@ fn one_phones_consecutive_walks_are_chained() {
         r.warnings
     );
 }
+
+#[test]
+fn tango_frames_facing_different_ways_are_turned_into_one_by_wifi() {
+    // The demo's building (seed 1) with three users' Tango-like frames turned, as VIO sessions start in
+    // their own yaw. The paper's graph cannot gate loops across such frames (measured: 29 m mean error
+    // against 1.05 m); `[frames]` turns them back from WiFi alone.
+    let ds = simulate(&SimConfig::default());
+    let turns = [0.0, 1.2, -2.0, 3.0];
+    let mut turned = ds.clone();
+    for (u, &a) in turned.users.iter_mut().zip(&turns) {
+        let (s, c) = f64::sin_cos(a);
+        for p in &mut u.odometry {
+            let q = p.pose;
+            p.pose = rfslam::variables::Pose2::new(
+                c * q.x - s * q.y,
+                s * q.x + c * q.y,
+                rfslam::variables::wrap_angle(q.theta + a),
+            );
+        }
+    }
+    let plain = with(MotionSource::Tango, "rust");
+    let mut aligned = plain.clone();
+    aligned.config.frames.enabled = true;
+    let mean = |r: &rfslam::pipeline::PipelineResult| r.accuracy.as_ref().unwrap().estimate.mean;
+
+    let broken = run(&turned, &plain).unwrap();
+    assert!(mean(&broken) > 10.0, "{}", mean(&broken));
+    assert!(
+        broken
+            .warnings
+            .iter()
+            .any(|w| w.contains("[frames] enabled = true")),
+        "{:?}",
+        broken.warnings
+    );
+
+    let as_given = run(&ds, &aligned).unwrap();
+    let fixed = run(&turned, &aligned).unwrap();
+    let (f0, f1) = (
+        as_given.frames.as_ref().unwrap(),
+        fixed.frames.as_ref().unwrap(),
+    );
+    assert_eq!((f1.reference, f1.aligned()), (Some(0), 4));
+    for (k, turn) in turns.iter().enumerate().skip(1) {
+        let (y0, y1) = (f0.yaws[k].unwrap(), f1.yaws[k].unwrap());
+        // The frames as simulated face the same way, up to each user's early Tango drift.
+        assert!(y0.abs() < 0.1, "user {k}: {y0}");
+        let e = rfslam::variables::wrap_angle(y1 - (y0 - turn));
+        assert!(e.abs() < 0.01, "user {k}: turned back by {y1}, {e} off");
+    }
+    // Measured: 1.05 m either way; the raw odometry with its frames aligned, 6.06 m (6.81 as simulated).
+    assert!((mean(&fixed) - mean(&as_given)).abs() < 0.02);
+    assert!(mean(&fixed) < 1.2, "{}", mean(&fixed));
+    let acc = fixed.accuracy.as_ref().unwrap();
+    assert!(acc.odometry_frames_aligned && acc.odometry.mean < 7.0);
+    assert_eq!(acc.odometry_label(), "raw odometry, frames aligned by WiFi");
+    // Step-counter tracks share the compass's north: nothing to turn.
+    let mut step = aligned.clone();
+    step.config.motion.source = MotionSource::Step;
+    let r = run(&ds, &step).unwrap();
+    assert_eq!(r.frames.unwrap().aligned(), 0);
+    assert!(r
+        .warnings
+        .iter()
+        .any(|w| w.contains("no Tango-style track")));
+}

@@ -413,3 +413,46 @@ fn demo_runs_on_another_simulated_building() {
     assert!(!out.join("dataset/walls.csv").exists());
     assert!(out.join("tango/report.json").is_file() && out.join("step/report.json").is_file());
 }
+
+#[test]
+fn turned_tango_frames_change_nothing_but_the_frames() {
+    let base = SimConfig {
+        users: 3,
+        duration: 120.0,
+        seed: 4,
+        ..Default::default()
+    };
+    let plain = simulate(&base);
+    let turned = simulate(&SimConfig {
+        tango_frames_turned: true,
+        ..base
+    });
+    let mut yaws = Vec::new();
+    for (k, (u, v)) in plain.users.iter().zip(&turned.users).enumerate() {
+        assert_eq!(u.ground_truth, v.ground_truth);
+        assert_eq!(u.scans, v.scans);
+        assert_eq!(u.accelerometer, v.accelerometer);
+        assert_eq!(u.heading, v.heading);
+        assert_eq!(u.odometry.len(), v.odometry.len());
+        if k == 0 {
+            assert_eq!(u.odometry, v.odometry, "the first user's frame stays");
+            continue;
+        }
+        // One rotation about the frame's origin: distances kept, every heading turned alike.
+        let (a, b) = (
+            u.odometry.last().unwrap().pose,
+            v.odometry.last().unwrap().pose,
+        );
+        let yaw = rfslam::variables::wrap_angle(b.theta - a.theta);
+        for (p, q) in u.odometry.iter().zip(&v.odometry) {
+            assert!((p.pose.x.hypot(p.pose.y) - q.pose.x.hypot(q.pose.y)).abs() < 1e-9);
+            let d = rfslam::variables::wrap_angle(q.pose.theta - p.pose.theta - yaw);
+            assert!(d.abs() < 1e-9);
+        }
+        yaws.push(yaw);
+    }
+    assert!(
+        yaws.iter().all(|y| y.abs() > 1e-3) && (yaws[0] - yaws[1]).abs() > 1e-3,
+        "{yaws:?}"
+    );
+}

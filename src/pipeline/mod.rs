@@ -34,6 +34,7 @@ pub struct StageTimes {
     pub motion: f64,
     pub fingerprints: f64,
     pub training: f64,
+    pub frames: f64,
     pub placement: f64,
     pub loop_detection: f64,
     pub turning_matching: f64,
@@ -92,6 +93,8 @@ pub struct PipelineResult {
     pub scales: Option<ScaleReport>,
     /// With `refit.enabled`: how each walk was moved after the solve (`estimate` is then the moved one).
     pub refit: Option<crate::refit::RefitReport>,
+    /// With `frames.enabled` (common start): the yaw each track's frame was turned by.
+    pub frames: Option<crate::frames::FrameAlignment>,
     /// With `motion.building_axes`: the walking directions the headings were snapped to.
     pub axes: Option<BuildingAxes>,
     /// The start protocol run with, and why when `start.protocol = "auto"` chose it.
@@ -300,6 +303,50 @@ pub fn run(ds: &Dataset, opts: &PipelineOptions) -> Result<PipelineResult> {
     times.training = t.elapsed().as_secs_f64();
     stage.finish();
 
+    // Common start (beyond the paper): turn each Tango-style track's frame into the others'.
+    let frames = if !cfg.frames.enabled {
+        None
+    } else if cfg.start.protocol != StartProtocol::Common {
+        warnings.push(format!(
+            "frames.enabled applies under start.protocol = \"common\" only: ignored under {}",
+            cfg.start.protocol.name()
+        ));
+        None
+    } else {
+        let stage = Stage::start(opts.progress, "frame alignment");
+        let t = Instant::now();
+        let movable: Vec<bool> = user_of_track
+            .iter()
+            .map(|&u| uses_tango(&ds.users[u], cfg))
+            .collect();
+        let a = crate::frames::align(&tracks, &fingerprints, &movable, &cfg.frames);
+        for (tr, yaw) in tracks.iter_mut().zip(&a.yaws) {
+            if let Some(y) = yaw {
+                crate::frames::rotate_about_start(tr, *y);
+            }
+        }
+        let left: Vec<&str> = tracks
+            .iter()
+            .zip(&movable)
+            .zip(&a.yaws)
+            .filter(|((_, &m), y)| m && y.is_none())
+            .map(|((t, _), _)| t.user.as_str())
+            .collect();
+        if !movable.iter().any(|&m| m) {
+            warnings.push("frames.enabled: no Tango-style track to align (step-counter tracks share the compass's north)".into());
+        } else if !left.is_empty() {
+            warnings.push(format!(
+                "frames: {} of {} Tango-style tracks share too few agreeing WiFi matches with the others to be aligned and keep their own frame: {}",
+                left.len(),
+                movable.iter().filter(|&&m| m).count(),
+                left.join(" ")
+            ));
+        }
+        times.frames = t.elapsed().as_secs_f64();
+        stage.finish();
+        Some(a)
+    };
+
     // Unknown starts: place the walks from WiFi, leave out those that cannot be linked.
     let mut placement = None;
     let mut unplaced = Vec::new();
@@ -436,7 +483,14 @@ pub fn run(ds: &Dataset, opts: &PipelineOptions) -> Result<PipelineResult> {
     )?;
     // Under anchored and unknown starts each walk's first node has a compass heading prior.
     if cfg.start.protocol == StartProtocol::Common {
-        warnings.extend(weakly_oriented_tracks(&tracks, &loop_edges, &links));
+        let weak = weakly_oriented_tracks(&tracks, &loop_edges, &links);
+        let tango = user_of_track.iter().any(|&u| uses_tango(&ds.users[u], cfg));
+        if !weak.is_empty() && tango && !cfg.frames.enabled {
+            warnings.push(
+                "if the users' odometry frames may face different ways (a VIO session starts in a yaw of its own), `[frames] enabled = true` turns them into one frame by WiFi before the loops are gated".into(),
+            );
+        }
+        warnings.extend(weak);
     }
     times.graph = t.elapsed().as_secs_f64();
 
@@ -541,6 +595,9 @@ pub fn run(ds: &Dataset, opts: &PipelineOptions) -> Result<PipelineResult> {
                 crate::evaluate::accuracy(m, &estimate, &logs, align).map(|a| a.odometry);
         }
     }
+    if let Some(acc) = accuracy.as_mut() {
+        acc.odometry_frames_aligned = frames.as_ref().is_some_and(|f| f.aligned() > 0);
+    }
     times.evaluation = t.elapsed().as_secs_f64();
     times.total = start.elapsed().as_secs_f64();
 
@@ -587,6 +644,7 @@ pub fn run(ds: &Dataset, opts: &PipelineOptions) -> Result<PipelineResult> {
         variances,
         scales,
         refit,
+        frames,
         axes,
         protocol,
         protocol_reason,

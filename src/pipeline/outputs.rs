@@ -47,6 +47,23 @@ struct Refit<'a> {
     per_track: Vec<WalkRefit<'a>>,
 }
 
+#[derive(Serialize)]
+struct TrackYaw<'a> {
+    user: &'a str,
+    /// The yaw the track's frame was turned by about its first node, rad; null: kept as it was.
+    yaw: Option<f64>,
+}
+
+#[derive(Serialize)]
+struct Frames<'a> {
+    /// The user whose frame the others were turned into; null when step-counter tracks hold north.
+    reference: Option<&'a str>,
+    votes: usize,
+    per_track: Vec<TrackYaw<'a>>,
+    /// The supported pairs (track indices in `per_track`'s order).
+    pairs: &'a [crate::frames::PairYaw],
+}
+
 /// `report.json`.
 #[derive(Serialize)]
 struct Report<'a> {
@@ -65,6 +82,8 @@ struct Report<'a> {
     /// With `refit.enabled`: how each walk was moved after the solve (rotation and scale about its first
     /// node, then a translation; the positions written are the moved ones).
     refit: Option<Refit<'a>>,
+    /// With `frames.enabled` (common start): the yaw each Tango-style track's frame was turned by.
+    frames: Option<Frames<'a>>,
     /// With `motion.building_axes`: the walking directions the step headings were snapped to.
     building_axes: Option<&'a crate::motion::BuildingAxes>,
     accuracy: Option<&'a crate::evaluate::Accuracy>,
@@ -217,6 +236,17 @@ pub fn write_outputs(r: &PipelineResult, ds: &Dataset, cfg: &Config, out: &Path)
                         moved: *m,
                     })
                     .collect(),
+            }),
+            frames: r.frames.as_ref().map(|f| Frames {
+                reference: f.reference.map(|k| r.tracks[k].user.as_str()),
+                votes: f.votes,
+                per_track: r
+                    .tracks
+                    .iter()
+                    .zip(&f.yaws)
+                    .map(|(t, &yaw)| TrackYaw { user: &t.user, yaw })
+                    .collect(),
+                pairs: &f.pairs,
             }),
             building_axes: r.axes.as_ref(),
             accuracy: r.accuracy.as_ref(),
@@ -484,11 +514,7 @@ fn error_plot(name: &str, a: &crate::evaluate::Accuracy) -> XyPlot {
     let est: Vec<f64> = a.errors.iter().map(|e| e.1).collect();
     let odo: Vec<f64> = a.errors.iter().map(|e| e.2).collect();
     // With building axes the odometry row is the snapped PDR (the measured one has no per-sample errors).
-    let odometry = if a.odometry_measured_headings.is_some() {
-        "raw odometry, headings snapped to the building axes"
-    } else {
-        "raw odometry"
-    };
+    let odometry = a.odometry_label();
     crate::plot::error_distribution(
         &format!(
             "{name}: position errors, {} samples{}",
