@@ -1252,7 +1252,7 @@ fn one_phones_consecutive_walks_are_chained() {
 #[test]
 fn tango_frames_facing_different_ways_are_turned_into_one_by_wifi() {
     // The demo's building (seed 1) with three users' Tango-like frames turned, as VIO sessions start in
-    // their own yaw. The paper's graph cannot gate loops across such frames (measured: 29 m mean error
+    // their own yaw. The paper's graph cannot gate loops across such frames (measured: 34 m mean error
     // against 1.05 m); `[frames]` turns them back from WiFi alone.
     let ds = simulate(&SimConfig::default());
     let turns = [0.0, 1.2, -2.0, 3.0];
