@@ -1,8 +1,8 @@
 //! `cargo bench --bench pipeline`: fingerprint similarity, loop-candidate search and the whole pipeline
 //! on a simulated 4-user dataset of the paper's size (~2200 scans, 1702 APs), and candidate search on a
 //! simulated crowd of 100k scans, candidate search and the whole pipeline (the latter also timed stage by
-//! stage, with reading and writing, by `rfslam run` itself: see README); and the walk refit on 100 short
-//! walks.
+//! stage, with reading and writing, by `rfslam run` itself: see README); frame alignment on turned
+//! Tango-like frames; and the walk refit on 100 short walks.
 use criterion::{criterion_group, criterion_main, Criterion, Throughput};
 use rfslam::config::{Config, MotionSource};
 use rfslam::fingerprint::Fingerprint;
@@ -101,6 +101,18 @@ fn benches(c: &mut Criterion) {
             b.iter(|| run(&ds, &opts).unwrap().loops.len())
         });
     }
+    // Beyond the paper: frame alignment by WiFi, on the paper-size building with the Tango-like frames
+    // turned (`rfslam simulate --turn-tango-frames`).
+    let (tracks, fps) = prepare(&SimConfig {
+        tango_frames_turned: true,
+        ..paper_size()
+    });
+    let movable = vec![true; tracks.len()];
+    let frames = rfslam::config::FramesConfig::default();
+    g.throughput(Throughput::Elements(flat.len() as u64));
+    g.bench_function("frame_alignment_paper_size", |b| {
+        b.iter(|| rfslam::frames::align(&tracks, &fps, &movable, &frames).aligned())
+    });
     // Beyond the paper: the walk refit, on a crowdsourced floor's shape (100 one-minute step-counter
     // walks from anywhere, anchored at their first ground-truth position), after the pipeline's solve.
     let floor = simulate(&SimConfig {
