@@ -15,6 +15,7 @@ use crate::fingerprint::Fingerprint;
 use crate::loops::nearest_of_other_tracks;
 use crate::motion::Track;
 use crate::variables::{wrap_angle, Pose2};
+use rayon::prelude::*;
 use serde::Serialize;
 use std::collections::BTreeMap;
 
@@ -113,9 +114,10 @@ pub fn align(
             }
         }
     }
+    let votes: Vec<((usize, usize), Vec<Vote>)> = votes.into_iter().collect();
     let pairs: Vec<PairYaw> = votes
-        .iter()
-        .filter_map(|(&(a, b), v)| pair_yaw(a, b, v))
+        .par_iter()
+        .filter_map(|((a, b), v)| pair_yaw(*a, *b, v))
         .filter(|p| p.support >= cfg.min_support)
         .collect();
     let (yaws, reference) = synchronise(n, movable, &pairs);
