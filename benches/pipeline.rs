@@ -101,7 +101,7 @@ fn benches(c: &mut Criterion) {
             b.iter(|| run(&ds, &opts).unwrap().loops.len())
         });
     }
-    // Beyond the paper: frame alignment by WiFi (40 ms here), on the paper-size building with the Tango-like frames
+    // Beyond the paper: frame alignment by WiFi, on the paper-size building with the Tango-like frames
     // turned (`rfslam simulate --turn-tango-frames`).
     let (tracks, fps) = prepare(&SimConfig {
         tango_frames_turned: true,
