@@ -37,6 +37,9 @@ fn every_shipped_config_is_what_its_name_says() {
     assert_eq!(shipped("anchored_axes_refit.toml"), refit);
     refit.chain.enabled = true;
     assert_eq!(shipped("anchored_axes_refit_chain.toml"), refit);
+    refit.fingerprint.weighting = RssWeighting::Offset;
+    refit.fingerprint.rss_threshold = -80.0;
+    assert_eq!(shipped("anchored_axes_refit_chain_offset.toml"), refit);
     let mut noturn = Config::default();
     noturn.turning.enabled = false;
     assert_eq!(shipped("noturn.toml"), noturn);

@@ -746,6 +746,23 @@ fn anchored_walks_on_real_floors_end_better_than_their_dead_reckoning() {
             d.estimate.rmse,
             a.odometry.rmse
         );
+        // And the fingerprints localisation matches best with (configs/anchored_axes_refit_chain_offset.toml:
+        // RSS above a -100 dBm floor, -80 dBm threshold). Measured: F4 2.93 m (34.7 % below the raw
+        // PDR), B1 3.42 m (28.8 %).
+        axes.config.fingerprint.weighting = rfslam::config::RssWeighting::Offset;
+        axes.config.fingerprint.rss_threshold = -80.0;
+        let g = run(&ds, &axes).unwrap().accuracy.unwrap();
+        eprintln!(
+            "ILC {floor}, and with the localisation fingerprints: RMSE {:.2}",
+            g.estimate.rmse
+        );
+        assert!(
+            g.estimate.rmse < f.estimate.rmse && g.estimate.rmse < 0.74 * a.odometry.rmse,
+            "{floor}: {} vs {} and raw {}",
+            g.estimate.rmse,
+            f.estimate.rmse,
+            a.odometry.rmse
+        );
     }
 }
 
