@@ -334,6 +334,9 @@ pub fn run(ds: &Dataset, opts: &PipelineOptions) -> Result<PipelineResult> {
             .collect();
         if !movable.iter().any(|&m| m) {
             warnings.push("frames.enabled: no Tango-style track to align (step-counter tracks share the compass's north)".into());
+        } else if tracks.len() < 2 {
+            warnings
+                .push("frames.enabled: a single track has no other frame to be turned into".into());
         } else if !left.is_empty() {
             warnings.push(format!(
                 "frames: {} of {} Tango-style tracks share too few agreeing WiFi matches with the others to be aligned and keep their own frame: {}",
