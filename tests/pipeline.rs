@@ -1321,6 +1321,12 @@ fn tango_frames_facing_different_ways_are_turned_into_one_by_wifi() {
     let acc = fixed.accuracy.as_ref().unwrap();
     assert!(acc.odometry_frames_aligned && acc.odometry.mean < 7.0);
     assert_eq!(acc.odometry_label(), "raw odometry, frames aligned by WiFi");
+    // A single track: nothing to turn it into, and the run says so.
+    let mut one = ds.clone();
+    one.users.truncate(1);
+    let r = run(&one, &aligned).unwrap();
+    assert_eq!(r.frames.unwrap().aligned(), 0);
+    assert!(r.warnings.iter().any(|w| w.contains("a single track")));
     // Step-counter tracks share the compass's north: nothing to turn.
     let mut step = aligned.clone();
     step.config.motion.source = MotionSource::Step;
