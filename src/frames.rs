@@ -14,7 +14,7 @@ use crate::config::FramesConfig;
 use crate::fingerprint::Fingerprint;
 use crate::loops::nearest_of_other_tracks;
 use crate::motion::Track;
-use crate::variables::{wrap_angle, Pose2};
+use crate::variables::{weighted_circular_mean, wrap_angle, Pose2};
 use rayon::prelude::*;
 use serde::Serialize;
 use std::collections::BTreeMap;
@@ -150,7 +150,7 @@ fn pair_yaw(a: usize, b: usize, votes: &[Vote]) -> Option<PairYaw> {
         .iter()
         .filter(|v| wrap_angle(v.difference - mode).abs() <= 2.0 * v.sd)
         .collect();
-    let difference = circular_mean(
+    let difference = weighted_circular_mean(
         near.iter()
             .map(|v| (v.difference, v.weight / (v.sd * v.sd))),
     )?;
@@ -167,16 +167,6 @@ fn pair_yaw(a: usize, b: usize, votes: &[Vote]) -> Option<PairYaw> {
         support: distinct(|v| v.node_a).min(distinct(|v| v.node_b)),
         inliers: near.len(),
     })
-}
-
-/// Weighted circular mean of `(angle, weight)`; `None` when the weights cancel out.
-fn circular_mean(items: impl Iterator<Item = (f64, f64)>) -> Option<f64> {
-    let (mut s, mut c) = (0.0, 0.0);
-    for (x, w) in items {
-        s += w * x.sin();
-        c += w * x.cos();
-    }
-    (s.hypot(c) > 1e-12).then(|| s.atan2(c))
 }
 
 /// Yaws from pairwise differences: the fixed tracks (or the first track with a supported pair) at 0,
@@ -215,7 +205,7 @@ fn synchronise(n: usize, movable: &[bool], pairs: &[PairYaw]) -> (Vec<Option<f64
             // Most support first; ties by the lower index.
             .max_by(|x, y| x.0.cmp(&y.0).then(y.1.cmp(&x.1)));
         let Some((_, t)) = next else { break };
-        yaw[t] = circular_mean(
+        yaw[t] = weighted_circular_mean(
             pairs
                 .iter()
                 .filter_map(|p| via(p, t, &yaw).map(|y| (y, p.support as f64))),
@@ -226,7 +216,7 @@ fn synchronise(n: usize, movable: &[bool], pairs: &[PairYaw]) -> (Vec<Option<f64
             if !movable[t] || Some(t) == reference || yaw[t].is_none() {
                 continue;
             }
-            yaw[t] = circular_mean(
+            yaw[t] = weighted_circular_mean(
                 pairs
                     .iter()
                     .filter_map(|p| via(p, t, &yaw).map(|y| (y, p.support as f64))),

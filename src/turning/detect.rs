@@ -3,6 +3,7 @@
 //! threshold (`pi / 3`). A turn spans several consecutive poses: each run of detections keeps its pose of
 //! largest change, and runs closer than `w / 4` poses with the same sense merge, so one turn is reported
 //! once.
+use crate::variables::circular_mean;
 use serde::{Deserialize, Serialize};
 
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
@@ -29,17 +30,6 @@ pub struct Turn {
     pub index: usize,
     /// Signed heading change across the window, radians (positive: left).
     pub change: f64,
-}
-
-/// Circular mean of angles.
-pub fn circular_mean(angles: impl Iterator<Item = f64>) -> Option<f64> {
-    let (mut s, mut c, mut n) = (0.0, 0.0, 0);
-    for a in angles {
-        s += a.sin();
-        c += a.cos();
-        n += 1;
-    }
-    (n > 0 && (s != 0.0 || c != 0.0)).then(|| s.atan2(c))
 }
 
 impl TurnDetector {
@@ -176,11 +166,5 @@ pub(crate) mod tests {
             let h: Vec<f64> = poses.iter().map(|p| p.theta).collect();
             assert!(TurnDetector::default().detect(&h).is_empty(), "seed {seed}");
         }
-    }
-
-    #[test]
-    fn circular_mean_across_the_wrap() {
-        let m = circular_mean([3.1, -3.1].into_iter()).unwrap();
-        assert!((m.abs() - std::f64::consts::PI).abs() < 1e-9);
     }
 }

@@ -3,4 +3,4 @@ pub mod se2;
 pub mod so2;
 
 pub use se2::Pose2;
-pub use so2::wrap_angle;
+pub use so2::{circular_mean, weighted_circular_mean, wrap_angle};

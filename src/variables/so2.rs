@@ -11,9 +11,34 @@ pub fn wrap_angle(a: f64) -> f64 {
     a - two_pi * ((a + PI) / two_pi).floor()
 }
 
+/// Circular mean of angles, `None` when there are none or they cancel out exactly.
+pub fn circular_mean(angles: impl Iterator<Item = f64>) -> Option<f64> {
+    weighted_circular_mean(angles.map(|a| (a, 1.0)))
+}
+
+/// Circular mean of `(angle, weight)`, `None` when there are none or they cancel out exactly.
+pub fn weighted_circular_mean(items: impl Iterator<Item = (f64, f64)>) -> Option<f64> {
+    let (mut s, mut c) = (0.0, 0.0);
+    for (a, w) in items {
+        s += w * a.sin();
+        c += w * a.cos();
+    }
+    (s != 0.0 || c != 0.0).then(|| s.atan2(c))
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn circular_means_cross_the_wrap() {
+        let m = circular_mean([3.1, -3.1].into_iter()).unwrap();
+        assert!((m.abs() - PI).abs() < 1e-9, "{m}");
+        assert_eq!(circular_mean(std::iter::empty()), None);
+        // Three times the weight at 0.3 as at -0.3: the mean leans to 0.3.
+        let w = weighted_circular_mean([(0.3, 3.0), (-0.3, 1.0)].into_iter()).unwrap();
+        assert!(w > 0.1 && w < 0.3, "{w}");
+    }
 
     #[test]
     fn wraps_into_half_open_interval() {
