@@ -129,6 +129,44 @@ pub fn align(
     }
 }
 
+/// Aligns the `movable` tracks (`align`) and turns each aligned one about its first node; also says
+/// when there was nothing to align or a track could not be.
+pub fn turn_tracks(
+    tracks: &mut [Track],
+    fingerprints: &[Vec<Fingerprint>],
+    movable: &[bool],
+    cfg: &FramesConfig,
+) -> (FrameAlignment, Option<String>) {
+    let a = align(tracks, fingerprints, movable, cfg);
+    for (tr, yaw) in tracks.iter_mut().zip(&a.yaws) {
+        if let Some(y) = yaw {
+            rotate_about_start(tr, *y);
+        }
+    }
+    let left: Vec<&str> = tracks
+        .iter()
+        .zip(movable)
+        .zip(&a.yaws)
+        .filter(|((_, &m), y)| m && y.is_none())
+        .map(|((t, _), _)| t.user.as_str())
+        .collect();
+    let n_movable = movable.iter().filter(|&&m| m).count();
+    let why = if n_movable == 0 {
+        Some("frames.enabled: no Tango-style track to align (step-counter tracks share the compass's north)".into())
+    } else if tracks.len() < 2 {
+        Some("frames.enabled: a single track has no other frame to be turned into".into())
+    } else if !left.is_empty() {
+        Some(format!(
+            "frames: {} of {n_movable} Tango-style tracks share too few agreeing WiFi matches with the others to be aligned and keep their own frame: {}",
+            left.len(),
+            left.join(" ")
+        ))
+    } else {
+        None
+    };
+    (a, why)
+}
+
 /// The mode of a pair's votes on the circle, refined by the circular mean of the votes near it.
 fn pair_yaw(a: usize, b: usize, votes: &[Vote]) -> Option<PairYaw> {
     let step = 2.0 * std::f64::consts::PI / BINS as f64;

@@ -319,32 +319,9 @@ pub fn run(ds: &Dataset, opts: &PipelineOptions) -> Result<PipelineResult> {
             .iter()
             .map(|&u| uses_tango(&ds.users[u], cfg))
             .collect();
-        let a = crate::frames::align(&tracks, &fingerprints, &movable, &cfg.frames);
-        for (tr, yaw) in tracks.iter_mut().zip(&a.yaws) {
-            if let Some(y) = yaw {
-                crate::frames::rotate_about_start(tr, *y);
-            }
-        }
-        let left: Vec<&str> = tracks
-            .iter()
-            .zip(&movable)
-            .zip(&a.yaws)
-            .filter(|((_, &m), y)| m && y.is_none())
-            .map(|((t, _), _)| t.user.as_str())
-            .collect();
-        if !movable.iter().any(|&m| m) {
-            warnings.push("frames.enabled: no Tango-style track to align (step-counter tracks share the compass's north)".into());
-        } else if tracks.len() < 2 {
-            warnings
-                .push("frames.enabled: a single track has no other frame to be turned into".into());
-        } else if !left.is_empty() {
-            warnings.push(format!(
-                "frames: {} of {} Tango-style tracks share too few agreeing WiFi matches with the others to be aligned and keep their own frame: {}",
-                left.len(),
-                movable.iter().filter(|&&m| m).count(),
-                left.join(" ")
-            ));
-        }
+        let (a, why) =
+            crate::frames::turn_tracks(&mut tracks, &fingerprints, &movable, &cfg.frames);
+        warnings.extend(why);
         times.frames = t.elapsed().as_secs_f64();
         stage.finish();
         Some(a)
