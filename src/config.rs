@@ -881,6 +881,18 @@ mod tests {
                 "c.toml: chain.speed must be zero or positive, got -1",
             ),
             (
+                "[frames]\nenabled = true\nmin_similarity = 1.0\n",
+                "c.toml: frames.min_similarity must be in [0, 1), got 1",
+            ),
+            (
+                "[frames]\nmin_distance = 0.0\n",
+                "c.toml: frames.min_distance must be positive, got 0",
+            ),
+            (
+                "[frames]\nmin_support = 0\n",
+                "c.toml: frames.matches and frames.min_support must be at least 1",
+            ),
+            (
                 "[motion.tango_noise]\nsigma_xy0 = 0.0\nsigma_xy_per_m = 0.05\nsigma_theta0 = 0.0\n\
                  sigma_theta_per_rad = 0.02\nsigma_theta_per_m = 0.005\n",
                 "c.toml: motion.tango_noise: sigma_xy0 and sigma_theta0 must be positive",
