@@ -719,22 +719,52 @@ impl Config {
     /// The defaults (or this config) as TOML, each key with its meaning.
     pub fn to_commented_toml(&self) -> String {
         let text = toml::to_string_pretty(self).expect("config serialises");
+        // Optional keys left unset do not serialise: they are listed, commented out, at the end of their
+        // table, so every key is shown where it belongs.
+        let unset: Vec<(&str, &str)> = DOCS
+            .iter()
+            .filter(|(k, _)| {
+                let key = k.rsplit('.').next().unwrap_or(k);
+                let header = format!("[{k}]");
+                !text.lines().any(|l| {
+                    let l = l.trim_start();
+                    l.starts_with(&format!("{key} =")) || l == header
+                })
+            })
+            .copied()
+            .collect();
+        let unset_in = |table: &str| -> String {
+            unset
+                .iter()
+                .filter(|(k, _)| k.rsplit_once('.').map_or("", |(t, _)| t) == table)
+                .map(|(k, doc)| format!("# {doc}\n# {k} is unset\n"))
+                .collect()
+        };
         let mut out =
             String::from("# rfslam configuration: every key, its value and what it means.\n");
         let mut section = String::new();
+        let mut table = String::new();
         for line in text.lines() {
             let t = line.trim();
             if t.starts_with('[') {
-                section = t
-                    .trim_matches(|c| c == '[' || c == ']')
-                    .split('.')
-                    .next()
-                    .unwrap_or("")
-                    .to_string();
+                let name = t.trim_matches(|c| c == '[' || c == ']').to_string();
+                // The table being left: its unset keys go before the blank line that ends it.
+                let unset_here = unset_in(&table);
+                if !unset_here.is_empty() {
+                    if out.ends_with("\n\n") {
+                        out.pop();
+                        out += &unset_here;
+                        out.push('\n');
+                    } else {
+                        out += &unset_here;
+                    }
+                }
+                section = name.split('.').next().unwrap_or("").to_string();
+                table = name;
             }
             let key = t.split('=').next().unwrap_or("").trim();
             let full = if t.starts_with('[') {
-                t.trim_matches(|c| c == '[' || c == ']').to_string()
+                table.clone()
             } else {
                 format!("{section}.{key}")
             };
@@ -744,17 +774,7 @@ impl Config {
             out += line;
             out.push('\n');
         }
-        // Optional keys left unset do not serialise: list them, commented out, so every key is shown.
-        for (k, doc) in DOCS {
-            let key = k.rsplit('.').next().unwrap_or(k);
-            let header = format!("[{k}]");
-            if !text.lines().any(|l| {
-                let l = l.trim_start();
-                l.starts_with(&format!("{key} =")) || l == header
-            }) {
-                out += &format!("# {doc}\n# {k} is unset\n");
-            }
-        }
+        out += &unset_in(&table);
         out
     }
 }
@@ -834,6 +854,13 @@ mod tests {
         // Tables that are printed are not also listed as unset; options that are unset are.
         assert!(!text.contains("# motion.step_length is unset"), "{text}");
         assert!(text.contains("# loops.pair_cap is unset"), "{text}");
+        // Each unset key is listed in its own table, not after the last one.
+        let at = |s: &str| text.find(s).unwrap();
+        assert!(at("[loops]") < at("# loops.pair_cap is unset"));
+        assert!(at("# loops.pair_cap is unset") < at("[turning]"));
+        assert!(at("[solver]") < at("# solver.loop_loss is unset"));
+        assert!(at("# solver.loop_loss is unset") < at("[start]"));
+        assert!(Config::parse(&text, Path::new("printed.toml")).is_ok());
         // Every serialised key has a doc.
         let value: toml::Value = toml::from_str(&toml::to_string(&c).unwrap()).unwrap();
         for (section, table) in value.as_table().unwrap() {
