@@ -243,11 +243,18 @@ fn synchronise(n: usize, movable: &[bool], pairs: &[PairYaw]) -> (Vec<Option<f64
             // Most support first; ties by the lower index.
             .max_by(|x, y| x.0.cmp(&y.0).then(y.1.cmp(&x.1)));
         let Some((_, t)) = next else { break };
-        yaw[t] = weighted_circular_mean(
-            pairs
+        let estimates: Vec<(f64, f64)> = pairs
+            .iter()
+            .filter_map(|p| via(p, t, &yaw).map(|y| (y, p.support as f64)))
+            .collect();
+        // Estimates that cancel out exactly (never seen) fall back on the best-supported one, so the
+        // track is placed and the growth ends.
+        yaw[t] = weighted_circular_mean(estimates.iter().copied()).or_else(|| {
+            estimates
                 .iter()
-                .filter_map(|p| via(p, t, &yaw).map(|y| (y, p.support as f64))),
-        );
+                .max_by(|x, y| x.1.total_cmp(&y.1))
+                .map(|e| e.0)
+        });
     }
     for _ in 0..ROUNDS {
         for t in 0..n {
@@ -259,7 +266,8 @@ fn synchronise(n: usize, movable: &[bool], pairs: &[PairYaw]) -> (Vec<Option<f64
                     .iter()
                     .filter_map(|p| via(p, t, &yaw).map(|y| (y, p.support as f64))),
             )
-            .map(wrap_angle);
+            .map(wrap_angle)
+            .or(yaw[t]);
         }
     }
     (yaw, reference)
