@@ -1321,6 +1321,25 @@ fn tango_frames_facing_different_ways_are_turned_into_one_by_wifi() {
     let acc = fixed.accuracy.as_ref().unwrap();
     assert!(acc.odometry_frames_aligned && acc.odometry.mean < 7.0);
     assert_eq!(acc.odometry_label(), "raw odometry, frames aligned by WiFi");
+    // A track whose WiFi matches nobody's keeps its frame, and the run names it.
+    let mut deaf = turned.clone();
+    let mut next = deaf.bssids.len() as u32;
+    for s in &mut deaf.users[3].scans {
+        for r in &mut s.readings {
+            r.bssid = next;
+            next += 1;
+        }
+    }
+    let r = run(&deaf, &aligned).unwrap();
+    let f = r.frames.as_ref().unwrap();
+    assert_eq!((f.aligned(), f.yaws[3]), (3, None));
+    assert!(
+        r.warnings
+            .iter()
+            .any(|w| w.contains("1 of 4 Tango-style tracks") && w.ends_with("user4")),
+        "{:?}",
+        r.warnings
+    );
     // A single track: nothing to turn it into, and the run says so.
     let mut one = ds.clone();
     one.users.truncate(1);
