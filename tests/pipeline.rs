@@ -16,6 +16,26 @@ fn small() -> Dataset {
     })
 }
 
+/// Gives every reading of user `u` a BSSID of its own (past every id in use), so no scan of it is like
+/// any other.
+fn deafen(ds: &mut Dataset, u: usize) {
+    let mut next = ds
+        .users
+        .iter()
+        .flat_map(|u| &u.scans)
+        .flat_map(|s| &s.readings)
+        .map(|r| r.bssid + 1)
+        .max()
+        .unwrap_or(0)
+        .max(ds.bssids.len() as u32);
+    for s in &mut ds.users[u].scans {
+        for r in &mut s.readings {
+            r.bssid = next;
+            next += 1;
+        }
+    }
+}
+
 fn count_edges(r: &rfslam::pipeline::PipelineResult, kind: rfslam::EdgeKind) -> usize {
     r.graph.edges().iter().filter(|e| e.kind == kind).count()
 }
@@ -469,15 +489,9 @@ fn bad_runs_fail_clearly_and_leave_nothing() {
 #[test]
 fn no_loop_found_is_a_warning_not_a_failure() {
     let mut ds = small();
-    // Give every scan of every user its own private APs: nothing is ever similar.
-    let mut next = ds.bssids.len() as u32;
-    for u in &mut ds.users {
-        for s in &mut u.scans {
-            for r in &mut s.readings {
-                r.bssid = next;
-                next += 1;
-            }
-        }
+    // Every scan of every user hears its own private APs: nothing is ever similar.
+    for u in 0..ds.users.len() {
+        deafen(&mut ds, u);
     }
     let mut opts = with(MotionSource::Tango, "rust");
     opts.config.model.min_bin_samples = 1;
@@ -1323,13 +1337,7 @@ fn tango_frames_facing_different_ways_are_turned_into_one_by_wifi() {
     assert_eq!(acc.odometry_label(), "raw odometry, frames aligned by WiFi");
     // A track whose WiFi matches nobody's keeps its frame, and the run names it.
     let mut deaf = turned.clone();
-    let mut next = deaf.bssids.len() as u32;
-    for s in &mut deaf.users[3].scans {
-        for r in &mut s.readings {
-            r.bssid = next;
-            next += 1;
-        }
-    }
+    deafen(&mut deaf, 3);
     let r = run(&deaf, &aligned).unwrap();
     let f = r.frames.as_ref().unwrap();
     assert_eq!((f.aligned(), f.yaws[3]), (3, None));
