@@ -29,6 +29,9 @@ const RADIUS_SLACK: f64 = 3.0;
 const BINS: usize = 720;
 /// Rounds of averaging every track's yaw over all its supported pairs.
 const ROUNDS: usize = 5;
+/// A vote weighs its similarity to this power, as the localisation's and the refit's kernels do
+/// (`refit.similarity_power`): the near-identical fingerprints count, the merely alike hardly.
+const SIMILARITY_POWER: i32 = 8;
 
 /// One pair of tracks' agreed yaw difference.
 #[derive(Clone, Debug, PartialEq, Serialize)]
@@ -89,7 +92,8 @@ pub fn align(
                 if !movable[u] && !movable[r.track] {
                     continue;
                 }
-                // Votes of either direction go to the pair (lower track, higher track).
+                // Votes of either direction go to the pair (lower track, higher track); a match each
+                // node finds from its own side votes twice, as mutual matches are the surer ones.
                 let ((ta, na), (tb, nb)) = if u < r.track {
                     ((u, i), (r.track, r.node))
                 } else {
@@ -106,7 +110,7 @@ pub fn align(
                 votes.entry((ta, tb)).or_default().push(Vote {
                     difference: wrap_angle(b.1.atan2(b.0) - a.1.atan2(a.0)),
                     sd,
-                    weight: s.powi(8),
+                    weight: s.powi(SIMILARITY_POWER),
                     node_a: na,
                     node_b: nb,
                 });
