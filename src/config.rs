@@ -205,8 +205,8 @@ impl Default for SolverConfig {
 #[serde(rename_all = "snake_case")]
 pub enum StartProtocol {
     /// By the dataset (`StartProtocol::resolve`): `common` when its users start together (the paper's
-    /// experiment, rfslam datasets), else `anchored` when every walk has a ground-truth waypoint, else
-    /// `unknown`.
+    /// experiment, rfslam datasets), else `anchored` when at least half the walks have a ground-truth
+    /// waypoint (the others localised on their map, `start.unanchored`), else `unknown`.
     Auto,
     /// The paper: every user starts at the same place; the first nodes are joined by track links.
     Common,
@@ -241,15 +241,28 @@ impl StartProtocol {
                 Some("the users start together, as in the paper"),
             );
         }
-        if ds.users.iter().all(|u| !u.ground_truth.is_empty()) {
+        // Placing a walk on a map of anchored walks beats placing walks on each other from WiFi alone
+        // (ILC F4: leave-one-out median 3.4 m, against 8 of 108 walks placed under `unknown`), as long
+        // as the anchored walks are enough to make a map.
+        let anchored = ds
+            .users
+            .iter()
+            .filter(|u| !u.ground_truth.is_empty())
+            .count();
+        if anchored == ds.users.len() {
             (
                 StartProtocol::Anchored,
                 Some("the walks start apart and each has a ground-truth waypoint to start at"),
             )
+        } else if anchored > 0 && 2 * anchored >= ds.users.len() {
+            (
+                StartProtocol::Anchored,
+                Some("the walks start apart and at least half have a ground-truth waypoint to start at; see start.unanchored for the others"),
+            )
         } else {
             (
                 StartProtocol::Unknown,
-                Some("the walks start apart and not every one has a ground-truth waypoint"),
+                Some("the walks start apart and fewer than half have a ground-truth waypoint"),
             )
         }
     }
@@ -288,10 +301,23 @@ impl Default for PlacementConfig {
     }
 }
 
+/// What an anchored run does with a walk that has no waypoint to anchor it.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Unanchored {
+    /// Place it on the radio map of the anchored walks after their solve, as `rfslam localize` does; it
+    /// stays out of the graph and the radio map.
+    Localize,
+    /// Leave it out, with a warning.
+    LeaveOut,
+}
+
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct StartConfig {
     pub protocol: StartProtocol,
+    /// Under `anchored`: what happens to walks with no waypoint.
+    pub unanchored: Unanchored,
     pub anchor_xy_variance: f64,
     /// The compass at a walk's first node: 0.04 rad^2 (12 degrees), from the ILC phones' measured
     /// median deviation of ~8 degrees from the walking direction.
@@ -302,6 +328,7 @@ impl Default for StartConfig {
     fn default() -> Self {
         StartConfig {
             protocol: StartProtocol::Auto,
+            unanchored: Unanchored::Localize,
             anchor_xy_variance: 1.0,
             anchor_heading_variance: 0.04,
         }
@@ -444,7 +471,8 @@ pub const DOCS: &[(&str, &str)] = &[
     ("motion.axis_gate", "building axes: a heading within this of a walking direction is snapped to it, rad (0.35: 20 degrees)"),
     ("motion.axis_min_strength", "building axes: below this strength (the mean of exp(4i heading) over the steps, 1 for a perfectly rectilinear floor) headings are left as measured"),
     ("solver.backend", "ceres or rust"),
-    ("start.protocol", "auto (default: common for datasets whose users start together, as rfslam datasets do; for walks that start apart, as ILC floors' and `rfslam simulate --start-anywhere`'s, anchored when every walk has a waypoint, else unknown), common (the paper: all users start at one place, first nodes linked), anchored (each track's first node gets a prior at its first ground-truth waypoint) or unknown (no ground truth: walks placed from WiFi, see [placement])"),
+    ("start.protocol", "auto (default: common for datasets whose users start together, as rfslam datasets do; for walks that start apart, as ILC floors' and `rfslam simulate --start-anywhere`'s, anchored when at least half the walks have a waypoint (the others are localised on their map, see start.unanchored), else unknown), common (the paper: all users start at one place, first nodes linked), anchored (each track's first node gets a prior at its first ground-truth waypoint) or unknown (no ground truth: walks placed from WiFi, see [placement])"),
+    ("start.unanchored", "anchored starts: what becomes of a walk with no ground-truth waypoint: localize (placed on the anchored walks' radio map after their solve, as `rfslam localize` places a walk; written beside them, not part of the graph or the radio map) or leave_out"),
     ("start.anchor_xy_variance", "position variance of an anchor prior, m^2"),
     ("start.anchor_heading_variance", "heading variance of an anchor prior (the compass: 0.04 is 12 degrees, from a phone compass's median deviation of ~8 degrees from the walking direction), rad^2; under `unknown`, of the compass prior on each walk's first node"),
     ("placement.similarity_threshold", "unknown starts: fingerprint pairs of two walks at least this similar give translation hypotheses (no odometric gating)"),
@@ -810,17 +838,25 @@ mod tests {
             ..Default::default()
         };
         let mut ds = Dataset {
-            users: vec![walk(true), walk(false)],
+            users: vec![walk(true), walk(false), walk(false)],
             ..Default::default()
         };
         let auto = StartProtocol::Auto;
         assert_eq!(Config::default().start.protocol, auto);
         assert_eq!(auto.resolve(&ds).0, StartProtocol::Common);
         ds.walks_start_apart = true;
+        // One of three walks anchored: too few for a map, so all are placed from WiFi.
         assert_eq!(auto.resolve(&ds).0, StartProtocol::Unknown);
+        // Half anchored: the others are localised on their map.
+        ds.users.pop();
+        let (p, why) = auto.resolve(&ds);
+        assert_eq!(p, StartProtocol::Anchored);
+        assert!(why.unwrap().contains("at least half"), "{why:?}");
         ds.users.pop();
         assert_eq!(auto.resolve(&ds).0, StartProtocol::Anchored);
-        assert!(auto.resolve(&ds).1.is_some());
+        assert!(auto.resolve(&ds).1.unwrap().contains("each has"));
+        ds.users = vec![walk(false)];
+        assert_eq!(auto.resolve(&ds).0, StartProtocol::Unknown);
         // A protocol that is set stays.
         assert_eq!(
             StartProtocol::Common.resolve(&ds),

@@ -81,6 +81,24 @@ impl RadioMap {
         Ok(map)
     }
 
+    /// The map of solved walks: every node's fingerprint at its pose in `estimate` (one pose per node of
+    /// `tracks`), `scans(t)` being track `t`'s user's scans.
+    pub fn of_walks<'a>(
+        tracks: &[Track],
+        estimate: &[Vec<Pose2>],
+        scans: impl Fn(usize) -> &'a [Scan],
+        cfg: &Config,
+    ) -> Self {
+        let mut map = RadioMap::default();
+        for (t, (tr, est)) in tracks.iter().zip(estimate).enumerate() {
+            let scans = scans(t);
+            for (n, p) in tr.nodes.iter().zip(est) {
+                map.push([p.x, p.y], &scans[n.scan], cfg);
+            }
+        }
+        map
+    }
+
     pub fn push(&mut self, position: [f64; 2], scan: &Scan, cfg: &Config) {
         self.positions.push(position);
         self.fingerprints
@@ -386,6 +404,42 @@ pub fn localize(
     })
 }
 
+/// A walk with no waypoint placed on the map of a run's anchored walks (`start.unanchored`): user `user`
+/// of the dataset, its track (dead-reckoned from the origin) and where it was placed.
+#[derive(Clone, Debug)]
+pub struct LocalizedWalk {
+    pub user: usize,
+    pub track: Track,
+    pub placed: Localized,
+}
+
+/// Localises user `u` (`log`) on `map` with the run's motion settings, its step headings snapped to `axes`
+/// as the map's walks were; `None` for a walk without two scans with motion.
+pub fn localize_user(
+    u: usize,
+    log: &UserLog,
+    axes: Option<&crate::motion::BuildingAxes>,
+    map: &RadioMap,
+    cfg: &Config,
+    opts: &LocalizeOptions,
+) -> Result<Option<LocalizedWalk>> {
+    let track = crate::pipeline::user_track(log, &with_protocol(cfg, false), axes)?;
+    if track.nodes.len() < 2 {
+        return Ok(None);
+    }
+    let fps: Vec<Fingerprint> = track
+        .nodes
+        .iter()
+        .map(|n| Fingerprint::from_scan(&log.scans[n.scan], &cfg.fingerprint))
+        .collect();
+    let placed = localize(&track, &fps, map, opts)?;
+    Ok(Some(LocalizedWalk {
+        user: u,
+        track,
+        placed,
+    }))
+}
+
 /// Per node at `poses`, the kernel-weighted mean of its matches, when they support it more than the
 /// fit's floor (matches all elsewhere give no prior).
 fn local_fixes(
@@ -615,11 +669,10 @@ fn leave_out(
 ) -> WalkErrors {
     let log = &ds.users[w];
     let fail = |e: Error| Err(format!("{}: {e}", log.name));
-    let Ok(track) = crate::pipeline::user_track(log, &with_protocol(cfg, false), None) else {
-        return Ok(None);
-    };
-    if track.nodes.len() < 2 {
-        return Ok(None);
+    // A walk that cannot be localised needs no map.
+    match crate::pipeline::user_track(log, &with_protocol(cfg, false), None) {
+        Ok(track) if track.nodes.len() >= 2 => {}
+        _ => return Ok(None),
     }
     let mut rest = ds.clone();
     rest.users.remove(w);
@@ -631,42 +684,39 @@ fn leave_out(
         Ok(r) => r,
         Err(e) => return fail(e),
     };
-    let mut map = RadioMap::default();
-    for (t, tr) in r.tracks.iter().enumerate() {
-        let u = &rest.users[r.user_of_track[t]];
-        for (k, n) in tr.nodes.iter().enumerate() {
-            let p = match positions {
-                MapPositions::Estimate => [r.estimate[t][k].x, r.estimate[t][k].y],
-                MapPositions::GroundTruth => {
-                    match crate::evaluate::ground_truth_at(&u.ground_truth, n.t) {
-                        Some(p) => p,
-                        None => continue,
+    let scans = |t: usize| rest.users[r.user_of_track[t]].scans.as_slice();
+    let map = match positions {
+        MapPositions::Estimate => RadioMap::of_walks(&r.tracks, &r.estimate, scans, cfg),
+        MapPositions::GroundTruth => {
+            let mut map = RadioMap::default();
+            for (t, tr) in r.tracks.iter().enumerate() {
+                let u = &rest.users[r.user_of_track[t]];
+                for n in &tr.nodes {
+                    if let Some(p) = crate::evaluate::ground_truth_at(&u.ground_truth, n.t) {
+                        map.push(p, &u.scans[n.scan], cfg);
                     }
                 }
-            };
-            map.push(p, &u.scans[n.scan], cfg);
+            }
+            map
         }
-    }
-    let fps: Vec<Fingerprint> = track
-        .nodes
-        .iter()
-        .map(|n| Fingerprint::from_scan(&log.scans[n.scan], &cfg.fingerprint))
-        .collect();
+    };
+    // The raw baseline keeps the compass as measured.
     let anchored = match crate::pipeline::user_track(log, &with_protocol(cfg, true), None) {
         Ok(a) => a,
         Err(e) => return fail(e),
     };
     let raw: Vec<Pose2> = anchored.nodes.iter().map(|n| n.pose).collect();
     let pdr = errors_at_ground_truth(&anchored, &raw, log);
-    match localize(&track, &fps, &map, opts) {
-        Ok(l) => Ok(Some(LeftOut {
+    match localize_user(w, log, r.axes.as_ref(), &map, cfg, opts) {
+        Ok(Some(l)) => Ok(Some(LeftOut {
             user: log.name.clone(),
-            localized: errors_at_ground_truth(&track, &l.poses, log),
+            localized: errors_at_ground_truth(&l.track, &l.placed.poses, log),
             anchored_pdr: pdr,
-            rotation: l.fit.rotation,
-            matched: l.matched,
-            nodes: l.poses.len(),
+            rotation: l.placed.fit.rotation,
+            matched: l.placed.matched,
+            nodes: l.placed.poses.len(),
         })),
+        Ok(None) => Ok(None),
         // Its errors name the walk already.
         Err(e) => Err(e.to_string()),
     }

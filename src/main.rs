@@ -700,6 +700,14 @@ fn run_pipeline(a: RunArgs) -> Result<()> {
             mean(&scale)
         );
     }
+    if !r.localized.is_empty() {
+        let matched: usize = r.localized.iter().map(|w| w.placed.matched).sum();
+        let nodes: usize = r.localized.iter().map(|w| w.placed.poses.len()).sum();
+        println!(
+            "localisation: {} walk(s) with no waypoint placed on the anchored walks' map ({matched} of {nodes} nodes matched near their fitted place; trajectories written, not in the graph or the radio map)",
+            r.localized.len()
+        );
+    }
     if let Some(f) = r.frames.as_ref().filter(|f| f.aligned() > 0) {
         let turned: Vec<String> = r
             .tracks
@@ -722,7 +730,7 @@ fn run_pipeline(a: RunArgs) -> Result<()> {
     }
     let t = &r.times;
     println!(
-        "time (s): reading {read:.3}; motion {:.3}, training {:.3}{}, loop detection {:.3}, turning matching {:.3}, optimization {:.3}, refit {:.3}, pipeline total {:.3}; writing {write:.3}",
+        "time (s): reading {read:.3}; motion {:.3}, training {:.3}{}, loop detection {:.3}, turning matching {:.3}, optimization {:.3}, refit {:.3}{}, pipeline total {:.3}; writing {write:.3}",
         t.motion,
         t.training,
         if r.frames.is_some() {
@@ -734,6 +742,11 @@ fn run_pipeline(a: RunArgs) -> Result<()> {
         t.turning_matching,
         t.optimization,
         t.refit,
+        if r.localized.is_empty() {
+            String::new()
+        } else {
+            format!(", localisation {:.3}", t.localization)
+        },
         t.total
     );
     if let Some(acc) = &r.accuracy {

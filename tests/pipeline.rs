@@ -1364,3 +1364,145 @@ fn tango_frames_facing_different_ways_are_turned_into_one_by_wifi() {
         .iter()
         .any(|w| w.contains("no Tango-style track")));
 }
+
+/// Every `k`th user's waypoints, taken away (and returned, for the evaluation).
+fn strip_waypoints(ds: &mut Dataset, k: usize) -> Vec<(usize, rfslam::dataset::UserLog)> {
+    (0..ds.users.len())
+        .filter(|u| u % k == k - 1)
+        .map(|u| {
+            let log = ds.users[u].clone();
+            ds.users[u].ground_truth.clear();
+            (u, log)
+        })
+        .collect()
+}
+
+/// The localised walks' errors at their (stripped) waypoints, and the same walks' raw PDR anchored at
+/// their first waypoint.
+fn localised_errors(
+    r: &rfslam::pipeline::PipelineResult,
+    stripped: &[(usize, rfslam::dataset::UserLog)],
+    cfg: &Config,
+) -> (rfslam::evaluate::ErrorStats, rfslam::evaluate::ErrorStats) {
+    use rfslam::localize::errors_at_ground_truth;
+    let (mut loc, mut pdr) = (Vec::new(), Vec::new());
+    let mut anchored = cfg.clone();
+    anchored.start.protocol = StartProtocol::Anchored;
+    for w in &r.localized {
+        let (_, log) = stripped.iter().find(|(u, _)| *u == w.user).unwrap();
+        loc.extend(errors_at_ground_truth(&w.track, &w.placed.poses, log));
+        let a = rfslam::pipeline::user_track(log, &anchored, None).unwrap();
+        let raw: Vec<_> = a.nodes.iter().map(|n| n.pose).collect();
+        pdr.extend(errors_at_ground_truth(&a, &raw, log));
+    }
+    (
+        rfslam::evaluate::ErrorStats::from_errors(&loc),
+        rfslam::evaluate::ErrorStats::from_errors(&pdr),
+    )
+}
+
+#[test]
+fn walks_without_a_waypoint_are_localised_on_the_anchored_walks_map() {
+    for floor in ["F4", "B1"] {
+        let Some(dir) =
+            common::shared_or_skip(&format!("ilc20/site1/{floor}"), "walks_without_a_waypoint")
+        else {
+            return;
+        };
+        let mut ds = Dataset::open(&dir, &IlcOptions::default()).unwrap();
+        let stripped = strip_waypoints(&mut ds, 4);
+        for config in ["anchored.toml", "anchored_axes_refit_chain_offset.toml"] {
+            let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+                .join("configs")
+                .join(config);
+            let mut cfg = Config::load(&path).unwrap();
+            // `auto` resolves it: most walks have their waypoint.
+            cfg.start.protocol = StartProtocol::Auto;
+            let r = run(
+                &ds,
+                &PipelineOptions {
+                    config: cfg.clone(),
+                    ..Default::default()
+                },
+            )
+            .unwrap();
+            assert_eq!(r.protocol, StartProtocol::Anchored);
+            let (loc, pdr) = localised_errors(&r, &stripped, &cfg);
+            eprintln!(
+                "ILC {floor}, {config}: {} of {} walks without a waypoint localised on the map of {}: median {:.2} m (mean {:.2}, RMSE {:.2}); their raw PDR anchored at the waypoint they lost: median {:.2} (mean {:.2})",
+                r.localized.len(), stripped.len(), r.tracks.len(), loc.median, loc.mean, loc.rmse, pdr.median, pdr.mean
+            );
+            // Measured (every 4th walk stripped): F4 27 of 27, median 4.87 and 4.25 m; B1 37 of 39 (two
+            // have fewer than two scans with motion), 4.27 and 4.63 m. Their raw PDR started where they
+            // really began: 2.58 and 2.48 m. Not below it, as with the leave-one-out.
+            assert!(
+                r.localized.len() + 2 >= stripped.len(),
+                "{floor}, {config}: {} of {}",
+                r.localized.len(),
+                stripped.len()
+            );
+            assert!(loc.median < 5.4, "{floor}, {config}: median {}", loc.median);
+            assert!(loc.count > 100);
+        }
+    }
+}
+
+#[test]
+fn walks_without_a_waypoint_are_localised_on_a_simulated_crowds_map() {
+    let mut ds = simulate(&SimConfig {
+        users: 40,
+        duration: 60.0,
+        seed: 9,
+        start_anywhere: true,
+        ..Default::default()
+    });
+    let stripped = strip_waypoints(&mut ds, 4);
+    let mut opts = short_walks(StartProtocol::Auto);
+    let r = run(&ds, &opts).unwrap();
+    assert_eq!(r.protocol, StartProtocol::Anchored);
+    let (loc, pdr) = localised_errors(&r, &stripped, &opts.config);
+    eprintln!(
+        "simulated crowd: {} of {} walks without a waypoint localised on the map of {}: median {:.2} m (mean {:.2}); their raw PDR anchored at the waypoint they lost: median {:.2} (mean {:.2})",
+        r.localized.len(), stripped.len(), r.tracks.len(), loc.median, loc.mean, pdr.median, pdr.mean
+    );
+    // Measured: 10 of 10, median 2.21 m (mean 2.88) on the map of the other 30, where the same walks'
+    // raw PDR started at their true start is 3.54 m off (mean 4.59).
+    assert_eq!(r.localized.len(), stripped.len());
+    assert_eq!(r.counts.localized_walks, stripped.len());
+    assert!(
+        loc.median < 2.5 && loc.median < pdr.median,
+        "{loc:?} {pdr:?}"
+    );
+    // Outputs: their trajectories beside the others' (no truth column), and report.json lists them.
+    let out = common::scratch("localised_walks");
+    write_outputs(&r, &ds, &opts.config, &out).unwrap();
+    for w in &r.localized {
+        let csv = std::fs::read_to_string(out.join(format!("trajectories/{}.csv", w.track.user)))
+            .unwrap();
+        assert_eq!(csv.lines().count(), w.track.nodes.len() + 1);
+        assert!(csv.lines().skip(1).all(|l| l.ends_with(",,")));
+    }
+    let report: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("report.json")).unwrap()).unwrap();
+    assert_eq!(
+        report["localized"].as_array().unwrap().len(),
+        stripped.len()
+    );
+    assert_eq!(report["parameters"]["start"]["unanchored"], "localize");
+    std::fs::remove_dir_all(&out).unwrap();
+    // Left out instead, each with a warning naming it.
+    opts.config.start.unanchored = rfslam::config::Unanchored::LeaveOut;
+    let left = run(&ds, &opts).unwrap();
+    assert!(left.localized.is_empty());
+    assert_eq!(left.tracks.len(), r.tracks.len());
+    for (_, log) in &stripped {
+        assert!(
+            left.warnings
+                .iter()
+                .any(|w| w.contains(&log.name) && w.contains("no ground-truth waypoint")),
+            "{}: {:?}",
+            log.name,
+            left.warnings
+        );
+    }
+}

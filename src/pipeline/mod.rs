@@ -5,7 +5,7 @@ pub mod outputs;
 pub(crate) mod progress;
 
 use crate::chain::ChainLink;
-use crate::config::{Config, MotionSource, StartProtocol};
+use crate::config::{Config, MotionSource, StartProtocol, Unanchored};
 use crate::dataset::{Dataset, UserLog};
 use crate::error::{Error, Result};
 use crate::evaluate::{accuracy, Accuracy};
@@ -41,6 +41,8 @@ pub struct StageTimes {
     pub graph: f64,
     pub optimization: f64,
     pub refit: f64,
+    /// Placing the walks with no waypoint on the anchored walks' map (`start.unanchored`).
+    pub localization: f64,
     pub evaluation: f64,
     pub total: f64,
 }
@@ -58,6 +60,8 @@ pub struct Counts {
     pub track_links: usize,
     /// Links between one phone's consecutive walks (`[chain]`).
     pub chain_links: usize,
+    /// Walks with no waypoint placed on the anchored walks' map (not in the graph).
+    pub localized_walks: usize,
     pub turns_detected: usize,
     pub training_pairs: usize,
 }
@@ -93,6 +97,9 @@ pub struct PipelineResult {
     pub scales: Option<ScaleReport>,
     /// With `refit.enabled`: how each walk was moved after the solve (`estimate` is then the moved one).
     pub refit: Option<crate::refit::RefitReport>,
+    /// Anchored starts: the walks with no waypoint, placed on the anchored walks' map after the solve
+    /// (`start.unanchored = "localize"`); not part of the graph, the estimate or the radio map.
+    pub localized: Vec<crate::localize::LocalizedWalk>,
     /// With `frames.enabled` (common start): the yaw each track's frame was turned by.
     pub frames: Option<crate::frames::FrameAlignment>,
     /// With `motion.building_axes`: the walking directions the headings were snapped to.
@@ -205,7 +212,17 @@ pub fn run(ds: &Dataset, opts: &PipelineOptions) -> Result<PipelineResult> {
         .collect();
     let mut tracks = Vec::new();
     let mut user_of_track = Vec::new();
+    // Anchored starts: walks with no waypoint wait for the anchored walks' map.
+    let mut unanchored = Vec::new();
     for (k, r) in built.into_iter().enumerate() {
+        let u = &ds.users[k];
+        if cfg.start.protocol == StartProtocol::Anchored
+            && cfg.start.unanchored == Unanchored::Localize
+            && u.ground_truth.is_empty()
+        {
+            unanchored.push(k);
+            continue;
+        }
         match r {
             Ok(tr) if tr.nodes.len() >= 2 => {
                 warnings.extend(tr.warnings.iter().cloned());
@@ -563,6 +580,34 @@ pub fn run(ds: &Dataset, opts: &PipelineOptions) -> Result<PipelineResult> {
         (estimate, None)
     };
 
+    // Walks with no waypoint (anchored starts): placed on the map of the anchored walks.
+    let mut localized = Vec::new();
+    if !unanchored.is_empty() {
+        let stage = Stage::start(opts.progress, "localisation");
+        let t = Instant::now();
+        let scans = |t: usize| ds.users[user_of_track[t]].scans.as_slice();
+        let map = crate::localize::RadioMap::of_walks(&tracks, &estimate, scans, cfg);
+        let placed: Vec<Result<Option<crate::localize::LocalizedWalk>>> = unanchored
+            .par_iter()
+            .map(|&u| {
+                let opts = crate::localize::LocalizeOptions::default();
+                crate::localize::localize_user(u, &ds.users[u], axes.as_ref(), &map, cfg, &opts)
+            })
+            .collect();
+        for (&u, p) in unanchored.iter().zip(placed) {
+            match p {
+                Ok(Some(w)) => localized.push(w),
+                Ok(None) => warnings.push(format!(
+                    "{}: fewer than two scans with motion: not localised",
+                    ds.users[u].name
+                )),
+                Err(e) => warnings.push(format!("{}: not localised: {e}", ds.users[u].name)),
+            }
+        }
+        times.localization = t.elapsed().as_secs_f64();
+        stage.finish();
+    }
+
     // Evaluation against ground truth, when there is some.
     let t = Instant::now();
     let align = cfg.start.protocol != StartProtocol::Anchored;
@@ -603,6 +648,7 @@ pub fn run(ds: &Dataset, opts: &PipelineOptions) -> Result<PipelineResult> {
             .count(),
         track_links: links.len(),
         chain_links: chain.len(),
+        localized_walks: localized.len(),
         turns_detected: turns.iter().map(|t| t.len()).sum(),
         training_pairs: model.training_pairs,
     };
@@ -624,6 +670,7 @@ pub fn run(ds: &Dataset, opts: &PipelineOptions) -> Result<PipelineResult> {
         variances,
         scales,
         refit,
+        localized,
         frames,
         axes,
         protocol,

@@ -64,6 +64,18 @@ struct Frames<'a> {
     pairs: &'a [crate::frames::PairYaw],
 }
 
+/// A walk localised on the map: how many of its nodes had a match near the fitted place, the rigid fit
+/// that placed its PDR (rotation about its centroid, translation) and its log-likelihood.
+#[derive(Serialize)]
+struct LocalizedReport<'a> {
+    user: &'a str,
+    nodes: usize,
+    matched: usize,
+    fit_rotation: f64,
+    fit_translation: [f64; 2],
+    fit_score: f64,
+}
+
 /// `report.json`.
 #[derive(Serialize)]
 struct Report<'a> {
@@ -92,6 +104,9 @@ struct Report<'a> {
     /// usable users in dataset order), and the walks left unplaced.
     placement: Option<&'a crate::placement::Placement>,
     unplaced: &'a [String],
+    /// Anchored starts: the walks with no waypoint, localised on the anchored walks' map after the solve
+    /// (their trajectories are written beside the others'; they are not in the graph or the radio map).
+    localized: Vec<LocalizedReport<'a>>,
     /// Unknown starts with ground truth: the walks' overlap groups (evaluation only).
     overlap: Option<&'a crate::evaluate::Overlap>,
     /// The frame of every position written: the graph frame (track 0 starts at the origin), or, with
@@ -151,6 +166,19 @@ pub fn write_outputs(r: &PipelineResult, ds: &Dataset, cfg: &Config, out: &Path)
                 );
             }
             write(&traj.join(format!("{}.csv", safe(&tr.user))), &s)?;
+        }
+        // Walks with no waypoint, placed on the map: the same columns (no truth, by construction).
+        for w in &r.localized {
+            let mut s =
+                String::from("t,x,y,theta,odometry_x,odometry_y,odometry_theta,truth_x,truth_y\n");
+            for (n, e) in w.track.nodes.iter().zip(&w.placed.poses) {
+                let _ = writeln!(
+                    s,
+                    "{},{},{},{},{},{},{},,",
+                    n.t, e.x, e.y, e.theta, n.pose.x, n.pose.y, n.pose.theta
+                );
+            }
+            write(&traj.join(format!("{}.csv", safe(&w.track.user))), &s)?;
         }
         write_radio_map(r, ds, dir)?;
         let mut g = r.graph.clone();
@@ -254,6 +282,18 @@ pub fn write_outputs(r: &PipelineResult, ds: &Dataset, cfg: &Config, out: &Path)
             placement: r.placement.as_ref(),
             overlap: r.overlap.as_ref(),
             unplaced: &r.unplaced,
+            localized: r
+                .localized
+                .iter()
+                .map(|w| LocalizedReport {
+                    user: &w.track.user,
+                    nodes: w.placed.poses.len(),
+                    matched: w.placed.matched,
+                    fit_rotation: w.placed.fit.rotation,
+                    fit_translation: w.placed.fit.translation,
+                    fit_score: w.placed.fit.score,
+                })
+                .collect(),
             frame: frame_of(r.protocol),
         };
         write(
@@ -435,6 +475,16 @@ fn write_plots(r: &PipelineResult, ds: &Dataset, dir: &Path) -> Result<()> {
             COLORS[t % COLORS.len()],
             moved(&ae, &r.estimate[t]),
         ));
+    }
+    // Walks localised on the map, dashed in grey: placed on the walks above, not solved with them.
+    for w in &r.localized {
+        let name = if r.tracks.len() + r.localized.len() <= 40 {
+            format!("{} (localised)", w.track.user)
+        } else {
+            String::new()
+        };
+        all.series
+            .push(Series::new(&name, "#7f7f7f", moved(&ae, &w.placed.poses)).dashed());
     }
     let pos = |n: crate::loops::NodeRef| {
         let p = r.estimate[n.track][n.node];
