@@ -413,17 +413,18 @@ pub struct LocalizedWalk {
     pub placed: Localized,
 }
 
-/// Localises user `u` (`log`) on `map` with the run's motion settings, its step headings snapped to `axes`
-/// as the map's walks were; `None` for a walk without two scans with motion.
+/// Localises user `u` (`log`) on `map` with the run's motion settings; `None` for a walk without two
+/// scans with motion. Its compass stays as measured, the fit's rotation search taking its bias: snapped
+/// to the building axes the map's walks learned, the leave-one-out median went from 3.71 to 3.86 m on
+/// ILC B1 (3.30 to 3.28 on F4).
 pub fn localize_user(
     u: usize,
     log: &UserLog,
-    axes: Option<&crate::motion::BuildingAxes>,
     map: &RadioMap,
     cfg: &Config,
     opts: &LocalizeOptions,
 ) -> Result<Option<LocalizedWalk>> {
-    let track = crate::pipeline::user_track(log, &with_protocol(cfg, false), axes)?;
+    let track = crate::pipeline::user_track(log, &with_protocol(cfg, false), None)?;
     if track.nodes.len() < 2 {
         return Ok(None);
     }
@@ -707,7 +708,7 @@ fn leave_out(
     };
     let raw: Vec<Pose2> = anchored.nodes.iter().map(|n| n.pose).collect();
     let pdr = errors_at_ground_truth(&anchored, &raw, log);
-    match localize_user(w, log, r.axes.as_ref(), &map, cfg, opts) {
+    match localize_user(w, log, &map, cfg, opts) {
         Ok(Some(l)) => Ok(Some(LeftOut {
             user: log.name.clone(),
             localized: errors_at_ground_truth(&l.track, &l.placed.poses, log),

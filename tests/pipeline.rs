@@ -1432,7 +1432,7 @@ fn walks_without_a_waypoint_are_localised_on_the_anchored_walks_map() {
                 "ILC {floor}, {config}: {} of {} walks without a waypoint localised on the map of {}: median {:.2} m (mean {:.2}, RMSE {:.2}); their raw PDR anchored at the waypoint they lost: median {:.2} (mean {:.2})",
                 r.localized.len(), stripped.len(), r.tracks.len(), loc.median, loc.mean, loc.rmse, pdr.median, pdr.mean
             );
-            // Measured (every 4th walk stripped): F4 27 of 27, median 4.87 and 4.25 m; B1 37 of 39 (two
+            // Measured (every 4th walk stripped): F4 27 of 27, median 4.87 and 4.12 m; B1 37 of 39 (two
             // have fewer than two scans with motion), 4.27 and 4.63 m. Their raw PDR started where they
             // really began: 2.58 and 2.48 m. Not below it, as with the leave-one-out.
             assert!(

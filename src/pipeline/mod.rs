@@ -591,7 +591,7 @@ pub fn run(ds: &Dataset, opts: &PipelineOptions) -> Result<PipelineResult> {
             .par_iter()
             .map(|&u| {
                 let opts = crate::localize::LocalizeOptions::default();
-                crate::localize::localize_user(u, &ds.users[u], axes.as_ref(), &map, cfg, &opts)
+                crate::localize::localize_user(u, &ds.users[u], &map, cfg, &opts)
             })
             .collect();
         for (&u, p) in unanchored.iter().zip(placed) {
