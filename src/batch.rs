@@ -33,6 +33,8 @@ pub struct BatchFigures {
     pub turning_loops: usize,
     /// Links between one phone's consecutive walks (`[chain]`).
     pub chain_links: usize,
+    /// Under anchored starts: walks with no waypoint localised on the anchored walks' map.
+    pub localized: usize,
     /// Under unknown starts: walks placed and walks usable.
     pub placed: Option<(usize, usize)>,
     /// Against ground truth, when the dataset has it: the estimate and the raw odometry.
@@ -117,6 +119,7 @@ fn run_one(input: &Path, out: &Path, opts: &BatchOptions) -> Result<BatchFigures
         fingerprint_loops: r.counts.fingerprint_loops,
         turning_loops: r.counts.turning_loops,
         chain_links: r.counts.chain_links,
+        localized: r.counts.localized_walks,
         placed: r.placement.as_ref().map(|p| (p.placed(), p.offsets.len())),
         // The raw odometry as measured (with `motion.building_axes` the snapped one is not the baseline).
         accuracy: r.accuracy.as_ref().map(|a| {
@@ -200,7 +203,7 @@ fn placed(f: &BatchFigures) -> String {
 /// The summary as a markdown table.
 pub fn markdown(rows: &[BatchRow]) -> String {
     let mut s = String::from(
-        "| dataset | status | users | nodes | loops (fingerprint / turning) | chain links | walks placed | C-SLAM-RF mean / median / RMSE (m) | raw odometry mean / median / RMSE (m) | seconds |\n|---|---|---|---|---|---|---|---|---|---|\n",
+        "| dataset | status | users | nodes | loops (fingerprint / turning) | chain links | walks localised | walks placed | C-SLAM-RF mean / median / RMSE (m) | raw odometry mean / median / RMSE (m) | seconds |\n|---|---|---|---|---|---|---|---|---|---|---|\n",
     );
     for r in rows {
         match &r.outcome {
@@ -214,7 +217,7 @@ pub fn markdown(rows: &[BatchRow]) -> String {
                     .unwrap_or_else(|| ("no ground truth".into(), String::new()));
                 let _ = writeln!(
                     s,
-                    "| {} | ok{} | {} | {} | {} / {} | {} | {} | {} | {} | {:.2} |",
+                    "| {} | ok{} | {} | {} | {} / {} | {} | {} | {} | {} | {} | {:.2} |",
                     r.name,
                     if f.warnings > 0 {
                         format!(" ({} warnings)", f.warnings)
@@ -226,6 +229,7 @@ pub fn markdown(rows: &[BatchRow]) -> String {
                     f.fingerprint_loops,
                     f.turning_loops,
                     f.chain_links,
+                    f.localized,
                     placed(f),
                     est,
                     odo,
@@ -235,7 +239,7 @@ pub fn markdown(rows: &[BatchRow]) -> String {
             Err(e) => {
                 let _ = writeln!(
                     s,
-                    "| {} | failed: {} | | | | | | | | |",
+                    "| {} | failed: {} | | | | | | | | | |",
                     r.name,
                     e.replace('|', "\\|")
                 );
@@ -274,30 +278,34 @@ pub fn plot(rows: &[BatchRow]) -> String {
     .render()
 }
 
+/// The summary CSV's columns.
+const CSV_HEADER: [&str; 20] = [
+    "dataset",
+    "input",
+    "status",
+    "error",
+    "users",
+    "nodes",
+    "fingerprint_loops",
+    "turning_loops",
+    "chain_links",
+    "walks_localized",
+    "walks_placed",
+    "walks",
+    "estimate_mean",
+    "estimate_median",
+    "estimate_rmse",
+    "odometry_mean",
+    "odometry_median",
+    "odometry_rmse",
+    "seconds",
+    "warnings",
+];
+
 /// The summary as CSV, one row per dataset (empty fields where a figure does not apply).
 pub fn csv(rows: &[BatchRow]) -> String {
     let mut w = csv::Writer::from_writer(Vec::new());
-    let _ = w.write_record([
-        "dataset",
-        "input",
-        "status",
-        "error",
-        "users",
-        "nodes",
-        "fingerprint_loops",
-        "turning_loops",
-        "chain_links",
-        "walks_placed",
-        "walks",
-        "estimate_mean",
-        "estimate_median",
-        "estimate_rmse",
-        "odometry_mean",
-        "odometry_median",
-        "odometry_rmse",
-        "seconds",
-        "warnings",
-    ]);
+    let _ = w.write_record(CSV_HEADER);
     for r in rows {
         let input = r.input.display().to_string();
         let rec: Vec<String> = match &r.outcome {
@@ -320,6 +328,7 @@ pub fn csv(rows: &[BatchRow]) -> String {
                         f.fingerprint_loops,
                         f.turning_loops,
                         f.chain_links,
+                        f.localized,
                     ]
                     .map(|v| v.to_string())
                     .to_vec(),
@@ -332,7 +341,7 @@ pub fn csv(rows: &[BatchRow]) -> String {
             }
             Err(e) => {
                 let mut v = vec![r.name.clone(), input, "failed".into(), e.clone()];
-                v.resize(19, String::new());
+                v.resize(CSV_HEADER.len(), String::new());
                 v
             }
         };
@@ -383,6 +392,7 @@ mod tests {
                     fingerprint_loops: 900,
                     turning_loops: 40,
                     chain_links: 84,
+                    localized: 3,
                     placed: Some((100, 108)),
                     accuracy: Some((stats(2.5), stats(3.5))),
                     seconds: 0.25,
@@ -398,7 +408,7 @@ mod tests {
         let md = markdown(&rows);
         let bars: Vec<usize> = md.lines().map(|l| l.matches('|').count()).collect();
         assert!(bars.iter().all(|&n| n == bars[0]), "{md}");
-        assert!(md.contains("| 900 / 40 | 84 | 100 of 108 |"), "{md}");
+        assert!(md.contains("| 900 / 40 | 84 | 3 | 100 of 108 |"), "{md}");
         let text = csv(&rows);
         let mut r = csv::Reader::from_reader(text.as_bytes());
         let header = r.headers().unwrap().clone();
@@ -407,6 +417,7 @@ mod tests {
         assert!(records.iter().all(|x| x.len() == header.len()));
         let col = |name: &str| header.iter().position(|h| h == name).unwrap();
         assert_eq!(&records[0][col("chain_links")], "84");
+        assert_eq!(&records[0][col("walks_localized")], "3");
         assert_eq!(&records[0][col("walks_placed")], "100");
         assert_eq!(&records[0][col("estimate_rmse")], "3");
         assert_eq!(&records[1][col("error")], "no walk files");
