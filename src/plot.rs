@@ -213,34 +213,35 @@ impl TrajectoryPlot {
         }
         // Legend below the plot.
         let mut y = ty(y0) + 35.0;
-        let legend: Vec<(&str, &str)> = self
+        // Each entry's line is drawn as its series is (dashed or not).
+        let legend: Vec<(&str, &str, bool)> = self
             .series
             .iter()
-            .map(|s| (s.name.as_str(), s.color.as_str()))
+            .map(|s| (s.name.as_str(), s.color.as_str(), s.dashed))
             .chain(
                 self.segments
                     .iter()
-                    .map(|s| (s.name.as_str(), s.color.as_str())),
+                    .map(|s| (s.name.as_str(), s.color.as_str(), false)),
             )
-            .filter(|(name, _)| !name.is_empty())
+            .filter(|(name, _, _)| !name.is_empty())
             .collect();
-        for (name, color) in legend {
-            doc = doc
-                .add(
-                    Line::new()
-                        .set("x1", MARGIN)
-                        .set("x2", MARGIN + 30.0)
-                        .set("y1", r(y))
-                        .set("y2", r(y))
-                        .set("stroke", color)
-                        .set("stroke-width", 3),
-                )
-                .add(
-                    Text::new(name.to_string())
-                        .set("x", MARGIN + 40.0)
-                        .set("y", r(y + 4.0))
-                        .set("font-size", 12),
-                );
+        for (name, color, dashed) in legend {
+            let mut swatch = Line::new()
+                .set("x1", MARGIN)
+                .set("x2", MARGIN + 30.0)
+                .set("y1", r(y))
+                .set("y2", r(y))
+                .set("stroke", color)
+                .set("stroke-width", 3);
+            if dashed {
+                swatch = swatch.set("stroke-dasharray", "6,4");
+            }
+            doc = doc.add(swatch).add(
+                Text::new(name.to_string())
+                    .set("x", MARGIN + 40.0)
+                    .set("y", r(y + 4.0))
+                    .set("font-size", 12),
+            );
             y += 20.0;
         }
         doc = doc.add(
@@ -625,7 +626,8 @@ mod tests {
         let svg = p.render();
         assert!(svg.starts_with("<svg"));
         assert_eq!(svg.matches("<polyline").count(), 2);
-        assert!(svg.contains("stroke-dasharray"));
+        // The dashed series, and its legend entry.
+        assert_eq!(svg.matches("stroke-dasharray").count(), 2);
         assert!(svg.contains("truth") && svg.contains("loops"));
         // x = 10 maps to the right margin: the plot spans 800 px for 10 m.
         assert!(svg.contains("850,50"), "{svg}");

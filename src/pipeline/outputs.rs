@@ -476,15 +476,18 @@ fn write_plots(r: &PipelineResult, ds: &Dataset, dir: &Path) -> Result<()> {
             moved(&ae, &r.estimate[t]),
         ));
     }
-    // Walks localised on the map, dashed in grey: placed on the walks above, not solved with them.
-    for w in &r.localized {
+    // Walks localised on the map, dashed in black: placed on the walks above, not solved with them. A
+    // crowd names them once in the legend.
+    for (k, w) in r.localized.iter().enumerate() {
         let name = if r.tracks.len() + r.localized.len() <= 40 {
-            format!("{} (localised)", w.track.user)
+            format!("{} (localised on the map)", w.track.user)
+        } else if k == 0 {
+            "walks with no waypoint, localised on the map".into()
         } else {
             String::new()
         };
         all.series
-            .push(Series::new(&name, "#7f7f7f", moved(&ae, &w.placed.poses)).dashed());
+            .push(Series::new(&name, "#000000", moved(&ae, &w.placed.poses)).dashed());
     }
     let pos = |n: crate::loops::NodeRef| {
         let p = r.estimate[n.track][n.node];
