@@ -2,7 +2,7 @@
 //! on a simulated 4-user dataset of the paper's size (~2200 scans, 1702 APs), and candidate search on a
 //! simulated crowd of 100k scans, candidate search and the whole pipeline (the latter also timed stage by
 //! stage, with reading and writing, by `rfslam run` itself: see README); frame alignment on turned
-//! Tango-like frames; and the walk refit on 100 short walks.
+//! Tango-like frames; and the walk refit on 100 short walks, and one walk localised on their map.
 use criterion::{criterion_group, criterion_main, Criterion, Throughput};
 use rfslam::config::{Config, MotionSource};
 use rfslam::fingerprint::Fingerprint;
@@ -146,6 +146,22 @@ fn benches(c: &mut Criterion) {
             )
             .1
             .mean_shift
+        })
+    });
+    // A walk with no waypoint placed on that floor's map (`start.unanchored`, `rfslam localize`).
+    let scans = |t: usize| floor.users[solved.user_of_track[t]].scans.as_slice();
+    let map =
+        rfslam::localize::RadioMap::of_walks(&solved.tracks, &solved.estimate, scans, &config);
+    let walk = &floor.users[0];
+    let lopts = rfslam::localize::LocalizeOptions::default();
+    g.throughput(Throughput::Elements(1));
+    g.bench_function("localize_60s_walk_on_100_walks_map", |b| {
+        b.iter(|| {
+            rfslam::localize::localize_user(0, walk, &map, &config, &lopts)
+                .unwrap()
+                .unwrap()
+                .placed
+                .matched
         })
     });
     let (tracks, fps) = prepare(&SimConfig {
