@@ -153,11 +153,10 @@ fn benches(c: &mut Criterion) {
     let map =
         rfslam::localize::RadioMap::of_walks(&solved.tracks, &solved.estimate, scans, &config);
     let walk = &floor.users[0];
-    let lopts = rfslam::localize::LocalizeOptions::default();
     g.throughput(Throughput::Elements(1));
     g.bench_function("localize_60s_walk_on_100_walks_map", |b| {
         b.iter(|| {
-            rfslam::localize::localize_user(0, walk, &map, &config, &lopts)
+            rfslam::localize::localize_user(0, walk, &map, &config)
                 .unwrap()
                 .unwrap()
                 .placed

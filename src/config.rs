@@ -420,6 +420,51 @@ impl Default for RefitConfig {
     }
 }
 
+/// Placing a walk on a radio map (`src/localize.rs`): `rfslam localize`, its leave-one-out, and walks with
+/// no waypoint under anchored starts.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct LocalizeConfig {
+    /// Map fingerprints considered per node: its most similar ones.
+    pub matches: usize,
+    /// Matches below this similarity are ignored.
+    pub similarity_threshold: f64,
+    /// The kernel a match supports a position with: a map fingerprint of similarity `s` at distance `d`
+    /// counts `s^similarity_power * exp(-d^2 / (2 kernel_sigma^2))`. A high power lets the best matches
+    /// speak; a narrow kernel asks them to agree on one place.
+    pub kernel_sigma: f64,
+    pub similarity_power: f64,
+    /// The walk's rotation about its centroid is searched within +-`max_rotation` in steps of
+    /// `rotation_step`, rad: the compass is biased by a few degrees per walk.
+    pub max_rotation: f64,
+    pub rotation_step: f64,
+    /// Position variance of a node's prior (its matches near the fitted walk), m^2.
+    pub fix_variance: f64,
+    /// Cauchy scale on the position priors (whitened).
+    pub prior_loss: f64,
+    /// Heading variance of the compass prior, rad^2.
+    pub heading_variance: f64,
+    /// At most this many rounds of taking the priors again around the solved walk.
+    pub rounds: usize,
+}
+
+impl Default for LocalizeConfig {
+    fn default() -> Self {
+        LocalizeConfig {
+            matches: 30,
+            similarity_threshold: 0.0,
+            kernel_sigma: 1.5,
+            similarity_power: 8.0,
+            max_rotation: 0.3,
+            rotation_step: 0.05,
+            fix_variance: 4.0,
+            prior_loss: 1.0,
+            heading_variance: 0.1,
+            rounds: 5,
+        }
+    }
+}
+
 /// The whole pipeline's parameters.
 #[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
@@ -435,6 +480,7 @@ pub struct Config {
     pub refit: RefitConfig,
     pub chain: ChainConfig,
     pub frames: FramesConfig,
+    pub localize: LocalizeConfig,
 }
 
 /// What each key means, printed beside its default.
@@ -503,6 +549,16 @@ pub const DOCS: &[(&str, &str)] = &[
     ("frames.min_distance", "frames: both nodes of a vote at least this far from their track's start, m"),
     ("frames.min_support", "frames: two tracks' yaw is used when this many distinct nodes of each agree on it"),
     ("chain.speed", "chain: and its growth per second of pause (the walker may have moved), m/s"),
+    ("localize.matches", "localisation: the most similar map fingerprints each node of the walk takes"),
+    ("localize.similarity_threshold", "localisation: map fingerprints less similar than this are ignored"),
+    ("localize.kernel_sigma", "localisation: a map fingerprint of similarity s at distance d supports a place by s^similarity_power * exp(-d^2 / (2 kernel_sigma^2)), m (a narrow kernel asks the matches to agree on one place)"),
+    ("localize.similarity_power", "localisation: see kernel_sigma (a high power lets the best matches speak)"),
+    ("localize.max_rotation", "localisation: the walk's rotation about its centroid is searched within +-this, rad (the compass's bias)"),
+    ("localize.rotation_step", "localisation: in steps of this, rad"),
+    ("localize.fix_variance", "localisation: position variance of a node's prior at its matches near the fitted walk, m^2"),
+    ("localize.prior_loss", "localisation: Cauchy scale on those priors (whitened)"),
+    ("localize.heading_variance", "localisation: heading variance of the compass prior on each node, rad^2"),
+    ("localize.rounds", "localisation: at most this many rounds of taking the priors again around the solved walk"),
     ("solver.estimate_variances", "edge kinds whose variances are estimated from the solved graph (variance components, Foerstner), e.g. [\"odometry\", \"fingerprint_loop\", \"turning_loop\"]: odometry and prior scale position and heading, loops and links position; empty: the noise models as given (paper)"),
     ("solver.max_iterations", "Levenberg-Marquardt iterations at most"),
     ("solver.threads", "solver threads"),
@@ -702,6 +758,35 @@ impl Config {
         }
         if r.matches == 0 {
             return Err("refit.matches must be at least 1".into());
+        }
+        let lo = &self.localize;
+        for (k, v) in [
+            ("localize.kernel_sigma", lo.kernel_sigma),
+            ("localize.similarity_power", lo.similarity_power),
+            ("localize.fix_variance", lo.fix_variance),
+            ("localize.prior_loss", lo.prior_loss),
+            ("localize.heading_variance", lo.heading_variance),
+        ] {
+            if !(v.is_finite() && v > 0.0) {
+                return Err(format!("{k} must be positive, got {v}"));
+            }
+        }
+        for (k, v) in [
+            ("localize.max_rotation", lo.max_rotation),
+            ("localize.rotation_step", lo.rotation_step),
+        ] {
+            if !(v.is_finite() && v >= 0.0) {
+                return Err(format!("{k} must be zero or positive, got {v}"));
+            }
+        }
+        if !(0.0..1.0).contains(&lo.similarity_threshold) {
+            return Err(format!(
+                "localize.similarity_threshold must be in [0, 1), got {}",
+                lo.similarity_threshold
+            ));
+        }
+        if lo.matches == 0 || lo.rounds == 0 {
+            return Err("localize.matches and localize.rounds must be at least 1".into());
         }
         let ch = &self.chain;
         for (k, v) in [("chain.max_gap", ch.max_gap), ("chain.sigma", ch.sigma)] {
@@ -954,6 +1039,22 @@ mod tests {
             (
                 "[frames]\nmin_support = 0\n",
                 "c.toml: frames.matches and frames.min_support must be at least 1",
+            ),
+            (
+                "[localize]\nkernel_sigma = 0.0\n",
+                "c.toml: localize.kernel_sigma must be positive, got 0",
+            ),
+            (
+                "[localize]\nmax_rotation = -0.1\n",
+                "c.toml: localize.max_rotation must be zero or positive, got -0.1",
+            ),
+            (
+                "[localize]\nrounds = 0\n",
+                "c.toml: localize.matches and localize.rounds must be at least 1",
+            ),
+            (
+                "[start]\nunanchored = \"drop\"\n",
+                "unknown variant",
             ),
             (
                 "[motion.tango_noise]\nsigma_xy0 = 0.0\nsigma_xy_per_m = 0.05\nsigma_theta0 = 0.0\n\

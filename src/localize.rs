@@ -6,7 +6,7 @@
 //! solved, the priors taken again around the solved walk until it settles. Averaging each node's matches
 //! instead (weighted kNN) mixes the corridors its matches come from: on ILC F4 that left the walks 4.2 m
 //! off at the median, the fit 3.2 m.
-use crate::config::Config;
+use crate::config::{Config, LocalizeConfig};
 use crate::dataset::{BssidTable, Reading, Scan, UserLog};
 use crate::error::{Error, Result};
 use crate::evaluate::ErrorStats;
@@ -121,50 +121,7 @@ impl RadioMap {
     }
 }
 
-/// Localisation settings.
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub struct LocalizeOptions {
-    /// Map fingerprints considered per node: its most similar ones.
-    pub matches: usize,
-    /// Matches below this similarity are ignored.
-    pub similarity_threshold: f64,
-    /// The kernel a match supports a position with: a map fingerprint of similarity `s` at distance `d`
-    /// counts `s^similarity_power * exp(-d^2 / (2 kernel_sigma^2))`. A high power lets the best matches
-    /// speak; a narrow kernel asks them to agree on one place.
-    pub kernel_sigma: f64,
-    pub similarity_power: f64,
-    /// The walk's rotation about its centroid is searched within +-`max_rotation` in steps of
-    /// `rotation_step`, rad: the compass is biased by a few degrees per walk.
-    pub max_rotation: f64,
-    pub rotation_step: f64,
-    /// Position variance of a node's prior (its matches near the fitted walk), m^2.
-    pub fix_variance: f64,
-    /// Cauchy scale on the position priors (whitened).
-    pub prior_loss: f64,
-    /// Heading variance of the compass prior, rad^2.
-    pub heading_variance: f64,
-    /// At most this many rounds of taking the priors again around the solved walk.
-    pub rounds: usize,
-}
-
-impl Default for LocalizeOptions {
-    fn default() -> Self {
-        LocalizeOptions {
-            matches: 30,
-            similarity_threshold: 0.0,
-            kernel_sigma: 1.5,
-            similarity_power: 8.0,
-            max_rotation: 0.3,
-            rotation_step: 0.05,
-            fix_variance: 4.0,
-            prior_loss: 1.0,
-            heading_variance: 0.1,
-            rounds: 5,
-        }
-    }
-}
-
-impl LocalizeOptions {
+impl LocalizeConfig {
     pub fn kernel(&self) -> Kernel {
         Kernel {
             sigma: self.kernel_sigma,
@@ -244,7 +201,7 @@ pub fn fit_walk(
     track: &Track,
     matches: &Matches,
     map: &RadioMap,
-    opts: &LocalizeOptions,
+    opts: &LocalizeConfig,
 ) -> Option<WalkFit> {
     let used: Vec<usize> = (0..matches.len())
         .filter(|&i| !matches[i].is_empty())
@@ -351,7 +308,7 @@ pub fn localize(
     track: &Track,
     fps: &[Fingerprint],
     map: &RadioMap,
-    opts: &LocalizeOptions,
+    opts: &LocalizeConfig,
 ) -> Result<Localized> {
     let matches: Matches = fps
         .iter()
@@ -413,8 +370,8 @@ pub struct LocalizedWalk {
     pub placed: Localized,
 }
 
-/// Localises user `u` (`log`) on `map` with the run's motion settings; `None` for a walk without two
-/// scans with motion. Its compass stays as measured, the fit's rotation search taking its bias: snapped
+/// Localises user `u` (`log`) on `map` with the run's motion and `[localize]` settings; `None` for a walk
+/// without two scans with motion. Its compass stays as measured, the fit's rotation search taking its bias: snapped
 /// to the building axes the map's walks learned, the leave-one-out median went from 3.71 to 3.86 m on
 /// ILC B1 (3.30 to 3.28 on F4).
 pub fn localize_user(
@@ -422,7 +379,6 @@ pub fn localize_user(
     log: &UserLog,
     map: &RadioMap,
     cfg: &Config,
-    opts: &LocalizeOptions,
 ) -> Result<Option<LocalizedWalk>> {
     let track = crate::pipeline::user_track(log, &with_protocol(cfg, false), None)?;
     if track.nodes.len() < 2 {
@@ -433,7 +389,7 @@ pub fn localize_user(
         .iter()
         .map(|n| Fingerprint::from_scan(&log.scans[n.scan], &cfg.fingerprint))
         .collect();
-    let placed = localize(&track, &fps, map, opts)?;
+    let placed = localize(&track, &fps, map, &cfg.localize)?;
     Ok(Some(LocalizedWalk {
         user: u,
         track,
@@ -447,7 +403,7 @@ fn local_fixes(
     poses: &[Pose2],
     matches: &Matches,
     map: &RadioMap,
-    opts: &LocalizeOptions,
+    opts: &LocalizeConfig,
 ) -> Vec<Option<[f64; 2]>> {
     let kernel = opts.kernel();
     poses
@@ -614,7 +570,6 @@ impl LeaveOneOut {
 pub fn leave_one_out(
     ds: &crate::dataset::Dataset,
     cfg: &Config,
-    opts: &LocalizeOptions,
     positions: MapPositions,
     progress: bool,
 ) -> Result<LeaveOneOut> {
@@ -630,7 +585,7 @@ pub fn leave_one_out(
     let per_walk: Vec<WalkErrors> = walks_with_truth
         .into_par_iter()
         .map(|w| {
-            let out = leave_out(ds, w, cfg, opts, positions);
+            let out = leave_out(ds, w, cfg, positions);
             counter.tick();
             out
         })
@@ -665,7 +620,6 @@ fn leave_out(
     ds: &crate::dataset::Dataset,
     w: usize,
     cfg: &Config,
-    opts: &LocalizeOptions,
     positions: MapPositions,
 ) -> WalkErrors {
     let log = &ds.users[w];
@@ -708,7 +662,7 @@ fn leave_out(
     };
     let raw: Vec<Pose2> = anchored.nodes.iter().map(|n| n.pose).collect();
     let pdr = errors_at_ground_truth(&anchored, &raw, log);
-    match localize_user(w, log, &map, cfg, opts) {
+    match localize_user(w, log, &map, cfg) {
         Ok(Some(l)) => Ok(Some(LeftOut {
             user: log.name.clone(),
             localized: errors_at_ground_truth(&l.track, &l.placed.poses, log),
@@ -822,7 +776,7 @@ pub(crate) mod tests {
         let track = pdr_track(&truth, -0.12);
         let fps: Vec<Fingerprint> = truth.iter().map(|p| fingerprint_at(*p)).collect();
         let map = corridor_map();
-        let l = localize(&track, &fps, &map, &LocalizeOptions::default()).unwrap();
+        let l = localize(&track, &fps, &map, &LocalizeConfig::default()).unwrap();
         assert!(
             (l.fit.rotation - 0.12).abs() < 0.03,
             "rotation {}",
@@ -850,7 +804,7 @@ pub(crate) mod tests {
         let track = pdr_track(&truth, -0.5);
         let fps: Vec<Fingerprint> = truth.iter().map(|p| fingerprint_at(*p)).collect();
         let map = corridor_map();
-        let opts = LocalizeOptions::default();
+        let opts = LocalizeConfig::default();
         let matches: Matches = fps
             .iter()
             .map(|f| map.nearest(f, opts.matches, 0.0))
@@ -867,7 +821,7 @@ pub(crate) mod tests {
     fn a_walk_that_matches_nothing_is_an_error() {
         let track = pdr_track(&l_walk(), 0.0);
         let fps = vec![Fingerprint::new(vec![99], vec![20.0]); track.nodes.len()];
-        let err = localize(&track, &fps, &corridor_map(), &LocalizeOptions::default())
+        let err = localize(&track, &fps, &corridor_map(), &LocalizeConfig::default())
             .unwrap_err()
             .to_string();
         assert!(

@@ -758,7 +758,7 @@ fn run_pipeline(a: RunArgs) -> Result<()> {
 
 fn run_localize(a: LocalizeArgs) -> Result<()> {
     let config = a.pipeline.config()?;
-    let opts = rfslam::localize::LocalizeOptions::default();
+    let opts = config.localize;
     let mut ds = open_dataset(&a.input, false)?;
     if a.leave_one_out {
         if let Some(out) = &a.out {
@@ -772,7 +772,6 @@ fn run_localize(a: LocalizeArgs) -> Result<()> {
         let r = rfslam::localize::leave_one_out(
             &ds,
             &config,
-            &opts,
             positions,
             std::io::stderr().is_terminal(),
         )?;

@@ -849,7 +849,7 @@ fn unknown_starts_on_a_real_floor_report_unplaced_walks() {
 
 #[test]
 fn a_walk_is_localised_on_a_radio_map() {
-    use rfslam::localize::{errors_at_ground_truth, localize, LocalizeOptions, RadioMap};
+    use rfslam::localize::{errors_at_ground_truth, localize, RadioMap};
     let ds = simulate(&SimConfig {
         users: 3,
         duration: 400.0,
@@ -887,7 +887,7 @@ fn a_walk_is_localised_on_a_radio_map() {
             )
         })
         .collect();
-    let l = localize(&track, &fps, &map, &LocalizeOptions::default()).unwrap();
+    let l = localize(&track, &fps, &map, &opts.config.localize).unwrap();
     let e =
         rfslam::evaluate::ErrorStats::from_errors(&errors_at_ground_truth(&track, &l.poses, log));
     let raw: Vec<_> = track.nodes.iter().map(|n| n.pose).collect();
@@ -914,14 +914,7 @@ fn localisation_leave_one_walk_out_on_a_real_floor() {
     };
     let ds = Dataset::open(&dir, &IlcOptions::default()).unwrap();
     let opts = short_walks(StartProtocol::Anchored);
-    let r = rfslam::localize::leave_one_out(
-        &ds,
-        &opts.config,
-        &Default::default(),
-        Default::default(),
-        false,
-    )
-    .unwrap();
+    let r = rfslam::localize::leave_one_out(&ds, &opts.config, Default::default(), false).unwrap();
     eprintln!(
         "ILC F4 leave-one-walk-out: {} walks, localised median {:.2} m (mean {:.2}), anchored raw PDR median {:.2} m",
         r.walks, r.localized.median, r.localized.mean, r.anchored_pdr.median

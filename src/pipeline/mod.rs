@@ -589,10 +589,7 @@ pub fn run(ds: &Dataset, opts: &PipelineOptions) -> Result<PipelineResult> {
         let map = crate::localize::RadioMap::of_walks(&tracks, &estimate, scans, cfg);
         let placed: Vec<Result<Option<crate::localize::LocalizedWalk>>> = unanchored
             .par_iter()
-            .map(|&u| {
-                let opts = crate::localize::LocalizeOptions::default();
-                crate::localize::localize_user(u, &ds.users[u], &map, cfg, &opts)
-            })
+            .map(|&u| crate::localize::localize_user(u, &ds.users[u], &map, cfg))
             .collect();
         for (&u, p) in unanchored.iter().zip(placed) {
             match p {
