@@ -147,6 +147,10 @@ pub struct WalkFit {
     pub rotation: f64,
     pub translation: [f64; 2],
     pub score: f64,
+    /// How much better the fit explains the fingerprints than the best candidate placing the walk's
+    /// centroid at least [`AMBIGUITY_DISTANCE`] away (log-likelihood; infinite when there is none): a
+    /// small margin is a walk that fits two places about as well.
+    pub margin: f64,
 }
 
 impl WalkFit {
@@ -159,6 +163,9 @@ impl WalkFit {
         .apply(self.centre, p)
     }
 }
+
+/// A candidate fit whose centroid lies this far from the best one's is another place, m.
+pub const AMBIGUITY_DISTANCE: f64 = 6.0;
 
 /// A node with no support costs `ln(SUPPORT_FLOOR)` in a fit: the bound that keeps a few wrong matches
 /// from pulling a walk; below it a node gets no prior.
@@ -225,6 +232,7 @@ pub fn fit_walk(
         0
     };
     let mut best: Option<WalkFit> = None;
+    let mut scored: Vec<([f64; 2], f64)> = Vec::new();
     for k in -steps..=steps {
         let rotation = k as f64 * opts.rotation_step;
         let turned = WalkFit {
@@ -232,6 +240,7 @@ pub fn fit_walk(
             rotation,
             translation: [0.0, 0.0],
             score: 0.0,
+            margin: f64::INFINITY,
         };
         let mut candidates: Vec<[f64; 2]> = used
             .iter()
@@ -251,6 +260,8 @@ pub fn fit_walk(
                 ..turned
             };
             f.score = score(&f);
+            let c = f.apply(&Pose2::new(centre[0], centre[1], 0.0));
+            scored.push(([c.x, c.y], f.score));
             if best.is_none_or(|b| f.score > b.score) {
                 best = Some(f);
             }
@@ -258,6 +269,14 @@ pub fn fit_walk(
     }
     let mut best = best?;
     let turn = if steps > 0 { opts.rotation_step } else { 0.0 };
+    let runner_up = |b: &WalkFit| -> f64 {
+        let c = b.apply(&Pose2::new(centre[0], centre[1], 0.0));
+        scored
+            .iter()
+            .filter(|(p, _)| (p[0] - c.x).hypot(p[1] - c.y) >= AMBIGUITY_DISTANCE)
+            .map(|(_, s)| *s)
+            .fold(f64::NEG_INFINITY, f64::max)
+    };
     for step in [1.0, 0.5, 0.25] {
         loop {
             let mut moved = false;
@@ -289,6 +308,8 @@ pub fn fit_walk(
             }
         }
     }
+    // Against the other places' coarse candidates: a lower bound on each, so the margin is generous.
+    best.margin = best.score - runner_up(&best);
     Some(best)
 }
 
@@ -505,6 +526,8 @@ pub struct LeftOut {
     pub localized: Vec<f64>,
     pub anchored_pdr: Vec<f64>,
     pub rotation: f64,
+    /// The fit's margin over the best fit elsewhere ([`WalkFit::margin`]).
+    pub margin: f64,
     pub matched: usize,
     pub nodes: usize,
 }
@@ -513,7 +536,7 @@ impl LeaveOneOut {
     /// One row per walk: its waypoints' errors localised and as anchored raw PDR, and its fit.
     pub fn csv(&self) -> String {
         let mut out = String::from(
-            "user,nodes,matched,fit_rotation,waypoints,localized_mean,localized_median,localized_max,anchored_pdr_mean,anchored_pdr_median,anchored_pdr_max\n",
+            "user,nodes,matched,fit_rotation,fit_margin,waypoints,localized_mean,localized_median,localized_max,anchored_pdr_mean,anchored_pdr_median,anchored_pdr_max\n",
         );
         for w in &self.per_walk {
             let (l, p) = (
@@ -521,11 +544,12 @@ impl LeaveOneOut {
                 ErrorStats::from_errors(&w.anchored_pdr),
             );
             out += &format!(
-                "{},{},{},{:.4},{},{:.3},{:.3},{:.3},{:.3},{:.3},{:.3}\n",
+                "{},{},{},{:.4},{:.3},{},{:.3},{:.3},{:.3},{:.3},{:.3},{:.3}\n",
                 w.user,
                 w.nodes,
                 w.matched,
                 w.rotation,
+                w.margin,
                 l.count,
                 l.mean,
                 l.median,
@@ -668,6 +692,7 @@ fn leave_out(
             localized: errors_at_ground_truth(&l.track, &l.placed.poses, log),
             anchored_pdr: pdr,
             rotation: l.placed.fit.rotation,
+            margin: l.placed.fit.margin,
             matched: l.placed.matched,
             nodes: l.placed.poses.len(),
         })),
@@ -794,6 +819,27 @@ pub(crate) mod tests {
         // Measured: mean 0.34 m, max 0.71 m at the walk's far end, where the biased compass prior still
         // pulls (the PDR rotated by 0.12 rad about its start is 4 m off there).
         assert!(mean < 0.45 && max < 1.0, "mean {mean} m, max {max} m");
+    }
+
+    #[test]
+    fn a_walk_that_fits_two_places_has_no_margin() {
+        let truth = l_walk();
+        let track = pdr_track(&truth, 0.0);
+        let fps: Vec<Fingerprint> = truth.iter().map(|p| fingerprint_at(*p)).collect();
+        let opts = LocalizeConfig::default();
+        let one = corridor_map();
+        let fit = localize(&track, &fps, &one, &opts).unwrap().fit;
+        // Its one place: no match suggests another (an infinite margin).
+        assert_eq!(fit.margin, f64::INFINITY);
+        // The same corridors again 60 m east, with the same fingerprints: two places fit as well.
+        let mut two = one.clone();
+        for k in 0..one.positions.len() {
+            let p = one.positions[k];
+            two.positions.push([p[0] + 60.0, p[1]]);
+            two.fingerprints.push(one.fingerprints[k].clone());
+        }
+        let fit = localize(&track, &fps, &two, &opts).unwrap().fit;
+        assert!(fit.margin.abs() < 1.0, "{}", fit.margin);
     }
 
     #[test]

@@ -758,7 +758,6 @@ fn run_pipeline(a: RunArgs) -> Result<()> {
 
 fn run_localize(a: LocalizeArgs) -> Result<()> {
     let config = a.pipeline.config()?;
-    let opts = config.localize;
     let mut ds = open_dataset(&a.input, false)?;
     if a.leave_one_out {
         if let Some(out) = &a.out {
@@ -833,10 +832,11 @@ fn run_localize(a: LocalizeArgs) -> Result<()> {
     let map_path = a.map.expect("clap requires it");
     let map = rfslam::localize::RadioMap::load(&map_path, &mut ds.bssids, &config)?;
     let mut csv = String::from("user,t,x,y,theta\n");
-    for log in &ds.users {
-        let track = match rfslam::pipeline::user_track(log, &config, None) {
-            Ok(t) if t.nodes.len() >= 2 => t,
-            Ok(_) => {
+    // Each walk from its own PDR started at the origin (the config's start protocol is the map's).
+    for (u, log) in ds.users.iter().enumerate() {
+        let w = match rfslam::localize::localize_user(u, log, &map, &config) {
+            Ok(Some(w)) => w,
+            Ok(None) => {
                 eprintln!(
                     "rfslam: warning: {}: fewer than two scans with motion",
                     log.name
@@ -848,31 +848,26 @@ fn run_localize(a: LocalizeArgs) -> Result<()> {
                 continue;
             }
         };
-        let fps: Vec<_> = track
-            .nodes
-            .iter()
-            .map(|n| {
-                rfslam::fingerprint::Fingerprint::from_scan(&log.scans[n.scan], &config.fingerprint)
-            })
-            .collect();
-        let l = rfslam::localize::localize(&track, &fps, &map, &opts)?;
+        let (track, l) = (&w.track, &w.placed);
         for (n, p) in track.nodes.iter().zip(&l.poses) {
             csv += &format!("{},{},{},{},{}\n", log.name, n.t, p.x, p.y, p.theta);
         }
-        let errors = rfslam::localize::errors_at_ground_truth(&track, &l.poses, log);
+        let errors = rfslam::localize::errors_at_ground_truth(track, &l.poses, log);
         let e = rfslam::evaluate::ErrorStats::from_errors(&errors);
         if e.count > 0 {
             println!(
-                "{}: {} of {} nodes matched the map (PDR turned {:+.3} rad by the fit); error at {} waypoints: mean {:.2}, median {:.2}, max {:.2} m",
-                log.name, l.matched, l.poses.len(), l.fit.rotation, e.count, e.mean, e.median, e.max
+                "{}: {} of {} nodes matched the map (PDR turned {:+.3} rad by the fit, margin {:.1} over any place {} m away); error at {} waypoints: mean {:.2}, median {:.2}, max {:.2} m",
+                log.name, l.matched, l.poses.len(), l.fit.rotation, l.fit.margin, rfslam::localize::AMBIGUITY_DISTANCE, e.count, e.mean, e.median, e.max
             );
         } else {
             println!(
-                "{}: {} of {} nodes matched the map (PDR turned {:+.3} rad by the fit)",
+                "{}: {} of {} nodes matched the map (PDR turned {:+.3} rad by the fit, margin {:.1} over any place {} m away)",
                 log.name,
                 l.matched,
                 l.poses.len(),
-                l.fit.rotation
+                l.fit.rotation,
+                l.fit.margin,
+                rfslam::localize::AMBIGUITY_DISTANCE
             );
         }
     }

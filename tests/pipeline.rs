@@ -972,9 +972,33 @@ fn localize_command_places_walks_on_a_written_map() {
         &s("--out"),
         placed.as_os_str(),
     ]);
-    assert!(text.contains("nodes matched the map"), "{text}");
+    assert!(
+        text.contains("nodes matched the map") && text.contains("margin"),
+        "{text}"
+    );
     let csv = std::fs::read_to_string(&placed).unwrap();
     assert!(csv.starts_with("user,t,x,y,theta\n") && csv.lines().count() > 100);
+    // Walks with no ground truth, under a config whose start protocol is anchored (the map's): each
+    // walk is still placed from its own PDR, not refused for want of a waypoint.
+    let bare = base.join("bare");
+    common::copy_dir(&data, &bare);
+    for e in std::fs::read_dir(&bare).unwrap() {
+        let truth = e.unwrap().path().join("ground_truth.csv");
+        if truth.exists() {
+            std::fs::remove_file(truth).unwrap();
+        }
+    }
+    let anchored = base.join("anchored.toml");
+    std::fs::write(&anchored, "[start]\nprotocol = \"anchored\"\n").unwrap();
+    let text = ok(&[
+        &s("localize"),
+        bare.as_os_str(),
+        &s("--map"),
+        out.join("radio_map.json").as_os_str(),
+        &s("--config"),
+        anchored.as_os_str(),
+    ]);
+    assert_eq!(text.matches("nodes matched the map").count(), 2, "{text}");
     // A file that is not a radio map: a clear error naming it.
     let o = Command::new(common::rfslam_bin())
         .args([
@@ -1002,7 +1026,7 @@ fn localize_command_places_walks_on_a_written_map() {
     let text = ok(&refs);
     let rows = std::fs::read_to_string(loo.join("leave_one_out.csv")).unwrap();
     assert!(
-        rows.starts_with("user,nodes,matched,fit_rotation,waypoints,"),
+        rows.starts_with("user,nodes,matched,fit_rotation,fit_margin,waypoints,"),
         "{rows}"
     );
     assert_eq!(rows.lines().count(), 3, "a row per walk: {rows}");
@@ -1477,10 +1501,11 @@ fn walks_without_a_waypoint_are_localised_on_a_simulated_crowds_map() {
     }
     let report: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(out.join("report.json")).unwrap()).unwrap();
-    assert_eq!(
-        report["localized"].as_array().unwrap().len(),
-        stripped.len()
-    );
+    let listed = report["localized"].as_array().unwrap();
+    assert_eq!(listed.len(), stripped.len());
+    assert!(listed
+        .iter()
+        .all(|w| w["fit_margin"].is_null() || w["fit_margin"].as_f64().unwrap() >= 0.0));
     assert_eq!(report["parameters"]["start"]["unanchored"], "localize");
     std::fs::remove_dir_all(&out).unwrap();
     // Left out instead, each with a warning naming it.

@@ -65,7 +65,7 @@ struct Frames<'a> {
 }
 
 /// A walk localised on the map: how many of its nodes had a match near the fitted place, the rigid fit
-/// that placed its PDR (rotation about its centroid, translation) and its log-likelihood.
+/// that placed its PDR (rotation about its centroid, translation), its log-likelihood and its margin.
 #[derive(Serialize)]
 struct LocalizedReport<'a> {
     user: &'a str,
@@ -74,6 +74,8 @@ struct LocalizedReport<'a> {
     fit_rotation: f64,
     fit_translation: [f64; 2],
     fit_score: f64,
+    /// Over the best fit placing the walk 6 m or more away (null: no match suggests another place).
+    fit_margin: f64,
 }
 
 /// `report.json`.
@@ -292,6 +294,7 @@ pub fn write_outputs(r: &PipelineResult, ds: &Dataset, cfg: &Config, out: &Path)
                     fit_rotation: w.placed.fit.rotation,
                     fit_translation: w.placed.fit.translation,
                     fit_score: w.placed.fit.score,
+                    fit_margin: w.placed.fit.margin,
                 })
                 .collect(),
             frame: frame_of(r.protocol),
