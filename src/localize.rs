@@ -164,6 +164,23 @@ impl WalkFit {
     }
 }
 
+/// A node of the walk held near a known place by a Gaussian: a chain link to the solved end or start of
+/// the same phone's previous or next walk (`crate::chain`).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct PlaceTie {
+    pub node: usize,
+    pub position: [f64; 2],
+    pub sigma: f64,
+}
+
+impl PlaceTie {
+    /// Its log-likelihood with the node at `p`.
+    fn score(&self, p: &Pose2) -> f64 {
+        -((p.x - self.position[0]).powi(2) + (p.y - self.position[1]).powi(2))
+            / (2.0 * self.sigma * self.sigma)
+    }
+}
+
 /// A candidate fit whose centroid lies this far from the best one's is another place, m.
 pub const AMBIGUITY_DISTANCE: f64 = 6.0;
 
@@ -208,23 +225,34 @@ pub fn fit_walk(
     track: &Track,
     matches: &Matches,
     map: &RadioMap,
+    ties: &[PlaceTie],
     opts: &LocalizeConfig,
 ) -> Option<WalkFit> {
     let used: Vec<usize> = (0..matches.len())
         .filter(|&i| !matches[i].is_empty())
         .collect();
-    if used.is_empty() {
+    if used.is_empty() && ties.is_empty() {
         return None;
     }
     let centre = centroid(track);
     let kernel = opts.kernel();
+    // The compass: the walk's rotation has the heading prior's spread (the pose graph's compass priors
+    // see only the walk's shape, not a rotation the fit already made).
+    let compass = |r: f64| -r * r / (2.0 * opts.heading_variance);
     let score = |f: &WalkFit| -> f64 {
-        used.iter()
-            .map(|&i| {
-                let p = f.apply(&track.nodes[i].pose);
-                (SUPPORT_FLOOR + support(map, &matches[i], [p.x, p.y], &kernel)).ln()
-            })
-            .sum()
+        let tied: f64 = ties
+            .iter()
+            .map(|t| t.score(&f.apply(&track.nodes[t.node].pose)))
+            .sum();
+        compass(f.rotation)
+            + tied
+            + used
+                .iter()
+                .map(|&i| {
+                    let p = f.apply(&track.nodes[i].pose);
+                    (SUPPORT_FLOOR + support(map, &matches[i], [p.x, p.y], &kernel)).ln()
+                })
+                .sum::<f64>()
     };
     let steps = if opts.rotation_step > 0.0 {
         (opts.max_rotation / opts.rotation_step).floor() as i64
@@ -233,7 +261,9 @@ pub fn fit_walk(
     };
     let mut best: Option<WalkFit> = None;
     let mut scored: Vec<([f64; 2], f64)> = Vec::new();
-    for k in -steps..=steps {
+    // From no rotation outwards: of fits that score alike (a walk held by ties alone), the compass's.
+    let order = (0..=steps).flat_map(|k| if k == 0 { vec![0] } else { vec![k, -k] });
+    for k in order {
         let rotation = k as f64 * opts.rotation_step;
         let turned = WalkFit {
             centre,
@@ -242,6 +272,7 @@ pub fn fit_walk(
             score: 0.0,
             margin: f64::INFINITY,
         };
+        // Each tie proposes the translation that puts its node on its place.
         let mut candidates: Vec<[f64; 2]> = used
             .iter()
             .flat_map(|&i| {
@@ -251,6 +282,10 @@ pub fn fit_walk(
                     [(m[0] - p.x).round(), (m[1] - p.y).round()]
                 })
             })
+            .chain(ties.iter().map(|t| {
+                let p = turned.apply(&track.nodes[t.node].pose);
+                [(t.position[0] - p.x).round(), (t.position[1] - p.y).round()]
+            }))
             .collect();
         candidates.sort_by(|a, b| a[0].total_cmp(&b[0]).then(a[1].total_cmp(&b[1])));
         candidates.dedup();
@@ -331,12 +366,24 @@ pub fn localize(
     map: &RadioMap,
     opts: &LocalizeConfig,
 ) -> Result<Localized> {
+    localize_tied(track, fps, map, &[], opts)
+}
+
+/// [`localize`] with some nodes also held near known places (`ties`): in the fit and, as priors without
+/// a robust loss, in the pose graph.
+pub fn localize_tied(
+    track: &Track,
+    fps: &[Fingerprint],
+    map: &RadioMap,
+    ties: &[PlaceTie],
+    opts: &LocalizeConfig,
+) -> Result<Localized> {
     let matches: Matches = fps
         .iter()
         .map(|f| map.nearest(f, opts.matches, opts.similarity_threshold))
         .map(|m| m.into_iter().filter(|(s, _)| *s > 0.0).collect())
         .collect();
-    let Some(fit) = fit_walk(track, &matches, map, opts) else {
+    let Some(fit) = fit_walk(track, &matches, map, ties, opts) else {
         return Err(Error::Invalid(format!(
             "{}: no fingerprint of the walk matches the map (similarity > {})",
             track.user,
@@ -360,10 +407,10 @@ pub fn localize(
     for _ in 0..opts.rounds.max(1) {
         let fixes = local_fixes(&poses, &matches, map, opts);
         matched = fixes.iter().flatten().count();
-        if matched == 0 {
+        if matched == 0 && ties.is_empty() {
             break;
         }
-        let g = walk_graph(track, &poses, &fixes, info)?;
+        let g = walk_graph(track, &poses, &fixes, ties, info)?;
         let next = optimizers::solve(&g, &RustBackend, &options)?.poses;
         let moved = poses
             .iter()
@@ -389,33 +436,56 @@ pub struct LocalizedWalk {
     pub user: usize,
     pub track: Track,
     pub placed: Localized,
+    /// Its nodes held by chain links to the anchored walks ([`PlaceTie`]).
+    pub ties: usize,
+}
+
+/// User `log`'s track for localisation: the run's motion settings, started at the origin whatever the
+/// start protocol (the walk's own start is what localisation finds), its compass as measured (the fit's
+/// rotation search takes its bias: snapped to the building axes the map's walks learned, the
+/// leave-one-out median went from 3.71 to 3.86 m on ILC B1, 3.30 to 3.28 on F4). `None` for a walk
+/// without two scans with motion.
+pub fn walk_track(log: &UserLog, cfg: &Config) -> Result<Option<Track>> {
+    let track = crate::pipeline::user_track(log, &with_protocol(cfg, false), None)?;
+    Ok((track.nodes.len() >= 2).then_some(track))
 }
 
 /// Localises user `u` (`log`) on `map` with the run's motion and `[localize]` settings; `None` for a walk
-/// without two scans with motion. Its compass stays as measured, the fit's rotation search taking its bias: snapped
-/// to the building axes the map's walks learned, the leave-one-out median went from 3.71 to 3.86 m on
-/// ILC B1 (3.30 to 3.28 on F4).
+/// without two scans with motion.
 pub fn localize_user(
     u: usize,
     log: &UserLog,
     map: &RadioMap,
     cfg: &Config,
 ) -> Result<Option<LocalizedWalk>> {
-    let track = crate::pipeline::user_track(log, &with_protocol(cfg, false), None)?;
-    if track.nodes.len() < 2 {
-        return Ok(None);
+    match walk_track(log, cfg)? {
+        Some(track) => localize_track(u, log, track, map, &[], cfg).map(Some),
+        None => Ok(None),
     }
+}
+
+/// Localises user `u`'s `track` (from [`walk_track`]) on `map`, some of its nodes held near known
+/// places by `ties`.
+pub fn localize_track(
+    u: usize,
+    log: &UserLog,
+    track: Track,
+    map: &RadioMap,
+    ties: &[PlaceTie],
+    cfg: &Config,
+) -> Result<LocalizedWalk> {
     let fps: Vec<Fingerprint> = track
         .nodes
         .iter()
         .map(|n| Fingerprint::from_scan(&log.scans[n.scan], &cfg.fingerprint))
         .collect();
-    let placed = localize(&track, &fps, map, &cfg.localize)?;
-    Ok(Some(LocalizedWalk {
+    let placed = localize_tied(&track, &fps, map, ties, &cfg.localize)?;
+    Ok(LocalizedWalk {
         user: u,
         track,
         placed,
-    }))
+        ties: ties.len(),
+    })
 }
 
 /// Per node at `poses`, the kernel-weighted mean of its matches, when they support it more than the
@@ -444,12 +514,13 @@ fn local_fixes(
         .collect()
 }
 
-/// The walk's pose graph: its PDR edges, a prior at each fix (with the compass heading), started at
-/// `poses`.
+/// The walk's pose graph: its PDR edges, a prior at each fix (with the compass heading) and at each tie,
+/// started at `poses`.
 fn walk_graph(
     track: &Track,
     poses: &[Pose2],
     fixes: &[Option<[f64; 2]>],
+    ties: &[PlaceTie],
     info: Information,
 ) -> Result<PoseGraph> {
     let mut g = PoseGraph::new();
@@ -476,6 +547,19 @@ fn walk_graph(
             Pose2::new(p[0], p[1], n.pose.theta),
             info,
             EdgeKind::Prior,
+        )
+        .map_err(|e| Error::Invalid(format!("{}: {e}", track.user)))?;
+    }
+    // A tie's heading is free (a chain link's is), and it takes no robust loss: it comes from the clock.
+    for t in ties {
+        let info = Information::from_variances([t.sigma * t.sigma, t.sigma * t.sigma, 1e6])
+            .map_err(|e| Error::Invalid(format!("{}: chain tie: {e}", track.user)))?;
+        g.add_edge(
+            None,
+            t.node as u64,
+            Pose2::new(t.position[0], t.position[1], 0.0),
+            info,
+            EdgeKind::ChainLink,
         )
         .map_err(|e| Error::Invalid(format!("{}: {e}", track.user)))?;
     }
@@ -649,9 +733,8 @@ fn leave_out(
     let log = &ds.users[w];
     let fail = |e: Error| Err(format!("{}: {e}", log.name));
     // A walk that cannot be localised needs no map.
-    match crate::pipeline::user_track(log, &with_protocol(cfg, false), None) {
-        Ok(track) if track.nodes.len() >= 2 => {}
-        _ => return Ok(None),
+    if !matches!(walk_track(log, cfg), Ok(Some(_))) {
+        return Ok(None);
     }
     let mut rest = ds.clone();
     rest.users.remove(w);
@@ -843,6 +926,33 @@ pub(crate) mod tests {
     }
 
     #[test]
+    fn a_tie_places_a_walk_the_map_cannot() {
+        // A walk heard nowhere on the map, its start held at a known place (a chain link): it is placed
+        // there, its PDR unbent.
+        let truth = l_walk();
+        let track = pdr_track(&truth, 0.0);
+        let deaf: Vec<Fingerprint> = truth.iter().map(|_| Fingerprint::default()).collect();
+        // Off the 1 m grid of the fit's candidates, so no rotation fits it exactly.
+        let tie = PlaceTie {
+            node: 0,
+            position: [truth[0][0] + 0.37, truth[0][1] - 0.21],
+            sigma: 2.0,
+        };
+        let opts = LocalizeConfig::default();
+        let l = localize_tied(&track, &deaf, &corridor_map(), &[tie], &opts).unwrap();
+        assert_eq!(l.matched, 0);
+        assert!(l.fit.rotation.abs() < 0.02, "{}", l.fit.rotation);
+        for (p, t) in l.poses.iter().zip(&truth) {
+            assert!(
+                (p.x - t[0] - 0.37).hypot(p.y - t[1] + 0.21) < 0.6,
+                "{p:?} vs {t:?}"
+            );
+        }
+        // Without the tie it cannot be placed.
+        assert!(localize(&track, &deaf, &corridor_map(), &opts).is_err());
+    }
+
+    #[test]
     fn the_fit_rotation_stays_within_the_searched_range() {
         // A compass 0.5 rad off, beyond the +-0.3 searched: the refinement must not walk past the bound
         // (it used to, by half a step at a time).
@@ -855,7 +965,7 @@ pub(crate) mod tests {
             .iter()
             .map(|f| map.nearest(f, opts.matches, 0.0))
             .collect();
-        let fit = fit_walk(&track, &matches, &map, &opts).unwrap();
+        let fit = fit_walk(&track, &matches, &map, &[], &opts).unwrap();
         assert!(
             (fit.rotation - opts.max_rotation).abs() < 1e-9,
             "rotation {}",

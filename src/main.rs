@@ -703,8 +703,9 @@ fn run_pipeline(a: RunArgs) -> Result<()> {
     if !r.localized.is_empty() {
         let matched: usize = r.localized.iter().map(|w| w.placed.matched).sum();
         let nodes: usize = r.localized.iter().map(|w| w.placed.poses.len()).sum();
+        let tied = r.localized.iter().filter(|w| w.ties > 0).count();
         println!(
-            "localisation: {} walk(s) with no waypoint placed on the anchored walks' map ({matched} of {nodes} nodes matched near their fitted place; trajectories written, not in the graph or the radio map)",
+            "localisation: {} walk(s) with no waypoint placed on the anchored walks' map ({matched} of {nodes} nodes matched near their fitted place; {tied} held by chain links to anchored walks; trajectories written, not in the graph or the radio map)",
             r.localized.len()
         );
     }

@@ -1449,8 +1449,16 @@ fn walks_without_a_waypoint_are_localised_on_the_anchored_walks_map() {
                 "ILC {floor}, {config}: {} of {} walks without a waypoint localised on the map of {}: median {:.2} m (mean {:.2}, RMSE {:.2}); their raw PDR anchored at the waypoint they lost: median {:.2} (mean {:.2})",
                 r.localized.len(), stripped.len(), r.tracks.len(), loc.median, loc.mean, loc.rmse, pdr.median, pdr.mean
             );
-            // Measured (every 4th walk stripped): F4 27 of 27, median 4.87 and 4.12 m; B1 37 of 39 (two
-            // have fewer than two scans with motion), 4.27 and 4.63 m. Their raw PDR started where they
+            // With `[chain]`, a walk recorded right before or after an anchored one is held by that
+            // link (measured: 26 of 27 walks on F4, 29 of 37 on B1).
+            let tied = r.localized.iter().filter(|w| w.ties > 0).count();
+            if cfg.chain.enabled {
+                assert!(3 * tied > 2 * r.localized.len(), "{floor}: {tied} tied");
+            } else {
+                assert_eq!(tied, 0);
+            }
+            // Measured (every 4th walk stripped): F4 27 of 27, median 4.87 and 3.67 m; B1 37 of 39 (two
+            // have fewer than two scans with motion), 4.27 and 4.37 m. Their raw PDR started where they
             // really began: 2.58 and 2.48 m. Not below it, as with the leave-one-out.
             assert!(
                 r.localized.len() + 2 >= stripped.len(),
@@ -1503,9 +1511,9 @@ fn walks_without_a_waypoint_are_localised_on_a_simulated_crowds_map() {
         serde_json::from_str(&std::fs::read_to_string(out.join("report.json")).unwrap()).unwrap();
     let listed = report["localized"].as_array().unwrap();
     assert_eq!(listed.len(), stripped.len());
-    assert!(listed
-        .iter()
-        .all(|w| w["fit_margin"].is_null() || w["fit_margin"].as_f64().unwrap() >= 0.0));
+    assert!(listed.iter().all(|w| (w["fit_margin"].is_null()
+        || w["fit_margin"].as_f64().unwrap() >= 0.0)
+        && w["chain_ties"] == 0));
     assert_eq!(report["parameters"]["start"]["unanchored"], "localize");
     std::fs::remove_dir_all(&out).unwrap();
     // Left out instead, each with a warning naming it.

@@ -236,6 +236,22 @@ pub fn run(ds: &Dataset, opts: &PipelineOptions) -> Result<PipelineResult> {
             Err(e) => warnings.push(format!("{}: user left out: {e}", ds.users[k].name)),
         }
     }
+    // Their tracks from the origin, for the chain and the localisation.
+    let built: Vec<Result<Option<Track>>> = unanchored
+        .par_iter()
+        .map(|&u| crate::localize::walk_track(&ds.users[u], cfg))
+        .collect();
+    let mut free: Vec<(usize, Track)> = Vec::new();
+    for (&u, r) in unanchored.iter().zip(built) {
+        match r {
+            Ok(Some(tr)) => free.push((u, tr)),
+            Ok(None) => warnings.push(format!(
+                "{}: fewer than two scans with motion: not localised",
+                ds.users[u].name
+            )),
+            Err(e) => warnings.push(format!("{}: not localised: {e}", ds.users[u].name)),
+        }
+    }
     if tracks.is_empty() {
         // Why the users were left out is the error's substance: the first reason, and how many more.
         let why = match warnings.as_slice() {
@@ -414,15 +430,33 @@ pub fn run(ds: &Dataset, opts: &PipelineOptions) -> Result<PipelineResult> {
         stage.finish();
     }
 
-    // Walk chains (beyond the paper): one phone's walks recorded back to back.
+    // Walk chains (beyond the paper): one phone's walks recorded back to back. The walks to be localised
+    // take part, so no link skips one; a link between an anchored walk and one of them holds the latter
+    // in its localisation (`free_links`, indices past the graph's tracks), not in the graph.
+    let mut free_links = Vec::new();
     let chain = if !cfg.chain.enabled {
         Vec::new()
     } else if cfg.start.protocol == StartProtocol::Anchored {
-        let devices: Vec<Option<&str>> = user_of_track
+        let users: Vec<usize> = user_of_track
+            .iter()
+            .copied()
+            .chain(free.iter().map(|(u, _)| *u))
+            .collect();
+        let devices: Vec<Option<&str>> = users
             .iter()
             .map(|&u| ds.users[u].device.as_deref())
             .collect();
-        let (links, why) = crate::chain::chain_links(&tracks, &devices, &cfg.chain);
+        let all: Vec<Track> = if free.is_empty() {
+            Vec::new()
+        } else {
+            tracks
+                .iter()
+                .chain(free.iter().map(|(_, t)| t))
+                .cloned()
+                .collect()
+        };
+        let chained = if free.is_empty() { &tracks } else { &all };
+        let (links, why) = crate::chain::chain_links(chained, &devices, &cfg.chain);
         warnings.extend(why);
         if links.is_empty() {
             warnings.push(format!(
@@ -430,7 +464,15 @@ pub fn run(ds: &Dataset, opts: &PipelineOptions) -> Result<PipelineResult> {
                 cfg.chain.max_gap
             ));
         }
-        links
+        let n = tracks.len();
+        let (graph_links, rest): (Vec<ChainLink>, Vec<ChainLink>) =
+            links.into_iter().partition(|l| l.from < n && l.to < n);
+        // Two walks both to be localised hold neither.
+        free_links = rest
+            .into_iter()
+            .filter(|l| l.from < n || l.to < n)
+            .collect();
+        graph_links
     } else {
         warnings.push(format!(
             "chain.enabled applies under start.protocol = \"anchored\" only: ignored under {}",
@@ -580,25 +622,51 @@ pub fn run(ds: &Dataset, opts: &PipelineOptions) -> Result<PipelineResult> {
         (estimate, None)
     };
 
-    // Walks with no waypoint (anchored starts): placed on the map of the anchored walks.
+    // Walks with no waypoint (anchored starts): placed on the map of the anchored walks, each held by its
+    // chain links to them at their solved ends.
     let mut localized = Vec::new();
-    if !unanchored.is_empty() {
+    if !free.is_empty() {
         let stage = Stage::start(opts.progress, "localisation");
         let t = Instant::now();
         let scans = |t: usize| ds.users[user_of_track[t]].scans.as_slice();
         let map = crate::localize::RadioMap::of_walks(&tracks, &estimate, scans, cfg);
-        let placed: Vec<Result<Option<crate::localize::LocalizedWalk>>> = unanchored
-            .par_iter()
-            .map(|&u| crate::localize::localize_user(u, &ds.users[u], &map, cfg))
+        let n = tracks.len();
+        let ties_of = |k: usize, track: &Track| -> Vec<crate::localize::PlaceTie> {
+            let me = n + k;
+            let at = |t: usize, node: usize| [estimate[t][node].x, estimate[t][node].y];
+            free_links
+                .iter()
+                .filter_map(|l| {
+                    if l.to == me {
+                        let last = tracks[l.from].nodes.len() - 1;
+                        Some((0, at(l.from, last), l.sigma))
+                    } else if l.from == me {
+                        Some((track.nodes.len() - 1, at(l.to, 0), l.sigma))
+                    } else {
+                        None
+                    }
+                })
+                .map(|(node, position, sigma)| crate::localize::PlaceTie {
+                    node,
+                    position,
+                    sigma,
+                })
+                .collect()
+        };
+        let placed: Vec<Result<crate::localize::LocalizedWalk>> = free
+            .into_par_iter()
+            .enumerate()
+            .map(|(k, (u, track))| {
+                let ties = ties_of(k, &track);
+                crate::localize::localize_track(u, &ds.users[u], track, &map, &ties, cfg).map_err(
+                    |e| Error::Invalid(format!("{}: not localised: {e}", ds.users[u].name)),
+                )
+            })
             .collect();
-        for (&u, p) in unanchored.iter().zip(placed) {
+        for p in placed {
             match p {
-                Ok(Some(w)) => localized.push(w),
-                Ok(None) => warnings.push(format!(
-                    "{}: fewer than two scans with motion: not localised",
-                    ds.users[u].name
-                )),
-                Err(e) => warnings.push(format!("{}: not localised: {e}", ds.users[u].name)),
+                Ok(w) => localized.push(w),
+                Err(e) => warnings.push(e.to_string()),
             }
         }
         times.localization = t.elapsed().as_secs_f64();

@@ -76,6 +76,8 @@ struct LocalizedReport<'a> {
     fit_score: f64,
     /// Over the best fit placing the walk 6 m or more away (null: no match suggests another place).
     fit_margin: f64,
+    /// Its nodes held by chain links to anchored walks.
+    chain_ties: usize,
 }
 
 /// `report.json`.
@@ -295,6 +297,7 @@ pub fn write_outputs(r: &PipelineResult, ds: &Dataset, cfg: &Config, out: &Path)
                     fit_translation: w.placed.fit.translation,
                     fit_score: w.placed.fit.score,
                     fit_margin: w.placed.fit.margin,
+                    chain_ties: w.ties,
                 })
                 .collect(),
             frame: frame_of(r.protocol),
