@@ -1506,6 +1506,9 @@ fn walks_without_a_waypoint_are_localised_on_a_simulated_crowds_map() {
             .unwrap();
         assert_eq!(csv.lines().count(), w.track.nodes.len() + 1);
         assert!(csv.lines().skip(1).all(|l| l.ends_with(",,")));
+        let svg =
+            std::fs::read_to_string(out.join(format!("plots/user_{}.svg", w.track.user))).unwrap();
+        assert!(svg.contains("localised on the map") && svg.contains("anchored walks (the map)"));
     }
     let report: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(out.join("report.json")).unwrap()).unwrap();

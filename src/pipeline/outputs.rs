@@ -483,7 +483,42 @@ fn write_plots(r: &PipelineResult, ds: &Dataset, dir: &Path) -> Result<()> {
         ));
     }
     // Walks localised on the map, dashed in black: placed on the walks above, not solved with them. A
-    // crowd names them once in the legend.
+    // crowd names them once in the legend. Each gets its own plot too, over the walks around it.
+    for w in &r.localized {
+        let placed = moved(&ae, &w.placed.poses);
+        let mut p = TrajectoryPlot::new(&format!(
+            "{}: localised on the map of the anchored walks (no waypoint)",
+            w.track.user
+        ));
+        p.series
+            .push(Series::new("localised on the map", "#000000", placed.clone()).dashed());
+        if let Some([x0, y0, x1, y1]) = p.bounds() {
+            let b = [x0 - 5.0, y0 - 5.0, x1 + 5.0, y1 + 5.0];
+            // The anchored walks through that box, under it: the map it was placed on.
+            let inside =
+                |q: &[f64; 2]| q[0] >= b[0] && q[0] <= b[2] && q[1] >= b[1] && q[1] <= b[3];
+            let mut named = false;
+            for est in &r.estimate {
+                // Each stretch of the walk inside the box.
+                let pts = moved(&ae, est);
+                for run in pts.split(|q| !inside(q)).filter(|run| run.len() >= 2) {
+                    let name = if named {
+                        ""
+                    } else {
+                        "anchored walks (the map)"
+                    };
+                    named = true;
+                    p.series
+                        .insert(0, Series::new(name, "#9edae5", run.to_vec()));
+                }
+            }
+            p.background = crate::plot::clip_segments(&floor, b);
+        }
+        write(
+            &plots.join(format!("user_{}.svg", safe(&w.track.user))),
+            &p.render(),
+        )?;
+    }
     for (k, w) in r.localized.iter().enumerate() {
         let name = if r.tracks.len() + r.localized.len() <= 40 {
             format!("{} (localised on the map)", w.track.user)
