@@ -198,7 +198,18 @@ pub struct Kernel {
 
 impl Kernel {
     pub fn weight(&self, s: f64, d2: f64) -> f64 {
-        s.max(0.0).powf(self.similarity_power) * (-d2 / (2.0 * self.sigma * self.sigma)).exp()
+        self.similarity_weight(s) * self.spatial(d2)
+    }
+
+    /// The similarity's part, `s^similarity_power`: the same for a match wherever the walk is moved, so
+    /// the fits compute it once per match.
+    pub fn similarity_weight(&self, s: f64) -> f64 {
+        s.max(0.0).powf(self.similarity_power)
+    }
+
+    /// The distance's part, `exp(-d2 / (2 sigma^2))`.
+    pub fn spatial(&self, d2: f64) -> f64 {
+        (-d2 / (2.0 * self.sigma * self.sigma)).exp()
     }
 }
 
@@ -207,11 +218,12 @@ type Matches = Vec<Vec<(f64, usize)>>;
 
 /// The kernel support of the matches `m` for the position `q`. (Counting each map walk by its best
 /// match only, as the walk refit does, measured mixed here: better on B1, worse on F4 and the simulation.)
+/// `m` holds each match's [`Kernel::similarity_weight`], not its similarity.
 fn support(map: &RadioMap, m: &[(f64, usize)], q: [f64; 2], kernel: &Kernel) -> f64 {
     m.iter()
-        .map(|&(s, j)| {
+        .map(|&(w, j)| {
             let p = map.positions[j];
-            kernel.weight(s, (p[0] - q[0]).powi(2) + (p[1] - q[1]).powi(2))
+            w * kernel.spatial((p[0] - q[0]).powi(2) + (p[1] - q[1]).powi(2))
         })
         .sum()
 }
@@ -236,6 +248,14 @@ pub fn fit_walk(
     }
     let centre = centroid(track);
     let kernel = opts.kernel();
+    let weighted: Matches = matches
+        .iter()
+        .map(|m| {
+            m.iter()
+                .map(|&(s, j)| (kernel.similarity_weight(s), j))
+                .collect()
+        })
+        .collect();
     // The compass: the walk's rotation has the heading prior's spread (the pose graph's compass priors
     // see only the walk's shape, not a rotation the fit already made).
     let compass = |r: f64| -r * r / (2.0 * opts.heading_variance);
@@ -250,7 +270,7 @@ pub fn fit_walk(
                 .iter()
                 .map(|&i| {
                     let p = f.apply(&track.nodes[i].pose);
-                    (SUPPORT_FLOOR + support(map, &matches[i], [p.x, p.y], &kernel)).ln()
+                    (SUPPORT_FLOOR + support(map, &weighted[i], [p.x, p.y], &kernel)).ln()
                 })
                 .sum::<f64>()
     };

@@ -160,6 +160,15 @@ fn fit_move(
     if used.is_empty() && ties.is_empty() {
         return WalkMove::IDENTITY;
     }
+    // Each match's similarity weight, once: only its distance changes with the move.
+    let weighted: Vec<Vec<(f64, usize, usize)>> = matches
+        .iter()
+        .map(|m| {
+            m.iter()
+                .map(|&(s, u, j)| (kernel.similarity_weight(s), u, j))
+                .collect()
+        })
+        .collect();
     let score = |m: &WalkMove| -> f64 {
         let prior = -(m.translation[0].powi(2) + m.translation[1].powi(2))
             / (2.0 * cfg.translation_sigma.powi(2))
@@ -183,9 +192,9 @@ fn fit_move(
                 // would count its nodes' density, and a walk whose PDR is too short (its nodes
                 // crowded) would pull every other walk onto it.
                 let mut best: Vec<(usize, f64)> = Vec::with_capacity(matches[k].len());
-                for &(sim, u, j) in &matches[k] {
+                for &(sw, u, j) in &weighted[k] {
                     let o = estimate[u][j];
-                    let w = kernel.weight(sim, (o.x - q.x).powi(2) + (o.y - q.y).powi(2));
+                    let w = sw * kernel.spatial((o.x - q.x).powi(2) + (o.y - q.y).powi(2));
                     match best.iter_mut().find(|(v, _)| *v == u) {
                         Some(b) => b.1 = b.1.max(w),
                         None => best.push((u, w)),
