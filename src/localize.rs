@@ -20,11 +20,14 @@ use crate::variables::Pose2;
 use serde::Deserialize;
 use std::path::Path;
 
-/// Fingerprints at known positions.
+/// Fingerprints at known positions, with an inverted index (per access point, the fingerprints that hear
+/// it) so a query touches only the fingerprints it shares an access point with.
 #[derive(Clone, Debug, Default)]
 pub struct RadioMap {
-    pub positions: Vec<[f64; 2]>,
-    pub fingerprints: Vec<Fingerprint>,
+    positions: Vec<[f64; 2]>,
+    fingerprints: Vec<Fingerprint>,
+    /// Per BSSID id: `(fingerprint, value)`, in insertion order.
+    postings: Vec<Vec<(u32, f32)>>,
 }
 
 impl RadioMap {
@@ -72,7 +75,7 @@ impl RadioMap {
             readings.dedup_by_key(|r| r.bssid);
             map.push([e.x, e.y], &Scan { t: 0.0, readings }, cfg);
         }
-        if map.positions.is_empty() {
+        if map.is_empty() {
             return Err(Error::Invalid(format!(
                 "{}: the radio map is empty",
                 path.display()
@@ -100,21 +103,62 @@ impl RadioMap {
     }
 
     pub fn push(&mut self, position: [f64; 2], scan: &Scan, cfg: &Config) {
-        self.positions.push(position);
-        self.fingerprints
-            .push(Fingerprint::from_scan(scan, &cfg.fingerprint));
+        self.insert(position, Fingerprint::from_scan(scan, &cfg.fingerprint));
     }
 
-    /// The `k` most similar map fingerprints at least `threshold` similar: `(similarity, index)`, best
-    /// first (ties by index).
+    pub fn insert(&mut self, position: [f64; 2], fingerprint: Fingerprint) {
+        let g = self.fingerprints.len() as u32;
+        if !fingerprint.is_empty() {
+            for (&id, &v) in fingerprint.ids.iter().zip(&fingerprint.values) {
+                let id = id as usize;
+                if self.postings.len() <= id {
+                    self.postings.resize(id + 1, Vec::new());
+                }
+                self.postings[id].push((g, v));
+            }
+        }
+        self.positions.push(position);
+        self.fingerprints.push(fingerprint);
+    }
+
+    pub fn len(&self) -> usize {
+        self.positions.len()
+    }
+
+    pub fn is_empty(&self) -> bool {
+        self.positions.is_empty()
+    }
+
+    /// Where fingerprint `j` is.
+    pub fn position(&self, j: usize) -> [f64; 2] {
+        self.positions[j]
+    }
+
+    /// The `k` most similar map fingerprints at least `threshold` similar among those sharing an access
+    /// point with `f`: `(similarity, index)`, best first (ties by index). The same similarities as
+    /// [`Fingerprint::similarity`], bit for bit: each dot product is summed in the same order (ascending
+    /// BSSID id).
     pub fn nearest(&self, f: &Fingerprint, k: usize, threshold: f64) -> Vec<(f64, usize)> {
-        let mut best: Vec<(f64, usize)> = self
-            .fingerprints
-            .iter()
-            .enumerate()
-            .map(|(i, g)| (f.similarity(g), i))
-            .filter(|(s, _)| *s >= threshold)
-            .collect();
+        if f.is_empty() {
+            return Vec::new();
+        }
+        let mut terms: Vec<(u32, f64)> = Vec::new();
+        for (&id, &v) in f.ids.iter().zip(&f.values) {
+            if let Some(list) = self.postings.get(id as usize) {
+                terms.extend(list.iter().map(|&(g, w)| (g, v as f64 * w as f64)));
+            }
+        }
+        // Stable: each fingerprint's terms stay in BSSID order.
+        terms.sort_by_key(|t| t.0);
+        let mut best: Vec<(f64, usize)> = Vec::new();
+        for run in terms.chunk_by(|a, b| a.0 == b.0) {
+            let g = run[0].0 as usize;
+            let dot = run.iter().fold(0.0f64, |d, t| d + t.1);
+            let s = dot / (f.norm * self.fingerprints[g].norm);
+            if s >= threshold {
+                best.push((s, g));
+            }
+        }
         best.sort_by(|a, b| b.0.total_cmp(&a.0).then(a.1.cmp(&b.1)));
         best.truncate(k);
         best
@@ -222,7 +266,7 @@ type Matches = Vec<Vec<(f64, usize)>>;
 fn support(map: &RadioMap, m: &[(f64, usize)], q: [f64; 2], kernel: &Kernel) -> f64 {
     m.iter()
         .map(|&(w, j)| {
-            let p = map.positions[j];
+            let p = map.position(j);
             w * kernel.spatial((p[0] - q[0]).powi(2) + (p[1] - q[1]).powi(2))
         })
         .sum()
@@ -298,7 +342,7 @@ pub fn fit_walk(
             .flat_map(|&i| {
                 let p = turned.apply(&track.nodes[i].pose);
                 matches[i].iter().take(5).map(move |&(_, j)| {
-                    let m = map.positions[j];
+                    let m = map.position(j);
                     [(m[0] - p.x).round(), (m[1] - p.y).round()]
                 })
             })
@@ -523,7 +567,7 @@ fn local_fixes(
         .map(|(q, m)| {
             let (mut sx, mut sy, mut sw) = (0.0, 0.0, 0.0);
             for &(s, j) in m {
-                let p = map.positions[j];
+                let p = map.position(j);
                 let w = kernel.weight(s, (p[0] - q.x).powi(2) + (p[1] - q.y).powi(2));
                 sx += w * p[0];
                 sy += w * p[1];
@@ -848,13 +892,11 @@ pub(crate) mod tests {
         let mut map = RadioMap::default();
         for k in 0..=80 {
             let p = [5.0 + 0.5 * k as f64, 10.0];
-            map.positions.push(p);
-            map.fingerprints.push(fingerprint_at(p));
+            map.insert(p, fingerprint_at(p));
         }
         for k in 1..=50 {
             let p = [40.0, 10.0 + 0.5 * k as f64];
-            map.positions.push(p);
-            map.fingerprints.push(fingerprint_at(p));
+            map.insert(p, fingerprint_at(p));
         }
         map
     }
@@ -936,13 +978,54 @@ pub(crate) mod tests {
         assert_eq!(fit.margin, f64::INFINITY);
         // The same corridors again 60 m east, with the same fingerprints: two places fit as well.
         let mut two = one.clone();
-        for k in 0..one.positions.len() {
-            let p = one.positions[k];
-            two.positions.push([p[0] + 60.0, p[1]]);
-            two.fingerprints.push(one.fingerprints[k].clone());
+        for k in 0..one.len() {
+            let p = one.position(k);
+            two.insert([p[0] + 60.0, p[1]], one.fingerprints[k].clone());
         }
         let fit = localize(&track, &fps, &two, &opts).unwrap().fit;
         assert!(fit.margin.abs() < 1.0, "{}", fit.margin);
+    }
+
+    #[test]
+    fn the_index_finds_what_a_scan_of_the_whole_map_finds() {
+        use rand::{RngExt, SeedableRng};
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(5);
+        let random = |rng: &mut rand_chacha::ChaCha8Rng| {
+            let mut ids: Vec<u32> = (0..rng.random_range(0..12))
+                .map(|_| rng.random_range(0..40))
+                .collect();
+            ids.sort_unstable();
+            ids.dedup();
+            let values = ids
+                .iter()
+                .map(|_| rng.random_range(-95.0f32..-30.0))
+                .collect();
+            Fingerprint::new(ids, values)
+        };
+        let mut map = RadioMap::default();
+        let all: Vec<Fingerprint> = (0..300).map(|_| random(&mut rng)).collect();
+        for (k, f) in all.iter().enumerate() {
+            map.insert([k as f64, 0.0], f.clone());
+        }
+        for _ in 0..50 {
+            let q = random(&mut rng);
+            for (k, threshold) in [(30, 0.0), (5, 0.5), (1000, 0.9)] {
+                let mut scan: Vec<(f64, usize)> = all
+                    .iter()
+                    .enumerate()
+                    .map(|(i, g)| (q.similarity(g), i))
+                    .filter(|(s, _)| *s > 0.0 && *s >= threshold)
+                    .collect();
+                scan.sort_by(|a, b| b.0.total_cmp(&a.0).then(a.1.cmp(&b.1)));
+                scan.truncate(k);
+                let found: Vec<(f64, usize)> = map
+                    .nearest(&q, k, threshold)
+                    .into_iter()
+                    .filter(|m| m.0 > 0.0)
+                    .collect();
+                assert_eq!(found, scan);
+            }
+        }
     }
 
     #[test]

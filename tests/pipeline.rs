@@ -1457,8 +1457,8 @@ fn walks_without_a_waypoint_are_localised_on_the_anchored_walks_map() {
             } else {
                 assert_eq!(tied, 0);
             }
-            // Measured (every 4th walk stripped): F4 27 of 27, median 4.87 and 3.67 m; B1 37 of 39 (two
-            // have fewer than two scans with motion), 4.27 and 4.37 m. Their raw PDR started where they
+            // Measured (every 4th walk stripped): F4 27 of 27, median 4.88 and 3.67 m; B1 37 of 39 (two
+            // have fewer than two scans with motion), 4.27 and 4.36 m. Their raw PDR started where they
             // really began: 2.58 and 2.48 m. Not below it, as with the leave-one-out.
             assert!(
                 r.localized.len() + 2 >= stripped.len(),
