@@ -420,7 +420,7 @@ impl Default for RefitConfig {
     }
 }
 
-/// Placing a walk on a radio map (`src/localize.rs`): `rfslam localize`, its leave-one-out, and walks with
+/// Placing a walk on a radio map (`src/localize/`): `rfslam localize`, its leave-one-out, and walks with
 /// no waypoint under anchored starts.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]

@@ -1,0 +1,207 @@
+//! Fingerprints at known positions: the map `rfslam localize` places walks on, as `rfslam run` writes it
+//! (`radio_map.json`) or built from a solved run's walks.
+use crate::config::Config;
+use crate::dataset::{BssidTable, Reading, Scan};
+use crate::error::{Error, Result};
+use crate::fingerprint::Fingerprint;
+use crate::motion::Track;
+use crate::variables::Pose2;
+use serde::Deserialize;
+use std::path::Path;
+
+/// Fingerprints at known positions, with an inverted index (per access point, the fingerprints that hear
+/// it) so a query touches only the fingerprints it shares an access point with.
+#[derive(Clone, Debug, Default)]
+pub struct RadioMap {
+    positions: Vec<[f64; 2]>,
+    fingerprints: Vec<Fingerprint>,
+    /// Per BSSID id: `(fingerprint, value)`, in insertion order.
+    postings: Vec<Vec<(u32, f32)>>,
+}
+
+impl RadioMap {
+    /// Reads `radio_map.json` as `rfslam run` writes it; its BSSIDs are interned into `bssids` so the
+    /// map's fingerprints and a walk read with the same table share ids.
+    pub fn load(path: &Path, bssids: &mut BssidTable, cfg: &Config) -> Result<Self> {
+        #[derive(Deserialize)]
+        struct Entry {
+            x: f64,
+            y: f64,
+            readings: Vec<(u32, f64)>,
+        }
+        #[derive(Deserialize)]
+        struct File {
+            bssids: Vec<String>,
+            fingerprints: Vec<Entry>,
+        }
+        let text = std::fs::read_to_string(path).map_err(|e| Error::io(path, e))?;
+        let f: File = serde_json::from_str(&text)
+            .map_err(|e| Error::parse(path, e.line(), format!("not a radio map: {e}")))?;
+        let ids: Vec<u32> = f.bssids.iter().map(|b| bssids.intern(b)).collect();
+        let mut map = RadioMap::default();
+        for (k, e) in f.fingerprints.iter().enumerate() {
+            if !(e.x.is_finite() && e.y.is_finite()) {
+                return Err(Error::Invalid(format!(
+                    "{}: fingerprint {k} has a non-finite position",
+                    path.display()
+                )));
+            }
+            let mut readings = Vec::with_capacity(e.readings.len());
+            for &(b, rss) in &e.readings {
+                let id = *ids.get(b as usize).ok_or_else(|| {
+                    Error::Invalid(format!(
+                        "{}: fingerprint {k} names BSSID index {b}, beyond the {} listed",
+                        path.display(),
+                        ids.len()
+                    ))
+                })?;
+                readings.push(Reading {
+                    bssid: id,
+                    rss_dbm: rss,
+                });
+            }
+            readings.sort_by_key(|r| r.bssid);
+            readings.dedup_by_key(|r| r.bssid);
+            map.push([e.x, e.y], &Scan { t: 0.0, readings }, cfg);
+        }
+        if map.is_empty() {
+            return Err(Error::Invalid(format!(
+                "{}: the radio map is empty",
+                path.display()
+            )));
+        }
+        Ok(map)
+    }
+
+    /// The map of solved walks: every node's fingerprint at its pose in `estimate` (one pose per node of
+    /// `tracks`), `scans(t)` being track `t`'s user's scans.
+    pub fn of_walks<'a>(
+        tracks: &[Track],
+        estimate: &[Vec<Pose2>],
+        scans: impl Fn(usize) -> &'a [Scan],
+        cfg: &Config,
+    ) -> Self {
+        let mut map = RadioMap::default();
+        for (t, (tr, est)) in tracks.iter().zip(estimate).enumerate() {
+            let scans = scans(t);
+            for (n, p) in tr.nodes.iter().zip(est) {
+                map.push([p.x, p.y], &scans[n.scan], cfg);
+            }
+        }
+        map
+    }
+
+    pub fn push(&mut self, position: [f64; 2], scan: &Scan, cfg: &Config) {
+        self.insert(position, Fingerprint::from_scan(scan, &cfg.fingerprint));
+    }
+
+    pub fn insert(&mut self, position: [f64; 2], fingerprint: Fingerprint) {
+        let g = self.fingerprints.len() as u32;
+        if !fingerprint.is_empty() {
+            for (&id, &v) in fingerprint.ids.iter().zip(&fingerprint.values) {
+                let id = id as usize;
+                if self.postings.len() <= id {
+                    self.postings.resize(id + 1, Vec::new());
+                }
+                self.postings[id].push((g, v));
+            }
+        }
+        self.positions.push(position);
+        self.fingerprints.push(fingerprint);
+    }
+
+    pub fn len(&self) -> usize {
+        self.positions.len()
+    }
+
+    pub fn is_empty(&self) -> bool {
+        self.positions.is_empty()
+    }
+
+    /// Where fingerprint `j` is.
+    pub fn position(&self, j: usize) -> [f64; 2] {
+        self.positions[j]
+    }
+
+    /// Fingerprint `j`.
+    pub fn fingerprint(&self, j: usize) -> &Fingerprint {
+        &self.fingerprints[j]
+    }
+
+    /// The `k` most similar map fingerprints at least `threshold` similar among those sharing an access
+    /// point with `f`: `(similarity, index)`, best first (ties by index). The same similarities as
+    /// [`Fingerprint::similarity`], bit for bit: each dot product is summed in the same order (ascending
+    /// BSSID id).
+    pub fn nearest(&self, f: &Fingerprint, k: usize, threshold: f64) -> Vec<(f64, usize)> {
+        if f.is_empty() {
+            return Vec::new();
+        }
+        let mut terms: Vec<(u32, f64)> = Vec::new();
+        for (&id, &v) in f.ids.iter().zip(&f.values) {
+            if let Some(list) = self.postings.get(id as usize) {
+                terms.extend(list.iter().map(|&(g, w)| (g, v as f64 * w as f64)));
+            }
+        }
+        // Stable: each fingerprint's terms stay in BSSID order.
+        terms.sort_by_key(|t| t.0);
+        let mut best: Vec<(f64, usize)> = Vec::new();
+        for run in terms.chunk_by(|a, b| a.0 == b.0) {
+            let g = run[0].0 as usize;
+            let dot = run.iter().fold(0.0f64, |d, t| d + t.1);
+            let s = dot / (f.norm * self.fingerprints[g].norm);
+            if s >= threshold {
+                best.push((s, g));
+            }
+        }
+        best.sort_by(|a, b| b.0.total_cmp(&a.0).then(a.1.cmp(&b.1)));
+        best.truncate(k);
+        best
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_index_finds_what_a_scan_of_the_whole_map_finds() {
+        use rand::{RngExt, SeedableRng};
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(5);
+        let random = |rng: &mut rand_chacha::ChaCha8Rng| {
+            let mut ids: Vec<u32> = (0..rng.random_range(0..12))
+                .map(|_| rng.random_range(0..40))
+                .collect();
+            ids.sort_unstable();
+            ids.dedup();
+            let values = ids
+                .iter()
+                .map(|_| rng.random_range(-95.0f32..-30.0))
+                .collect();
+            Fingerprint::new(ids, values)
+        };
+        let mut map = RadioMap::default();
+        let all: Vec<Fingerprint> = (0..300).map(|_| random(&mut rng)).collect();
+        for (k, f) in all.iter().enumerate() {
+            map.insert([k as f64, 0.0], f.clone());
+        }
+        for _ in 0..50 {
+            let q = random(&mut rng);
+            for (k, threshold) in [(30, 0.0), (5, 0.5), (1000, 0.9)] {
+                let mut scan: Vec<(f64, usize)> = all
+                    .iter()
+                    .enumerate()
+                    .map(|(i, g)| (q.similarity(g), i))
+                    .filter(|(s, _)| *s > 0.0 && *s >= threshold)
+                    .collect();
+                scan.sort_by(|a, b| b.0.total_cmp(&a.0).then(a.1.cmp(&b.1)));
+                scan.truncate(k);
+                let found: Vec<(f64, usize)> = map
+                    .nearest(&q, k, threshold)
+                    .into_iter()
+                    .filter(|m| m.0 > 0.0)
+                    .collect();
+                assert_eq!(found, scan);
+            }
+        }
+    }
+}
