@@ -86,6 +86,11 @@ impl PlaceTie {
 /// A candidate fit whose centroid lies this far from the best one's is another place, m.
 pub const AMBIGUITY_DISTANCE: f64 = 6.0;
 
+/// Below this margin (a likelihood ratio of e^5, about 150) a placement is called unsure: on ILC's floors
+/// the leave-one-out walks under it (about a quarter) were 10 m or more off two (B1) to four (F4) times
+/// as often as the rest.
+pub const UNSURE_MARGIN: f64 = 5.0;
+
 /// A node with no support costs `ln(SUPPORT_FLOOR)` in a fit: the bound that keeps a few wrong matches
 /// from pulling a walk; below it a node gets no prior.
 pub const SUPPORT_FLOOR: f64 = 1e-3;

@@ -669,6 +669,21 @@ pub fn run(ds: &Dataset, opts: &PipelineOptions) -> Result<PipelineResult> {
                 Err(e) => warnings.push(e.to_string()),
             }
         }
+        let unsure: Vec<&str> = localized
+            .iter()
+            .filter(|w| w.placed.fit.margin < crate::localize::UNSURE_MARGIN)
+            .map(|w| w.track.user.as_str())
+            .collect();
+        if !unsure.is_empty() {
+            warnings.push(format!(
+                "{} of {} localised walks fit a place {} m or more away almost as well (margin under {}: report.json's fit_margin), so they may be placed in the wrong corridor: {}",
+                unsure.len(),
+                localized.len(),
+                crate::localize::AMBIGUITY_DISTANCE,
+                crate::localize::UNSURE_MARGIN,
+                unsure.join(" ")
+            ));
+        }
         times.localization = t.elapsed().as_secs_f64();
         stage.finish();
     }
