@@ -1498,6 +1498,14 @@ fn walks_without_a_waypoint_are_localised_on_a_simulated_crowds_map() {
         loc.median < 2.5 && loc.median < pdr.median,
         "{loc:?} {pdr:?}"
     );
+    // A walk that fits another place almost as well is named in a warning.
+    for w in &r.localized {
+        let named = r
+            .warnings
+            .iter()
+            .any(|x| x.contains("almost as well") && x.contains(&w.track.user));
+        assert_eq!(named, w.placed.fit.margin < rfslam::localize::UNSURE_MARGIN);
+    }
     // Outputs: their trajectories beside the others' (no truth column), and report.json lists them.
     let out = common::scratch("localised_walks");
     write_outputs(&r, &ds, &opts.config, &out).unwrap();
