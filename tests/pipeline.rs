@@ -1527,6 +1527,21 @@ fn walks_without_a_waypoint_are_localised_on_a_simulated_crowds_map() {
         && w["chain_ties"] == 0));
     assert_eq!(report["parameters"]["start"]["unanchored"], "localize");
     std::fs::remove_dir_all(&out).unwrap();
+    // With no waypoint at all there is no map to localise on: a clear error.
+    let mut bare = ds.clone();
+    for u in &mut bare.users {
+        u.ground_truth.clear();
+    }
+    let mut anchored = opts.clone();
+    anchored.config.start.protocol = StartProtocol::Anchored;
+    let Err(e) = run(&bare, &anchored) else {
+        panic!("anchored with no waypoint ran")
+    };
+    let e = e.to_string();
+    assert!(
+        e.contains("none of the 40 walk(s) has a ground-truth waypoint"),
+        "{e}"
+    );
     // Left out instead, each with a warning naming it.
     opts.config.start.unanchored = rfslam::config::Unanchored::LeaveOut;
     let left = run(&ds, &opts).unwrap();

@@ -252,6 +252,13 @@ pub fn run(ds: &Dataset, opts: &PipelineOptions) -> Result<PipelineResult> {
             Err(e) => warnings.push(format!("{}: not localised: {e}", ds.users[u].name)),
         }
     }
+    if tracks.is_empty() && unanchored.len() == ds.users.len() {
+        return Err(Error::Invalid(format!(
+            "{}: start.protocol = \"anchored\", but none of the {} walk(s) has a ground-truth waypoint to anchor it at (walks without one are localised on the anchored walks' map, so some must have one; start.protocol = \"unknown\" places walks from WiFi alone)",
+            ds.source.display(),
+            unanchored.len()
+        )));
+    }
     if tracks.is_empty() {
         // Why the users were left out is the error's substance: the first reason, and how many more.
         let why = match warnings.as_slice() {
