@@ -833,9 +833,15 @@ fn run_localize(a: LocalizeArgs) -> Result<()> {
     let map_path = a.map.expect("clap requires it");
     let map = rfslam::localize::RadioMap::load(&map_path, &mut ds.bssids, &config)?;
     let mut csv = String::from("user,t,x,y,theta\n");
-    // Each walk from its own PDR started at the origin (the config's start protocol is the map's).
-    for (u, log) in ds.users.iter().enumerate() {
-        let w = match rfslam::localize::localize_user(u, log, &map, &config) {
+    // Each walk from its own PDR started at the origin (the config's start protocol is the map's); all
+    // at once, reported in the input's order.
+    use rayon::prelude::*;
+    let placed: Vec<_> = (0..ds.users.len())
+        .into_par_iter()
+        .map(|u| rfslam::localize::localize_user(u, &ds.users[u], &map, &config))
+        .collect();
+    for (log, placed) in ds.users.iter().zip(placed) {
+        let w = match placed {
             Ok(Some(w)) => w,
             Ok(None) => {
                 eprintln!(
