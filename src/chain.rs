@@ -23,36 +23,36 @@ pub struct ChainLink {
     pub sigma: f64,
 }
 
-/// Links each phone's consecutive walks (tracks in time order of their first node) whose pause is at most
-/// `max_gap`. Tracks without a device are not chained. A device whose walks overlap in time is not one
+/// Links each phone's consecutive walks (`tracks`, owned or borrowed, in time order of their first node)
+/// whose pause is at most `max_gap`. Tracks without a device are not chained. A device whose walks overlap in time is not one
 /// phone (the name is a make and model, not a serial number): its walks get no links, and a warning.
-pub fn chain_links(
-    tracks: &[Track],
+pub fn chain_links<T: std::borrow::Borrow<Track>>(
+    tracks: &[T],
     devices: &[Option<&str>],
     cfg: &ChainConfig,
 ) -> (Vec<ChainLink>, Vec<String>) {
     let mut by_device: BTreeMap<&str, Vec<usize>> = BTreeMap::new();
     for (k, d) in devices.iter().enumerate() {
-        if let (Some(d), false) = (d, tracks[k].nodes.is_empty()) {
+        if let (Some(d), false) = (d, tracks[k].borrow().nodes.is_empty()) {
             by_device.entry(*d).or_default().push(k);
         }
     }
     let (mut links, mut warnings) = (Vec::new(), Vec::new());
     for (device, mut walks) in by_device {
         walks.sort_by(|&a, &b| {
-            let t = |k: usize| tracks[k].nodes[0].t;
+            let t = |k: usize| tracks[k].borrow().nodes[0].t;
             t(a).total_cmp(&t(b)).then(a.cmp(&b))
         });
         let span = |k: usize| {
-            let n = &tracks[k].nodes;
+            let n = &tracks[k].borrow().nodes;
             (n[0].t, n[n.len() - 1].t)
         };
         if let Some(w) = walks.windows(2).find(|w| span(w[1]).0 < span(w[0]).1) {
             warnings.push(format!(
                 "chain: the walks of device \"{device}\" overlap in time ({} ends at {:.1} s, after {} starts at {:.1} s), so they are not one phone's consecutive walks: not chained",
-                tracks[w[0]].user,
+                tracks[w[0]].borrow().user,
                 span(w[0]).1,
-                tracks[w[1]].user,
+                tracks[w[1]].borrow().user,
                 span(w[1]).0
             ));
             continue;

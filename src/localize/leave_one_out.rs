@@ -1,7 +1,7 @@
 //! Leave-one-walk-out on a floor: each walk in turn is left out of a pipeline run whose estimate becomes
 //! the radio map, then localised on it and measured at its waypoints beside its raw PDR anchored at its
 //! first waypoint.
-use super::{errors_at_ground_truth, localize_user, walk_track, with_protocol, RadioMap};
+use super::{errors_at_ground_truth, localize_track, walk_track, with_protocol, RadioMap};
 use crate::config::Config;
 use crate::error::{Error, Result};
 use crate::evaluate::ErrorStats;
@@ -161,9 +161,9 @@ fn leave_out(
     let log = &ds.users[w];
     let fail = |e: Error| Err(format!("{}: {e}", log.name));
     // A walk that cannot be localised needs no map.
-    if !matches!(walk_track(log, cfg), Ok(Some(_))) {
+    let Ok(Some(track)) = walk_track(log, cfg) else {
         return Ok(None);
-    }
+    };
     let mut rest = ds.clone();
     rest.users.remove(w);
     let pipeline = crate::pipeline::PipelineOptions {
@@ -197,8 +197,8 @@ fn leave_out(
     };
     let raw: Vec<Pose2> = anchored.nodes.iter().map(|n| n.pose).collect();
     let pdr = errors_at_ground_truth(&anchored, &raw, log);
-    match localize_user(w, log, &map, cfg) {
-        Ok(Some(l)) => Ok(Some(LeftOut {
+    match localize_track(w, log, track, &map, &[], cfg) {
+        Ok(l) => Ok(Some(LeftOut {
             user: log.name.clone(),
             localized: errors_at_ground_truth(&l.track, &l.placed.poses, log),
             anchored_pdr: pdr,
@@ -207,7 +207,6 @@ fn leave_out(
             matched: l.placed.matched,
             nodes: l.placed.poses.len(),
         })),
-        Ok(None) => Ok(None),
         // Its errors name the walk already.
         Err(e) => Err(e.to_string()),
     }

@@ -137,9 +137,11 @@ fn support(map: &RadioMap, m: &[(f64, usize)], q: [f64; 2], kernel: &Kernel) -> 
 
 /// The rigid placement of the walk's PDR that best explains all its fingerprints at once: the sum over
 /// nodes of the log kernel support (a node whose matches all lie elsewhere costs a bounded amount, so a
-/// few wrong matches cannot pull the walk). Candidates are the offsets from each node to its five best
-/// matches, at every searched rotation; the best is refined by a pattern search. Fitting the whole walk,
-/// rather than averaging each node's matches, keeps a node's matches in other corridors from biasing it.
+/// few wrong matches cannot pull the walk), plus the `ties` and a compass prior on the rotation.
+/// Candidates are the offsets from each node to its five best matches, and those putting each tied node
+/// on its place, at every searched rotation; the best is refined by a pattern search. Fitting the whole
+/// walk, rather than averaging each node's matches, keeps a node's matches in other corridors from
+/// biasing it.
 pub fn fit_walk(
     track: &Track,
     matches: &Matches,

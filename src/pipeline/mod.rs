@@ -453,17 +453,8 @@ pub fn run(ds: &Dataset, opts: &PipelineOptions) -> Result<PipelineResult> {
             .iter()
             .map(|&u| ds.users[u].device.as_deref())
             .collect();
-        let all: Vec<Track> = if free.is_empty() {
-            Vec::new()
-        } else {
-            tracks
-                .iter()
-                .chain(free.iter().map(|(_, t)| t))
-                .cloned()
-                .collect()
-        };
-        let chained = if free.is_empty() { &tracks } else { &all };
-        let (links, why) = crate::chain::chain_links(chained, &devices, &cfg.chain);
+        let all: Vec<&Track> = tracks.iter().chain(free.iter().map(|(_, t)| t)).collect();
+        let (links, why) = crate::chain::chain_links(&all, &devices, &cfg.chain);
         warnings.extend(why);
         if links.is_empty() {
             warnings.push(format!(
