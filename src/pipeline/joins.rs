@@ -1,0 +1,171 @@
+//! What joins the walks before the loops do: the frame alignment (common start, Tango-style frames), the
+//! placement from WiFi (unknown starts) and the walk chains (anchored starts).
+use super::tracks::{translate, uses_tango};
+use crate::chain::ChainLink;
+use crate::config::{Config, StartProtocol};
+use crate::dataset::Dataset;
+use crate::error::{Error, Result};
+use crate::fingerprint::Fingerprint;
+use crate::motion::Track;
+use crate::placement::Placement;
+
+/// Whether the frame alignment applies (`frames.enabled`, common start only; ignored with a warning
+/// otherwise).
+pub(super) fn frames_apply(cfg: &Config, warnings: &mut Vec<String>) -> bool {
+    if !cfg.frames.enabled {
+        return false;
+    }
+    if cfg.start.protocol != StartProtocol::Common {
+        warnings.push(format!(
+            "frames.enabled applies under start.protocol = \"common\" only: ignored under {}",
+            cfg.start.protocol.name()
+        ));
+        return false;
+    }
+    true
+}
+
+/// Common start (beyond the paper): turns each Tango-style track's frame into the others'.
+pub(super) fn align_frames(
+    ds: &Dataset,
+    tracks: &mut [Track],
+    user_of_track: &[usize],
+    fingerprints: &[Vec<Fingerprint>],
+    cfg: &Config,
+    warnings: &mut Vec<String>,
+) -> crate::frames::FrameAlignment {
+    let movable: Vec<bool> = user_of_track
+        .iter()
+        .map(|&u| uses_tango(&ds.users[u], cfg))
+        .collect();
+    let (a, why) = crate::frames::turn_tracks(tracks, fingerprints, &movable, &cfg.frames);
+    warnings.extend(why);
+    a
+}
+
+/// Unknown starts: how the walks were placed.
+pub(super) struct Placed {
+    pub placement: Placement,
+    /// The walks left out, by name.
+    pub unplaced: Vec<String>,
+    /// The placement's pairs of walks, as indices of the walks kept.
+    pub pairs: Vec<(usize, usize)>,
+}
+
+/// Unknown starts: places the walks from WiFi and leaves out (with a warning) those that cannot be
+/// linked; the three per-track lists keep the placed walks only, moved to where they were placed.
+pub(super) fn place_walks(
+    ds: &Dataset,
+    tracks: &mut Vec<Track>,
+    user_of_track: &mut Vec<usize>,
+    fingerprints: &mut Vec<Vec<Fingerprint>>,
+    cfg: &Config,
+    warnings: &mut Vec<String>,
+) -> Result<Placed> {
+    let p = crate::placement::place(tracks, fingerprints, &cfg.placement);
+    let mut new_index = vec![None; tracks.len()];
+    let (mut kept_tracks, mut kept_users, mut kept_fps) = (Vec::new(), Vec::new(), Vec::new());
+    let mut unplaced = Vec::new();
+    for (k, ((mut tr, u), f)) in std::mem::take(tracks)
+        .into_iter()
+        .zip(std::mem::take(user_of_track))
+        .zip(std::mem::take(fingerprints))
+        .enumerate()
+    {
+        match p.offsets[k] {
+            Some(o) => {
+                translate(&mut tr, o[0], o[1]);
+                new_index[k] = Some(kept_tracks.len());
+                kept_tracks.push(tr);
+                kept_users.push(u);
+                kept_fps.push(f);
+            }
+            None => unplaced.push(tr.user.clone()),
+        }
+    }
+    if kept_tracks.is_empty() {
+        return Err(Error::Invalid(format!(
+            "{}: no walk could be placed from WiFi (no two walks share enough similar fingerprints; see [placement] in rfslam config --print)",
+            ds.source.display()
+        )));
+    }
+    (*tracks, *user_of_track, *fingerprints) = (kept_tracks, kept_users, kept_fps);
+    let pairs = p
+        .links
+        .iter()
+        .filter(|q| q.used)
+        .filter_map(|q| Some((new_index[q.a]?, new_index[q.b]?)))
+        .collect();
+    if !unplaced.is_empty() {
+        // A crowd can leave hundreds out: name a few, report.json lists them all.
+        const SHOWN: usize = 10;
+        let more = unplaced.len().saturating_sub(SHOWN);
+        warnings.push(format!(
+            "{} of {} walks could not be placed from WiFi and are left out: {}{}",
+            unplaced.len(),
+            p.offsets.len(),
+            unplaced[..unplaced.len().min(SHOWN)].join(" "),
+            if more > 0 {
+                format!(" and {more} more (all in report.json, \"unplaced\")")
+            } else {
+                String::new()
+            }
+        ));
+    }
+    Ok(Placed {
+        placement: p,
+        unplaced,
+        pairs,
+    })
+}
+
+/// Walk chains (beyond the paper): one phone's walks recorded back to back, under anchored starts. The
+/// walks to be localised (`free`) take part, so no link skips one. Returns the links between two graph
+/// tracks (graph edges) and those between a graph track and a walk to be localised, which hold the latter
+/// in its localisation (indices past the graph's tracks: `tracks.len() + k` is `free[k]`).
+pub(super) fn chain_walks(
+    ds: &Dataset,
+    tracks: &[Track],
+    user_of_track: &[usize],
+    free: &[(usize, Track)],
+    cfg: &Config,
+    warnings: &mut Vec<String>,
+) -> (Vec<ChainLink>, Vec<ChainLink>) {
+    if !cfg.chain.enabled {
+        return (Vec::new(), Vec::new());
+    }
+    if cfg.start.protocol != StartProtocol::Anchored {
+        warnings.push(format!(
+            "chain.enabled applies under start.protocol = \"anchored\" only: ignored under {}",
+            cfg.start.protocol.name()
+        ));
+        return (Vec::new(), Vec::new());
+    }
+    let users: Vec<usize> = user_of_track
+        .iter()
+        .copied()
+        .chain(free.iter().map(|(u, _)| *u))
+        .collect();
+    let devices: Vec<Option<&str>> = users
+        .iter()
+        .map(|&u| ds.users[u].device.as_deref())
+        .collect();
+    let all: Vec<&Track> = tracks.iter().chain(free.iter().map(|(_, t)| t)).collect();
+    let (links, why) = crate::chain::chain_links(&all, &devices, &cfg.chain);
+    warnings.extend(why);
+    if links.is_empty() {
+        warnings.push(format!(
+            "chain.enabled: no two walks of one phone are within {} s of each other (walks need their phone: ILC headers or user.toml)",
+            cfg.chain.max_gap
+        ));
+    }
+    let n = tracks.len();
+    let (graph_links, rest): (Vec<ChainLink>, Vec<ChainLink>) =
+        links.into_iter().partition(|l| l.from < n && l.to < n);
+    // Two walks both to be localised hold neither.
+    let free_links = rest
+        .into_iter()
+        .filter(|l| l.from < n || l.to < n)
+        .collect();
+    (graph_links, free_links)
+}

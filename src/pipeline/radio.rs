@@ -1,0 +1,85 @@
+//! The fingerprint and model-training stages: a fingerprint at every node, and var(d|s) learned from
+//! short-term odometry (or given).
+use crate::config::Config;
+use crate::dataset::Dataset;
+use crate::error::Result;
+use crate::fingerprint::Fingerprint;
+use crate::model::{training_samples, VarianceModel};
+use crate::motion::Track;
+
+/// Below this many access points per fingerprint on average, similarities say little.
+const MIN_MEAN_APS: f64 = 3.0;
+
+/// The fingerprint of every node's scan, track by track.
+pub(super) fn fingerprints(
+    ds: &Dataset,
+    tracks: &[Track],
+    user_of_track: &[usize],
+    cfg: &Config,
+    warnings: &mut Vec<String>,
+) -> Vec<Vec<Fingerprint>> {
+    let fingerprints: Vec<Vec<Fingerprint>> = tracks
+        .iter()
+        .zip(user_of_track)
+        .map(|(tr, &u)| {
+            tr.nodes
+                .iter()
+                .map(|n| Fingerprint::from_scan(&ds.users[u].scans[n.scan], &cfg.fingerprint))
+                .collect()
+        })
+        .collect();
+    if let Some(w) = thin_fingerprints(&fingerprints, cfg.fingerprint.rss_threshold) {
+        warnings.push(w);
+    }
+    fingerprints
+}
+
+/// A warning when the fingerprints hold too few access points above the threshold: the cosine of two
+/// one-AP fingerprints is 1 wherever that AP is heard, so such loops join places far apart (measured: a
+/// simulated building of 3 APs, 0.3 per fingerprint at -70 dBm, ends at 28 m against 15 m raw odometry).
+fn thin_fingerprints(fingerprints: &[Vec<Fingerprint>], rss_threshold: f64) -> Option<String> {
+    let all: Vec<&Fingerprint> = fingerprints.iter().flatten().collect();
+    let mean = all.iter().map(|f| f.len()).sum::<usize>() as f64 / all.len().max(1) as f64;
+    (mean < MIN_MEAN_APS).then(|| {
+        let empty = all.iter().filter(|f| f.is_empty()).count();
+        format!(
+            "fingerprints hold {mean:.1} access points on average above theta_r = {rss_threshold} dBm \
+             ({empty} of {} hold none): similarities of so few APs say little about place, so loops may \
+             join distant places; a lower fingerprint.rss_threshold keeps more",
+            all.len()
+        )
+    })
+}
+
+/// The variance model: `given` (trained elsewhere), or trained on these tracks. Bins too thin to trust
+/// are named in a warning.
+pub(super) fn model(
+    tracks: &[Track],
+    fingerprints: &[Vec<Fingerprint>],
+    given: Option<&VarianceModel>,
+    cfg: &Config,
+    warnings: &mut Vec<String>,
+) -> Result<VarianceModel> {
+    let model = match given {
+        Some(m) => m.clone(),
+        None => VarianceModel::train(
+            &training_samples(tracks, fingerprints, &cfg.model),
+            &cfg.model,
+        )?,
+    };
+    let thin: Vec<String> = model
+        .bins
+        .iter()
+        .filter(|b| b.borrowed_from.is_some())
+        .map(|b| format!("[{:.2}, {:.2})", b.lo, b.hi))
+        .collect();
+    if !thin.is_empty() {
+        warnings.push(format!(
+            "variance model: {} bin(s) with fewer than {} samples borrow a neighbour's variance: {}",
+            thin.len(),
+            model.min_bin_samples,
+            thin.join(" ")
+        ));
+    }
+    Ok(model)
+}
