@@ -38,7 +38,7 @@ pub struct LeftOut {
     pub localized: Vec<f64>,
     pub anchored_pdr: Vec<f64>,
     pub rotation: f64,
-    /// The fit's margin over the best fit elsewhere ([`WalkFit::margin`]).
+    /// The fit's margin over the best fit elsewhere ([`super::WalkFit::margin`]).
     pub margin: f64,
     pub matched: usize,
     pub nodes: usize,
