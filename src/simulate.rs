@@ -439,61 +439,39 @@ pub fn simulate(cfg: &SimConfig) -> Dataset {
 
 /// Simulates the dataset and returns what only the simulation knows.
 pub fn simulate_with_truth(cfg: &SimConfig) -> (Dataset, SimTruth) {
-    let mut sim_truth = SimTruth::default();
-    let mut rng = stream(cfg.seed, Stream::World, 0);
     let mut bssids = BssidTable::default();
-    let aps: Vec<Ap> = (0..cfg.access_points)
-        .map(|k| {
-            bssids.intern(&format!(
-                "02:00:00:{:02x}:{:02x}:{:02x}",
-                (k >> 16) & 0xff,
-                (k >> 8) & 0xff,
-                k & 0xff
-            ));
-            Ap {
-                x: rng.random_range(-10.0..cfg.width + 10.0),
-                y: rng.random_range(-10.0..cfg.height + 10.0),
-                shadow: Field::new(&mut rng, cfg.shadowing_length),
-            }
-        })
-        .collect();
-    let disturbance = Field::new(&mut rng, 10.0);
-    // Hotspots: their own stream, their own walks from random intersections (as long as the users'
-    // walks, then standing still).
-    let mut hot_rng = stream(cfg.seed, Stream::Hotspots, 0);
+    let mut world = stream(cfg.seed, Stream::World, 0);
+    let aps = access_points(cfg, &mut world, &mut bssids);
+    let disturbance = Field::new(&mut world, 10.0);
     let (xs, ys) = intersections(cfg);
-    let hotspots: Vec<Vec<(f64, Pose2, bool)>> = (0..cfg.mobile_hotspots)
-        .map(|k| {
-            bssids.intern(&format!(
-                "06:00:00:00:{:02x}:{:02x}",
-                (k >> 8) & 0xff,
-                k & 0xff
-            ));
-            let start = (
-                hot_rng.random_range(0..xs.len().max(1)),
-                hot_rng.random_range(0..ys.len().max(1)),
-            );
-            walk(cfg, &mut hot_rng, start)
-        })
-        .collect();
-    sim_truth.hotspots = hotspots
-        .iter()
-        .map(|route| {
-            route
-                .iter()
-                .step_by(50)
-                .map(|(t, p, _)| (*t, [p.x, p.y]))
-                .collect()
-        })
-        .collect();
-    let first_hotspot = cfg.access_points as u32;
+    // Hotspots draw their walks and, scan after scan, their fading from one stream of their own.
+    let mut hot_rng = stream(cfg.seed, Stream::Hotspots, 0);
+    let hotspots = hotspot_routes(cfg, &mut hot_rng, &xs, &ys, &mut bssids);
     let wall_list = if cfg.wall_loss_db > 0.0 {
         walls(cfg)
     } else {
         Vec::new()
     };
-    let fading = Normal::new(0.0, cfg.fading_db).expect("finite");
-    let unit = Normal::new(0.0, 1.0).expect("finite");
+    let radio = Radio {
+        cfg,
+        aps: &aps,
+        hotspots: &hotspots,
+        walls: &wall_list,
+        fading: Normal::new(0.0, cfg.fading_db).expect("finite"),
+    };
+    let mut sim_truth = SimTruth {
+        hotspots: hotspots
+            .iter()
+            .map(|route| {
+                route
+                    .iter()
+                    .step_by(50)
+                    .map(|(t, p, _)| (*t, [p.x, p.y]))
+                    .collect()
+            })
+            .collect(),
+        ..Default::default()
+    };
     // Start intersections: the paper's common start, or (crowdsourcing) anywhere.
     let mut start_rng = stream(cfg.seed, Stream::Starts, 0);
     let mut users = Vec::new();
@@ -520,147 +498,18 @@ pub fn simulate_with_truth(cfg: &SimConfig) -> (Dataset, SimTruth) {
             sim_truth.steps.push(0);
             continue;
         }
-        // Scans and ground truth.
         let every = (cfg.scan_interval / 0.02).round().max(1.0) as usize;
         for (k, (t, p, _)) in truth.iter().step_by(every).enumerate() {
             let mut rng = stream(cfg.seed, Stream::Radio, (user << 32) | k as u64);
-            let mut readings = Vec::new();
-            // Beyond this margin, even 4 sigma of shadowing and fading cannot lift an AP above the floor.
-            let margin = 4.0 * (cfg.shadowing_db * 1.5 + cfg.fading_db);
-            for (id, ap) in aps.iter().enumerate() {
-                let d = ((ap.x - p.x).powi(2) + (ap.y - p.y).powi(2))
-                    .sqrt()
-                    .max(1.0);
-                let mean = cfg.tx_power - 10.0 * cfg.path_loss_exponent * d.log10();
-                if mean + margin < cfg.detection_floor {
-                    continue;
-                }
-                let open_air =
-                    mean + cfg.shadowing_db * ap.shadow.at(p.x, p.y) + fading.sample(&mut rng);
-                // The detection draw depends on the wall-free RSS only, so walls change what is heard,
-                // not the draws of the scan.
-                if open_air < cfg.detection_floor {
-                    continue;
-                }
-                let u: f64 = rng.random();
-                let crossed = wall_list
-                    .iter()
-                    .filter(|(a, b)| crosses([ap.x, ap.y], [p.x, p.y], *a, *b))
-                    .count();
-                let rss = open_air - cfg.wall_loss_db * crossed as f64;
-                let ramp =
-                    ((rss - cfg.detection_floor) / cfg.detection_ramp_db.max(1e-9)).clamp(0.0, 1.0);
-                if rss >= cfg.detection_floor && u < ramp * (1.0 - cfg.miss_probability) {
-                    readings.push(Reading {
-                        bssid: id as u32,
-                        rss_dbm: rss.round().min(-1.0),
-                    });
-                }
-            }
-            for (k, route) in hotspots.iter().enumerate() {
-                let Some(&(_, h, _)) =
-                    route.get(((*t / 0.02).round() as usize).min(route.len().saturating_sub(1)))
-                else {
-                    continue;
-                };
-                let d = ((h.x - p.x).powi(2) + (h.y - p.y).powi(2)).sqrt().max(1.0);
-                let crossed = wall_list
-                    .iter()
-                    .filter(|(a, b)| crosses([h.x, h.y], [p.x, p.y], *a, *b))
-                    .count();
-                let rss = cfg.hotspot_tx_power
-                    - 10.0 * cfg.path_loss_exponent * d.log10()
-                    - cfg.wall_loss_db * crossed as f64
-                    + fading.sample(&mut hot_rng);
-                let ramp =
-                    ((rss - cfg.detection_floor) / cfg.detection_ramp_db.max(1e-9)).clamp(0.0, 1.0);
-                if rss >= cfg.detection_floor
-                    && hot_rng.random::<f64>() < ramp * (1.0 - cfg.miss_probability)
-                {
-                    readings.push(Reading {
-                        bssid: first_hotspot + k as u32,
-                        rss_dbm: rss.round().min(-1.0),
-                    });
-                }
-            }
-            log.scans.push(Scan { t: *t, readings });
+            log.scans.push(radio.scan(*t, p, &mut rng, &mut hot_rng));
             log.ground_truth.push(GroundTruth {
                 t: *t,
                 x: p.x,
                 y: p.y,
             });
         }
-        // Tango-like odometry: true increments, scaled, with a heading drifting by a random walk at the
-        // scan rate, reported every `tango_interval` (and at the end); the same random draws whatever the
-        // interval, so the rest of the simulation does not change with it.
-        let mut rng = stream(cfg.seed, Stream::Tango, user);
-        let scale = 1.0 + cfg.tango_scale_sigma * unit.sample(&mut rng);
-        let mut odo = Pose2::IDENTITY;
-        let mut prev = truth[0].1;
-        let report_every = ((cfg.tango_interval / cfg.scan_interval).round() as usize).max(1);
-        let samples: Vec<&(f64, Pose2, bool)> = truth.iter().step_by(every).collect();
-        for (k, (t, p, _)) in samples.iter().enumerate() {
-            let z = prev.between(p);
-            let drift = cfg.tango_heading_drift * cfg.scan_interval.sqrt() * unit.sample(&mut rng);
-            odo = odo.compose(&Pose2::new(z.x * scale, z.y * scale, z.theta + drift));
-            if k % report_every == 0 || k + 1 == samples.len() {
-                log.odometry.push(TimedPose { t: *t, pose: odo });
-            }
-            prev = *p;
-        }
-        if cfg.tango_frames_turned && user > 0 {
-            let yaw: f64 = rng.random_range(-PI..PI);
-            let (s, c) = yaw.sin_cos();
-            for o in &mut log.odometry {
-                let q = o.pose;
-                o.pose = Pose2::new(
-                    c * q.x - s * q.y,
-                    s * q.x + c * q.y,
-                    wrap_angle(q.theta + yaw),
-                );
-            }
-        }
-        // Step-counter data: a 50 Hz accelerometer magnitude of walking, one bump per step.
-        let mut rng = stream(cfg.seed, Stream::Steps, user);
-        let bias = cfg.compass_bias_sigma * unit.sample(&mut rng);
-        let mut phase = 0.0f64;
-        let mut step_len = cfg.step_length;
-        let mut steps = 0usize;
-        for (k, (t, p, walking)) in truth.iter().enumerate() {
-            let m = if *walking {
-                let cadence = cfg.speed / step_len;
-                let before = phase;
-                phase += cadence * 0.02;
-                // A step's peak is at phase k + 1/2.
-                if (phase - 0.5).floor() > (before - 0.5).floor() {
-                    steps += 1;
-                }
-                if phase.floor() > before.floor() {
-                    step_len = (cfg.step_length + cfg.step_length_sigma * unit.sample(&mut rng))
-                        .clamp(0.4, 1.0);
-                }
-                9.81 + 2.5 * (TAU * phase - PI / 2.0).sin()
-                    + 0.6 * (PI * phase).sin()
-                    + 0.2 * unit.sample(&mut rng)
-            } else {
-                phase = phase.ceil();
-                9.81 + 0.03 * unit.sample(&mut rng)
-            };
-            log.accelerometer.push(AccelSample {
-                t: *t,
-                a: [0.1 * unit.sample(&mut rng), 0.1 * unit.sample(&mut rng), m],
-            });
-            if k.is_multiple_of(5) {
-                let h = p.theta
-                    + bias
-                    + cfg.compass_disturbance * disturbance.at(p.x, p.y)
-                    + 0.03 * unit.sample(&mut rng);
-                log.heading.push(HeadingSample {
-                    t: *t,
-                    heading: wrap_angle(h),
-                });
-            }
-        }
+        log.odometry = tango_odometry(cfg, &truth, every, user);
+        let steps = step_counter_signal(cfg, &truth, &disturbance, user, &mut log);
         users.push(log);
         sim_truth.steps.push(steps);
     }
@@ -680,4 +529,227 @@ pub fn simulate_with_truth(cfg: &SimConfig) -> (Dataset, SimTruth) {
         ..Default::default()
     };
     (ds, sim_truth)
+}
+
+/// The fixed access points, placed at random over the floor and 10 m around it, each with its own
+/// shadowing field; their BSSIDs are interned first, so BSSID id k is access point k.
+fn access_points(cfg: &SimConfig, rng: &mut ChaCha8Rng, bssids: &mut BssidTable) -> Vec<Ap> {
+    (0..cfg.access_points)
+        .map(|k| {
+            bssids.intern(&format!(
+                "02:00:00:{:02x}:{:02x}:{:02x}",
+                (k >> 16) & 0xff,
+                (k >> 8) & 0xff,
+                k & 0xff
+            ));
+            Ap {
+                x: rng.random_range(-10.0..cfg.width + 10.0),
+                y: rng.random_range(-10.0..cfg.height + 10.0),
+                shadow: Field::new(rng, cfg.shadowing_length),
+            }
+        })
+        .collect()
+}
+
+/// The mobile hotspots' routes: each walks from a random intersection as long as the users walk, then
+/// stands still. Their BSSIDs follow the access points'.
+fn hotspot_routes(
+    cfg: &SimConfig,
+    rng: &mut ChaCha8Rng,
+    xs: &[f64],
+    ys: &[f64],
+    bssids: &mut BssidTable,
+) -> Vec<Vec<(f64, Pose2, bool)>> {
+    (0..cfg.mobile_hotspots)
+        .map(|k| {
+            bssids.intern(&format!(
+                "06:00:00:00:{:02x}:{:02x}",
+                (k >> 8) & 0xff,
+                k & 0xff
+            ));
+            let start = (
+                rng.random_range(0..xs.len().max(1)),
+                rng.random_range(0..ys.len().max(1)),
+            );
+            walk(cfg, rng, start)
+        })
+        .collect()
+}
+
+/// The radio model: log-distance path loss, spatially correlated shadowing, per-scan fading, a loss per
+/// wall crossed, and detection that ramps up above the floor, with occasional misses.
+struct Radio<'a> {
+    cfg: &'a SimConfig,
+    aps: &'a [Ap],
+    hotspots: &'a [Vec<(f64, Pose2, bool)>],
+    walls: &'a [([f64; 2], [f64; 2])],
+    fading: Normal<f64>,
+}
+
+impl Radio<'_> {
+    /// The scan a phone at `p` makes at time `t`: the access points' draws from `rng` (this scan's own
+    /// stream), the hotspots' from `hot_rng`.
+    fn scan(&self, t: f64, p: &Pose2, rng: &mut ChaCha8Rng, hot_rng: &mut ChaCha8Rng) -> Scan {
+        let cfg = self.cfg;
+        let mut readings = Vec::new();
+        // Beyond this margin, even 4 sigma of shadowing and fading cannot lift an AP above the floor.
+        let margin = 4.0 * (cfg.shadowing_db * 1.5 + cfg.fading_db);
+        for (id, ap) in self.aps.iter().enumerate() {
+            let d = ((ap.x - p.x).powi(2) + (ap.y - p.y).powi(2))
+                .sqrt()
+                .max(1.0);
+            let mean = cfg.tx_power - 10.0 * cfg.path_loss_exponent * d.log10();
+            if mean + margin < cfg.detection_floor {
+                continue;
+            }
+            let open_air =
+                mean + cfg.shadowing_db * ap.shadow.at(p.x, p.y) + self.fading.sample(rng);
+            // The detection draw depends on the wall-free RSS only, so walls change what is heard,
+            // not the draws of the scan.
+            if open_air < cfg.detection_floor {
+                continue;
+            }
+            let u: f64 = rng.random();
+            let rss = open_air - cfg.wall_loss_db * self.walls_between([ap.x, ap.y], p) as f64;
+            if rss >= cfg.detection_floor && u < self.detection(rss) {
+                readings.push(Reading {
+                    bssid: id as u32,
+                    rss_dbm: rss.round().min(-1.0),
+                });
+            }
+        }
+        let first_hotspot = cfg.access_points as u32;
+        for (k, route) in self.hotspots.iter().enumerate() {
+            let Some(&(_, h, _)) =
+                route.get(((t / 0.02).round() as usize).min(route.len().saturating_sub(1)))
+            else {
+                continue;
+            };
+            let d = ((h.x - p.x).powi(2) + (h.y - p.y).powi(2)).sqrt().max(1.0);
+            let rss = cfg.hotspot_tx_power
+                - 10.0 * cfg.path_loss_exponent * d.log10()
+                - cfg.wall_loss_db * self.walls_between([h.x, h.y], p) as f64
+                + self.fading.sample(hot_rng);
+            if rss >= cfg.detection_floor && hot_rng.random::<f64>() < self.detection(rss) {
+                readings.push(Reading {
+                    bssid: first_hotspot + k as u32,
+                    rss_dbm: rss.round().min(-1.0),
+                });
+            }
+        }
+        Scan { t, readings }
+    }
+
+    /// How many walls the straight line from `a` to the phone crosses.
+    fn walls_between(&self, a: [f64; 2], p: &Pose2) -> usize {
+        self.walls
+            .iter()
+            .filter(|(c, d)| crosses(a, [p.x, p.y], *c, *d))
+            .count()
+    }
+
+    /// The probability that a reading of `rss` is reported: ramping from 0 at the detection floor to
+    /// 1 `detection_ramp_db` above it, less the miss probability.
+    fn detection(&self, rss: f64) -> f64 {
+        let cfg = self.cfg;
+        let ramp = ((rss - cfg.detection_floor) / cfg.detection_ramp_db.max(1e-9)).clamp(0.0, 1.0);
+        ramp * (1.0 - cfg.miss_probability)
+    }
+}
+
+/// Tango-like odometry: the true increments at the scans (every `every`-th sample of `truth`), scaled,
+/// with a heading drifting by a random walk at the scan rate, reported every `tango_interval` (and at
+/// the end); the same random draws whatever the interval, so the rest of the simulation does not change
+/// with it. With `tango_frames_turned`, every user but the first reports in a frame turned by a yaw of
+/// its own.
+fn tango_odometry(
+    cfg: &SimConfig,
+    truth: &[(f64, Pose2, bool)],
+    every: usize,
+    user: u64,
+) -> Vec<TimedPose> {
+    let unit = Normal::new(0.0, 1.0).expect("finite");
+    let mut rng = stream(cfg.seed, Stream::Tango, user);
+    let scale = 1.0 + cfg.tango_scale_sigma * unit.sample(&mut rng);
+    let mut odo = Pose2::IDENTITY;
+    let mut prev = truth[0].1;
+    let report_every = ((cfg.tango_interval / cfg.scan_interval).round() as usize).max(1);
+    let samples: Vec<&(f64, Pose2, bool)> = truth.iter().step_by(every).collect();
+    let mut out = Vec::new();
+    for (k, (t, p, _)) in samples.iter().enumerate() {
+        let z = prev.between(p);
+        let drift = cfg.tango_heading_drift * cfg.scan_interval.sqrt() * unit.sample(&mut rng);
+        odo = odo.compose(&Pose2::new(z.x * scale, z.y * scale, z.theta + drift));
+        if k % report_every == 0 || k + 1 == samples.len() {
+            out.push(TimedPose { t: *t, pose: odo });
+        }
+        prev = *p;
+    }
+    if cfg.tango_frames_turned && user > 0 {
+        let yaw: f64 = rng.random_range(-PI..PI);
+        let (s, c) = yaw.sin_cos();
+        for o in &mut out {
+            let q = o.pose;
+            o.pose = Pose2::new(
+                c * q.x - s * q.y,
+                s * q.x + c * q.y,
+                wrap_angle(q.theta + yaw),
+            );
+        }
+    }
+    out
+}
+
+/// Step-counter data into `log`: a 50 Hz accelerometer magnitude of walking, one bump per step of a
+/// length varying around `step_length`, and a compass heading every 0.1 s with the user's bias and the
+/// floor's magnetic disturbance. Returns the steps really taken.
+fn step_counter_signal(
+    cfg: &SimConfig,
+    truth: &[(f64, Pose2, bool)],
+    disturbance: &Field,
+    user: u64,
+    log: &mut UserLog,
+) -> usize {
+    let unit = Normal::new(0.0, 1.0).expect("finite");
+    let mut rng = stream(cfg.seed, Stream::Steps, user);
+    let bias = cfg.compass_bias_sigma * unit.sample(&mut rng);
+    let mut phase = 0.0f64;
+    let mut step_len = cfg.step_length;
+    let mut steps = 0usize;
+    for (k, (t, p, walking)) in truth.iter().enumerate() {
+        let m = if *walking {
+            let cadence = cfg.speed / step_len;
+            let before = phase;
+            phase += cadence * 0.02;
+            // A step's peak is at phase k + 1/2.
+            if (phase - 0.5).floor() > (before - 0.5).floor() {
+                steps += 1;
+            }
+            if phase.floor() > before.floor() {
+                step_len = (cfg.step_length + cfg.step_length_sigma * unit.sample(&mut rng))
+                    .clamp(0.4, 1.0);
+            }
+            9.81 + 2.5 * (TAU * phase - PI / 2.0).sin()
+                + 0.6 * (PI * phase).sin()
+                + 0.2 * unit.sample(&mut rng)
+        } else {
+            phase = phase.ceil();
+            9.81 + 0.03 * unit.sample(&mut rng)
+        };
+        log.accelerometer.push(AccelSample {
+            t: *t,
+            a: [0.1 * unit.sample(&mut rng), 0.1 * unit.sample(&mut rng), m],
+        });
+        if k.is_multiple_of(5) {
+            let h = p.theta
+                + bias
+                + cfg.compass_disturbance * disturbance.at(p.x, p.y)
+                + 0.03 * unit.sample(&mut rng);
+            log.heading.push(HeadingSample {
+                t: *t,
+                heading: wrap_angle(h),
+            });
+        }
+    }
+    steps
 }
