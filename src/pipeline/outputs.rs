@@ -6,6 +6,7 @@ use crate::config::{Config, StartProtocol};
 use crate::dataset::Dataset;
 use crate::error::{Error, Result};
 use crate::evaluate::ground_truth_at;
+use crate::localize::LocalizedWalk;
 use crate::loops::LoopKind;
 use crate::optimizers::SolveSummary;
 use crate::output::write_dir_atomically;
@@ -144,170 +145,189 @@ pub fn write_outputs(r: &PipelineResult, ds: &Dataset, cfg: &Config, out: &Path)
     // The parameters as run: an `auto` start protocol as the pipeline resolved it.
     let mut cfg = cfg.clone();
     cfg.start.protocol = r.protocol;
-    let cfg = &cfg;
     write_dir_atomically(out, |dir| {
-        let traj = dir.join("trajectories");
-        std::fs::create_dir_all(&traj).map_err(io(&traj))?;
-        for (t, tr) in r.tracks.iter().enumerate() {
-            let log = &ds.users[r.user_of_track[t]];
-            let mut s =
-                String::from("t,x,y,theta,odometry_x,odometry_y,odometry_theta,truth_x,truth_y\n");
-            for (k, n) in tr.nodes.iter().enumerate() {
-                let e = r.estimate[t][k];
-                let g = ground_truth_at(&log.ground_truth, n.t);
-                let _ = writeln!(
-                    s,
-                    "{},{},{},{},{},{},{},{},{}",
-                    n.t,
-                    e.x,
-                    e.y,
-                    e.theta,
-                    n.pose.x,
-                    n.pose.y,
-                    n.pose.theta,
-                    g.map_or(String::new(), |g| g[0].to_string()),
-                    g.map_or(String::new(), |g| g[1].to_string())
-                );
-            }
-            write(&traj.join(format!("{}.csv", safe(&tr.user))), &s)?;
-        }
-        // Walks with no waypoint, placed on the map: the same columns (no truth, by construction).
-        for w in &r.localized {
-            let mut s =
-                String::from("t,x,y,theta,odometry_x,odometry_y,odometry_theta,truth_x,truth_y\n");
-            for (n, e) in w.track.nodes.iter().zip(&w.placed.poses) {
-                let _ = writeln!(
-                    s,
-                    "{},{},{},{},{},{},{},,",
-                    n.t, e.x, e.y, e.theta, n.pose.x, n.pose.y, n.pose.theta
-                );
-            }
-            write(&traj.join(format!("{}.csv", safe(&w.track.user))), &s)?;
-        }
+        write_trajectories(r, ds, &dir.join("trajectories"))?;
         write_radio_map(r, ds, dir)?;
-        let mut g = r.graph.clone();
-        g.set_poses(&r.solution.poses);
-        for id in &r.solution.summary.gauge_fixed {
-            let _ = g.set_fixed(*id, true);
-        }
-        crate::io::write_g2o(&g, &dir.join("graph.g2o"))?;
-        let mut s = String::from("kind,user_a,t_a,user_b,t_b,similarity,xy_variance,fitness\n");
-        for l in &r.loops {
-            let (ta, tb) = (&r.tracks[l.a.track], &r.tracks[l.b.track]);
-            let kind = match l.kind {
-                LoopKind::Fingerprint => "fingerprint",
-                LoopKind::Turning => "turning",
-            };
-            let _ = writeln!(
-                s,
-                "{kind},{},{},{},{},{},{},{}",
-                ta.user,
-                ta.nodes[l.a.node].t,
-                tb.user,
-                tb.nodes[l.b.node].t,
-                l.similarity,
-                l.xy_variance,
-                l.fitness.map_or(String::new(), |f| f.to_string())
-            );
-        }
-        for &(a, t, var) in &r.links {
-            let _ = writeln!(
-                s,
-                "track_link,{},{},{},{},,{},",
-                r.tracks[a].user,
-                r.tracks[a].nodes[0].t,
-                r.tracks[t].user,
-                r.tracks[t].nodes[0].t,
-                var
-            );
-        }
-        for c in &r.chain {
-            let (a, b) = (&r.tracks[c.from], &r.tracks[c.to]);
-            let _ = writeln!(
-                s,
-                "chain_link,{},{},{},{},,{},",
-                a.user,
-                a.nodes[a.nodes.len() - 1].t,
-                b.user,
-                b.nodes[0].t,
-                c.sigma * c.sigma
-            );
-        }
-        write(&dir.join("loops.csv"), &s)?;
+        write_graph(r, &dir.join("graph.g2o"))?;
+        write_loops(r, &dir.join("loops.csv"))?;
         r.model.save(&dir.join("model.json"))?;
-        let report = Report {
-            dataset: ds.source.display().to_string(),
-            truth_fingerprint: ds.truth_fingerprint(),
-            parameters: cfg,
-            counts: &r.counts,
-            times: &r.times,
-            solver: &r.solution.summary,
-            variances: r.variances.as_ref(),
-            odometry_scales: r.scales.as_ref().map(|s| OdometryScales {
-                rounds: s.rounds,
-                converged: s.converged,
-                last_change: s.last_change,
-                per_track: r
-                    .tracks
-                    .iter()
-                    .zip(&s.scales)
-                    .map(|(t, &scale)| TrackScale {
-                        user: &t.user,
-                        scale,
-                    })
-                    .collect(),
-            }),
-            refit: r.refit.as_ref().map(|f| Refit {
-                mean_shift: f.mean_shift,
-                per_track: r
-                    .tracks
-                    .iter()
-                    .zip(&f.moves)
-                    .map(|(t, m)| WalkRefit {
-                        user: &t.user,
-                        moved: *m,
-                    })
-                    .collect(),
-            }),
-            frames: r.frames.as_ref().map(|f| Frames {
-                reference: f.reference.map(|k| r.tracks[k].user.as_str()),
-                votes: f.votes,
-                per_track: r
-                    .tracks
-                    .iter()
-                    .zip(&f.yaws)
-                    .map(|(t, &yaw)| TrackYaw { user: &t.user, yaw })
-                    .collect(),
-                pairs: &f.pairs,
-            }),
-            building_axes: r.axes.as_ref(),
-            accuracy: r.accuracy.as_ref(),
-            warnings: &r.warnings,
-            placement: r.placement.as_ref(),
-            overlap: r.overlap.as_ref(),
-            unplaced: &r.unplaced,
-            localized: r
-                .localized
-                .iter()
-                .map(|w| LocalizedReport {
-                    user: &w.track.user,
-                    nodes: w.placed.poses.len(),
-                    matched: w.placed.matched,
-                    fit_rotation: w.placed.fit.rotation,
-                    fit_translation: w.placed.fit.translation,
-                    fit_score: w.placed.fit.score,
-                    fit_margin: w.placed.fit.margin,
-                    chain_ties: w.ties,
-                })
-                .collect(),
-            frame: frame_of(r.protocol),
-        };
-        write(
-            &dir.join("report.json"),
-            &serde_json::to_string_pretty(&report).expect("report serialises"),
-        )?;
+        write_report(r, ds, &cfg, &dir.join("report.json"))?;
         write_plots(r, ds, dir)
     })
+}
+
+/// The columns of `trajectories/NAME.csv`.
+const TRAJECTORY_HEADER: &str =
+    "t,x,y,theta,odometry_x,odometry_y,odometry_theta,truth_x,truth_y\n";
+
+/// One CSV per walk: estimate, odometry and ground truth at every node; the walks localised on the map
+/// too (no truth, by construction).
+fn write_trajectories(r: &PipelineResult, ds: &Dataset, traj: &Path) -> Result<()> {
+    std::fs::create_dir_all(traj).map_err(io(traj))?;
+    for (t, tr) in r.tracks.iter().enumerate() {
+        let log = &ds.users[r.user_of_track[t]];
+        let mut s = String::from(TRAJECTORY_HEADER);
+        for (k, n) in tr.nodes.iter().enumerate() {
+            let e = r.estimate[t][k];
+            let g = ground_truth_at(&log.ground_truth, n.t);
+            let _ = writeln!(
+                s,
+                "{},{},{},{},{},{},{},{},{}",
+                n.t,
+                e.x,
+                e.y,
+                e.theta,
+                n.pose.x,
+                n.pose.y,
+                n.pose.theta,
+                g.map_or(String::new(), |g| g[0].to_string()),
+                g.map_or(String::new(), |g| g[1].to_string())
+            );
+        }
+        write(&traj.join(format!("{}.csv", safe(&tr.user))), &s)?;
+    }
+    // Walks with no waypoint, placed on the map: the same columns (no truth, by construction).
+    for w in &r.localized {
+        let mut s = String::from(TRAJECTORY_HEADER);
+        for (n, e) in w.track.nodes.iter().zip(&w.placed.poses) {
+            let _ = writeln!(
+                s,
+                "{},{},{},{},{},{},{},,",
+                n.t, e.x, e.y, e.theta, n.pose.x, n.pose.y, n.pose.theta
+            );
+        }
+        write(&traj.join(format!("{}.csv", safe(&w.track.user))), &s)?;
+    }
+    Ok(())
+}
+
+/// The solved graph in g2o, its gauge vertices fixed.
+fn write_graph(r: &PipelineResult, path: &Path) -> Result<()> {
+    let mut g = r.graph.clone();
+    g.set_poses(&r.solution.poses);
+    for id in &r.solution.summary.gauge_fixed {
+        let _ = g.set_fixed(*id, true);
+    }
+    crate::io::write_g2o(&g, path)
+}
+
+/// Every loop, track link and chain link: kind, the two ends, similarity, variance, ICP fitness.
+fn write_loops(r: &PipelineResult, path: &Path) -> Result<()> {
+    let mut s = String::from("kind,user_a,t_a,user_b,t_b,similarity,xy_variance,fitness\n");
+    for l in &r.loops {
+        let (ta, tb) = (&r.tracks[l.a.track], &r.tracks[l.b.track]);
+        let kind = match l.kind {
+            LoopKind::Fingerprint => "fingerprint",
+            LoopKind::Turning => "turning",
+        };
+        let _ = writeln!(
+            s,
+            "{kind},{},{},{},{},{},{},{}",
+            ta.user,
+            ta.nodes[l.a.node].t,
+            tb.user,
+            tb.nodes[l.b.node].t,
+            l.similarity,
+            l.xy_variance,
+            l.fitness.map_or(String::new(), |f| f.to_string())
+        );
+    }
+    for &(a, t, var) in &r.links {
+        let _ = writeln!(
+            s,
+            "track_link,{},{},{},{},,{},",
+            r.tracks[a].user, r.tracks[a].nodes[0].t, r.tracks[t].user, r.tracks[t].nodes[0].t, var
+        );
+    }
+    for c in &r.chain {
+        let (a, b) = (&r.tracks[c.from], &r.tracks[c.to]);
+        let _ = writeln!(
+            s,
+            "chain_link,{},{},{},{},,{},",
+            a.user,
+            a.nodes[a.nodes.len() - 1].t,
+            b.user,
+            b.nodes[0].t,
+            c.sigma * c.sigma
+        );
+    }
+    write(path, &s)
+}
+
+/// `report.json`: the dataset, the parameters as run, counts, times, the solver summary, accuracy and
+/// what each optional stage did.
+fn write_report(r: &PipelineResult, ds: &Dataset, cfg: &Config, path: &Path) -> Result<()> {
+    let report = Report {
+        dataset: ds.source.display().to_string(),
+        truth_fingerprint: ds.truth_fingerprint(),
+        parameters: cfg,
+        counts: &r.counts,
+        times: &r.times,
+        solver: &r.solution.summary,
+        variances: r.variances.as_ref(),
+        odometry_scales: r.scales.as_ref().map(|s| OdometryScales {
+            rounds: s.rounds,
+            converged: s.converged,
+            last_change: s.last_change,
+            per_track: r
+                .tracks
+                .iter()
+                .zip(&s.scales)
+                .map(|(t, &scale)| TrackScale {
+                    user: &t.user,
+                    scale,
+                })
+                .collect(),
+        }),
+        refit: r.refit.as_ref().map(|f| Refit {
+            mean_shift: f.mean_shift,
+            per_track: r
+                .tracks
+                .iter()
+                .zip(&f.moves)
+                .map(|(t, m)| WalkRefit {
+                    user: &t.user,
+                    moved: *m,
+                })
+                .collect(),
+        }),
+        frames: r.frames.as_ref().map(|f| Frames {
+            reference: f.reference.map(|k| r.tracks[k].user.as_str()),
+            votes: f.votes,
+            per_track: r
+                .tracks
+                .iter()
+                .zip(&f.yaws)
+                .map(|(t, &yaw)| TrackYaw { user: &t.user, yaw })
+                .collect(),
+            pairs: &f.pairs,
+        }),
+        building_axes: r.axes.as_ref(),
+        accuracy: r.accuracy.as_ref(),
+        warnings: &r.warnings,
+        placement: r.placement.as_ref(),
+        overlap: r.overlap.as_ref(),
+        unplaced: &r.unplaced,
+        localized: r
+            .localized
+            .iter()
+            .map(|w| LocalizedReport {
+                user: &w.track.user,
+                nodes: w.placed.poses.len(),
+                matched: w.placed.matched,
+                fit_rotation: w.placed.fit.rotation,
+                fit_translation: w.placed.fit.translation,
+                fit_score: w.placed.fit.score,
+                fit_margin: w.placed.fit.margin,
+                chain_ties: w.ties,
+            })
+            .collect(),
+        frame: frame_of(r.protocol),
+    };
+    write(
+        path,
+        &serde_json::to_string_pretty(&report).expect("report serialises"),
+    )
 }
 
 /// What the written positions are relative to, by the start protocol the run used.
@@ -417,31 +437,84 @@ fn write_radio_map_json(r: &PipelineResult, ds: &Dataset, path: &Path) -> Result
     w.flush().map_err(io(path))
 }
 
+/// `plots/`: each walk's own plot, all walks with their loops, the variance model and, with ground
+/// truth, the error distribution.
 fn write_plots(r: &PipelineResult, ds: &Dataset, dir: &Path) -> Result<()> {
     let plots = dir.join("plots");
     std::fs::create_dir_all(&plots).map_err(io(&plots))?;
-    // With ground truth, draw everything in its frame through the alignments of the evaluation.
-    let (ae, ao) = r
-        .accuracy
-        .as_ref()
-        .map_or((Pose2::IDENTITY, Pose2::IDENTITY), |a| {
-            (a.estimate_alignment, a.odometry_alignment)
-        });
-    let moved = |a: &Pose2, p: &[Pose2]| -> Vec<[f64; 2]> {
+    let view = View::new(r, ds);
+    for t in 0..r.tracks.len() {
+        let p = view.user_plot(r, ds, t);
+        write(
+            &plots.join(format!("user_{}.svg", safe(&r.tracks[t].user))),
+            &p.render(),
+        )?;
+    }
+    for w in &r.localized {
+        let p = view.localized_plot(r, w);
+        write(
+            &plots.join(format!("user_{}.svg", safe(&w.track.user))),
+            &p.render(),
+        )?;
+    }
+    write(
+        &plots.join("all_users.svg"),
+        &view.all_users_plot(r, ds).render(),
+    )?;
+    write(
+        &plots.join("variance_model.svg"),
+        &variance_model_plot(r).render(),
+    )?;
+    if let Some(a) = r.accuracy.as_ref().filter(|a| !a.errors.is_empty()) {
+        write(&plots.join("errors.svg"), &error_plot(&ds.name, a).render())?;
+    }
+    Ok(())
+}
+
+/// How the plots draw: with ground truth, everything in its frame through the evaluation's alignments,
+/// over the floor's outlines.
+struct View {
+    /// The estimate's alignment and the raw odometry's.
+    estimate: Pose2,
+    odometry: Pose2,
+    floor: Vec<([f64; 2], [f64; 2])>,
+}
+
+impl View {
+    fn new(r: &PipelineResult, ds: &Dataset) -> Self {
+        let (estimate, odometry) = r
+            .accuracy
+            .as_ref()
+            .map_or((Pose2::IDENTITY, Pose2::IDENTITY), |a| {
+                (a.estimate_alignment, a.odometry_alignment)
+            });
+        let floor = ds
+            .floor_plan
+            .as_ref()
+            .map(|f| f.segments())
+            .unwrap_or_default();
+        View {
+            estimate,
+            odometry,
+            floor,
+        }
+    }
+
+    fn moved(a: &Pose2, p: &[Pose2]) -> Vec<[f64; 2]> {
         p.iter().map(|q| a.transform_point([q.x, q.y])).collect()
-    };
-    let mut all = TrajectoryPlot::new(&format!(
-        "{}: all users, estimate and loop closures",
-        ds.name
-    ));
-    let floor = ds
-        .floor_plan
-        .as_ref()
-        .map(|f| f.segments())
-        .unwrap_or_default();
-    // The floor's outlines under the walks; a user's plot gets the part around its walk.
-    all.background = floor.clone();
-    for (t, tr) in r.tracks.iter().enumerate() {
+    }
+
+    /// The floor's outlines within 5 m of the plot's walks.
+    fn floor_around(&self, p: &mut TrajectoryPlot) {
+        if let Some([x0, y0, x1, y1]) = p.bounds() {
+            p.background =
+                crate::plot::clip_segments(&self.floor, [x0 - 5.0, y0 - 5.0, x1 + 5.0, y1 + 5.0]);
+        }
+    }
+
+    /// One walk: ground truth, raw odometry and estimate.
+    fn user_plot(&self, r: &PipelineResult, ds: &Dataset, t: usize) -> TrajectoryPlot {
+        let tr = &r.tracks[t];
         let log = &ds.users[r.user_of_track[t]];
         let odo: Vec<Pose2> = tr.nodes.iter().map(|n| n.pose).collect();
         let mut p = TrajectoryPlot::new(&format!(
@@ -455,52 +528,36 @@ fn write_plots(r: &PipelineResult, ds: &Dataset, dir: &Path) -> Result<()> {
                 log.ground_truth.iter().map(|g| [g.x, g.y]).collect(),
             ));
         }
-        p.series
-            .push(Series::new("raw odometry", "#d62728", moved(&ao, &odo)).dashed());
+        p.series.push(
+            Series::new("raw odometry", "#d62728", Self::moved(&self.odometry, &odo)).dashed(),
+        );
         p.series.push(Series::new(
             "estimate",
             "#1f77b4",
-            moved(&ae, &r.estimate[t]),
+            Self::moved(&self.estimate, &r.estimate[t]),
         ));
-        if let Some([x0, y0, x1, y1]) = p.bounds() {
-            p.background =
-                crate::plot::clip_segments(&floor, [x0 - 5.0, y0 - 5.0, x1 + 5.0, y1 + 5.0]);
-        }
-        write(
-            &plots.join(format!("user_{}.svg", safe(&tr.user))),
-            &p.render(),
-        )?;
-        // A crowd of walks gets no legend entries (unnamed series are left out of it).
-        let name = if r.tracks.len() <= 40 {
-            tr.user.as_str()
-        } else {
-            ""
-        };
-        all.series.push(Series::new(
-            name,
-            COLORS[t % COLORS.len()],
-            moved(&ae, &r.estimate[t]),
-        ));
+        self.floor_around(&mut p);
+        p
     }
-    // Walks localised on the map, dashed in black: placed on the walks above, not solved with them. A
-    // crowd names them once in the legend. Each gets its own plot too, over the walks around it.
-    for w in &r.localized {
-        let placed = moved(&ae, &w.placed.poses);
+
+    /// A walk localised on the map, dashed in black, over the anchored walks' stretches around it: the
+    /// map it was placed on.
+    fn localized_plot(&self, r: &PipelineResult, w: &LocalizedWalk) -> TrajectoryPlot {
+        let placed = Self::moved(&self.estimate, &w.placed.poses);
         let mut p = TrajectoryPlot::new(&format!(
             "{}: localised on the map of the anchored walks (no waypoint)",
             w.track.user
         ));
         p.series
-            .push(Series::new("localised on the map", "#000000", placed.clone()).dashed());
+            .push(Series::new("localised on the map", "#000000", placed).dashed());
         if let Some([x0, y0, x1, y1]) = p.bounds() {
             let b = [x0 - 5.0, y0 - 5.0, x1 + 5.0, y1 + 5.0];
-            // The anchored walks through that box, under it: the map it was placed on.
             let inside =
                 |q: &[f64; 2]| q[0] >= b[0] && q[0] <= b[2] && q[1] >= b[1] && q[1] <= b[3];
             let mut named = false;
             for est in &r.estimate {
                 // Each stretch of the walk inside the box.
-                let pts = moved(&ae, est);
+                let pts = Self::moved(&self.estimate, est);
                 for run in pts.split(|q| !inside(q)).filter(|run| run.len() >= 2) {
                     let name = if named {
                         ""
@@ -512,64 +569,94 @@ fn write_plots(r: &PipelineResult, ds: &Dataset, dir: &Path) -> Result<()> {
                         .insert(0, Series::new(name, "#9edae5", run.to_vec()));
                 }
             }
-            p.background = crate::plot::clip_segments(&floor, b);
+            p.background = crate::plot::clip_segments(&self.floor, b);
         }
-        write(
-            &plots.join(format!("user_{}.svg", safe(&w.track.user))),
-            &p.render(),
-        )?;
+        p
     }
-    for (k, w) in r.localized.iter().enumerate() {
-        let name = if r.tracks.len() + r.localized.len() <= 40 {
-            format!("{} (localised on the map)", w.track.user)
-        } else if k == 0 {
-            "walks with no waypoint, localised on the map".into()
-        } else {
-            String::new()
+
+    /// Every walk's estimate over the floor, the walks localised on the map dashed in black (placed on
+    /// the others, not solved with them), with the loops and chain links.
+    fn all_users_plot(&self, r: &PipelineResult, ds: &Dataset) -> TrajectoryPlot {
+        let mut all = TrajectoryPlot::new(&format!(
+            "{}: all users, estimate and loop closures",
+            ds.name
+        ));
+        all.background = self.floor.clone();
+        for (t, tr) in r.tracks.iter().enumerate() {
+            // A crowd of walks gets no legend entries (unnamed series are left out of it).
+            let name = if r.tracks.len() <= 40 {
+                tr.user.as_str()
+            } else {
+                ""
+            };
+            all.series.push(Series::new(
+                name,
+                COLORS[t % COLORS.len()],
+                Self::moved(&self.estimate, &r.estimate[t]),
+            ));
+        }
+        // A crowd names the localised walks once in the legend.
+        for (k, w) in r.localized.iter().enumerate() {
+            let name = if r.tracks.len() + r.localized.len() <= 40 {
+                format!("{} (localised on the map)", w.track.user)
+            } else if k == 0 {
+                "walks with no waypoint, localised on the map".into()
+            } else {
+                String::new()
+            };
+            all.series.push(
+                Series::new(
+                    &name,
+                    "#000000",
+                    Self::moved(&self.estimate, &w.placed.poses),
+                )
+                .dashed(),
+            );
+        }
+        let pos = |n: crate::loops::NodeRef| {
+            let p = r.estimate[n.track][n.node];
+            self.estimate.transform_point([p.x, p.y])
         };
-        all.series
-            .push(Series::new(&name, "#000000", moved(&ae, &w.placed.poses)).dashed());
-    }
-    let pos = |n: crate::loops::NodeRef| {
-        let p = r.estimate[n.track][n.node];
-        ae.transform_point([p.x, p.y])
-    };
-    // Greys and black: no user's colour (COLORS has neither).
-    for (kind, color, name) in [
-        (LoopKind::Fingerprint, "#7f7f7f", "fingerprint loops"),
-        (LoopKind::Turning, "#000000", "turning loops"),
-    ] {
-        let segs: Vec<_> = r
-            .loops
-            .iter()
-            .filter(|l| l.kind == kind)
-            .take(3000)
-            .map(|l| (pos(l.a), pos(l.b)))
-            .collect();
-        all.segments.push(Segments {
-            name: name.into(),
-            color: color.into(),
-            segments: segs,
-        });
-    }
-    if !r.chain.is_empty() {
-        let end = |t: usize| crate::loops::NodeRef {
-            track: t,
-            node: r.tracks[t].nodes.len() - 1,
-        };
-        let start = |t: usize| crate::loops::NodeRef { track: t, node: 0 };
-        all.segments.push(Segments {
-            name: "chain links (one phone's consecutive walks)".into(),
-            color: "#bcbd22".into(),
-            segments: r
-                .chain
+        // Greys and black: no user's colour (COLORS has neither).
+        for (kind, color, name) in [
+            (LoopKind::Fingerprint, "#7f7f7f", "fingerprint loops"),
+            (LoopKind::Turning, "#000000", "turning loops"),
+        ] {
+            let segs: Vec<_> = r
+                .loops
                 .iter()
-                .map(|c| (pos(end(c.from)), pos(start(c.to))))
-                .collect(),
-        });
+                .filter(|l| l.kind == kind)
+                .take(3000)
+                .map(|l| (pos(l.a), pos(l.b)))
+                .collect();
+            all.segments.push(Segments {
+                name: name.into(),
+                color: color.into(),
+                segments: segs,
+            });
+        }
+        if !r.chain.is_empty() {
+            let end = |t: usize| crate::loops::NodeRef {
+                track: t,
+                node: r.tracks[t].nodes.len() - 1,
+            };
+            let start = |t: usize| crate::loops::NodeRef { track: t, node: 0 };
+            all.segments.push(Segments {
+                name: "chain links (one phone's consecutive walks)".into(),
+                color: "#bcbd22".into(),
+                segments: r
+                    .chain
+                    .iter()
+                    .map(|c| (pos(end(c.from)), pos(start(c.to))))
+                    .collect(),
+            });
+        }
+        all
     }
-    write(&plots.join("all_users.svg"), &all.render())?;
-    // var(d|s): the RMS distance per bin over the training scatter.
+}
+
+/// var(d|s): the RMS distance per bin over the training scatter.
+fn variance_model_plot(r: &PipelineResult) -> XyPlot {
     let mut v = XyPlot {
         title: format!(
             "variance model: bin size {}, {} training pairs",
@@ -595,11 +682,7 @@ fn write_plots(r: &PipelineResult, ds: &Dataset, dir: &Path) -> Result<()> {
         .flat_map(|b| [[b.lo, b.variance.sqrt()], [b.hi, b.variance.sqrt()]])
         .collect();
     v.lines.push(Series::new("sqrt var(d|s)", "#d62728", curve));
-    write(&plots.join("variance_model.svg"), &v.render())?;
-    if let Some(a) = r.accuracy.as_ref().filter(|a| !a.errors.is_empty()) {
-        write(&plots.join("errors.svg"), &error_plot(&ds.name, a).render())?;
-    }
-    Ok(())
+    v
 }
 
 /// The distribution of the position errors at the ground-truth samples, the estimate's beside the raw
