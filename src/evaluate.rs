@@ -334,6 +334,61 @@ pub struct Accuracy {
 }
 
 impl Accuracy {
+    /// The accuracy as a markdown table (the estimate, its similarity-aligned diagnostic, the raw
+    /// odometry rows), then each user's line when there are at most 12.
+    pub fn table(&self) -> String {
+        let a = self;
+        let mut out: Vec<String> = Vec::new();
+        out.push(format!("accuracy ({}):", a.protocol));
+        out.push("| estimate | mean +/- std | max / median | p90 | RMSE | samples |".into());
+        out.push("|---|---|---|---|---|---|".into());
+        let scaled_name = a.estimate_scaled.as_ref().map(|s| {
+            format!(
+                "C-SLAM-RF, similarity-aligned (scale {:.4}; diagnostic)",
+                s.scale
+            )
+        });
+        let rows = [
+            ("C-SLAM-RF", Some(&a.estimate)),
+            (
+                scaled_name.as_deref().unwrap_or(""),
+                a.estimate_scaled.as_ref().map(|s| &s.errors),
+            ),
+            (a.odometry_label(), Some(&a.odometry)),
+            (
+                "raw odometry, compass headings as measured",
+                a.odometry_measured_headings.as_ref(),
+            ),
+            (
+                "raw odometry, per-walk oracle translation",
+                Some(&a.odometry_oracle_translation),
+            ),
+        ];
+        for (name, e) in rows.into_iter().filter_map(|(n, e)| Some((n, e?))) {
+            out.push(format!(
+                "| {name} | {:.2} +/- {:.2} | {:.2} / {:.2} | {:.2} | {:.2} | {} |",
+                e.mean, e.std, e.max, e.median, e.p90, e.rmse, e.count
+            ));
+        }
+        if a.per_user.len() <= 12 {
+            for u in &a.per_user {
+                out.push(format!(
+                    "  {}: estimate {:.2} +/- {:.2} (max {:.2}), odometry {:.2} +/- {:.2} (max {:.2})",
+                    u.user,
+                    u.estimate.mean,
+                    u.estimate.std,
+                    u.estimate.max,
+                    u.odometry.mean,
+                    u.odometry.std,
+                    u.odometry.max
+                ));
+            }
+        }
+        let mut text = out.join("\n");
+        text.push('\n');
+        text
+    }
+
     /// What the `odometry` row is: the raw odometry, with its headings snapped or its frames aligned.
     pub fn odometry_label(&self) -> &'static str {
         if self.odometry_measured_headings.is_some() {

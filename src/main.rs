@@ -508,54 +508,6 @@ fn load_config(path: Option<&Path>) -> Result<rfslam::config::Config> {
     }
 }
 
-fn print_accuracy(a: &rfslam::evaluate::Accuracy) {
-    println!("accuracy ({}):", a.protocol);
-    println!("| estimate | mean +/- std | max / median | p90 | RMSE | samples |");
-    println!("|---|---|---|---|---|---|");
-    let scaled_name = a.estimate_scaled.as_ref().map(|s| {
-        format!(
-            "C-SLAM-RF, similarity-aligned (scale {:.4}; diagnostic)",
-            s.scale
-        )
-    });
-    let rows = [
-        ("C-SLAM-RF", Some(&a.estimate)),
-        (
-            scaled_name.as_deref().unwrap_or(""),
-            a.estimate_scaled.as_ref().map(|s| &s.errors),
-        ),
-        (a.odometry_label(), Some(&a.odometry)),
-        (
-            "raw odometry, compass headings as measured",
-            a.odometry_measured_headings.as_ref(),
-        ),
-        (
-            "raw odometry, per-walk oracle translation",
-            Some(&a.odometry_oracle_translation),
-        ),
-    ];
-    for (name, e) in rows.into_iter().filter_map(|(n, e)| Some((n, e?))) {
-        println!(
-            "| {name} | {:.2} +/- {:.2} | {:.2} / {:.2} | {:.2} | {:.2} | {} |",
-            e.mean, e.std, e.max, e.median, e.p90, e.rmse, e.count
-        );
-    }
-    if a.per_user.len() <= 12 {
-        for u in &a.per_user {
-            println!(
-                "  {}: estimate {:.2} +/- {:.2} (max {:.2}), odometry {:.2} +/- {:.2} (max {:.2})",
-                u.user,
-                u.estimate.mean,
-                u.estimate.std,
-                u.estimate.max,
-                u.odometry.mean,
-                u.odometry.std,
-                u.odometry.max
-            );
-        }
-    }
-}
-
 fn run_batch(a: BatchArgs) -> Result<()> {
     if a.jobs == 0 {
         return Err(Error::Options("--jobs must be at least 1".into()));
@@ -616,143 +568,14 @@ fn run_pipeline(a: RunArgs) -> Result<()> {
     let write = std::time::Instant::now();
     rfslam::pipeline::outputs::write_outputs(&r, &ds, &config, &a.out)?;
     let write = write.elapsed().as_secs_f64();
-    let c = &r.counts;
-    println!(
-        "{}: {} users, {} nodes, {:.1} APs per fingerprint (theta_r {} dBm); {} loop candidates: {} fingerprint loops, {} turning loops ({} turns); {} track links",
-        ds.name, c.users, c.nodes, c.mean_aps_per_fingerprint, config.fingerprint.rss_threshold, c.loop_candidates, c.fingerprint_loops, c.turning_loops, c.turns_detected, c.track_links
+    print!(
+        "{}",
+        r.full_report(
+            &ds.name,
+            config.fingerprint.rss_threshold,
+            Some([read, write])
+        )
     );
-    if c.chain_links > 0 {
-        let longest = r.chain.iter().map(|l| l.gap).fold(0.0, f64::max);
-        println!(
-            "chain: {} links between one phone's consecutive walks (pauses up to {longest:.1} s)",
-            c.chain_links
-        );
-    }
-    if let Some(why) = r.protocol_reason {
-        println!(
-            "start protocol: {} (start.protocol = \"auto\": {why}; set it to choose)",
-            r.protocol.name()
-        );
-    }
-    if let Some(p) = &r.placement {
-        println!(
-            "placement: {} of {} walks placed from WiFi ({} matches; {} walk pairs with a consensus offset; {} links between placed walks)",
-            p.placed(),
-            p.offsets.len(),
-            p.matches,
-            p.pairs.len(),
-            p.links.len()
-        );
-    }
-    if let Some(o) = &r.overlap {
-        println!(
-            "overlap (ground truth, evaluation only): walks within {} m of each other at {}+ nodes form {} groups; the largest holds {} of {} walks, the most one frame can link at that precision",
-            o.radius,
-            o.min_nodes,
-            o.groups.len(),
-            o.largest(),
-            o.walks
-        );
-    }
-    let s = &r.solution.summary;
-    println!(
-        "solver ({}): chi2 {:.4e} -> {:.4e} in {} iterations, {} ({})",
-        s.backend,
-        s.initial_chi2,
-        s.final_chi2,
-        s.iterations,
-        s.termination.map(|t| t.name()).unwrap_or(""),
-        s.message
-    );
-    if let Some(v) = &r.variances {
-        println!(
-            "variance components ({} rounds, {}):",
-            v.rounds.len(),
-            if v.converged {
-                "converged"
-            } else {
-                "not converged"
-            }
-        );
-        print!("{}", v.table());
-    }
-    if let Some(sc) = &r.scales {
-        let users: Vec<&str> = r.tracks.iter().map(|t| t.user.as_str()).collect();
-        println!("{}", sc.summary_line(&users));
-    }
-    if let Some(a) = &r.axes {
-        println!(
-            "building axes: walking directions {:.1} deg + k x 90 (strength {:.2}); step headings within {:.1} deg of one snapped to it",
-            a.theta.to_degrees(),
-            a.strength,
-            a.gate.to_degrees()
-        );
-    }
-    if let Some(f) = &r.refit {
-        let rot: Vec<f64> = f.moves.iter().map(|m| m.rotation.abs()).collect();
-        let scale: Vec<f64> = f.moves.iter().map(|m| (m.scale - 1.0).abs()).collect();
-        let mean = |v: &[f64]| v.iter().sum::<f64>() / v.len().max(1) as f64;
-        println!(
-            "walk refit: {} walks moved {:.2} m on average (mean |rotation| {:.3} rad, mean |scale - 1| {:.3})",
-            f.moves.len(),
-            f.mean_shift,
-            mean(&rot),
-            mean(&scale)
-        );
-    }
-    if !r.localized.is_empty() {
-        let matched: usize = r.localized.iter().map(|w| w.placed.matched).sum();
-        let nodes: usize = r.localized.iter().map(|w| w.placed.poses.len()).sum();
-        let tied = r.localized.iter().filter(|w| w.ties > 0).count();
-        println!(
-            "localisation: {} walk(s) with no waypoint placed on the anchored walks' map ({matched} of {nodes} nodes matched near their fitted place; {tied} held by chain links to anchored walks; trajectories written, not in the graph or the radio map)",
-            r.localized.len()
-        );
-    }
-    if let Some(f) = r.frames.as_ref().filter(|f| f.aligned() > 0) {
-        let turned: Vec<String> = r
-            .tracks
-            .iter()
-            .zip(&f.yaws)
-            .enumerate()
-            .filter(|(k, _)| Some(*k) != f.reference)
-            .filter_map(|(_, (t, y))| y.map(|y| format!("{} {y:+.3}", t.user)))
-            .collect();
-        println!(
-            "frames: {} track(s) turned into {}'s frame by WiFi ({} votes, {} supported pairs), rad: {}",
-            turned.len(),
-            f.reference
-                .map(|k| r.tracks[k].user.as_str())
-                .unwrap_or("the compass"),
-            f.votes,
-            f.pairs.len(),
-            turned.join(", ")
-        );
-    }
-    let t = &r.times;
-    println!(
-        "time (s): reading {read:.3}; motion {:.3}, training {:.3}{}, loop detection {:.3}, turning matching {:.3}, optimization {:.3}, refit {:.3}{}, pipeline total {:.3}; writing {write:.3}",
-        t.motion,
-        t.training,
-        if r.frames.is_some() {
-            format!(", frames {:.3}", t.frames)
-        } else {
-            String::new()
-        },
-        t.loop_detection,
-        t.turning_matching,
-        t.optimization,
-        t.refit,
-        if r.localized.is_empty() {
-            String::new()
-        } else {
-            format!(", localisation {:.3}", t.localization)
-        },
-        t.total
-    );
-    if let Some(acc) = &r.accuracy {
-        print_accuracy(acc);
-    }
     println!("wrote {}", a.out.display());
     Ok(())
 }
@@ -907,7 +730,7 @@ fn run_eval(a: EvalArgs) -> Result<()> {
     let logs: Vec<&rfslam::dataset::UserLog> = logs.iter().map(|&i| &ds.users[i]).collect();
     match rfslam::evaluate::accuracy(&tracks, &estimate, &logs, !a.no_align) {
         Some(acc) => {
-            print_accuracy(&acc);
+            print!("{}", acc.table());
             Ok(())
         }
         None => Err(Error::Invalid(format!(

@@ -131,6 +131,21 @@ fn optimised_error_is_far_below_odometry_for_both_motion_sources() {
         assert_eq!(a.per_user.len(), 4);
         assert!(r.counts.fingerprint_loops > 100);
         assert_eq!(r.counts.track_links, 3);
+        // The run in words: the counts, the solve, the times and the accuracy table with its numbers.
+        let text = r.full_report("sim", -70.0, None);
+        let lines: Vec<&str> = text.lines().collect();
+        assert!(lines[0].starts_with(&format!("sim: 4 users, {} nodes, ", r.counts.nodes)));
+        assert!(lines.iter().any(|l| l.starts_with("solver (rust): chi2 ")));
+        assert!(lines.iter().any(|l| l.starts_with("time (s): motion ")));
+        let row = format!(
+            "| C-SLAM-RF | {:.2} +/- {:.2} | {:.2} / {:.2} |",
+            a.estimate.mean, a.estimate.std, a.estimate.max, a.estimate.median
+        );
+        assert!(lines.iter().any(|l| l.starts_with(&row)), "{text}");
+        assert!(!text.contains("reading"));
+        let timed = r.full_report("sim", -70.0, Some([1.5, 0.25]));
+        assert!(timed.contains("time (s): reading 1.500; motion "));
+        assert!(timed.contains("; writing 0.250\n"));
     }
 }
 

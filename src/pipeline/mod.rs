@@ -8,6 +8,7 @@ mod pose_graph;
 pub(crate) mod progress;
 mod radio;
 mod solve;
+mod summary;
 mod tracks;
 mod unanchored;
 
