@@ -11,6 +11,19 @@
 //! let sol = optimizers::solve(&loaded.graph, backend.as_ref(), &Default::default()).unwrap();
 //! println!("{}", sol.summary.full_report());
 //! ```
+//!
+//! The whole C-SLAM-RF pipeline on a dataset folder (rfslam's format or an ILC 2.0 floor), with the
+//! paper's parameters ([`config::Config`]'s defaults), and its outputs:
+//!
+//! ```no_run
+//! use rfslam::dataset::{ilc::IlcOptions, Dataset};
+//! use rfslam::pipeline::{self, PipelineOptions};
+//! let ds = Dataset::open("site1/F4".as_ref(), &IlcOptions::default()).unwrap();
+//! let opts = PipelineOptions::default();
+//! let r = pipeline::run(&ds, &opts).unwrap();
+//! print!("{}", r.full_report(&ds.name, opts.config.fingerprint.rss_threshold, None));
+//! pipeline::outputs::write_outputs(&r, &ds, &opts.config, "F4-out".as_ref()).unwrap();
+//! ```
 pub mod batch;
 #[cfg(feature = "ceres")]
 pub mod ceres;
