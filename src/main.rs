@@ -601,27 +601,7 @@ fn run_localize(a: LocalizeArgs) -> Result<()> {
         for f in &r.failed {
             eprintln!("rfslam: warning: not localised: {f}");
         }
-        let mut summary = format!(
-            "{}: leave-one-walk-out over {} walks ({} not localised), {}, errors at the ground-truth waypoints:\n",
-            ds.name,
-            r.walks,
-            r.failed.len(),
-            if a.truth_map {
-                "the map at the other walks' ground truth (evaluation only)"
-            } else {
-                "the map at the pipeline's estimate of the other walks"
-            }
-        );
-        summary += "| estimate | mean +/- std | median | p90 | max | RMSE | waypoints |\n|---|---|---|---|---|---|---|\n";
-        for (name, e) in [
-            ("localised on the map", &r.localized),
-            ("raw PDR, anchored at its first waypoint", &r.anchored_pdr),
-        ] {
-            summary += &format!(
-                "| {name} | {:.2} +/- {:.2} | {:.2} | {:.2} | {:.2} | {:.2} | {} |\n",
-                e.mean, e.std, e.median, e.p90, e.max, e.rmse, e.count
-            );
-        }
+        let summary = r.summary(&ds.name, positions);
         print!("{summary}");
         if let Some(out) = &a.out {
             let title = format!(

@@ -45,6 +45,35 @@ pub struct LeftOut {
 }
 
 impl LeaveOneOut {
+    /// The summary `rfslam localize --leave-one-out` prints: how many walks, which map, and the errors
+    /// localised beside the anchored raw PDR's as a markdown table.
+    pub fn summary(&self, name: &str, positions: MapPositions) -> String {
+        let mut summary = format!(
+            "{}: leave-one-walk-out over {} walks ({} not localised), {}, errors at the ground-truth waypoints:\n",
+            name,
+            self.walks,
+            self.failed.len(),
+            match positions {
+                MapPositions::GroundTruth => "the map at the other walks' ground truth (evaluation only)",
+                MapPositions::Estimate => "the map at the pipeline's estimate of the other walks",
+            }
+        );
+        summary += "| estimate | mean +/- std | median | p90 | max | RMSE | waypoints |\n|---|---|---|---|---|---|---|\n";
+        for (row, e) in [
+            ("localised on the map", &self.localized),
+            (
+                "raw PDR, anchored at its first waypoint",
+                &self.anchored_pdr,
+            ),
+        ] {
+            summary += &format!(
+                "| {row} | {:.2} +/- {:.2} | {:.2} | {:.2} | {:.2} | {:.2} | {} |\n",
+                e.mean, e.std, e.median, e.p90, e.max, e.rmse, e.count
+            );
+        }
+        summary
+    }
+
     /// One row per walk: its waypoints' errors localised and as anchored raw PDR, and its fit.
     pub fn csv(&self) -> String {
         let mut out = String::from(
