@@ -483,6 +483,36 @@ fn bad_runs_fail_clearly_and_leave_nothing() {
         1,
         "and no partial folder"
     );
+    // Too little of a walk to learn var(d|s) from: the error names the dataset and the way out.
+    let tiny = dir.join("tiny");
+    std::fs::create_dir_all(tiny.join("bob")).unwrap();
+    std::fs::write(
+        tiny.join("bob/wifi.csv"),
+        "t,bssid,rss_dbm\n1,aa:bb:cc:dd:ee:ff,-50\n2,aa:bb:cc:dd:ee:ff,-60\n",
+    )
+    .unwrap();
+    std::fs::write(
+        tiny.join("bob/odometry.csv"),
+        "t,x,y,theta\n1,0,0,0\n2,1,0,0\n",
+    )
+    .unwrap();
+    let o = Command::new(common::rfslam_bin())
+        .arg("run")
+        .arg(&tiny)
+        .arg("--out")
+        .arg(&out)
+        .output()
+        .unwrap();
+    let e = String::from_utf8_lossy(&o.stderr);
+    assert!(!o.status.success());
+    assert!(
+        e.contains(&format!(
+            "{}: cannot train the variance model",
+            tiny.display()
+        )) && e.contains("--model"),
+        "{e}"
+    );
+    assert!(!out.exists());
     // A config with a misspelt key.
     let cfg = dir.join("bad.toml");
     std::fs::write(&cfg, "[loops]\nsimilarity = 0.8\n").unwrap();

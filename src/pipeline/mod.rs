@@ -230,7 +230,7 @@ pub fn run(ds: &Dataset, opts: &PipelineOptions) -> Result<PipelineResult> {
         radio::fingerprints(ds, &tracks, &user_of_track, cfg, w)
     });
     let model = s.run(Step::Training, |w| {
-        radio::model(&tracks, &fingerprints, opts.model.as_ref(), cfg, w)
+        radio::model(ds, &tracks, &fingerprints, opts.model.as_ref(), cfg, w)
     })?;
 
     // What joins the walks besides the loops, by start protocol.

@@ -2,7 +2,7 @@
 //! short-term odometry (or given).
 use crate::config::Config;
 use crate::dataset::Dataset;
-use crate::error::Result;
+use crate::error::{Error, Result};
 use crate::fingerprint::Fingerprint;
 use crate::model::{training_samples, VarianceModel};
 use crate::motion::Track;
@@ -54,6 +54,7 @@ fn thin_fingerprints(fingerprints: &[Vec<Fingerprint>], rss_threshold: f64) -> O
 /// The variance model: `given` (trained elsewhere), or trained on these tracks. Bins too thin to trust
 /// are named in a warning.
 pub(super) fn model(
+    ds: &Dataset,
     tracks: &[Track],
     fingerprints: &[Vec<Fingerprint>],
     given: Option<&VarianceModel>,
@@ -65,7 +66,13 @@ pub(super) fn model(
         None => VarianceModel::train(
             &training_samples(tracks, fingerprints, &cfg.model),
             &cfg.model,
-        )?,
+        )
+        .map_err(|e| {
+            Error::Invalid(format!(
+                "{}: {e}; a dataset this small cannot train var(d|s) itself: give it a model trained on a larger one (--model OUT/model.json)",
+                ds.source.display()
+            ))
+        })?,
     };
     let thin: Vec<String> = model
         .bins
