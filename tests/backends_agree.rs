@@ -113,6 +113,28 @@ fn initial_cost_is_half_chi2_on_both_sides() {
     assert!((2.0 * c.summary.initial_cost - chi2).abs() <= 1e-10 * chi2);
     assert!((2.0 * r.summary.initial_cost - chi2).abs() <= 1e-10 * chi2);
     assert_eq!(c.summary.initial_chi2, chi2);
+    // Stopped by the iteration limit, both say so, and say what to do.
+    for s in [&c.summary, &r.summary] {
+        assert_eq!(s.termination, Some(optimizers::Termination::NoConvergence));
+        assert!(
+            s.warnings
+                .iter()
+                .any(|w| w.contains("stopped before converging") && w.contains("max-iterations")),
+            "{:?}",
+            s.warnings
+        );
+    }
+    // A converged solve has no such warning.
+    let done = optimizers::solve(&g, &RustBackend, &SolverOptions::default()).unwrap();
+    assert_eq!(
+        done.summary.termination,
+        Some(optimizers::Termination::Convergence)
+    );
+    assert!(!done
+        .summary
+        .warnings
+        .iter()
+        .any(|w| w.contains("stopped before converging")));
 }
 
 #[test]

@@ -257,6 +257,12 @@ pub fn solve(
     sol.summary.final_chi2 = g.chi2_at(&sol.poses);
     sol.summary.gauge_fixed = gauge;
     sol.summary.warnings.extend(warnings);
+    if sol.summary.termination == Some(Termination::NoConvergence) {
+        sol.summary.warnings.push(format!(
+            "the solve stopped before converging ({}): the estimate may not be the optimum; allow more iterations (solver.max_iterations, or --max-iterations)",
+            sol.summary.message.trim_end_matches('.')
+        ));
+    }
     sol.summary.timings.total_seconds = start.elapsed().as_secs_f64();
     Ok(sol)
 }
