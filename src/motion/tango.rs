@@ -7,9 +7,15 @@ use crate::error::{Error, Result};
 /// Builds a track from a log's odometry poses. Scans outside the odometry's time span get no node (a
 /// warning counts them).
 pub fn track(log: &UserLog, noise: &MotionNoise) -> Result<Track> {
+    if log.odometry.is_empty() {
+        return Err(Error::Invalid(format!(
+            "{}: no Tango-style odometry poses (motion.source = \"tango\" needs them; \"step\" or \"auto\" counts steps from the accelerometer instead)",
+            log.source.display()
+        )));
+    }
     if log.odometry.len() < 2 {
         return Err(Error::Invalid(format!(
-            "{}: needs at least two odometry poses",
+            "{}: needs at least two odometry poses, has one",
             log.source.display()
         )));
     }
