@@ -268,12 +268,24 @@ fn run_writes_every_output_and_refuses_to_overwrite() {
         "loops.csv",
         "model.json",
         "report.json",
+        "summary.txt",
         "plots/user_user1.svg",
         "plots/all_users.svg",
         "plots/variance_model.svg",
         "plots/errors.svg",
     ] {
         assert!(out.join(f).is_file(), "{f} missing");
+    }
+    // summary.txt is what the run printed, but for the reading and writing times.
+    let summary = std::fs::read_to_string(out.join("summary.txt")).unwrap();
+    for line in text
+        .lines()
+        .filter(|l| !l.starts_with("time (s)") && !l.starts_with("wrote "))
+    {
+        assert!(
+            summary.lines().any(|s| s == line),
+            "{line:?} not in summary.txt"
+        );
     }
     let report: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(out.join("report.json")).unwrap()).unwrap();

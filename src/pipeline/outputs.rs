@@ -152,6 +152,10 @@ pub fn write_outputs(r: &PipelineResult, ds: &Dataset, cfg: &Config, out: &Path)
         write_loops(r, &dir.join("loops.csv"))?;
         r.model.save(&dir.join("model.json"))?;
         write_report(r, ds, &cfg, &dir.join("report.json"))?;
+        write(
+            &dir.join("summary.txt"),
+            &r.full_report(&ds.name, cfg.fingerprint.rss_threshold, None),
+        )?;
         write_plots(r, ds, dir)
     })
 }
