@@ -194,6 +194,10 @@ struct LocalizeArgs {
     /// must not exist or be empty) for `leave_one_out.csv` (per walk), `errors.svg` and `summary.md`.
     #[arg(long)]
     out: Option<PathBuf>,
+    /// Draw the placed walks over the map's fingerprints (and their ground truth, when they have some)
+    /// into this SVG file, which must not exist.
+    #[arg(long, conflicts_with = "leave_one_out")]
+    plot: Option<PathBuf>,
     #[command(flatten)]
     pipeline: PipelineArgs,
 }
@@ -627,7 +631,7 @@ fn run_localize(a: LocalizeArgs) -> Result<()> {
         }
         return Ok(());
     }
-    if let Some(out) = a.out.as_ref().filter(|o| o.exists()) {
+    if let Some(out) = [&a.out, &a.plot].into_iter().flatten().find(|o| o.exists()) {
         return Err(Error::Invalid(format!(
             "{} exists: rfslam does not overwrite it",
             out.display()
@@ -643,6 +647,7 @@ fn run_localize(a: LocalizeArgs) -> Result<()> {
         .into_par_iter()
         .map(|u| rfslam::localize::localize_user(u, &ds.users[u], &map, &config))
         .collect();
+    let mut drawn = Vec::new();
     for (log, placed) in ds.users.iter().zip(placed) {
         let w = match placed {
             Ok(Some(w)) => w,
@@ -654,7 +659,13 @@ fn run_localize(a: LocalizeArgs) -> Result<()> {
                 continue;
             }
             Err(e) => {
-                eprintln!("rfslam: warning: {}: {e}", log.name);
+                // Most errors name the walk already.
+                let e = e.to_string();
+                if e.contains(&log.name) {
+                    eprintln!("rfslam: warning: {e}");
+                } else {
+                    eprintln!("rfslam: warning: {}: {e}", log.name);
+                }
                 continue;
             }
         };
@@ -680,10 +691,17 @@ fn run_localize(a: LocalizeArgs) -> Result<()> {
                 rfslam::localize::AMBIGUITY_DISTANCE
             );
         }
+        drawn.push((log, w));
     }
     if let Some(out) = &a.out {
         rfslam::output::write_file_atomically(out, csv.as_bytes())?;
         println!("wrote {}", out.display());
+    }
+    if let Some(path) = &a.plot {
+        let walks: Vec<_> = drawn.iter().map(|(log, w)| (*log, w)).collect();
+        let svg = rfslam::localize::placement_plot(&map, &walks).render();
+        rfslam::output::write_file_atomically(path, svg.as_bytes())?;
+        println!("wrote {}", path.display());
     }
     Ok(())
 }

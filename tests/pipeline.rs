@@ -1021,20 +1021,41 @@ fn localize_command_places_walks_on_a_written_map() {
         out.as_os_str(),
     ]);
     let placed = base.join("placed.csv");
-    let text = ok(&[
-        &s("localize"),
-        data.as_os_str(),
-        &s("--map"),
-        out.join("radio_map.json").as_os_str(),
-        &s("--out"),
-        placed.as_os_str(),
-    ]);
+    let picture = base.join("placed.svg");
+    let localize = [
+        s("localize"),
+        data.clone().into(),
+        s("--map"),
+        out.join("radio_map.json").into(),
+        s("--out"),
+        placed.clone().into(),
+        s("--plot"),
+        picture.clone().into(),
+    ];
+    let refs: Vec<&std::ffi::OsStr> = localize.iter().map(|a| a.as_os_str()).collect();
+    let text = ok(&refs);
     assert!(
         text.contains("nodes matched the map") && text.contains("margin"),
         "{text}"
     );
     let csv = std::fs::read_to_string(&placed).unwrap();
     assert!(csv.starts_with("user,t,x,y,theta\n") && csv.lines().count() > 100);
+    // The picture: each walk as placed and its ground truth, over the map's fingerprints.
+    let svg = std::fs::read_to_string(&picture).unwrap();
+    assert!(
+        svg.contains("2 walk(s) localised on a radio map")
+            && svg.contains("radio map fingerprints")
+            && svg.contains("user1: ground truth")
+            && svg.matches("<polyline").count() >= 4,
+        "{svg}"
+    );
+    // Neither file is written over.
+    let o = Command::new(common::rfslam_bin())
+        .args(&localize)
+        .output()
+        .unwrap();
+    assert!(!o.status.success());
+    assert!(String::from_utf8_lossy(&o.stderr).contains("does not overwrite"));
     // Walks with no ground truth, under a config whose start protocol is anchored (the map's): each
     // walk is still placed from its own PDR, not refused for want of a waypoint.
     let bare = base.join("bare");

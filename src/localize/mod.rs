@@ -8,8 +8,10 @@
 //! off at the median, the fit 3.2 m.
 
 mod leave_one_out;
+mod plot;
 mod radio_map;
 pub use leave_one_out::{leave_one_out, LeaveOneOut, LeftOut, MapPositions};
+pub use plot::placement_plot;
 pub use radio_map::RadioMap;
 
 use crate::config::{Config, LocalizeConfig};
@@ -313,10 +315,16 @@ pub fn localize_tied(
         .map(|m| m.into_iter().filter(|(s, _)| *s > 0.0).collect())
         .collect();
     let Some(fit) = fit_walk(track, &matches, map, ties, opts) else {
+        let shared = fps.iter().flat_map(|f| &f.ids).any(|&id| map.hears(id));
         return Err(Error::Invalid(format!(
-            "{}: no fingerprint of the walk matches the map (similarity > {})",
+            "{}: no fingerprint of the walk matches the map (similarity > {}){}",
             track.user,
-            opts.similarity_threshold.max(0.0)
+            opts.similarity_threshold.max(0.0),
+            if shared {
+                ""
+            } else {
+                ": the walk hears none of the map's access points (is the map of this floor?)"
+            }
         )));
     };
     let placed: Vec<Pose2> = track.nodes.iter().map(|n| fit.apply(&n.pose)).collect();
@@ -704,5 +712,12 @@ pub(crate) mod tests {
             err.contains("walker") && err.contains("matches the map"),
             "{err}"
         );
+        // It shares no access point with the map: the error says so (a map of another floor).
+        assert!(
+            err.contains("hears none of the map's access points"),
+            "{err}"
+        );
+        let map = corridor_map();
+        assert!(map.hears(0) && !map.hears(99));
     }
 }

@@ -110,6 +110,13 @@ impl RadioMap {
         self.fingerprints.push(fingerprint);
     }
 
+    /// Whether some map fingerprint holds access point `id`.
+    pub fn hears(&self, id: u32) -> bool {
+        self.postings
+            .get(id as usize)
+            .is_some_and(|p| !p.is_empty())
+    }
+
     pub fn len(&self) -> usize {
         self.positions.len()
     }
