@@ -476,13 +476,16 @@ fn bad_runs_fail_clearly_and_leave_nothing() {
     )
     .unwrap();
     let out = dir.join("out");
-    let o = Command::new(common::rfslam_bin())
-        .arg("run")
-        .arg(&data)
-        .arg("--out")
-        .arg(&out)
-        .output()
-        .unwrap();
+    let run_into_out = |data: &std::path::Path| {
+        Command::new(common::rfslam_bin())
+            .arg("run")
+            .arg(data)
+            .arg("--out")
+            .arg(&out)
+            .output()
+            .unwrap()
+    };
+    let o = run_into_out(&data);
     let e = String::from_utf8_lossy(&o.stderr);
     assert!(!o.status.success());
     assert!(
@@ -508,13 +511,7 @@ fn bad_runs_fail_clearly_and_leave_nothing() {
         "t,x,y,theta\n1,0,0,0\n2,1,0,0\n",
     )
     .unwrap();
-    let o = Command::new(common::rfslam_bin())
-        .arg("run")
-        .arg(&tiny)
-        .arg("--out")
-        .arg(&out)
-        .output()
-        .unwrap();
+    let o = run_into_out(&tiny);
     let e = String::from_utf8_lossy(&o.stderr);
     assert!(!o.status.success());
     assert!(
