@@ -402,6 +402,9 @@ pub struct RefitConfig {
     pub scale_sigma: f64,
     pub translation_sigma: f64,
     pub damping: f64,
+    /// Keep the walks' common scale the dead reckoning's: the fitted scales are divided by their
+    /// median, so the refit corrects each walk's step length relative to the others only.
+    pub keep_common_scale: bool,
 }
 
 impl Default for RefitConfig {
@@ -416,6 +419,7 @@ impl Default for RefitConfig {
             scale_sigma: 0.1,
             translation_sigma: 1.0,
             damping: 0.5,
+            keep_common_scale: true,
         }
     }
 }
@@ -540,6 +544,7 @@ pub const DOCS: &[(&str, &str)] = &[
     ("refit.scale_sigma", "refit: prior standard deviation of a walk's scale around 1"),
     ("refit.translation_sigma", "refit: prior standard deviation of a walk's translation, m"),
     ("refit.damping", "refit: each walk moves (1 - damping) of its fitted move (0.5: two walks that disagree meet half way instead of swapping)"),
+    ("refit.keep_common_scale", "refit: divide the fitted scales by their median, so the walks' common scale stays the dead reckoning's (nothing in the fit observes it, and on real floors the kernel fit shrinks walks by 1-4 % at the median, docs/MOTION.md)"),
     ("chain.enabled", "anchored starts: link each phone's walks recorded back to back, the end of one to the start of the next (beyond the paper: pins a walk's turn and stretch about its anchor; walks need their phone, from ILC headers or user.toml; a phone whose walks overlap in time is not chained; the links take no robust loss: they come from clocks, not WiFi)"),
     ("chain.max_gap", "chain: walks at most this long apart (last node to first node) are linked, s"),
     ("chain.sigma", "chain: standard deviation of a link's position at no pause, m"),

@@ -62,6 +62,11 @@ pub struct RefitReport {
     pub moves: Vec<WalkMove>,
     /// Mean distance a node moved, m.
     pub mean_shift: f64,
+    /// The median of the fitted scales of the walks with matches or ties, before damping: the common
+    /// scale the fit would give the walks.
+    pub common_scale: f64,
+    /// Whether it was divided out (`keep_common_scale`), so the walks keep the dead reckoning's.
+    pub common_scale_divided: bool,
 }
 
 /// Per node, its most similar nodes of other tracks: `(similarity, track, node)`, best first.
@@ -111,12 +116,22 @@ pub fn refit(
     let matches = matches_of(tracks, fingerprints, cfg);
     let kernel = kernel_of(cfg);
     let none = Vec::new();
-    let moves: Vec<WalkMove> = (0..tracks.len())
+    let mut fitted: Vec<Option<WalkMove>> = (0..tracks.len())
         .into_par_iter()
         .map(|t| {
             let ties = ties.get(t).unwrap_or(&none);
-            fit_move(t, estimate, &matches[t], ties, &kernel, cfg).part(1.0 - cfg.damping)
+            fit_move(t, estimate, &matches[t], ties, &kernel, cfg)
         })
+        .collect();
+    let common = common_scale(&fitted);
+    if cfg.keep_common_scale {
+        for m in fitted.iter_mut().flatten() {
+            m.scale /= common;
+        }
+    }
+    let moves: Vec<WalkMove> = fitted
+        .iter()
+        .map(|m| m.map_or(WalkMove::IDENTITY, |m| m.part(1.0 - cfg.damping)))
         .collect();
     let moved: Vec<Vec<Pose2>> = estimate
         .iter()
@@ -134,13 +149,33 @@ pub fn refit(
     let report = RefitReport {
         moves,
         mean_shift: sum / n.max(1) as f64,
+        common_scale: common,
+        common_scale_divided: cfg.keep_common_scale,
     };
     (moved, report)
 }
 
+/// The median of the fitted walks' scales (1 when none was fitted): their common scale, which one walk
+/// fitted far off does not move. Nothing in the kernel fit observes it (the anchors fix positions, not
+/// the step length), and on real floors it leans small: an end node of a walk finds its matches mostly
+/// inward, where more walks pass.
+fn common_scale(fitted: &[Option<WalkMove>]) -> f64 {
+    let mut scales: Vec<f64> = fitted.iter().flatten().map(|m| m.scale).collect();
+    if scales.is_empty() {
+        return 1.0;
+    }
+    scales.sort_by(f64::total_cmp);
+    let n = scales.len();
+    if n % 2 == 1 {
+        scales[n / 2]
+    } else {
+        0.5 * (scales[n / 2 - 1] + scales[n / 2])
+    }
+}
+
 /// The move of walk `t` maximising its kernel likelihood on the other walks plus the priors: grids over
 /// rotation and scale, then translation, within two prior deviations, then a pattern search inside the
-/// same box.
+/// same box. `None` for a walk with no match and no tie: nothing to fit it to.
 fn fit_move(
     t: usize,
     estimate: &[Vec<Pose2>],
@@ -148,17 +183,15 @@ fn fit_move(
     ties: &[Tie],
     kernel: &Kernel,
     cfg: &RefitConfig,
-) -> WalkMove {
+) -> Option<WalkMove> {
     let walk = &estimate[t];
-    let Some(first) = walk.first() else {
-        return WalkMove::IDENTITY;
-    };
+    let first = walk.first()?;
     let pivot = [first.x, first.y];
     let used: Vec<usize> = (0..walk.len())
         .filter(|&k| !matches[k].is_empty())
         .collect();
     if used.is_empty() && ties.is_empty() {
-        return WalkMove::IDENTITY;
+        return None;
     }
     // Each match's similarity weight, once: only its distance changes with the move.
     let weighted: Vec<Vec<(f64, usize, usize)>> = matches
@@ -289,7 +322,7 @@ fn fit_move(
             }
         }
     }
-    best.1
+    Some(best.1)
 }
 
 #[cfg(test)]
@@ -361,7 +394,7 @@ mod tests {
         let matches = matches_of(&tracks, &fps, &cfg);
         assert!(matches[0].iter().all(|m| !m.is_empty()));
         let kernel = kernel_of(&cfg);
-        let m = fit_move(0, &est, &matches[0], &[], &kernel, &cfg);
+        let m = fit_move(0, &est, &matches[0], &[], &kernel, &cfg).unwrap();
         // The inverse of what the PDR did: -0.1 rad and 1 / 0.92 = 1.087 (the priors pull a little
         // towards the identity).
         assert!((m.rotation + 0.1).abs() < 0.02, "{m:?}");
@@ -395,7 +428,8 @@ mod tests {
             &[tie],
             &kernel_of(&cfg),
             &cfg,
-        );
+        )
+        .unwrap();
         let pivot = [est[0][0].x, est[0][0].y];
         let end = m.apply(pivot, &est[0][40]);
         assert!((end.x - 50.0).hypot(end.y - 10.0) < 0.5, "{end:?} {m:?}");
@@ -417,7 +451,7 @@ mod tests {
         };
         let matches = matches_of(&tracks, &fps, &cfg);
         let kernel = kernel_of(&cfg);
-        let m = fit_move(0, &est, &matches[0], &[], &kernel, &cfg);
+        let m = fit_move(0, &est, &matches[0], &[], &kernel, &cfg).unwrap();
         assert!(m.rotation.abs() <= 0.02 + 1e-9, "{m:?}");
         assert!((m.scale - 1.0).abs() <= 0.02 + 1e-9, "{m:?}");
         assert!(m.translation.iter().all(|t| t.abs() <= 0.2 + 1e-9), "{m:?}");
@@ -455,6 +489,47 @@ mod tests {
                 "{m:?}"
             );
         }
+    }
+
+    #[test]
+    fn the_common_scale_is_the_fitted_median_and_is_divided_out() {
+        let (tracks, fps, est) = walks();
+        let free = RefitConfig {
+            enabled: true,
+            damping: 0.0,
+            keep_common_scale: false,
+            ..Default::default()
+        };
+        let kept = RefitConfig {
+            keep_common_scale: true,
+            ..free.clone()
+        };
+        let (_, f) = refit(&tracks, &est, &fps, &[], &free);
+        let (_, k) = refit(&tracks, &est, &fps, &[], &kept);
+        let mut scales: Vec<f64> = f.moves.iter().map(|m| m.scale).collect();
+        scales.sort_by(f64::total_cmp);
+        // Four walks: the median is the mean of the middle two, right walks' scales (the wrong one's
+        // 1.087 does not move it).
+        assert_eq!(scales.len(), 4);
+        assert_eq!(f.common_scale, 0.5 * (scales[1] + scales[2]));
+        assert!((f.common_scale - 1.0).abs() < 0.01, "{}", f.common_scale);
+        assert!(!f.common_scale_divided && k.common_scale_divided);
+        for (a, b) in f.moves.iter().zip(&k.moves) {
+            assert!(
+                (b.scale - a.scale / f.common_scale).abs() < 1e-12,
+                "{a:?} {b:?}"
+            );
+            assert_eq!(a.rotation, b.rotation);
+        }
+        // No walk fitted (no match, no tie): the common scale is 1 and every walk stays.
+        let none = vec![Vec::new(); tracks.len()];
+        let empty: Vec<Vec<Fingerprint>> = fps
+            .iter()
+            .map(|w| vec![Fingerprint::default(); w.len()])
+            .collect();
+        let (moved, r) = refit(&tracks, &est, &empty, &none, &kept);
+        assert_eq!(r.common_scale, 1.0);
+        assert_eq!(moved, est);
     }
 
     #[test]

@@ -735,7 +735,7 @@ fn anchored_walks_on_real_floors_end_better_than_their_dead_reckoning() {
             a.odometry.rmse
         );
         assert!(a.estimate.median < a.odometry.median);
-        // With the walk refit (configs/anchored_refit.toml). Measured: F4 3.55, B1 3.92 m (21 % and 18 %
+        // With the walk refit (configs/anchored_refit.toml). Measured: F4 3.53, B1 3.88 m (21 % and 19 %
         // below the raw PDR).
         let mut refit = opts.clone();
         refit.config.refit.enabled = true;
@@ -755,8 +755,8 @@ fn anchored_walks_on_real_floors_end_better_than_their_dead_reckoning() {
             a.odometry.rmse
         );
         // Step headings snapped to the floor's walking directions (`motion.building_axes`), alone and with
-        // the refit (configs/anchored_axes_refit.toml). Measured: F4 3.53 and 3.28 m (27 % below the raw
-        // PDR), B1 3.88 and 3.76 m (21.5 %); the axes at -13.3 and -10.8 degrees, strength 0.45 and 0.44.
+        // the refit (configs/anchored_axes_refit.toml). Measured: F4 3.53 and 3.25 m (27 % below the raw
+        // PDR), B1 3.88 and 3.71 m (23 %); the axes at -13.3 and -10.8 degrees, strength 0.45 and 0.44.
         let mut axes = opts.clone();
         axes.config.motion.building_axes = true;
         let ra = run(&ds, &axes).unwrap();
@@ -786,8 +786,8 @@ fn anchored_walks_on_real_floors_end_better_than_their_dead_reckoning() {
             a.odometry.rmse
         );
         // One phone's walks recorded back to back, chained (`[chain]`): alone, and with the axes and the
-        // refit (configs/anchored_axes_refit_chain.toml). Measured: F4 84 links, 3.29 and 3.05 m (32 %
-        // below the raw PDR); B1 82 links, 3.88 and 3.69 m (23 %).
+        // refit (configs/anchored_axes_refit_chain.toml). Measured: F4 84 links, 3.29 and 3.01 m (33 %
+        // below the raw PDR); B1 82 links, 3.88 and 3.62 m (24 %).
         let mut chain = opts.clone();
         chain.config.chain.enabled = true;
         let rc = run(&ds, &chain).unwrap();
@@ -815,8 +815,9 @@ fn anchored_walks_on_real_floors_end_better_than_their_dead_reckoning() {
             a.odometry.rmse
         );
         // And the fingerprints localisation matches best with (configs/anchored_axes_refit_chain_offset.toml:
-        // RSS above a -100 dBm floor, -80 dBm threshold). Measured: F4 2.93 m (34.7 % below the raw
-        // PDR), B1 3.42 m (28.8 %).
+        // RSS above a -100 dBm floor, -80 dBm threshold). Measured: F4 2.88 m (35.7 % below the raw
+        // PDR), B1 3.35 m (30.2 %): the 30 % on both floors. The bound leaves a little room for
+        // another machine's rounding.
         axes.config.fingerprint.weighting = rfslam::config::RssWeighting::Offset;
         axes.config.fingerprint.rss_threshold = -80.0;
         let g = run(&ds, &axes).unwrap().accuracy.unwrap();
@@ -825,7 +826,7 @@ fn anchored_walks_on_real_floors_end_better_than_their_dead_reckoning() {
             g.estimate.rmse
         );
         assert!(
-            g.estimate.rmse < f.estimate.rmse && g.estimate.rmse < 0.74 * a.odometry.rmse,
+            g.estimate.rmse < f.estimate.rmse && g.estimate.rmse < 0.71 * a.odometry.rmse,
             "{floor}: {} vs {} and raw {}",
             g.estimate.rmse,
             f.estimate.rmse,
@@ -1532,8 +1533,8 @@ fn walks_without_a_waypoint_are_localised_on_the_anchored_walks_map() {
             } else {
                 assert_eq!(tied, 0);
             }
-            // Measured (every 4th walk stripped): F4 27 of 27, median 4.88 and 3.67 m; B1 37 of 39 (two
-            // have fewer than two scans with motion), 4.27 and 4.36 m. Their raw PDR started where they
+            // Measured (every 4th walk stripped): F4 27 of 27, median 4.88 and 3.76 m; B1 37 of 39 (two
+            // have fewer than two scans with motion), 4.27 and 4.38 m. Their raw PDR started where they
             // really began: 2.58 and 2.48 m. Not below it, as with the leave-one-out.
             assert!(
                 r.localized.len() + 2 >= stripped.len(),

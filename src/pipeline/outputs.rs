@@ -45,6 +45,9 @@ struct WalkRefit<'a> {
 #[derive(Serialize)]
 struct Refit<'a> {
     mean_shift: f64,
+    /// The median fitted scale, and whether it was divided out (`refit.keep_common_scale`).
+    common_scale: f64,
+    common_scale_divided: bool,
     per_track: Vec<WalkRefit<'a>>,
 }
 
@@ -285,6 +288,8 @@ fn write_report(r: &PipelineResult, ds: &Dataset, cfg: &Config, path: &Path) -> 
         }),
         refit: r.refit.as_ref().map(|f| Refit {
             mean_shift: f.mean_shift,
+            common_scale: f.common_scale,
+            common_scale_divided: f.common_scale_divided,
             per_track: r
                 .tracks
                 .iter()

@@ -93,11 +93,17 @@ impl PipelineResult {
             let scale: Vec<f64> = f.moves.iter().map(|m| (m.scale - 1.0).abs()).collect();
             let mean = |v: &[f64]| v.iter().sum::<f64>() / v.len().max(1) as f64;
             out.push(format!(
-                "walk refit: {} walks moved {:.2} m on average (mean |rotation| {:.3} rad, mean |scale - 1| {:.3})",
+                "walk refit: {} walks moved {:.2} m on average (mean |rotation| {:.3} rad, mean |scale - 1| {:.3}); fitted scales' median {:.3}{}",
                 f.moves.len(),
                 f.mean_shift,
                 mean(&rot),
-                mean(&scale)
+                mean(&scale),
+                f.common_scale,
+                if f.common_scale_divided {
+                    ", divided out (refit.keep_common_scale)"
+                } else {
+                    ""
+                }
             ));
         }
         if !r.localized.is_empty() {
