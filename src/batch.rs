@@ -220,7 +220,11 @@ pub fn markdown(rows: &[BatchRow]) -> String {
                     "| {} | ok{} | {} | {} | {} / {} | {} | {} | {} | {} | {} | {:.2} |",
                     r.name,
                     if f.warnings > 0 {
-                        format!(" ({} warnings)", f.warnings)
+                        format!(
+                            " ({} warning{})",
+                            f.warnings,
+                            if f.warnings == 1 { "" } else { "s" }
+                        )
                     } else {
                         String::new()
                     },
