@@ -7,7 +7,9 @@
 //! crowdsourced walk gets wrong as a whole: its compass bias and its step length.
 //!
 //! All walks are refitted against the same solved map, and each moves half way (`damping`): two walks
-//! that disagree would otherwise each move the whole way onto the other and swap their error.
+//! that disagree would otherwise each move the whole way onto the other and swap their error. Their
+//! common scale (the fitted scales' median) is divided out first (`keep_common_scale`): the fit corrects
+//! each walk's step length against the others', and the floor keeps the dead reckoning's.
 use crate::config::RefitConfig;
 use crate::fingerprint::Fingerprint;
 use crate::localize::{Kernel, SUPPORT_FLOOR};
