@@ -3,6 +3,12 @@
 use svg::node::element::{Group, Line, Polyline, Rectangle, Text};
 use svg::Document;
 
+/// The colours of the series that name walks or settings, in order (no grey and no black: those mark
+/// maps, loops and ground truth).
+pub const PALETTE: [&str; 8] = [
+    "#1f77b4", "#ff7f0e", "#2ca02c", "#d62728", "#9467bd", "#8c564b", "#e377c2", "#17becf",
+];
+
 /// One polyline of the plot.
 #[derive(Clone, Debug)]
 pub struct Series {

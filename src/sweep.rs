@@ -243,9 +243,6 @@ pub fn plot(rows: &[SweepRow]) -> String {
             None => lines.push((key, vec![pt])),
         }
     }
-    const COLORS: [&str; 6] = [
-        "#1f77b4", "#ff7f0e", "#2ca02c", "#d62728", "#9467bd", "#8c564b",
-    ];
     let mut plot = XyPlot {
         title: format!("mean position error against {}", p0.name()),
         x_label: p0.name().into(),
@@ -259,8 +256,11 @@ pub fn plot(rows: &[SweepRow]) -> String {
         } else {
             key
         };
-        plot.lines
-            .push(Series::new(&name, COLORS[k % COLORS.len()], pts));
+        plot.lines.push(Series::new(
+            &name,
+            crate::plot::PALETTE[k % crate::plot::PALETTE.len()],
+            pts,
+        ));
     }
     plot.render()
 }

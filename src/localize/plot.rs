@@ -2,15 +2,10 @@
 //! their ground truth when they have some.
 use super::{LocalizedWalk, RadioMap};
 use crate::dataset::UserLog;
-use crate::plot::{Segments, Series, TrajectoryPlot};
+use crate::plot::{Segments, Series, TrajectoryPlot, PALETTE};
 
 /// Half the size of the cross that marks a map fingerprint, m.
 const MARK: f64 = 0.3;
-
-/// One colour per placed walk (the plots' palette has no grey, which marks the map).
-const COLORS: [&str; 8] = [
-    "#1f77b4", "#d62728", "#2ca02c", "#9467bd", "#ff7f0e", "#8c564b", "#e377c2", "#17becf",
-];
 
 /// The walks `placed` (with their logs) over `map`: each map fingerprint a small grey cross, each walk
 /// as placed, its ground truth dashed in black when it has some. A crowd of walks is drawn unnamed.
@@ -58,7 +53,7 @@ pub fn placement_plot(map: &RadioMap, placed: &[(&UserLog, &LocalizedWalk)]) -> 
         let name = if named { log.name.as_str() } else { "" };
         p.series.push(Series::new(
             name,
-            COLORS[k % COLORS.len()],
+            PALETTE[k % PALETTE.len()],
             w.placed.poses.iter().map(|q| [q.x, q.y]).collect(),
         ));
     }

@@ -10,15 +10,11 @@ use crate::localize::LocalizedWalk;
 use crate::loops::LoopKind;
 use crate::optimizers::SolveSummary;
 use crate::output::write_dir_atomically;
-use crate::plot::{Segments, Series, TrajectoryPlot, XyPlot};
+use crate::plot::{Segments, Series, TrajectoryPlot, XyPlot, PALETTE};
 use crate::variables::Pose2;
 use serde::Serialize;
 use std::fmt::Write as _;
 use std::path::Path;
-
-const COLORS: [&str; 8] = [
-    "#1f77b4", "#ff7f0e", "#2ca02c", "#d62728", "#9467bd", "#8c564b", "#e377c2", "#17becf",
-];
 
 /// The estimated odometry scales, named by user.
 #[derive(Serialize)]
@@ -600,7 +596,7 @@ impl View {
             };
             all.series.push(Series::new(
                 name,
-                COLORS[t % COLORS.len()],
+                PALETTE[t % PALETTE.len()],
                 Self::moved(&self.estimate, &r.estimate[t]),
             ));
         }
@@ -626,7 +622,7 @@ impl View {
             let p = r.estimate[n.track][n.node];
             self.estimate.transform_point([p.x, p.y])
         };
-        // Greys and black: no user's colour (COLORS has neither).
+        // Greys and black: no user's colour (PALETTE has neither).
         for (kind, color, name) in [
             (LoopKind::Fingerprint, "#7f7f7f", "fingerprint loops"),
             (LoopKind::Turning, "#000000", "turning loops"),
