@@ -208,3 +208,93 @@ fn convert_round_trips_a_floor() {
         .unwrap();
     assert!(!o.status.success());
 }
+
+/// A floor as an older logger or a phone without a rotation-vector sensor writes it: every
+/// `TYPE_ROTATION_VECTOR` line and every WiFi line's `last_seen_ms` removed. The compass comes from the
+/// accelerometer, magnetometer and gyroscope (`dataset::compass`), cached WiFi entries are told by their
+/// repeated RSS, and the dead reckoning stays close to the full logs'.
+#[test]
+fn floors_without_rotation_vector_or_last_seen() {
+    for (name, rmse_max) in [("F4", 5.2), ("B1", 5.8)] {
+        let test = "floors_without_rotation_vector_or_last_seen";
+        let Some(dir) = common::shared_or_skip(&format!("ilc20/site1/{name}"), test) else {
+            return;
+        };
+        let floor = common::scratch(&format!("ilc_stripped_{name}")).join(name);
+        let walks = floor.join("path_data_files");
+        std::fs::create_dir_all(&walks).unwrap();
+        std::fs::copy(dir.join("floor_info.json"), floor.join("floor_info.json")).unwrap();
+        let mut files: Vec<_> = std::fs::read_dir(dir.join("path_data_files"))
+            .unwrap()
+            .map(|e| e.unwrap().path())
+            .collect();
+        files.sort();
+        for f in &files {
+            let mut text = String::new();
+            std::io::Read::read_to_string(
+                &mut flate2::read::GzDecoder::new(std::fs::File::open(f).unwrap()),
+                &mut text,
+            )
+            .unwrap();
+            let stripped: Vec<String> = text
+                .lines()
+                .filter(|l| !l.contains("\tTYPE_ROTATION_VECTOR\t"))
+                .map(|l| {
+                    if l.contains("\tTYPE_WIFI\t") {
+                        l.split('\t').take(6).collect::<Vec<_>>().join("\t")
+                    } else {
+                        l.to_string()
+                    }
+                })
+                .collect();
+            let out = f.file_name().unwrap().to_string_lossy().replace(".gz", "");
+            std::fs::write(walks.join(out), stripped.join("\n")).unwrap();
+        }
+        let full = Dataset::open(&dir, &IlcOptions::default()).unwrap();
+        let old = Dataset::open(&floor, &IlcOptions::default()).unwrap();
+        assert_eq!(old.users.len(), full.users.len());
+        let w = old.warnings.join("\n");
+        assert!(
+            w.contains("the compass heading is computed from the accelerometer")
+                && w.contains("without last_seen_ms"),
+            "{w}"
+        );
+        // The compass against the rotation vector, at the rotation vector's times.
+        let mut off: Vec<f64> = Vec::new();
+        for (a, b) in full.users.iter().zip(&old.users) {
+            let mut k = 0;
+            for h in &a.heading {
+                while k + 1 < b.heading.len() && b.heading[k].t < h.t {
+                    k += 1;
+                }
+                if b.heading.get(k).is_some_and(|s| s.t == h.t) {
+                    off.push(rfslam::variables::wrap_angle(b.heading[k].heading - h.heading).abs());
+                }
+            }
+        }
+        off.sort_by(f64::total_cmp);
+        let median = off[off.len() / 2].to_degrees();
+        let p90 = off[off.len() * 9 / 10].to_degrees();
+        // WiFi entries kept: the RSS rule against last_seen_ms.
+        let entries = |ds: &Dataset| -> usize {
+            ds.users
+                .iter()
+                .flat_map(|u| &u.scans)
+                .map(|s| s.readings.len())
+                .sum()
+        };
+        let kept = entries(&old) as f64 / entries(&full) as f64;
+        let ev = pdr_at_waypoints(&old, &Pdr::default());
+        let e = ev.errors;
+        eprintln!(
+            "{name} stripped: compass off the rotation vector by {median:.2} deg (median, p90 {p90:.2}, {} samples); WiFi entries kept {kept:.3} of last_seen_ms's; PDR median {:.2} rmse {:.2}",
+            off.len(),
+            e.median,
+            e.rmse
+        );
+        assert!(off.len() > 100_000 && median < 2.0 && p90 < 6.0);
+        assert!((0.9..1.2).contains(&kept), "{kept}");
+        assert!(ev.skipped.is_empty(), "{:?}", ev.skipped);
+        assert!(e.rmse <= rmse_max, "{name}: rmse {}", e.rmse);
+    }
+}

@@ -17,6 +17,10 @@ pub enum Quantity {
     Acceleration,
     /// Received signal strength, dBm: from -200 (no receiver reports less) to 0.
     Rss,
+    /// Magnetometer component, uT: 1e4 (phone magnetometers saturate at 1000-5000 uT; the earth's is ~50).
+    MagneticField,
+    /// Gyroscope component, rad/s: 1000 (phone gyroscopes saturate at 35-70 rad/s).
+    AngularRate,
 }
 
 impl Quantity {
@@ -29,6 +33,14 @@ impl Quantity {
             Quantity::Acceleration => (
                 v.abs() <= 1e3,
                 "beyond 1000 m/s^2 (about 100 g), more than any phone reports",
+            ),
+            Quantity::MagneticField => (
+                v.abs() <= 1e4,
+                "beyond 10000 uT, more than any phone magnetometer reports",
+            ),
+            Quantity::AngularRate => (
+                v.abs() <= 1e3,
+                "beyond 1000 rad/s, more than any phone gyroscope reports",
             ),
             Quantity::Rss => (
                 (-200.0..=0.0).contains(&v),
@@ -64,6 +76,10 @@ mod tests {
         assert!(Angle.out_of_range(-37.7).is_none());
         assert!(Acceleration.out_of_range(9.81).is_none());
         assert!(Acceleration.out_of_range(-1e308).is_some());
+        assert!(MagneticField.out_of_range(-48.5).is_none());
+        assert!(MagneticField.out_of_range(1e5).is_some());
+        assert!(AngularRate.out_of_range(3.1).is_none());
+        assert!(AngularRate.out_of_range(-1e4).is_some());
         assert!(Rss.out_of_range(-93.0).is_none());
         assert!(Rss.out_of_range(3.0).is_some());
         assert!(Rss.out_of_range(-1e9).is_some());

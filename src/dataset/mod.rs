@@ -1,6 +1,7 @@
 //! Phone logs: what each user's phone recorded (WiFi scans, motion, compass, ground truth), read from
 //! rfslam's own format (`docs/FORMAT.md`) or the ILC 2.0 competition logs, all in one convention:
 //! times in seconds, positions in metres, headings in radians counter-clockwise from +x (east).
+pub mod compass;
 pub mod floor_plan;
 pub mod format;
 pub mod ilc;
