@@ -548,6 +548,20 @@ fn check_truth_fingerprint(out: &std::path::Path, ds: &Dataset) -> crate::Result
     }
 }
 
+/// The start protocol a run used, as its `report.json` records it (`None` without a report or the key):
+/// it decides whether the run's accuracy was measured after an alignment (not under `anchored`).
+pub fn run_protocol(out: &std::path::Path) -> crate::Result<Option<crate::config::StartProtocol>> {
+    let path = out.join("report.json");
+    let Ok(text) = std::fs::read_to_string(&path) else {
+        return Ok(None);
+    };
+    let report: serde_json::Value = serde_json::from_str(&text)
+        .map_err(|e| crate::Error::parse(&path, e.line(), format!("not a run report: {e}")))?;
+    Ok(report
+        .pointer("/parameters/start/protocol")
+        .and_then(|v| serde_json::from_value(v.clone()).ok()))
+}
+
 /// Reads `OUT/trajectories/*.csv` of a run back as tracks (odometry poses) and estimates, matched to the
 /// dataset's users by name; returns them with the index of each track's user.
 #[allow(clippy::type_complexity)]

@@ -251,10 +251,14 @@ struct EvalArgs {
     /// The output folder of `rfslam run`.
     #[arg(long)]
     estimate: PathBuf,
-    /// Measure in the ground truth's frame as is (the anchored protocol) instead of after one rigid
-    /// alignment of all users.
-    #[arg(long)]
+    /// Measure in the ground truth's frame as is instead of after one rigid alignment of all users
+    /// (default: as the run measured itself, by its protocol in report.json: no alignment under
+    /// `anchored`, one alignment otherwise).
+    #[arg(long, conflicts_with = "align")]
     no_align: bool,
+    /// Measure after one rigid alignment of all users, whatever the run's protocol.
+    #[arg(long)]
+    align: bool,
 }
 
 #[derive(Args)]
@@ -726,7 +730,23 @@ fn run_eval(a: EvalArgs) -> Result<()> {
     let ds = open_dataset(&a.dataset, false)?;
     let (tracks, estimate, logs) = rfslam::evaluate::read_run(&a.estimate, &ds)?;
     let logs: Vec<&rfslam::dataset::UserLog> = logs.iter().map(|&i| &ds.users[i]).collect();
-    match rfslam::evaluate::accuracy(&tracks, &estimate, &logs, !a.no_align) {
+    let protocol = rfslam::evaluate::run_protocol(&a.estimate)?;
+    let align = if a.no_align || a.align {
+        a.align
+    } else {
+        protocol != Some(rfslam::config::StartProtocol::Anchored)
+    };
+    if let Some(p) = protocol.filter(|_| !(a.no_align || a.align)) {
+        eprintln!(
+            "measured as the run measured itself: start protocol {}, {} (--align / --no-align to choose)",
+            serde_json::to_value(p)
+                .ok()
+                .and_then(|v| v.as_str().map(String::from))
+                .unwrap_or_default(),
+            if align { "one rigid alignment" } else { "no alignment" }
+        );
+    }
+    match rfslam::evaluate::accuracy(&tracks, &estimate, &logs, align) {
         Some(acc) => {
             print!("{}", acc.table());
             Ok(())

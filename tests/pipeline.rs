@@ -1634,3 +1634,77 @@ fn walks_without_a_waypoint_are_localised_on_a_simulated_crowds_map() {
         );
     }
 }
+
+/// `rfslam eval` measures a run as the run measured itself: an anchored run in the ground truth's frame
+/// as it is (the run's own figures), unless asked to align.
+#[test]
+fn eval_follows_the_runs_protocol() {
+    let dir = common::scratch("pipeline_eval_anchored");
+    let data = dir.join("crowd");
+    let st = Command::new(common::rfslam_bin())
+        .args([
+            "simulate",
+            "--users",
+            "12",
+            "--duration",
+            "60",
+            "--seed",
+            "3",
+        ])
+        .args(["--start-anywhere", "--pdr", "step", "--out"])
+        .arg(&data)
+        .status()
+        .unwrap();
+    assert!(st.success());
+    let out = dir.join("out");
+    let o = Command::new(common::rfslam_bin())
+        .arg("run")
+        .arg(&data)
+        .args(["--backend", "rust", "--out"])
+        .arg(&out)
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let report: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("report.json")).unwrap()).unwrap();
+    assert_eq!(report["parameters"]["start"]["protocol"], "anchored");
+    let eval = |flag: Option<&str>| {
+        let o = Command::new(common::rfslam_bin())
+            .arg("eval")
+            .arg(&data)
+            .arg("--estimate")
+            .arg(&out)
+            .args(flag)
+            .output()
+            .unwrap();
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+        (
+            String::from_utf8_lossy(&o.stdout).into_owned(),
+            String::from_utf8_lossy(&o.stderr).into_owned(),
+        )
+    };
+    let row = |v: &serde_json::Value| {
+        format!(
+            "| C-SLAM-RF | {:.2} +/- {:.2} |",
+            v["mean"].as_f64().unwrap(),
+            v["std"].as_f64().unwrap()
+        )
+    };
+    let own = row(&report["accuracy"]["estimate"]);
+    let (text, note) = eval(None);
+    assert!(
+        text.contains(&own) && text.contains("with no alignment"),
+        "{own}\n{text}"
+    );
+    assert!(
+        note.contains("start protocol anchored, no alignment"),
+        "{note}"
+    );
+    let (aligned, _) = eval(Some("--align"));
+    assert!(
+        aligned.contains("after one rigid SE(2) alignment"),
+        "{aligned}"
+    );
+    let (same, _) = eval(Some("--no-align"));
+    assert_eq!(same, text);
+}
