@@ -1,6 +1,7 @@
 //! `cargo bench --bench solvers`: both backends on M3500, intel and city10000 from ../shared/data
 //! (Levenberg–Marquardt, default options, one thread), timed from the file's initial guess to the optimum.
-//! A synthetic grid graph is benchmarked too, so the bench runs without the shared data.
+//! A synthetic grid graph is benchmarked too, so the bench runs without the shared data. The `marginals`
+//! group times each backend's marginal covariances of every pose at the optimum (grid and intel).
 use criterion::{criterion_group, criterion_main, BenchmarkId, Criterion};
 use rfslam::optimizers::{self, SolverOptions};
 use rfslam::synth::GridWorld;
@@ -47,5 +48,28 @@ fn solvers(c: &mut Criterion) {
     group.finish();
 }
 
-criterion_group!(benches, solvers);
+fn marginals(c: &mut Criterion) {
+    let options = SolverOptions::default();
+    let mut group = c.benchmark_group("marginals");
+    group
+        .sample_size(10)
+        .measurement_time(Duration::from_secs(8))
+        .warm_up_time(Duration::from_secs(1));
+    for (name, graph) in graphs()
+        .into_iter()
+        .filter(|(n, _)| n == "grid2000" || n == "intel")
+    {
+        let rust = optimizers::RustBackend;
+        let optimum = optimizers::solve(&graph, &rust, &options).unwrap().poses;
+        for backend in optimizers::available_backends() {
+            let b = optimizers::backend_by_name(backend).unwrap();
+            group.bench_with_input(BenchmarkId::new(backend, &name), &graph, |bench, g| {
+                bench.iter(|| optimizers::marginals(g, &optimum, b.as_ref(), &options).unwrap())
+            });
+        }
+    }
+    group.finish();
+}
+
+criterion_group!(benches, solvers, marginals);
 criterion_main!(benches);

@@ -2,6 +2,7 @@
 // rfslam/pose_graph_2d.h, solves it with Levenberg–Marquardt and reports Ceres's summary back.
 #include "rfslam/cpp/bridge.h"
 
+#include <limits>
 #include <memory>
 #include <sstream>
 #include <stdexcept>
@@ -40,11 +41,18 @@ void Check(bool ok, const std::string& what) {
   if (!ok) throw std::invalid_argument(what);
 }
 
-CeresSummary Solve(rust::Slice<double> poses, rust::Slice<const uint8_t> fixed,
-                   rust::Slice<const int64_t> edge_from, rust::Slice<const uint32_t> edge_to,
-                   rust::Slice<const double> measurements, rust::Slice<const double> sqrt_info,
-                   rust::Slice<const uint8_t> edge_loss, rust::Slice<const LossSpec> losses,
-                   const CeresOptions& o, rust::Slice<const int32_t> elimination_group) {
+// A ceres::Problem over `poses` with the graph's residuals; it owns its cost functions, `losses` and
+// `manifold` must outlive it.
+struct BuiltProblem {
+  std::vector<std::unique_ptr<ceres::LossFunction>> losses;
+  Pose2Manifold manifold;
+  std::unique_ptr<ceres::Problem> problem;
+};
+
+std::unique_ptr<BuiltProblem> Build(rust::Slice<double> poses, rust::Slice<const uint8_t> fixed,
+                                    rust::Slice<const int64_t> edge_from, rust::Slice<const uint32_t> edge_to,
+                                    rust::Slice<const double> measurements, rust::Slice<const double> sqrt_info,
+                                    rust::Slice<const uint8_t> edge_loss, rust::Slice<const LossSpec> losses) {
   // Everything Ceres would CHECK-fail (abort) on is checked here first, so it becomes an exception.
   const size_t n = fixed.size();
   const size_t m = edge_to.size();
@@ -56,19 +64,19 @@ CeresSummary Solve(rust::Slice<double> poses, rust::Slice<const uint8_t> fixed,
   for (double v : measurements) Check(std::isfinite(v), "a measurement is not finite");
   for (double v : sqrt_info) Check(std::isfinite(v), "a square-root information entry is not finite");
 
-  std::vector<std::unique_ptr<ceres::LossFunction>> loss_objects;
-  for (const LossSpec& spec : losses) loss_objects.push_back(MakeLoss(spec));
-  Pose2Manifold manifold;
+  auto built = std::make_unique<BuiltProblem>();
+  for (const LossSpec& spec : losses) built->losses.push_back(MakeLoss(spec));
 
   ceres::Problem::Options problem_options;
   problem_options.manifold_ownership = ceres::DO_NOT_TAKE_OWNERSHIP;
   problem_options.loss_function_ownership = ceres::DO_NOT_TAKE_OWNERSHIP;
   problem_options.cost_function_ownership = ceres::TAKE_OWNERSHIP;
-  ceres::Problem problem(problem_options);
+  built->problem = std::make_unique<ceres::Problem>(problem_options);
+  ceres::Problem& problem = *built->problem;
 
   double* p = poses.data();
   for (size_t i = 0; i < n; ++i) {
-    problem.AddParameterBlock(p + 3 * i, 3, &manifold);
+    problem.AddParameterBlock(p + 3 * i, 3, &built->manifold);
     if (fixed[i] != 0) problem.SetParameterBlockConstant(p + 3 * i);
   }
   for (size_t k = 0; k < m; ++k) {
@@ -79,8 +87,8 @@ CeresSummary Solve(rust::Slice<double> poses, rust::Slice<const uint8_t> fixed,
     Check(from != static_cast<int64_t>(to), "edge " + std::to_string(k) + " joins a vertex to itself");
     ceres::LossFunction* loss = nullptr;
     if (edge_loss[k] != 255) {
-      Check(edge_loss[k] < loss_objects.size(), "edge " + std::to_string(k) + " has a bad loss index");
-      loss = loss_objects[edge_loss[k]].get();
+      Check(edge_loss[k] < built->losses.size(), "edge " + std::to_string(k) + " has a bad loss index");
+      loss = built->losses[edge_loss[k]].get();
     }
     const Eigen::Vector3d z(measurements[3 * k], measurements[3 * k + 1], measurements[3 * k + 2]);
     const Eigen::Map<const Eigen::Matrix<double, 3, 3, Eigen::RowMajor>> u(sqrt_info.data() + 9 * k);
@@ -90,6 +98,18 @@ CeresSummary Solve(rust::Slice<double> poses, rust::Slice<const uint8_t> fixed,
       problem.AddResidualBlock(new RelativePose2Error(z, u), loss, p + 3 * from, p + 3 * to);
     }
   }
+  return built;
+}
+
+CeresSummary Solve(rust::Slice<double> poses, rust::Slice<const uint8_t> fixed,
+                   rust::Slice<const int64_t> edge_from, rust::Slice<const uint32_t> edge_to,
+                   rust::Slice<const double> measurements, rust::Slice<const double> sqrt_info,
+                   rust::Slice<const uint8_t> edge_loss, rust::Slice<const LossSpec> losses,
+                   const CeresOptions& o, rust::Slice<const int32_t> elimination_group) {
+  const size_t n = fixed.size();
+  auto built = Build(poses, fixed, edge_from, edge_to, measurements, sqrt_info, edge_loss, losses);
+  ceres::Problem& problem = *built->problem;
+  double* p = poses.data();
 
   ceres::Solver::Options options;
   options.minimizer_type = ceres::TRUST_REGION;
@@ -171,7 +191,60 @@ CeresSummary Solve(rust::Slice<double> poses, rust::Slice<const uint8_t> fixed,
   return out;
 }
 
+// Fills `covariances` (9 row-major values per vertex; NaN for a fixed one) with ceres::Covariance
+// (sparse QR, the loss functions applied) at `poses`.
+void Covariances(rust::Slice<double> poses, rust::Slice<const uint8_t> fixed,
+                 rust::Slice<const int64_t> edge_from, rust::Slice<const uint32_t> edge_to,
+                 rust::Slice<const double> measurements, rust::Slice<const double> sqrt_info,
+                 rust::Slice<const uint8_t> edge_loss, rust::Slice<const LossSpec> losses, int32_t threads,
+                 rust::Slice<double> covariances) {
+  const size_t n = fixed.size();
+  Check(covariances.size() == 9 * n, "covariances must hold 9 values per vertex");
+  auto built = Build(poses, fixed, edge_from, edge_to, measurements, sqrt_info, edge_loss, losses);
+  double* p = poses.data();
+  ceres::Covariance::Options co;
+  co.num_threads = threads;
+  co.algorithm_type = ceres::SPARSE_QR;
+  co.sparse_linear_algebra_library_type =
+      ceres::IsSparseLinearAlgebraLibraryTypeAvailable(ceres::SUITE_SPARSE) ? ceres::SUITE_SPARSE
+                                                                            : ceres::EIGEN_SPARSE;
+  co.apply_loss_function = true;
+  ceres::Covariance covariance(co);
+  std::vector<std::pair<const double*, const double*>> blocks;
+  for (size_t i = 0; i < n; ++i) {
+    if (fixed[i] == 0) blocks.emplace_back(p + 3 * i, p + 3 * i);
+  }
+  if (!covariance.Compute(blocks, built->problem.get())) {
+    throw std::runtime_error(
+        "ceres::Covariance failed: J^T J at the estimate is rank deficient (some pose is not pinned by its "
+        "edges)");
+  }
+  for (size_t i = 0; i < n; ++i) {
+    double* out = covariances.data() + 9 * i;
+    if (fixed[i] != 0) {
+      for (int k = 0; k < 9; ++k) out[k] = std::numeric_limits<double>::quiet_NaN();
+    } else if (!covariance.GetCovarianceBlock(p + 3 * i, p + 3 * i, out)) {
+      throw std::runtime_error("ceres::Covariance has no block for vertex " + std::to_string(i));
+    }
+  }
+}
+
 }  // namespace
+
+void pose_graph_2d_covariances(rust::Slice<double> poses, rust::Slice<const uint8_t> fixed,
+                               rust::Slice<const int64_t> edge_from, rust::Slice<const uint32_t> edge_to,
+                               rust::Slice<const double> measurements, rust::Slice<const double> sqrt_info,
+                               rust::Slice<const uint8_t> edge_loss, rust::Slice<const LossSpec> losses,
+                               int32_t threads, rust::Slice<double> covariances) {
+  try {
+    Covariances(poses, fixed, edge_from, edge_to, measurements, sqrt_info, edge_loss, losses, threads,
+                covariances);
+  } catch (const std::exception&) {
+    throw;
+  } catch (...) {
+    throw std::runtime_error("unknown C++ exception in the Ceres backend");
+  }
+}
 
 CeresSummary solve_pose_graph_2d(rust::Slice<double> poses, rust::Slice<const uint8_t> fixed,
                                  rust::Slice<const int64_t> edge_from, rust::Slice<const uint32_t> edge_to,

@@ -21,5 +21,13 @@ CeresSummary solve_pose_graph_2d(rust::Slice<double> poses, rust::Slice<const ui
                                  rust::Slice<const uint8_t> edge_loss, rust::Slice<const LossSpec> losses,
                                  const CeresOptions& options, rust::Slice<const int32_t> elimination_group);
 
+// The poses' marginal covariances at `poses` (same graph arrays as above): 9 row-major values per vertex
+// into `covariances`, NaN for a fixed vertex. Throws std::runtime_error when J^T J is rank deficient.
+void pose_graph_2d_covariances(rust::Slice<double> poses, rust::Slice<const uint8_t> fixed,
+                               rust::Slice<const int64_t> edge_from, rust::Slice<const uint32_t> edge_to,
+                               rust::Slice<const double> measurements, rust::Slice<const double> sqrt_info,
+                               rust::Slice<const uint8_t> edge_loss, rust::Slice<const LossSpec> losses,
+                               int32_t threads, rust::Slice<double> covariances);
+
 }  // namespace ffi
 }  // namespace rfslam

@@ -181,6 +181,8 @@ pub struct SolverConfig {
     pub loop_loss: Option<RobustLoss>,
     /// Edge kinds whose variances are estimated from the data (variance components; beyond the paper).
     pub estimate_variances: Vec<EdgeKind>,
+    /// Each pose's marginal covariance at the solution (beyond the paper), written beside the estimate.
+    pub marginals: bool,
 }
 
 impl Default for SolverConfig {
@@ -196,6 +198,7 @@ impl Default for SolverConfig {
             ordering: FillOrdering::Auto,
             loop_loss: None,
             estimate_variances: Vec::new(),
+            marginals: false,
         }
     }
 }
@@ -565,6 +568,7 @@ pub const DOCS: &[(&str, &str)] = &[
     ("localize.heading_variance", "localisation: heading variance of the compass prior on each node, rad^2"),
     ("localize.rounds", "localisation: at most this many rounds of taking the priors again around the solved walk"),
     ("solver.estimate_variances", "edge kinds whose variances are estimated from the solved graph (variance components, Foerstner), e.g. [\"odometry\", \"fingerprint_loop\", \"turning_loop\"]: odometry and prior scale position and heading, loops and links position; empty: the noise models as given (paper)"),
+    ("solver.marginals", "compute each pose's marginal covariance at the solution (the diagonal blocks of (J^T J)^-1, robust losses applied, as ceres::Covariance; beyond the paper): trajectories/*.csv and the radio map get cov_xx, cov_xy, cov_yy (m^2)"),
     ("solver.max_iterations", "Levenberg-Marquardt iterations at most"),
     ("solver.threads", "solver threads"),
     ("solver.ordering", "sparse Cholesky ordering: auto (nested_dissection when its factor has under 0.6 of amd's nonzeros), amd (Ceres's default), nested_dissection (METIS; crowds)"),

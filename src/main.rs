@@ -132,6 +132,10 @@ struct SolveArgs {
     /// Write a JSON report (summary, timings, peak memory).
     #[arg(long)]
     report_json: Option<PathBuf>,
+    /// Write each vertex's marginal covariance at the solution as CSV (id, then the upper triangle of
+    /// its x, y, theta covariance; empty for a fixed vertex), computed by the same backend.
+    #[arg(long)]
+    marginals: Option<PathBuf>,
     /// Print the per-iteration table.
     #[arg(long)]
     iterations: bool,
@@ -468,6 +472,30 @@ fn run_solve(a: SolveArgs) -> Result<()> {
         }
         rfslam::io::write_g2o(&g, out)?;
     }
+    let marginals_seconds = match &a.marginals {
+        Some(path) => {
+            let m = optimizers::marginals(&loaded.graph, &sol.poses, backend.as_ref(), &options)?;
+            let mut text = String::from("id,xx,xy,xt,yy,yt,tt\n");
+            for (v, c) in loaded.graph.vertices().iter().zip(&m.covariances) {
+                text += &match c {
+                    Some(c) => format!(
+                        "{},{},{},{},{},{},{}\n",
+                        v.id,
+                        c[(0, 0)],
+                        c[(0, 1)],
+                        c[(0, 2)],
+                        c[(1, 1)],
+                        c[(1, 2)],
+                        c[(2, 2)]
+                    ),
+                    None => format!("{},,,,,,\n", v.id),
+                };
+            }
+            rfslam::output::write_file_atomically(path, text.as_bytes())?;
+            Some(m.seconds)
+        }
+        None => None,
+    };
     sol.summary.timings.total_seconds = start.elapsed().as_secs_f64();
     if !a.quiet {
         if a.iterations {
@@ -483,6 +511,9 @@ fn run_solve(a: SolveArgs) -> Result<()> {
             load_seconds,
             w = 10
         );
+        if let Some(t) = marginals_seconds {
+            println!("Marginal covariances:{t:>w$.6}", w = 21);
+        }
     }
     if let Some(path) = &a.report_json {
         let total = start.elapsed().as_secs_f64();

@@ -226,3 +226,49 @@ fn odometry_scales_agree() {
     }
     assert!(max_pose_difference(&a.0.poses, &b.0.poses) < 1e-5);
 }
+
+/// Both backends' marginal covariances at the same estimate agree: on a grid world with and without a
+/// robust loss on its loops, and on the Intel benchmark (anisotropic information, 1728 poses).
+#[test]
+fn marginals_agree() {
+    let compare = |g: &rfslam::graph::PoseGraph, o: &SolverOptions, what: &str| {
+        let sol = optimizers::solve(g, &RustBackend, o).unwrap();
+        let r = optimizers::marginals(g, &sol.poses, &RustBackend, o).unwrap();
+        let c = optimizers::marginals(g, &sol.poses, &CeresBackend, o).unwrap();
+        let mut worst: f64 = 0.0;
+        for (a, b) in r.covariances.iter().zip(&c.covariances) {
+            match (a, b) {
+                (Some(a), Some(b)) => {
+                    let scale = b.abs().max().max(1e-12);
+                    worst = worst.max((a - b).abs().max() / scale);
+                }
+                (None, None) => {}
+                _ => panic!("{what}: one backend holds a vertex fixed that the other does not"),
+            }
+        }
+        eprintln!(
+            "{what}: marginals differ by {worst:.2e} (relative); rust {:.3} s, ceres {:.3} s",
+            r.seconds, c.seconds
+        );
+        assert!(worst < 1e-6, "{what}: {worst}");
+        assert_eq!(r.covariances.iter().filter(|c| c.is_none()).count(), 1);
+    };
+    let world = GridWorld {
+        poses: 400,
+        seed: 3,
+        ..Default::default()
+    };
+    let g = world.generate().graph;
+    compare(&g, &tight(), "grid world");
+    let robust = SolverOptions {
+        robust: RobustPolicy::on_loops(RobustLoss::Cauchy(1.0)),
+        ..tight()
+    };
+    compare(&g, &robust, "grid world, Cauchy loops");
+    if let Some(dir) = common::shared_or_skip("posegraph", "marginals_agree (intel)") {
+        let g = rfslam::io::read_graph(&dir.join("intel.g2o"))
+            .unwrap()
+            .graph;
+        compare(&g, &tight(), "intel.g2o");
+    }
+}

@@ -39,6 +39,7 @@ fn solves_writes_graph_and_report() {
     for backend in backends {
         let out = dir.join(format!("{backend}.g2o"));
         let report = dir.join(format!("{backend}.json"));
+        let cov = dir.join(format!("{backend}_cov.csv"));
         let o = solve(&[
             &input,
             "--backend",
@@ -47,6 +48,8 @@ fn solves_writes_graph_and_report() {
             out.to_str().unwrap(),
             "--report-json",
             report.to_str().unwrap(),
+            "--marginals",
+            cov.to_str().unwrap(),
         ]);
         assert!(o.status.success(), "{}", stderr(&o));
         let text = String::from_utf8_lossy(&o.stdout);
@@ -78,6 +81,16 @@ fn solves_writes_graph_and_report() {
         assert!((back.chi2() - final_chi2).abs() <= 1e-12 * final_chi2.max(1.0));
         assert!(final_chi2 < v["initial_chi2"].as_f64().unwrap());
         assert!(back.vertices()[0].fixed);
+        // One row per vertex: the gauge empty, the others a positive variance on the diagonal.
+        let text = std::fs::read_to_string(&cov).unwrap();
+        let rows: Vec<&str> = text.lines().collect();
+        assert_eq!(rows[0], "id,xx,xy,xt,yy,yt,tt");
+        assert_eq!(rows[1], "0,,,,,,");
+        for r in &rows[2..] {
+            let v: Vec<f64> = r.split(',').map(|x| x.parse().unwrap()).collect();
+            assert!(v[1] > 0.0 && v[4] > 0.0 && v[6] > 0.0, "{r}");
+        }
+        assert_eq!(rows.len(), 4);
     }
     // The input is never overwritten.
     let o = solve(&[&input, "--backend", "rust", "--out", &input]);

@@ -1708,3 +1708,106 @@ fn eval_follows_the_runs_protocol() {
     let (same, _) = eval(Some("--no-align"));
     assert_eq!(same, text);
 }
+
+/// `solver.marginals`: every node's position covariance beside its estimate (trajectories, radio map,
+/// report), positive definite, growing away from the gauge, and the same from both backends.
+#[test]
+fn marginals_are_written_beside_the_estimate() {
+    let dir = common::scratch("pipeline_marginals");
+    let data = dir.join("data");
+    let st = Command::new(common::rfslam_bin())
+        .args([
+            "simulate",
+            "--users",
+            "2",
+            "--duration",
+            "200",
+            "--seed",
+            "5",
+            "--out",
+        ])
+        .arg(&data)
+        .status()
+        .unwrap();
+    assert!(st.success());
+    let config = dir.join("marginals.toml");
+    std::fs::write(&config, "[solver]\nmarginals = true\n").unwrap();
+    let run = |backend: &str| {
+        let out = dir.join(format!("out_{backend}"));
+        let o = Command::new(common::rfslam_bin())
+            .arg("run")
+            .arg(&data)
+            .args(["--motion", "tango", "--backend", backend, "--config"])
+            .arg(&config)
+            .arg("--out")
+            .arg(&out)
+            .output()
+            .unwrap();
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+        assert!(String::from_utf8_lossy(&o.stdout).contains("marginals: position 1-sigma"));
+        out
+    };
+    let read = |out: &std::path::Path| -> Vec<[f64; 3]> {
+        let text = std::fs::read_to_string(out.join("trajectories/user1.csv")).unwrap();
+        let mut lines = text.lines();
+        assert!(lines
+            .next()
+            .unwrap()
+            .ends_with(",truth_x,truth_y,cov_xx,cov_xy,cov_yy"));
+        lines
+            .map(|l| {
+                let v: Vec<f64> = l
+                    .split(',')
+                    .rev()
+                    .take(3)
+                    .map(|x| x.parse().unwrap())
+                    .collect();
+                [v[2], v[1], v[0]]
+            })
+            .collect()
+    };
+    let rust = run("rust");
+    let cov = read(&rust);
+    // The gauge (user1's first node) is held fixed; every other node is uncertain, and more so later on.
+    assert_eq!(cov[0], [0.0; 3]);
+    for c in &cov[1..] {
+        assert!(
+            c[0] > 0.0 && c[2] > 0.0 && c[0] * c[2] > c[1] * c[1],
+            "{c:?}"
+        );
+    }
+    assert!(cov[cov.len() - 1][0] + cov[cov.len() - 1][2] > cov[1][0] + cov[1][2]);
+    let map: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(rust.join("radio_map.json")).unwrap())
+            .unwrap();
+    let first = &map["fingerprints"][1]["cov"];
+    assert_eq!(first.as_array().map(|a| a.len()), Some(3));
+    let csv = std::fs::read_to_string(rust.join("radio_map.csv")).unwrap();
+    assert!(csv.starts_with("user,t,x,y,bssid,rss_dbm,cov_xx,cov_xy,cov_yy\n"));
+    let report: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(rust.join("report.json")).unwrap()).unwrap();
+    assert!(report["marginals"]["median_sigma"].as_f64().unwrap() > 0.0);
+    if cfg!(feature = "ceres") {
+        let ceres = read(&run("ceres"));
+        for (a, b) in cov.iter().zip(&ceres) {
+            for k in 0..3 {
+                assert!(
+                    (a[k] - b[k]).abs() <= 1e-6 * (1e-9 + b[0].abs() + b[2].abs()),
+                    "{a:?} {b:?}"
+                );
+            }
+        }
+    }
+    // Off by default: the paper's outputs, no covariance columns.
+    let plain = dir.join("plain");
+    let o = Command::new(common::rfslam_bin())
+        .arg("run")
+        .arg(&data)
+        .args(["--motion", "tango", "--backend", "rust", "--out"])
+        .arg(&plain)
+        .output()
+        .unwrap();
+    assert!(o.status.success());
+    let text = std::fs::read_to_string(plain.join("trajectories/user1.csv")).unwrap();
+    assert!(text.lines().next().unwrap().ends_with(",truth_x,truth_y"));
+}

@@ -87,6 +87,20 @@ mod ffi {
             options: &CeresOptions,
             elimination_group: &[i32],
         ) -> Result<CeresSummary>;
+
+        #[allow(clippy::too_many_arguments)]
+        fn pose_graph_2d_covariances(
+            poses: &mut [f64],
+            fixed: &[u8],
+            edge_from: &[i64],
+            edge_to: &[u32],
+            measurements: &[f64],
+            sqrt_info: &[f64],
+            edge_loss: &[u8],
+            losses: &[LossSpec],
+            threads: i32,
+            covariances: &mut [f64],
+        ) -> Result<()>;
     }
 }
 
@@ -302,6 +316,42 @@ impl Backend for CeresBackend {
             ..Default::default()
         };
         Ok(Solution { poses, summary })
+    }
+
+    fn marginals(
+        &self,
+        graph: &PoseGraph,
+        options: &SolverOptions,
+    ) -> Result<crate::optimizers::Marginals> {
+        let start = Instant::now();
+        let mut flat = flatten(graph, options)?;
+        let mut out = vec![0.0; 9 * graph.vertices().len()];
+        ffi::pose_graph_2d_covariances(
+            &mut flat.poses,
+            &flat.fixed,
+            &flat.from,
+            &flat.to,
+            &flat.z,
+            &flat.sqrt_info,
+            &flat.loss_of_edge,
+            &flat.losses,
+            options.threads as i32,
+            &mut out,
+        )
+        .map_err(|e| Error::Solve {
+            backend: "ceres",
+            message: e.what().to_string(),
+        })?;
+        let covariances = graph
+            .vertices()
+            .iter()
+            .zip(out.chunks_exact(9))
+            .map(|(v, c)| (!v.fixed).then(|| nalgebra::Matrix3::from_row_slice(c)))
+            .collect();
+        Ok(crate::optimizers::Marginals {
+            covariances,
+            seconds: start.elapsed().as_secs_f64(),
+        })
     }
 }
 

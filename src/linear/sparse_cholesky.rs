@@ -57,6 +57,25 @@ impl SparseCholesky {
         self.ordering
     }
 
+    /// Solves for `cols` right-hand sides at once (column-major in `rhs`) with the last successful
+    /// factorisation.
+    pub fn solve_columns_in_place(&mut self, rhs: &mut [f64], cols: usize) -> Result<(), String> {
+        assert!(self.factored, "solve before a successful factorisation");
+        let n = self.pattern.dim();
+        assert_eq!(rhs.len(), n * cols);
+        let mut mem =
+            MemBuffer::try_new(self.symbolic.solve_in_place_scratch::<f64>(cols, self.par))
+                .map_err(|_| "out of memory for the solve".to_string())?;
+        let llt = LltRef::<'_, usize, f64>::new(&self.symbolic, &self.l_values);
+        llt.solve_in_place_with_conj(
+            Conj::No,
+            MatMut::from_column_major_slice_mut(rhs, n, cols),
+            self.par,
+            MemStack::new(&mut mem),
+        );
+        Ok(())
+    }
+
     /// Nonzeros of the factor `L`.
     pub fn factor_nnz(&self) -> usize {
         self.symbolic.len_val()

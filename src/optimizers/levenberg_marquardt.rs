@@ -50,10 +50,14 @@ impl Backend for RustBackend {
         summary.timings.total_seconds = summary.timings.solve_seconds;
         Ok(Solution { poses: x, summary })
     }
+
+    fn marginals(&self, graph: &PoseGraph, options: &SolverOptions) -> Result<super::Marginals> {
+        super::marginals::rust_marginals(graph, options)
+    }
 }
 
 /// One edge, resolved to free-block indices and pattern slots.
-struct CompiledEdge {
+pub(super) struct CompiledEdge {
     vi: Option<usize>,
     vj: usize,
     bi: Option<u32>,
@@ -65,15 +69,15 @@ struct CompiledEdge {
     loss: Option<RobustLoss>,
 }
 
-struct Problem {
+pub(super) struct Problem {
     edges: Vec<CompiledEdge>,
     /// Free block -> vertex index.
-    free: Vec<usize>,
-    pattern: BlockPattern,
+    pub(super) free: Vec<usize>,
+    pub(super) pattern: BlockPattern,
 }
 
 impl Problem {
-    fn new(graph: &PoseGraph, options: &SolverOptions) -> Self {
+    pub(super) fn new(graph: &PoseGraph, options: &SolverOptions) -> Self {
         let (pattern, block_of, free) = BlockPattern::of_free_poses(graph);
         let edges = graph
             .edges()
@@ -104,7 +108,7 @@ impl Problem {
         }
     }
 
-    fn dim(&self) -> usize {
+    pub(super) fn dim(&self) -> usize {
         3 * self.free.len()
     }
 
@@ -132,17 +136,17 @@ impl Problem {
 
 /// A linearisation: the (robust-corrected) whitened residuals and Jacobians per edge, `J^T J` in the
 /// pattern's upper CSC values and the gradient `J^T r`.
-struct Linearization {
+pub(super) struct Linearization {
     r: Vec<Vector3<f64>>,
     ji: Vec<Matrix3<f64>>,
     jj: Vec<Matrix3<f64>>,
-    h: Vec<f64>,
+    pub(super) h: Vec<f64>,
     g: Vec<f64>,
     cost: f64,
 }
 
 impl Linearization {
-    fn new(p: &Problem) -> Self {
+    pub(super) fn new(p: &Problem) -> Self {
         let m = p.edges.len();
         Linearization {
             r: vec![Vector3::zeros(); m],
@@ -155,7 +159,7 @@ impl Linearization {
     }
 
     /// Evaluates at `poses`; returns false when anything is non-finite.
-    fn evaluate(
+    pub(super) fn evaluate(
         &mut self,
         p: &Problem,
         poses: &[Pose2],

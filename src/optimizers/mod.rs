@@ -1,11 +1,13 @@
 //! Solving a pose graph: the options every backend takes, the summary every backend returns, and the
 //! [`Backend`] trait that makes backends interchangeable.
 pub mod levenberg_marquardt;
+mod marginals;
 pub mod odometry_scale;
 mod summary;
 pub mod variance_components;
 
 pub use levenberg_marquardt::RustBackend;
+pub use marginals::Marginals;
 pub use odometry_scale::{solve_estimating_scales, ScaleOptions, ScaleReport};
 pub use summary::{IterationLog, SolveSummary, Termination, Timings};
 pub use variance_components::{
@@ -192,6 +194,9 @@ pub trait Backend: Sync {
     fn name(&self) -> &'static str;
     /// Minimises the objective from the graph's poses. The graph is valid and its gauge fixed.
     fn solve(&self, graph: &PoseGraph, options: &SolverOptions) -> Result<Solution>;
+    /// The poses' marginal covariances at the graph's poses ([`Marginals`]). The graph is valid and its
+    /// gauge fixed.
+    fn marginals(&self, graph: &PoseGraph, options: &SolverOptions) -> Result<Marginals>;
 }
 
 /// The backends compiled into this build, by name.
@@ -226,6 +231,27 @@ pub fn available_backends() -> Vec<&'static str> {
         v.insert(0, "ceres");
     }
     v
+}
+
+/// The marginal covariances of `poses` (one per vertex, e.g. a [`solve`]'s solution) in `graph`, with
+/// the gauge [`solve`] fixes, by any backend.
+pub fn marginals(
+    graph: &PoseGraph,
+    poses: &[Pose2],
+    backend: &dyn Backend,
+    options: &SolverOptions,
+) -> Result<Marginals> {
+    options.validate()?;
+    if poses.len() != graph.vertices().len() || poses.iter().any(|p| !p.is_finite()) {
+        return Err(Error::Invalid(format!(
+            "marginals: {} finite poses needed, one per vertex",
+            graph.vertices().len()
+        )));
+    }
+    let mut g = graph.clone();
+    g.set_poses(poses);
+    g.fix_gauge();
+    backend.marginals(&g, options)
 }
 
 /// Solves a graph with any backend: validates the options, fixes the gauge (the first vertex of every

@@ -8,6 +8,7 @@ mod pose_graph;
 pub(crate) mod progress;
 mod radio;
 mod solve;
+pub use solve::Uncertainty;
 mod summary;
 mod tracks;
 mod unanchored;
@@ -102,6 +103,12 @@ pub struct PipelineResult {
     pub scales: Option<ScaleReport>,
     /// With `refit.enabled`: how each walk was moved after the solve (`estimate` is then the moved one).
     pub refit: Option<crate::refit::RefitReport>,
+    /// With `solver.marginals`: the poses' covariances at the solution, and per track each node's
+    /// position covariance `[xx, xy, yy]` at the estimate (turned and stretched with its walk's refit).
+    pub marginals: Option<crate::optimizers::Marginals>,
+    pub covariances: Option<Vec<Vec<[f64; 3]>>>,
+    /// Their summary.
+    pub uncertainty: Option<solve::Uncertainty>,
     /// Anchored starts: the walks with no waypoint, placed on the anchored walks' map after the solve
     /// (`start.unanchored = "localize"`); not part of the graph, the estimate or the radio map.
     pub localized: Vec<crate::localize::LocalizedWalk>,
@@ -303,6 +310,10 @@ pub fn run(ds: &Dataset, opts: &PipelineOptions) -> Result<PipelineResult> {
     } else {
         (estimate, None)
     };
+    let covariances = solved.marginals.as_ref().map(|m| {
+        let moves = refit.as_ref().map(|r| r.moves.as_slice());
+        solve::per_track_covariances(&tracks, &built.first_vertex, m, moves)
+    });
     let localized = if free.is_empty() {
         Vec::new()
     } else {
@@ -374,6 +385,11 @@ pub fn run(ds: &Dataset, opts: &PipelineOptions) -> Result<PipelineResult> {
         variances: solved.variances,
         scales: solved.scales,
         refit,
+        uncertainty: covariances
+            .as_deref()
+            .and_then(|c| Uncertainty::of(c, solved.marginals.as_ref().map_or(0.0, |m| m.seconds))),
+        marginals: solved.marginals,
+        covariances,
         localized,
         frames,
         axes,

@@ -98,6 +98,9 @@ struct Report<'a> {
     /// With `refit.enabled`: how each walk was moved after the solve (rotation and scale about its first
     /// node, then a translation; the positions written are the moved ones).
     refit: Option<Refit<'a>>,
+    /// With `solver.marginals`: the spread of the nodes' position uncertainty (each node's covariance is
+    /// in its trajectory and radio-map rows).
+    marginals: Option<&'a super::Uncertainty>,
     /// With `frames.enabled` (common start): the yaw each Tango-style track's frame was turned by.
     frames: Option<Frames<'a>>,
     /// With `motion.building_axes`: the walking directions the step headings were snapped to.
@@ -159,9 +162,29 @@ pub fn write_outputs(r: &PipelineResult, ds: &Dataset, cfg: &Config, out: &Path)
     })
 }
 
-/// The columns of `trajectories/NAME.csv`.
-const TRAJECTORY_HEADER: &str =
-    "t,x,y,theta,odometry_x,odometry_y,odometry_theta,truth_x,truth_y\n";
+/// The columns of `trajectories/NAME.csv` (and, with `solver.marginals`, [`COVARIANCE_COLUMNS`]).
+const TRAJECTORY_HEADER: &str = "t,x,y,theta,odometry_x,odometry_y,odometry_theta,truth_x,truth_y";
+
+/// A node's position covariance, m^2, appended to its trajectory and radio-map rows with
+/// `solver.marginals`.
+const COVARIANCE_COLUMNS: &str = ",cov_xx,cov_xy,cov_yy";
+
+fn trajectory_header(r: &PipelineResult) -> String {
+    let cov = if r.covariances.is_some() {
+        COVARIANCE_COLUMNS
+    } else {
+        ""
+    };
+    format!("{TRAJECTORY_HEADER}{cov}\n")
+}
+
+/// `,xx,xy,yy` for node `k` of track `t` with `solver.marginals`, else nothing.
+fn covariance_fields(r: &PipelineResult, t: usize, k: usize) -> String {
+    r.covariances.as_ref().map_or(String::new(), |c| {
+        let [a, b, d] = c[t][k];
+        format!(",{a},{b},{d}")
+    })
+}
 
 /// One CSV per walk: estimate, odometry and ground truth at every node; the walks localised on the map
 /// too (no truth, by construction).
@@ -169,13 +192,13 @@ fn write_trajectories(r: &PipelineResult, ds: &Dataset, traj: &Path) -> Result<(
     std::fs::create_dir_all(traj).map_err(io(traj))?;
     for (t, tr) in r.tracks.iter().enumerate() {
         let log = &ds.users[r.user_of_track[t]];
-        let mut s = String::from(TRAJECTORY_HEADER);
+        let mut s = trajectory_header(r);
         for (k, n) in tr.nodes.iter().enumerate() {
             let e = r.estimate[t][k];
             let g = ground_truth_at(&log.ground_truth, n.t);
             let _ = writeln!(
                 s,
-                "{},{},{},{},{},{},{},{},{}",
+                "{},{},{},{},{},{},{},{},{}{}",
                 n.t,
                 e.x,
                 e.y,
@@ -184,18 +207,21 @@ fn write_trajectories(r: &PipelineResult, ds: &Dataset, traj: &Path) -> Result<(
                 n.pose.y,
                 n.pose.theta,
                 g.map_or(String::new(), |g| g[0].to_string()),
-                g.map_or(String::new(), |g| g[1].to_string())
+                g.map_or(String::new(), |g| g[1].to_string()),
+                covariance_fields(r, t, k)
             );
         }
         write(&traj.join(format!("{}.csv", safe(&tr.user))), &s)?;
     }
     // Walks with no waypoint, placed on the map: the same columns (no truth, by construction).
+    // Not in the graph: no covariance either.
+    let no_cov = if r.covariances.is_some() { ",,," } else { "" };
     for w in &r.localized {
-        let mut s = String::from(TRAJECTORY_HEADER);
+        let mut s = trajectory_header(r);
         for (n, e) in w.track.nodes.iter().zip(&w.placed.poses) {
             let _ = writeln!(
                 s,
-                "{},{},{},{},{},{},{},,",
+                "{},{},{},{},{},{},{},,{no_cov}",
                 n.t, e.x, e.y, e.theta, n.pose.x, n.pose.y, n.pose.theta
             );
         }
@@ -296,6 +322,7 @@ fn write_report(r: &PipelineResult, ds: &Dataset, cfg: &Config, path: &Path) -> 
                 })
                 .collect(),
         }),
+        marginals: r.uncertainty.as_ref(),
         frames: r.frames.as_ref().map(|f| Frames {
             reference: f.reference.map(|k| r.tracks[k].user.as_str()),
             votes: f.votes,
@@ -368,7 +395,12 @@ fn write_radio_map_csv(r: &PipelineResult, ds: &Dataset, path: &Path) -> Result<
     let mut w = std::io::BufWriter::with_capacity(1 << 20, file);
     let mut f = ryu::Buffer::new();
     let mut row = String::new();
-    w.write_all(b"user,t,x,y,bssid,rss_dbm\n")
+    let cov = if r.covariances.is_some() {
+        COVARIANCE_COLUMNS
+    } else {
+        ""
+    };
+    w.write_all(format!("user,t,x,y,bssid,rss_dbm{cov}\n").as_bytes())
         .map_err(io(path))?;
     for (t, tr) in r.tracks.iter().enumerate() {
         let log = &ds.users[r.user_of_track[t]];
@@ -382,6 +414,7 @@ fn write_radio_map_csv(r: &PipelineResult, ds: &Dataset, path: &Path) -> Result<
                 row.push_str(f.format(v));
             }
             row.push(',');
+            let tail = covariance_fields(r, t, k);
             for rd in &log.scans[n.scan].readings {
                 w.write_all(row.as_bytes()).map_err(io(path))?;
                 w.write_all(ds.bssids.name(rd.bssid).as_bytes())
@@ -389,6 +422,7 @@ fn write_radio_map_csv(r: &PipelineResult, ds: &Dataset, path: &Path) -> Result<
                 w.write_all(b",").map_err(io(path))?;
                 w.write_all(f.format(rd.rss_dbm).as_bytes())
                     .map_err(io(path))?;
+                w.write_all(tail.as_bytes()).map_err(io(path))?;
                 w.write_all(b"\n").map_err(io(path))?;
             }
         }
@@ -404,6 +438,9 @@ fn write_radio_map_json(r: &PipelineResult, ds: &Dataset, path: &Path) -> Result
         x: f64,
         y: f64,
         theta: f64,
+        /// With `solver.marginals`: the position covariance `[xx, xy, yy]`, m^2.
+        #[serde(skip_serializing_if = "Option::is_none")]
+        cov: Option<[f64; 3]>,
         /// `[bssid index, rss dBm]`, all readings of the scan (not only those above theta_r).
         readings: Vec<(u32, f64)>,
     }
@@ -431,6 +468,7 @@ fn write_radio_map_json(r: &PipelineResult, ds: &Dataset, path: &Path) -> Result
                 x: p.x,
                 y: p.y,
                 theta: p.theta,
+                cov: r.covariances.as_ref().map(|c| c[t][k]),
                 readings: scan.readings.iter().map(|r| (r.bssid, r.rss_dbm)).collect(),
             });
         }

@@ -5,7 +5,8 @@ use crate::error::Result;
 use crate::graph::PoseGraph;
 use crate::motion::Track;
 use crate::optimizers::{
-    self, ScaleOptions, ScaleReport, Solution, SolverOptions, VarianceOptions, VarianceReport,
+    self, Marginals, ScaleOptions, ScaleReport, Solution, SolverOptions, VarianceOptions,
+    VarianceReport,
 };
 use crate::robust::RobustPolicy;
 use crate::variables::Pose2;
@@ -17,6 +18,8 @@ pub(super) struct Solved {
     pub graph: PoseGraph,
     pub variances: Option<VarianceReport>,
     pub scales: Option<ScaleReport>,
+    /// With `solver.marginals`: the poses' covariances at the solution, on the same backend.
+    pub marginals: Option<Marginals>,
 }
 
 /// Solves the graph: odometry scales first (they change the odometry), then variance components on the
@@ -90,12 +93,97 @@ pub(super) fn solve(
         (solution, graph, Some(report))
     };
     warnings.extend(solution.summary.warnings.iter().cloned());
+    let marginals = if cfg.solver.marginals {
+        Some(optimizers::marginals(
+            &graph,
+            &solution.poses,
+            backend.as_ref(),
+            &solver_options,
+        )?)
+    } else {
+        None
+    };
     Ok(Solved {
         solution,
         graph,
         variances,
         scales,
+        marginals,
     })
+}
+
+/// Each track's nodes' position covariances `[xx, xy, yy]` (m^2; zero for the gauge, held fixed), each
+/// walk's turned and stretched as the walk refit moved it (`moves`, one per track).
+pub(super) fn per_track_covariances(
+    tracks: &[Track],
+    first_vertex: &[usize],
+    marginals: &Marginals,
+    moves: Option<&[crate::refit::WalkMove]>,
+) -> Vec<Vec<[f64; 3]>> {
+    tracks
+        .iter()
+        .zip(first_vertex)
+        .enumerate()
+        .map(|(t, (tr, &v))| {
+            let (sin, cos) = moves.map_or(0.0, |m| m[t].rotation).sin_cos();
+            let s2 = moves.map_or(1.0, |m| m[t].scale).powi(2);
+            (v..v + tr.nodes.len())
+                .map(|k| {
+                    let Some([a, b, c]) = marginals.position(k) else {
+                        return [0.0; 3];
+                    };
+                    // s^2 R C R^T
+                    let xx = cos * cos * a - 2.0 * sin * cos * b + sin * sin * c;
+                    let xy = sin * cos * (a - c) + (cos * cos - sin * sin) * b;
+                    let yy = sin * sin * a + 2.0 * sin * cos * b + cos * cos * c;
+                    [s2 * xx, s2 * xy, s2 * yy]
+                })
+                .collect()
+        })
+        .collect()
+}
+
+/// How sure the solve is of the nodes' positions (`solver.marginals`): each node's 1-sigma semi-major
+/// axis (the square root of its position covariance's largest eigenvalue), m, over the nodes not held
+/// fixed.
+#[derive(Clone, Copy, Debug, serde::Serialize)]
+pub struct Uncertainty {
+    pub median_sigma: f64,
+    pub p90_sigma: f64,
+    pub max_sigma: f64,
+    pub seconds: f64,
+}
+
+impl Uncertainty {
+    pub fn of(covariances: &[Vec<[f64; 3]>], seconds: f64) -> Option<Uncertainty> {
+        let mut sigma: Vec<f64> = covariances
+            .iter()
+            .flatten()
+            .filter(|c| c.iter().any(|v| *v != 0.0))
+            .map(|&[a, b, c]| {
+                let l = 0.5 * (a + c) + (0.25 * (a - c).powi(2) + b * b).sqrt();
+                l.max(0.0).sqrt()
+            })
+            .collect();
+        if sigma.is_empty() {
+            return None;
+        }
+        sigma.sort_by(f64::total_cmp);
+        let at = |q: f64| sigma[((sigma.len() - 1) as f64 * q).round() as usize];
+        Some(Uncertainty {
+            median_sigma: at(0.5),
+            p90_sigma: at(0.9),
+            max_sigma: at(1.0),
+            seconds,
+        })
+    }
+
+    pub fn summary_line(&self) -> String {
+        format!(
+            "marginals: position 1-sigma (semi-major axis) median {:.2} m, p90 {:.2} m, max {:.2} m ({:.3} s); written as cov_xx, cov_xy, cov_yy",
+            self.median_sigma, self.p90_sigma, self.max_sigma, self.seconds
+        )
+    }
 }
 
 /// The solved poses of each track's nodes.

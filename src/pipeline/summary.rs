@@ -106,6 +106,9 @@ impl PipelineResult {
                 }
             ));
         }
+        if let Some(u) = &r.uncertainty {
+            out.push(u.summary_line());
+        }
         if !r.localized.is_empty() {
             let matched: usize = r.localized.iter().map(|w| w.placed.matched).sum();
             let nodes: usize = r.localized.iter().map(|w| w.placed.poses.len()).sum();
