@@ -150,8 +150,13 @@ fn benches(c: &mut Criterion) {
     });
     // A walk with no waypoint placed on that floor's map (`start.unanchored`, `rfslam localize`).
     let scans = |t: usize| floor.users[solved.user_of_track[t]].scans.as_slice();
-    let map =
-        rfslam::localize::RadioMap::of_walks(&solved.tracks, &solved.estimate, scans, &config);
+    let map = rfslam::localize::RadioMap::of_walks(
+        &solved.tracks,
+        &solved.estimate,
+        None,
+        scans,
+        &config,
+    );
     let walk = &floor.users[0];
     g.throughput(Throughput::Elements(1));
     g.bench_function("localize_60s_walk_on_100_walks_map", |b| {

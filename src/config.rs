@@ -453,6 +453,10 @@ pub struct LocalizeConfig {
     pub heading_variance: f64,
     /// At most this many rounds of taking the priors again around the solved walk.
     pub rounds: usize,
+    /// When the map carries its positions' covariances (`solver.marginals`): a match's kernel is
+    /// widened by its map position's covariance and lowered by as much (the kernel convolved with that
+    /// Gaussian), so that map fingerprints the solve was unsure of count less. Beyond the paper.
+    pub map_uncertainty: bool,
 }
 
 impl Default for LocalizeConfig {
@@ -468,6 +472,7 @@ impl Default for LocalizeConfig {
             prior_loss: 1.0,
             heading_variance: 0.1,
             rounds: 5,
+            map_uncertainty: false,
         }
     }
 }
@@ -567,6 +572,7 @@ pub const DOCS: &[(&str, &str)] = &[
     ("localize.prior_loss", "localisation: Cauchy scale on those priors (whitened)"),
     ("localize.heading_variance", "localisation: heading variance of the compass prior on each node, rad^2"),
     ("localize.rounds", "localisation: at most this many rounds of taking the priors again around the solved walk"),
+    ("localize.map_uncertainty", "localisation on a map with position covariances (solver.marginals): each match's kernel convolved with its map position's covariance, so uncertain map fingerprints count less (beyond the paper)"),
     ("solver.estimate_variances", "edge kinds whose variances are estimated from the solved graph (variance components, Foerstner), e.g. [\"odometry\", \"fingerprint_loop\", \"turning_loop\"]: odometry and prior scale position and heading, loops and links position; empty: the noise models as given (paper)"),
     ("solver.marginals", "compute each pose's marginal covariance at the solution (the diagonal blocks of (J^T J)^-1, robust losses applied, as ceres::Covariance; beyond the paper): trajectories/*.csv and the radio map get cov_xx, cov_xy, cov_yy (m^2)"),
     ("solver.max_iterations", "Levenberg-Marquardt iterations at most"),

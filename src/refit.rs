@@ -93,6 +93,8 @@ fn kernel_of(cfg: &RefitConfig) -> Kernel {
     Kernel {
         sigma: cfg.kernel_sigma,
         similarity_power: cfg.similarity_power,
+        // The refit's matches are between walks of the same solve, not on a map.
+        map_uncertainty: false,
     }
 }
 

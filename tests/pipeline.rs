@@ -986,6 +986,27 @@ fn localisation_leave_one_walk_out_on_a_real_floor() {
         .per_walk
         .iter()
         .all(|w| w.localized.len() == w.anchored_pdr.len() && w.rotation.abs() <= 0.3 + 1e-9));
+    // A map with its positions' covariances (`solver.marginals`), the fit trusting uncertain map
+    // fingerprints less (`localize.map_uncertainty`). Measured: median 3.44 -> 3.31 m, mean 4.38 -> 4.09 m.
+    let mut cfg = opts.config.clone();
+    cfg.solver.marginals = true;
+    cfg.localize.map_uncertainty = true;
+    let u = rfslam::localize::leave_one_out(&ds, &cfg, Default::default(), false).unwrap();
+    eprintln!(
+        "with the map's uncertainty: median {:.2} m (mean {:.2})",
+        u.localized.median, u.localized.mean
+    );
+    assert_eq!(u.walks, r.walks);
+    assert!(
+        u.localized.mean < r.localized.mean - 0.15,
+        "{}",
+        u.localized.mean
+    );
+    assert!(
+        u.localized.median < r.localized.median,
+        "{}",
+        u.localized.median
+    );
 }
 
 #[test]

@@ -205,7 +205,9 @@ fn leave_out(
     };
     let scans = |t: usize| rest.users[r.user_of_track[t]].scans.as_slice();
     let map = match positions {
-        MapPositions::Estimate => RadioMap::of_walks(&r.tracks, &r.estimate, scans, cfg),
+        MapPositions::Estimate => {
+            RadioMap::of_walks(&r.tracks, &r.estimate, r.covariances.as_deref(), scans, cfg)
+        }
         MapPositions::GroundTruth => {
             let mut map = RadioMap::default();
             for (t, tr) in r.tracks.iter().enumerate() {

@@ -30,6 +30,7 @@ impl LocalizeConfig {
         Kernel {
             sigma: self.kernel_sigma,
             similarity_power: self.similarity_power,
+            map_uncertainty: self.map_uncertainty,
         }
     }
 }
@@ -103,11 +104,28 @@ pub const SUPPORT_FLOOR: f64 = 1e-3;
 pub struct Kernel {
     pub sigma: f64,
     pub similarity_power: f64,
+    /// Convolve the spatial kernel with each map position's covariance, when the map has them.
+    pub map_uncertainty: bool,
 }
 
 impl Kernel {
     pub fn weight(&self, s: f64, d2: f64) -> f64 {
         self.similarity_weight(s) * self.spatial(d2)
+    }
+
+    /// The spatial part for a match at map fingerprint `j`, `d` away: [`Kernel::spatial`], or with
+    /// `map_uncertainty` on a map with covariances, the kernel convolved with the position's uncertainty
+    /// taken isotropic (`v = (xx + yy) / 2`): `sigma^2 / (sigma^2 + v) * exp(-d^2 / (2 (sigma^2 + v)))`.
+    /// (With the full 2x2 covariance instead, the leave-one-out medians on ILC moved by -0.09 to +0.23 m,
+    /// worse on three of four maps.)
+    pub fn spatial_at(&self, map: &RadioMap, j: usize, d: [f64; 2]) -> f64 {
+        let d2 = d[0] * d[0] + d[1] * d[1];
+        let Some([a, _, c]) = map.covariance(j).filter(|_| self.map_uncertainty) else {
+            return self.spatial(d2);
+        };
+        let s2 = self.sigma * self.sigma;
+        let t = s2 + 0.5 * (a + c);
+        s2 / t * (-d2 / (2.0 * t)).exp()
     }
 
     /// The similarity's part, `s^similarity_power`: the same for a match wherever the walk is moved, so
@@ -132,7 +150,7 @@ fn support(map: &RadioMap, m: &[(f64, usize)], q: [f64; 2], kernel: &Kernel) -> 
     m.iter()
         .map(|&(w, j)| {
             let p = map.position(j);
-            w * kernel.spatial((p[0] - q[0]).powi(2) + (p[1] - q[1]).powi(2))
+            w * kernel.spatial_at(map, j, [p[0] - q[0], p[1] - q[1]])
         })
         .sum()
 }
@@ -441,6 +459,8 @@ fn local_fixes(
             let (mut sx, mut sy, mut sw) = (0.0, 0.0, 0.0);
             for &(s, j) in m {
                 let p = map.position(j);
+                // The plain kernel: with the map's uncertainty here too (not only in the fit), the
+                // leave-one-out medians on ILC moved by -0.04 to +0.10 m, worse on three of four maps.
                 let w = kernel.weight(s, (p[0] - q.x).powi(2) + (p[1] - q.y).powi(2));
                 sx += w * p[0];
                 sy += w * p[1];
@@ -699,6 +719,33 @@ pub(crate) mod tests {
             "rotation {}",
             fit.rotation
         );
+    }
+
+    #[test]
+    fn the_map_uncertainty_widens_and_lowers_the_kernel() {
+        let mut map = RadioMap::default();
+        map.insert([0.0, 0.0], fingerprint_at([0.0, 0.0]));
+        let plain = LocalizeConfig::default().kernel();
+        let on = Kernel {
+            map_uncertainty: true,
+            ..plain
+        };
+        // Without covariances (or with the option off) it is the plain kernel.
+        for d in [[0.0, 0.0], [1.0, 2.0]] {
+            let d2 = d[0] * d[0] + d[1] * d[1];
+            assert_eq!(on.spatial_at(&map, 0, d), plain.spatial(d2));
+        }
+        // A map position known to 2 m^2 (xx 3, yy 1): sigma^2 / (sigma^2 + 2) at the place itself, and
+        // a wider fall-off, so that 4 m away it supports more than the plain kernel.
+        let with = RadioMap::of_walks(&[], &[], Some(&[]), |_| &[], &Config::default());
+        assert!(!with.has_covariances());
+        let mut map = RadioMap::default();
+        map.insert([0.0, 0.0], fingerprint_at([0.0, 0.0]));
+        map.covariances.push([3.0, 0.5, 1.0]);
+        let s2 = plain.sigma * plain.sigma;
+        assert!((on.spatial_at(&map, 0, [0.0, 0.0]) - s2 / (s2 + 2.0)).abs() < 1e-12);
+        assert_eq!(plain.spatial_at(&map, 0, [1.0, 0.0]), plain.spatial(1.0));
+        assert!(on.spatial_at(&map, 0, [4.0, 0.0]) > plain.spatial(16.0));
     }
 
     #[test]

@@ -17,6 +17,9 @@ pub struct RadioMap {
     fingerprints: Vec<Fingerprint>,
     /// Per BSSID id: `(fingerprint, value)`, in insertion order.
     postings: Vec<Vec<(u32, f32)>>,
+    /// Per fingerprint, its position covariance `[xx, xy, yy]` (m^2) when the map carries them
+    /// (`solver.marginals`); empty otherwise.
+    pub(super) covariances: Vec<[f64; 3]>,
 }
 
 impl RadioMap {
@@ -27,6 +30,8 @@ impl RadioMap {
         struct Entry {
             x: f64,
             y: f64,
+            #[serde(default)]
+            cov: Option<[f64; 3]>,
             readings: Vec<(u32, f64)>,
         }
         #[derive(Deserialize)]
@@ -63,6 +68,23 @@ impl RadioMap {
             readings.sort_by_key(|r| r.bssid);
             readings.dedup_by_key(|r| r.bssid);
             map.push([e.x, e.y], &Scan { t: 0.0, readings }, cfg);
+            if let Some(c) = e.cov {
+                if !is_covariance(&c) {
+                    return Err(Error::Invalid(format!(
+                        "{}: fingerprint {k} has a covariance {c:?} that is not positive semi-definite",
+                        path.display()
+                    )));
+                }
+                map.covariances.push(c);
+            }
+        }
+        if !map.covariances.is_empty() && map.covariances.len() != map.len() {
+            return Err(Error::Invalid(format!(
+                "{}: {} of {} fingerprints have a covariance: all or none must",
+                path.display(),
+                map.covariances.len(),
+                map.len()
+            )));
         }
         if map.is_empty() {
             return Err(Error::Invalid(format!(
@@ -74,10 +96,12 @@ impl RadioMap {
     }
 
     /// The map of solved walks: every node's fingerprint at its pose in `estimate` (one pose per node of
-    /// `tracks`), `scans(t)` being track `t`'s user's scans.
+    /// `tracks`), `scans(t)` being track `t`'s user's scans; with `covariances` (a run's, one per node),
+    /// each position's uncertainty too.
     pub fn of_walks<'a>(
         tracks: &[Track],
         estimate: &[Vec<Pose2>],
+        covariances: Option<&[Vec<[f64; 3]>]>,
         scans: impl Fn(usize) -> &'a [Scan],
         cfg: &Config,
     ) -> Self {
@@ -88,7 +112,20 @@ impl RadioMap {
                 map.push([p.x, p.y], &scans[n.scan], cfg);
             }
         }
+        if let Some(c) = covariances {
+            map.covariances = c.iter().flatten().copied().collect();
+            debug_assert_eq!(map.covariances.len(), map.len());
+        }
         map
+    }
+
+    /// Fingerprint `j`'s position covariance `[xx, xy, yy]`, when the map carries them.
+    pub fn covariance(&self, j: usize) -> Option<[f64; 3]> {
+        self.covariances.get(j).copied()
+    }
+
+    pub fn has_covariances(&self) -> bool {
+        !self.covariances.is_empty()
     }
 
     pub fn push(&mut self, position: [f64; 2], scan: &Scan, cfg: &Config) {
@@ -166,9 +203,54 @@ impl RadioMap {
     }
 }
 
+fn is_covariance(c: &[f64; 3]) -> bool {
+    c.iter().all(|v| v.is_finite()) && c[0] >= 0.0 && c[2] >= 0.0 && c[0] * c[2] >= c[1] * c[1]
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn a_written_map_keeps_its_covariances_and_bad_ones_are_refused() {
+        let dir = std::env::temp_dir().join(format!("rfslam-map-cov-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let write = |name: &str, covs: [&str; 2]| {
+            let path = dir.join(name);
+            let text = format!(
+                r#"{{"frame": "f", "bssids": ["aa:00:00:00:00:01"], "fingerprints": [
+                    {{"user": "u", "t": 0.0, "x": 1.0, "y": 2.0, "theta": 0.0{}, "readings": [[0, -50.0]]}},
+                    {{"user": "u", "t": 1.0, "x": 2.0, "y": 2.0, "theta": 0.0{}, "readings": [[0, -60.0]]}}]}}"#,
+                covs[0], covs[1]
+            );
+            std::fs::write(&path, text).unwrap();
+            RadioMap::load(&path, &mut BssidTable::default(), &Config::default())
+        };
+        let map = write(
+            "ok.json",
+            [r#", "cov": [0.5, 0.1, 0.4]"#, r#", "cov": [0.0, 0.0, 0.0]"#],
+        )
+        .unwrap();
+        assert_eq!(map.covariance(0), Some([0.5, 0.1, 0.4]));
+        assert_eq!(map.covariance(1), Some([0.0; 3]));
+        let plain = write("plain.json", ["", ""]).unwrap();
+        assert!(!plain.has_covariances() && plain.covariance(0).is_none());
+        let e = write(
+            "bad.json",
+            [r#", "cov": [0.1, 0.5, 0.1]"#, r#", "cov": [0.0, 0.0, 0.0]"#],
+        )
+        .unwrap_err()
+        .to_string();
+        assert!(
+            e.contains("fingerprint 0") && e.contains("positive semi-definite"),
+            "{e}"
+        );
+        let e = write("half.json", [r#", "cov": [0.1, 0.0, 0.1]"#, ""])
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("1 of 2 fingerprints have a covariance"), "{e}");
+        std::fs::remove_dir_all(&dir).unwrap();
+    }
 
     #[test]
     fn the_index_finds_what_a_scan_of_the_whole_map_finds() {

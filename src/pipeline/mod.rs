@@ -322,6 +322,7 @@ pub fn run(ds: &Dataset, opts: &PipelineOptions) -> Result<PipelineResult> {
                 tracks: &tracks,
                 user_of_track: &user_of_track,
                 estimate: &estimate,
+                covariances: covariances.as_deref(),
             };
             unanchored::localize_walks(ds, anchored, free, &free_links, cfg, w)
         })

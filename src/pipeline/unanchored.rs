@@ -15,6 +15,8 @@ pub(super) struct Anchored<'a> {
     /// Index into the dataset's users of each track.
     pub user_of_track: &'a [usize],
     pub estimate: &'a [Vec<Pose2>],
+    /// With `solver.marginals`: each node's position covariance.
+    pub covariances: Option<&'a [Vec<[f64; 3]>]>,
 }
 
 /// Localises each walk of `free` on the anchored walks' map. `free_links` are the chain links between an
@@ -32,9 +34,10 @@ pub(super) fn localize_walks(
         tracks,
         user_of_track,
         estimate,
+        covariances,
     } = anchored;
     let scans = |t: usize| ds.users[user_of_track[t]].scans.as_slice();
-    let map = RadioMap::of_walks(tracks, estimate, scans, cfg);
+    let map = RadioMap::of_walks(tracks, estimate, covariances, scans, cfg);
     let n = tracks.len();
     let ties_of = |k: usize, track: &Track| -> Vec<PlaceTie> {
         let me = n + k;
