@@ -143,6 +143,7 @@ fn benches(c: &mut Criterion) {
                 &solved.fingerprints,
                 &[],
                 &config.refit,
+                None,
             )
             .1
             .mean_shift

@@ -408,6 +408,9 @@ pub struct RefitConfig {
     /// Keep the walks' common scale the dead reckoning's: the fitted scales are divided by their
     /// median, so the refit corrects each walk's step length relative to the others only.
     pub keep_common_scale: bool,
+    /// Weigh each match by how sure the solve was of the matched node (`solver.marginals`): the kernel
+    /// convolved with its position covariance.
+    pub map_uncertainty: bool,
 }
 
 impl Default for RefitConfig {
@@ -423,6 +426,7 @@ impl Default for RefitConfig {
             translation_sigma: 1.0,
             damping: 0.5,
             keep_common_scale: true,
+            map_uncertainty: false,
         }
     }
 }
@@ -552,6 +556,7 @@ pub const DOCS: &[(&str, &str)] = &[
     ("refit.scale_sigma", "refit: prior standard deviation of a walk's scale around 1"),
     ("refit.translation_sigma", "refit: prior standard deviation of a walk's translation, m"),
     ("refit.damping", "refit: each walk moves (1 - damping) of its fitted move (0.5: two walks that disagree meet half way instead of swapping)"),
+    ("refit.map_uncertainty", "refit: each match's kernel convolved with the matched node's position covariance, so nodes the solve was unsure of count less; needs solver.marginals = true (beyond the paper; docs/MOTION.md)"),
     ("refit.keep_common_scale", "refit: divide the fitted scales by their median, so the walks' common scale stays the dead reckoning's (nothing in the fit observes it, and on real floors the kernel fit shrinks walks by 1-4 % at the median, docs/MOTION.md)"),
     ("chain.enabled", "anchored starts: link each phone's walks recorded back to back, the end of one to the start of the next (beyond the paper: pins a walk's turn and stretch about its anchor; walks need their phone, from ILC headers or user.toml; a phone whose walks overlap in time is not chained; the links take no robust loss: they come from clocks, not WiFi)"),
     ("chain.max_gap", "chain: walks at most this long apart (last node to first node) are linked, s"),
@@ -639,6 +644,12 @@ impl Config {
 
     /// Values that make no sense are errors before anything runs.
     pub fn validate(&self) -> std::result::Result<(), String> {
+        if self.refit.enabled && self.refit.map_uncertainty && !self.solver.marginals {
+            return Err(
+                "refit.map_uncertainty needs the nodes' covariances: set solver.marginals = true"
+                    .into(),
+            );
+        }
         let f = &self.fingerprint;
         if !(f.rss_threshold.is_finite() && f.rss_threshold < 0.0) {
             return Err(format!(
@@ -921,6 +932,17 @@ pub fn from_toml<T: serde::de::DeserializeOwned>(text: &str, path: &Path) -> Res
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn the_refit_map_uncertainty_needs_the_marginals() {
+        let mut c = Config::default();
+        c.refit.enabled = true;
+        c.refit.map_uncertainty = true;
+        let e = c.validate().unwrap_err();
+        assert!(e.contains("solver.marginals"), "{e}");
+        c.solver.marginals = true;
+        assert!(c.validate().is_ok());
+    }
 
     #[test]
     fn auto_start_protocol_follows_the_dataset() {

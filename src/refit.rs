@@ -109,13 +109,16 @@ pub struct Tie {
 }
 
 /// Refits every walk of `estimate` (one pose per node of `tracks`) against the others; returns the moved
-/// estimate. `ties` (one list per walk, or empty) hold nodes near other walks' solved nodes.
+/// estimate. `ties` (one list per walk, or empty) hold nodes near other walks' solved nodes. With
+/// `covariances` (each node's position covariance, `refit.map_uncertainty`), a match on an uncertain
+/// node supports a wider place, less ([`Kernel::spatial_uncertain`]).
 pub fn refit(
     tracks: &[Track],
     estimate: &[Vec<Pose2>],
     fingerprints: &[Vec<Fingerprint>],
     ties: &[Vec<Tie>],
     cfg: &RefitConfig,
+    covariances: Option<&[Vec<[f64; 3]>]>,
 ) -> (Vec<Vec<Pose2>>, RefitReport) {
     let matches = matches_of(tracks, fingerprints, cfg);
     let kernel = kernel_of(cfg);
@@ -124,7 +127,7 @@ pub fn refit(
         .into_par_iter()
         .map(|t| {
             let ties = ties.get(t).unwrap_or(&none);
-            fit_move(t, estimate, &matches[t], ties, &kernel, cfg)
+            fit_move(t, estimate, &matches[t], ties, &kernel, cfg, covariances)
         })
         .collect();
     let common = common_scale(&fitted);
@@ -187,6 +190,7 @@ fn fit_move(
     ties: &[Tie],
     kernel: &Kernel,
     cfg: &RefitConfig,
+    covariances: Option<&[Vec<[f64; 3]>]>,
 ) -> Option<WalkMove> {
     let walk = &estimate[t];
     let first = walk.first()?;
@@ -231,7 +235,12 @@ fn fit_move(
                 let mut best: Vec<(usize, f64)> = Vec::with_capacity(matches[k].len());
                 for &(sw, u, j) in &weighted[k] {
                     let o = estimate[u][j];
-                    let w = sw * kernel.spatial((o.x - q.x).powi(2) + (o.y - q.y).powi(2));
+                    let d2 = (o.x - q.x).powi(2) + (o.y - q.y).powi(2);
+                    let w = sw
+                        * match covariances {
+                            Some(c) => kernel.spatial_uncertain(d2, c[u][j]),
+                            None => kernel.spatial(d2),
+                        };
                     match best.iter_mut().find(|(v, _)| *v == u) {
                         Some(b) => b.1 = b.1.max(w),
                         None => best.push((u, w)),
@@ -398,7 +407,7 @@ mod tests {
         let matches = matches_of(&tracks, &fps, &cfg);
         assert!(matches[0].iter().all(|m| !m.is_empty()));
         let kernel = kernel_of(&cfg);
-        let m = fit_move(0, &est, &matches[0], &[], &kernel, &cfg).unwrap();
+        let m = fit_move(0, &est, &matches[0], &[], &kernel, &cfg, None).unwrap();
         // The inverse of what the PDR did: -0.1 rad and 1 / 0.92 = 1.087 (the priors pull a little
         // towards the identity).
         assert!((m.rotation + 0.1).abs() < 0.02, "{m:?}");
@@ -432,6 +441,7 @@ mod tests {
             &[tie],
             &kernel_of(&cfg),
             &cfg,
+            None,
         )
         .unwrap();
         let pivot = [est[0][0].x, est[0][0].y];
@@ -455,7 +465,7 @@ mod tests {
         };
         let matches = matches_of(&tracks, &fps, &cfg);
         let kernel = kernel_of(&cfg);
-        let m = fit_move(0, &est, &matches[0], &[], &kernel, &cfg).unwrap();
+        let m = fit_move(0, &est, &matches[0], &[], &kernel, &cfg, None).unwrap();
         assert!(m.rotation.abs() <= 0.02 + 1e-9, "{m:?}");
         assert!((m.scale - 1.0).abs() <= 0.02 + 1e-9, "{m:?}");
         assert!(m.translation.iter().all(|t| t.abs() <= 0.2 + 1e-9), "{m:?}");
@@ -480,7 +490,7 @@ mod tests {
             enabled: true,
             ..Default::default()
         };
-        let (moved, report) = refit(&tracks, &est, &fps, &[], &cfg);
+        let (moved, report) = refit(&tracks, &est, &fps, &[], &cfg, None);
         let (before, after) = (mean_error(&est), mean_error(&moved));
         // Measured: 0.62 -> 0.43 m, the wrong walk moving half way (damping 0.5) and the others staying
         // within 0.2 m of where they walked.
@@ -508,8 +518,8 @@ mod tests {
             keep_common_scale: true,
             ..free.clone()
         };
-        let (_, f) = refit(&tracks, &est, &fps, &[], &free);
-        let (_, k) = refit(&tracks, &est, &fps, &[], &kept);
+        let (_, f) = refit(&tracks, &est, &fps, &[], &free, None);
+        let (_, k) = refit(&tracks, &est, &fps, &[], &kept, None);
         let mut scales: Vec<f64> = f.moves.iter().map(|m| m.scale).collect();
         scales.sort_by(f64::total_cmp);
         // Four walks: the median is the mean of the middle two, right walks' scales (the wrong one's
@@ -531,7 +541,7 @@ mod tests {
             .iter()
             .map(|w| vec![Fingerprint::default(); w.len()])
             .collect();
-        let (moved, r) = refit(&tracks, &est, &empty, &none, &kept);
+        let (moved, r) = refit(&tracks, &est, &empty, &none, &kept, None);
         assert_eq!(r.common_scale, 1.0);
         assert_eq!(moved, est);
     }
@@ -548,8 +558,8 @@ mod tests {
             damping: 0.5,
             ..full.clone()
         };
-        let (_, f) = refit(&tracks, &est, &fps, &[], &full);
-        let (moved, h) = refit(&tracks, &est, &fps, &[], &half);
+        let (_, f) = refit(&tracks, &est, &fps, &[], &full, None);
+        let (moved, h) = refit(&tracks, &est, &fps, &[], &half, None);
         assert!((h.moves[0].rotation - 0.5 * f.moves[0].rotation).abs() < 1e-12);
         assert!((h.moves[0].scale - 1.0 - 0.5 * (f.moves[0].scale - 1.0)).abs() < 1e-12);
         assert!(h.mean_shift > 0.0 && h.mean_shift < f.mean_shift);

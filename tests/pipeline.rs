@@ -754,6 +754,21 @@ fn anchored_walks_on_real_floors_end_better_than_their_dead_reckoning() {
             a.estimate.rmse,
             a.odometry.rmse
         );
+        // The refit weighing each match by the solve's covariance of the matched node
+        // (`refit.map_uncertainty`). Measured: F4 3.53 -> 3.34 m, B1 3.88 -> 3.83 m.
+        let mut sure = refit.clone();
+        sure.config.solver.marginals = true;
+        sure.config.refit.map_uncertainty = true;
+        let c = run(&ds, &sure).unwrap().accuracy.unwrap();
+        eprintln!(
+            "ILC {floor}, the refit with the map's uncertainty: RMSE {:.2} (median {:.2})",
+            c.estimate.rmse, c.estimate.median
+        );
+        assert!(
+            c.estimate.rmse < b.estimate.rmse,
+            "{floor}: {}",
+            c.estimate.rmse
+        );
         // Step headings snapped to the floor's walking directions (`motion.building_axes`), alone and with
         // the refit (configs/anchored_axes_refit.toml). Measured: F4 3.53 and 3.25 m (27 % below the raw
         // PDR), B1 3.88 and 3.71 m (23 %); the axes at -13.3 and -10.8 degrees, strength 0.45 and 0.44.

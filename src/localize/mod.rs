@@ -114,17 +114,23 @@ impl Kernel {
     }
 
     /// The spatial part for a match at map fingerprint `j`, `d` away: [`Kernel::spatial`], or with
-    /// `map_uncertainty` on a map with covariances, the kernel convolved with the position's uncertainty
-    /// taken isotropic (`v = (xx + yy) / 2`): `sigma^2 / (sigma^2 + v) * exp(-d^2 / (2 (sigma^2 + v)))`.
-    /// (With the full 2x2 covariance instead, the leave-one-out medians on ILC moved by -0.09 to +0.23 m,
-    /// worse on three of four maps.)
+    /// `map_uncertainty` on a map with covariances, [`Kernel::spatial_uncertain`] with its covariance.
+    /// (With the full 2x2 covariance instead of its isotropic part, the leave-one-out medians on ILC
+    /// moved by -0.09 to +0.23 m, worse on three of four maps.)
     pub fn spatial_at(&self, map: &RadioMap, j: usize, d: [f64; 2]) -> f64 {
         let d2 = d[0] * d[0] + d[1] * d[1];
-        let Some([a, _, c]) = map.covariance(j).filter(|_| self.map_uncertainty) else {
-            return self.spatial(d2);
-        };
+        match map.covariance(j).filter(|_| self.map_uncertainty) {
+            Some(c) => self.spatial_uncertain(d2, c),
+            None => self.spatial(d2),
+        }
+    }
+
+    /// The kernel convolved with a position's uncertainty `c = [xx, xy, yy]` taken isotropic
+    /// (`v = (xx + yy) / 2`): `sigma^2 / (sigma^2 + v) * exp(-d2 / (2 (sigma^2 + v)))`, an uncertain
+    /// place supporting a wider area, less; [`Kernel::spatial`] where `c` is zero.
+    pub fn spatial_uncertain(&self, d2: f64, c: [f64; 3]) -> f64 {
         let s2 = self.sigma * self.sigma;
-        let t = s2 + 0.5 * (a + c);
+        let t = s2 + 0.5 * (c[0] + c[2]);
         s2 / t * (-d2 / (2.0 * t)).exp()
     }
 

@@ -304,7 +304,20 @@ pub fn run(ds: &Dataset, opts: &PipelineOptions) -> Result<PipelineResult> {
     let (estimate, refit) = if cfg.refit.enabled {
         let (moved, report) = s.run(Step::Refit, |_| {
             let ties = crate::chain::refit_ties(&tracks, &chain);
-            crate::refit::refit(&tracks, &estimate, &fingerprints, &ties, &cfg.refit)
+            // The matched nodes' covariances at the solve, before any walk moved.
+            let cov = solved
+                .marginals
+                .as_ref()
+                .filter(|_| cfg.refit.map_uncertainty)
+                .map(|m| solve::per_track_covariances(&tracks, &built.first_vertex, m, None));
+            crate::refit::refit(
+                &tracks,
+                &estimate,
+                &fingerprints,
+                &ties,
+                &cfg.refit,
+                cov.as_deref(),
+            )
         });
         (moved, Some(report))
     } else {
