@@ -1677,21 +1677,20 @@ fn walks_without_a_waypoint_are_localised_on_a_simulated_crowds_map() {
 fn eval_follows_the_runs_protocol() {
     let dir = common::scratch("pipeline_eval_anchored");
     let data = dir.join("crowd");
-    let st = Command::new(common::rfslam_bin())
-        .args([
-            "simulate",
+    common::simulate(
+        &data,
+        &[
             "--users",
             "12",
             "--duration",
             "60",
             "--seed",
             "3",
-        ])
-        .args(["--start-anywhere", "--pdr", "step", "--out"])
-        .arg(&data)
-        .status()
-        .unwrap();
-    assert!(st.success());
+            "--start-anywhere",
+            "--pdr",
+            "step",
+        ],
+    );
     let out = dir.join("out");
     let o = Command::new(common::rfslam_bin())
         .arg("run")
@@ -1751,21 +1750,7 @@ fn eval_follows_the_runs_protocol() {
 fn marginals_are_written_beside_the_estimate() {
     let dir = common::scratch("pipeline_marginals");
     let data = dir.join("data");
-    let st = Command::new(common::rfslam_bin())
-        .args([
-            "simulate",
-            "--users",
-            "2",
-            "--duration",
-            "200",
-            "--seed",
-            "5",
-            "--out",
-        ])
-        .arg(&data)
-        .status()
-        .unwrap();
-    assert!(st.success());
+    common::simulate(&data, &["--users", "2", "--duration", "200", "--seed", "5"]);
     let config = dir.join("marginals.toml");
     std::fs::write(&config, "[solver]\nmarginals = true\n").unwrap();
     let run = |backend: &str| {

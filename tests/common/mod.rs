@@ -58,3 +58,16 @@ pub fn copy_dir(from: &Path, to: &Path) {
         }
     }
 }
+
+/// Runs `rfslam simulate` with `args` into `out` (which it creates), failing the test if it fails.
+#[allow(dead_code)]
+pub fn simulate(out: &Path, args: &[&str]) {
+    let o = std::process::Command::new(rfslam_bin())
+        .arg("simulate")
+        .args(args)
+        .arg("--out")
+        .arg(out)
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+}
