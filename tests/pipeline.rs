@@ -1808,6 +1808,8 @@ fn marginals_are_written_beside_the_estimate() {
     let report: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(rust.join("report.json")).unwrap()).unwrap();
     assert!(report["marginals"]["median_sigma"].as_f64().unwrap() > 0.0);
+    let svg = std::fs::read_to_string(rust.join("plots/user_user1.svg")).unwrap();
+    assert!(svg.contains("95 % ellipses"));
     if cfg!(feature = "ceres") {
         let ceres = read(&run("ceres"));
         for (a, b) in cov.iter().zip(&ceres) {

@@ -579,8 +579,41 @@ impl View {
             "#1f77b4",
             Self::moved(&self.estimate, &r.estimate[t]),
         ));
+        if let Some(c) = &r.covariances {
+            p.segments.push(Segments {
+                name: "95 % ellipses (solver.marginals)".into(),
+                color: "#1f77b4".into(),
+                segments: self.ellipses(&r.estimate[t], &c[t]),
+            });
+        }
         self.floor_around(&mut p);
         p
+    }
+
+    /// The 95 % ellipse of every 5th node's position covariance, as short segments in the plot's frame.
+    fn ellipses(&self, poses: &[Pose2], cov: &[[f64; 3]]) -> Vec<([f64; 2], [f64; 2])> {
+        // chi2 with 2 degrees of freedom at 0.95.
+        let k = 5.991f64.sqrt();
+        let mut out = Vec::new();
+        for (p, &[a, b, c]) in poses.iter().zip(cov).step_by(5) {
+            if a <= 0.0 {
+                continue;
+            }
+            // C = L L^T, so p + k L (cos, sin) traces the ellipse.
+            let (l11, l21) = (a.sqrt(), b / a.sqrt());
+            let l22 = (c - l21 * l21).max(0.0).sqrt();
+            let at = |phi: f64| {
+                let (s, co) = phi.sin_cos();
+                let q = [p.x + k * l11 * co, p.y + k * (l21 * co + l22 * s)];
+                self.estimate.transform_point(q)
+            };
+            let n = 24;
+            for i in 0..n {
+                let phi = |i: usize| std::f64::consts::TAU * i as f64 / n as f64;
+                out.push((at(phi(i)), at(phi(i + 1))));
+            }
+        }
+        out
     }
 
     /// A walk localised on the map, dashed in black, over the anchored walks' stretches around it: the
