@@ -674,6 +674,12 @@ fn run_localize(a: LocalizeArgs) -> Result<()> {
     }
     let map_path = a.map.expect("clap requires it");
     let map = rfslam::localize::RadioMap::load(&map_path, &mut ds.bssids, &config)?;
+    if config.localize.map_uncertainty && !map.has_covariances() {
+        eprintln!(
+            "rfslam: warning: localize.map_uncertainty is on but {} has no position covariances (write it with solver.marginals = true): the plain kernel is used",
+            map_path.display()
+        );
+    }
     let mut csv = String::from("user,t,x,y,theta\n");
     // Each walk from its own PDR started at the origin (the config's start protocol is the map's); all
     // at once, reported in the input's order.
