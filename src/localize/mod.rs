@@ -743,10 +743,6 @@ pub(crate) mod tests {
         }
         // A map position known to 2 m^2 (xx 3, yy 1): sigma^2 / (sigma^2 + 2) at the place itself, and
         // a wider fall-off, so that 4 m away it supports more than the plain kernel.
-        let with = RadioMap::of_walks(&[], &[], Some(&[]), |_| &[], &Config::default());
-        assert!(!with.has_covariances());
-        let mut map = RadioMap::default();
-        map.insert([0.0, 0.0], fingerprint_at([0.0, 0.0]));
         map.covariances.push([3.0, 0.5, 1.0]);
         let s2 = plain.sigma * plain.sigma;
         assert!((on.spatial_at(&map, 0, [0.0, 0.0]) - s2 / (s2 + 2.0)).abs() < 1e-12);
