@@ -1,0 +1,244 @@
+//! `rfslam simulate`, `convert` and `pdr`: datasets made, converted and dead-reckoned.
+use clap::Args;
+use rfslam::error::{Error, Result};
+use std::path::PathBuf;
+
+use super::{open_dataset, same_file};
+
+#[derive(Args)]
+pub(super) struct SimulateArgs {
+    /// Output folder (must not exist or be empty).
+    #[arg(long)]
+    out: PathBuf,
+    /// A simulation config (TOML with the fields of docs/SIMULATOR.md's model; missing fields keep the
+    /// calibrated defaults). The options below override it.
+    #[arg(long)]
+    config: Option<PathBuf>,
+    /// Random seed [config default: 1].
+    #[arg(long)]
+    seed: Option<u64>,
+    /// Number of walkers [config default: 4].
+    #[arg(long)]
+    users: Option<usize>,
+    /// Walking time per user, seconds [config default: 600].
+    #[arg(long)]
+    duration: Option<f64>,
+    /// Which motion to write: tango (odometry.csv), step (accelerometer.csv and heading.csv) or both.
+    #[arg(long, default_value = "both")]
+    pdr: String,
+    /// Seconds between Tango-like poses [config default: 5, as the paper's Tango logged].
+    #[arg(long)]
+    tango_interval: Option<f64>,
+    /// Mobile hotspots: phones sharing WiFi, carried along walks of their own [config default: 5].
+    #[arg(long)]
+    hotspots: Option<usize>,
+    /// Attenuation per wall, dB; 0 simulates no walls [config default: the calibrated 8].
+    #[arg(long, allow_negative_numbers = true)]
+    wall_loss_db: Option<f64>,
+    /// Path-loss exponent [config default: the calibrated 3.5].
+    #[arg(long, allow_negative_numbers = true)]
+    path_loss_exponent: Option<f64>,
+    /// Start each user at a random intersection instead of the common start (for `start.protocol =
+    /// "unknown"`).
+    #[arg(long)]
+    start_anywhere: bool,
+    /// Start every Tango-like frame but the first user's in a random yaw, as VIO sessions do (for
+    /// `[frames] enabled = true`).
+    #[arg(long)]
+    turn_tango_frames: bool,
+    /// RSS at 1 m, dBm [config default: the calibrated -28].
+    #[arg(long, allow_negative_numbers = true)]
+    tx_power: Option<f64>,
+}
+
+#[derive(Args)]
+pub(super) struct ConvertArgs {
+    /// Input dataset.
+    input: PathBuf,
+    /// Output folder (must not exist or be empty).
+    #[arg(long)]
+    out: PathBuf,
+    /// ILC: keep WiFi entries re-reported from the phone's cache.
+    #[arg(long)]
+    keep_cached: bool,
+}
+
+#[derive(Args)]
+pub(super) struct PdrArgs {
+    /// Input dataset with ground truth.
+    input: PathBuf,
+    /// Step length model: fixed or weinberg.
+    #[arg(long, default_value = "fixed")]
+    step_model: String,
+    /// Fixed step length, metres.
+    #[arg(long, default_value_t = 0.7)]
+    step_length: f64,
+    /// Weinberg's K.
+    #[arg(long, default_value_t = 0.45)]
+    weinberg_k: f64,
+    /// Snap headings to the floor's walking directions, learned from all walks' steps (as
+    /// `[motion] building_axes`, with its default gate).
+    #[arg(long)]
+    building_axes: bool,
+    /// Write the per-walk evaluation as JSON.
+    #[arg(long)]
+    report_json: Option<PathBuf>,
+}
+
+pub(super) fn run_simulate(a: SimulateArgs) -> Result<()> {
+    let base = match &a.config {
+        Some(path) => rfslam::simulate::SimConfig::load(path)?,
+        None => rfslam::simulate::SimConfig::default(),
+    };
+    let cfg = rfslam::simulate::SimConfig {
+        seed: a.seed.unwrap_or(base.seed),
+        users: a.users.unwrap_or(base.users),
+        duration: a.duration.unwrap_or(base.duration),
+        tango_interval: a.tango_interval.unwrap_or(base.tango_interval),
+        mobile_hotspots: a.hotspots.unwrap_or(base.mobile_hotspots),
+        wall_loss_db: a.wall_loss_db.unwrap_or(base.wall_loss_db),
+        path_loss_exponent: a.path_loss_exponent.unwrap_or(base.path_loss_exponent),
+        tx_power: a.tx_power.unwrap_or(base.tx_power),
+        start_anywhere: a.start_anywhere || base.start_anywhere,
+        tango_frames_turned: a.turn_tango_frames || base.tango_frames_turned,
+        ..base
+    };
+    cfg.validate()
+        .map_err(|m| Error::Options(format!("simulation: {m}")))?;
+    let (tango, step) = match a.pdr.as_str() {
+        "both" => (true, true),
+        "tango" => (true, false),
+        "step" => (false, true),
+        other => {
+            return Err(Error::Options(format!(
+                "--pdr must be tango, step or both, got {other:?}"
+            )))
+        }
+    };
+    let mut ds = rfslam::simulate::simulate(&cfg);
+    for u in &mut ds.users {
+        if !tango {
+            u.odometry.clear();
+        }
+        if !step {
+            u.accelerometer.clear();
+            u.heading.clear();
+        }
+    }
+    // The config used, so the dataset says how it was made.
+    let made = format!(
+        "# rfslam simulate{}, motion written: {}\n{}",
+        a.config
+            .as_ref()
+            .map(|p| format!(" --config {}", p.display()))
+            .unwrap_or_default(),
+        a.pdr,
+        cfg.to_toml()
+    );
+    rfslam::dataset::format::write_dataset_with(&ds, &a.out, &[("simulation.toml", made)])?;
+    println!(
+        "simulated {} users, {} scans -> {}",
+        ds.users.len(),
+        ds.num_scans(),
+        a.out.display()
+    );
+    Ok(())
+}
+
+pub(super) fn run_convert(a: ConvertArgs) -> Result<()> {
+    if same_file(&a.out, &a.input) {
+        return Err(Error::Invalid(format!(
+            "refusing to overwrite the input {}",
+            a.input.display()
+        )));
+    }
+    let ds = open_dataset(&a.input, a.keep_cached)?;
+    rfslam::dataset::format::write_dataset(&ds, &a.out)?;
+    let readings: usize = ds
+        .users
+        .iter()
+        .flat_map(|u| &u.scans)
+        .map(|s| s.readings.len())
+        .sum();
+    println!(
+        "{}: {} users, {} scans ({:.1} APs per scan), {} BSSIDs -> {}",
+        ds.name,
+        ds.users.len(),
+        ds.num_scans(),
+        readings as f64 / ds.num_scans().max(1) as f64,
+        ds.bssids.len(),
+        a.out.display()
+    );
+    if !ds.skipped_records.is_empty() {
+        let s: Vec<String> = ds
+            .skipped_records
+            .iter()
+            .map(|(k, v)| format!("{k} {v}"))
+            .collect();
+        println!("skipped record types: {}", s.join(", "));
+    }
+    Ok(())
+}
+
+pub(super) fn run_pdr(a: PdrArgs) -> Result<()> {
+    use rfslam::motion::{Pdr, StepLength};
+    let step_length = match a.step_model.as_str() {
+        "fixed" => StepLength::Fixed {
+            metres: a.step_length,
+        },
+        "weinberg" => StepLength::Weinberg {
+            k: a.weinberg_k,
+            min: 0.3,
+            max: 1.2,
+        },
+        other => {
+            return Err(Error::Options(format!(
+                "unknown --step-model {other:?} (fixed or weinberg)"
+            )))
+        }
+    };
+    let ds = open_dataset(&a.input, false)?;
+    let mut pdr = Pdr {
+        step_length,
+        ..Default::default()
+    };
+    if a.building_axes {
+        let m = rfslam::config::MotionConfig::default();
+        match rfslam::evaluate::learn_building_axes(&ds, &pdr, m.axis_gate, m.axis_min_strength) {
+            Ok(axes) => {
+                println!(
+                    "building axes: walking directions {:.1} deg + k x 90 (strength {:.2}); headings within {:.1} deg snapped",
+                    axes.theta.to_degrees(),
+                    axes.strength,
+                    axes.gate.to_degrees()
+                );
+                pdr.axes = Some(axes);
+            }
+            Err(why) => eprintln!("rfslam: warning: --building-axes: {why}"),
+        }
+    }
+    let ev = rfslam::evaluate::pdr_at_waypoints(&ds, &pdr);
+    let e = &ev.errors;
+    println!(
+        "{}: {} walks dead-reckoned, {} skipped",
+        ds.name,
+        ev.walks.len(),
+        ev.skipped.len()
+    );
+    println!("protocol: {}", ev.protocol);
+    println!("| waypoints | mean | std | median | p90 | max | RMSE |");
+    println!("|---|---|---|---|---|---|---|");
+    println!(
+        "| {} | {:.2} | {:.2} | {:.2} | {:.2} | {:.2} | {:.2} |",
+        e.count, e.mean, e.std, e.median, e.p90, e.max, e.rmse
+    );
+    println!(
+        "PDR distance / waypoint polyline: median {:.3} (quartiles {:.3} - {:.3})",
+        ev.distance_ratio_median, ev.distance_ratio_q1, ev.distance_ratio_q3
+    );
+    if let Some(path) = &a.report_json {
+        let text = serde_json::to_string_pretty(&ev).expect("serialises");
+        rfslam::output::write_file_atomically(path, text.as_bytes())?;
+    }
+    Ok(())
+}

@@ -1,0 +1,239 @@
+//! `rfslam run`, `batch`, `config`, `eval` and `sweep`: the pipeline on datasets.
+use clap::Args;
+use rfslam::error::{Error, Result};
+use std::io::IsTerminal;
+use std::path::PathBuf;
+
+use super::{load_config, open_dataset, PipelineArgs};
+
+#[derive(Args)]
+pub(super) struct RunArgs {
+    /// The dataset.
+    dataset: PathBuf,
+    /// Output folder (must not exist or be empty).
+    #[arg(long)]
+    out: PathBuf,
+    #[command(flatten)]
+    pipeline: PipelineArgs,
+    /// A variance model trained elsewhere (model.json of another run) instead of training here.
+    #[arg(long)]
+    model: Option<PathBuf>,
+}
+
+#[derive(Args)]
+pub(super) struct BatchArgs {
+    /// The datasets (rfslam folders, ILC floors or walk files), e.g. `ilc20/*/*`.
+    #[arg(required = true)]
+    datasets: Vec<PathBuf>,
+    /// Output folder (must not exist or be empty): one folder per dataset, summary.md, .csv and .svg.
+    #[arg(long)]
+    out: PathBuf,
+    #[command(flatten)]
+    pipeline: PipelineArgs,
+    /// One variance model (model.json of another run) for every dataset instead of training on each.
+    #[arg(long)]
+    model: Option<PathBuf>,
+    /// Datasets run at once (each run is parallel inside as well).
+    #[arg(long, default_value_t = 1)]
+    jobs: usize,
+}
+
+#[derive(Args)]
+pub(super) struct ConfigArgs {
+    /// Print the configuration as commented TOML.
+    #[arg(long)]
+    print: bool,
+    /// A configuration file to check and print merged over the defaults.
+    #[arg(long)]
+    config: Option<PathBuf>,
+}
+
+#[derive(Args)]
+pub(super) struct EvalArgs {
+    /// The dataset with ground truth.
+    dataset: PathBuf,
+    /// The output folder of `rfslam run`.
+    #[arg(long)]
+    estimate: PathBuf,
+    /// Measure in the ground truth's frame as is instead of after one rigid alignment of all users
+    /// (default: as the run measured itself, by its protocol in report.json: no alignment under
+    /// `anchored`, one alignment otherwise).
+    #[arg(long, conflicts_with = "align")]
+    no_align: bool,
+    /// Measure after one rigid alignment of all users, whatever the run's protocol.
+    #[arg(long)]
+    align: bool,
+}
+
+#[derive(Args)]
+pub(super) struct SweepArgs {
+    /// The dataset (with ground truth).
+    dataset: PathBuf,
+    /// Parameter to vary (theta_r, theta_s, r, w, theta_f); repeat with --values for a grid.
+    #[arg(long, required = true)]
+    param: Vec<String>,
+    /// Comma-separated values, one --values per --param.
+    #[arg(long, required = true, allow_hyphen_values = true)]
+    values: Vec<String>,
+    /// Output folder (must not exist or be empty).
+    #[arg(long)]
+    out: PathBuf,
+    #[command(flatten)]
+    pipeline: PipelineArgs,
+}
+
+pub(super) fn run_batch(a: BatchArgs) -> Result<()> {
+    if a.jobs == 0 {
+        return Err(Error::Options("--jobs must be at least 1".into()));
+    }
+    let opts = rfslam::batch::BatchOptions {
+        config: a.pipeline.config()?,
+        model: a
+            .model
+            .as_deref()
+            .map(rfslam::model::VarianceModel::load)
+            .transpose()?,
+        jobs: a.jobs,
+        progress: std::io::stderr().is_terminal(),
+    };
+    let rows = rfslam::batch::run_batch(&a.datasets, &opts, &a.out)?;
+    print!("{}", rfslam::batch::markdown(&rows));
+    let failed: Vec<&str> = rows
+        .iter()
+        .filter(|r| r.outcome.is_err())
+        .map(|r| r.name.as_str())
+        .collect();
+    println!(
+        "wrote {}/ (one folder per dataset, summary.md, summary.csv, summary.svg)",
+        a.out.display()
+    );
+    if failed.is_empty() {
+        Ok(())
+    } else {
+        Err(Error::Invalid(format!(
+            "{} of {} datasets failed: {} (see the summary)",
+            failed.len(),
+            rows.len(),
+            failed.join(" ")
+        )))
+    }
+}
+
+pub(super) fn run_pipeline(a: RunArgs) -> Result<()> {
+    let config = a.pipeline.config()?;
+    rfslam::output::check_output_dir(&a.out)?;
+    let model = a
+        .model
+        .as_deref()
+        .map(rfslam::model::VarianceModel::load)
+        .transpose()?;
+    let read = std::time::Instant::now();
+    let ds = open_dataset(&a.dataset, false)?;
+    let read = read.elapsed().as_secs_f64();
+    let opts = rfslam::pipeline::PipelineOptions {
+        config: config.clone(),
+        model,
+        progress: std::io::stderr().is_terminal(),
+    };
+    let r = rfslam::pipeline::run(&ds, &opts)?;
+    for w in &r.warnings {
+        eprintln!("rfslam: warning: {w}");
+    }
+    let write = std::time::Instant::now();
+    rfslam::pipeline::outputs::write_outputs(&r, &ds, &config, &a.out)?;
+    let write = write.elapsed().as_secs_f64();
+    print!(
+        "{}",
+        r.full_report(
+            &ds.name,
+            config.fingerprint.rss_threshold,
+            Some([read, write])
+        )
+    );
+    println!("wrote {}", a.out.display());
+    Ok(())
+}
+
+pub(super) fn run_config(a: ConfigArgs) -> Result<()> {
+    let c = load_config(a.config.as_deref())?;
+    if a.print || a.config.is_none() {
+        print!("{}", c.to_commented_toml());
+    } else {
+        println!(
+            "{}: valid",
+            a.config
+                .as_ref()
+                .map(|p| p.display().to_string())
+                .unwrap_or_default()
+        );
+    }
+    Ok(())
+}
+
+pub(super) fn run_eval(a: EvalArgs) -> Result<()> {
+    let ds = open_dataset(&a.dataset, false)?;
+    let (tracks, estimate, logs) = rfslam::evaluate::read_run(&a.estimate, &ds)?;
+    let logs: Vec<&rfslam::dataset::UserLog> = logs.iter().map(|&i| &ds.users[i]).collect();
+    let protocol = rfslam::evaluate::run_protocol(&a.estimate)?;
+    let align = if a.no_align || a.align {
+        a.align
+    } else {
+        protocol != Some(rfslam::config::StartProtocol::Anchored)
+    };
+    if let Some(p) = protocol.filter(|_| !(a.no_align || a.align)) {
+        eprintln!(
+            "measured as the run measured itself: start protocol {}, {} (--align / --no-align to choose)",
+            serde_json::to_value(p)
+                .ok()
+                .and_then(|v| v.as_str().map(String::from))
+                .unwrap_or_default(),
+            if align { "one rigid alignment" } else { "no alignment" }
+        );
+    }
+    match rfslam::evaluate::accuracy(&tracks, &estimate, &logs, align) {
+        Some(acc) => {
+            print!("{}", acc.table());
+            Ok(())
+        }
+        None => Err(Error::Invalid(format!(
+            "{}: no ground truth at the estimate's times",
+            a.dataset.display()
+        ))),
+    }
+}
+
+pub(super) fn run_sweep(a: SweepArgs) -> Result<()> {
+    use rfslam::sweep::{self, Param};
+    if a.param.len() != a.values.len() {
+        return Err(Error::Options("give one --values per --param".into()));
+    }
+    let mut grid = Vec::new();
+    for (p, v) in a.param.iter().zip(&a.values) {
+        let values = v
+            .split(',')
+            .map(|x| {
+                x.trim()
+                    .parse::<f64>()
+                    .map_err(|_| Error::Options(format!("--values {v:?}: {x:?} is not a number")))
+            })
+            .collect::<Result<Vec<f64>>>()?;
+        grid.push((Param::from_name(p)?, values));
+    }
+    let config = a.pipeline.config()?;
+    rfslam::output::check_output_dir(&a.out)?;
+    let ds = open_dataset(&a.dataset, false)?;
+    let rows = sweep::sweep(&ds, &config, &grid, std::io::stderr().is_terminal())?;
+    let table = sweep::markdown(&rows);
+    rfslam::output::write_dir_atomically(&a.out, |dir| {
+        for (name, text) in [
+            ("sweep.csv", sweep::csv(&rows)),
+            ("sweep.md", table.clone()),
+            ("sweep.svg", sweep::plot(&rows)),
+        ] {
+            std::fs::write(dir.join(name), text).map_err(|e| Error::io(dir.join(name), e))?;
+        }
+        Ok(())
+    })?;
+    print!("{table}");
+    Ok(())
+}
