@@ -36,6 +36,8 @@ fn read_csv(
     let mut r = csv::ReaderBuilder::new()
         .has_headers(true)
         .trim(csv::Trim::All)
+        // Rows of the wrong length reach the column check below, which says so plainly.
+        .flexible(true)
         .from_path(file)
         .map_err(|e| Error::Invalid(format!("{}: {e}", file.display())))?;
     let got: Vec<String> = r
@@ -66,7 +68,12 @@ fn read_csv(
             return Err(Error::parse(
                 file,
                 line,
-                format!("expected {} columns, found {}", header.len(), rec.len()),
+                format!(
+                    "expected {} columns (`{}`), found {}",
+                    header.len(),
+                    header.join(","),
+                    rec.len()
+                ),
             ));
         }
         nums.clear();
@@ -591,7 +598,10 @@ mod tests {
         );
         std::fs::write(u.join(ODOMETRY), "t,x,y,theta\n0,0,0\n").unwrap();
         let e = read_dataset(&root).unwrap_err().to_string();
-        assert!(e.contains("odometry.csv:2:"), "{e}");
+        assert!(
+            e.contains("odometry.csv:2: expected 4 columns (`t,x,y,theta`), found 3"),
+            "{e}"
+        );
         std::fs::write(u.join(ODOMETRY), "t,x,y,theta\n0,zero,0,0\n").unwrap();
         let e = read_dataset(&root).unwrap_err().to_string();
         assert!(
