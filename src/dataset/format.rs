@@ -46,6 +46,16 @@ fn read_csv(
         .iter()
         .map(|h| h.to_string())
         .collect();
+    if got.is_empty() || got == [""] {
+        return Err(Error::parse(
+            file,
+            1,
+            format!(
+                "the file is empty (it needs the header `{}`)",
+                header.join(",")
+            ),
+        ));
+    }
     if got != header {
         return Err(Error::parse(
             file,
@@ -590,6 +600,12 @@ mod tests {
         std::fs::write(u.join(ODOMETRY), "t,x,y,theta\n0,0,0,0\n1,NaN,0,0\n").unwrap();
         let e = read_dataset(&root).unwrap_err().to_string();
         assert!(e.contains("odometry.csv:3:") && e.contains("NaN"), "{e}");
+        std::fs::write(u.join(ODOMETRY), "").unwrap();
+        let e = read_dataset(&root).unwrap_err().to_string();
+        assert!(
+            e.contains("odometry.csv:1: the file is empty (it needs the header `t,x,y,theta`)"),
+            "{e}"
+        );
         std::fs::write(u.join(ODOMETRY), "t,x,y\n0,0,0\n").unwrap();
         let e = read_dataset(&root).unwrap_err().to_string();
         assert!(
