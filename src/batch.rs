@@ -105,7 +105,7 @@ fn run_one(input: &Path, out: &Path, opts: &BatchOptions) -> Result<BatchFigures
         progress: false,
     };
     let r = pipeline::run(&ds, &popts)?;
-    write_outputs(&r, &ds, &opts.config, out)?;
+    write_outputs(&r, &ds, out)?;
     // What `rfslam run` prints to the terminal goes beside the outputs here.
     let warnings: Vec<&String> = ds.warnings.iter().chain(&r.warnings).collect();
     if !warnings.is_empty() {

@@ -22,18 +22,45 @@ pub enum RssWeighting {
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct FingerprintConfig {
-    pub rss_threshold: f64,
-    pub weighting: RssWeighting,
+    /// theta_r, dBm; `None`: the start protocol's default (`Config::for_protocol`), the paper's -70 dBm
+    /// when read alone (`threshold`).
+    pub rss_threshold: Option<f64>,
+    /// `None`: the start protocol's default, the paper's `raw` when read alone (`weighting`).
+    pub weighting: Option<RssWeighting>,
     pub offset_floor: f64,
 }
 
 impl Default for FingerprintConfig {
     fn default() -> Self {
         FingerprintConfig {
-            rss_threshold: -70.0,
-            weighting: RssWeighting::Raw,
+            rss_threshold: None,
+            weighting: None,
             offset_floor: -100.0,
         }
+    }
+}
+
+impl FingerprintConfig {
+    /// The paper's theta_r.
+    pub const PAPER_THRESHOLD: f64 = -70.0;
+
+    /// A fully given measure.
+    pub fn new(rss_threshold: f64, weighting: RssWeighting) -> Self {
+        FingerprintConfig {
+            rss_threshold: Some(rss_threshold),
+            weighting: Some(weighting),
+            ..Default::default()
+        }
+    }
+
+    /// theta_r: `rss_threshold`, else the paper's -70 dBm.
+    pub fn threshold(&self) -> f64 {
+        self.rss_threshold.unwrap_or(Self::PAPER_THRESHOLD)
+    }
+
+    /// `weighting`, else the paper's raw dBm.
+    pub fn weighting(&self) -> RssWeighting {
+        self.weighting.unwrap_or(RssWeighting::Raw)
     }
 }
 
@@ -147,10 +174,17 @@ pub struct MotionConfig {
     /// Standard deviation of the scale prior around 1.
     pub scale_sigma: f64,
     /// Snap step-counter headings to the floor's walking directions, learned from all walks' steps
-    /// (`crate::motion::axes`; beyond the paper).
-    pub building_axes: bool,
+    /// (`crate::motion::axes`; beyond the paper). `None`: the start protocol's default.
+    pub building_axes: Option<bool>,
     pub axis_gate: f64,
     pub axis_min_strength: f64,
+}
+
+impl MotionConfig {
+    /// `building_axes`, else off (as read alone; `Config::for_protocol` gives the protocol's default).
+    pub fn snaps_to_axes(&self) -> bool {
+        self.building_axes.unwrap_or(false)
+    }
 }
 
 impl Default for MotionConfig {
@@ -162,7 +196,7 @@ impl Default for MotionConfig {
             pdr_noise: MotionNoise::PDR,
             estimate_scale: false,
             scale_sigma: 0.05,
-            building_axes: false,
+            building_axes: None,
             axis_gate: 0.35,
             axis_min_strength: 0.3,
         }
@@ -339,12 +373,13 @@ impl Default for StartConfig {
 }
 
 /// Walk chains (beyond the paper, `src/chain.rs`): which of one phone's consecutive walks are linked,
-/// and how loosely. Defaults: off; a pause of 30 s at most; a standard deviation of 1 m plus 0.5 m per
+/// and how loosely. Defaults: on under anchored starts, off otherwise; a pause of 30 s at most; a standard deviation of 1 m plus 0.5 m per
 /// second of pause.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct ChainConfig {
-    pub enabled: bool,
+    /// `None`: the start protocol's default (`Config::for_protocol`).
+    pub enabled: Option<bool>,
     /// The longest pause (last node of one walk to the first node of the next), s.
     pub max_gap: f64,
     /// Standard deviation of the link's position at no pause, m.
@@ -353,10 +388,17 @@ pub struct ChainConfig {
     pub speed: f64,
 }
 
+impl ChainConfig {
+    /// `enabled`, else off (as read alone; `Config::for_protocol` gives the protocol's default).
+    pub fn is_enabled(&self) -> bool {
+        self.enabled.unwrap_or(false)
+    }
+}
+
 impl Default for ChainConfig {
     fn default() -> Self {
         ChainConfig {
-            enabled: false,
+            enabled: None,
             max_gap: 30.0,
             sigma: 1.0,
             speed: 0.5,
@@ -396,7 +438,8 @@ impl Default for FramesConfig {
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct RefitConfig {
-    pub enabled: bool,
+    /// `None`: the start protocol's default (`Config::for_protocol`).
+    pub enabled: Option<bool>,
     pub matches: usize,
     pub min_similarity: f64,
     pub kernel_sigma: f64,
@@ -413,10 +456,17 @@ pub struct RefitConfig {
     pub map_uncertainty: bool,
 }
 
+impl RefitConfig {
+    /// `enabled`, else off (as read alone; `Config::for_protocol` gives the protocol's default).
+    pub fn is_enabled(&self) -> bool {
+        self.enabled.unwrap_or(false)
+    }
+}
+
 impl Default for RefitConfig {
     fn default() -> Self {
         RefitConfig {
-            enabled: false,
+            enabled: None,
             matches: 30,
             min_similarity: 0.5,
             kernel_sigma: 1.5,
@@ -501,8 +551,8 @@ pub struct Config {
 
 /// What each key means, printed beside its default.
 pub const DOCS: &[(&str, &str)] = &[
-    ("fingerprint.rss_threshold", "theta_r: readings weaker than this are dropped, dBm (paper: -70)"),
-    ("fingerprint.weighting", "how RSS enters the cosine similarity: raw (paper, dBm as is) or offset (rss - offset_floor)"),
+    ("fingerprint.rss_threshold", "theta_r: readings weaker than this are dropped, dBm (paper: -70); absent: the start protocol's default (start.protocol = anchored: -80; common and unknown: -70, the paper's)"),
+    ("fingerprint.weighting", "how RSS enters the cosine similarity: raw (paper, dBm as is) or offset (rss - offset_floor); absent: the start protocol's default (start.protocol = anchored: offset; common and unknown: raw, the paper's)"),
     ("fingerprint.offset_floor", "the floor subtracted under `offset` weighting, dBm"),
     ("model.bin_size", "r: width of the similarity bins of var(d|s) (paper: 0.2)"),
     ("model.window", "fixed: bins [k r, (k+1) r); centered: the samples within r/2 of s (the paper's \"interval r around s\"), tabulated every 0.01"),
@@ -529,7 +579,7 @@ pub const DOCS: &[(&str, &str)] = &[
     ("motion.pdr_noise", "odometry noise of step-counter tracks"),
     ("motion.estimate_scale", "estimate one odometry scale per track with the poses (beyond the paper: a step length or VIO scale error stretches a whole track, which odometry edges cannot express)"),
     ("motion.scale_sigma", "standard deviation of the per-track scale's prior around 1 (0.05: good to about 5 %)"),
-    ("motion.building_axes", "step-counter PDR: learn the floor's four walking directions from all walks' steps and snap compass headings near one onto it (beyond the paper: removes the compass's bias and local disturbance along corridors; no map used)"),
+    ("motion.building_axes", "step-counter PDR: learn the floor's four walking directions from all walks' steps and snap compass headings near one onto it (beyond the paper: removes the compass's bias and local disturbance along corridors; no map used); absent: the start protocol's default (start.protocol = anchored: true; common and unknown: false)"),
     ("motion.axis_gate", "building axes: a heading within this of a walking direction is snapped to it, rad (0.35: 20 degrees)"),
     ("motion.axis_min_strength", "building axes: below this strength (the mean of exp(4i heading) over the steps, 1 for a perfectly rectilinear floor) headings are left as measured"),
     ("solver.backend", "ceres or rust"),
@@ -547,7 +597,7 @@ pub const DOCS: &[(&str, &str)] = &[
     ("placement.iterations", "unknown starts: reweighting iterations of the synchronisation at most"),
     ("placement.link_xy_variance", "unknown starts: position variance of the edge joining the first nodes of two placed walks, m^2"),
     ("placement.loop_loss", "walks without a common start (start.protocol anchored or unknown): robust loss on loop and link edges (unless solver.loop_loss is set); {loss = \"none\"} for plain least squares"),
-    ("refit.enabled", "after the solve, move each walk as a whole (rotation and scale about its first node, a small translation) to where its fingerprints agree best with every other walk's (beyond the paper: corrects a short walk's compass bias and step length from all its matches at once; for crowdsourced walks, see docs/MOTION.md)"),
+    ("refit.enabled", "after the solve, move each walk as a whole (rotation and scale about its first node, a small translation) to where its fingerprints agree best with every other walk's (beyond the paper: corrects a short walk's compass bias and step length from all its matches at once; for crowdsourced walks, see docs/MOTION.md); absent: the start protocol's default (start.protocol = anchored: true; common and unknown: false)"),
     ("refit.matches", "refit: most similar nodes of other walks per node"),
     ("refit.min_similarity", "refit: matches below this similarity are ignored"),
     ("refit.kernel_sigma", "refit: a match of similarity s at distance d supports a place by s^similarity_power * exp(-d^2 / (2 kernel_sigma^2)), m"),
@@ -558,7 +608,7 @@ pub const DOCS: &[(&str, &str)] = &[
     ("refit.damping", "refit: each walk moves (1 - damping) of its fitted move (0.5: two walks that disagree meet half way instead of swapping)"),
     ("refit.map_uncertainty", "refit: each match's kernel convolved with the matched node's position covariance, so nodes the solve was unsure of count less; needs solver.marginals = true (beyond the paper; docs/MOTION.md)"),
     ("refit.keep_common_scale", "refit: divide the fitted scales by their median, so the walks' common scale stays the dead reckoning's (nothing in the fit observes it, and on real floors the kernel fit shrinks walks by 1-4 % at the median, docs/MOTION.md)"),
-    ("chain.enabled", "anchored starts: link each phone's walks recorded back to back, the end of one to the start of the next (beyond the paper: pins a walk's turn and stretch about its anchor; walks need their phone, from ILC headers or user.toml; a phone whose walks overlap in time is not chained; the links take no robust loss: they come from clocks, not WiFi)"),
+    ("chain.enabled", "anchored starts: link each phone's walks recorded back to back, the end of one to the start of the next (beyond the paper: pins a walk's turn and stretch about its anchor; walks need their phone, from ILC headers or user.toml; a phone whose walks overlap in time is not chained; the links take no robust loss: they come from clocks, not WiFi); absent: the start protocol's default (start.protocol = anchored: true; common and unknown: false)"),
     ("chain.max_gap", "chain: walks at most this long apart (last node to first node) are linked, s"),
     ("chain.sigma", "chain: standard deviation of a link's position at no pause, m"),
     ("frames.enabled", "common start: turn each Tango-style track's frame about its start so its WiFi matches agree with the other tracks' (beyond the paper: a VIO session starts in a yaw of its own, which the loop gates cannot bridge; step-counter tracks share the compass's north and hold it)"),
@@ -619,6 +669,79 @@ impl Config {
             .and_then(RobustLoss::nontrivial)
     }
 
+    /// The configuration a run uses under `protocol`: every key left unset takes that protocol's default.
+    /// Under the common start (and `unknown`) those are the paper's. Walks anchored at a waypoint each
+    /// (crowdsourced walks, which the paper does not treat) get the beyond-the-paper methods that made
+    /// the best anchored map on both ILC floors measured (`docs/MOTION.md`; every one gained on both):
+    /// the building axes, the walk refit, the walk chains, and fingerprints of RSS above a -100 dBm floor
+    /// at -80 dBm (`offset` weighting). A key the config sets is kept.
+    pub fn for_protocol(&self, protocol: StartProtocol) -> Config {
+        let mut c = self.clone();
+        c.start.protocol = protocol;
+        let crowd = protocol == StartProtocol::Anchored;
+        let f = &mut c.fingerprint;
+        f.rss_threshold.get_or_insert(if crowd {
+            -80.0
+        } else {
+            FingerprintConfig::PAPER_THRESHOLD
+        });
+        f.weighting.get_or_insert(if crowd {
+            RssWeighting::Offset
+        } else {
+            RssWeighting::Raw
+        });
+        c.motion.building_axes.get_or_insert(crowd);
+        c.refit.enabled.get_or_insert(crowd);
+        c.chain.enabled.get_or_insert(crowd);
+        c
+    }
+
+    /// The keys this config leaves unset that `protocol` sets otherwise than the paper, as `key = value`.
+    pub fn protocol_choices(&self, protocol: StartProtocol) -> Vec<String> {
+        let (ours, paper) = (
+            self.for_protocol(protocol),
+            self.for_protocol(StartProtocol::Common),
+        );
+        let mut out = Vec::new();
+        let mut note = |unset: bool, key: &str, a: String, b: String| {
+            if unset && a != b {
+                out.push(format!("{key} = {a}"));
+            }
+        };
+        let (f, g) = (&ours.fingerprint, &paper.fingerprint);
+        note(
+            self.motion.building_axes.is_none(),
+            "motion.building_axes",
+            ours.motion.snaps_to_axes().to_string(),
+            paper.motion.snaps_to_axes().to_string(),
+        );
+        note(
+            self.refit.enabled.is_none(),
+            "refit.enabled",
+            ours.refit.is_enabled().to_string(),
+            paper.refit.is_enabled().to_string(),
+        );
+        note(
+            self.chain.enabled.is_none(),
+            "chain.enabled",
+            ours.chain.is_enabled().to_string(),
+            paper.chain.is_enabled().to_string(),
+        );
+        note(
+            self.fingerprint.weighting.is_none(),
+            "fingerprint.weighting",
+            format!("{:?}", f.weighting()).to_lowercase(),
+            format!("{:?}", g.weighting()).to_lowercase(),
+        );
+        note(
+            self.fingerprint.rss_threshold.is_none(),
+            "fingerprint.rss_threshold",
+            f.threshold().to_string(),
+            g.threshold().to_string(),
+        );
+        out
+    }
+
     /// `loops.pair_cap`, else one loop's worth under `anchored`, where each walk's prior holds it and
     /// loops only refine, and none otherwise (the paper; under `unknown` the loops are what holds the
     /// walks together, and capping them loosened the simulated crowds).
@@ -644,21 +767,32 @@ impl Config {
 
     /// Values that make no sense are errors before anything runs.
     pub fn validate(&self) -> std::result::Result<(), String> {
-        if self.refit.enabled && self.refit.map_uncertainty && !self.solver.marginals {
+        // An unset refit is on under anchored starts, so the option asks for covariances there too.
+        if self.refit.enabled != Some(false) && self.refit.map_uncertainty && !self.solver.marginals
+        {
             return Err(
                 "refit.map_uncertainty needs the nodes' covariances: set solver.marginals = true"
                     .into(),
             );
         }
         let f = &self.fingerprint;
-        if !(f.rss_threshold.is_finite() && f.rss_threshold < 0.0) {
+        if !(f.threshold().is_finite() && f.threshold() < 0.0) {
             return Err(format!(
                 "fingerprint.rss_threshold must be a negative dBm value, got {}",
-                f.rss_threshold
+                f.threshold()
             ));
         }
-        if f.weighting == RssWeighting::Offset && f.offset_floor >= f.rss_threshold {
-            return Err("fingerprint.offset_floor must lie below fingerprint.rss_threshold".into());
+        if f.weighting() == RssWeighting::Offset && f.offset_floor >= f.threshold() {
+            return Err(format!(
+                "fingerprint.offset_floor ({}) must lie below fingerprint.rss_threshold ({}) under offset weighting{}",
+                f.offset_floor,
+                f.threshold(),
+                if f.weighting.is_none() {
+                    " (fingerprint.weighting = \"raw\" is the paper's)"
+                } else {
+                    ""
+                }
+            ));
         }
         if !(self.model.bin_size > 0.0 && self.model.bin_size <= 1.0) {
             return Err(format!(
@@ -860,18 +994,14 @@ impl Config {
         let text = toml::to_string_pretty(self).expect("config serialises");
         // Optional keys left unset do not serialise: they are listed, commented out, at the end of their
         // table, so every key is shown where it belongs.
-        let unset: Vec<(&str, &str)> = DOCS
-            .iter()
-            .filter(|(k, _)| {
-                let key = k.rsplit('.').next().unwrap_or(k);
-                let header = format!("[{k}]");
-                !text.lines().any(|l| {
-                    let l = l.trim_start();
-                    l.starts_with(&format!("{key} =")) || l == header
-                })
-            })
-            .copied()
-            .collect();
+        // Looked up by full path: a bare key such as `enabled` is in several tables.
+        let value: toml::Value = toml::from_str(&text).expect("printed config reads back");
+        let present = |k: &str| {
+            k.split('.')
+                .try_fold(&value, |v, part| v.get(part))
+                .is_some()
+        };
+        let unset: Vec<(&str, &str)> = DOCS.iter().filter(|(k, _)| !present(k)).copied().collect();
         let unset_in = |table: &str| -> String {
             unset
                 .iter()
@@ -934,9 +1064,93 @@ mod tests {
     use super::*;
 
     #[test]
+    fn anchored_walks_default_to_the_best_measured_methods_and_keep_what_the_config_sets() {
+        let anchored = Config::default().for_protocol(StartProtocol::Anchored);
+        assert_eq!(anchored.start.protocol, StartProtocol::Anchored);
+        assert_eq!(
+            anchored.fingerprint,
+            FingerprintConfig::new(-80.0, RssWeighting::Offset)
+        );
+        assert_eq!(anchored.motion.building_axes, Some(true));
+        assert_eq!(
+            (anchored.refit.enabled, anchored.chain.enabled),
+            (Some(true), Some(true))
+        );
+        assert_eq!(
+            Config::default().protocol_choices(StartProtocol::Anchored),
+            [
+                "motion.building_axes = true",
+                "refit.enabled = true",
+                "chain.enabled = true",
+                "fingerprint.weighting = offset",
+                "fingerprint.rss_threshold = -80"
+            ]
+        );
+        assert!(Config::default()
+            .protocol_choices(StartProtocol::Common)
+            .is_empty());
+        assert!(Config::default()
+            .protocol_choices(StartProtocol::Unknown)
+            .is_empty());
+        // What the file says is kept, and only that.
+        let c = Config::parse(
+            "[fingerprint]\nrss_threshold = -75.0\n[refit]\nenabled = false\n",
+            Path::new("c.toml"),
+        )
+        .unwrap()
+        .for_protocol(StartProtocol::Anchored);
+        assert_eq!(
+            c.fingerprint,
+            FingerprintConfig::new(-75.0, RssWeighting::Offset)
+        );
+        assert_eq!(
+            (c.refit.enabled, c.chain.enabled),
+            (Some(false), Some(true))
+        );
+        let read = Config::parse(
+            "[fingerprint]\nrss_threshold = -75.0\n[refit]\nenabled = false\n",
+            Path::new("c.toml"),
+        )
+        .unwrap();
+        assert_eq!(
+            read.protocol_choices(StartProtocol::Anchored),
+            [
+                "motion.building_axes = true",
+                "chain.enabled = true",
+                "fingerprint.weighting = offset"
+            ]
+        );
+        // Resolving twice changes nothing; a resolved config prints and reads back as itself.
+        assert_eq!(c.for_protocol(StartProtocol::Common), {
+            let mut d = c.clone();
+            d.start.protocol = StartProtocol::Common;
+            d
+        });
+        assert_eq!(
+            Config::parse(&c.to_commented_toml(), Path::new("p.toml")).unwrap(),
+            c
+        );
+        // A threshold at or below the offset floor is caught once the protocol picks offset weighting.
+        let low = Config::parse(
+            "[fingerprint]\nrss_threshold = -105.0\n",
+            Path::new("c.toml"),
+        )
+        .unwrap();
+        let e = low
+            .for_protocol(StartProtocol::Anchored)
+            .validate()
+            .unwrap_err();
+        assert!(
+            e.contains("offset_floor (-100)") && e.contains("(-105)"),
+            "{e}"
+        );
+        assert!(low.for_protocol(StartProtocol::Common).validate().is_ok());
+    }
+
+    #[test]
     fn the_refit_map_uncertainty_needs_the_marginals() {
         let mut c = Config::default();
-        c.refit.enabled = true;
+        c.refit.enabled = Some(true);
         c.refit.map_uncertainty = true;
         let e = c.validate().unwrap_err();
         assert!(e.contains("solver.marginals"), "{e}");
@@ -990,7 +1204,22 @@ mod tests {
     fn defaults_are_the_papers() {
         let c = Config::default();
         assert_eq!(c.loops.similarity_threshold, 0.7);
-        assert_eq!(c.fingerprint.rss_threshold, -70.0);
+        assert_eq!(c.fingerprint.threshold(), -70.0);
+        // The paper's setting keeps the paper's graph.
+        let common = c.for_protocol(StartProtocol::Common);
+        assert_eq!(
+            common.fingerprint,
+            FingerprintConfig::new(-70.0, RssWeighting::Raw)
+        );
+        assert_eq!(common.motion.building_axes, Some(false));
+        assert_eq!(
+            (common.refit.enabled, common.chain.enabled),
+            (Some(false), Some(false))
+        );
+        assert_eq!(
+            c.for_protocol(StartProtocol::Unknown).fingerprint,
+            common.fingerprint
+        );
         assert_eq!(c.model.bin_size, 0.2);
         assert_eq!(c.turning.window, 40);
         assert_eq!(c.turning.fitness_threshold, 0.5);
@@ -1116,7 +1345,7 @@ mod tests {
             Path::new("c.toml"),
         )
         .unwrap();
-        assert_eq!(c.fingerprint.rss_threshold, -80.0);
+        assert_eq!(c.fingerprint.rss_threshold, Some(-80.0));
         assert_eq!(c.loops, LoopConfig::default());
     }
 

@@ -55,7 +55,7 @@ pub fn run(out: &Path, sim: &SimConfig, backend: &str) -> Result<(Vec<DemoRun>, 
                     ..Default::default()
                 },
             )?;
-            write_outputs(&r, &ds, &config, &dir.join(name))?;
+            write_outputs(&r, &ds, &dir.join(name))?;
             let a = r
                 .accuracy
                 .as_ref()

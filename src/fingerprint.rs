@@ -25,11 +25,11 @@ impl Fingerprint {
         let mut ids = Vec::with_capacity(scan.readings.len());
         let mut values = Vec::with_capacity(scan.readings.len());
         for r in &scan.readings {
-            if r.rss_dbm < cfg.rss_threshold {
+            if r.rss_dbm < cfg.threshold() {
                 continue;
             }
             ids.push(r.bssid);
-            values.push(match cfg.weighting {
+            values.push(match cfg.weighting() {
                 RssWeighting::Raw => r.rss_dbm as f32,
                 RssWeighting::Offset => (r.rss_dbm - cfg.offset_floor) as f32,
             });
@@ -108,7 +108,7 @@ mod tests {
         assert!((a.similarity(&a) - 1.0).abs() < 1e-12);
         assert_eq!(a.similarity(&Fingerprint::default()), 0.0);
         let off = FingerprintConfig {
-            weighting: RssWeighting::Offset,
+            weighting: Some(RssWeighting::Offset),
             ..cfg
         };
         let a = Fingerprint::from_scan(&scan(&[(1, -50.0), (2, -60.0)]), &off);

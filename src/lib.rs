@@ -21,8 +21,8 @@
 //! let ds = Dataset::open("site1/F4".as_ref(), &IlcOptions::default()).unwrap();
 //! let opts = PipelineOptions::default();
 //! let r = pipeline::run(&ds, &opts).unwrap();
-//! print!("{}", r.full_report(&ds.name, opts.config.fingerprint.rss_threshold, None));
-//! pipeline::outputs::write_outputs(&r, &ds, &opts.config, "F4-out".as_ref()).unwrap();
+//! print!("{}", r.full_report(&ds.name, None));
+//! pipeline::outputs::write_outputs(&r, &ds, "F4-out".as_ref()).unwrap();
 //! ```
 pub mod batch;
 #[cfg(feature = "ceres")]

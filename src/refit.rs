@@ -400,7 +400,7 @@ mod tests {
     fn a_walk_is_turned_and_stretched_onto_the_others() {
         let (tracks, fps, est) = walks();
         let cfg = RefitConfig {
-            enabled: true,
+            enabled: Some(true),
             damping: 0.0,
             ..Default::default()
         };
@@ -424,7 +424,7 @@ mod tests {
         // truly ended at 50.3), as a chain link to the next walk's start would.
         let (_, _, est) = walks();
         let cfg = RefitConfig {
-            enabled: true,
+            enabled: Some(true),
             damping: 0.0,
             ..Default::default()
         };
@@ -456,7 +456,7 @@ mod tests {
         // the search must stop at the box's edge, +-2 deviations.
         let (tracks, fps, est) = walks();
         let cfg = RefitConfig {
-            enabled: true,
+            enabled: Some(true),
             damping: 0.0,
             rotation_sigma: 0.01,
             scale_sigma: 0.01,
@@ -487,7 +487,7 @@ mod tests {
             e.iter().sum::<f64>() / e.len() as f64
         };
         let cfg = RefitConfig {
-            enabled: true,
+            enabled: Some(true),
             ..Default::default()
         };
         let (moved, report) = refit(&tracks, &est, &fps, &[], &cfg, None);
@@ -509,7 +509,7 @@ mod tests {
     fn the_common_scale_is_the_fitted_median_and_is_divided_out() {
         let (tracks, fps, est) = walks();
         let free = RefitConfig {
-            enabled: true,
+            enabled: Some(true),
             damping: 0.0,
             keep_common_scale: false,
             ..Default::default()
@@ -550,7 +550,7 @@ mod tests {
     fn damping_moves_each_walk_part_of_the_way() {
         let (tracks, fps, est) = walks();
         let full = RefitConfig {
-            enabled: true,
+            enabled: Some(true),
             damping: 0.0,
             ..Default::default()
         };

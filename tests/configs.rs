@@ -1,6 +1,6 @@
 //! The configs shipped in `configs/` load, say what the docs say they do, and are the settings the
 //! documented figures were measured with.
-use rfslam::config::{Config, MotionSource, RssWeighting, StartProtocol};
+use rfslam::config::{Config, FingerprintConfig, MotionSource, RssWeighting, StartProtocol};
 use std::path::{Path, PathBuf};
 
 fn shipped(name: &str) -> Config {
@@ -19,27 +19,40 @@ fn short_walks(protocol: StartProtocol) -> Config {
     c
 }
 
+/// The same with the paper's graph pinned (the keys the anchored protocol would otherwise decide).
+fn papers_graph(protocol: StartProtocol) -> Config {
+    let mut c = short_walks(protocol);
+    c.fingerprint = FingerprintConfig::new(-70.0, RssWeighting::Raw);
+    c.motion.building_axes = Some(false);
+    c.refit.enabled = Some(false);
+    c.chain.enabled = Some(false);
+    c
+}
+
 #[test]
 fn every_shipped_config_is_what_its_name_says() {
     assert_eq!(
         shipped("anchored.toml"),
-        short_walks(StartProtocol::Anchored)
+        papers_graph(StartProtocol::Anchored)
     );
     assert_eq!(shipped("unknown.toml"), short_walks(StartProtocol::Unknown));
-    let mut map = short_walks(StartProtocol::Anchored);
-    map.fingerprint.weighting = RssWeighting::Offset;
-    map.fingerprint.rss_threshold = -80.0;
+    let mut map = papers_graph(StartProtocol::Anchored);
+    map.fingerprint = FingerprintConfig::new(-80.0, RssWeighting::Offset);
     assert_eq!(shipped("localization_map.toml"), map);
-    let mut refit = short_walks(StartProtocol::Anchored);
-    refit.refit.enabled = true;
+    let mut refit = papers_graph(StartProtocol::Anchored);
+    refit.refit.enabled = Some(true);
     assert_eq!(shipped("anchored_refit.toml"), refit);
-    refit.motion.building_axes = true;
+    refit.motion.building_axes = Some(true);
     assert_eq!(shipped("anchored_axes_refit.toml"), refit);
-    refit.chain.enabled = true;
+    refit.chain.enabled = Some(true);
     assert_eq!(shipped("anchored_axes_refit_chain.toml"), refit);
-    refit.fingerprint.weighting = RssWeighting::Offset;
-    refit.fingerprint.rss_threshold = -80.0;
+    refit.fingerprint = FingerprintConfig::new(-80.0, RssWeighting::Offset);
     assert_eq!(shipped("anchored_axes_refit_chain_offset.toml"), refit);
+    // The best of them is what the anchored protocol does when nothing is set.
+    assert_eq!(
+        short_walks(StartProtocol::Anchored).for_protocol(StartProtocol::Anchored),
+        refit
+    );
     let mut noturn = Config::default();
     noturn.turning.enabled = false;
     assert_eq!(shipped("noturn.toml"), noturn);

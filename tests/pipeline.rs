@@ -1,7 +1,7 @@
 //! The C-SLAM-RF pipeline end to end on generated data with known ground truth, and on a real ILC floor.
 mod common;
 
-use rfslam::config::{Config, MotionSource, StartProtocol};
+use rfslam::config::{Config, FingerprintConfig, MotionSource, RssWeighting, StartProtocol};
 use rfslam::dataset::{ilc::IlcOptions, Dataset};
 use rfslam::pipeline::{outputs::write_outputs, run, PipelineOptions};
 use rfslam::simulate::{simulate, SimConfig};
@@ -55,8 +55,19 @@ fn short_walks(protocol: StartProtocol) -> PipelineOptions {
     opts
 }
 
+/// The paper's graph whatever the start protocol (the keys `Config::for_protocol` would otherwise
+/// decide, set), so each figure below is one method's; `the_defaults_for_anchored_walks_are_the_best_measured`
+/// checks what the protocol decides.
+fn papers(mut config: Config) -> Config {
+    config.fingerprint = FingerprintConfig::new(-70.0, RssWeighting::Raw);
+    config.motion.building_axes = Some(false);
+    config.refit.enabled = Some(false);
+    config.chain.enabled = Some(false);
+    config
+}
+
 fn with(source: MotionSource, backend: &str) -> PipelineOptions {
-    let mut config = Config::default();
+    let mut config = papers(Config::default());
     config.motion.source = source;
     config.solver.backend = backend.into();
     PipelineOptions {
@@ -74,7 +85,7 @@ fn building_axes_are_learned_from_the_steps_and_keep_the_measured_baseline() {
     });
     let plain = run(&ds, &with(MotionSource::Step, "rust")).unwrap();
     let mut opts = with(MotionSource::Step, "rust");
-    opts.config.motion.building_axes = true;
+    opts.config.motion.building_axes = Some(true);
     let r = run(&ds, &opts).unwrap();
     let axes = r.axes.expect("the steps follow the corridors");
     let (a, p) = (r.accuracy.unwrap(), plain.accuracy.unwrap());
@@ -95,7 +106,7 @@ fn building_axes_are_learned_from_the_steps_and_keep_the_measured_baseline() {
     assert!(a.estimate.mean < p.estimate.mean);
     // Tango-style tracks keep their headings, with a warning saying so.
     let mut tango = with(MotionSource::Tango, "rust");
-    tango.config.motion.building_axes = true;
+    tango.config.motion.building_axes = Some(true);
     let t = run(&ds, &tango).unwrap();
     assert!(t.axes.is_none());
     assert!(
@@ -132,7 +143,7 @@ fn optimised_error_is_far_below_odometry_for_both_motion_sources() {
         assert!(r.counts.fingerprint_loops > 100);
         assert_eq!(r.counts.track_links, 3);
         // The run in words: the counts, the solve, the times and the accuracy table with its numbers.
-        let text = r.full_report("sim", -70.0, None);
+        let text = r.full_report("sim", None);
         let lines: Vec<&str> = text.lines().collect();
         assert!(lines[0].starts_with(&format!("sim: 4 users, {} nodes, ", r.counts.nodes)));
         assert!(lines.iter().any(|l| l.starts_with("solver (rust): chi2 ")));
@@ -143,7 +154,7 @@ fn optimised_error_is_far_below_odometry_for_both_motion_sources() {
         );
         assert!(lines.iter().any(|l| l.starts_with(&row)), "{text}");
         assert!(!text.contains("reading"));
-        let timed = r.full_report("sim", -70.0, Some([1.5, 0.25]));
+        let timed = r.full_report("sim", Some([1.5, 0.25]));
         assert!(timed.contains("time (s): reading 1.500; motion "));
         assert!(timed.contains("; writing 0.250\n"));
     }
@@ -215,7 +226,7 @@ fn same_input_same_output_bit_for_bit() {
             let out = common::scratch(&format!("pipeline_repeat_{k}")).join("out");
             let opts = with(MotionSource::Tango, "rust");
             let r = run(&ds, &opts).unwrap();
-            write_outputs(&r, &ds, &opts.config, &out).unwrap();
+            write_outputs(&r, &ds, &out).unwrap();
             out
         })
         .collect();
@@ -738,7 +749,7 @@ fn anchored_walks_on_real_floors_end_better_than_their_dead_reckoning() {
         // With the walk refit (configs/anchored_refit.toml). Measured: F4 3.53, B1 3.88 m (21 % and 19 %
         // below the raw PDR).
         let mut refit = opts.clone();
-        refit.config.refit.enabled = true;
+        refit.config.refit.enabled = Some(true);
         let rr = run(&ds, &refit).unwrap();
         let b = rr.accuracy.unwrap();
         eprintln!(
@@ -773,11 +784,11 @@ fn anchored_walks_on_real_floors_end_better_than_their_dead_reckoning() {
         // the refit (configs/anchored_axes_refit.toml). Measured: F4 3.53 and 3.25 m (27 % below the raw
         // PDR), B1 3.88 and 3.71 m (23 %); the axes at -13.3 and -10.8 degrees, strength 0.45 and 0.44.
         let mut axes = opts.clone();
-        axes.config.motion.building_axes = true;
+        axes.config.motion.building_axes = Some(true);
         let ra = run(&ds, &axes).unwrap();
         let strength = ra.axes.as_ref().map_or(0.0, |x| x.strength);
         let c = ra.accuracy.unwrap();
-        axes.config.refit.enabled = true;
+        axes.config.refit.enabled = Some(true);
         let d = run(&ds, &axes).unwrap().accuracy.unwrap();
         eprintln!(
             "ILC {floor}, anchored with building axes (strength {strength:.2}): RMSE {:.2}, and the walk refit {:.2}; raw PDR snapped {:.2}",
@@ -804,7 +815,7 @@ fn anchored_walks_on_real_floors_end_better_than_their_dead_reckoning() {
         // refit (configs/anchored_axes_refit_chain.toml). Measured: F4 84 links, 3.29 and 3.01 m (33 %
         // below the raw PDR); B1 82 links, 3.88 and 3.62 m (24 %).
         let mut chain = opts.clone();
-        chain.config.chain.enabled = true;
+        chain.config.chain.enabled = Some(true);
         let rc = run(&ds, &chain).unwrap();
         assert!(
             rc.counts.chain_links > 70,
@@ -812,7 +823,7 @@ fn anchored_walks_on_real_floors_end_better_than_their_dead_reckoning() {
             rc.counts.chain_links
         );
         let e = rc.accuracy.unwrap();
-        axes.config.chain.enabled = true;
+        axes.config.chain.enabled = Some(true);
         let f = run(&ds, &axes).unwrap().accuracy.unwrap();
         eprintln!(
             "ILC {floor}, anchored with walk chains ({} links): RMSE {:.2}; with the axes and the refit {:.2}",
@@ -833,8 +844,8 @@ fn anchored_walks_on_real_floors_end_better_than_their_dead_reckoning() {
         // RSS above a -100 dBm floor, -80 dBm threshold). Measured: F4 2.88 m (35.7 % below the raw
         // PDR), B1 3.35 m (30.2 %): the 30 % on both floors. The bound leaves a little room for
         // another machine's rounding.
-        axes.config.fingerprint.weighting = rfslam::config::RssWeighting::Offset;
-        axes.config.fingerprint.rss_threshold = -80.0;
+        axes.config.fingerprint.weighting = Some(RssWeighting::Offset);
+        axes.config.fingerprint.rss_threshold = Some(-80.0);
         let g = run(&ds, &axes).unwrap().accuracy.unwrap();
         eprintln!(
             "ILC {floor}, and with the localisation fingerprints: RMSE {:.2}",
@@ -845,6 +856,30 @@ fn anchored_walks_on_real_floors_end_better_than_their_dead_reckoning() {
             "{floor}: {} vs {} and raw {}",
             g.estimate.rmse,
             f.estimate.rmse,
+            a.odometry.rmse
+        );
+        // Nothing set (what `rfslam run FLOOR` does): the protocol chosen from the floor, and under it
+        // all of the above, with the paper's turning window of 40. Measured: F4 2.86 m (36.2 % below the
+        // raw PDR), B1 3.31 m (30.9 %).
+        let mut plain = PipelineOptions::default();
+        plain.config.solver.backend = "rust".into();
+        let rd = run(&ds, &plain).unwrap();
+        assert_eq!(rd.protocol, StartProtocol::Anchored);
+        assert_eq!(rd.protocol_choices.len(), 5, "{:?}", rd.protocol_choices);
+        assert!(rd.notes.is_empty(), "{:?}", rd.notes);
+        let h = rd.accuracy.unwrap();
+        eprintln!(
+            "ILC {floor}, the defaults: RMSE {:.2} (median {:.2})",
+            h.estimate.rmse, h.estimate.median
+        );
+        assert_eq!(
+            h.odometry_measured_headings.map(|m| m.rmse),
+            Some(a.odometry.rmse)
+        );
+        assert!(
+            h.estimate.rmse < 0.70 * a.odometry.rmse,
+            "{floor}: {} vs raw {}",
+            h.estimate.rmse,
             a.odometry.rmse
         );
     }
@@ -932,14 +967,13 @@ fn a_walk_is_localised_on_a_radio_map() {
     two.users.truncate(2);
     let r = run(&two, &opts).unwrap();
     let align = r.accuracy.as_ref().unwrap().estimate_alignment;
-    let mut map = RadioMap::default();
+    let mut map = RadioMap::with_measure(&r.config.fingerprint);
     for (t, tr) in r.tracks.iter().enumerate() {
         for (k, n) in tr.nodes.iter().enumerate() {
             let p = r.estimate[t][k];
             map.push(
                 align.transform_point([p.x, p.y]),
                 &two.users[r.user_of_track[t]].scans[n.scan],
-                &opts.config,
             );
         }
     }
@@ -1346,7 +1380,7 @@ fn one_phone_in_pieces(seed: u64, device: Option<&str>) -> Dataset {
 fn one_phones_consecutive_walks_are_chained() {
     let mut opts = short_walks(StartProtocol::Anchored);
     let plain = run(&one_phone_in_pieces(2, Some("phone")), &opts).unwrap();
-    opts.config.chain.enabled = true;
+    opts.config.chain.enabled = Some(true);
     let r = run(&one_phone_in_pieces(2, Some("phone")), &opts).unwrap();
     // Eight pauses of 5 s (plus the scan spacing): eight links, from each walk's last node to the next
     // walk's first, as chain-link edges.
@@ -1372,7 +1406,7 @@ fn one_phones_consecutive_walks_are_chained() {
     // The links are in loops.csv (position variance) and drawn with the walks.
     let out = common::scratch("pipeline_chain").join("out");
     let ds = one_phone_in_pieces(2, Some("phone"));
-    write_outputs(&r, &ds, &opts.config, &out).unwrap();
+    write_outputs(&r, &ds, &out).unwrap();
     let loops = std::fs::read_to_string(out.join("loops.csv")).unwrap();
     let rows: Vec<&str> = loops
         .lines()
@@ -1564,7 +1598,7 @@ fn walks_without_a_waypoint_are_localised_on_the_anchored_walks_map() {
             // With `[chain]`, a walk recorded right before or after an anchored one is held by that
             // link (measured: 26 of 27 walks on F4, 29 of 37 on B1).
             let tied = r.localized.iter().filter(|w| w.ties > 0).count();
-            if cfg.chain.enabled {
+            if cfg.chain.is_enabled() {
                 assert!(3 * tied > 2 * r.localized.len(), "{floor}: {tied} tied");
             } else {
                 assert_eq!(tied, 0);
@@ -1620,7 +1654,7 @@ fn walks_without_a_waypoint_are_localised_on_a_simulated_crowds_map() {
     }
     // Outputs: their trajectories beside the others' (no truth column), and report.json lists them.
     let out = common::scratch("localised_walks");
-    write_outputs(&r, &ds, &opts.config, &out).unwrap();
+    write_outputs(&r, &ds, &out).unwrap();
     for w in &r.localized {
         let csv = std::fs::read_to_string(out.join(format!("trajectories/{}.csv", w.track.user)))
             .unwrap();

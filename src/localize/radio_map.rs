@@ -1,6 +1,6 @@
 //! Fingerprints at known positions: the map `rfslam localize` places walks on, as `rfslam run` writes it
 //! (`radio_map.json`) or built from a solved run's walks.
-use crate::config::Config;
+use crate::config::{Config, FingerprintConfig};
 use crate::dataset::{BssidTable, Reading, Scan};
 use crate::error::{Error, Result};
 use crate::fingerprint::Fingerprint;
@@ -20,6 +20,10 @@ pub struct RadioMap {
     /// Per fingerprint, its position covariance `[xx, xy, yy]` (m^2) when the map carries them
     /// (`solver.marginals`); empty otherwise.
     pub(super) covariances: Vec<[f64; 3]>,
+    /// The measure its fingerprints were read with (a walk placed on it must be read the same way).
+    measure: FingerprintConfig,
+    /// The measure `radio_map.json` recorded, when the config chose another one instead.
+    overridden: Option<FingerprintConfig>,
 }
 
 impl RadioMap {
@@ -37,13 +41,35 @@ impl RadioMap {
         #[derive(Deserialize)]
         struct File {
             bssids: Vec<String>,
+            /// The measure the run that wrote it read fingerprints with (absent in older maps).
+            #[serde(default)]
+            fingerprint: Option<FingerprintConfig>,
             fingerprints: Vec<Entry>,
         }
         let text = std::fs::read_to_string(path).map_err(|e| Error::io(path, e))?;
         let f: File = serde_json::from_str(&text)
             .map_err(|e| Error::parse(path, e.line(), format!("not a radio map: {e}")))?;
         let ids: Vec<u32> = f.bssids.iter().map(|b| bssids.intern(b)).collect();
-        let mut map = RadioMap::default();
+        // The map's own measure, unless the config chooses one.
+        let recorded = match f.fingerprint {
+            Some(m) => {
+                let c = Config {
+                    fingerprint: m.clone(),
+                    ..Default::default()
+                };
+                c.validate().map_err(|e| {
+                    Error::Invalid(format!("{}: its fingerprint measure: {e}", path.display()))
+                })?;
+                Some(RadioMap::with_measure(&m).measure)
+            }
+            None => None,
+        };
+        let chosen = cfg.fingerprint.rss_threshold.is_some() || cfg.fingerprint.weighting.is_some();
+        let mut map = match &recorded {
+            Some(m) if !chosen => RadioMap::with_measure(m),
+            _ => RadioMap::with_measure(&cfg.fingerprint),
+        };
+        map.overridden = recorded.filter(|m| *m != map.measure);
         for (k, e) in f.fingerprints.iter().enumerate() {
             if !(e.x.is_finite() && e.y.is_finite()) {
                 return Err(Error::Invalid(format!(
@@ -67,7 +93,8 @@ impl RadioMap {
             }
             readings.sort_by_key(|r| r.bssid);
             readings.dedup_by_key(|r| r.bssid);
-            map.push([e.x, e.y], &Scan { t: 0.0, readings }, cfg);
+            let fp = Fingerprint::from_scan(&Scan { t: 0.0, readings }, &map.measure);
+            map.insert([e.x, e.y], fp);
             if let Some(c) = e.cov {
                 if !is_covariance(&c) {
                     return Err(Error::Invalid(format!(
@@ -105,11 +132,11 @@ impl RadioMap {
         scans: impl Fn(usize) -> &'a [Scan],
         cfg: &Config,
     ) -> Self {
-        let mut map = RadioMap::default();
+        let mut map = RadioMap::with_measure(&cfg.fingerprint);
         for (t, (tr, est)) in tracks.iter().zip(estimate).enumerate() {
             let scans = scans(t);
             for (n, p) in tr.nodes.iter().zip(est) {
-                map.push([p.x, p.y], &scans[n.scan], cfg);
+                map.push([p.x, p.y], &scans[n.scan]);
             }
         }
         if let Some(c) = covariances {
@@ -128,8 +155,29 @@ impl RadioMap {
         !self.covariances.is_empty()
     }
 
-    pub fn push(&mut self, position: [f64; 2], scan: &Scan, cfg: &Config) {
-        self.insert(position, Fingerprint::from_scan(scan, &cfg.fingerprint));
+    /// An empty map whose fingerprints are read with `measure` (unset keys: the paper's).
+    pub fn with_measure(measure: &FingerprintConfig) -> Self {
+        let mut m = FingerprintConfig::new(measure.threshold(), measure.weighting());
+        m.offset_floor = measure.offset_floor;
+        RadioMap {
+            measure: m,
+            ..Default::default()
+        }
+    }
+
+    /// The measure the map's fingerprints were read with: a walk placed on it is read the same way.
+    pub fn measure(&self) -> &FingerprintConfig {
+        &self.measure
+    }
+
+    /// The measure the map's file recorded, when the config chose another (`measure`) instead.
+    pub fn overridden_measure(&self) -> Option<&FingerprintConfig> {
+        self.overridden.as_ref()
+    }
+
+    /// Adds `scan`'s fingerprint, read with the map's measure, at `position`.
+    pub fn push(&mut self, position: [f64; 2], scan: &Scan) {
+        self.insert(position, Fingerprint::from_scan(scan, &self.measure));
     }
 
     pub fn insert(&mut self, position: [f64; 2], fingerprint: Fingerprint) {
@@ -249,6 +297,70 @@ mod tests {
             .unwrap_err()
             .to_string();
         assert!(e.contains("1 of 2 fingerprints have a covariance"), "{e}");
+        std::fs::remove_dir_all(&dir).unwrap();
+    }
+
+    #[test]
+    fn a_written_map_is_read_with_the_measure_it_records_unless_the_config_chooses() {
+        use crate::config::RssWeighting;
+        let dir = std::env::temp_dir().join(format!("rfslam-map-measure-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let write = |name: &str, measure: &str| {
+            let path = dir.join(name);
+            std::fs::write(
+                &path,
+                format!(
+                    r#"{{"frame": "f", "bssids": ["aa:00:00:00:00:01", "aa:00:00:00:00:02"]{measure},
+                    "fingerprints": [{{"user": "u", "t": 0.0, "x": 1.0, "y": 2.0, "theta": 0.0,
+                    "readings": [[0, -50.0], [1, -75.0]]}}]}}"#
+                ),
+            )
+            .unwrap();
+            path
+        };
+        let load =
+            |path: &Path, cfg: &Config| RadioMap::load(path, &mut BssidTable::default(), cfg);
+        let offset = write(
+            "offset.json",
+            r#", "fingerprint": {"rss_threshold": -80.0, "weighting": "offset", "offset_floor": -100.0}"#,
+        );
+        let map = load(&offset, &Config::default()).unwrap();
+        assert_eq!(
+            map.measure(),
+            &FingerprintConfig::new(-80.0, RssWeighting::Offset)
+        );
+        assert!(map.overridden_measure().is_none());
+        // -75 dBm is kept at -80, and strengths are over the floor.
+        assert_eq!(map.fingerprint(0).values, vec![50.0, 25.0]);
+        // A config that chooses a measure wins, and says what the map had.
+        let mut raw = Config::default();
+        raw.fingerprint.weighting = Some(RssWeighting::Raw);
+        let map = load(&offset, &raw).unwrap();
+        assert_eq!(
+            map.measure(),
+            &FingerprintConfig::new(-70.0, RssWeighting::Raw)
+        );
+        assert_eq!(
+            map.overridden_measure(),
+            Some(&FingerprintConfig::new(-80.0, RssWeighting::Offset))
+        );
+        assert_eq!(map.fingerprint(0).values, vec![-50.0]);
+        // Older maps record none: the config's (the paper's when unset).
+        let old = write("old.json", "");
+        let map = load(&old, &Config::default()).unwrap();
+        assert_eq!(
+            map.measure(),
+            &FingerprintConfig::new(-70.0, RssWeighting::Raw)
+        );
+        let bad = write(
+            "bad.json",
+            r#", "fingerprint": {"rss_threshold": 5.0, "weighting": "raw", "offset_floor": -100.0}"#,
+        );
+        let e = load(&bad, &Config::default()).unwrap_err().to_string();
+        assert!(
+            e.contains("bad.json: its fingerprint measure") && e.contains("negative"),
+            "{e}"
+        );
         std::fs::remove_dir_all(&dir).unwrap();
     }
 

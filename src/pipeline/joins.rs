@@ -131,7 +131,7 @@ pub(super) fn chain_walks(
     cfg: &Config,
     warnings: &mut Vec<String>,
 ) -> (Vec<ChainLink>, Vec<ChainLink>) {
-    if !cfg.chain.enabled {
+    if !cfg.chain.is_enabled() {
         return (Vec::new(), Vec::new());
     }
     if cfg.start.protocol != StartProtocol::Anchored {

@@ -74,6 +74,9 @@ pub struct Counts {
 
 /// Everything the pipeline produced.
 pub struct PipelineResult {
+    /// The configuration as run: the options' config with every key the start protocol decides filled
+    /// in (`Config::for_protocol`).
+    pub config: Config,
     pub tracks: Vec<Track>,
     /// Index into the dataset's users of each track.
     pub user_of_track: Vec<usize>,
@@ -119,6 +122,12 @@ pub struct PipelineResult {
     /// The start protocol run with, and why when `start.protocol = "auto"` chose it.
     pub protocol: StartProtocol,
     pub protocol_reason: Option<&'static str>,
+    /// The keys the config left unset that the protocol set otherwise than the paper
+    /// (`Config::protocol_choices`), as `key = value`.
+    pub protocol_choices: Vec<String>,
+    /// What an optional stage the protocol turned on (not the config) found it could not do: said,
+    /// not warned about.
+    pub notes: Vec<String>,
     /// Optimised node poses per track.
     pub estimate: Vec<Vec<Pose2>>,
     pub accuracy: Option<Accuracy>,
@@ -215,8 +224,13 @@ impl Stages {
 pub fn run(ds: &Dataset, opts: &PipelineOptions) -> Result<PipelineResult> {
     opts.config.validate().map_err(Error::Options)?;
     let (protocol, protocol_reason) = opts.config.start.protocol.resolve(ds);
-    let mut resolved = opts.config.clone();
-    resolved.start.protocol = protocol;
+    let resolved = opts.config.for_protocol(protocol);
+    resolved.validate().map_err(|e| {
+        Error::Options(format!(
+            "{e} (with the keys left unset as start.protocol = \"{}\" sets them: rfslam config --print)",
+            protocol.name()
+        ))
+    })?;
     let cfg = &resolved;
     let start = Instant::now();
     let mut s = Stages {
@@ -301,7 +315,7 @@ pub fn run(ds: &Dataset, opts: &PipelineOptions) -> Result<PipelineResult> {
     let estimate = solve::per_track(&tracks, &built.first_vertex, &solved.solution);
 
     // Beyond the paper: each walk moved as a whole to where its fingerprints agree best.
-    let (estimate, refit) = if cfg.refit.enabled {
+    let (estimate, refit) = if cfg.refit.is_enabled() {
         let (moved, report) = s.run(Step::Refit, |_| {
             let ties = crate::chain::refit_ties(&tracks, &chain);
             // The matched nodes' covariances at the solve, before any walk moved.
@@ -381,7 +395,25 @@ pub fn run(ds: &Dataset, opts: &PipelineOptions) -> Result<PipelineResult> {
         turns_detected: turns.iter().map(|t| t.len()).sum(),
         training_pairs: model.training_pairs,
     };
+    // An optional stage the protocol turned on, not the config, says why it did nothing as a note.
+    let unset_keys: Vec<&str> = [
+        (
+            opts.config.motion.building_axes.is_none(),
+            "motion.building_axes:",
+        ),
+        (opts.config.chain.enabled.is_none(), "chain.enabled:"),
+        (opts.config.chain.enabled.is_none(), "chain:"),
+    ]
+    .into_iter()
+    .filter_map(|(unset, prefix)| unset.then_some(prefix))
+    .collect();
+    let (notes, warnings): (Vec<String>, Vec<String>) = std::mem::take(&mut s.warnings)
+        .into_iter()
+        .partition(|w| unset_keys.iter().any(|p| w.starts_with(p)));
     Ok(PipelineResult {
+        config: resolved.clone(),
+        protocol_choices: opts.config.protocol_choices(protocol),
+        notes,
         tracks,
         user_of_track,
         fingerprints,
@@ -413,7 +445,7 @@ pub fn run(ds: &Dataset, opts: &PipelineOptions) -> Result<PipelineResult> {
         accuracy,
         counts,
         times,
-        warnings: s.warnings,
+        warnings,
     })
 }
 

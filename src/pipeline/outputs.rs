@@ -106,7 +106,11 @@ struct Report<'a> {
     /// With `motion.building_axes`: the walking directions the step headings were snapped to.
     building_axes: Option<&'a crate::motion::BuildingAxes>,
     accuracy: Option<&'a crate::evaluate::Accuracy>,
+    /// The keys the config left unset that the start protocol set otherwise than the paper.
+    protocol_choices: &'a [String],
     warnings: &'a [String],
+    /// What optional stages the protocol turned on could not do.
+    notes: &'a [String],
     /// Unknown starts: the pair offsets and walk translations found from WiFi (track indices count the
     /// usable users in dataset order), and the walks left unplaced.
     placement: Option<&'a crate::placement::Placement>,
@@ -143,21 +147,18 @@ pub(crate) fn safe(name: &str) -> String {
 }
 
 /// Writes everything into `out`, which must not exist or be empty.
-pub fn write_outputs(r: &PipelineResult, ds: &Dataset, cfg: &Config, out: &Path) -> Result<()> {
+pub fn write_outputs(r: &PipelineResult, ds: &Dataset, out: &Path) -> Result<()> {
     // The parameters as run: an `auto` start protocol as the pipeline resolved it.
-    let mut cfg = cfg.clone();
-    cfg.start.protocol = r.protocol;
+    // Written as run: every key the protocol decided, filled in.
+    let cfg = &r.config;
     write_dir_atomically(out, |dir| {
         write_trajectories(r, ds, &dir.join("trajectories"))?;
         write_radio_map(r, ds, dir)?;
         write_graph(r, &dir.join("graph.g2o"))?;
         write_loops(r, &dir.join("loops.csv"))?;
         r.model.save(&dir.join("model.json"))?;
-        write_report(r, ds, &cfg, &dir.join("report.json"))?;
-        write(
-            &dir.join("summary.txt"),
-            &r.full_report(&ds.name, cfg.fingerprint.rss_threshold, None),
-        )?;
+        write_report(r, ds, cfg, &dir.join("report.json"))?;
+        write(&dir.join("summary.txt"), &r.full_report(&ds.name, None))?;
         write_plots(r, ds, dir)
     })
 }
@@ -336,7 +337,9 @@ fn write_report(r: &PipelineResult, ds: &Dataset, cfg: &Config, path: &Path) -> 
         }),
         building_axes: r.axes.as_ref(),
         accuracy: r.accuracy.as_ref(),
+        protocol_choices: &r.protocol_choices,
         warnings: &r.warnings,
+        notes: &r.notes,
         placement: r.placement.as_ref(),
         overlap: r.overlap.as_ref(),
         unplaced: &r.unplaced,
@@ -448,10 +451,13 @@ fn write_radio_map_json(r: &PipelineResult, ds: &Dataset, path: &Path) -> Result
     struct RadioMap<'a> {
         frame: &'static str,
         bssids: Vec<&'a str>,
+        /// How the run read fingerprints from the readings (`rfslam localize` reads walks the same way).
+        fingerprint: &'a crate::config::FingerprintConfig,
         fingerprints: Vec<Entry<'a>>,
     }
     let mut map = RadioMap {
         frame: frame_of(r.protocol),
+        fingerprint: &r.config.fingerprint,
         bssids: (0..ds.bssids.len() as u32)
             .map(|i| ds.bssids.name(i))
             .collect(),

@@ -28,7 +28,7 @@ pub(super) fn fingerprints(
                 .collect()
         })
         .collect();
-    if let Some(w) = thin_fingerprints(&fingerprints, cfg.fingerprint.rss_threshold) {
+    if let Some(w) = thin_fingerprints(&fingerprints, cfg.fingerprint.threshold()) {
         warnings.push(w);
     }
     fingerprints

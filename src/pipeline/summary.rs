@@ -4,9 +4,10 @@ use super::PipelineResult;
 
 impl PipelineResult {
     /// The summary, one line per item, ending in the accuracy table when there is ground truth.
-    /// `name` is the dataset's, `rss_threshold` theta_r as run, and `io` the seconds the caller spent
-    /// reading the input and writing the outputs, when it timed them.
-    pub fn full_report(&self, name: &str, rss_threshold: f64, io: Option<[f64; 2]>) -> String {
+    /// `name` is the dataset's, and `io` the seconds the caller spent reading the input and writing the
+    /// outputs, when it timed them.
+    pub fn full_report(&self, name: &str, io: Option<[f64; 2]>) -> String {
+        let rss_threshold = self.config.fingerprint.threshold();
         let r = self;
         let mut out: Vec<String> = Vec::new();
         let (reading, writing) = match io {
@@ -33,6 +34,16 @@ impl PipelineResult {
                 "start protocol: {} (start.protocol = \"auto\": {why}; set it to choose)",
                 r.protocol.name()
             ));
+        }
+        if !r.protocol_choices.is_empty() {
+            out.push(format!(
+                "beyond the paper, as start.protocol = \"{}\" does by default: {} (set them to choose)",
+                r.protocol.name(),
+                r.protocol_choices.join(", ")
+            ));
+        }
+        for n in &r.notes {
+            out.push(format!("note: {n}"));
         }
         if let Some(p) = &r.placement {
             out.push(format!(

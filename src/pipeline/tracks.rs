@@ -185,7 +185,7 @@ fn snap_to_axes(
     cfg: &Config,
     warnings: &mut Vec<String>,
 ) -> Result<(Option<BuildingAxes>, Option<Vec<Track>>)> {
-    if !cfg.motion.building_axes {
+    if !cfg.motion.snaps_to_axes() {
         return Ok((None, None));
     }
     let pdr_tracks = tracks

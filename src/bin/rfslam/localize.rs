@@ -92,6 +92,19 @@ pub(super) fn run_localize(a: LocalizeArgs) -> Result<()> {
     }
     let map_path = a.map.expect("clap requires it");
     let map = rfslam::localize::RadioMap::load(&map_path, &mut ds.bssids, &config)?;
+    if let Some(m) = map.overridden_measure() {
+        eprintln!(
+            "rfslam: warning: {} was read with fingerprints of RSS >= {} dBm ({:?} weighting); the config's {} dBm ({:?}) is used instead",
+            map_path.display(),
+            m.threshold(),
+            m.weighting(),
+            map.measure().threshold(),
+            map.measure().weighting()
+        );
+    }
+    // The walks are read as the map was.
+    let mut config = config;
+    config.fingerprint = map.measure().clone();
     if config.localize.map_uncertainty && !map.has_covariances() {
         eprintln!(
             "rfslam: warning: localize.map_uncertainty is on but {} has no position covariances (write it with solver.marginals = true): the plain kernel is used",

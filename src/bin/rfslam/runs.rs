@@ -140,16 +140,9 @@ pub(super) fn run_pipeline(a: RunArgs) -> Result<()> {
         eprintln!("rfslam: warning: {w}");
     }
     let write = std::time::Instant::now();
-    rfslam::pipeline::outputs::write_outputs(&r, &ds, &config, &a.out)?;
+    rfslam::pipeline::outputs::write_outputs(&r, &ds, &a.out)?;
     let write = write.elapsed().as_secs_f64();
-    print!(
-        "{}",
-        r.full_report(
-            &ds.name,
-            config.fingerprint.rss_threshold,
-            Some([read, write])
-        )
-    );
+    print!("{}", r.full_report(&ds.name, Some([read, write])));
     println!("wrote {}", a.out.display());
     Ok(())
 }
