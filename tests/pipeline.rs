@@ -1088,6 +1088,14 @@ fn localize_command_places_walks_on_a_written_map() {
         &s("--out"),
         out.as_os_str(),
     ]);
+    // The map records how it read fingerprints, so walks placed on it are read the same way.
+    let json: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("radio_map.json")).unwrap())
+            .unwrap();
+    assert_eq!(
+        json["fingerprint"],
+        serde_json::json!({"rss_threshold": -70.0, "weighting": "raw", "offset_floor": -100.0})
+    );
     let placed = base.join("placed.csv");
     let picture = base.join("placed.svg");
     let localize = [
