@@ -19,6 +19,16 @@ pub enum RssWeighting {
     Offset,
 }
 
+impl RssWeighting {
+    /// As the config spells it.
+    pub fn name(self) -> &'static str {
+        match self {
+            RssWeighting::Raw => "raw",
+            RssWeighting::Offset => "offset",
+        }
+    }
+}
+
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct FingerprintConfig {
@@ -730,8 +740,8 @@ impl Config {
         note(
             self.fingerprint.weighting.is_none(),
             "fingerprint.weighting",
-            format!("{:?}", f.weighting()).to_lowercase(),
-            format!("{:?}", g.weighting()).to_lowercase(),
+            f.weighting().name().to_string(),
+            g.weighting().name().to_string(),
         );
         note(
             self.fingerprint.rss_threshold.is_none(),

@@ -41,6 +41,10 @@ pub struct VarianceModel {
     pub min_bin_samples: usize,
     /// A thinned sample of the training pairs `(s, d)` for plots.
     pub scatter: Vec<(f32, f32)>,
+    /// The fingerprint measure its similarities were computed with (the run sets it; absent in older
+    /// model files): a model is only meaningful with the same measure.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub fingerprint: Option<crate::config::FingerprintConfig>,
 }
 
 /// The lookup step of a model with centred windows.
@@ -169,6 +173,7 @@ impl VarianceModel {
             training_pairs: samples.len(),
             min_bin_samples: cfg.min_bin_samples,
             scatter,
+            fingerprint: None,
         })
     }
 

@@ -381,6 +381,27 @@ fn run_writes_every_output_and_refuses_to_overwrite() {
         .output()
         .unwrap();
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    assert!(!String::from_utf8_lossy(&o.stderr).contains("variance model was trained"));
+    // The model says which fingerprints it was trained on; a run reading others is told.
+    let cfg = dir.join("offset.toml");
+    std::fs::write(&cfg, "[fingerprint]\nweighting = \"offset\"\n").unwrap();
+    let o = Command::new(common::rfslam_bin())
+        .arg("run")
+        .arg(&data)
+        .arg("--out")
+        .arg(dir.join("out3"))
+        .args(["--backend", "rust", "--model"])
+        .arg(out.join("model.json"))
+        .arg("--config")
+        .arg(&cfg)
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(o.status.success(), "{err}");
+    assert!(
+        err.contains("trained on fingerprints of RSS >= -70 dBm (raw weighting), this run reads them at -70 dBm (offset)"),
+        "{err}"
+    );
 }
 
 #[test]

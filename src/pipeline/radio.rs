@@ -62,11 +62,26 @@ pub(super) fn model(
     warnings: &mut Vec<String>,
 ) -> Result<VarianceModel> {
     let model = match given {
-        Some(m) => m.clone(),
+        Some(m) => {
+            if let Some(f) = m.fingerprint.as_ref().filter(|f| **f != cfg.fingerprint) {
+                warnings.push(format!(
+                    "the given variance model was trained on fingerprints of RSS >= {} dBm ({} weighting), this run reads them at {} dBm ({}): its var(d|s) may not fit these similarities",
+                    f.threshold(),
+                    f.weighting().name(),
+                    cfg.fingerprint.threshold(),
+                    cfg.fingerprint.weighting().name()
+                ));
+            }
+            m.clone()
+        }
         None => VarianceModel::train(
             &training_samples(tracks, fingerprints, &cfg.model),
             &cfg.model,
         )
+        .map(|mut m| {
+            m.fingerprint = Some(cfg.fingerprint.clone());
+            m
+        })
         .map_err(|e| {
             Error::Invalid(format!(
                 "{}: {e}; a dataset this small cannot train var(d|s) itself: give it a model trained on a larger one (--model OUT/model.json)",

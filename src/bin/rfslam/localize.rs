@@ -94,12 +94,12 @@ pub(super) fn run_localize(a: LocalizeArgs) -> Result<()> {
     let map = rfslam::localize::RadioMap::load(&map_path, &mut ds.bssids, &config)?;
     if let Some(m) = map.overridden_measure() {
         eprintln!(
-            "rfslam: warning: {} was read with fingerprints of RSS >= {} dBm ({:?} weighting); the config's {} dBm ({:?}) is used instead",
+            "rfslam: warning: {} was built from fingerprints of RSS >= {} dBm ({} weighting); the config's {} dBm ({}) is used instead",
             map_path.display(),
             m.threshold(),
-            m.weighting(),
+            m.weighting().name(),
             map.measure().threshold(),
-            map.measure().weighting()
+            map.measure().weighting().name()
         );
     }
     // The walks are read as the map was.
