@@ -1,5 +1,7 @@
 //! The configs shipped in `configs/` load, say what the docs say they do, and are the settings the
 //! documented figures were measured with.
+mod common;
+
 use rfslam::config::{Config, FingerprintConfig, MotionSource, RssWeighting, StartProtocol};
 use std::path::{Path, PathBuf};
 
@@ -99,4 +101,36 @@ fn every_config_the_docs_name_is_shipped() {
             "{doc} names configs/{name}, which is not shipped"
         );
     }
+}
+
+#[test]
+fn config_prints_what_a_protocol_fills_in() {
+    let print = |args: &[&str]| {
+        let o = std::process::Command::new(common::rfslam_bin())
+            .arg("config")
+            .args(args)
+            .output()
+            .unwrap();
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+        Config::parse(
+            &String::from_utf8_lossy(&o.stdout),
+            Path::new("printed.toml"),
+        )
+        .unwrap()
+    };
+    assert_eq!(print(&["--print"]), Config::default());
+    let anchored = print(&["--protocol", "anchored"]);
+    assert_eq!(
+        anchored,
+        Config::default().for_protocol(StartProtocol::Anchored)
+    );
+    assert_eq!(anchored.refit.enabled, Some(true));
+    // Over a file: what it sets stays.
+    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("configs/anchored.toml");
+    let pinned = print(&["--config", path.to_str().unwrap(), "--protocol", "anchored"]);
+    assert_eq!(pinned, shipped("anchored.toml"));
+    assert_eq!(
+        print(&["--protocol", "common"]).fingerprint,
+        FingerprintConfig::new(-70.0, RssWeighting::Raw)
+    );
 }

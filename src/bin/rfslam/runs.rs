@@ -46,6 +46,10 @@ pub(super) struct ConfigArgs {
     /// A configuration file to check and print merged over the defaults.
     #[arg(long)]
     config: Option<PathBuf>,
+    /// Print it as a run under this start protocol uses it, the keys left unset filled in (common,
+    /// anchored or unknown; a run under `auto` prints the protocol it chose).
+    #[arg(long, value_parser = ["common", "anchored", "unknown"])]
+    protocol: Option<String>,
 }
 
 #[derive(Args)]
@@ -148,8 +152,18 @@ pub(super) fn run_pipeline(a: RunArgs) -> Result<()> {
 }
 
 pub(super) fn run_config(a: ConfigArgs) -> Result<()> {
-    let c = load_config(a.config.as_deref())?;
-    if a.print || a.config.is_none() {
+    use rfslam::config::StartProtocol;
+    let mut c = load_config(a.config.as_deref())?;
+    if let Some(p) = a.protocol.as_deref() {
+        let p = match p {
+            "anchored" => StartProtocol::Anchored,
+            "unknown" => StartProtocol::Unknown,
+            _ => StartProtocol::Common,
+        };
+        c = c.for_protocol(p);
+        c.validate().map_err(rfslam::Error::Options)?;
+    }
+    if a.print || a.config.is_none() || a.protocol.is_some() {
         print!("{}", c.to_commented_toml());
     } else {
         println!(
