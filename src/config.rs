@@ -72,6 +72,14 @@ impl FingerprintConfig {
     pub fn weighting(&self) -> RssWeighting {
         self.weighting.unwrap_or(RssWeighting::Raw)
     }
+
+    /// The same measure with every key given (unset ones the paper's).
+    pub fn resolved(&self) -> Self {
+        FingerprintConfig {
+            offset_floor: self.offset_floor,
+            ..Self::new(self.threshold(), self.weighting())
+        }
+    }
 }
 
 /// Which training samples give `var(d|s)`.
@@ -383,8 +391,8 @@ impl Default for StartConfig {
 }
 
 /// Walk chains (beyond the paper, `src/chain.rs`): which of one phone's consecutive walks are linked,
-/// and how loosely. Defaults: on under anchored starts, off otherwise; a pause of 30 s at most; a standard deviation of 1 m plus 0.5 m per
-/// second of pause.
+/// and how loosely. Defaults: on under anchored starts, off otherwise; a pause of 30 s at most; a
+/// standard deviation of 1 m plus 0.5 m per second of pause.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct ChainConfig {

@@ -60,7 +60,7 @@ impl RadioMap {
                 c.validate().map_err(|e| {
                     Error::Invalid(format!("{}: its fingerprint measure: {e}", path.display()))
                 })?;
-                Some(RadioMap::with_measure(&m).measure)
+                Some(m.resolved())
             }
             None => None,
         };
@@ -157,10 +157,8 @@ impl RadioMap {
 
     /// An empty map whose fingerprints are read with `measure` (unset keys: the paper's).
     pub fn with_measure(measure: &FingerprintConfig) -> Self {
-        let mut m = FingerprintConfig::new(measure.threshold(), measure.weighting());
-        m.offset_floor = measure.offset_floor;
         RadioMap {
-            measure: m,
+            measure: measure.resolved(),
             ..Default::default()
         }
     }

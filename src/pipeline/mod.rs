@@ -227,7 +227,7 @@ pub fn run(ds: &Dataset, opts: &PipelineOptions) -> Result<PipelineResult> {
     let resolved = opts.config.for_protocol(protocol);
     resolved.validate().map_err(|e| {
         Error::Options(format!(
-            "{e} (with the keys left unset as start.protocol = \"{}\" sets them: rfslam config --print)",
+            "{e} (with the keys left unset as start.protocol = \"{0}\" sets them: rfslam config --protocol {0})",
             protocol.name()
         ))
     })?;

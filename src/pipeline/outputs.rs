@@ -148,16 +148,13 @@ pub(crate) fn safe(name: &str) -> String {
 
 /// Writes everything into `out`, which must not exist or be empty.
 pub fn write_outputs(r: &PipelineResult, ds: &Dataset, out: &Path) -> Result<()> {
-    // The parameters as run: an `auto` start protocol as the pipeline resolved it.
-    // Written as run: every key the protocol decided, filled in.
-    let cfg = &r.config;
     write_dir_atomically(out, |dir| {
         write_trajectories(r, ds, &dir.join("trajectories"))?;
         write_radio_map(r, ds, dir)?;
         write_graph(r, &dir.join("graph.g2o"))?;
         write_loops(r, &dir.join("loops.csv"))?;
         r.model.save(&dir.join("model.json"))?;
-        write_report(r, ds, cfg, &dir.join("report.json"))?;
+        write_report(r, ds, &dir.join("report.json"))?;
         write(&dir.join("summary.txt"), &r.full_report(&ds.name, None))?;
         write_plots(r, ds, dir)
     })
@@ -286,11 +283,12 @@ fn write_loops(r: &PipelineResult, path: &Path) -> Result<()> {
 
 /// `report.json`: the dataset, the parameters as run, counts, times, the solver summary, accuracy and
 /// what each optional stage did.
-fn write_report(r: &PipelineResult, ds: &Dataset, cfg: &Config, path: &Path) -> Result<()> {
+fn write_report(r: &PipelineResult, ds: &Dataset, path: &Path) -> Result<()> {
     let report = Report {
         dataset: ds.source.display().to_string(),
         truth_fingerprint: ds.truth_fingerprint(),
-        parameters: cfg,
+        // As run: the start protocol resolved, and every key it decides filled in.
+        parameters: &r.config,
         counts: &r.counts,
         times: &r.times,
         solver: &r.solution.summary,
