@@ -1,9 +1,12 @@
-//! `cargo bench --bench motion`: reading a whole ILC floor, step-counter PDR over it (from
-//! ../shared/data/ilc20, skipped when absent), and ICP turning matching for a batch of candidate pairs
-//! (generated). Throughput is printed as elements per second (walks, accelerometer samples, pairs).
+//! `cargo bench --bench motion`: reading a whole ILC floor, step-counter PDR over it, the whole pipeline
+//! on it (the anchored protocol's defaults, and the paper's graph; from ../shared/data/ilc20, skipped
+//! when absent), and ICP turning matching for a batch of candidate pairs (generated). Throughput is
+//! printed as elements per second (walks, accelerometer samples, pairs).
 use criterion::{criterion_group, criterion_main, Criterion, Throughput};
+use rfslam::config::{FingerprintConfig, RssWeighting};
 use rfslam::dataset::{ilc::IlcOptions, Dataset};
 use rfslam::motion::{MotionNoise, Pdr};
+use rfslam::pipeline::PipelineOptions;
 use rfslam::turning::TurnMatcher;
 use rfslam::variables::Pose2;
 use std::path::PathBuf;
@@ -40,6 +43,21 @@ fn ilc(c: &mut Criterion) {
                 .sum::<usize>()
         })
     });
+    // What `rfslam run FLOOR` does after reading (the Rust backend, so the bench needs no Ceres), and
+    // the same with the paper's graph pinned (`configs/anchored.toml`'s five keys).
+    g.throughput(Throughput::Elements(ds.users.len() as u64));
+    let mut defaults = PipelineOptions::default();
+    defaults.config.solver.backend = "rust".into();
+    let mut papers = defaults.clone();
+    papers.config.fingerprint = FingerprintConfig::new(-70.0, RssWeighting::Raw);
+    papers.config.motion.building_axes = Some(false);
+    papers.config.refit.enabled = Some(false);
+    papers.config.chain.enabled = Some(false);
+    for (name, opts) in [("defaults", &defaults), ("papers_graph", &papers)] {
+        g.bench_function(format!("pipeline_floor_anchored_{name}"), |b| {
+            b.iter(|| rfslam::pipeline::run(&ds, opts).unwrap().counts.nodes)
+        });
+    }
     g.finish();
 }
 
