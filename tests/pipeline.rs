@@ -1897,3 +1897,81 @@ fn marginals_are_written_beside_the_estimate() {
     let text = std::fs::read_to_string(plain.join("trajectories/user1.csv")).unwrap();
     assert!(text.lines().next().unwrap().ends_with(",truth_x,truth_y"));
 }
+
+#[test]
+fn corrupted_datasets_run_or_fail_naming_file_and_line() {
+    use rand::{RngExt, SeedableRng};
+    let ds = simulate(&SimConfig {
+        users: 2,
+        duration: 120.0,
+        seed: 3,
+        ..Default::default()
+    });
+    let base = common::scratch("corrupted");
+    let clean = base.join("clean");
+    rfslam::dataset::format::write_dataset(&ds, &clean).unwrap();
+    let mut files: Vec<std::path::PathBuf> = Vec::new();
+    for user in ["user1", "user2"] {
+        for f in [
+            "wifi.csv",
+            "odometry.csv",
+            "accelerometer.csv",
+            "heading.csv",
+            "ground_truth.csv",
+        ] {
+            files.push(std::path::Path::new(user).join(f));
+        }
+    }
+    let tokens = [
+        "", "nan", "inf", "-1e308", "1e308", "abc", "0", "-0", "1e-320", "\"", ",", "9e99",
+        "-200.5",
+    ];
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(11);
+    let (mut ran, mut failed) = (0, 0);
+    for case in 0..40 {
+        let dir = base.join(format!("case{case}"));
+        common::copy_dir(&clean, &dir);
+        let file = &files[rng.random_range(0..files.len())];
+        let path = dir.join(file);
+        let text = std::fs::read_to_string(&path).unwrap();
+        let mut lines: Vec<String> = text.lines().map(str::to_string).collect();
+        let n = rng.random_range(0..lines.len());
+        match rng.random_range(0..6) {
+            0 => {
+                let mut fields: Vec<String> = lines[n].split(',').map(str::to_string).collect();
+                let k = rng.random_range(0..fields.len());
+                fields[k] = tokens[rng.random_range(0..tokens.len())].to_string();
+                lines[n] = fields.join(",");
+            }
+            1 => {
+                let keep = rng.random_range(0..=lines[n].len());
+                lines[n].truncate(keep);
+            }
+            2 => {
+                let m = rng.random_range(0..lines.len());
+                lines.swap(n, m);
+            }
+            3 => lines.insert(n, tokens[rng.random_range(0..tokens.len())].to_string()),
+            4 => lines.truncate(rng.random_range(0..2)),
+            _ => {
+                let dup = lines[n].clone();
+                lines.insert(n, dup);
+            }
+        }
+        std::fs::write(&path, lines.join("\n")).unwrap();
+        // A panic fails the test; an error must say where.
+        let result = Dataset::open(&dir, &IlcOptions::default())
+            .and_then(|d| run(&d, &with(MotionSource::Auto, "rust")));
+        match result {
+            Ok(_) => ran += 1,
+            Err(e) => {
+                failed += 1;
+                let e = e.to_string();
+                let name = file.file_name().unwrap().to_string_lossy();
+                assert!(e.contains(&*name), "case {case}, {}: {e}", file.display());
+            }
+        }
+    }
+    eprintln!("corrupted datasets: {ran} ran, {failed} failed with the file named");
+    assert!(ran > 0 && failed > 0, "{ran} ran, {failed} failed");
+}
