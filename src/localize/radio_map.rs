@@ -124,7 +124,8 @@ impl RadioMap {
 
     /// The map of solved walks: every node's fingerprint at its pose in `estimate` (one pose per node of
     /// `tracks`), `scans(t)` being track `t`'s user's scans; with `covariances` (a run's, one per node),
-    /// each position's uncertainty too.
+    /// each position's uncertainty too. `cfg` is the run's (`PipelineResult::config`), so the map reads
+    /// fingerprints as the run did.
     pub fn of_walks<'a>(
         tracks: &[Track],
         estimate: &[Vec<Pose2>],
