@@ -3,7 +3,6 @@
 //! when absent), and ICP turning matching for a batch of candidate pairs (generated). Throughput is
 //! printed as elements per second (walks, accelerometer samples, pairs).
 use criterion::{criterion_group, criterion_main, Criterion, Throughput};
-use rfslam::config::{FingerprintConfig, RssWeighting};
 use rfslam::dataset::{ilc::IlcOptions, Dataset};
 use rfslam::motion::{MotionNoise, Pdr};
 use rfslam::pipeline::PipelineOptions;
@@ -49,10 +48,7 @@ fn ilc(c: &mut Criterion) {
     let mut defaults = PipelineOptions::default();
     defaults.config.solver.backend = "rust".into();
     let mut papers = defaults.clone();
-    papers.config.fingerprint = FingerprintConfig::new(-70.0, RssWeighting::Raw);
-    papers.config.motion.building_axes = Some(false);
-    papers.config.refit.enabled = Some(false);
-    papers.config.chain.enabled = Some(false);
+    papers.config = papers.config.with_papers_methods();
     for (name, opts) in [("defaults", &defaults), ("papers_graph", &papers)] {
         g.bench_function(format!("pipeline_floor_anchored_{name}"), |b| {
             b.iter(|| rfslam::pipeline::run(&ds, opts).unwrap().counts.nodes)

@@ -128,11 +128,7 @@ fn benches(c: &mut Criterion) {
     config.solver.backend = "rust".into();
     // The paper's graph (as the bench measured before the anchored defaults): the refit below is timed
     // on the plain solve, and the map reads fingerprints as `config` does.
-    config.fingerprint =
-        rfslam::config::FingerprintConfig::new(-70.0, rfslam::config::RssWeighting::Raw);
-    config.motion.building_axes = Some(false);
-    config.refit.enabled = Some(false);
-    config.chain.enabled = Some(false);
+    let config = config.with_papers_methods();
     let solved = run(
         &floor,
         &PipelineOptions {

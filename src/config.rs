@@ -694,9 +694,21 @@ impl Config {
     /// the building axes, the walk refit, the walk chains, and fingerprints of RSS above a -100 dBm floor
     /// at -80 dBm (`offset` weighting). A key the config sets is kept.
     pub fn for_protocol(&self, protocol: StartProtocol) -> Config {
-        let mut c = self.clone();
+        let mut c = self.filled(protocol == StartProtocol::Anchored);
         c.start.protocol = protocol;
-        let crowd = protocol == StartProtocol::Anchored;
+        c
+    }
+
+    /// The same configuration with the paper's values for every key a start protocol would decide that
+    /// it leaves unset (its protocol unchanged): the paper's graph whatever the protocol, as
+    /// `configs/anchored.toml` pins it.
+    pub fn with_papers_methods(&self) -> Config {
+        self.filled(false)
+    }
+
+    /// Every unset protocol-decided key filled: the anchored defaults when `crowd`, else the paper's.
+    fn filled(&self, crowd: bool) -> Config {
+        let mut c = self.clone();
         let f = &mut c.fingerprint;
         f.rss_threshold.get_or_insert(if crowd {
             -80.0
@@ -716,10 +728,7 @@ impl Config {
 
     /// The keys this config leaves unset that `protocol` sets otherwise than the paper, as `key = value`.
     pub fn protocol_choices(&self, protocol: StartProtocol) -> Vec<String> {
-        let (ours, paper) = (
-            self.for_protocol(protocol),
-            self.for_protocol(StartProtocol::Common),
-        );
+        let (ours, paper) = (self.for_protocol(protocol), self.with_papers_methods());
         let mut out = Vec::new();
         let mut note = |unset: bool, key: &str, a: String, b: String| {
             if unset && a != b {

@@ -23,11 +23,15 @@ fn short_walks(protocol: StartProtocol) -> Config {
 
 /// The same with the paper's graph pinned (the keys the anchored protocol would otherwise decide).
 fn papers_graph(protocol: StartProtocol) -> Config {
-    let mut c = short_walks(protocol);
-    c.fingerprint = FingerprintConfig::new(-70.0, RssWeighting::Raw);
-    c.motion.building_axes = Some(false);
-    c.refit.enabled = Some(false);
-    c.chain.enabled = Some(false);
+    let c = short_walks(protocol).with_papers_methods();
+    assert_eq!(
+        c.fingerprint,
+        FingerprintConfig::new(-70.0, RssWeighting::Raw)
+    );
+    assert_eq!(
+        (c.motion.building_axes, c.refit.enabled, c.chain.enabled),
+        (Some(false), Some(false), Some(false))
+    );
     c
 }
 

@@ -1,7 +1,7 @@
 //! The C-SLAM-RF pipeline end to end on generated data with known ground truth, and on a real ILC floor.
 mod common;
 
-use rfslam::config::{Config, FingerprintConfig, MotionSource, RssWeighting, StartProtocol};
+use rfslam::config::{Config, MotionSource, RssWeighting, StartProtocol};
 use rfslam::dataset::{ilc::IlcOptions, Dataset};
 use rfslam::pipeline::{outputs::write_outputs, run, PipelineOptions};
 use rfslam::simulate::{simulate, SimConfig};
@@ -55,19 +55,11 @@ fn short_walks(protocol: StartProtocol) -> PipelineOptions {
     opts
 }
 
-/// The paper's graph whatever the start protocol (the keys `Config::for_protocol` would otherwise
-/// decide, set), so each figure below is one method's; `the_defaults_for_anchored_walks_are_the_best_measured`
-/// checks what the protocol decides.
-fn papers(mut config: Config) -> Config {
-    config.fingerprint = FingerprintConfig::new(-70.0, RssWeighting::Raw);
-    config.motion.building_axes = Some(false);
-    config.refit.enabled = Some(false);
-    config.chain.enabled = Some(false);
-    config
-}
-
+/// The paper's graph whatever the start protocol (`Config::with_papers_methods`), so each figure below
+/// is one method's; `anchored_walks_on_real_floors_end_better_than_their_dead_reckoning` also checks
+/// what the anchored protocol decides when nothing is set.
 fn with(source: MotionSource, backend: &str) -> PipelineOptions {
-    let mut config = papers(Config::default());
+    let mut config = Config::default().with_papers_methods();
     config.motion.source = source;
     config.solver.backend = backend.into();
     PipelineOptions {
