@@ -529,6 +529,14 @@ pub struct LocalizeConfig {
     /// widened by its map position's covariance and lowered by as much (the kernel convolved with that
     /// Gaussian), so that map fingerprints the solve was unsure of count less. Beyond the paper.
     pub map_uncertainty: bool,
+    /// Weight of the similarity field in the walk's fit (0: off). The field scores a placed node by how
+    /// alike its fingerprint is to every map fingerprint around that place (a Gaussian of
+    /// `field_sigma`), against how alike it is to the map on average, so a place whose fingerprints
+    /// differ from the walk's counts against it: the matches alone say only where the walk could be.
+    /// Beyond the paper.
+    pub field_weight: f64,
+    /// The field's spatial kernel, m: wide, since an estimated map is itself metres off.
+    pub field_sigma: f64,
 }
 
 impl Default for LocalizeConfig {
@@ -545,6 +553,8 @@ impl Default for LocalizeConfig {
             heading_variance: 0.1,
             rounds: 5,
             map_uncertainty: false,
+            field_weight: 3.0,
+            field_sigma: 3.5,
         }
     }
 }
@@ -645,6 +655,8 @@ pub const DOCS: &[(&str, &str)] = &[
     ("localize.prior_loss", "localisation: Cauchy scale on those priors (whitened)"),
     ("localize.heading_variance", "localisation: heading variance of the compass prior on each node, rad^2"),
     ("localize.rounds", "localisation: at most this many rounds of taking the priors again around the solved walk"),
+    ("localize.field_weight", "localisation: weight of the similarity field in the walk's fit, 0 for none (beyond the paper): a placed node also scores how alike its fingerprint is to all map fingerprints around that place against the map's average, so a place that looks unlike the walk counts against it"),
+    ("localize.field_sigma", "localisation: the similarity field's spatial kernel (standard deviation), m"),
     ("localize.map_uncertainty", "localisation on a map with position covariances (solver.marginals): each match's kernel convolved with its map position's covariance, so uncertain map fingerprints count less (beyond the paper)"),
     ("solver.estimate_variances", "edge kinds whose variances are estimated from the solved graph (variance components, Foerstner), e.g. [\"odometry\", \"fingerprint_loop\", \"turning_loop\"]: odometry and prior scale position and heading, loops and links position; empty: the noise models as given (paper)"),
     ("solver.marginals", "compute each pose's marginal covariance at the solution (the diagonal blocks of (J^T J)^-1, robust losses applied, as ceres::Covariance; beyond the paper): trajectories/*.csv and the radio map get cov_xx, cov_xy, cov_yy (m^2)"),
@@ -953,6 +965,7 @@ impl Config {
             ("localize.fix_variance", lo.fix_variance),
             ("localize.prior_loss", lo.prior_loss),
             ("localize.heading_variance", lo.heading_variance),
+            ("localize.field_sigma", lo.field_sigma),
         ] {
             if !(v.is_finite() && v > 0.0) {
                 return Err(format!("{k} must be positive, got {v}"));
@@ -961,6 +974,7 @@ impl Config {
         for (k, v) in [
             ("localize.max_rotation", lo.max_rotation),
             ("localize.rotation_step", lo.rotation_step),
+            ("localize.field_weight", lo.field_weight),
         ] {
             if !(v.is_finite() && v >= 0.0) {
                 return Err(format!("{k} must be zero or positive, got {v}"));

@@ -1018,7 +1018,8 @@ fn a_walk_is_localised_on_a_radio_map() {
         e.mean,
         unplaced.mean
     );
-    // Measured: 185 of 401 nodes, median 3.72 m (3.87 m averaging each node's matches).
+    // Measured: 198 of 401 nodes, median 3.85 m with the similarity field (185 and 3.72 m without it;
+    // 3.87 m averaging each node's matches).
     assert!(5 * l.matched > 2 * l.poses.len());
     assert!(e.median < 4.2, "median {}", e.median);
 }
@@ -1036,10 +1037,10 @@ fn localisation_leave_one_walk_out_on_a_real_floor() {
         "ILC F4 leave-one-walk-out: {} walks, localised median {:.2} m (mean {:.2}), anchored raw PDR median {:.2} m",
         r.walks, r.localized.median, r.localized.mean, r.anchored_pdr.median
     );
-    // Measured: 104 walks, median 3.44 m with the walk fitted whole against 2.80 m for the anchored raw
-    // PDR (the issue asks for below it: not met).
+    // Measured: 104 walks, median 3.22 m with the walk fitted whole and the similarity field (3.44 m
+    // without it) against 2.80 m for the anchored raw PDR (the issue asks for below it: not met).
     assert!(r.walks >= 100);
-    assert!(r.localized.median < 3.8, "median {}", r.localized.median);
+    assert!(r.localized.median < 3.5, "median {}", r.localized.median);
     // The per-walk rows add up to the table.
     assert_eq!(r.per_walk.len(), r.walks);
     let waypoints: usize = r.per_walk.iter().map(|w| w.localized.len()).sum();
@@ -1048,8 +1049,25 @@ fn localisation_leave_one_walk_out_on_a_real_floor() {
         .per_walk
         .iter()
         .all(|w| w.localized.len() == w.anchored_pdr.len() && w.rotation.abs() <= 0.3 + 1e-9));
+    // Without the similarity field (`localize.field_weight = 0`) the fit has only the matches' likelihood.
+    // Measured: median 3.44 m, mean 4.38 m, against 3.22 and 4.04 with it.
+    let mut plain = opts.config.clone();
+    plain.localize.field_weight = 0.0;
+    let p = rfslam::localize::leave_one_out(&ds, &plain, Default::default(), false).unwrap();
+    eprintln!(
+        "without the similarity field: median {:.2} m (mean {:.2})",
+        p.localized.median, p.localized.mean
+    );
+    assert_eq!(p.walks, r.walks);
+    assert!(
+        r.localized.median < p.localized.median - 0.1 && r.localized.mean < p.localized.mean - 0.2,
+        "with {:?}, without {:?}",
+        r.localized,
+        p.localized
+    );
     // A map with its positions' covariances (`solver.marginals`), the fit trusting uncertain map
-    // fingerprints less (`localize.map_uncertainty`). Measured: median 3.44 -> 3.31 m, mean 4.38 -> 4.09 m.
+    // fingerprints less (`localize.map_uncertainty`). Measured: median 3.22 -> 3.15 m, mean 4.04 -> 3.86 m
+    // (without the similarity field 3.44 -> 3.31 m, 4.38 -> 4.09 m).
     let mut cfg = opts.config.clone();
     cfg.solver.marginals = true;
     cfg.localize.map_uncertainty = true;
@@ -1624,9 +1642,10 @@ fn walks_without_a_waypoint_are_localised_on_the_anchored_walks_map() {
             } else {
                 assert_eq!(tied, 0);
             }
-            // Measured (every 4th walk stripped): F4 27 of 27, median 4.88 and 3.76 m; B1 37 of 39 (two
-            // have fewer than two scans with motion), 4.27 and 4.38 m. Their raw PDR started where they
-            // really began: 2.58 and 2.48 m. Not below it, as with the leave-one-out.
+            // Measured (every 4th walk stripped): F4 27 of 27, median 4.17 and 3.60 m; B1 37 of 39 (two
+            // have fewer than two scans with motion), 4.35 and 4.12 m (without the similarity field:
+            // 4.88, 3.76, 4.27 and 4.38 m). Their raw PDR started where they really began: 2.58 and
+            // 2.48 m. Not below it, as with the leave-one-out.
             assert!(
                 r.localized.len() + 2 >= stripped.len(),
                 "{floor}, {config}: {} of {}",
@@ -1657,8 +1676,9 @@ fn walks_without_a_waypoint_are_localised_on_a_simulated_crowds_map() {
         "simulated crowd: {} of {} walks without a waypoint localised on the map of {}: median {:.2} m (mean {:.2}); their raw PDR anchored at the waypoint they lost: median {:.2} (mean {:.2})",
         r.localized.len(), stripped.len(), r.tracks.len(), loc.median, loc.mean, pdr.median, pdr.mean
     );
-    // Measured: 10 of 10, median 2.21 m (mean 2.88) on the map of the other 30, where the same walks'
-    // raw PDR started at their true start is 3.54 m off (mean 4.59).
+    // Measured: 10 of 10, median 2.15 m (mean 2.66; 2.21 and 2.88 without the similarity field) on the
+    // map of the other 30, where the same walks' raw PDR started at their true start is 3.54 m off
+    // (mean 4.59).
     assert_eq!(r.localized.len(), stripped.len());
     assert_eq!(r.counts.localized_walks, stripped.len());
     assert!(

@@ -7,9 +7,11 @@
 //! instead (weighted kNN) mixes the corridors its matches come from: on ILC F4 that left the walks 4.2 m
 //! off at the median, the fit 3.2 m.
 
+mod field;
 mod leave_one_out;
 mod plot;
 mod radio_map;
+pub use field::SimilarityField;
 pub use leave_one_out::{leave_one_out, LeaveOneOut, LeftOut, MapPositions};
 pub use plot::placement_plot;
 pub use radio_map::RadioMap;
@@ -90,8 +92,8 @@ impl PlaceTie {
 pub const AMBIGUITY_DISTANCE: f64 = 6.0;
 
 /// Below this margin (a likelihood ratio of e^5, about 150) a placement is called unsure: on ILC's floors
-/// the leave-one-out walks under it (about a quarter) were 10 m or more off two (B1) to four (F4) times
-/// as often as the rest.
+/// the leave-one-out walks under it (about a tenth, with the similarity field) were 10 m or more off six
+/// (B1) to ten (F4) times as often as the rest.
 pub const UNSURE_MARGIN: f64 = 5.0;
 
 /// A node with no support costs `ln(SUPPORT_FLOOR)` in a fit: the bound that keeps a few wrong matches
@@ -167,11 +169,13 @@ fn support(map: &RadioMap, m: &[(f64, usize)], q: [f64; 2], kernel: &Kernel) -> 
 /// Candidates are the offsets from each node to its five best matches, and those putting each tied node
 /// on its place, at every searched rotation; the best is refined by a pattern search. Fitting the whole
 /// walk, rather than averaging each node's matches, keeps a node's matches in other corridors from
-/// biasing it.
+/// biasing it. With a `field`, each node also scores `opts.field_weight` times its
+/// [`SimilarityField::log_ratio`] at its place.
 pub fn fit_walk(
     track: &Track,
     matches: &Matches,
     map: &RadioMap,
+    field: Option<&SimilarityField>,
     ties: &[PlaceTie],
     opts: &LocalizeConfig,
 ) -> Option<WalkFit> {
@@ -205,7 +209,9 @@ pub fn fit_walk(
                 .iter()
                 .map(|&i| {
                     let p = f.apply(&track.nodes[i].pose);
-                    (SUPPORT_FLOOR + support(map, &weighted[i], [p.x, p.y], &kernel)).ln()
+                    let q = [p.x, p.y];
+                    (SUPPORT_FLOOR + support(map, &weighted[i], q, &kernel)).ln()
+                        + field.map_or(0.0, |fl| opts.field_weight * fl.log_ratio(i, q))
                 })
                 .sum::<f64>()
     };
@@ -338,7 +344,9 @@ pub fn localize_tied(
         .map(|f| map.nearest(f, opts.matches, opts.similarity_threshold))
         .map(|m| m.into_iter().filter(|(s, _)| *s > 0.0).collect())
         .collect();
-    let Some(fit) = fit_walk(track, &matches, map, ties, opts) else {
+    let field = (opts.field_weight > 0.0)
+        .then(|| SimilarityField::new(map, fps, opts.similarity_power, opts.field_sigma));
+    let Some(fit) = fit_walk(track, &matches, map, field.as_ref(), ties, opts) else {
         let shared = fps.iter().flat_map(|f| &f.ids).any(|&id| map.hears(id));
         return Err(Error::Invalid(format!(
             "{}: no fingerprint of the walk matches the map (similarity > {}){}",
@@ -719,7 +727,7 @@ pub(crate) mod tests {
             .iter()
             .map(|f| map.nearest(f, opts.matches, 0.0))
             .collect();
-        let fit = fit_walk(&track, &matches, &map, &[], &opts).unwrap();
+        let fit = fit_walk(&track, &matches, &map, None, &[], &opts).unwrap();
         assert!(
             (fit.rotation - opts.max_rotation).abs() < 1e-9,
             "rotation {}",
