@@ -339,13 +339,25 @@ pub fn localize_tied(
     ties: &[PlaceTie],
     opts: &LocalizeConfig,
 ) -> Result<Localized> {
-    let matches: Matches = fps
+    // Each node's similarities to the whole map, once: its matches are the best of them, and the
+    // similarity field smooths them all.
+    let sims: Vec<Vec<(f64, usize)>> = fps.iter().map(|f| map.similarities(f)).collect();
+    let matches: Matches = sims
         .iter()
-        .map(|f| map.nearest(f, opts.matches, opts.similarity_threshold))
-        .map(|m| m.into_iter().filter(|(s, _)| *s > 0.0).collect())
+        .map(|all| {
+            let mut m: Vec<(f64, usize)> = all
+                .iter()
+                .copied()
+                .filter(|&(s, _)| s >= opts.similarity_threshold && s > 0.0)
+                .collect();
+            // As `RadioMap::nearest` orders them.
+            m.sort_by(|a, b| b.0.total_cmp(&a.0).then(a.1.cmp(&b.1)));
+            m.truncate(opts.matches);
+            m
+        })
         .collect();
     let field = (opts.field_weight > 0.0)
-        .then(|| SimilarityField::new(map, fps, opts.similarity_power, opts.field_sigma));
+        .then(|| SimilarityField::new(map, &sims, opts.similarity_power, opts.field_sigma));
     let Some(fit) = fit_walk(track, &matches, map, field.as_ref(), ties, opts) else {
         let shared = fps.iter().flat_map(|f| &f.ids).any(|&id| map.hears(id));
         return Err(Error::Invalid(format!(

@@ -224,6 +224,19 @@ impl RadioMap {
     /// [`Fingerprint::similarity`], bit for bit: each dot product is summed in the same order (ascending
     /// BSSID id).
     pub fn nearest(&self, f: &Fingerprint, k: usize, threshold: f64) -> Vec<(f64, usize)> {
+        let mut best: Vec<(f64, usize)> = self
+            .similarities(f)
+            .into_iter()
+            .filter(|&(s, _)| s >= threshold)
+            .collect();
+        best.sort_by(|a, b| b.0.total_cmp(&a.0).then(a.1.cmp(&b.1)));
+        best.truncate(k);
+        best
+    }
+
+    /// `f`'s similarity to every map fingerprint sharing an access point with it, `(similarity, index)`
+    /// in the map's order: [`RadioMap::nearest`] unsorted and unfiltered.
+    pub fn similarities(&self, f: &Fingerprint) -> Vec<(f64, usize)> {
         if f.is_empty() {
             return Vec::new();
         }
@@ -235,18 +248,14 @@ impl RadioMap {
         }
         // Stable: each fingerprint's terms stay in BSSID order.
         terms.sort_by_key(|t| t.0);
-        let mut best: Vec<(f64, usize)> = Vec::new();
-        for run in terms.chunk_by(|a, b| a.0 == b.0) {
-            let g = run[0].0 as usize;
-            let dot = run.iter().fold(0.0f64, |d, t| d + t.1);
-            let s = dot / (f.norm * self.fingerprints[g].norm);
-            if s >= threshold {
-                best.push((s, g));
-            }
-        }
-        best.sort_by(|a, b| b.0.total_cmp(&a.0).then(a.1.cmp(&b.1)));
-        best.truncate(k);
-        best
+        terms
+            .chunk_by(|a, b| a.0 == b.0)
+            .map(|run| {
+                let g = run[0].0 as usize;
+                let dot = run.iter().fold(0.0f64, |d, t| d + t.1);
+                (dot / (f.norm * self.fingerprints[g].norm), g)
+            })
+            .collect()
     }
 }
 
