@@ -225,7 +225,7 @@ mod tests {
         let node = Fingerprint::new(vec![1, 2], vec![30.0, 12.0]);
         let sims = map.similarities(&node);
         let (power, sigma) = (8.0, 3.5);
-        let field = SimilarityField::new(&map, &[sims.clone()], power, sigma);
+        let field = SimilarityField::new(&map, std::slice::from_ref(&sims), power, sigma);
         let mean = sims.iter().map(|&(s, _)| s.powf(power)).sum::<f64>() / map.len() as f64;
         for q in [[5.0, 5.0], [15.3, 9.7], [28.0, 2.0], [0.5, 19.0]] {
             let (mut k, mut kw) = (0.0, 0.0);

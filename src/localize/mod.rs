@@ -345,14 +345,8 @@ pub fn localize_tied(
     let matches: Matches = sims
         .iter()
         .map(|all| {
-            let mut m: Vec<(f64, usize)> = all
-                .iter()
-                .copied()
-                .filter(|&(s, _)| s >= opts.similarity_threshold && s > 0.0)
-                .collect();
-            // As `RadioMap::nearest` orders them.
-            m.sort_by(|a, b| b.0.total_cmp(&a.0).then(a.1.cmp(&b.1)));
-            m.truncate(opts.matches);
+            let mut m = RadioMap::best_of(all, opts.matches, opts.similarity_threshold);
+            m.retain(|&(s, _)| s > 0.0);
             m
         })
         .collect();

@@ -224,9 +224,15 @@ impl RadioMap {
     /// [`Fingerprint::similarity`], bit for bit: each dot product is summed in the same order (ascending
     /// BSSID id).
     pub fn nearest(&self, f: &Fingerprint, k: usize, threshold: f64) -> Vec<(f64, usize)> {
-        let mut best: Vec<(f64, usize)> = self
-            .similarities(f)
-            .into_iter()
+        Self::best_of(&self.similarities(f), k, threshold)
+    }
+
+    /// The `k` best of `similarities` (from [`RadioMap::similarities`]) at least `threshold` similar,
+    /// best first (ties by index).
+    pub fn best_of(similarities: &[(f64, usize)], k: usize, threshold: f64) -> Vec<(f64, usize)> {
+        let mut best: Vec<(f64, usize)> = similarities
+            .iter()
+            .copied()
             .filter(|&(s, _)| s >= threshold)
             .collect();
         best.sort_by(|a, b| b.0.total_cmp(&a.0).then(a.1.cmp(&b.1)));
