@@ -92,7 +92,7 @@ impl PlaceTie {
 pub const AMBIGUITY_DISTANCE: f64 = 6.0;
 
 /// Below this margin (a likelihood ratio of e^5, about 150) a placement is called unsure: on ILC's floors
-/// the leave-one-out walks under it (about a tenth, with the similarity field) were 10 m or more off six
+/// the leave-one-out walks under it (about a tenth, with the similarity field) were 10 m or more off five
 /// (B1) to ten (F4) times as often as the rest.
 pub const UNSURE_MARGIN: f64 = 5.0;
 
