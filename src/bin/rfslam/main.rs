@@ -59,8 +59,9 @@ enum Command {
     /// Dead-reckon every walk of a dataset with the step counter and measure it at the ground-truth
     /// waypoints (start on the first waypoint, heading from the compass).
     Pdr(PdrArgs),
-    /// Place a new walk on an existing radio map (its PDR fitted whole to its fingerprints' matches, then
-    /// bent by them in a small pose graph), or measure that leave-one-walk-out on a floor.
+    /// Place a new walk on an existing radio map (its PDR fitted whole to its fingerprints' matches and to
+    /// how alike the map looks around each node, then bent by the matches in a small pose graph), or
+    /// measure that leave-one-walk-out on a floor.
     Localize(LocalizeArgs),
     /// Solve several graphs with several backends, each run in its own process, and print one table
     /// (dataset, backend, final chi2, iterations, solve time, peak memory).
