@@ -1,7 +1,8 @@
 //! Radio-map localisation (the paper's stated next step): a new walk is placed on an existing map. Each
 //! of its fingerprints finds the map's most similar ones; the walk's PDR is first fitted whole, by the
 //! rotation and translation under which all its fingerprints' matches agree best (a kernel likelihood,
-//! robust to matches elsewhere); then each node gets a position prior at its matches near that place
+//! robust to matches elsewhere) and its nodes land where the map looks like them (the similarity field,
+//! `field.rs`); then each node gets a position prior at its matches near that place
 //! (Cauchy-robust), the compass a heading prior, the PDR joins the nodes, and the small pose graph is
 //! solved, the priors taken again around the solved walk until it settles. Averaging each node's matches
 //! instead (weighted kNN) mixes the corridors its matches come from: on ILC F4 that left the walks 4.2 m
