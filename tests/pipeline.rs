@@ -1037,7 +1037,7 @@ fn localisation_leave_one_walk_out_on_a_real_floor() {
         "ILC F4 leave-one-walk-out: {} walks, localised median {:.2} m (mean {:.2}), anchored raw PDR median {:.2} m",
         r.walks, r.localized.median, r.localized.mean, r.anchored_pdr.median
     );
-    // Measured: 104 walks, median 3.22 m with the walk fitted whole and the similarity field (3.44 m
+    // Measured: 104 walks, median 3.19 m with the walk fitted whole and the similarity field (3.44 m
     // without it) against 2.80 m for the anchored raw PDR (the issue asks for below it: not met).
     assert!(r.walks >= 100);
     assert!(r.localized.median < 3.5, "median {}", r.localized.median);
@@ -1049,16 +1049,23 @@ fn localisation_leave_one_walk_out_on_a_real_floor() {
         .per_walk
         .iter()
         .all(|w| w.localized.len() == w.anchored_pdr.len() && w.rotation.abs() <= 0.3 + 1e-9));
+    // The same walks with one setting changed.
+    let variant = |what: &str, change: &dyn Fn(&mut rfslam::config::Config)| {
+        let mut cfg = opts.config.clone();
+        change(&mut cfg);
+        let v = rfslam::localize::leave_one_out(&ds, &cfg, Default::default(), false).unwrap();
+        eprintln!(
+            "{what}: median {:.2} m (mean {:.2})",
+            v.localized.median, v.localized.mean
+        );
+        assert_eq!(v.walks, r.walks);
+        v
+    };
     // Without the similarity field (`localize.field_weight = 0`) the fit has only the matches' likelihood.
-    // Measured: median 3.44 m, mean 4.38 m, against 3.22 and 4.04 with it.
-    let mut plain = opts.config.clone();
-    plain.localize.field_weight = 0.0;
-    let p = rfslam::localize::leave_one_out(&ds, &plain, Default::default(), false).unwrap();
-    eprintln!(
-        "without the similarity field: median {:.2} m (mean {:.2})",
-        p.localized.median, p.localized.mean
-    );
-    assert_eq!(p.walks, r.walks);
+    // Measured: median 3.44 m, mean 4.38 m, against 3.19 and 4.03 with it.
+    let p = variant("without the similarity field", &|c| {
+        c.localize.field_weight = 0.0
+    });
     assert!(
         r.localized.median < p.localized.median - 0.1 && r.localized.mean < p.localized.mean - 0.2,
         "with {:?}, without {:?}",
@@ -1066,17 +1073,12 @@ fn localisation_leave_one_walk_out_on_a_real_floor() {
         p.localized
     );
     // A map with its positions' covariances (`solver.marginals`), the fit trusting uncertain map
-    // fingerprints less (`localize.map_uncertainty`). Measured: median 3.22 -> 3.15 m, mean 4.04 -> 3.86 m
+    // fingerprints less (`localize.map_uncertainty`). Measured: median 3.19 -> 3.12 m, mean 4.03 -> 3.86 m
     // (without the similarity field 3.44 -> 3.31 m, 4.38 -> 4.09 m).
-    let mut cfg = opts.config.clone();
-    cfg.solver.marginals = true;
-    cfg.localize.map_uncertainty = true;
-    let u = rfslam::localize::leave_one_out(&ds, &cfg, Default::default(), false).unwrap();
-    eprintln!(
-        "with the map's uncertainty: median {:.2} m (mean {:.2})",
-        u.localized.median, u.localized.mean
-    );
-    assert_eq!(u.walks, r.walks);
+    let u = variant("with the map's uncertainty", &|c| {
+        c.solver.marginals = true;
+        c.localize.map_uncertainty = true;
+    });
     assert!(
         u.localized.mean < r.localized.mean - 0.15,
         "{}",
