@@ -144,8 +144,11 @@ impl SimilarityField {
             .collect()
     }
 
-    /// `raster` read bilinearly at `q` (0 outside the grid).
+    /// `raster` read bilinearly at `q` (0 outside the grid, and on the empty grid of an empty map).
     fn at(&self, raster: &[f32], q: [f64; 2]) -> f64 {
+        if self.nx < 2 || self.ny < 2 {
+            return 0.0;
+        }
         let (gx, gy) = (
             (q[0] - self.origin[0]) / self.step,
             (q[1] - self.origin[1]) / self.step,
@@ -242,6 +245,15 @@ mod tests {
             let read = field.log_ratio(0, q);
             assert!((read - exact).abs() < 0.05, "{q:?}: {read} against {exact}");
         }
+    }
+
+    #[test]
+    fn an_empty_map_gives_a_neutral_field() {
+        let map = RadioMap::with_measure(&crate::config::FingerprintConfig::default());
+        let node = Fingerprint::new(vec![1], vec![30.0]);
+        let field = SimilarityField::new(&map, &[map.similarities(&node)], 8.0, 2.0);
+        assert_eq!(field.log_ratio(0, [0.0, 0.0]), 0.0);
+        assert_eq!(field.at(&field.density, [0.0, 0.0]), 0.0);
     }
 
     #[test]
