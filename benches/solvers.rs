@@ -3,9 +3,9 @@
 //! A synthetic grid graph is benchmarked too, so the bench runs without the shared data. The `marginals`
 //! group times each backend's marginal covariances of every pose at the optimum (grid and intel).
 use criterion::{criterion_group, criterion_main, BenchmarkId, Criterion};
-use rfslam::optimizers::{self, SolverOptions};
-use rfslam::synth::GridWorld;
-use rfslam::PoseGraph;
+use rfslam_graph::optimizers::{self, SolverOptions};
+use rfslam_graph::synth::GridWorld;
+use rfslam_graph::PoseGraph;
 use std::path::PathBuf;
 use std::time::Duration;
 
@@ -22,7 +22,7 @@ fn graphs() -> Vec<(String, PoseGraph)> {
     let dir = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../shared/data/posegraph");
     for name in ["M3500", "intel", "city10000"] {
         let path = dir.join(format!("{name}.g2o"));
-        match rfslam::io::read_graph(&path) {
+        match rfslam_graph::io::read_graph(&path) {
             Ok(l) => out.push((name.to_string(), l.graph)),
             Err(e) => eprintln!("SKIPPED {name}: {e}"),
         }
@@ -38,8 +38,8 @@ fn solvers(c: &mut Criterion) {
         .measurement_time(Duration::from_secs(8))
         .warm_up_time(Duration::from_secs(1));
     for (name, graph) in graphs() {
-        for backend in optimizers::available_backends() {
-            let b = optimizers::backend_by_name(backend).unwrap();
+        for backend in rfslam_graph::backends::available() {
+            let b = rfslam_graph::backends::by_name(backend).unwrap();
             group.bench_with_input(BenchmarkId::new(backend, &name), &graph, |bench, g| {
                 bench.iter(|| optimizers::solve(g, b.as_ref(), &options).unwrap())
             });
@@ -61,8 +61,8 @@ fn marginals(c: &mut Criterion) {
     {
         let rust = optimizers::RustBackend;
         let optimum = optimizers::solve(&graph, &rust, &options).unwrap().poses;
-        for backend in optimizers::available_backends() {
-            let b = optimizers::backend_by_name(backend).unwrap();
+        for backend in rfslam_graph::backends::available() {
+            let b = rfslam_graph::backends::by_name(backend).unwrap();
             group.bench_with_input(BenchmarkId::new(backend, &name), &graph, |bench, g| {
                 bench.iter(|| optimizers::marginals(g, &optimum, b.as_ref(), &options).unwrap())
             });

@@ -1,6 +1,6 @@
 // rfslam's Ceres backend: builds a ceres::Problem from flat arrays with the residuals of
 // rfslam/pose_graph_2d.h, solves it with Levenberg–Marquardt and reports Ceres's summary back.
-#include "rfslam/cpp/bridge.h"
+#include "rfslam-graph/cpp/bridge.h"
 
 #include <limits>
 #include <memory>
@@ -9,8 +9,8 @@
 #include <string>
 #include <vector>
 
-#include "rfslam/cpp/rfslam/pose_graph_2d.h"
-#include "rfslam/src/ceres/mod.rs.h"
+#include "rfslam-graph/cpp/rfslam/pose_graph_2d.h"
+#include "rfslam-graph/src/ceres/mod.rs.h"
 
 namespace rfslam {
 namespace ffi {

@@ -5,66 +5,62 @@ use crate::variables::Pose2;
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
 
-/// What produced an edge. Robust losses are chosen per kind.
+/// What an edge measures. Everything else about where an edge came from is its group ([`GroupId`]).
 #[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord, Hash, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
 pub enum EdgeKind {
-    /// Consecutive poses of one track (dead reckoning / VIO).
+    /// Motion between consecutive poses of one trajectory (wheel, visual or pedestrian odometry).
     Odometry,
-    /// A loop claimed from WiFi fingerprint similarity.
-    FingerprintLoop,
-    /// A loop claimed from matching turns of two tracks.
-    TurningLoop,
-    /// An edge joining the tracks of two users.
-    TrackLink,
-    /// A unary prior on one pose (relative to the world origin).
-    Prior,
-    /// A loop closure of unknown origin: non-consecutive vertices of a g2o/TORO file.
+    /// Any other relative measurement `Xi^-1 Xj`: a loop closure, a link between trajectories.
     Loop,
-    /// One walk's end joined to the start of the same phone's next walk (`crate::chain`).
-    ChainLink,
+    /// A unary prior on one pose, relative to the world origin.
+    Prior,
 }
 
 impl EdgeKind {
-    pub const ALL: [EdgeKind; 7] = [
-        EdgeKind::Odometry,
-        EdgeKind::FingerprintLoop,
-        EdgeKind::TurningLoop,
-        EdgeKind::TrackLink,
-        EdgeKind::Prior,
-        EdgeKind::Loop,
-        EdgeKind::ChainLink,
-    ];
+    /// Every kind, in order.
+    pub const ALL: [EdgeKind; 3] = [EdgeKind::Odometry, EdgeKind::Loop, EdgeKind::Prior];
 
+    /// `odometry`, `loop` or `prior`: also the name of the kind's default group.
     pub fn name(self) -> &'static str {
         match self {
             EdgeKind::Odometry => "odometry",
-            EdgeKind::FingerprintLoop => "fingerprint_loop",
-            EdgeKind::TurningLoop => "turning_loop",
-            EdgeKind::TrackLink => "track_link",
-            EdgeKind::Prior => "prior",
             EdgeKind::Loop => "loop",
-            EdgeKind::ChainLink => "chain_link",
+            EdgeKind::Prior => "prior",
         }
     }
 
-    /// Whether the loop loss applies to it: loops and links claimed from WiFi can be wrong outright.
-    /// Odometry, priors and chain links come from motion sensors, anchors and clocks, whose errors
-    /// their noise models describe.
-    pub fn is_loop_like(self) -> bool {
-        !matches!(
-            self,
-            EdgeKind::Odometry | EdgeKind::Prior | EdgeKind::ChainLink
-        )
-    }
-
-    pub fn index(self) -> usize {
-        self as usize
-    }
-
+    /// The kind named `s`.
     pub fn from_name(s: &str) -> Option<EdgeKind> {
         EdgeKind::ALL.into_iter().find(|k| k.name() == s)
     }
+}
+
+impl std::fmt::Display for EdgeKind {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(self.name())
+    }
+}
+
+/// A group of edges, named by the caller (e.g. `wifi_loop`): robust losses, variance components and
+/// the summary's counts are per group. Every edge of a group has the group's kind. An edge added
+/// without a group is in its kind's default group, named after the kind.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord, Hash)]
+pub struct GroupId(u16);
+
+impl GroupId {
+    /// The group's index in [`PoseGraph::groups`].
+    pub fn index(self) -> usize {
+        self.0 as usize
+    }
+}
+
+/// A named group of edges of one kind.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct Group {
+    /// Letters, digits, `_`, `-` and `.` only, so it can be written in any text format.
+    pub name: String,
+    pub kind: EdgeKind,
 }
 
 #[derive(Clone, Debug, PartialEq)]
@@ -85,7 +81,10 @@ pub struct Edge {
     pub to: usize,
     pub measurement: Pose2,
     pub information: Information,
+    /// What the edge measures (its group's kind).
     pub kind: EdgeKind,
+    /// The group it was added to.
+    pub group: GroupId,
 }
 
 /// Why a graph cannot be built.
@@ -101,6 +100,14 @@ pub enum GraphError {
     NonFinitePose(u64),
     #[error("edge measurement is not finite")]
     NonFiniteMeasurement,
+    #[error("a prior has one vertex and every other edge two, but a {0} edge was given {1}")]
+    WrongArity(EdgeKind, &'static str),
+    #[error("edge group {0:?} exists with kind {1}, asked for with kind {2}")]
+    GroupKind(String, EdgeKind, EdgeKind),
+    #[error("edge group name {0:?} must be letters, digits, '_', '-' or '.'")]
+    GroupName(String),
+    #[error("more than 65536 edge groups")]
+    TooManyGroups,
 }
 
 /// A connected component of the graph, for gauge handling and reports.
@@ -118,6 +125,7 @@ pub struct PoseGraph {
     vertices: Vec<Vertex>,
     edges: Vec<Edge>,
     index: BTreeMap<u64, usize>,
+    groups: Vec<Group>,
 }
 
 impl PoseGraph {
@@ -143,7 +151,48 @@ impl PoseGraph {
         Ok(idx)
     }
 
-    /// Adds an edge between vertex ids (`from = None` for a prior on `to`).
+    /// The group named `name` with kind `kind`, added if there is none. Fails when the name is taken
+    /// by another kind or is not a plain word.
+    pub fn add_group(&mut self, name: &str, kind: EdgeKind) -> Result<GroupId, GraphError> {
+        if let Some(g) = self.group_id(name) {
+            let have = self.groups[g.index()].kind;
+            return if have == kind {
+                Ok(g)
+            } else {
+                Err(GraphError::GroupKind(name.into(), have, kind))
+            };
+        }
+        let plain = |c: char| c.is_ascii_alphanumeric() || matches!(c, '_' | '-' | '.');
+        if name.is_empty() || !name.chars().all(plain) {
+            return Err(GraphError::GroupName(name.into()));
+        }
+        let id = u16::try_from(self.groups.len()).map_err(|_| GraphError::TooManyGroups)?;
+        self.groups.push(Group {
+            name: name.into(),
+            kind,
+        });
+        Ok(GroupId(id))
+    }
+
+    /// The group named `name`, if there is one.
+    pub fn group_id(&self, name: &str) -> Option<GroupId> {
+        self.groups
+            .iter()
+            .position(|g| g.name == name)
+            .map(|i| GroupId(i as u16))
+    }
+
+    /// The graph's groups, indexed by [`GroupId::index`], in the order they were added.
+    pub fn groups(&self) -> &[Group] {
+        &self.groups
+    }
+
+    /// One group.
+    pub fn group(&self, id: GroupId) -> &Group {
+        &self.groups[id.index()]
+    }
+
+    /// Adds an edge between vertex ids (`from = None` for a prior on `to`) to its kind's default group.
     pub fn add_edge(
         &mut self,
         from: Option<u64>,
@@ -152,6 +201,28 @@ impl PoseGraph {
         information: Information,
         kind: EdgeKind,
     ) -> Result<usize, GraphError> {
+        let group = self.add_group(kind.name(), kind)?;
+        self.add_edge_in(group, from, to, measurement, information)
+    }
+
+    /// Adds an edge to `group`, with the group's kind: a prior (`from = None`) or a relative pose
+    /// `Xi^-1 Xj` between vertex ids.
+    pub fn add_edge_in(
+        &mut self,
+        group: GroupId,
+        from: Option<u64>,
+        to: u64,
+        measurement: Pose2,
+        information: Information,
+    ) -> Result<usize, GraphError> {
+        let kind = self.groups[group.index()].kind;
+        match (kind, from) {
+            (EdgeKind::Prior, Some(_)) => return Err(GraphError::WrongArity(kind, "two vertices")),
+            (EdgeKind::Odometry | EdgeKind::Loop, None) => {
+                return Err(GraphError::WrongArity(kind, "one vertex"))
+            }
+            _ => {}
+        }
         if !measurement.is_finite() {
             return Err(GraphError::NonFiniteMeasurement);
         }
@@ -169,6 +240,7 @@ impl PoseGraph {
             measurement,
             information,
             kind,
+            group,
         });
         Ok(self.edges.len() - 1)
     }

@@ -163,7 +163,7 @@ impl GridWorld {
 
 /// Two tracks around one 20 m x 10 m rectangle from a common corner, with exact odometry whose
 /// translations are stretched by `stretch` per track (track A twice around, track B once), and exact
-/// zero-transform loops wherever B passes A. The first nodes are joined by a track link; with
+/// zero-transform loops wherever B passes A. The first nodes are joined by an edge in the group `link`; with
 /// `anchored`, A's nodes at two opposite corners also get position priors at the truth (one anchor
 /// fixes where the tracks are, not how large). Returns the graph (poses composed
 /// from the stretched odometry) and each track's odometry edge range.
@@ -206,14 +206,9 @@ pub fn stretched_tracks(
         }
         ranges.push(begin..g.edges().len());
     }
-    g.add_edge(
-        Some(first[0]),
-        first[1],
-        Pose2::IDENTITY,
-        near,
-        EdgeKind::TrackLink,
-    )
-    .expect("known vertices");
+    let link = g.add_group("link", EdgeKind::Loop).expect("a new group");
+    g.add_edge_in(link, Some(first[0]), first[1], Pose2::IDENTITY, near)
+        .expect("known vertices");
     for k in 1..60u64 {
         for lap in [0, 60] {
             g.add_edge(
@@ -221,7 +216,7 @@ pub fn stretched_tracks(
                 first[1] + k,
                 Pose2::IDENTITY,
                 near,
-                EdgeKind::FingerprintLoop,
+                EdgeKind::Loop,
             )
             .expect("known vertices");
         }

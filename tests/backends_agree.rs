@@ -5,11 +5,11 @@ mod common;
 
 use proptest::prelude::*;
 use proptest::test_runner::RngSeed;
-use rfslam::ceres::CeresBackend;
-use rfslam::optimizers::{self, Backend, RustBackend, SolverOptions, Termination};
-use rfslam::robust::{RobustLoss, RobustPolicy};
-use rfslam::synth::GridWorld;
-use rfslam::variables::wrap_angle;
+use rfslam_graph::ceres::CeresBackend;
+use rfslam_graph::optimizers::{self, Backend, RustBackend, SolverOptions, Termination};
+use rfslam_graph::robust::{RobustLoss, RobustPolicy};
+use rfslam_graph::synth::GridWorld;
+use rfslam_graph::variables::wrap_angle;
 
 fn tight() -> SolverOptions {
     SolverOptions {
@@ -21,7 +21,7 @@ fn tight() -> SolverOptions {
     }
 }
 
-fn max_pose_difference(a: &[rfslam::Pose2], b: &[rfslam::Pose2]) -> f64 {
+fn max_pose_difference(a: &[rfslam_graph::Pose2], b: &[rfslam_graph::Pose2]) -> f64 {
     a.iter()
         .zip(b)
         .map(|(p, q)| {
@@ -119,7 +119,7 @@ fn initial_cost_is_half_chi2_on_both_sides() {
         assert!(
             s.warnings
                 .iter()
-                .any(|w| w.contains("stopped before converging") && w.contains("max-iterations")),
+                .any(|w| w.contains("stopped before converging") && w.contains("more iterations")),
             "{:?}",
             s.warnings
         );
@@ -147,7 +147,7 @@ fn robust_loss_resists_outliers_on_both_backends() {
     };
     let gen = w.generate();
     assert!(gen.outliers > 3, "the generator made outliers");
-    let truth_error = |poses: &[rfslam::Pose2]| {
+    let truth_error = |poses: &[rfslam_graph::Pose2]| {
         poses
             .iter()
             .zip(&gen.truth)
@@ -206,7 +206,7 @@ fn ceres_failures_come_back_as_errors() {
 /// solving each round, the scales agree.
 #[test]
 fn odometry_scales_agree() {
-    let (g, tracks) = rfslam::synth::stretched_tracks([1.05, 0.92], true);
+    let (g, tracks) = rfslam_graph::synth::stretched_tracks([1.05, 0.92], true);
     let sopts = optimizers::ScaleOptions {
         mean_fixed: false,
         tolerance: 1e-9,
@@ -231,7 +231,7 @@ fn odometry_scales_agree() {
 /// robust loss on its loops, and on the Intel benchmark (anisotropic information, 1728 poses).
 #[test]
 fn marginals_agree() {
-    let compare = |g: &rfslam::graph::PoseGraph, o: &SolverOptions, what: &str| {
+    let compare = |g: &rfslam_graph::graph::PoseGraph, o: &SolverOptions, what: &str| {
         let sol = optimizers::solve(g, &RustBackend, o).unwrap();
         let r = optimizers::marginals(g, &sol.poses, &RustBackend, o).unwrap();
         let c = optimizers::marginals(g, &sol.poses, &CeresBackend, o).unwrap();
@@ -266,7 +266,7 @@ fn marginals_agree() {
     };
     compare(&g, &robust, "grid world, Cauchy loops");
     if let Some(dir) = common::shared_or_skip("posegraph", "marginals_agree (intel)") {
-        let g = rfslam::io::read_graph(&dir.join("intel.g2o"))
+        let g = rfslam_graph::io::read_graph(&dir.join("intel.g2o"))
             .unwrap()
             .graph;
         compare(&g, &tight(), "intel.g2o");

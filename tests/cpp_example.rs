@@ -3,8 +3,8 @@
 #![cfg(feature = "ceres")]
 mod common;
 
-use rfslam::optimizers::{self, SolverOptions};
-use rfslam::synth::GridWorld;
+use rfslam_graph::optimizers::{self, SolverOptions};
+use rfslam_graph::synth::GridWorld;
 use std::process::Command;
 
 /// Compiles `cpp/examples/NAME.cc` against Debian's Ceres into the scratch folder.
@@ -43,7 +43,7 @@ fn run_on_grid(
     dir: &std::path::Path,
     seed: u64,
     correlation: f64,
-) -> (String, rfslam::Solution) {
+) -> (String, rfslam_graph::Solution) {
     let g = GridWorld {
         poses: 300,
         seed,
@@ -53,7 +53,7 @@ fn run_on_grid(
     .generate()
     .graph;
     let file = dir.join("grid.g2o");
-    rfslam::io::write_g2o(&g, &file).unwrap();
+    rfslam_graph::io::write_g2o(&g, &file).unwrap();
     let run = Command::new(exe).arg(&file).output().unwrap();
     let stdout = String::from_utf8_lossy(&run.stdout).into_owned();
     assert!(
@@ -62,8 +62,12 @@ fn run_on_grid(
         exe.display(),
         String::from_utf8_lossy(&run.stderr)
     );
-    let ours =
-        optimizers::solve(&g, &rfslam::ceres::CeresBackend, &SolverOptions::default()).unwrap();
+    let ours = optimizers::solve(
+        &g,
+        &rfslam_graph::ceres::CeresBackend,
+        &SolverOptions::default(),
+    )
+    .unwrap();
     (stdout, ours)
 }
 

@@ -2,7 +2,7 @@
 //! the file's own initial guess (CSAIL: composed odometry).
 mod common;
 
-use rfslam::optimizers::{self, SolverOptions};
+use rfslam_graph::optimizers::{self, SolverOptions};
 
 fn check_backend(name: &str) {
     let Some(dir) = common::shared_or_skip("posegraph", "reference_optima") else {
@@ -14,7 +14,7 @@ fn check_backend(name: &str) {
         refs.len() >= 6,
         "reference table not found in the README: {refs:?}"
     );
-    let backend = optimizers::backend_by_name(name).unwrap();
+    let backend = rfslam_graph::backends::by_name(name).unwrap();
     let options = SolverOptions {
         max_iterations: 1000,
         ..Default::default()
@@ -33,7 +33,7 @@ fn check_backend(name: &str) {
             .find(|(n, _)| *n == fname)
             .unwrap_or_else(|| panic!("{fname} has no reference value in the README"))
             .1;
-        let loaded = rfslam::io::read_graph(&file).unwrap();
+        let loaded = rfslam_graph::io::read_graph(&file).unwrap();
         let sol = optimizers::solve(&loaded.graph, backend.as_ref(), &options).unwrap();
         let rel = (sol.summary.final_chi2 - reference).abs() / reference;
         eprintln!(

@@ -2,7 +2,7 @@
 //! comes back as poses plus Ceres's `Solver::Summary`. C++ exceptions become `Err`; inputs Ceres would
 //! abort on are rejected before the call.
 use crate::error::{Error, Result};
-use crate::graph::{EdgeKind, PoseGraph};
+use crate::graph::PoseGraph;
 use crate::linear::ordering::analyse;
 use crate::linear::{BlockPattern, FillOrdering};
 use crate::optimizers::{
@@ -72,7 +72,7 @@ mod ffi {
     }
 
     unsafe extern "C++" {
-        include!("rfslam/cpp/bridge.h");
+        include!("rfslam-graph/cpp/bridge.h");
 
         #[allow(clippy::too_many_arguments)]
         fn solve_pose_graph_2d(
@@ -132,18 +132,35 @@ fn flatten(graph: &PoseGraph, options: &SolverOptions) -> Result<FlatGraph> {
         poses.extend(v.pose.to_array());
         fixed.push(v.fixed as u8);
     }
-    // One loss object per edge kind that has one.
-    let mut losses = Vec::new();
-    let mut loss_index = [255u8; EdgeKind::ALL.len()];
-    for k in EdgeKind::ALL {
-        let spec = match options.robust.get(k) {
+    // One loss object per distinct loss the groups use.
+    let mut losses: Vec<ffi::LossSpec> = Vec::new();
+    let mut loss_index = Vec::with_capacity(graph.groups().len());
+    for loss in options.robust.per_group(graph) {
+        let spec = match loss {
             Some(RobustLoss::Huber(a)) => ffi::LossSpec { kind: 1, scale: a },
             Some(RobustLoss::Cauchy(a)) => ffi::LossSpec { kind: 2, scale: a },
-            // A policy stores the trivial loss as none: no loss object.
-            Some(RobustLoss::Trivial) | None => continue,
+            // A policy gives the trivial loss as none: no loss object.
+            Some(RobustLoss::Trivial) | None => {
+                loss_index.push(255u8);
+                continue;
+            }
         };
-        loss_index[k.index()] = losses.len() as u8;
-        losses.push(spec);
+        let at = match losses
+            .iter()
+            .position(|l| l.kind == spec.kind && l.scale.to_bits() == spec.scale.to_bits())
+        {
+            Some(i) => i,
+            None => {
+                losses.push(spec);
+                losses.len() - 1
+            }
+        };
+        if at >= 255 {
+            return Err(Error::Invalid(
+                "the Ceres backend takes at most 255 distinct robust losses".into(),
+            ));
+        }
+        loss_index.push(at as u8);
     }
     let m = graph.edges().len();
     let mut flat = FlatGraph {
@@ -166,7 +183,7 @@ fn flatten(graph: &PoseGraph, options: &SolverOptions) -> Result<FlatGraph> {
                 flat.sqrt_info.push(u[(r, c)]);
             }
         }
-        flat.loss_of_edge.push(loss_index[e.kind.index()]);
+        flat.loss_of_edge.push(loss_index[e.group.index()]);
     }
     Ok(flat)
 }

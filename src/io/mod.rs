@@ -70,5 +70,14 @@ pub fn write_g2o(graph: &PoseGraph, path: &Path) -> Result<()> {
     let mut bytes = Vec::new();
     g2o::write(graph, &mut bytes).expect("writing into memory cannot fail");
     // Written whole, then moved into place: a failed write never leaves a truncated graph.
-    crate::output::write_file_atomically(path, &bytes)
+    write_file_atomically(path, &bytes)
+}
+
+/// Writes a file whole, then moves it into place: a failed write never leaves a truncated file.
+pub fn write_file_atomically(path: &Path, bytes: &[u8]) -> Result<()> {
+    let mut tmp = path.as_os_str().to_owned();
+    tmp.push(".tmp");
+    let tmp = std::path::PathBuf::from(tmp);
+    std::fs::write(&tmp, bytes).map_err(|e| Error::io(&tmp, e))?;
+    std::fs::rename(&tmp, path).map_err(|e| Error::io(path, e))
 }

@@ -91,6 +91,7 @@ impl BlockPattern {
         }
     }
 
+    #[cfg_attr(not(feature = "ceres"), allow(dead_code))]
     pub fn n_blocks(&self) -> usize {
         self.n_blocks
     }
@@ -135,10 +136,6 @@ impl BlockPattern {
     /// Offset of the diagonal block within each of its columns.
     pub fn diagonal_offset(&self, b: u32) -> usize {
         3 * self.above[b as usize].len()
-    }
-
-    pub fn col_start(&self, scalar_col: usize) -> usize {
-        self.col_ptr[scalar_col]
     }
 
     /// Index of the diagonal entry of scalar column `k` (the last entry of an upper-triangular column).

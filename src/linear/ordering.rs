@@ -67,6 +67,8 @@ impl FillOrdering {
 /// A permutation of blocks: `perm[new] = old`, `perm_inv[old] = new`.
 pub struct BlockPermutation {
     pub perm: Vec<usize>,
+    // Read by the Ceres backend, which is handed the order.
+    #[cfg_attr(not(feature = "ceres"), allow(dead_code))]
     pub perm_inv: Vec<usize>,
 }
 
@@ -88,8 +90,17 @@ pub fn amd_order(blocks: SymbolicSparseColMatRef<'_, usize>) -> Result<BlockPerm
     Ok(BlockPermutation { perm, perm_inv })
 }
 
+/// Without the `metis` feature there is no nested dissection.
+#[cfg(not(feature = "metis"))]
+pub fn nested_dissection_order(
+    _blocks: SymbolicSparseColMatRef<'_, usize>,
+) -> Result<BlockPermutation, String> {
+    Err("this build has no nested dissection: it was built without the `metis` feature".into())
+}
+
 /// METIS `NodeND` on the same pattern, with a fixed seed so the ordering (and so the solution, bit for
 /// bit) repeats.
+#[cfg(feature = "metis")]
 pub fn nested_dissection_order(
     blocks: SymbolicSparseColMatRef<'_, usize>,
 ) -> Result<BlockPermutation, String> {
@@ -174,6 +185,7 @@ pub fn nested_dissection_order(
 pub struct Analysis {
     /// Never `Auto`.
     pub ordering: FillOrdering,
+    #[cfg_attr(not(feature = "ceres"), allow(dead_code))]
     pub blocks: BlockPermutation,
     pub symbolic: SymbolicCholesky<usize>,
 }
@@ -193,6 +205,7 @@ pub fn analyse(pattern: &BlockPattern, ordering: FillOrdering) -> Result<Analysi
         })
     };
     match ordering {
+        FillOrdering::Auto if cfg!(not(feature = "metis")) => with(FillOrdering::Amd),
         FillOrdering::Auto => {
             let amd = with(FillOrdering::Amd)?;
             let nd = with(FillOrdering::NestedDissection)?;

@@ -52,11 +52,6 @@ impl SparseCholesky {
         })
     }
 
-    /// The ordering in use (never `Auto`).
-    pub fn ordering(&self) -> FillOrdering {
-        self.ordering
-    }
-
     /// Solves for `cols` right-hand sides at once (column-major in `rhs`) with the last successful
     /// factorisation.
     pub fn solve_columns_in_place(&mut self, rhs: &mut [f64], cols: usize) -> Result<(), String> {
@@ -74,11 +69,6 @@ impl SparseCholesky {
             MemStack::new(&mut mem),
         );
         Ok(())
-    }
-
-    /// Nonzeros of the factor `L`.
-    pub fn factor_nnz(&self) -> usize {
-        self.symbolic.len_val()
     }
 }
 

@@ -3,7 +3,7 @@
 //! Under a common start they are relative to the gauge (the first pose, held fixed); under anchored
 //! starts, absolute. They say how well the graph pins each pose given its noise model, not how far off
 //! the pose is: a graph whose loops are wrong can be sure and wrong.
-use super::levenberg_marquardt::{Linearization, Problem};
+use super::normal_equations::{Linearization, Problem};
 use super::SolverOptions;
 use crate::error::{Error, Result};
 use crate::graph::PoseGraph;

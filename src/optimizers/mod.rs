@@ -2,9 +2,11 @@
 //! [`Backend`] trait that makes backends interchangeable.
 pub mod levenberg_marquardt;
 mod marginals;
+mod normal_equations;
 pub mod odometry_scale;
 mod summary;
 pub mod variance_components;
+pub mod variance_factors;
 
 pub use levenberg_marquardt::RustBackend;
 pub use marginals::Marginals;
@@ -199,7 +201,6 @@ pub trait Backend: Sync {
     fn marginals(&self, graph: &PoseGraph, options: &SolverOptions) -> Result<Marginals>;
 }
 
-/// The backends compiled into this build, by name.
 /// An option that must be a positive finite number: an options error naming it otherwise.
 pub(crate) fn require_positive(what: &str, value: f64) -> Result<()> {
     if value.is_finite() && value > 0.0 {
@@ -209,28 +210,6 @@ pub(crate) fn require_positive(what: &str, value: f64) -> Result<()> {
             "{what} must be positive, got {value}"
         )))
     }
-}
-
-pub fn backend_by_name(name: &str) -> Result<Box<dyn Backend>> {
-    match name {
-        "rust" => Ok(Box::new(RustBackend)),
-        #[cfg(feature = "ceres")]
-        "ceres" => Ok(Box::new(crate::ceres::CeresBackend)),
-        #[cfg(not(feature = "ceres"))]
-        "ceres" => Err(Error::Invalid(
-            "this rfslam was built without the `ceres` feature: rebuild with default features (needs libceres-dev)".into(),
-        )),
-        other => Err(Error::Invalid(format!("unknown backend {other:?} (use ceres or rust)"))),
-    }
-}
-
-/// Names of the backends in this build.
-pub fn available_backends() -> Vec<&'static str> {
-    let mut v = vec!["rust"];
-    if cfg!(feature = "ceres") {
-        v.insert(0, "ceres");
-    }
-    v
 }
 
 /// The marginal covariances of `poses` (one per vertex, e.g. a [`solve`]'s solution) in `graph`, with
@@ -285,7 +264,7 @@ pub fn solve(
     sol.summary.warnings.extend(warnings);
     if sol.summary.termination == Some(Termination::NoConvergence) {
         sol.summary.warnings.push(format!(
-            "the solve stopped before converging ({}): the estimate may not be the optimum; allow more iterations (solver.max_iterations, or --max-iterations)",
+            "the solve stopped before converging ({}): the estimate may not be the optimum; allow more iterations",
             sol.summary.message.trim_end_matches('.')
         ));
     }

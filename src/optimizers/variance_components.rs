@@ -1,18 +1,18 @@
 //! Solving with noise levels estimated from the data: solve, estimate each group's variance factor at
-//! the solution ([`crate::noise::variance_components`]), rescale the group's variances, and solve again
+//! the solution ([`super::variance_factors`]), rescale the group's variances, and solve again
 //! from there, until every factor of a round is within the tolerance of 1. A last solve from the given
 //! poses with the final variances makes the returned summary a plain solve of the reweighted graph.
+use super::variance_factors::{estimate, ComponentEstimate, Part, VarianceGroup};
 use super::{require_positive, solve, Backend, Solution, SolverOptions};
 use crate::error::{Error, Result};
 use crate::graph::PoseGraph;
-use crate::noise::variance_components::{estimate, ComponentEstimate, Group, Part};
 use serde::{Deserialize, Serialize};
 
 /// How variance components are estimated.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct VarianceOptions {
     /// The groups whose variances are estimated; every other edge keeps its noise model.
-    pub groups: Vec<Group>,
+    pub groups: Vec<VarianceGroup>,
     /// Estimation rounds at most (each one solve).
     pub max_rounds: usize,
     /// Stop when every factor of a round is within this of 1.
@@ -40,13 +40,13 @@ impl Default for VarianceOptions {
 pub struct VarianceReport {
     pub rounds: Vec<Vec<ComponentEstimate>>,
     /// Each group's total variance factor (the product over rounds), in `groups` order.
-    pub factors: Vec<(Group, f64)>,
+    pub factors: Vec<(VarianceGroup, f64)>,
     /// Whether the last round's factors were all within the tolerance.
     pub converged: bool,
     /// Groups left at their noise model because their edges have a robust loss: the loss's weights and
     /// the factor feed each other (a smaller variance makes more edges outliers, whose small weights
     /// make the variance smaller still).
-    pub skipped_robust: Vec<Group>,
+    pub skipped_robust: Vec<VarianceGroup>,
 }
 
 impl VarianceReport {
@@ -60,7 +60,7 @@ impl VarianceReport {
             let est = last.and_then(|r| r.get(i));
             s += &format!(
                 "| {} | {} | {} | {} | {:.3} |\n",
-                g.kind.name(),
+                g.group,
                 g.part.name(),
                 est.map_or(0, |e| e.rows),
                 est.map_or("-".into(), |e| format!("{:.1}", e.redundancy)),
@@ -98,10 +98,11 @@ pub fn solve_estimating_variances_from(
             vopts.max_factor
         )));
     }
-    let (groups, skipped_robust): (Vec<Group>, Vec<Group>) = vopts
-        .groups
-        .iter()
-        .partition(|g| options.robust.get(g.kind).is_none());
+    let (groups, skipped_robust): (Vec<VarianceGroup>, Vec<VarianceGroup>) =
+        vopts.groups.iter().cloned().partition(|g| {
+            let kind = graph.group_id(&g.group).map(|id| graph.group(id).kind);
+            kind.is_none_or(|k| options.robust.loss(&g.group, k).is_none())
+        });
     let vopts = &VarianceOptions {
         groups,
         ..vopts.clone()
@@ -152,7 +153,7 @@ pub fn solve_estimating_variances_from(
     }
     let report = VarianceReport {
         rounds,
-        factors: vopts.groups.iter().copied().zip(factors).collect(),
+        factors: vopts.groups.iter().cloned().zip(factors).collect(),
         converged,
         skipped_robust,
     };
@@ -160,14 +161,14 @@ pub fn solve_estimating_variances_from(
 }
 
 /// `graph` with each group's variances multiplied by its factor.
-fn reweighted(graph: &PoseGraph, groups: &[Group], factors: &[f64]) -> Result<PoseGraph> {
+fn reweighted(graph: &PoseGraph, groups: &[VarianceGroup], factors: &[f64]) -> Result<PoseGraph> {
     let mut g = graph.clone();
     for (k, e) in graph.edges().iter().enumerate() {
         let factor = |part: Part| {
             groups
                 .iter()
                 .zip(factors)
-                .find(|(g, _)| g.kind == e.kind && g.part == part)
+                .find(|(g, _)| g.part == part && g.group == graph.group(e.group).name)
                 .map_or(1.0, |(_, f)| *f)
         };
         let (p, h) = (factor(Part::Position), factor(Part::Heading));
@@ -210,9 +211,14 @@ mod tests {
             };
             g.set_information(k, e.information.with_variances_scaled(f, f).unwrap());
         }
-        let groups: Vec<Group> = [EdgeKind::Odometry, EdgeKind::Loop]
+        let groups: Vec<VarianceGroup> = ["odometry", "loop"]
             .into_iter()
-            .flat_map(|kind| [Part::Position, Part::Heading].map(|part| Group { kind, part }))
+            .flat_map(|group| {
+                [Part::Position, Part::Heading].map(|part| VarianceGroup {
+                    group: group.into(),
+                    part,
+                })
+            })
             .collect();
         let vopts = VarianceOptions {
             groups,
@@ -223,11 +229,7 @@ mod tests {
             solve_estimating_variances(&g, &RustBackend, &options, &vopts).unwrap();
         assert!(report.converged, "{report:?}");
         for (group, f) in &report.factors {
-            let want = if group.kind == EdgeKind::Odometry {
-                4.0
-            } else {
-                0.25
-            };
+            let want = if group.group == "odometry" { 4.0 } else { 0.25 };
             assert!(
                 (f / want - 1.0).abs() < 0.3,
                 "{group:?}: factor {f}, want about {want}\n{}",
@@ -252,17 +254,18 @@ mod tests {
         .generate()
         .graph;
         let mut options = SolverOptions::default();
-        options
-            .robust
-            .set(EdgeKind::Loop, Some(crate::robust::RobustLoss::Cauchy(1.0)));
+        options = SolverOptions {
+            robust: crate::robust::RobustPolicy::on_loops(crate::robust::RobustLoss::Cauchy(1.0)),
+            ..options
+        };
         let vopts = VarianceOptions {
             groups: vec![
-                Group {
-                    kind: EdgeKind::Odometry,
+                VarianceGroup {
+                    group: "odometry".into(),
                     part: Part::Position,
                 },
-                Group {
-                    kind: EdgeKind::Loop,
+                VarianceGroup {
+                    group: "loop".into(),
                     part: Part::Position,
                 },
             ],
@@ -271,8 +274,8 @@ mod tests {
         let (_, _, report) =
             solve_estimating_variances(&g, &RustBackend, &options, &vopts).unwrap();
         assert_eq!(report.factors.len(), 1);
-        assert_eq!(report.factors[0].0.kind, EdgeKind::Odometry);
-        assert_eq!(report.skipped_robust, vec![vopts.groups[1]]);
+        assert_eq!(report.factors[0].0.group, "odometry");
+        assert_eq!(report.skipped_robust, vec![vopts.groups[1].clone()]);
     }
 
     #[test]

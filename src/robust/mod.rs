@@ -1,7 +1,8 @@
 //! Robust losses, Ceres's convention: an edge contributes `rho(s)` with `s = e^T Omega e` to
 //! `2 * cost`, where without a loss `rho(s) = s`.
-use crate::graph::EdgeKind;
+use crate::graph::{EdgeKind, PoseGraph};
 use serde::{Deserialize, Serialize};
+use std::collections::BTreeMap;
 use std::fmt;
 use std::str::FromStr;
 
@@ -108,69 +109,104 @@ impl FromStr for RobustLoss {
     }
 }
 
-/// Which loss each edge kind gets (`None`: plain least squares).
-#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
+/// Which loss each edge gets: a loss set for its group wins, else the one set for its kind, else
+/// none (plain least squares).
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
 pub struct RobustPolicy {
-    per_kind: [Option<RobustLoss>; EdgeKind::ALL.len()],
+    #[serde(default)]
+    by_kind: BTreeMap<EdgeKind, RobustLoss>,
+    /// `Trivial` here switches a kind's loss off for the group.
+    #[serde(default)]
+    by_group: BTreeMap<String, RobustLoss>,
 }
 
 impl RobustPolicy {
+    /// No loss on any edge.
     pub fn none() -> Self {
         Self::default()
     }
 
-    /// Sets the loss of one edge kind (the trivial loss is stored as none).
-    pub fn set(&mut self, kind: EdgeKind, loss: Option<RobustLoss>) {
-        self.per_kind[kind.index()] = loss.and_then(RobustLoss::nontrivial);
-    }
-
-    pub fn get(&self, kind: EdgeKind) -> Option<RobustLoss> {
-        self.per_kind[kind.index()]
-    }
-
-    /// The loss on every loop-like kind (`EdgeKind::is_loop_like`: not odometry, priors or chain
-    /// links); no loss at all for the trivial one.
+    /// `loss` on every edge of kind [`EdgeKind::Loop`].
     pub fn on_loops(loss: RobustLoss) -> Self {
         let mut p = Self::default();
-        for k in EdgeKind::ALL.into_iter().filter(|k| k.is_loop_like()) {
-            p.set(k, Some(loss));
-        }
+        p.set_kind(EdgeKind::Loop, Some(loss));
         p
     }
 
-    pub fn is_empty(&self) -> bool {
-        self.per_kind.iter().all(Option::is_none)
+    /// Sets the loss of every edge of `kind` whose group sets none (`None` or the trivial loss: none).
+    pub fn set_kind(&mut self, kind: EdgeKind, loss: Option<RobustLoss>) {
+        match loss.and_then(RobustLoss::nontrivial) {
+            Some(l) => self.by_kind.insert(kind, l),
+            None => self.by_kind.remove(&kind),
+        };
     }
 
-    /// Applies one `--robust` argument: `LOSS:SCALE` (all loop kinds) or `KIND=LOSS:SCALE`.
+    /// Sets the loss of one group, whatever its kind's (`Some(RobustLoss::Trivial)`: no loss;
+    /// `None`: the kind's again).
+    pub fn set_group(&mut self, group: &str, loss: Option<RobustLoss>) {
+        match loss {
+            Some(l) => self.by_group.insert(group.to_string(), l),
+            None => self.by_group.remove(group),
+        };
+    }
+
+    /// The loss of an edge of `kind` in the group named `group`.
+    pub fn loss(&self, group: &str, kind: EdgeKind) -> Option<RobustLoss> {
+        match self.by_group.get(group) {
+            Some(l) => l.nontrivial(),
+            None => self.by_kind.get(&kind).copied(),
+        }
+    }
+
+    /// The loss of each of `graph`'s groups, indexed by [`crate::GroupId::index`].
+    pub fn per_group(&self, graph: &PoseGraph) -> Vec<Option<RobustLoss>> {
+        graph
+            .groups()
+            .iter()
+            .map(|g| self.loss(&g.name, g.kind))
+            .collect()
+    }
+
+    /// Whether no edge can get a loss.
+    pub fn is_empty(&self) -> bool {
+        self.by_kind.is_empty() && self.by_group.values().all(|l| l.nontrivial().is_none())
+    }
+
+    /// Applies one `--robust` argument: `LOSS[:SCALE]` (every loop edge), `KIND=LOSS` (`odometry`,
+    /// `loop`, `prior`: every edge of that kind) or `GROUP=LOSS` (one group). A group's own loss wins
+    /// over its kind's, whatever the order.
     pub fn apply_arg(&mut self, arg: &str) -> Result<(), String> {
         match arg.split_once('=') {
-            Some((kind, loss)) => {
-                let k = EdgeKind::from_name(kind).ok_or_else(|| {
-                    let names: Vec<&str> = EdgeKind::ALL.iter().map(|k| k.name()).collect();
-                    format!("unknown edge kind {kind:?} (one of {})", names.join(", "))
-                })?;
-                self.set(k, Some(loss.parse()?));
-            }
-            None => {
-                let loss: RobustLoss = arg.parse()?;
-                for k in EdgeKind::ALL.into_iter().filter(|k| k.is_loop_like()) {
-                    self.set(k, Some(loss));
+            Some((name, loss)) => {
+                let loss: RobustLoss = loss.parse()?;
+                let plain = |c: char| c.is_ascii_alphanumeric() || matches!(c, '_' | '-' | '.');
+                if name.is_empty() || !name.chars().all(plain) {
+                    return Err(format!("{name:?} is not an edge kind or group name"));
+                }
+                match EdgeKind::from_name(name) {
+                    Some(kind) => {
+                        self.set_kind(kind, Some(loss));
+                        self.set_group(name, None);
+                    }
+                    None => self.set_group(name, Some(loss)),
                 }
             }
+            None => self.set_kind(EdgeKind::Loop, Some(arg.parse()?)),
         }
         Ok(())
     }
 
+    /// `loop=cauchy:1, clock=none`: the kinds' losses, then the groups', or `none`.
     pub fn describe(&self) -> String {
         if self.is_empty() {
             return "none".into();
         }
-        EdgeKind::ALL
+        let kinds = self
+            .by_kind
             .iter()
-            .filter_map(|k| self.get(*k).map(|l| format!("{}={}", k.name(), l)))
-            .collect::<Vec<_>>()
-            .join(", ")
+            .map(|(k, l)| format!("{}={l}", k.name()));
+        let groups = self.by_group.iter().map(|(g, l)| format!("{g}={l}"));
+        kinds.chain(groups).collect::<Vec<_>>().join(", ")
     }
 }
 
@@ -196,30 +232,37 @@ mod tests {
     fn parses_arguments() {
         let mut p = RobustPolicy::none();
         p.apply_arg("huber:0.5").unwrap();
-        assert_eq!(p.get(EdgeKind::Loop), Some(RobustLoss::Huber(0.5)));
-        assert_eq!(p.get(EdgeKind::TrackLink), Some(RobustLoss::Huber(0.5)));
-        assert_eq!(p.get(EdgeKind::Odometry), None);
-        // Chain links come from clocks, not WiFi: no loop loss, unless asked for by name.
-        assert_eq!(p.get(EdgeKind::ChainLink), None);
+        assert_eq!(p.loss("loop", EdgeKind::Loop), Some(RobustLoss::Huber(0.5)));
+        assert_eq!(p.loss("wifi", EdgeKind::Loop), Some(RobustLoss::Huber(0.5)));
+        assert_eq!(p.loss("odometry", EdgeKind::Odometry), None);
+        // A group can leave its kind's loss, or take another.
+        p.apply_arg("clock=none").unwrap();
+        assert_eq!(p.loss("clock", EdgeKind::Loop), None);
+        p.apply_arg("clock=cauchy:3").unwrap();
         assert_eq!(
-            RobustPolicy::on_loops(RobustLoss::Cauchy(1.0)).get(EdgeKind::ChainLink),
-            None
+            p.loss("clock", EdgeKind::Loop),
+            Some(RobustLoss::Cauchy(3.0))
         );
-        p.apply_arg("chain_link=cauchy:3").unwrap();
-        assert_eq!(p.get(EdgeKind::ChainLink), Some(RobustLoss::Cauchy(3.0)));
         p.apply_arg("odometry=cauchy:2").unwrap();
-        assert_eq!(p.get(EdgeKind::Odometry), Some(RobustLoss::Cauchy(2.0)));
+        assert_eq!(
+            p.loss("odometry", EdgeKind::Odometry),
+            Some(RobustLoss::Cauchy(2.0))
+        );
+        assert_eq!(
+            p.loss("wheel", EdgeKind::Odometry),
+            Some(RobustLoss::Cauchy(2.0))
+        );
         p.apply_arg("loop=none").unwrap();
-        assert_eq!(p.get(EdgeKind::Loop), None);
-        // `none` alone clears every loop kind, and leaves odometry as set.
-        p.apply_arg("none").unwrap();
-        assert_eq!(p.get(EdgeKind::TrackLink), None);
-        assert_eq!(p.get(EdgeKind::Odometry), Some(RobustLoss::Cauchy(2.0)));
+        assert_eq!(p.loss("loop", EdgeKind::Loop), None);
+        assert_eq!(
+            p.loss("clock", EdgeKind::Loop),
+            Some(RobustLoss::Cauchy(3.0))
+        );
         assert!(RobustPolicy::on_loops(RobustLoss::Trivial).is_empty());
         assert_eq!(RobustLoss::Trivial.evaluate(3.0), [3.0, 1.0, 0.0]);
         assert_eq!(RobustLoss::Trivial.to_string(), "none");
         assert!(p.apply_arg("tukey:1").is_err());
         assert!(p.apply_arg("huber:-1").is_err());
-        assert!(p.apply_arg("walls=huber:1").is_err());
+        assert!(p.apply_arg("two words=huber:1").is_err());
     }
 }

@@ -1,6 +1,6 @@
 //! Helpers shared by the integration tests.
 #![allow(dead_code)]
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
 
 /// `../shared/data` beside the checkout, if it is there.
 pub fn shared_data() -> Option<PathBuf> {
@@ -33,41 +33,10 @@ pub fn reference_chi2(readme: &str) -> Vec<(String, f64)> {
         .collect()
 }
 
-pub fn rfslam_bin() -> PathBuf {
-    PathBuf::from(env!("CARGO_BIN_EXE_rfslam"))
-}
-
 /// A fresh scratch directory under the target dir.
 pub fn scratch(name: &str) -> PathBuf {
     let d = PathBuf::from(env!("CARGO_TARGET_TMPDIR")).join(name);
     let _ = std::fs::remove_dir_all(&d);
     std::fs::create_dir_all(&d).unwrap();
     d
-}
-
-/// Copies the folder `from` (and its subfolders) to `to`.
-pub fn copy_dir(from: &Path, to: &Path) {
-    std::fs::create_dir_all(to).unwrap();
-    for e in std::fs::read_dir(from).unwrap() {
-        let p = e.unwrap().path();
-        let dest = to.join(p.file_name().unwrap());
-        if p.is_dir() {
-            copy_dir(&p, &dest);
-        } else {
-            std::fs::copy(&p, &dest).unwrap();
-        }
-    }
-}
-
-/// Runs `rfslam simulate` with `args` into `out` (which it creates), failing the test if it fails.
-#[allow(dead_code)]
-pub fn simulate(out: &Path, args: &[&str]) {
-    let o = std::process::Command::new(rfslam_bin())
-        .arg("simulate")
-        .args(args)
-        .arg("--out")
-        .arg(out)
-        .output()
-        .unwrap();
-    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
 }

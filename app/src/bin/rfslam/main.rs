@@ -1,0 +1,229 @@
+//! The `rfslam` command line: the subcommands, each in the file named after its family (`solve`,
+//! `runs`, `localize`, `data`, `demo`), and the arguments and helpers they share.
+mod data;
+mod demo;
+mod localize;
+mod runs;
+mod solve;
+
+use clap::{Args, Parser, Subcommand};
+use data::{ConvertArgs, PdrArgs, SimulateArgs};
+use demo::{DemoArgs, SolverDemoArgs};
+use localize::LocalizeArgs;
+use rfslam::error::{Error, Result};
+use rfslam_graph::optimizers::{FillOrdering, LinearSolver, SolverOptions};
+use rfslam_graph::robust::RobustPolicy;
+use runs::{BatchArgs, ConfigArgs, EvalArgs, RunArgs, SweepArgs};
+use solve::{CompareArgs, SolveArgs};
+use std::path::{Path, PathBuf};
+use std::process::ExitCode;
+
+#[derive(Parser)]
+#[command(
+    name = "rfslam",
+    version,
+    about = "Collaborative SLAM from WiFi fingerprints and pedestrian motion"
+)]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Subcommand)]
+enum Command {
+    /// Optimise a pose graph (g2o or TORO) and print a Ceres-like summary.
+    Solve(SolveArgs),
+    /// The paper's experiment on a simulated building: both odometry kinds through the whole pipeline,
+    /// the accuracy table, and every output and plot written into OUT.
+    Demo(DemoArgs),
+    /// Generate a Manhattan-world pose graph with ground truth, solve it with every backend, and write
+    /// the graphs, JSON reports, a summary table and an SVG plot into OUT.
+    SolverDemo(SolverDemoArgs),
+    /// Run the C-SLAM-RF pipeline on a dataset (rfslam folder, ILC floor or walk file) and write every
+    /// output into OUT.
+    Run(RunArgs),
+    /// Run the pipeline on many datasets (buildings, floors), each into OUT/NAME/ as `run` would, and write
+    /// a summary table; a dataset that fails is reported and the others go on.
+    Batch(BatchArgs),
+    /// Print the configuration (defaults, or a file merged over them) with the meaning of every key.
+    Config(ConfigArgs),
+    /// Measure a run's trajectories (OUT/trajectories/*.csv) against the dataset's ground truth.
+    Eval(EvalArgs),
+    /// Run the pipeline over a grid of parameter settings and write a CSV, a markdown table in the paper's
+    /// layout and an SVG plot.
+    Sweep(SweepArgs),
+    /// Write a simulated dataset (rfslam's format, with ground truth).
+    Simulate(SimulateArgs),
+    /// Read a dataset (rfslam folder, ILC floor or walk file) and write it in rfslam's format.
+    Convert(ConvertArgs),
+    /// Dead-reckon every walk of a dataset with the step counter and measure it at the ground-truth
+    /// waypoints (start on the first waypoint, heading from the compass).
+    Pdr(PdrArgs),
+    /// Place a new walk on an existing radio map (its PDR fitted whole to its fingerprints' matches and to
+    /// how alike the map looks around each node, then bent by the matches in a small pose graph), or
+    /// measure that leave-one-walk-out on a floor.
+    Localize(LocalizeArgs),
+    /// Solve several graphs with several backends, each run in its own process, and print one table
+    /// (dataset, backend, final chi2, iterations, solve time, peak memory).
+    Compare(CompareArgs),
+}
+
+#[derive(Args)]
+struct SolverArgs {
+    /// Solver backend: ceres or rust.
+    #[arg(long, default_value = "ceres")]
+    backend: String,
+    /// Maximum iterations (Ceres default 50).
+    #[arg(long, default_value_t = 50)]
+    max_iterations: usize,
+    /// Threads for evaluation and factorisation.
+    #[arg(long, default_value_t = 1)]
+    threads: usize,
+    /// Linear solver: sparse_normal_cholesky, dense_normal_cholesky (both backends); dense_qr, cgnr (ceres).
+    #[arg(long, default_value = "sparse_normal_cholesky")]
+    linear_solver: String,
+    /// Fill-reducing ordering of the sparse Cholesky: auto (nested_dissection when its factor has under
+    /// 0.6 of amd's nonzeros), amd, nested_dissection (METIS).
+    #[arg(long, default_value = "auto")]
+    ordering: String,
+    /// Relative cost-change tolerance.
+    #[arg(long, default_value_t = 1e-6)]
+    function_tolerance: f64,
+    /// Gradient max-norm tolerance.
+    #[arg(long, default_value_t = 1e-10)]
+    gradient_tolerance: f64,
+    /// Relative step-size tolerance.
+    #[arg(long, default_value_t = 1e-8)]
+    parameter_tolerance: f64,
+    /// Robust loss, repeatable: `huber:1.0` or `none` (every loop-like edge kind) or `KIND=LOSS:SCALE` with
+    /// KIND one of odometry, fingerprint_loop, turning_loop, track_link, prior, loop (`KIND=none` removes it).
+    #[arg(long)]
+    robust: Vec<String>,
+}
+
+impl SolverArgs {
+    fn options(&self) -> Result<SolverOptions> {
+        let mut robust = RobustPolicy::none();
+        for r in &self.robust {
+            robust
+                .apply_arg(r)
+                .map_err(|e| Error::Options(format!("--robust {r}: {e}")))?;
+        }
+        let linear_solver = LinearSolver::from_name(&self.linear_solver).ok_or_else(|| {
+            Error::Options(format!("unknown --linear-solver {:?}", self.linear_solver))
+        })?;
+        let ordering = FillOrdering::from_name(&self.ordering)
+            .ok_or_else(|| Error::Options(format!("unknown --ordering {:?}", self.ordering)))?;
+        let o = SolverOptions {
+            max_iterations: self.max_iterations,
+            ordering,
+            threads: self.threads,
+            function_tolerance: self.function_tolerance,
+            gradient_tolerance: self.gradient_tolerance,
+            parameter_tolerance: self.parameter_tolerance,
+            linear_solver,
+            robust,
+            ..SolverOptions::default()
+        };
+        o.validate()?;
+        Ok(o)
+    }
+}
+
+/// The configuration of a pipeline run: a file, and overrides for the most used keys.
+#[derive(Args)]
+struct PipelineArgs {
+    /// Configuration file (TOML); see `rfslam config --print`.
+    #[arg(long)]
+    config: Option<PathBuf>,
+    /// Solver backend (overrides the configuration).
+    #[arg(long)]
+    backend: Option<String>,
+    /// Motion source (overrides the configuration): auto, tango or step.
+    #[arg(long)]
+    motion: Option<String>,
+}
+
+impl PipelineArgs {
+    fn config(&self) -> Result<rfslam::config::Config> {
+        let mut config = load_config(self.config.as_deref())?;
+        if let Some(b) = &self.backend {
+            config.solver.backend = b.clone();
+        }
+        if let Some(m) = &self.motion {
+            config.motion.source = motion_source(m)?;
+        }
+        rfslam_graph::backends::by_name(&config.solver.backend)?;
+        Ok(config)
+    }
+}
+
+fn main() -> ExitCode {
+    let cli = Cli::parse();
+    let result = match cli.command {
+        Command::Solve(a) => solve::run_solve(a),
+        Command::Compare(a) => solve::run_compare(a),
+        Command::Demo(a) => demo::run_demo(a),
+        Command::SolverDemo(a) => demo::run_solver_demo(a),
+        Command::Convert(a) => data::run_convert(a),
+        Command::Run(a) => runs::run_pipeline(a),
+        Command::Batch(a) => runs::run_batch(a),
+        Command::Config(a) => runs::run_config(a),
+        Command::Eval(a) => runs::run_eval(a),
+        Command::Simulate(a) => data::run_simulate(a),
+        Command::Sweep(a) => runs::run_sweep(a),
+        Command::Pdr(a) => data::run_pdr(a),
+        Command::Localize(a) => localize::run_localize(a),
+    };
+    match result {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("rfslam: error: {e}");
+            ExitCode::FAILURE
+        }
+    }
+}
+
+fn same_file(a: &Path, b: &Path) -> bool {
+    match (a.canonicalize(), b.canonicalize()) {
+        (Ok(x), Ok(y)) => x == y,
+        _ => false,
+    }
+}
+
+fn open_dataset(input: &Path, keep_cached: bool) -> Result<rfslam::dataset::Dataset> {
+    let ds =
+        rfslam::dataset::Dataset::open(input, &rfslam::dataset::ilc::IlcOptions { keep_cached })?;
+    let shown = 20;
+    for w in ds.warnings.iter().take(shown) {
+        eprintln!("rfslam: warning: {w}");
+    }
+    if ds.warnings.len() > shown {
+        eprintln!(
+            "rfslam: warning: ... and {} more warnings",
+            ds.warnings.len() - shown
+        );
+    }
+    Ok(ds)
+}
+
+fn load_config(path: Option<&Path>) -> Result<rfslam::config::Config> {
+    match path {
+        Some(p) => rfslam::config::Config::load(p),
+        None => Ok(rfslam::config::Config::default()),
+    }
+}
+
+fn motion_source(m: &str) -> Result<rfslam::config::MotionSource> {
+    use rfslam::config::MotionSource;
+    Ok(match m {
+        "auto" => MotionSource::Auto,
+        "tango" => MotionSource::Tango,
+        "step" => MotionSource::Step,
+        other => {
+            return Err(Error::Options(format!(
+                "unknown --motion {other:?} (auto, tango or step)"
+            )))
+        }
+    })
+}

@@ -1,0 +1,224 @@
+//! `rfslam solve` and `rfslam compare`: pose graphs from files, on any backend.
+use clap::Args;
+use rfslam::error::{Error, Result};
+use rfslam::report::SolveReport;
+use rfslam_graph::optimizers::{self};
+use std::path::PathBuf;
+use std::time::Instant;
+
+use super::{same_file, SolverArgs};
+
+#[derive(Args)]
+pub(super) struct SolveArgs {
+    /// The graph: g2o (VERTEX_SE2/EDGE_SE2/FIX) or TORO (VERTEX2/EDGE2).
+    file: PathBuf,
+    #[command(flatten)]
+    solver: SolverArgs,
+    /// Write the optimised graph as g2o.
+    #[arg(long)]
+    out: Option<PathBuf>,
+    /// Write a JSON report (summary, timings, peak memory).
+    #[arg(long)]
+    report_json: Option<PathBuf>,
+    /// Write each vertex's marginal covariance at the solution as CSV (id, then the upper triangle of
+    /// its x, y, theta covariance; empty for a fixed vertex), computed by the same backend.
+    #[arg(long)]
+    marginals: Option<PathBuf>,
+    /// Print the per-iteration table.
+    #[arg(long)]
+    iterations: bool,
+    /// Also print the backend's own report (Ceres's FullReport()).
+    #[arg(long)]
+    native_report: bool,
+    /// Print only warnings and errors.
+    #[arg(long, short)]
+    quiet: bool,
+}
+
+#[derive(Args)]
+pub(super) struct CompareArgs {
+    /// Graph files.
+    #[arg(required = true)]
+    files: Vec<PathBuf>,
+    /// Backends to compare, comma separated.
+    #[arg(long, default_value = "ceres,rust", value_delimiter = ',')]
+    backends: Vec<String>,
+    /// Runs per file and backend; the table shows the median solve time.
+    #[arg(long, default_value_t = 3)]
+    repeat: usize,
+    #[arg(long, default_value_t = 50)]
+    max_iterations: usize,
+    /// Also write the table as CSV.
+    #[arg(long)]
+    csv: Option<PathBuf>,
+}
+
+pub(super) fn run_solve(a: SolveArgs) -> Result<()> {
+    let start = Instant::now();
+    let options = a.solver.options()?;
+    let backend = rfslam_graph::backends::by_name(&a.solver.backend)?;
+    for out in [&a.out, &a.report_json].into_iter().flatten() {
+        if same_file(out, &a.file) {
+            return Err(Error::Invalid(format!(
+                "refusing to overwrite the input {}",
+                a.file.display()
+            )));
+        }
+    }
+    let loaded = rfslam_graph::io::read_graph(&a.file)?;
+    let load_seconds = start.elapsed().as_secs_f64();
+    for w in &loaded.warnings {
+        eprintln!("rfslam: warning: {w}");
+    }
+    let mut sol = optimizers::solve(&loaded.graph, backend.as_ref(), &options)?;
+    for w in &sol.summary.warnings {
+        eprintln!("rfslam: warning: {w}");
+    }
+    if sol.summary.termination == Some(optimizers::Termination::NoConvergence) {
+        eprintln!("rfslam: hint: --max-iterations N allows more iterations");
+    }
+    if let Some(out) = &a.out {
+        let mut g = loaded.graph.clone();
+        g.set_poses(&sol.poses);
+        // Keep the gauge the solve used, so solving the written graph again changes nothing.
+        for id in &sol.summary.gauge_fixed {
+            g.set_fixed(*id, true)
+                .expect("gauge ids are vertices of the graph");
+        }
+        rfslam_graph::io::write_g2o(&g, out)?;
+    }
+    let marginals_seconds = match &a.marginals {
+        Some(path) => {
+            let m = optimizers::marginals(&loaded.graph, &sol.poses, backend.as_ref(), &options)?;
+            let mut text = String::from("id,xx,xy,xt,yy,yt,tt\n");
+            for (v, c) in loaded.graph.vertices().iter().zip(&m.covariances) {
+                text += &match c {
+                    Some(c) => format!(
+                        "{},{},{},{},{},{},{}\n",
+                        v.id,
+                        c[(0, 0)],
+                        c[(0, 1)],
+                        c[(0, 2)],
+                        c[(1, 1)],
+                        c[(1, 2)],
+                        c[(2, 2)]
+                    ),
+                    None => format!("{},,,,,,\n", v.id),
+                };
+            }
+            rfslam::output::write_file_atomically(path, text.as_bytes())?;
+            Some(m.seconds)
+        }
+        None => None,
+    };
+    sol.summary.timings.total_seconds = start.elapsed().as_secs_f64();
+    if !a.quiet {
+        if a.iterations {
+            println!("{}", sol.summary.iteration_table());
+        }
+        if a.native_report && !sol.summary.native_report.is_empty() {
+            println!("{}", sol.summary.native_report);
+        }
+        print!("{}", sol.summary.full_report());
+        println!(
+            "Load (read {}):{:>w$.6}",
+            a.file.display(),
+            load_seconds,
+            w = 10
+        );
+        if let Some(t) = marginals_seconds {
+            println!("Marginal covariances:{t:>w$.6}", w = 21);
+        }
+    }
+    if let Some(path) = &a.report_json {
+        let total = start.elapsed().as_secs_f64();
+        let report = SolveReport::new(&a.file, sol.summary.clone(), load_seconds, total);
+        let text = serde_json::to_string_pretty(&report).expect("report serialises");
+        rfslam::output::write_file_atomically(path, text.as_bytes())?;
+    }
+    Ok(())
+}
+
+/// One row of `rfslam compare`.
+struct Row {
+    dataset: String,
+    backend: String,
+    final_chi2: f64,
+    iterations: usize,
+    median_solve: f64,
+    peak_mib: f64,
+}
+
+pub(super) fn run_compare(a: CompareArgs) -> Result<()> {
+    let exe = std::env::current_exe()
+        .map_err(|e| Error::Invalid(format!("cannot find the rfslam binary: {e}")))?;
+    let dir = std::env::temp_dir().join(format!("rfslam-compare-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).map_err(|e| Error::io(&dir, e))?;
+    let mut rows = Vec::new();
+    for file in &a.files {
+        for backend in &a.backends {
+            let mut times = Vec::new();
+            let mut last: Option<serde_json::Value> = None;
+            let mut peak: u64 = 0;
+            for run in 0..a.repeat.max(1) {
+                let report = dir.join(format!("{backend}-{run}.json"));
+                let status = std::process::Command::new(&exe)
+                    .arg("solve")
+                    .arg(file)
+                    .args(["--backend", backend, "--quiet"])
+                    .args(["--max-iterations", &a.max_iterations.to_string()])
+                    .arg("--report-json")
+                    .arg(&report)
+                    .status()
+                    .map_err(|e| Error::Invalid(format!("cannot run {}: {e}", exe.display())))?;
+                if !status.success() {
+                    return Err(Error::Invalid(format!(
+                        "solving {} with {backend} failed",
+                        file.display()
+                    )));
+                }
+                let text = std::fs::read_to_string(&report).map_err(|e| Error::io(&report, e))?;
+                let v: serde_json::Value = serde_json::from_str(&text)
+                    .map_err(|e| Error::Invalid(format!("{}: {e}", report.display())))?;
+                times.push(v["solve_seconds"].as_f64().unwrap_or(f64::NAN));
+                peak = peak.max(v["peak_rss_bytes"].as_u64().unwrap_or(0));
+                last = Some(v);
+            }
+            times.sort_by(f64::total_cmp);
+            let v = last.expect("at least one run");
+            rows.push(Row {
+                dataset: file
+                    .file_name()
+                    .map(|n| n.to_string_lossy().into_owned())
+                    .unwrap_or_default(),
+                backend: backend.clone(),
+                final_chi2: v["final_chi2"].as_f64().unwrap_or(f64::NAN),
+                iterations: v["iterations"].as_u64().unwrap_or(0) as usize,
+                median_solve: times[times.len() / 2],
+                peak_mib: peak as f64 / (1024.0 * 1024.0),
+            });
+        }
+    }
+    let _ = std::fs::remove_dir_all(&dir);
+    println!("| dataset | backend | final chi2 | iterations | solve time (s, median of {}) | peak memory (MiB) |", a.repeat.max(1));
+    println!("|---|---|---|---|---|---|");
+    for r in &rows {
+        println!(
+            "| {} | {} | {:.6} | {} | {:.4} | {:.1} |",
+            r.dataset, r.backend, r.final_chi2, r.iterations, r.median_solve, r.peak_mib
+        );
+    }
+    if let Some(csv) = &a.csv {
+        let mut text = String::from(
+            "dataset,backend,final_chi2,iterations,median_solve_seconds,peak_rss_mib\n",
+        );
+        for r in &rows {
+            text += &format!(
+                "{},{},{},{},{},{}\n",
+                r.dataset, r.backend, r.final_chi2, r.iterations, r.median_solve, r.peak_mib
+            );
+        }
+        rfslam::output::write_file_atomically(csv, text.as_bytes())?;
+    }
+    Ok(())
+}

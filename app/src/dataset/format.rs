@@ -1,0 +1,667 @@
+//! rfslam's own dataset format (see `docs/FORMAT.md`): a folder per dataset, a folder per user, one CSV
+//! file with a header per stream, SI units, times in seconds, headings counter-clockwise from +x (east).
+use super::{
+    ilc::merge_duplicates, limits::Quantity, sort_and_dedup, AccelSample, BssidTable, Dataset,
+    GroundTruth, HeadingSample, Reading, Scan, TimedPose, UserLog,
+};
+use crate::error::{Error, Result};
+use crate::output::write_dir_atomically;
+use rayon::prelude::*;
+use rfslam_graph::variables::Pose2;
+use std::path::Path;
+
+pub const WIFI: &str = "wifi.csv";
+pub const ODOMETRY: &str = "odometry.csv";
+pub const ACCELEROMETER: &str = "accelerometer.csv";
+pub const HEADING: &str = "heading.csv";
+pub const GROUND_TRUTH: &str = "ground_truth.csv";
+/// The building's wall segments, in the dataset folder itself (optional).
+pub const WALLS: &str = "walls.csv";
+/// Optional, beside the user folders: facts about the whole dataset (`DatasetInfo`).
+pub const INFO: &str = "dataset.toml";
+/// Optional, in a user folder: facts about that user's log (`UserInfo`).
+pub const USER_INFO: &str = "user.toml";
+
+/// Reads every CSV row of `file` (if it exists) as numbers after checking the header; the closure gets the
+/// line number, the text fields and the parsed numbers of the numeric columns.
+fn read_csv(
+    file: &Path,
+    header: &[&str],
+    text_columns: &[usize],
+    mut row: impl FnMut(usize, &csv::StringRecord, &[f64]) -> Result<()>,
+) -> Result<bool> {
+    if !file.is_file() {
+        return Ok(false);
+    }
+    let mut r = csv::ReaderBuilder::new()
+        .has_headers(true)
+        .trim(csv::Trim::All)
+        // Rows of the wrong length reach the column check below, which says so plainly.
+        .flexible(true)
+        .from_path(file)
+        .map_err(|e| Error::Invalid(format!("{}: {e}", file.display())))?;
+    let got: Vec<String> = r
+        .headers()
+        .map_err(|e| Error::parse(file, 1, e.to_string()))?
+        .iter()
+        .map(|h| h.to_string())
+        .collect();
+    if got.is_empty() || got == [""] {
+        return Err(Error::parse(
+            file,
+            1,
+            format!(
+                "the file is empty (it needs the header `{}`)",
+                header.join(",")
+            ),
+        ));
+    }
+    if got != header {
+        return Err(Error::parse(
+            file,
+            1,
+            format!(
+                "header must be `{}`, found `{}`",
+                header.join(","),
+                got.join(",")
+            ),
+        ));
+    }
+    let mut nums = Vec::with_capacity(header.len());
+    for rec in r.records() {
+        let rec = rec.map_err(|e| {
+            let line = e.position().map_or(0, |p| p.line() as usize);
+            Error::parse(file, line, format!("malformed CSV row: {e}"))
+        })?;
+        let line = rec.position().map_or(0, |p| p.line() as usize);
+        if rec.len() != header.len() {
+            return Err(Error::parse(
+                file,
+                line,
+                format!(
+                    "expected {} columns (`{}`), found {}",
+                    header.len(),
+                    header.join(","),
+                    rec.len()
+                ),
+            ));
+        }
+        nums.clear();
+        for (k, field) in rec.iter().enumerate() {
+            if text_columns.contains(&k) {
+                nums.push(f64::NAN);
+                continue;
+            }
+            let v: f64 = field.parse().map_err(|_| {
+                Error::parse(
+                    file,
+                    line,
+                    format!("column {} ({field:?}) is not a number", header[k]),
+                )
+            })?;
+            if !v.is_finite() {
+                return Err(Error::parse(
+                    file,
+                    line,
+                    format!(
+                        "column {} is {field} (NaN and infinity are not allowed)",
+                        header[k]
+                    ),
+                ));
+            }
+            if let Some(why) = quantity_of(header[k]).and_then(|q| q.out_of_range(v)) {
+                return Err(Error::parse(
+                    file,
+                    line,
+                    format!("column {}: {why}", header[k]),
+                ));
+            }
+            nums.push(v);
+        }
+        row(line, &rec, &nums)?;
+    }
+    Ok(true)
+}
+
+/// The physical quantity of a numeric column, by its header name.
+fn quantity_of(column: &str) -> Option<Quantity> {
+    Some(match column {
+        "t" => Quantity::Time,
+        "x" | "y" | "x0" | "y0" | "x1" | "y1" => Quantity::Coordinate,
+        "theta" | "heading" => Quantity::Angle,
+        "ax" | "ay" | "az" => Quantity::Acceleration,
+        "rss_dbm" => Quantity::Rss,
+        _ => return None,
+    })
+}
+
+fn warn_order(
+    warnings: &mut Vec<String>,
+    file: &Path,
+    what: &str,
+    (out_of_order, dups): (usize, usize),
+) {
+    if out_of_order > 0 {
+        warnings.push(format!(
+            "{}: {out_of_order} {what} row(s) out of time order: sorted",
+            file.display()
+        ));
+    }
+    if dups > 0 {
+        warnings.push(format!(
+            "{}: dropped {dups} {what} row(s) repeating a time",
+            file.display()
+        ));
+    }
+}
+
+/// Reads one user folder.
+pub fn read_user(
+    dir: &Path,
+    bssids: &mut BssidTable,
+    warnings: &mut Vec<String>,
+) -> Result<UserLog> {
+    let name = dir
+        .file_name()
+        .map(|n| n.to_string_lossy().into_owned())
+        .unwrap_or_default();
+    let mut u = UserLog {
+        name,
+        source: dir.to_path_buf(),
+        ..Default::default()
+    };
+    if let Some(i) = read_toml::<UserInfo>(&dir.join(USER_INFO))? {
+        u.device = i.device;
+    }
+    let mut wifi: Vec<(f64, Reading)> = Vec::new();
+    let f = dir.join(WIFI);
+    let has_wifi = read_csv(&f, &["t", "bssid", "rss_dbm"], &[1], |line, rec, n| {
+        let bssid = rec.get(1).unwrap_or("");
+        if bssid.is_empty() {
+            return Err(Error::parse(&f, line, "empty bssid"));
+        }
+        wifi.push((
+            n[0],
+            Reading {
+                bssid: bssids.intern(bssid),
+                rss_dbm: n[2],
+            },
+        ));
+        Ok(())
+    })?;
+    let disorder = wifi.windows(2).filter(|w| w[1].0 < w[0].0).count();
+    warn_order(warnings, &f, "wifi", (disorder, 0));
+    wifi.sort_by(|a, b| a.0.total_cmp(&b.0));
+    for chunk in wifi.chunk_by(|a, b| a.0 == b.0) {
+        let mut readings: Vec<Reading> = chunk.iter().map(|(_, r)| *r).collect();
+        merge_duplicates(&mut readings);
+        u.scans.push(Scan {
+            t: chunk[0].0,
+            readings,
+        });
+    }
+    let f = dir.join(ODOMETRY);
+    read_csv(&f, &["t", "x", "y", "theta"], &[], |_, _, n| {
+        u.odometry.push(TimedPose {
+            t: n[0],
+            pose: Pose2::new(n[1], n[2], n[3]),
+        });
+        Ok(())
+    })?;
+    warn_order(
+        warnings,
+        &f,
+        "odometry",
+        sort_and_dedup(&mut u.odometry, |p| p.t),
+    );
+    let f = dir.join(ACCELEROMETER);
+    read_csv(&f, &["t", "ax", "ay", "az"], &[], |_, _, n| {
+        u.accelerometer.push(AccelSample {
+            t: n[0],
+            a: [n[1], n[2], n[3]],
+        });
+        Ok(())
+    })?;
+    warn_order(
+        warnings,
+        &f,
+        "accelerometer",
+        sort_and_dedup(&mut u.accelerometer, |a| a.t),
+    );
+    let f = dir.join(HEADING);
+    // A compass reads within one turn; most values beyond 2 pi (and none beyond 360) are degrees.
+    let (mut beyond_turn, mut beyond_360) = (0usize, false);
+    read_csv(&f, &["t", "heading"], &[], |_, _, n| {
+        beyond_turn += usize::from(n[1].abs() > std::f64::consts::TAU + 1e-6);
+        beyond_360 |= n[1].abs() > 360.0;
+        u.heading.push(HeadingSample {
+            t: n[0],
+            heading: rfslam_graph::variables::wrap_angle(n[1]),
+        });
+        Ok(())
+    })?;
+    if !beyond_360 && 2 * beyond_turn > u.heading.len() {
+        warnings.push(format!(
+            "{}: {beyond_turn} of {} headings exceed 2 pi and none 360: are they degrees? Headings are \
+             radians (docs/FORMAT.md)",
+            f.display(),
+            u.heading.len()
+        ));
+    }
+    warn_order(
+        warnings,
+        &f,
+        "heading",
+        sort_and_dedup(&mut u.heading, |h| h.t),
+    );
+    let f = dir.join(GROUND_TRUTH);
+    read_csv(&f, &["t", "x", "y"], &[], |_, _, n| {
+        u.ground_truth.push(GroundTruth {
+            t: n[0],
+            x: n[1],
+            y: n[2],
+        });
+        Ok(())
+    })?;
+    let disorder = u
+        .ground_truth
+        .windows(2)
+        .filter(|w| w[1].t < w[0].t)
+        .count();
+    warn_order(warnings, &f, "ground_truth", (disorder, 0));
+    u.ground_truth.sort_by(|a, b| a.t.total_cmp(&b.t));
+    if !has_wifi || u.scans.is_empty() {
+        warnings.push(format!("{}: user has no WiFi scans", dir.display()));
+    }
+    if u.odometry.is_empty() && u.accelerometer.is_empty() {
+        warnings.push(format!(
+            "{}: user has neither odometry.csv nor accelerometer.csv: no motion",
+            dir.display()
+        ));
+    }
+    Ok(u)
+}
+
+/// Reads a dataset folder: each sub-folder (in name order) is a user.
+pub fn read_dataset(dir: &Path) -> Result<Dataset> {
+    let mut users: Vec<_> = std::fs::read_dir(dir)
+        .map_err(|e| Error::io(dir, e))?
+        .filter_map(|e| e.ok().map(|e| e.path()))
+        .filter(|p| {
+            p.is_dir()
+                && !p
+                    .file_name()
+                    .is_some_and(|n| n.to_string_lossy().starts_with('.'))
+        })
+        .collect();
+    users.sort();
+    if users.is_empty() {
+        return Err(Error::Invalid(format!(
+            "{}: not a dataset: no user folders (see docs/FORMAT.md), no ILC path_data_files/",
+            dir.display()
+        )));
+    }
+    let mut ds = Dataset {
+        name: dir
+            .file_name()
+            .map(|n| n.to_string_lossy().into_owned())
+            .unwrap_or_default(),
+        source: dir.to_path_buf(),
+        ..Default::default()
+    };
+    // Users are read in parallel, each with its own BSSID table, then merged in name order.
+    let parts: Vec<Result<(UserLog, BssidTable, Vec<String>)>> = users
+        .par_iter()
+        .map(|u| {
+            let (mut table, mut warnings) = (BssidTable::default(), Vec::new());
+            let log = read_user(u, &mut table, &mut warnings)?;
+            Ok((log, table, warnings))
+        })
+        .collect();
+    for part in parts {
+        let (mut log, table, warnings) = part?;
+        let remap = ds.bssids.absorb(&table);
+        for scan in &mut log.scans {
+            for r in &mut scan.readings {
+                r.bssid = remap[r.bssid as usize];
+            }
+            scan.readings.sort_by_key(|r| r.bssid);
+        }
+        ds.users.push(log);
+        ds.warnings.extend(warnings);
+    }
+    let f = dir.join(WALLS);
+    let mut walls = Vec::new();
+    read_csv(&f, &["x0", "y0", "x1", "y1"], &[], |_, _, n| {
+        walls.push(([n[0], n[1]], [n[2], n[3]]));
+        Ok(())
+    })?;
+    if !walls.is_empty() {
+        let (w, h) = walls
+            .iter()
+            .flat_map(|(a, b)| [a, b])
+            .fold((0.0f64, 0.0f64), |m, p| (m.0.max(p[0]), m.1.max(p[1])));
+        ds.floor_plan = Some(super::floor_plan::FloorPlan {
+            width: w,
+            height: h,
+            rings: Vec::new(),
+            walls,
+        });
+    }
+    if let Some(i) = read_toml::<DatasetInfo>(&dir.join(INFO))? {
+        ds.walks_start_apart = i.walks_start_apart;
+    }
+    Ok(ds)
+}
+
+/// Reads an optional TOML file; an error names the file and line.
+fn read_toml<T: serde::de::DeserializeOwned>(path: &Path) -> Result<Option<T>> {
+    if !path.exists() {
+        return Ok(None);
+    }
+    let text = std::fs::read_to_string(path).map_err(|e| Error::io(path, e))?;
+    crate::config::from_toml(&text, path).map(Some)
+}
+
+fn csv_writer(path: &Path) -> Result<csv::Writer<std::fs::File>> {
+    csv::Writer::from_path(path).map_err(|e| Error::Invalid(format!("{}: {e}", path.display())))
+}
+
+fn csv_err(path: &Path) -> impl Fn(csv::Error) -> Error + '_ {
+    move |e| Error::Invalid(format!("{}: {e}", path.display()))
+}
+
+/// What `dataset.toml` says about the whole dataset (all optional).
+#[derive(Debug, Default, serde::Deserialize)]
+#[serde(deny_unknown_fields, default)]
+struct DatasetInfo {
+    /// The walks start at different places (crowdsourced walks), not together as the paper's users.
+    walks_start_apart: bool,
+}
+
+/// What a user folder's `user.toml` says about its log (all optional).
+#[derive(Debug, Default, serde::Deserialize)]
+#[serde(deny_unknown_fields, default)]
+struct UserInfo {
+    /// The phone that recorded the log: one phone's walks recorded back to back can be chained.
+    device: Option<String>,
+}
+
+/// Writes a dataset in rfslam's format into `out` (which must not exist or be empty), atomically.
+pub fn write_dataset(ds: &Dataset, out: &Path) -> Result<()> {
+    write_dataset_with(ds, out, &[])
+}
+
+/// Writes the dataset and, beside the user folders, the given `(file name, text)` files (the reader
+/// ignores top-level files other than `walls.csv`).
+pub fn write_dataset_with(ds: &Dataset, out: &Path, extra: &[(&str, String)]) -> Result<()> {
+    write_dir_atomically(out, |root| {
+        for (name, text) in extra {
+            let p = root.join(name);
+            std::fs::write(&p, text).map_err(|e| Error::io(&p, e))?;
+        }
+        for u in &ds.users {
+            let dir = root.join(sanitize(&u.name));
+            std::fs::create_dir_all(&dir).map_err(|e| Error::io(&dir, e))?;
+            let p = dir.join(WIFI);
+            let mut w = csv_writer(&p)?;
+            w.write_record(["t", "bssid", "rss_dbm"])
+                .map_err(csv_err(&p))?;
+            for s in &u.scans {
+                for r in &s.readings {
+                    w.write_record([
+                        s.t.to_string(),
+                        ds.bssids.name(r.bssid).to_string(),
+                        r.rss_dbm.to_string(),
+                    ])
+                    .map_err(csv_err(&p))?;
+                }
+            }
+            w.flush().map_err(|e| Error::io(&p, e))?;
+            write_rows(
+                &dir.join(ODOMETRY),
+                &["t", "x", "y", "theta"],
+                u.odometry
+                    .iter()
+                    .map(|p| vec![p.t, p.pose.x, p.pose.y, p.pose.theta]),
+            )?;
+            write_rows(
+                &dir.join(ACCELEROMETER),
+                &["t", "ax", "ay", "az"],
+                u.accelerometer
+                    .iter()
+                    .map(|a| vec![a.t, a.a[0], a.a[1], a.a[2]]),
+            )?;
+            write_rows(
+                &dir.join(HEADING),
+                &["t", "heading"],
+                u.heading.iter().map(|h| vec![h.t, h.heading]),
+            )?;
+            if let Some(d) = &u.device {
+                let p = dir.join(USER_INFO);
+                let text = toml::to_string(&toml::Table::from_iter([(
+                    "device".to_string(),
+                    toml::Value::String(d.clone()),
+                )]))
+                .map_err(|e| Error::Invalid(format!("{}: {e}", p.display())))?;
+                std::fs::write(&p, text).map_err(|e| Error::io(&p, e))?;
+            }
+            write_rows(
+                &dir.join(GROUND_TRUTH),
+                &["t", "x", "y"],
+                u.ground_truth.iter().map(|g| vec![g.t, g.x, g.y]),
+            )?;
+        }
+        if ds.walks_start_apart {
+            let p = root.join(INFO);
+            std::fs::write(&p, "walks_start_apart = true\n").map_err(|e| Error::io(&p, e))?;
+        }
+        if let Some(plan) = ds.floor_plan.as_ref().filter(|p| !p.walls.is_empty()) {
+            write_rows(
+                &root.join(WALLS),
+                &["x0", "y0", "x1", "y1"],
+                plan.walls.iter().map(|(a, b)| vec![a[0], a[1], b[0], b[1]]),
+            )?;
+        }
+        Ok(())
+    })
+}
+
+/// Writes a numeric CSV (nothing for an empty stream).
+fn write_rows(path: &Path, header: &[&str], rows: impl Iterator<Item = Vec<f64>>) -> Result<()> {
+    let mut rows = rows.peekable();
+    if rows.peek().is_none() {
+        return Ok(());
+    }
+    let mut w = csv_writer(path)?;
+    w.write_record(header).map_err(csv_err(path))?;
+    for r in rows {
+        w.write_record(r.iter().map(|v| v.to_string()))
+            .map_err(csv_err(path))?;
+    }
+    w.flush().map_err(|e| Error::io(path, e))
+}
+
+/// A user name usable as a folder name.
+fn sanitize(name: &str) -> String {
+    let s: String = name
+        .chars()
+        .map(|c| {
+            if c.is_alphanumeric() || "-_.".contains(c) {
+                c
+            } else {
+                '_'
+            }
+        })
+        .collect();
+    if s.is_empty() || s.starts_with('.') {
+        format!("user_{s}")
+    } else {
+        s
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn tmp(name: &str) -> std::path::PathBuf {
+        let d = std::env::temp_dir().join(format!("rfslam-format-{name}-{}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&d);
+        d
+    }
+
+    #[test]
+    fn round_trips_and_reports_bad_rows() {
+        let root = tmp("rt");
+        let u = root.join("alice");
+        std::fs::create_dir_all(&u).unwrap();
+        std::fs::write(
+            u.join(WIFI),
+            "t,bssid,rss_dbm\n2.0,AA:01,-60\n1.0,aa:02,-70\n1.0,AA:02,-65\n2.0,aa:02,-80\n",
+        )
+        .unwrap();
+        std::fs::write(
+            u.join(ODOMETRY),
+            "t,x,y,theta\n0,0,0,0\n1,1,0,0.1\n1,1,0,0.1\n",
+        )
+        .unwrap();
+        std::fs::write(u.join(HEADING), "t,heading\n0,7.0\n").unwrap();
+        let ds = read_dataset(&root).unwrap();
+        let a = &ds.users[0];
+        assert_eq!(a.scans.len(), 2);
+        assert_eq!(a.scans[0].t, 1.0);
+        assert_eq!(
+            a.scans[0].readings,
+            vec![Reading {
+                bssid: 1,
+                rss_dbm: -65.0
+            }]
+        );
+        assert_eq!(a.odometry.len(), 2);
+        assert!((a.heading[0].heading - (7.0 - 2.0 * std::f64::consts::PI)).abs() < 1e-12);
+        assert!(
+            ds.warnings.iter().any(|w| w.contains("out of time order")),
+            "{:?}",
+            ds.warnings
+        );
+        assert!(
+            ds.warnings.iter().any(|w| w.contains("dropped 1 odometry")),
+            "{:?}",
+            ds.warnings
+        );
+        let out = tmp("rt-out");
+        write_dataset(&ds, &out).unwrap();
+        let back = read_dataset(&out).unwrap();
+        // Ids are assigned in reading order, so compare by name.
+        let named = |d: &Dataset| -> Vec<(u64, String, f64)> {
+            let mut v: Vec<_> = d.users[0]
+                .scans
+                .iter()
+                .flat_map(|s| {
+                    s.readings.iter().map(move |r| {
+                        (s.t.to_bits(), d.bssids.name(r.bssid).to_string(), r.rss_dbm)
+                    })
+                })
+                .collect();
+            v.sort_by(|a, b| a.partial_cmp(b).unwrap());
+            v
+        };
+        assert_eq!(named(&back), named(&ds));
+        assert_eq!(back.users[0].odometry, a.odometry);
+        assert!(!back.walks_start_apart && !out.join(INFO).exists());
+        // Walks that start apart say so in dataset.toml, and keep saying so when written again.
+        let apart = Dataset {
+            walks_start_apart: true,
+            ..ds.clone()
+        };
+        let out2 = tmp("rt-apart");
+        write_dataset(&apart, &out2).unwrap();
+        assert!(read_dataset(&out2).unwrap().walks_start_apart);
+        std::fs::write(out2.join(INFO), "# crowdsourced\nwalks_start_apart = 1\n").unwrap();
+        let e = read_dataset(&out2).unwrap_err().to_string();
+        assert!(e.contains("dataset.toml:2:"), "{e}");
+        std::fs::remove_dir_all(&out2).unwrap();
+        // The phone that recorded a log round-trips through user.toml; a bad key names file and line.
+        let mut phone = ds.clone();
+        phone.users[0].device = Some("OPPO \"PBCM10\"".into());
+        let out3 = tmp("rt-device");
+        write_dataset(&phone, &out3).unwrap();
+        assert_eq!(
+            read_dataset(&out3).unwrap().users[0].device.as_deref(),
+            Some("OPPO \"PBCM10\"")
+        );
+        assert_eq!(back.users[0].device, None);
+        std::fs::write(out3.join("alice").join(USER_INFO), "\nphone = \"x\"\n").unwrap();
+        let e = read_dataset(&out3).unwrap_err().to_string();
+        assert!(e.contains("user.toml:2:") && e.contains("phone"), "{e}");
+        std::fs::remove_dir_all(&out3).unwrap();
+        // Bad rows name file, line and problem.
+        std::fs::write(u.join(ODOMETRY), "t,x,y,theta\n0,0,0,0\n1,NaN,0,0\n").unwrap();
+        let e = read_dataset(&root).unwrap_err().to_string();
+        assert!(e.contains("odometry.csv:3:") && e.contains("NaN"), "{e}");
+        std::fs::write(u.join(ODOMETRY), "").unwrap();
+        let e = read_dataset(&root).unwrap_err().to_string();
+        assert!(
+            e.contains("odometry.csv:1: the file is empty (it needs the header `t,x,y,theta`)"),
+            "{e}"
+        );
+        std::fs::write(u.join(ODOMETRY), "t,x,y\n0,0,0\n").unwrap();
+        let e = read_dataset(&root).unwrap_err().to_string();
+        assert!(
+            e.contains("odometry.csv:1:") && e.contains("header must be"),
+            "{e}"
+        );
+        std::fs::write(u.join(ODOMETRY), "t,x,y,theta\n0,0,0\n").unwrap();
+        let e = read_dataset(&root).unwrap_err().to_string();
+        assert!(
+            e.contains("odometry.csv:2: expected 4 columns (`t,x,y,theta`), found 3"),
+            "{e}"
+        );
+        std::fs::write(u.join(ODOMETRY), "t,x,y,theta\n0,zero,0,0\n").unwrap();
+        let e = read_dataset(&root).unwrap_err().to_string();
+        assert!(
+            e.contains("odometry.csv:2:") && e.contains("not a number"),
+            "{e}"
+        );
+        // Headings in degrees are flagged.
+        std::fs::write(u.join(ODOMETRY), "t,x,y,theta\n0,0,0,0\n").unwrap();
+        std::fs::write(u.join(HEADING), "t,heading\n0,90\n1,180\n2,270\n").unwrap();
+        let mut bt = BssidTable::default();
+        let mut w = Vec::new();
+        read_user(&u, &mut bt, &mut w).unwrap();
+        assert!(
+            w.iter()
+                .any(|w| w.contains("3 of 3 headings exceed 2 pi") && w.contains("degrees")),
+            "{w:?}"
+        );
+        std::fs::remove_file(u.join(HEADING)).unwrap();
+        // Finite values outside what a phone can log are errors too, not garbage for later stages.
+        std::fs::write(u.join(ODOMETRY), "t,x,y,theta\n0,0,0,0\n1,1e308,0,0\n").unwrap();
+        let e = read_dataset(&root).unwrap_err().to_string();
+        assert!(
+            e.contains("odometry.csv:3: column x: 1e308 is beyond 1e6 m"),
+            "{e}"
+        );
+        std::fs::write(u.join(ODOMETRY), "t,x,y,theta\n0,0,0,0\n").unwrap();
+        std::fs::write(
+            u.join(ACCELEROMETER),
+            "t,ax,ay,az\n0,0,0,9.8\n0.02,0,-2e3,9.8\n",
+        )
+        .unwrap();
+        let e = read_dataset(&root).unwrap_err().to_string();
+        assert!(
+            e.contains("accelerometer.csv:3: column ay: -2000 is beyond 1000 m/s^2"),
+            "{e}"
+        );
+        std::fs::remove_file(u.join(ACCELEROMETER)).unwrap();
+        std::fs::write(u.join(WIFI), "t,bssid,rss_dbm\n0,aa:01,5\n").unwrap();
+        let e = read_dataset(&root).unwrap_err().to_string();
+        assert!(
+            e.contains("wifi.csv:2: column rss_dbm: 5 is outside"),
+            "{e}"
+        );
+        std::fs::remove_dir_all(&root).unwrap();
+        std::fs::remove_dir_all(&out).unwrap();
+    }
+}

@@ -1,0 +1,779 @@
+//! Accuracy against ground truth: error statistics (the paper's mean, std, max, median, plus RMSE and
+//! p90) and the dead-reckoning evaluation at surveyed waypoints.
+use crate::dataset::{Dataset, UserLog};
+use crate::motion::{interpolate_pose, MotionNoise, Pdr, Track};
+use rfslam_graph::variables::Pose2;
+use serde::Serialize;
+
+/// Summary of a set of position errors, metres.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize)]
+pub struct ErrorStats {
+    pub count: usize,
+    pub mean: f64,
+    pub std: f64,
+    pub median: f64,
+    pub p90: f64,
+    pub max: f64,
+    pub rmse: f64,
+}
+
+impl ErrorStats {
+    /// `name: median M m, RMSE R m`, a plot's legend entry.
+    pub fn legend(&self, name: &str) -> String {
+        format!(
+            "{name}: median {:.2} m, RMSE {:.2} m",
+            self.median, self.rmse
+        )
+    }
+
+    pub fn from_errors(errors: &[f64]) -> Self {
+        if errors.is_empty() {
+            return ErrorStats::default();
+        }
+        let n = errors.len() as f64;
+        let mean = errors.iter().sum::<f64>() / n;
+        let var = errors.iter().map(|e| (e - mean).powi(2)).sum::<f64>() / n;
+        let rmse = (errors.iter().map(|e| e * e).sum::<f64>() / n).sqrt();
+        let mut s = errors.to_vec();
+        s.sort_by(f64::total_cmp);
+        ErrorStats {
+            count: errors.len(),
+            mean,
+            std: var.sqrt(),
+            median: quantile(&s, 0.5),
+            p90: quantile(&s, 0.9),
+            max: s[s.len() - 1],
+            rmse,
+        }
+    }
+}
+
+/// Linear-interpolated quantile of sorted values.
+pub fn quantile(sorted: &[f64], q: f64) -> f64 {
+    if sorted.is_empty() {
+        return f64::NAN;
+    }
+    let pos = q.clamp(0.0, 1.0) * (sorted.len() - 1) as f64;
+    let (lo, hi) = (pos.floor() as usize, pos.ceil() as usize);
+    sorted[lo] + (pos - lo as f64) * (sorted[hi] - sorted[lo])
+}
+
+/// Dead reckoning of one walk against its waypoints.
+#[derive(Clone, Debug, Serialize)]
+pub struct WalkPdr {
+    pub walk: String,
+    /// Errors at every waypoint after the first (the start is placed on the first), metres.
+    pub errors: Vec<f64>,
+    /// Distance walked by PDR between the first and last waypoint times, metres.
+    pub pdr_distance: f64,
+    /// Length of the waypoint polyline, metres.
+    pub truth_distance: f64,
+}
+
+/// PDR of a floor against its waypoints.
+#[derive(Clone, Debug, Serialize)]
+pub struct PdrEvaluation {
+    pub protocol: String,
+    pub walks: Vec<WalkPdr>,
+    /// Walks that could not be dead-reckoned, with the reason.
+    pub skipped: Vec<String>,
+    pub errors: ErrorStats,
+    /// PDR distance / waypoint polyline length: median and interquartile range over walks.
+    pub distance_ratio_median: f64,
+    pub distance_ratio_q1: f64,
+    pub distance_ratio_q3: f64,
+}
+
+/// Places each walk's start at its first waypoint (heading from the compass), dead-reckons it and
+/// measures the error at each later waypoint (track interpolated at the waypoint time).
+pub fn pdr_at_waypoints(ds: &Dataset, pdr: &Pdr) -> PdrEvaluation {
+    let mut walks = Vec::new();
+    let mut skipped = Vec::new();
+    for log in &ds.users {
+        match walk_pdr(log, pdr) {
+            Ok(Some(w)) => walks.push(w),
+            Ok(None) => skipped.push(format!("{}: fewer than two waypoints", log.name)),
+            Err(e) => skipped.push(format!("{}: {e}", log.name)),
+        }
+    }
+    let all: Vec<f64> = walks
+        .iter()
+        .flat_map(|w| w.errors.iter().copied())
+        .collect();
+    let mut ratios: Vec<f64> = walks
+        .iter()
+        .filter(|w| w.truth_distance > 1.0)
+        .map(|w| w.pdr_distance / w.truth_distance)
+        .collect();
+    ratios.sort_by(f64::total_cmp);
+    PdrEvaluation {
+        protocol:
+            "start at the first waypoint, heading from the compass; error at every later waypoint, \
+                   track interpolated at the waypoint time; no other ground truth used"
+                .into(),
+        walks,
+        skipped,
+        errors: ErrorStats::from_errors(&all),
+        distance_ratio_median: quantile(&ratios, 0.5),
+        distance_ratio_q1: quantile(&ratios, 0.25),
+        distance_ratio_q3: quantile(&ratios, 0.75),
+    }
+}
+
+/// The walking directions of the floor's walks dead-reckoned with `pdr` (`crate::motion::axes`), or why
+/// there are none.
+pub fn learn_building_axes(
+    ds: &Dataset,
+    pdr: &Pdr,
+    gate: f64,
+    min_strength: f64,
+) -> Result<crate::motion::BuildingAxes, String> {
+    let tracks: Vec<Track> = ds
+        .users
+        .iter()
+        .filter_map(|log| pdr.track(log, Pose2::IDENTITY, &MotionNoise::PDR).ok())
+        .collect();
+    crate::motion::BuildingAxes::learn_checked(&tracks, gate, min_strength)
+}
+
+fn walk_pdr(log: &UserLog, pdr: &Pdr) -> crate::Result<Option<WalkPdr>> {
+    let gt = &log.ground_truth;
+    if gt.len() < 2 {
+        return Ok(None);
+    }
+    let start = Pose2::new(gt[0].x, gt[0].y, 0.0);
+    let mut log = log.clone();
+    // Dead reckoning starts at the first waypoint's time.
+    log.accelerometer.retain(|a| a.t >= gt[0].t);
+    let track: Track = pdr.track(&log, start, &MotionNoise::PDR)?;
+    let errors = gt[1..]
+        .iter()
+        .filter_map(|w| {
+            let p =
+                interpolate_pose(&track.dense, w.t).or_else(|| track.dense.last().map(|d| d.1))?;
+            Some(((p.x - w.x).powi(2) + (p.y - w.y).powi(2)).sqrt())
+        })
+        .collect();
+    let truth_distance = gt
+        .windows(2)
+        .map(|w| ((w[1].x - w[0].x).powi(2) + (w[1].y - w[0].y).powi(2)).sqrt())
+        .sum();
+    let t_end = gt[gt.len() - 1].t;
+    let pdr_distance = track
+        .dense
+        .windows(2)
+        .filter(|w| w[1].0 <= t_end)
+        .map(|w| ((w[1].1.x - w[0].1.x).powi(2) + (w[1].1.y - w[0].1.y).powi(2)).sqrt())
+        .sum();
+    Ok(Some(WalkPdr {
+        walk: log.name.clone(),
+        errors,
+        pdr_distance,
+        truth_distance,
+    }))
+}
+
+/// Ground truth at time `t`, interpolated linearly between the two surrounding samples; `None` outside
+/// the ground truth's span.
+pub fn ground_truth_at(gt: &[crate::dataset::GroundTruth], t: f64) -> Option<[f64; 2]> {
+    let (first, last) = (gt.first()?, gt.last()?);
+    if t < first.t || t > last.t {
+        return None;
+    }
+    let k = gt
+        .partition_point(|g| g.t <= t)
+        .clamp(1, gt.len().max(2) - 1);
+    if gt.len() == 1 {
+        return Some([first.x, first.y]);
+    }
+    let (a, b) = (gt[k - 1], gt[k]);
+    let f = if b.t > a.t {
+        (t - a.t) / (b.t - a.t)
+    } else {
+        1.0
+    };
+    Some([a.x + f * (b.x - a.x), a.y + f * (b.y - a.y)])
+}
+
+/// How the walks overlap according to the ground truth (evaluation only, never used for estimation): two
+/// walks overlap where at least `min_nodes` of one's nodes come within `radius` of the other's; the groups
+/// are the connected sets of overlapping walks. A placement from WiFi links walks through places they share,
+/// so the largest group bounds how many walks one frame can hold at that precision.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct Overlap {
+    pub radius: f64,
+    pub min_nodes: usize,
+    /// Walks with ground truth at two nodes or more.
+    pub walks: usize,
+    /// Group sizes, largest first.
+    pub groups: Vec<usize>,
+}
+
+impl Overlap {
+    pub fn largest(&self) -> usize {
+        self.groups.first().copied().unwrap_or(0)
+    }
+}
+
+/// The ground-truth overlap groups of `tracks` (`logs[k]` is `tracks[k]`'s log); `None` when fewer than two
+/// walks have ground truth.
+pub fn overlap_groups(
+    tracks: &[Track],
+    logs: &[&UserLog],
+    radius: f64,
+    min_nodes: usize,
+) -> Option<Overlap> {
+    use kiddo::{ImmutableKdTree, SquaredEuclidean};
+    let mut points = Vec::new();
+    let mut owner = Vec::new();
+    let mut with_truth = Vec::new();
+    for (k, (tr, log)) in tracks.iter().zip(logs).enumerate() {
+        let at: Vec<[f64; 2]> = tr
+            .nodes
+            .iter()
+            .filter_map(|n| ground_truth_at(&log.ground_truth, n.t))
+            .collect();
+        if at.len() >= 2 {
+            with_truth.push(k);
+            owner.extend(std::iter::repeat_n(k, at.len()));
+            points.extend(at);
+        }
+    }
+    if with_truth.len() < 2 {
+        return None;
+    }
+    let tree: ImmutableKdTree<f64, 2> = ImmutableKdTree::new_from_slice(&points);
+    // Per ordered pair of walks, the nodes of the first near the second.
+    let mut near: std::collections::BTreeMap<(usize, usize), usize> = Default::default();
+    for (i, p) in points.iter().enumerate() {
+        let mut others: Vec<usize> = tree
+            .within_unsorted::<SquaredEuclidean>(p, radius * radius)
+            .iter()
+            .map(|nb| owner[nb.item as usize])
+            .filter(|&w| w != owner[i])
+            .collect();
+        others.sort_unstable();
+        others.dedup();
+        for w in others {
+            *near.entry((owner[i], w)).or_default() += 1;
+        }
+    }
+    let mut root: Vec<usize> = (0..tracks.len()).collect();
+    fn find(root: &mut [usize], mut x: usize) -> usize {
+        while root[x] != x {
+            root[x] = root[root[x]];
+            x = root[x];
+        }
+        x
+    }
+    for (&(a, b), &count) in &near {
+        if count >= min_nodes {
+            let (ra, rb) = (find(&mut root, a), find(&mut root, b));
+            root[ra.max(rb)] = ra.min(rb);
+        }
+    }
+    let mut size = vec![0usize; tracks.len()];
+    for &k in &with_truth {
+        let r = find(&mut root, k);
+        size[r] += 1;
+    }
+    let mut groups: Vec<usize> = size.into_iter().filter(|&s| s > 0).collect();
+    groups.sort_unstable_by(|a, b| b.cmp(a));
+    Some(Overlap {
+        radius,
+        min_nodes,
+        walks: with_truth.len(),
+        groups,
+    })
+}
+
+/// One user's figures.
+#[derive(Clone, Debug, Serialize)]
+pub struct UserAccuracy {
+    pub user: String,
+    pub estimate: ErrorStats,
+    pub odometry: ErrorStats,
+}
+
+/// The estimate's errors after a similarity alignment, and the scale it took (ground truth over map).
+#[derive(Clone, Debug, Serialize)]
+pub struct ScaledAccuracy {
+    pub scale: f64,
+    pub errors: ErrorStats,
+}
+
+/// Accuracy of the estimate and of the raw odometry against ground truth.
+#[derive(Clone, Debug, Serialize)]
+pub struct Accuracy {
+    pub protocol: String,
+    pub estimate: ErrorStats,
+    pub odometry: ErrorStats,
+    /// Raw odometry moved, walk by walk, by the translation that best fits that walk's own ground truth:
+    /// it uses the ground truth, so it is a lower bound a SLAM estimate should approach.
+    pub odometry_oracle_translation: ErrorStats,
+    /// With `motion.building_axes`: the raw odometry with the compass headings as measured (`odometry`
+    /// then has them snapped to the floor's walking directions).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub odometry_measured_headings: Option<ErrorStats>,
+    /// With `frames.enabled`: the raw odometry is in the frames the WiFi alignment turned it into.
+    #[serde(skip_serializing_if = "std::ops::Not::not")]
+    pub odometry_frames_aligned: bool,
+    pub per_user: Vec<UserAccuracy>,
+    /// With an alignment, a diagnostic: the estimate aligned by a similarity transform (one scale as
+    /// well). A common start (or WiFi alone) cannot observe the map's common scale, which is the tracks'
+    /// mean odometry scale; this shows how much of the error it is.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub estimate_scaled: Option<ScaledAccuracy>,
+    /// The rigid transforms applied (estimate frame to ground truth, odometry frame to ground truth);
+    /// the identity when no alignment is made.
+    pub estimate_alignment: Pose2,
+    pub odometry_alignment: Pose2,
+    /// Error at each ground-truth sample, `(track, estimate error, odometry error)`.
+    #[serde(skip)]
+    pub errors: Vec<(usize, f64, f64)>,
+}
+
+impl Accuracy {
+    /// The accuracy as a markdown table (the estimate, its similarity-aligned diagnostic, the raw
+    /// odometry rows), then each user's line when there are at most 12.
+    pub fn table(&self) -> String {
+        let a = self;
+        let mut out: Vec<String> = Vec::new();
+        out.push(format!("accuracy ({}):", a.protocol));
+        out.push("| estimate | mean +/- std | max / median | p90 | RMSE | samples |".into());
+        out.push("|---|---|---|---|---|---|".into());
+        let scaled_name = a.estimate_scaled.as_ref().map(|s| {
+            format!(
+                "C-SLAM-RF, similarity-aligned (scale {:.4}; diagnostic)",
+                s.scale
+            )
+        });
+        let rows = [
+            ("C-SLAM-RF", Some(&a.estimate)),
+            (
+                scaled_name.as_deref().unwrap_or(""),
+                a.estimate_scaled.as_ref().map(|s| &s.errors),
+            ),
+            (a.odometry_label(), Some(&a.odometry)),
+            (
+                "raw odometry, compass headings as measured",
+                a.odometry_measured_headings.as_ref(),
+            ),
+            (
+                "raw odometry, per-walk oracle translation",
+                Some(&a.odometry_oracle_translation),
+            ),
+        ];
+        for (name, e) in rows.into_iter().filter_map(|(n, e)| Some((n, e?))) {
+            out.push(format!(
+                "| {name} | {:.2} +/- {:.2} | {:.2} / {:.2} | {:.2} | {:.2} | {} |",
+                e.mean, e.std, e.max, e.median, e.p90, e.rmse, e.count
+            ));
+        }
+        if a.per_user.len() <= 12 {
+            for u in &a.per_user {
+                out.push(format!(
+                    "  {}: estimate {:.2} +/- {:.2} (max {:.2}), odometry {:.2} +/- {:.2} (max {:.2})",
+                    u.user,
+                    u.estimate.mean,
+                    u.estimate.std,
+                    u.estimate.max,
+                    u.odometry.mean,
+                    u.odometry.std,
+                    u.odometry.max
+                ));
+            }
+        }
+        let mut text = out.join("\n");
+        text.push('\n');
+        text
+    }
+
+    /// What the `odometry` row is: the raw odometry, with its headings snapped or its frames aligned.
+    pub fn odometry_label(&self) -> &'static str {
+        if self.odometry_measured_headings.is_some() {
+            "raw odometry, headings snapped to the building axes"
+        } else if self.odometry_frames_aligned {
+            "raw odometry, frames aligned by WiFi"
+        } else {
+            "raw odometry"
+        }
+    }
+}
+
+/// Position error at every ground-truth sample inside a track's time span (the estimate and the raw
+/// odometry interpolated at the sample's time), for the estimate and the raw odometry. With `align`,
+/// after one rigid SE(2) alignment of all users together (least squares), the odometry aligned the same
+/// way on its own; without, in the ground truth's frame as they are. `None` without ground truth.
+pub fn accuracy(
+    tracks: &[Track],
+    estimate: &[Vec<Pose2>],
+    logs: &[&UserLog],
+    align: bool,
+) -> Option<Accuracy> {
+    let mut est_pts = Vec::new();
+    let mut odo_pts = Vec::new();
+    let mut gt_pts = Vec::new();
+    let mut owner = Vec::new();
+    for (t, (track, log)) in tracks.iter().zip(logs).enumerate() {
+        let est: Vec<(f64, Pose2)> = track
+            .nodes
+            .iter()
+            .zip(&estimate[t])
+            .map(|(n, p)| (n.t, *p))
+            .collect();
+        let odo: Vec<(f64, Pose2)> = track.nodes.iter().map(|n| (n.t, n.pose)).collect();
+        for g in &log.ground_truth {
+            if let (Some(e), Some(o)) = (interpolate_pose(&est, g.t), interpolate_pose(&odo, g.t)) {
+                est_pts.push([e.x, e.y]);
+                odo_pts.push([o.x, o.y]);
+                gt_pts.push([g.x, g.y]);
+                owner.push(t);
+            }
+        }
+    }
+    // An alignment needs two points; measuring as is, one.
+    if gt_pts.len() < if align { 2 } else { 1 } {
+        return None;
+    }
+    let (ae, ao) = if align {
+        (
+            crate::turning::icp::best_rigid_transform(&est_pts, &gt_pts),
+            crate::turning::icp::best_rigid_transform(&odo_pts, &gt_pts),
+        )
+    } else {
+        (Pose2::IDENTITY, Pose2::IDENTITY)
+    };
+    let dist = |p: [f64; 2], g: &[f64; 2]| ((p[0] - g[0]).powi(2) + (p[1] - g[1]).powi(2)).sqrt();
+    let errors: Vec<(usize, f64, f64)> = (0..gt_pts.len())
+        .map(|i| {
+            (
+                owner[i],
+                dist(ae.transform_point(est_pts[i]), &gt_pts[i]),
+                dist(ao.transform_point(odo_pts[i]), &gt_pts[i]),
+            )
+        })
+        .collect();
+    let estimate_scaled = align.then(|| {
+        let (t, scale) = crate::turning::icp::best_similarity_transform(&est_pts, &gt_pts);
+        let e: Vec<f64> = est_pts
+            .iter()
+            .zip(&gt_pts)
+            .map(|(p, g)| dist(t.transform_point([scale * p[0], scale * p[1]]), g))
+            .collect();
+        ScaledAccuracy {
+            scale,
+            errors: ErrorStats::from_errors(&e),
+        }
+    });
+    // The oracle: per track, the mean offset from its odometry to its ground truth.
+    let mut oracle = Vec::with_capacity(gt_pts.len());
+    for t in 0..tracks.len() {
+        let idx: Vec<usize> = (0..gt_pts.len()).filter(|&i| owner[i] == t).collect();
+        if idx.is_empty() {
+            continue;
+        }
+        let n = idx.len() as f64;
+        let dx = idx
+            .iter()
+            .map(|&i| gt_pts[i][0] - odo_pts[i][0])
+            .sum::<f64>()
+            / n;
+        let dy = idx
+            .iter()
+            .map(|&i| gt_pts[i][1] - odo_pts[i][1])
+            .sum::<f64>()
+            / n;
+        oracle.extend(
+            idx.iter()
+                .map(|&i| dist([odo_pts[i][0] + dx, odo_pts[i][1] + dy], &gt_pts[i])),
+        );
+    }
+    let per_user = tracks
+        .iter()
+        .enumerate()
+        .filter_map(|(t, tr)| {
+            let e: Vec<f64> = errors.iter().filter(|n| n.0 == t).map(|n| n.1).collect();
+            let o: Vec<f64> = errors.iter().filter(|n| n.0 == t).map(|n| n.2).collect();
+            (!e.is_empty()).then(|| UserAccuracy {
+                user: tr.user.clone(),
+                estimate: ErrorStats::from_errors(&e),
+                odometry: ErrorStats::from_errors(&o),
+            })
+        })
+        .collect();
+    let e: Vec<f64> = errors.iter().map(|n| n.1).collect();
+    let o: Vec<f64> = errors.iter().map(|n| n.2).collect();
+    let protocol = if align {
+        "position error at every ground-truth sample within a track's time span (estimate and odometry interpolated at its time), \
+         after one rigid SE(2) alignment of all users together (least squares); the raw odometry is aligned the same way on its own"
+    } else {
+        "position error at every ground-truth sample within a track's time span (estimate and odometry interpolated at its time), \
+         in the ground truth's frame with no alignment"
+    };
+    Some(Accuracy {
+        protocol: protocol.into(),
+        estimate: ErrorStats::from_errors(&e),
+        odometry: ErrorStats::from_errors(&o),
+        odometry_oracle_translation: ErrorStats::from_errors(&oracle),
+        odometry_measured_headings: None,
+        odometry_frames_aligned: false,
+        per_user,
+        estimate_scaled,
+        estimate_alignment: ae,
+        odometry_alignment: ao,
+        errors,
+    })
+}
+
+/// Refuses a run whose `report.json` records another ground truth than `ds`'s (an estimate of one building
+/// scored against another's truth would give plausible-looking garbage). Runs without a report, or from
+/// versions that did not record it, are let through.
+fn check_truth_fingerprint(out: &std::path::Path, ds: &Dataset) -> crate::Result<()> {
+    let path = out.join("report.json");
+    let Ok(text) = std::fs::read_to_string(&path) else {
+        return Ok(());
+    };
+    let report: serde_json::Value = serde_json::from_str(&text)
+        .map_err(|e| crate::Error::parse(&path, e.line(), format!("not a run report: {e}")))?;
+    let here = ds.truth_fingerprint();
+    match report.get("truth_fingerprint").and_then(|v| v.as_str()) {
+        Some(recorded) if recorded != here => Err(crate::Error::Invalid(format!(
+            "{}: this run was made from a dataset with another ground truth than {} (fingerprint {recorded}, \
+             here {here}); evaluate it against the dataset it was run on",
+            path.display(),
+            ds.source.display(),
+        ))),
+        _ => Ok(()),
+    }
+}
+
+/// The start protocol a run used, as its `report.json` records it (`None` without a report or the key):
+/// it decides whether the run's accuracy was measured after an alignment (not under `anchored`).
+pub fn run_protocol(out: &std::path::Path) -> crate::Result<Option<crate::config::StartProtocol>> {
+    let path = out.join("report.json");
+    let Ok(text) = std::fs::read_to_string(&path) else {
+        return Ok(None);
+    };
+    let report: serde_json::Value = serde_json::from_str(&text)
+        .map_err(|e| crate::Error::parse(&path, e.line(), format!("not a run report: {e}")))?;
+    Ok(report
+        .pointer("/parameters/start/protocol")
+        .and_then(|v| serde_json::from_value(v.clone()).ok()))
+}
+
+/// Reads `OUT/trajectories/*.csv` of a run back as tracks (odometry poses) and estimates, matched to the
+/// dataset's users by name; returns them with the index of each track's user.
+#[allow(clippy::type_complexity)]
+pub fn read_run(
+    out: &std::path::Path,
+    ds: &Dataset,
+) -> crate::Result<(Vec<Track>, Vec<Vec<Pose2>>, Vec<usize>)> {
+    use crate::error::Error;
+    use crate::motion::Node;
+    check_truth_fingerprint(out, ds)?;
+    let dir = out.join("trajectories");
+    let mut files: Vec<_> = std::fs::read_dir(&dir)
+        .map_err(|e| Error::io(&dir, e))?
+        .filter_map(|e| e.ok().map(|e| e.path()))
+        .filter(|p| p.extension().is_some_and(|x| x == "csv"))
+        .collect();
+    files.sort();
+    let (mut tracks, mut est, mut users) = (Vec::new(), Vec::new(), Vec::new());
+    for f in files {
+        let name = f
+            .file_stem()
+            .map(|s| s.to_string_lossy().into_owned())
+            .unwrap_or_default();
+        let Some(u) = ds.users.iter().position(|u| u.name == name) else {
+            return Err(Error::Invalid(format!(
+                "{}: no user {name:?} in the dataset",
+                f.display()
+            )));
+        };
+        let mut r = csv::Reader::from_path(&f)
+            .map_err(|e| Error::Invalid(format!("{}: {e}", f.display())))?;
+        let mut nodes = Vec::new();
+        let mut e = Vec::new();
+        for (k, rec) in r.records().enumerate() {
+            let rec = rec.map_err(|e| Error::parse(&f, k + 2, e.to_string()))?;
+            let v: Vec<f64> = (0..7)
+                .map(|i| {
+                    rec.get(i)
+                        .and_then(|s| s.parse().ok())
+                        .filter(|x: &f64| x.is_finite())
+                })
+                .collect::<Option<Vec<f64>>>()
+                .ok_or_else(|| {
+                    Error::parse(&f, k + 2, "expected numbers in the first 7 columns")
+                })?;
+            e.push(Pose2::new(v[1], v[2], v[3]));
+            nodes.push(Node {
+                t: v[0],
+                scan: k,
+                pose: Pose2::new(v[4], v[5], v[6]),
+                distance: 0.0,
+            });
+        }
+        tracks.push(Track {
+            user: name,
+            nodes,
+            ..Default::default()
+        });
+        est.push(e);
+        users.push(u);
+    }
+    if tracks.is_empty() {
+        return Err(Error::Invalid(format!(
+            "{}: no trajectories",
+            dir.display()
+        )));
+    }
+    Ok((tracks, est, users))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn statistics_by_value() {
+        let s = ErrorStats::from_errors(&[1.0, 2.0, 3.0, 4.0]);
+        assert_eq!(s.count, 4);
+        assert_eq!(s.mean, 2.5);
+        assert_eq!(s.median, 2.5);
+        assert_eq!(s.max, 4.0);
+        assert!((s.std - 1.25f64.sqrt()).abs() < 1e-12);
+        assert!((s.rmse - 7.5f64.sqrt()).abs() < 1e-12);
+        assert!((s.p90 - 3.7).abs() < 1e-12);
+        assert_eq!(ErrorStats::from_errors(&[]).count, 0);
+    }
+
+    #[test]
+    fn one_alignment_for_all_users() {
+        use crate::dataset::GroundTruth;
+        use crate::motion::Node;
+        // Two users whose estimate is the truth rotated by 90 degrees and shifted: after alignment, zero.
+        let a = Pose2::new(3.0, -2.0, std::f64::consts::FRAC_PI_2);
+        let truth = [
+            vec![[0.0, 0.0], [1.0, 0.0], [2.0, 0.0]],
+            vec![[0.0, 1.0], [0.0, 2.0]],
+        ];
+        let mut tracks = Vec::new();
+        let mut est = Vec::new();
+        let mut logs = Vec::new();
+        for (u, pts) in truth.iter().enumerate() {
+            let nodes: Vec<Node> = pts
+                .iter()
+                .enumerate()
+                .map(|(k, p)| {
+                    let q = a.inverse().transform_point(*p);
+                    Node {
+                        t: k as f64,
+                        scan: k,
+                        pose: Pose2::new(q[0], q[1], 0.0),
+                        distance: 0.0,
+                    }
+                })
+                .collect();
+            est.push(nodes.iter().map(|n| n.pose).collect::<Vec<_>>());
+            tracks.push(Track {
+                user: format!("u{u}"),
+                nodes,
+                ..Default::default()
+            });
+            logs.push(UserLog {
+                ground_truth: pts
+                    .iter()
+                    .enumerate()
+                    .map(|(k, p)| GroundTruth {
+                        t: k as f64,
+                        x: p[0],
+                        y: p[1],
+                    })
+                    .collect(),
+                ..Default::default()
+            });
+        }
+        let refs: Vec<&UserLog> = logs.iter().collect();
+        let acc = accuracy(&tracks, &est, &refs, true).unwrap();
+        assert!(acc.estimate.max < 1e-9, "{:?}", acc.estimate);
+        let scaled = acc.estimate_scaled.as_ref().unwrap();
+        assert!((scaled.scale - 1.0).abs() < 1e-9 && scaled.errors.max < 1e-9);
+        assert_eq!(acc.per_user.len(), 2);
+        // A map 2 % too large: the rigid alignment leaves an error the similarity alignment removes.
+        let big: Vec<Vec<Pose2>> = est
+            .iter()
+            .map(|t| {
+                t.iter()
+                    .map(|p| Pose2::new(1.02 * p.x, 1.02 * p.y, p.theta))
+                    .collect()
+            })
+            .collect();
+        let acc_big = accuracy(&tracks, &big, &refs, true).unwrap();
+        let scaled = acc_big.estimate_scaled.unwrap();
+        assert!(acc_big.estimate.max > 1e-3, "{:?}", acc_big.estimate);
+        assert!((scaled.scale - 1.0 / 1.02).abs() < 1e-9 && scaled.errors.max < 1e-9);
+        assert!(accuracy(&tracks, &est, &refs, false)
+            .unwrap()
+            .estimate_scaled
+            .is_none());
+        assert_eq!(acc.estimate.count, 5);
+        // Interpolation between ground-truth samples.
+        assert_eq!(
+            ground_truth_at(&logs[0].ground_truth, 0.5),
+            Some([0.5, 0.0])
+        );
+        assert_eq!(ground_truth_at(&logs[0].ground_truth, 5.0), None);
+    }
+
+    #[test]
+    fn overlap_groups_link_walks_through_shared_places() {
+        use crate::dataset::GroundTruth;
+        use crate::motion::Node;
+        // Walks along y = 0 (x 0..10), y = 1 (x 8..18: 1 m from the first at x 8, 9, 10) and y = 50.
+        let walk = |x0: f64, y: f64| -> (Track, UserLog) {
+            let nodes: Vec<Node> = (0..11)
+                .map(|k| Node {
+                    t: k as f64,
+                    scan: k,
+                    pose: Pose2::IDENTITY,
+                    distance: 0.0,
+                })
+                .collect();
+            let log = UserLog {
+                ground_truth: (0..11)
+                    .map(|k| GroundTruth {
+                        t: k as f64,
+                        x: x0 + k as f64,
+                        y,
+                    })
+                    .collect(),
+                ..Default::default()
+            };
+            (
+                Track {
+                    nodes,
+                    ..Default::default()
+                },
+                log,
+            )
+        };
+        let (tracks, logs): (Vec<Track>, Vec<UserLog>) =
+            [walk(0.0, 0.0), walk(8.0, 1.0), walk(0.0, 50.0)]
+                .into_iter()
+                .unzip();
+        let refs: Vec<&UserLog> = logs.iter().collect();
+        let o = overlap_groups(&tracks, &refs, 1.2, 3).unwrap();
+        assert_eq!((o.walks, o.groups.clone(), o.largest()), (3, vec![2, 1], 2));
+        // Nowhere closer than 1 m, and only three nodes within 1.2 m.
+        assert_eq!(
+            overlap_groups(&tracks, &refs, 0.9, 1).unwrap().groups,
+            vec![1, 1, 1]
+        );
+        assert_eq!(
+            overlap_groups(&tracks, &refs, 1.2, 4).unwrap().groups,
+            vec![1, 1, 1]
+        );
+    }
+}

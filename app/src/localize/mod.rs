@@ -1,0 +1,794 @@
+//! Radio-map localisation (the paper's stated next step): a new walk is placed on an existing map. Each
+//! of its fingerprints finds the map's most similar ones; the walk's PDR is first fitted whole, by the
+//! rotation and translation under which all its fingerprints' matches agree best (a kernel likelihood,
+//! robust to matches elsewhere) and its nodes land where the map looks like them (the similarity field,
+//! `field.rs`); then each node gets a position prior at its matches near that place
+//! (Cauchy-robust), the compass a heading prior, the PDR joins the nodes, and the small pose graph is
+//! solved, the priors taken again around the solved walk until it settles. Averaging each node's matches
+//! instead (weighted kNN) mixes the corridors its matches come from: on ILC F4 that left the walks 4.2 m
+//! off at the median, the fit 3.2 m.
+
+mod field;
+mod leave_one_out;
+mod plot;
+mod radio_map;
+pub use field::SimilarityField;
+pub use leave_one_out::{leave_one_out, LeaveOneOut, LeftOut, MapPositions};
+pub use plot::placement_plot;
+pub use radio_map::RadioMap;
+
+use crate::config::{Config, LocalizeConfig};
+use crate::dataset::UserLog;
+use crate::edges::EdgeGroup;
+use crate::error::{Error, Result};
+use crate::fingerprint::Fingerprint;
+use crate::motion::Track;
+use rfslam_graph::graph::PoseGraph;
+use rfslam_graph::noise::Information;
+use rfslam_graph::optimizers::{self, RustBackend, SolverOptions};
+use rfslam_graph::robust::{RobustLoss, RobustPolicy};
+use rfslam_graph::variables::Pose2;
+
+impl LocalizeConfig {
+    pub fn kernel(&self) -> Kernel {
+        Kernel {
+            sigma: self.kernel_sigma,
+            similarity_power: self.similarity_power,
+            map_uncertainty: self.map_uncertainty,
+        }
+    }
+}
+
+/// A walk placed on the map: a pose per node of its track, how many nodes had a match, and the rigid fit
+/// that placed its PDR before the pose graph bent it.
+#[derive(Clone, Debug)]
+pub struct Localized {
+    pub poses: Vec<Pose2>,
+    pub matched: usize,
+    pub fit: WalkFit,
+}
+
+/// A rigid placement of a walk's PDR: rotated by `rotation` about `centre` (its centroid), then moved by
+/// `translation`; `score` is the log-likelihood of its fingerprints on the map.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct WalkFit {
+    pub centre: [f64; 2],
+    pub rotation: f64,
+    pub translation: [f64; 2],
+    pub score: f64,
+    /// How much better the fit explains the fingerprints than the best candidate placing the walk's
+    /// centroid at least [`AMBIGUITY_DISTANCE`] away (log-likelihood; infinite when there is none): a
+    /// small margin is a walk that fits two places about as well.
+    pub margin: f64,
+}
+
+impl WalkFit {
+    pub fn apply(&self, p: &Pose2) -> Pose2 {
+        crate::refit::WalkMove {
+            rotation: self.rotation,
+            scale: 1.0,
+            translation: self.translation,
+        }
+        .apply(self.centre, p)
+    }
+}
+
+/// A node of the walk held near a known place by a Gaussian: a chain link to the solved end or start of
+/// the same phone's previous or next walk (`crate::chain`).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct PlaceTie {
+    pub node: usize,
+    pub position: [f64; 2],
+    pub sigma: f64,
+}
+
+impl PlaceTie {
+    /// Its log-likelihood with the node at `p`.
+    fn score(&self, p: &Pose2) -> f64 {
+        -((p.x - self.position[0]).powi(2) + (p.y - self.position[1]).powi(2))
+            / (2.0 * self.sigma * self.sigma)
+    }
+}
+
+/// A candidate fit whose centroid lies this far from the best one's is another place, m.
+pub const AMBIGUITY_DISTANCE: f64 = 6.0;
+
+/// Below this margin (a likelihood ratio of e^5, about 150) a placement is called unsure: on ILC's floors
+/// the leave-one-out walks under it (about a tenth, with the similarity field) were 10 m or more off five
+/// (B1) to ten (F4) times as often as the rest.
+pub const UNSURE_MARGIN: f64 = 5.0;
+
+/// A node with no support costs `ln(SUPPORT_FLOOR)` in a fit: the bound that keeps a few wrong matches
+/// from pulling a walk; below it a node gets no prior.
+pub const SUPPORT_FLOOR: f64 = 1e-3;
+
+/// How much a match supports a position: a fingerprint of similarity `s` at squared distance `d2`
+/// counts `s^similarity_power * exp(-d2 / (2 sigma^2))`.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Kernel {
+    pub sigma: f64,
+    pub similarity_power: f64,
+    /// Convolve the spatial kernel with each map position's covariance, when the map has them.
+    pub map_uncertainty: bool,
+}
+
+impl Kernel {
+    pub fn weight(&self, s: f64, d2: f64) -> f64 {
+        self.similarity_weight(s) * self.spatial(d2)
+    }
+
+    /// The spatial part for a match at map fingerprint `j`, `d` away: [`Kernel::spatial`], or with
+    /// `map_uncertainty` on a map with covariances, [`Kernel::spatial_uncertain`] with its covariance.
+    /// (With the full 2x2 covariance instead of its isotropic part, the leave-one-out medians on ILC
+    /// moved by -0.09 to +0.23 m, worse on three of four maps.)
+    pub fn spatial_at(&self, map: &RadioMap, j: usize, d: [f64; 2]) -> f64 {
+        let d2 = d[0] * d[0] + d[1] * d[1];
+        match map.covariance(j).filter(|_| self.map_uncertainty) {
+            Some(c) => self.spatial_uncertain(d2, c),
+            None => self.spatial(d2),
+        }
+    }
+
+    /// The kernel convolved with a position's uncertainty `c = [xx, xy, yy]` taken isotropic
+    /// (`v = (xx + yy) / 2`): `sigma^2 / (sigma^2 + v) * exp(-d2 / (2 (sigma^2 + v)))`, an uncertain
+    /// place supporting a wider area, less; [`Kernel::spatial`] where `c` is zero.
+    pub fn spatial_uncertain(&self, d2: f64, c: [f64; 3]) -> f64 {
+        let s2 = self.sigma * self.sigma;
+        let t = s2 + 0.5 * (c[0] + c[2]);
+        s2 / t * (-d2 / (2.0 * t)).exp()
+    }
+
+    /// The similarity's part, `s^similarity_power`: the same for a match wherever the walk is moved, so
+    /// the fits compute it once per match.
+    pub fn similarity_weight(&self, s: f64) -> f64 {
+        s.max(0.0).powf(self.similarity_power)
+    }
+
+    /// The distance's part, `exp(-d2 / (2 sigma^2))`.
+    pub fn spatial(&self, d2: f64) -> f64 {
+        (-d2 / (2.0 * self.sigma * self.sigma)).exp()
+    }
+}
+
+/// Per node, its most similar map fingerprints `(similarity, map index)`.
+type Matches = Vec<Vec<(f64, usize)>>;
+
+/// The kernel support of the matches `m` for the position `q`. (Counting each map walk by its best
+/// match only, as the walk refit does, measured mixed here: better on B1, worse on F4 and the simulation.)
+/// `m` holds each match's [`Kernel::similarity_weight`], not its similarity.
+fn support(map: &RadioMap, m: &[(f64, usize)], q: [f64; 2], kernel: &Kernel) -> f64 {
+    m.iter()
+        .map(|&(w, j)| {
+            let p = map.position(j);
+            w * kernel.spatial_at(map, j, [p[0] - q[0], p[1] - q[1]])
+        })
+        .sum()
+}
+
+/// The rigid placement of the walk's PDR that best explains all its fingerprints at once: the sum over
+/// nodes of the log kernel support (a node whose matches all lie elsewhere costs a bounded amount, so a
+/// few wrong matches cannot pull the walk), plus the `ties` and a compass prior on the rotation.
+/// Candidates are the offsets from each node to its five best matches, and those putting each tied node
+/// on its place, at every searched rotation; the best is refined by a pattern search. Fitting the whole
+/// walk, rather than averaging each node's matches, keeps a node's matches in other corridors from
+/// biasing it. With a `field`, each node also scores `opts.field_weight` times its
+/// [`SimilarityField::log_ratio`] at its place.
+pub fn fit_walk(
+    track: &Track,
+    matches: &Matches,
+    map: &RadioMap,
+    field: Option<&SimilarityField>,
+    ties: &[PlaceTie],
+    opts: &LocalizeConfig,
+) -> Option<WalkFit> {
+    let used: Vec<usize> = (0..matches.len())
+        .filter(|&i| !matches[i].is_empty())
+        .collect();
+    if used.is_empty() && ties.is_empty() {
+        return None;
+    }
+    let centre = centroid(track);
+    let kernel = opts.kernel();
+    let weighted: Matches = matches
+        .iter()
+        .map(|m| {
+            m.iter()
+                .map(|&(s, j)| (kernel.similarity_weight(s), j))
+                .collect()
+        })
+        .collect();
+    // The compass: the walk's rotation has the heading prior's spread (the pose graph's compass priors
+    // see only the walk's shape, not a rotation the fit already made).
+    let compass = |r: f64| -r * r / (2.0 * opts.heading_variance);
+    let score = |f: &WalkFit| -> f64 {
+        let tied: f64 = ties
+            .iter()
+            .map(|t| t.score(&f.apply(&track.nodes[t.node].pose)))
+            .sum();
+        compass(f.rotation)
+            + tied
+            + used
+                .iter()
+                .map(|&i| {
+                    let p = f.apply(&track.nodes[i].pose);
+                    let q = [p.x, p.y];
+                    (SUPPORT_FLOOR + support(map, &weighted[i], q, &kernel)).ln()
+                        + field.map_or(0.0, |fl| opts.field_weight * fl.log_ratio(i, q))
+                })
+                .sum::<f64>()
+    };
+    let steps = if opts.rotation_step > 0.0 {
+        (opts.max_rotation / opts.rotation_step).floor() as i64
+    } else {
+        0
+    };
+    let mut best: Option<WalkFit> = None;
+    let mut scored: Vec<([f64; 2], f64)> = Vec::new();
+    // From no rotation outwards: of fits that score alike (a walk held by ties alone), the compass's.
+    let order = (0..=steps).flat_map(|k| if k == 0 { vec![0] } else { vec![k, -k] });
+    for k in order {
+        let rotation = k as f64 * opts.rotation_step;
+        let turned = WalkFit {
+            centre,
+            rotation,
+            translation: [0.0, 0.0],
+            score: 0.0,
+            margin: f64::INFINITY,
+        };
+        // Each tie proposes the translation that puts its node on its place.
+        let mut candidates: Vec<[f64; 2]> = used
+            .iter()
+            .flat_map(|&i| {
+                let p = turned.apply(&track.nodes[i].pose);
+                matches[i].iter().take(5).map(move |&(_, j)| {
+                    let m = map.position(j);
+                    [(m[0] - p.x).round(), (m[1] - p.y).round()]
+                })
+            })
+            .chain(ties.iter().map(|t| {
+                let p = turned.apply(&track.nodes[t.node].pose);
+                [(t.position[0] - p.x).round(), (t.position[1] - p.y).round()]
+            }))
+            .collect();
+        candidates.sort_by(|a, b| a[0].total_cmp(&b[0]).then(a[1].total_cmp(&b[1])));
+        candidates.dedup();
+        for translation in candidates {
+            let mut f = WalkFit {
+                translation,
+                ..turned
+            };
+            f.score = score(&f);
+            let c = f.apply(&Pose2::new(centre[0], centre[1], 0.0));
+            scored.push(([c.x, c.y], f.score));
+            if best.is_none_or(|b| f.score > b.score) {
+                best = Some(f);
+            }
+        }
+    }
+    let mut best = best?;
+    let turn = if steps > 0 { opts.rotation_step } else { 0.0 };
+    let runner_up = |b: &WalkFit| -> f64 {
+        let c = b.apply(&Pose2::new(centre[0], centre[1], 0.0));
+        scored
+            .iter()
+            .filter(|(p, _)| (p[0] - c.x).hypot(p[1] - c.y) >= AMBIGUITY_DISTANCE)
+            .map(|(_, s)| *s)
+            .fold(f64::NEG_INFINITY, f64::max)
+    };
+    for step in [1.0, 0.5, 0.25] {
+        loop {
+            let mut moved = false;
+            for d in [
+                [step, 0.0, 0.0],
+                [-step, 0.0, 0.0],
+                [0.0, step, 0.0],
+                [0.0, -step, 0.0],
+                [0.0, 0.0, turn * step / 2.0],
+                [0.0, 0.0, -turn * step / 2.0],
+            ] {
+                // The rotation stays within the searched range: the compass bounds it.
+                if d == [0.0; 3] || (best.rotation + d[2]).abs() > opts.max_rotation + 1e-9 {
+                    continue;
+                }
+                let mut f = WalkFit {
+                    translation: [best.translation[0] + d[0], best.translation[1] + d[1]],
+                    rotation: best.rotation + d[2],
+                    ..best
+                };
+                f.score = score(&f);
+                if f.score > best.score {
+                    best = f;
+                    moved = true;
+                }
+            }
+            if !moved {
+                break;
+            }
+        }
+    }
+    // Against the other places' coarse candidates: a lower bound on each, so the margin is generous.
+    best.margin = best.score - runner_up(&best);
+    Some(best)
+}
+
+fn centroid(track: &Track) -> [f64; 2] {
+    let n = track.nodes.len().max(1) as f64;
+    [
+        track.nodes.iter().map(|n| n.pose.x).sum::<f64>() / n,
+        track.nodes.iter().map(|n| n.pose.y).sum::<f64>() / n,
+    ]
+}
+
+/// Places `track` (its fingerprints `fps`, one per node) on `map`: the whole walk is fitted rigidly
+/// ([`fit_walk`]), then each node gets a position prior at the kernel-weighted mean of its matches
+/// around its fitted place (Cauchy-robust), the compass a heading prior, the PDR joins the nodes, and
+/// the small pose graph, started from the fit, is solved.
+pub fn localize(
+    track: &Track,
+    fps: &[Fingerprint],
+    map: &RadioMap,
+    opts: &LocalizeConfig,
+) -> Result<Localized> {
+    localize_tied(track, fps, map, &[], opts)
+}
+
+/// [`localize`] with some nodes also held near known places (`ties`): in the fit and, as priors without
+/// a robust loss, in the pose graph.
+pub fn localize_tied(
+    track: &Track,
+    fps: &[Fingerprint],
+    map: &RadioMap,
+    ties: &[PlaceTie],
+    opts: &LocalizeConfig,
+) -> Result<Localized> {
+    // Each node's similarities to the whole map, once: its matches are the best of them, and the
+    // similarity field smooths them all.
+    let sims: Vec<Vec<(f64, usize)>> = fps.iter().map(|f| map.similarities(f)).collect();
+    let matches: Matches = sims
+        .iter()
+        .map(|all| {
+            let mut m = RadioMap::best_of(all, opts.matches, opts.similarity_threshold);
+            m.retain(|&(s, _)| s > 0.0);
+            m
+        })
+        .collect();
+    let field = (opts.field_weight > 0.0)
+        .then(|| SimilarityField::new(map, &sims, opts.similarity_power, opts.field_sigma));
+    let Some(fit) = fit_walk(track, &matches, map, field.as_ref(), ties, opts) else {
+        let shared = fps.iter().flat_map(|f| &f.ids).any(|&id| map.hears(id));
+        return Err(Error::Invalid(format!(
+            "{}: no fingerprint of the walk matches the map (similarity > {}){}",
+            track.user,
+            opts.similarity_threshold.max(0.0),
+            if shared {
+                ""
+            } else {
+                ": the walk hears none of the map's access points (is the map of this floor?)"
+            }
+        )));
+    };
+    let placed: Vec<Pose2> = track.nodes.iter().map(|n| fit.apply(&n.pose)).collect();
+    let info =
+        Information::from_variances([opts.fix_variance, opts.fix_variance, opts.heading_variance])
+            .map_err(|e| Error::Invalid(format!("localisation prior: {e}")))?;
+    let mut robust = RobustPolicy::none();
+    robust.set_group(
+        EdgeGroup::Prior.name(),
+        Some(RobustLoss::Cauchy(opts.prior_loss)),
+    );
+    let options = SolverOptions {
+        robust,
+        ..Default::default()
+    };
+    // Expectation-maximisation: each node's prior is the mean of its matches near where the walk is now,
+    // the graph moves the walk, and the priors are taken again, so a long walk whose PDR bends away from
+    // its rigid fit is followed rather than cut off.
+    let (mut poses, mut matched) = (placed, 0);
+    for _ in 0..opts.rounds.max(1) {
+        let fixes = local_fixes(&poses, &matches, map, opts);
+        matched = fixes.iter().flatten().count();
+        if matched == 0 && ties.is_empty() {
+            break;
+        }
+        let g = walk_graph(track, &poses, &fixes, ties, info)?;
+        let next = optimizers::solve(&g, &RustBackend, &options)?.poses;
+        let moved = poses
+            .iter()
+            .zip(&next)
+            .map(|(a, b)| (a.x - b.x).hypot(a.y - b.y))
+            .fold(0.0, f64::max);
+        poses = next;
+        if moved < 0.05 {
+            break;
+        }
+    }
+    Ok(Localized {
+        poses,
+        matched,
+        fit,
+    })
+}
+
+/// A walk with no waypoint placed on the map of a run's anchored walks (`start.unanchored`): user `user`
+/// of the dataset, its track (dead-reckoned from the origin) and where it was placed.
+#[derive(Clone, Debug)]
+pub struct LocalizedWalk {
+    pub user: usize,
+    pub track: Track,
+    pub placed: Localized,
+    /// Its nodes held by chain links to the anchored walks ([`PlaceTie`]).
+    pub ties: usize,
+}
+
+/// User `log`'s track for localisation: the run's motion settings, started at the origin whatever the
+/// start protocol (the walk's own start is what localisation finds), its compass as measured (the fit's
+/// rotation search takes its bias: snapped to the building axes the map's walks learned, the
+/// leave-one-out median went from 3.71 to 3.86 m on ILC B1, 3.30 to 3.28 on F4). `None` for a walk
+/// without two scans with motion.
+pub fn walk_track(log: &UserLog, cfg: &Config) -> Result<Option<Track>> {
+    let track = crate::pipeline::user_track(log, &with_protocol(cfg, false), None)?;
+    Ok((track.nodes.len() >= 2).then_some(track))
+}
+
+/// Localises user `u` (`log`) on `map` with the run's motion and `[localize]` settings; `None` for a walk
+/// without two scans with motion.
+pub fn localize_user(
+    u: usize,
+    log: &UserLog,
+    map: &RadioMap,
+    cfg: &Config,
+) -> Result<Option<LocalizedWalk>> {
+    match walk_track(log, cfg)? {
+        Some(track) => localize_track(u, log, track, map, &[], cfg).map(Some),
+        None => Ok(None),
+    }
+}
+
+/// Localises user `u`'s `track` (from [`walk_track`]) on `map`, some of its nodes held near known
+/// places by `ties`.
+pub fn localize_track(
+    u: usize,
+    log: &UserLog,
+    track: Track,
+    map: &RadioMap,
+    ties: &[PlaceTie],
+    cfg: &Config,
+) -> Result<LocalizedWalk> {
+    let fps: Vec<Fingerprint> = track
+        .nodes
+        .iter()
+        .map(|n| Fingerprint::from_scan(&log.scans[n.scan], &cfg.fingerprint))
+        .collect();
+    let placed = localize_tied(&track, &fps, map, ties, &cfg.localize)?;
+    Ok(LocalizedWalk {
+        user: u,
+        track,
+        placed,
+        ties: ties.len(),
+    })
+}
+
+/// Per node at `poses`, the kernel-weighted mean of its matches, when they support it more than the
+/// fit's floor (matches all elsewhere give no prior).
+fn local_fixes(
+    poses: &[Pose2],
+    matches: &Matches,
+    map: &RadioMap,
+    opts: &LocalizeConfig,
+) -> Vec<Option<[f64; 2]>> {
+    let kernel = opts.kernel();
+    poses
+        .iter()
+        .zip(matches)
+        .map(|(q, m)| {
+            let (mut sx, mut sy, mut sw) = (0.0, 0.0, 0.0);
+            for &(s, j) in m {
+                let p = map.position(j);
+                // The plain kernel: with the map's uncertainty here too (not only in the fit), the
+                // leave-one-out medians on ILC moved by -0.04 to +0.10 m, worse on three of four maps.
+                let w = kernel.weight(s, (p[0] - q.x).powi(2) + (p[1] - q.y).powi(2));
+                sx += w * p[0];
+                sy += w * p[1];
+                sw += w;
+            }
+            (sw > SUPPORT_FLOOR).then(|| [sx / sw, sy / sw])
+        })
+        .collect()
+}
+
+/// The walk's pose graph: its PDR edges, a prior at each fix (with the compass heading) and at each tie,
+/// started at `poses`.
+fn walk_graph(
+    track: &Track,
+    poses: &[Pose2],
+    fixes: &[Option<[f64; 2]>],
+    ties: &[PlaceTie],
+    info: Information,
+) -> Result<PoseGraph> {
+    let mut g = PoseGraph::new();
+    for (k, p) in poses.iter().enumerate() {
+        g.add_vertex(k as u64, *p)
+            .map_err(|e| Error::Invalid(format!("{}: {e}", track.user)))?;
+    }
+    for e in &track.edges {
+        EdgeGroup::Odometry
+            .add(
+                &mut g,
+                Some(e.from as u64),
+                (e.from + 1) as u64,
+                e.measurement,
+                e.information,
+            )
+            .map_err(|e| Error::Invalid(format!("{}: {e}", track.user)))?;
+    }
+    for (k, (n, f)) in track.nodes.iter().zip(fixes).enumerate() {
+        let Some(p) = f else { continue };
+        // The compass stays the heading measurement: the fit's rotation is a coarse search.
+        EdgeGroup::Prior
+            .add(
+                &mut g,
+                None,
+                k as u64,
+                Pose2::new(p[0], p[1], n.pose.theta),
+                info,
+            )
+            .map_err(|e| Error::Invalid(format!("{}: {e}", track.user)))?;
+    }
+    // A tie's heading is free (a chain link's is), and it takes no robust loss: it comes from the clock.
+    for t in ties {
+        let info = Information::from_variances([t.sigma * t.sigma, t.sigma * t.sigma, 1e6])
+            .map_err(|e| Error::Invalid(format!("{}: chain tie: {e}", track.user)))?;
+        EdgeGroup::ChainTie
+            .add(
+                &mut g,
+                None,
+                t.node as u64,
+                Pose2::new(t.position[0], t.position[1], 0.0),
+                info,
+            )
+            .map_err(|e| Error::Invalid(format!("{}: {e}", track.user)))?;
+    }
+    Ok(g)
+}
+
+/// Errors at every ground-truth sample within the track's time span, `poses` (one per node) interpolated
+/// at it, in the ground truth's frame (the evaluation of [`crate::evaluate::accuracy`], unaligned).
+pub fn errors_at_ground_truth(track: &Track, poses: &[Pose2], log: &UserLog) -> Vec<f64> {
+    crate::evaluate::accuracy(
+        std::slice::from_ref(track),
+        &[poses.to_vec()],
+        &[log],
+        false,
+    )
+    .map(|a| a.errors.iter().map(|e| e.1).collect())
+    .unwrap_or_default()
+}
+
+fn with_protocol(cfg: &Config, anchored: bool) -> Config {
+    let mut c = cfg.clone();
+    c.start.protocol = if anchored {
+        crate::config::StartProtocol::Anchored
+    } else {
+        crate::config::StartProtocol::Common
+    };
+    c
+}
+
+#[cfg(test)]
+pub(crate) mod tests {
+    use super::*;
+    use crate::motion::{MotionNoise, Node};
+
+    /// A fingerprint at `p` from APs on a 10 m grid over 60 m x 40 m (log-distance path loss).
+    pub(crate) fn fingerprint_at(p: [f64; 2]) -> Fingerprint {
+        let (mut ids, mut values) = (Vec::new(), Vec::new());
+        for (k, (i, j)) in (0..7).flat_map(|i| (0..5).map(move |j| (i, j))).enumerate() {
+            let d = ((p[0] - 10.0 * i as f64).powi(2) + (p[1] - 10.0 * j as f64).powi(2))
+                .sqrt()
+                .max(1.0);
+            let rss = -30.0 - 30.0 * d.log10();
+            if rss > -80.0 {
+                ids.push(k as u32);
+                values.push((rss + 100.0) as f32);
+            }
+        }
+        Fingerprint::new(ids, values)
+    }
+
+    /// An L-shaped walk: 30 m east along y = 10, then 15 m north along x = 40, a node per metre.
+    fn l_walk() -> Vec<[f64; 2]> {
+        let east = (0..=30).map(|k| [10.0 + k as f64, 10.0]);
+        let north = (1..=15).map(|k| [40.0, 10.0 + k as f64]);
+        east.chain(north).collect()
+    }
+
+    /// A map of fingerprints every 0.5 m along both corridors of the L.
+    fn corridor_map() -> RadioMap {
+        let mut map = RadioMap::default();
+        for k in 0..=80 {
+            let p = [5.0 + 0.5 * k as f64, 10.0];
+            map.insert(p, fingerprint_at(p));
+        }
+        for k in 1..=50 {
+            let p = [40.0, 10.0 + 0.5 * k as f64];
+            map.insert(p, fingerprint_at(p));
+        }
+        map
+    }
+
+    /// The walk's track as a PDR would give it: the truth rotated by `rot` about the start, moved to
+    /// start at the origin.
+    pub(crate) fn pdr_track(truth: &[[f64; 2]], rot: f64) -> Track {
+        let (s, c) = rot.sin_cos();
+        let o = truth[0];
+        let pts: Vec<[f64; 2]> = truth
+            .iter()
+            .map(|p| {
+                let (x, y) = (p[0] - o[0], p[1] - o[1]);
+                [c * x - s * y, s * x + c * y]
+            })
+            .collect();
+        let nodes = pts
+            .iter()
+            .enumerate()
+            .map(|(k, p)| {
+                let next = pts[(k + 1).min(pts.len() - 1)];
+                let prev = pts[k.saturating_sub(1)];
+                let theta = (next[1] - prev[1]).atan2(next[0] - prev[0]);
+                Node {
+                    t: k as f64,
+                    scan: k,
+                    pose: Pose2::new(p[0], p[1], theta),
+                    distance: k as f64,
+                }
+            })
+            .collect();
+        let mut track = Track {
+            user: "walker".into(),
+            nodes,
+            edges: Vec::new(),
+            dense: Vec::new(),
+            warnings: Vec::new(),
+        };
+        track.connect(&MotionNoise::PDR).unwrap();
+        track
+    }
+
+    #[test]
+    fn a_walk_is_fitted_rigidly_then_placed_on_the_map() {
+        let truth = l_walk();
+        // A compass 0.12 rad off: the fit must find the rotation as well as the translation.
+        let track = pdr_track(&truth, -0.12);
+        let fps: Vec<Fingerprint> = truth.iter().map(|p| fingerprint_at(*p)).collect();
+        let map = corridor_map();
+        let l = localize(&track, &fps, &map, &LocalizeConfig::default()).unwrap();
+        assert!(
+            (l.fit.rotation - 0.12).abs() < 0.03,
+            "rotation {}",
+            l.fit.rotation
+        );
+        assert_eq!(l.matched, truth.len());
+        let errors: Vec<f64> = l
+            .poses
+            .iter()
+            .zip(&truth)
+            .map(|(p, t)| (p.x - t[0]).hypot(p.y - t[1]))
+            .collect();
+        let mean = errors.iter().sum::<f64>() / errors.len() as f64;
+        let max = errors.iter().copied().fold(0.0, f64::max);
+        // Measured: mean 0.34 m, max 0.71 m at the walk's far end, where the biased compass prior still
+        // pulls (the PDR rotated by 0.12 rad about its start is 4 m off there).
+        assert!(mean < 0.45 && max < 1.0, "mean {mean} m, max {max} m");
+    }
+
+    #[test]
+    fn a_walk_that_fits_two_places_has_no_margin() {
+        let truth = l_walk();
+        let track = pdr_track(&truth, 0.0);
+        let fps: Vec<Fingerprint> = truth.iter().map(|p| fingerprint_at(*p)).collect();
+        let opts = LocalizeConfig::default();
+        let one = corridor_map();
+        let fit = localize(&track, &fps, &one, &opts).unwrap().fit;
+        // Its one place: no match suggests another (an infinite margin).
+        assert_eq!(fit.margin, f64::INFINITY);
+        // The same corridors again 60 m east, with the same fingerprints: two places fit as well.
+        let mut two = one.clone();
+        for k in 0..one.len() {
+            let p = one.position(k);
+            two.insert([p[0] + 60.0, p[1]], one.fingerprint(k).clone());
+        }
+        let fit = localize(&track, &fps, &two, &opts).unwrap().fit;
+        assert!(fit.margin.abs() < 1.0, "{}", fit.margin);
+    }
+
+    #[test]
+    fn a_tie_places_a_walk_the_map_cannot() {
+        // A walk heard nowhere on the map, its start held at a known place (a chain link): it is placed
+        // there, its PDR unbent.
+        let truth = l_walk();
+        let track = pdr_track(&truth, 0.0);
+        let deaf: Vec<Fingerprint> = truth.iter().map(|_| Fingerprint::default()).collect();
+        // Off the 1 m grid of the fit's candidates, so no rotation fits it exactly.
+        let tie = PlaceTie {
+            node: 0,
+            position: [truth[0][0] + 0.37, truth[0][1] - 0.21],
+            sigma: 2.0,
+        };
+        let opts = LocalizeConfig::default();
+        let l = localize_tied(&track, &deaf, &corridor_map(), &[tie], &opts).unwrap();
+        assert_eq!(l.matched, 0);
+        assert!(l.fit.rotation.abs() < 0.02, "{}", l.fit.rotation);
+        for (p, t) in l.poses.iter().zip(&truth) {
+            assert!(
+                (p.x - t[0] - 0.37).hypot(p.y - t[1] + 0.21) < 0.6,
+                "{p:?} vs {t:?}"
+            );
+        }
+        // Without the tie it cannot be placed.
+        assert!(localize(&track, &deaf, &corridor_map(), &opts).is_err());
+    }
+
+    #[test]
+    fn the_fit_rotation_stays_within_the_searched_range() {
+        // A compass 0.5 rad off, beyond the +-0.3 searched: the refinement must not walk past the bound
+        // (it used to, by half a step at a time).
+        let truth = l_walk();
+        let track = pdr_track(&truth, -0.5);
+        let fps: Vec<Fingerprint> = truth.iter().map(|p| fingerprint_at(*p)).collect();
+        let map = corridor_map();
+        let opts = LocalizeConfig::default();
+        let matches: Matches = fps
+            .iter()
+            .map(|f| map.nearest(f, opts.matches, 0.0))
+            .collect();
+        let fit = fit_walk(&track, &matches, &map, None, &[], &opts).unwrap();
+        assert!(
+            (fit.rotation - opts.max_rotation).abs() < 1e-9,
+            "rotation {}",
+            fit.rotation
+        );
+    }
+
+    #[test]
+    fn the_map_uncertainty_widens_and_lowers_the_kernel() {
+        let mut map = RadioMap::default();
+        map.insert([0.0, 0.0], fingerprint_at([0.0, 0.0]));
+        let plain = LocalizeConfig::default().kernel();
+        let on = Kernel {
+            map_uncertainty: true,
+            ..plain
+        };
+        // Without covariances (or with the option off) it is the plain kernel.
+        for d in [[0.0, 0.0], [1.0, 2.0]] {
+            let d2 = d[0] * d[0] + d[1] * d[1];
+            assert_eq!(on.spatial_at(&map, 0, d), plain.spatial(d2));
+        }
+        // A map position known to 2 m^2 (xx 3, yy 1): sigma^2 / (sigma^2 + 2) at the place itself, and
+        // a wider fall-off, so that 4 m away it supports more than the plain kernel.
+        map.covariances.push([3.0, 0.5, 1.0]);
+        let s2 = plain.sigma * plain.sigma;
+        assert!((on.spatial_at(&map, 0, [0.0, 0.0]) - s2 / (s2 + 2.0)).abs() < 1e-12);
+        assert_eq!(plain.spatial_at(&map, 0, [1.0, 0.0]), plain.spatial(1.0));
+        assert!(on.spatial_at(&map, 0, [4.0, 0.0]) > plain.spatial(16.0));
+    }
+
+    #[test]
+    fn a_walk_that_matches_nothing_is_an_error() {
+        let track = pdr_track(&l_walk(), 0.0);
+        let fps = vec![Fingerprint::new(vec![99], vec![20.0]); track.nodes.len()];
+        let err = localize(&track, &fps, &corridor_map(), &LocalizeConfig::default())
+            .unwrap_err()
+            .to_string();
+        assert!(
+            err.contains("walker") && err.contains("matches the map"),
+            "{err}"
+        );
+        // It shares no access point with the map: the error says so (a map of another floor).
+        assert!(
+            err.contains("hears none of the map's access points"),
+            "{err}"
+        );
+        let map = corridor_map();
+        assert!(map.hears(0) && !map.hears(99));
+    }
+}

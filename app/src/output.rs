@@ -1,0 +1,82 @@
+//! Writing results safely: an output folder is filled in a hidden sibling and renamed into place, so a
+//! failed run never leaves half a result looking like a whole one, and nothing the user has is overwritten.
+use crate::error::{Error, Result};
+use std::path::Path;
+
+/// Refuses a folder that already holds something.
+pub fn check_output_dir(out: &Path) -> Result<()> {
+    if let Ok(mut entries) = std::fs::read_dir(out) {
+        if entries.next().is_some() {
+            return Err(Error::Invalid(format!(
+                "{} exists and is not empty: choose another output folder or remove it",
+                out.display()
+            )));
+        }
+    } else if out.exists() {
+        return Err(Error::Invalid(format!(
+            "{} exists and is not a folder",
+            out.display()
+        )));
+    }
+    Ok(())
+}
+
+/// Runs `write` on a fresh folder beside `out`, then renames it to `out`.
+pub fn write_dir_atomically(out: &Path, write: impl FnOnce(&Path) -> Result<()>) -> Result<()> {
+    check_output_dir(out)?;
+    let parent = out
+        .parent()
+        .filter(|p| !p.as_os_str().is_empty())
+        .unwrap_or(Path::new("."));
+    std::fs::create_dir_all(parent).map_err(|e| Error::io(parent, e))?;
+    let name = out
+        .file_name()
+        .map(|n| n.to_string_lossy().into_owned())
+        .unwrap_or_else(|| "out".into());
+    let tmp = parent.join(format!(".{name}.partial-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&tmp);
+    std::fs::create_dir_all(&tmp).map_err(|e| Error::io(&tmp, e))?;
+    if let Err(e) = write(&tmp) {
+        let _ = std::fs::remove_dir_all(&tmp);
+        return Err(e);
+    }
+    if out.exists() {
+        std::fs::remove_dir(out).map_err(|e| Error::io(out, e))?;
+    }
+    std::fs::rename(&tmp, out).map_err(|e| Error::io(out, e))
+}
+
+pub use rfslam_graph::io::write_file_atomically;
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn failed_writes_leave_nothing_and_full_folders_are_refused() {
+        let base = std::env::temp_dir().join(format!("rfslam-output-{}", std::process::id()));
+        let out = base.join("result");
+        let _ = std::fs::remove_dir_all(&base);
+        let r = write_dir_atomically(&out, |d| {
+            std::fs::write(d.join("half.txt"), "x").unwrap();
+            Err(Error::Invalid("boom".into()))
+        });
+        assert!(r.is_err());
+        assert!(!out.exists());
+        assert_eq!(
+            std::fs::read_dir(&base).unwrap().count(),
+            0,
+            "no partial folder left behind"
+        );
+        write_dir_atomically(&out, |d| {
+            std::fs::write(d.join("a.txt"), "x").map_err(|e| Error::io(d, e))
+        })
+        .unwrap();
+        assert!(out.join("a.txt").is_file());
+        assert!(write_dir_atomically(&out, |_| Ok(()))
+            .unwrap_err()
+            .to_string()
+            .contains("not empty"));
+        std::fs::remove_dir_all(&base).unwrap();
+    }
+}

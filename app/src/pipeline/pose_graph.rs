@@ -1,0 +1,300 @@
+//! The loop stages' last step and the pose graph: loop candidates classified into fingerprint and
+//! turning loops, then one SE(2) graph of odometry, loops, anchors or track links, and chain links.
+use super::tracks::uses_tango;
+use crate::chain::ChainLink;
+use crate::config::{Config, StartProtocol};
+use crate::dataset::{Dataset, UserLog};
+use crate::edges::EdgeGroup;
+use crate::error::{Error, Result};
+use crate::fingerprint::Fingerprint;
+use crate::loops::{self, LoopCandidate, LoopEdge, LoopKind};
+use crate::model::VarianceModel;
+use crate::motion::Track;
+use crate::turning::Turn;
+use rfslam_graph::graph::PoseGraph;
+use rfslam_graph::noise::Information;
+use rfslam_graph::variables::Pose2;
+
+/// Turning matching: the turns of every track, and the loop candidates as fingerprint or turning loops
+/// (the loops of one pair of walks sharing one loop's information when `loops.pair_cap` says so).
+pub(super) fn turning_loops(
+    candidates: &[LoopCandidate],
+    tracks: &[Track],
+    model: &VarianceModel,
+    cfg: &Config,
+    warnings: &mut Vec<String>,
+) -> (Vec<Vec<Turn>>, Vec<LoopEdge>) {
+    let turns = loops::detect_turns(tracks, &cfg.turning);
+    let mut loop_edges = loops::classify(candidates, tracks, &turns, model, &cfg.turning);
+    if let Some(cap) = cfg.pair_cap() {
+        loops::share_pair_information(&mut loop_edges, cap);
+    }
+    if loop_edges.is_empty() {
+        warnings.push(
+            "no loop closure was found: the estimate is the odometry joined by the track links"
+                .into(),
+        );
+    }
+    (turns, loop_edges)
+}
+
+/// The graph and where each track lies in it.
+pub(super) struct BuiltGraph {
+    pub graph: PoseGraph,
+    /// First vertex of each track (its nodes are consecutive vertices).
+    pub first_vertex: Vec<usize>,
+    /// Track links `(from track, to track, xy variance)`.
+    pub links: Vec<(usize, usize, f64)>,
+    /// Each track's odometry edges (edge indices).
+    pub odometry_edges: Vec<std::ops::Range<usize>>,
+}
+
+/// The pose graph of the tracks and what joins them; under the common start, warnings for tracks whose
+/// heading relative to the others the graph barely observes.
+#[allow(clippy::too_many_arguments)]
+pub(super) fn build(
+    ds: &Dataset,
+    tracks: &[Track],
+    user_of_track: &[usize],
+    fingerprints: &[Vec<Fingerprint>],
+    joins: Joins,
+    model: &VarianceModel,
+    cfg: &Config,
+    warnings: &mut Vec<String>,
+) -> Result<BuiltGraph> {
+    let logs: Vec<&UserLog> = user_of_track.iter().map(|&u| &ds.users[u]).collect();
+    let loops = joins.loops;
+    let (graph, first_vertex, links, odometry_edges) =
+        build_graph(tracks, &logs, fingerprints, joins, model, cfg)?;
+    // Under anchored and unknown starts each walk's first node has a compass heading prior.
+    if cfg.start.protocol == StartProtocol::Common {
+        let weak = weakly_oriented_tracks(tracks, loops, &links);
+        let tango = user_of_track.iter().any(|&u| uses_tango(&ds.users[u], cfg));
+        if !weak.is_empty() && tango && !cfg.frames.enabled {
+            warnings.push(
+                "if the users' odometry frames may face different ways (a VIO session starts in a yaw of its own), `[frames] enabled = true` turns them into one frame by WiFi before the loops are gated".into(),
+            );
+        }
+        warnings.extend(weak);
+    }
+    Ok(BuiltGraph {
+        graph,
+        first_vertex,
+        links,
+        odometry_edges,
+    })
+}
+
+/// Above this standard deviation (rad, ~17 degrees) a track's heading relative to the others is called
+/// unobserved.
+const MAX_RELATIVE_HEADING_SIGMA: f64 = 0.3;
+
+/// Tracks whose rotation relative to the other tracks the graph barely constrains, as warnings. Loops and
+/// links fix positions only (their heading variance is the paper's 1000), so a track is turned against the
+/// others only through the spread of its constraints to them: as a rigid body held at points `p_k` with
+/// variances `v_k`, its rotation's information is `sum |p_k - p_mean|^2 / v_k` (weighted mean). When all of
+/// them sit in one place, such as a common start and nothing else, the zero-transform loops there can
+/// turn the whole track at no cost elsewhere.
+fn weakly_oriented_tracks(
+    tracks: &[Track],
+    loops: &[LoopEdge],
+    links: &[(usize, usize, f64)],
+) -> Vec<String> {
+    let mut held: Vec<Vec<([f64; 2], f64)>> = vec![Vec::new(); tracks.len()];
+    let mut hold = |t: usize, node: usize, var: f64| {
+        let p = tracks[t].nodes[node].pose;
+        held[t].push(([p.x, p.y], var));
+    };
+    for l in loops.iter().filter(|l| l.a.track != l.b.track) {
+        hold(l.a.track, l.a.node, l.xy_variance);
+        hold(l.b.track, l.b.node, l.xy_variance);
+    }
+    for &(a, b, var) in links {
+        hold(a, 0, var);
+        hold(b, 0, var);
+    }
+    let mut out = Vec::new();
+    for (t, pts) in held.iter().enumerate() {
+        if pts.is_empty() {
+            continue;
+        }
+        let w: f64 = pts.iter().map(|(_, v)| 1.0 / v).sum();
+        let c = pts.iter().fold([0.0, 0.0], |c, (p, v)| {
+            [c[0] + p[0] / (v * w), c[1] + p[1] / (v * w)]
+        });
+        let info: f64 = pts
+            .iter()
+            .map(|(p, v)| ((p[0] - c[0]).powi(2) + (p[1] - c[1]).powi(2)) / v)
+            .sum();
+        // No spread at all gives an infinite deviation, shown as 180 degrees.
+        let sigma = info.sqrt().recip();
+        if sigma > MAX_RELATIVE_HEADING_SIGMA {
+            let spread = pts
+                .iter()
+                .map(|(p, _)| (p[0] - c[0]).hypot(p[1] - c[1]))
+                .fold(0.0, f64::max);
+            out.push(format!(
+                "{}: its heading relative to the other users is barely observed (+-{:.0} deg): its {} \
+                 constraints to other users all lie within {spread:.1} m of one place, so the solve may \
+                 turn the whole track; evaluate it with care or give it loops elsewhere",
+                tracks[t].user,
+                sigma.to_degrees().min(180.0),
+                pts.len()
+            ));
+        }
+    }
+    out
+}
+
+/// Loop-edge information: the position variance given, the heading nearly unknown.
+fn loop_information(xy_variance: f64, orientation_variance: f64) -> Result<Information> {
+    Information::from_variances([xy_variance, xy_variance, orientation_variance])
+        .map_err(|e| Error::Invalid(format!("loop edge variance {xy_variance} m^2: {e}")))
+}
+
+/// What joins the tracks besides their odometry: the loops, the placement's pairs of walks (unknown
+/// starts) and the chain links (anchored starts).
+pub(super) struct Joins<'a> {
+    pub loops: &'a [LoopEdge],
+    pub placed_pairs: &'a [(usize, usize)],
+    pub chain: &'a [ChainLink],
+}
+
+/// Vertices are the nodes, track after track; edges the odometry, the loops and the track links (the
+/// first node of every track joined to the first node of track 0, the paper's common start; under
+/// anchored starts the anchors and the chain links; under unknown ones the placement's links). Also
+/// returns each track's first vertex, the links and each track's odometry edges (edge indices).
+#[allow(clippy::type_complexity)]
+fn build_graph(
+    tracks: &[Track],
+    logs: &[&UserLog],
+    fingerprints: &[Vec<Fingerprint>],
+    joins: Joins,
+    model: &VarianceModel,
+    cfg: &Config,
+) -> Result<(
+    PoseGraph,
+    Vec<usize>,
+    Vec<(usize, usize, f64)>,
+    Vec<std::ops::Range<usize>>,
+)> {
+    let Joins {
+        loops,
+        placed_pairs,
+        chain,
+    } = joins;
+    let mut g = PoseGraph::new();
+    let mut first = Vec::with_capacity(tracks.len());
+    for tr in tracks {
+        first.push(g.vertices().len());
+        for n in &tr.nodes {
+            let id = g.vertices().len() as u64;
+            g.add_vertex(id, n.pose)
+                .map_err(|e| Error::Invalid(format!("{}: {e}", tr.user)))?;
+        }
+    }
+    let vid = |track: usize, node: usize| (first[track] + node) as u64;
+    let mut odometry = Vec::with_capacity(tracks.len());
+    for (t, tr) in tracks.iter().enumerate() {
+        let begin = g.edges().len();
+        for e in &tr.edges {
+            EdgeGroup::Odometry
+                .add(
+                    &mut g,
+                    Some(vid(t, e.from)),
+                    vid(t, e.from + 1),
+                    e.measurement,
+                    e.information,
+                )
+                .map_err(|err| Error::Invalid(format!("{}: {err}", tr.user)))?;
+        }
+        odometry.push(begin..g.edges().len());
+    }
+    let orient = cfg.loops.orientation_variance;
+    for l in loops {
+        let group = match l.kind {
+            LoopKind::Fingerprint => EdgeGroup::FingerprintLoop,
+            LoopKind::Turning => EdgeGroup::TurningLoop,
+        };
+        group
+            .add(
+                &mut g,
+                Some(vid(l.a.track, l.a.node)),
+                vid(l.b.track, l.b.node),
+                Pose2::IDENTITY,
+                loop_information(l.xy_variance, orient)?,
+            )
+            .map_err(|e| Error::Invalid(format!("loop edge: {e}")))?;
+    }
+    let mut links = Vec::new();
+    if cfg.start.protocol == StartProtocol::Anchored {
+        let s = &cfg.start;
+        let info = Information::from_variances([
+            s.anchor_xy_variance,
+            s.anchor_xy_variance,
+            s.anchor_heading_variance,
+        ])
+        .map_err(|e| Error::Invalid(format!("anchor prior: {e}")))?;
+        // `user_track` moved each track onto its anchor: the prior holds its first node there.
+        for (t, tr) in tracks.iter().enumerate() {
+            if !logs[t].ground_truth.is_empty() {
+                EdgeGroup::Prior
+                    .add(&mut g, None, vid(t, 0), tr.nodes[0].pose, info)
+                    .map_err(|e| Error::Invalid(format!("anchor prior: {e}")))?;
+            }
+        }
+        // One walk's end at the next walk's start: a position, the heading free like a loop's.
+        for c in chain {
+            let last = tracks[c.from].nodes.len() - 1;
+            EdgeGroup::ChainLink
+                .add(
+                    &mut g,
+                    Some(vid(c.from, last)),
+                    vid(c.to, 0),
+                    Pose2::IDENTITY,
+                    loop_information(c.sigma * c.sigma, orient)?,
+                )
+                .map_err(|e| Error::Invalid(format!("chain link: {e}")))?;
+        }
+    } else if cfg.start.protocol == StartProtocol::Unknown {
+        // The compass on each walk's first node (its position left free: a 100 m deviation), and the
+        // placement's pair offsets as edges between first nodes.
+        let compass = Information::from_variances([1e4, 1e4, cfg.start.anchor_heading_variance])
+            .map_err(|e| Error::Invalid(format!("compass prior: {e}")))?;
+        for (t, tr) in tracks.iter().enumerate() {
+            EdgeGroup::Prior
+                .add(&mut g, None, vid(t, 0), tr.nodes[0].pose, compass)
+                .map_err(|e| Error::Invalid(format!("compass prior: {e}")))?;
+        }
+        let var = cfg.placement.link_xy_variance;
+        for &(a, b) in placed_pairs {
+            EdgeGroup::TrackLink
+                .add(
+                    &mut g,
+                    Some(vid(a, 0)),
+                    vid(b, 0),
+                    tracks[a].nodes[0].pose.between(&tracks[b].nodes[0].pose),
+                    loop_information(var, orient)?,
+                )
+                .map_err(|e| Error::Invalid(format!("placement link: {e}")))?;
+            links.push((a, b, var));
+        }
+    } else if cfg.loops.link_tracks {
+        for t in 1..tracks.len() {
+            // The variance the model gives the two first fingerprints' similarity.
+            let s = fingerprints[0][0].similarity(&fingerprints[t][0]);
+            let var = model.variance(s);
+            EdgeGroup::TrackLink
+                .add(
+                    &mut g,
+                    Some(vid(0, 0)),
+                    vid(t, 0),
+                    Pose2::IDENTITY,
+                    loop_information(var, orient)?,
+                )
+                .map_err(|e| Error::Invalid(format!("track link: {e}")))?;
+            links.push((0, t, var));
+        }
+    }
+    Ok((g, first, links, odometry))
+}

@@ -1,0 +1,96 @@
+//! Anchored starts: the walks with no waypoint, placed on the anchored walks' map after the solve (as
+//! `rfslam localize` places a walk), each held by its chain links to them at their solved ends.
+use crate::chain::ChainLink;
+use crate::config::Config;
+use crate::dataset::Dataset;
+use crate::error::Error;
+use crate::localize::{self, LocalizedWalk, PlaceTie, RadioMap};
+use crate::motion::Track;
+use rayon::prelude::*;
+use rfslam_graph::variables::Pose2;
+
+/// The anchored walks, solved: the map the others are placed on.
+pub(super) struct Anchored<'a> {
+    pub tracks: &'a [Track],
+    /// Index into the dataset's users of each track.
+    pub user_of_track: &'a [usize],
+    pub estimate: &'a [Vec<Pose2>],
+    /// With `solver.marginals`: each node's position covariance.
+    pub covariances: Option<&'a [Vec<[f64; 3]>]>,
+}
+
+/// Localises each walk of `free` on the anchored walks' map. `free_links` are the chain links between an
+/// anchored walk and a free one (`tracks.len() + k` is `free[k]`). A walk that cannot be placed is named
+/// in a warning, and so are those placed with a small margin.
+pub(super) fn localize_walks(
+    ds: &Dataset,
+    anchored: Anchored,
+    free: Vec<(usize, Track)>,
+    free_links: &[ChainLink],
+    cfg: &Config,
+    warnings: &mut Vec<String>,
+) -> Vec<LocalizedWalk> {
+    let Anchored {
+        tracks,
+        user_of_track,
+        estimate,
+        covariances,
+    } = anchored;
+    let scans = |t: usize| ds.users[user_of_track[t]].scans.as_slice();
+    let map = RadioMap::of_walks(tracks, estimate, covariances, scans, cfg);
+    let n = tracks.len();
+    let ties_of = |k: usize, track: &Track| -> Vec<PlaceTie> {
+        let me = n + k;
+        let at = |t: usize, node: usize| [estimate[t][node].x, estimate[t][node].y];
+        free_links
+            .iter()
+            .filter_map(|l| {
+                if l.to == me {
+                    let last = tracks[l.from].nodes.len() - 1;
+                    Some((0, at(l.from, last), l.sigma))
+                } else if l.from == me {
+                    Some((track.nodes.len() - 1, at(l.to, 0), l.sigma))
+                } else {
+                    None
+                }
+            })
+            .map(|(node, position, sigma)| PlaceTie {
+                node,
+                position,
+                sigma,
+            })
+            .collect()
+    };
+    let placed: Vec<crate::Result<LocalizedWalk>> = free
+        .into_par_iter()
+        .enumerate()
+        .map(|(k, (u, track))| {
+            let ties = ties_of(k, &track);
+            localize::localize_track(u, &ds.users[u], track, &map, &ties, cfg)
+                .map_err(|e| Error::Invalid(format!("{}: not localised: {e}", ds.users[u].name)))
+        })
+        .collect();
+    let mut localized = Vec::new();
+    for p in placed {
+        match p {
+            Ok(w) => localized.push(w),
+            Err(e) => warnings.push(e.to_string()),
+        }
+    }
+    let unsure: Vec<&str> = localized
+        .iter()
+        .filter(|w| w.placed.fit.margin < localize::UNSURE_MARGIN)
+        .map(|w| w.track.user.as_str())
+        .collect();
+    if !unsure.is_empty() {
+        warnings.push(format!(
+            "{} of {} localised walks fit a place {} m or more away almost as well (margin under {}: report.json's fit_margin), so they may be placed in the wrong corridor: {}",
+            unsure.len(),
+            localized.len(),
+            localize::AMBIGUITY_DISTANCE,
+            localize::UNSURE_MARGIN,
+            unsure.join(" ")
+        ));
+    }
+    localized
+}

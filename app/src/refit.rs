@@ -1,0 +1,574 @@
+//! Walk refit (beyond the paper): after the solve, each walk is moved as a whole, by the rotation and
+//! scale about its first node and the small translation under which its fingerprints agree best with
+//! every other walk's at their solved positions: the kernel likelihood of `crate::localize` (each node's
+//! log support floored, so matches in other corridors cost a bounded amount) plus Gaussian priors on the
+//! rotation, scale and translation. The loops pin walks at single matches, each often metres off on real
+//! floors; the refit weighs all of a walk's matches at once, and what it corrects is what a short
+//! crowdsourced walk gets wrong as a whole: its compass bias and its step length.
+//!
+//! All walks are refitted against the same solved map, and each moves half way (`damping`): two walks
+//! that disagree would otherwise each move the whole way onto the other and swap their error. Their
+//! common scale (the fitted scales' median) is divided out first (`keep_common_scale`): the fit corrects
+//! each walk's step length against the others', and the floor keeps the dead reckoning's.
+use crate::config::RefitConfig;
+use crate::fingerprint::Fingerprint;
+use crate::localize::{Kernel, SUPPORT_FLOOR};
+use crate::loops::nearest_of_other_tracks;
+use crate::motion::Track;
+use rayon::prelude::*;
+use rfslam_graph::variables::Pose2;
+use serde::Serialize;
+
+/// How one walk was moved: rotated by `rotation` and scaled by `scale` about its first node, then moved
+/// by `translation`.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize)]
+pub struct WalkMove {
+    pub rotation: f64,
+    pub scale: f64,
+    pub translation: [f64; 2],
+}
+
+impl WalkMove {
+    pub const IDENTITY: WalkMove = WalkMove {
+        rotation: 0.0,
+        scale: 1.0,
+        translation: [0.0, 0.0],
+    };
+
+    pub fn apply(&self, pivot: [f64; 2], p: &Pose2) -> Pose2 {
+        let (s, c) = self.rotation.sin_cos();
+        let (x, y) = (p.x - pivot[0], p.y - pivot[1]);
+        Pose2::new(
+            pivot[0] + self.translation[0] + self.scale * (c * x - s * y),
+            pivot[1] + self.translation[1] + self.scale * (s * x + c * y),
+            p.theta + self.rotation,
+        )
+    }
+
+    /// The move `fraction` of the way from the identity.
+    pub fn part(&self, fraction: f64) -> WalkMove {
+        WalkMove {
+            rotation: fraction * self.rotation,
+            scale: 1.0 + fraction * (self.scale - 1.0),
+            translation: [
+                fraction * self.translation[0],
+                fraction * self.translation[1],
+            ],
+        }
+    }
+}
+
+/// What the refit did, walk by walk (the move applied, after damping).
+#[derive(Clone, Debug, Default, Serialize)]
+pub struct RefitReport {
+    pub moves: Vec<WalkMove>,
+    /// Mean distance a node moved, m.
+    pub mean_shift: f64,
+    /// The median of the fitted scales of the walks with matches or ties, before damping: the common
+    /// scale the fit would give the walks.
+    pub common_scale: f64,
+    /// Whether it was divided out (`keep_common_scale`), so the walks keep the dead reckoning's.
+    pub common_scale_divided: bool,
+}
+
+/// Per node, its most similar nodes of other tracks: `(similarity, track, node)`, best first.
+fn matches_of(
+    tracks: &[Track],
+    fingerprints: &[Vec<Fingerprint>],
+    cfg: &RefitConfig,
+) -> Vec<Vec<Vec<(f64, usize, usize)>>> {
+    nearest_of_other_tracks(tracks, fingerprints, cfg.min_similarity, cfg.matches)
+        .into_iter()
+        .map(|track| {
+            track
+                .into_iter()
+                .map(|m| m.into_iter().map(|(s, r)| (s, r.track, r.node)).collect())
+                .collect()
+        })
+        .collect()
+}
+
+/// The kernel a match supports a position with, from the refit's settings.
+fn kernel_of(cfg: &RefitConfig) -> Kernel {
+    Kernel {
+        sigma: cfg.kernel_sigma,
+        similarity_power: cfg.similarity_power,
+        // The refit's matches are between walks of the same solve, not on a map.
+        map_uncertainty: false,
+    }
+}
+
+/// A node of a walk held near a place of another walk by a Gaussian (a chain link, `crate::chain`):
+/// node `node` of the refitted walk, node `other_node` of walk `other`, standard deviation `sigma`.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Tie {
+    pub node: usize,
+    pub other: usize,
+    pub other_node: usize,
+    pub sigma: f64,
+}
+
+/// Refits every walk of `estimate` (one pose per node of `tracks`) against the others; returns the moved
+/// estimate. `ties` (one list per walk, or empty) hold nodes near other walks' solved nodes. With
+/// `covariances` (each node's position covariance, `refit.map_uncertainty`), a match on an uncertain
+/// node supports a wider place, less ([`Kernel::spatial_uncertain`]).
+pub fn refit(
+    tracks: &[Track],
+    estimate: &[Vec<Pose2>],
+    fingerprints: &[Vec<Fingerprint>],
+    ties: &[Vec<Tie>],
+    cfg: &RefitConfig,
+    covariances: Option<&[Vec<[f64; 3]>]>,
+) -> (Vec<Vec<Pose2>>, RefitReport) {
+    let matches = matches_of(tracks, fingerprints, cfg);
+    let kernel = kernel_of(cfg);
+    let none = Vec::new();
+    let mut fitted: Vec<Option<WalkMove>> = (0..tracks.len())
+        .into_par_iter()
+        .map(|t| {
+            let ties = ties.get(t).unwrap_or(&none);
+            fit_move(t, estimate, &matches[t], ties, &kernel, cfg, covariances)
+        })
+        .collect();
+    let common = common_scale(&fitted);
+    if cfg.keep_common_scale {
+        for m in fitted.iter_mut().flatten() {
+            m.scale /= common;
+        }
+    }
+    let moves: Vec<WalkMove> = fitted
+        .iter()
+        .map(|m| m.map_or(WalkMove::IDENTITY, |m| m.part(1.0 - cfg.damping)))
+        .collect();
+    let moved: Vec<Vec<Pose2>> = estimate
+        .iter()
+        .zip(&moves)
+        .map(|(walk, m)| {
+            let pivot = walk.first().map_or([0.0, 0.0], |p| [p.x, p.y]);
+            walk.iter().map(|p| m.apply(pivot, p)).collect()
+        })
+        .collect();
+    let (mut sum, mut n) = (0.0, 0usize);
+    for (a, b) in estimate.iter().flatten().zip(moved.iter().flatten()) {
+        sum += (a.x - b.x).hypot(a.y - b.y);
+        n += 1;
+    }
+    let report = RefitReport {
+        moves,
+        mean_shift: sum / n.max(1) as f64,
+        common_scale: common,
+        common_scale_divided: cfg.keep_common_scale,
+    };
+    (moved, report)
+}
+
+/// The median of the fitted walks' scales (1 when none was fitted): their common scale, which one walk
+/// fitted far off does not move. Nothing in the kernel fit observes it (the anchors fix positions, not
+/// the step length), and on real floors it leans small: an end node of a walk finds its matches mostly
+/// inward, where more walks pass.
+fn common_scale(fitted: &[Option<WalkMove>]) -> f64 {
+    let mut scales: Vec<f64> = fitted.iter().flatten().map(|m| m.scale).collect();
+    if scales.is_empty() {
+        return 1.0;
+    }
+    scales.sort_by(f64::total_cmp);
+    let n = scales.len();
+    if n % 2 == 1 {
+        scales[n / 2]
+    } else {
+        0.5 * (scales[n / 2 - 1] + scales[n / 2])
+    }
+}
+
+/// The move of walk `t` maximising its kernel likelihood on the other walks plus the priors: grids over
+/// rotation and scale, then translation, within two prior deviations, then a pattern search inside the
+/// same box. `None` for a walk with no match and no tie: nothing to fit it to.
+fn fit_move(
+    t: usize,
+    estimate: &[Vec<Pose2>],
+    matches: &[Vec<(f64, usize, usize)>],
+    ties: &[Tie],
+    kernel: &Kernel,
+    cfg: &RefitConfig,
+    covariances: Option<&[Vec<[f64; 3]>]>,
+) -> Option<WalkMove> {
+    let walk = &estimate[t];
+    let first = walk.first()?;
+    let pivot = [first.x, first.y];
+    let used: Vec<usize> = (0..walk.len())
+        .filter(|&k| !matches[k].is_empty())
+        .collect();
+    if used.is_empty() && ties.is_empty() {
+        return None;
+    }
+    // Each match's similarity weight, once: only its distance changes with the move.
+    let weighted: Vec<Vec<(f64, usize, usize)>> = matches
+        .iter()
+        .map(|m| {
+            m.iter()
+                .map(|&(s, u, j)| (kernel.similarity_weight(s), u, j))
+                .collect()
+        })
+        .collect();
+    let score = |m: &WalkMove| -> f64 {
+        let prior = -(m.translation[0].powi(2) + m.translation[1].powi(2))
+            / (2.0 * cfg.translation_sigma.powi(2))
+            - m.rotation.powi(2) / (2.0 * cfg.rotation_sigma.powi(2))
+            - (m.scale - 1.0).powi(2) / (2.0 * cfg.scale_sigma.powi(2));
+        let tied: f64 = ties
+            .iter()
+            .map(|tie| {
+                let (q, o) = (
+                    m.apply(pivot, &walk[tie.node]),
+                    estimate[tie.other][tie.other_node],
+                );
+                -((q.x - o.x).powi(2) + (q.y - o.y).powi(2)) / (2.0 * tie.sigma.powi(2))
+            })
+            .sum();
+        let data: f64 = used
+            .iter()
+            .map(|&k| {
+                let q = m.apply(pivot, &walk[k]);
+                // Each other walk supports a node by its best match only: summing all its matches
+                // would count its nodes' density, and a walk whose PDR is too short (its nodes
+                // crowded) would pull every other walk onto it.
+                let mut best: Vec<(usize, f64)> = Vec::with_capacity(matches[k].len());
+                for &(sw, u, j) in &weighted[k] {
+                    let o = estimate[u][j];
+                    let d2 = (o.x - q.x).powi(2) + (o.y - q.y).powi(2);
+                    let w = sw
+                        * match covariances {
+                            Some(c) => kernel.spatial_uncertain(d2, c[u][j]),
+                            None => kernel.spatial(d2),
+                        };
+                    match best.iter_mut().find(|(v, _)| *v == u) {
+                        Some(b) => b.1 = b.1.max(w),
+                        None => best.push((u, w)),
+                    }
+                }
+                (SUPPORT_FLOOR + best.iter().map(|b| b.1).sum::<f64>()).ln()
+            })
+            .sum();
+        prior + tied + data
+    };
+    // Grid steps: a quarter of the rotation's prior deviation, half the scale's, 1 m for translation.
+    // (The config's validation keeps every deviation positive.)
+    let grid = |sigma: f64, step: f64| -> Vec<f64> {
+        let n = (2.0 * sigma / step).floor() as i64;
+        (-n..=n).map(|k| k as f64 * step).collect()
+    };
+    let (rot_step, scale_step) = (cfg.rotation_sigma / 4.0, cfg.scale_sigma / 2.0);
+    let rotations = grid(cfg.rotation_sigma, rot_step);
+    let scales = grid(cfg.scale_sigma, scale_step);
+    let shifts = grid(cfg.translation_sigma, 1.0);
+    // Rotation and scale first (they move the far end of a walk most), then the translation, then all
+    // together by the pattern search.
+    let mut best = (score(&WalkMove::IDENTITY), WalkMove::IDENTITY);
+    for &rotation in &rotations {
+        for &ds in &scales {
+            let m = WalkMove {
+                rotation,
+                scale: 1.0 + ds,
+                ..WalkMove::IDENTITY
+            };
+            let s = score(&m);
+            if s > best.0 {
+                best = (s, m);
+            }
+        }
+    }
+    let turned = best.1;
+    // The pattern search stays in the grids' box, two prior deviations each way: beyond it the priors
+    // are too weak against a walk's many matches to stop it (on ILC B1 a walk went 0.48 rad and 41 %
+    // in scale).
+    let box_edge = |sigma: f64| 2.0 * sigma + 1e-9;
+    let within = |m: &WalkMove| {
+        m.rotation.abs() <= box_edge(cfg.rotation_sigma)
+            && (m.scale - 1.0).abs() <= box_edge(cfg.scale_sigma)
+            && m.translation[0].abs() <= box_edge(cfg.translation_sigma)
+            && m.translation[1].abs() <= box_edge(cfg.translation_sigma)
+    };
+    for &dx in &shifts {
+        for &dy in &shifts {
+            let m = WalkMove {
+                translation: [dx, dy],
+                ..turned
+            };
+            let s = score(&m);
+            if s > best.0 {
+                best = (s, m);
+            }
+        }
+    }
+    for f in [0.5, 0.25, 0.1] {
+        loop {
+            let mut moved = false;
+            let b = best.1;
+            // One step along each parameter, both ways: (dx, dy, rotation, scale).
+            let (t, r, c) = (f, f * rot_step, f * scale_step);
+            for d in [
+                [t, 0.0, 0.0, 0.0],
+                [-t, 0.0, 0.0, 0.0],
+                [0.0, t, 0.0, 0.0],
+                [0.0, -t, 0.0, 0.0],
+                [0.0, 0.0, r, 0.0],
+                [0.0, 0.0, -r, 0.0],
+                [0.0, 0.0, 0.0, c],
+                [0.0, 0.0, 0.0, -c],
+            ] {
+                let m = WalkMove {
+                    rotation: b.rotation + d[2],
+                    scale: b.scale + d[3],
+                    translation: [b.translation[0] + d[0], b.translation[1] + d[1]],
+                };
+                if !within(&m) {
+                    continue;
+                }
+                let s = score(&m);
+                if s > best.0 {
+                    best = (s, m);
+                    moved = true;
+                }
+            }
+            if !moved {
+                break;
+            }
+        }
+    }
+    Some(best.1)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::localize::tests::pdr_track;
+
+    /// A fingerprint at `p` from APs every 2 m along the corridor (y = 10.5), heard within ~10 m: a
+    /// fingerprint that changes within a metre or two, as real ones do (a smooth field would make every
+    /// match near-identical and the refit a density estimate).
+    fn fingerprint_at(p: [f64; 2]) -> Fingerprint {
+        let (mut ids, mut values) = (Vec::new(), Vec::new());
+        for k in 0..=30 {
+            let d = (p[0] - 2.0 * k as f64).hypot(p[1] - 10.5).max(0.5);
+            let rss = -30.0 - 40.0 * d.log10();
+            if rss > -70.0 {
+                ids.push(k as u32);
+                values.push((rss + 75.0) as f32);
+            }
+        }
+        Fingerprint::new(ids, values)
+    }
+
+    /// Where four walks east along one corridor (y = 10) went, a node per metre over 40 m, starting at
+    /// x = 10.3 (`b`), 10, 9.7 and 10.15 (no two nodes at one place: identical fingerprints would outweigh
+    /// everything).
+    fn truth() -> Vec<Vec<[f64; 2]>> {
+        [10.3, 10.0, 9.7, 10.15]
+            .iter()
+            .map(|x0| (0..=40).map(|k| [x0 + k as f64, 10.0]).collect())
+            .collect()
+    }
+
+    /// The four walks: `b` (walk 0) as its PDR left it, rotated by 0.1 rad and shortened by 8 % about its
+    /// start; the others where they walked.
+    fn walks() -> (Vec<Track>, Vec<Vec<Fingerprint>>, Vec<Vec<Pose2>>) {
+        let truth = truth();
+        let wrong = WalkMove {
+            rotation: 0.1,
+            scale: 0.92,
+            translation: [0.0, 0.0],
+        };
+        let est = truth
+            .iter()
+            .enumerate()
+            .map(|(w, walk)| {
+                let m = if w == 0 { wrong } else { WalkMove::IDENTITY };
+                walk.iter()
+                    .map(|p| m.apply(walk[0], &Pose2::new(p[0], p[1], 0.0)))
+                    .collect()
+            })
+            .collect();
+        let tracks = truth.iter().map(|w| pdr_track(w, 0.0)).collect();
+        let fps = truth
+            .iter()
+            .map(|w| w.iter().map(|p| fingerprint_at(*p)).collect())
+            .collect();
+        (tracks, fps, est)
+    }
+
+    #[test]
+    fn a_walk_is_turned_and_stretched_onto_the_others() {
+        let (tracks, fps, est) = walks();
+        let cfg = RefitConfig {
+            enabled: Some(true),
+            damping: 0.0,
+            ..Default::default()
+        };
+        let matches = matches_of(&tracks, &fps, &cfg);
+        assert!(matches[0].iter().all(|m| !m.is_empty()));
+        let kernel = kernel_of(&cfg);
+        let m = fit_move(0, &est, &matches[0], &[], &kernel, &cfg, None).unwrap();
+        // The inverse of what the PDR did: -0.1 rad and 1 / 0.92 = 1.087 (the priors pull a little
+        // towards the identity).
+        assert!((m.rotation + 0.1).abs() < 0.02, "{m:?}");
+        assert!((m.scale - 1.087).abs() < 0.03, "{m:?}");
+        let pivot = [est[0][0].x, est[0][0].y];
+        let end = m.apply(pivot, est[0].last().unwrap());
+        let truth = *truth()[0].last().unwrap();
+        assert!((end.x - truth[0]).hypot(end.y - truth[1]) < 1.0, "{end:?}");
+    }
+
+    #[test]
+    fn a_tie_alone_turns_and_stretches_a_walk() {
+        // No fingerprint matches at all: only walk 0's end tied to walk 1's end (x = 50, where walk 0
+        // truly ended at 50.3), as a chain link to the next walk's start would.
+        let (_, _, est) = walks();
+        let cfg = RefitConfig {
+            enabled: Some(true),
+            damping: 0.0,
+            ..Default::default()
+        };
+        let tie = Tie {
+            node: 40,
+            other: 1,
+            other_node: 40,
+            sigma: 0.5,
+        };
+        let m = fit_move(
+            0,
+            &est,
+            &vec![Vec::new(); 41],
+            &[tie],
+            &kernel_of(&cfg),
+            &cfg,
+            None,
+        )
+        .unwrap();
+        let pivot = [est[0][0].x, est[0][0].y];
+        let end = m.apply(pivot, &est[0][40]);
+        assert!((end.x - 50.0).hypot(end.y - 10.0) < 0.5, "{end:?} {m:?}");
+        assert!((m.rotation + 0.1).abs() < 0.03 && m.scale > 1.05, "{m:?}");
+    }
+
+    #[test]
+    fn the_move_stays_within_two_prior_deviations() {
+        // Priors far tighter than the walk's error (0.1 rad, 8 %): the matches pull it all the way, but
+        // the search must stop at the box's edge, +-2 deviations.
+        let (tracks, fps, est) = walks();
+        let cfg = RefitConfig {
+            enabled: Some(true),
+            damping: 0.0,
+            rotation_sigma: 0.01,
+            scale_sigma: 0.01,
+            translation_sigma: 0.1,
+            ..Default::default()
+        };
+        let matches = matches_of(&tracks, &fps, &cfg);
+        let kernel = kernel_of(&cfg);
+        let m = fit_move(0, &est, &matches[0], &[], &kernel, &cfg, None).unwrap();
+        assert!(m.rotation.abs() <= 0.02 + 1e-9, "{m:?}");
+        assert!((m.scale - 1.0).abs() <= 0.02 + 1e-9, "{m:?}");
+        assert!(m.translation.iter().all(|t| t.abs() <= 0.2 + 1e-9), "{m:?}");
+        // And it goes as far as the box lets it: the matches outweigh such tight priors.
+        assert!(m.rotation < -0.015 && m.scale > 1.015, "{m:?}");
+    }
+
+    #[test]
+    fn the_refit_brings_the_walks_nearer_where_they_walked() {
+        let (tracks, fps, est) = walks();
+        let truth = truth();
+        let mean_error = |walks: &[Vec<Pose2>]| {
+            let e: Vec<f64> = walks
+                .iter()
+                .flatten()
+                .zip(truth.iter().flatten())
+                .map(|(p, t)| (p.x - t[0]).hypot(p.y - t[1]))
+                .collect();
+            e.iter().sum::<f64>() / e.len() as f64
+        };
+        let cfg = RefitConfig {
+            enabled: Some(true),
+            ..Default::default()
+        };
+        let (moved, report) = refit(&tracks, &est, &fps, &[], &cfg, None);
+        let (before, after) = (mean_error(&est), mean_error(&moved));
+        // Measured: 0.62 -> 0.43 m, the wrong walk moving half way (damping 0.5) and the others staying
+        // within 0.2 m of where they walked.
+        assert!(after < 0.75 * before, "{before} -> {after} m");
+        for m in &report.moves[1..] {
+            assert!(
+                m.rotation.abs() < 0.01
+                    && (m.scale - 1.0).abs() < 0.01
+                    && m.translation[0].hypot(m.translation[1]) < 0.2,
+                "{m:?}"
+            );
+        }
+    }
+
+    #[test]
+    fn the_common_scale_is_the_fitted_median_and_is_divided_out() {
+        let (tracks, fps, est) = walks();
+        let free = RefitConfig {
+            enabled: Some(true),
+            damping: 0.0,
+            keep_common_scale: false,
+            ..Default::default()
+        };
+        let kept = RefitConfig {
+            keep_common_scale: true,
+            ..free.clone()
+        };
+        let (_, f) = refit(&tracks, &est, &fps, &[], &free, None);
+        let (_, k) = refit(&tracks, &est, &fps, &[], &kept, None);
+        let mut scales: Vec<f64> = f.moves.iter().map(|m| m.scale).collect();
+        scales.sort_by(f64::total_cmp);
+        // Four walks: the median is the mean of the middle two, right walks' scales (the wrong one's
+        // 1.087 does not move it).
+        assert_eq!(scales.len(), 4);
+        assert_eq!(f.common_scale, 0.5 * (scales[1] + scales[2]));
+        assert!((f.common_scale - 1.0).abs() < 0.01, "{}", f.common_scale);
+        assert!(!f.common_scale_divided && k.common_scale_divided);
+        for (a, b) in f.moves.iter().zip(&k.moves) {
+            assert!(
+                (b.scale - a.scale / f.common_scale).abs() < 1e-12,
+                "{a:?} {b:?}"
+            );
+            assert_eq!(a.rotation, b.rotation);
+        }
+        // No walk fitted (no match, no tie): the common scale is 1 and every walk stays.
+        let none = vec![Vec::new(); tracks.len()];
+        let empty: Vec<Vec<Fingerprint>> = fps
+            .iter()
+            .map(|w| vec![Fingerprint::default(); w.len()])
+            .collect();
+        let (moved, r) = refit(&tracks, &est, &empty, &none, &kept, None);
+        assert_eq!(r.common_scale, 1.0);
+        assert_eq!(moved, est);
+    }
+
+    #[test]
+    fn damping_moves_each_walk_part_of_the_way() {
+        let (tracks, fps, est) = walks();
+        let full = RefitConfig {
+            enabled: Some(true),
+            damping: 0.0,
+            ..Default::default()
+        };
+        let half = RefitConfig {
+            damping: 0.5,
+            ..full.clone()
+        };
+        let (_, f) = refit(&tracks, &est, &fps, &[], &full, None);
+        let (moved, h) = refit(&tracks, &est, &fps, &[], &half, None);
+        assert!((h.moves[0].rotation - 0.5 * f.moves[0].rotation).abs() < 1e-12);
+        assert!((h.moves[0].scale - 1.0 - 0.5 * (f.moves[0].scale - 1.0)).abs() < 1e-12);
+        assert!(h.mean_shift > 0.0 && h.mean_shift < f.mean_shift);
+        assert_eq!(moved[0].len(), est[0].len());
+        // A walk's first node is its pivot: only the translation moves it.
+        let t = h.moves[0].translation;
+        assert!(
+            ((moved[0][0].x - est[0][0].x) - t[0]).abs() < 1e-9
+                && ((moved[0][0].y - est[0][0].y) - t[1]).abs() < 1e-9
+        );
+    }
+}
