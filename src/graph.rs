@@ -60,13 +60,16 @@ impl GroupId {
 pub struct Group {
     /// Letters, digits, `_`, `-` and `.` only, so it can be written in any text format.
     pub name: String,
+    /// The group's kind.
     pub kind: EdgeKind,
 }
 
 #[derive(Clone, Debug, PartialEq)]
+/// A pose to estimate.
 pub struct Vertex {
     /// The id the input gave (g2o/TORO vertex id).
     pub id: u64,
+    /// Its current estimate (the initial guess before a solve).
     pub pose: Pose2,
     /// Held constant by every backend.
     pub fixed: bool,
@@ -79,7 +82,9 @@ pub struct Edge {
     pub from: Option<usize>,
     /// Vertex index (not id) of `Xj`.
     pub to: usize,
+    /// The measured relative pose (or absolute pose, for a prior).
     pub measurement: Pose2,
+    /// The measurement's information (inverse covariance).
     pub information: Information,
     /// What the edge measures (its group's kind).
     pub kind: EdgeKind,
@@ -91,22 +96,31 @@ pub struct Edge {
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum GraphError {
     #[error("duplicate vertex id {0}")]
+    /// Two vertices with one id.
     DuplicateVertex(u64),
     #[error("edge refers to unknown vertex id {0}")]
+    /// An edge names a vertex id the graph does not have.
     UnknownVertex(u64),
     #[error("edge joins vertex {0} to itself")]
+    /// An edge from a vertex to itself.
     SelfLoop(u64),
     #[error("vertex {0} has a non-finite pose")]
+    /// A vertex pose with NaN or infinity.
     NonFinitePose(u64),
     #[error("edge measurement is not finite")]
+    /// A measurement with NaN or infinity.
     NonFiniteMeasurement,
     #[error("a prior has one vertex and every other edge two, but a {0} edge was given {1}")]
+    /// A prior given two vertices, or a relative edge one.
     WrongArity(EdgeKind, &'static str),
     #[error("edge group {0:?} exists with kind {1}, asked for with kind {2}")]
+    /// A group name reused with another kind.
     GroupKind(String, EdgeKind, EdgeKind),
     #[error("edge group name {0:?} must be letters, digits, '_', '-' or '.'")]
+    /// A group name that is not a plain word.
     GroupName(String),
     #[error("more than 65536 edge groups")]
+    /// More groups than a `GroupId` can count.
     TooManyGroups,
 }
 
@@ -115,12 +129,14 @@ pub enum GraphError {
 pub struct Component {
     /// Vertex ids of the component's first vertex (in input order) and the count.
     pub first_id: u64,
+    /// How many vertices it has.
     pub vertices: usize,
     /// Whether something already anchors it (a fixed vertex or a prior edge).
     pub anchored: bool,
 }
 
 #[derive(Clone, Debug, Default, PartialEq)]
+/// An SE(2) pose graph: vertices in the order added, edges, edge groups.
 pub struct PoseGraph {
     vertices: Vec<Vertex>,
     edges: Vec<Edge>,
@@ -129,6 +145,7 @@ pub struct PoseGraph {
 }
 
 impl PoseGraph {
+    /// An empty graph.
     pub fn new() -> Self {
         Self::default()
     }
@@ -245,22 +262,42 @@ impl PoseGraph {
         Ok(self.edges.len() - 1)
     }
 
+    /// Holds a vertex constant in every solve (or frees it).
     pub fn set_fixed(&mut self, id: u64, fixed: bool) -> Result<(), GraphError> {
         let i = self.vertex_index(id).ok_or(GraphError::UnknownVertex(id))?;
         self.vertices[i].fixed = fixed;
         Ok(())
     }
 
+    /// The index of the vertex with id `id`.
     pub fn vertex_index(&self, id: u64) -> Option<usize> {
         self.index.get(&id).copied()
     }
 
+    /// The vertices, in the order added.
     pub fn vertices(&self) -> &[Vertex] {
         &self.vertices
     }
 
+    /// The edges, in the order added.
     pub fn edges(&self) -> &[Edge] {
         &self.edges
+    }
+
+    /// Moves one edge into another group, taking that group's kind (a file that does not say which
+    /// edges are odometry, say, is told so). A prior stays a prior and a relative edge relative.
+    pub fn set_group(&mut self, edge: usize, group: GroupId) -> Result<(), GraphError> {
+        let kind = self.groups[group.index()].kind;
+        match (kind, self.edges[edge].from) {
+            (EdgeKind::Prior, Some(_)) => return Err(GraphError::WrongArity(kind, "two vertices")),
+            (EdgeKind::Odometry | EdgeKind::Loop, None) => {
+                return Err(GraphError::WrongArity(kind, "one vertex"))
+            }
+            _ => {}
+        }
+        self.edges[edge].group = group;
+        self.edges[edge].kind = kind;
+        Ok(())
     }
 
     /// Replaces one edge's information (e.g. reweighted by variance-component estimation).
@@ -273,10 +310,12 @@ impl PoseGraph {
         self.edges[edge].measurement = measurement;
     }
 
+    /// How many vertices are held fixed.
     pub fn num_fixed(&self) -> usize {
         self.vertices.iter().filter(|v| v.fixed).count()
     }
 
+    /// Every vertex's pose, in vertex order.
     pub fn poses(&self) -> Vec<Pose2> {
         self.vertices.iter().map(|v| v.pose).collect()
     }

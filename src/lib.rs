@@ -13,6 +13,7 @@
 //! let sol = optimizers::solve(&loaded.graph, backend.as_ref(), &Default::default()).unwrap();
 //! println!("{}", sol.summary.full_report());
 //! ```
+#![warn(missing_docs)]
 pub mod backends;
 #[cfg(feature = "ceres")]
 pub mod ceres;

@@ -13,6 +13,7 @@ use std::f64::consts::FRAC_PI_2;
 /// What to generate.
 #[derive(Clone, Debug, PartialEq)]
 pub struct GridWorld {
+    /// Poses of the trajectory.
     pub poses: usize,
     /// Metres per step.
     pub step: f64,
@@ -26,6 +27,7 @@ pub struct GridWorld {
     pub correlation: f64,
     /// Fraction of loop closures replaced by wrong ones (for robust-loss tests).
     pub outlier_fraction: f64,
+    /// The random seed: one seed, one graph.
     pub seed: u64,
 }
 
@@ -47,12 +49,16 @@ impl Default for GridWorld {
 /// A generated graph: the initial guess is the composed noisy odometry.
 #[derive(Clone, Debug)]
 pub struct Generated {
+    /// The graph, its poses composed from the noisy odometry.
     pub graph: PoseGraph,
+    /// The true poses.
     pub truth: Vec<Pose2>,
+    /// How many loop closures are outliers.
     pub outliers: usize,
 }
 
 impl GridWorld {
+    /// The world's graph.
     pub fn generate(&self) -> Generated {
         let mut rng = ChaCha8Rng::seed_from_u64(self.seed);
         let truth = self.walk(&mut rng);

@@ -1,5 +1,6 @@
-//! g2o's SE(2) records: `VERTEX_SE2 id x y th`, `EDGE_SE2 i j dx dy dth I11 I12 I13 I22 I23 I33`,
-//! `EDGE_SE2_PRIOR id x y th I11 I12 I13 I22 I23 I33` and `FIX id...`.
+//! g2o's SE(2) records, as its `types_slam2d` registers them: `VERTEX_SE2 id x y th`,
+//! `EDGE_SE2 i j dx dy dth I11 I12 I13 I22 I23 I33`, `EDGE_PRIOR_SE2 id x y th I11 I12 I13 I22 I23 I33`
+//! and `FIX id...`. Priors are also read as `EDGE_SE2_PRIOR`, which earlier rfslam versions wrote.
 use super::records::{for_each_record, GraphBuilder};
 use super::{GraphFormat, LoadedGraph};
 use crate::error::Result;
@@ -26,7 +27,7 @@ pub fn read<R: BufRead>(reader: R, file: &Path) -> Result<LoadedGraph> {
                 let info = f.information(f.nums::<6>(5)?)?;
                 b.edge(&f, Some(i), j, Pose2::new(dx, dy, dth), info)?;
             }
-            "EDGE_SE2_PRIOR" => {
+            "EDGE_PRIOR_SE2" | "EDGE_SE2_PRIOR" => {
                 f.expect_len(10, "id x y theta I11 I12 I13 I22 I23 I33")?;
                 let j = f.id(0)?;
                 let [x, y, th] = f.nums::<3>(1)?;
@@ -43,7 +44,7 @@ pub fn read<R: BufRead>(reader: R, file: &Path) -> Result<LoadedGraph> {
             }
             other => {
                 return Err(f.err(format!(
-                    "unsupported record {other:?} (rfslam reads VERTEX_SE2, EDGE_SE2, EDGE_SE2_PRIOR and FIX)"
+                    "unsupported record {other:?} (rfslam reads VERTEX_SE2, EDGE_SE2, EDGE_PRIOR_SE2 and FIX)"
                 )))
             }
         }
@@ -83,7 +84,7 @@ pub fn write<W: Write>(graph: &PoseGraph, w: &mut W) -> std::io::Result<()> {
             )?,
             None => write!(
                 w,
-                "EDGE_SE2_PRIOR {} {} {} {}",
+                "EDGE_PRIOR_SE2 {} {} {} {}",
                 vs[e.to].id, z.x, z.y, z.theta
             )?,
         }

@@ -1,5 +1,6 @@
-//! Reading and writing pose graphs: g2o (`VERTEX_SE2`, `EDGE_SE2`, `EDGE_SE2_PRIOR`, `FIX`) and TORO
+//! Reading and writing pose graphs: g2o (`VERTEX_SE2`, `EDGE_SE2`, `EDGE_PRIOR_SE2`, `FIX`) and TORO
 //! (`VERTEX2`, `EDGE2`).
+pub mod edges;
 pub mod g2o;
 mod records;
 pub mod toro;
@@ -12,17 +13,22 @@ use std::path::Path;
 /// A graph file format.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum GraphFormat {
+    /// g2o's `VERTEX_SE2` / `EDGE_SE2` records.
     G2o,
+    /// TORO's `VERTEX2` / `EDGE2` records.
     Toro,
 }
 
 /// A graph as read from a file, with what the reader noticed along the way.
 #[derive(Debug)]
 pub struct LoadedGraph {
+    /// The graph, every edge in its kind's default group.
     pub graph: PoseGraph,
+    /// The format it was read as.
     pub format: GraphFormat,
     /// True when the file had no vertices and the initial guess was composed from the odometry chain.
     pub composed_initial_guess: bool,
+    /// What the reader noticed, as sentences.
     pub warnings: Vec<String>,
 }
 

@@ -26,7 +26,7 @@ pub const AUTO_ND_RATIO: f64 = 0.6;
 #[serde(rename_all = "snake_case")]
 pub enum FillOrdering {
     /// Both orderings are analysed (symbolically: no numeric work); nested dissection is kept when its
-    /// factor has fewer than [`AUTO_ND_RATIO`] times AMD's nonzeros, AMD otherwise.
+    /// factor has fewer than 0.6 times AMD's nonzeros, AMD otherwise.
     #[default]
     Auto,
     /// Approximate minimum degree (Ceres: `linear_solver_ordering_type = AMD`).
@@ -36,6 +36,7 @@ pub enum FillOrdering {
 }
 
 impl FillOrdering {
+    /// Its name in configs and on the command line.
     pub fn name(self) -> &'static str {
         match self {
             FillOrdering::Auto => "auto",
@@ -44,6 +45,7 @@ impl FillOrdering {
         }
     }
 
+    /// The ordering named `s`.
     pub fn from_name(s: &str) -> Option<Self> {
         [
             FillOrdering::Auto,

@@ -7,10 +7,13 @@ use serde::{Deserialize, Serialize};
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum InformationError {
     #[error("information matrix has a non-finite entry")]
+    /// A NaN or infinite entry.
     NonFinite,
     #[error("information matrix is not symmetric (entry ({0},{1}) differs from ({1},{0}))")]
+    /// Entries `(i, j)` and `(j, i)` differ.
     NotSymmetric(usize, usize),
     #[error("information matrix is not positive definite")]
+    /// Not positive definite (no Cholesky factor).
     NotPositiveDefinite,
 }
 
@@ -74,10 +77,12 @@ impl Information {
         )))
     }
 
+    /// Unit information.
     pub fn identity() -> Self {
         Self::new(Matrix3::identity()).expect("identity is SPD")
     }
 
+    /// The information matrix `Omega`.
     pub fn matrix(&self) -> &Matrix3<f64> {
         &self.m
     }

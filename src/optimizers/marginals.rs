@@ -15,7 +15,9 @@ use std::time::Instant;
 /// vertex held fixed.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Marginals {
+    /// Per vertex, its 3x3 covariance (x, y, theta); `None` for a fixed vertex.
     pub covariances: Vec<Option<Matrix3<f64>>>,
+    /// Time taken, s.
     pub seconds: f64,
 }
 

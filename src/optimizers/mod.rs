@@ -11,7 +11,7 @@ pub mod variance_factors;
 pub use levenberg_marquardt::RustBackend;
 pub use marginals::Marginals;
 pub use odometry_scale::{solve_estimating_scales, ScaleOptions, ScaleReport};
-pub use summary::{IterationLog, SolveSummary, Termination, Timings};
+pub use summary::{GroupSummary, IterationLog, SolveSummary, Termination, Timings};
 pub use variance_components::{
     solve_estimating_variances, solve_estimating_variances_from, VarianceOptions, VarianceReport,
 };
@@ -39,6 +39,7 @@ pub enum LinearSolver {
 }
 
 impl LinearSolver {
+    /// Its name on the command line and in reports.
     pub fn name(self) -> &'static str {
         match self {
             LinearSolver::SparseNormalCholesky => "sparse_normal_cholesky",
@@ -48,6 +49,7 @@ impl LinearSolver {
         }
     }
 
+    /// The linear solver named `s`.
     pub fn from_name(s: &str) -> Option<Self> {
         [
             LinearSolver::SparseNormalCholesky,
@@ -84,9 +86,11 @@ pub struct SolverOptions {
     pub min_relative_decrease: f64,
     /// Clamp of the LM diagonal `diag(J^T J)`. Ceres: 1e-6 and 1e32.
     pub min_lm_diagonal: f64,
+    /// See `min_lm_diagonal`.
     pub max_lm_diagonal: f64,
     /// Wall-clock limit for the minimiser. Ceres: 1e9 s.
     pub max_solver_time_seconds: f64,
+    /// The linear solver of each step.
     pub linear_solver: LinearSolver,
     /// Fill-reducing ordering of the sparse Cholesky. Ceres: AMD; here `auto` (nested dissection when its
     /// factor has under 0.6 of AMD's nonzeros), decided once for both backends.
@@ -185,7 +189,9 @@ impl SolverOptions {
 /// A solved graph: one pose per vertex (in vertex order) and the summary.
 #[derive(Clone, Debug)]
 pub struct Solution {
+    /// The optimised pose of every vertex, in vertex order.
     pub poses: Vec<Pose2>,
+    /// How the solve went.
     pub summary: SolveSummary,
 }
 
@@ -233,6 +239,31 @@ pub fn marginals(
     backend.marginals(&g, options)
 }
 
+/// Each group's edges, loss and chi2 before and after.
+fn group_summaries(g: &PoseGraph, poses: &[Pose2], options: &SolverOptions) -> Vec<GroupSummary> {
+    let losses = options.robust.per_group(g);
+    let mut out: Vec<GroupSummary> = g
+        .groups()
+        .iter()
+        .zip(&losses)
+        .map(|(grp, loss)| GroupSummary {
+            name: grp.name.clone(),
+            kind: grp.kind.name().into(),
+            loss: loss.map_or("none".into(), |l| l.to_string()),
+            ..Default::default()
+        })
+        .collect();
+    let initial = g.poses();
+    for e in g.edges() {
+        let s = &mut out[e.group.index()];
+        s.edges += 1;
+        s.initial_chi2 += crate::graph::edge_chi2(e, &initial);
+        s.final_chi2 += crate::graph::edge_chi2(e, poses);
+    }
+    out.retain(|s| s.edges > 0);
+    out
+}
+
 /// Solves a graph with any backend: validates the options, fixes the gauge (the first vertex of every
 /// component nothing anchors), warns about disconnected graphs, and checks the result is finite.
 pub fn solve(
@@ -260,6 +291,7 @@ pub fn solve(
     sol.summary.vertices = g.vertices().len();
     sol.summary.initial_chi2 = g.chi2();
     sol.summary.final_chi2 = g.chi2_at(&sol.poses);
+    sol.summary.groups = group_summaries(&g, &sol.poses, options);
     sol.summary.gauge_fixed = gauge;
     sol.summary.warnings.extend(warnings);
     if sol.summary.termination == Some(Termination::NoConvergence) {

@@ -13,6 +13,7 @@ pub enum Termination {
 }
 
 impl Termination {
+    /// As Ceres prints it.
     pub fn name(self) -> &'static str {
         match self {
             Termination::Convergence => "CONVERGENCE",
@@ -24,15 +25,23 @@ impl Termination {
 /// One row of the minimiser's progress, as Ceres prints it.
 #[derive(Clone, Debug, PartialEq, Serialize)]
 pub struct IterationLog {
+    /// 0 is the initial point.
     pub iteration: usize,
     /// Ceres's cost, `1/2 sum rho(e^T Omega e)`.
     pub cost: f64,
+    /// Decrease of the cost this iteration.
     pub cost_change: f64,
+    /// `max |x - Plus(x, -g)|`.
     pub gradient_max_norm: f64,
+    /// Norm of the step taken (or tried).
     pub step_norm: f64,
+    /// Actual over predicted decrease.
     pub relative_decrease: f64,
+    /// The radius after this iteration.
     pub trust_region_radius: f64,
+    /// Whether the step was accepted.
     pub step_is_successful: bool,
+    /// Time this iteration took, s.
     pub iteration_seconds: f64,
 }
 
@@ -41,11 +50,15 @@ pub struct IterationLog {
 pub struct Timings {
     /// Building the problem (Ceres: preprocessor; Rust: structure and symbolic factorisation).
     pub preprocess_seconds: f64,
+    /// Evaluating residuals.
     pub residual_evaluation_seconds: f64,
+    /// Evaluating Jacobians and forming `J^T J`.
     pub jacobian_evaluation_seconds: f64,
+    /// Factorising and solving.
     pub linear_solver_seconds: f64,
     /// The whole minimiser loop.
     pub minimizer_seconds: f64,
+    /// After the minimiser (copying the result out).
     pub postprocess_seconds: f64,
     /// The backend's own total (what `solve_seconds` reports).
     pub solve_seconds: f64,
@@ -53,33 +66,67 @@ pub struct Timings {
     pub total_seconds: f64,
 }
 
+/// One edge group of a solved graph.
+#[derive(Clone, Debug, Default, PartialEq, Serialize)]
+pub struct GroupSummary {
+    /// The group's name.
+    pub name: String,
+    /// `odometry`, `loop` or `prior`.
+    pub kind: String,
+    /// How many edges it has.
+    pub edges: usize,
+    /// Its robust loss (`cauchy:1`), or `none`.
+    pub loss: String,
+    /// `sum e^T Omega e` over its edges before and after.
+    pub initial_chi2: f64,
+    /// See `initial_chi2`.
+    pub final_chi2: f64,
+}
+
 /// The summary of one solve.
 #[derive(Clone, Debug, Default, PartialEq, Serialize)]
 pub struct SolveSummary {
+    /// The backend that solved it.
     pub backend: String,
     /// The linear solver actually used, with its library.
     pub linear_solver: String,
+    /// Threads used.
     pub threads: usize,
+    /// The robust losses, as `--robust` takes them.
     pub robust: String,
+    /// Vertices of the graph.
     pub vertices: usize,
+    /// Those not held fixed.
     pub free_vertices: usize,
+    /// Edges of the graph.
     pub edges: usize,
+    /// Per edge group, in the graph's order: its edges, loss and chi2.
+    pub groups: Vec<GroupSummary>,
     /// `sum e^T Omega e` before and after, without robust losses (the g2o objective).
     pub initial_chi2: f64,
+    /// See `initial_chi2`.
     pub final_chi2: f64,
     /// The backend's minimised cost, `1/2 sum rho(e^T Omega e)` (equals chi2/2 without robust losses).
     pub initial_cost: f64,
+    /// See `initial_cost`.
     pub final_cost: f64,
     /// Successful plus unsuccessful steps (Ceres's "Iterations").
     pub iterations: usize,
+    /// Steps accepted.
     pub successful_steps: usize,
+    /// Steps rejected.
     pub unsuccessful_steps: usize,
+    /// Why it stopped; `None` before a solve.
     pub termination: Option<Termination>,
+    /// The minimiser's own words on why it stopped.
     pub message: String,
+    /// Time per phase.
     pub timings: Timings,
+    /// Every iteration.
     pub iterations_log: Vec<IterationLog>,
     /// Vertex ids held fixed to remove the gauge freedom.
     pub gauge_fixed: Vec<u64>,
+    /// What the caller should know about the result, as sentences.
     pub warnings: Vec<String>,
     /// The backend's own report, verbatim (Ceres's `FullReport()`); empty for the Rust backend.
     #[serde(skip)]
@@ -114,6 +161,14 @@ impl SolveSummary {
         let _ = writeln!(s, "{:<34}{:>16}", "Linear solver", self.linear_solver);
         let _ = writeln!(s, "{:<34}{:>16}", "Threads", self.threads);
         let _ = writeln!(s, "{:<34}{:>16}", "Robust losses", self.robust);
+        for g in &self.groups {
+            let _ = writeln!(
+                s,
+                "{:<34}{:>16}",
+                format!("  {} ({}, {})", g.name, g.kind, g.loss),
+                format!("{} edges", g.edges)
+            );
+        }
         let _ = writeln!(s);
         let _ = writeln!(s, "{:<34}{:>16.9e}", "Initial chi2", self.initial_chi2);
         let _ = writeln!(s, "{:<34}{:>16.9e}", "Final chi2", self.final_chi2);

@@ -38,6 +38,7 @@ impl Default for VarianceOptions {
 /// What the estimation did: every round's estimates and the total factor per group.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct VarianceReport {
+    /// Each round's estimates, in `groups` order.
     pub rounds: Vec<Vec<ComponentEstimate>>,
     /// Each group's total variance factor (the product over rounds), in `groups` order.
     pub factors: Vec<(VarianceGroup, f64)>,

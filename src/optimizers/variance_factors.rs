@@ -20,7 +20,9 @@ use serde::{Deserialize, Serialize};
 #[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
 pub enum Part {
+    /// Whitened rows 0-1: the position.
     Position,
+    /// Whitened row 2: the heading.
     Heading,
 }
 
@@ -32,6 +34,7 @@ impl Part {
         }
     }
 
+    /// `position` or `heading`.
     pub fn name(self) -> &'static str {
         match self {
             Part::Position => "position",
@@ -45,12 +48,14 @@ impl Part {
 pub struct VarianceGroup {
     /// The edge group's name ([`crate::graph::Group::name`]).
     pub group: String,
+    /// Which rows.
     pub part: Part,
 }
 
 /// One group's estimate.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct ComponentEstimate {
+    /// The rows estimated.
     pub group: VarianceGroup,
     /// Residual rows in the group.
     pub rows: usize,

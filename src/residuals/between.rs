@@ -7,8 +7,11 @@ use nalgebra::{Matrix3, Vector3};
 /// Jacobians of `e` with respect to the tangent spaces `(dx, dy, dtheta)` of `Xi` and `Xj`.
 #[derive(Clone, Copy, Debug)]
 pub struct EdgeJacobians {
+    /// The error `e`.
     pub e: Vector3<f64>,
+    /// `de / dXi` (zero for a prior).
     pub d_xi: Matrix3<f64>,
+    /// `de / dXj`.
     pub d_xj: Matrix3<f64>,
 }
 

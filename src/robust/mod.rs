@@ -56,6 +56,7 @@ impl RobustLoss {
         }
     }
 
+    /// `huber`, `cauchy` or `none`.
     pub fn name(&self) -> &'static str {
         match self {
             RobustLoss::Huber(_) => "huber",

@@ -5,30 +5,38 @@ use serde::{Deserialize, Serialize};
 /// A planar pose `(x, y, theta)`: position in metres, heading in radians (counter-clockwise from +x).
 #[derive(Clone, Copy, Debug, PartialEq, Default, Serialize, Deserialize)]
 pub struct Pose2 {
+    /// Position, x.
     pub x: f64,
+    /// Position, y.
     pub y: f64,
+    /// Heading, rad (in [-pi, pi)).
     pub theta: f64,
 }
 
 impl Pose2 {
+    /// The origin, facing x.
     pub const IDENTITY: Pose2 = Pose2 {
         x: 0.0,
         y: 0.0,
         theta: 0.0,
     };
 
+    /// A pose; `theta` is not wrapped.
     pub fn new(x: f64, y: f64, theta: f64) -> Self {
         Pose2 { x, y, theta }
     }
 
+    /// From `[x, y, theta]`.
     pub fn from_array(a: [f64; 3]) -> Self {
         Pose2::new(a[0], a[1], a[2])
     }
 
+    /// As `[x, y, theta]`.
     pub fn to_array(self) -> [f64; 3] {
         [self.x, self.y, self.theta]
     }
 
+    /// Whether all three are finite.
     pub fn is_finite(&self) -> bool {
         self.x.is_finite() && self.y.is_finite() && self.theta.is_finite()
     }
@@ -43,6 +51,7 @@ impl Pose2 {
         )
     }
 
+    /// `X^-1`.
     pub fn inverse(&self) -> Pose2 {
         let (s, c) = self.theta.sin_cos();
         Pose2::new(

@@ -2,6 +2,7 @@
 //! training -> [frame alignment | placement | walk chains] -> loop detection -> turning matching -> graph
 //! -> optimisation -> [walk refit] -> [localisation of walks with no waypoint] -> evaluation. Each stage's
 //! glue is in the file named after it; `outputs` writes the results.
+pub mod interchange;
 mod joins;
 pub mod outputs;
 mod pose_graph;

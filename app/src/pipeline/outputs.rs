@@ -150,8 +150,9 @@ pub(crate) fn safe(name: &str) -> String {
 pub fn write_outputs(r: &PipelineResult, ds: &Dataset, out: &Path) -> Result<()> {
     write_dir_atomically(out, |dir| {
         write_trajectories(r, ds, &dir.join("trajectories"))?;
+        super::interchange::write_tum(r, ds, &dir.join("trajectories"))?;
         write_radio_map(r, ds, dir)?;
-        write_graph(r, &dir.join("graph.g2o"))?;
+        super::interchange::write_graphs(r, dir)?;
         write_loops(r, &dir.join("loops.csv"))?;
         r.model.save(&dir.join("model.json"))?;
         write_report(r, ds, &dir.join("report.json"))?;
@@ -226,16 +227,6 @@ fn write_trajectories(r: &PipelineResult, ds: &Dataset, traj: &Path) -> Result<(
         write(&traj.join(format!("{}.csv", safe(&w.track.user))), &s)?;
     }
     Ok(())
-}
-
-/// The solved graph in g2o, its gauge vertices fixed.
-fn write_graph(r: &PipelineResult, path: &Path) -> Result<()> {
-    let mut g = r.graph.clone();
-    g.set_poses(&r.solution.poses);
-    for id in &r.solution.summary.gauge_fixed {
-        let _ = g.set_fixed(*id, true);
-    }
-    rfslam_graph::io::write_g2o(&g, path)
 }
 
 /// Every loop, track link and chain link: kind, the two ends, similarity, variance, ICP fitness.

@@ -22,6 +22,21 @@ pub(super) struct Solved {
     pub marginals: Option<Marginals>,
 }
 
+/// The backend's options as `cfg` sets them: its iterations, threads and ordering, and the loop loss
+/// on the loop-like groups.
+pub(crate) fn solver_options(cfg: &Config) -> SolverOptions {
+    SolverOptions {
+        max_iterations: cfg.solver.max_iterations,
+        threads: cfg.solver.threads,
+        ordering: cfg.solver.ordering,
+        robust: cfg
+            .loop_loss()
+            .map(EdgeGroup::loop_policy)
+            .unwrap_or_default(),
+        ..Default::default()
+    }
+}
+
 /// Solves the graph: odometry scales first (they change the odometry), then variance components on the
 /// rescaled graph, or a plain solve.
 pub(super) fn solve(
@@ -31,16 +46,7 @@ pub(super) fn solve(
     warnings: &mut Vec<String>,
 ) -> Result<Solved> {
     let backend = rfslam_graph::backends::by_name(&cfg.solver.backend)?;
-    let solver_options = SolverOptions {
-        max_iterations: cfg.solver.max_iterations,
-        threads: cfg.solver.threads,
-        ordering: cfg.solver.ordering,
-        robust: cfg
-            .loop_loss()
-            .map(EdgeGroup::loop_policy)
-            .unwrap_or_default(),
-        ..Default::default()
-    };
+    let solver_options = solver_options(cfg);
     let (scaled, graph, scales) = if cfg.motion.estimate_scale {
         let sopts = ScaleOptions {
             sigma: cfg.motion.scale_sigma,

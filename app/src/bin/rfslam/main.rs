@@ -95,8 +95,9 @@ struct SolverArgs {
     /// Relative step-size tolerance.
     #[arg(long, default_value_t = 1e-8)]
     parameter_tolerance: f64,
-    /// Robust loss, repeatable: `huber:1.0` or `none` (every loop-like edge kind) or `KIND=LOSS:SCALE` with
-    /// KIND one of odometry, fingerprint_loop, turning_loop, track_link, prior, loop (`KIND=none` removes it).
+    /// Robust loss, repeatable: `huber:1.0`, `cauchy:2` or `none` on every loop edge; `KIND=LOSS` for
+    /// every edge of a kind (odometry, loop, prior); `GROUP=LOSS` for one edge group (as named in an
+    /// --edges sidecar, e.g. fingerprint_loop). A group's own loss wins over its kind's.
     #[arg(long)]
     robust: Vec<String>,
 }

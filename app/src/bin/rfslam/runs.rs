@@ -67,6 +67,13 @@ pub(super) struct EvalArgs {
     /// Measure after one rigid alignment of all users, whatever the run's protocol.
     #[arg(long)]
     align: bool,
+    /// Travelled distances of the relative pose error, m (evo's RPE with --delta_unit m).
+    #[arg(long, default_value = "5,10,20", value_delimiter = ',')]
+    rpe_delta: Vec<f64>,
+    /// Print the whole result as JSON (absolute error with every sample, relative error) instead of
+    /// tables.
+    #[arg(long)]
+    json: bool,
 }
 
 #[derive(Args)]
@@ -197,16 +204,31 @@ pub(super) fn run_eval(a: EvalArgs) -> Result<()> {
             if align { "one rigid alignment" } else { "no alignment" }
         );
     }
-    match rfslam::evaluate::accuracy(&tracks, &estimate, &logs, align) {
-        Some(acc) => {
-            print!("{}", acc.table());
-            Ok(())
-        }
-        None => Err(Error::Invalid(format!(
+    if let Some(d) = a.rpe_delta.iter().find(|d| !(d.is_finite() && **d > 0.0)) {
+        return Err(Error::Options(format!(
+            "--rpe-delta {d}: a distance must be positive"
+        )));
+    }
+    let Some(acc) = rfslam::evaluate::accuracy(&tracks, &estimate, &logs, align) else {
+        return Err(Error::Invalid(format!(
             "{}: no ground truth at the estimate's times",
             a.dataset.display()
-        ))),
+        )));
+    };
+    let relative =
+        rfslam::evaluate::relative::relative_errors(&tracks, &estimate, &logs, &acc, &a.rpe_delta);
+    if a.json {
+        let all = serde_json::json!({ "absolute": acc, "relative": relative });
+        println!(
+            "{}",
+            serde_json::to_string_pretty(&all).map_err(|e| Error::Invalid(e.to_string()))?
+        );
+    } else {
+        print!("{}", acc.table());
+        println!("\nrelative pose error over travelled distances (evo's RPE, world frame):");
+        print!("{}", rfslam::evaluate::relative::table(&relative));
     }
+    Ok(())
 }
 
 pub(super) fn run_sweep(a: SweepArgs) -> Result<()> {

@@ -10,8 +10,12 @@ use super::{same_file, SolverArgs};
 
 #[derive(Args)]
 pub(super) struct SolveArgs {
-    /// The graph: g2o (VERTEX_SE2/EDGE_SE2/FIX) or TORO (VERTEX2/EDGE2).
+    /// The graph: g2o (VERTEX_SE2/EDGE_SE2/EDGE_PRIOR_SE2/FIX) or TORO (VERTEX2/EDGE2).
     file: PathBuf,
+    /// The edge sidecar written beside the graph (`graph_edges.csv` of `rfslam run`): every edge's group
+    /// and each group's robust loss, applied before --robust.
+    #[arg(long)]
+    edges: Option<PathBuf>,
     #[command(flatten)]
     solver: SolverArgs,
     /// Write the optimised graph as g2o.
@@ -55,7 +59,7 @@ pub(super) struct CompareArgs {
 
 pub(super) fn run_solve(a: SolveArgs) -> Result<()> {
     let start = Instant::now();
-    let options = a.solver.options()?;
+    let mut options = a.solver.options()?;
     let backend = rfslam_graph::backends::by_name(&a.solver.backend)?;
     for out in [&a.out, &a.report_json].into_iter().flatten() {
         if same_file(out, &a.file) {
@@ -65,7 +69,16 @@ pub(super) fn run_solve(a: SolveArgs) -> Result<()> {
             )));
         }
     }
-    let loaded = rfslam_graph::io::read_graph(&a.file)?;
+    let mut loaded = rfslam_graph::io::read_graph(&a.file)?;
+    if let Some(edges) = &a.edges {
+        let mut policy = rfslam_graph::io::edges::read_edges_csv(edges, &mut loaded.graph)?;
+        for r in &a.solver.robust {
+            policy
+                .apply_arg(r)
+                .map_err(|e| Error::Options(format!("--robust {r}: {e}")))?;
+        }
+        options.robust = policy;
+    }
     let load_seconds = start.elapsed().as_secs_f64();
     for w in &loaded.warnings {
         eprintln!("rfslam: warning: {w}");

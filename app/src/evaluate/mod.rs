@@ -5,6 +5,8 @@ use crate::motion::{interpolate_pose, MotionNoise, Pdr, Track};
 use rfslam_graph::variables::Pose2;
 use serde::Serialize;
 
+pub mod relative;
+
 /// Summary of a set of position errors, metres.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Serialize)]
 pub struct ErrorStats {
