@@ -1,0 +1,197 @@
+//! The structure the docs promise: no import circles, in the backend or the application. A module's
+//! imports are read from its source (`crate::a::...`, `crate::{a, b}`, `super::sibling`): top-level
+//! modules must form no circle, nor must the files of one folder among themselves (a folder's `mod.rs`
+//! declares and re-exports its files, so its edges down into them are not counted).
+mod common;
+
+use std::collections::{BTreeMap, BTreeSet};
+use std::path::Path;
+
+type Graph = BTreeMap<String, BTreeSet<String>>;
+
+/// Every `.rs` file under `src` (except the binaries), as its path parts without the extension.
+fn modules(src: &Path) -> Vec<Vec<String>> {
+    let mut out = Vec::new();
+    let mut stack = vec![src.to_path_buf()];
+    while let Some(dir) = stack.pop() {
+        for e in std::fs::read_dir(&dir).unwrap() {
+            let p = e.unwrap().path();
+            if p.is_dir() {
+                stack.push(p);
+            } else if p.extension().is_some_and(|x| x == "rs") {
+                let rel = p.strip_prefix(src).unwrap().with_extension("");
+                let parts: Vec<String> = rel
+                    .iter()
+                    .map(|c| c.to_string_lossy().into_owned())
+                    .collect();
+                if parts[0] != "bin" && parts[0] != "lib" {
+                    out.push(parts);
+                }
+            }
+        }
+    }
+    out.sort();
+    out
+}
+
+/// Source without line comments (doc links name modules without importing them).
+fn code(path: &Path) -> String {
+    std::fs::read_to_string(path)
+        .unwrap()
+        .lines()
+        .map(|l| l.split("//").next().unwrap_or(""))
+        .collect::<Vec<_>>()
+        .join("\n")
+}
+
+/// Identifiers that follow `prefix` in `text` (`crate::` gives `a` for `crate::a::b`, and `a`, `b` for
+/// `crate::{a::x, b}`).
+fn after(text: &str, prefix: &str) -> Vec<String> {
+    let mut out = Vec::new();
+    for (i, _) in text.match_indices(prefix) {
+        let rest = &text[i + prefix.len()..];
+        if let Some(group) = rest.strip_prefix('{') {
+            let inner = &group[..group.find('}').unwrap_or(group.len())];
+            for item in inner.split(',') {
+                let name: String = item
+                    .trim()
+                    .chars()
+                    .take_while(|c| c.is_alphanumeric() || *c == '_')
+                    .collect();
+                out.push(name);
+            }
+        } else {
+            out.push(
+                rest.chars()
+                    .take_while(|c| c.is_alphanumeric() || *c == '_')
+                    .collect(),
+            );
+        }
+    }
+    out
+}
+
+/// The circles of `g`, each as its modules (Tarjan's strongly connected components of two or more).
+fn circles(g: &Graph) -> Vec<Vec<String>> {
+    fn visit(
+        v: &str,
+        g: &Graph,
+        state: &mut (
+            usize,
+            BTreeMap<String, (usize, usize)>,
+            Vec<String>,
+            BTreeSet<String>,
+        ),
+        out: &mut Vec<Vec<String>>,
+    ) {
+        let i = state.0;
+        state.0 += 1;
+        state.1.insert(v.into(), (i, i));
+        state.2.push(v.into());
+        state.3.insert(v.into());
+        for w in g.get(v).into_iter().flatten() {
+            if !state.1.contains_key(w) {
+                visit(w, g, state, out);
+                let lw = state.1[w].1;
+                let e = state.1.get_mut(v).unwrap();
+                e.1 = e.1.min(lw);
+            } else if state.3.contains(w) {
+                let iw = state.1[w].0;
+                let e = state.1.get_mut(v).unwrap();
+                e.1 = e.1.min(iw);
+            }
+        }
+        if state.1[v].0 == state.1[v].1 {
+            let mut comp = Vec::new();
+            while let Some(w) = state.2.pop() {
+                state.3.remove(&w);
+                let done = w == v;
+                comp.push(w);
+                if done {
+                    break;
+                }
+            }
+            if comp.len() > 1 {
+                comp.sort();
+                out.push(comp);
+            }
+        }
+    }
+    let mut state = (0, BTreeMap::new(), Vec::new(), BTreeSet::new());
+    let mut out = Vec::new();
+    for v in g.keys() {
+        if !state.1.contains_key(v) {
+            visit(v, g, &mut state, &mut out);
+        }
+    }
+    out
+}
+
+/// The circles among `src`'s top-level modules and among the files of each folder.
+fn import_circles(src: &Path) -> Vec<String> {
+    let mods = modules(src);
+    let tops: BTreeSet<String> = mods.iter().map(|m| m[0].clone()).collect();
+    let mut top = Graph::new();
+    let mut inner: BTreeMap<String, Graph> = BTreeMap::new();
+    for m in &mods {
+        let mut path = src.to_path_buf();
+        m.iter().for_each(|p| path.push(p));
+        let text = code(&path.with_extension("rs"));
+        let me = &m[0];
+        top.entry(me.clone()).or_default();
+        for t in after(&text, "crate::") {
+            if tops.contains(&t) && &t != me {
+                top.entry(me.clone()).or_default().insert(t);
+            }
+        }
+        if m.len() == 2 && m[1] != "mod" {
+            let folder = src.join(me);
+            let sibling = |name: &str| {
+                folder.join(format!("{name}.rs")).is_file() || folder.join(name).is_dir()
+            };
+            let g = inner.entry(me.clone()).or_default();
+            g.entry(m[1].clone()).or_default();
+            let own = format!("crate::{me}::");
+            for name in after(&text, "super::")
+                .into_iter()
+                .chain(after(&text, &own))
+            {
+                if name != m[1] && sibling(&name) {
+                    g.entry(m[1].clone()).or_default().insert(name);
+                }
+            }
+        }
+    }
+    let mut out: Vec<String> = circles(&top).into_iter().map(|c| c.join(" <-> ")).collect();
+    for (folder, g) in &inner {
+        out.extend(
+            circles(g)
+                .into_iter()
+                .map(|c| format!("{folder}/: {}", c.join(" <-> "))),
+        );
+    }
+    out
+}
+
+#[test]
+fn the_backend_has_no_import_circles() {
+    let circles = import_circles(&common::root().join("src"));
+    assert!(
+        circles.is_empty(),
+        "import circles in the backend: {circles:?}"
+    );
+}
+
+#[test]
+fn the_checker_finds_a_circle() {
+    let g: Graph = [("a", "b"), ("b", "c"), ("c", "a"), ("c", "d")]
+        .into_iter()
+        .fold(Graph::new(), |mut g, (x, y)| {
+            g.entry(x.into()).or_default().insert(y.into());
+            g
+        });
+    assert_eq!(
+        circles(&g),
+        vec![vec!["a".to_string(), "b".into(), "c".into()]]
+    );
+}
