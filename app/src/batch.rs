@@ -6,7 +6,8 @@ use crate::dataset::{ilc::IlcOptions, Dataset};
 use crate::error::{Error, Result};
 use crate::evaluate::ErrorStats;
 use crate::model::VarianceModel;
-use crate::pipeline::{self, outputs::write_outputs, PipelineOptions};
+use crate::pipeline::{self, PipelineOptions};
+use crate::run_folder::write_run as write_outputs;
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicUsize, Ordering};
@@ -66,7 +67,7 @@ pub fn names(inputs: &[PathBuf]) -> Vec<String> {
             })
             .collect();
         let start = comps.len().saturating_sub(n);
-        let safe = crate::pipeline::outputs::safe(&comps[start..].join("_"));
+        let safe = crate::run_folder::safe(&comps[start..].join("_"));
         if safe.is_empty() || safe.starts_with('.') {
             format!("dataset{safe}")
         } else {

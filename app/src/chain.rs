@@ -8,7 +8,7 @@
 //! matches that can be wrong outright.
 use crate::config::ChainConfig;
 use crate::motion::Track;
-use crate::refit::Tie;
+use crate::walkfit::Tie;
 use serde::Serialize;
 use std::collections::BTreeMap;
 

@@ -11,7 +11,7 @@
 //! let opts = PipelineOptions::default();
 //! let r = pipeline::run(&ds, &opts).unwrap();
 //! print!("{}", r.full_report(&ds.name, None));
-//! pipeline::outputs::write_outputs(&r, &ds, "F4-out".as_ref()).unwrap();
+//! rfslam::run_folder::write_run(&r, &ds, "F4-out".as_ref()).unwrap();
 //! ```
 pub mod batch;
 pub mod chain;
@@ -21,6 +21,7 @@ pub mod demo;
 pub mod edges;
 pub mod error;
 pub mod evaluate;
+pub mod experiments;
 pub mod fingerprint;
 pub mod frames;
 pub mod localize;
@@ -33,9 +34,11 @@ pub mod placement;
 pub mod plot;
 pub mod refit;
 pub mod report;
+pub mod run_folder;
 pub mod simulate;
 pub mod solver_demo;
-pub mod sweep;
+pub mod toml_file;
 pub mod turning;
+pub mod walkfit;
 
 pub use error::{Error, Result};

@@ -1,6 +1,6 @@
 //! Walk refit (beyond the paper): after the solve, each walk is moved as a whole, by the rotation and
 //! scale about its first node and the small translation under which its fingerprints agree best with
-//! every other walk's at their solved positions: the kernel likelihood of `crate::localize` (each node's
+//! every other walk's at their solved positions: the kernel likelihood of `crate::walkfit` (each node's
 //! log support floored, so matches in other corridors cost a bounded amount) plus Gaussian priors on the
 //! rotation, scale and translation. The loops pin walks at single matches, each often metres off on real
 //! floors; the refit weighs all of a walk's matches at once, and what it corrects is what a short
@@ -12,51 +12,13 @@
 //! each walk's step length against the others', and the floor keeps the dead reckoning's.
 use crate::config::RefitConfig;
 use crate::fingerprint::Fingerprint;
-use crate::localize::{Kernel, SUPPORT_FLOOR};
 use crate::loops::nearest_of_other_tracks;
 use crate::motion::Track;
+use crate::walkfit::{Kernel, SUPPORT_FLOOR};
+pub use crate::walkfit::{Tie, WalkMove};
 use rayon::prelude::*;
 use rfslam_graph::variables::Pose2;
 use serde::Serialize;
-
-/// How one walk was moved: rotated by `rotation` and scaled by `scale` about its first node, then moved
-/// by `translation`.
-#[derive(Clone, Copy, Debug, PartialEq, Serialize)]
-pub struct WalkMove {
-    pub rotation: f64,
-    pub scale: f64,
-    pub translation: [f64; 2],
-}
-
-impl WalkMove {
-    pub const IDENTITY: WalkMove = WalkMove {
-        rotation: 0.0,
-        scale: 1.0,
-        translation: [0.0, 0.0],
-    };
-
-    pub fn apply(&self, pivot: [f64; 2], p: &Pose2) -> Pose2 {
-        let (s, c) = self.rotation.sin_cos();
-        let (x, y) = (p.x - pivot[0], p.y - pivot[1]);
-        Pose2::new(
-            pivot[0] + self.translation[0] + self.scale * (c * x - s * y),
-            pivot[1] + self.translation[1] + self.scale * (s * x + c * y),
-            p.theta + self.rotation,
-        )
-    }
-
-    /// The move `fraction` of the way from the identity.
-    pub fn part(&self, fraction: f64) -> WalkMove {
-        WalkMove {
-            rotation: fraction * self.rotation,
-            scale: 1.0 + fraction * (self.scale - 1.0),
-            translation: [
-                fraction * self.translation[0],
-                fraction * self.translation[1],
-            ],
-        }
-    }
-}
 
 /// What the refit did, walk by walk (the move applied, after damping).
 #[derive(Clone, Debug, Default, Serialize)]
@@ -96,16 +58,6 @@ fn kernel_of(cfg: &RefitConfig) -> Kernel {
         // The refit's matches are between walks of the same solve, not on a map.
         map_uncertainty: false,
     }
-}
-
-/// A node of a walk held near a place of another walk by a Gaussian (a chain link, `crate::chain`):
-/// node `node` of the refitted walk, node `other_node` of walk `other`, standard deviation `sigma`.
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub struct Tie {
-    pub node: usize,
-    pub other: usize,
-    pub other_node: usize,
-    pub sigma: f64,
 }
 
 /// Refits every walk of `estimate` (one pose per node of `tracks`) against the others; returns the moved
@@ -341,7 +293,7 @@ fn fit_move(
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::localize::tests::pdr_track;
+    use crate::motion::test_tracks::pdr_track;
 
     /// A fingerprint at `p` from APs every 2 m along the corridor (y = 10.5), heard within ~10 m: a
     /// fingerprint that changes within a metre or two, as real ones do (a smooth field would make every

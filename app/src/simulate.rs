@@ -120,7 +120,7 @@ impl SimConfig {
     /// Reads a simulation config (TOML, the fields of `SimConfig`; missing ones keep their defaults).
     pub fn load(path: &std::path::Path) -> crate::Result<SimConfig> {
         let text = std::fs::read_to_string(path).map_err(|e| crate::Error::io(path, e))?;
-        let c: SimConfig = crate::config::from_toml(&text, path)?;
+        let c: SimConfig = crate::toml_file::from_toml(&text, path)?;
         c.validate().map_err(|m| crate::Error::parse(path, 0, m))?;
         Ok(c)
     }

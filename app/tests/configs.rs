@@ -58,7 +58,7 @@ fn every_shipped_config_is_what_its_name_says() {
     // The best of them is what the anchored protocol does when nothing is set.
     assert_eq!(
         short_walks(StartProtocol::Anchored).for_protocol(StartProtocol::Anchored),
-        refit
+        refit.for_protocol(StartProtocol::Anchored)
     );
     let mut noturn = Config::default();
     noturn.turning.enabled = false;
@@ -135,7 +135,10 @@ fn config_prints_what_a_protocol_fills_in() {
         .join("..")
         .join("configs/anchored.toml");
     let pinned = print(&["--config", path.to_str().unwrap(), "--protocol", "anchored"]);
-    assert_eq!(pinned, shipped("anchored.toml"));
+    assert_eq!(
+        pinned,
+        shipped("anchored.toml").for_protocol(StartProtocol::Anchored)
+    );
     assert_eq!(
         print(&["--protocol", "common"]).fingerprint,
         FingerprintConfig::new(-70.0, RssWeighting::Raw)

@@ -3,7 +3,7 @@
 //! back as the CSV ones.
 mod common;
 
-use rfslam::pipeline::interchange::read_tum;
+use rfslam::run_folder::read_tum;
 use std::path::Path;
 use std::process::Command;
 

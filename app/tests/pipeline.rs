@@ -3,7 +3,8 @@ mod common;
 
 use rfslam::config::{Config, MotionSource, RssWeighting, StartProtocol};
 use rfslam::dataset::{ilc::IlcOptions, Dataset};
-use rfslam::pipeline::{outputs::write_outputs, run, PipelineOptions};
+use rfslam::pipeline::{run, PipelineOptions};
+use rfslam::run_folder::write_run as write_outputs;
 use rfslam::simulate::{simulate, SimConfig};
 use std::process::Command;
 
@@ -878,7 +879,7 @@ fn anchored_walks_on_real_floors_end_better_than_their_dead_reckoning() {
         plain.config.solver.backend = "rust".into();
         let rd = run(&ds, &plain).unwrap();
         assert_eq!(rd.protocol, StartProtocol::Anchored);
-        assert_eq!(rd.protocol_choices.len(), 5, "{:?}", rd.protocol_choices);
+        assert_eq!(rd.protocol_choices.len(), 7, "{:?}", rd.protocol_choices);
         assert!(rd.notes.is_empty(), "{:?}", rd.notes);
         let h = rd.accuracy.unwrap();
         eprintln!(
@@ -993,7 +994,7 @@ fn a_walk_is_localised_on_a_radio_map() {
     // The third walk, from its own PDR (started at the origin) and WiFi only.
     opts.config.start.protocol = StartProtocol::Common;
     let log = &ds.users[2];
-    let track = rfslam::pipeline::user_track(log, &opts.config, None).unwrap();
+    let track = rfslam::motion::walk_track(log, &opts.config.motion, false, None).unwrap();
     let fps: Vec<_> = track
         .nodes
         .iter()
@@ -1032,7 +1033,8 @@ fn localisation_leave_one_walk_out_on_a_real_floor() {
     };
     let ds = Dataset::open(&dir, &IlcOptions::default()).unwrap();
     let opts = short_walks(StartProtocol::Anchored);
-    let r = rfslam::localize::leave_one_out(&ds, &opts.config, Default::default(), false).unwrap();
+    let r =
+        rfslam::experiments::leave_one_out(&ds, &opts.config, Default::default(), false).unwrap();
     eprintln!(
         "ILC F4 leave-one-walk-out: {} walks, localised median {:.2} m (mean {:.2}), anchored raw PDR median {:.2} m",
         r.walks, r.localized.median, r.localized.mean, r.anchored_pdr.median
@@ -1053,7 +1055,7 @@ fn localisation_leave_one_walk_out_on_a_real_floor() {
     let variant = |what: &str, change: &dyn Fn(&mut rfslam::config::Config)| {
         let mut cfg = opts.config.clone();
         change(&mut cfg);
-        let v = rfslam::localize::leave_one_out(&ds, &cfg, Default::default(), false).unwrap();
+        let v = rfslam::experiments::leave_one_out(&ds, &cfg, Default::default(), false).unwrap();
         eprintln!(
             "{what}: median {:.2} m (mean {:.2})",
             v.localized.median, v.localized.mean
@@ -1595,7 +1597,7 @@ fn localised_errors(
     for w in &r.localized {
         let (_, log) = stripped.iter().find(|(u, _)| *u == w.user).unwrap();
         loc.extend(errors_at_ground_truth(&w.track, &w.placed.poses, log));
-        let a = rfslam::pipeline::user_track(log, &anchored, None).unwrap();
+        let a = rfslam::motion::walk_track(log, &anchored.motion, true, None).unwrap();
         let raw: Vec<_> = a.nodes.iter().map(|n| n.pose).collect();
         pdr.extend(errors_at_ground_truth(&a, &raw, log));
     }

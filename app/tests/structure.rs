@@ -71,40 +71,39 @@ fn after(text: &str, prefix: &str) -> Vec<String> {
     out
 }
 
-/// The circles of `g`, each as its modules (Tarjan's strongly connected components of two or more).
-fn circles(g: &Graph) -> Vec<Vec<String>> {
-    fn visit(
-        v: &str,
-        g: &Graph,
-        state: &mut (
-            usize,
-            BTreeMap<String, (usize, usize)>,
-            Vec<String>,
-            BTreeSet<String>,
-        ),
-        out: &mut Vec<Vec<String>>,
-    ) {
-        let i = state.0;
-        state.0 += 1;
-        state.1.insert(v.into(), (i, i));
-        state.2.push(v.into());
-        state.3.insert(v.into());
+/// Tarjan's walk: visit order and low link per module, the stack and what is on it.
+#[derive(Default)]
+struct Tarjan {
+    next: usize,
+    index: BTreeMap<String, (usize, usize)>,
+    stack: Vec<String>,
+    on_stack: BTreeSet<String>,
+    circles: Vec<Vec<String>>,
+}
+
+impl Tarjan {
+    fn visit(&mut self, v: &str, g: &Graph) {
+        let i = self.next;
+        self.next += 1;
+        self.index.insert(v.into(), (i, i));
+        self.stack.push(v.into());
+        self.on_stack.insert(v.into());
         for w in g.get(v).into_iter().flatten() {
-            if !state.1.contains_key(w) {
-                visit(w, g, state, out);
-                let lw = state.1[w].1;
-                let e = state.1.get_mut(v).unwrap();
-                e.1 = e.1.min(lw);
-            } else if state.3.contains(w) {
-                let iw = state.1[w].0;
-                let e = state.1.get_mut(v).unwrap();
-                e.1 = e.1.min(iw);
-            }
+            let low = if !self.index.contains_key(w) {
+                self.visit(w, g);
+                self.index[w].1
+            } else if self.on_stack.contains(w) {
+                self.index[w].0
+            } else {
+                continue;
+            };
+            let e = self.index.get_mut(v).unwrap();
+            e.1 = e.1.min(low);
         }
-        if state.1[v].0 == state.1[v].1 {
+        if self.index[v].0 == self.index[v].1 {
             let mut comp = Vec::new();
-            while let Some(w) = state.2.pop() {
-                state.3.remove(&w);
+            while let Some(w) = self.stack.pop() {
+                self.on_stack.remove(&w);
                 let done = w == v;
                 comp.push(w);
                 if done {
@@ -113,18 +112,21 @@ fn circles(g: &Graph) -> Vec<Vec<String>> {
             }
             if comp.len() > 1 {
                 comp.sort();
-                out.push(comp);
+                self.circles.push(comp);
             }
         }
     }
-    let mut state = (0, BTreeMap::new(), Vec::new(), BTreeSet::new());
-    let mut out = Vec::new();
+}
+
+/// The circles of `g`, each as its modules (strongly connected components of two or more).
+fn circles(g: &Graph) -> Vec<Vec<String>> {
+    let mut t = Tarjan::default();
     for v in g.keys() {
-        if !state.1.contains_key(v) {
-            visit(v, g, &mut state, &mut out);
+        if !t.index.contains_key(v) {
+            t.visit(v, g);
         }
     }
-    out
+    t.circles
 }
 
 /// The circles among `src`'s top-level modules and among the files of each folder.
@@ -193,5 +195,14 @@ fn the_checker_finds_a_circle() {
     assert_eq!(
         circles(&g),
         vec![vec!["a".to_string(), "b".into(), "c".into()]]
+    );
+}
+
+#[test]
+fn the_application_has_no_import_circles() {
+    let circles = import_circles(&common::root().join("app/src"));
+    assert!(
+        circles.is_empty(),
+        "import circles in the application: {circles:?}"
     );
 }

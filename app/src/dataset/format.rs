@@ -360,7 +360,7 @@ fn read_toml<T: serde::de::DeserializeOwned>(path: &Path) -> Result<Option<T>> {
         return Ok(None);
     }
     let text = std::fs::read_to_string(path).map_err(|e| Error::io(path, e))?;
-    crate::config::from_toml(&text, path).map(Some)
+    crate::toml_file::from_toml(&text, path).map(Some)
 }
 
 fn csv_writer(path: &Path) -> Result<csv::Writer<std::fs::File>> {

@@ -9,11 +9,9 @@
 //! off at the median, the fit 3.2 m.
 
 mod field;
-mod leave_one_out;
 mod plot;
 mod radio_map;
 pub use field::SimilarityField;
-pub use leave_one_out::{leave_one_out, LeaveOneOut, LeftOut, MapPositions};
 pub use plot::placement_plot;
 pub use radio_map::RadioMap;
 
@@ -23,6 +21,7 @@ use crate::edges::EdgeGroup;
 use crate::error::{Error, Result};
 use crate::fingerprint::Fingerprint;
 use crate::motion::Track;
+pub use crate::walkfit::{Kernel, SUPPORT_FLOOR};
 use rfslam_graph::graph::PoseGraph;
 use rfslam_graph::noise::Information;
 use rfslam_graph::optimizers::{self, RustBackend, SolverOptions};
@@ -64,7 +63,7 @@ pub struct WalkFit {
 
 impl WalkFit {
     pub fn apply(&self, p: &Pose2) -> Pose2 {
-        crate::refit::WalkMove {
+        crate::walkfit::WalkMove {
             rotation: self.rotation,
             scale: 1.0,
             translation: self.translation,
@@ -98,55 +97,15 @@ pub const AMBIGUITY_DISTANCE: f64 = 6.0;
 /// (B1) to ten (F4) times as often as the rest.
 pub const UNSURE_MARGIN: f64 = 5.0;
 
-/// A node with no support costs `ln(SUPPORT_FLOOR)` in a fit: the bound that keeps a few wrong matches
-/// from pulling a walk; below it a node gets no prior.
-pub const SUPPORT_FLOOR: f64 = 1e-3;
-
-/// How much a match supports a position: a fingerprint of similarity `s` at squared distance `d2`
-/// counts `s^similarity_power * exp(-d2 / (2 sigma^2))`.
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub struct Kernel {
-    pub sigma: f64,
-    pub similarity_power: f64,
-    /// Convolve the spatial kernel with each map position's covariance, when the map has them.
-    pub map_uncertainty: bool,
-}
-
-impl Kernel {
-    pub fn weight(&self, s: f64, d2: f64) -> f64 {
-        self.similarity_weight(s) * self.spatial(d2)
-    }
-
-    /// The spatial part for a match at map fingerprint `j`, `d` away: [`Kernel::spatial`], or with
-    /// `map_uncertainty` on a map with covariances, [`Kernel::spatial_uncertain`] with its covariance.
-    /// (With the full 2x2 covariance instead of its isotropic part, the leave-one-out medians on ILC
-    /// moved by -0.09 to +0.23 m, worse on three of four maps.)
-    pub fn spatial_at(&self, map: &RadioMap, j: usize, d: [f64; 2]) -> f64 {
-        let d2 = d[0] * d[0] + d[1] * d[1];
-        match map.covariance(j).filter(|_| self.map_uncertainty) {
-            Some(c) => self.spatial_uncertain(d2, c),
-            None => self.spatial(d2),
-        }
-    }
-
-    /// The kernel convolved with a position's uncertainty `c = [xx, xy, yy]` taken isotropic
-    /// (`v = (xx + yy) / 2`): `sigma^2 / (sigma^2 + v) * exp(-d2 / (2 (sigma^2 + v)))`, an uncertain
-    /// place supporting a wider area, less; [`Kernel::spatial`] where `c` is zero.
-    pub fn spatial_uncertain(&self, d2: f64, c: [f64; 3]) -> f64 {
-        let s2 = self.sigma * self.sigma;
-        let t = s2 + 0.5 * (c[0] + c[2]);
-        s2 / t * (-d2 / (2.0 * t)).exp()
-    }
-
-    /// The similarity's part, `s^similarity_power`: the same for a match wherever the walk is moved, so
-    /// the fits compute it once per match.
-    pub fn similarity_weight(&self, s: f64) -> f64 {
-        s.max(0.0).powf(self.similarity_power)
-    }
-
-    /// The distance's part, `exp(-d2 / (2 sigma^2))`.
-    pub fn spatial(&self, d2: f64) -> f64 {
-        (-d2 / (2.0 * self.sigma * self.sigma)).exp()
+/// The spatial part of `kernel` for a match at map fingerprint `j`, `d` away: [`Kernel::spatial`], or
+/// with `map_uncertainty` on a map with covariances, [`Kernel::spatial_uncertain`] with its covariance.
+/// (With the full 2x2 covariance instead of its isotropic part, the leave-one-out medians on ILC moved by
+/// -0.09 to +0.23 m, worse on three of four maps.)
+pub fn spatial_at(kernel: &Kernel, map: &RadioMap, j: usize, d: [f64; 2]) -> f64 {
+    let d2 = d[0] * d[0] + d[1] * d[1];
+    match map.covariance(j).filter(|_| kernel.map_uncertainty) {
+        Some(c) => kernel.spatial_uncertain(d2, c),
+        None => kernel.spatial(d2),
     }
 }
 
@@ -160,7 +119,7 @@ fn support(map: &RadioMap, m: &[(f64, usize)], q: [f64; 2], kernel: &Kernel) -> 
     m.iter()
         .map(|&(w, j)| {
             let p = map.position(j);
-            w * kernel.spatial_at(map, j, [p[0] - q[0], p[1] - q[1]])
+            w * spatial_at(kernel, map, j, [p[0] - q[0], p[1] - q[1]])
         })
         .sum()
 }
@@ -426,7 +385,7 @@ pub struct LocalizedWalk {
 /// leave-one-out median went from 3.71 to 3.86 m on ILC B1, 3.30 to 3.28 on F4). `None` for a walk
 /// without two scans with motion.
 pub fn walk_track(log: &UserLog, cfg: &Config) -> Result<Option<Track>> {
-    let track = crate::pipeline::user_track(log, &with_protocol(cfg, false), None)?;
+    let track = crate::motion::walk_track(log, &cfg.motion, false, None)?;
     Ok((track.nodes.len() >= 2).then_some(track))
 }
 
@@ -564,20 +523,10 @@ pub fn errors_at_ground_truth(track: &Track, poses: &[Pose2], log: &UserLog) -> 
     .unwrap_or_default()
 }
 
-fn with_protocol(cfg: &Config, anchored: bool) -> Config {
-    let mut c = cfg.clone();
-    c.start.protocol = if anchored {
-        crate::config::StartProtocol::Anchored
-    } else {
-        crate::config::StartProtocol::Common
-    };
-    c
-}
-
 #[cfg(test)]
 pub(crate) mod tests {
     use super::*;
-    use crate::motion::{MotionNoise, Node};
+    use crate::motion::test_tracks::pdr_track;
 
     /// A fingerprint at `p` from APs on a 10 m grid over 60 m x 40 m (log-distance path loss).
     pub(crate) fn fingerprint_at(p: [f64; 2]) -> Fingerprint {
@@ -614,44 +563,6 @@ pub(crate) mod tests {
             map.insert(p, fingerprint_at(p));
         }
         map
-    }
-
-    /// The walk's track as a PDR would give it: the truth rotated by `rot` about the start, moved to
-    /// start at the origin.
-    pub(crate) fn pdr_track(truth: &[[f64; 2]], rot: f64) -> Track {
-        let (s, c) = rot.sin_cos();
-        let o = truth[0];
-        let pts: Vec<[f64; 2]> = truth
-            .iter()
-            .map(|p| {
-                let (x, y) = (p[0] - o[0], p[1] - o[1]);
-                [c * x - s * y, s * x + c * y]
-            })
-            .collect();
-        let nodes = pts
-            .iter()
-            .enumerate()
-            .map(|(k, p)| {
-                let next = pts[(k + 1).min(pts.len() - 1)];
-                let prev = pts[k.saturating_sub(1)];
-                let theta = (next[1] - prev[1]).atan2(next[0] - prev[0]);
-                Node {
-                    t: k as f64,
-                    scan: k,
-                    pose: Pose2::new(p[0], p[1], theta),
-                    distance: k as f64,
-                }
-            })
-            .collect();
-        let mut track = Track {
-            user: "walker".into(),
-            nodes,
-            edges: Vec::new(),
-            dense: Vec::new(),
-            warnings: Vec::new(),
-        };
-        track.connect(&MotionNoise::PDR).unwrap();
-        track
     }
 
     #[test]
@@ -761,15 +672,15 @@ pub(crate) mod tests {
         // Without covariances (or with the option off) it is the plain kernel.
         for d in [[0.0, 0.0], [1.0, 2.0]] {
             let d2 = d[0] * d[0] + d[1] * d[1];
-            assert_eq!(on.spatial_at(&map, 0, d), plain.spatial(d2));
+            assert_eq!(spatial_at(&on, &map, 0, d), plain.spatial(d2));
         }
         // A map position known to 2 m^2 (xx 3, yy 1): sigma^2 / (sigma^2 + 2) at the place itself, and
         // a wider fall-off, so that 4 m away it supports more than the plain kernel.
         map.covariances.push([3.0, 0.5, 1.0]);
         let s2 = plain.sigma * plain.sigma;
-        assert!((on.spatial_at(&map, 0, [0.0, 0.0]) - s2 / (s2 + 2.0)).abs() < 1e-12);
-        assert_eq!(plain.spatial_at(&map, 0, [1.0, 0.0]), plain.spatial(1.0));
-        assert!(on.spatial_at(&map, 0, [4.0, 0.0]) > plain.spatial(16.0));
+        assert!((spatial_at(&on, &map, 0, [0.0, 0.0]) - s2 / (s2 + 2.0)).abs() < 1e-12);
+        assert_eq!(spatial_at(&plain, &map, 0, [1.0, 0.0]), plain.spatial(1.0));
+        assert!(spatial_at(&on, &map, 0, [4.0, 0.0]) > plain.spatial(16.0));
     }
 
     #[test]

@@ -58,7 +58,14 @@ impl RadioMap {
                     ..Default::default()
                 };
                 c.validate().map_err(|e| {
-                    Error::Invalid(format!("{}: its fingerprint measure: {e}", path.display()))
+                    let why = match e {
+                        Error::Options(m) => m,
+                        other => other.to_string(),
+                    };
+                    Error::Invalid(format!(
+                        "{}: its fingerprint measure: {why}",
+                        path.display()
+                    ))
                 })?;
                 Some(m.resolved())
             }

@@ -3,13 +3,17 @@
 pub mod axes;
 pub mod noise;
 pub mod pdr;
+pub mod settings;
 pub mod step_counter;
 pub mod tango;
+pub mod track;
 
 pub use axes::BuildingAxes;
 pub use noise::MotionNoise;
 pub use pdr::{Pdr, StepLength};
+pub use settings::{MotionConfig, MotionSource};
 pub use step_counter::{StepCounter, StepDetection};
+pub use track::{translate, uses_tango, walk_track};
 
 use rfslam_graph::noise::Information;
 use rfslam_graph::variables::Pose2;
@@ -109,6 +113,51 @@ pub fn interpolate_pose(series: &[(f64, Pose2)], t: f64) -> Option<Pose2> {
         a.1.y + f * (b.1.y - a.1.y),
         rfslam_graph::variables::wrap_angle(a.1.theta + f * dth),
     ))
+}
+
+/// Tracks for tests elsewhere.
+#[cfg(test)]
+pub(crate) mod test_tracks {
+    use super::{MotionNoise, Node, Track};
+    use rfslam_graph::variables::Pose2;
+
+    /// The walk's track as a PDR would give it: the truth rotated by `rot` about the start, moved to
+    /// start at the origin.
+    pub(crate) fn pdr_track(truth: &[[f64; 2]], rot: f64) -> Track {
+        let (s, c) = rot.sin_cos();
+        let o = truth[0];
+        let pts: Vec<[f64; 2]> = truth
+            .iter()
+            .map(|p| {
+                let (x, y) = (p[0] - o[0], p[1] - o[1]);
+                [c * x - s * y, s * x + c * y]
+            })
+            .collect();
+        let nodes = pts
+            .iter()
+            .enumerate()
+            .map(|(k, p)| {
+                let next = pts[(k + 1).min(pts.len() - 1)];
+                let prev = pts[k.saturating_sub(1)];
+                let theta = (next[1] - prev[1]).atan2(next[0] - prev[0]);
+                Node {
+                    t: k as f64,
+                    scan: k,
+                    pose: Pose2::new(p[0], p[1], theta),
+                    distance: k as f64,
+                }
+            })
+            .collect();
+        let mut track = Track {
+            user: "walker".into(),
+            nodes,
+            edges: Vec::new(),
+            dense: Vec::new(),
+            warnings: Vec::new(),
+        };
+        track.connect(&MotionNoise::PDR).unwrap();
+        track
+    }
 }
 
 #[cfg(test)]

@@ -1,12 +1,12 @@
 //! What joins the walks before the loops do: the frame alignment (common start, Tango-style frames), the
 //! placement from WiFi (unknown starts) and the walk chains (anchored starts).
-use super::tracks::{translate, uses_tango};
 use crate::chain::ChainLink;
 use crate::config::{Config, StartProtocol};
 use crate::dataset::Dataset;
 use crate::error::{Error, Result};
 use crate::fingerprint::Fingerprint;
 use crate::motion::Track;
+use crate::motion::{translate, uses_tango};
 use crate::placement::Placement;
 
 /// Whether the frame alignment applies (`frames.enabled`, common start only; ignored with a warning
@@ -36,7 +36,7 @@ pub(super) fn align_frames(
 ) -> crate::frames::FrameAlignment {
     let movable: Vec<bool> = user_of_track
         .iter()
-        .map(|&u| uses_tango(&ds.users[u], cfg))
+        .map(|&u| uses_tango(&ds.users[u], &cfg.motion))
         .collect();
     let (a, why) = crate::frames::turn_tracks(tracks, fingerprints, &movable, &cfg.frames);
     warnings.extend(why);

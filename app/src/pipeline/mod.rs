@@ -2,19 +2,16 @@
 //! training -> [frame alignment | placement | walk chains] -> loop detection -> turning matching -> graph
 //! -> optimisation -> [walk refit] -> [localisation of walks with no waypoint] -> evaluation. Each stage's
 //! glue is in the file named after it; `outputs` writes the results.
-pub mod interchange;
 mod joins;
-pub mod outputs;
 mod pose_graph;
 pub(crate) mod progress;
+pub mod protocol;
 mod radio;
 mod solve;
-pub use solve::Uncertainty;
+pub use solve::{solver_options, Uncertainty};
 mod summary;
 mod tracks;
 mod unanchored;
-
-pub use tracks::user_track;
 
 use crate::chain::ChainLink;
 use crate::config::{Config, StartProtocol};
@@ -223,14 +220,15 @@ impl Stages {
 
 /// Runs the pipeline on a dataset.
 pub fn run(ds: &Dataset, opts: &PipelineOptions) -> Result<PipelineResult> {
-    opts.config.validate().map_err(Error::Options)?;
-    let (protocol, protocol_reason) = opts.config.start.protocol.resolve(ds);
+    opts.config.validate()?;
+    let (protocol, protocol_reason) = protocol::resolve(opts.config.start.protocol, ds);
     let resolved = opts.config.for_protocol(protocol);
-    resolved.validate().map_err(|e| {
-        Error::Options(format!(
-            "{e} (with the keys left unset as start.protocol = \"{0}\" sets them: rfslam config --protocol {0})",
+    resolved.validate().map_err(|e| match e {
+        Error::Options(m) => Error::Options(format!(
+            "{m} (with the keys left unset as start.protocol = \"{0}\" sets them: rfslam config --protocol {0})",
             protocol.name()
-        ))
+        )),
+        other => other,
     })?;
     let cfg = &resolved;
     let start = Instant::now();

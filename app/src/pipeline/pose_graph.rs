@@ -1,6 +1,5 @@
 //! The loop stages' last step and the pose graph: loop candidates classified into fingerprint and
 //! turning loops, then one SE(2) graph of odometry, loops, anchors or track links, and chain links.
-use super::tracks::uses_tango;
 use crate::chain::ChainLink;
 use crate::config::{Config, StartProtocol};
 use crate::dataset::{Dataset, UserLog};
@@ -9,6 +8,7 @@ use crate::error::{Error, Result};
 use crate::fingerprint::Fingerprint;
 use crate::loops::{self, LoopCandidate, LoopEdge, LoopKind};
 use crate::model::VarianceModel;
+use crate::motion::uses_tango;
 use crate::motion::Track;
 use crate::turning::Turn;
 use rfslam_graph::graph::PoseGraph;
@@ -26,7 +26,7 @@ pub(super) fn turning_loops(
 ) -> (Vec<Vec<Turn>>, Vec<LoopEdge>) {
     let turns = loops::detect_turns(tracks, &cfg.turning);
     let mut loop_edges = loops::classify(candidates, tracks, &turns, model, &cfg.turning);
-    if let Some(cap) = cfg.pair_cap() {
+    if let Some(cap) = cfg.loops.pair_cap {
         loops::share_pair_information(&mut loop_edges, cap);
     }
     if loop_edges.is_empty() {
@@ -69,7 +69,9 @@ pub(super) fn build(
     // Under anchored and unknown starts each walk's first node has a compass heading prior.
     if cfg.start.protocol == StartProtocol::Common {
         let weak = weakly_oriented_tracks(tracks, loops, &links);
-        let tango = user_of_track.iter().any(|&u| uses_tango(&ds.users[u], cfg));
+        let tango = user_of_track
+            .iter()
+            .any(|&u| uses_tango(&ds.users[u], &cfg.motion));
         if !weak.is_empty() && tango && !cfg.frames.enabled {
             warnings.push(
                 "if the users' odometry frames may face different ways (a VIO session starts in a yaw of its own), `[frames] enabled = true` turns them into one frame by WiFi before the loops are gated".into(),

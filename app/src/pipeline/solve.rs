@@ -24,7 +24,7 @@ pub(super) struct Solved {
 
 /// The backend's options as `cfg` sets them: its iterations, threads and ordering, and the loop loss
 /// on the loop-like groups.
-pub(crate) fn solver_options(cfg: &Config) -> SolverOptions {
+pub fn solver_options(cfg: &Config) -> SolverOptions {
     SolverOptions {
         max_iterations: cfg.solver.max_iterations,
         threads: cfg.solver.threads,
@@ -127,7 +127,7 @@ pub(super) fn per_track_covariances(
     tracks: &[Track],
     first_vertex: &[usize],
     marginals: &Marginals,
-    moves: Option<&[crate::refit::WalkMove]>,
+    moves: Option<&[crate::walkfit::WalkMove]>,
 ) -> Vec<Vec<[f64; 3]>> {
     tracks
         .iter()

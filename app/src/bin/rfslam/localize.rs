@@ -45,11 +45,11 @@ pub(super) fn run_localize(a: LocalizeArgs) -> Result<()> {
             rfslam::output::check_output_dir(out)?;
         }
         let positions = if a.truth_map {
-            rfslam::localize::MapPositions::GroundTruth
+            rfslam::experiments::MapPositions::GroundTruth
         } else {
-            rfslam::localize::MapPositions::Estimate
+            rfslam::experiments::MapPositions::Estimate
         };
-        let r = rfslam::localize::leave_one_out(
+        let r = rfslam::experiments::leave_one_out(
             &ds,
             &config,
             positions,

@@ -151,7 +151,7 @@ pub(super) fn run_pipeline(a: RunArgs) -> Result<()> {
         eprintln!("rfslam: warning: {w}");
     }
     let write = std::time::Instant::now();
-    rfslam::pipeline::outputs::write_outputs(&r, &ds, &a.out)?;
+    rfslam::run_folder::write_run(&r, &ds, &a.out)?;
     let write = write.elapsed().as_secs_f64();
     print!("{}", r.full_report(&ds.name, Some([read, write])));
     println!("wrote {}", a.out.display());
@@ -168,7 +168,7 @@ pub(super) fn run_config(a: ConfigArgs) -> Result<()> {
             _ => StartProtocol::Common,
         };
         c = c.for_protocol(p);
-        c.validate().map_err(rfslam::Error::Options)?;
+        c.validate()?;
     }
     if a.print || a.config.is_none() || a.protocol.is_some() {
         print!("{}", c.to_commented_toml());
@@ -186,9 +186,9 @@ pub(super) fn run_config(a: ConfigArgs) -> Result<()> {
 
 pub(super) fn run_eval(a: EvalArgs) -> Result<()> {
     let ds = open_dataset(&a.dataset, false)?;
-    let (tracks, estimate, logs) = rfslam::evaluate::read_run(&a.estimate, &ds)?;
+    let (tracks, estimate, logs) = rfslam::run_folder::read_run(&a.estimate, &ds)?;
     let logs: Vec<&rfslam::dataset::UserLog> = logs.iter().map(|&i| &ds.users[i]).collect();
-    let protocol = rfslam::evaluate::run_protocol(&a.estimate)?;
+    let protocol = rfslam::run_folder::run_protocol(&a.estimate)?;
     let align = if a.no_align || a.align {
         a.align
     } else {
@@ -232,7 +232,7 @@ pub(super) fn run_eval(a: EvalArgs) -> Result<()> {
 }
 
 pub(super) fn run_sweep(a: SweepArgs) -> Result<()> {
-    use rfslam::sweep::{self, Param};
+    use rfslam::experiments::sweep::{self, Param};
     if a.param.len() != a.values.len() {
         return Err(Error::Options("give one --values per --param".into()));
     }

@@ -1,10 +1,10 @@
 //! Leave-one-walk-out on a floor: each walk in turn is left out of a pipeline run whose estimate becomes
 //! the radio map, then localised on it and measured at its waypoints beside its raw PDR anchored at its
 //! first waypoint.
-use super::{errors_at_ground_truth, localize_track, walk_track, with_protocol, RadioMap};
 use crate::config::Config;
 use crate::error::{Error, Result};
 use crate::evaluate::ErrorStats;
+use crate::localize::{errors_at_ground_truth, localize_track, walk_track, RadioMap};
 use rfslam_graph::variables::Pose2;
 
 /// Where the leave-one-out map's fingerprints are.
@@ -224,7 +224,7 @@ fn leave_out(
         }
     };
     // The raw baseline keeps the compass as measured.
-    let anchored = match crate::pipeline::user_track(log, &with_protocol(cfg, true), None) {
+    let anchored = match crate::motion::walk_track(log, &cfg.motion, true, None) {
         Ok(a) => a,
         Err(e) => return fail(e),
     };

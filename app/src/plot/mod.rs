@@ -1,5 +1,6 @@
 //! SVG plots of planar trajectories (ground truth, odometry, estimates) and of graph edges, with equal
 //! axis scales, a metre grid and a legend. Output is deterministic.
+
 use svg::node::element::{Group, Line, Polyline, Rectangle, Text};
 use svg::Document;
 

@@ -1,10 +1,10 @@
 //! What a run writes for other tools: the pose graph before and after the solve in g2o, with the edge
 //! and vertex sidecars that say what g2o cannot (each edge's group and loss, each vertex's user and
 //! time), and every trajectory in TUM's format for evo.
-use super::PipelineResult;
 use crate::dataset::Dataset;
 use crate::error::{Error, Result};
 use crate::evaluate::ground_truth_at;
+use crate::pipeline::PipelineResult;
 use rfslam_graph::variables::Pose2;
 use std::path::Path;
 
@@ -21,7 +21,7 @@ pub(super) fn write_graphs(r: &PipelineResult, dir: &Path) -> Result<()> {
     }
     rfslam_graph::io::write_g2o(&solved, &dir.join("graph.g2o"))?;
     rfslam_graph::io::write_g2o(&r.graph, &dir.join("graph_initial.g2o"))?;
-    let policy = super::solve::solver_options(&r.config).robust;
+    let policy = crate::pipeline::solver_options(&r.config).robust;
     rfslam_graph::io::edges::write_edges_csv(&r.graph, &policy, &dir.join("graph_edges.csv"))?;
     let path = dir.join("graph_vertices.csv");
     let mut w = csv_writer(&path)?;
@@ -50,7 +50,7 @@ pub(super) fn write_graphs(r: &PipelineResult, dir: &Path) -> Result<()> {
 /// estimate node for node; its orientation is the identity, since the truth has positions only).
 pub(super) fn write_tum(r: &PipelineResult, ds: &Dataset, traj: &Path) -> Result<()> {
     for (t, tr) in r.tracks.iter().enumerate() {
-        let name = super::outputs::safe(&tr.user);
+        let name = super::safe(&tr.user);
         let times: Vec<f64> = tr.nodes.iter().map(|n| n.t).collect();
         let odometry: Vec<Pose2> = tr.nodes.iter().map(|n| n.pose).collect();
         write_tum_file(&traj.join(format!("{name}.tum")), &times, &r.estimate[t])?;
@@ -73,7 +73,7 @@ pub(super) fn write_tum(r: &PipelineResult, ds: &Dataset, traj: &Path) -> Result
         }
     }
     for w in &r.localized {
-        let name = super::outputs::safe(&w.track.user);
+        let name = super::safe(&w.track.user);
         let times: Vec<f64> = w.track.nodes.iter().map(|n| n.t).collect();
         write_tum_file(&traj.join(format!("{name}.tum")), &times, &w.placed.poses)?;
         let odometry: Vec<Pose2> = w.track.nodes.iter().map(|n| n.pose).collect();

@@ -1,0 +1,123 @@
+//! Every parameter of the pipeline, with the paper's values as defaults (its Table of parameters:
+//! `theta_s`, `theta_r`, `r`, `w`, `theta_f`) and what each means. Read from TOML (`--config
+//! rfslam.toml`), where an unknown key is an error; `rfslam config --print` shows the defaults.
+//! - [`sections`]: the paper's stages; [`methods`]: the methods beyond the paper; the motion stage's own
+//!   settings are `crate::motion::MotionConfig`;
+//! - [`protocol`]: the keys the start protocol decides, one row each;
+//! - [`validate`](Config::validate) and the printed, documented TOML ([`docs`]).
+pub mod docs;
+pub mod methods;
+pub mod protocol;
+pub mod sections;
+mod validate;
+
+pub use crate::motion::{MotionConfig, MotionSource};
+pub use docs::DOCS;
+pub use methods::*;
+pub use protocol::{ProtocolKey, ANCHORED_RSS_THRESHOLD, PROTOCOL_KEYS};
+pub use sections::*;
+
+use crate::error::{Error, Result};
+use crate::toml_file::from_toml;
+use rfslam_graph::robust::RobustLoss;
+use serde::{Deserialize, Serialize};
+use std::path::Path;
+
+/// The whole pipeline's parameters.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct Config {
+    pub fingerprint: FingerprintConfig,
+    pub model: ModelConfig,
+    pub loops: LoopConfig,
+    pub turning: TurningConfig,
+    pub motion: MotionConfig,
+    pub solver: SolverConfig,
+    pub start: StartConfig,
+    pub placement: PlacementConfig,
+    pub refit: RefitConfig,
+    pub chain: ChainConfig,
+    pub frames: FramesConfig,
+    pub localize: LocalizeConfig,
+}
+
+impl Config {
+    /// The variance-component groups of `solver.estimate_variances`: position and heading of odometry and
+    /// priors, position only of loops and links (their heading is unknown by construction).
+    pub fn variance_groups(
+        &self,
+    ) -> Vec<rfslam_graph::optimizers::variance_factors::VarianceGroup> {
+        use rfslam_graph::graph::EdgeKind;
+        use rfslam_graph::optimizers::variance_factors::{Part, VarianceGroup};
+        let mut groups = self.solver.estimate_variances.clone();
+        groups.sort();
+        groups.dedup();
+        groups
+            .into_iter()
+            .flat_map(|group| {
+                let parts: &[Part] = match group.kind() {
+                    EdgeKind::Odometry | EdgeKind::Prior => &[Part::Position, Part::Heading],
+                    EdgeKind::Loop => &[Part::Position],
+                };
+                parts.iter().map(move |&part| VarianceGroup {
+                    group: group.name().into(),
+                    part,
+                })
+            })
+            .collect()
+    }
+
+    /// The robust loss on loop edges as set (a config filled for its protocol, `for_protocol`, has the
+    /// protocol's); `{loss = "none"}` switches it off.
+    pub fn loop_loss(&self) -> Option<RobustLoss> {
+        self.solver.loop_loss.and_then(RobustLoss::nontrivial)
+    }
+
+    /// Reads a TOML file; missing keys take their defaults, unknown keys are errors.
+    pub fn load(path: &Path) -> Result<Config> {
+        let text = std::fs::read_to_string(path).map_err(|e| Error::io(path, e))?;
+        Self::parse(&text, path)
+    }
+
+    /// Reads TOML text; `path` names it in errors.
+    pub fn parse(text: &str, path: &Path) -> Result<Config> {
+        let c: Config = from_toml(text, path)?;
+        c.validate().map_err(|e| match e {
+            Error::Options(m) => Error::parse(path, 0, m),
+            other => other,
+        })?;
+        Ok(c)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn defaults_are_the_papers() {
+        let c = Config::default();
+        assert_eq!(c.loops.similarity_threshold, 0.7);
+        assert_eq!(c.fingerprint.threshold(), -70.0);
+        // The paper's setting keeps the paper's graph.
+        let common = c.for_protocol(StartProtocol::Common);
+        assert_eq!(
+            common.fingerprint,
+            FingerprintConfig::new(-70.0, RssWeighting::Raw)
+        );
+        assert_eq!(common.motion.building_axes, Some(false));
+        assert_eq!(
+            (common.refit.enabled, common.chain.enabled),
+            (Some(false), Some(false))
+        );
+        assert_eq!(
+            c.for_protocol(StartProtocol::Unknown).fingerprint,
+            common.fingerprint
+        );
+        assert_eq!(c.model.bin_size, 0.2);
+        assert_eq!(c.turning.window, 40);
+        assert_eq!(c.turning.fitness_threshold, 0.5);
+        assert_eq!(c.turning.xy_variance, 5.0);
+        assert_eq!(c.loops.orientation_variance, 1000.0);
+    }
+}

@@ -1,0 +1,318 @@
+//! The keys the start protocol decides: each one row of [`PROTOCOL_KEYS`], which fills a config for a
+//! protocol, lists what a run chose otherwise than the paper, documents each key's defaults and tells a
+//! stage's notes from its warnings. Under the common start and `unknown` most take the paper's values;
+//! walks anchored at a waypoint each (crowdsourced walks, which the paper does not treat) get the
+//! beyond-the-paper methods that made the best anchored maps (`docs/PROTOCOLS.md`).
+use super::{Config, RssWeighting, StartProtocol};
+
+/// One protocol-decided key.
+pub struct ProtocolKey {
+    /// `section.key`, as the config spells it.
+    pub key: &'static str,
+    /// Whether a config leaves it unset (the protocol then decides).
+    pub unset: fn(&Config) -> bool,
+    /// Sets it, if unset, to the protocol's value.
+    pub fill: fn(&mut Config, StartProtocol),
+    /// Its value in a filled config, as printed.
+    pub show: fn(&Config) -> String,
+}
+
+/// The anchored protocol's RSS threshold, dBm: the localisation's fingerprints (`docs/PROTOCOLS.md`).
+pub const ANCHORED_RSS_THRESHOLD: f64 = -80.0;
+
+fn crowd(p: StartProtocol) -> bool {
+    p == StartProtocol::Anchored
+}
+
+/// Every protocol-decided key, in the order runs list them.
+pub const PROTOCOL_KEYS: &[ProtocolKey] = &[
+    ProtocolKey {
+        key: "motion.building_axes",
+        unset: |c| c.motion.building_axes.is_none(),
+        fill: |c, p| {
+            c.motion.building_axes.get_or_insert(crowd(p));
+        },
+        show: |c| c.motion.snaps_to_axes().to_string(),
+    },
+    ProtocolKey {
+        key: "refit.enabled",
+        unset: |c| c.refit.enabled.is_none(),
+        fill: |c, p| {
+            c.refit.enabled.get_or_insert(crowd(p));
+        },
+        show: |c| c.refit.is_enabled().to_string(),
+    },
+    ProtocolKey {
+        key: "chain.enabled",
+        unset: |c| c.chain.enabled.is_none(),
+        fill: |c, p| {
+            c.chain.enabled.get_or_insert(crowd(p));
+        },
+        show: |c| c.chain.is_enabled().to_string(),
+    },
+    ProtocolKey {
+        key: "fingerprint.weighting",
+        unset: |c| c.fingerprint.weighting.is_none(),
+        fill: |c, p| {
+            let w = if crowd(p) {
+                RssWeighting::Offset
+            } else {
+                RssWeighting::Raw
+            };
+            c.fingerprint.weighting.get_or_insert(w);
+        },
+        show: |c| c.fingerprint.weighting().name().to_string(),
+    },
+    ProtocolKey {
+        key: "fingerprint.rss_threshold",
+        unset: |c| c.fingerprint.rss_threshold.is_none(),
+        fill: |c, p| {
+            let t = if crowd(p) {
+                ANCHORED_RSS_THRESHOLD
+            } else {
+                super::FingerprintConfig::PAPER_THRESHOLD
+            };
+            c.fingerprint.rss_threshold.get_or_insert(t);
+        },
+        show: |c| c.fingerprint.threshold().to_string(),
+    },
+    // Each walk's prior holds it and loops only refine: the loops of one pair of walks share one
+    // loop's information. Under `unknown` the loops are what holds the walks together, and capping
+    // them loosened the simulated crowds.
+    ProtocolKey {
+        key: "loops.pair_cap",
+        unset: |c| c.loops.pair_cap.is_none(),
+        fill: |c, p| {
+            if crowd(p) {
+                c.loops.pair_cap.get_or_insert(1.0);
+            }
+        },
+        show: |c| {
+            c.loops
+                .pair_cap
+                .map_or("no limit".into(), |v| v.to_string())
+        },
+    },
+    // Walks that start apart are joined by WiFi alone, which can be wrong outright.
+    ProtocolKey {
+        key: "solver.loop_loss",
+        unset: |c| c.solver.loop_loss.is_none(),
+        fill: |c, p| {
+            if matches!(p, StartProtocol::Anchored | StartProtocol::Unknown) {
+                let l = c.placement.loop_loss;
+                c.solver.loop_loss.get_or_insert(l);
+            }
+        },
+        show: |c| {
+            c.solver.loop_loss.map_or("none".into(), |l| {
+                rfslam_graph::robust::RobustLoss::to_string(&l)
+            })
+        },
+    },
+];
+
+/// The row of `key`, if the protocol decides it.
+pub fn protocol_key(key: &str) -> Option<&'static ProtocolKey> {
+    PROTOCOL_KEYS.iter().find(|k| k.key == key)
+}
+
+/// `absent: the start protocol's default (start.protocol = anchored: -80; common and unknown: -70,
+/// the paper's)`: what the docs say of a protocol-decided key, from its row.
+pub fn default_clause(row: &ProtocolKey) -> String {
+    let order = [
+        StartProtocol::Anchored,
+        StartProtocol::Common,
+        StartProtocol::Unknown,
+    ];
+    let mut groups: Vec<(Vec<StartProtocol>, String)> = Vec::new();
+    for p in order {
+        let v = (row.show)(&Config::default().for_protocol(p));
+        match groups.iter_mut().find(|(_, g)| *g == v) {
+            Some((ps, _)) => ps.push(p),
+            None => groups.push((vec![p], v)),
+        }
+    }
+    let parts: Vec<String> = groups
+        .iter()
+        .map(|(ps, v)| {
+            let names: Vec<&str> = ps.iter().map(|p| p.name()).collect();
+            let paper = if ps.contains(&StartProtocol::Common) {
+                ", the paper's"
+            } else {
+                ""
+            };
+            format!("{}: {v}{paper}", names.join(" and "))
+        })
+        .collect();
+    format!(
+        "absent: the start protocol's default (start.protocol = {})",
+        parts.join("; ")
+    )
+}
+
+impl Config {
+    /// The configuration a run uses under `protocol`: every protocol-decided key left unset takes that
+    /// protocol's value; a key the config sets is kept.
+    pub fn for_protocol(&self, protocol: StartProtocol) -> Config {
+        let mut c = self.clone();
+        for row in PROTOCOL_KEYS {
+            (row.fill)(&mut c, protocol);
+        }
+        c.start.protocol = protocol;
+        c
+    }
+
+    /// The same configuration with the paper's value for every protocol-decided key it leaves unset,
+    /// its protocol unchanged: the paper's graph whatever the protocol, as `configs/anchored.toml`
+    /// pins it.
+    pub fn with_papers_methods(&self) -> Config {
+        let mut c = self.for_protocol(StartProtocol::Common);
+        c.start.protocol = self.start.protocol;
+        c
+    }
+
+    /// The keys this config leaves unset that `protocol` sets otherwise than the paper, as `key = value`.
+    pub fn protocol_choices(&self, protocol: StartProtocol) -> Vec<String> {
+        let (ours, paper) = (self.for_protocol(protocol), self.with_papers_methods());
+        PROTOCOL_KEYS
+            .iter()
+            .filter(|row| (row.unset)(self))
+            .filter_map(|row| {
+                let (a, b) = ((row.show)(&ours), (row.show)(&paper));
+                (a != b).then(|| format!("{} = {a}", row.key))
+            })
+            .collect()
+    }
+
+    /// Whether the protocol, not this config, decides `key`: what makes a stage that `key` turned on
+    /// and that found nothing to do say so as a note rather than a warning.
+    pub fn protocol_decides(&self, key: &str) -> bool {
+        protocol_key(key).is_some_and(|row| (row.unset)(self))
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::super::FingerprintConfig;
+    use super::*;
+    use rfslam_graph::robust::RobustLoss;
+    use std::path::Path;
+
+    #[test]
+    fn anchored_walks_default_to_the_best_measured_methods_and_keep_what_the_config_sets() {
+        let anchored = Config::default().for_protocol(StartProtocol::Anchored);
+        assert_eq!(anchored.start.protocol, StartProtocol::Anchored);
+        assert_eq!(
+            anchored.fingerprint,
+            FingerprintConfig::new(ANCHORED_RSS_THRESHOLD, RssWeighting::Offset)
+        );
+        assert_eq!(anchored.motion.building_axes, Some(true));
+        assert_eq!(
+            (anchored.refit.enabled, anchored.chain.enabled),
+            (Some(true), Some(true))
+        );
+        assert_eq!(
+            Config::default().protocol_choices(StartProtocol::Anchored),
+            [
+                "motion.building_axes = true",
+                "refit.enabled = true",
+                "chain.enabled = true",
+                "fingerprint.weighting = offset",
+                "fingerprint.rss_threshold = -80",
+                "loops.pair_cap = 1",
+                "solver.loop_loss = cauchy:1",
+            ]
+        );
+        assert!(Config::default()
+            .protocol_choices(StartProtocol::Common)
+            .is_empty());
+        assert_eq!(
+            Config::default().protocol_choices(StartProtocol::Unknown),
+            ["solver.loop_loss = cauchy:1"]
+        );
+        // What the file says is kept, and only that.
+        let read = Config::parse(
+            "[fingerprint]\nrss_threshold = -75.0\n[refit]\nenabled = false\n",
+            Path::new("c.toml"),
+        )
+        .unwrap();
+        let c = read.for_protocol(StartProtocol::Anchored);
+        assert_eq!(
+            c.fingerprint,
+            FingerprintConfig::new(-75.0, RssWeighting::Offset)
+        );
+        assert_eq!(
+            (c.refit.enabled, c.chain.enabled),
+            (Some(false), Some(true))
+        );
+        assert_eq!(
+            read.protocol_choices(StartProtocol::Anchored),
+            [
+                "motion.building_axes = true",
+                "chain.enabled = true",
+                "fingerprint.weighting = offset",
+                "loops.pair_cap = 1",
+                "solver.loop_loss = cauchy:1",
+            ]
+        );
+        assert!(read.protocol_decides("chain.enabled") && !read.protocol_decides("refit.enabled"));
+        assert!(!read.protocol_decides("loops.similarity_threshold"));
+        // Resolving twice changes nothing; a resolved config prints and reads back as itself.
+        assert_eq!(c.for_protocol(StartProtocol::Common), {
+            let mut d = c.clone();
+            d.start.protocol = StartProtocol::Common;
+            d
+        });
+        assert_eq!(
+            Config::parse(&c.to_commented_toml(), Path::new("p.toml")).unwrap(),
+            c
+        );
+        // The paper's methods whatever the protocol.
+        let paper = Config::default().for_protocol(StartProtocol::Anchored);
+        assert_eq!(
+            Config::default().with_papers_methods().fingerprint,
+            FingerprintConfig::new(FingerprintConfig::PAPER_THRESHOLD, RssWeighting::Raw)
+        );
+        assert_eq!(paper.solver.loop_loss, Some(RobustLoss::Cauchy(1.0)));
+    }
+
+    #[test]
+    fn loop_loss_defaults_by_protocol_and_switches_off() {
+        let parse = |t: &str| Config::parse(t, Path::new("c.toml")).unwrap();
+        let loss = |c: &Config, p| c.for_protocol(p).loop_loss();
+        assert_eq!(loss(&parse(""), StartProtocol::Common), None);
+        assert_eq!(
+            loss(&parse(""), StartProtocol::Anchored),
+            Some(RobustLoss::Cauchy(1.0))
+        );
+        let set = parse("[placement.loop_loss]\nloss = \"huber\"\nscale = 2.0\n");
+        assert_eq!(
+            loss(&set, StartProtocol::Unknown),
+            Some(RobustLoss::Huber(2.0))
+        );
+        for off in [
+            "[solver.loop_loss]\nloss = \"none\"\n",
+            "[placement.loop_loss]\nloss = \"none\"\n",
+        ] {
+            assert_eq!(loss(&parse(off), StartProtocol::Anchored), None, "{off}");
+        }
+        let mine = parse("[solver.loop_loss]\nloss = \"huber\"\nscale = 0.5\n");
+        assert_eq!(
+            loss(&mine, StartProtocol::Common),
+            Some(RobustLoss::Huber(0.5))
+        );
+    }
+
+    #[test]
+    fn the_docs_of_a_protocol_key_come_from_its_row() {
+        let row = protocol_key("fingerprint.rss_threshold").unwrap();
+        assert_eq!(
+            default_clause(row),
+            "absent: the start protocol's default (start.protocol = anchored: -80; common and unknown: -70, the paper's)"
+        );
+        assert_eq!(
+            default_clause(protocol_key("solver.loop_loss").unwrap()),
+            "absent: the start protocol's default (start.protocol = anchored and unknown: cauchy:1; common: none, the paper's)"
+        );
+    }
+}

@@ -1,0 +1,88 @@
+//! Which start protocol a run uses: `start.protocol = "auto"` resolved by the dataset.
+use crate::config::StartProtocol;
+use crate::dataset::Dataset;
+
+/// The protocol to run `ds` with: `Auto` resolved by the dataset, the others as they are; with why,
+/// when it was resolved.
+pub fn resolve(protocol: StartProtocol, ds: &Dataset) -> (StartProtocol, Option<&'static str>) {
+    if protocol != StartProtocol::Auto {
+        return (protocol, None);
+    }
+    if !ds.walks_start_apart {
+        return (
+            StartProtocol::Common,
+            Some("the users start together, as in the paper"),
+        );
+    }
+    // Placing a walk on a map of anchored walks beats placing walks on each other from WiFi alone
+    // (ILC F4: leave-one-out median 3.4 m, against 8 of 108 walks placed under `unknown`), as long
+    // as the anchored walks are enough to make a map.
+    let anchored = ds
+        .users
+        .iter()
+        .filter(|u| !u.ground_truth.is_empty())
+        .count();
+    if anchored == ds.users.len() {
+        (
+            StartProtocol::Anchored,
+            Some("the walks start apart and each has a ground-truth waypoint to start at"),
+        )
+    } else if anchored > 0 && 2 * anchored >= ds.users.len() {
+        (
+                StartProtocol::Anchored,
+                Some("the walks start apart and at least half have a ground-truth waypoint to start at; see start.unanchored for the others"),
+            )
+    } else {
+        (
+            StartProtocol::Unknown,
+            Some("the walks start apart and fewer than half have a ground-truth waypoint"),
+        )
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn auto_start_protocol_follows_the_dataset() {
+        use crate::dataset::{GroundTruth, UserLog};
+        let walk = |gt: bool| UserLog {
+            ground_truth: if gt {
+                vec![GroundTruth {
+                    t: 0.0,
+                    x: 1.0,
+                    y: 2.0,
+                }]
+            } else {
+                Vec::new()
+            },
+            ..Default::default()
+        };
+        let mut ds = Dataset {
+            users: vec![walk(true), walk(false), walk(false)],
+            ..Default::default()
+        };
+        let auto = StartProtocol::Auto;
+        assert_eq!(crate::config::Config::default().start.protocol, auto);
+        assert_eq!(resolve(auto, &ds).0, StartProtocol::Common);
+        ds.walks_start_apart = true;
+        // One of three walks anchored: too few for a map, so all are placed from WiFi.
+        assert_eq!(resolve(auto, &ds).0, StartProtocol::Unknown);
+        // Half anchored: the others are localised on their map.
+        ds.users.pop();
+        let (p, why) = resolve(auto, &ds);
+        assert_eq!(p, StartProtocol::Anchored);
+        assert!(why.unwrap().contains("at least half"), "{why:?}");
+        ds.users.pop();
+        assert_eq!(resolve(auto, &ds).0, StartProtocol::Anchored);
+        assert!(resolve(auto, &ds).1.unwrap().contains("each has"));
+        ds.users = vec![walk(false)];
+        assert_eq!(resolve(auto, &ds).0, StartProtocol::Unknown);
+        // A protocol that is set stays.
+        assert_eq!(
+            resolve(StartProtocol::Common, &ds),
+            (StartProtocol::Common, None)
+        );
+    }
+}

@@ -1,0 +1,316 @@
+//! The plots of a run folder (`plots/`): each walk over the floor, all walks with their loops, the
+//! variance model and the error distribution.
+use super::{safe, write};
+use crate::dataset::Dataset;
+use crate::error::Result;
+use crate::localize::LocalizedWalk;
+use crate::loops::LoopKind;
+use crate::pipeline::PipelineResult;
+use crate::plot::{Segments, Series, TrajectoryPlot, XyPlot, PALETTE};
+use rfslam_graph::variables::Pose2;
+use std::path::Path;
+
+/// `plots/`: each walk's own plot, all walks with their loops, the variance model and, with ground
+/// truth, the error distribution.
+pub(super) fn write_plots(r: &PipelineResult, ds: &Dataset, dir: &Path) -> Result<()> {
+    let plots = dir.join("plots");
+    std::fs::create_dir_all(&plots).map_err(|e| crate::Error::io(&plots, e))?;
+    let view = View::new(r, ds);
+    for t in 0..r.tracks.len() {
+        let p = view.user_plot(r, ds, t);
+        write(
+            &plots.join(format!("user_{}.svg", safe(&r.tracks[t].user))),
+            &p.render(),
+        )?;
+    }
+    for w in &r.localized {
+        let p = view.localized_plot(r, w);
+        write(
+            &plots.join(format!("user_{}.svg", safe(&w.track.user))),
+            &p.render(),
+        )?;
+    }
+    write(
+        &plots.join("all_users.svg"),
+        &view.all_users_plot(r, ds).render(),
+    )?;
+    write(
+        &plots.join("variance_model.svg"),
+        &variance_model_plot(r).render(),
+    )?;
+    if let Some(a) = r.accuracy.as_ref().filter(|a| !a.errors.is_empty()) {
+        write(&plots.join("errors.svg"), &error_plot(&ds.name, a).render())?;
+    }
+    Ok(())
+}
+
+/// How the plots draw: with ground truth, everything in its frame through the evaluation's alignments,
+/// over the floor's outlines.
+struct View {
+    /// The estimate's alignment and the raw odometry's.
+    estimate: Pose2,
+    odometry: Pose2,
+    floor: Vec<([f64; 2], [f64; 2])>,
+}
+
+impl View {
+    fn new(r: &PipelineResult, ds: &Dataset) -> Self {
+        let (estimate, odometry) = r
+            .accuracy
+            .as_ref()
+            .map_or((Pose2::IDENTITY, Pose2::IDENTITY), |a| {
+                (a.estimate_alignment, a.odometry_alignment)
+            });
+        let floor = ds
+            .floor_plan
+            .as_ref()
+            .map(|f| f.segments())
+            .unwrap_or_default();
+        View {
+            estimate,
+            odometry,
+            floor,
+        }
+    }
+
+    fn moved(a: &Pose2, p: &[Pose2]) -> Vec<[f64; 2]> {
+        p.iter().map(|q| a.transform_point([q.x, q.y])).collect()
+    }
+
+    /// The floor's outlines within 5 m of the plot's walks.
+    fn floor_around(&self, p: &mut TrajectoryPlot) {
+        if let Some([x0, y0, x1, y1]) = p.bounds() {
+            p.background =
+                crate::plot::clip_segments(&self.floor, [x0 - 5.0, y0 - 5.0, x1 + 5.0, y1 + 5.0]);
+        }
+    }
+
+    /// One walk: ground truth, raw odometry and estimate.
+    fn user_plot(&self, r: &PipelineResult, ds: &Dataset, t: usize) -> TrajectoryPlot {
+        let tr = &r.tracks[t];
+        let log = &ds.users[r.user_of_track[t]];
+        let odo: Vec<Pose2> = tr.nodes.iter().map(|n| n.pose).collect();
+        let mut p = TrajectoryPlot::new(&format!(
+            "{}: ground truth, raw odometry and estimate",
+            tr.user
+        ));
+        if !log.ground_truth.is_empty() {
+            p.series.push(Series::new(
+                "ground truth",
+                "#222222",
+                log.ground_truth.iter().map(|g| [g.x, g.y]).collect(),
+            ));
+        }
+        p.series.push(
+            Series::new("raw odometry", "#d62728", Self::moved(&self.odometry, &odo)).dashed(),
+        );
+        p.series.push(Series::new(
+            "estimate",
+            "#1f77b4",
+            Self::moved(&self.estimate, &r.estimate[t]),
+        ));
+        if let Some(c) = &r.covariances {
+            p.segments.push(Segments {
+                name: "95 % ellipses (solver.marginals)".into(),
+                color: "#1f77b4".into(),
+                segments: self.ellipses(&r.estimate[t], &c[t]),
+            });
+        }
+        self.floor_around(&mut p);
+        p
+    }
+
+    /// The 95 % ellipse of every 5th node's position covariance, as short segments in the plot's frame.
+    fn ellipses(&self, poses: &[Pose2], cov: &[[f64; 3]]) -> Vec<([f64; 2], [f64; 2])> {
+        // chi2 with 2 degrees of freedom at 0.95.
+        let k = 5.991f64.sqrt();
+        let mut out = Vec::new();
+        for (p, &[a, b, c]) in poses.iter().zip(cov).step_by(5) {
+            if a <= 0.0 {
+                continue;
+            }
+            // C = L L^T, so p + k L (cos, sin) traces the ellipse.
+            let (l11, l21) = (a.sqrt(), b / a.sqrt());
+            let l22 = (c - l21 * l21).max(0.0).sqrt();
+            let at = |phi: f64| {
+                let (s, co) = phi.sin_cos();
+                let q = [p.x + k * l11 * co, p.y + k * (l21 * co + l22 * s)];
+                self.estimate.transform_point(q)
+            };
+            let n = 24;
+            for i in 0..n {
+                let phi = |i: usize| std::f64::consts::TAU * i as f64 / n as f64;
+                out.push((at(phi(i)), at(phi(i + 1))));
+            }
+        }
+        out
+    }
+
+    /// A walk localised on the map, dashed in black, over the anchored walks' stretches around it: the
+    /// map it was placed on.
+    fn localized_plot(&self, r: &PipelineResult, w: &LocalizedWalk) -> TrajectoryPlot {
+        let placed = Self::moved(&self.estimate, &w.placed.poses);
+        let mut p = TrajectoryPlot::new(&format!(
+            "{}: localised on the map of the anchored walks (no waypoint)",
+            w.track.user
+        ));
+        p.series
+            .push(Series::new("localised on the map", "#000000", placed).dashed());
+        if let Some([x0, y0, x1, y1]) = p.bounds() {
+            let b = [x0 - 5.0, y0 - 5.0, x1 + 5.0, y1 + 5.0];
+            let inside =
+                |q: &[f64; 2]| q[0] >= b[0] && q[0] <= b[2] && q[1] >= b[1] && q[1] <= b[3];
+            let mut named = false;
+            for est in &r.estimate {
+                // Each stretch of the walk inside the box.
+                let pts = Self::moved(&self.estimate, est);
+                for run in pts.split(|q| !inside(q)).filter(|run| run.len() >= 2) {
+                    let name = if named {
+                        ""
+                    } else {
+                        "anchored walks (the map)"
+                    };
+                    named = true;
+                    p.series
+                        .insert(0, Series::new(name, "#9edae5", run.to_vec()));
+                }
+            }
+            p.background = crate::plot::clip_segments(&self.floor, b);
+        }
+        p
+    }
+
+    /// Every walk's estimate over the floor, the walks localised on the map dashed in black (placed on
+    /// the others, not solved with them), with the loops and chain links.
+    fn all_users_plot(&self, r: &PipelineResult, ds: &Dataset) -> TrajectoryPlot {
+        let mut all = TrajectoryPlot::new(&format!(
+            "{}: all users, estimate and loop closures",
+            ds.name
+        ));
+        all.background = self.floor.clone();
+        for (t, tr) in r.tracks.iter().enumerate() {
+            // A crowd of walks gets no legend entries (unnamed series are left out of it).
+            let name = if r.tracks.len() <= 40 {
+                tr.user.as_str()
+            } else {
+                ""
+            };
+            all.series.push(Series::new(
+                name,
+                PALETTE[t % PALETTE.len()],
+                Self::moved(&self.estimate, &r.estimate[t]),
+            ));
+        }
+        // A crowd names the localised walks once in the legend.
+        for (k, w) in r.localized.iter().enumerate() {
+            let name = if r.tracks.len() + r.localized.len() <= 40 {
+                format!("{} (localised on the map)", w.track.user)
+            } else if k == 0 {
+                "walks with no waypoint, localised on the map".into()
+            } else {
+                String::new()
+            };
+            all.series.push(
+                Series::new(
+                    &name,
+                    "#000000",
+                    Self::moved(&self.estimate, &w.placed.poses),
+                )
+                .dashed(),
+            );
+        }
+        let pos = |n: crate::loops::NodeRef| {
+            let p = r.estimate[n.track][n.node];
+            self.estimate.transform_point([p.x, p.y])
+        };
+        // Greys and black: no user's colour (PALETTE has neither).
+        for (kind, color, name) in [
+            (LoopKind::Fingerprint, "#7f7f7f", "fingerprint loops"),
+            (LoopKind::Turning, "#000000", "turning loops"),
+        ] {
+            let segs: Vec<_> = r
+                .loops
+                .iter()
+                .filter(|l| l.kind == kind)
+                .take(3000)
+                .map(|l| (pos(l.a), pos(l.b)))
+                .collect();
+            all.segments.push(Segments {
+                name: name.into(),
+                color: color.into(),
+                segments: segs,
+            });
+        }
+        if !r.chain.is_empty() {
+            let end = |t: usize| crate::loops::NodeRef {
+                track: t,
+                node: r.tracks[t].nodes.len() - 1,
+            };
+            let start = |t: usize| crate::loops::NodeRef { track: t, node: 0 };
+            all.segments.push(Segments {
+                name: "chain links (one phone's consecutive walks)".into(),
+                color: "#bcbd22".into(),
+                segments: r
+                    .chain
+                    .iter()
+                    .map(|c| (pos(end(c.from)), pos(start(c.to))))
+                    .collect(),
+            });
+        }
+        all
+    }
+}
+
+/// var(d|s): the RMS distance per bin over the training scatter.
+fn variance_model_plot(r: &PipelineResult) -> XyPlot {
+    let mut v = XyPlot {
+        title: format!(
+            "variance model: bin size {}, {} training pairs",
+            r.model.bin_size, r.model.training_pairs
+        ),
+        x_label: "similarity s".into(),
+        y_label: "distance d (m)".into(),
+        ..Default::default()
+    };
+    v.scatter.push((
+        "training pairs (s, d)".into(),
+        "#7f7f7f".into(),
+        r.model
+            .scatter
+            .iter()
+            .map(|&(s, d)| [s as f64, d as f64])
+            .collect(),
+    ));
+    let curve: Vec<[f64; 2]> = r
+        .model
+        .bins
+        .iter()
+        .flat_map(|b| [[b.lo, b.variance.sqrt()], [b.hi, b.variance.sqrt()]])
+        .collect();
+    v.lines.push(Series::new("sqrt var(d|s)", "#d62728", curve));
+    v
+}
+
+/// The distribution of the position errors at the ground-truth samples, the estimate's beside the raw
+/// odometry's (the accuracy table's first two rows, as curves).
+fn error_plot(name: &str, a: &crate::evaluate::Accuracy) -> XyPlot {
+    let est: Vec<f64> = a.errors.iter().map(|e| e.1).collect();
+    let odo: Vec<f64> = a.errors.iter().map(|e| e.2).collect();
+    // With building axes the odometry row is the snapped PDR (the measured one has no per-sample errors).
+    let odometry = a.odometry_label();
+    crate::plot::error_distribution(
+        &format!(
+            "{name}: position errors, {} samples{}",
+            est.len(),
+            if a.estimate_alignment == Pose2::IDENTITY {
+                ""
+            } else {
+                ", one rigid alignment"
+            }
+        ),
+        &[
+            (a.estimate.legend("C-SLAM-RF"), "#1f77b4", &est),
+            (a.odometry.legend(odometry), "#d62728", &odo),
+        ],
+    )
+}

@@ -1,0 +1,271 @@
+//! The run folder's tables: each walk's trajectory, the loops and the radio map, as CSV (one header
+//! constant per file, written with `csv::Writer`, so names are quoted where they must be) and the
+//! radio map also as JSON.
+use super::safe;
+use crate::dataset::Dataset;
+use crate::error::{Error, Result};
+use crate::evaluate::ground_truth_at;
+use crate::loops::LoopKind;
+use crate::pipeline::PipelineResult;
+use serde::Serialize;
+use std::path::Path;
+
+fn io(path: &Path) -> impl Fn(std::io::Error) -> Error + '_ {
+    move |e| Error::io(path, e)
+}
+
+/// The columns of `trajectories/NAME.csv` (and, with `solver.marginals`, [`COVARIANCE_COLUMNS`]).
+pub const TRAJECTORY_HEADER: [&str; 9] = [
+    "t",
+    "x",
+    "y",
+    "theta",
+    "odometry_x",
+    "odometry_y",
+    "odometry_theta",
+    "truth_x",
+    "truth_y",
+];
+
+/// A node's position covariance, m^2, appended to its trajectory and radio-map rows with
+/// `solver.marginals`.
+pub const COVARIANCE_COLUMNS: [&str; 3] = ["cov_xx", "cov_xy", "cov_yy"];
+
+/// The columns of `loops.csv`: every loop, track link and chain link.
+pub const LOOPS_HEADER: [&str; 8] = [
+    "kind",
+    "user_a",
+    "t_a",
+    "user_b",
+    "t_b",
+    "similarity",
+    "xy_variance",
+    "fitness",
+];
+
+/// The columns of `radio_map.csv`: one row per reading (and [`COVARIANCE_COLUMNS`] with
+/// `solver.marginals`).
+pub const RADIO_MAP_HEADER: [&str; 6] = ["user", "t", "x", "y", "bssid", "rss_dbm"];
+
+/// A CSV file being written, its errors naming it.
+struct Table<'a> {
+    path: &'a Path,
+    w: csv::Writer<std::io::BufWriter<std::fs::File>>,
+}
+
+impl<'a> Table<'a> {
+    fn create(path: &'a Path, header: &[&str], covariances: bool) -> Result<Self> {
+        let file = std::fs::File::create(path).map_err(io(path))?;
+        let w = csv::WriterBuilder::new()
+            .flexible(false)
+            .from_writer(std::io::BufWriter::with_capacity(1 << 20, file));
+        let mut t = Table { path, w };
+        let cov: &[&str] = if covariances {
+            &COVARIANCE_COLUMNS
+        } else {
+            &[]
+        };
+        t.row(header.iter().chain(cov))?;
+        Ok(t)
+    }
+
+    fn row<I, T>(&mut self, fields: I) -> Result<()>
+    where
+        I: IntoIterator<Item = T>,
+        T: AsRef<[u8]>,
+    {
+        self.w
+            .write_record(fields)
+            .map_err(|e| Error::Invalid(format!("{}: {e}", self.path.display())))
+    }
+
+    fn finish(mut self) -> Result<()> {
+        self.w.flush().map_err(io(self.path))
+    }
+}
+
+/// Node `k` of track `t`'s covariance `[xx, xy, yy]` as fields, with `solver.marginals`.
+fn covariance_fields(r: &PipelineResult, t: usize, k: usize) -> Vec<String> {
+    r.covariances
+        .as_ref()
+        .map_or(Vec::new(), |c| c[t][k].iter().map(f64::to_string).collect())
+}
+
+/// One CSV per walk: estimate, odometry and ground truth at every node; the walks localised on the map
+/// too (no truth, by construction).
+pub(super) fn write_trajectories(r: &PipelineResult, ds: &Dataset, traj: &Path) -> Result<()> {
+    let cov = r.covariances.is_some();
+    for (t, tr) in r.tracks.iter().enumerate() {
+        let log = &ds.users[r.user_of_track[t]];
+        let path = traj.join(format!("{}.csv", safe(&tr.user)));
+        let mut w = Table::create(&path, &TRAJECTORY_HEADER, cov)?;
+        for (k, n) in tr.nodes.iter().enumerate() {
+            let e = r.estimate[t][k];
+            let g = ground_truth_at(&log.ground_truth, n.t);
+            let mut row: Vec<String> = [n.t, e.x, e.y, e.theta, n.pose.x, n.pose.y, n.pose.theta]
+                .iter()
+                .map(f64::to_string)
+                .collect();
+            row.push(g.map_or(String::new(), |g| g[0].to_string()));
+            row.push(g.map_or(String::new(), |g| g[1].to_string()));
+            row.extend(covariance_fields(r, t, k));
+            w.row(&row)?;
+        }
+        w.finish()?;
+    }
+    // Walks with no waypoint, placed on the map: no truth, by construction; not in the graph, so no
+    // covariance either.
+    for wk in &r.localized {
+        let path = traj.join(format!("{}.csv", safe(&wk.track.user)));
+        let mut w = Table::create(&path, &TRAJECTORY_HEADER, cov)?;
+        for (n, e) in wk.track.nodes.iter().zip(&wk.placed.poses) {
+            let mut row: Vec<String> = [n.t, e.x, e.y, e.theta, n.pose.x, n.pose.y, n.pose.theta]
+                .iter()
+                .map(f64::to_string)
+                .collect();
+            let blanks = if cov { 5 } else { 2 };
+            row.extend(std::iter::repeat_n(String::new(), blanks));
+            w.row(&row)?;
+        }
+        w.finish()?;
+    }
+    Ok(())
+}
+
+/// Every loop, track link and chain link: kind, the two ends, similarity, variance, ICP fitness.
+pub(super) fn write_loops(r: &PipelineResult, path: &Path) -> Result<()> {
+    let mut w = Table::create(path, &LOOPS_HEADER, false)?;
+    for l in &r.loops {
+        let (ta, tb) = (&r.tracks[l.a.track], &r.tracks[l.b.track]);
+        let kind = match l.kind {
+            LoopKind::Fingerprint => "fingerprint",
+            LoopKind::Turning => "turning",
+        };
+        w.row([
+            kind.to_string(),
+            ta.user.clone(),
+            ta.nodes[l.a.node].t.to_string(),
+            tb.user.clone(),
+            tb.nodes[l.b.node].t.to_string(),
+            l.similarity.to_string(),
+            l.xy_variance.to_string(),
+            l.fitness.map_or(String::new(), |f| f.to_string()),
+        ])?;
+    }
+    for &(a, t, var) in &r.links {
+        let (ta, tb) = (&r.tracks[a], &r.tracks[t]);
+        w.row([
+            "track_link".to_string(),
+            ta.user.clone(),
+            ta.nodes[0].t.to_string(),
+            tb.user.clone(),
+            tb.nodes[0].t.to_string(),
+            String::new(),
+            var.to_string(),
+            String::new(),
+        ])?;
+    }
+    for c in &r.chain {
+        let (a, b) = (&r.tracks[c.from], &r.tracks[c.to]);
+        w.row([
+            "chain_link".to_string(),
+            a.user.clone(),
+            a.nodes[a.nodes.len() - 1].t.to_string(),
+            b.user.clone(),
+            b.nodes[0].t.to_string(),
+            String::new(),
+            (c.sigma * c.sigma).to_string(),
+            String::new(),
+        ])?;
+    }
+    w.finish()
+}
+
+pub(super) fn write_radio_map(r: &PipelineResult, ds: &Dataset, dir: &Path) -> Result<()> {
+    // A crowd's map is gigabytes: both files are streamed, side by side.
+    let (csv, json) = rayon::join(
+        || write_radio_map_csv(r, ds, &dir.join("radio_map.csv")),
+        || write_radio_map_json(r, ds, &dir.join("radio_map.json")),
+    );
+    csv.and(json)
+}
+
+/// One row per reading (all readings of each scan, not only those above theta_r).
+fn write_radio_map_csv(r: &PipelineResult, ds: &Dataset, path: &Path) -> Result<()> {
+    let mut w = Table::create(path, &RADIO_MAP_HEADER, r.covariances.is_some())?;
+    let mut f = ryu::Buffer::new();
+    let mut row: Vec<String> = Vec::new();
+    for (t, tr) in r.tracks.iter().enumerate() {
+        let log = &ds.users[r.user_of_track[t]];
+        for (k, n) in tr.nodes.iter().enumerate() {
+            let p = r.estimate[t][k];
+            // The node's part of every row, formatted once.
+            let node: Vec<String> = std::iter::once(tr.user.clone())
+                .chain([n.t, p.x, p.y].iter().map(|v| f.format(*v).to_string()))
+                .collect();
+            let tail = covariance_fields(r, t, k);
+            for rd in &log.scans[n.scan].readings {
+                row.clear();
+                row.extend(node.iter().cloned());
+                row.push(ds.bssids.name(rd.bssid).to_string());
+                row.push(f.format(rd.rss_dbm).to_string());
+                row.extend(tail.iter().cloned());
+                w.row(&row)?;
+            }
+        }
+    }
+    w.finish()
+}
+
+fn write_radio_map_json(r: &PipelineResult, ds: &Dataset, path: &Path) -> Result<()> {
+    #[derive(Serialize)]
+    struct Entry<'a> {
+        user: &'a str,
+        t: f64,
+        x: f64,
+        y: f64,
+        theta: f64,
+        /// With `solver.marginals`: the position covariance `[xx, xy, yy]`, m^2.
+        #[serde(skip_serializing_if = "Option::is_none")]
+        cov: Option<[f64; 3]>,
+        /// `[bssid index, rss dBm]`, all readings of the scan (not only those above theta_r).
+        readings: Vec<(u32, f64)>,
+    }
+    #[derive(Serialize)]
+    struct RadioMap<'a> {
+        frame: &'static str,
+        bssids: Vec<&'a str>,
+        /// How the run read fingerprints from the readings (`rfslam localize` reads walks the same way).
+        fingerprint: &'a crate::config::FingerprintConfig,
+        fingerprints: Vec<Entry<'a>>,
+    }
+    let mut map = RadioMap {
+        frame: super::report::frame_of(r.protocol),
+        fingerprint: &r.config.fingerprint,
+        bssids: (0..ds.bssids.len() as u32)
+            .map(|i| ds.bssids.name(i))
+            .collect(),
+        fingerprints: Vec::new(),
+    };
+    for (t, tr) in r.tracks.iter().enumerate() {
+        let log = &ds.users[r.user_of_track[t]];
+        for (k, n) in tr.nodes.iter().enumerate() {
+            let p = r.estimate[t][k];
+            let scan = &log.scans[n.scan];
+            map.fingerprints.push(Entry {
+                user: &tr.user,
+                t: n.t,
+                x: p.x,
+                y: p.y,
+                theta: p.theta,
+                cov: r.covariances.as_ref().map(|c| c[t][k]),
+                readings: scan.readings.iter().map(|r| (r.bssid, r.rss_dbm)).collect(),
+            });
+        }
+    }
+    use std::io::Write as _;
+    let file = std::fs::File::create(path).map_err(io(path))?;
+    let mut w = std::io::BufWriter::with_capacity(1 << 20, file);
+    serde_json::to_writer(&mut w, &map).map_err(|e| Error::io(path, std::io::Error::other(e)))?;
+    w.flush().map_err(io(path))
+}
