@@ -55,6 +55,8 @@ fn every_shipped_config_is_what_its_name_says() {
     assert_eq!(shipped("anchored_axes_refit_chain.toml"), refit);
     refit.fingerprint = FingerprintConfig::new(-80.0, RssWeighting::Offset);
     assert_eq!(shipped("anchored_axes_refit_chain_offset.toml"), refit);
+    refit.loops.method = Some(rfslam::config::LoopMethod::Consensus);
+    assert_eq!(shipped("anchored_consensus.toml"), refit);
     // The best of them is what the anchored protocol does when nothing is set.
     assert_eq!(
         short_walks(StartProtocol::Anchored).for_protocol(StartProtocol::Anchored),

@@ -873,13 +873,14 @@ fn anchored_walks_on_real_floors_end_better_than_their_dead_reckoning() {
             a.odometry.rmse
         );
         // Nothing set (what `rfslam run FLOOR` does): the protocol chosen from the floor, and under it
-        // all of the above, with the paper's turning window of 40. Measured: F4 2.86 m (36.2 % below the
-        // raw PDR), B1 3.31 m (30.9 %).
+        // all of the above with the consensus loops (docs/LOOPS.md) and the paper's turning window of
+        // 40. Measured: F4 3.01 m (32.8 % below the raw PDR), B1 3.56 m (25.7 %; 3.31 m, 30.9 %, with the
+        // paper's loops: the consensus loops are right far more often but move B1's walks less well).
         let mut plain = PipelineOptions::default();
         plain.config.solver.backend = "rust".into();
         let rd = run(&ds, &plain).unwrap();
         assert_eq!(rd.protocol, StartProtocol::Anchored);
-        assert_eq!(rd.protocol_choices.len(), 7, "{:?}", rd.protocol_choices);
+        assert_eq!(rd.protocol_choices.len(), 6, "{:?}", rd.protocol_choices);
         assert!(rd.notes.is_empty(), "{:?}", rd.notes);
         let h = rd.accuracy.unwrap();
         eprintln!(
@@ -891,11 +892,16 @@ fn anchored_walks_on_real_floors_end_better_than_their_dead_reckoning() {
             Some(a.odometry.rmse)
         );
         assert!(
-            h.estimate.rmse < 0.70 * a.odometry.rmse,
+            h.estimate.rmse < 0.76 * a.odometry.rmse,
             "{floor}: {} vs raw {}",
             h.estimate.rmse,
             a.odometry.rmse
         );
+        // And the loops are right: measured 70.8 / 73.4 % within 5 m, 95.3 / 96.9 % within 10 m, 94.8 /
+        // 94.0 % inside their own 95 % ellipse (B1 / F4).
+        let p = &rd.loop_precision.as_ref().unwrap()[0];
+        assert!(p.within_5m > 0.70 && p.within_10m > 0.95, "{floor}: {p:?}");
+        assert!((0.92..0.97).contains(&p.inside_own_95), "{floor}: {p:?}");
     }
 }
 

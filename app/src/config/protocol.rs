@@ -3,7 +3,7 @@
 //! stage's notes from its warnings. Under the common start and `unknown` most take the paper's values;
 //! walks anchored at a waypoint each (crowdsourced walks, which the paper does not treat) get the
 //! beyond-the-paper methods that made the best anchored maps (`docs/PROTOCOLS.md`).
-use super::{Config, RssWeighting, StartProtocol};
+use super::{Config, LoopMethod, RssWeighting, StartProtocol};
 
 /// One protocol-decided key.
 pub struct ProtocolKey {
@@ -15,6 +15,9 @@ pub struct ProtocolKey {
     pub fill: fn(&mut Config, StartProtocol),
     /// Its value in a filled config, as printed.
     pub show: fn(&Config) -> String,
+    /// A method (beyond the paper under some protocol), rather than a policy of how the protocol weighs
+    /// edges: `with_papers_methods` gives methods the paper's value and leaves policies to the protocol.
+    pub method: bool,
 }
 
 /// The anchored protocol's RSS threshold, dBm: the localisation's fingerprints (`docs/PROTOCOLS.md`).
@@ -33,6 +36,7 @@ pub const PROTOCOL_KEYS: &[ProtocolKey] = &[
             c.motion.building_axes.get_or_insert(crowd(p));
         },
         show: |c| c.motion.snaps_to_axes().to_string(),
+        method: true,
     },
     ProtocolKey {
         key: "refit.enabled",
@@ -41,6 +45,7 @@ pub const PROTOCOL_KEYS: &[ProtocolKey] = &[
             c.refit.enabled.get_or_insert(crowd(p));
         },
         show: |c| c.refit.is_enabled().to_string(),
+        method: true,
     },
     ProtocolKey {
         key: "chain.enabled",
@@ -49,6 +54,7 @@ pub const PROTOCOL_KEYS: &[ProtocolKey] = &[
             c.chain.enabled.get_or_insert(crowd(p));
         },
         show: |c| c.chain.is_enabled().to_string(),
+        method: true,
     },
     ProtocolKey {
         key: "fingerprint.weighting",
@@ -62,6 +68,7 @@ pub const PROTOCOL_KEYS: &[ProtocolKey] = &[
             c.fingerprint.weighting.get_or_insert(w);
         },
         show: |c| c.fingerprint.weighting().name().to_string(),
+        method: true,
     },
     ProtocolKey {
         key: "fingerprint.rss_threshold",
@@ -75,6 +82,23 @@ pub const PROTOCOL_KEYS: &[ProtocolKey] = &[
             c.fingerprint.rss_threshold.get_or_insert(t);
         },
         show: |c| c.fingerprint.threshold().to_string(),
+        method: true,
+    },
+    // Anchored walks' dead reckoning puts two walks' nodes within a few metres of where they are: a
+    // gate there is what makes real WiFi loops right (docs/LOOPS.md). Without anchors there is none.
+    ProtocolKey {
+        key: "loops.method",
+        unset: |c| c.loops.method.is_none(),
+        fill: |c, p| {
+            let m = if crowd(p) {
+                LoopMethod::Consensus
+            } else {
+                LoopMethod::Paper
+            };
+            c.loops.method.get_or_insert(m);
+        },
+        show: |c| c.loops.method().name().to_string(),
+        method: true,
     },
     // Each walk's prior holds it and loops only refine: the loops of one pair of walks share one
     // loop's information. Under `unknown` the loops are what holds the walks together, and capping
@@ -92,6 +116,7 @@ pub const PROTOCOL_KEYS: &[ProtocolKey] = &[
                 .pair_cap
                 .map_or("no limit".into(), |v| v.to_string())
         },
+        method: false,
     },
     // Walks that start apart are joined by WiFi alone, which can be wrong outright.
     ProtocolKey {
@@ -108,6 +133,7 @@ pub const PROTOCOL_KEYS: &[ProtocolKey] = &[
                 rfslam_graph::robust::RobustLoss::to_string(&l)
             })
         },
+        method: false,
     },
 ];
 
@@ -162,21 +188,26 @@ impl Config {
         c
     }
 
-    /// The same configuration with the paper's value for every protocol-decided key it leaves unset,
-    /// its protocol unchanged: the paper's graph whatever the protocol, as `configs/anchored.toml`
-    /// pins it.
+    /// The same configuration with the paper's value for every method it leaves unset (the policies
+    /// left to its protocol, as a run fills them): the paper's graph whatever the protocol, as
+    /// `configs/anchored.toml` pins it.
     pub fn with_papers_methods(&self) -> Config {
-        let mut c = self.for_protocol(StartProtocol::Common);
-        c.start.protocol = self.start.protocol;
+        let mut c = self.clone();
+        for row in PROTOCOL_KEYS.iter().filter(|r| r.method) {
+            (row.fill)(&mut c, StartProtocol::Common);
+        }
         c
     }
 
-    /// The keys this config leaves unset that `protocol` sets otherwise than the paper, as `key = value`.
+    /// The methods this config leaves unset that `protocol` sets otherwise than the paper, as
+    /// `key = value`.
     pub fn protocol_choices(&self, protocol: StartProtocol) -> Vec<String> {
-        let (ours, paper) = (self.for_protocol(protocol), self.with_papers_methods());
+        let mut paper = self.with_papers_methods();
+        paper.start.protocol = protocol;
+        let (ours, paper) = (self.for_protocol(protocol), paper.for_protocol(protocol));
         PROTOCOL_KEYS
             .iter()
-            .filter(|row| (row.unset)(self))
+            .filter(|row| row.method && (row.unset)(self))
             .filter_map(|row| {
                 let (a, b) = ((row.show)(&ours), (row.show)(&paper));
                 (a != b).then(|| format!("{} = {a}", row.key))
@@ -219,17 +250,15 @@ mod tests {
                 "chain.enabled = true",
                 "fingerprint.weighting = offset",
                 "fingerprint.rss_threshold = -80",
-                "loops.pair_cap = 1",
-                "solver.loop_loss = cauchy:1",
+                "loops.method = consensus",
             ]
         );
         assert!(Config::default()
             .protocol_choices(StartProtocol::Common)
             .is_empty());
-        assert_eq!(
-            Config::default().protocol_choices(StartProtocol::Unknown),
-            ["solver.loop_loss = cauchy:1"]
-        );
+        assert!(Config::default()
+            .protocol_choices(StartProtocol::Unknown)
+            .is_empty());
         // What the file says is kept, and only that.
         let read = Config::parse(
             "[fingerprint]\nrss_threshold = -75.0\n[refit]\nenabled = false\n",
@@ -251,8 +280,7 @@ mod tests {
                 "motion.building_axes = true",
                 "chain.enabled = true",
                 "fingerprint.weighting = offset",
-                "loops.pair_cap = 1",
-                "solver.loop_loss = cauchy:1",
+                "loops.method = consensus",
             ]
         );
         assert!(read.protocol_decides("chain.enabled") && !read.protocol_decides("refit.enabled"));
@@ -267,13 +295,18 @@ mod tests {
             Config::parse(&c.to_commented_toml(), Path::new("p.toml")).unwrap(),
             c
         );
-        // The paper's methods whatever the protocol.
-        let paper = Config::default().for_protocol(StartProtocol::Anchored);
+        // The paper's methods whatever the protocol; the protocol's policies as it fills them.
+        let mut anchored = Config::default();
+        anchored.start.protocol = StartProtocol::Anchored;
+        let paper = anchored.with_papers_methods();
         assert_eq!(
-            Config::default().with_papers_methods().fingerprint,
+            paper.fingerprint,
             FingerprintConfig::new(FingerprintConfig::PAPER_THRESHOLD, RssWeighting::Raw)
         );
-        assert_eq!(paper.solver.loop_loss, Some(RobustLoss::Cauchy(1.0)));
+        assert_eq!(paper.solver.loop_loss, None);
+        let run = paper.for_protocol(StartProtocol::Anchored);
+        assert_eq!(run.solver.loop_loss, Some(RobustLoss::Cauchy(1.0)));
+        assert_eq!(run.loops.pair_cap, Some(1.0));
     }
 
     #[test]

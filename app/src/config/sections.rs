@@ -113,9 +113,33 @@ impl Default for ModelConfig {
     }
 }
 
+/// How loop closures are found.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum LoopMethod {
+    /// The paper's: fingerprint pairs similar to at least theta_s within the odometric and heading gates.
+    Paper,
+    /// Beyond the paper, for walks anchored apart (`crate::loops::consensus`): each node's most similar
+    /// node of every walk within a few metres in the anchored dead reckoning, kept where a walk pair's
+    /// matches agree on one offset.
+    Consensus,
+}
+
+impl LoopMethod {
+    /// As the config spells it.
+    pub fn name(self) -> &'static str {
+        match self {
+            LoopMethod::Paper => "paper",
+            LoopMethod::Consensus => "consensus",
+        }
+    }
+}
+
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct LoopConfig {
+    /// `None`: the start protocol's default.
+    pub method: Option<LoopMethod>,
     pub similarity_threshold: f64,
     pub max_distance: f64,
     pub max_heading_difference: f64,
@@ -124,13 +148,33 @@ pub struct LoopConfig {
     pub link_tracks: bool,
     pub max_per_node: usize,
     /// Beyond the paper: the information the loops of one pair of tracks carry together, in loops;
-    /// `None`: the protocol's default (`Config::pair_cap`).
+    /// `None`: the protocol's default.
     pub pair_cap: Option<f64>,
+    /// The consensus method's gate on the anchored dead reckoning, m.
+    pub gate: f64,
+    /// The consensus method sums each fingerprint with this many scans either side in its walk.
+    pub smoothing: usize,
+    /// The consensus method's candidates are at least this similar.
+    pub min_similarity: f64,
+    /// A walk pair's candidates agree when their offsets lie within this of each other, m.
+    pub consensus_radius: f64,
+    /// A walk pair is kept when its agreeing candidates hold this many distinct nodes of each walk.
+    pub min_inlier_nodes: usize,
+    /// The consensus method's loops take this times var(d|s) as their position variance.
+    pub variance_scale: f64,
+}
+
+impl LoopConfig {
+    /// `method`, else the paper's (as read alone; `Config::for_protocol` gives the protocol's).
+    pub fn method(&self) -> LoopMethod {
+        self.method.unwrap_or(LoopMethod::Paper)
+    }
 }
 
 impl Default for LoopConfig {
     fn default() -> Self {
         LoopConfig {
+            method: None,
             similarity_threshold: 0.7,
             max_distance: 50.0,
             max_heading_difference: 0.3,
@@ -139,6 +183,12 @@ impl Default for LoopConfig {
             link_tracks: true,
             max_per_node: 3,
             pair_cap: None,
+            gate: 5.0,
+            smoothing: 1,
+            min_similarity: 0.5,
+            consensus_radius: 4.0,
+            min_inlier_nodes: 2,
+            variance_scale: 0.1,
         }
     }
 }

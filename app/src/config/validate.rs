@@ -96,6 +96,31 @@ impl Config {
                 self.motion.axis_min_strength
             ));
         }
+        let l = &self.loops;
+        for (k, v) in [
+            ("loops.gate", l.gate),
+            ("loops.consensus_radius", l.consensus_radius),
+            ("loops.variance_scale", l.variance_scale),
+        ] {
+            if !(v.is_finite() && v > 0.0) {
+                return Err(format!("{k} must be positive, got {v}"));
+            }
+        }
+        if !(0.0..=1.0).contains(&l.min_similarity) {
+            return Err(format!(
+                "loops.min_similarity must be in [0, 1], got {}",
+                l.min_similarity
+            ));
+        }
+        if l.min_inlier_nodes == 0 {
+            return Err("loops.min_inlier_nodes must be at least 1".into());
+        }
+        if l.smoothing > 10 {
+            return Err(format!(
+                "loops.smoothing must be at most 10 scans, got {}",
+                l.smoothing
+            ));
+        }
         if let Some(c) = self.loops.pair_cap {
             if !(c.is_finite() && c > 0.0) {
                 return Err(format!("loops.pair_cap must be positive, got {c}"));

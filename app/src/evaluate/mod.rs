@@ -5,6 +5,7 @@ use crate::motion::{interpolate_pose, MotionNoise, Pdr, Track};
 use rfslam_graph::variables::Pose2;
 use serde::Serialize;
 
+pub mod loops;
 pub mod relative;
 
 /// Summary of a set of position errors, metres.

@@ -129,6 +129,8 @@ pub struct PipelineResult {
     /// Optimised node poses per track.
     pub estimate: Vec<Vec<Pose2>>,
     pub accuracy: Option<Accuracy>,
+    /// With ground truth: how far apart, in truth, the two ends of each kept loop are.
+    pub loop_precision: Option<Vec<crate::evaluate::loops::LoopPrecision>>,
     pub counts: Counts,
     pub times: StageTimes,
     pub warnings: Vec<String>,
@@ -249,8 +251,11 @@ pub fn run(ds: &Dataset, opts: &PipelineOptions) -> Result<PipelineResult> {
     let mut fingerprints = s.run(Step::Fingerprints, |w| {
         radio::fingerprints(ds, &tracks, &user_of_track, cfg, w)
     });
+    // The fingerprints loops are found with (and var(d|s) is learned on).
+    let mut loop_fps = radio::loop_fingerprints(&fingerprints, cfg);
     let model = s.run(Step::Training, |w| {
-        radio::model(ds, &tracks, &fingerprints, opts.model.as_ref(), cfg, w)
+        let fps = loop_fps.as_ref().unwrap_or(&fingerprints);
+        radio::model(ds, &tracks, fps, opts.model.as_ref(), cfg, w)
     })?;
 
     // What joins the walks besides the loops, by start protocol.
@@ -281,12 +286,14 @@ pub fn run(ds: &Dataset, opts: &PipelineOptions) -> Result<PipelineResult> {
             )
         })?;
         (placement, unplaced, placed_pairs) = (Some(p.placement), p.unplaced, p.pairs);
+        loop_fps = radio::loop_fingerprints(&fingerprints, cfg);
     }
     let (chain, free_links) =
         joins::chain_walks(ds, &tracks, &user_of_track, &free, cfg, &mut s.warnings);
 
-    let candidates = s.run(Step::LoopDetection, |_| {
-        loops::find_candidates(&tracks, &fingerprints, &cfg.loops)
+    let candidates = s.run(Step::LoopDetection, |_| match &loop_fps {
+        Some(fps) => loops::consensus_candidates(&tracks, fps, &cfg.loops),
+        None => loops::find_candidates(&tracks, &fingerprints, &cfg.loops),
     });
     let (turns, loop_edges) = s.run(Step::TurningMatching, |w| {
         pose_graph::turning_loops(&candidates, &tracks, &model, cfg, w)
@@ -355,14 +362,17 @@ pub fn run(ds: &Dataset, opts: &PipelineOptions) -> Result<PipelineResult> {
     };
 
     let logs: Vec<&UserLog> = user_of_track.iter().map(|&u| &ds.users[u]).collect();
-    let accuracy = s.run(Step::Evaluation, |_| {
-        evaluate(
-            &tracks,
-            &estimate,
-            &logs,
-            measured.as_deref(),
-            frames.as_ref(),
-            cfg,
+    let (accuracy, loop_precision) = s.run(Step::Evaluation, |_| {
+        (
+            evaluate(
+                &tracks,
+                &estimate,
+                &logs,
+                measured.as_deref(),
+                frames.as_ref(),
+                cfg,
+            ),
+            crate::evaluate::loops::loop_precision(&loop_edges, &tracks, &logs),
         )
     });
     let mut times = s.times;
@@ -442,6 +452,7 @@ pub fn run(ds: &Dataset, opts: &PipelineOptions) -> Result<PipelineResult> {
         protocol_reason,
         estimate,
         accuracy,
+        loop_precision,
         counts,
         times,
         warnings,

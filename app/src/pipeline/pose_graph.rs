@@ -1,7 +1,7 @@
 //! The loop stages' last step and the pose graph: loop candidates classified into fingerprint and
 //! turning loops, then one SE(2) graph of odometry, loops, anchors or track links, and chain links.
 use crate::chain::ChainLink;
-use crate::config::{Config, StartProtocol};
+use crate::config::{Config, LoopMethod, StartProtocol};
 use crate::dataset::{Dataset, UserLog};
 use crate::edges::EdgeGroup;
 use crate::error::{Error, Result};
@@ -25,7 +25,11 @@ pub(super) fn turning_loops(
     warnings: &mut Vec<String>,
 ) -> (Vec<Vec<Turn>>, Vec<LoopEdge>) {
     let turns = loops::detect_turns(tracks, &cfg.turning);
-    let mut loop_edges = loops::classify(candidates, tracks, &turns, model, &cfg.turning);
+    let scale = match cfg.loops.method() {
+        LoopMethod::Consensus => cfg.loops.variance_scale,
+        LoopMethod::Paper => 1.0,
+    };
+    let mut loop_edges = loops::classify(candidates, tracks, &turns, model, scale, &cfg.turning);
     if let Some(cap) = cfg.loops.pair_cap {
         loops::share_pair_information(&mut loop_edges, cap);
     }
@@ -108,8 +112,8 @@ fn weakly_oriented_tracks(
         held[t].push(([p.x, p.y], var));
     };
     for l in loops.iter().filter(|l| l.a.track != l.b.track) {
-        hold(l.a.track, l.a.node, l.xy_variance);
-        hold(l.b.track, l.b.node, l.xy_variance);
+        hold(l.a.track, l.a.node, l.graph_variance());
+        hold(l.b.track, l.b.node, l.graph_variance());
     }
     for &(a, b, var) in links {
         hold(a, 0, var);
@@ -224,7 +228,7 @@ fn build_graph(
                 Some(vid(l.a.track, l.a.node)),
                 vid(l.b.track, l.b.node),
                 Pose2::IDENTITY,
-                loop_information(l.xy_variance, orient)?,
+                loop_information(l.graph_variance(), orient)?,
             )
             .map_err(|e| Error::Invalid(format!("loop edge: {e}")))?;
     }

@@ -1,6 +1,6 @@
 //! The fingerprint and model-training stages: a fingerprint at every node, and var(d|s) learned from
 //! short-term odometry (or given).
-use crate::config::Config;
+use crate::config::{Config, LoopMethod};
 use crate::dataset::Dataset;
 use crate::error::{Error, Result};
 use crate::fingerprint::Fingerprint;
@@ -32,6 +32,16 @@ pub(super) fn fingerprints(
         warnings.push(w);
     }
     fingerprints
+}
+
+/// Under `loops.method = "consensus"`, the fingerprints summed over `loops.smoothing` neighbours that
+/// loops are found with; none under the paper's method, which uses them as they are.
+pub(super) fn loop_fingerprints(
+    fingerprints: &[Vec<Fingerprint>],
+    cfg: &Config,
+) -> Option<Vec<Vec<Fingerprint>>> {
+    (cfg.loops.method() == LoopMethod::Consensus)
+        .then(|| crate::loops::smoothed(fingerprints, cfg.loops.smoothing))
 }
 
 /// A warning when the fingerprints hold too few access points above the threshold: the cosine of two

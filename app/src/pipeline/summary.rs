@@ -173,6 +173,12 @@ impl PipelineResult {
         if let Some(acc) = &r.accuracy {
             out.push(acc.table().trim_end().to_string());
         }
+        if let Some(p) = r.loop_precision.as_ref().filter(|p| p[0].loops > 0) {
+            out.push(
+                "loop precision (the truth distance between each kept loop's two ends):".into(),
+            );
+            out.push(crate::evaluate::loops::table(p).trim_end().to_string());
+        }
         let mut text = out.join("\n");
         text.push('\n');
         text

@@ -99,6 +99,8 @@ struct Report<'a> {
     /// With `motion.building_axes`: the walking directions the step headings were snapped to.
     building_axes: Option<&'a crate::motion::BuildingAxes>,
     accuracy: Option<&'a crate::evaluate::Accuracy>,
+    /// With ground truth: how far apart, in truth, each kept loop's two ends are, per loop kind.
+    loop_precision: Option<&'a [crate::evaluate::loops::LoopPrecision]>,
     /// The keys the config left unset that the start protocol set otherwise than the paper.
     protocol_choices: &'a [String],
     warnings: &'a [String],
@@ -172,6 +174,7 @@ pub(super) fn write_report(r: &PipelineResult, ds: &Dataset, path: &Path) -> Res
         }),
         building_axes: r.axes.as_ref(),
         accuracy: r.accuracy.as_ref(),
+        loop_precision: r.loop_precision.as_deref(),
         protocol_choices: &r.protocol_choices,
         warnings: &r.warnings,
         notes: &r.notes,
