@@ -39,9 +39,13 @@ fn check_text(name: &str, text: &str) {
         return;
     }
     let want = std::fs::read_to_string(&path).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
+    let changed: Vec<&str> = text
+        .lines()
+        .filter(|l| !want.lines().any(|w| w == *l))
+        .collect();
     assert!(
         text == want,
-        "{name} differs from {} (re-bless if meant)",
+        "{name} differs from {} (re-bless if meant); changed lines: {changed:?}",
         path.display()
     );
 }
@@ -66,8 +70,11 @@ fn fnv(bytes: impl IntoIterator<Item = u8>) -> u64 {
 
 /// The file's tokens with numbers at 9 significant digits; JSON without times; text without its
 /// `time (s)` line.
-fn normalized(path: &Path) -> String {
-    let text = std::fs::read_to_string(path).unwrap();
+fn normalized(path: &Path, root: &Path) -> String {
+    // The run names its input; where the checkout lives must not matter.
+    let text = std::fs::read_to_string(path)
+        .unwrap()
+        .replace(root.to_str().unwrap(), "$ROOT");
     let text = if path.extension().is_some_and(|e| e == "json") {
         let mut v: serde_json::Value = serde_json::from_str(&text).unwrap();
         drop_times(&mut v);
@@ -102,7 +109,12 @@ fn normalized(path: &Path) -> String {
 fn drop_times(v: &mut serde_json::Value) {
     match v {
         serde_json::Value::Object(m) => {
-            m.retain(|k, _| !(k.contains("seconds") || k == "times"));
+            // Times, and what changes with the machine or the commit.
+            m.retain(|k, _| {
+                !(k.contains("seconds")
+                    || ["times", "started_at", "finished_at", "host", "git_commit"]
+                        .contains(&k.as_str()))
+            });
             m.values_mut().for_each(drop_times);
         }
         serde_json::Value::Array(a) => a.iter_mut().for_each(drop_times),
@@ -110,7 +122,7 @@ fn drop_times(v: &mut serde_json::Value) {
     }
 }
 
-fn digests(dir: &Path) -> BTreeMap<String, u64> {
+fn digests(dir: &Path, root: &Path) -> BTreeMap<String, u64> {
     let mut out = BTreeMap::new();
     let mut stack = vec![dir.to_path_buf()];
     while let Some(d) = stack.pop() {
@@ -120,7 +132,7 @@ fn digests(dir: &Path) -> BTreeMap<String, u64> {
                 stack.push(p);
             } else {
                 let rel = p.strip_prefix(dir).unwrap().to_string_lossy().into_owned();
-                out.insert(rel, fnv(normalized(&p).into_bytes()));
+                out.insert(rel, fnv(normalized(&p, root).into_bytes()));
             }
         }
     }
@@ -140,7 +152,7 @@ fn check_run(name: &str, sim_args: &[&str]) {
         "--backend",
         "rust",
     ]);
-    let text: String = digests(&out)
+    let text: String = digests(&out, &dir)
         .iter()
         .map(|(f, h)| format!("{f} {h:016x}\n"))
         .collect();
