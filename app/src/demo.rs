@@ -56,7 +56,7 @@ pub fn run(out: &Path, sim: &SimConfig, backend: &str) -> Result<(Vec<DemoRun>, 
                     ..Default::default()
                 },
             )?;
-            write_outputs(&r, &ds, &dir.join(name))?;
+            write_outputs(&r, &ds, &dir.join(name), &Default::default())?;
             let a = r
                 .accuracy
                 .as_ref()

@@ -11,7 +11,7 @@
 //! let opts = PipelineOptions::default();
 //! let r = pipeline::run(&ds, &opts).unwrap();
 //! print!("{}", r.full_report(&ds.name, None));
-//! rfslam::run_folder::write_run(&r, &ds, "F4-out".as_ref()).unwrap();
+//! rfslam::run_folder::write_run(&r, &ds, "F4-out".as_ref(), &Default::default()).unwrap();
 //! ```
 pub mod batch;
 pub mod chain;
@@ -32,6 +32,7 @@ pub mod output;
 pub mod pipeline;
 pub mod placement;
 pub mod plot;
+pub mod provenance;
 pub mod refit;
 pub mod report;
 pub mod run_folder;

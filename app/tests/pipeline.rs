@@ -219,7 +219,7 @@ fn same_input_same_output_bit_for_bit() {
             let out = common::scratch(&format!("pipeline_repeat_{k}")).join("out");
             let opts = with(MotionSource::Tango, "rust");
             let r = run(&ds, &opts).unwrap();
-            write_outputs(&r, &ds, &out).unwrap();
+            write_outputs(&r, &ds, &out, &Default::default()).unwrap();
             out
         })
         .collect();
@@ -436,8 +436,8 @@ fn batch_runs_each_dataset_as_run_does_and_reports_the_one_that_fails() {
             .unwrap()
     };
     let o = batch();
-    // One failure fails the command, after the others are written.
-    assert!(!o.status.success());
+    // One failure fails the command (exit 3), after the others are written.
+    assert_eq!(o.status.code(), Some(3));
     let err = String::from_utf8_lossy(&o.stderr);
     assert!(
         err.contains("1 of 3 datasets failed: not_a_dataset"),
@@ -484,9 +484,11 @@ fn batch_runs_each_dataset_as_run_does_and_reports_the_one_that_fails() {
             "{f} differs from rfslam run's"
         );
     }
-    // The output folder is not reused.
+    // Without --resume, results already there are not replaced.
     let o = batch();
-    assert!(String::from_utf8_lossy(&o.stderr).contains("not empty"));
+    assert_eq!(o.status.code(), Some(1));
+    assert!(String::from_utf8_lossy(&o.stderr)
+        .contains("already holds results of a_floor b_floor not_a_dataset"));
 }
 
 #[test]
@@ -1455,7 +1457,7 @@ fn one_phones_consecutive_walks_are_chained() {
     // The links are in loops.csv (position variance) and drawn with the walks.
     let out = common::scratch("pipeline_chain").join("out");
     let ds = one_phone_in_pieces(2, Some("phone"));
-    write_outputs(&r, &ds, &out).unwrap();
+    write_outputs(&r, &ds, &out, &Default::default()).unwrap();
     let loops = std::fs::read_to_string(out.join("loops.csv")).unwrap();
     let rows: Vec<&str> = loops
         .lines()
@@ -1706,7 +1708,7 @@ fn walks_without_a_waypoint_are_localised_on_a_simulated_crowds_map() {
     }
     // Outputs: their trajectories beside the others' (no truth column), and report.json lists them.
     let out = common::scratch("localised_walks");
-    write_outputs(&r, &ds, &out).unwrap();
+    write_outputs(&r, &ds, &out, &Default::default()).unwrap();
     for w in &r.localized {
         let csv = std::fs::read_to_string(out.join(format!("trajectories/{}.csv", w.track.user)))
             .unwrap();

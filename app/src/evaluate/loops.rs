@@ -14,7 +14,7 @@ use serde::Serialize;
 const CHI2_2_95: f64 = 5.991;
 
 /// The precision of one set of loops.
-#[derive(Clone, Debug, Default, PartialEq, Serialize)]
+#[derive(Clone, Debug, Default, PartialEq, Serialize, serde::Deserialize)]
 pub struct LoopPrecision {
     /// `fingerprint`, `turning` or `all`.
     pub kind: String,
@@ -24,7 +24,7 @@ pub struct LoopPrecision {
     pub within_3m: f64,
     pub within_5m: f64,
     pub within_10m: f64,
-    /// Median truth distance between the two ends, m.
+    /// Median truth distance between the two ends, m (0 when none is scored).
     pub median: f64,
     /// The shares weighted by each loop's information in the graph (`1 / graph variance`).
     pub weighted_within_3m: f64,

@@ -9,7 +9,7 @@ pub mod loops;
 pub mod relative;
 
 /// Summary of a set of position errors, metres.
-#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, serde::Deserialize)]
 pub struct ErrorStats {
     pub count: usize,
     pub mean: f64,

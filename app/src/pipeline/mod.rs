@@ -4,7 +4,7 @@
 //! glue is in the file named after it; `outputs` writes the results.
 mod joins;
 mod pose_graph;
-pub(crate) mod progress;
+pub mod progress;
 pub mod protocol;
 mod radio;
 mod solve;
@@ -134,6 +134,8 @@ pub struct PipelineResult {
     pub counts: Counts,
     pub times: StageTimes,
     pub warnings: Vec<String>,
+    /// Where the results come from: version, configuration and input hashes, host, times.
+    pub provenance: crate::provenance::Provenance,
 }
 
 /// What to run with.
@@ -142,8 +144,8 @@ pub struct PipelineOptions {
     pub config: Config,
     /// A model trained elsewhere (`--model`), used instead of training on this dataset.
     pub model: Option<VarianceModel>,
-    /// Show progress on a terminal.
-    pub progress: bool,
+    /// How to show progress.
+    pub progress: progress::Progress,
 }
 
 /// The timed stages, each with its slot in `StageTimes`.
@@ -201,7 +203,7 @@ impl Step {
 
 /// Times the stages, shows each one's progress and collects the warnings, in the order they arise.
 struct Stages {
-    progress: bool,
+    progress: progress::Progress,
     times: StageTimes,
     warnings: Vec<String>,
 }
@@ -209,12 +211,17 @@ struct Stages {
 impl Stages {
     /// Runs `f` as `step`: shown on a terminal, timed, given the warnings to add to.
     fn run<T>(&mut self, step: Step, f: impl FnOnce(&mut Vec<String>) -> T) -> T {
-        let stage = step.label().map(|n| Stage::start(self.progress, n));
+        let terminal = self.progress == progress::Progress::Terminal;
+        let stage = step.label().map(|n| Stage::start(terminal, n));
         let t = Instant::now();
         let out = f(&mut self.warnings);
-        *step.slot(&mut self.times) = t.elapsed().as_secs_f64();
+        let seconds = t.elapsed().as_secs_f64();
+        *step.slot(&mut self.times) = seconds;
         if let Some(stage) = stage {
             stage.finish();
+        }
+        if let Some(name) = step.label() {
+            self.progress.line(&format!("{name} {seconds:.3} s"));
         }
         out
     }
@@ -234,8 +241,9 @@ pub fn run(ds: &Dataset, opts: &PipelineOptions) -> Result<PipelineResult> {
     })?;
     let cfg = &resolved;
     let start = Instant::now();
+    let started_at = std::time::SystemTime::now();
     let mut s = Stages {
-        progress: opts.progress,
+        progress: opts.progress.clone(),
         times: StageTimes::default(),
         warnings: Vec::new(),
     };
@@ -319,6 +327,11 @@ pub fn run(ds: &Dataset, opts: &PipelineOptions) -> Result<PipelineResult> {
         solve::solve(built.graph, &built.odometry_edges, cfg, w)
     })?;
     let estimate = solve::per_track(&tracks, &built.first_vertex, &solved.solution);
+    if s.progress.verbose() {
+        for line in solved.solution.summary.iteration_table().lines() {
+            s.progress.line(&format!("solver {line}"));
+        }
+    }
 
     // Beyond the paper: each walk moved as a whole to where its fingerprints agree best.
     let (estimate, refit) = if cfg.refit.is_enabled() {
@@ -456,6 +469,12 @@ pub fn run(ds: &Dataset, opts: &PipelineOptions) -> Result<PipelineResult> {
         counts,
         times,
         warnings,
+        provenance: crate::provenance::Provenance::of_run(
+            &opts.config,
+            &resolved,
+            &ds.source,
+            started_at,
+        )?,
     })
 }
 

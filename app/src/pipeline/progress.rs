@@ -1,5 +1,49 @@
-//! Progress per stage on a terminal; silent otherwise (indicatif draws nothing when stderr is not a tty).
+//! Progress per stage: bars on a terminal, or one line per stage for logs (under Slurm, nohup or a
+//! pipe), or nothing.
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
+
+/// How a run shows its progress.
+#[derive(Clone, Debug, Default, PartialEq, Eq)]
+pub enum Progress {
+    /// Nothing.
+    #[default]
+    Quiet,
+    /// A spinner per stage on a terminal.
+    Terminal,
+    /// One line per stage on stderr, `TIME LABEL STAGE SECONDS s`; `verbose` adds the solver's
+    /// iterations.
+    Lines { label: String, verbose: bool },
+}
+
+impl Progress {
+    /// Bars on a terminal, else lines labelled `label`.
+    pub fn for_stderr(label: &str, verbose: bool) -> Self {
+        use std::io::IsTerminal;
+        if std::io::stderr().is_terminal() {
+            Progress::Terminal
+        } else {
+            Progress::Lines {
+                label: label.to_string(),
+                verbose,
+            }
+        }
+    }
+
+    /// Logs one line (in `Lines` mode): `TIME LABEL WHAT`.
+    pub fn line(&self, what: &str) {
+        if let Progress::Lines { label, .. } = self {
+            eprintln!(
+                "{} {label} {what}",
+                crate::provenance::rfc3339(std::time::SystemTime::now())
+            );
+        }
+    }
+
+    /// Whether the solver's iterations are wanted.
+    pub fn verbose(&self) -> bool {
+        matches!(self, Progress::Lines { verbose: true, .. })
+    }
+}
 
 pub(crate) struct Stage {
     bar: Option<ProgressBar>,

@@ -21,21 +21,72 @@ use std::path::Path;
 /// `NAME.odometry.tum` and `NAME.truth.tum`.
 pub const TRAJECTORIES: &str = "trajectories";
 
+/// Which radio map files a run folder gets (a reprocessing of hundreds of buildings need not keep
+/// tens of MB of radio map each).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum RadioMapFormat {
+    /// `radio_map.csv` and `radio_map.json` (what `rfslam localize` reads).
+    #[default]
+    Both,
+    Csv,
+    /// `radio_map.csv.gz`.
+    CsvGz,
+    Json,
+    None,
+}
+
+impl RadioMapFormat {
+    /// From `both`, `csv`, `csv.gz`, `json` or `none`.
+    pub fn from_name(s: &str) -> Option<Self> {
+        Some(match s {
+            "both" => RadioMapFormat::Both,
+            "csv" => RadioMapFormat::Csv,
+            "csv.gz" => RadioMapFormat::CsvGz,
+            "json" => RadioMapFormat::Json,
+            "none" => RadioMapFormat::None,
+            _ => return None,
+        })
+    }
+}
+
+/// What a run folder holds beyond its fixed files.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct WriteOptions {
+    pub radio_map: RadioMapFormat,
+}
+
 /// Writes everything into `out`, which must not exist or be empty.
-pub fn write_run(r: &PipelineResult, ds: &Dataset, out: &Path) -> Result<()> {
-    write_dir_atomically(out, |dir| {
-        let traj = dir.join(TRAJECTORIES);
-        std::fs::create_dir_all(&traj).map_err(|e| Error::io(&traj, e))?;
-        tables::write_trajectories(r, ds, &traj)?;
-        interchange::write_tum(r, ds, &traj)?;
-        tables::write_radio_map(r, ds, dir)?;
-        interchange::write_graphs(r, dir)?;
-        tables::write_loops(r, &dir.join("loops.csv"))?;
-        r.model.save(&dir.join("model.json"))?;
-        report::write_report(r, ds, &dir.join("report.json"))?;
-        write(&dir.join("summary.txt"), &r.full_report(&ds.name, None))?;
-        plots::write_plots(r, ds, dir)
-    })
+pub fn write_run(r: &PipelineResult, ds: &Dataset, out: &Path, opts: &WriteOptions) -> Result<()> {
+    write_dir_atomically(out, |dir| write_run_into(r, ds, dir, opts))
+}
+
+/// `dir/name`, created if missing. Not `create_dir_all`: a batch stopped by a signal removes `dir`
+/// while its run may still be writing, and the run must fail then rather than build `dir` again.
+pub(crate) fn subfolder(dir: &Path, name: &str) -> Result<std::path::PathBuf> {
+    let p = dir.join(name);
+    match std::fs::create_dir(&p) {
+        Err(e) if e.kind() != std::io::ErrorKind::AlreadyExists => Err(Error::io(&p, e)),
+        _ => Ok(p),
+    }
+}
+
+/// Writes everything into the (empty) folder `dir`.
+pub fn write_run_into(
+    r: &PipelineResult,
+    ds: &Dataset,
+    dir: &Path,
+    opts: &WriteOptions,
+) -> Result<()> {
+    let traj = subfolder(dir, TRAJECTORIES)?;
+    tables::write_trajectories(r, ds, &traj)?;
+    interchange::write_tum(r, ds, &traj)?;
+    tables::write_radio_map(r, ds, dir, opts.radio_map)?;
+    interchange::write_graphs(r, dir)?;
+    tables::write_loops(r, &dir.join("loops.csv"))?;
+    r.model.save(&dir.join("model.json"))?;
+    report::write_report(r, ds, &dir.join("report.json"))?;
+    write(&dir.join("summary.txt"), &r.full_report(&ds.name, None))?;
+    plots::write_plots(r, ds, dir)
 }
 
 pub(crate) fn write(path: &Path, text: &str) -> Result<()> {

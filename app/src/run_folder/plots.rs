@@ -13,8 +13,7 @@ use std::path::Path;
 /// `plots/`: each walk's own plot, all walks with their loops, the variance model and, with ground
 /// truth, the error distribution.
 pub(super) fn write_plots(r: &PipelineResult, ds: &Dataset, dir: &Path) -> Result<()> {
-    let plots = dir.join("plots");
-    std::fs::create_dir_all(&plots).map_err(|e| crate::Error::io(&plots, e))?;
+    let plots = super::subfolder(dir, "plots")?;
     let view = View::new(r, ds);
     for t in 0..r.tracks.len() {
         let p = view.user_plot(r, ds, t);

@@ -77,6 +77,8 @@ struct LocalizedReport<'a> {
 #[derive(Serialize)]
 struct Report<'a> {
     dataset: String,
+    /// rfslam's version and commit, the configuration's and the input's hashes, host and times.
+    provenance: &'a crate::provenance::Provenance,
     /// `Dataset::truth_fingerprint`: `rfslam eval` refuses a dataset whose ground truth differs.
     truth_fingerprint: String,
     parameters: &'a Config,
@@ -125,6 +127,7 @@ struct Report<'a> {
 pub(super) fn write_report(r: &PipelineResult, ds: &Dataset, path: &Path) -> Result<()> {
     let report = Report {
         dataset: ds.source.display().to_string(),
+        provenance: &r.provenance,
         truth_fingerprint: ds.truth_fingerprint(),
         // As run: the start protocol resolved, and every key it decides filled in.
         parameters: &r.config,

@@ -48,17 +48,23 @@ pub const LOOPS_HEADER: [&str; 8] = [
 pub const RADIO_MAP_HEADER: [&str; 6] = ["user", "t", "x", "y", "bssid", "rss_dbm"];
 
 /// A CSV file being written, its errors naming it.
-struct Table<'a> {
+struct Table<'a, W: std::io::Write> {
     path: &'a Path,
-    w: csv::Writer<std::io::BufWriter<std::fs::File>>,
+    w: csv::Writer<std::io::BufWriter<W>>,
 }
 
-impl<'a> Table<'a> {
+impl<'a> Table<'a, std::fs::File> {
     fn create(path: &'a Path, header: &[&str], covariances: bool) -> Result<Self> {
         let file = std::fs::File::create(path).map_err(io(path))?;
+        Table::on(file, path, header, covariances)
+    }
+}
+
+impl<'a, W: std::io::Write> Table<'a, W> {
+    fn on(sink: W, path: &'a Path, header: &[&str], covariances: bool) -> Result<Self> {
         let w = csv::WriterBuilder::new()
             .flexible(false)
-            .from_writer(std::io::BufWriter::with_capacity(1 << 20, file));
+            .from_writer(std::io::BufWriter::with_capacity(1 << 20, sink));
         let mut t = Table { path, w };
         let cov: &[&str] = if covariances {
             &COVARIANCE_COLUMNS
@@ -79,8 +85,18 @@ impl<'a> Table<'a> {
             .map_err(|e| Error::Invalid(format!("{}: {e}", self.path.display())))
     }
 
-    fn finish(mut self) -> Result<()> {
-        self.w.flush().map_err(io(self.path))
+    /// Flushes everything and gives the sink back.
+    fn finish(self) -> Result<W> {
+        let path = self.path;
+        let buffered = self
+            .w
+            .into_inner()
+            .map_err(|e| Error::Invalid(format!("{}: {e}", path.display())))?;
+        let mut sink = buffered
+            .into_inner()
+            .map_err(|e| Error::io(path, e.into_error()))?;
+        sink.flush().map_err(io(path))?;
+        Ok(sink)
     }
 }
 
@@ -178,21 +194,50 @@ pub(super) fn write_loops(r: &PipelineResult, path: &Path) -> Result<()> {
             String::new(),
         ])?;
     }
-    w.finish()
+    w.finish().map(|_| ())
 }
 
-pub(super) fn write_radio_map(r: &PipelineResult, ds: &Dataset, dir: &Path) -> Result<()> {
+pub(super) fn write_radio_map(
+    r: &PipelineResult,
+    ds: &Dataset,
+    dir: &Path,
+    format: super::RadioMapFormat,
+) -> Result<()> {
+    use super::RadioMapFormat as F;
+    let csv = || -> Result<()> {
+        match format {
+            F::Both | F::Csv => {
+                let path = dir.join("radio_map.csv");
+                let file = std::fs::File::create(&path).map_err(io(&path))?;
+                write_radio_map_csv(r, ds, file, &path).map(|_| ())
+            }
+            F::CsvGz => {
+                let path = dir.join("radio_map.csv.gz");
+                let file = std::fs::File::create(&path).map_err(io(&path))?;
+                let gz = flate2::write::GzEncoder::new(file, flate2::Compression::default());
+                let gz = write_radio_map_csv(r, ds, gz, &path)?;
+                gz.finish().map(|_| ()).map_err(io(&path))
+            }
+            F::Json | F::None => Ok(()),
+        }
+    };
+    let json = || match format {
+        F::Both | F::Json => write_radio_map_json(r, ds, &dir.join("radio_map.json")),
+        _ => Ok(()),
+    };
     // A crowd's map is gigabytes: both files are streamed, side by side.
-    let (csv, json) = rayon::join(
-        || write_radio_map_csv(r, ds, &dir.join("radio_map.csv")),
-        || write_radio_map_json(r, ds, &dir.join("radio_map.json")),
-    );
+    let (csv, json) = rayon::join(csv, json);
     csv.and(json)
 }
 
 /// One row per reading (all readings of each scan, not only those above theta_r).
-fn write_radio_map_csv(r: &PipelineResult, ds: &Dataset, path: &Path) -> Result<()> {
-    let mut w = Table::create(path, &RADIO_MAP_HEADER, r.covariances.is_some())?;
+fn write_radio_map_csv<W: std::io::Write>(
+    r: &PipelineResult,
+    ds: &Dataset,
+    sink: W,
+    path: &Path,
+) -> Result<W> {
+    let mut w = Table::on(sink, path, &RADIO_MAP_HEADER, r.covariances.is_some())?;
     let mut f = ryu::Buffer::new();
     let mut row: Vec<String> = Vec::new();
     for (t, tr) in r.tracks.iter().enumerate() {

@@ -13,7 +13,7 @@ use localize::LocalizeArgs;
 use rfslam::error::{Error, Result};
 use rfslam_graph::optimizers::{FillOrdering, LinearSolver, SolverOptions};
 use rfslam_graph::robust::RobustPolicy;
-use runs::{BatchArgs, ConfigArgs, EvalArgs, RunArgs, SweepArgs};
+use runs::{BatchArgs, ConfigArgs, EvalArgs, RunArgs, SummarizeArgs, SweepArgs};
 use solve::{CompareArgs, SolveArgs};
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
@@ -43,8 +43,13 @@ enum Command {
     /// output into OUT.
     Run(RunArgs),
     /// Run the pipeline on many datasets (buildings, floors), each into OUT/NAME/ as `run` would, and write
-    /// a summary table; a dataset that fails is reported and the others go on.
+    /// a summary table; a dataset that fails is recorded and the others go on (exit 3). Each dataset's
+    /// folder appears whole when done: a killed batch loses only those in flight, and --resume keeps
+    /// the others. --list and --shard split a batch across array jobs (Slurm, Kubernetes).
     Batch(BatchArgs),
+    /// Rebuild a batch folder's summary.md, summary.csv and summary.svg from the run folders in it,
+    /// whoever wrote them; name the failed and (with --list) the missing ones (exit 3 if any).
+    Summarize(SummarizeArgs),
     /// Print the configuration (defaults, or a file merged over them) with the meaning of every key.
     Config(ConfigArgs),
     /// Measure a run's trajectories (OUT/trajectories/*.csv) against the dataset's ground truth.
@@ -168,7 +173,8 @@ fn main() -> ExitCode {
         Command::SolverDemo(a) => demo::run_solver_demo(a),
         Command::Convert(a) => data::run_convert(a),
         Command::Run(a) => runs::run_pipeline(a),
-        Command::Batch(a) => runs::run_batch(a),
+        Command::Batch(a) => return finish(runs::run_batch(a)),
+        Command::Summarize(a) => return finish(runs::run_summarize(a)),
         Command::Config(a) => runs::run_config(a),
         Command::Eval(a) => runs::run_eval(a),
         Command::Simulate(a) => data::run_simulate(a),
@@ -183,6 +189,14 @@ fn main() -> ExitCode {
             ExitCode::FAILURE
         }
     }
+}
+
+/// A command's exit: its own code, or 1 with the error on stderr.
+fn finish(r: Result<ExitCode>) -> ExitCode {
+    r.unwrap_or_else(|e| {
+        eprintln!("rfslam: error: {e}");
+        ExitCode::FAILURE
+    })
 }
 
 fn same_file(a: &Path, b: &Path) -> bool {

@@ -3,6 +3,7 @@ use clap::Args;
 use rfslam::error::{Error, Result};
 use std::io::IsTerminal;
 use std::path::PathBuf;
+use std::process::ExitCode;
 
 use super::{load_config, open_dataset, PipelineArgs};
 
@@ -18,16 +19,37 @@ pub(super) struct RunArgs {
     /// A variance model trained elsewhere (model.json of another run) instead of training here.
     #[arg(long)]
     model: Option<PathBuf>,
+    #[command(flatten)]
+    output: OutputArgs,
+    /// Without a terminal: the solver's iterations in the log too.
+    #[arg(long, short)]
+    verbose: bool,
 }
 
 #[derive(Args)]
 pub(super) struct BatchArgs {
-    /// The datasets (rfslam folders, ILC floors or walk files), e.g. `ilc20/*/*`.
-    #[arg(required = true)]
+    /// The datasets (rfslam folders, ILC floors or walk files), e.g. `ilc20/*/*`; or give --list.
+    #[arg(required_unless_present = "list", conflicts_with = "list")]
     datasets: Vec<PathBuf>,
-    /// Output folder (must not exist or be empty): one folder per dataset, summary.md, .csv and .svg.
+    /// A list file: one dataset a line, `PATH` or `NAME<TAB>PATH` (relative paths from the list's
+    /// folder; `#` comments).
+    #[arg(long)]
+    list: Option<PathBuf>,
+    /// Run only the K-th (from 0) of N interleaved parts of the list: `K/N`, or `auto` from Slurm's
+    /// SLURM_ARRAY_TASK_ID / SLURM_ARRAY_TASK_COUNT (less SLURM_ARRAY_TASK_MIN) or a Kubernetes Indexed
+    /// Job's JOB_COMPLETION_INDEX with --shard-count. A shard writes no summary: `rfslam summarize OUT`
+    /// when all are done.
+    #[arg(long)]
+    shard: Option<String>,
+    /// The number of parts under a Kubernetes Indexed Job (its completions).
+    #[arg(long)]
+    shard_count: Option<usize>,
+    /// Output folder: one folder per dataset, each written whole; summary.md, .csv and .svg.
     #[arg(long)]
     out: PathBuf,
+    /// Keep the datasets done with the same input, options and rfslam version; rerun the others.
+    #[arg(long)]
+    resume: bool,
     #[command(flatten)]
     pipeline: PipelineArgs,
     /// One variance model (model.json of another run) for every dataset instead of training on each.
@@ -36,6 +58,37 @@ pub(super) struct BatchArgs {
     /// Datasets run at once (each run is parallel inside as well).
     #[arg(long, default_value_t = 1)]
     jobs: usize,
+    #[command(flatten)]
+    output: OutputArgs,
+    /// Without a terminal: the solver's iterations in the log too.
+    #[arg(long, short)]
+    verbose: bool,
+}
+
+#[derive(Args)]
+pub(super) struct SummarizeArgs {
+    /// A batch's output folder, whoever wrote into it.
+    out: PathBuf,
+    /// The batch's list: its datasets with no results are listed as missing.
+    #[arg(long)]
+    list: Option<PathBuf>,
+}
+
+#[derive(Args)]
+pub(super) struct OutputArgs {
+    /// Radio map files to write: both (radio_map.csv and radio_map.json, which `rfslam localize`
+    /// reads), csv, csv.gz, json or none.
+    #[arg(long, default_value = "both", value_parser = ["both", "csv", "csv.gz", "json", "none"])]
+    radio_map: String,
+}
+
+impl OutputArgs {
+    fn options(&self) -> rfslam::run_folder::WriteOptions {
+        rfslam::run_folder::WriteOptions {
+            radio_map: rfslam::run_folder::RadioMapFormat::from_name(&self.radio_map)
+                .expect("clap checked the value"),
+        }
+    }
 }
 
 #[derive(Args)]
@@ -93,11 +146,18 @@ pub(super) struct SweepArgs {
     pipeline: PipelineArgs,
 }
 
-pub(super) fn run_batch(a: BatchArgs) -> Result<()> {
-    if a.jobs == 0 {
-        return Err(Error::Options("--jobs must be at least 1".into()));
-    }
-    let opts = rfslam::batch::BatchOptions {
+pub(super) fn run_batch(a: BatchArgs) -> Result<ExitCode> {
+    use rfslam::batch::{self, Shard};
+    let all = match &a.list {
+        Some(l) => batch::read_list(l)?,
+        None => batch::entries(&a.datasets),
+    };
+    let shard = match &a.shard {
+        Some(spec) => Shard::parse(spec, a.shard_count, |k| std::env::var(k).ok())?,
+        None => Shard::ALL,
+    };
+    let mine = shard.select(&all);
+    let opts = batch::BatchOptions {
         config: a.pipeline.config()?,
         model: a
             .model
@@ -105,28 +165,97 @@ pub(super) fn run_batch(a: BatchArgs) -> Result<()> {
             .map(rfslam::model::VarianceModel::load)
             .transpose()?,
         jobs: a.jobs,
+        resume: a.resume,
         progress: std::io::stderr().is_terminal(),
+        verbose: a.verbose,
+        write: a.output.options(),
     };
-    let rows = rfslam::batch::run_batch(&a.datasets, &opts, &a.out)?;
-    print!("{}", rfslam::batch::markdown(&rows));
-    let failed: Vec<&str> = rows
-        .iter()
-        .filter(|r| r.outcome.is_err())
-        .map(|r| r.name.as_str())
-        .collect();
-    println!(
-        "wrote {}/ (one folder per dataset, summary.md, summary.csv, summary.svg)",
-        a.out.display()
-    );
-    if failed.is_empty() {
-        Ok(())
+    if shard != Shard::ALL {
+        eprintln!(
+            "rfslam: shard {} of {}: {} of the {} datasets",
+            shard.index,
+            shard.count,
+            mine.len(),
+            all.len()
+        );
+    }
+    let started = std::time::Instant::now();
+    let outcome = if mine.is_empty() {
+        batch::Outcome::default()
     } else {
-        Err(Error::Invalid(format!(
-            "{} of {} datasets failed: {} (see the summary)",
-            failed.len(),
-            rows.len(),
-            failed.join(" ")
-        )))
+        batch::run_batch(&mine, &opts, &a.out)?
+    };
+    eprintln!(
+        "rfslam: batch: {} run, {} skipped in {:.2} s with --jobs {}; peak memory {}",
+        outcome.done.len(),
+        outcome.skipped.len(),
+        started.elapsed().as_secs_f64(),
+        a.jobs,
+        rfslam::provenance::peak_memory().map_or("unknown".into(), |b| format!(
+            "{:.1} MiB",
+            b as f64 / 1048576.0
+        ))
+    );
+    if !outcome.busy.is_empty() {
+        eprintln!(
+            "rfslam: left to the other process running them: {}",
+            outcome.busy.join(" ")
+        );
+    }
+    if shard == Shard::ALL {
+        let rows = batch::collect(&a.out, Some(&all))?;
+        batch::summary::write(&a.out, &rows)?;
+        print!("{}", batch::summary::markdown(&rows));
+        println!(
+            "wrote {}/ (one folder per dataset, summary.md, summary.csv, summary.svg)",
+            a.out.display()
+        );
+    } else {
+        println!(
+            "shard {} of {}: {} run, {} skipped (done), {} failed; when every shard is done: rfslam summarize {}{}",
+            shard.index,
+            shard.count,
+            outcome.done.len(),
+            outcome.skipped.len(),
+            outcome.failed.len(),
+            a.out.display(),
+            a.list.as_ref().map_or(String::new(), |l| format!(" --list {}", l.display()))
+        );
+    }
+    if outcome.failed.is_empty() {
+        Ok(ExitCode::SUCCESS)
+    } else {
+        let names: Vec<&str> = outcome.failed.iter().map(|f| f.0.as_str()).collect();
+        eprintln!(
+            "rfslam: {} of {} datasets failed: {} (OUT/NAME.failed.json holds each error)",
+            names.len(),
+            mine.len(),
+            names.join(" ")
+        );
+        Ok(ExitCode::from(3))
+    }
+}
+
+pub(super) fn run_summarize(a: SummarizeArgs) -> Result<ExitCode> {
+    use rfslam::batch;
+    if !a.out.is_dir() {
+        return Err(Error::Invalid(format!(
+            "{} is not a folder",
+            a.out.display()
+        )));
+    }
+    let list = a.list.as_deref().map(batch::read_list).transpose()?;
+    let rows = batch::collect(&a.out, list.as_deref())?;
+    batch::summary::write(&a.out, &rows)?;
+    print!("{}", batch::summary::markdown(&rows));
+    let not_done = batch::summary::not_done(&rows);
+    if not_done.is_empty() {
+        Ok(ExitCode::SUCCESS)
+    } else {
+        for (name, why) in &not_done {
+            eprintln!("rfslam: {name}: {why}");
+        }
+        Ok(ExitCode::from(3))
     }
 }
 
@@ -144,14 +273,14 @@ pub(super) fn run_pipeline(a: RunArgs) -> Result<()> {
     let opts = rfslam::pipeline::PipelineOptions {
         config: config.clone(),
         model,
-        progress: std::io::stderr().is_terminal(),
+        progress: rfslam::pipeline::progress::Progress::for_stderr(&ds.name, a.verbose),
     };
     let r = rfslam::pipeline::run(&ds, &opts)?;
     for w in &r.warnings {
         eprintln!("rfslam: warning: {w}");
     }
     let write = std::time::Instant::now();
-    rfslam::run_folder::write_run(&r, &ds, &a.out)?;
+    rfslam::run_folder::write_run(&r, &ds, &a.out, &a.output.options())?;
     let write = write.elapsed().as_secs_f64();
     print!("{}", r.full_report(&ds.name, Some([read, write])));
     println!("wrote {}", a.out.display());
