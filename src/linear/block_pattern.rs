@@ -1,5 +1,6 @@
 //! The sparsity of `J^T J` for a pose graph: one 3x3 block per pair of free poses joined by an edge, stored
 //! as the upper triangle of a scalar CSC matrix so each block's entries have fixed, precomputed slots.
+//! The same block graph with 1x1 or 2x2 blocks carries the initial guess's heading and position systems.
 use crate::graph::PoseGraph;
 use faer::sparse::SymbolicSparseColMatRef;
 use nalgebra::Matrix3;
@@ -14,10 +15,12 @@ pub fn block_rows(m: &Matrix3<f64>) -> [[f64; 3]; 3] {
     ]
 }
 
-/// Upper-triangular CSC pattern of a symmetric matrix made of 3x3 blocks.
+/// Upper-triangular CSC pattern of a symmetric matrix made of square blocks (3x3 unless resized).
 #[derive(Clone, Debug)]
 pub struct BlockPattern {
     n_blocks: usize,
+    /// Scalars per block.
+    bs: usize,
     /// For block column `b`, the blocks `a < b` with a nonzero block `(a, b)`, ascending.
     above: Vec<Vec<u32>>,
     col_ptr: Vec<usize>,
@@ -61,15 +64,24 @@ impl BlockPattern {
             col.sort_unstable();
             col.dedup();
         }
-        let mut col_ptr = Vec::with_capacity(3 * n_blocks + 1);
+        Self::from_above(n_blocks, 3, above)
+    }
+
+    /// The same block graph with `bs x bs` blocks.
+    pub fn resized(&self, bs: usize) -> Self {
+        Self::from_above(self.n_blocks, bs, self.above.clone())
+    }
+
+    fn from_above(n_blocks: usize, bs: usize, above: Vec<Vec<u32>>) -> Self {
+        let mut col_ptr = Vec::with_capacity(bs * n_blocks + 1);
         let mut row_idx = Vec::new();
         col_ptr.push(0);
         for (b, col) in above.iter().enumerate() {
-            for c in 0..3 {
+            for c in 0..bs {
                 for &a in col {
-                    row_idx.extend((0..3).map(|r| 3 * a as usize + r));
+                    row_idx.extend((0..bs).map(|r| bs * a as usize + r));
                 }
-                row_idx.extend((0..=c).map(|r| 3 * b + r));
+                row_idx.extend((0..=c).map(|r| bs * b + r));
                 col_ptr.push(row_idx.len());
             }
         }
@@ -83,6 +95,7 @@ impl BlockPattern {
         }
         BlockPattern {
             n_blocks,
+            bs,
             above,
             col_ptr,
             row_idx,
@@ -96,9 +109,14 @@ impl BlockPattern {
         self.n_blocks
     }
 
-    /// Scalar dimension (3 per block).
+    /// Scalars per block.
+    pub fn block_size(&self) -> usize {
+        self.bs
+    }
+
+    /// Scalar dimension.
     pub fn dim(&self) -> usize {
-        3 * self.n_blocks
+        self.bs * self.n_blocks
     }
 
     /// Number of stored (upper-triangle) scalar entries.
@@ -126,16 +144,26 @@ impl BlockPattern {
         )
     }
 
-    /// Where block `(a, b)`, `a < b`, starts in column `3b + c`: entry `(3a + r, 3b + c)` is at
-    /// `col_ptr[3b + c] + off + r` with `off` returned here. `None` if the pair does not interact.
+    /// Where block `(a, b)`, `a < b`, starts in column `bs b + c`: entry `(bs a + r, bs b + c)` is at
+    /// `col_ptr[bs b + c] + off + r` with `off` returned here. `None` if the pair does not interact.
     pub fn off_diagonal_offset(&self, a: u32, b: u32) -> Option<usize> {
         debug_assert!(a < b);
-        self.above[b as usize].binary_search(&a).ok().map(|k| 3 * k)
+        self.above[b as usize]
+            .binary_search(&a)
+            .ok()
+            .map(|k| self.bs * k)
     }
 
     /// Offset of the diagonal block within each of its columns.
     pub fn diagonal_offset(&self, b: u32) -> usize {
-        3 * self.above[b as usize].len()
+        self.bs * self.above[b as usize].len()
+    }
+
+    /// Adds `v` at entry `(r, c)` of block `(a, b)`, `a <= b` (on the diagonal block, `r <= c`), whose
+    /// offset is `off` (see [`Self::off_diagonal_offset`], [`Self::diagonal_offset`]).
+    #[inline]
+    pub fn add_entry(&self, values: &mut [f64], b: u32, off: usize, r: usize, c: usize, v: f64) {
+        values[self.col_ptr[self.bs * b as usize + c] + off + r] += v;
     }
 
     /// Index of the diagonal entry of scalar column `k` (the last entry of an upper-triangular column).
@@ -147,6 +175,7 @@ impl BlockPattern {
     /// only the upper triangle is stored.
     #[inline]
     pub fn add_block(&self, values: &mut [f64], a: u32, b: u32, off: usize, m: &[[f64; 3]; 3]) {
+        debug_assert_eq!(self.bs, 3);
         let base = 3 * b as usize;
         if a == b {
             for c in 0..3 {

@@ -223,19 +223,20 @@ pub fn analyse(pattern: &BlockPattern, ordering: FillOrdering) -> Result<Analysi
     }
 }
 
-/// Supernodal analysis of the scalar pattern under a block permutation, each pose's three scalars kept
+/// Supernodal analysis of the scalar pattern under a block permutation, each block's scalars kept
 /// together so supernodes stay aligned to blocks.
-fn symbolic_for(
+pub fn symbolic_for(
     pattern: &BlockPattern,
     bperm: &BlockPermutation,
 ) -> Result<SymbolicCholesky<usize>, String> {
     let n = pattern.dim();
+    let bs = pattern.block_size();
     let mut perm = vec![0usize; n];
     let mut perm_inv = vec![0usize; n];
     for (k, &b) in bperm.perm.iter().enumerate() {
-        for r in 0..3 {
-            perm[3 * k + r] = 3 * b + r;
-            perm_inv[3 * b + r] = 3 * k + r;
+        for r in 0..bs {
+            perm[bs * k + r] = bs * b + r;
+            perm_inv[bs * b + r] = bs * k + r;
         }
     }
     let params = CholeskySymbolicParams {

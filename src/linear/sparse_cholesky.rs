@@ -1,7 +1,7 @@
 //! Sparse Cholesky of the normal matrix with faer: the fill-reducing ordering (on the 3x3 block graph,
 //! expanded to scalars; see [`super::ordering`]) and the supernodal symbolic analysis are done once per
 //! solve; each iteration only refactorises numerically.
-use super::ordering::{analyse, Analysis, FillOrdering};
+use super::ordering::{analyse, symbolic_for, Analysis, BlockPermutation, FillOrdering};
 use super::{BlockPattern, NormalSolver};
 use faer::dyn_stack::{MemBuffer, MemStack, StackReq};
 use faer::linalg::cholesky::llt::factor::LltRegularization;
@@ -26,14 +26,42 @@ impl SparseCholesky {
         threads: usize,
         ordering: FillOrdering,
     ) -> Result<Self, String> {
+        let analysis = analyse(&pattern, ordering)?;
+        Self::from_analysis(pattern, threads, analysis)
+    }
+
+    /// With an ordering already found for the same block graph (any block size): only the supernodal
+    /// analysis is made.
+    pub fn with_blocks(
+        pattern: BlockPattern,
+        threads: usize,
+        ordering: FillOrdering,
+        blocks: &BlockPermutation,
+    ) -> Result<Self, String> {
+        let symbolic = symbolic_for(&pattern, blocks)?;
+        Self::ready(pattern, threads, ordering, symbolic)
+    }
+
+    /// With the analysis [`analyse`] made of this pattern.
+    pub fn from_analysis(
+        pattern: BlockPattern,
+        threads: usize,
+        analysis: Analysis,
+    ) -> Result<Self, String> {
+        Self::ready(pattern, threads, analysis.ordering, analysis.symbolic)
+    }
+
+    fn ready(
+        pattern: BlockPattern,
+        threads: usize,
+        ordering: FillOrdering,
+        symbolic: SymbolicCholesky<usize>,
+    ) -> Result<Self, String> {
         let par = if threads > 1 {
             Par::rayon(threads)
         } else {
             Par::Seq
         };
-        let Analysis {
-            ordering, symbolic, ..
-        } = analyse(&pattern, ordering)?;
         let req = StackReq::any_of(&[
             symbolic.factorize_numeric_llt_scratch::<f64>(par, Default::default()),
             symbolic.solve_in_place_scratch::<f64>(1, par),
