@@ -1,5 +1,5 @@
 // rfslam's Ceres backend: builds a ceres::Problem from flat arrays with the residuals of
-// rfslam/pose_graph_2d.h, solves it with Levenberg–Marquardt and reports Ceres's summary back.
+// rfslam/pose_graph_2d.h, solves it with Levenberg–Marquardt or the dogleg and reports Ceres's summary back.
 #include "rfslam-graph/cpp/bridge.h"
 
 #include <limits>
@@ -113,7 +113,15 @@ CeresSummary Solve(rust::Slice<double> poses, rust::Slice<const uint8_t> fixed,
 
   ceres::Solver::Options options;
   options.minimizer_type = ceres::TRUST_REGION;
-  options.trust_region_strategy_type = ceres::LEVENBERG_MARQUARDT;
+  switch (o.trust_region_strategy) {
+    case 0: options.trust_region_strategy_type = ceres::LEVENBERG_MARQUARDT; break;
+    case 1:
+      options.trust_region_strategy_type = ceres::DOGLEG;
+      options.dogleg_type = ceres::TRADITIONAL_DOGLEG;
+      break;
+    default:
+      throw std::invalid_argument("unknown trust region strategy code " + std::to_string(o.trust_region_strategy));
+  }
   options.linear_solver_type = LinearSolverFromCode(o.linear_solver);
   options.sparse_linear_algebra_library_type = ceres::SUITE_SPARSE;
   if (!elimination_group.empty()) {

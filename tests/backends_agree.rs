@@ -6,7 +6,9 @@ mod common;
 use proptest::prelude::*;
 use proptest::test_runner::RngSeed;
 use rfslam_graph::ceres::CeresBackend;
-use rfslam_graph::optimizers::{self, Backend, RustBackend, SolverOptions, Termination};
+use rfslam_graph::optimizers::{
+    self, Backend, InitialGuess, Minimizer, RustBackend, SolverOptions, Termination,
+};
 use rfslam_graph::robust::{RobustLoss, RobustPolicy};
 use rfslam_graph::synth::GridWorld;
 use rfslam_graph::variables::wrap_angle;
@@ -67,29 +69,42 @@ proptest! {
 
 #[test]
 fn same_iterations_under_default_options() {
-    for seed in 1..6 {
-        let g = GridWorld {
-            poses: 400,
-            seed,
-            ..Default::default()
+    // The defaults (dogleg from LAGO), and each trust-region strategy from the given poses and LAGO.
+    let mut variants = vec![SolverOptions::default()];
+    for minimizer in [Minimizer::LevenbergMarquardt, Minimizer::Dogleg] {
+        for init in [InitialGuess::Odometry, InitialGuess::Lago] {
+            variants.push(SolverOptions {
+                minimizer,
+                init,
+                ..Default::default()
+            });
         }
-        .generate()
-        .graph;
-        let o = SolverOptions::default();
-        let r = optimizers::solve(&g, &RustBackend, &o).unwrap();
-        let c = optimizers::solve(&g, &CeresBackend, &o).unwrap();
-        assert_eq!(r.summary.iterations, c.summary.iterations, "seed {seed}");
-        assert_eq!(
-            r.summary.successful_steps, c.summary.successful_steps,
-            "seed {seed}"
-        );
-        let rel = (r.summary.final_chi2 - c.summary.final_chi2).abs() / c.summary.final_chi2;
-        assert!(
-            rel < 1e-8,
-            "seed {seed}: {} vs {}",
-            r.summary.final_chi2,
-            c.summary.final_chi2
-        );
+    }
+    for o in &variants {
+        for seed in 1..6 {
+            let g = GridWorld {
+                poses: 400,
+                seed,
+                ..Default::default()
+            }
+            .generate()
+            .graph;
+            let r = optimizers::solve(&g, &RustBackend, o).unwrap();
+            let c = optimizers::solve(&g, &CeresBackend, o).unwrap();
+            let what = format!("seed {seed}, {} from {}", o.minimizer.name(), o.init.name());
+            assert_eq!(r.summary.iterations, c.summary.iterations, "{what}");
+            assert_eq!(
+                r.summary.successful_steps, c.summary.successful_steps,
+                "{what}"
+            );
+            let rel = (r.summary.final_chi2 - c.summary.final_chi2).abs() / c.summary.final_chi2;
+            assert!(
+                rel < 1e-8,
+                "{what}: {} vs {}",
+                r.summary.final_chi2,
+                c.summary.final_chi2
+            );
+        }
     }
 }
 
@@ -105,6 +120,7 @@ fn initial_cost_is_half_chi2_on_both_sides() {
     .graph;
     let o = SolverOptions {
         max_iterations: 0,
+        init: InitialGuess::Odometry,
         ..Default::default()
     };
     let c = optimizers::solve(&g, &CeresBackend, &o).unwrap();

@@ -3,7 +3,7 @@
 #![cfg(feature = "ceres")]
 mod common;
 
-use rfslam_graph::optimizers::{self, SolverOptions};
+use rfslam_graph::optimizers::{self, InitialGuess, Minimizer, SolverOptions};
 use rfslam_graph::synth::GridWorld;
 use std::process::Command;
 
@@ -62,12 +62,13 @@ fn run_on_grid(
         exe.display(),
         String::from_utf8_lossy(&run.stderr)
     );
-    let ours = optimizers::solve(
-        &g,
-        &rfslam_graph::ceres::CeresBackend,
-        &SolverOptions::default(),
-    )
-    .unwrap();
+    // The C++ programs run Ceres's own choices: Levenberg–Marquardt from the given poses.
+    let as_ceres = SolverOptions {
+        minimizer: Minimizer::LevenbergMarquardt,
+        init: InitialGuess::Odometry,
+        ..Default::default()
+    };
+    let ours = optimizers::solve(&g, &rfslam_graph::ceres::CeresBackend, &as_ceres).unwrap();
     (stdout, ours)
 }
 

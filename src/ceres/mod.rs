@@ -6,8 +6,8 @@ use crate::graph::PoseGraph;
 use crate::linear::ordering::analyse;
 use crate::linear::{BlockPattern, FillOrdering};
 use crate::optimizers::{
-    Backend, IterationLog, LinearSolver, Solution, SolveSummary, SolverOptions, Termination,
-    Timings,
+    Backend, IterationLog, LinearSolver, Minimizer, Solution, SolveSummary, SolverOptions,
+    Termination, Timings,
 };
 use crate::robust::RobustLoss;
 use crate::variables::Pose2;
@@ -30,6 +30,8 @@ mod ffi {
         max_solver_time_seconds: f64,
         /// 0 sparse normal Cholesky, 1 dense normal Cholesky, 2 dense QR, 3 CGNR.
         linear_solver: u8,
+        /// 0 Levenberg–Marquardt, 1 traditional dogleg.
+        trust_region_strategy: u8,
     }
 
     struct LossSpec {
@@ -191,15 +193,22 @@ fn flatten(graph: &PoseGraph, options: &SolverOptions) -> Result<FlatGraph> {
 /// The elimination group of each vertex for Ceres's `linear_solver_ordering` (empty: Ceres's own AMD).
 /// `Auto` is decided by the analysis the Rust backend makes; a nested-dissection order is handed over as
 /// one group per pose, which Ceres 2.1 (it has no `NESDIS` option) follows exactly.
-fn ceres_ordering(graph: &PoseGraph, o: &SolverOptions) -> Result<Vec<i32>> {
+fn ceres_ordering(
+    graph: &PoseGraph,
+    o: &SolverOptions,
+    analysis: Option<crate::optimizers::Analysis>,
+) -> Result<Vec<i32>> {
     if o.linear_solver != LinearSolver::SparseNormalCholesky || o.ordering == FillOrdering::Amd {
         return Ok(Vec::new());
     }
     let (pattern, block_of, _) = BlockPattern::of_free_poses(graph);
-    let analysis = analyse(&pattern, o.ordering).map_err(|message| Error::Solve {
-        backend: "ceres",
-        message,
-    })?;
+    let analysis = match analysis {
+        Some(a) => a.0,
+        None => analyse(&pattern, o.ordering).map_err(|message| Error::Solve {
+            backend: "ceres",
+            message,
+        })?,
+    };
     if analysis.ordering == FillOrdering::Amd || pattern.n_blocks() >= i32::MAX as usize {
         return Ok(Vec::new());
     }
@@ -210,8 +219,18 @@ fn ceres_ordering(graph: &PoseGraph, o: &SolverOptions) -> Result<Vec<i32>> {
         .collect())
 }
 
-fn ceres_options(o: &SolverOptions) -> ffi::CeresOptions {
-    ffi::CeresOptions {
+fn ceres_options(o: &SolverOptions) -> Result<ffi::CeresOptions> {
+    let trust_region_strategy = match o.minimizer {
+        Minimizer::LevenbergMarquardt => 0,
+        Minimizer::Dogleg => 1,
+        Minimizer::GaussNewton => {
+            return Err(Error::Options(
+                "the ceres backend has no Gauss-Newton minimiser (Ceres's trust-region strategies are lm and dogleg, its line searches quasi-Newton): use --minimizer dogleg, which takes the Gauss-Newton step whenever it fits its trust region, or the rust backend".into(),
+            ))
+        }
+    };
+    Ok(ffi::CeresOptions {
+        trust_region_strategy,
         max_iterations: o.max_iterations as i32,
         threads: o.threads as i32,
         function_tolerance: o.function_tolerance,
@@ -230,7 +249,7 @@ fn ceres_options(o: &SolverOptions) -> ffi::CeresOptions {
             LinearSolver::DenseQr => 2,
             LinearSolver::Cgnr => 3,
         },
-    }
+    })
 }
 
 /// Ceres's report lists an ordering's group sizes one by one; a nested-dissection order handed over as one
@@ -259,7 +278,17 @@ impl Backend for CeresBackend {
     }
 
     fn solve(&self, graph: &PoseGraph, options: &SolverOptions) -> Result<Solution> {
+        self.solve_analysed(graph, options, None)
+    }
+
+    fn solve_analysed(
+        &self,
+        graph: &PoseGraph,
+        options: &SolverOptions,
+        analysis: Option<crate::optimizers::Analysis>,
+    ) -> Result<Solution> {
         let start = Instant::now();
+        let ceres_options = ceres_options(options)?;
         let mut flat = flatten(graph, options)?;
         let fail = |message: String| Error::Solve {
             backend: "ceres",
@@ -274,8 +303,8 @@ impl Backend for CeresBackend {
             &flat.sqrt_info,
             &flat.loss_of_edge,
             &flat.losses,
-            &ceres_options(options),
-            &ceres_ordering(graph, options)?,
+            &ceres_options,
+            &ceres_ordering(graph, options, analysis)?,
         )
         .map_err(|e| fail(e.what().to_string()))?;
         let termination = match s.termination {
@@ -291,6 +320,7 @@ impl Backend for CeresBackend {
         let solve_seconds = start.elapsed().as_secs_f64();
         let summary = SolveSummary {
             backend: "ceres".into(),
+            minimizer: options.minimizer.describe().into(),
             linear_solver: s.linear_solver.clone(),
             threads: options.threads,
             robust: options.robust.describe(),

@@ -1,13 +1,18 @@
 //! Solving a pose graph: the options every backend takes, the summary every backend returns, and the
 //! [`Backend`] trait that makes backends interchangeable.
+mod dogleg;
+mod gauss_newton;
+mod initialization;
 pub mod levenberg_marquardt;
 mod marginals;
 mod normal_equations;
 pub mod odometry_scale;
 mod summary;
+mod trust_region;
 pub mod variance_components;
 pub mod variance_factors;
 
+pub use initialization::{InitSummary, InitialGuess};
 pub use levenberg_marquardt::RustBackend;
 pub use marginals::Marginals;
 pub use odometry_scale::{solve_estimating_scales, ScaleOptions, ScaleReport};
@@ -62,12 +67,72 @@ impl LinearSolver {
     }
 }
 
-/// Solver options. Defaults are Ceres 2.1's `Solver::Options` defaults for Levenberg–Marquardt, so both
-/// backends stop under the same rules.
+/// The minimiser: how each step is chosen from the normal equations.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+pub enum Minimizer {
+    /// Levenberg–Marquardt under Ceres's trust-region rules (Ceres: `TRUST_REGION` with
+    /// `LEVENBERG_MARQUARDT`, its default), step for step on both backends.
+    #[serde(rename = "lm")]
+    LevenbergMarquardt,
+    /// Powell's dogleg (Ceres: `TRUST_REGION` with `DOGLEG`, `TRADITIONAL_DOGLEG`): the Gauss–Newton
+    /// step when it fits the trust region, so near the optimum it is Gauss–Newton; a rejected step
+    /// only shrinks the region and reuses the factorisation.
+    #[default]
+    #[serde(rename = "dogleg")]
+    Dogleg,
+    /// Gauss–Newton with a backtracking (Armijo) line search: the cheapest iteration. Rust backend
+    /// only: Ceres has no Gauss–Newton minimiser (its trust-region strategies are `lm` and `dogleg`, its
+    /// line-search directions quasi-Newton), so the Ceres backend rejects it with an error naming
+    /// `dogleg`, which takes the same steps near the optimum.
+    #[serde(rename = "gn")]
+    GaussNewton,
+}
+
+impl Minimizer {
+    /// Its name on the command line and in configs.
+    pub fn name(self) -> &'static str {
+        match self {
+            Minimizer::LevenbergMarquardt => "lm",
+            Minimizer::Dogleg => "dogleg",
+            Minimizer::GaussNewton => "gn",
+        }
+    }
+
+    /// The minimiser named `s`.
+    pub fn from_name(s: &str) -> Option<Self> {
+        [
+            Minimizer::LevenbergMarquardt,
+            Minimizer::Dogleg,
+            Minimizer::GaussNewton,
+        ]
+        .into_iter()
+        .find(|m| m.name() == s)
+    }
+
+    /// As the summary reports it, in Ceres's words where Ceres has it.
+    pub fn describe(self) -> &'static str {
+        match self {
+            Minimizer::LevenbergMarquardt => "TRUST_REGION (LEVENBERG_MARQUARDT)",
+            Minimizer::Dogleg => "TRUST_REGION (DOGLEG, TRADITIONAL)",
+            Minimizer::GaussNewton => "LINE_SEARCH (GAUSS_NEWTON, ARMIJO)",
+        }
+    }
+}
+
+/// Solver options. The stopping rules and trust-region parameters are Ceres 2.1's `Solver::Options`
+/// defaults, so both backends stop under the same rules; the minimiser (dogleg), the initial guess
+/// (LAGO) and the iteration limit differ from Ceres's (Levenberg–Marquardt from the given poses, 50
+/// iterations) so that a default solve reaches the optimum of every standard graph.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct SolverOptions {
     /// Maximum number of iterations (successful plus unsuccessful steps). Ceres: 50.
     pub max_iterations: usize,
+    /// How each step is chosen. Ceres: Levenberg–Marquardt.
+    #[serde(default)]
+    pub minimizer: Minimizer,
+    /// Where the minimiser starts. Ceres: the given poses (`odometry`).
+    #[serde(default)]
+    pub init: InitialGuess,
     /// Threads for evaluation and factorisation. Ceres: 1.
     pub threads: usize,
     /// Stop when `|cost change| <= function_tolerance * cost`. Ceres: 1e-6.
@@ -104,6 +169,8 @@ impl Default for SolverOptions {
     fn default() -> Self {
         SolverOptions {
             max_iterations: 50,
+            minimizer: Minimizer::default(),
+            init: InitialGuess::default(),
             threads: 1,
             function_tolerance: 1e-6,
             gradient_tolerance: 1e-10,
@@ -195,6 +262,24 @@ pub struct Solution {
     pub summary: SolveSummary,
 }
 
+/// The fill-reducing ordering and supernodal analysis of a gauge-fixed graph's normal equations, made
+/// once per [`solve`] and shared by the initial guess and the backend (opaque).
+pub struct Analysis(pub(crate) crate::linear::ordering::Analysis);
+
+impl Analysis {
+    /// Analyses `graph`'s free poses under `options.ordering` (for the sparse normal Cholesky).
+    fn of(
+        graph: &PoseGraph,
+        options: &SolverOptions,
+    ) -> std::result::Result<Option<Analysis>, String> {
+        if options.linear_solver != LinearSolver::SparseNormalCholesky {
+            return Ok(None);
+        }
+        let (pattern, _, _) = crate::linear::BlockPattern::of_free_poses(graph);
+        crate::linear::ordering::analyse(&pattern, options.ordering).map(|a| Some(Analysis(a)))
+    }
+}
+
 /// A pose-graph solver. Implementations minimise the objective of [`crate::residuals`] with the
 /// graph's fixed vertices held constant; [`solve`] handles the gauge and validation for them.
 pub trait Backend: Sync {
@@ -202,6 +287,17 @@ pub trait Backend: Sync {
     fn name(&self) -> &'static str;
     /// Minimises the objective from the graph's poses. The graph is valid and its gauge fixed.
     fn solve(&self, graph: &PoseGraph, options: &SolverOptions) -> Result<Solution>;
+    /// As [`Backend::solve`], with the graph's [`Analysis`] already made (when the linear solver is the
+    /// sparse normal Cholesky), so a backend that orders the same way need not again.
+    fn solve_analysed(
+        &self,
+        graph: &PoseGraph,
+        options: &SolverOptions,
+        analysis: Option<Analysis>,
+    ) -> Result<Solution> {
+        let _ = analysis;
+        self.solve(graph, options)
+    }
     /// The poses' marginal covariances at the graph's poses ([`Marginals`]). The graph is valid and its
     /// gauge fixed.
     fn marginals(&self, graph: &PoseGraph, options: &SolverOptions) -> Result<Marginals>;
@@ -280,7 +376,24 @@ pub fn solve(
     let warnings: Vec<String> = graph.components_warning().into_iter().collect();
     let mut g = graph.clone();
     let gauge = g.fix_gauge();
-    let mut sol = backend.solve(&g, options)?;
+    let initial_chi2 = g.chi2();
+    let analysis_start = Instant::now();
+    let analysis = Analysis::of(&g, options).map_err(|message| Error::Solve {
+        backend: backend.name(),
+        message,
+    })?;
+    let analysis_seconds = analysis_start.elapsed().as_secs_f64();
+    let (start_poses, init) =
+        initialization::initial_poses(&g, options, analysis.as_ref().map(|a| &a.0)).map_err(
+            |message| Error::Solve {
+                backend: backend.name(),
+                message: format!("initial guess {}: {message}", options.init.name()),
+            },
+        )?;
+    let given = g.poses();
+    g.set_poses(&start_poses);
+    let mut sol = backend.solve_analysed(&g, options, analysis)?;
+    g.set_poses(&given);
     if sol.poses.iter().any(|p| !p.is_finite()) {
         return Err(Error::Solve {
             backend: backend.name(),
@@ -289,7 +402,11 @@ pub fn solve(
     }
     // chi2 is computed here, by one definition, whatever the backend minimised internally.
     sol.summary.vertices = g.vertices().len();
-    sol.summary.initial_chi2 = g.chi2();
+    sol.summary.initial_chi2 = initial_chi2;
+    // The ordering and the initial guess are part of the solve.
+    sol.summary.timings.preprocess_seconds += analysis_seconds;
+    sol.summary.timings.solve_seconds += analysis_seconds + init.seconds;
+    sol.summary.init = init;
     sol.summary.final_chi2 = g.chi2_at(&sol.poses);
     sol.summary.groups = group_summaries(&g, &sol.poses, options);
     sol.summary.gauge_fixed = gauge;

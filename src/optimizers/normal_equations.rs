@@ -213,6 +213,24 @@ impl Linearization {
     }
 }
 
+impl Linearization {
+    /// `|J v|^2`.
+    pub(crate) fn jacobian_norm_squared(&self, p: &Problem, v: &[f64]) -> f64 {
+        let mut sum = 0.0;
+        for (k, e) in p.edges.iter().enumerate() {
+            let mut m = Vector3::zeros();
+            if let Some(b) = e.bi {
+                m += self.ji[k] * block(v, b);
+            }
+            if let Some(b) = e.bj {
+                m += self.jj[k] * block(v, b);
+            }
+            sum += m.norm_squared();
+        }
+        sum
+    }
+}
+
 /// Ceres's `Corrector`: rescales residual and Jacobians so the Gauss–Newton model matches the robustified
 /// cost to second order (Triggs et al.).
 fn apply_corrector(

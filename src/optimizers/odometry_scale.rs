@@ -8,7 +8,7 @@
 //! rounds), so each next scale is Anderson's extrapolation from the last rounds' updates; it stops when
 //! an update would move no scale by more than the tolerance. A last solve of the rescaled graph from its
 //! given poses makes the returned summary a plain solve.
-use super::{require_positive, solve, Backend, Solution, SolverOptions};
+use super::{require_positive, solve, Backend, InitialGuess, Solution, SolverOptions};
 use crate::error::{Error, Result};
 use crate::graph::{EdgeKind, PoseGraph};
 use crate::variables::{wrap_angle, Pose2};
@@ -117,6 +117,11 @@ pub fn solve_estimating_scales(
     let mut scales = vec![1.0; tracks.len()];
     let mut history: Vec<(DVector<f64>, DVector<f64>)> = Vec::new();
     let mut solution = solve(graph, backend, options)?;
+    // A warm start is already better than any initial guess.
+    let warm_options = SolverOptions {
+        init: InitialGuess::Odometry,
+        ..options.clone()
+    };
     let mut rounds = 1;
     let last_change = loop {
         let best: Vec<(f64, f64)> = tracks
@@ -166,7 +171,7 @@ pub fn solve_estimating_scales(
         // Warm start: the next round begins where this one ended.
         let mut warm = rescaled(graph, tracks, &scales);
         warm.set_poses(&solution.poses);
-        solution = solve(&warm, backend, options)?;
+        solution = solve(&warm, backend, &warm_options)?;
         rounds += 1;
     };
     let current = rescaled(graph, tracks, &scales);

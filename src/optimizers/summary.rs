@@ -1,4 +1,5 @@
 //! What a solve reports: Ceres's `Solver::Summary`, for every backend.
+use super::InitSummary;
 use serde::Serialize;
 use std::fmt::Write;
 
@@ -37,7 +38,7 @@ pub struct IterationLog {
     pub step_norm: f64,
     /// Actual over predicted decrease.
     pub relative_decrease: f64,
-    /// The radius after this iteration.
+    /// The radius after this iteration (Gauss–Newton: the line search's step length).
     pub trust_region_radius: f64,
     /// Whether the step was accepted.
     pub step_is_successful: bool,
@@ -48,7 +49,8 @@ pub struct IterationLog {
 /// Time spent per phase, in seconds.
 #[derive(Clone, Debug, Default, PartialEq, Serialize)]
 pub struct Timings {
-    /// Building the problem (Ceres: preprocessor; Rust: structure and symbolic factorisation).
+    /// Building the problem: the fill-reducing ordering and symbolic factorisation (made once per solve,
+    /// before the initial guess, which reuses it), plus the backend's own (Ceres: its preprocessor).
     pub preprocess_seconds: f64,
     /// Evaluating residuals.
     pub residual_evaluation_seconds: f64,
@@ -60,7 +62,7 @@ pub struct Timings {
     pub minimizer_seconds: f64,
     /// After the minimiser (copying the result out).
     pub postprocess_seconds: f64,
-    /// The backend's own total (what `solve_seconds` reports).
+    /// The ordering, the initial guess and the backend's own total (what `solve_seconds` reports).
     pub solve_seconds: f64,
     /// Everything from validation to the checked result (reading a file is added by the CLI).
     pub total_seconds: f64,
@@ -88,6 +90,10 @@ pub struct GroupSummary {
 pub struct SolveSummary {
     /// The backend that solved it.
     pub backend: String,
+    /// The minimiser that ran, as Ceres names it (`TRUST_REGION (DOGLEG, TRADITIONAL)`).
+    pub minimizer: String,
+    /// Where the minimiser started, and why.
+    pub init: InitSummary,
     /// The linear solver actually used, with its library.
     pub linear_solver: String,
     /// Threads used.
@@ -102,11 +108,13 @@ pub struct SolveSummary {
     pub edges: usize,
     /// Per edge group, in the graph's order: its edges, loss and chi2.
     pub groups: Vec<GroupSummary>,
-    /// `sum e^T Omega e` before and after, without robust losses (the g2o objective).
+    /// `sum e^T Omega e` at the graph's own poses and after, without robust losses (the g2o
+    /// objective); the minimiser's start is `init.chi2`.
     pub initial_chi2: f64,
     /// See `initial_chi2`.
     pub final_chi2: f64,
-    /// The backend's minimised cost, `1/2 sum rho(e^T Omega e)` (equals chi2/2 without robust losses).
+    /// The backend's minimised cost, `1/2 sum rho(e^T Omega e)` (equals chi2/2 without robust losses), at
+    /// the minimiser's start and end.
     pub initial_cost: f64,
     /// See `initial_cost`.
     pub final_cost: f64,
@@ -153,11 +161,15 @@ impl SolveSummary {
             self.vertices - self.free_vertices
         );
         let _ = writeln!(s, "{:<34}{:>16}", "Edges (residual blocks)", self.edges);
+        let _ = writeln!(s, "{:<34}{:>16}", "Minimizer", self.minimizer);
+        let init = &self.init;
         let _ = writeln!(
             s,
             "{:<34}{:>16}",
-            "Minimizer", "TRUST_REGION (LEVENBERG_MARQUARDT)"
+            "Initial guess",
+            format!("{} (asked: {})", init.used, init.requested)
         );
+        let _ = writeln!(s, "  {}", init.reason);
         let _ = writeln!(s, "{:<34}{:>16}", "Linear solver", self.linear_solver);
         let _ = writeln!(s, "{:<34}{:>16}", "Threads", self.threads);
         let _ = writeln!(s, "{:<34}{:>16}", "Robust losses", self.robust);
@@ -171,6 +183,7 @@ impl SolveSummary {
         }
         let _ = writeln!(s);
         let _ = writeln!(s, "{:<34}{:>16.9e}", "Initial chi2", self.initial_chi2);
+        let _ = writeln!(s, "{:<34}{:>16.9e}", "  at the initial guess", init.chi2);
         let _ = writeln!(s, "{:<34}{:>16.9e}", "Final chi2", self.final_chi2);
         let _ = writeln!(
             s,
@@ -198,6 +211,7 @@ impl SolveSummary {
         );
         let _ = writeln!(s);
         let _ = writeln!(s, "Time (in seconds):");
+        let _ = writeln!(s, "{:<34}{:>16.6}", "Initial guess", init.seconds);
         let _ = writeln!(s, "{:<34}{:>16.6}", "Preprocessor", t.preprocess_seconds);
         let _ = writeln!(
             s,

@@ -3,7 +3,7 @@
 //! from there, until every factor of a round is within the tolerance of 1. A last solve from the given
 //! poses with the final variances makes the returned summary a plain solve of the reweighted graph.
 use super::variance_factors::{estimate, ComponentEstimate, Part, VarianceGroup};
-use super::{require_positive, solve, Backend, Solution, SolverOptions};
+use super::{require_positive, solve, Backend, InitialGuess, Solution, SolverOptions};
 use crate::error::{Error, Result};
 use crate::graph::PoseGraph;
 use serde::{Deserialize, Serialize};
@@ -112,6 +112,11 @@ pub fn solve_estimating_variances_from(
     let mut rounds = Vec::new();
     let mut converged = vopts.groups.is_empty();
     let mut current = graph.clone();
+    // A warm start is already better than any initial guess.
+    let warm_options = SolverOptions {
+        init: InitialGuess::Odometry,
+        ..options.clone()
+    };
     let mut solution = match first {
         Some(s) => s,
         None => solve(&current, backend, options)?,
@@ -147,7 +152,7 @@ pub fn solve_estimating_variances_from(
         // Warm start: the next round begins where this one ended.
         let mut warm = current.clone();
         warm.set_poses(&solution.poses);
-        solution = solve(&warm, backend, options)?;
+        solution = solve(&warm, backend, &warm_options)?;
     }
     if !rounds.is_empty() {
         solution = solve(&current, backend, options)?;
