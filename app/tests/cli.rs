@@ -241,3 +241,55 @@ fn bad_input_gets_file_line_and_reason() {
     ]));
     assert!(e.contains("rust backend supports"), "{e}");
 }
+
+/// With no flags, `rfslam solve` reaches MITb's optimum (it needs 373 Levenberg–Marquardt iterations
+/// from the file's odometry, past Ceres's 50), and the summary says which minimiser and initial guess
+/// ran and why it stopped. A minimiser the backend lacks, or an unknown one, is an error naming why.
+#[test]
+fn solve_converges_from_the_defaults_and_says_how() {
+    let Some(dir) = common::shared_or_skip("posegraph", "solve_converges_from_the_defaults") else {
+        return;
+    };
+    let mitb = dir.join("MITb.g2o");
+    let o = solve(&[mitb.to_str().unwrap(), "--backend", "rust"]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let text = String::from_utf8_lossy(&o.stdout);
+    for want in [
+        "TRUST_REGION (DOGLEG, TRADITIONAL)",
+        "lago (asked: auto)",
+        "CONVERGENCE",
+    ] {
+        assert!(text.contains(want), "{want} missing from:\n{text}");
+    }
+    assert!(!stderr(&o).contains("warning"), "{}", stderr(&o));
+    let tri = write(
+        &common::scratch("cli_minimizer"),
+        "tri.g2o",
+        TRIANGLE.as_bytes(),
+    );
+    let o = solve(&[&tri, "--minimizer", "newton"]);
+    assert!(
+        !o.status.success() && stderr(&o).contains("--minimizer"),
+        "{}",
+        stderr(&o)
+    );
+    if cfg!(feature = "ceres") {
+        let o = solve(&[&tri, "--backend", "ceres", "--minimizer", "gn"]);
+        assert!(
+            !o.status.success() && stderr(&o).contains("dogleg"),
+            "{}",
+            stderr(&o)
+        );
+    }
+    let o = solve(&[
+        &tri,
+        "--backend",
+        "rust",
+        "--minimizer",
+        "gn",
+        "--init",
+        "odometry",
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert!(String::from_utf8_lossy(&o.stdout).contains("GAUSS_NEWTON"));
+}

@@ -119,10 +119,11 @@ impl Minimizer {
     }
 }
 
-/// Solver options. The stopping rules and trust-region parameters are Ceres 2.1's `Solver::Options`
-/// defaults, so both backends stop under the same rules; the minimiser (dogleg), the initial guess
-/// (LAGO) and the iteration limit differ from Ceres's (Levenberg–Marquardt from the given poses, 50
-/// iterations) so that a default solve reaches the optimum of every standard graph.
+/// Solver options. The stopping rules, trust-region parameters and iteration limit are Ceres 2.1's
+/// `Solver::Options` defaults, so both backends stop under the same rules; the minimiser (dogleg) and
+/// the initial guess (LAGO) differ from Ceres's (Levenberg–Marquardt from the given poses), so that a
+/// default solve reaches the optimum of every standard graph within those 50 iterations (MITb needs
+/// 373 Levenberg–Marquardt iterations from its odometry, 19 dogleg iterations from LAGO).
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct SolverOptions {
     /// Maximum number of iterations (successful plus unsuccessful steps). Ceres: 50.

@@ -11,7 +11,9 @@ use data::{ConvertArgs, PdrArgs, SimulateArgs};
 use demo::{DemoArgs, SolverDemoArgs};
 use localize::LocalizeArgs;
 use rfslam::error::{Error, Result};
-use rfslam_graph::optimizers::{FillOrdering, LinearSolver, SolverOptions};
+use rfslam_graph::optimizers::{
+    FillOrdering, InitialGuess, LinearSolver, Minimizer, SolverOptions,
+};
 use rfslam_graph::robust::RobustPolicy;
 use runs::{BatchArgs, ConfigArgs, EvalArgs, RunArgs, SweepArgs};
 use solve::{CompareArgs, SolveArgs};
@@ -73,8 +75,20 @@ struct SolverArgs {
     /// Solver backend: ceres or rust.
     #[arg(long, default_value = "ceres")]
     backend: String,
-    /// Maximum iterations (Ceres default 50).
-    #[arg(long, default_value_t = 50)]
+    /// Minimiser: dogleg (Ceres's DOGLEG trust region: the Gauss-Newton step whenever it fits, so
+    /// Gauss-Newton near the optimum), lm (Levenberg-Marquardt, Ceres's default, step for step on both
+    /// backends) or gn (Gauss-Newton with a backtracking line search; rust backend only, as Ceres has
+    /// no Gauss-Newton). The default differs from Ceres's so that a plain solve converges on every
+    /// standard graph.
+    #[arg(long, default_value = SolverOptions::default().minimizer.name())]
+    minimizer: String,
+    /// Initial guess: auto (LAGO, unless an edge has a robust loss or the graph's own poses have a lower
+    /// chi2), lago (headings then positions by two linear solves, Carlone et al.), odometry (the file's
+    /// own poses, as Ceres starts). Shared by both backends.
+    #[arg(long, default_value = SolverOptions::default().init.name())]
+    init: String,
+    /// Maximum iterations (Ceres's default is 50; from LAGO's start few are needed).
+    #[arg(long, default_value_t = SolverOptions::default().max_iterations)]
     max_iterations: usize,
     /// Threads for evaluation and factorisation.
     #[arg(long, default_value_t = 1)]
@@ -115,8 +129,22 @@ impl SolverArgs {
         })?;
         let ordering = FillOrdering::from_name(&self.ordering)
             .ok_or_else(|| Error::Options(format!("unknown --ordering {:?}", self.ordering)))?;
+        let minimizer = Minimizer::from_name(&self.minimizer).ok_or_else(|| {
+            Error::Options(format!(
+                "unknown --minimizer {:?} (lm, dogleg or gn)",
+                self.minimizer
+            ))
+        })?;
+        let init = InitialGuess::from_name(&self.init).ok_or_else(|| {
+            Error::Options(format!(
+                "unknown --init {:?} (auto, lago or odometry)",
+                self.init
+            ))
+        })?;
         let o = SolverOptions {
             max_iterations: self.max_iterations,
+            minimizer,
+            init,
             ordering,
             threads: self.threads,
             function_tolerance: self.function_tolerance,

@@ -50,8 +50,15 @@ pub(super) struct CompareArgs {
     /// Runs per file and backend; the table shows the median solve time.
     #[arg(long, default_value_t = 3)]
     repeat: usize,
-    #[arg(long, default_value_t = 50)]
+    /// Maximum iterations of each solve.
+    #[arg(long, default_value_t = rfslam_graph::SolverOptions::default().max_iterations)]
     max_iterations: usize,
+    /// The minimiser of each solve (as `solve --minimizer`; default: solve's).
+    #[arg(long)]
+    minimizer: Option<String>,
+    /// The initial guess of each solve (as `solve --init`; default: solve's).
+    #[arg(long)]
+    init: Option<String>,
     /// Also write the table as CSV.
     #[arg(long)]
     csv: Option<PathBuf>,
@@ -180,6 +187,8 @@ pub(super) fn run_compare(a: CompareArgs) -> Result<()> {
                     .arg(file)
                     .args(["--backend", backend, "--quiet"])
                     .args(["--max-iterations", &a.max_iterations.to_string()])
+                    .args(a.minimizer.iter().flat_map(|m| ["--minimizer", m.as_str()]))
+                    .args(a.init.iter().flat_map(|i| ["--init", i.as_str()]))
                     .arg("--report-json")
                     .arg(&report)
                     .status()
