@@ -1,9 +1,11 @@
-//! `cargo bench --bench solvers`: both backends on M3500, intel and city10000 from ../shared/data
-//! (Levenberg–Marquardt, default options, one thread), timed from the file's initial guess to the optimum.
+//! `cargo bench --bench solvers`: both backends on M3500, intel, MITb and city10000 from ../shared/data,
+//! one thread, timed from the file's initial guess to the optimum: with the default options (the dogleg
+//! from LAGO's initial guess, `defaults`) and as Ceres solves (Levenberg–Marquardt from the file's
+//! poses, `lm_odometry`, up to 1000 iterations).
 //! A synthetic grid graph is benchmarked too, so the bench runs without the shared data. The `marginals`
 //! group times each backend's marginal covariances of every pose at the optimum (grid and intel).
 use criterion::{criterion_group, criterion_main, BenchmarkId, Criterion};
-use rfslam_graph::optimizers::{self, SolverOptions};
+use rfslam_graph::optimizers::{self, InitialGuess, Minimizer, SolverOptions};
 use rfslam_graph::synth::GridWorld;
 use rfslam_graph::PoseGraph;
 use std::path::PathBuf;
@@ -20,7 +22,7 @@ fn graphs() -> Vec<(String, PoseGraph)> {
         .graph,
     )];
     let dir = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../shared/data/posegraph");
-    for name in ["M3500", "intel", "city10000"] {
+    for name in ["M3500", "intel", "MITb", "city10000"] {
         let path = dir.join(format!("{name}.g2o"));
         match rfslam_graph::io::read_graph(&path) {
             Ok(l) => out.push((name.to_string(), l.graph)),
@@ -31,7 +33,18 @@ fn graphs() -> Vec<(String, PoseGraph)> {
 }
 
 fn solvers(c: &mut Criterion) {
-    let options = SolverOptions::default();
+    let variants = [
+        ("defaults", SolverOptions::default()),
+        (
+            "lm_odometry",
+            SolverOptions {
+                minimizer: Minimizer::LevenbergMarquardt,
+                init: InitialGuess::Odometry,
+                max_iterations: 1000,
+                ..Default::default()
+            },
+        ),
+    ];
     let mut group = c.benchmark_group("solvers");
     group
         .sample_size(10)
@@ -40,9 +53,12 @@ fn solvers(c: &mut Criterion) {
     for (name, graph) in graphs() {
         for backend in rfslam_graph::backends::available() {
             let b = rfslam_graph::backends::by_name(backend).unwrap();
-            group.bench_with_input(BenchmarkId::new(backend, &name), &graph, |bench, g| {
-                bench.iter(|| optimizers::solve(g, b.as_ref(), &options).unwrap())
-            });
+            for (variant, options) in &variants {
+                let id = BenchmarkId::new(format!("{backend}/{variant}"), &name);
+                group.bench_with_input(id, &graph, |bench, g| {
+                    bench.iter(|| optimizers::solve(g, b.as_ref(), options).unwrap())
+                });
+            }
         }
     }
     group.finish();
