@@ -15,10 +15,11 @@ use faer::Side;
 use serde::{Deserialize, Serialize};
 
 /// `Auto` takes nested dissection only when its factor has less than this share of AMD's nonzeros.
-/// METIS's factor is smaller on every reference graph (M3500 0.80, city10000 0.84, intel 0.71, FR079
-/// 0.59, CSAIL 0.52, MITb 0.47) but no faster there, and Ceres follows a handed-over order through
-/// constrained AMD at a cost (M3500: 0.25 -> 0.91 s); on a 100k-scan crowd the share is 0.42 and the
-/// factorisation 6x faster.
+/// Counted as faer stores the factor (simplicial where its flop ratio says so, as on every reference
+/// graph; supernodal on dense graphs such as crowds), AMD stays on every reference graph; forcing
+/// supernodal factors counted their padding and took METIS on MITb, CSAIL and FR079, whose simplicial
+/// factorisations are twice as fast. Ceres follows a handed-over order through constrained AMD at a
+/// cost (M3500: 0.25 -> 0.91 s); on a 100k-scan crowd the share is 0.42 and the factorisation 6x faster.
 pub const AUTO_ND_RATIO: f64 = 0.6;
 
 /// Which fill-reducing ordering the sparse Cholesky uses.
@@ -240,7 +241,7 @@ pub fn symbolic_for(
         }
     }
     let params = CholeskySymbolicParams {
-        supernodal_flop_ratio_threshold: SupernodalThreshold::FORCE_SUPERNODAL,
+        supernodal_flop_ratio_threshold: SupernodalThreshold::AUTO,
         ..Default::default()
     };
     factorize_symbolic_cholesky(
