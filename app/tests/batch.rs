@@ -14,6 +14,11 @@ fn datasets() -> (PathBuf, PathBuf) {
     let _made = MADE.lock().unwrap_or_else(|p| p.into_inner());
     let dir = PathBuf::from(env!("CARGO_TARGET_TMPDIR")).join("batch_datasets");
     let list = dir.join("list.txt");
+    // Made once per test process: the simulator may have changed since an earlier build.
+    static FRESH: std::sync::Once = std::sync::Once::new();
+    FRESH.call_once(|| {
+        let _ = std::fs::remove_file(&list);
+    });
     if !list.is_file() {
         let _ = std::fs::remove_dir_all(&dir);
         std::fs::create_dir_all(&dir).unwrap();
@@ -84,16 +89,17 @@ fn trajectories(out: &Path) -> Vec<(String, Vec<u8>)> {
     v
 }
 
+/// An uninterrupted batch of the list, run once per test process (never reused from an earlier build).
 fn reference(list: &Path) -> PathBuf {
-    static MADE: std::sync::Mutex<()> = std::sync::Mutex::new(());
-    let _made = MADE.lock().unwrap_or_else(|p| p.into_inner());
-    let out = PathBuf::from(env!("CARGO_TARGET_TMPDIR")).join("batch_reference");
-    if done(&out).len() != 8 {
+    static MADE: std::sync::OnceLock<PathBuf> = std::sync::OnceLock::new();
+    MADE.get_or_init(|| {
+        let out = PathBuf::from(env!("CARGO_TARGET_TMPDIR")).join("batch_reference");
         let _ = std::fs::remove_dir_all(&out);
         let o = batch(list, &out, &[]).output().unwrap();
         assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
-    }
-    out
+        out
+    })
+    .clone()
 }
 
 /// Starts a batch, waits until `ready(out)` holds, sends `signal`; returns the exit status and stderr.

@@ -15,10 +15,11 @@ use faer::Side;
 use serde::{Deserialize, Serialize};
 
 /// `Auto` takes nested dissection only when its factor has less than this share of AMD's nonzeros.
-/// METIS's factor is smaller on every reference graph (M3500 0.80, city10000 0.84, intel 0.71, FR079
-/// 0.59, CSAIL 0.52, MITb 0.47) but no faster there, and Ceres follows a handed-over order through
-/// constrained AMD at a cost (M3500: 0.25 -> 0.91 s); on a 100k-scan crowd the share is 0.42 and the
-/// factorisation 6x faster.
+/// Counted as faer stores the factor (simplicial where its flop ratio says so, as on every reference
+/// graph; supernodal on dense graphs such as crowds), AMD stays on every reference graph; forcing
+/// supernodal factors counted their padding and took METIS on MITb, CSAIL and FR079, whose simplicial
+/// factorisations are twice as fast. Ceres follows a handed-over order through constrained AMD at a
+/// cost (M3500: 0.25 -> 0.91 s); on a 100k-scan crowd the share is 0.42 and the factorisation 6x faster.
 pub const AUTO_ND_RATIO: f64 = 0.6;
 
 /// Which fill-reducing ordering the sparse Cholesky uses.
@@ -223,23 +224,24 @@ pub fn analyse(pattern: &BlockPattern, ordering: FillOrdering) -> Result<Analysi
     }
 }
 
-/// Supernodal analysis of the scalar pattern under a block permutation, each pose's three scalars kept
+/// Supernodal analysis of the scalar pattern under a block permutation, each block's scalars kept
 /// together so supernodes stay aligned to blocks.
-fn symbolic_for(
+pub fn symbolic_for(
     pattern: &BlockPattern,
     bperm: &BlockPermutation,
 ) -> Result<SymbolicCholesky<usize>, String> {
     let n = pattern.dim();
+    let bs = pattern.block_size();
     let mut perm = vec![0usize; n];
     let mut perm_inv = vec![0usize; n];
     for (k, &b) in bperm.perm.iter().enumerate() {
-        for r in 0..3 {
-            perm[3 * k + r] = 3 * b + r;
-            perm_inv[3 * b + r] = 3 * k + r;
+        for r in 0..bs {
+            perm[bs * k + r] = bs * b + r;
+            perm_inv[bs * b + r] = bs * k + r;
         }
     }
     let params = CholeskySymbolicParams {
-        supernodal_flop_ratio_threshold: SupernodalThreshold::FORCE_SUPERNODAL,
+        supernodal_flop_ratio_threshold: SupernodalThreshold::AUTO,
         ..Default::default()
     };
     factorize_symbolic_cholesky(

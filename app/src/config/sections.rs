@@ -2,7 +2,7 @@
 //! matching, the solver and the start protocol (with placement under unknown starts). Each default is the
 //! paper's value, or for keys the paper does not have, the one measured best (`docs/RESULTS.md`).
 use crate::edges::EdgeGroup;
-use rfslam_graph::optimizers::FillOrdering;
+use rfslam_graph::optimizers::{FillOrdering, InitialGuess, Minimizer, SolverOptions};
 use rfslam_graph::robust::RobustLoss;
 use serde::{Deserialize, Serialize};
 
@@ -222,6 +222,10 @@ impl Default for TurningConfig {
 pub struct SolverConfig {
     pub backend: String,
     pub max_iterations: usize,
+    /// How each step is chosen: the backend's default (dogleg), or lm, or gn (rust only).
+    pub minimizer: Minimizer,
+    /// Where the solve starts: auto (LAGO unless a robust loss is set), lago or odometry.
+    pub init: InitialGuess,
     pub threads: usize,
     /// Fill-reducing ordering of the sparse Cholesky (beyond the paper: a crowd needs nested dissection).
     pub ordering: FillOrdering,
@@ -242,6 +246,8 @@ impl Default for SolverConfig {
                 "rust".into()
             },
             max_iterations: 100,
+            minimizer: SolverOptions::default().minimizer,
+            init: SolverOptions::default().init,
             threads: 1,
             ordering: FillOrdering::Auto,
             loop_loss: None,

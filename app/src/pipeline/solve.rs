@@ -27,6 +27,8 @@ pub(super) struct Solved {
 pub fn solver_options(cfg: &Config) -> SolverOptions {
     SolverOptions {
         max_iterations: cfg.solver.max_iterations,
+        minimizer: cfg.solver.minimizer,
+        init: cfg.solver.init,
         threads: cfg.solver.threads,
         ordering: cfg.solver.ordering,
         robust: cfg
