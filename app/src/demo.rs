@@ -139,7 +139,7 @@ fn summary(sim: &SimConfig, ds: &crate::dataset::Dataset, runs: &[DemoRun]) -> S
         );
     }
     s += "\nPaper (real data, 4 users), fingerprint loops: Tango 0.77 +/- 0.46 vs odometry 8.03 +/- 7.80 (90.4 %); step counter 5.19 +/- 3.48 vs 15.39 +/- 7.89 (66.3 %). With its turning loops (w = 40, theta_f = 0.5): 0.60 and 4.76 m.\n";
-    s += "\nPictures: `tango/plots/` and `step/plots/`: `all_users.svg` (the estimate over the floor plan with its loops), `errors.svg` (the distribution of the position errors beside the raw odometry's), `variance_model.svg` (the learned var(d|s)) and one plot per user.\n";
+    s += "\nPictures: `tango/plots/` and `step/plots/`: `all_users.svg` (the estimate over the floor plan with its loops), `loops.svg` (each loop between its ends' true places, coloured by how far apart they were), `errors.svg` (the distribution of the position errors beside the raw odometry's), `variance_model.svg` (the learned var(d|s)) and one plot per user.\n";
     s
 }
 

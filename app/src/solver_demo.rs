@@ -134,11 +134,11 @@ pub fn run(out: &Path, poses: usize, seed: u64) -> Result<DemoResult> {
             })
             .take(2000)
             .collect();
-        plot.segments.push(Segments {
-            name: "loop closures (on ground truth)".into(),
-            color: "#9467bd".into(),
-            segments: loops,
-        });
+        plot.segments.push(Segments::new(
+            "loop closures (on ground truth)",
+            "#9467bd",
+            loops,
+        ));
         let path = dir.join("trajectories.svg");
         std::fs::write(&path, plot.render()).map_err(|e| Error::io(&path, e))?;
         let path = dir.join("summary.md");

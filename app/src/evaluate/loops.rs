@@ -35,6 +35,21 @@ pub struct LoopPrecision {
     pub walks_joined_5m: f64,
 }
 
+/// Each loop's two ends at the ground truth interpolated at their times (`None` where a walk has none).
+pub fn truth_ends(
+    loops: &[LoopEdge],
+    tracks: &[Track],
+    logs: &[&UserLog],
+) -> Vec<Option<([f64; 2], [f64; 2])>> {
+    let at = |track: usize, node: usize| {
+        ground_truth_at(&logs[track].ground_truth, tracks[track].nodes[node].t)
+    };
+    loops
+        .iter()
+        .map(|l| Some((at(l.a.track, l.a.node)?, at(l.b.track, l.b.node)?)))
+        .collect()
+}
+
 /// The precision of `loops` on `tracks` (one log each), per kind and for all; `None` without ground truth.
 pub fn loop_precision(
     loops: &[LoopEdge],
@@ -45,13 +60,11 @@ pub fn loop_precision(
     if with_truth == 0 {
         return None;
     }
-    let at = |track: usize, node: usize| {
-        ground_truth_at(&logs[track].ground_truth, tracks[track].nodes[node].t)
-    };
     let scored: Vec<(&LoopEdge, f64)> = loops
         .iter()
-        .filter_map(|l| {
-            let (a, b) = (at(l.a.track, l.a.node)?, at(l.b.track, l.b.node)?);
+        .zip(truth_ends(loops, tracks, logs))
+        .filter_map(|(l, ends)| {
+            let (a, b) = ends?;
             Some((l, (a[0] - b[0]).hypot(a[1] - b[1])))
         })
         .collect();

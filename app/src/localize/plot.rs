@@ -24,11 +24,8 @@ pub fn placement_plot(map: &RadioMap, placed: &[(&UserLog, &LocalizedWalk)]) -> 
             ]
         })
         .collect();
-    p.segments.push(Segments {
-        name: "radio map fingerprints".into(),
-        color: "#c7c7c7".into(),
-        segments: marks,
-    });
+    p.segments
+        .push(Segments::new("radio map fingerprints", "#c7c7c7", marks));
     let named = placed.len() <= 12;
     let mut truth_named = false;
     for (k, (log, w)) in placed.iter().enumerate() {

@@ -43,6 +43,26 @@ pub struct Segments {
     pub name: String,
     pub color: String,
     pub segments: Vec<([f64; 2], [f64; 2])>,
+    /// Stroke width, px.
+    pub width: f64,
+}
+
+impl Segments {
+    /// Thin segments (0.8 px).
+    pub fn new(name: &str, color: &str, segments: Vec<([f64; 2], [f64; 2])>) -> Self {
+        Segments {
+            name: name.into(),
+            color: color.into(),
+            segments,
+            width: 0.8,
+        }
+    }
+
+    /// Drawn `width` px wide.
+    pub fn width(mut self, width: f64) -> Self {
+        self.width = width;
+        self
+    }
 }
 
 /// The parts of `segments` inside the box `[x0, y0, x1, y1]` (Liang-Barsky clipping): a floor plan cut
@@ -91,9 +111,13 @@ pub struct TrajectoryPlot {
     pub segments: Vec<Segments>,
     /// Wall segments or outlines drawn grey underneath everything.
     pub background: Vec<([f64; 2], [f64; 2])>,
+    /// The background's legend entry ("walls" when empty).
+    pub background_name: String,
 }
 
 const WIDTH: f64 = 900.0;
+/// Walls and outlines: light, so loops and walks drawn over them stand out.
+const WALLS: &str = "#c7c7c7";
 const MARGIN: f64 = 50.0;
 
 impl TrajectoryPlot {
@@ -134,9 +158,10 @@ impl TrajectoryPlot {
         let span = (x1 - x0).max(y1 - y0).max(1e-9);
         let scale = (WIDTH - 2.0 * MARGIN) / span;
         // Unnamed series (a crowd's walks) have no legend entry.
-        let entries =
-            self.series.iter().filter(|s| !s.name.is_empty()).count() + self.segments.len();
-        let height = (y1 - y0) * scale + 2.0 * MARGIN + 20.0 * entries as f64 + 30.0;
+        let entries = self.series.iter().filter(|s| !s.name.is_empty()).count()
+            + self.segments.len()
+            + usize::from(!self.background.is_empty());
+        let height = (y1 - y0) * scale + 2.0 * MARGIN + 20.0 * entries as f64 + 50.0;
         // y grows upwards in the plot.
         let tx = |x: f64| MARGIN + (x - x0) * scale;
         let ty = |y: f64| MARGIN + (y1 - y) * scale;
@@ -173,6 +198,27 @@ impl TrajectoryPlot {
                     .set("y", r(ty(gy))),
             );
         }
+        let axis_y = ty((y0 + y1) / 2.0);
+        labels = labels
+            .add(
+                Text::new("x (m)")
+                    .set("x", r(tx((x0 + x1) / 2.0)))
+                    .set("y", r(ty(y0) + 30.0))
+                    .set("font-size", 12)
+                    .set("fill", "#444"),
+            )
+            .add(
+                Text::new("y (m)")
+                    .set("x", 0)
+                    .set("y", 0)
+                    .set("font-size", 12)
+                    .set("fill", "#444")
+                    .set("text-anchor", "middle")
+                    .set(
+                        "transform",
+                        format!("translate(12,{}) rotate(-90)", r(axis_y)),
+                    ),
+            );
         doc = doc.add(grid).add(labels);
         // Segments in plot coordinates, added to a styled group.
         let lines = |mut g: Group, segs: &[([f64; 2], [f64; 2])]| {
@@ -189,15 +235,16 @@ impl TrajectoryPlot {
         };
         if !self.background.is_empty() {
             doc = doc.add(lines(
-                Group::new().set("stroke", "#999").set("stroke-width", 2),
+                Group::new().set("stroke", WALLS).set("stroke-width", 1.5),
                 &self.background,
             ));
         }
         for s in &self.segments {
             let g = Group::new()
                 .set("stroke", s.color.as_str())
-                .set("stroke-width", 0.6)
-                .set("opacity", 0.6);
+                .set("stroke-width", s.width)
+                .set("stroke-linecap", "round")
+                .set("opacity", 0.85);
             doc = doc.add(lines(g, &s.segments));
         }
         for s in &self.series {
@@ -219,7 +266,7 @@ impl TrajectoryPlot {
             doc = doc.add(line);
         }
         // Legend below the plot.
-        let mut y = ty(y0) + 35.0;
+        let mut y = ty(y0) + 55.0;
         // Each entry's line is drawn as its series is (dashed or not).
         let legend: Vec<(&str, &str, bool)> = self
             .series
@@ -231,6 +278,14 @@ impl TrajectoryPlot {
                     .map(|s| (s.name.as_str(), s.color.as_str(), false)),
             )
             .filter(|(name, _, _)| !name.is_empty())
+            .chain((!self.background.is_empty()).then(|| {
+                let name = if self.background_name.is_empty() {
+                    "walls"
+                } else {
+                    self.background_name.as_str()
+                };
+                (name, WALLS, false)
+            }))
             .collect();
         for (name, color, dashed) in legend {
             let mut swatch = Line::new()
@@ -625,11 +680,11 @@ mod tests {
         ));
         p.series
             .push(Series::new("odometry", "red", vec![[0.0, 0.0], [9.0, 1.0]]).dashed());
-        p.segments.push(Segments {
-            name: "loops".into(),
-            color: "green".into(),
-            segments: vec![([0.0, 0.0], [10.0, 5.0])],
-        });
+        p.segments.push(Segments::new(
+            "loops",
+            "green",
+            vec![([0.0, 0.0], [10.0, 5.0])],
+        ));
         let svg = p.render();
         assert!(svg.starts_with("<svg"));
         assert_eq!(svg.matches("<polyline").count(), 2);

@@ -1,5 +1,5 @@
 //! The plots of a run folder (`plots/`): each walk over the floor, all walks with their loops, the
-//! variance model and the error distribution.
+//! loops between their ends' true places, the variance model and the error distribution.
 use super::{safe, write};
 use crate::dataset::Dataset;
 use crate::error::Result;
@@ -33,6 +33,9 @@ pub(super) fn write_plots(r: &PipelineResult, ds: &Dataset, dir: &Path) -> Resul
         &plots.join("all_users.svg"),
         &view.all_users_plot(r, ds).render(),
     )?;
+    if let Some(p) = loops_plot(r, ds, &view.floor) {
+        write(&plots.join("loops.svg"), &p.render())?;
+    }
     write(
         &plots.join("variance_model.svg"),
         &variance_model_plot(r).render(),
@@ -109,11 +112,11 @@ impl View {
             Self::moved(&self.estimate, &r.estimate[t]),
         ));
         if let Some(c) = &r.covariances {
-            p.segments.push(Segments {
-                name: "95 % ellipses (solver.marginals)".into(),
-                color: "#1f77b4".into(),
-                segments: self.ellipses(&r.estimate[t], &c[t]),
-            });
+            p.segments.push(Segments::new(
+                "95 % ellipses (solver.marginals)",
+                "#1f77b4",
+                self.ellipses(&r.estimate[t], &c[t]),
+            ));
         }
         self.floor_around(&mut p);
         p
@@ -222,23 +225,44 @@ impl View {
             let p = r.estimate[n.track][n.node];
             self.estimate.transform_point([p.x, p.y])
         };
-        // Greys and black: no user's colour (PALETTE has neither).
-        for (kind, color, name) in [
-            (LoopKind::Fingerprint, "#7f7f7f", "fingerprint loops"),
-            (LoopKind::Turning, "#000000", "turning loops"),
-        ] {
+        // Purples by similarity and black: no user's colour (PALETTE has neither). A crowd's loops
+        // are drawn up to a few thousand of each.
+        let fingerprint = |lo: f64, hi: f64| {
+            move |l: &&crate::loops::LoopEdge| {
+                l.kind == LoopKind::Fingerprint && l.similarity >= lo && l.similarity < hi
+            }
+        };
+        let turning = |l: &&crate::loops::LoopEdge| l.kind == LoopKind::Turning;
+        let groups: [(&str, &str, Box<dyn Fn(&&crate::loops::LoopEdge) -> bool>); 4] = [
+            (
+                "fingerprint loops, similarity < 0.8",
+                "#bcbddc",
+                Box::new(fingerprint(f64::NEG_INFINITY, 0.8)),
+            ),
+            (
+                "fingerprint loops, 0.8-0.9",
+                "#807dba",
+                Box::new(fingerprint(0.8, 0.9)),
+            ),
+            (
+                "fingerprint loops, 0.9 and above",
+                "#3f007d",
+                Box::new(fingerprint(0.9, f64::INFINITY)),
+            ),
+            ("turning loops", "#000000", Box::new(turning)),
+        ];
+        for (name, color, pick) in groups {
             let segs: Vec<_> = r
                 .loops
                 .iter()
-                .filter(|l| l.kind == kind)
+                .filter(pick)
                 .take(3000)
                 .map(|l| (pos(l.a), pos(l.b)))
                 .collect();
-            all.segments.push(Segments {
-                name: name.into(),
-                color: color.into(),
-                segments: segs,
-            });
+            if !segs.is_empty() {
+                all.segments
+                    .push(Segments::new(name, color, segs).width(1.2));
+            }
         }
         if !r.chain.is_empty() {
             let end = |t: usize| crate::loops::NodeRef {
@@ -246,18 +270,68 @@ impl View {
                 node: r.tracks[t].nodes.len() - 1,
             };
             let start = |t: usize| crate::loops::NodeRef { track: t, node: 0 };
-            all.segments.push(Segments {
-                name: "chain links (one phone's consecutive walks)".into(),
-                color: "#bcbd22".into(),
-                segments: r
-                    .chain
+            all.segments.push(Segments::new(
+                "chain links (one phone's consecutive walks)",
+                "#bcbd22",
+                r.chain
                     .iter()
                     .map(|c| (pos(end(c.from)), pos(start(c.to))))
                     .collect(),
-            });
+            ));
         }
         all
     }
+}
+
+/// With ground truth: every loop drawn between where its two ends truly were, so a right loop is a dot
+/// and a wrong one a long line, coloured by that distance, the legend giving each class's share.
+fn loops_plot(
+    r: &PipelineResult,
+    ds: &Dataset,
+    floor: &[([f64; 2], [f64; 2])],
+) -> Option<TrajectoryPlot> {
+    let logs: Vec<&crate::dataset::UserLog> =
+        r.user_of_track.iter().map(|&u| &ds.users[u]).collect();
+    let ends: Vec<([f64; 2], [f64; 2])> =
+        crate::evaluate::loops::truth_ends(&r.loops, &r.tracks, &logs)
+            .into_iter()
+            .flatten()
+            .collect();
+    if ends.is_empty() {
+        return None;
+    }
+    let apart = |e: &([f64; 2], [f64; 2])| (e.0[0] - e.1[0]).hypot(e.0[1] - e.1[1]);
+    let mut p = TrajectoryPlot::new(&format!(
+        "{}: the {} scored loops between their ends' true places",
+        ds.name,
+        ends.len()
+    ));
+    for (t, log) in logs.iter().enumerate() {
+        let truth: Vec<[f64; 2]> = log.ground_truth.iter().map(|g| [g.x, g.y]).collect();
+        let name = if t == 0 { "walks (ground truth)" } else { "" };
+        p.series.push(Series::new(name, "#9ecae1", truth));
+    }
+    // Far classes drawn last, on top: they are what the plot is for.
+    for (lo, hi, color, what) in [
+        (0.0, 5.0, "#2ca02c", "within 5 m"),
+        (5.0, 10.0, "#ff7f0e", "5-10 m apart"),
+        (10.0, f64::INFINITY, "#d62728", "over 10 m apart"),
+    ] {
+        let segs: Vec<_> = ends
+            .iter()
+            .filter(|e| (lo..hi).contains(&apart(e)))
+            .copied()
+            .collect();
+        let share = 100.0 * segs.len() as f64 / ends.len() as f64;
+        let name = format!(
+            "loops whose ends were {what}: {share:.0} % ({})",
+            segs.len()
+        );
+        p.segments
+            .push(Segments::new(&name, color, segs).width(3.0));
+    }
+    p.background = floor.to_vec();
+    Some(p)
 }
 
 /// var(d|s): the RMS distance per bin over the training scatter.
