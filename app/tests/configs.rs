@@ -82,12 +82,15 @@ fn every_shipped_config_is_what_its_name_says() {
 fn every_config_the_docs_name_is_shipped() {
     let root = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("..");
     let mut named = Vec::new();
-    for doc in [
-        "README.md",
-        "docs/MOTION.md",
-        "docs/RESULTS.md",
-        "docs/SIMULATOR.md",
-    ] {
+    let mut docs = vec!["README.md".to_string()];
+    for e in std::fs::read_dir(root.join("docs")).unwrap() {
+        let name = e.unwrap().file_name().to_string_lossy().into_owned();
+        if name.ends_with(".md") {
+            docs.push(format!("docs/{name}"));
+        }
+    }
+    docs.sort();
+    for doc in &docs {
         let text = std::fs::read_to_string(root.join(doc)).unwrap();
         for (i, _) in text.match_indices("configs/") {
             let name: String = text[i + 8..]
