@@ -1,0 +1,217 @@
+//! The simulation's settings (`SimConfig`): every field is a key of `rfslam simulate --config SIM.toml`.
+use serde::{Deserialize, Serialize};
+
+/// The defaults are calibrated so that rfslam's own measurements match the paper's (see
+/// `docs/SIMULATOR.md`): 48 APs per scan at -70 dBm and 158 at -90 dBm (paper: 48 and 179), and over seeds
+/// 1-10 a raw Tango-like odometry error of 8.06 m, max 28 m (paper: 8.03, 31.55) and step-counter PDR
+/// 15.3 m, max 39 m (paper: 15.39, 41.23) over the four default users.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct SimConfig {
+    pub seed: u64,
+    pub users: usize,
+    /// Walking time per user, seconds.
+    pub duration: f64,
+    /// Floor size, metres, with corridors every `corridor_spacing` along both axes.
+    pub width: f64,
+    pub height: f64,
+    pub corridor_spacing: [f64; 2],
+    pub access_points: usize,
+    /// RSS at 1 m, dBm, and the path-loss exponent.
+    pub tx_power: f64,
+    pub path_loss_exponent: f64,
+    /// Spatially correlated shadowing: standard deviation (dB) and correlation length (m).
+    pub shadowing_db: f64,
+    pub shadowing_length: f64,
+    /// Per-scan fading, dB.
+    pub fading_db: f64,
+    /// Readings below this are never reported, dBm.
+    pub detection_floor: f64,
+    /// Over this many dB above the floor the chance of hearing an AP falls linearly to zero (phones lose
+    /// weak APs well before the floor).
+    pub detection_ramp_db: f64,
+    pub miss_probability: f64,
+    pub scan_interval: f64,
+    pub speed: f64,
+    /// Probability per second of starting a pause (3-8 s).
+    pub pause_rate: f64,
+    /// Tango-like odometry: scale error (fraction, per user), heading drift (rad per sqrt(s)).
+    pub tango_scale_sigma: f64,
+    pub tango_heading_drift: f64,
+    /// Step-counter data: mean step length (m) and its per-step spread.
+    pub step_length: f64,
+    pub step_length_sigma: f64,
+    /// Compass: per-user bias and the amplitude of local magnetic disturbance, radians.
+    pub compass_bias_sigma: f64,
+    pub compass_disturbance: f64,
+    /// Seconds between Tango-like poses, rounded to whole scan intervals (the paper's Tango logged every
+    /// 5 s; rfslam interpolates the poses at the scans).
+    pub tango_interval: f64,
+    /// Phones acting as WiFi hotspots, carried along walks of their own: a BSSID heard in different
+    /// places at different times. Drawn from their own random stream, so the rest of the data is the same
+    /// with or without them.
+    pub mobile_hotspots: usize,
+    /// RSS of a hotspot at 1 m, dBm.
+    pub hotspot_tx_power: f64,
+    /// Attenuation per wall crossed between an AP and the phone, dB (0: no walls, their loss to be folded
+    /// into the path-loss exponent). With walls the floor plan is written out.
+    pub wall_loss_db: f64,
+    /// Corridor width, m: rooms between corridors are walled this far from the corridor lines.
+    pub corridor_width: f64,
+    /// Each user starts at a random intersection instead of the paper's common start (crowdsourced
+    /// walks; rfslam's `unknown` start protocol).
+    pub start_anywhere: bool,
+    /// Each user's Tango-like frame but the first starts in a random yaw, as a VIO session does (drawn
+    /// after the odometry's own errors, so the rest of the data is the same; rfslam's `[frames]`).
+    pub tango_frames_turned: bool,
+}
+
+impl Default for SimConfig {
+    fn default() -> Self {
+        SimConfig {
+            seed: 1,
+            users: 4,
+            duration: 600.0,
+            width: 130.0,
+            height: 70.0,
+            corridor_spacing: [26.0, 17.5],
+            access_points: 1702,
+            tx_power: -28.0,
+            path_loss_exponent: 3.5,
+            shadowing_db: 5.0,
+            shadowing_length: 8.0,
+            fading_db: 3.0,
+            detection_floor: -95.0,
+            detection_ramp_db: 15.0,
+            miss_probability: 0.1,
+            scan_interval: 1.0,
+            speed: 1.2,
+            pause_rate: 0.01,
+            tango_scale_sigma: 0.028,
+            tango_heading_drift: 0.011,
+            step_length: 0.7,
+            step_length_sigma: 0.05,
+            compass_bias_sigma: 0.21,
+            compass_disturbance: 0.32,
+            tango_interval: 5.0,
+            mobile_hotspots: 5,
+            hotspot_tx_power: -30.0,
+            wall_loss_db: 8.0,
+            corridor_width: 3.0,
+            start_anywhere: false,
+            tango_frames_turned: false,
+        }
+    }
+}
+
+impl SimConfig {
+    /// Reads a simulation config (TOML, the fields of `SimConfig`; missing ones keep their defaults).
+    pub fn load(path: &std::path::Path) -> crate::Result<SimConfig> {
+        let text = std::fs::read_to_string(path).map_err(|e| crate::Error::io(path, e))?;
+        let c: SimConfig = crate::toml_file::from_toml(&text, path)?;
+        c.validate().map_err(|m| crate::Error::parse(path, 0, m))?;
+        Ok(c)
+    }
+
+    /// The config as TOML, as written beside a simulated dataset (`simulation.toml`).
+    pub fn to_toml(&self) -> String {
+        toml::to_string_pretty(self).expect("simulation config serialises")
+    }
+
+    /// Values that make no sense are errors before anything is simulated.
+    pub fn validate(&self) -> Result<(), String> {
+        let positive = [
+            ("duration", self.duration),
+            ("width", self.width),
+            ("height", self.height),
+            ("corridor_spacing[0]", self.corridor_spacing[0]),
+            ("corridor_spacing[1]", self.corridor_spacing[1]),
+            ("shadowing_length", self.shadowing_length),
+            ("scan_interval", self.scan_interval),
+            ("speed", self.speed),
+            ("step_length", self.step_length),
+            ("tango_interval", self.tango_interval),
+        ];
+        for (name, v) in positive {
+            if !(v.is_finite() && v > 0.0) {
+                return Err(format!("{name} must be positive, got {v}"));
+            }
+        }
+        let non_negative = [
+            ("path_loss_exponent", self.path_loss_exponent),
+            ("shadowing_db", self.shadowing_db),
+            ("fading_db", self.fading_db),
+            ("detection_ramp_db", self.detection_ramp_db),
+            ("pause_rate", self.pause_rate),
+            ("tango_scale_sigma", self.tango_scale_sigma),
+            ("tango_heading_drift", self.tango_heading_drift),
+            ("step_length_sigma", self.step_length_sigma),
+            ("compass_bias_sigma", self.compass_bias_sigma),
+            ("compass_disturbance", self.compass_disturbance),
+            ("wall_loss_db", self.wall_loss_db),
+            ("corridor_width", self.corridor_width),
+        ];
+        for (name, v) in non_negative {
+            if !(v.is_finite() && v >= 0.0) {
+                return Err(format!("{name} must be non-negative, got {v}"));
+            }
+        }
+        for (name, v) in [
+            ("tx_power", self.tx_power),
+            ("hotspot_tx_power", self.hotspot_tx_power),
+            ("detection_floor", self.detection_floor),
+        ] {
+            if !v.is_finite() {
+                return Err(format!("{name} must be finite, got {v}"));
+            }
+        }
+        if self.users == 0 {
+            return Err("users must be at least 1".into());
+        }
+        if !(0.0..1.0).contains(&self.miss_probability) {
+            return Err(format!(
+                "miss_probability must lie in [0, 1), got {}",
+                self.miss_probability
+            ));
+        }
+        // Sizes beyond what anyone can write or read (the 100-user crowd of the README, 1e5 scans, is
+        // 1.1 GB) are refused up front instead of running for days.
+        let scans = self.users as f64 * self.duration / self.scan_interval;
+        if scans > 1e7 {
+            return Err(format!(
+                "{} users x {} s at one scan per {} s is {scans:.3e} scans (~{:.0} GB of logs); at most 1e7",
+                self.users,
+                self.duration,
+                self.scan_interval,
+                scans * 1.1e-5
+            ));
+        }
+        if self.access_points + self.mobile_hotspots > 1_000_000 {
+            return Err(format!(
+                "access_points + mobile_hotspots must be at most 1e6, got {}",
+                self.access_points + self.mobile_hotspots
+            ));
+        }
+        let corridors = [0, 1].map(|k| [self.width, self.height][k] / self.corridor_spacing[k]);
+        if corridors.iter().any(|&c| c > 10_000.0) {
+            return Err(format!(
+                "the floor would have {:.0} x {:.0} corridors (width / corridor_spacing[0], height / \
+                 corridor_spacing[1]); at most 10000 each way",
+                corridors[0], corridors[1]
+            ));
+        }
+        // The 50 Hz ground truth is sampled at the scan and Tango intervals.
+        for (name, v) in [
+            ("scan_interval", self.scan_interval),
+            ("tango_interval", self.tango_interval),
+        ] {
+            if v < 0.02 || v > self.duration {
+                return Err(format!(
+                    "{name} must lie between 0.02 s and the duration ({} s), got {v}",
+                    self.duration
+                ));
+            }
+        }
+        Ok(())
+    }
+}
