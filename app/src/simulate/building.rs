@@ -98,7 +98,8 @@ pub(super) fn crosses(a: [f64; 2], b: [f64; 2], c: [f64; 2], d: [f64; 2]) -> boo
 }
 
 /// The fixed access points, placed at random over the floor and 10 m around it, each with its own
-/// shadowing field; their BSSIDs are interned first, so BSSID id k is access point k.
+/// shadowing field; their BSSIDs are interned first, `bssids_per_ap` each, so BSSID id
+/// `k * bssids_per_ap + j` is access point k's j-th (with one BSSID an AP, id k is AP k).
 pub(super) fn access_points(
     cfg: &SimConfig,
     rng: &mut ChaCha8Rng,
@@ -106,12 +107,15 @@ pub(super) fn access_points(
 ) -> Vec<Ap> {
     (0..cfg.access_points)
         .map(|k| {
-            bssids.intern(&format!(
-                "02:00:00:{:02x}:{:02x}:{:02x}",
-                (k >> 16) & 0xff,
-                (k >> 8) & 0xff,
-                k & 0xff
-            ));
+            for j in 0..cfg.bssids_per_ap.max(1) {
+                bssids.intern(&format!(
+                    "02:00:{:02x}:{:02x}:{:02x}:{:02x}",
+                    j & 0xff,
+                    (k >> 16) & 0xff,
+                    (k >> 8) & 0xff,
+                    k & 0xff
+                ));
+            }
             Ap {
                 x: rng.random_range(-10.0..cfg.width + 10.0),
                 y: rng.random_range(-10.0..cfg.height + 10.0),

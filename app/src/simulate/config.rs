@@ -1,7 +1,39 @@
-//! The simulation's settings (`SimConfig`): every field is a key of `rfslam simulate --config SIM.toml`.
+//! The simulation's settings (`SimConfig`): every field is a key of `rfslam simulate --config SIM.toml`,
+//! and two named presets: `paper` (the default) and `real` (a radio as hard as real phone WiFi).
 use serde::{Deserialize, Serialize};
 
-/// The defaults are calibrated so that rfslam's own measurements match the paper's (see
+/// A named set of settings: `preset = "paper"` or `"real"` in a simulation config, `rfslam simulate
+/// --preset`.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Preset {
+    /// Calibrated to the paper's building (`SimConfig::paper`, the default).
+    Paper,
+    /// Its radio calibrated to the real ILC floors (`SimConfig::real`).
+    Real,
+}
+
+impl Preset {
+    pub fn config(self) -> SimConfig {
+        match self {
+            Preset::Paper => SimConfig::paper(),
+            Preset::Real => SimConfig::real(),
+        }
+    }
+}
+
+impl std::str::FromStr for Preset {
+    type Err = String;
+    fn from_str(s: &str) -> Result<Self, String> {
+        match s {
+            "paper" => Ok(Preset::Paper),
+            "real" => Ok(Preset::Real),
+            other => Err(format!("unknown preset {other:?} (paper or real)")),
+        }
+    }
+}
+
+/// The defaults (the `paper` preset) are calibrated so that rfslam's own measurements match the paper's (see
 /// `docs/SIMULATOR.md`): 48 APs per scan at -70 dBm and 158 at -90 dBm (paper: 48 and 179), and over seeds
 /// 1-10 a raw Tango-like odometry error of 8.06 m, max 28 m (paper: 8.03, 31.55) and step-counter PDR
 /// 15.3 m, max 39 m (paper: 15.39, 41.23) over the four default users.
@@ -64,6 +96,22 @@ pub struct SimConfig {
     /// Each user's Tango-like frame but the first starts in a random yaw, as a VIO session does (drawn
     /// after the odometry's own errors, so the rest of the data is the same; rfslam's `[frames]`).
     pub tango_frames_turned: bool,
+    /// Height of the access points above the phone, m: the distance to an AP counts it (0: in the
+    /// phone's plane, at least 1 m away).
+    pub ap_height: f64,
+    /// BSSIDs each access point broadcasts (virtual APs, one per SSID or band): they share its place,
+    /// shadowing and walls, and each fades and is detected on its own. 1: one each.
+    pub bssids_per_ap: usize,
+    /// A scan reads each AP this long before its time stamp, s: between the two bounds, fixed per AP
+    /// (its channel's place in the sweep). [0, 0]: where the scan is stamped.
+    pub scan_lag: [f64; 2],
+    /// Android's scan cache: every scan also re-reports each BSSID heard within this many seconds and not
+    /// heard now, at the RSS it was last heard with, s. 0: no cache.
+    pub cache_seconds: f64,
+    /// Write the cache's re-reports into the scans. rfslam's format has no `last_seen`, so they cannot be
+    /// told apart there: the scans are then what `rfslam convert --keep-cached` leaves of a real floor.
+    /// Off, they are what rfslam's ILC reader leaves of a real phone's log: the readings heard.
+    pub keep_cached: bool,
 }
 
 impl Default for SimConfig {
@@ -100,17 +148,109 @@ impl Default for SimConfig {
             corridor_width: 3.0,
             start_anywhere: false,
             tango_frames_turned: false,
+            ap_height: 0.0,
+            bssids_per_ap: 1,
+            scan_lag: [0.0, 0.0],
+            cache_seconds: 0.0,
+            keep_cached: false,
         }
     }
 }
 
+/// Whether a line of a simulation config sets the preset.
+fn is_preset_line(line: &str) -> bool {
+    line.trim_start()
+        .strip_prefix("preset")
+        .is_some_and(|rest| rest.trim_start().starts_with('='))
+}
+
 impl SimConfig {
-    /// Reads a simulation config (TOML, the fields of `SimConfig`; missing ones keep their defaults).
+    /// The paper's building and noise (the default; `docs/SIMULATOR.md`, "Calibration").
+    pub fn paper() -> Self {
+        SimConfig::default()
+    }
+
+    /// The paper's building, walkers and motion with a radio calibrated to the real ILC floors' WiFi
+    /// (`docs/SIMULATOR.md`, "As hard as real WiFi", says where each value comes from).
+    pub fn real() -> Self {
+        SimConfig {
+            // Measured on the real floors (each value's measurement in docs/SIMULATOR.md).
+            scan_interval: 2.0,
+            detection_floor: -93.0,
+            detection_ramp_db: 8.0,
+            miss_probability: 0.2,
+            fading_db: 3.5,
+            scan_lag: [0.5, 1.9],
+            cache_seconds: 30.0,
+            bssids_per_ap: 3,
+            // Chosen to match the real floors' APs per scan, RSS spread and similarity against distance.
+            access_points: 220,
+            ap_height: 5.0,
+            tx_power: -20.0,
+            wall_loss_db: 4.0,
+            shadowing_length: 20.0,
+            ..SimConfig::paper()
+        }
+    }
+
+    /// Reads a simulation config (TOML, the fields of `SimConfig` and optionally `preset = "paper"` or
+    /// `"real"`; missing fields keep the preset's values, the paper's by default).
     pub fn load(path: &std::path::Path) -> crate::Result<SimConfig> {
+        Self::load_over(path, None)
+    }
+
+    /// As `load`, with `preset` (when given) in place of the file's own.
+    pub fn load_over(path: &std::path::Path, preset: Option<Preset>) -> crate::Result<SimConfig> {
         let text = std::fs::read_to_string(path).map_err(|e| crate::Error::io(path, e))?;
-        let c: SimConfig = crate::toml_file::from_toml(&text, path)?;
+        let c = Self::from_text(&text, path, preset)?;
         c.validate().map_err(|m| crate::Error::parse(path, 0, m))?;
         Ok(c)
+    }
+
+    fn from_text(
+        text: &str,
+        path: &std::path::Path,
+        preset: Option<Preset>,
+    ) -> crate::Result<SimConfig> {
+        let table: toml::Table = crate::toml_file::from_toml(text, path)?;
+        let mut named = None;
+        let mut body = std::borrow::Cow::Borrowed(text);
+        if let Some(v) = table.get("preset") {
+            let line = text.lines().position(is_preset_line).map_or(0, |i| i + 1);
+            let p = v
+                .as_str()
+                .ok_or_else(|| "preset must be a string: \"paper\" or \"real\"".to_string())
+                .and_then(str::parse::<Preset>)
+                .map_err(|m| crate::Error::parse(path, line, m))?;
+            named = Some(p);
+            // The rest of the file is read as it stands, so an error names its own line.
+            body = text
+                .lines()
+                .map(|l| if is_preset_line(l) { "" } else { l })
+                .collect::<Vec<_>>()
+                .join("\n")
+                .into();
+        }
+        // The keys, their types and values checked, on the paper's defaults.
+        let keys: SimConfig = crate::toml_file::from_toml(&body, path)?;
+        let base = preset.or(named).unwrap_or(Preset::Paper);
+        if base == Preset::Paper {
+            return Ok(keys);
+        }
+        // The keys the file sets, laid over the preset.
+        let as_table = |c: &SimConfig| match toml::Value::try_from(c) {
+            Ok(toml::Value::Table(t)) => t,
+            _ => unreachable!("a simulation config serialises to a table"),
+        };
+        let (mut merged, set) = (as_table(&base.config()), as_table(&keys));
+        for k in table.keys().filter(|k| *k != "preset") {
+            if let Some(v) = set.get(k) {
+                merged.insert(k.clone(), v.clone());
+            }
+        }
+        toml::Value::Table(merged)
+            .try_into()
+            .map_err(|e: toml::de::Error| crate::Error::parse(path, 0, e.message().to_string()))
     }
 
     /// The config as TOML, as written beside a simulated dataset (`simulation.toml`).
@@ -150,6 +290,10 @@ impl SimConfig {
             ("compass_disturbance", self.compass_disturbance),
             ("wall_loss_db", self.wall_loss_db),
             ("corridor_width", self.corridor_width),
+            ("ap_height", self.ap_height),
+            ("scan_lag[0]", self.scan_lag[0]),
+            ("scan_lag[1]", self.scan_lag[1]),
+            ("cache_seconds", self.cache_seconds),
         ];
         for (name, v) in non_negative {
             if !(v.is_finite() && v >= 0.0) {
@@ -164,6 +308,12 @@ impl SimConfig {
             if !v.is_finite() {
                 return Err(format!("{name} must be finite, got {v}"));
             }
+        }
+        if self.scan_lag[0] > self.scan_lag[1] {
+            return Err(format!(
+                "scan_lag must be [earliest, latest] with earliest <= latest, got {:?}",
+                self.scan_lag
+            ));
         }
         if self.users == 0 {
             return Err("users must be at least 1".into());
@@ -186,10 +336,17 @@ impl SimConfig {
                 scans * 1.1e-5
             ));
         }
-        if self.access_points + self.mobile_hotspots > 1_000_000 {
+        if self.bssids_per_ap == 0 || self.bssids_per_ap > 256 {
             return Err(format!(
-                "access_points + mobile_hotspots must be at most 1e6, got {}",
-                self.access_points + self.mobile_hotspots
+                "bssids_per_ap must lie between 1 and 256, got {}",
+                self.bssids_per_ap
+            ));
+        }
+        let bssids = self.access_points.saturating_mul(self.bssids_per_ap);
+        if bssids.saturating_add(self.mobile_hotspots) > 1_000_000 {
+            return Err(format!(
+                "access_points x bssids_per_ap + mobile_hotspots must be at most 1e6, got {}",
+                bssids.saturating_add(self.mobile_hotspots)
             ));
         }
         let corridors = [0, 1].map(|k| [self.width, self.height][k] / self.corridor_spacing[k]);

@@ -9,9 +9,9 @@ mod motion;
 mod radio;
 
 pub use building::walls;
-pub use config::SimConfig;
+pub use config::{Preset, SimConfig};
 
-use crate::dataset::{BssidTable, Dataset, GroundTruth, UserLog};
+use crate::dataset::{BssidTable, Dataset, GroundTruth, Reading, Scan, UserLog};
 use building::{access_points, hotspot_routes, intersections, Field};
 use motion::{step_counter_signal, tango_odometry, walk};
 use radio::Radio;
@@ -26,6 +26,44 @@ pub struct SimTruth {
     pub steps: Vec<usize>,
     /// Each mobile hotspot's position once a second, `(t, [x, y])`.
     pub hotspots: Vec<Vec<(f64, [f64; 2])>>,
+    /// With the scan cache (`cache_seconds`): the readings the scans heard, and the cache's
+    /// re-reports a phone would have logged beside them (written into the scans with `keep_cached`).
+    pub fresh_entries: usize,
+    pub cached_entries: usize,
+}
+
+/// Android's scan cache, as the real floors show it (`docs/SIMULATOR.md`): every logged scan also
+/// re-reports each BSSID heard within the last `cache_seconds` and not heard now, at the RSS it was last
+/// heard with.
+#[derive(Default)]
+struct Cache {
+    /// BSSID -> (when last heard, its RSS then).
+    last: std::collections::BTreeMap<u32, (f64, f64)>,
+    fresh: usize,
+    cached: usize,
+}
+
+impl Cache {
+    /// Counts `scan`'s re-reports and, with `keep`, adds them to it (in BSSID order with the rest).
+    fn log(&mut self, scan: &mut Scan, seconds: f64, keep: bool) {
+        let heard: std::collections::BTreeSet<u32> =
+            scan.readings.iter().map(|r| r.bssid).collect();
+        let again: Vec<Reading> = self
+            .last
+            .iter()
+            .filter(|(b, (t, _))| scan.t - t <= seconds && !heard.contains(b))
+            .map(|(&bssid, &(_, rss_dbm))| Reading { bssid, rss_dbm })
+            .collect();
+        self.fresh += scan.readings.len();
+        self.cached += again.len();
+        for r in &scan.readings {
+            self.last.insert(r.bssid, (scan.t, r.rss_dbm));
+        }
+        if keep && !again.is_empty() {
+            scan.readings.extend(again);
+            scan.readings.sort_by_key(|r| r.bssid);
+        }
+    }
 }
 
 /// The simulation's independent random streams: changing one part (the radio model, the number of
@@ -121,15 +159,23 @@ pub fn simulate_with_truth(cfg: &SimConfig) -> (Dataset, SimTruth) {
             continue;
         }
         let every = (cfg.scan_interval / 0.02).round().max(1.0) as usize;
-        for (k, (t, p, _)) in truth.iter().step_by(every).enumerate() {
+        let mut cache = Cache::default();
+        for (k, i) in (0..truth.len()).step_by(every).enumerate() {
+            let (t, p, _) = &truth[i];
             let mut rng = stream(cfg.seed, Stream::Radio, (user << 32) | k as u64);
-            log.scans.push(radio.scan(*t, p, &mut rng, &mut hot_rng));
+            let mut scan = radio.scan(&truth, i, &mut rng, &mut hot_rng);
+            if cfg.cache_seconds > 0.0 {
+                cache.log(&mut scan, cfg.cache_seconds, cfg.keep_cached);
+            }
+            log.scans.push(scan);
             log.ground_truth.push(GroundTruth {
                 t: *t,
                 x: p.x,
                 y: p.y,
             });
         }
+        sim_truth.fresh_entries += cache.fresh;
+        sim_truth.cached_entries += cache.cached;
         log.odometry = tango_odometry(cfg, &truth, every, user);
         let steps = step_counter_signal(cfg, &truth, &disturbance, user, &mut log);
         users.push(log);

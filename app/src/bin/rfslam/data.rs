@@ -10,10 +10,18 @@ pub(super) struct SimulateArgs {
     /// Output folder (must not exist or be empty).
     #[arg(long)]
     out: PathBuf,
-    /// A simulation config (TOML with the fields of docs/SIMULATOR.md's model; missing fields keep the
-    /// calibrated defaults). The options below override it.
+    /// A simulation config (TOML with the fields of docs/SIMULATOR.md's model, and optionally `preset =
+    /// "paper"` or `"real"`; missing fields keep the preset's values). The options below override it.
     #[arg(long)]
     config: Option<PathBuf>,
+    /// Named settings the config's fields are laid over: paper (calibrated to the paper's building) or
+    /// real (its radio as hard as real phone WiFi, docs/SIMULATOR.md) [default: the config's, or paper].
+    #[arg(long)]
+    preset: Option<String>,
+    /// Write the scan cache's re-reports into the scans (as `rfslam convert --keep-cached` keeps them;
+    /// only with a cache, as the real preset has).
+    #[arg(long)]
+    keep_cached: bool,
     /// Random seed [config default: 1].
     #[arg(long)]
     seed: Option<u64>,
@@ -86,9 +94,15 @@ pub(super) struct PdrArgs {
 }
 
 pub(super) fn run_simulate(a: SimulateArgs) -> Result<()> {
+    let preset = a
+        .preset
+        .as_deref()
+        .map(str::parse::<rfslam::simulate::Preset>)
+        .transpose()
+        .map_err(|m| Error::Options(format!("--preset: {m}")))?;
     let base = match &a.config {
-        Some(path) => rfslam::simulate::SimConfig::load(path)?,
-        None => rfslam::simulate::SimConfig::default(),
+        Some(path) => rfslam::simulate::SimConfig::load_over(path, preset)?,
+        None => preset.unwrap_or(rfslam::simulate::Preset::Paper).config(),
     };
     let cfg = rfslam::simulate::SimConfig {
         seed: a.seed.unwrap_or(base.seed),
@@ -101,6 +115,7 @@ pub(super) fn run_simulate(a: SimulateArgs) -> Result<()> {
         tx_power: a.tx_power.unwrap_or(base.tx_power),
         start_anywhere: a.start_anywhere || base.start_anywhere,
         tango_frames_turned: a.turn_tango_frames || base.tango_frames_turned,
+        keep_cached: a.keep_cached || base.keep_cached,
         ..base
     };
     cfg.validate()
@@ -115,7 +130,7 @@ pub(super) fn run_simulate(a: SimulateArgs) -> Result<()> {
             )))
         }
     };
-    let mut ds = rfslam::simulate::simulate(&cfg);
+    let (mut ds, truth) = rfslam::simulate::simulate_with_truth(&cfg);
     for u in &mut ds.users {
         if !tango {
             u.odometry.clear();
@@ -127,7 +142,11 @@ pub(super) fn run_simulate(a: SimulateArgs) -> Result<()> {
     }
     // The config used, so the dataset says how it was made.
     let made = format!(
-        "# rfslam simulate{}, motion written: {}\n{}",
+        "# rfslam simulate{}{}, motion written: {}\n{}",
+        a.preset
+            .as_ref()
+            .map(|p| format!(" --preset {p}"))
+            .unwrap_or_default(),
         a.config
             .as_ref()
             .map(|p| format!(" --config {}", p.display()))
@@ -142,6 +161,18 @@ pub(super) fn run_simulate(a: SimulateArgs) -> Result<()> {
         ds.num_scans(),
         a.out.display()
     );
+    let logged = truth.fresh_entries + truth.cached_entries;
+    if truth.cached_entries > 0 {
+        println!(
+            "scan cache: {:.1} % of the {logged} entries a phone would log are re-reports ({})",
+            100.0 * truth.cached_entries as f64 / logged as f64,
+            if cfg.keep_cached {
+                "written into the scans"
+            } else {
+                "left out, as rfslam's ILC reader drops them; --keep-cached writes them"
+            }
+        );
+    }
     Ok(())
 }
 
