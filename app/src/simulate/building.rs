@@ -1,11 +1,9 @@
 //! The simulated building: the corridor grid, its walls, the access points with their shadowing fields
-//! and the mobile hotspots' routes.
-use super::motion::walk;
+//! (the mobile hotspots walk as the walkers do: `motion`).
 use super::SimConfig;
 use crate::dataset::BssidTable;
 use rand::RngExt;
 use rand_chacha::ChaCha8Rng;
-use rfslam_graph::variables::Pose2;
 use std::f64::consts::TAU;
 
 /// A smooth random field (sum of random plane waves), unit variance.
@@ -121,31 +119,6 @@ pub(super) fn access_points(
                 y: rng.random_range(-10.0..cfg.height + 10.0),
                 shadow: Field::new(rng, cfg.shadowing_length),
             }
-        })
-        .collect()
-}
-
-/// The mobile hotspots' routes: each walks from a random intersection as long as the users walk, then
-/// stands still. Their BSSIDs follow the access points'.
-pub(super) fn hotspot_routes(
-    cfg: &SimConfig,
-    rng: &mut ChaCha8Rng,
-    xs: &[f64],
-    ys: &[f64],
-    bssids: &mut BssidTable,
-) -> Vec<Vec<(f64, Pose2, bool)>> {
-    (0..cfg.mobile_hotspots)
-        .map(|k| {
-            bssids.intern(&format!(
-                "06:00:00:00:{:02x}:{:02x}",
-                (k >> 8) & 0xff,
-                k & 0xff
-            ));
-            let start = (
-                rng.random_range(0..xs.len().max(1)),
-                rng.random_range(0..ys.len().max(1)),
-            );
-            walk(cfg, rng, start)
         })
         .collect()
 }

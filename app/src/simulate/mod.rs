@@ -12,8 +12,8 @@ pub use building::walls;
 pub use config::{Preset, SimConfig};
 
 use crate::dataset::{BssidTable, Dataset, GroundTruth, Reading, Scan, UserLog};
-use building::{access_points, hotspot_routes, intersections, Field};
-use motion::{step_counter_signal, tango_odometry, walk};
+use building::{access_points, intersections, Field};
+use motion::{hotspot_routes, step_counter_signal, tango_odometry, walk};
 use radio::Radio;
 use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;

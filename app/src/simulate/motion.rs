@@ -1,7 +1,8 @@
-//! The walkers: their routes along the corridors, Tango-like odometry and the step counter's signals.
+//! The walkers and the mobile hotspots: their routes along the corridors, Tango-like odometry and the
+//! step counter's signals.
 use super::building::{intersections, Field};
 use super::{stream, SimConfig, Stream};
-use crate::dataset::{AccelSample, HeadingSample, TimedPose, UserLog};
+use crate::dataset::{AccelSample, BssidTable, HeadingSample, TimedPose, UserLog};
 use rand::RngExt;
 use rand_chacha::ChaCha8Rng;
 use rand_distr::{Distribution, Normal};
@@ -187,4 +188,29 @@ pub(super) fn step_counter_signal(
         }
     }
     steps
+}
+
+/// The mobile hotspots' routes: each walks from a random intersection as long as the users walk, then
+/// stands still. Their BSSIDs follow the access points'.
+pub(super) fn hotspot_routes(
+    cfg: &SimConfig,
+    rng: &mut ChaCha8Rng,
+    xs: &[f64],
+    ys: &[f64],
+    bssids: &mut BssidTable,
+) -> Vec<Vec<(f64, Pose2, bool)>> {
+    (0..cfg.mobile_hotspots)
+        .map(|k| {
+            bssids.intern(&format!(
+                "06:00:00:00:{:02x}:{:02x}",
+                (k >> 8) & 0xff,
+                k & 0xff
+            ));
+            let start = (
+                rng.random_range(0..xs.len().max(1)),
+                rng.random_range(0..ys.len().max(1)),
+            );
+            walk(cfg, rng, start)
+        })
+        .collect()
 }
