@@ -18,6 +18,7 @@ pub mod chain;
 pub mod config;
 pub mod dataset;
 pub mod demo;
+pub mod diagnostics;
 pub mod edges;
 pub mod error;
 pub mod evaluate;

@@ -3,6 +3,7 @@
 use crate::chain::ChainLink;
 use crate::config::{Config, StartProtocol};
 use crate::dataset::Dataset;
+use crate::diagnostics::Diagnostics;
 use crate::error::{Error, Result};
 use crate::fingerprint::Fingerprint;
 use crate::motion::Track;
@@ -11,7 +12,7 @@ use crate::placement::Placement;
 
 /// Whether the frame alignment applies (`frames.enabled`, common start only; ignored with a warning
 /// otherwise).
-pub(super) fn frames_apply(cfg: &Config, warnings: &mut Vec<String>) -> bool {
+pub(super) fn frames_apply(cfg: &Config, warnings: &mut Diagnostics) -> bool {
     if !cfg.frames.enabled {
         return false;
     }
@@ -32,7 +33,7 @@ pub(super) fn align_frames(
     user_of_track: &[usize],
     fingerprints: &[Vec<Fingerprint>],
     cfg: &Config,
-    warnings: &mut Vec<String>,
+    warnings: &mut Diagnostics,
 ) -> crate::frames::FrameAlignment {
     let movable: Vec<bool> = user_of_track
         .iter()
@@ -60,7 +61,7 @@ pub(super) fn place_walks(
     user_of_track: &mut Vec<usize>,
     fingerprints: &mut Vec<Vec<Fingerprint>>,
     cfg: &Config,
-    warnings: &mut Vec<String>,
+    warnings: &mut Diagnostics,
 ) -> Result<Placed> {
     let p = crate::placement::place(tracks, fingerprints, &cfg.placement);
     let mut new_index = vec![None; tracks.len()];
@@ -129,7 +130,7 @@ pub(super) fn chain_walks(
     user_of_track: &[usize],
     free: &[(usize, Track)],
     cfg: &Config,
-    warnings: &mut Vec<String>,
+    warnings: &mut Diagnostics,
 ) -> (Vec<ChainLink>, Vec<ChainLink>) {
     if !cfg.chain.is_enabled() {
         return (Vec::new(), Vec::new());
@@ -152,9 +153,11 @@ pub(super) fn chain_walks(
         .collect();
     let all: Vec<&Track> = tracks.iter().chain(free.iter().map(|(_, t)| t)).collect();
     let (links, why) = crate::chain::chain_links(&all, &devices, &cfg.chain);
-    warnings.extend(why);
+    for w in why {
+        warnings.stage_idle("chain.enabled", w);
+    }
     if links.is_empty() {
-        warnings.push(format!(
+        warnings.stage_idle("chain.enabled", format!(
             "chain.enabled: no two walks of one phone are within {} s of each other (walks need their phone: ILC headers or user.toml)",
             cfg.chain.max_gap
         ));

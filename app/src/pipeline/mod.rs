@@ -16,6 +16,7 @@ mod unanchored;
 use crate::chain::ChainLink;
 use crate::config::{Config, StartProtocol};
 use crate::dataset::{Dataset, UserLog};
+use crate::diagnostics::Diagnostics;
 use crate::error::{Error, Result};
 use crate::evaluate::{accuracy, Accuracy};
 use crate::fingerprint::Fingerprint;
@@ -68,6 +69,29 @@ pub struct Counts {
     pub localized_walks: usize,
     pub turns_detected: usize,
     pub training_pairs: usize,
+}
+
+impl Counts {
+    /// The counts of a run of `scans` scans that found `loop_candidates` candidates.
+    fn of(r: &PipelineResult, scans: usize, loop_candidates: usize) -> Counts {
+        let nodes: usize = r.fingerprints.iter().map(|f| f.len()).sum();
+        let readings: usize = r.fingerprints.iter().flatten().map(|f| f.len()).sum();
+        let of_kind = |k: LoopKind| r.loops.iter().filter(|e| e.kind == k).count();
+        Counts {
+            users: r.tracks.len(),
+            nodes,
+            scans,
+            mean_aps_per_fingerprint: readings as f64 / nodes.max(1) as f64,
+            loop_candidates,
+            fingerprint_loops: of_kind(LoopKind::Fingerprint),
+            turning_loops: of_kind(LoopKind::Turning),
+            track_links: r.links.len(),
+            chain_links: r.chain.len(),
+            localized_walks: r.localized.len(),
+            turns_detected: r.turns.iter().map(|t| t.len()).sum(),
+            training_pairs: r.model.training_pairs,
+        }
+    }
 }
 
 /// Everything the pipeline produced.
@@ -205,12 +229,12 @@ impl Step {
 struct Stages {
     progress: progress::Progress,
     times: StageTimes,
-    warnings: Vec<String>,
+    warnings: Diagnostics,
 }
 
 impl Stages {
     /// Runs `f` as `step`: shown on a terminal, timed, given the warnings to add to.
-    fn run<T>(&mut self, step: Step, f: impl FnOnce(&mut Vec<String>) -> T) -> T {
+    fn run<T>(&mut self, step: Step, f: impl FnOnce(&mut Diagnostics) -> T) -> T {
         let terminal = self.progress == progress::Progress::Terminal;
         let stage = step.label().map(|n| Stage::start(terminal, n));
         let t = Instant::now();
@@ -245,7 +269,7 @@ pub fn run(ds: &Dataset, opts: &PipelineOptions) -> Result<PipelineResult> {
     let mut s = Stages {
         progress: opts.progress.clone(),
         times: StageTimes::default(),
-        warnings: Vec::new(),
+        warnings: Diagnostics::default(),
     };
 
     let walks = s.run(Step::Motion, |w| tracks::build(ds, cfg, w))?;
@@ -336,20 +360,14 @@ pub fn run(ds: &Dataset, opts: &PipelineOptions) -> Result<PipelineResult> {
     // Beyond the paper: each walk moved as a whole to where its fingerprints agree best.
     let (estimate, refit) = if cfg.refit.is_enabled() {
         let (moved, report) = s.run(Step::Refit, |_| {
-            let ties = crate::chain::refit_ties(&tracks, &chain);
-            // The matched nodes' covariances at the solve, before any walk moved.
-            let cov = solved
-                .marginals
-                .as_ref()
-                .filter(|_| cfg.refit.map_uncertainty)
-                .map(|m| solve::per_track_covariances(&tracks, &built.first_vertex, m, None));
-            crate::refit::refit(
+            solve::refit(
                 &tracks,
-                &estimate,
+                estimate,
                 &fingerprints,
-                &ties,
-                &cfg.refit,
-                cov.as_deref(),
+                &chain,
+                &solved,
+                &built.first_vertex,
+                cfg,
             )
         });
         (moved, Some(report))
@@ -391,48 +409,8 @@ pub fn run(ds: &Dataset, opts: &PipelineOptions) -> Result<PipelineResult> {
     let mut times = s.times;
     times.total = start.elapsed().as_secs_f64();
 
-    let n_fp: usize = fingerprints.iter().map(|f| f.len()).sum();
-    let counts = Counts {
-        users: tracks.len(),
-        nodes: n_fp,
-        scans: ds.num_scans(),
-        mean_aps_per_fingerprint: fingerprints
-            .iter()
-            .flatten()
-            .map(|f| f.len())
-            .sum::<usize>() as f64
-            / n_fp.max(1) as f64,
-        loop_candidates: candidates.len(),
-        fingerprint_loops: loop_edges
-            .iter()
-            .filter(|e| e.kind == LoopKind::Fingerprint)
-            .count(),
-        turning_loops: loop_edges
-            .iter()
-            .filter(|e| e.kind == LoopKind::Turning)
-            .count(),
-        track_links: built.links.len(),
-        chain_links: chain.len(),
-        localized_walks: localized.len(),
-        turns_detected: turns.iter().map(|t| t.len()).sum(),
-        training_pairs: model.training_pairs,
-    };
-    // An optional stage the protocol turned on, not the config, says why it did nothing as a note.
-    let unset_keys: Vec<&str> = [
-        (
-            opts.config.motion.building_axes.is_none(),
-            "motion.building_axes:",
-        ),
-        (opts.config.chain.enabled.is_none(), "chain.enabled:"),
-        (opts.config.chain.enabled.is_none(), "chain:"),
-    ]
-    .into_iter()
-    .filter_map(|(unset, prefix)| unset.then_some(prefix))
-    .collect();
-    let (notes, warnings): (Vec<String>, Vec<String>) = std::mem::take(&mut s.warnings)
-        .into_iter()
-        .partition(|w| unset_keys.iter().any(|p| w.starts_with(p)));
-    Ok(PipelineResult {
+    let (notes, warnings) = std::mem::take(&mut s.warnings).split(&opts.config);
+    let mut result = PipelineResult {
         config: resolved.clone(),
         protocol_choices: opts.config.protocol_choices(protocol),
         notes,
@@ -466,7 +444,7 @@ pub fn run(ds: &Dataset, opts: &PipelineOptions) -> Result<PipelineResult> {
         estimate,
         accuracy,
         loop_precision,
-        counts,
+        counts: Counts::default(),
         times,
         warnings,
         provenance: crate::provenance::Provenance::of_run(
@@ -475,7 +453,9 @@ pub fn run(ds: &Dataset, opts: &PipelineOptions) -> Result<PipelineResult> {
             &ds.source,
             started_at,
         )?,
-    })
+    };
+    result.counts = Counts::of(&result, ds.num_scans(), candidates.len());
+    Ok(result)
 }
 
 /// Accuracy against the ground truth, when there is some: after one rigid alignment of all walks, except

@@ -3,6 +3,7 @@
 use crate::chain::ChainLink;
 use crate::config::{Config, LoopMethod, StartProtocol};
 use crate::dataset::{Dataset, UserLog};
+use crate::diagnostics::Diagnostics;
 use crate::edges::EdgeGroup;
 use crate::error::{Error, Result};
 use crate::fingerprint::Fingerprint;
@@ -22,7 +23,7 @@ pub(super) fn turning_loops(
     tracks: &[Track],
     model: &VarianceModel,
     cfg: &Config,
-    warnings: &mut Vec<String>,
+    warnings: &mut Diagnostics,
 ) -> (Vec<Vec<Turn>>, Vec<LoopEdge>) {
     let turns = loops::detect_turns(tracks, &cfg.turning);
     let scale = match cfg.loops.method() {
@@ -35,8 +36,7 @@ pub(super) fn turning_loops(
     }
     if loop_edges.is_empty() {
         warnings.push(
-            "no loop closure was found: the estimate is the odometry joined by the track links"
-                .into(),
+            "no loop closure was found: the estimate is the odometry joined by the track links",
         );
     }
     (turns, loop_edges)
@@ -64,7 +64,7 @@ pub(super) fn build(
     joins: Joins,
     model: &VarianceModel,
     cfg: &Config,
-    warnings: &mut Vec<String>,
+    warnings: &mut Diagnostics,
 ) -> Result<BuiltGraph> {
     let logs: Vec<&UserLog> = user_of_track.iter().map(|&u| &ds.users[u]).collect();
     let loops = joins.loops;
@@ -78,7 +78,7 @@ pub(super) fn build(
             .any(|&u| uses_tango(&ds.users[u], &cfg.motion));
         if !weak.is_empty() && tango && !cfg.frames.enabled {
             warnings.push(
-                "if the users' odometry frames may face different ways (a VIO session starts in a yaw of its own), `[frames] enabled = true` turns them into one frame by WiFi before the loops are gated".into(),
+                "if the users' odometry frames may face different ways (a VIO session starts in a yaw of its own), `[frames] enabled = true` turns them into one frame by WiFi before the loops are gated",
             );
         }
         warnings.extend(weak);

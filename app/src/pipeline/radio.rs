@@ -2,6 +2,7 @@
 //! short-term odometry (or given).
 use crate::config::{Config, LoopMethod};
 use crate::dataset::Dataset;
+use crate::diagnostics::Diagnostics;
 use crate::error::{Error, Result};
 use crate::fingerprint::Fingerprint;
 use crate::model::{training_samples, VarianceModel};
@@ -16,7 +17,7 @@ pub(super) fn fingerprints(
     tracks: &[Track],
     user_of_track: &[usize],
     cfg: &Config,
-    warnings: &mut Vec<String>,
+    warnings: &mut Diagnostics,
 ) -> Vec<Vec<Fingerprint>> {
     let fingerprints: Vec<Vec<Fingerprint>> = tracks
         .iter()
@@ -69,7 +70,7 @@ pub(super) fn model(
     fingerprints: &[Vec<Fingerprint>],
     given: Option<&VarianceModel>,
     cfg: &Config,
-    warnings: &mut Vec<String>,
+    warnings: &mut Diagnostics,
 ) -> Result<VarianceModel> {
     let model = match given {
         Some(m) => {

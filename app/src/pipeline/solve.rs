@@ -1,6 +1,7 @@
 //! The optimisation stage: Levenberg–Marquardt on the chosen backend, with the loops' robust loss, and
 //! beyond the paper the odometry scales and the variance components when asked for.
 use crate::config::{Config, StartProtocol};
+use crate::diagnostics::Diagnostics;
 use crate::edges::EdgeGroup;
 use crate::error::Result;
 use crate::motion::Track;
@@ -45,7 +46,7 @@ pub(super) fn solve(
     graph: PoseGraph,
     odometry_edges: &[std::ops::Range<usize>],
     cfg: &Config,
-    warnings: &mut Vec<String>,
+    warnings: &mut Diagnostics,
 ) -> Result<Solved> {
     let backend = rfslam_graph::backends::by_name(&cfg.solver.backend)?;
     let solver_options = solver_options(cfg);
@@ -102,7 +103,7 @@ pub(super) fn solve(
     };
     warnings.extend(solution.summary.warnings.iter().cloned());
     if solution.summary.termination == Some(optimizers::Termination::NoConvergence) {
-        warnings.push("the solve stopped at solver.max_iterations: raise it to converge".into());
+        warnings.push("the solve stopped at solver.max_iterations: raise it to converge");
     }
     let marginals = if cfg.solver.marginals {
         Some(optimizers::marginals(
@@ -208,4 +209,32 @@ pub(super) fn per_track(
         .zip(first_vertex)
         .map(|(tr, &v)| solution.poses[v..v + tr.nodes.len()].to_vec())
         .collect()
+}
+
+/// Beyond the paper: each walk moved as a whole to where its fingerprints agree best with the others'
+/// after the solve (`crate::refit`), one phone's consecutive walks held together.
+pub(super) fn refit(
+    tracks: &[Track],
+    estimate: Vec<Vec<Pose2>>,
+    fingerprints: &[Vec<crate::fingerprint::Fingerprint>],
+    chain: &[crate::chain::ChainLink],
+    solved: &Solved,
+    first_vertex: &[usize],
+    cfg: &Config,
+) -> (Vec<Vec<Pose2>>, crate::refit::RefitReport) {
+    let ties = crate::chain::refit_ties(tracks, chain);
+    // The matched nodes' covariances at the solve, before any walk moved.
+    let cov = solved
+        .marginals
+        .as_ref()
+        .filter(|_| cfg.refit.map_uncertainty)
+        .map(|m| per_track_covariances(tracks, first_vertex, m, None));
+    crate::refit::refit(
+        tracks,
+        &estimate,
+        fingerprints,
+        &ties,
+        &cfg.refit,
+        cov.as_deref(),
+    )
 }

@@ -2,6 +2,7 @@
 //! anchor under anchored starts, its headings snapped to the building axes when asked for.
 use crate::config::{Config, StartProtocol, Unanchored};
 use crate::dataset::Dataset;
+use crate::diagnostics::Diagnostics;
 use crate::error::{Error, Result};
 use crate::motion::{uses_tango, walk_track, BuildingAxes, Track};
 use rayon::prelude::*;
@@ -21,7 +22,7 @@ pub(super) struct Walks {
 
 /// Every usable user's track. Users without scans or motion are left out with a warning; an error when
 /// none is left.
-pub(super) fn build(ds: &Dataset, cfg: &Config, warnings: &mut Vec<String>) -> Result<Walks> {
+pub(super) fn build(ds: &Dataset, cfg: &Config, warnings: &mut Diagnostics) -> Result<Walks> {
     let anchored = cfg.start.protocol == StartProtocol::Anchored;
     let built: Vec<Result<Track>> = ds
         .users
@@ -64,7 +65,8 @@ pub(super) fn build(ds: &Dataset, cfg: &Config, warnings: &mut Vec<String>) -> R
     }
     if tracks.is_empty() {
         // Why the users were left out is the error's substance: the first reason, and how many more.
-        let why = match warnings.as_slice() {
+        let said: Vec<&str> = warnings.texts().collect();
+        let why = match said.as_slice() {
             [] => String::new(),
             [only] => format!(" ({only})"),
             [first, rest @ ..] => format!(" ({first}; and {} more user(s) left out)", rest.len()),
@@ -89,7 +91,7 @@ fn unanchored_tracks(
     ds: &Dataset,
     users: &[usize],
     cfg: &Config,
-    warnings: &mut Vec<String>,
+    warnings: &mut Diagnostics,
 ) -> Vec<(usize, Track)> {
     let built: Vec<Result<Option<Track>>> = users
         .par_iter()
@@ -117,7 +119,7 @@ fn snap_to_axes(
     tracks: &mut Vec<Track>,
     user_of_track: &[usize],
     cfg: &Config,
-    warnings: &mut Vec<String>,
+    warnings: &mut Diagnostics,
 ) -> Result<(Option<BuildingAxes>, Option<Vec<Track>>)> {
     if !cfg.motion.snaps_to_axes() {
         return Ok((None, None));
@@ -139,7 +141,10 @@ fn snap_to_axes(
             Ok((Some(a), Some(measured)))
         }
         Err(why) => {
-            warnings.push(format!("motion.building_axes: {why}"));
+            warnings.stage_idle(
+                "motion.building_axes",
+                format!("motion.building_axes: {why}"),
+            );
             Ok((None, None))
         }
     }

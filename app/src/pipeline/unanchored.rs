@@ -3,6 +3,7 @@
 use crate::chain::ChainLink;
 use crate::config::Config;
 use crate::dataset::Dataset;
+use crate::diagnostics::Diagnostics;
 use crate::error::Error;
 use crate::localize::{self, LocalizedWalk, PlaceTie, RadioMap};
 use crate::motion::Track;
@@ -28,7 +29,7 @@ pub(super) fn localize_walks(
     free: Vec<(usize, Track)>,
     free_links: &[ChainLink],
     cfg: &Config,
-    warnings: &mut Vec<String>,
+    warnings: &mut Diagnostics,
 ) -> Vec<LocalizedWalk> {
     let Anchored {
         tracks,
