@@ -1,5 +1,7 @@
 //! Helpers shared by the integration tests.
 #![allow(dead_code)]
+
+pub mod pipeline;
 use std::path::{Path, PathBuf};
 
 /// The workspace root (the checkout), above this package's folder.

@@ -1,0 +1,153 @@
+//! Walks that start apart: placed from WiFi alone under unknown starts, and one phone's consecutive walks
+//! chained.
+mod common;
+
+use common::pipeline::*;
+use rfslam::config::{MotionSource, StartProtocol};
+use rfslam::pipeline::run;
+use rfslam::run_folder::write_run as write_outputs;
+use rfslam::simulate::{simulate, SimConfig};
+
+#[test]
+fn unknown_starts_place_walks_from_wifi_alone() {
+    // Walks starting at different intersections, as crowdsourced walks do.
+    let ds = simulate(&SimConfig {
+        users: 4,
+        duration: 500.0,
+        seed: 3,
+        start_anywhere: true,
+        ..Default::default()
+    });
+    let starts: Vec<[f64; 2]> = ds
+        .users
+        .iter()
+        .map(|u| [u.ground_truth[0].x, u.ground_truth[0].y])
+        .collect();
+    assert!(starts.windows(2).any(|w| w[0] != w[1]), "{starts:?}");
+    let opts = with_start(MotionSource::Tango, StartProtocol::Unknown);
+    let r = run(&ds, &opts).unwrap();
+    let p = r.placement.as_ref().unwrap();
+    assert_eq!(p.placed(), 4, "{p:?}");
+    assert!(r.unplaced.is_empty());
+    // Every placed walk is joined by the placement's links, and gets a compass prior on its first node.
+    assert!(r.counts.track_links >= 3);
+    let priors = count_edges(&r, rfslam::edges::EdgeGroup::Prior);
+    assert_eq!(priors, 4);
+    let a = r.accuracy.unwrap();
+    eprintln!(
+        "unknown starts: estimate {:.2}, odometry placed by WiFi {:.2}",
+        a.estimate.mean, a.odometry.mean
+    );
+    // Measured: 1.33 m against 7.00 m.
+    assert!(a.estimate.mean < 0.4 * a.odometry.mean);
+}
+
+#[test]
+fn unknown_starts_with_one_walk_place_it_alone() {
+    let ds = simulate(&SimConfig {
+        users: 1,
+        duration: 200.0,
+        seed: 2,
+        ..Default::default()
+    });
+    let opts = with_start(MotionSource::Tango, StartProtocol::Unknown);
+    let r = run(&ds, &opts).unwrap();
+    assert_eq!(r.placement.as_ref().unwrap().placed(), 1);
+    assert!(r.unplaced.is_empty());
+    assert_eq!(r.counts.track_links, 0);
+}
+
+#[test]
+fn unknown_starts_place_a_simulated_crowd_of_short_walks() {
+    // 60 walks of a minute each, starting anywhere: the shape of crowdsourced data, with informative WiFi.
+    let ds = simulate(&SimConfig {
+        users: 60,
+        duration: 60.0,
+        seed: 9,
+        start_anywhere: true,
+        ..Default::default()
+    });
+    let opts = short_walks(StartProtocol::Unknown);
+    let r = run(&ds, &opts).unwrap();
+    let p = r.placement.as_ref().unwrap();
+    let a = r.accuracy.unwrap();
+    eprintln!(
+        "simulated crowd, unknown starts: {} of {} placed; estimate {:.2} m (median {:.2}), placed raw PDR {:.2} m",
+        p.placed(),
+        p.offsets.len(),
+        a.estimate.mean,
+        a.estimate.median,
+        a.odometry.mean
+    );
+    // Measured: 58 of 60 placed, 3.40 m (median 3.17) against 7.28 m.
+    assert!(p.placed() as f64 >= 0.95 * p.offsets.len() as f64);
+    assert!(a.estimate.mean < 4.0 && a.estimate.median < 3.6);
+    assert!(a.estimate.mean < 0.6 * a.odometry.mean);
+}
+
+#[test]
+fn one_phones_consecutive_walks_are_chained() {
+    let mut opts = short_walks(StartProtocol::Anchored);
+    let plain = run(&one_phone_in_pieces(2, Some("phone")), &opts).unwrap();
+    opts.config.chain.enabled = Some(true);
+    let r = run(&one_phone_in_pieces(2, Some("phone")), &opts).unwrap();
+    // Eight pauses of 5 s (plus the scan spacing): eight links, from each walk's last node to the next
+    // walk's first, as chain-link edges.
+    assert_eq!(r.counts.chain_links, 8);
+    assert_eq!(count_edges(&r, rfslam::edges::EdgeGroup::ChainLink), 8);
+    assert_eq!(count_edges(&r, rfslam::edges::EdgeGroup::TrackLink), 0);
+    for (k, c) in r.chain.iter().enumerate() {
+        assert_eq!((c.from, c.to), (k, k + 1));
+        assert!(c.gap >= 5.0 && c.gap < 8.0 && (c.sigma - (1.0 + 0.5 * c.gap)).abs() < 1e-12);
+    }
+    let (a, p) = (r.accuracy.clone().unwrap(), plain.accuracy.unwrap());
+    eprintln!(
+        "one phone in 9 pieces: chained RMSE {:.2}, not chained {:.2}, raw PDR {:.2}",
+        a.estimate.rmse, p.estimate.rmse, p.odometry.rmse
+    );
+    // Measured: 3.54 m against 4.53 m not chained (raw PDR 4.56 m).
+    assert!(
+        a.estimate.rmse < 0.85 * p.estimate.rmse,
+        "{} vs {}",
+        a.estimate.rmse,
+        p.estimate.rmse
+    );
+    // The links are in loops.csv (position variance) and drawn with the walks.
+    let out = common::scratch("pipeline_chain").join("out");
+    let ds = one_phone_in_pieces(2, Some("phone"));
+    write_outputs(&r, &ds, &out, &Default::default()).unwrap();
+    let loops = std::fs::read_to_string(out.join("loops.csv")).unwrap();
+    let rows: Vec<&str> = loops
+        .lines()
+        .filter(|l| l.starts_with("chain_link,"))
+        .collect();
+    assert_eq!(rows.len(), 8);
+    let c = r.chain[0];
+    assert!(
+        rows[0].starts_with("chain_link,walk0,")
+            && rows[0].contains(",walk1,")
+            && rows[0].ends_with(&format!(",,{},", c.sigma * c.sigma)),
+        "{}",
+        rows[0]
+    );
+    let svg = std::fs::read_to_string(out.join("plots/all_users.svg")).unwrap();
+    assert!(svg.contains("chain links (one phone's consecutive walks)"));
+    // Without their phone the walks are not chained, and the run says why.
+    let r = run(&one_phone_in_pieces(2, None), &opts).unwrap();
+    assert_eq!(r.counts.chain_links, 0);
+    assert!(r
+        .warnings
+        .iter()
+        .any(|w| w.contains("chain.enabled: no two walks of one phone")));
+    // Chains are for anchored starts only.
+    opts.config.start.protocol = StartProtocol::Unknown;
+    let r = run(&one_phone_in_pieces(2, Some("phone")), &opts).unwrap();
+    assert_eq!(r.counts.chain_links, 0);
+    assert!(
+        r.warnings
+            .iter()
+            .any(|w| w.contains("ignored under unknown")),
+        "{:?}",
+        r.warnings
+    );
+}
