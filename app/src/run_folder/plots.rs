@@ -227,35 +227,41 @@ impl View {
         };
         // Purples by similarity and black: no user's colour (PALETTE has neither). A crowd's loops
         // are drawn up to a few thousand of each.
-        let fingerprint = |lo: f64, hi: f64| {
-            move |l: &&crate::loops::LoopEdge| {
-                l.kind == LoopKind::Fingerprint && l.similarity >= lo && l.similarity < hi
-            }
-        };
-        let turning = |l: &&crate::loops::LoopEdge| l.kind == LoopKind::Turning;
-        let groups: [(&str, &str, Box<dyn Fn(&&crate::loops::LoopEdge) -> bool>); 4] = [
+        let groups = [
             (
                 "fingerprint loops, similarity < 0.8",
                 "#bcbddc",
-                Box::new(fingerprint(f64::NEG_INFINITY, 0.8)),
+                LoopKind::Fingerprint,
+                f64::NEG_INFINITY,
+                0.8,
             ),
             (
                 "fingerprint loops, 0.8-0.9",
                 "#807dba",
-                Box::new(fingerprint(0.8, 0.9)),
+                LoopKind::Fingerprint,
+                0.8,
+                0.9,
             ),
             (
                 "fingerprint loops, 0.9 and above",
                 "#3f007d",
-                Box::new(fingerprint(0.9, f64::INFINITY)),
+                LoopKind::Fingerprint,
+                0.9,
+                f64::INFINITY,
             ),
-            ("turning loops", "#000000", Box::new(turning)),
+            (
+                "turning loops",
+                "#000000",
+                LoopKind::Turning,
+                f64::NEG_INFINITY,
+                f64::INFINITY,
+            ),
         ];
-        for (name, color, pick) in groups {
+        for (name, color, kind, lo, hi) in groups {
             let segs: Vec<_> = r
                 .loops
                 .iter()
-                .filter(pick)
+                .filter(|l| l.kind == kind && (lo..hi).contains(&l.similarity))
                 .take(3000)
                 .map(|l| (pos(l.a), pos(l.b)))
                 .collect();
