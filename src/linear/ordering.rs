@@ -253,7 +253,8 @@ pub fn symbolic_for(
     .map_err(|e| format!("symbolic Cholesky failed: {e:?}"))
 }
 
-#[cfg(test)]
+// Both tests compare against nested dissection, which only the `metis` feature has.
+#[cfg(all(test, feature = "metis"))]
 mod tests {
     use super::*;
     use crate::linear::BlockPattern;
