@@ -95,24 +95,8 @@ impl LevenbergMarquardt {
 
 impl Strategy for LevenbergMarquardt {
     fn compute_step(&mut self, core: &mut Core<'_>, a: &mut [f64], dx: &mut [f64]) -> Option<()> {
-        let pat = &core.p.pattern;
-        a.copy_from_slice(&core.lin.h);
-        for k in 0..core.p.dim() {
-            let d = pat.diagonal_index(k);
-            let s = core.scaling[k];
-            // Ceres clamps diag((J S)^T (J S)) and divides by the radius; undo S to stay unscaled.
-            let diag =
-                (s * s * core.lin.h[d]).clamp(core.o.min_lm_diagonal, core.o.max_lm_diagonal);
-            a[d] += diag / self.radius / (s * s);
-        }
-        if !core.solver.factorize(a) {
-            return None;
-        }
-        for (d, g) in dx.iter_mut().zip(&core.lin.g) {
-            *d = -g;
-        }
-        core.solver.solve_in_place(dx);
-        dx.iter().all(|v| v.is_finite()).then_some(())
+        // Ceres damps by the clamped diagonal of the scaled J^T J over the trust region's radius.
+        core.damped_step(1.0 / self.radius, a, dx)
     }
 
     fn step_accepted(&mut self, quality: f64, o: &SolverOptions) {
