@@ -22,6 +22,8 @@ use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicUsize, Ordering};
 use std::sync::Mutex;
 
+const SKIPPED: &str = "skipped: done with the same input, options and version";
+
 /// What to run with.
 #[derive(Clone, Debug, Default)]
 pub struct BatchOptions {
@@ -212,6 +214,12 @@ pub fn run_batch(entries: &[Entry], opts: &BatchOptions, out: &Path) -> Result<O
             );
         }
     };
+    // A dataset this process will not run: said, recorded in the outcome's `list`, counted.
+    let settle = |name: &str, why: &str, list: fn(&mut Outcome) -> &mut Vec<String>| {
+        log(format!("{name} {why}"));
+        list(&mut state.lock().unwrap_or_else(|p| p.into_inner()).outcome).push(name.into());
+        counter.tick();
+    };
     let results: Vec<Result<()>> = std::thread::scope(|s| {
         let workers: Vec<_> = (0..opts.jobs.clamp(1, entries.len()))
             .map(|_| {
@@ -225,17 +233,7 @@ pub fn run_batch(entries: &[Entry], opts: &BatchOptions, out: &Path) -> Result<O
                         if opts.resume {
                             match resume_state(out, e, opts)? {
                                 Ok(()) => {
-                                    log(format!(
-                                        "{} skipped: done with the same input, options and version",
-                                        e.name
-                                    ));
-                                    state
-                                        .lock()
-                                        .unwrap_or_else(|p| p.into_inner())
-                                        .outcome
-                                        .skipped
-                                        .push(e.name.clone());
-                                    counter.tick();
+                                    settle(&e.name, SKIPPED, |o| &mut o.skipped);
                                     continue;
                                 }
                                 Err(why) if !why.is_empty() => {
@@ -249,29 +247,14 @@ pub fn run_batch(entries: &[Entry], opts: &BatchOptions, out: &Path) -> Result<O
                             }
                         }
                         let Some(claim) = store.claim(&e.name)? else {
-                            log(format!("{} left: another process is running it", e.name));
-                            state
-                                .lock()
-                                .unwrap_or_else(|p| p.into_inner())
-                                .outcome
-                                .busy
-                                .push(e.name.clone());
-                            counter.tick();
+                            settle(&e.name, "left: another process is running it", |o| {
+                                &mut o.busy
+                            });
                             continue;
                         };
                         // Another process may have finished it between the check and the claim.
                         if opts.resume && resume_state(out, e, opts)?.is_ok() {
-                            log(format!(
-                                "{} skipped: done with the same input, options and version",
-                                e.name
-                            ));
-                            state
-                                .lock()
-                                .unwrap_or_else(|p| p.into_inner())
-                                .outcome
-                                .skipped
-                                .push(e.name.clone());
-                            counter.tick();
+                            settle(&e.name, SKIPPED, |o| &mut o.skipped);
                             continue;
                         }
                         // Under the state's lock, so a stop sees the folder it must remove.
