@@ -7,7 +7,6 @@ mod common;
 
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
-use std::process::Command;
 
 fn golden_dir() -> PathBuf {
     PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("tests/golden")
@@ -18,16 +17,7 @@ fn bless() -> bool {
 }
 
 fn rfslam(args: &[&str]) -> String {
-    let o = Command::new(common::rfslam_bin())
-        .args(args)
-        .output()
-        .unwrap();
-    assert!(
-        o.status.success(),
-        "rfslam {args:?}: {}",
-        String::from_utf8_lossy(&o.stderr)
-    );
-    String::from_utf8(o.stdout).unwrap()
+    String::from_utf8(common::rfslam_ok(args).stdout).unwrap()
 }
 
 /// Compares `text` with the golden file `name`, or writes it when blessing.

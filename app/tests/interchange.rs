@@ -5,19 +5,9 @@ mod common;
 
 use rfslam::run_folder::read_tum;
 use std::path::Path;
-use std::process::Command;
 
 fn rfslam(args: &[&str]) -> std::process::Output {
-    let o = Command::new(common::rfslam_bin())
-        .args(args)
-        .output()
-        .unwrap();
-    assert!(
-        o.status.success(),
-        "rfslam {args:?}: {}",
-        String::from_utf8_lossy(&o.stderr)
-    );
-    o
+    common::rfslam_ok(args)
 }
 
 fn json(path: &Path) -> serde_json::Value {

@@ -176,6 +176,21 @@ fn walk_pdr(log: &UserLog, pdr: &Pdr) -> crate::Result<Option<WalkPdr>> {
     }))
 }
 
+/// Poses with their times, as [`interpolate_pose`] reads them.
+pub(crate) type TimedPoses = Vec<(f64, Pose2)>;
+
+/// A track's estimate and odometry as `(time, pose)` at its nodes, ready for [`interpolate_pose`].
+pub(crate) fn timed_poses(track: &Track, estimate: &[Pose2]) -> (TimedPoses, TimedPoses) {
+    let est = track
+        .nodes
+        .iter()
+        .zip(estimate)
+        .map(|(n, p)| (n.t, *p))
+        .collect();
+    let odo = track.nodes.iter().map(|n| (n.t, n.pose)).collect();
+    (est, odo)
+}
+
 /// Ground truth at time `t`, interpolated linearly between the two surrounding samples; `None` outside
 /// the ground truth's span.
 pub fn ground_truth_at(gt: &[crate::dataset::GroundTruth], t: f64) -> Option<[f64; 2]> {
@@ -419,13 +434,7 @@ pub fn accuracy(
     let mut gt_pts = Vec::new();
     let mut owner = Vec::new();
     for (t, (track, log)) in tracks.iter().zip(logs).enumerate() {
-        let est: Vec<(f64, Pose2)> = track
-            .nodes
-            .iter()
-            .zip(&estimate[t])
-            .map(|(n, p)| (n.t, *p))
-            .collect();
-        let odo: Vec<(f64, Pose2)> = track.nodes.iter().map(|n| (n.t, n.pose)).collect();
+        let (est, odo) = timed_poses(track, &estimate[t]);
         for g in &log.ground_truth {
             if let (Some(e), Some(o)) = (interpolate_pose(&est, g.t), interpolate_pose(&odo, g.t)) {
                 est_pts.push([e.x, e.y]);

@@ -7,7 +7,7 @@
 //! with `p` the estimate (or the raw odometry) interpolated at the samples' times, after the same
 //! alignment as the absolute error. The truth has no orientation, so displacements are compared in the
 //! world frame rather than in pose `i`'s: the heading term is the error in the direction of travel.
-use super::{Accuracy, ErrorStats};
+use super::{timed_poses, Accuracy, ErrorStats};
 use crate::dataset::UserLog;
 use crate::motion::{interpolate_pose, Track};
 use rfslam_graph::variables::{wrap_angle, Pose2};
@@ -56,13 +56,7 @@ pub fn relative_errors(
     // Per walk, its ground-truth samples within its span.
     let mut walks: Vec<Vec<Sample>> = Vec::new();
     for (t, (track, log)) in tracks.iter().zip(logs).enumerate() {
-        let est: Vec<(f64, Pose2)> = track
-            .nodes
-            .iter()
-            .zip(&estimate[t])
-            .map(|(n, p)| (n.t, *p))
-            .collect();
-        let odo: Vec<(f64, Pose2)> = track.nodes.iter().map(|n| (n.t, n.pose)).collect();
+        let (est, odo) = timed_poses(track, &estimate[t]);
         let mut samples = Vec::new();
         let mut length = 0.0;
         let mut last: Option<[f64; 2]> = None;

@@ -44,6 +44,20 @@ pub fn rfslam_bin() -> PathBuf {
     PathBuf::from(env!("CARGO_BIN_EXE_rfslam"))
 }
 
+/// Runs `rfslam args`, asserting it succeeds (its stderr in the message otherwise).
+pub fn rfslam_ok(args: &[&str]) -> std::process::Output {
+    let o = std::process::Command::new(rfslam_bin())
+        .args(args)
+        .output()
+        .unwrap();
+    assert!(
+        o.status.success(),
+        "rfslam {args:?}: {}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+    o
+}
+
 /// A fresh scratch directory under the target dir.
 pub fn scratch(name: &str) -> PathBuf {
     let d = PathBuf::from(env!("CARGO_TARGET_TMPDIR")).join(name);
