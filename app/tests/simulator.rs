@@ -609,21 +609,21 @@ fn the_real_preset_reproduces_the_real_floors_radio() {
         assert!((lo..=hi).contains(&v), "{name}: {v} outside [{lo}, {hi}]");
     };
     // Real: 0.46-0.79 at 0-1 m; flat to 5 m (-0.04 to +0.01), a little lower at 5-10 m (-0.05 to -0.11),
-    // 0.20-0.57 at 10-20 m and 0.06-0.28 at 20-40 m. Measured 0.731, -0.030, -0.080, 0.507, 0.268.
+    // 0.20-0.57 at 10-20 m and 0.06-0.28 at 20-40 m. Measured 0.728, -0.025, -0.075, 0.509, 0.267.
     within("similarity at 0-1 m", c[0], 0.46, 0.79);
     within("similarity 3-5 m less 0-1 m", c[3] - c[0], -0.045, 0.01);
     within("similarity 5-10 m less 0-1 m", c[4] - c[0], -0.11, -0.05);
     within("similarity at 10-20 m", c[5], 0.20, 0.57);
     within("similarity at 20-40 m", c[6], 0.06, 0.28);
     // Real: 59-166 readings a scan (cached re-reports dropped), 43-115 at -80 dBm and above. Measured
-    // 148.4 and 88.3.
+    // 148.1 and 87.7.
     within("APs per scan", s.aps_per_scan, 59.0, 166.0);
     within("APs per scan at -80 dBm", s.aps_per_scan_80, 43.0, 115.0);
     // Real: RSS median -73 to -78, 99th percentile -43 to -49, never below -93. Measured -78, -46, -93.
     within("RSS median", s.rss_median, -78.0, -73.0);
     within("RSS 99th percentile", s.rss_p99, -49.0, -43.0);
     within("RSS minimum", s.rss_min, -93.0, -93.0);
-    // Real: 4.8-5.7 dB from scan to scan, 0.76-0.87 re-detected at -80 to -70 dBm. Measured 5.30, 0.79.
+    // Real: 4.8-5.7 dB from scan to scan, 0.76-0.87 re-detected at -80 to -70 dBm. Measured 5.30, 0.788.
     within("RSS change scan to scan", s.consecutive_change, 4.8, 5.7);
     within("re-detected at -80 to -70 dBm", s.redetected_80, 0.76, 0.87);
     // Real: 53-65 % of the logged entries are cache re-reports. Measured 53.6 %.
