@@ -134,14 +134,7 @@ fn check_run(name: &str, sim_args: &[&str]) {
     let data = dir.join("data");
     common::simulate(&data, sim_args);
     let out = dir.join("out");
-    rfslam(&[
-        "run",
-        data.to_str().unwrap(),
-        "--out",
-        out.to_str().unwrap(),
-        "--backend",
-        "rust",
-    ]);
+    common::run_rust(&data, &out);
     let text: String = digests(&out, &dir)
         .iter()
         .map(|(f, h)| format!("{f} {h:016x}\n"))

@@ -139,14 +139,7 @@ fn a_simulated_run_reloads_elsewhere() {
     let data = dir.join("sim");
     common::simulate(&data, &["--seed", "2", "--users", "3", "--duration", "150"]);
     let out = dir.join("out");
-    rfslam(&[
-        "run",
-        data.to_str().unwrap(),
-        "--out",
-        out.to_str().unwrap(),
-        "--backend",
-        "rust",
-    ]);
+    common::run_rust(&data, &out);
     check_run(&out, false);
 }
 

@@ -92,3 +92,15 @@ pub fn simulate(out: &Path, args: &[&str]) {
         .unwrap();
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
 }
+
+/// `rfslam run DATA --out OUT --backend rust`, asserting it succeeds.
+pub fn run_rust(data: &Path, out: &Path) {
+    rfslam_ok(&[
+        "run",
+        data.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+        "--backend",
+        "rust",
+    ]);
+}
