@@ -66,11 +66,12 @@ fn planned(entry: &Entry, opts: &BatchOptions) -> Result<Provenance> {
 }
 
 /// Whether `entry` is done in `out` as `opts` would do it now; `Some(differences)` when a report is
-/// there but differs.
+/// there but differs. `planned_work` caches the planned provenance: its input hash reads every file.
 fn resume_state(
     out: &Path,
     entry: &Entry,
     opts: &BatchOptions,
+    planned_work: &mut Option<Provenance>,
 ) -> Result<std::result::Result<(), Vec<&'static str>>> {
     let report = out.join(&entry.name).join("report.json");
     let Ok(text) = std::fs::read_to_string(&report) else {
@@ -85,11 +86,14 @@ fn resume_state(
         Ok(r) => r,
         Err(_) => return Ok(Err(vec!["report (unreadable)"])),
     };
-    let now = planned(entry, opts)?;
-    Ok(if recorded.provenance.same_work(&now) {
+    let now = match planned_work {
+        Some(p) => p,
+        None => planned_work.insert(planned(entry, opts)?),
+    };
+    Ok(if recorded.provenance.same_work(now) {
         Ok(())
     } else {
-        Err(recorded.provenance.differences(&now))
+        Err(recorded.provenance.differences(now))
     })
 }
 
@@ -230,8 +234,9 @@ pub fn run_batch(entries: &[Entry], opts: &BatchOptions, out: &Path) -> Result<O
                             return Ok(());
                         }
                         let e = &entries[k];
+                        let mut planned_work = None;
                         if opts.resume {
-                            match resume_state(out, e, opts)? {
+                            match resume_state(out, e, opts, &mut planned_work)? {
                                 Ok(()) => {
                                     settle(&e.name, SKIPPED, |o| &mut o.skipped);
                                     continue;
@@ -253,7 +258,7 @@ pub fn run_batch(entries: &[Entry], opts: &BatchOptions, out: &Path) -> Result<O
                             continue;
                         };
                         // Another process may have finished it between the check and the claim.
-                        if opts.resume && resume_state(out, e, opts)?.is_ok() {
+                        if opts.resume && resume_state(out, e, opts, &mut planned_work)?.is_ok() {
                             settle(&e.name, SKIPPED, |o| &mut o.skipped);
                             continue;
                         }
