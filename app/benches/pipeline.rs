@@ -77,7 +77,7 @@ fn benches(c: &mut Criterion) {
         };
         g.bench_function(
             format!("whole_pipeline_paper_size_{source:?}").to_lowercase(),
-            |b| b.iter(|| run(&ds, &opts).unwrap().loops.len()),
+            |b| b.iter(|| run(&ds, &opts).unwrap().loops.edges.len()),
         );
     }
     // Beyond the paper: per-track odometry scales (tens of alternated solves) and, on top, the loops'
@@ -98,7 +98,7 @@ fn benches(c: &mut Criterion) {
             ..Default::default()
         };
         g.bench_function(format!("whole_pipeline_paper_size_tango_{name}"), |b| {
-            b.iter(|| run(&ds, &opts).unwrap().loops.len())
+            b.iter(|| run(&ds, &opts).unwrap().loops.edges.len())
         });
     }
     // Beyond the paper: frame alignment by WiFi, on the paper-size building with the Tango-like frames
@@ -141,9 +141,9 @@ fn benches(c: &mut Criterion) {
     g.bench_function("refit_100_walks_of_60s", |b| {
         b.iter(|| {
             rfslam::refit::refit(
-                &solved.tracks,
-                &solved.estimate,
-                &solved.fingerprints,
+                &solved.motion.tracks,
+                &solved.estimate.poses,
+                &solved.radio.fingerprints,
                 &[],
                 &config.refit,
                 None,
@@ -153,10 +153,10 @@ fn benches(c: &mut Criterion) {
         })
     });
     // A walk with no waypoint placed on that floor's map (`start.unanchored`, `rfslam localize`).
-    let scans = |t: usize| floor.users[solved.user_of_track[t]].scans.as_slice();
+    let scans = |t: usize| floor.users[solved.motion.user_of_track[t]].scans.as_slice();
     let map = rfslam::localize::RadioMap::of_walks(
-        &solved.tracks,
-        &solved.estimate,
+        &solved.motion.tracks,
+        &solved.estimate.poses,
         None,
         scans,
         &config,
@@ -197,7 +197,7 @@ fn benches(c: &mut Criterion) {
     };
     g.sample_size(10).measurement_time(Duration::from_secs(60));
     g.bench_function("whole_pipeline_crowd_100k_tango", |b| {
-        b.iter(|| run(&crowd, &opts).unwrap().loops.len())
+        b.iter(|| run(&crowd, &opts).unwrap().loops.edges.len())
     });
     g.finish();
 }

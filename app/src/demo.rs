@@ -58,6 +58,7 @@ pub fn run(out: &Path, sim: &SimConfig, backend: &str) -> Result<(Vec<DemoRun>, 
             )?;
             write_outputs(&r, &ds, &dir.join(name), &Default::default())?;
             let a = r
+                .evaluation
                 .accuracy
                 .as_ref()
                 .expect("the simulation has ground truth");

@@ -20,8 +20,11 @@ fn building_axes_are_learned_from_the_steps_and_keep_the_measured_baseline() {
     let mut opts = with(MotionSource::Step, "rust");
     opts.config.motion.building_axes = Some(true);
     let r = run(&ds, &opts).unwrap();
-    let axes = r.axes.expect("the steps follow the corridors");
-    let (a, p) = (r.accuracy.unwrap(), plain.accuracy.unwrap());
+    let axes = r.motion.axes.expect("the steps follow the corridors");
+    let (a, p) = (
+        r.evaluation.accuracy.unwrap(),
+        plain.evaluation.accuracy.unwrap(),
+    );
     eprintln!(
         "building axes {:.1} deg (strength {:.2}): estimate {:.2} (plain {:.2}), raw snapped {:.2}, as measured {:.2}",
         axes.theta.to_degrees(),
@@ -41,7 +44,7 @@ fn building_axes_are_learned_from_the_steps_and_keep_the_measured_baseline() {
     let mut tango = with(MotionSource::Tango, "rust");
     tango.config.motion.building_axes = Some(true);
     let t = run(&ds, &tango).unwrap();
-    assert!(t.axes.is_none());
+    assert!(t.motion.axes.is_none());
     assert!(
         t.warnings.iter().any(|w| w.contains("building_axes")),
         "{:?}",
@@ -59,7 +62,7 @@ fn optimised_error_is_far_below_odometry_for_both_motion_sources() {
     });
     for (source, factor) in [(MotionSource::Tango, 0.4), (MotionSource::Step, 0.7)] {
         let r = run(&ds, &with(source, "rust")).unwrap();
-        let a = r.accuracy.as_ref().unwrap();
+        let a = r.evaluation.accuracy.as_ref().unwrap();
         eprintln!(
             "{source:?}: estimate {:.2} +/- {:.2} (max {:.2}), odometry {:.2} +/- {:.2} (max {:.2}); loops {} fingerprint, {} turning",
             a.estimate.mean, a.estimate.std, a.estimate.max, a.odometry.mean, a.odometry.std, a.odometry.max,
@@ -108,7 +111,7 @@ fn the_paper_experiment_holds_over_five_simulated_buildings() {
             .enumerate()
         {
             let r = run(&ds, &with(source, "rust")).unwrap();
-            let a = r.accuracy.as_ref().unwrap();
+            let a = r.evaluation.accuracy.as_ref().unwrap();
             reductions[k].push(1.0 - a.estimate.mean / a.odometry.mean);
         }
     }
@@ -138,16 +141,22 @@ fn both_backends_give_the_same_result() {
     let ds = small();
     let a = run(&ds, &with(MotionSource::Tango, "rust")).unwrap();
     let b = run(&ds, &with(MotionSource::Tango, "ceres")).unwrap();
-    assert_eq!(a.solution.summary.iterations, b.solution.summary.iterations);
+    assert_eq!(
+        a.solve.solution.summary.iterations,
+        b.solve.solution.summary.iterations
+    );
     let mut worst = 0.0f64;
-    for (p, q) in a.solution.poses.iter().zip(&b.solution.poses) {
+    for (p, q) in a.solve.solution.poses.iter().zip(&b.solve.solution.poses) {
         worst = worst
             .max((p.x - q.x).abs())
             .max((p.y - q.y).abs())
             .max(rfslam_graph::variables::wrap_angle(p.theta - q.theta).abs());
     }
     assert!(worst < 1e-6, "poses differ by {worst}");
-    let (ea, eb) = (a.accuracy.unwrap().estimate, b.accuracy.unwrap().estimate);
+    let (ea, eb) = (
+        a.evaluation.accuracy.unwrap().estimate,
+        b.evaluation.accuracy.unwrap().estimate,
+    );
     assert!((ea.mean - eb.mean).abs() < 1e-6);
 }
 
@@ -190,7 +199,7 @@ fn loop_variances_estimated_from_the_solution_reweight_the_graph() {
         rfslam::edges::EdgeGroup::TurningLoop,
     ];
     let r = run(&ds, &opts).unwrap();
-    let v = r.variances.as_ref().expect("a variance report");
+    let v = r.solve.variances.as_ref().expect("a variance report");
     eprint!("{}", v.table());
     assert!(v.converged);
     let (group, factor) = v.factors[0].clone();
@@ -199,15 +208,17 @@ fn loop_variances_estimated_from_the_solution_reweight_the_graph() {
     assert!((0.08..0.2).contains(&factor), "{factor}");
     // The graph carries the reweighted loops: position variance = model variance x factor.
     let first = r
+        .solve
         .graph
         .edges()
         .iter()
-        .find(|e| r.graph.group(e.group).name == "fingerprint_loop")
+        .find(|e| r.solve.graph.group(e.group).name == "fingerprint_loop")
         .unwrap();
     let var = 1.0 / first.information.matrix()[(0, 0)];
     // Loop edges enter the graph in `r.loops` order.
     let learned = r
         .loops
+        .edges
         .iter()
         .find(|l| l.kind == rfslam::loops::LoopKind::Fingerprint)
         .unwrap()
@@ -215,12 +226,12 @@ fn loop_variances_estimated_from_the_solution_reweight_the_graph() {
     assert!((var / (learned * factor) - 1.0).abs() < 1e-9);
     // Measured: 0.80 m against 1.05 m with the model's variances as learned.
     let (a, b) = (
-        r.accuracy.as_ref().unwrap().estimate.mean,
-        plain.accuracy.as_ref().unwrap().estimate.mean,
+        r.evaluation.accuracy.as_ref().unwrap().estimate.mean,
+        plain.evaluation.accuracy.as_ref().unwrap().estimate.mean,
     );
     eprintln!("estimated loop variances {a:.3} m, learned {b:.3} m");
     assert!(a < 0.85 && b > 1.0, "{a} vs {b}");
-    assert!(plain.variances.is_none());
+    assert!(plain.solve.variances.is_none());
 }
 
 #[test]
@@ -232,7 +243,7 @@ fn odometry_scales_estimated_with_the_poses_match_the_simulated_ones() {
     let plain = run(&ds, &opts).unwrap();
     opts.config.motion.estimate_scale = true;
     let r = run(&ds, &opts).unwrap();
-    let report = r.scales.as_ref().expect("a scale report");
+    let report = r.solve.scales.as_ref().expect("a scale report");
     assert!(report.converged, "{report:?}");
     let length = |p: &mut dyn Iterator<Item = (f64, f64)>| {
         let pts: Vec<(f64, f64)> = p.collect();
@@ -261,12 +272,12 @@ fn odometry_scales_estimated_with_the_poses_match_the_simulated_ones() {
     }
     // Measured: 0.87 m against 1.05 m with the odometry's scale as given.
     let (a, b) = (
-        r.accuracy.as_ref().unwrap().estimate.mean,
-        plain.accuracy.as_ref().unwrap().estimate.mean,
+        r.evaluation.accuracy.as_ref().unwrap().estimate.mean,
+        plain.evaluation.accuracy.as_ref().unwrap().estimate.mean,
     );
     eprintln!("with scales {a:.3} m, without {b:.3} m");
     assert!(a < b - 0.1 && b > 1.0, "{a} vs {b}");
-    assert!(plain.scales.is_none());
+    assert!(plain.solve.scales.is_none());
     // With the scales estimated the odometry model is right enough for the loops' variance components:
     // measured 0.69 m (89.9 % below the raw 6.81 m; the paper: 90.4 %).
     opts.config.solver.estimate_variances = vec![
@@ -274,8 +285,8 @@ fn odometry_scales_estimated_with_the_poses_match_the_simulated_ones() {
         rfslam::edges::EdgeGroup::TurningLoop,
     ];
     let both = run(&ds, &opts).unwrap();
-    assert!(both.scales.is_some() && both.variances.is_some());
-    let c = both.accuracy.as_ref().unwrap();
+    assert!(both.solve.scales.is_some() && both.solve.variances.is_some());
+    let c = both.evaluation.accuracy.as_ref().unwrap();
     eprintln!("with scales and loop variances {:.3} m", c.estimate.mean);
     assert!(c.estimate.mean < 0.72 && c.estimate.mean < 0.105 * c.odometry.mean);
 }
@@ -302,7 +313,9 @@ fn tango_frames_facing_different_ways_are_turned_into_one_by_wifi() {
     let plain = with(MotionSource::Tango, "rust");
     let mut aligned = plain.clone();
     aligned.config.frames.enabled = true;
-    let mean = |r: &rfslam::pipeline::PipelineResult| r.accuracy.as_ref().unwrap().estimate.mean;
+    let mean = |r: &rfslam::pipeline::PipelineResult| {
+        r.evaluation.accuracy.as_ref().unwrap().estimate.mean
+    };
 
     let broken = run(&turned, &plain).unwrap();
     assert!(mean(&broken) > 10.0, "{}", mean(&broken));
@@ -318,8 +331,8 @@ fn tango_frames_facing_different_ways_are_turned_into_one_by_wifi() {
     let as_given = run(&ds, &aligned).unwrap();
     let fixed = run(&turned, &aligned).unwrap();
     let (f0, f1) = (
-        as_given.frames.as_ref().unwrap(),
-        fixed.frames.as_ref().unwrap(),
+        as_given.joins.frames.as_ref().unwrap(),
+        fixed.joins.frames.as_ref().unwrap(),
     );
     assert_eq!((f1.reference, f1.aligned()), (Some(0), 4));
     for (k, turn) in turns.iter().enumerate().skip(1) {
@@ -332,14 +345,14 @@ fn tango_frames_facing_different_ways_are_turned_into_one_by_wifi() {
     // Measured: 1.05 m either way; the raw odometry with its frames aligned, 6.06 m (6.81 as simulated).
     assert!((mean(&fixed) - mean(&as_given)).abs() < 0.02);
     assert!(mean(&fixed) < 1.2, "{}", mean(&fixed));
-    let acc = fixed.accuracy.as_ref().unwrap();
+    let acc = fixed.evaluation.accuracy.as_ref().unwrap();
     assert!(acc.odometry_frames_aligned && acc.odometry.mean < 7.0);
     assert_eq!(acc.odometry_label(), "raw odometry, frames aligned by WiFi");
     // A track whose WiFi matches nobody's keeps its frame, and the run names it.
     let mut deaf = turned.clone();
     deafen(&mut deaf, 3);
     let r = run(&deaf, &aligned).unwrap();
-    let f = r.frames.as_ref().unwrap();
+    let f = r.joins.frames.as_ref().unwrap();
     assert_eq!((f.aligned(), f.yaws[3]), (3, None));
     assert!(
         r.warnings
@@ -352,13 +365,13 @@ fn tango_frames_facing_different_ways_are_turned_into_one_by_wifi() {
     let mut one = ds.clone();
     one.users.truncate(1);
     let r = run(&one, &aligned).unwrap();
-    assert_eq!(r.frames.unwrap().aligned(), 0);
+    assert_eq!(r.joins.frames.unwrap().aligned(), 0);
     assert!(r.warnings.iter().any(|w| w.contains("a single track")));
     // Step-counter tracks share the compass's north: nothing to turn.
     let mut step = aligned.clone();
     step.config.motion.source = MotionSource::Step;
     let r = run(&ds, &step).unwrap();
-    assert_eq!(r.frames.unwrap().aligned(), 0);
+    assert_eq!(r.joins.frames.unwrap().aligned(), 0);
     assert!(r
         .warnings
         .iter()

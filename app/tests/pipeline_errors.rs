@@ -19,7 +19,7 @@ fn no_loop_found_is_a_warning_not_a_failure() {
     let mut opts = with(MotionSource::Tango, "rust");
     opts.config.model.min_bin_samples = 1;
     let r = run(&ds, &opts).unwrap();
-    assert_eq!(r.loops.len(), 0);
+    assert_eq!(r.loops.edges.len(), 0);
     assert!(
         r.warnings.iter().any(|w| w.contains("no loop closure")),
         "{:?}",

@@ -24,14 +24,14 @@ fn a_walk_is_localised_on_a_radio_map() {
     let mut two = ds.clone();
     two.users.truncate(2);
     let r = run(&two, &opts).unwrap();
-    let align = r.accuracy.as_ref().unwrap().estimate_alignment;
-    let mut map = RadioMap::with_measure(&r.config.fingerprint);
-    for (t, tr) in r.tracks.iter().enumerate() {
+    let align = r.evaluation.accuracy.as_ref().unwrap().estimate_alignment;
+    let mut map = RadioMap::with_measure(&r.setup.config.fingerprint);
+    for (t, tr) in r.motion.tracks.iter().enumerate() {
         for (k, n) in tr.nodes.iter().enumerate() {
-            let p = r.estimate[t][k];
+            let p = r.estimate.poses[t][k];
             map.push(
                 align.transform_point([p.x, p.y]),
-                &two.users[r.user_of_track[t]].scans[n.scan],
+                &two.users[r.motion.user_of_track[t]].scans[n.scan],
             );
         }
     }
@@ -234,11 +234,11 @@ fn walks_without_a_waypoint_are_localised_on_the_anchored_walks_map() {
                 },
             )
             .unwrap();
-            assert_eq!(r.protocol, StartProtocol::Anchored);
+            assert_eq!(r.setup.protocol, StartProtocol::Anchored);
             let (loc, pdr) = localised_errors(&r, &stripped, &cfg);
             eprintln!(
                 "ILC {floor}, {config}: {} of {} walks without a waypoint localised on the map of {}: median {:.2} m (mean {:.2}, RMSE {:.2}); their raw PDR anchored at the waypoint they lost: median {:.2} (mean {:.2})",
-                r.localized.len(), stripped.len(), r.tracks.len(), loc.median, loc.mean, loc.rmse, pdr.median, pdr.mean
+                r.localized.len(), stripped.len(), r.motion.tracks.len(), loc.median, loc.mean, loc.rmse, pdr.median, pdr.mean
             );
             // With `[chain]`, a walk recorded right before or after an anchored one is held by that
             // link (measured: 26 of 27 walks on F4, 29 of 37 on B1).
@@ -276,11 +276,11 @@ fn walks_without_a_waypoint_are_localised_on_a_simulated_crowds_map() {
     let stripped = strip_waypoints(&mut ds, 4);
     let mut opts = short_walks(StartProtocol::Auto);
     let r = run(&ds, &opts).unwrap();
-    assert_eq!(r.protocol, StartProtocol::Anchored);
+    assert_eq!(r.setup.protocol, StartProtocol::Anchored);
     let (loc, pdr) = localised_errors(&r, &stripped, &opts.config);
     eprintln!(
         "simulated crowd: {} of {} walks without a waypoint localised on the map of {}: median {:.2} m (mean {:.2}); their raw PDR anchored at the waypoint they lost: median {:.2} (mean {:.2})",
-        r.localized.len(), stripped.len(), r.tracks.len(), loc.median, loc.mean, pdr.median, pdr.mean
+        r.localized.len(), stripped.len(), r.motion.tracks.len(), loc.median, loc.mean, pdr.median, pdr.mean
     );
     // Measured: 10 of 10, median 2.15 m (mean 2.66; 2.21 and 2.88 without the similarity field) on the
     // map of the other 30, where the same walks' raw PDR started at their true start is 3.54 m off
@@ -339,7 +339,7 @@ fn walks_without_a_waypoint_are_localised_on_a_simulated_crowds_map() {
     opts.config.start.unanchored = rfslam::config::Unanchored::LeaveOut;
     let left = run(&ds, &opts).unwrap();
     assert!(left.localized.is_empty());
-    assert_eq!(left.tracks.len(), r.tracks.len());
+    assert_eq!(left.motion.tracks.len(), r.motion.tracks.len());
     for (_, log) in &stripped {
         assert!(
             left.warnings

@@ -26,14 +26,14 @@ fn unknown_starts_place_walks_from_wifi_alone() {
     assert!(starts.windows(2).any(|w| w[0] != w[1]), "{starts:?}");
     let opts = with_start(MotionSource::Tango, StartProtocol::Unknown);
     let r = run(&ds, &opts).unwrap();
-    let p = r.placement.as_ref().unwrap();
+    let p = r.joins.placement.as_ref().unwrap();
     assert_eq!(p.placed(), 4, "{p:?}");
-    assert!(r.unplaced.is_empty());
+    assert!(r.joins.unplaced.is_empty());
     // Every placed walk is joined by the placement's links, and gets a compass prior on its first node.
     assert!(r.counts.track_links >= 3);
     let priors = count_edges(&r, rfslam::edges::EdgeGroup::Prior);
     assert_eq!(priors, 4);
-    let a = r.accuracy.unwrap();
+    let a = r.evaluation.accuracy.unwrap();
     eprintln!(
         "unknown starts: estimate {:.2}, odometry placed by WiFi {:.2}",
         a.estimate.mean, a.odometry.mean
@@ -52,8 +52,8 @@ fn unknown_starts_with_one_walk_place_it_alone() {
     });
     let opts = with_start(MotionSource::Tango, StartProtocol::Unknown);
     let r = run(&ds, &opts).unwrap();
-    assert_eq!(r.placement.as_ref().unwrap().placed(), 1);
-    assert!(r.unplaced.is_empty());
+    assert_eq!(r.joins.placement.as_ref().unwrap().placed(), 1);
+    assert!(r.joins.unplaced.is_empty());
     assert_eq!(r.counts.track_links, 0);
 }
 
@@ -69,8 +69,8 @@ fn unknown_starts_place_a_simulated_crowd_of_short_walks() {
     });
     let opts = short_walks(StartProtocol::Unknown);
     let r = run(&ds, &opts).unwrap();
-    let p = r.placement.as_ref().unwrap();
-    let a = r.accuracy.unwrap();
+    let p = r.joins.placement.as_ref().unwrap();
+    let a = r.evaluation.accuracy.unwrap();
     eprintln!(
         "simulated crowd, unknown starts: {} of {} placed; estimate {:.2} m (median {:.2}), placed raw PDR {:.2} m",
         p.placed(),
@@ -96,11 +96,14 @@ fn one_phones_consecutive_walks_are_chained() {
     assert_eq!(r.counts.chain_links, 8);
     assert_eq!(count_edges(&r, rfslam::edges::EdgeGroup::ChainLink), 8);
     assert_eq!(count_edges(&r, rfslam::edges::EdgeGroup::TrackLink), 0);
-    for (k, c) in r.chain.iter().enumerate() {
+    for (k, c) in r.joins.chain.iter().enumerate() {
         assert_eq!((c.from, c.to), (k, k + 1));
         assert!(c.gap >= 5.0 && c.gap < 8.0 && (c.sigma - (1.0 + 0.5 * c.gap)).abs() < 1e-12);
     }
-    let (a, p) = (r.accuracy.clone().unwrap(), plain.accuracy.unwrap());
+    let (a, p) = (
+        r.evaluation.accuracy.clone().unwrap(),
+        plain.evaluation.accuracy.unwrap(),
+    );
     eprintln!(
         "one phone in 9 pieces: chained RMSE {:.2}, not chained {:.2}, raw PDR {:.2}",
         a.estimate.rmse, p.estimate.rmse, p.odometry.rmse
@@ -122,7 +125,7 @@ fn one_phones_consecutive_walks_are_chained() {
         .filter(|l| l.starts_with("chain_link,"))
         .collect();
     assert_eq!(rows.len(), 8);
-    let c = r.chain[0];
+    let c = r.joins.chain[0];
     assert!(
         rows[0].starts_with("chain_link,walk0,")
             && rows[0].contains(",walk1,")

@@ -24,10 +24,10 @@ fn runs_on_a_real_ilc_floor() {
     assert!(inside, "every outline lies on the floor");
     let opts = short_walks(StartProtocol::Common);
     let r = run(&ds, &opts).unwrap();
-    let a = r.accuracy.unwrap();
+    let a = r.evaluation.accuracy.unwrap();
     eprintln!(
         "ILC F4 (common-start protocol): {} walks, {} loops; estimate {:.2} +/- {:.2} m, odometry {:.2} +/- {:.2} m",
-        r.counts.users, r.loops.len(), a.estimate.mean, a.estimate.std, a.odometry.mean, a.odometry.std
+        r.counts.users, r.loops.edges.len(), a.estimate.mean, a.estimate.std, a.odometry.mean, a.odometry.std
     );
     // One of the 109 walks has no WiFi at all and is left out with a warning.
     assert_eq!(r.counts.users, 108);
@@ -60,8 +60,8 @@ fn anchored_protocol_uses_priors_not_links() {
     let priors = count_edges(&r, rfslam::edges::EdgeGroup::Prior);
     assert_eq!(priors, 3);
     // Nothing is held fixed: the priors anchor every track.
-    assert!(r.solution.summary.gauge_fixed.is_empty());
-    let a = r.accuracy.unwrap();
+    assert!(r.solve.solution.summary.gauge_fixed.is_empty());
+    let a = r.evaluation.accuracy.unwrap();
     assert_eq!(
         a.estimate_alignment,
         rfslam_graph::Pose2::IDENTITY,
@@ -80,7 +80,7 @@ fn anchored_protocol_uses_priors_not_links() {
         a.estimate.mean,
         a.odometry.mean
     );
-    assert_anchored_at_first_waypoints(&r.tracks, &r.user_of_track, &ds);
+    assert_anchored_at_first_waypoints(&r.motion.tracks, &r.motion.user_of_track, &ds);
 }
 
 #[test]
@@ -93,7 +93,7 @@ fn anchored_walks_on_real_floors_end_better_than_their_dead_reckoning() {
         let ds = Dataset::open(&dir, &IlcOptions::default()).unwrap();
         let opts = short_walks(StartProtocol::Anchored);
         let r = run(&ds, &opts).unwrap();
-        let a = r.accuracy.unwrap();
+        let a = r.evaluation.accuracy.unwrap();
         eprintln!(
             "ILC {floor}, anchored: estimate RMSE {:.2} (median {:.2}), raw PDR RMSE {:.2} (median {:.2}), oracle {:.2}",
             a.estimate.rmse,
@@ -103,7 +103,7 @@ fn anchored_walks_on_real_floors_end_better_than_their_dead_reckoning() {
             a.odometry_oracle_translation.rmse
         );
         // The anchor is the first waypoint alone: each walk's first scan comes ~2 s after it.
-        assert_anchored_at_first_waypoints(&r.tracks, &r.user_of_track, &ds);
+        assert_anchored_at_first_waypoints(&r.motion.tracks, &r.motion.user_of_track, &ds);
         // Measured: F4 3.85 against 4.48 m, B1 4.08 against 4.79 m (the issue asks for 30 % below:
         // not met). Without the per-pair cap and the Cauchy loss the loops made it worse: 6.22 and 5.90.
         assert!(
@@ -118,12 +118,12 @@ fn anchored_walks_on_real_floors_end_better_than_their_dead_reckoning() {
         let mut refit = opts.clone();
         refit.config.refit.enabled = Some(true);
         let rr = run(&ds, &refit).unwrap();
-        let b = rr.accuracy.unwrap();
+        let b = rr.evaluation.accuracy.unwrap();
         eprintln!(
             "ILC {floor}, anchored with the walk refit: RMSE {:.2} (median {:.2}), walks moved {:.2} m on average",
             b.estimate.rmse,
             b.estimate.median,
-            rr.refit.as_ref().unwrap().mean_shift
+            rr.estimate.refit.as_ref().unwrap().mean_shift
         );
         assert!(
             b.estimate.rmse < 0.84 * a.odometry.rmse && b.estimate.rmse < a.estimate.rmse,
@@ -137,7 +137,7 @@ fn anchored_walks_on_real_floors_end_better_than_their_dead_reckoning() {
         let mut sure = refit.clone();
         sure.config.solver.marginals = true;
         sure.config.refit.map_uncertainty = true;
-        let c = run(&ds, &sure).unwrap().accuracy.unwrap();
+        let c = run(&ds, &sure).unwrap().evaluation.accuracy.unwrap();
         eprintln!(
             "ILC {floor}, the refit with the map's uncertainty: RMSE {:.2} (median {:.2})",
             c.estimate.rmse, c.estimate.median
@@ -153,10 +153,10 @@ fn anchored_walks_on_real_floors_end_better_than_their_dead_reckoning() {
         let mut axes = opts.clone();
         axes.config.motion.building_axes = Some(true);
         let ra = run(&ds, &axes).unwrap();
-        let strength = ra.axes.as_ref().map_or(0.0, |x| x.strength);
-        let c = ra.accuracy.unwrap();
+        let strength = ra.motion.axes.as_ref().map_or(0.0, |x| x.strength);
+        let c = ra.evaluation.accuracy.unwrap();
         axes.config.refit.enabled = Some(true);
-        let d = run(&ds, &axes).unwrap().accuracy.unwrap();
+        let d = run(&ds, &axes).unwrap().evaluation.accuracy.unwrap();
         eprintln!(
             "ILC {floor}, anchored with building axes (strength {strength:.2}): RMSE {:.2}, and the walk refit {:.2}; raw PDR snapped {:.2}",
             c.estimate.rmse, d.estimate.rmse, c.odometry.rmse
@@ -189,9 +189,9 @@ fn anchored_walks_on_real_floors_end_better_than_their_dead_reckoning() {
             "{floor}: {}",
             rc.counts.chain_links
         );
-        let e = rc.accuracy.unwrap();
+        let e = rc.evaluation.accuracy.unwrap();
         axes.config.chain.enabled = Some(true);
-        let f = run(&ds, &axes).unwrap().accuracy.unwrap();
+        let f = run(&ds, &axes).unwrap().evaluation.accuracy.unwrap();
         eprintln!(
             "ILC {floor}, anchored with walk chains ({} links): RMSE {:.2}; with the axes and the refit {:.2}",
             rc.counts.chain_links, e.estimate.rmse, f.estimate.rmse
@@ -213,7 +213,7 @@ fn anchored_walks_on_real_floors_end_better_than_their_dead_reckoning() {
         // another machine's rounding.
         axes.config.fingerprint.weighting = Some(RssWeighting::Offset);
         axes.config.fingerprint.rss_threshold = Some(-80.0);
-        let g = run(&ds, &axes).unwrap().accuracy.unwrap();
+        let g = run(&ds, &axes).unwrap().evaluation.accuracy.unwrap();
         eprintln!(
             "ILC {floor}, and with the localisation fingerprints: RMSE {:.2}",
             g.estimate.rmse
@@ -232,10 +232,10 @@ fn anchored_walks_on_real_floors_end_better_than_their_dead_reckoning() {
         let mut plain = PipelineOptions::default();
         plain.config.solver.backend = "rust".into();
         let rd = run(&ds, &plain).unwrap();
-        assert_eq!(rd.protocol, StartProtocol::Anchored);
-        assert_eq!(rd.protocol_choices.len(), 6, "{:?}", rd.protocol_choices);
+        assert_eq!(rd.setup.protocol, StartProtocol::Anchored);
+        assert_eq!(rd.setup.choices.len(), 6, "{:?}", rd.setup.choices);
         assert!(rd.notes.is_empty(), "{:?}", rd.notes);
-        let h = rd.accuracy.unwrap();
+        let h = rd.evaluation.accuracy.unwrap();
         eprintln!(
             "ILC {floor}, the defaults: RMSE {:.2} (median {:.2})",
             h.estimate.rmse, h.estimate.median
@@ -252,7 +252,7 @@ fn anchored_walks_on_real_floors_end_better_than_their_dead_reckoning() {
         );
         // And the loops are right: measured 70.8 / 73.4 % within 5 m, 95.3 / 96.9 % within 10 m, 94.8 /
         // 94.0 % inside their own 95 % ellipse (B1 / F4).
-        let p = &rd.loop_precision.as_ref().unwrap()[0];
+        let p = &rd.evaluation.loop_precision.as_ref().unwrap()[0];
         assert!(p.within_5m > 0.70 && p.within_10m > 0.95, "{floor}: {p:?}");
         assert!((0.92..0.97).contains(&p.inside_own_95), "{floor}: {p:?}");
     }
@@ -267,8 +267,8 @@ fn unknown_starts_on_a_real_floor_report_unplaced_walks() {
     let ds = Dataset::open(&dir, &IlcOptions::default()).unwrap();
     let opts = short_walks(StartProtocol::Unknown);
     let r = run(&ds, &opts).unwrap();
-    let p = r.placement.as_ref().unwrap();
-    let a = r.accuracy.unwrap();
+    let p = r.joins.placement.as_ref().unwrap();
+    let a = r.evaluation.accuracy.unwrap();
     eprintln!(
         "ILC F4, unknown starts: {} of {} walks placed; estimate median {:.2} m, mean {:.2} m",
         p.placed(),
@@ -277,10 +277,10 @@ fn unknown_starts_on_a_real_floor_report_unplaced_walks() {
         a.estimate.mean
     );
     // Measured: 8 of 108 placed (median 2.73 m, mean 3.37 m): far from the issue's 95 %.
-    assert_eq!(p.placed() + r.unplaced.len(), 108);
+    assert_eq!(p.placed() + r.joins.unplaced.len(), 108);
     // The ground truth bounds it: walks meeting within 3 m at 3+ nodes form 4 groups, the largest of
     // 96 of the 106 walks with ground truth.
-    let o = r.overlap.as_ref().unwrap();
+    let o = r.evaluation.overlap.as_ref().unwrap();
     assert_eq!(
         (o.walks, o.groups.len(), o.largest()),
         (106, 4, 96),

@@ -89,7 +89,7 @@ fn calibration_stays_within_tolerance() {
             .into_iter()
             .enumerate()
         {
-            let o = run_with(&ds, source).accuracy.unwrap().odometry;
+            let o = run_with(&ds, source).evaluation.accuracy.unwrap().odometry;
             eprintln!(
                 "seed {seed}, {source:?}: raw odometry {:.2} +/- {:.2}, max {:.2}",
                 o.mean, o.std, o.max
@@ -230,7 +230,7 @@ fn tango_poses_every_five_seconds_are_interpolated_at_the_scans() {
     let r = run_with(&ds, MotionSource::Tango);
     // Every scan is a node, and the map still beats the odometry by far.
     assert_eq!(r.counts.nodes, ds.num_scans());
-    let a = r.accuracy.unwrap();
+    let a = r.evaluation.accuracy.unwrap();
     eprintln!(
         "tango every 5 s: estimate {:.2}, odometry {:.2}",
         a.estimate.mean, a.odometry.mean

@@ -204,16 +204,20 @@ fn leave_out(
         Err(e) => return fail(e),
     };
     // The map and the walk's fingerprints are read as the run read them.
-    let cfg = &r.config;
-    let scans = |t: usize| rest.users[r.user_of_track[t]].scans.as_slice();
+    let cfg = &r.setup.config;
+    let scans = |t: usize| rest.users[r.motion.user_of_track[t]].scans.as_slice();
     let map = match positions {
-        MapPositions::Estimate => {
-            RadioMap::of_walks(&r.tracks, &r.estimate, r.covariances.as_deref(), scans, cfg)
-        }
+        MapPositions::Estimate => RadioMap::of_walks(
+            &r.motion.tracks,
+            &r.estimate.poses,
+            r.estimate.covariances.as_deref(),
+            scans,
+            cfg,
+        ),
         MapPositions::GroundTruth => {
             let mut map = RadioMap::with_measure(&cfg.fingerprint);
-            for (t, tr) in r.tracks.iter().enumerate() {
-                let u = &rest.users[r.user_of_track[t]];
+            for (t, tr) in r.motion.tracks.iter().enumerate() {
+                let u = &rest.users[r.motion.user_of_track[t]];
                 for n in &tr.nodes {
                     if let Some(p) = crate::evaluate::ground_truth_at(&u.ground_truth, n.t) {
                         map.push(p, &u.scans[n.scan]);

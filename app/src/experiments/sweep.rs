@@ -134,7 +134,7 @@ pub fn sweep(
                     ..Default::default()
                 },
             )?;
-            let a = r.accuracy.as_ref().ok_or_else(|| {
+            let a = r.evaluation.accuracy.as_ref().ok_or_else(|| {
                 Error::Invalid("the dataset has no ground truth to sweep against".into())
             })?;
             Ok(SweepRow {

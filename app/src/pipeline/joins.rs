@@ -1,11 +1,14 @@
 //! What joins the walks before the loops do: the frame alignment (common start, Tango-style frames), the
 //! placement from WiFi (unknown starts) and the walk chains (anchored starts).
+use super::radio::{retain, Fingerprints};
+use super::result::Joins;
+use super::tracks::Walks;
 use crate::chain::ChainLink;
 use crate::config::{Config, StartProtocol};
-use crate::dataset::Dataset;
+use crate::dataset::{Dataset, UserLog};
 use crate::diagnostics::Diagnostics;
 use crate::error::{Error, Result};
-use crate::fingerprint::Fingerprint;
+use crate::evaluate::Overlap;
 use crate::motion::Track;
 use crate::motion::{translate, uses_tango};
 use crate::placement::Placement;
@@ -29,17 +32,18 @@ pub(super) fn frames_apply(cfg: &Config, warnings: &mut Diagnostics) -> bool {
 /// Common start (beyond the paper): turns each Tango-style track's frame into the others'.
 pub(super) fn align_frames(
     ds: &Dataset,
-    tracks: &mut [Track],
-    user_of_track: &[usize],
-    fingerprints: &[Vec<Fingerprint>],
+    walks: &mut Walks,
+    fingerprints: &Fingerprints,
     cfg: &Config,
     warnings: &mut Diagnostics,
 ) -> crate::frames::FrameAlignment {
-    let movable: Vec<bool> = user_of_track
+    let movable: Vec<bool> = walks
+        .user_of_track
         .iter()
         .map(|&u| uses_tango(&ds.users[u], &cfg.motion))
         .collect();
-    let (a, why) = crate::frames::turn_tracks(tracks, fingerprints, &movable, &cfg.frames);
+    let (a, why) =
+        crate::frames::turn_tracks(&mut walks.tracks, &fingerprints.raw, &movable, &cfg.frames);
     warnings.extend(why);
     a
 }
@@ -53,44 +57,73 @@ pub(super) struct Placed {
     pub pairs: Vec<(usize, usize)>,
 }
 
+impl Placed {
+    /// What joined the walks: the frame alignment, the placement (unknown starts) and the chain links.
+    pub fn joins(
+        placed: Option<Placed>,
+        frames: Option<crate::frames::FrameAlignment>,
+        chain: Vec<ChainLink>,
+    ) -> Joins {
+        let (placement, unplaced) =
+            placed.map_or((None, Vec::new()), |p| (Some(p.placement), p.unplaced));
+        Joins {
+            frames,
+            placement,
+            unplaced,
+            chain,
+        }
+    }
+}
+
+/// Under unknown starts with ground truth: how the walks overlap (evaluation only, so outside the
+/// placement's time, and before it leaves any walk out).
+pub(super) fn overlap(ds: &Dataset, walks: &Walks, cfg: &Config) -> Option<Overlap> {
+    if cfg.start.protocol != StartProtocol::Unknown {
+        return None;
+    }
+    let logs: Vec<&UserLog> = walks.user_of_track.iter().map(|&u| &ds.users[u]).collect();
+    let p = &cfg.placement;
+    crate::evaluate::overlap_groups(&walks.tracks, &logs, p.consensus_radius, p.min_inliers)
+}
+
 /// Unknown starts: places the walks from WiFi and leaves out (with a warning) those that cannot be
-/// linked; the three per-track lists keep the placed walks only, moved to where they were placed.
+/// linked; the walks and their fingerprints keep the placed walks only, moved to where they were placed.
 pub(super) fn place_walks(
     ds: &Dataset,
-    tracks: &mut Vec<Track>,
-    user_of_track: &mut Vec<usize>,
-    fingerprints: &mut Vec<Vec<Fingerprint>>,
+    walks: &mut Walks,
+    fingerprints: &mut Fingerprints,
     cfg: &Config,
     warnings: &mut Diagnostics,
 ) -> Result<Placed> {
-    let p = crate::placement::place(tracks, fingerprints, &cfg.placement);
-    let mut new_index = vec![None; tracks.len()];
-    let (mut kept_tracks, mut kept_users, mut kept_fps) = (Vec::new(), Vec::new(), Vec::new());
-    let mut unplaced = Vec::new();
-    for (k, ((mut tr, u), f)) in std::mem::take(tracks)
-        .into_iter()
-        .zip(std::mem::take(user_of_track))
-        .zip(std::mem::take(fingerprints))
-        .enumerate()
-    {
-        match p.offsets[k] {
-            Some(o) => {
-                translate(&mut tr, o[0], o[1]);
-                new_index[k] = Some(kept_tracks.len());
-                kept_tracks.push(tr);
-                kept_users.push(u);
-                kept_fps.push(f);
-            }
-            None => unplaced.push(tr.user.clone()),
-        }
-    }
-    if kept_tracks.is_empty() {
+    let p = crate::placement::place(&walks.tracks, &fingerprints.raw, &cfg.placement);
+    let placed: Vec<bool> = p.offsets.iter().map(Option::is_some).collect();
+    let unplaced: Vec<String> = (walks.tracks.iter().zip(&placed))
+        .filter(|(_, &placed)| !placed)
+        .map(|(tr, _)| tr.user.clone())
+        .collect();
+    if unplaced.len() == walks.tracks.len() {
         return Err(Error::Invalid(format!(
             "{}: no walk could be placed from WiFi (no two walks share enough similar fingerprints; see [placement] in rfslam config --print)",
             ds.source.display()
         )));
     }
-    (*tracks, *user_of_track, *fingerprints) = (kept_tracks, kept_users, kept_fps);
+    for (tr, o) in walks.tracks.iter_mut().zip(&p.offsets) {
+        if let Some(o) = o {
+            translate(tr, o[0], o[1]);
+        }
+    }
+    retain(&mut walks.tracks, &placed);
+    retain(&mut walks.user_of_track, &placed);
+    fingerprints.retain(&placed);
+    // Each walk's index among the placed ones.
+    let mut next = 0;
+    let new_index: Vec<Option<usize>> = placed
+        .iter()
+        .map(|&k| {
+            next += k as usize;
+            k.then_some(next - 1)
+        })
+        .collect();
     let pairs = p
         .links
         .iter()
@@ -126,12 +159,16 @@ pub(super) fn place_walks(
 /// in its localisation (indices past the graph's tracks: `tracks.len() + k` is `free[k]`).
 pub(super) fn chain_walks(
     ds: &Dataset,
-    tracks: &[Track],
-    user_of_track: &[usize],
-    free: &[(usize, Track)],
+    walks: &Walks,
     cfg: &Config,
     warnings: &mut Diagnostics,
 ) -> (Vec<ChainLink>, Vec<ChainLink>) {
+    let Walks {
+        tracks,
+        user_of_track,
+        free,
+        ..
+    } = walks;
     if !cfg.chain.is_enabled() {
         return (Vec::new(), Vec::new());
     }

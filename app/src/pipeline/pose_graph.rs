@@ -1,5 +1,7 @@
 //! The loop stages' last step and the pose graph: loop candidates classified into fingerprint and
 //! turning loops, then one SE(2) graph of odometry, loops, anchors or track links, and chain links.
+use super::result::Loops;
+use super::tracks::Walks;
 use crate::chain::ChainLink;
 use crate::config::{Config, LoopMethod, StartProtocol};
 use crate::dataset::{Dataset, UserLog};
@@ -11,7 +13,6 @@ use crate::loops::{self, LoopCandidate, LoopEdge, LoopKind};
 use crate::model::VarianceModel;
 use crate::motion::uses_tango;
 use crate::motion::Track;
-use crate::turning::Turn;
 use rfslam_graph::graph::PoseGraph;
 use rfslam_graph::noise::Information;
 use rfslam_graph::variables::Pose2;
@@ -24,7 +25,7 @@ pub(super) fn turning_loops(
     model: &VarianceModel,
     cfg: &Config,
     warnings: &mut Diagnostics,
-) -> (Vec<Vec<Turn>>, Vec<LoopEdge>) {
+) -> Loops {
     let turns = loops::detect_turns(tracks, &cfg.turning);
     let scale = match cfg.loops.method() {
         LoopMethod::Consensus => cfg.loops.variance_scale,
@@ -39,7 +40,10 @@ pub(super) fn turning_loops(
             "no loop closure was found: the estimate is the odometry joined by the track links",
         );
     }
-    (turns, loop_edges)
+    Loops {
+        turns,
+        edges: loop_edges,
+    }
 }
 
 /// The graph and where each track lies in it.
@@ -55,17 +59,16 @@ pub(super) struct BuiltGraph {
 
 /// The pose graph of the tracks and what joins them; under the common start, warnings for tracks whose
 /// heading relative to the others the graph barely observes.
-#[allow(clippy::too_many_arguments)]
 pub(super) fn build(
     ds: &Dataset,
-    tracks: &[Track],
-    user_of_track: &[usize],
+    walks: &Walks,
     fingerprints: &[Vec<Fingerprint>],
-    joins: Joins,
+    joins: WalkJoins,
     model: &VarianceModel,
     cfg: &Config,
     warnings: &mut Diagnostics,
 ) -> Result<BuiltGraph> {
+    let (tracks, user_of_track) = (&walks.tracks, &walks.user_of_track);
     let logs: Vec<&UserLog> = user_of_track.iter().map(|&u| &ds.users[u]).collect();
     let loops = joins.loops;
     let (graph, first_vertex, links, odometry_edges) =
@@ -160,7 +163,7 @@ fn loop_information(xy_variance: f64, orientation_variance: f64) -> Result<Infor
 
 /// What joins the tracks besides their odometry: the loops, the placement's pairs of walks (unknown
 /// starts) and the chain links (anchored starts).
-pub(super) struct Joins<'a> {
+pub(super) struct WalkJoins<'a> {
     pub loops: &'a [LoopEdge],
     pub placed_pairs: &'a [(usize, usize)],
     pub chain: &'a [ChainLink],
@@ -175,7 +178,7 @@ fn build_graph(
     tracks: &[Track],
     logs: &[&UserLog],
     fingerprints: &[Vec<Fingerprint>],
-    joins: Joins,
+    joins: WalkJoins,
     model: &VarianceModel,
     cfg: &Config,
 ) -> Result<(
@@ -184,7 +187,7 @@ fn build_graph(
     Vec<(usize, usize, f64)>,
     Vec<std::ops::Range<usize>>,
 )> {
-    let Joins {
+    let WalkJoins {
         loops,
         placed_pairs,
         chain,

@@ -1,6 +1,29 @@
 //! Which start protocol a run uses: `start.protocol = "auto"` resolved by the dataset.
-use crate::config::StartProtocol;
+use super::result::Setup;
+use crate::config::{Config, StartProtocol};
 use crate::dataset::Dataset;
+use crate::error::{Error, Result};
+
+/// What `given` runs `ds` with: its protocol resolved, and the keys that protocol decides filled in.
+/// Both the given config and the filled one must be valid.
+pub fn setup(given: &Config, ds: &Dataset) -> Result<Setup> {
+    given.validate()?;
+    let (protocol, reason) = resolve(given.start.protocol, ds);
+    let config = given.for_protocol(protocol);
+    config.validate().map_err(|e| match e {
+        Error::Options(m) => Error::Options(format!(
+            "{m} (with the keys left unset as start.protocol = \"{0}\" sets them: rfslam config --protocol {0})",
+            protocol.name()
+        )),
+        other => other,
+    })?;
+    Ok(Setup {
+        config,
+        protocol,
+        reason,
+        choices: given.protocol_choices(protocol),
+    })
+}
 
 /// The protocol to run `ds` with: `Auto` resolved by the dataset, the others as they are; with why,
 /// when it was resolved.

@@ -1,27 +1,66 @@
 //! The fingerprint and model-training stages: a fingerprint at every node, and var(d|s) learned from
 //! short-term odometry (or given).
-use crate::config::{Config, LoopMethod};
+use super::tracks::Walks;
+use crate::config::{Config, LoopConfig, LoopMethod};
 use crate::dataset::Dataset;
 use crate::diagnostics::Diagnostics;
 use crate::error::{Error, Result};
 use crate::fingerprint::Fingerprint;
+use crate::loops::LoopCandidate;
 use crate::model::{training_samples, VarianceModel};
 use crate::motion::Track;
 
 /// Below this many access points per fingerprint on average, similarities say little.
 const MIN_MEAN_APS: f64 = 3.0;
 
-/// The fingerprint of every node's scan, track by track.
+/// Each node's fingerprint, track by track, and the fingerprints loops are found with.
+pub(super) struct Fingerprints {
+    pub raw: Vec<Vec<Fingerprint>>,
+    /// Under `loops.method = "consensus"`, the fingerprints summed over `loops.smoothing` neighbours
+    /// of their walk; none under the paper's method, which uses them as they are.
+    smoothed: Option<Vec<Vec<Fingerprint>>>,
+}
+
+impl Fingerprints {
+    /// The fingerprints loops are found with, and var(d|s) is learned on.
+    pub fn for_loops(&self) -> &[Vec<Fingerprint>] {
+        self.smoothed.as_deref().unwrap_or(&self.raw)
+    }
+
+    /// The loop detection stage: the loop candidates, by `loops.method`.
+    pub fn candidates(&self, tracks: &[Track], cfg: &LoopConfig) -> Vec<LoopCandidate> {
+        match &self.smoothed {
+            Some(fps) => crate::loops::consensus_candidates(tracks, fps, cfg),
+            None => crate::loops::find_candidates(tracks, &self.raw, cfg),
+        }
+    }
+
+    /// Keeps the walks `keep` says to (smoothing is within a walk, so what is kept is unchanged).
+    pub fn retain(&mut self, keep: &[bool]) {
+        retain(&mut self.raw, keep);
+        if let Some(s) = &mut self.smoothed {
+            retain(s, keep);
+        }
+    }
+}
+
+/// Keeps the items of `items` that `keep` marks.
+pub(super) fn retain<T>(items: &mut Vec<T>, keep: &[bool]) {
+    let mut k = keep.iter();
+    items.retain(|_| *k.next().unwrap_or(&false));
+}
+
+/// The fingerprint stage: the fingerprint of every node's scan, track by track.
 pub(super) fn fingerprints(
     ds: &Dataset,
-    tracks: &[Track],
-    user_of_track: &[usize],
+    walks: &Walks,
     cfg: &Config,
     warnings: &mut Diagnostics,
-) -> Vec<Vec<Fingerprint>> {
-    let fingerprints: Vec<Vec<Fingerprint>> = tracks
+) -> Fingerprints {
+    let raw: Vec<Vec<Fingerprint>> = walks
+        .tracks
         .iter()
-        .zip(user_of_track)
+        .zip(&walks.user_of_track)
         .map(|(tr, &u)| {
             tr.nodes
                 .iter()
@@ -29,20 +68,12 @@ pub(super) fn fingerprints(
                 .collect()
         })
         .collect();
-    if let Some(w) = thin_fingerprints(&fingerprints, cfg.fingerprint.threshold()) {
+    if let Some(w) = thin_fingerprints(&raw, cfg.fingerprint.threshold()) {
         warnings.push(w);
     }
-    fingerprints
-}
-
-/// Under `loops.method = "consensus"`, the fingerprints summed over `loops.smoothing` neighbours that
-/// loops are found with; none under the paper's method, which uses them as they are.
-pub(super) fn loop_fingerprints(
-    fingerprints: &[Vec<Fingerprint>],
-    cfg: &Config,
-) -> Option<Vec<Vec<Fingerprint>>> {
-    (cfg.loops.method() == LoopMethod::Consensus)
-        .then(|| crate::loops::smoothed(fingerprints, cfg.loops.smoothing))
+    let smoothed = (cfg.loops.method() == LoopMethod::Consensus)
+        .then(|| crate::loops::smoothed(&raw, cfg.loops.smoothing));
+    Fingerprints { raw, smoothed }
 }
 
 /// A warning when the fingerprints hold too few access points above the threshold: the cosine of two
@@ -62,7 +93,7 @@ fn thin_fingerprints(fingerprints: &[Vec<Fingerprint>], rss_threshold: f64) -> O
     })
 }
 
-/// The variance model: `given` (trained elsewhere), or trained on these tracks. Bins too thin to trust
+/// The training stage: the variance model `given` (trained elsewhere), or trained on these tracks. Bins too thin to trust
 /// are named in a warning.
 pub(super) fn model(
     ds: &Dataset,

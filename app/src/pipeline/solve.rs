@@ -1,27 +1,15 @@
 //! The optimisation stage: Levenberg–Marquardt on the chosen backend, with the loops' robust loss, and
 //! beyond the paper the odometry scales and the variance components when asked for.
+use super::pose_graph::BuiltGraph;
+use super::result::{Estimate, Solve};
 use crate::config::{Config, StartProtocol};
 use crate::diagnostics::Diagnostics;
 use crate::edges::EdgeGroup;
 use crate::error::Result;
 use crate::motion::Track;
-use rfslam_graph::graph::PoseGraph;
-use rfslam_graph::optimizers::{
-    self, Marginals, ScaleOptions, ScaleReport, Solution, SolverOptions, VarianceOptions,
-    VarianceReport,
-};
+use crate::refit::RefitReport;
+use rfslam_graph::optimizers::{self, Marginals, ScaleOptions, SolverOptions, VarianceOptions};
 use rfslam_graph::variables::Pose2;
-
-/// The solve's outcome.
-pub(super) struct Solved {
-    pub solution: Solution,
-    /// The graph solved last: reweighted by the variance factors or its odometry rescaled, if asked for.
-    pub graph: PoseGraph,
-    pub variances: Option<VarianceReport>,
-    pub scales: Option<ScaleReport>,
-    /// With `solver.marginals`: the poses' covariances at the solution, on the same backend.
-    pub marginals: Option<Marginals>,
-}
 
 /// The backend's options as `cfg` sets them: its iterations, threads and ordering, and the loop loss
 /// on the loop-like groups.
@@ -42,12 +30,14 @@ pub fn solver_options(cfg: &Config) -> SolverOptions {
 
 /// Solves the graph: odometry scales first (they change the odometry), then variance components on the
 /// rescaled graph, or a plain solve.
-pub(super) fn solve(
-    graph: PoseGraph,
-    odometry_edges: &[std::ops::Range<usize>],
-    cfg: &Config,
-    warnings: &mut Diagnostics,
-) -> Result<Solved> {
+pub(super) fn solve(built: BuiltGraph, cfg: &Config, warnings: &mut Diagnostics) -> Result<Solve> {
+    let BuiltGraph {
+        graph,
+        first_vertex,
+        links,
+        odometry_edges,
+    } = built;
+    let odometry_edges = odometry_edges.as_slice();
     let backend = rfslam_graph::backends::by_name(&cfg.solver.backend)?;
     let solver_options = solver_options(cfg);
     let (scaled, graph, scales) = if cfg.motion.estimate_scale {
@@ -115,9 +105,11 @@ pub(super) fn solve(
     } else {
         None
     };
-    Ok(Solved {
-        solution,
+    Ok(Solve {
         graph,
+        first_vertex,
+        links,
+        solution,
         variances,
         scales,
         marginals,
@@ -199,42 +191,64 @@ impl Uncertainty {
 }
 
 /// The solved poses of each track's nodes.
-pub(super) fn per_track(
-    tracks: &[Track],
-    first_vertex: &[usize],
-    solution: &Solution,
-) -> Vec<Vec<Pose2>> {
+pub(super) fn per_track(tracks: &[Track], solved: &Solve) -> Vec<Vec<Pose2>> {
+    let poses = &solved.solution.poses;
     tracks
         .iter()
-        .zip(first_vertex)
-        .map(|(tr, &v)| solution.poses[v..v + tr.nodes.len()].to_vec())
+        .zip(&solved.first_vertex)
+        .map(|(tr, &v)| poses[v..v + tr.nodes.len()].to_vec())
         .collect()
 }
 
-/// Beyond the paper: each walk moved as a whole to where its fingerprints agree best with the others'
-/// after the solve (`crate::refit`), one phone's consecutive walks held together.
+/// The walk refit stage (beyond the paper): each walk moved as a whole to where its fingerprints agree
+/// best with the others' after the solve (`crate::refit`), one phone's consecutive walks held together.
 pub(super) fn refit(
     tracks: &[Track],
-    estimate: Vec<Vec<Pose2>>,
+    poses: &[Vec<Pose2>],
     fingerprints: &[Vec<crate::fingerprint::Fingerprint>],
     chain: &[crate::chain::ChainLink],
-    solved: &Solved,
-    first_vertex: &[usize],
+    solved: &Solve,
     cfg: &Config,
-) -> (Vec<Vec<Pose2>>, crate::refit::RefitReport) {
+) -> (Vec<Vec<Pose2>>, RefitReport) {
     let ties = crate::chain::refit_ties(tracks, chain);
     // The matched nodes' covariances at the solve, before any walk moved.
     let cov = solved
         .marginals
         .as_ref()
         .filter(|_| cfg.refit.map_uncertainty)
-        .map(|m| per_track_covariances(tracks, first_vertex, m, None));
+        .map(|m| per_track_covariances(tracks, &solved.first_vertex, m, None));
     crate::refit::refit(
         tracks,
-        &estimate,
+        poses,
         fingerprints,
         &ties,
         &cfg.refit,
         cov.as_deref(),
     )
+}
+
+/// The estimate: the solved poses, or the refit's when it ran, with their covariances.
+pub(super) fn estimate(
+    tracks: &[Track],
+    solved: &Solve,
+    poses: Vec<Vec<Pose2>>,
+    refit: Option<(Vec<Vec<Pose2>>, RefitReport)>,
+) -> Estimate {
+    let (poses, refit) = match refit {
+        Some((moved, report)) => (moved, Some(report)),
+        None => (poses, None),
+    };
+    let covariances = solved.marginals.as_ref().map(|m| {
+        let moves = refit.as_ref().map(|r| r.moves.as_slice());
+        per_track_covariances(tracks, &solved.first_vertex, m, moves)
+    });
+    let seconds = solved.marginals.as_ref().map_or(0.0, |m| m.seconds);
+    Estimate {
+        uncertainty: covariances
+            .as_deref()
+            .and_then(|c| Uncertainty::of(c, seconds)),
+        poses,
+        refit,
+        covariances,
+    }
 }

@@ -7,7 +7,7 @@ impl PipelineResult {
     /// `name` is the dataset's, and `io` the seconds the caller spent reading the input and writing the
     /// outputs, when it timed them.
     pub fn full_report(&self, name: &str, io: Option<[f64; 2]>) -> String {
-        let rss_threshold = self.config.fingerprint.threshold();
+        let rss_threshold = self.setup.config.fingerprint.threshold();
         let r = self;
         let mut out: Vec<String> = Vec::new();
         let (reading, writing) = match io {
@@ -23,29 +23,29 @@ impl PipelineResult {
             name, c.users, c.nodes, c.mean_aps_per_fingerprint, rss_threshold, c.loop_candidates, c.fingerprint_loops, c.turning_loops, c.turns_detected, c.track_links
         ));
         if c.chain_links > 0 {
-            let longest = r.chain.iter().map(|l| l.gap).fold(0.0, f64::max);
+            let longest = r.joins.chain.iter().map(|l| l.gap).fold(0.0, f64::max);
             out.push(format!(
                 "chain: {} links between one phone's consecutive walks (pauses up to {longest:.1} s)",
                 c.chain_links
             ));
         }
-        if let Some(why) = r.protocol_reason {
+        if let Some(why) = r.setup.reason {
             out.push(format!(
                 "start protocol: {} (start.protocol = \"auto\": {why}; set it to choose)",
-                r.protocol.name()
+                r.setup.protocol.name()
             ));
         }
-        if !r.protocol_choices.is_empty() {
+        if !r.setup.choices.is_empty() {
             out.push(format!(
                 "beyond the paper, as start.protocol = \"{}\" does by default: {} (set them to choose)",
-                r.protocol.name(),
-                r.protocol_choices.join(", ")
+                r.setup.protocol.name(),
+                r.setup.choices.join(", ")
             ));
         }
         for n in &r.notes {
             out.push(format!("note: {n}"));
         }
-        if let Some(p) = &r.placement {
+        if let Some(p) = &r.joins.placement {
             out.push(format!(
                 "placement: {} of {} walks placed from WiFi ({} matches; {} walk pairs with a consensus offset; {} links between placed walks)",
                 p.placed(),
@@ -55,7 +55,7 @@ impl PipelineResult {
                 p.links.len()
             ));
         }
-        if let Some(o) = &r.overlap {
+        if let Some(o) = &r.evaluation.overlap {
             out.push(format!(
                 "overlap (ground truth, evaluation only): walks within {} m of each other at {}+ nodes form {} groups; the largest holds {} of {} walks, the most one frame can link at that precision",
                 o.radius,
@@ -65,7 +65,7 @@ impl PipelineResult {
                 o.walks
             ));
         }
-        let s = &r.solution.summary;
+        let s = &r.solve.solution.summary;
         out.push(format!(
             "solver ({}): chi2 {:.4e} -> {:.4e} in {} iterations, {} ({})",
             s.backend,
@@ -75,7 +75,7 @@ impl PipelineResult {
             s.termination.map(|t| t.name()).unwrap_or(""),
             s.message
         ));
-        if let Some(v) = &r.variances {
+        if let Some(v) = &r.solve.variances {
             out.push(format!(
                 "variance components ({} rounds, {}):",
                 v.rounds.len(),
@@ -87,11 +87,11 @@ impl PipelineResult {
             ));
             out.push(v.table().trim_end().to_string());
         }
-        if let Some(sc) = &r.scales {
-            let users: Vec<&str> = r.tracks.iter().map(|t| t.user.as_str()).collect();
+        if let Some(sc) = &r.solve.scales {
+            let users: Vec<&str> = r.motion.tracks.iter().map(|t| t.user.as_str()).collect();
             out.push(sc.summary_line(&users));
         }
-        if let Some(a) = &r.axes {
+        if let Some(a) = &r.motion.axes {
             out.push(format!(
                 "building axes: walking directions {:.1} deg + k x 90 (strength {:.2}); step headings within {:.1} deg of one snapped to it",
                 a.theta.to_degrees(),
@@ -99,7 +99,7 @@ impl PipelineResult {
                 a.gate.to_degrees()
             ));
         }
-        if let Some(f) = &r.refit {
+        if let Some(f) = &r.estimate.refit {
             let rot: Vec<f64> = f.moves.iter().map(|m| m.rotation.abs()).collect();
             let scale: Vec<f64> = f.moves.iter().map(|m| (m.scale - 1.0).abs()).collect();
             let mean = |v: &[f64]| v.iter().sum::<f64>() / v.len().max(1) as f64;
@@ -117,7 +117,7 @@ impl PipelineResult {
                 }
             ));
         }
-        if let Some(u) = &r.uncertainty {
+        if let Some(u) = &r.estimate.uncertainty {
             out.push(u.summary_line());
         }
         if !r.localized.is_empty() {
@@ -129,8 +129,9 @@ impl PipelineResult {
                 r.localized.len()
             ));
         }
-        if let Some(f) = r.frames.as_ref().filter(|f| f.aligned() > 0) {
+        if let Some(f) = r.joins.frames.as_ref().filter(|f| f.aligned() > 0) {
             let turned: Vec<String> = r
+                .motion
                 .tracks
                 .iter()
                 .zip(&f.yaws)
@@ -142,7 +143,7 @@ impl PipelineResult {
                 "frames: {} track(s) turned into {}'s frame by WiFi ({} votes, {} supported pairs), rad: {}",
                 turned.len(),
                 f.reference
-                    .map(|k| r.tracks[k].user.as_str())
+                    .map(|k| r.motion.tracks[k].user.as_str())
                     .unwrap_or("the compass"),
                 f.votes,
                 f.pairs.len(),
@@ -154,7 +155,7 @@ impl PipelineResult {
             "time (s): {reading}motion {:.3}, training {:.3}{}, loop detection {:.3}, turning matching {:.3}, optimization {:.3}, refit {:.3}{}, pipeline total {:.3}{writing}",
             t.motion,
             t.training,
-            if r.frames.is_some() {
+            if r.joins.frames.is_some() {
                 format!(", frames {:.3}", t.frames)
             } else {
                 String::new()
@@ -170,10 +171,15 @@ impl PipelineResult {
             },
             t.total
         ));
-        if let Some(acc) = &r.accuracy {
+        if let Some(acc) = &r.evaluation.accuracy {
             out.push(acc.table().trim_end().to_string());
         }
-        if let Some(p) = r.loop_precision.as_ref().filter(|p| p[0].loops > 0) {
+        if let Some(p) = r
+            .evaluation
+            .loop_precision
+            .as_ref()
+            .filter(|p| p[0].loops > 0)
+        {
             out.push(
                 "loop precision (the truth distance between each kept loop's two ends):".into(),
             );

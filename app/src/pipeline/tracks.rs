@@ -1,5 +1,6 @@
 //! The motion stage: one track per walk (Tango-style poses or the step counter), each moved onto its
 //! anchor under anchored starts, its headings snapped to the building axes when asked for.
+use super::result::Motion;
 use crate::config::{Config, StartProtocol, Unanchored};
 use crate::dataset::Dataset;
 use crate::diagnostics::Diagnostics;
@@ -18,6 +19,16 @@ pub(super) struct Walks {
     /// With building axes: the tracks with the compass as measured, for the raw baseline.
     pub measured: Option<Vec<Track>>,
     pub axes: Option<BuildingAxes>,
+}
+
+impl From<Walks> for Motion {
+    fn from(w: Walks) -> Motion {
+        Motion {
+            tracks: w.tracks,
+            user_of_track: w.user_of_track,
+            axes: w.axes,
+        }
+    }
 }
 
 /// Every usable user's track. Users without scans or motion are left out with a warning; an error when

@@ -1,5 +1,7 @@
 //! Anchored starts: the walks with no waypoint, placed on the anchored walks' map after the solve (as
 //! `rfslam localize` places a walk), each held by its chain links to them at their solved ends.
+use super::result::Estimate;
+use super::tracks::Walks;
 use crate::chain::ChainLink;
 use crate::config::Config;
 use crate::dataset::Dataset;
@@ -8,35 +10,22 @@ use crate::error::Error;
 use crate::localize::{self, LocalizedWalk, PlaceTie, RadioMap};
 use crate::motion::Track;
 use rayon::prelude::*;
-use rfslam_graph::variables::Pose2;
 
-/// The anchored walks, solved: the map the others are placed on.
-pub(super) struct Anchored<'a> {
-    pub tracks: &'a [Track],
-    /// Index into the dataset's users of each track.
-    pub user_of_track: &'a [usize],
-    pub estimate: &'a [Vec<Pose2>],
-    /// With `solver.marginals`: each node's position covariance.
-    pub covariances: Option<&'a [Vec<[f64; 3]>]>,
-}
-
-/// Localises each walk of `free` on the anchored walks' map. `free_links` are the chain links between an
-/// anchored walk and a free one (`tracks.len() + k` is `free[k]`). A walk that cannot be placed is named
-/// in a warning, and so are those placed with a small margin.
+/// Localises each walk of `free` on the map of the anchored walks (`walks`, solved as `estimate`).
+/// `free_links` are the chain links between an anchored walk and a free one (`tracks.len() + k` is
+/// `free[k]`). A walk that cannot be placed is named in a warning, and so are those placed with a small
+/// margin.
 pub(super) fn localize_walks(
     ds: &Dataset,
-    anchored: Anchored,
+    walks: &Walks,
+    estimate: &Estimate,
     free: Vec<(usize, Track)>,
     free_links: &[ChainLink],
     cfg: &Config,
     warnings: &mut Diagnostics,
 ) -> Vec<LocalizedWalk> {
-    let Anchored {
-        tracks,
-        user_of_track,
-        estimate,
-        covariances,
-    } = anchored;
+    let (tracks, user_of_track) = (&walks.tracks, &walks.user_of_track);
+    let (estimate, covariances) = (&estimate.poses, estimate.covariances.as_deref());
     let scans = |t: usize| ds.users[user_of_track[t]].scans.as_slice();
     let map = RadioMap::of_walks(tracks, estimate, covariances, scans, cfg);
     let n = tracks.len();

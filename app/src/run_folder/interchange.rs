@@ -14,22 +14,26 @@ pub const VERTICES_HEADER: [&str; 4] = ["vertex", "user", "node", "t"];
 /// `graph.g2o` (solved, its gauge fixed), `graph_initial.g2o` (the initial guess the solve started
 /// from, every edge), `graph_edges.csv` and `graph_vertices.csv`.
 pub(super) fn write_graphs(r: &PipelineResult, dir: &Path) -> Result<()> {
-    let mut solved = r.graph.clone();
-    solved.set_poses(&r.solution.poses);
-    for id in &r.solution.summary.gauge_fixed {
+    let mut solved = r.solve.graph.clone();
+    solved.set_poses(&r.solve.solution.poses);
+    for id in &r.solve.solution.summary.gauge_fixed {
         let _ = solved.set_fixed(*id, true);
     }
     rfslam_graph::io::write_g2o(&solved, &dir.join("graph.g2o"))?;
-    rfslam_graph::io::write_g2o(&r.graph, &dir.join("graph_initial.g2o"))?;
-    let policy = crate::pipeline::solver_options(&r.config).robust;
-    rfslam_graph::io::edges::write_edges_csv(&r.graph, &policy, &dir.join("graph_edges.csv"))?;
+    rfslam_graph::io::write_g2o(&r.solve.graph, &dir.join("graph_initial.g2o"))?;
+    let policy = crate::pipeline::solver_options(&r.setup.config).robust;
+    rfslam_graph::io::edges::write_edges_csv(
+        &r.solve.graph,
+        &policy,
+        &dir.join("graph_edges.csv"),
+    )?;
     let path = dir.join("graph_vertices.csv");
     let mut w = csv_writer(&path)?;
     record(&mut w, &path, VERTICES_HEADER)?;
-    let ids = r.graph.vertices();
-    for (t, tr) in r.tracks.iter().enumerate() {
+    let ids = r.solve.graph.vertices();
+    for (t, tr) in r.motion.tracks.iter().enumerate() {
         for (k, n) in tr.nodes.iter().enumerate() {
-            let id = ids[r.first_vertex[t] + k].id;
+            let id = ids[r.solve.first_vertex[t] + k].id;
             record(
                 &mut w,
                 &path,
@@ -49,17 +53,21 @@ pub(super) fn write_graphs(r: &PipelineResult, dir: &Path) -> Result<()> {
 /// `NAME.truth.tum` (the truth interpolated at the nodes' times, so that evo associates it with the
 /// estimate node for node; its orientation is the identity, since the truth has positions only).
 pub(super) fn write_tum(r: &PipelineResult, ds: &Dataset, traj: &Path) -> Result<()> {
-    for (t, tr) in r.tracks.iter().enumerate() {
+    for (t, tr) in r.motion.tracks.iter().enumerate() {
         let name = super::safe(&tr.user);
         let times: Vec<f64> = tr.nodes.iter().map(|n| n.t).collect();
         let odometry: Vec<Pose2> = tr.nodes.iter().map(|n| n.pose).collect();
-        write_tum_file(&traj.join(format!("{name}.tum")), &times, &r.estimate[t])?;
+        write_tum_file(
+            &traj.join(format!("{name}.tum")),
+            &times,
+            &r.estimate.poses[t],
+        )?;
         write_tum_file(
             &traj.join(format!("{name}.odometry.tum")),
             &times,
             &odometry,
         )?;
-        let log = &ds.users[r.user_of_track[t]];
+        let log = &ds.users[r.motion.user_of_track[t]];
         let truth: Vec<(f64, Pose2)> = tr
             .nodes
             .iter()

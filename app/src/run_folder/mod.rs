@@ -83,7 +83,7 @@ pub fn write_run_into(
     tables::write_radio_map(r, ds, dir, opts.radio_map)?;
     interchange::write_graphs(r, dir)?;
     tables::write_loops(r, &dir.join("loops.csv"))?;
-    r.model.save(&dir.join("model.json"))?;
+    r.radio.model.save(&dir.join("model.json"))?;
     report::write_report(r, ds, &dir.join("report.json"))?;
     write(&dir.join("summary.txt"), &r.full_report(&ds.name, None))?;
     plots::write_plots(r, ds, dir)

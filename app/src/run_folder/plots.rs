@@ -15,10 +15,10 @@ use std::path::Path;
 pub(super) fn write_plots(r: &PipelineResult, ds: &Dataset, dir: &Path) -> Result<()> {
     let plots = super::subfolder(dir, "plots")?;
     let view = View::new(r, ds);
-    for t in 0..r.tracks.len() {
+    for t in 0..r.motion.tracks.len() {
         let p = view.user_plot(r, ds, t);
         write(
-            &plots.join(format!("user_{}.svg", safe(&r.tracks[t].user))),
+            &plots.join(format!("user_{}.svg", safe(&r.motion.tracks[t].user))),
             &p.render(),
         )?;
     }
@@ -40,7 +40,12 @@ pub(super) fn write_plots(r: &PipelineResult, ds: &Dataset, dir: &Path) -> Resul
         &plots.join("variance_model.svg"),
         &variance_model_plot(r).render(),
     )?;
-    if let Some(a) = r.accuracy.as_ref().filter(|a| !a.errors.is_empty()) {
+    if let Some(a) = r
+        .evaluation
+        .accuracy
+        .as_ref()
+        .filter(|a| !a.errors.is_empty())
+    {
         write(&plots.join("errors.svg"), &error_plot(&ds.name, a).render())?;
     }
     Ok(())
@@ -58,6 +63,7 @@ struct View {
 impl View {
     fn new(r: &PipelineResult, ds: &Dataset) -> Self {
         let (estimate, odometry) = r
+            .evaluation
             .accuracy
             .as_ref()
             .map_or((Pose2::IDENTITY, Pose2::IDENTITY), |a| {
@@ -89,8 +95,8 @@ impl View {
 
     /// One walk: ground truth, raw odometry and estimate.
     fn user_plot(&self, r: &PipelineResult, ds: &Dataset, t: usize) -> TrajectoryPlot {
-        let tr = &r.tracks[t];
-        let log = &ds.users[r.user_of_track[t]];
+        let tr = &r.motion.tracks[t];
+        let log = &ds.users[r.motion.user_of_track[t]];
         let odo: Vec<Pose2> = tr.nodes.iter().map(|n| n.pose).collect();
         let mut p = TrajectoryPlot::new(&format!(
             "{}: ground truth, raw odometry and estimate",
@@ -109,13 +115,13 @@ impl View {
         p.series.push(Series::new(
             "estimate",
             "#1f77b4",
-            Self::moved(&self.estimate, &r.estimate[t]),
+            Self::moved(&self.estimate, &r.estimate.poses[t]),
         ));
-        if let Some(c) = &r.covariances {
+        if let Some(c) = &r.estimate.covariances {
             p.segments.push(Segments::new(
                 "95 % ellipses (solver.marginals)",
                 "#1f77b4",
-                self.ellipses(&r.estimate[t], &c[t]),
+                self.ellipses(&r.estimate.poses[t], &c[t]),
             ));
         }
         self.floor_around(&mut p);
@@ -163,7 +169,7 @@ impl View {
             let inside =
                 |q: &[f64; 2]| q[0] >= b[0] && q[0] <= b[2] && q[1] >= b[1] && q[1] <= b[3];
             let mut named = false;
-            for est in &r.estimate {
+            for est in &r.estimate.poses {
                 // Each stretch of the walk inside the box.
                 let pts = Self::moved(&self.estimate, est);
                 for run in pts.split(|q| !inside(q)).filter(|run| run.len() >= 2) {
@@ -190,9 +196,9 @@ impl View {
             ds.name
         ));
         all.background = self.floor.clone();
-        for (t, tr) in r.tracks.iter().enumerate() {
+        for (t, tr) in r.motion.tracks.iter().enumerate() {
             // A crowd of walks gets no legend entries (unnamed series are left out of it).
-            let name = if r.tracks.len() <= 40 {
+            let name = if r.motion.tracks.len() <= 40 {
                 tr.user.as_str()
             } else {
                 ""
@@ -200,12 +206,12 @@ impl View {
             all.series.push(Series::new(
                 name,
                 PALETTE[t % PALETTE.len()],
-                Self::moved(&self.estimate, &r.estimate[t]),
+                Self::moved(&self.estimate, &r.estimate.poses[t]),
             ));
         }
         // A crowd names the localised walks once in the legend.
         for (k, w) in r.localized.iter().enumerate() {
-            let name = if r.tracks.len() + r.localized.len() <= 40 {
+            let name = if r.motion.tracks.len() + r.localized.len() <= 40 {
                 format!("{} (localised on the map)", w.track.user)
             } else if k == 0 {
                 "walks with no waypoint, localised on the map".into()
@@ -222,7 +228,7 @@ impl View {
             );
         }
         let pos = |n: crate::loops::NodeRef| {
-            let p = r.estimate[n.track][n.node];
+            let p = r.estimate.poses[n.track][n.node];
             self.estimate.transform_point([p.x, p.y])
         };
         // Purples by similarity and black: no user's colour (PALETTE has neither). A crowd's loops
@@ -260,6 +266,7 @@ impl View {
         for (name, color, kind, lo, hi) in groups {
             let segs: Vec<_> = r
                 .loops
+                .edges
                 .iter()
                 .filter(|l| l.kind == kind && (lo..hi).contains(&l.similarity))
                 .take(3000)
@@ -270,16 +277,17 @@ impl View {
                     .push(Segments::new(name, color, segs).width(1.2));
             }
         }
-        if !r.chain.is_empty() {
+        if !r.joins.chain.is_empty() {
             let end = |t: usize| crate::loops::NodeRef {
                 track: t,
-                node: r.tracks[t].nodes.len() - 1,
+                node: r.motion.tracks[t].nodes.len() - 1,
             };
             let start = |t: usize| crate::loops::NodeRef { track: t, node: 0 };
             all.segments.push(Segments::new(
                 "chain links (one phone's consecutive walks)",
                 "#bcbd22",
-                r.chain
+                r.joins
+                    .chain
                     .iter()
                     .map(|c| (pos(end(c.from)), pos(start(c.to))))
                     .collect(),
@@ -296,10 +304,14 @@ fn loops_plot(
     ds: &Dataset,
     floor: &[([f64; 2], [f64; 2])],
 ) -> Option<TrajectoryPlot> {
-    let logs: Vec<&crate::dataset::UserLog> =
-        r.user_of_track.iter().map(|&u| &ds.users[u]).collect();
+    let logs: Vec<&crate::dataset::UserLog> = r
+        .motion
+        .user_of_track
+        .iter()
+        .map(|&u| &ds.users[u])
+        .collect();
     let ends: Vec<([f64; 2], [f64; 2])> =
-        crate::evaluate::loops::truth_ends(&r.loops, &r.tracks, &logs)
+        crate::evaluate::loops::truth_ends(&r.loops.edges, &r.motion.tracks, &logs)
             .into_iter()
             .flatten()
             .collect();
@@ -345,7 +357,7 @@ fn variance_model_plot(r: &PipelineResult) -> XyPlot {
     let mut v = XyPlot {
         title: format!(
             "variance model: bin size {}, {} training pairs",
-            r.model.bin_size, r.model.training_pairs
+            r.radio.model.bin_size, r.radio.model.training_pairs
         ),
         x_label: "similarity s".into(),
         y_label: "distance d (m)".into(),
@@ -354,13 +366,15 @@ fn variance_model_plot(r: &PipelineResult) -> XyPlot {
     v.scatter.push((
         "training pairs (s, d)".into(),
         "#7f7f7f".into(),
-        r.model
+        r.radio
+            .model
             .scatter
             .iter()
             .map(|&(s, d)| [s as f64, d as f64])
             .collect(),
     ));
     let curve: Vec<[f64; 2]> = r
+        .radio
         .model
         .bins
         .iter()

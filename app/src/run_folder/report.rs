@@ -130,16 +130,17 @@ pub(super) fn write_report(r: &PipelineResult, ds: &Dataset, path: &Path) -> Res
         provenance: &r.provenance,
         truth_fingerprint: ds.truth_fingerprint(),
         // As run: the start protocol resolved, and every key it decides filled in.
-        parameters: &r.config,
+        parameters: &r.setup.config,
         counts: &r.counts,
         times: &r.times,
-        solver: &r.solution.summary,
-        variances: r.variances.as_ref(),
-        odometry_scales: r.scales.as_ref().map(|s| OdometryScales {
+        solver: &r.solve.solution.summary,
+        variances: r.solve.variances.as_ref(),
+        odometry_scales: r.solve.scales.as_ref().map(|s| OdometryScales {
             rounds: s.rounds,
             converged: s.converged,
             last_change: s.last_change,
             per_track: r
+                .motion
                 .tracks
                 .iter()
                 .zip(&s.scales)
@@ -149,11 +150,12 @@ pub(super) fn write_report(r: &PipelineResult, ds: &Dataset, path: &Path) -> Res
                 })
                 .collect(),
         }),
-        refit: r.refit.as_ref().map(|f| Refit {
+        refit: r.estimate.refit.as_ref().map(|f| Refit {
             mean_shift: f.mean_shift,
             common_scale: f.common_scale,
             common_scale_divided: f.common_scale_divided,
             per_track: r
+                .motion
                 .tracks
                 .iter()
                 .zip(&f.moves)
@@ -163,11 +165,12 @@ pub(super) fn write_report(r: &PipelineResult, ds: &Dataset, path: &Path) -> Res
                 })
                 .collect(),
         }),
-        marginals: r.uncertainty.as_ref(),
-        frames: r.frames.as_ref().map(|f| Frames {
-            reference: f.reference.map(|k| r.tracks[k].user.as_str()),
+        marginals: r.estimate.uncertainty.as_ref(),
+        frames: r.joins.frames.as_ref().map(|f| Frames {
+            reference: f.reference.map(|k| r.motion.tracks[k].user.as_str()),
             votes: f.votes,
             per_track: r
+                .motion
                 .tracks
                 .iter()
                 .zip(&f.yaws)
@@ -175,15 +178,15 @@ pub(super) fn write_report(r: &PipelineResult, ds: &Dataset, path: &Path) -> Res
                 .collect(),
             pairs: &f.pairs,
         }),
-        building_axes: r.axes.as_ref(),
-        accuracy: r.accuracy.as_ref(),
-        loop_precision: r.loop_precision.as_deref(),
-        protocol_choices: &r.protocol_choices,
+        building_axes: r.motion.axes.as_ref(),
+        accuracy: r.evaluation.accuracy.as_ref(),
+        loop_precision: r.evaluation.loop_precision.as_deref(),
+        protocol_choices: &r.setup.choices,
         warnings: &r.warnings,
         notes: &r.notes,
-        placement: r.placement.as_ref(),
-        overlap: r.overlap.as_ref(),
-        unplaced: &r.unplaced,
+        placement: r.joins.placement.as_ref(),
+        overlap: r.evaluation.overlap.as_ref(),
+        unplaced: &r.joins.unplaced,
         localized: r
             .localized
             .iter()
@@ -198,7 +201,7 @@ pub(super) fn write_report(r: &PipelineResult, ds: &Dataset, path: &Path) -> Res
                 chain_ties: w.ties,
             })
             .collect(),
-        frame: frame_of(r.protocol),
+        frame: frame_of(r.setup.protocol),
     };
     write(
         path,

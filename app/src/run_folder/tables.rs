@@ -102,7 +102,8 @@ impl<'a, W: std::io::Write> Table<'a, W> {
 
 /// Node `k` of track `t`'s covariance `[xx, xy, yy]` as fields, with `solver.marginals`.
 fn covariance_fields(r: &PipelineResult, t: usize, k: usize) -> Vec<String> {
-    r.covariances
+    r.estimate
+        .covariances
         .as_ref()
         .map_or(Vec::new(), |c| c[t][k].iter().map(f64::to_string).collect())
 }
@@ -110,13 +111,13 @@ fn covariance_fields(r: &PipelineResult, t: usize, k: usize) -> Vec<String> {
 /// One CSV per walk: estimate, odometry and ground truth at every node; the walks localised on the map
 /// too (no truth, by construction).
 pub(super) fn write_trajectories(r: &PipelineResult, ds: &Dataset, traj: &Path) -> Result<()> {
-    let cov = r.covariances.is_some();
-    for (t, tr) in r.tracks.iter().enumerate() {
-        let log = &ds.users[r.user_of_track[t]];
+    let cov = r.estimate.covariances.is_some();
+    for (t, tr) in r.motion.tracks.iter().enumerate() {
+        let log = &ds.users[r.motion.user_of_track[t]];
         let path = traj.join(format!("{}.csv", safe(&tr.user)));
         let mut w = Table::create(&path, &TRAJECTORY_HEADER, cov)?;
         for (k, n) in tr.nodes.iter().enumerate() {
-            let e = r.estimate[t][k];
+            let e = r.estimate.poses[t][k];
             let g = ground_truth_at(&log.ground_truth, n.t);
             let mut row: Vec<String> = [n.t, e.x, e.y, e.theta, n.pose.x, n.pose.y, n.pose.theta]
                 .iter()
@@ -151,8 +152,8 @@ pub(super) fn write_trajectories(r: &PipelineResult, ds: &Dataset, traj: &Path) 
 /// Every loop, track link and chain link: kind, the two ends, similarity, variance, ICP fitness.
 pub(super) fn write_loops(r: &PipelineResult, path: &Path) -> Result<()> {
     let mut w = Table::create(path, &LOOPS_HEADER, false)?;
-    for l in &r.loops {
-        let (ta, tb) = (&r.tracks[l.a.track], &r.tracks[l.b.track]);
+    for l in &r.loops.edges {
+        let (ta, tb) = (&r.motion.tracks[l.a.track], &r.motion.tracks[l.b.track]);
         let kind = match l.kind {
             LoopKind::Fingerprint => "fingerprint",
             LoopKind::Turning => "turning",
@@ -168,8 +169,8 @@ pub(super) fn write_loops(r: &PipelineResult, path: &Path) -> Result<()> {
             l.fitness.map_or(String::new(), |f| f.to_string()),
         ])?;
     }
-    for &(a, t, var) in &r.links {
-        let (ta, tb) = (&r.tracks[a], &r.tracks[t]);
+    for &(a, t, var) in &r.solve.links {
+        let (ta, tb) = (&r.motion.tracks[a], &r.motion.tracks[t]);
         w.row([
             "track_link".to_string(),
             ta.user.clone(),
@@ -181,8 +182,8 @@ pub(super) fn write_loops(r: &PipelineResult, path: &Path) -> Result<()> {
             String::new(),
         ])?;
     }
-    for c in &r.chain {
-        let (a, b) = (&r.tracks[c.from], &r.tracks[c.to]);
+    for c in &r.joins.chain {
+        let (a, b) = (&r.motion.tracks[c.from], &r.motion.tracks[c.to]);
         w.row([
             "chain_link".to_string(),
             a.user.clone(),
@@ -237,13 +238,18 @@ fn write_radio_map_csv<W: std::io::Write>(
     sink: W,
     path: &Path,
 ) -> Result<W> {
-    let mut w = Table::on(sink, path, &RADIO_MAP_HEADER, r.covariances.is_some())?;
+    let mut w = Table::on(
+        sink,
+        path,
+        &RADIO_MAP_HEADER,
+        r.estimate.covariances.is_some(),
+    )?;
     let mut f = ryu::Buffer::new();
     let mut row: Vec<String> = Vec::new();
-    for (t, tr) in r.tracks.iter().enumerate() {
-        let log = &ds.users[r.user_of_track[t]];
+    for (t, tr) in r.motion.tracks.iter().enumerate() {
+        let log = &ds.users[r.motion.user_of_track[t]];
         for (k, n) in tr.nodes.iter().enumerate() {
-            let p = r.estimate[t][k];
+            let p = r.estimate.poses[t][k];
             // The node's part of every row, formatted once.
             let node: Vec<String> = std::iter::once(tr.user.clone())
                 .chain([n.t, p.x, p.y].iter().map(|v| f.format(*v).to_string()))
@@ -285,17 +291,17 @@ fn write_radio_map_json(r: &PipelineResult, ds: &Dataset, path: &Path) -> Result
         fingerprints: Vec<Entry<'a>>,
     }
     let mut map = RadioMap {
-        frame: super::report::frame_of(r.protocol),
-        fingerprint: &r.config.fingerprint,
+        frame: super::report::frame_of(r.setup.protocol),
+        fingerprint: &r.setup.config.fingerprint,
         bssids: (0..ds.bssids.len() as u32)
             .map(|i| ds.bssids.name(i))
             .collect(),
         fingerprints: Vec::new(),
     };
-    for (t, tr) in r.tracks.iter().enumerate() {
-        let log = &ds.users[r.user_of_track[t]];
+    for (t, tr) in r.motion.tracks.iter().enumerate() {
+        let log = &ds.users[r.motion.user_of_track[t]];
         for (k, n) in tr.nodes.iter().enumerate() {
-            let p = r.estimate[t][k];
+            let p = r.estimate.poses[t][k];
             let scan = &log.scans[n.scan];
             map.fingerprints.push(Entry {
                 user: &tr.user,
@@ -303,7 +309,7 @@ fn write_radio_map_json(r: &PipelineResult, ds: &Dataset, path: &Path) -> Result
                 x: p.x,
                 y: p.y,
                 theta: p.theta,
-                cov: r.covariances.as_ref().map(|c| c[t][k]),
+                cov: r.estimate.covariances.as_ref().map(|c| c[t][k]),
                 readings: scan.readings.iter().map(|r| (r.bssid, r.rss_dbm)).collect(),
             });
         }

@@ -34,7 +34,7 @@ pub fn deafen(ds: &mut Dataset, u: usize) {
 }
 
 pub fn count_edges(r: &rfslam::pipeline::PipelineResult, group: rfslam::edges::EdgeGroup) -> usize {
-    group.count(&r.graph)
+    group.count(&r.solve.graph)
 }
 
 /// The Rust backend under a start protocol.

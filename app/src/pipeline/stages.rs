@@ -1,0 +1,121 @@
+//! The stage table: every timed stage is one row, which gives it its slot in `StageTimes` (and so its
+//! key in report.json) and the name progress shows. Adding a stage is a row here, a file of its own and
+//! its call in `run`.
+use super::progress::{self, Stage};
+use crate::config::Config;
+use crate::diagnostics::Diagnostics;
+use serde::Serialize;
+use std::time::Instant;
+
+macro_rules! stage_table {
+    ($($(#[$doc:meta])* $step:ident => $key:ident, $label:expr;)*) => {
+        /// The timed stages, in the order they run.
+        #[derive(Clone, Copy, Debug, PartialEq, Eq)]
+        pub(super) enum Step {
+            $($step,)*
+        }
+
+        /// Seconds per stage (the paper's "computational time" table has training, loop detection,
+        /// turning matching and optimisation).
+        #[derive(Clone, Debug, Default, Serialize)]
+        pub struct StageTimes {
+            $($(#[$doc])* pub $key: f64,)*
+            pub total: f64,
+        }
+
+        impl Step {
+            /// The name shown on a terminal and in logs; none for the stages too quick to show.
+            fn label(self) -> Option<&'static str> {
+                match self {
+                    $(Step::$step => $label,)*
+                }
+            }
+
+            fn slot(self, times: &mut StageTimes) -> &mut f64 {
+                match self {
+                    $(Step::$step => &mut times.$key,)*
+                }
+            }
+        }
+    };
+}
+
+stage_table! {
+    Motion => motion, Some("motion");
+    Fingerprints => fingerprints, Some("fingerprints");
+    Training => training, Some("model training");
+    Frames => frames, Some("frame alignment");
+    Placement => placement, Some("placement");
+    LoopDetection => loop_detection, Some("loop detection");
+    TurningMatching => turning_matching, Some("turning matching");
+    Graph => graph, None;
+    Optimization => optimization, Some("optimization");
+    Refit => refit, Some("walk refit");
+    /// Placing the walks with no waypoint on the anchored walks' map (`start.unanchored`).
+    Localization => localization, Some("localisation");
+    Evaluation => evaluation, None;
+}
+
+/// Times the stages, shows each one's progress and collects the warnings, in the order they arise.
+pub(super) struct Stages {
+    progress: progress::Progress,
+    times: StageTimes,
+    started: Instant,
+    pub warnings: Diagnostics,
+}
+
+impl Stages {
+    pub fn start(progress: &progress::Progress) -> Self {
+        Stages {
+            progress: progress.clone(),
+            times: StageTimes::default(),
+            started: Instant::now(),
+            warnings: Diagnostics::default(),
+        }
+    }
+
+    /// Runs `f` as `step`: shown on a terminal, timed, given the warnings to add to.
+    pub fn run<T>(&mut self, step: Step, f: impl FnOnce(&mut Diagnostics) -> T) -> T {
+        let terminal = self.progress == progress::Progress::Terminal;
+        let stage = step.label().map(|n| Stage::start(terminal, n));
+        let t = Instant::now();
+        let out = f(&mut self.warnings);
+        let seconds = t.elapsed().as_secs_f64();
+        *step.slot(&mut self.times) = seconds;
+        if let Some(stage) = stage {
+            stage.finish();
+        }
+        if let Some(name) = step.label() {
+            self.progress.line(&format!("{name} {seconds:.3} s"));
+        }
+        out
+    }
+
+    /// Runs `f` as `step` when `on`: an optional stage.
+    pub fn run_if<T>(
+        &mut self,
+        on: bool,
+        step: Step,
+        f: impl FnOnce(&mut Diagnostics) -> T,
+    ) -> Option<T> {
+        on.then(|| self.run(step, f))
+    }
+
+    /// With `-v` in logs: the solver's iteration table, a line per iteration.
+    pub fn iterations(&self, summary: &rfslam_graph::optimizers::SolveSummary) {
+        if self.progress.verbose() {
+            for line in summary.iteration_table().lines() {
+                self.progress.line(&format!("solver {line}"));
+            }
+        }
+    }
+
+    /// The seconds per stage and in all, and the notes and warnings (notes are what a stage the
+    /// protocol turned on, not `given`, could not do).
+    pub fn finish(self, given: &Config) -> (StageTimes, Vec<String>, Vec<String>) {
+        let mut times = self.times;
+        times.total = self.started.elapsed().as_secs_f64();
+        let (notes, warnings) = self.warnings.split(given);
+        (times, notes, warnings)
+    }
+}
