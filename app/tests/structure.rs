@@ -1,7 +1,8 @@
-//! The structure the docs promise: no import circles, in the backend or the application. A module's
-//! imports are read from its source (`crate::a::...`, `crate::{a, b}`, `super::sibling`): top-level
-//! modules must form no circle, nor must the files of one folder among themselves (a folder's `mod.rs`
-//! declares and re-exports its files, so its edges down into them are not counted).
+//! The structure the docs promise: no import circles, in the backend or the application, and no source
+//! file over 500 lines. A module's imports are read from its source (`crate::a::...`, `crate::{a, b}`,
+//! `super::sibling`): top-level modules must form no circle, nor must the files of one folder among
+//! themselves (a folder's `mod.rs` declares and re-exports its files, so its edges down into them are
+//! not counted).
 mod common;
 
 use std::collections::{BTreeMap, BTreeSet};
@@ -205,4 +206,44 @@ fn the_application_has_no_import_circles() {
         circles.is_empty(),
         "import circles in the application: {circles:?}"
     );
+}
+
+/// The `.rs` files under `dir`, recursively.
+fn rust_files(dir: &Path, out: &mut Vec<std::path::PathBuf>) {
+    for e in std::fs::read_dir(dir).unwrap() {
+        let p = e.unwrap().path();
+        if p.is_dir() {
+            rust_files(&p, out);
+        } else if p.extension().is_some_and(|x| x == "rs") {
+            out.push(p);
+        }
+    }
+}
+
+#[test]
+fn no_source_file_is_over_500_lines() {
+    let root = common::root();
+    let mut files = Vec::new();
+    for dir in [
+        "src",
+        "tests",
+        "benches",
+        "examples",
+        "app/src",
+        "app/tests",
+        "app/benches",
+    ] {
+        rust_files(&root.join(dir), &mut files);
+    }
+    assert!(files.len() > 100, "{} files", files.len());
+    let mut long: Vec<String> = files
+        .iter()
+        .filter_map(|p| {
+            let lines = std::fs::read_to_string(p).unwrap().lines().count();
+            let name = p.strip_prefix(&root).unwrap().display().to_string();
+            (lines > 500).then(|| format!("{name}: {lines}"))
+        })
+        .collect();
+    long.sort();
+    assert!(long.is_empty(), "files over 500 lines: {long:?}");
 }

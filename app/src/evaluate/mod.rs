@@ -1,12 +1,17 @@
 //! Accuracy against ground truth: error statistics (the paper's mean, std, max, median, plus RMSE and
-//! p90) and the dead-reckoning evaluation at surveyed waypoints.
-use crate::dataset::{Dataset, UserLog};
-use crate::motion::{interpolate_pose, MotionNoise, Pdr, Track};
+//! p90), the run's accuracy (`accuracy`), the dead-reckoning evaluation at surveyed waypoints (`pdr`),
+//! how the walks overlap (`overlap`), loop precision (`loops`) and relative errors (`relative`).
+use crate::dataset::UserLog;
+use crate::motion::{interpolate_pose, Track};
 use rfslam_graph::variables::Pose2;
 use serde::Serialize;
 
 pub mod loops;
+mod overlap;
+mod pdr;
 pub mod relative;
+pub use overlap::{overlap_groups, Overlap};
+pub use pdr::{learn_building_axes, pdr_at_waypoints, PdrEvaluation, WalkPdr};
 
 /// Summary of a set of position errors, metres.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, serde::Deserialize)]
@@ -61,121 +66,6 @@ pub fn quantile(sorted: &[f64], q: f64) -> f64 {
     sorted[lo] + (pos - lo as f64) * (sorted[hi] - sorted[lo])
 }
 
-/// Dead reckoning of one walk against its waypoints.
-#[derive(Clone, Debug, Serialize)]
-pub struct WalkPdr {
-    pub walk: String,
-    /// Errors at every waypoint after the first (the start is placed on the first), metres.
-    pub errors: Vec<f64>,
-    /// Distance walked by PDR between the first and last waypoint times, metres.
-    pub pdr_distance: f64,
-    /// Length of the waypoint polyline, metres.
-    pub truth_distance: f64,
-}
-
-/// PDR of a floor against its waypoints.
-#[derive(Clone, Debug, Serialize)]
-pub struct PdrEvaluation {
-    pub protocol: String,
-    pub walks: Vec<WalkPdr>,
-    /// Walks that could not be dead-reckoned, with the reason.
-    pub skipped: Vec<String>,
-    pub errors: ErrorStats,
-    /// PDR distance / waypoint polyline length: median and interquartile range over walks.
-    pub distance_ratio_median: f64,
-    pub distance_ratio_q1: f64,
-    pub distance_ratio_q3: f64,
-}
-
-/// Places each walk's start at its first waypoint (heading from the compass), dead-reckons it and
-/// measures the error at each later waypoint (track interpolated at the waypoint time).
-pub fn pdr_at_waypoints(ds: &Dataset, pdr: &Pdr) -> PdrEvaluation {
-    let mut walks = Vec::new();
-    let mut skipped = Vec::new();
-    for log in &ds.users {
-        match walk_pdr(log, pdr) {
-            Ok(Some(w)) => walks.push(w),
-            Ok(None) => skipped.push(format!("{}: fewer than two waypoints", log.name)),
-            Err(e) => skipped.push(format!("{}: {e}", log.name)),
-        }
-    }
-    let all: Vec<f64> = walks
-        .iter()
-        .flat_map(|w| w.errors.iter().copied())
-        .collect();
-    let mut ratios: Vec<f64> = walks
-        .iter()
-        .filter(|w| w.truth_distance > 1.0)
-        .map(|w| w.pdr_distance / w.truth_distance)
-        .collect();
-    ratios.sort_by(f64::total_cmp);
-    PdrEvaluation {
-        protocol:
-            "start at the first waypoint, heading from the compass; error at every later waypoint, \
-                   track interpolated at the waypoint time; no other ground truth used"
-                .into(),
-        walks,
-        skipped,
-        errors: ErrorStats::from_errors(&all),
-        distance_ratio_median: quantile(&ratios, 0.5),
-        distance_ratio_q1: quantile(&ratios, 0.25),
-        distance_ratio_q3: quantile(&ratios, 0.75),
-    }
-}
-
-/// The walking directions of the floor's walks dead-reckoned with `pdr` (`crate::motion::axes`), or why
-/// there are none.
-pub fn learn_building_axes(
-    ds: &Dataset,
-    pdr: &Pdr,
-    gate: f64,
-    min_strength: f64,
-) -> Result<crate::motion::BuildingAxes, String> {
-    let tracks: Vec<Track> = ds
-        .users
-        .iter()
-        .filter_map(|log| pdr.track(log, Pose2::IDENTITY, &MotionNoise::PDR).ok())
-        .collect();
-    crate::motion::BuildingAxes::learn_checked(&tracks, gate, min_strength)
-}
-
-fn walk_pdr(log: &UserLog, pdr: &Pdr) -> crate::Result<Option<WalkPdr>> {
-    let gt = &log.ground_truth;
-    if gt.len() < 2 {
-        return Ok(None);
-    }
-    let start = Pose2::new(gt[0].x, gt[0].y, 0.0);
-    let mut log = log.clone();
-    // Dead reckoning starts at the first waypoint's time.
-    log.accelerometer.retain(|a| a.t >= gt[0].t);
-    let track: Track = pdr.track(&log, start, &MotionNoise::PDR)?;
-    let errors = gt[1..]
-        .iter()
-        .filter_map(|w| {
-            let p =
-                interpolate_pose(&track.dense, w.t).or_else(|| track.dense.last().map(|d| d.1))?;
-            Some(((p.x - w.x).powi(2) + (p.y - w.y).powi(2)).sqrt())
-        })
-        .collect();
-    let truth_distance = gt
-        .windows(2)
-        .map(|w| ((w[1].x - w[0].x).powi(2) + (w[1].y - w[0].y).powi(2)).sqrt())
-        .sum();
-    let t_end = gt[gt.len() - 1].t;
-    let pdr_distance = track
-        .dense
-        .windows(2)
-        .filter(|w| w[1].0 <= t_end)
-        .map(|w| ((w[1].1.x - w[0].1.x).powi(2) + (w[1].1.y - w[0].1.y).powi(2)).sqrt())
-        .sum();
-    Ok(Some(WalkPdr {
-        walk: log.name.clone(),
-        errors,
-        pdr_distance,
-        truth_distance,
-    }))
-}
-
 /// Poses with their times, as [`interpolate_pose`] reads them.
 pub(crate) type TimedPoses = Vec<(f64, Pose2)>;
 
@@ -211,98 +101,6 @@ pub fn ground_truth_at(gt: &[crate::dataset::GroundTruth], t: f64) -> Option<[f6
         1.0
     };
     Some([a.x + f * (b.x - a.x), a.y + f * (b.y - a.y)])
-}
-
-/// How the walks overlap according to the ground truth (evaluation only, never used for estimation): two
-/// walks overlap where at least `min_nodes` of one's nodes come within `radius` of the other's; the groups
-/// are the connected sets of overlapping walks. A placement from WiFi links walks through places they share,
-/// so the largest group bounds how many walks one frame can hold at that precision.
-#[derive(Clone, Debug, PartialEq, Serialize)]
-pub struct Overlap {
-    pub radius: f64,
-    pub min_nodes: usize,
-    /// Walks with ground truth at two nodes or more.
-    pub walks: usize,
-    /// Group sizes, largest first.
-    pub groups: Vec<usize>,
-}
-
-impl Overlap {
-    pub fn largest(&self) -> usize {
-        self.groups.first().copied().unwrap_or(0)
-    }
-}
-
-/// The ground-truth overlap groups of `tracks` (`logs[k]` is `tracks[k]`'s log); `None` when fewer than two
-/// walks have ground truth.
-pub fn overlap_groups(
-    tracks: &[Track],
-    logs: &[&UserLog],
-    radius: f64,
-    min_nodes: usize,
-) -> Option<Overlap> {
-    use kiddo::{ImmutableKdTree, SquaredEuclidean};
-    let mut points = Vec::new();
-    let mut owner = Vec::new();
-    let mut with_truth = Vec::new();
-    for (k, (tr, log)) in tracks.iter().zip(logs).enumerate() {
-        let at: Vec<[f64; 2]> = tr
-            .nodes
-            .iter()
-            .filter_map(|n| ground_truth_at(&log.ground_truth, n.t))
-            .collect();
-        if at.len() >= 2 {
-            with_truth.push(k);
-            owner.extend(std::iter::repeat_n(k, at.len()));
-            points.extend(at);
-        }
-    }
-    if with_truth.len() < 2 {
-        return None;
-    }
-    let tree: ImmutableKdTree<f64, 2> = ImmutableKdTree::new_from_slice(&points);
-    // Per ordered pair of walks, the nodes of the first near the second.
-    let mut near: std::collections::BTreeMap<(usize, usize), usize> = Default::default();
-    for (i, p) in points.iter().enumerate() {
-        let mut others: Vec<usize> = tree
-            .within_unsorted::<SquaredEuclidean>(p, radius * radius)
-            .iter()
-            .map(|nb| owner[nb.item as usize])
-            .filter(|&w| w != owner[i])
-            .collect();
-        others.sort_unstable();
-        others.dedup();
-        for w in others {
-            *near.entry((owner[i], w)).or_default() += 1;
-        }
-    }
-    let mut root: Vec<usize> = (0..tracks.len()).collect();
-    fn find(root: &mut [usize], mut x: usize) -> usize {
-        while root[x] != x {
-            root[x] = root[root[x]];
-            x = root[x];
-        }
-        x
-    }
-    for (&(a, b), &count) in &near {
-        if count >= min_nodes {
-            let (ra, rb) = (find(&mut root, a), find(&mut root, b));
-            root[ra.max(rb)] = ra.min(rb);
-        }
-    }
-    let mut size = vec![0usize; tracks.len()];
-    for &k in &with_truth {
-        let r = find(&mut root, k);
-        size[r] += 1;
-    }
-    let mut groups: Vec<usize> = size.into_iter().filter(|&s| s > 0).collect();
-    groups.sort_unstable_by(|a, b| b.cmp(a));
-    Some(Overlap {
-        radius,
-        min_nodes,
-        walks: with_truth.len(),
-        groups,
-    })
 }
 
 /// One user's figures.

@@ -104,3 +104,28 @@ pub fn run_rust(data: &Path, out: &Path) {
         "rust",
     ]);
 }
+
+/// `rfslam ARGS FLAG CONFIG --out OUT`.
+#[allow(dead_code)]
+pub fn rfslam_with_config(
+    args: &[&str],
+    flag: &str,
+    config: &std::path::Path,
+    out: &std::path::Path,
+) -> std::process::Output {
+    std::process::Command::new(rfslam_bin())
+        .args(args)
+        .arg(flag)
+        .arg(config)
+        .arg("--out")
+        .arg(out)
+        .output()
+        .unwrap()
+}
+
+/// The simulation config a dataset records (`simulation.toml`).
+#[allow(dead_code)]
+pub fn recorded(dataset: &std::path::Path) -> rfslam::simulate::SimConfig {
+    let text = std::fs::read_to_string(dataset.join("simulation.toml")).unwrap();
+    toml::from_str(&text).unwrap()
+}
