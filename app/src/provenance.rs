@@ -31,11 +31,12 @@ pub struct Provenance {
 
 impl Provenance {
     /// The provenance of a run of `given` (resolved to `resolved`) on the input at `input`, between
-    /// `started` and now.
+    /// `started` and now. `fingerprint` is the input's, when the caller has hashed it already.
     pub fn of_run(
         given: &Config,
         resolved: &Config,
         input: &Path,
+        fingerprint: Option<&str>,
         started: SystemTime,
     ) -> Result<Self> {
         Ok(Provenance {
@@ -43,7 +44,10 @@ impl Provenance {
             git_commit: git_commit().into(),
             config_hash: config_hash(resolved),
             options_hash: config_hash(given),
-            input_fingerprint: input_fingerprint(input)?,
+            input_fingerprint: match fingerprint {
+                Some(f) => f.to_string(),
+                None => input_fingerprint(input)?,
+            },
             backend: resolved.solver.backend.clone(),
             host: host(),
             started_at: rfc3339(started),

@@ -97,8 +97,14 @@ fn resume_state(
     })
 }
 
-/// Reads, runs and writes one dataset into `dir`.
-fn run_one(entry: &Entry, dir: &Path, opts: &BatchOptions) -> Result<()> {
+/// Reads, runs and writes one dataset into `dir`; `planned` is its provenance when a resume check
+/// computed it (so the input is not hashed twice).
+fn run_one(
+    entry: &Entry,
+    dir: &Path,
+    opts: &BatchOptions,
+    planned: Option<&Provenance>,
+) -> Result<()> {
     let ds = Dataset::open(&entry.input, &IlcOptions::default())?;
     let progress = if opts.progress {
         Progress::Quiet
@@ -112,6 +118,7 @@ fn run_one(entry: &Entry, dir: &Path, opts: &BatchOptions) -> Result<()> {
         config: opts.config.clone(),
         model: opts.model.clone(),
         progress,
+        input_fingerprint: planned.map(|p| p.input_fingerprint.clone()),
     };
     let r = pipeline::run(&ds, &popts)?;
     crate::run_folder::write_run_into(&r, &ds, dir, &opts.write)?;
@@ -275,7 +282,7 @@ pub fn run_batch(entries: &[Entry], opts: &BatchOptions, out: &Path) -> Result<O
                         log(format!("{} started", e.name));
                         let started = std::time::SystemTime::now();
                         let result = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
-                            run_one(e, &dir, opts)
+                            run_one(e, &dir, opts, planned_work.as_ref())
                         }))
                         .unwrap_or_else(|_| {
                             Err(Error::Invalid(format!(

@@ -38,6 +38,9 @@ pub struct PipelineOptions {
     pub model: Option<VarianceModel>,
     /// How to show progress.
     pub progress: progress::Progress,
+    /// The input's fingerprint (`provenance::input_fingerprint`), when the caller has hashed it already:
+    /// a batch's resume check does, and hashing a large input again takes seconds.
+    pub input_fingerprint: Option<String>,
 }
 
 /// Runs the pipeline on a dataset.
@@ -102,8 +105,13 @@ pub fn run(ds: &Dataset, opts: &PipelineOptions) -> Result<PipelineResult> {
     });
 
     let (times, notes, warnings) = s.finish(&opts.config);
-    let provenance =
-        crate::provenance::Provenance::of_run(&opts.config, cfg, &ds.source, started_at)?;
+    let provenance = crate::provenance::Provenance::of_run(
+        &opts.config,
+        cfg,
+        &ds.source,
+        opts.input_fingerprint.as_deref(),
+        started_at,
+    )?;
     let mut result = PipelineResult {
         motion: walks.into(),
         radio: Radio {
