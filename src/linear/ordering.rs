@@ -1,7 +1,7 @@
 //! Fill-reducing orderings of the 3x3 block graph of `J^T J`. AMD is Ceres's default and best on sparse
 //! trajectories; nested dissection (METIS) wins by a wide margin on crowd graphs, where many walks pass
-//! every corridor and every separator is thick (100k scans: 99M instead of 233M nonzeros in `L`, a
-//! factorisation 6x faster). `Auto` analyses both and keeps nested dissection when it is clearly smaller.
+//! every corridor and every separator is thick (`docs/SOLVER.md` has the figures). `Auto` analyses both
+//! and keeps nested dissection when it is clearly smaller.
 use super::BlockPattern;
 use faer::dyn_stack::{MemBuffer, MemStack};
 use faer::perm::PermRef;
@@ -19,7 +19,7 @@ use serde::{Deserialize, Serialize};
 /// graph; supernodal on dense graphs such as crowds), AMD stays on every reference graph; forcing
 /// supernodal factors counted their padding and took METIS on MITb, CSAIL and FR079, whose simplicial
 /// factorisations are twice as fast. Ceres follows a handed-over order through constrained AMD at a
-/// cost (M3500: 0.25 -> 0.91 s); on a 100k-scan crowd the share is 0.42 and the factorisation 6x faster.
+/// cost, so only a clear gain hands METIS's order over.
 pub const AUTO_ND_RATIO: f64 = 0.6;
 
 /// Which fill-reducing ordering the sparse Cholesky uses.

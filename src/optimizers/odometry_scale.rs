@@ -28,8 +28,7 @@ pub struct ScaleOptions {
     pub tolerance: f64,
     /// Hold the mean scale at 1 and estimate only the tracks' ratios. Right when nothing measures
     /// absolute positions: zero-transform loops from a common start are met as well by all tracks
-    /// shrunk together, and loop noise then shrinks them (measured: to 0.73-0.84 on an earlier,
-    /// wall-free calibration of the demo building).
+    /// shrunk together, and loop noise then shrinks them.
     pub mean_fixed: bool,
 }
 

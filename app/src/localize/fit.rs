@@ -36,8 +36,7 @@ pub const AMBIGUITY_DISTANCE: f64 = 6.0;
 
 /// The spatial part of `kernel` for a match at map fingerprint `j`, `d` away: [`Kernel::spatial`], or
 /// with `map_uncertainty` on a map with covariances, [`Kernel::spatial_uncertain`] with its covariance.
-/// (With the full 2x2 covariance instead of its isotropic part, the leave-one-out medians on ILC moved by
-/// -0.09 to +0.23 m, worse on three of four maps.)
+/// (The full 2x2 covariance instead of its isotropic part measured no better: `docs/MOTION.md`.)
 pub fn spatial_at(kernel: &Kernel, map: &RadioMap, j: usize, d: [f64; 2]) -> f64 {
     let d2 = d[0] * d[0] + d[1] * d[1];
     match map.covariance(j).filter(|_| kernel.map_uncertainty) {
@@ -50,7 +49,7 @@ pub fn spatial_at(kernel: &Kernel, map: &RadioMap, j: usize, d: [f64; 2]) -> f64
 pub(super) type Matches = Vec<Vec<(f64, usize)>>;
 
 /// The kernel support of the matches `m` for the position `q`. (Counting each map walk by its best
-/// match only, as the walk refit does, measured mixed here: better on B1, worse on F4 and the simulation.)
+/// match only, as the walk refit does, measured mixed here: `docs/MOTION.md`.)
 /// `m` holds each match's [`Kernel::similarity_weight`], not its similarity.
 fn support(map: &RadioMap, m: &[(f64, usize)], q: [f64; 2], kernel: &Kernel) -> f64 {
     m.iter()

@@ -5,8 +5,8 @@
 //! `field.rs`); then each node gets a position prior at its matches near that place
 //! (Cauchy-robust), the compass a heading prior, the PDR joins the nodes, and the small pose graph is
 //! solved, the priors taken again around the solved walk until it settles. Averaging each node's matches
-//! instead (weighted kNN) mixes the corridors its matches come from: on ILC F4 that left the walks 4.2 m
-//! off at the median, the fit 3.2 m.
+//! instead (weighted kNN) mixes the corridors its matches come from, and measured worse on ILC
+//! (`docs/MOTION.md`).
 
 mod field;
 mod fit;
@@ -68,8 +68,7 @@ impl PlaceTie {
 }
 
 /// Below this margin (a likelihood ratio of e^5, about 150) a placement is called unsure: on ILC's floors
-/// the leave-one-out walks under it (about a tenth, with the similarity field) were 10 m or more off five
-/// (B1) to ten (F4) times as often as the rest.
+/// the leave-one-out walks under it were far more often 10 m or more off than the rest.
 pub const UNSURE_MARGIN: f64 = 5.0;
 
 /// Places `track` (its fingerprints `fps`, one per node) on `map`: the whole walk is fitted rigidly
@@ -175,8 +174,8 @@ pub struct LocalizedWalk {
 
 /// User `log`'s track for localisation: the run's motion settings, started at the origin whatever the
 /// start protocol (the walk's own start is what localisation finds), its compass as measured (the fit's
-/// rotation search takes its bias: snapped to the building axes the map's walks learned, the
-/// leave-one-out median went from 3.71 to 3.86 m on ILC B1, 3.30 to 3.28 on F4). `None` for a walk
+/// rotation search takes its bias; snapping it to the map's building axes measured no better,
+/// `docs/MOTION.md`). `None` for a walk
 /// without two scans with motion.
 pub fn walk_track(log: &UserLog, cfg: &Config) -> Result<Option<Track>> {
     let track = crate::motion::walk_track(log, &cfg.motion, false, None)?;

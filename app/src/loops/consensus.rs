@@ -13,8 +13,8 @@
 //!    then by node order) seeds the inliers, its ball; the pair is kept when they hold
 //!    `min_inlier_nodes` distinct nodes of each walk, and every inlier becomes a loop.
 //!
-//! Measured leave-one-floor-out on the eight ILC 2.0 floors, 71-88 % of these loops join places within
-//! 5 m and 95-100 % within 10 m, against 25-43 % and 48-66 % for the paper's rule (`docs/RESULTS.md`).
+//! How often these loops join places near each other on real floors, against the paper's rule:
+//! `docs/LOOPS.md` and `docs/RESULTS.md`.
 use super::{Flat, LoopCandidate};
 use crate::config::LoopConfig;
 use crate::fingerprint::Fingerprint;

@@ -38,8 +38,7 @@ pub fn resolve(protocol: StartProtocol, ds: &Dataset) -> (StartProtocol, Option<
         );
     }
     // Placing a walk on a map of anchored walks beats placing walks on each other from WiFi alone
-    // (ILC F4: leave-one-out median 3.4 m, against 8 of 108 walks placed under `unknown`), as long
-    // as the anchored walks are enough to make a map.
+    // (docs/MOTION.md measures both on ILC), as long as the anchored walks are enough to make a map.
     let anchored = ds
         .users
         .iter()

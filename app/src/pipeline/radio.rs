@@ -77,8 +77,7 @@ pub(super) fn fingerprints(
 }
 
 /// A warning when the fingerprints hold too few access points above the threshold: the cosine of two
-/// one-AP fingerprints is 1 wherever that AP is heard, so such loops join places far apart (measured: a
-/// simulated building of 3 APs, 0.3 per fingerprint at -70 dBm, ends at 28 m against 15 m raw odometry).
+/// one-AP fingerprints is 1 wherever that AP is heard, so such loops join places far apart.
 fn thin_fingerprints(fingerprints: &[Vec<Fingerprint>], rss_threshold: f64) -> Option<String> {
     let all: Vec<&Fingerprint> = fingerprints.iter().flatten().collect();
     let mean = all.iter().map(|f| f.len()).sum::<usize>() as f64 / all.len().max(1) as f64;

@@ -33,10 +33,9 @@ impl std::str::FromStr for Preset {
     }
 }
 
-/// The defaults (the `paper` preset) are calibrated so that rfslam's own measurements match the paper's (see
-/// `docs/SIMULATOR.md`): 48 APs per scan at -70 dBm and 158 at -90 dBm (paper: 48 and 179), and over seeds
-/// 1-10 a raw Tango-like odometry error of 8.06 m, max 28 m (paper: 8.03, 31.55) and step-counter PDR
-/// 15.3 m, max 39 m (paper: 15.39, 41.23) over the four default users.
+/// The defaults (the `paper` preset) are calibrated so that rfslam's own measurements match the paper's:
+/// APs per scan by RSS threshold and the raw odometry error of both kinds (`docs/SIMULATOR.md`, checked
+/// by the simulator test).
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct SimConfig {
