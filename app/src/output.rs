@@ -48,6 +48,18 @@ pub fn write_dir_atomically(out: &Path, write: impl FnOnce(&Path) -> Result<()>)
 
 pub use rfslam_graph::io::write_file_atomically;
 
+/// A CSV table in memory: `header`, then one record per row, quoted where a field needs it (a user
+/// name with a comma stays one field).
+pub fn csv_table(header: &[&str], rows: impl IntoIterator<Item = Vec<String>>) -> String {
+    let mut w = csv::Writer::from_writer(Vec::new());
+    // Writing into memory cannot fail.
+    let _ = w.write_record(header);
+    for r in rows {
+        let _ = w.write_record(&r);
+    }
+    String::from_utf8(w.into_inner().unwrap_or_default()).unwrap_or_default()
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -78,5 +90,11 @@ mod tests {
             .to_string()
             .contains("not empty"));
         std::fs::remove_dir_all(&base).unwrap();
+    }
+
+    #[test]
+    fn a_csv_table_quotes_a_name_with_a_comma() {
+        let t = super::csv_table(&["user", "x"], [vec!["a,b".to_string(), "1".to_string()]]);
+        assert_eq!(t, "user,x\n\"a,b\",1\n");
     }
 }

@@ -44,6 +44,22 @@ pub struct LeftOut {
     pub nodes: usize,
 }
 
+/// The header of `leave_one_out.csv`.
+pub const LEAVE_ONE_OUT_HEADER: [&str; 12] = [
+    "user",
+    "nodes",
+    "matched",
+    "fit_rotation",
+    "fit_margin",
+    "waypoints",
+    "localized_mean",
+    "localized_median",
+    "localized_max",
+    "anchored_pdr_mean",
+    "anchored_pdr_median",
+    "anchored_pdr_max",
+];
+
 impl LeaveOneOut {
     /// The summary `rfslam localize --leave-one-out` prints: how many walks, which map, and the errors
     /// localised beside the anchored raw PDR's as a markdown table.
@@ -76,31 +92,28 @@ impl LeaveOneOut {
 
     /// One row per walk: its waypoints' errors localised and as anchored raw PDR, and its fit.
     pub fn csv(&self) -> String {
-        let mut out = String::from(
-            "user,nodes,matched,fit_rotation,fit_margin,waypoints,localized_mean,localized_median,localized_max,anchored_pdr_mean,anchored_pdr_median,anchored_pdr_max\n",
-        );
-        for w in &self.per_walk {
+        let rows = self.per_walk.iter().map(|w| {
             let (l, p) = (
                 ErrorStats::from_errors(&w.localized),
                 ErrorStats::from_errors(&w.anchored_pdr),
             );
-            out += &format!(
-                "{},{},{},{:.4},{:.3},{},{:.3},{:.3},{:.3},{:.3},{:.3},{:.3}\n",
-                w.user,
-                w.nodes,
-                w.matched,
-                w.rotation,
-                w.margin,
-                l.count,
-                l.mean,
-                l.median,
-                l.max,
-                p.mean,
-                p.median,
-                p.max
-            );
-        }
-        out
+            let m = |v: f64| format!("{v:.3}");
+            vec![
+                w.user.clone(),
+                w.nodes.to_string(),
+                w.matched.to_string(),
+                format!("{:.4}", w.rotation),
+                m(w.margin),
+                l.count.to_string(),
+                m(l.mean),
+                m(l.median),
+                m(l.max),
+                m(p.mean),
+                m(p.median),
+                m(p.max),
+            ]
+        });
+        crate::output::csv_table(&LEAVE_ONE_OUT_HEADER, rows)
     }
 
     /// The distribution of the localised walks' errors beside their anchored raw PDR's.

@@ -193,39 +193,51 @@ pub fn markdown(rows: &[SweepRow]) -> String {
     s
 }
 
+/// The figures of `sweep.csv` after the swept parameters, one column each.
+pub const SWEEP_FIELDS: [&str; 13] = [
+    "mean",
+    "std",
+    "max",
+    "median",
+    "fingerprint_loops",
+    "turning_loops",
+    "turns",
+    "macs_per_fingerprint",
+    "loop_detection_seconds",
+    "turning_seconds",
+    "odometry_mean",
+    "scaled_mean",
+    "scale",
+];
+
+/// One row per setting: the swept parameters' values, then `SWEEP_FIELDS`.
 pub fn csv(rows: &[SweepRow]) -> String {
-    let mut s = String::new();
-    if let Some(r) = rows.first() {
-        for (p, _) in &r.setting {
-            s += p.name();
-            s.push(',');
-        }
-    }
-    s += "mean,std,max,median,fingerprint_loops,turning_loops,turns,macs_per_fingerprint,loop_detection_seconds,turning_seconds,odometry_mean,scaled_mean,scale\n";
-    for r in rows {
-        for (_, v) in &r.setting {
-            let _ = write!(s, "{v},");
-        }
-        let opt = |v: Option<f64>| v.map_or(String::new(), |v| v.to_string());
-        let _ = writeln!(
-            s,
-            "{},{},{},{},{},{},{},{},{},{},{},{},{}",
-            r.mean,
-            r.std,
-            r.max,
-            r.median,
-            r.fingerprint_loops,
-            r.turning_loops,
-            r.turns,
-            r.macs_per_fingerprint,
-            r.loop_detection_seconds,
-            r.turning_seconds,
-            r.odometry_mean,
+    let params: Vec<&str> = rows
+        .first()
+        .map(|r| r.setting.iter().map(|(p, _)| p.name()).collect())
+        .unwrap_or_default();
+    let header: Vec<&str> = params.into_iter().chain(SWEEP_FIELDS).collect();
+    let opt = |v: Option<f64>| v.map_or(String::new(), |v| v.to_string());
+    let records = rows.iter().map(|r| {
+        let figures = [
+            r.mean.to_string(),
+            r.std.to_string(),
+            r.max.to_string(),
+            r.median.to_string(),
+            r.fingerprint_loops.to_string(),
+            r.turning_loops.to_string(),
+            r.turns.to_string(),
+            r.macs_per_fingerprint.to_string(),
+            r.loop_detection_seconds.to_string(),
+            r.turning_seconds.to_string(),
+            r.odometry_mean.to_string(),
             opt(r.scaled_mean),
-            opt(r.scale)
-        );
-    }
-    s
+            opt(r.scale),
+        ];
+        let setting = r.setting.iter().map(|(_, v)| v.to_string());
+        setting.chain(figures).collect()
+    });
+    crate::output::csv_table(&header, records)
 }
 
 /// Mean error against the first parameter, one line per value of the others.

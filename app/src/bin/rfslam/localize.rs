@@ -111,7 +111,7 @@ pub(super) fn run_localize(a: LocalizeArgs) -> Result<()> {
             map_path.display()
         );
     }
-    let mut csv = String::from("user,t,x,y,theta\n");
+    let mut rows: Vec<Vec<String>> = Vec::new();
     // Each walk from its own PDR started at the origin (the config's start protocol is the map's); all
     // at once, reported in the input's order.
     use rayon::prelude::*;
@@ -143,7 +143,13 @@ pub(super) fn run_localize(a: LocalizeArgs) -> Result<()> {
         };
         let (track, l) = (&w.track, &w.placed);
         for (n, p) in track.nodes.iter().zip(&l.poses) {
-            csv += &format!("{},{},{},{},{}\n", log.name, n.t, p.x, p.y, p.theta);
+            rows.push(vec![
+                log.name.clone(),
+                n.t.to_string(),
+                p.x.to_string(),
+                p.y.to_string(),
+                p.theta.to_string(),
+            ]);
         }
         let errors = rfslam::localize::errors_at_ground_truth(track, &l.poses, log);
         let e = rfslam::evaluate::ErrorStats::from_errors(&errors);
@@ -166,6 +172,7 @@ pub(super) fn run_localize(a: LocalizeArgs) -> Result<()> {
         drawn.push((log, w));
     }
     if let Some(out) = &a.out {
+        let csv = rfslam::output::csv_table(&["user", "t", "x", "y", "theta"], rows);
         rfslam::output::write_file_atomically(out, csv.as_bytes())?;
         println!("wrote {}", out.display());
     }

@@ -110,22 +110,18 @@ pub(super) fn run_solve(a: SolveArgs) -> Result<()> {
     let marginals_seconds = match &a.marginals {
         Some(path) => {
             let m = optimizers::marginals(&loaded.graph, &sol.poses, backend.as_ref(), &options)?;
-            let mut text = String::from("id,xx,xy,xt,yy,yt,tt\n");
-            for (v, c) in loaded.graph.vertices().iter().zip(&m.covariances) {
-                text += &match c {
-                    Some(c) => format!(
-                        "{},{},{},{},{},{},{}\n",
-                        v.id,
-                        c[(0, 0)],
-                        c[(0, 1)],
-                        c[(0, 2)],
-                        c[(1, 1)],
-                        c[(1, 2)],
-                        c[(2, 2)]
-                    ),
-                    None => format!("{},,,,,,\n", v.id),
-                };
-            }
+            let rows = loaded
+                .graph
+                .vertices()
+                .iter()
+                .zip(&m.covariances)
+                .map(|(v, c)| {
+                    let entries = [(0, 0), (0, 1), (0, 2), (1, 1), (1, 2), (2, 2)];
+                    let cells =
+                        entries.map(|ij| c.as_ref().map_or(String::new(), |c| c[ij].to_string()));
+                    std::iter::once(v.id.to_string()).chain(cells).collect()
+                });
+            let text = rfslam::output::csv_table(&["id", "xx", "xy", "xt", "yy", "yt", "tt"], rows);
             rfslam::output::write_file_atomically(path, text.as_bytes())?;
             Some(m.seconds)
         }
@@ -231,15 +227,25 @@ pub(super) fn run_compare(a: CompareArgs) -> Result<()> {
         );
     }
     if let Some(csv) = &a.csv {
-        let mut text = String::from(
-            "dataset,backend,final_chi2,iterations,median_solve_seconds,peak_rss_mib\n",
-        );
-        for r in &rows {
-            text += &format!(
-                "{},{},{},{},{},{}\n",
-                r.dataset, r.backend, r.final_chi2, r.iterations, r.median_solve, r.peak_mib
-            );
-        }
+        let header = [
+            "dataset",
+            "backend",
+            "final_chi2",
+            "iterations",
+            "median_solve_seconds",
+            "peak_rss_mib",
+        ];
+        let records = rows.iter().map(|r| {
+            vec![
+                r.dataset.clone(),
+                r.backend.clone(),
+                r.final_chi2.to_string(),
+                r.iterations.to_string(),
+                r.median_solve.to_string(),
+                r.peak_mib.to_string(),
+            ]
+        });
+        let text = rfslam::output::csv_table(&header, records);
         rfslam::output::write_file_atomically(csv, text.as_bytes())?;
     }
     Ok(())
