@@ -55,6 +55,8 @@ pub fn csv_table(header: &[&str], rows: impl IntoIterator<Item = Vec<String>>) -
     // Writing into memory cannot fail.
     let _ = w.write_record(header);
     for r in rows {
+        // A short row would run into the next one: every caller writes the header's width.
+        debug_assert_eq!(r.len(), header.len(), "a row as wide as the header");
         let _ = w.write_record(&r);
     }
     String::from_utf8(w.into_inner().unwrap_or_default()).unwrap_or_default()

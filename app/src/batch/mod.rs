@@ -118,7 +118,7 @@ fn run_one(
         config: opts.config.clone(),
         model: opts.model.clone(),
         progress,
-        input_fingerprint: planned.map(|p| p.input_fingerprint.clone()),
+        input_fingerprint: planned.map(|p| (entry.input.clone(), p.input_fingerprint.clone())),
     };
     let r = pipeline::run(&ds, &popts)?;
     crate::run_folder::write_run_into(&r, &ds, dir, &opts.write)?;
@@ -316,7 +316,10 @@ pub fn run_batch(entries: &[Entry], opts: &BatchOptions, out: &Path) -> Result<O
                                         host: crate::provenance::host(),
                                         backend: opts.config.solver.backend.clone(),
                                         git_commit: crate::provenance::git_commit().into(),
-                                        ..planned(e, opts).unwrap_or_default()
+                                        ..match planned_work.clone() {
+                                            Some(p) => p,
+                                            None => planned(e, opts).unwrap_or_default(),
+                                        }
                                     },
                                 };
                                 claim.fail(

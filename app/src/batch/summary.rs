@@ -341,9 +341,7 @@ fn provenance_fields(p: &Provenance) -> [String; 9] {
 
 /// The summary as CSV, one row per dataset (empty fields where a figure does not apply).
 pub fn csv(rows: &[Row]) -> String {
-    let mut w = csv::Writer::from_writer(Vec::new());
-    let _ = w.write_record(CSV_HEADER);
-    for r in rows {
+    let records = rows.iter().map(|r| {
         let mut rec: Vec<String> = vec![r.name.clone(), r.input.clone()];
         match &r.status {
             Status::Done(f) => {
@@ -399,9 +397,9 @@ pub fn csv(rows: &[Row]) -> String {
                 rec.resize(CSV_HEADER.len(), String::new());
             }
         }
-        let _ = w.write_record(&rec);
-    }
-    String::from_utf8(w.into_inner().unwrap_or_default()).unwrap_or_default()
+        rec
+    });
+    crate::output::csv_table(&CSV_HEADER, records)
 }
 
 /// Every entry of `list` in `out` that is not done, and why (for the end of a batch).
