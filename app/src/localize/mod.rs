@@ -175,8 +175,7 @@ pub struct LocalizedWalk {
 /// User `log`'s track for localisation: the run's motion settings, started at the origin whatever the
 /// start protocol (the walk's own start is what localisation finds), its compass as measured (the fit's
 /// rotation search takes its bias; snapping it to the map's building axes measured no better,
-/// `docs/MOTION.md`). `None` for a walk
-/// without two scans with motion.
+/// `docs/MOTION.md`). `None` for a walk without two scans with motion.
 pub fn walk_track(log: &UserLog, cfg: &Config) -> Result<Option<Track>> {
     let track = crate::motion::walk_track(log, &cfg.motion, false, None)?;
     Ok((track.nodes.len() >= 2).then_some(track))

@@ -5,7 +5,7 @@ use super::result::Joins;
 use super::tracks::Walks;
 use crate::chain::ChainLink;
 use crate::config::{Config, StartProtocol};
-use crate::dataset::{Dataset, UserLog};
+use crate::dataset::Dataset;
 use crate::diagnostics::Diagnostics;
 use crate::error::{Error, Result};
 use crate::evaluate::Overlap;
@@ -57,21 +57,19 @@ pub(super) struct Placed {
     pub pairs: Vec<(usize, usize)>,
 }
 
-impl Placed {
-    /// What joined the walks: the frame alignment, the placement (unknown starts) and the chain links.
-    pub fn joins(
-        placed: Option<Placed>,
-        frames: Option<crate::frames::FrameAlignment>,
-        chain: Vec<ChainLink>,
-    ) -> Joins {
-        let (placement, unplaced) =
-            placed.map_or((None, Vec::new()), |p| (Some(p.placement), p.unplaced));
-        Joins {
-            frames,
-            placement,
-            unplaced,
-            chain,
-        }
+/// What joined the walks: the frame alignment, the placement (unknown starts) and the chain links.
+pub(super) fn result(
+    frames: Option<crate::frames::FrameAlignment>,
+    placed: Option<Placed>,
+    chain: Vec<ChainLink>,
+) -> Joins {
+    let (placement, unplaced) =
+        placed.map_or((None, Vec::new()), |p| (Some(p.placement), p.unplaced));
+    Joins {
+        frames,
+        placement,
+        unplaced,
+        chain,
     }
 }
 
@@ -81,7 +79,7 @@ pub(super) fn overlap(ds: &Dataset, walks: &Walks, cfg: &Config) -> Option<Overl
     if cfg.start.protocol != StartProtocol::Unknown {
         return None;
     }
-    let logs: Vec<&UserLog> = walks.user_of_track.iter().map(|&u| &ds.users[u]).collect();
+    let logs = walks.logs(ds);
     let p = &cfg.placement;
     crate::evaluate::overlap_groups(&walks.tracks, &logs, p.consensus_radius, p.min_inliers)
 }

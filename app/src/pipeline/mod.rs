@@ -38,9 +38,10 @@ pub struct PipelineOptions {
     pub model: Option<VarianceModel>,
     /// How to show progress.
     pub progress: progress::Progress,
-    /// The input's fingerprint (`provenance::input_fingerprint`), when the caller has hashed it already:
-    /// a batch's resume check does, and hashing a large input again takes seconds.
-    pub input_fingerprint: Option<String>,
+    /// An input's path and fingerprint (`provenance::input_fingerprint`), when the caller has hashed it
+    /// already: a batch's resume check does, and hashing a large input again takes seconds. Used only
+    /// for the dataset read from that path.
+    pub input_fingerprint: Option<(std::path::PathBuf, String)>,
 }
 
 /// Runs the pipeline on a dataset.
@@ -109,7 +110,10 @@ pub fn run(ds: &Dataset, opts: &PipelineOptions) -> Result<PipelineResult> {
         &opts.config,
         cfg,
         &ds.source,
-        opts.input_fingerprint.as_deref(),
+        opts.input_fingerprint
+            .as_ref()
+            .filter(|(path, _)| *path == ds.source)
+            .map(|(_, f)| f.as_str()),
         started_at,
     )?;
     let mut result = PipelineResult {
@@ -118,7 +122,7 @@ pub fn run(ds: &Dataset, opts: &PipelineOptions) -> Result<PipelineResult> {
             fingerprints: fps.raw,
             model,
         },
-        joins: joins::Placed::joins(placed, frames, chain),
+        joins: joins::result(frames, placed, chain),
         loops,
         solve: solved,
         estimate,
@@ -146,7 +150,7 @@ fn evaluate(
     overlap: Option<crate::evaluate::Overlap>,
     cfg: &Config,
 ) -> Evaluation {
-    let logs: Vec<&UserLog> = walks.user_of_track.iter().map(|&u| &ds.users[u]).collect();
+    let logs = walks.logs(ds);
     let accuracy = accuracy_of(
         &walks.tracks,
         &estimate.poses,

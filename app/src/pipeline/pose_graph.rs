@@ -69,7 +69,7 @@ pub(super) fn build(
     warnings: &mut Diagnostics,
 ) -> Result<BuiltGraph> {
     let (tracks, user_of_track) = (&walks.tracks, &walks.user_of_track);
-    let logs: Vec<&UserLog> = user_of_track.iter().map(|&u| &ds.users[u]).collect();
+    let logs = walks.logs(ds);
     let loops = joins.loops;
     let (graph, first_vertex, links, odometry_edges) =
         build_graph(tracks, &logs, fingerprints, joins, model, cfg)?;

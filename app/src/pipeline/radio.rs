@@ -46,6 +46,7 @@ impl Fingerprints {
 
 /// Keeps the items of `items` that `keep` marks.
 pub(super) fn retain<T>(items: &mut Vec<T>, keep: &[bool]) {
+    debug_assert_eq!(items.len(), keep.len());
     let mut k = keep.iter();
     items.retain(|_| *k.next().unwrap_or(&false));
 }
@@ -92,8 +93,8 @@ fn thin_fingerprints(fingerprints: &[Vec<Fingerprint>], rss_threshold: f64) -> O
     })
 }
 
-/// The training stage: the variance model `given` (trained elsewhere), or trained on these tracks. Bins too thin to trust
-/// are named in a warning.
+/// The training stage: the variance model `given` (trained elsewhere), or trained on these tracks.
+/// Bins too thin to trust are named in a warning.
 pub(super) fn model(
     ds: &Dataset,
     tracks: &[Track],

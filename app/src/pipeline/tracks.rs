@@ -2,7 +2,7 @@
 //! anchor under anchored starts, its headings snapped to the building axes when asked for.
 use super::result::Motion;
 use crate::config::{Config, StartProtocol, Unanchored};
-use crate::dataset::Dataset;
+use crate::dataset::{Dataset, UserLog};
 use crate::diagnostics::Diagnostics;
 use crate::error::{Error, Result};
 use crate::motion::{uses_tango, walk_track, BuildingAxes, Track};
@@ -19,6 +19,13 @@ pub(super) struct Walks {
     /// With building axes: the tracks with the compass as measured, for the raw baseline.
     pub measured: Option<Vec<Track>>,
     pub axes: Option<BuildingAxes>,
+}
+
+impl Walks {
+    /// Each track's user log.
+    pub fn logs<'a>(&self, ds: &'a Dataset) -> Vec<&'a UserLog> {
+        self.user_of_track.iter().map(|&u| &ds.users[u]).collect()
+    }
 }
 
 impl From<Walks> for Motion {
