@@ -201,6 +201,11 @@ impl Dataset {
     pub fn num_scans(&self) -> usize {
         self.users.iter().map(|u| u.scans.len()).sum()
     }
+
+    /// The logs of the users `users` indexes, in that order (a track's log, by its user index).
+    pub fn logs_of(&self, users: &[usize]) -> Vec<&UserLog> {
+        users.iter().map(|&u| &self.users[u]).collect()
+    }
 }
 
 /// Circular interpolation of a sorted heading series.

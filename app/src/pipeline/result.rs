@@ -121,7 +121,6 @@ pub struct Estimate {
 }
 
 /// Against the ground truth, when there is some.
-#[derive(Default)]
 pub struct Evaluation {
     pub accuracy: Option<Accuracy>,
     /// How far apart, in truth, the two ends of each kept loop are.

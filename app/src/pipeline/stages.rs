@@ -10,7 +10,7 @@ use std::time::Instant;
 macro_rules! stage_table {
     ($($(#[$doc:meta])* $step:ident => $key:ident, $label:expr;)*) => {
         /// The timed stages, in the order they run.
-        #[derive(Clone, Copy, Debug, PartialEq, Eq)]
+        #[derive(Clone, Copy)]
         pub(super) enum Step {
             $($step,)*
         }

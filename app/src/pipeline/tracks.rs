@@ -24,7 +24,7 @@ pub(super) struct Walks {
 impl Walks {
     /// Each track's user log.
     pub fn logs<'a>(&self, ds: &'a Dataset) -> Vec<&'a UserLog> {
-        self.user_of_track.iter().map(|&u| &ds.users[u]).collect()
+        ds.logs_of(&self.user_of_track)
     }
 }
 

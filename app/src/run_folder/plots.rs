@@ -304,12 +304,7 @@ fn loops_plot(
     ds: &Dataset,
     floor: &[([f64; 2], [f64; 2])],
 ) -> Option<TrajectoryPlot> {
-    let logs: Vec<&crate::dataset::UserLog> = r
-        .motion
-        .user_of_track
-        .iter()
-        .map(|&u| &ds.users[u])
-        .collect();
+    let logs = ds.logs_of(&r.motion.user_of_track);
     let ends: Vec<([f64; 2], [f64; 2])> =
         crate::evaluate::loops::truth_ends(&r.loops.edges, &r.motion.tracks, &logs)
             .into_iter()

@@ -317,7 +317,7 @@ pub(super) fn run_config(a: ConfigArgs) -> Result<()> {
 pub(super) fn run_eval(a: EvalArgs) -> Result<()> {
     let ds = open_dataset(&a.dataset, false)?;
     let (tracks, estimate, logs) = rfslam::run_folder::read_run(&a.estimate, &ds)?;
-    let logs: Vec<&rfslam::dataset::UserLog> = logs.iter().map(|&i| &ds.users[i]).collect();
+    let logs = ds.logs_of(&logs);
     let protocol = rfslam::run_folder::run_protocol(&a.estimate)?;
     let align = if a.no_align || a.align {
         a.align
