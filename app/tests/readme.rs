@@ -81,6 +81,20 @@ fn every_rfslam_command_in_the_readme_runs_as_written() {
             String::from_utf8_lossy(&o.stderr)
         );
         println!("ok: rfslam {}", args.join(" "));
+        if args[0] == "eval" {
+            // `rfslam eval` measures the run's trajectories as the run measured itself.
+            let eval: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+            let report: serde_json::Value = serde_json::from_str(
+                &std::fs::read_to_string(dir.join("out/report.json")).unwrap(),
+            )
+            .unwrap();
+            let rmse = |v: &serde_json::Value| v["estimate"]["rmse"].as_f64().unwrap();
+            let (evaluated, reported) = (rmse(&eval["absolute"]), rmse(&report["accuracy"]));
+            assert!(
+                evaluated > 0.0 && (evaluated - reported).abs() < 1e-6 * reported,
+                "eval {evaluated} m, report {reported} m"
+            );
+        }
     }
     for written in [
         "rfslam-demo/tango/report.json",
