@@ -4,9 +4,9 @@
 //! printed as elements per second (walks, accelerometer samples, pairs).
 use criterion::{criterion_group, criterion_main, Criterion, Throughput};
 use rfslam::dataset::{ilc::IlcOptions, Dataset};
-use rfslam::motion::{MotionNoise, Pdr};
 use rfslam::pipeline::PipelineOptions;
-use rfslam::turning::TurnMatcher;
+use rfslam::stages::motion::{MotionNoise, Pdr};
+use rfslam::stages::turning::TurnMatcher;
 use rfslam_graph::variables::Pose2;
 use std::path::PathBuf;
 use std::time::Duration;

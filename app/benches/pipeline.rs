@@ -5,11 +5,11 @@
 //! Tango-like frames; and the walk refit on 100 short walks, and one walk localised on their map.
 use criterion::{criterion_group, criterion_main, Criterion, Throughput};
 use rfslam::config::{Config, MotionSource};
-use rfslam::fingerprint::Fingerprint;
-use rfslam::loops::find_candidates;
-use rfslam::motion::{tango, MotionNoise};
 use rfslam::pipeline::{run, PipelineOptions};
 use rfslam::simulate::{simulate, SimConfig};
+use rfslam::stages::fingerprints::Fingerprint;
+use rfslam::stages::loops::find_candidates;
+use rfslam::stages::motion::{tango, MotionNoise};
 use std::time::Duration;
 
 /// The paper's experiment: 4 walks of ~550 s (it recorded 2179 s in all) in the calibrated building
@@ -22,7 +22,7 @@ fn paper_size() -> SimConfig {
     }
 }
 
-fn prepare(sim: &SimConfig) -> (Vec<rfslam::motion::Track>, Vec<Vec<Fingerprint>>) {
+fn prepare(sim: &SimConfig) -> (Vec<rfslam::stages::motion::Track>, Vec<Vec<Fingerprint>>) {
     let ds = simulate(sim);
     let cfg = Config::default();
     let tracks: Vec<_> = ds
@@ -89,8 +89,8 @@ fn benches(c: &mut Criterion) {
         config.motion.estimate_scale = true;
         if variances {
             config.solver.estimate_variances = vec![
-                rfslam::edges::EdgeGroup::FingerprintLoop,
-                rfslam::edges::EdgeGroup::TurningLoop,
+                rfslam::config::edge_groups::EdgeGroup::FingerprintLoop,
+                rfslam::config::edge_groups::EdgeGroup::TurningLoop,
             ];
         }
         let opts = PipelineOptions {
@@ -111,7 +111,7 @@ fn benches(c: &mut Criterion) {
     let frames = rfslam::config::FramesConfig::default();
     g.throughput(Throughput::Elements(flat.len() as u64));
     g.bench_function("frame_alignment_paper_size", |b| {
-        b.iter(|| rfslam::frames::align(&tracks, &fps, &movable, &frames).aligned())
+        b.iter(|| rfslam::stages::frames::align(&tracks, &fps, &movable, &frames).aligned())
     });
     // Beyond the paper: the walk refit, on a crowdsourced floor's shape (100 one-minute step-counter
     // walks from anywhere, anchored at their first ground-truth position), after the pipeline's solve.
@@ -140,7 +140,7 @@ fn benches(c: &mut Criterion) {
     g.throughput(Throughput::Elements(solved.counts.nodes as u64));
     g.bench_function("refit_100_walks_of_60s", |b| {
         b.iter(|| {
-            rfslam::refit::refit(
+            rfslam::stages::refit::refit(
                 &solved.motion.tracks,
                 &solved.estimate.poses,
                 &solved.radio.fingerprints,
@@ -154,7 +154,7 @@ fn benches(c: &mut Criterion) {
     });
     // A walk with no waypoint placed on that floor's map (`start.unanchored`, `rfslam localize`).
     let scans = |t: usize| floor.users[solved.motion.user_of_track[t]].scans.as_slice();
-    let map = rfslam::localize::RadioMap::of_walks(
+    let map = rfslam::stages::localize::RadioMap::of_walks(
         &solved.motion.tracks,
         &solved.estimate.poses,
         None,
@@ -165,7 +165,7 @@ fn benches(c: &mut Criterion) {
     g.throughput(Throughput::Elements(1));
     g.bench_function("localize_60s_walk_on_100_walks_map", |b| {
         b.iter(|| {
-            rfslam::localize::localize_user(0, walk, &map, &config)
+            rfslam::stages::localize::localize_user(0, walk, &map, &config)
                 .unwrap()
                 .unwrap()
                 .placed

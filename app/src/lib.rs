@@ -1,6 +1,16 @@
 //! rfslam: collaborative SLAM from WiFi fingerprints and pedestrian motion (C-SLAM-RF), on the
 //! [`rfslam_graph`] pose-graph backend.
 //!
+//! The crate by layer, each using only the ones above it in this list:
+//! - [`error`], [`io`]: errors, and writing and reading files safely;
+//! - [`dataset`]: the phone logs a run reads (rfslam's format, ILC 2.0, floor plans);
+//! - [`config`]: every parameter, one section per stage;
+//! - [`stages`]: the method, one module per stage (motion, fingerprints, the variance model, loops,
+//!   turning matching, the graph, the refit, localisation, evaluation);
+//! - [`pipeline`]: runs the stages in order, a glue file per stage;
+//! - [`run_folder`]: what a run writes, and reads back; [`plot`]: the SVG charts;
+//! - [`simulate`]: a simulated building to run on; [`commands`]: batches, the demo and experiments.
+//!
 //! The whole pipeline on a dataset folder (rfslam's format or an ILC 2.0 floor), with the paper's
 //! parameters ([`config::Config`]'s defaults), and its outputs:
 //!
@@ -13,34 +23,15 @@
 //! print!("{}", r.full_report(&ds.name, None));
 //! rfslam::run_folder::write_run(&r, &ds, "F4-out".as_ref(), &Default::default()).unwrap();
 //! ```
-pub mod batch;
-pub mod chain;
+pub mod commands;
 pub mod config;
 pub mod dataset;
-pub mod demo;
-pub mod diagnostics;
-pub mod edges;
 pub mod error;
-pub mod evaluate;
-pub mod experiments;
-pub mod fingerprint;
-pub mod frames;
-pub mod localize;
-pub mod loops;
-pub mod model;
-pub mod motion;
-pub mod output;
+pub mod io;
 pub mod pipeline;
-pub mod placement;
 pub mod plot;
-pub mod provenance;
-pub mod refit;
-pub mod report;
 pub mod run_folder;
 pub mod simulate;
-pub mod solver_demo;
-pub mod toml_file;
-pub mod turning;
-pub mod walkfit;
+pub mod stages;
 
 pub use error::{Error, Result};

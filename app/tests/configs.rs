@@ -69,8 +69,8 @@ fn every_shipped_config_is_what_its_name_says() {
     scales.motion.estimate_scale = true;
     assert_eq!(shipped("scales.toml"), scales);
     scales.solver.estimate_variances = vec![
-        rfslam::edges::EdgeGroup::FingerprintLoop,
-        rfslam::edges::EdgeGroup::TurningLoop,
+        rfslam::config::edge_groups::EdgeGroup::FingerprintLoop,
+        rfslam::config::edge_groups::EdgeGroup::TurningLoop,
     ];
     assert_eq!(shipped("scales_loop_variances.toml"), scales);
     let mut frames = Config::default();

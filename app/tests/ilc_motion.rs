@@ -2,9 +2,9 @@
 mod common;
 
 use rfslam::dataset::{ilc::IlcOptions, Dataset};
-use rfslam::evaluate::pdr_at_waypoints;
-use rfslam::motion::{Pdr, StepLength};
-use rfslam::turning::TurnDetector;
+use rfslam::stages::evaluate::pdr_at_waypoints;
+use rfslam::stages::motion::{Pdr, StepLength};
+use rfslam::stages::turning::TurnDetector;
 
 fn floor(name: &str, test: &str) -> Option<Dataset> {
     let dir = common::shared_or_skip(&format!("ilc20/site1/{name}"), test)?;
@@ -96,7 +96,8 @@ fn step_counter_pdr_at_the_waypoints() {
         assert!(weinberg.errors.median <= median_max + 0.3);
         // Headings snapped to the floor's walking directions (`rfslam pdr --building-axes`). Measured:
         // RMSE 4.62 -> 3.96 m (F4), 4.76 -> 4.50 m (B1); medians 2.85 -> 2.63, 3.11 -> 2.89 m.
-        let axes = rfslam::evaluate::learn_building_axes(&ds, &Pdr::default(), 0.35, 0.3).unwrap();
+        let axes =
+            rfslam::stages::evaluate::learn_building_axes(&ds, &Pdr::default(), 0.35, 0.3).unwrap();
         let snapped = pdr_at_waypoints(
             &ds,
             &Pdr {

@@ -195,8 +195,8 @@ fn loop_variances_estimated_from_the_solution_reweight_the_graph() {
     let mut opts = with(MotionSource::Tango, "rust");
     let plain = run(&ds, &opts).unwrap();
     opts.config.solver.estimate_variances = vec![
-        rfslam::edges::EdgeGroup::FingerprintLoop,
-        rfslam::edges::EdgeGroup::TurningLoop,
+        rfslam::config::edge_groups::EdgeGroup::FingerprintLoop,
+        rfslam::config::edge_groups::EdgeGroup::TurningLoop,
     ];
     let r = run(&ds, &opts).unwrap();
     let v = r.solve.variances.as_ref().expect("a variance report");
@@ -220,7 +220,7 @@ fn loop_variances_estimated_from_the_solution_reweight_the_graph() {
         .loops
         .edges
         .iter()
-        .find(|l| l.kind == rfslam::loops::LoopKind::Fingerprint)
+        .find(|l| l.kind == rfslam::stages::loops::LoopKind::Fingerprint)
         .unwrap()
         .xy_variance;
     assert!((var / (learned * factor) - 1.0).abs() < 1e-9);
@@ -281,8 +281,8 @@ fn odometry_scales_estimated_with_the_poses_match_the_simulated_ones() {
     // With the scales estimated the odometry model is right enough for the loops' variance components:
     // measured 0.69 m (89.9 % below the raw 6.81 m; the paper: 90.4 %).
     opts.config.solver.estimate_variances = vec![
-        rfslam::edges::EdgeGroup::FingerprintLoop,
-        rfslam::edges::EdgeGroup::TurningLoop,
+        rfslam::config::edge_groups::EdgeGroup::FingerprintLoop,
+        rfslam::config::edge_groups::EdgeGroup::TurningLoop,
     ];
     let both = run(&ds, &opts).unwrap();
     assert!(both.solve.scales.is_some() && both.solve.variances.is_some());

@@ -12,7 +12,7 @@ use std::process::Command;
 
 #[test]
 fn a_walk_is_localised_on_a_radio_map() {
-    use rfslam::localize::{errors_at_ground_truth, localize, RadioMap};
+    use rfslam::stages::localize::{errors_at_ground_truth, localize, RadioMap};
     let ds = simulate(&SimConfig {
         users: 3,
         duration: 400.0,
@@ -38,23 +38,25 @@ fn a_walk_is_localised_on_a_radio_map() {
     // The third walk, from its own PDR (started at the origin) and WiFi only.
     opts.config.start.protocol = StartProtocol::Common;
     let log = &ds.users[2];
-    let track = rfslam::motion::walk_track(log, &opts.config.motion, false, None).unwrap();
+    let track = rfslam::stages::motion::walk_track(log, &opts.config.motion, false, None).unwrap();
     let fps: Vec<_> = track
         .nodes
         .iter()
         .map(|n| {
-            rfslam::fingerprint::Fingerprint::from_scan(
+            rfslam::stages::fingerprints::Fingerprint::from_scan(
                 &log.scans[n.scan],
                 &opts.config.fingerprint,
             )
         })
         .collect();
     let l = localize(&track, &fps, &map, &opts.config.localize).unwrap();
-    let e =
-        rfslam::evaluate::ErrorStats::from_errors(&errors_at_ground_truth(&track, &l.poses, log));
+    let e = rfslam::stages::evaluate::ErrorStats::from_errors(&errors_at_ground_truth(
+        &track, &l.poses, log,
+    ));
     let raw: Vec<_> = track.nodes.iter().map(|n| n.pose).collect();
-    let unplaced =
-        rfslam::evaluate::ErrorStats::from_errors(&errors_at_ground_truth(&track, &raw, log));
+    let unplaced = rfslam::stages::evaluate::ErrorStats::from_errors(&errors_at_ground_truth(
+        &track, &raw, log,
+    ));
     eprintln!(
         "localised: {} of {} nodes matched; median {:.2} m, mean {:.2} m (PDR from the origin: {:.2} m)",
         l.matched,
@@ -297,7 +299,10 @@ fn walks_without_a_waypoint_are_localised_on_a_simulated_crowds_map() {
             .warnings
             .iter()
             .any(|x| x.contains("almost as well") && x.contains(&w.track.user));
-        assert_eq!(named, w.placed.fit.margin < rfslam::localize::UNSURE_MARGIN);
+        assert_eq!(
+            named,
+            w.placed.fit.margin < rfslam::stages::localize::UNSURE_MARGIN
+        );
     }
     // Outputs: their trajectories beside the others' (no truth column), and report.json lists them.
     let out = common::scratch("localised_walks");

@@ -31,7 +31,7 @@ fn unknown_starts_place_walks_from_wifi_alone() {
     assert!(r.joins.unplaced.is_empty());
     // Every placed walk is joined by the placement's links, and gets a compass prior on its first node.
     assert!(r.counts.track_links >= 3);
-    let priors = count_edges(&r, rfslam::edges::EdgeGroup::Prior);
+    let priors = count_edges(&r, rfslam::config::edge_groups::EdgeGroup::Prior);
     assert_eq!(priors, 4);
     let a = r.evaluation.accuracy.unwrap();
     eprintln!(
@@ -94,8 +94,14 @@ fn one_phones_consecutive_walks_are_chained() {
     // Eight pauses of 5 s (plus the scan spacing): eight links, from each walk's last node to the next
     // walk's first, as chain-link edges.
     assert_eq!(r.counts.chain_links, 8);
-    assert_eq!(count_edges(&r, rfslam::edges::EdgeGroup::ChainLink), 8);
-    assert_eq!(count_edges(&r, rfslam::edges::EdgeGroup::TrackLink), 0);
+    assert_eq!(
+        count_edges(&r, rfslam::config::edge_groups::EdgeGroup::ChainLink),
+        8
+    );
+    assert_eq!(
+        count_edges(&r, rfslam::config::edge_groups::EdgeGroup::TrackLink),
+        0
+    );
     for (k, c) in r.joins.chain.iter().enumerate() {
         assert_eq!((c.from, c.to), (k, k + 1));
         assert!(c.gap >= 5.0 && c.gap < 8.0 && (c.sigma - (1.0 + 0.5 * c.gap)).abs() < 1e-12);

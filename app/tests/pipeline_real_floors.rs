@@ -57,7 +57,7 @@ fn anchored_protocol_uses_priors_not_links() {
     let opts = with_start(MotionSource::Step, StartProtocol::Anchored);
     let r = run(&ds, &opts).unwrap();
     assert_eq!(r.counts.track_links, 0);
-    let priors = count_edges(&r, rfslam::edges::EdgeGroup::Prior);
+    let priors = count_edges(&r, rfslam::config::edge_groups::EdgeGroup::Prior);
     assert_eq!(priors, 3);
     // Nothing is held fixed: the priors anchor every track.
     assert!(r.solve.solution.summary.gauge_fixed.is_empty());
@@ -300,7 +300,8 @@ fn localisation_leave_one_walk_out_on_a_real_floor() {
     let ds = Dataset::open(&dir, &IlcOptions::default()).unwrap();
     let opts = short_walks(StartProtocol::Anchored);
     let r =
-        rfslam::experiments::leave_one_out(&ds, &opts.config, Default::default(), false).unwrap();
+        rfslam::commands::experiments::leave_one_out(&ds, &opts.config, Default::default(), false)
+            .unwrap();
     eprintln!(
         "ILC F4 leave-one-walk-out: {} walks, localised median {:.2} m (mean {:.2}), anchored raw PDR median {:.2} m",
         r.walks, r.localized.median, r.localized.mean, r.anchored_pdr.median
@@ -321,7 +322,8 @@ fn localisation_leave_one_walk_out_on_a_real_floor() {
     let variant = |what: &str, change: &dyn Fn(&mut rfslam::config::Config)| {
         let mut cfg = opts.config.clone();
         change(&mut cfg);
-        let v = rfslam::experiments::leave_one_out(&ds, &cfg, Default::default(), false).unwrap();
+        let v = rfslam::commands::experiments::leave_one_out(&ds, &cfg, Default::default(), false)
+            .unwrap();
         eprintln!(
             "{what}: median {:.2} m (mean {:.2})",
             v.localized.median, v.localized.mean

@@ -3,9 +3,9 @@
 mod common;
 
 use rfslam::config::{Config, MotionSource};
-use rfslam::motion::StepCounter;
 use rfslam::pipeline::{run, PipelineOptions};
 use rfslam::simulate::{simulate, simulate_with_truth, SimConfig};
+use rfslam::stages::motion::StepCounter;
 
 /// The pipeline with the paper's parameters on the Rust backend.
 fn run_with(

@@ -2,23 +2,26 @@
 //! `theta_s`, `theta_r`, `r`, `w`, `theta_f`) and what each means. Read from TOML (`--config
 //! rfslam.toml`), where an unknown key is an error; `rfslam config --print` shows the defaults.
 //! - [`sections`]: the paper's stages; [`methods`]: the methods beyond the paper; the motion stage's own
-//!   settings are `crate::motion::MotionConfig`;
+//!   settings are `crate::stages::motion::MotionConfig`;
 //! - [`protocol`]: the keys the start protocol decides, one row each;
 //! - [`validate`](Config::validate) and the printed, documented TOML ([`docs`]).
 pub mod docs;
+pub mod edge_groups;
 pub mod methods;
+pub mod motion;
 pub mod protocol;
 pub mod sections;
 mod validate;
 
-pub use crate::motion::{MotionConfig, MotionSource};
 pub use docs::DOCS;
+pub use edge_groups::EdgeGroup;
 pub use methods::*;
+pub use motion::{MotionConfig, MotionNoise, MotionSource, StepLength};
 pub use protocol::{ProtocolKey, ANCHORED_RSS_THRESHOLD, PROTOCOL_KEYS};
 pub use sections::*;
 
 use crate::error::{Error, Result};
-use crate::toml_file::from_toml;
+use crate::io::toml_file::from_toml;
 use rfslam_graph::robust::RobustLoss;
 use serde::{Deserialize, Serialize};
 use std::path::Path;

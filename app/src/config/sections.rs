@@ -1,7 +1,7 @@
 //! The configuration's sections for the paper's stages: fingerprints, the variance model, loops, turning
 //! matching, the solver and the start protocol (with placement under unknown starts). Each default is the
 //! paper's value, or for keys the paper does not have, the one measured best (`docs/RESULTS.md`).
-use crate::edges::EdgeGroup;
+use crate::config::edge_groups::EdgeGroup;
 use rfslam_graph::optimizers::{FillOrdering, InitialGuess, Minimizer, SolverOptions};
 use rfslam_graph::robust::RobustLoss;
 use serde::{Deserialize, Serialize};
@@ -119,7 +119,7 @@ impl Default for ModelConfig {
 pub enum LoopMethod {
     /// The paper's: fingerprint pairs similar to at least theta_s within the odometric and heading gates.
     Paper,
-    /// Beyond the paper, for walks anchored apart (`crate::loops::consensus`): each node's most similar
+    /// Beyond the paper, for walks anchored apart (`crate::stages::loops::consensus`): each node's most similar
     /// node of every walk within a few metres in the anchored dead reckoning, kept where a walk pair's
     /// matches agree on one offset.
     Consensus,

@@ -359,7 +359,7 @@ fn read_toml<T: serde::de::DeserializeOwned>(path: &Path) -> Result<Option<T>> {
         return Ok(None);
     }
     let text = std::fs::read_to_string(path).map_err(|e| Error::io(path, e))?;
-    crate::toml_file::from_toml(&text, path).map(Some)
+    crate::io::toml_file::from_toml(&text, path).map(Some)
 }
 
 fn csv_err(path: &Path) -> impl Fn(csv::Error) -> Error + '_ {

@@ -3,15 +3,15 @@
 use super::radio::{retain, Fingerprints};
 use super::result::Joins;
 use super::tracks::Walks;
-use crate::chain::ChainLink;
 use crate::config::{Config, StartProtocol};
 use crate::dataset::Dataset;
-use crate::diagnostics::Diagnostics;
 use crate::error::{Error, Result};
-use crate::evaluate::Overlap;
-use crate::motion::Track;
-use crate::motion::{translate, uses_tango};
-use crate::placement::Placement;
+use crate::pipeline::diagnostics::Diagnostics;
+use crate::stages::chain::ChainLink;
+use crate::stages::evaluate::Overlap;
+use crate::stages::motion::Track;
+use crate::stages::motion::{translate, uses_tango};
+use crate::stages::placement::Placement;
 
 /// Whether the frame alignment applies (`frames.enabled`, common start only; ignored with a warning
 /// otherwise).
@@ -36,14 +36,18 @@ pub(super) fn align_frames(
     fingerprints: &Fingerprints,
     cfg: &Config,
     warnings: &mut Diagnostics,
-) -> crate::frames::FrameAlignment {
+) -> crate::stages::frames::FrameAlignment {
     let movable: Vec<bool> = walks
         .user_of_track
         .iter()
         .map(|&u| uses_tango(&ds.users[u], &cfg.motion))
         .collect();
-    let (a, why) =
-        crate::frames::turn_tracks(&mut walks.tracks, &fingerprints.raw, &movable, &cfg.frames);
+    let (a, why) = crate::stages::frames::turn_tracks(
+        &mut walks.tracks,
+        &fingerprints.raw,
+        &movable,
+        &cfg.frames,
+    );
     warnings.extend(why);
     a
 }
@@ -59,7 +63,7 @@ pub(super) struct Placed {
 
 /// What joined the walks: the frame alignment, the placement (unknown starts) and the chain links.
 pub(super) fn result(
-    frames: Option<crate::frames::FrameAlignment>,
+    frames: Option<crate::stages::frames::FrameAlignment>,
     placed: Option<Placed>,
     chain: Vec<ChainLink>,
 ) -> Joins {
@@ -81,7 +85,7 @@ pub(super) fn overlap(ds: &Dataset, walks: &Walks, cfg: &Config) -> Option<Overl
     }
     let logs = walks.logs(ds);
     let p = &cfg.placement;
-    crate::evaluate::overlap_groups(&walks.tracks, &logs, p.consensus_radius, p.min_inliers)
+    crate::stages::evaluate::overlap_groups(&walks.tracks, &logs, p.consensus_radius, p.min_inliers)
 }
 
 /// Unknown starts: places the walks from WiFi and leaves out (with a warning) those that cannot be
@@ -93,7 +97,7 @@ pub(super) fn place_walks(
     cfg: &Config,
     warnings: &mut Diagnostics,
 ) -> Result<Placed> {
-    let p = crate::placement::place(&walks.tracks, &fingerprints.raw, &cfg.placement);
+    let p = crate::stages::placement::place(&walks.tracks, &fingerprints.raw, &cfg.placement);
     let placed: Vec<bool> = p.offsets.iter().map(Option::is_some).collect();
     let unplaced: Vec<String> = (walks.tracks.iter().zip(&placed))
         .filter(|(_, &placed)| !placed)
@@ -187,7 +191,7 @@ pub(super) fn chain_walks(
         .map(|&u| ds.users[u].device.as_deref())
         .collect();
     let all: Vec<&Track> = tracks.iter().chain(free.iter().map(|(_, t)| t)).collect();
-    let (links, why) = crate::chain::chain_links(&all, &devices, &cfg.chain);
+    let (links, why) = crate::stages::chain::chain_links(&all, &devices, &cfg.chain);
     for w in why {
         warnings.stage_idle("chain.enabled", w);
     }

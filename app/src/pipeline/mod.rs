@@ -3,10 +3,12 @@
 //! walk chains] (`joins`) -> loop detection and turning matching -> graph (`pose_graph`) -> optimisation
 //! and walk refit (`solve`) -> [localisation of walks with no waypoint] (`unanchored`) -> evaluation.
 //! `stages` is their table, `result` what they produce, grouped by stage.
+pub mod diagnostics;
 mod joins;
 mod pose_graph;
 pub mod progress;
 pub mod protocol;
+pub mod provenance;
 mod radio;
 mod result;
 mod solve;
@@ -23,10 +25,10 @@ mod unanchored;
 use crate::config::{Config, StartProtocol};
 use crate::dataset::{Dataset, UserLog};
 use crate::error::Result;
-use crate::evaluate::{accuracy, Accuracy};
-use crate::frames::FrameAlignment;
-use crate::model::VarianceModel;
-use crate::motion::Track;
+use crate::stages::evaluate::{accuracy, Accuracy};
+use crate::stages::frames::FrameAlignment;
+use crate::stages::model::VarianceModel;
+use crate::stages::motion::Track;
 use rfslam_graph::variables::Pose2;
 use stages::{Stages, Step};
 
@@ -106,7 +108,7 @@ pub fn run(ds: &Dataset, opts: &PipelineOptions) -> Result<PipelineResult> {
     });
 
     let (times, notes, warnings) = s.finish(&opts.config);
-    let provenance = crate::provenance::Provenance::of_run(
+    let provenance = crate::pipeline::provenance::Provenance::of_run(
         &opts.config,
         cfg,
         &ds.source,
@@ -147,7 +149,7 @@ fn evaluate(
     loops: &Loops,
     estimate: &Estimate,
     frames: Option<&FrameAlignment>,
-    overlap: Option<crate::evaluate::Overlap>,
+    overlap: Option<crate::stages::evaluate::Overlap>,
     cfg: &Config,
 ) -> Evaluation {
     let logs = walks.logs(ds);
@@ -161,7 +163,11 @@ fn evaluate(
     );
     Evaluation {
         accuracy,
-        loop_precision: crate::evaluate::loops::loop_precision(&loops.edges, &walks.tracks, &logs),
+        loop_precision: crate::stages::evaluate::loops::loop_precision(
+            &loops.edges,
+            &walks.tracks,
+            &logs,
+        ),
         overlap,
     }
 }

@@ -2,17 +2,17 @@
 //! turning loops, then one SE(2) graph of odometry, loops, anchors or track links, and chain links.
 use super::result::Loops;
 use super::tracks::Walks;
-use crate::chain::ChainLink;
+use crate::config::edge_groups::EdgeGroup;
 use crate::config::{Config, LoopMethod, StartProtocol};
 use crate::dataset::{Dataset, UserLog};
-use crate::diagnostics::Diagnostics;
-use crate::edges::EdgeGroup;
 use crate::error::{Error, Result};
-use crate::fingerprint::Fingerprint;
-use crate::loops::{self, LoopCandidate, LoopEdge, LoopKind};
-use crate::model::VarianceModel;
-use crate::motion::uses_tango;
-use crate::motion::Track;
+use crate::pipeline::diagnostics::Diagnostics;
+use crate::stages::chain::ChainLink;
+use crate::stages::fingerprints::Fingerprint;
+use crate::stages::loops::{self, LoopCandidate, LoopEdge, LoopKind};
+use crate::stages::model::VarianceModel;
+use crate::stages::motion::uses_tango;
+use crate::stages::motion::Track;
 use rfslam_graph::graph::PoseGraph;
 use rfslam_graph::noise::Information;
 use rfslam_graph::variables::Pose2;

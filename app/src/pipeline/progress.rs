@@ -34,7 +34,7 @@ impl Progress {
         if let Progress::Lines { label, .. } = self {
             eprintln!(
                 "{} {label} {what}",
-                crate::provenance::rfc3339(std::time::SystemTime::now())
+                crate::pipeline::provenance::rfc3339(std::time::SystemTime::now())
             );
         }
     }

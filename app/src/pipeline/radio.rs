@@ -3,12 +3,12 @@
 use super::tracks::Walks;
 use crate::config::{Config, LoopConfig, LoopMethod};
 use crate::dataset::Dataset;
-use crate::diagnostics::Diagnostics;
 use crate::error::{Error, Result};
-use crate::fingerprint::Fingerprint;
-use crate::loops::LoopCandidate;
-use crate::model::{training_samples, VarianceModel};
-use crate::motion::Track;
+use crate::pipeline::diagnostics::Diagnostics;
+use crate::stages::fingerprints::Fingerprint;
+use crate::stages::loops::LoopCandidate;
+use crate::stages::model::{training_samples, VarianceModel};
+use crate::stages::motion::Track;
 
 /// Below this many access points per fingerprint on average, similarities say little.
 const MIN_MEAN_APS: f64 = 3.0;
@@ -30,8 +30,8 @@ impl Fingerprints {
     /// The loop detection stage: the loop candidates, by `loops.method`.
     pub fn candidates(&self, tracks: &[Track], cfg: &LoopConfig) -> Vec<LoopCandidate> {
         match &self.smoothed {
-            Some(fps) => crate::loops::consensus_candidates(tracks, fps, cfg),
-            None => crate::loops::find_candidates(tracks, &self.raw, cfg),
+            Some(fps) => crate::stages::loops::consensus_candidates(tracks, fps, cfg),
+            None => crate::stages::loops::find_candidates(tracks, &self.raw, cfg),
         }
     }
 
@@ -73,7 +73,7 @@ pub(super) fn fingerprints(
         warnings.push(w);
     }
     let smoothed = (cfg.loops.method() == LoopMethod::Consensus)
-        .then(|| crate::loops::smoothed(&raw, cfg.loops.smoothing));
+        .then(|| crate::stages::loops::smoothed(&raw, cfg.loops.smoothing));
     Fingerprints { raw, smoothed }
 }
 

@@ -1,17 +1,17 @@
 //! What a run produced, grouped by the stage that produced it, in the order the stages run.
 use super::stages::StageTimes;
-use crate::chain::ChainLink;
 use crate::config::{Config, StartProtocol};
-use crate::evaluate::{loops::LoopPrecision, Accuracy, Overlap};
-use crate::fingerprint::Fingerprint;
-use crate::frames::FrameAlignment;
-use crate::localize::LocalizedWalk;
-use crate::loops::{LoopEdge, LoopKind};
-use crate::model::VarianceModel;
-use crate::motion::{BuildingAxes, Track};
-use crate::placement::Placement;
-use crate::refit::RefitReport;
-use crate::turning::Turn;
+use crate::stages::chain::ChainLink;
+use crate::stages::evaluate::{loops::LoopPrecision, Accuracy, Overlap};
+use crate::stages::fingerprints::Fingerprint;
+use crate::stages::frames::FrameAlignment;
+use crate::stages::localize::LocalizedWalk;
+use crate::stages::loops::{LoopEdge, LoopKind};
+use crate::stages::model::VarianceModel;
+use crate::stages::motion::{BuildingAxes, Track};
+use crate::stages::placement::Placement;
+use crate::stages::refit::RefitReport;
+use crate::stages::turning::Turn;
 use rfslam_graph::graph::PoseGraph;
 use rfslam_graph::optimizers::{Marginals, ScaleReport, Solution, VarianceReport};
 use rfslam_graph::variables::Pose2;
@@ -37,7 +37,7 @@ pub struct PipelineResult {
     pub notes: Vec<String>,
     pub warnings: Vec<String>,
     /// Where the results come from: version, configuration and input hashes, host, times.
-    pub provenance: crate::provenance::Provenance,
+    pub provenance: crate::pipeline::provenance::Provenance,
 }
 
 /// What the run was set up with.

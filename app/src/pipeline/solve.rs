@@ -2,12 +2,12 @@
 //! beyond the paper the odometry scales and the variance components when asked for.
 use super::pose_graph::BuiltGraph;
 use super::result::{Estimate, Solve};
+use crate::config::edge_groups::EdgeGroup;
 use crate::config::{Config, StartProtocol};
-use crate::diagnostics::Diagnostics;
-use crate::edges::EdgeGroup;
 use crate::error::Result;
-use crate::motion::Track;
-use crate::refit::RefitReport;
+use crate::pipeline::diagnostics::Diagnostics;
+use crate::stages::motion::Track;
+use crate::stages::refit::RefitReport;
 use rfslam_graph::optimizers::{self, Marginals, ScaleOptions, SolverOptions, VarianceOptions};
 use rfslam_graph::variables::Pose2;
 
@@ -122,7 +122,7 @@ pub(super) fn per_track_covariances(
     tracks: &[Track],
     first_vertex: &[usize],
     marginals: &Marginals,
-    moves: Option<&[crate::walkfit::WalkMove]>,
+    moves: Option<&[crate::stages::walkfit::WalkMove]>,
 ) -> Vec<Vec<[f64; 3]>> {
     tracks
         .iter()
@@ -201,23 +201,23 @@ pub(super) fn per_track(tracks: &[Track], solved: &Solve) -> Vec<Vec<Pose2>> {
 }
 
 /// The walk refit stage (beyond the paper): each walk moved as a whole to where its fingerprints agree
-/// best with the others' after the solve (`crate::refit`), one phone's consecutive walks held together.
+/// best with the others' after the solve (`crate::stages::refit`), one phone's consecutive walks held together.
 pub(super) fn refit(
     tracks: &[Track],
     poses: &[Vec<Pose2>],
-    fingerprints: &[Vec<crate::fingerprint::Fingerprint>],
-    chain: &[crate::chain::ChainLink],
+    fingerprints: &[Vec<crate::stages::fingerprints::Fingerprint>],
+    chain: &[crate::stages::chain::ChainLink],
     solved: &Solve,
     cfg: &Config,
 ) -> (Vec<Vec<Pose2>>, RefitReport) {
-    let ties = crate::chain::refit_ties(tracks, chain);
+    let ties = crate::stages::chain::refit_ties(tracks, chain);
     // The matched nodes' covariances at the solve, before any walk moved.
     let cov = solved
         .marginals
         .as_ref()
         .filter(|_| cfg.refit.map_uncertainty)
         .map(|m| per_track_covariances(tracks, &solved.first_vertex, m, None));
-    crate::refit::refit(
+    crate::stages::refit::refit(
         tracks,
         poses,
         fingerprints,

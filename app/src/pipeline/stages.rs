@@ -3,7 +3,7 @@
 //! its call in `run`.
 use super::progress::{self, Stage};
 use crate::config::Config;
-use crate::diagnostics::Diagnostics;
+use crate::pipeline::diagnostics::Diagnostics;
 use serde::Serialize;
 use std::time::Instant;
 

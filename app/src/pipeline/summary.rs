@@ -183,7 +183,11 @@ impl PipelineResult {
             out.push(
                 "loop precision (the truth distance between each kept loop's two ends):".into(),
             );
-            out.push(crate::evaluate::loops::table(p).trim_end().to_string());
+            out.push(
+                crate::stages::evaluate::loops::table(p)
+                    .trim_end()
+                    .to_string(),
+            );
         }
         let mut text = out.join("\n");
         text.push('\n');

@@ -3,9 +3,9 @@
 use super::result::Motion;
 use crate::config::{Config, StartProtocol, Unanchored};
 use crate::dataset::{Dataset, UserLog};
-use crate::diagnostics::Diagnostics;
 use crate::error::{Error, Result};
-use crate::motion::{uses_tango, walk_track, BuildingAxes, Track};
+use crate::pipeline::diagnostics::Diagnostics;
+use crate::stages::motion::{uses_tango, walk_track, BuildingAxes, Track};
 use rayon::prelude::*;
 
 /// The walks the later stages work on.
@@ -113,7 +113,7 @@ fn unanchored_tracks(
 ) -> Vec<(usize, Track)> {
     let built: Vec<Result<Option<Track>>> = users
         .par_iter()
-        .map(|&u| crate::localize::walk_track(&ds.users[u], cfg))
+        .map(|&u| crate::stages::localize::walk_track(&ds.users[u], cfg))
         .collect();
     let mut free = Vec::new();
     for (&u, r) in users.iter().zip(built) {

@@ -2,13 +2,13 @@
 //! `rfslam localize` places a walk), each held by its chain links to them at their solved ends.
 use super::result::Estimate;
 use super::tracks::Walks;
-use crate::chain::ChainLink;
 use crate::config::Config;
 use crate::dataset::Dataset;
-use crate::diagnostics::Diagnostics;
 use crate::error::Error;
-use crate::localize::{self, LocalizedWalk, PlaceTie, RadioMap};
-use crate::motion::Track;
+use crate::pipeline::diagnostics::Diagnostics;
+use crate::stages::chain::ChainLink;
+use crate::stages::localize::{self, LocalizedWalk, PlaceTie, RadioMap};
+use crate::stages::motion::Track;
 use rayon::prelude::*;
 
 /// Localises each walk of `free` on the map of the anchored walks (`walks`, solved as `estimate`).

@@ -3,8 +3,8 @@
 //! time), and every trajectory in TUM's format for evo.
 use crate::dataset::Dataset;
 use crate::error::{Error, Result};
-use crate::evaluate::ground_truth_at;
 use crate::pipeline::PipelineResult;
+use crate::stages::evaluate::ground_truth_at;
 use rfslam_graph::variables::Pose2;
 use std::path::Path;
 

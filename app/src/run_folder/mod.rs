@@ -13,7 +13,7 @@ pub use tables::{LOOPS_HEADER, RADIO_MAP_HEADER, TRAJECTORY_HEADER};
 
 use crate::dataset::Dataset;
 use crate::error::{Error, Result};
-use crate::output::write_dir_atomically;
+use crate::io::output::write_dir_atomically;
 use crate::pipeline::PipelineResult;
 use std::path::Path;
 

@@ -3,10 +3,10 @@
 use super::{safe, write};
 use crate::dataset::Dataset;
 use crate::error::Result;
-use crate::localize::LocalizedWalk;
-use crate::loops::LoopKind;
 use crate::pipeline::PipelineResult;
 use crate::plot::{Segments, Series, TrajectoryPlot, XyPlot, PALETTE};
+use crate::stages::localize::LocalizedWalk;
+use crate::stages::loops::LoopKind;
 use rfslam_graph::variables::Pose2;
 use std::path::Path;
 
@@ -227,7 +227,7 @@ impl View {
                 .dashed(),
             );
         }
-        let pos = |n: crate::loops::NodeRef| {
+        let pos = |n: crate::stages::loops::NodeRef| {
             let p = r.estimate.poses[n.track][n.node];
             self.estimate.transform_point([p.x, p.y])
         };
@@ -278,11 +278,11 @@ impl View {
             }
         }
         if !r.joins.chain.is_empty() {
-            let end = |t: usize| crate::loops::NodeRef {
+            let end = |t: usize| crate::stages::loops::NodeRef {
                 track: t,
                 node: r.motion.tracks[t].nodes.len() - 1,
             };
-            let start = |t: usize| crate::loops::NodeRef { track: t, node: 0 };
+            let start = |t: usize| crate::stages::loops::NodeRef { track: t, node: 0 };
             all.segments.push(Segments::new(
                 "chain links (one phone's consecutive walks)",
                 "#bcbd22",
@@ -306,7 +306,7 @@ fn loops_plot(
 ) -> Option<TrajectoryPlot> {
     let logs = ds.logs_of(&r.motion.user_of_track);
     let ends: Vec<([f64; 2], [f64; 2])> =
-        crate::evaluate::loops::truth_ends(&r.loops.edges, &r.motion.tracks, &logs)
+        crate::stages::evaluate::loops::truth_ends(&r.loops.edges, &r.motion.tracks, &logs)
             .into_iter()
             .flatten()
             .collect();
@@ -381,7 +381,7 @@ fn variance_model_plot(r: &PipelineResult) -> XyPlot {
 
 /// The distribution of the position errors at the ground-truth samples, the estimate's beside the raw
 /// odometry's (the accuracy table's first two rows, as curves).
-fn error_plot(name: &str, a: &crate::evaluate::Accuracy) -> XyPlot {
+fn error_plot(name: &str, a: &crate::stages::evaluate::Accuracy) -> XyPlot {
     let est: Vec<f64> = a.errors.iter().map(|e| e.1).collect();
     let odo: Vec<f64> = a.errors.iter().map(|e| e.2).collect();
     // With building axes the odometry row is the snapped PDR (the measured one has no per-sample errors).

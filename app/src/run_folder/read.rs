@@ -4,7 +4,7 @@ use super::{safe, TRAJECTORY_HEADER};
 use crate::config::StartProtocol;
 use crate::dataset::Dataset;
 use crate::error::{Error, Result};
-use crate::motion::{Node, Track};
+use crate::stages::motion::{Node, Track};
 use rfslam_graph::variables::Pose2;
 use std::path::Path;
 

@@ -28,7 +28,7 @@ struct TrackScale<'a> {
 struct WalkRefit<'a> {
     user: &'a str,
     #[serde(flatten)]
-    moved: crate::walkfit::WalkMove,
+    moved: crate::stages::walkfit::WalkMove,
 }
 
 #[derive(Serialize)]
@@ -54,7 +54,7 @@ struct Frames<'a> {
     votes: usize,
     per_track: Vec<TrackYaw<'a>>,
     /// The supported pairs (track indices in `per_track`'s order).
-    pairs: &'a [crate::frames::PairYaw],
+    pairs: &'a [crate::stages::frames::PairYaw],
 }
 
 /// A walk localised on the map: how many of its nodes had a match near the fitted place, the rigid fit
@@ -78,7 +78,7 @@ struct LocalizedReport<'a> {
 struct Report<'a> {
     dataset: String,
     /// rfslam's version and commit, the configuration's and the input's hashes, host and times.
-    provenance: &'a crate::provenance::Provenance,
+    provenance: &'a crate::pipeline::provenance::Provenance,
     /// `Dataset::truth_fingerprint`: `rfslam eval` refuses a dataset whose ground truth differs.
     truth_fingerprint: String,
     parameters: &'a Config,
@@ -99,10 +99,10 @@ struct Report<'a> {
     /// With `frames.enabled` (common start): the yaw each Tango-style track's frame was turned by.
     frames: Option<Frames<'a>>,
     /// With `motion.building_axes`: the walking directions the step headings were snapped to.
-    building_axes: Option<&'a crate::motion::BuildingAxes>,
-    accuracy: Option<&'a crate::evaluate::Accuracy>,
+    building_axes: Option<&'a crate::stages::motion::BuildingAxes>,
+    accuracy: Option<&'a crate::stages::evaluate::Accuracy>,
     /// With ground truth: how far apart, in truth, each kept loop's two ends are, per loop kind.
-    loop_precision: Option<&'a [crate::evaluate::loops::LoopPrecision]>,
+    loop_precision: Option<&'a [crate::stages::evaluate::loops::LoopPrecision]>,
     /// The keys the config left unset that the start protocol set otherwise than the paper.
     protocol_choices: &'a [String],
     warnings: &'a [String],
@@ -110,13 +110,13 @@ struct Report<'a> {
     notes: &'a [String],
     /// Unknown starts: the pair offsets and walk translations found from WiFi (track indices count the
     /// usable users in dataset order), and the walks left unplaced.
-    placement: Option<&'a crate::placement::Placement>,
+    placement: Option<&'a crate::stages::placement::Placement>,
     unplaced: &'a [String],
     /// Anchored starts: the walks with no waypoint, localised on the anchored walks' map after the solve
     /// (their trajectories are written beside the others'; they are not in the graph or the radio map).
     localized: Vec<LocalizedReport<'a>>,
     /// Unknown starts with ground truth: the walks' overlap groups (evaluation only).
-    overlap: Option<&'a crate::evaluate::Overlap>,
+    overlap: Option<&'a crate::stages::evaluate::Overlap>,
     /// The frame of every position written: the graph frame (track 0 starts at the origin), or, with
     /// ground truth, that frame as is (alignments are in `accuracy`).
     frame: &'static str,

@@ -4,9 +4,9 @@
 use super::safe;
 use crate::dataset::Dataset;
 use crate::error::{Error, Result};
-use crate::evaluate::ground_truth_at;
-use crate::loops::LoopKind;
 use crate::pipeline::PipelineResult;
+use crate::stages::evaluate::ground_truth_at;
+use crate::stages::loops::LoopKind;
 use serde::Serialize;
 use std::path::Path;
 

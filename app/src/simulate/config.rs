@@ -211,7 +211,7 @@ impl SimConfig {
         path: &std::path::Path,
         preset: Option<Preset>,
     ) -> crate::Result<SimConfig> {
-        let table: toml::Table = crate::toml_file::from_toml(text, path)?;
+        let table: toml::Table = crate::io::toml_file::from_toml(text, path)?;
         let mut named = None;
         let mut body = std::borrow::Cow::Borrowed(text);
         if let Some(v) = table.get("preset") {
@@ -231,7 +231,7 @@ impl SimConfig {
                 .into();
         }
         // The keys, their types and values checked, on the paper's defaults.
-        let keys: SimConfig = crate::toml_file::from_toml(&body, path)?;
+        let keys: SimConfig = crate::io::toml_file::from_toml(&body, path)?;
         let base = preset.or(named).unwrap_or(Preset::Paper);
         if base == Preset::Paper {
             return Ok(keys);

@@ -33,7 +33,10 @@ pub fn deafen(ds: &mut Dataset, u: usize) {
     }
 }
 
-pub fn count_edges(r: &rfslam::pipeline::PipelineResult, group: rfslam::edges::EdgeGroup) -> usize {
+pub fn count_edges(
+    r: &rfslam::pipeline::PipelineResult,
+    group: rfslam::config::edge_groups::EdgeGroup,
+) -> usize {
     group.count(&r.solve.graph)
 }
 
@@ -68,13 +71,13 @@ pub fn with(source: MotionSource, backend: &str) -> PipelineOptions {
 /// Each track's dead reckoning passes its first waypoint at that waypoint's time: no other ground truth
 /// places it (the ground truth interpolated at the first node's time would use the second waypoint).
 pub fn assert_anchored_at_first_waypoints(
-    tracks: &[rfslam::motion::Track],
+    tracks: &[rfslam::stages::motion::Track],
     user_of_track: &[usize],
     ds: &Dataset,
 ) {
     for (tr, &u) in tracks.iter().zip(user_of_track) {
         let g = ds.users[u].ground_truth[0];
-        let p = rfslam::motion::interpolate_pose(&tr.dense, g.t).unwrap_or(tr.dense[0].1);
+        let p = rfslam::stages::motion::interpolate_pose(&tr.dense, g.t).unwrap_or(tr.dense[0].1);
         assert!(
             (p.x - g.x).hypot(p.y - g.y) < 1e-6,
             "{}: {p:?} at the first waypoint {g:?}",
@@ -143,20 +146,23 @@ pub fn localised_errors(
     r: &rfslam::pipeline::PipelineResult,
     stripped: &[(usize, rfslam::dataset::UserLog)],
     cfg: &Config,
-) -> (rfslam::evaluate::ErrorStats, rfslam::evaluate::ErrorStats) {
-    use rfslam::localize::errors_at_ground_truth;
+) -> (
+    rfslam::stages::evaluate::ErrorStats,
+    rfslam::stages::evaluate::ErrorStats,
+) {
+    use rfslam::stages::localize::errors_at_ground_truth;
     let (mut loc, mut pdr) = (Vec::new(), Vec::new());
     let mut anchored = cfg.clone();
     anchored.start.protocol = StartProtocol::Anchored;
     for w in &r.localized {
         let (_, log) = stripped.iter().find(|(u, _)| *u == w.user).unwrap();
         loc.extend(errors_at_ground_truth(&w.track, &w.placed.poses, log));
-        let a = rfslam::motion::walk_track(log, &anchored.motion, true, None).unwrap();
+        let a = rfslam::stages::motion::walk_track(log, &anchored.motion, true, None).unwrap();
         let raw: Vec<_> = a.nodes.iter().map(|n| n.pose).collect();
         pdr.extend(errors_at_ground_truth(&a, &raw, log));
     }
     (
-        rfslam::evaluate::ErrorStats::from_errors(&loc),
-        rfslam::evaluate::ErrorStats::from_errors(&pdr),
+        rfslam::stages::evaluate::ErrorStats::from_errors(&loc),
+        rfslam::stages::evaluate::ErrorStats::from_errors(&pdr),
     )
 }

@@ -212,7 +212,7 @@ pub(super) fn run_convert(a: ConvertArgs) -> Result<()> {
 }
 
 pub(super) fn run_pdr(a: PdrArgs) -> Result<()> {
-    use rfslam::motion::{Pdr, StepLength};
+    use rfslam::stages::motion::{Pdr, StepLength};
     let step_length = match a.step_model.as_str() {
         "fixed" => StepLength::Fixed {
             metres: a.step_length,
@@ -235,7 +235,12 @@ pub(super) fn run_pdr(a: PdrArgs) -> Result<()> {
     };
     if a.building_axes {
         let m = rfslam::config::MotionConfig::default();
-        match rfslam::evaluate::learn_building_axes(&ds, &pdr, m.axis_gate, m.axis_min_strength) {
+        match rfslam::stages::evaluate::learn_building_axes(
+            &ds,
+            &pdr,
+            m.axis_gate,
+            m.axis_min_strength,
+        ) {
             Ok(axes) => {
                 println!(
                     "building axes: walking directions {:.1} deg + k x 90 (strength {:.2}); headings within {:.1} deg snapped",
@@ -248,7 +253,7 @@ pub(super) fn run_pdr(a: PdrArgs) -> Result<()> {
             Err(why) => eprintln!("rfslam: warning: --building-axes: {why}"),
         }
     }
-    let ev = rfslam::evaluate::pdr_at_waypoints(&ds, &pdr);
+    let ev = rfslam::stages::evaluate::pdr_at_waypoints(&ds, &pdr);
     let e = &ev.errors;
     println!(
         "{}: {} walks dead-reckoned, {} skipped",
@@ -269,7 +274,7 @@ pub(super) fn run_pdr(a: PdrArgs) -> Result<()> {
     );
     if let Some(path) = &a.report_json {
         let text = serde_json::to_string_pretty(&ev).expect("serialises");
-        rfslam::output::write_file_atomically(path, text.as_bytes())?;
+        rfslam::io::output::write_file_atomically(path, text.as_bytes())?;
     }
     Ok(())
 }

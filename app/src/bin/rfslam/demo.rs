@@ -42,7 +42,7 @@ pub(super) fn run_demo(a: DemoArgs) -> Result<()> {
         seed: a.seed.unwrap_or(base.seed),
         ..base
     };
-    let (_, table) = rfslam::demo::run(&a.out, &sim, &a.backend)?;
+    let (_, table) = rfslam::commands::demo::run(&a.out, &sim, &a.backend)?;
     print!("{table}");
     println!(
         "\nwrote {}/ (dataset/, tango/ and step/ with trajectories, radio map, graph.g2o, loops.csv, report.json, plots/; summary.md)",
@@ -55,7 +55,7 @@ pub(super) fn run_solver_demo(a: SolverDemoArgs) -> Result<()> {
     if a.poses < 2 {
         return Err(Error::Invalid("--poses must be at least 2".into()));
     }
-    let r = rfslam::solver_demo::run(&a.out, a.poses, a.seed)?;
+    let r = rfslam::commands::solver_demo::run(&a.out, a.poses, a.seed)?;
     print!("{}", r.table);
     println!(
         "\nwrote {}/ (input.g2o, optimised_*.g2o, report_*.json, summary.md, trajectories.svg)",

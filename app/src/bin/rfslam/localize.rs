@@ -42,14 +42,14 @@ pub(super) fn run_localize(a: LocalizeArgs) -> Result<()> {
     let mut ds = open_dataset(&a.input, false)?;
     if a.leave_one_out {
         if let Some(out) = &a.out {
-            rfslam::output::check_output_dir(out)?;
+            rfslam::io::output::check_output_dir(out)?;
         }
         let positions = if a.truth_map {
-            rfslam::experiments::MapPositions::GroundTruth
+            rfslam::commands::experiments::MapPositions::GroundTruth
         } else {
-            rfslam::experiments::MapPositions::Estimate
+            rfslam::commands::experiments::MapPositions::Estimate
         };
-        let r = rfslam::experiments::leave_one_out(
+        let r = rfslam::commands::experiments::leave_one_out(
             &ds,
             &config,
             positions,
@@ -71,7 +71,7 @@ pub(super) fn run_localize(a: LocalizeArgs) -> Result<()> {
                     ""
                 }
             );
-            rfslam::output::write_dir_atomically(out, |dir| {
+            rfslam::io::output::write_dir_atomically(out, |dir| {
                 let w = |name: &str, text: &str| {
                     let p = dir.join(name);
                     std::fs::write(&p, text).map_err(|e| Error::io(&p, e))
@@ -91,7 +91,7 @@ pub(super) fn run_localize(a: LocalizeArgs) -> Result<()> {
         )));
     }
     let map_path = a.map.expect("clap requires it");
-    let map = rfslam::localize::RadioMap::load(&map_path, &mut ds.bssids, &config)?;
+    let map = rfslam::stages::localize::RadioMap::load(&map_path, &mut ds.bssids, &config)?;
     if let Some(m) = map.overridden_measure() {
         eprintln!(
             "rfslam: warning: {} was built from fingerprints of RSS >= {} dBm ({} weighting); the config's {} dBm ({}) is used instead",
@@ -117,7 +117,7 @@ pub(super) fn run_localize(a: LocalizeArgs) -> Result<()> {
     use rayon::prelude::*;
     let placed: Vec<_> = (0..ds.users.len())
         .into_par_iter()
-        .map(|u| rfslam::localize::localize_user(u, &ds.users[u], &map, &config))
+        .map(|u| rfslam::stages::localize::localize_user(u, &ds.users[u], &map, &config))
         .collect();
     let mut drawn = Vec::new();
     for (log, placed) in ds.users.iter().zip(placed) {
@@ -151,12 +151,12 @@ pub(super) fn run_localize(a: LocalizeArgs) -> Result<()> {
                 p.theta.to_string(),
             ]);
         }
-        let errors = rfslam::localize::errors_at_ground_truth(track, &l.poses, log);
-        let e = rfslam::evaluate::ErrorStats::from_errors(&errors);
+        let errors = rfslam::stages::localize::errors_at_ground_truth(track, &l.poses, log);
+        let e = rfslam::stages::evaluate::ErrorStats::from_errors(&errors);
         if e.count > 0 {
             println!(
                 "{}: {} of {} nodes matched the map (PDR turned {:+.3} rad by the fit, margin {:.1} over any place {} m away); error at {} waypoints: mean {:.2}, median {:.2}, max {:.2} m",
-                log.name, l.matched, l.poses.len(), l.fit.rotation, l.fit.margin, rfslam::localize::AMBIGUITY_DISTANCE, e.count, e.mean, e.median, e.max
+                log.name, l.matched, l.poses.len(), l.fit.rotation, l.fit.margin, rfslam::stages::localize::AMBIGUITY_DISTANCE, e.count, e.mean, e.median, e.max
             );
         } else {
             println!(
@@ -166,20 +166,20 @@ pub(super) fn run_localize(a: LocalizeArgs) -> Result<()> {
                 l.poses.len(),
                 l.fit.rotation,
                 l.fit.margin,
-                rfslam::localize::AMBIGUITY_DISTANCE
+                rfslam::stages::localize::AMBIGUITY_DISTANCE
             );
         }
         drawn.push((log, w));
     }
     if let Some(out) = &a.out {
-        let csv = rfslam::output::csv_table(&["user", "t", "x", "y", "theta"], rows);
-        rfslam::output::write_file_atomically(out, csv.as_bytes())?;
+        let csv = rfslam::io::output::csv_table(&["user", "t", "x", "y", "theta"], rows);
+        rfslam::io::output::write_file_atomically(out, csv.as_bytes())?;
         println!("wrote {}", out.display());
     }
     if let Some(path) = &a.plot {
         let walks: Vec<_> = drawn.iter().map(|(log, w)| (*log, w)).collect();
-        let svg = rfslam::localize::placement_plot(&map, &walks).render();
-        rfslam::output::write_file_atomically(path, svg.as_bytes())?;
+        let svg = rfslam::stages::localize::placement_plot(&map, &walks).render();
+        rfslam::io::output::write_file_atomically(path, svg.as_bytes())?;
         println!("wrote {}", path.display());
     }
     Ok(())

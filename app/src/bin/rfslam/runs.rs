@@ -147,7 +147,7 @@ pub(super) struct SweepArgs {
 }
 
 pub(super) fn run_batch(a: BatchArgs) -> Result<ExitCode> {
-    use rfslam::batch::{self, Shard};
+    use rfslam::commands::batch::{self, Shard};
     let all = match &a.list {
         Some(l) => batch::read_list(l)?,
         None => batch::entries(&a.datasets),
@@ -162,7 +162,7 @@ pub(super) fn run_batch(a: BatchArgs) -> Result<ExitCode> {
         model: a
             .model
             .as_deref()
-            .map(rfslam::model::VarianceModel::load)
+            .map(rfslam::stages::model::VarianceModel::load)
             .transpose()?,
         jobs: a.jobs,
         resume: a.resume,
@@ -191,7 +191,7 @@ pub(super) fn run_batch(a: BatchArgs) -> Result<ExitCode> {
         outcome.skipped.len(),
         started.elapsed().as_secs_f64(),
         a.jobs,
-        rfslam::provenance::peak_memory().map_or("unknown".into(), |b| format!(
+        rfslam::pipeline::provenance::peak_memory().map_or("unknown".into(), |b| format!(
             "{:.1} MiB",
             b as f64 / 1048576.0
         ))
@@ -237,7 +237,7 @@ pub(super) fn run_batch(a: BatchArgs) -> Result<ExitCode> {
 }
 
 pub(super) fn run_summarize(a: SummarizeArgs) -> Result<ExitCode> {
-    use rfslam::batch;
+    use rfslam::commands::batch;
     if !a.out.is_dir() {
         return Err(Error::Invalid(format!(
             "{} is not a folder",
@@ -261,11 +261,11 @@ pub(super) fn run_summarize(a: SummarizeArgs) -> Result<ExitCode> {
 
 pub(super) fn run_pipeline(a: RunArgs) -> Result<()> {
     let config = a.pipeline.config()?;
-    rfslam::output::check_output_dir(&a.out)?;
+    rfslam::io::output::check_output_dir(&a.out)?;
     let model = a
         .model
         .as_deref()
-        .map(rfslam::model::VarianceModel::load)
+        .map(rfslam::stages::model::VarianceModel::load)
         .transpose()?;
     let read = std::time::Instant::now();
     let ds = open_dataset(&a.dataset, false)?;
@@ -339,14 +339,19 @@ pub(super) fn run_eval(a: EvalArgs) -> Result<()> {
             "--rpe-delta {d}: a distance must be positive"
         )));
     }
-    let Some(acc) = rfslam::evaluate::accuracy(&tracks, &estimate, &logs, align) else {
+    let Some(acc) = rfslam::stages::evaluate::accuracy(&tracks, &estimate, &logs, align) else {
         return Err(Error::Invalid(format!(
             "{}: no ground truth at the estimate's times",
             a.dataset.display()
         )));
     };
-    let relative =
-        rfslam::evaluate::relative::relative_errors(&tracks, &estimate, &logs, &acc, &a.rpe_delta);
+    let relative = rfslam::stages::evaluate::relative::relative_errors(
+        &tracks,
+        &estimate,
+        &logs,
+        &acc,
+        &a.rpe_delta,
+    );
     if a.json {
         let all = serde_json::json!({ "absolute": acc, "relative": relative });
         println!(
@@ -356,13 +361,13 @@ pub(super) fn run_eval(a: EvalArgs) -> Result<()> {
     } else {
         print!("{}", acc.table());
         println!("\nrelative pose error over travelled distances (evo's RPE, world frame):");
-        print!("{}", rfslam::evaluate::relative::table(&relative));
+        print!("{}", rfslam::stages::evaluate::relative::table(&relative));
     }
     Ok(())
 }
 
 pub(super) fn run_sweep(a: SweepArgs) -> Result<()> {
-    use rfslam::experiments::sweep::{self, Param};
+    use rfslam::commands::experiments::sweep::{self, Param};
     if a.param.len() != a.values.len() {
         return Err(Error::Options("give one --values per --param".into()));
     }
@@ -379,11 +384,11 @@ pub(super) fn run_sweep(a: SweepArgs) -> Result<()> {
         grid.push((Param::from_name(p)?, values));
     }
     let config = a.pipeline.config()?;
-    rfslam::output::check_output_dir(&a.out)?;
+    rfslam::io::output::check_output_dir(&a.out)?;
     let ds = open_dataset(&a.dataset, false)?;
     let rows = sweep::sweep(&ds, &config, &grid, std::io::stderr().is_terminal())?;
     let table = sweep::markdown(&rows);
-    rfslam::output::write_dir_atomically(&a.out, |dir| {
+    rfslam::io::output::write_dir_atomically(&a.out, |dir| {
         for (name, text) in [
             ("sweep.csv", sweep::csv(&rows)),
             ("sweep.md", table.clone()),

@@ -1,7 +1,7 @@
 //! `rfslam solve` and `rfslam compare`: pose graphs from files, on any backend.
 use clap::Args;
+use rfslam::commands::solve_report::SolveReport;
 use rfslam::error::{Error, Result};
-use rfslam::report::SolveReport;
 use rfslam_graph::optimizers::{self};
 use std::path::PathBuf;
 use std::time::Instant;
@@ -121,8 +121,9 @@ pub(super) fn run_solve(a: SolveArgs) -> Result<()> {
                         entries.map(|ij| c.as_ref().map_or(String::new(), |c| c[ij].to_string()));
                     std::iter::once(v.id.to_string()).chain(cells).collect()
                 });
-            let text = rfslam::output::csv_table(&["id", "xx", "xy", "xt", "yy", "yt", "tt"], rows);
-            rfslam::output::write_file_atomically(path, text.as_bytes())?;
+            let text =
+                rfslam::io::output::csv_table(&["id", "xx", "xy", "xt", "yy", "yt", "tt"], rows);
+            rfslam::io::output::write_file_atomically(path, text.as_bytes())?;
             Some(m.seconds)
         }
         None => None,
@@ -150,7 +151,7 @@ pub(super) fn run_solve(a: SolveArgs) -> Result<()> {
         let total = start.elapsed().as_secs_f64();
         let report = SolveReport::new(&a.file, sol.summary.clone(), load_seconds, total);
         let text = serde_json::to_string_pretty(&report).expect("report serialises");
-        rfslam::output::write_file_atomically(path, text.as_bytes())?;
+        rfslam::io::output::write_file_atomically(path, text.as_bytes())?;
     }
     Ok(())
 }
@@ -245,8 +246,8 @@ pub(super) fn run_compare(a: CompareArgs) -> Result<()> {
                 r.peak_mib.to_string(),
             ]
         });
-        let text = rfslam::output::csv_table(&header, records);
-        rfslam::output::write_file_atomically(csv, text.as_bytes())?;
+        let text = rfslam::io::output::csv_table(&header, records);
+        rfslam::io::output::write_file_atomically(csv, text.as_bytes())?;
     }
     Ok(())
 }

@@ -4,7 +4,7 @@ use super::{
 };
 use crate::dataset::Dataset;
 use crate::error::{Error, Result};
-use crate::output::write_dir_atomically;
+use crate::io::output::write_dir_atomically;
 use std::path::Path;
 
 fn csv_writer(path: &Path) -> Result<csv::Writer<std::fs::File>> {

@@ -1,0 +1,486 @@
+//! The summary of a batch folder (`summary.md`, `summary.csv`, `summary.svg`), rebuilt from the run
+//! folders and failure records found in it, whoever wrote them (`rfslam summarize OUT`, and `rfslam
+//! batch` at its end): a row per dataset with its figures or its error, and those of an expected list that
+//! are missing.
+use super::list::Entry;
+use crate::error::{Error, Result};
+use crate::pipeline::provenance::Provenance;
+use crate::stages::evaluate::ErrorStats;
+use serde::Deserialize;
+use std::fmt::Write as _;
+use std::path::{Path, PathBuf};
+
+/// What a run's `report.json` says, as much as the summary shows.
+#[derive(Clone, Debug, Default, PartialEq, Deserialize)]
+pub struct Figures {
+    /// The input the run read.
+    #[serde(default)]
+    pub dataset: String,
+    pub counts: Counts,
+    pub accuracy: Option<Accuracy>,
+    #[serde(default)]
+    pub loop_precision: Option<Vec<crate::stages::evaluate::loops::LoopPrecision>>,
+    pub placement: Option<Placed>,
+    #[serde(default)]
+    pub warnings: Vec<String>,
+    pub times: Times,
+    #[serde(default)]
+    pub provenance: Provenance,
+}
+
+/// The report's counts the summary shows.
+#[derive(Clone, Debug, Default, PartialEq, Deserialize)]
+pub struct Counts {
+    pub users: usize,
+    pub nodes: usize,
+    pub fingerprint_loops: usize,
+    pub turning_loops: usize,
+    pub chain_links: usize,
+    pub localized_walks: usize,
+}
+
+/// The accuracy rows the summary shows: the estimate, the raw odometry (as measured when the compass
+/// was snapped) and the per-walk oracle.
+#[derive(Clone, Debug, Default, PartialEq, Deserialize)]
+pub struct Accuracy {
+    pub estimate: ErrorStats,
+    pub odometry: ErrorStats,
+    pub odometry_measured_headings: Option<ErrorStats>,
+    pub odometry_oracle_translation: ErrorStats,
+}
+
+impl Accuracy {
+    /// The raw dead reckoning, compass as measured.
+    pub fn raw(&self) -> &ErrorStats {
+        self.odometry_measured_headings
+            .as_ref()
+            .unwrap_or(&self.odometry)
+    }
+}
+
+/// Under unknown starts: the walks' offsets (`null`: unplaced).
+#[derive(Clone, Debug, Default, PartialEq, Deserialize)]
+pub struct Placed {
+    pub offsets: Vec<Option<[f64; 2]>>,
+}
+
+/// The pipeline's seconds.
+#[derive(Clone, Debug, Default, PartialEq, Deserialize)]
+pub struct Times {
+    pub total: f64,
+}
+
+/// A failure record, `OUT/NAME.failed.json`.
+#[derive(Clone, Debug, Default, PartialEq, serde::Serialize, Deserialize)]
+pub struct Failure {
+    pub name: String,
+    pub input: String,
+    pub error: String,
+    pub provenance: Provenance,
+}
+
+/// How a dataset of the batch stands.
+#[derive(Clone, Debug, PartialEq)]
+pub enum Status {
+    Done(Box<Figures>),
+    Failed(Box<Failure>),
+    /// Expected (in the list) but neither done nor failed: not run yet, or in flight, or killed.
+    Missing,
+}
+
+/// One dataset's line of the summary.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Row {
+    pub name: String,
+    pub input: String,
+    pub status: Status,
+}
+
+fn read_json<T: serde::de::DeserializeOwned>(path: &Path) -> Result<T> {
+    let text = std::fs::read_to_string(path).map_err(|e| Error::io(path, e))?;
+    serde_json::from_str(&text).map_err(|e| Error::parse(path, e.line(), e.to_string()))
+}
+
+/// The rows of `out`: every run folder (`NAME/report.json`) and failure record found, and with
+/// `expected` the datasets of that list missing, in the list's order (else by name).
+pub fn collect(out: &Path, expected: Option<&[Entry]>) -> Result<Vec<Row>> {
+    let mut found: std::collections::BTreeMap<String, Row> = Default::default();
+    for e in std::fs::read_dir(out).map_err(|e| Error::io(out, e))? {
+        let p = e.map_err(|e| Error::io(out, e))?.path();
+        let file = p
+            .file_name()
+            .map(|n| n.to_string_lossy().into_owned())
+            .unwrap_or_default();
+        if file.starts_with('.') {
+            continue;
+        }
+        if p.is_dir() && p.join("report.json").is_file() {
+            let f: Figures = read_json(&p.join("report.json"))?;
+            found.insert(
+                file.clone(),
+                Row {
+                    name: file,
+                    input: f.dataset.clone(),
+                    status: Status::Done(Box::new(f)),
+                },
+            );
+        } else if let Some(name) = file.strip_suffix(".failed.json") {
+            let f: Failure = read_json(&p)?;
+            // A later success supersedes a failure record (it is removed on commit).
+            found.entry(name.to_string()).or_insert(Row {
+                name: name.to_string(),
+                input: f.input.clone(),
+                status: Status::Failed(Box::new(f)),
+            });
+        }
+    }
+    let mut rows = Vec::new();
+    for e in expected.unwrap_or_default() {
+        let mut r = found.remove(&e.name).unwrap_or(Row {
+            name: e.name.clone(),
+            input: String::new(),
+            status: Status::Missing,
+        });
+        r.input = e.input.display().to_string();
+        rows.push(r);
+    }
+    rows.extend(found.into_values());
+    Ok(rows)
+}
+
+/// Writes `summary.md`, `summary.csv` and `summary.svg` into `out`, each whole.
+pub fn write(out: &Path, rows: &[Row]) -> Result<()> {
+    for (name, text) in [
+        ("summary.md", markdown(rows)),
+        ("summary.csv", csv(rows)),
+        ("summary.svg", plot(rows)),
+    ] {
+        crate::io::output::write_file_atomically(&out.join(name), text.as_bytes())?;
+    }
+    Ok(())
+}
+
+fn pct(v: f64) -> String {
+    format!("{:.1}", 100.0 * v)
+}
+
+/// The summary as a markdown table.
+pub fn markdown(rows: &[Row]) -> String {
+    let mut s = String::from(
+        "| dataset | status | walks | nodes | loops (fingerprint / turning) | chain links | walks localised | walks placed | C-SLAM-RF median / RMSE (m) | raw PDR median / RMSE (m) | per-walk oracle median / RMSE (m) | RMSE below raw | loops within 3 / 5 / 10 m (%) | loops inside own 95 % ellipse (%) | seconds |\n|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|\n",
+    );
+    for r in rows {
+        match &r.status {
+            Status::Done(f) => {
+                let acc = |e: &ErrorStats| format!("{:.2} / {:.2}", e.median, e.rmse);
+                let (est, raw, oracle, gain) = match &f.accuracy {
+                    Some(a) => (
+                        acc(&a.estimate),
+                        acc(a.raw()),
+                        acc(&a.odometry_oracle_translation),
+                        format!("{:.1} %", 100.0 * (1.0 - a.estimate.rmse / a.raw().rmse)),
+                    ),
+                    None => (
+                        "no ground truth".into(),
+                        String::new(),
+                        String::new(),
+                        String::new(),
+                    ),
+                };
+                let (lp, inside) = match f.loop_precision.as_ref().and_then(|p| p.first()) {
+                    Some(p) if p.scored > 0 => (
+                        format!(
+                            "{} / {} / {}",
+                            pct(p.within_3m),
+                            pct(p.within_5m),
+                            pct(p.within_10m)
+                        ),
+                        pct(p.inside_own_95),
+                    ),
+                    _ => (String::new(), String::new()),
+                };
+                let c = &f.counts;
+                let placed = f.placement.as_ref().map_or(String::new(), |p| {
+                    format!(
+                        "{} of {}",
+                        p.offsets.iter().flatten().count(),
+                        p.offsets.len()
+                    )
+                });
+                let warned = match f.warnings.len() {
+                    0 => String::new(),
+                    1 => " (1 warning)".into(),
+                    n => format!(" ({n} warnings)"),
+                };
+                let _ = writeln!(
+                    s,
+                    "| {} | ok{warned} | {} | {} | {} / {} | {} | {} | {placed} | {est} | {raw} | {oracle} | {gain} | {lp} | {inside} | {:.2} |",
+                    r.name, c.users, c.nodes, c.fingerprint_loops, c.turning_loops, c.chain_links,
+                    c.localized_walks, f.times.total
+                );
+            }
+            Status::Failed(f) => {
+                let _ = writeln!(
+                    s,
+                    "| {} | failed: {} |{}",
+                    r.name,
+                    f.error.replace('|', "\\|"),
+                    " |".repeat(13)
+                );
+            }
+            Status::Missing => {
+                let _ = writeln!(
+                    s,
+                    "| {} | missing (not run, in flight or killed) |{}",
+                    r.name,
+                    " |".repeat(13)
+                );
+            }
+        }
+    }
+    let count = |f: fn(&Status) -> bool| rows.iter().filter(|r| f(&r.status)).count();
+    let _ = writeln!(
+        s,
+        "\n{} done, {} failed, {} missing.",
+        count(|s| matches!(s, Status::Done(_))),
+        count(|s| matches!(s, Status::Failed(_))),
+        count(|s| matches!(s, Status::Missing))
+    );
+    s
+}
+
+/// The datasets' RMSE beside their raw PDR's and the per-walk oracle's (those with ground truth).
+pub fn plot(rows: &[Row]) -> String {
+    let measured: Vec<(&str, &Accuracy)> = rows
+        .iter()
+        .filter_map(|r| match &r.status {
+            Status::Done(f) => f.accuracy.as_ref().map(|a| (r.name.as_str(), a)),
+            _ => None,
+        })
+        .collect();
+    crate::plot::BarPlot {
+        title: "position error per dataset (RMSE)".into(),
+        x_label: "RMSE (m)".into(),
+        categories: measured.iter().map(|m| m.0.to_string()).collect(),
+        series: vec![
+            (
+                "C-SLAM-RF".into(),
+                "#1f77b4".into(),
+                measured.iter().map(|m| m.1.estimate.rmse).collect(),
+            ),
+            (
+                "raw PDR".into(),
+                "#7f7f7f".into(),
+                measured.iter().map(|m| m.1.raw().rmse).collect(),
+            ),
+            (
+                "per-walk oracle".into(),
+                "#2ca02c".into(),
+                measured
+                    .iter()
+                    .map(|m| m.1.odometry_oracle_translation.rmse)
+                    .collect(),
+            ),
+        ],
+    }
+    .render()
+}
+
+/// The summary CSV's columns.
+pub const CSV_HEADER: [&str; 35] = [
+    "dataset",
+    "input",
+    "status",
+    "error",
+    "walks",
+    "nodes",
+    "fingerprint_loops",
+    "turning_loops",
+    "chain_links",
+    "walks_localized",
+    "walks_placed",
+    "walks_placeable",
+    "estimate_median",
+    "estimate_rmse",
+    "raw_median",
+    "raw_rmse",
+    "oracle_median",
+    "oracle_rmse",
+    "loops_scored",
+    "loops_within_3m",
+    "loops_within_5m",
+    "loops_within_10m",
+    "loops_median_m",
+    "loops_inside_own_95",
+    "seconds",
+    "warnings",
+    "version",
+    "git_commit",
+    "config_hash",
+    "options_hash",
+    "input_fingerprint",
+    "backend",
+    "host",
+    "started_at",
+    "finished_at",
+];
+
+fn provenance_fields(p: &Provenance) -> [String; 9] {
+    [
+        p.version.clone(),
+        p.git_commit.clone(),
+        p.config_hash.clone(),
+        p.options_hash.clone(),
+        p.input_fingerprint.clone(),
+        p.backend.clone(),
+        p.host.clone(),
+        p.started_at.clone(),
+        p.finished_at.clone(),
+    ]
+}
+
+/// The summary as CSV, one row per dataset (empty fields where a figure does not apply).
+pub fn csv(rows: &[Row]) -> String {
+    let records = rows.iter().map(|r| {
+        let mut rec: Vec<String> = vec![r.name.clone(), r.input.clone()];
+        match &r.status {
+            Status::Done(f) => {
+                let c = &f.counts;
+                rec.extend(["ok".into(), String::new()]);
+                rec.extend(
+                    [
+                        c.users,
+                        c.nodes,
+                        c.fingerprint_loops,
+                        c.turning_loops,
+                        c.chain_links,
+                        c.localized_walks,
+                    ]
+                    .map(|v| v.to_string()),
+                );
+                match &f.placement {
+                    Some(p) => rec.extend([
+                        p.offsets.iter().flatten().count().to_string(),
+                        p.offsets.len().to_string(),
+                    ]),
+                    None => rec.extend([String::new(), String::new()]),
+                }
+                match &f.accuracy {
+                    Some(a) => {
+                        for e in [&a.estimate, a.raw(), &a.odometry_oracle_translation] {
+                            rec.extend([e.median.to_string(), e.rmse.to_string()]);
+                        }
+                    }
+                    None => rec.extend(std::iter::repeat_n(String::new(), 6)),
+                }
+                match f.loop_precision.as_ref().and_then(|p| p.first()) {
+                    Some(p) => rec.extend([
+                        p.scored.to_string(),
+                        p.within_3m.to_string(),
+                        p.within_5m.to_string(),
+                        p.within_10m.to_string(),
+                        p.median.to_string(),
+                        p.inside_own_95.to_string(),
+                    ]),
+                    None => rec.extend(std::iter::repeat_n(String::new(), 6)),
+                }
+                rec.extend([f.times.total.to_string(), f.warnings.len().to_string()]);
+                rec.extend(provenance_fields(&f.provenance));
+            }
+            Status::Failed(f) => {
+                rec.extend(["failed".into(), f.error.clone()]);
+                rec.resize(CSV_HEADER.len() - 9, String::new());
+                rec.extend(provenance_fields(&f.provenance));
+            }
+            Status::Missing => {
+                rec.push("missing".into());
+                rec.resize(CSV_HEADER.len(), String::new());
+            }
+        }
+        rec
+    });
+    crate::io::output::csv_table(&CSV_HEADER, records)
+}
+
+/// Every entry of `list` in `out` that is not done, and why (for the end of a batch).
+pub fn not_done(rows: &[Row]) -> Vec<(String, String)> {
+    rows.iter()
+        .filter_map(|r| match &r.status {
+            Status::Done(_) => None,
+            Status::Failed(f) => Some((r.name.clone(), format!("failed: {}", f.error))),
+            Status::Missing => Some((r.name.clone(), "missing".into())),
+        })
+        .collect()
+}
+
+/// Where a run folder of `out` is.
+pub fn run_dir(out: &Path, name: &str) -> PathBuf {
+    out.join(name)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn rows_come_from_the_folders_found_and_the_list_names_the_missing() {
+        let dir = std::env::temp_dir().join(format!("rfslam-summary-{}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&dir);
+        std::fs::create_dir_all(dir.join("a")).unwrap();
+        std::fs::write(
+            dir.join("a/report.json"),
+            r#"{"counts": {"users": 3, "nodes": 40, "fingerprint_loops": 9, "turning_loops": 1, "chain_links": 2, "localized_walks": 0},
+               "accuracy": {"estimate": {"count": 5, "mean": 2, "std": 1, "median": 1.5, "p90": 3, "max": 4, "rmse": 2.5},
+                            "odometry": {"count": 5, "mean": 3, "std": 1, "median": 2.5, "p90": 4, "max": 6, "rmse": 3.5},
+                            "odometry_measured_headings": null,
+                            "odometry_oracle_translation": {"count": 5, "mean": 1, "std": 1, "median": 1.0, "p90": 2, "max": 3, "rmse": 1.2}},
+               "warnings": ["w"], "times": {"total": 0.5},
+               "provenance": {"version": "0.1.0", "git_commit": "", "config_hash": "c", "options_hash": "o",
+                              "input_fingerprint": "i", "backend": "rust", "host": "h", "started_at": "s", "finished_at": "f"}}"#,
+        )
+        .unwrap();
+        std::fs::write(
+            dir.join("b.failed.json"),
+            r#"{"name": "b", "input": "in/b", "error": "no walk | files", "provenance": {"version": "0.1.0", "git_commit": "", "config_hash": "", "options_hash": "o", "input_fingerprint": "", "backend": "rust", "host": "h", "started_at": "s", "finished_at": "f"}}"#,
+        )
+        .unwrap();
+        std::fs::create_dir_all(dir.join(".c.partial")).unwrap();
+        let list: Vec<Entry> = ["a", "b", "c"]
+            .iter()
+            .map(|n| Entry {
+                name: n.to_string(),
+                input: PathBuf::from(format!("in/{n}")),
+            })
+            .collect();
+        let rows = collect(&dir, Some(&list)).unwrap();
+        assert_eq!(rows.len(), 3);
+        assert!(matches!(rows[0].status, Status::Done(_)));
+        assert!(matches!(rows[1].status, Status::Failed(_)));
+        assert_eq!(rows[2].status, Status::Missing);
+        let md = markdown(&rows);
+        let bars: Vec<usize> = md
+            .lines()
+            .filter(|l| l.starts_with('|'))
+            .map(|l| l.matches('|').count() - l.matches("\\|").count())
+            .collect();
+        assert!(bars.iter().all(|&n| n == bars[0]), "{md}");
+        assert!(
+            md.contains("| 1.50 / 2.50 | 2.50 / 3.50 | 1.00 / 1.20 | 28.6 % |"),
+            "{md}"
+        );
+        assert!(md.contains("1 done, 1 failed, 1 missing."), "{md}");
+        let text = csv(&rows);
+        let mut r = csv::Reader::from_reader(text.as_bytes());
+        let header = r.headers().unwrap().clone();
+        let records: Vec<csv::StringRecord> = r.records().map(|x| x.unwrap()).collect();
+        assert!(records.iter().all(|x| x.len() == header.len()));
+        let col = |name: &str| header.iter().position(|h| h == name).unwrap();
+        assert_eq!(&records[0][col("chain_links")], "2");
+        assert_eq!(&records[0][col("oracle_rmse")], "1.2");
+        assert_eq!(&records[0][col("host")], "h");
+        assert_eq!(&records[1][col("error")], "no walk | files");
+        assert_eq!(&records[2][col("status")], "missing");
+        assert_eq!(not_done(&rows).len(), 2);
+        std::fs::remove_dir_all(&dir).unwrap();
+    }
+}

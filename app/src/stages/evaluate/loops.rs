@@ -1,0 +1,205 @@
+//! How right the loops are, where there is ground truth: each kept loop's two nodes are put at the ground
+//! truth interpolated at their times, and the distance between them is the loop's error (a loop claims
+//! zero). Per loop kind and for all loops: the share within 3, 5 and 10 m, the median, the same shares
+//! weighted by each edge's information in the graph, how many loops lie inside their own 95 % ellipse
+//! (`d^2 <= 5.991 v` for the loop's own per-axis variance `v`), and how many walks a loop within 5 m
+//! joins.
+use super::{ground_truth_at, quantile};
+use crate::dataset::UserLog;
+use crate::stages::loops::{LoopEdge, LoopKind};
+use crate::stages::motion::Track;
+use serde::Serialize;
+
+/// chi2 with 2 degrees of freedom at 0.95.
+const CHI2_2_95: f64 = 5.991;
+
+/// The precision of one set of loops.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, serde::Deserialize)]
+pub struct LoopPrecision {
+    /// `fingerprint`, `turning` or `all`.
+    pub kind: String,
+    pub loops: usize,
+    /// Those with ground truth at both ends.
+    pub scored: usize,
+    pub within_3m: f64,
+    pub within_5m: f64,
+    pub within_10m: f64,
+    /// Median truth distance between the two ends, m (0 when none is scored).
+    pub median: f64,
+    /// The shares weighted by each loop's information in the graph (`1 / graph variance`).
+    pub weighted_within_3m: f64,
+    pub weighted_within_5m: f64,
+    /// Share of loops whose truth distance lies inside their own 95 % ellipse.
+    pub inside_own_95: f64,
+    /// Share of the walks with ground truth that a loop within 5 m joins (as either end).
+    pub walks_joined_5m: f64,
+}
+
+/// Each loop's two ends at the ground truth interpolated at their times (`None` where a walk has none).
+pub fn truth_ends(
+    loops: &[LoopEdge],
+    tracks: &[Track],
+    logs: &[&UserLog],
+) -> Vec<Option<([f64; 2], [f64; 2])>> {
+    let at = |track: usize, node: usize| {
+        ground_truth_at(&logs[track].ground_truth, tracks[track].nodes[node].t)
+    };
+    loops
+        .iter()
+        .map(|l| Some((at(l.a.track, l.a.node)?, at(l.b.track, l.b.node)?)))
+        .collect()
+}
+
+/// The precision of `loops` on `tracks` (one log each), per kind and for all; `None` without ground truth.
+pub fn loop_precision(
+    loops: &[LoopEdge],
+    tracks: &[Track],
+    logs: &[&UserLog],
+) -> Option<Vec<LoopPrecision>> {
+    let with_truth = logs.iter().filter(|l| !l.ground_truth.is_empty()).count();
+    if with_truth == 0 {
+        return None;
+    }
+    let scored: Vec<(&LoopEdge, f64)> = loops
+        .iter()
+        .zip(truth_ends(loops, tracks, logs))
+        .filter_map(|(l, ends)| {
+            let (a, b) = ends?;
+            Some((l, (a[0] - b[0]).hypot(a[1] - b[1])))
+        })
+        .collect();
+    let of = |kind: &str, pick: &dyn Fn(&LoopEdge) -> bool| {
+        let n = loops.iter().filter(|l| pick(l)).count();
+        let mine: Vec<&(&LoopEdge, f64)> = scored.iter().filter(|(l, _)| pick(l)).collect();
+        let share =
+            |m: f64| mine.iter().filter(|(_, d)| *d <= m).count() as f64 / mine.len().max(1) as f64;
+        let total_info: f64 = mine.iter().map(|(l, _)| 1.0 / l.graph_variance()).sum();
+        let weighted = |m: f64| {
+            mine.iter()
+                .filter(|(_, d)| *d <= m)
+                .map(|(l, _)| 1.0 / l.graph_variance())
+                .sum::<f64>()
+                / total_info.max(f64::MIN_POSITIVE)
+        };
+        let mut d: Vec<f64> = mine.iter().map(|(_, d)| *d).collect();
+        d.sort_by(f64::total_cmp);
+        let mut joined: Vec<usize> = mine
+            .iter()
+            .filter(|(_, d)| *d <= 5.0)
+            .flat_map(|(l, _)| [l.a.track, l.b.track])
+            .collect();
+        joined.sort_unstable();
+        joined.dedup();
+        LoopPrecision {
+            kind: kind.into(),
+            loops: n,
+            scored: mine.len(),
+            within_3m: share(3.0),
+            within_5m: share(5.0),
+            within_10m: share(10.0),
+            median: if d.is_empty() {
+                f64::NAN
+            } else {
+                quantile(&d, 0.5)
+            },
+            weighted_within_3m: weighted(3.0),
+            weighted_within_5m: weighted(5.0),
+            inside_own_95: mine
+                .iter()
+                .filter(|(l, d)| d * d <= CHI2_2_95 * l.xy_variance)
+                .count() as f64
+                / mine.len().max(1) as f64,
+            walks_joined_5m: joined.len() as f64 / with_truth as f64,
+        }
+    };
+    let mut out = vec![of("all", &|_| true)];
+    for (kind, name) in [
+        (LoopKind::Fingerprint, "fingerprint"),
+        (LoopKind::Turning, "turning"),
+    ] {
+        if loops.iter().any(|l| l.kind == kind) {
+            out.push(of(name, &|l: &LoopEdge| l.kind == kind));
+        }
+    }
+    Some(out)
+}
+
+/// A markdown table of the rows.
+pub fn table(rows: &[LoopPrecision]) -> String {
+    let mut s = String::from(
+        "| loops | kept | scored | within 3 m | within 5 m | within 10 m | median (m) | within 5 m, by information | inside own 95 % ellipse | walks joined within 5 m |\n|---|---|---|---|---|---|---|---|---|---|\n",
+    );
+    for r in rows {
+        s += &format!(
+            "| {} | {} | {} | {:.1} % | {:.1} % | {:.1} % | {:.2} | {:.1} % | {:.1} % | {:.1} % |\n",
+            r.kind,
+            r.loops,
+            r.scored,
+            100.0 * r.within_3m,
+            100.0 * r.within_5m,
+            100.0 * r.within_10m,
+            r.median,
+            100.0 * r.weighted_within_5m,
+            100.0 * r.inside_own_95,
+            100.0 * r.walks_joined_5m
+        );
+    }
+    s
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::dataset::GroundTruth;
+    use crate::stages::loops::test_support::track;
+    use crate::stages::loops::NodeRef;
+
+    #[test]
+    fn loops_are_scored_at_the_truth_of_both_ends() {
+        // Two walks along y = 0 and y = 4 (truth), odometry the same; loops at 0, 4 and 12 m apart.
+        let tracks = vec![
+            track(&[(0.0, 0.0, 0.0), (10.0, 0.0, 0.0)]),
+            track(&[(0.0, 4.0, 0.0), (10.0, 4.0, 0.0)]),
+        ];
+        let truth = |y: f64| UserLog {
+            ground_truth: vec![
+                GroundTruth { t: 0.0, x: 0.0, y },
+                GroundTruth { t: 1.0, x: 10.0, y },
+            ],
+            ..Default::default()
+        };
+        let logs = [truth(0.0), truth(4.0)];
+        let refs: Vec<&UserLog> = logs.iter().collect();
+        let edge = |a: (usize, usize), b: (usize, usize), v: f64| LoopEdge {
+            a: NodeRef {
+                track: a.0,
+                node: a.1,
+            },
+            b: NodeRef {
+                track: b.0,
+                node: b.1,
+            },
+            kind: LoopKind::Fingerprint,
+            similarity: 0.9,
+            xy_variance: v,
+            share: 1.0,
+            fitness: None,
+        };
+        // 0 m (inside any ellipse), 4 m (inside at v = 4: 16 <= 23.96), sqrt(116) = 10.8 m (outside).
+        let loops = [
+            edge((0, 0), (0, 1), 1.0),
+            edge((0, 0), (1, 0), 4.0),
+            edge((0, 1), (1, 0), 1.0),
+        ];
+        let p = &loop_precision(&loops, &tracks, &refs).unwrap()[0];
+        assert_eq!((p.loops, p.scored), (3, 3));
+        // The first is a same-walk loop 10 m apart in truth.
+        assert!((p.within_5m - 1.0 / 3.0).abs() < 1e-12, "{p:?}");
+        assert!((p.within_10m - 2.0 / 3.0).abs() < 1e-12);
+        assert!((p.median - 10.0).abs() < 1e-12);
+        assert!((p.inside_own_95 - 1.0 / 3.0).abs() < 1e-12);
+        // By information: 1/4 of (1 + 1/4 + 1).
+        assert!((p.weighted_within_5m - 0.25 / 2.25).abs() < 1e-12);
+        assert_eq!(p.walks_joined_5m, 1.0);
+    }
+}

@@ -1,0 +1,97 @@
+//! How the walks overlap in truth: the bound on how many walks one frame can hold (evaluation only).
+use super::ground_truth_at;
+use crate::dataset::UserLog;
+use crate::stages::motion::Track;
+use serde::Serialize;
+
+/// How the walks overlap according to the ground truth (evaluation only, never used for estimation): two
+/// walks overlap where at least `min_nodes` of one's nodes come within `radius` of the other's; the groups
+/// are the connected sets of overlapping walks. A placement from WiFi links walks through places they share,
+/// so the largest group bounds how many walks one frame can hold at that precision.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct Overlap {
+    pub radius: f64,
+    pub min_nodes: usize,
+    /// Walks with ground truth at two nodes or more.
+    pub walks: usize,
+    /// Group sizes, largest first.
+    pub groups: Vec<usize>,
+}
+
+impl Overlap {
+    pub fn largest(&self) -> usize {
+        self.groups.first().copied().unwrap_or(0)
+    }
+}
+
+/// The ground-truth overlap groups of `tracks` (`logs[k]` is `tracks[k]`'s log); `None` when fewer than two
+/// walks have ground truth.
+pub fn overlap_groups(
+    tracks: &[Track],
+    logs: &[&UserLog],
+    radius: f64,
+    min_nodes: usize,
+) -> Option<Overlap> {
+    use kiddo::{ImmutableKdTree, SquaredEuclidean};
+    let mut points = Vec::new();
+    let mut owner = Vec::new();
+    let mut with_truth = Vec::new();
+    for (k, (tr, log)) in tracks.iter().zip(logs).enumerate() {
+        let at: Vec<[f64; 2]> = tr
+            .nodes
+            .iter()
+            .filter_map(|n| ground_truth_at(&log.ground_truth, n.t))
+            .collect();
+        if at.len() >= 2 {
+            with_truth.push(k);
+            owner.extend(std::iter::repeat_n(k, at.len()));
+            points.extend(at);
+        }
+    }
+    if with_truth.len() < 2 {
+        return None;
+    }
+    let tree: ImmutableKdTree<f64, 2> = ImmutableKdTree::new_from_slice(&points);
+    // Per ordered pair of walks, the nodes of the first near the second.
+    let mut near: std::collections::BTreeMap<(usize, usize), usize> = Default::default();
+    for (i, p) in points.iter().enumerate() {
+        let mut others: Vec<usize> = tree
+            .within_unsorted::<SquaredEuclidean>(p, radius * radius)
+            .iter()
+            .map(|nb| owner[nb.item as usize])
+            .filter(|&w| w != owner[i])
+            .collect();
+        others.sort_unstable();
+        others.dedup();
+        for w in others {
+            *near.entry((owner[i], w)).or_default() += 1;
+        }
+    }
+    let mut root: Vec<usize> = (0..tracks.len()).collect();
+    fn find(root: &mut [usize], mut x: usize) -> usize {
+        while root[x] != x {
+            root[x] = root[root[x]];
+            x = root[x];
+        }
+        x
+    }
+    for (&(a, b), &count) in &near {
+        if count >= min_nodes {
+            let (ra, rb) = (find(&mut root, a), find(&mut root, b));
+            root[ra.max(rb)] = ra.min(rb);
+        }
+    }
+    let mut size = vec![0usize; tracks.len()];
+    for &k in &with_truth {
+        let r = find(&mut root, k);
+        size[r] += 1;
+    }
+    let mut groups: Vec<usize> = size.into_iter().filter(|&s| s > 0).collect();
+    groups.sort_unstable_by(|a, b| b.cmp(a));
+    Some(Overlap {
+        radius,
+        min_nodes,
+        walks: with_truth.len(),
+        groups,
+    })
+}

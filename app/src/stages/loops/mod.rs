@@ -1,0 +1,121 @@
+//! Loop closures (the paper's "Finding Loop Closure Candidates" and the loop edges).
+//! - [`index`]: the paper's candidates, fingerprint pairs within and across users gated by odometric
+//!   distance (50 m) and heading difference (0.3 rad), similar to at least theta_s, found through an
+//!   inverted index;
+//! - [`consensus`]: beyond the paper, for walks anchored apart: candidates within a few metres of each
+//!   other in the anchored dead reckoning, kept where a walk pair's matches agree on one offset;
+//! - [`classify`]: each candidate becomes a turning loop (both poses at detected turns whose segments match
+//!   by ICP, xy variance 5.0) or a fingerprint loop (xy variance from var(d|s)). Both have a zero
+//!   transform and orientation variance 1000.
+pub mod classify;
+pub mod consensus;
+pub mod index;
+
+pub use classify::{classify, detect_turns, share_pair_information};
+pub use consensus::{consensus_candidates, smoothed};
+pub use index::{find_candidates, nearest_of_other_tracks};
+
+use crate::stages::motion::Track;
+use rfslam_graph::variables::Pose2;
+use serde::Serialize;
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord, Hash, Serialize)]
+pub struct NodeRef {
+    pub track: usize,
+    pub node: usize,
+}
+
+/// A pair similar enough to be a loop.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize)]
+pub struct LoopCandidate {
+    pub a: NodeRef,
+    pub b: NodeRef,
+    pub similarity: f64,
+}
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum LoopKind {
+    Fingerprint,
+    Turning,
+}
+
+/// A loop edge: zero transform between `a` and `b` with the given position variance.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize)]
+pub struct LoopEdge {
+    pub a: NodeRef,
+    pub b: NodeRef,
+    pub kind: LoopKind,
+    pub similarity: f64,
+    /// Its own position variance, per axis, m^2: what it says of its error.
+    pub xy_variance: f64,
+    /// The factor (1 or more) the graph multiplies that variance by, when the loops of one pair of walks
+    /// share their information (`loops.pair_cap`): their errors are one error, not many.
+    pub share: f64,
+    /// ICP fitness, when the pair was matched as a turn.
+    pub fitness: Option<f64>,
+}
+
+impl LoopEdge {
+    /// The position variance the graph gives it: its own, shared with its pair's other loops.
+    pub fn graph_variance(&self) -> f64 {
+        self.xy_variance * self.share
+    }
+}
+
+/// All nodes of all tracks in one flat list, with what the gates need.
+pub(crate) struct Flat {
+    pub refs: Vec<NodeRef>,
+    pub pose: Vec<Pose2>,
+    pub distance: Vec<f64>,
+}
+
+impl Flat {
+    pub fn new(tracks: &[Track]) -> Self {
+        let mut f = Flat {
+            refs: Vec::new(),
+            pose: Vec::new(),
+            distance: Vec::new(),
+        };
+        for (t, tr) in tracks.iter().enumerate() {
+            for (k, n) in tr.nodes.iter().enumerate() {
+                f.refs.push(NodeRef { track: t, node: k });
+                f.pose.push(n.pose);
+                f.distance.push(n.distance);
+            }
+        }
+        f
+    }
+}
+
+#[cfg(test)]
+pub(crate) mod test_support {
+    use crate::stages::fingerprints::Fingerprint;
+    use crate::stages::motion::{Node, Track};
+    use rfslam_graph::variables::Pose2;
+
+    pub(crate) fn track(points: &[(f64, f64, f64)]) -> Track {
+        let mut d = 0.0;
+        let mut nodes = Vec::new();
+        for (k, &(x, y, th)) in points.iter().enumerate() {
+            if k > 0 {
+                let (px, py, _) = points[k - 1];
+                d += ((x - px).powi(2) + (y - py).powi(2)).sqrt();
+            }
+            nodes.push(Node {
+                t: k as f64,
+                scan: k,
+                pose: Pose2::new(x, y, th),
+                distance: d,
+            });
+        }
+        Track {
+            nodes,
+            ..Default::default()
+        }
+    }
+
+    pub(crate) fn fp(ids: &[u32]) -> Fingerprint {
+        Fingerprint::new(ids.to_vec(), ids.iter().map(|_| -60.0).collect())
+    }
+}
