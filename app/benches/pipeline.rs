@@ -64,7 +64,15 @@ fn benches(c: &mut Criterion) {
     g.throughput(Throughput::Elements(flat.len() as u64));
     let cfg = Config::default();
     g.bench_function("candidates_paper_size", |b| {
-        b.iter(|| find_candidates(&tracks, &fps, &cfg.loops).len())
+        b.iter(|| {
+            find_candidates(
+                &tracks,
+                &fps,
+                &cfg.loops.paper,
+                cfg.loops.min_travel_same_track,
+            )
+            .len()
+        })
     });
     let ds = simulate(&paper_size());
     for source in [MotionSource::Tango, MotionSource::Step] {
@@ -180,7 +188,15 @@ fn benches(c: &mut Criterion) {
     let n: usize = fps.iter().map(|f| f.len()).sum();
     g.throughput(Throughput::Elements(n as u64));
     g.bench_function("candidates_crowd_100k", |b| {
-        b.iter(|| find_candidates(&tracks, &fps, &cfg.loops).len())
+        b.iter(|| {
+            find_candidates(
+                &tracks,
+                &fps,
+                &cfg.loops.paper,
+                cfg.loops.min_travel_same_track,
+            )
+            .len()
+        })
     });
     // The whole crowd (Tango-like, Rust backend): ~25 s a run, so the fewest samples criterion allows.
     let crowd = simulate(&SimConfig {

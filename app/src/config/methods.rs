@@ -1,20 +1,24 @@
 //! The configuration's sections for the methods beyond the paper: walk chains, frame alignment, the walk
 //! refit and localisation on a radio map.
+use documented::DocumentedFields;
 use serde::{Deserialize, Serialize};
 
-/// Walk chains (beyond the paper, `src/chain.rs`): which of one phone's consecutive walks are linked,
+/// Walk chains (beyond the paper, `crate::stages::chain`): which of one phone's consecutive walks are linked,
 /// and how loosely. Defaults: on under anchored starts, off otherwise; a pause of 30 s at most; a
 /// standard deviation of 1 m plus 0.5 m per second of pause.
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize, DocumentedFields)]
 #[serde(deny_unknown_fields, default)]
 pub struct ChainConfig {
-    /// `None`: the start protocol's default (`Config::for_protocol`).
+    /// Anchored starts: link each phone's walks recorded back to back, the end of one to the start
+    /// of the next (beyond the paper: pins a walk's turn and stretch about its anchor; walks need
+    /// their phone, from ILC headers or user.toml; a phone whose walks overlap in time is not
+    /// chained; the links take no robust loss: they come from clocks, not WiFi).
     pub enabled: Option<bool>,
-    /// The longest pause (last node of one walk to the first node of the next), s.
+    /// Chain: walks at most this long apart (last node to first node) are linked, s.
     pub max_gap: f64,
-    /// Standard deviation of the link's position at no pause, m.
+    /// Chain: standard deviation of a link's position at no pause, m.
     pub sigma: f64,
-    /// And its growth per second of pause, m/s.
+    /// Chain: and its growth per second of pause (the walker may have moved), m/s.
     pub speed: f64,
 }
 
@@ -36,19 +40,22 @@ impl Default for ChainConfig {
     }
 }
 
-/// Frame alignment under the common start (beyond the paper, `src/frames.rs`): which WiFi matches vote
+/// Frame alignment under the common start (beyond the paper, `crate::stages::frames`): which WiFi matches vote
 /// for the yaw between two Tango-style tracks' frames, and how many distinct nodes must agree.
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize, DocumentedFields)]
 #[serde(deny_unknown_fields, default)]
 pub struct FramesConfig {
+    /// Common start: turn each Tango-style track's frame about its start so its WiFi matches agree
+    /// with the other tracks' (beyond the paper: a VIO session starts in a yaw of its own, which
+    /// the loop gates cannot bridge; step-counter tracks share the compass's north and hold it).
     pub enabled: bool,
-    /// A match votes when it is at least this similar (the paper's theta_s).
+    /// Frames: a match votes for the yaw between two frames when at least this similar.
     pub min_similarity: f64,
-    /// The most similar nodes of other tracks each node takes.
+    /// Frames: the most similar nodes of other tracks each node takes.
     pub matches: usize,
-    /// Both nodes at least this far from their track's start, m (nearer, a position error is a large angle).
+    /// Frames: both nodes of a vote at least this far from their track's start, m.
     pub min_distance: f64,
-    /// A pair of tracks joins when this many distinct nodes of each agree.
+    /// Frames: two tracks' yaw is used when this many distinct nodes of each agree on it.
     pub min_support: usize,
 }
 
@@ -64,25 +71,40 @@ impl Default for FramesConfig {
     }
 }
 
-/// The walk refit after the solve (beyond the paper, `src/refit.rs`).
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+/// The walk refit after the solve (beyond the paper, `crate::stages::refit`).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize, DocumentedFields)]
 #[serde(deny_unknown_fields, default)]
 pub struct RefitConfig {
-    /// `None`: the start protocol's default (`Config::for_protocol`).
+    /// After the solve, move each walk as a whole (rotation and scale about its first node, a small
+    /// translation) to where its fingerprints agree best with every other walk's (beyond the paper:
+    /// corrects a short walk's compass bias and step length from all its matches at once; for
+    /// crowdsourced walks, see docs/MOTION.md).
     pub enabled: Option<bool>,
+    /// Refit: most similar nodes of other walks per node.
     pub matches: usize,
+    /// Refit: matches below this similarity are ignored.
     pub min_similarity: f64,
+    /// Refit: a match of similarity s at distance d supports a place by s^similarity_power *
+    /// exp(-d^2 / (2 kernel_sigma^2)), m.
     pub kernel_sigma: f64,
+    /// Refit: see kernel_sigma.
     pub similarity_power: f64,
+    /// Refit: prior standard deviation of a walk's rotation, rad.
     pub rotation_sigma: f64,
+    /// Refit: prior standard deviation of a walk's scale around 1.
     pub scale_sigma: f64,
+    /// Refit: prior standard deviation of a walk's translation, m.
     pub translation_sigma: f64,
+    /// Refit: each walk moves (1 - damping) of its fitted move (0.5: two walks that disagree meet
+    /// half way instead of swapping).
     pub damping: f64,
-    /// Keep the walks' common scale the dead reckoning's: the fitted scales are divided by their
-    /// median, so the refit corrects each walk's step length relative to the others only.
+    /// Refit: divide the fitted scales by their median, so the walks' common scale stays the dead
+    /// reckoning's (nothing in the fit observes it, and on real floors the kernel fit shrinks walks
+    /// by 1-4 % at the median, docs/MOTION.md).
     pub keep_common_scale: bool,
-    /// Weigh each match by how sure the solve was of the matched node (`solver.marginals`): the kernel
-    /// convolved with its position covariance.
+    /// Refit: each match's kernel convolved with the matched node's position covariance, so nodes
+    /// the solve was unsure of count less; needs solver.marginals = true (beyond the paper;
+    /// docs/MOTION.md).
     pub map_uncertainty: bool,
 }
 
@@ -111,43 +133,44 @@ impl Default for RefitConfig {
     }
 }
 
-/// Placing a walk on a radio map (`src/localize/`): `rfslam localize`, its leave-one-out, and walks with
+/// Placing a walk on a radio map (`crate::stages::localize`): `rfslam localize`, its leave-one-out, and walks with
 /// no waypoint under anchored starts.
-#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize, DocumentedFields)]
 #[serde(deny_unknown_fields, default)]
 pub struct LocalizeConfig {
-    /// Map fingerprints considered per node: its most similar ones.
+    /// Localisation: the most similar map fingerprints each node of the walk takes.
     pub matches: usize,
-    /// Matches below this similarity are ignored.
+    /// Localisation: map fingerprints less similar than this are ignored.
     pub similarity_threshold: f64,
-    /// The kernel a match supports a position with: a map fingerprint of similarity `s` at distance `d`
-    /// counts `s^similarity_power * exp(-d^2 / (2 kernel_sigma^2))`. A high power lets the best matches
-    /// speak; a narrow kernel asks them to agree on one place.
+    /// Localisation: a map fingerprint of similarity s at distance d supports a place by
+    /// s^similarity_power * exp(-d^2 / (2 kernel_sigma^2)), m (a narrow kernel asks the matches to
+    /// agree on one place).
     pub kernel_sigma: f64,
+    /// Localisation: see kernel_sigma (a high power lets the best matches speak).
     pub similarity_power: f64,
-    /// The walk's rotation about its centroid is searched within +-`max_rotation` in steps of
-    /// `rotation_step`, rad: the compass is biased by a few degrees per walk.
+    /// Localisation: the walk's rotation about its centroid is searched within +-this, rad (the
+    /// compass's bias).
     pub max_rotation: f64,
+    /// Localisation: in steps of this, rad.
     pub rotation_step: f64,
-    /// Position variance of a node's prior (its matches near the fitted walk), m^2.
+    /// Localisation: position variance of a node's prior at its matches near the fitted walk, m^2.
     pub fix_variance: f64,
-    /// Cauchy scale on the position priors (whitened).
+    /// Localisation: Cauchy scale on those priors (whitened).
     pub prior_loss: f64,
-    /// Heading variance of the compass prior, rad^2.
+    /// Localisation: heading variance of the compass prior on each node, rad^2.
     pub heading_variance: f64,
-    /// At most this many rounds of taking the priors again around the solved walk.
+    /// Localisation: at most this many rounds of taking the priors again around the solved walk.
     pub rounds: usize,
-    /// When the map carries its positions' covariances (`solver.marginals`): a match's kernel is
-    /// widened by its map position's covariance and lowered by as much (the kernel convolved with that
-    /// Gaussian), so that map fingerprints the solve was unsure of count less. Beyond the paper.
+    /// Localisation on a map with position covariances (solver.marginals): each match's kernel
+    /// convolved with its map position's covariance, so uncertain map fingerprints count less
+    /// (beyond the paper).
     pub map_uncertainty: bool,
-    /// Weight of the similarity field in the walk's fit (0: off). The field scores a placed node by how
-    /// alike its fingerprint is to every map fingerprint around that place (a Gaussian of
-    /// `field_sigma`), against how alike it is to the map on average, so a place whose fingerprints
-    /// differ from the walk's counts against it: the matches alone say only where the walk could be.
-    /// Beyond the paper.
+    /// Localisation: weight of the similarity field in the walk's fit, 0 for none (beyond the
+    /// paper): a placed node also scores how alike its fingerprint is to all map fingerprints
+    /// around that place against the map's average, so a place that looks unlike the walk counts
+    /// against it.
     pub field_weight: f64,
-    /// The field's spatial kernel, m: wide, since an estimated map is itself metres off.
+    /// Localisation: the similarity field's spatial kernel (standard deviation), m.
     pub field_sigma: f64,
 }
 

@@ -5,19 +5,20 @@
 //!   settings are `crate::stages::motion::MotionConfig`;
 //! - [`protocol`]: the keys the start protocol decides, one row each;
 //! - [`validate`](Config::validate) and the printed, documented TOML ([`docs`]).
+use documented::DocumentedFields;
 pub mod docs;
 pub mod edge_groups;
 pub mod methods;
+pub mod modes;
 pub mod motion;
 pub mod protocol;
 pub mod sections;
 mod validate;
 
-pub use docs::DOCS;
 pub use edge_groups::EdgeGroup;
 pub use methods::*;
 pub use motion::{MotionConfig, MotionNoise, MotionSource, StepLength};
-pub use protocol::{ProtocolKey, ANCHORED_RSS_THRESHOLD, PROTOCOL_KEYS};
+pub use protocol::{DecidedKey, ProtocolKey, ANCHORED_RSS_THRESHOLD, PROTOCOL_KEYS};
 pub use sections::*;
 
 use crate::error::{Error, Result};
@@ -27,20 +28,32 @@ use serde::{Deserialize, Serialize};
 use std::path::Path;
 
 /// The whole pipeline's parameters.
-#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize, DocumentedFields)]
 #[serde(deny_unknown_fields, default)]
 pub struct Config {
+    /// Radio fingerprints: the RSS threshold theta_r and how RSS enters the cosine similarity.
     pub fingerprint: FingerprintConfig,
+    /// The variance model var(d|s), learned by binning (the paper's model training).
     pub model: ModelConfig,
+    /// Loop closure candidates: the paper's rule (theta_s and the gates) or the consensus.
     pub loops: LoopConfig,
+    /// Turning detection and ICP matching.
     pub turning: TurningConfig,
+    /// Motion: Tango-style poses or the step counter, their noise, building axes, odometry scales.
     pub motion: MotionConfig,
+    /// The pose-graph solve: backend, minimiser, initial guess, robust loss on loops.
     pub solver: SolverConfig,
+    /// Where the walks start: the start protocol and its anchors.
     pub start: StartConfig,
+    /// Walks placed from WiFi alone under unknown starts.
     pub placement: PlacementConfig,
+    /// The walk refit after the solve (beyond the paper).
     pub refit: RefitConfig,
+    /// Walk chains: one phone's walks recorded back to back (beyond the paper).
     pub chain: ChainConfig,
+    /// Frame alignment of Tango-style tracks under the common start (beyond the paper).
     pub frames: FramesConfig,
+    /// Localisation on a radio map: `rfslam localize`, and unanchored walks of anchored runs.
     pub localize: LocalizeConfig,
 }
 
@@ -100,7 +113,7 @@ mod tests {
     #[test]
     fn defaults_are_the_papers() {
         let c = Config::default();
-        assert_eq!(c.loops.similarity_threshold, 0.7);
+        assert_eq!(c.loops.paper.similarity_threshold, 0.7);
         assert_eq!(c.fingerprint.threshold(), -70.0);
         // The paper's setting keeps the paper's graph.
         let common = c.for_protocol(StartProtocol::Common);

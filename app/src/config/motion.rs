@@ -1,5 +1,6 @@
 //! The motion stage's settings (`[motion]` in the config): where tracks come from and how noisy they
 //! are, and the beyond-the-paper building axes and odometry scales.
+use documented::DocumentedFields;
 use serde::{Deserialize, Serialize};
 
 /// Which motion source a user's track is built from.
@@ -12,23 +13,34 @@ pub enum MotionSource {
     Step,
 }
 
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize, DocumentedFields)]
 #[serde(deny_unknown_fields, default)]
 pub struct MotionConfig {
+    /// Auto (tango when the user has odometry.csv, else step), tango or step.
     pub source: MotionSource,
+    /// Step-counter step length: {model = "fixed", metres = 0.7} (paper) or {model = "weinberg", k,
+    /// min, max}.
     pub step_length: StepLength,
+    /// Odometry noise of Tango-style tracks: an edge that travelled d metres and turned dth radians
+    /// has position variance sigma_xy0^2 + sigma_xy_per_m^2 d (m^2) and heading variance
+    /// sigma_theta0^2 + sigma_theta_per_rad^2 |dth| + sigma_theta_per_m^2 d (rad^2).
     pub tango_noise: MotionNoise,
+    /// Odometry noise of step-counter tracks, as tango_noise.
     pub pdr_noise: MotionNoise,
-    /// Estimate one odometry scale per track with the poses (beyond the paper).
+    /// Estimate one odometry scale per track with the poses (beyond the paper: a step length or VIO
+    /// scale error stretches a whole track, which odometry edges cannot express).
     pub estimate_scale: bool,
-    /// Standard deviation of the scale prior around 1.
+    /// Standard deviation of the per-track scale's prior around 1 (0.05: good to about 5 %).
     pub scale_sigma: f64,
-    /// Snap step-counter headings to the floor's walking directions, learned from all walks' steps
-    /// (`crate::stages::motion::axes`; beyond the paper). `None`: the start protocol's default.
+    /// Step-counter PDR: learn the floor's four walking directions from all walks' steps and snap
+    /// compass headings near one onto it (beyond the paper: removes the compass's bias and local
+    /// disturbance along corridors; no map used).
     pub building_axes: Option<bool>,
-    /// A heading within this of a walking direction is snapped to it, rad.
+    /// Building axes: a heading within this of a walking direction is snapped to it, rad (0.35: 20
+    /// degrees).
     pub axis_gate: f64,
-    /// Below this strength of the learned directions, headings are left as measured.
+    /// Building axes: below this strength (the mean of exp(4i heading) over the steps, 1 for a
+    /// perfectly rectilinear floor) headings are left as measured.
     pub axis_min_strength: f64,
 }
 
@@ -93,7 +105,7 @@ impl StepLength {
 }
 
 /// The odometry noise model (`crate::stages::motion::noise`): variances grow linearly with distance and turn.
-#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize, DocumentedFields)]
 #[serde(deny_unknown_fields)]
 pub struct MotionNoise {
     /// Position standard deviation of any edge, metres.

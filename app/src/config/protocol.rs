@@ -5,10 +5,55 @@
 //! beyond-the-paper methods that made the best anchored maps (`docs/PROTOCOLS.md`).
 use super::{Config, LoopMethod, RssWeighting, StartProtocol};
 
+/// A key the start protocol decides.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum DecidedKey {
+    /// `motion.building_axes`.
+    BuildingAxes,
+    /// `refit.enabled`.
+    Refit,
+    /// `chain.enabled`.
+    Chain,
+    /// `fingerprint.weighting`.
+    Weighting,
+    /// `fingerprint.rss_threshold`.
+    RssThreshold,
+    /// `loops.method`.
+    LoopMethod,
+    /// `loops.pair_cap`.
+    PairCap,
+    /// `solver.loop_loss`.
+    LoopLoss,
+}
+
+impl DecidedKey {
+    /// `section.key`, as the config spells it.
+    pub fn name(self) -> &'static str {
+        match self {
+            DecidedKey::BuildingAxes => "motion.building_axes",
+            DecidedKey::Refit => "refit.enabled",
+            DecidedKey::Chain => "chain.enabled",
+            DecidedKey::Weighting => "fingerprint.weighting",
+            DecidedKey::RssThreshold => "fingerprint.rss_threshold",
+            DecidedKey::LoopMethod => "loops.method",
+            DecidedKey::PairCap => "loops.pair_cap",
+            DecidedKey::LoopLoss => "solver.loop_loss",
+        }
+    }
+
+    /// Its row of [`PROTOCOL_KEYS`].
+    pub fn row(self) -> &'static ProtocolKey {
+        PROTOCOL_KEYS
+            .iter()
+            .find(|r| r.key == self)
+            .expect("every decided key has a row")
+    }
+}
+
 /// One protocol-decided key.
 pub struct ProtocolKey {
-    /// `section.key`, as the config spells it.
-    pub key: &'static str,
+    /// The key.
+    pub key: DecidedKey,
     /// Whether a config leaves it unset (the protocol then decides).
     pub unset: fn(&Config) -> bool,
     /// Sets it, if unset, to the protocol's value.
@@ -30,7 +75,7 @@ fn crowd(p: StartProtocol) -> bool {
 /// Every protocol-decided key, in the order runs list them.
 pub const PROTOCOL_KEYS: &[ProtocolKey] = &[
     ProtocolKey {
-        key: "motion.building_axes",
+        key: DecidedKey::BuildingAxes,
         unset: |c| c.motion.building_axes.is_none(),
         fill: |c, p| {
             c.motion.building_axes.get_or_insert(crowd(p));
@@ -39,7 +84,7 @@ pub const PROTOCOL_KEYS: &[ProtocolKey] = &[
         method: true,
     },
     ProtocolKey {
-        key: "refit.enabled",
+        key: DecidedKey::Refit,
         unset: |c| c.refit.enabled.is_none(),
         fill: |c, p| {
             c.refit.enabled.get_or_insert(crowd(p));
@@ -48,7 +93,7 @@ pub const PROTOCOL_KEYS: &[ProtocolKey] = &[
         method: true,
     },
     ProtocolKey {
-        key: "chain.enabled",
+        key: DecidedKey::Chain,
         unset: |c| c.chain.enabled.is_none(),
         fill: |c, p| {
             c.chain.enabled.get_or_insert(crowd(p));
@@ -57,7 +102,7 @@ pub const PROTOCOL_KEYS: &[ProtocolKey] = &[
         method: true,
     },
     ProtocolKey {
-        key: "fingerprint.weighting",
+        key: DecidedKey::Weighting,
         unset: |c| c.fingerprint.weighting.is_none(),
         fill: |c, p| {
             let w = if crowd(p) {
@@ -71,7 +116,7 @@ pub const PROTOCOL_KEYS: &[ProtocolKey] = &[
         method: true,
     },
     ProtocolKey {
-        key: "fingerprint.rss_threshold",
+        key: DecidedKey::RssThreshold,
         unset: |c| c.fingerprint.rss_threshold.is_none(),
         fill: |c, p| {
             let t = if crowd(p) {
@@ -87,7 +132,7 @@ pub const PROTOCOL_KEYS: &[ProtocolKey] = &[
     // Anchored walks' dead reckoning puts two walks' nodes within a few metres of where they are: a
     // gate there is what makes real WiFi loops right (docs/LOOPS.md). Without anchors there is none.
     ProtocolKey {
-        key: "loops.method",
+        key: DecidedKey::LoopMethod,
         unset: |c| c.loops.method.is_none(),
         fill: |c, p| {
             let m = if crowd(p) {
@@ -104,7 +149,7 @@ pub const PROTOCOL_KEYS: &[ProtocolKey] = &[
     // loop's information. Under `unknown` the loops are what holds the walks together, and capping
     // them loosened the simulated crowds.
     ProtocolKey {
-        key: "loops.pair_cap",
+        key: DecidedKey::PairCap,
         unset: |c| c.loops.pair_cap.is_none(),
         fill: |c, p| {
             if crowd(p) {
@@ -120,7 +165,7 @@ pub const PROTOCOL_KEYS: &[ProtocolKey] = &[
     },
     // Walks that start apart are joined by WiFi alone, which can be wrong outright.
     ProtocolKey {
-        key: "solver.loop_loss",
+        key: DecidedKey::LoopLoss,
         unset: |c| c.solver.loop_loss.is_none(),
         fill: |c, p| {
             if matches!(p, StartProtocol::Anchored | StartProtocol::Unknown) {
@@ -137,9 +182,9 @@ pub const PROTOCOL_KEYS: &[ProtocolKey] = &[
     },
 ];
 
-/// The row of `key`, if the protocol decides it.
+/// The row of the key named `key` (`section.key`), if the protocol decides it.
 pub fn protocol_key(key: &str) -> Option<&'static ProtocolKey> {
-    PROTOCOL_KEYS.iter().find(|k| k.key == key)
+    PROTOCOL_KEYS.iter().find(|k| k.key.name() == key)
 }
 
 /// `absent: the start protocol's default (start.protocol = anchored: -80; common and unknown: -70,
@@ -171,7 +216,7 @@ pub fn default_clause(row: &ProtocolKey) -> String {
         })
         .collect();
     format!(
-        "absent: the start protocol's default (start.protocol = {})",
+        "Absent: the start protocol's default (start.protocol = {})",
         parts.join("; ")
     )
 }
@@ -210,15 +255,15 @@ impl Config {
             .filter(|row| row.method && (row.unset)(self))
             .filter_map(|row| {
                 let (a, b) = ((row.show)(&ours), (row.show)(&paper));
-                (a != b).then(|| format!("{} = {a}", row.key))
+                (a != b).then(|| format!("{} = {a}", row.key.name()))
             })
             .collect()
     }
 
     /// Whether the protocol, not this config, decides `key`: what makes a stage that `key` turned on
     /// and that found nothing to do say so as a note rather than a warning.
-    pub fn protocol_decides(&self, key: &str) -> bool {
-        protocol_key(key).is_some_and(|row| (row.unset)(self))
+    pub fn protocol_decides(&self, key: DecidedKey) -> bool {
+        (key.row().unset)(self)
     }
 }
 
@@ -283,8 +328,10 @@ mod tests {
                 "loops.method = consensus",
             ]
         );
-        assert!(read.protocol_decides("chain.enabled") && !read.protocol_decides("refit.enabled"));
-        assert!(!read.protocol_decides("loops.similarity_threshold"));
+        assert!(
+            read.protocol_decides(DecidedKey::Chain) && !read.protocol_decides(DecidedKey::Refit)
+        );
+        assert!(protocol_key("loops.similarity_threshold").is_none());
         // Resolving twice changes nothing; a resolved config prints and reads back as itself.
         assert_eq!(c.for_protocol(StartProtocol::Common), {
             let mut d = c.clone();
@@ -341,11 +388,11 @@ mod tests {
         let row = protocol_key("fingerprint.rss_threshold").unwrap();
         assert_eq!(
             default_clause(row),
-            "absent: the start protocol's default (start.protocol = anchored: -80; common and unknown: -70, the paper's)"
+            "Absent: the start protocol's default (start.protocol = anchored: -80; common and unknown: -70, the paper's)"
         );
         assert_eq!(
             default_clause(protocol_key("solver.loop_loss").unwrap()),
-            "absent: the start protocol's default (start.protocol = anchored and unknown: cauchy:1; common: none, the paper's)"
+            "Absent: the start protocol's default (start.protocol = anchored and unknown: cauchy:1; common: none, the paper's)"
         );
     }
 }

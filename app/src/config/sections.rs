@@ -2,6 +2,7 @@
 //! matching, the solver and the start protocol (with placement under unknown starts). Each default is the
 //! paper's value, or for keys the paper does not have, the one measured best (`docs/RESULTS.md`).
 use crate::config::edge_groups::EdgeGroup;
+use documented::DocumentedFields;
 use rfslam_graph::optimizers::{FillOrdering, InitialGuess, Minimizer, SolverOptions};
 use rfslam_graph::robust::RobustLoss;
 use serde::{Deserialize, Serialize};
@@ -26,14 +27,14 @@ impl RssWeighting {
     }
 }
 
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize, DocumentedFields)]
 #[serde(deny_unknown_fields, default)]
 pub struct FingerprintConfig {
-    /// theta_r, dBm; `None`: the start protocol's default (`Config::for_protocol`), the paper's -70 dBm
-    /// when read alone (`threshold`).
+    /// theta_r: readings weaker than this are dropped, dBm (paper: -70).
     pub rss_threshold: Option<f64>,
-    /// `None`: the start protocol's default, the paper's `raw` when read alone (`weighting`).
+    /// How RSS enters the cosine similarity: raw (paper, dBm as is) or offset (rss - offset_floor).
     pub weighting: Option<RssWeighting>,
+    /// The floor subtracted under `offset` weighting, dBm.
     pub offset_floor: f64,
 }
 
@@ -90,14 +91,20 @@ pub enum ModelWindow {
     Centered,
 }
 
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize, DocumentedFields)]
 #[serde(deny_unknown_fields, default)]
 pub struct ModelConfig {
+    /// r: width of the similarity bins of var(d|s) (paper: 0.2).
     pub bin_size: f64,
-    /// How the samples of `var(d|s)` are chosen: fixed bins, or the interval of width `r` centred on `s`.
+    /// Fixed: bins [k r, (k+1) r); centered: the samples within r/2 of s (the paper's "interval r
+    /// around s"), tabulated every 0.01.
     pub window: ModelWindow,
+    /// Training pairs travel less than this along one track, m (paper: 100).
     pub max_training_distance: f64,
+    /// A bin with fewer samples borrows the variance of its nearest well-filled bin towards lower
+    /// similarity.
     pub min_bin_samples: usize,
+    /// Training pairs per track at most (evenly thinned beyond).
     pub max_pairs_per_track: usize,
 }
 
@@ -135,32 +142,68 @@ impl LoopMethod {
     }
 }
 
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields, default)]
+/// How loops are found (`[loops]`): the method, the keys both methods share, and each method's own
+/// keys. In TOML the methods' keys sit flat in `[loops]`, as they always have (`LoopKeys`).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize, DocumentedFields)]
+#[serde(from = "LoopKeys", into = "LoopKeys")]
 pub struct LoopConfig {
-    /// `None`: the start protocol's default.
+    /// How loops are found: paper (theta_s within the odometric and heading gates) or consensus
+    /// (beyond the paper, for walks anchored apart: each node's most similar node of every walk
+    /// within loops.gate in the anchored dead reckoning, kept where the walk pair's matches agree
+    /// on one offset; docs/LOOPS.md).
     pub method: Option<LoopMethod>,
-    pub similarity_threshold: f64,
-    pub max_distance: f64,
-    pub max_heading_difference: f64,
+    /// Pairs of one track must be at least this far apart along it, m (beyond the paper: nearer
+    /// pairs are odometry's job).
     pub min_travel_same_track: f64,
+    /// Heading variance of loop and link edges, rad^2 (paper: 1000, i.e. unknown).
     pub orientation_variance: f64,
+    /// Join the first nodes of all tracks (the paper's common start).
     pub link_tracks: bool,
-    pub max_per_node: usize,
-    /// Beyond the paper: the information the loops of one pair of tracks carry together, in loops;
-    /// `None`: the protocol's default.
+    /// The loops joining one pair of tracks carry together at most the information of this many
+    /// loops: with n > pair_cap loops each variance is multiplied by n / pair_cap (beyond the
+    /// paper: two short crowdsourced walks through one place give many near-identical matches whose
+    /// errors are one error, not n).
     pub pair_cap: Option<f64>,
-    /// The consensus method's gate on the anchored dead reckoning, m.
+    /// The paper's rule's own keys.
+    pub paper: PaperLoops,
+    /// The consensus's own keys.
+    pub consensus: ConsensusLoops,
+}
+
+/// The paper's loop rule: fingerprint pairs similar to at least theta_s within the odometric and
+/// heading gates.
+#[derive(Clone, Debug, PartialEq, DocumentedFields)]
+pub struct PaperLoops {
+    /// theta_s: a pair at least this similar is a loop candidate (paper: 0.7).
+    pub similarity_threshold: f64,
+    /// Candidates are at most this far apart in odometry, m (paper: 50).
+    pub max_distance: f64,
+    /// Candidates differ by at most this in heading, rad (paper: 0.3).
+    pub max_heading_difference: f64,
+    /// Keep each fingerprint's most similar candidates only, at most this many (beyond the paper: a
+    /// crowd revisiting one place would otherwise add loops quadratically); 0: no limit.
+    pub max_per_node: usize,
+}
+
+/// The consensus loops (beyond the paper, for walks anchored apart, `docs/LOOPS.md`).
+#[derive(Clone, Debug, PartialEq, DocumentedFields)]
+pub struct ConsensusLoops {
+    /// Consensus: candidates lie at most this far apart in the anchored dead reckoning, m (chosen
+    /// leave-one-floor-out on ILC 2.0).
     pub gate: f64,
-    /// The consensus method sums each fingerprint with this many scans either side in its walk.
+    /// Consensus: each fingerprint is summed with this many scans either side in its walk before
+    /// the cosine (0: none).
     pub smoothing: usize,
-    /// The consensus method's candidates are at least this similar.
+    /// Consensus: a candidate is at least this similar.
     pub min_similarity: f64,
-    /// A walk pair's candidates agree when their offsets lie within this of each other, m.
+    /// Consensus: a walk pair's candidates agree when their offsets lie within this of each other,
+    /// m.
     pub consensus_radius: f64,
-    /// A walk pair is kept when its agreeing candidates hold this many distinct nodes of each walk.
+    /// Consensus: a walk pair is kept when its agreeing candidates hold at least this many distinct
+    /// nodes of each walk.
     pub min_inlier_nodes: usize,
-    /// The consensus method's loops take this times var(d|s) as their position variance.
+    /// Consensus: a loop's position variance is this times var(d|s), so that 95 % ellipses hold
+    /// about 95 % of loops (chosen leave-one-floor-out on ILC 2.0).
     pub variance_scale: f64,
 }
 
@@ -175,32 +218,119 @@ impl Default for LoopConfig {
     fn default() -> Self {
         LoopConfig {
             method: None,
-            similarity_threshold: 0.7,
-            max_distance: 50.0,
-            max_heading_difference: 0.3,
             min_travel_same_track: 10.0,
             orientation_variance: 1000.0,
             link_tracks: true,
-            max_per_node: 3,
             pair_cap: None,
-            gate: 5.0,
-            smoothing: 1,
-            min_similarity: 0.5,
-            consensus_radius: 4.0,
-            min_inlier_nodes: 2,
-            variance_scale: 0.1,
+            paper: PaperLoops {
+                similarity_threshold: 0.7,
+                max_distance: 50.0,
+                max_heading_difference: 0.3,
+                max_per_node: 3,
+            },
+            consensus: ConsensusLoops {
+                gate: 5.0,
+                smoothing: 1,
+                min_similarity: 0.5,
+                consensus_radius: 4.0,
+                min_inlier_nodes: 2,
+                variance_scale: 0.1,
+            },
         }
     }
 }
 
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+/// `[loops]` as written: every key flat, in the order `rfslam config --print` lists them.
+#[derive(Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+struct LoopKeys {
+    method: Option<LoopMethod>,
+    similarity_threshold: f64,
+    max_distance: f64,
+    max_heading_difference: f64,
+    min_travel_same_track: f64,
+    orientation_variance: f64,
+    link_tracks: bool,
+    max_per_node: usize,
+    pair_cap: Option<f64>,
+    gate: f64,
+    smoothing: usize,
+    min_similarity: f64,
+    consensus_radius: f64,
+    min_inlier_nodes: usize,
+    variance_scale: f64,
+}
+
+impl Default for LoopKeys {
+    fn default() -> Self {
+        LoopConfig::default().into()
+    }
+}
+
+impl From<LoopKeys> for LoopConfig {
+    fn from(k: LoopKeys) -> Self {
+        LoopConfig {
+            method: k.method,
+            min_travel_same_track: k.min_travel_same_track,
+            orientation_variance: k.orientation_variance,
+            link_tracks: k.link_tracks,
+            pair_cap: k.pair_cap,
+            paper: PaperLoops {
+                similarity_threshold: k.similarity_threshold,
+                max_distance: k.max_distance,
+                max_heading_difference: k.max_heading_difference,
+                max_per_node: k.max_per_node,
+            },
+            consensus: ConsensusLoops {
+                gate: k.gate,
+                smoothing: k.smoothing,
+                min_similarity: k.min_similarity,
+                consensus_radius: k.consensus_radius,
+                min_inlier_nodes: k.min_inlier_nodes,
+                variance_scale: k.variance_scale,
+            },
+        }
+    }
+}
+
+impl From<LoopConfig> for LoopKeys {
+    fn from(c: LoopConfig) -> Self {
+        let (p, q) = (c.paper, c.consensus);
+        LoopKeys {
+            method: c.method,
+            similarity_threshold: p.similarity_threshold,
+            max_distance: p.max_distance,
+            max_heading_difference: p.max_heading_difference,
+            min_travel_same_track: c.min_travel_same_track,
+            orientation_variance: c.orientation_variance,
+            link_tracks: c.link_tracks,
+            max_per_node: p.max_per_node,
+            pair_cap: c.pair_cap,
+            gate: q.gate,
+            smoothing: q.smoothing,
+            min_similarity: q.min_similarity,
+            consensus_radius: q.consensus_radius,
+            min_inlier_nodes: q.min_inlier_nodes,
+            variance_scale: q.variance_scale,
+        }
+    }
+}
+
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize, DocumentedFields)]
 #[serde(deny_unknown_fields, default)]
 pub struct TurningConfig {
+    /// Look for turning-based loops.
     pub enabled: bool,
+    /// W: poses per turning window (paper: 40).
     pub window: usize,
+    /// Heading change that makes a turn, rad (paper: pi/3).
     pub angle_threshold: f64,
+    /// theta_f: ICP fitness below this makes a turning loop, m^2 (paper: 0.5).
     pub fitness_threshold: f64,
+    /// Position variance of turning loops, m^2 (paper: 5.0); a loop the model already gives less
+    /// keeps its own.
     pub xy_variance: f64,
+    /// A candidate pose within this many poses of a detected turn is at that turn.
     pub near_turn: usize,
 }
 
@@ -217,23 +347,33 @@ impl Default for TurningConfig {
     }
 }
 
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize, DocumentedFields)]
 #[serde(deny_unknown_fields, default)]
 pub struct SolverConfig {
+    /// Ceres or rust.
     pub backend: String,
+    /// Minimiser iterations at most.
     pub max_iterations: usize,
-    /// How each step is chosen: the backend's default (dogleg), or lm, or gn (rust only).
+    /// Dogleg (Powell's, Ceres's DOGLEG), lm (Levenberg-Marquardt, Ceres's default) or gn
+    /// (Gauss-Newton with a line search; rust backend only); docs/SOLVER.md.
     pub minimizer: Minimizer,
-    /// Where the solve starts: auto (LAGO unless a robust loss is set), lago or odometry.
+    /// Initial guess: auto (LAGO, unless a robust loss is set or the odometry is better), lago, or
+    /// odometry (the composed odometry, as Ceres starts).
     pub init: InitialGuess,
+    /// Solver threads.
     pub threads: usize,
-    /// Fill-reducing ordering of the sparse Cholesky (beyond the paper: a crowd needs nested dissection).
+    /// Sparse Cholesky ordering: auto (nested_dissection when its factor has under 0.6 of amd's
+    /// nonzeros), amd (Ceres's default), nested_dissection (METIS; crowds).
     pub ordering: FillOrdering,
-    /// Robust loss on loop and track-link edges (beyond the paper, which adds no consistency check).
+    /// Robust loss on loop edges, e.g. {loss = "huber", scale = 1.0}, or {loss = "none"}.
     pub loop_loss: Option<RobustLoss>,
-    /// Edge kinds whose variances are estimated from the data (variance components; beyond the paper).
+    /// Edge kinds whose variances are estimated from the solved graph (variance components,
+    /// Foerstner), e.g. ["odometry", "fingerprint_loop", "turning_loop"]: odometry and prior scale
+    /// position and heading, loops and links position; empty: the noise models as given (paper).
     pub estimate_variances: Vec<EdgeGroup>,
-    /// Each pose's marginal covariance at the solution (beyond the paper), written beside the estimate.
+    /// Compute each pose's marginal covariance at the solution (the diagonal blocks of (J^T J)^-1,
+    /// robust losses applied, as ceres::Covariance; beyond the paper): trajectories/*.csv and the
+    /// radio map get cov_xx, cov_xy, cov_yy (m^2).
     pub marginals: bool,
 }
 
@@ -288,18 +428,33 @@ impl StartProtocol {
 }
 
 /// Placing walks with unknown starts (`start.protocol = "unknown"`).
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize, DocumentedFields)]
 #[serde(deny_unknown_fields, default)]
 pub struct PlacementConfig {
+    /// Unknown starts: fingerprint pairs of two walks at least this similar give translation
+    /// hypotheses (no odometric gating).
     pub similarity_threshold: f64,
+    /// Unknown starts: hypotheses per fingerprint at most (its most similar matches).
     pub max_per_node: usize,
+    /// Unknown starts: hypotheses of a pair of walks within this of each other agree, m.
     pub consensus_radius: f64,
+    /// Unknown starts: agreeing hypotheses a pair of walks needs for an offset.
     pub min_inliers: usize,
+    /// Unknown starts: and the share of the pair's hypotheses they must be.
     pub min_inlier_fraction: f64,
+    /// Unknown starts: Cauchy scale of the synchronisation of pair offsets into walk translations,
+    /// m.
     pub robust_scale: f64,
+    /// Unknown starts: pair offsets farther than this from the synchronised translations are
+    /// dropped, m.
     pub reject_residual: f64,
+    /// Unknown starts: reweighting iterations of the synchronisation at most.
     pub iterations: usize,
+    /// Unknown starts: position variance of the edge joining the first nodes of two placed walks,
+    /// m^2.
     pub link_xy_variance: f64,
+    /// Walks without a common start (start.protocol anchored or unknown): robust loss on loop and
+    /// link edges (unless solver.loop_loss is set); {loss = "none"} for plain least squares.
     pub loop_loss: RobustLoss,
 }
 
@@ -331,15 +486,25 @@ pub enum Unanchored {
     LeaveOut,
 }
 
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize, DocumentedFields)]
 #[serde(deny_unknown_fields, default)]
 pub struct StartConfig {
+    /// Auto (default: common for datasets whose users start together, as rfslam datasets do; for
+    /// walks that start apart, as ILC floors' and `rfslam simulate --start-anywhere`'s, anchored
+    /// when at least half the walks have a waypoint (the others are localised on their map, see
+    /// start.unanchored), else unknown), common (the paper: all users start at one place, first
+    /// nodes linked), anchored (each track's first node gets a prior at its first ground-truth
+    /// waypoint) or unknown (no ground truth: walks placed from WiFi, see [placement]).
     pub protocol: StartProtocol,
-    /// Under `anchored`: what happens to walks with no waypoint.
+    /// Anchored starts: what becomes of a walk with no ground-truth waypoint: localize (placed on
+    /// the anchored walks' radio map after their solve, as `rfslam localize` places a walk; written
+    /// beside them, not part of the graph or the radio map) or leave_out.
     pub unanchored: Unanchored,
+    /// Position variance of an anchor prior, m^2.
     pub anchor_xy_variance: f64,
-    /// The compass at a walk's first node: 0.04 rad^2 (12 degrees), from the ILC phones' measured
-    /// median deviation of ~8 degrees from the walking direction.
+    /// Heading variance of an anchor prior (the compass: 0.04 is 12 degrees, from a phone compass's
+    /// median deviation of ~8 degrees from the walking direction), rad^2; under `unknown`, of the
+    /// compass prior on each walk's first node.
     pub anchor_heading_variance: f64,
 }
 

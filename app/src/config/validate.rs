@@ -44,10 +44,10 @@ impl Config {
                 self.model.bin_size
             ));
         }
-        if !(0.0..=1.0).contains(&self.loops.similarity_threshold) {
+        if !(0.0..=1.0).contains(&self.loops.paper.similarity_threshold) {
             return Err(format!(
                 "loops.similarity_threshold must be in [0, 1], got {}",
-                self.loops.similarity_threshold
+                self.loops.paper.similarity_threshold
             ));
         }
         for (k, v) in [
@@ -55,10 +55,10 @@ impl Config {
                 "model.max_training_distance",
                 self.model.max_training_distance,
             ),
-            ("loops.max_distance", self.loops.max_distance),
+            ("loops.max_distance", self.loops.paper.max_distance),
             (
                 "loops.max_heading_difference",
-                self.loops.max_heading_difference,
+                self.loops.paper.max_heading_difference,
             ),
             (
                 "loops.orientation_variance",
@@ -96,7 +96,7 @@ impl Config {
                 self.motion.axis_min_strength
             ));
         }
-        let l = &self.loops;
+        let l = &self.loops.consensus;
         for (k, v) in [
             ("loops.gate", l.gate),
             ("loops.consensus_radius", l.consensus_radius),
@@ -119,6 +119,14 @@ impl Config {
             return Err(format!(
                 "loops.smoothing must be at most 10 scans, got {}",
                 l.smoothing
+            ));
+        }
+        if !(self.loops.min_travel_same_track.is_finite()
+            && self.loops.min_travel_same_track >= 0.0)
+        {
+            return Err(format!(
+                "loops.min_travel_same_track must be zero or positive, got {}",
+                self.loops.min_travel_same_track
             ));
         }
         if let Some(c) = self.loops.pair_cap {

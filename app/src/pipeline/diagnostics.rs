@@ -2,13 +2,13 @@
 //! optional stage that the start protocol turned on (not the config) telling why it found nothing to do.
 //! Which it is depends on the config, so a stage records the config key it belongs to, and the run
 //! sorts them at the end through the protocol table (`Config::protocol_decides`).
-use crate::config::Config;
+use crate::config::{Config, DecidedKey};
 
 /// One thing said by a stage.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Said {
     /// The config key of the optional stage that found nothing to do, if that is what this is.
-    pub stage_key: Option<&'static str>,
+    pub stage_key: Option<DecidedKey>,
     pub text: String,
 }
 
@@ -36,7 +36,7 @@ impl Diagnostics {
     }
 
     /// The optional stage of config key `key` found nothing to do, or could not do it, because of `text`.
-    pub fn stage_idle(&mut self, key: &'static str, text: impl Into<String>) {
+    pub fn stage_idle(&mut self, key: DecidedKey, text: impl Into<String>) {
         self.0.push(Said {
             stage_key: Some(key),
             text: text.into(),
@@ -64,7 +64,10 @@ mod tests {
     fn an_idle_stage_is_a_note_only_when_the_protocol_turned_it_on() {
         let mut d = Diagnostics::default();
         d.push("a warning");
-        d.stage_idle("chain.enabled", "chain.enabled: no two walks of one phone");
+        d.stage_idle(
+            DecidedKey::Chain,
+            "chain.enabled: no two walks of one phone",
+        );
         let (notes, warnings) = d.clone().split(&Config::default());
         assert_eq!(notes, ["chain.enabled: no two walks of one phone"]);
         assert_eq!(warnings, ["a warning"]);

@@ -51,6 +51,9 @@ pub struct Setup {
     /// The keys the config left unset that the protocol set otherwise than the paper
     /// (`Config::protocol_choices`), as `key = value`.
     pub choices: Vec<String>,
+    /// Warnings for the keys the config sets that this run does not use, and why
+    /// (`Config::unused_keys`).
+    pub unused: Vec<String>,
 }
 
 /// The motion stage: a dead-reckoned track per walk in the graph, moved where the frame alignment or
@@ -80,6 +83,24 @@ pub struct Joins {
     pub unplaced: Vec<String>,
     /// Links from the end of one walk to the start of the same phone's next walk (`[chain]`).
     pub chain: Vec<ChainLink>,
+}
+
+impl Joins {
+    /// What joined the walks: the frame alignment, the placement (unknown starts) and the chain links.
+    pub(super) fn of(
+        frames: Option<FrameAlignment>,
+        placed: Option<super::placement::Placed>,
+        chain: Vec<ChainLink>,
+    ) -> Joins {
+        let (placement, unplaced) =
+            placed.map_or((None, Vec::new()), |p| (Some(p.placement), p.unplaced));
+        Joins {
+            frames,
+            placement,
+            unplaced,
+            chain,
+        }
+    }
 }
 
 /// The loop detection and turning matching stages.

@@ -16,6 +16,7 @@ pub mod chain;
 pub mod evaluate;
 pub mod fingerprints;
 pub mod frames;
+pub mod graph;
 pub mod localize;
 pub mod loops;
 pub mod model;

@@ -7,9 +7,10 @@
 //! joins at that consensus. The links walks joined by, and every pair offset agreeing with them, are then
 //! synchronised by robust least squares (Cauchy IRLS). Walks that never gather enough agreeing matches
 //! are reported as unplaced.
-use crate::config::{LoopConfig, PlacementConfig};
+use crate::config::{PaperLoops, PlacementConfig};
 use crate::stages::fingerprints::Fingerprint;
 use crate::stages::loops::find_candidates;
+use crate::stages::loops::offsets::{densest_ball, distinct};
 use crate::stages::motion::Track;
 use faer::linalg::solvers::Solve;
 use faer::{Mat, Side};
@@ -62,31 +63,19 @@ type Hypothesis = ([f64; 2], f64, usize, usize);
 fn consensus(hyps: &[Hypothesis], radius: f64) -> ([f64; 2], usize) {
     let r2 = radius * radius;
     let near = |c: [f64; 2], h: [f64; 2]| (c[0] - h[0]).powi(2) + (c[1] - h[1]).powi(2) <= r2;
-    let score = |c: [f64; 2]| -> f64 { hyps.iter().filter(|q| near(c, q.0)).map(|q| q.1).sum() };
-    let mut best = hyps[0].0;
-    let mut best_score = f64::NEG_INFINITY;
-    for (h, ..) in hyps {
-        let s = score(*h);
-        if s > best_score {
-            best_score = s;
-            best = *h;
-        }
-    }
+    let offsets: Vec<[f64; 2]> = hyps.iter().map(|q| q.0).collect();
+    let weight = |members: &[usize]| members.iter().map(|&j| hyps[j].1).sum::<f64>();
+    let best = densest_ball(&offsets, radius, weight).map_or(hyps[0].0, |(seed, _)| hyps[seed].0);
     let mean_near = |c: [f64; 2]| {
         let (mut sx, mut sy, mut sw) = (0.0, 0.0, 0.0);
-        let (mut na, mut nb) = (Vec::new(), Vec::new());
-        for &(h, w, a, b) in hyps.iter().filter(|q| near(c, q.0)) {
+        let members: Vec<&Hypothesis> = hyps.iter().filter(|q| near(c, q.0)).collect();
+        for &&(h, w, ..) in &members {
             sx += w * h[0];
             sy += w * h[1];
             sw += w;
-            na.push(a);
-            nb.push(b);
         }
-        for v in [&mut na, &mut nb] {
-            v.sort_unstable();
-            v.dedup();
-        }
-        ([sx / sw, sy / sw], na.len().min(nb.len()))
+        let support = distinct(&members, |q| q.2).min(distinct(&members, |q| q.3));
+        ([sx / sw, sy / sw], support)
     };
     let (m, _) = mean_near(best);
     let (m2, n2) = mean_near(m);
@@ -108,15 +97,13 @@ fn pair_offsets(
     BTreeMap<(usize, usize), Vec<Hypothesis>>,
     usize,
 ) {
-    let ungated = LoopConfig {
+    let ungated = PaperLoops {
         similarity_threshold: cfg.similarity_threshold,
         max_distance: f64::INFINITY,
         max_heading_difference: std::f64::consts::PI,
-        min_travel_same_track: f64::INFINITY,
         max_per_node: cfg.max_per_node,
-        ..Default::default()
     };
-    let candidates = find_candidates(tracks, fingerprints, &ungated);
+    let candidates = find_candidates(tracks, fingerprints, &ungated, f64::INFINITY);
     let mut by_pair: BTreeMap<(usize, usize), Vec<Hypothesis>> = BTreeMap::new();
     for c in &candidates {
         let (pa, pb) = (

@@ -50,7 +50,7 @@ impl Param {
     fn apply(self, c: &mut Config, v: f64) -> Result<()> {
         match self {
             Param::ThetaR => c.fingerprint.rss_threshold = Some(v),
-            Param::ThetaS => c.loops.similarity_threshold = v,
+            Param::ThetaS => c.loops.paper.similarity_threshold = v,
             Param::R => c.model.bin_size = v,
             Param::W => {
                 if v < 0.0 || v.fract() != 0.0 {

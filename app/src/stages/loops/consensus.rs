@@ -15,8 +15,9 @@
 //!
 //! How often these loops join places near each other on real floors, against the paper's rule:
 //! `docs/LOOPS.md` and `docs/RESULTS.md`.
+use super::offsets::{densest_ball, distinct};
 use super::{Flat, LoopCandidate};
-use crate::config::LoopConfig;
+use crate::config::ConsensusLoops;
 use crate::stages::fingerprints::Fingerprint;
 use crate::stages::motion::Track;
 use rayon::prelude::*;
@@ -95,7 +96,8 @@ struct Candidate {
 pub fn consensus_candidates(
     tracks: &[Track],
     fingerprints: &[Vec<Fingerprint>],
-    cfg: &LoopConfig,
+    cfg: &ConsensusLoops,
+    min_travel_same_track: f64,
 ) -> Vec<LoopCandidate> {
     let flat = Flat::new(tracks);
     let fps: Vec<&Fingerprint> = fingerprints.iter().flatten().collect();
@@ -119,7 +121,7 @@ pub fn consensus_candidates(
                     continue;
                 }
                 if ra.track == rb.track
-                    && (flat.distance[a] - flat.distance[b]).abs() < cfg.min_travel_same_track
+                    && (flat.distance[a] - flat.distance[b]).abs() < min_travel_same_track
                 {
                     continue;
                 }
@@ -157,7 +159,6 @@ pub fn consensus_candidates(
         let (p, q) = (points[c.lo], points[c.hi]);
         [p[0] - q[0], p[1] - q[1]]
     };
-    let r2 = cfg.consensus_radius * cfg.consensus_radius;
     let inliers: Vec<Vec<Candidate>> = by_pair
         .into_values()
         .collect::<Vec<_>>()
@@ -167,33 +168,15 @@ pub fn consensus_candidates(
                 return Vec::new();
             }
             let d: Vec<[f64; 2]> = cands.iter().map(offset).collect();
-            let ball = |i: usize| -> Vec<usize> {
-                (0..cands.len())
-                    .filter(|&j| (d[i][0] - d[j][0]).powi(2) + (d[i][1] - d[j][1]).powi(2) <= r2)
-                    .collect()
-            };
             let support = |members: &[usize]| {
                 members.len() as f64
                     + 1e-3 * members.iter().map(|&j| cands[j].similarity).sum::<f64>()
             };
-            let mut seed = 0;
-            let mut seed_support = f64::NEG_INFINITY;
-            for i in 0..cands.len() {
-                let s = support(&ball(i));
-                if s > seed_support {
-                    (seed, seed_support) = (i, s);
-                }
-            }
-            let members = ball(seed);
-            let distinct = |f: fn(&Candidate) -> usize| {
-                let mut v: Vec<usize> = members.iter().map(|&j| f(&cands[j])).collect();
-                v.sort_unstable();
-                v.dedup();
-                v.len()
+            let Some((_, members)) = densest_ball(&d, cfg.consensus_radius, support) else {
+                return Vec::new();
             };
-            if distinct(|c| c.lo) < cfg.min_inlier_nodes
-                || distinct(|c| c.hi) < cfg.min_inlier_nodes
-            {
+            let nodes = |f: fn(&Candidate) -> usize| distinct(&members, |&j| f(&cands[j]));
+            if nodes(|c| c.lo) < cfg.min_inlier_nodes || nodes(|c| c.hi) < cfg.min_inlier_nodes {
                 return Vec::new();
             }
             members.into_iter().map(|j| cands[j]).collect()
@@ -256,11 +239,11 @@ mod tests {
                 .collect()
         };
         let fps = vec![walk_fps(0), walk_fps(0), walk_fps(0)];
-        let cfg = LoopConfig {
+        let cfg = ConsensusLoops {
             min_similarity: 0.9,
-            ..LoopConfig::default()
+            ..crate::config::LoopConfig::default().consensus
         };
-        let loops = consensus_candidates(&tracks, &fps, &cfg);
+        let loops = consensus_candidates(&tracks, &fps, &cfg, 10.0);
         assert_eq!(loops.len(), 12, "{loops:?}");
         for l in &loops {
             assert_eq!((l.a.track, l.b.track), (0, 1));
@@ -269,6 +252,6 @@ mod tests {
         // A walk pair whose only match sits at one node of each is not kept.
         let short = vec![track(&corridor(0.0)[..1]), track(&corridor(1.0)[..1])];
         let one = vec![walk_fps(0)[..1].to_vec(), walk_fps(0)[..1].to_vec()];
-        assert!(consensus_candidates(&short, &one, &cfg).is_empty());
+        assert!(consensus_candidates(&short, &one, &cfg, 10.0).is_empty());
     }
 }

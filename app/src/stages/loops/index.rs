@@ -4,7 +4,7 @@
 //! the cost grows with the number of co-visible pairs that can pass the heading gate. Fingerprints are
 //! processed in parallel.
 use super::{Flat, LoopCandidate, NodeRef};
-use crate::config::LoopConfig;
+use crate::config::PaperLoops;
 use crate::stages::fingerprints::Fingerprint;
 use crate::stages::motion::Track;
 use rayon::prelude::*;
@@ -170,7 +170,8 @@ impl<'a> Index<'a> {
 pub fn find_candidates(
     tracks: &[Track],
     fingerprints: &[Vec<Fingerprint>],
-    cfg: &LoopConfig,
+    cfg: &PaperLoops,
+    min_travel_same_track: f64,
 ) -> Vec<LoopCandidate> {
     let index = Index::new(tracks, fingerprints, cfg.max_heading_difference);
     let flat = &index.flat;
@@ -189,7 +190,7 @@ pub fn find_candidates(
                     }
                     let (rg, pg) = (flat.refs[g], flat.pose[g]);
                     if ri.track == rg.track
-                        && (flat.distance[g] - flat.distance[i]).abs() < cfg.min_travel_same_track
+                        && (flat.distance[g] - flat.distance[i]).abs() < min_travel_same_track
                     {
                         return;
                     }
@@ -341,16 +342,17 @@ mod tests {
             vec![fp(&[1, 2, 3]), fp(&[1, 2, 3]), fp(&[1, 2, 3])],
             vec![fp(&[1, 2, 3]), fp(&[1, 2, 3]), fp(&[1, 2, 3])],
         ];
-        let cfg = LoopConfig::default();
-        let c = find_candidates(&[t0.clone(), t1.clone()], &fps, &cfg);
+        let cfg = crate::config::LoopConfig::default().paper;
+        let c = find_candidates(&[t0.clone(), t1.clone()], &fps, &cfg, 10.0);
         // With at most one candidate per node, each node keeps its most similar (ties: the first node).
         let one = find_candidates(
             &[t0, t1],
             &fps,
-            &LoopConfig {
+            &PaperLoops {
                 max_per_node: 1,
-                ..LoopConfig::default()
+                ..cfg.clone()
             },
+            10.0,
         );
         assert_eq!(one.len(), 3);
         let pairs: Vec<(NodeRef, NodeRef)> = c.iter().map(|c| (c.a, c.b)).collect();
@@ -373,6 +375,6 @@ mod tests {
         let fps2 = vec![vec![fp(&[1, 2, 3])], vec![fp(&[3, 4, 5])]];
         let t0 = track(&[(0.0, 0.0, 0.0)]);
         let t1 = track(&[(1.0, 0.0, 0.0)]);
-        assert!(find_candidates(&[t0, t1], &fps2, &cfg).is_empty());
+        assert!(find_candidates(&[t0, t1], &fps2, &cfg, 10.0).is_empty());
     }
 }

@@ -10,10 +10,13 @@
 pub mod classify;
 pub mod consensus;
 pub mod index;
+pub mod method;
+pub mod offsets;
 
 pub use classify::{classify, detect_turns, share_pair_information};
 pub use consensus::{consensus_candidates, smoothed};
 pub use index::{find_candidates, nearest_of_other_tracks};
+pub use method::{finder, LoopFinder};
 
 use crate::stages::motion::Track;
 use rfslam_graph::variables::Pose2;

@@ -1,4 +1,5 @@
-//! Which start protocol a run uses: `start.protocol = "auto"` resolved by the dataset.
+//! The setup stage: the start protocol a run uses (`start.protocol = "auto"` resolved by the
+//! dataset), the keys it decides filled in, and the keys set that the run will not use.
 use super::result::Setup;
 use crate::config::{Config, StartProtocol};
 use crate::dataset::Dataset;
@@ -18,10 +19,11 @@ pub fn setup(given: &Config, ds: &Dataset) -> Result<Setup> {
         other => other,
     })?;
     Ok(Setup {
-        config,
         protocol,
         reason,
         choices: given.protocol_choices(protocol),
+        unused: given.unused_keys(&config, reason),
+        config,
     })
 }
 

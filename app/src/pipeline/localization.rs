@@ -1,26 +1,26 @@
 //! Anchored starts: the walks with no waypoint, placed on the anchored walks' map after the solve (as
 //! `rfslam localize` places a walk), each held by its chain links to them at their solved ends.
+use super::diagnostics::Diagnostics;
+use super::motion::Walks;
 use super::result::Estimate;
-use super::tracks::Walks;
 use crate::config::Config;
 use crate::dataset::Dataset;
 use crate::error::Error;
-use crate::pipeline::diagnostics::Diagnostics;
 use crate::stages::chain::ChainLink;
 use crate::stages::localize::{self, LocalizedWalk, PlaceTie, RadioMap};
 use crate::stages::motion::Track;
 use rayon::prelude::*;
 
-/// Localises each walk of `free` on the map of the anchored walks (`walks`, solved as `estimate`).
-/// `free_links` are the chain links between an anchored walk and a free one (`tracks.len() + k` is
-/// `free[k]`). A walk that cannot be placed is named in a warning, and so are those placed with a small
+/// Localises each unanchored walk on the map of the anchored walks (`walks`, solved as `estimate`).
+/// `unanchored_links` are the chain links between an anchored walk and an unanchored one
+/// (`tracks.len() + k` is `unanchored[k]`). A walk that cannot be placed is named in a warning, and so are those placed with a small
 /// margin.
 pub(super) fn localize_walks(
     ds: &Dataset,
     walks: &Walks,
     estimate: &Estimate,
-    free: Vec<(usize, Track)>,
-    free_links: &[ChainLink],
+    unanchored: Vec<(usize, Track)>,
+    unanchored_links: &[ChainLink],
     cfg: &Config,
     warnings: &mut Diagnostics,
 ) -> Vec<LocalizedWalk> {
@@ -32,7 +32,7 @@ pub(super) fn localize_walks(
     let ties_of = |k: usize, track: &Track| -> Vec<PlaceTie> {
         let me = n + k;
         let at = |t: usize, node: usize| [estimate[t][node].x, estimate[t][node].y];
-        free_links
+        unanchored_links
             .iter()
             .filter_map(|l| {
                 if l.to == me {
@@ -51,7 +51,7 @@ pub(super) fn localize_walks(
             })
             .collect()
     };
-    let placed: Vec<crate::Result<LocalizedWalk>> = free
+    let placed: Vec<crate::Result<LocalizedWalk>> = unanchored
         .into_par_iter()
         .enumerate()
         .map(|(k, (u, track))| {

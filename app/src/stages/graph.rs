@@ -1,53 +1,21 @@
-//! The loop stages' last step and the pose graph: loop candidates classified into fingerprint and
-//! turning loops, then one SE(2) graph of odometry, loops, anchors or track links, and chain links.
-use super::result::Loops;
-use super::tracks::Walks;
-use crate::config::edge_groups::EdgeGroup;
-use crate::config::{Config, LoopMethod, StartProtocol};
-use crate::dataset::{Dataset, UserLog};
+//! The pose graph (the paper's "Pose Graph Optimization" input): one SE(2) graph of the tracks'
+//! odometry, the loops, and by start protocol the track links (common start), the anchors and chain
+//! links (anchored) or the placement's links (unknown); and which tracks it barely turns against the
+//! others.
+use crate::config::{Config, EdgeGroup, StartProtocol};
+use crate::dataset::UserLog;
 use crate::error::{Error, Result};
-use crate::pipeline::diagnostics::Diagnostics;
 use crate::stages::chain::ChainLink;
 use crate::stages::fingerprints::Fingerprint;
-use crate::stages::loops::{self, LoopCandidate, LoopEdge, LoopKind};
+use crate::stages::loops::{LoopEdge, LoopKind};
 use crate::stages::model::VarianceModel;
-use crate::stages::motion::uses_tango;
 use crate::stages::motion::Track;
 use rfslam_graph::graph::PoseGraph;
 use rfslam_graph::noise::Information;
 use rfslam_graph::variables::Pose2;
 
-/// Turning matching: the turns of every track, and the loop candidates as fingerprint or turning loops
-/// (the loops of one pair of walks sharing one loop's information when `loops.pair_cap` says so).
-pub(super) fn turning_loops(
-    candidates: &[LoopCandidate],
-    tracks: &[Track],
-    model: &VarianceModel,
-    cfg: &Config,
-    warnings: &mut Diagnostics,
-) -> Loops {
-    let turns = loops::detect_turns(tracks, &cfg.turning);
-    let scale = match cfg.loops.method() {
-        LoopMethod::Consensus => cfg.loops.variance_scale,
-        LoopMethod::Paper => 1.0,
-    };
-    let mut loop_edges = loops::classify(candidates, tracks, &turns, model, scale, &cfg.turning);
-    if let Some(cap) = cfg.loops.pair_cap {
-        loops::share_pair_information(&mut loop_edges, cap);
-    }
-    if loop_edges.is_empty() {
-        warnings.push(
-            "no loop closure was found: the estimate is the odometry joined by the track links",
-        );
-    }
-    Loops {
-        turns,
-        edges: loop_edges,
-    }
-}
-
 /// The graph and where each track lies in it.
-pub(super) struct BuiltGraph {
+pub struct BuiltGraph {
     pub graph: PoseGraph,
     /// First vertex of each track (its nodes are consecutive vertices).
     pub first_vertex: Vec<usize>,
@@ -57,102 +25,12 @@ pub(super) struct BuiltGraph {
     pub odometry_edges: Vec<std::ops::Range<usize>>,
 }
 
-/// The pose graph of the tracks and what joins them; under the common start, warnings for tracks whose
-/// heading relative to the others the graph barely observes.
-pub(super) fn build(
-    ds: &Dataset,
-    walks: &Walks,
-    fingerprints: &[Vec<Fingerprint>],
-    joins: WalkJoins,
-    model: &VarianceModel,
-    cfg: &Config,
-    warnings: &mut Diagnostics,
-) -> Result<BuiltGraph> {
-    let (tracks, user_of_track) = (&walks.tracks, &walks.user_of_track);
-    let logs = walks.logs(ds);
-    let loops = joins.loops;
-    let (graph, first_vertex, links, odometry_edges) =
-        build_graph(tracks, &logs, fingerprints, joins, model, cfg)?;
-    // Under anchored and unknown starts each walk's first node has a compass heading prior.
-    if cfg.start.protocol == StartProtocol::Common {
-        let weak = weakly_oriented_tracks(tracks, loops, &links);
-        let tango = user_of_track
-            .iter()
-            .any(|&u| uses_tango(&ds.users[u], &cfg.motion));
-        if !weak.is_empty() && tango && !cfg.frames.enabled {
-            warnings.push(
-                "if the users' odometry frames may face different ways (a VIO session starts in a yaw of its own), `[frames] enabled = true` turns them into one frame by WiFi before the loops are gated",
-            );
-        }
-        warnings.extend(weak);
-    }
-    Ok(BuiltGraph {
-        graph,
-        first_vertex,
-        links,
-        odometry_edges,
-    })
-}
-
-/// Above this standard deviation (rad, ~17 degrees) a track's heading relative to the others is called
-/// unobserved.
-const MAX_RELATIVE_HEADING_SIGMA: f64 = 0.3;
-
-/// Tracks whose rotation relative to the other tracks the graph barely constrains, as warnings. Loops and
-/// links fix positions only (their heading variance is the paper's 1000), so a track is turned against the
-/// others only through the spread of its constraints to them: as a rigid body held at points `p_k` with
-/// variances `v_k`, its rotation's information is `sum |p_k - p_mean|^2 / v_k` (weighted mean). When all of
-/// them sit in one place, such as a common start and nothing else, the zero-transform loops there can
-/// turn the whole track at no cost elsewhere.
-fn weakly_oriented_tracks(
-    tracks: &[Track],
-    loops: &[LoopEdge],
-    links: &[(usize, usize, f64)],
-) -> Vec<String> {
-    let mut held: Vec<Vec<([f64; 2], f64)>> = vec![Vec::new(); tracks.len()];
-    let mut hold = |t: usize, node: usize, var: f64| {
-        let p = tracks[t].nodes[node].pose;
-        held[t].push(([p.x, p.y], var));
-    };
-    for l in loops.iter().filter(|l| l.a.track != l.b.track) {
-        hold(l.a.track, l.a.node, l.graph_variance());
-        hold(l.b.track, l.b.node, l.graph_variance());
-    }
-    for &(a, b, var) in links {
-        hold(a, 0, var);
-        hold(b, 0, var);
-    }
-    let mut out = Vec::new();
-    for (t, pts) in held.iter().enumerate() {
-        if pts.is_empty() {
-            continue;
-        }
-        let w: f64 = pts.iter().map(|(_, v)| 1.0 / v).sum();
-        let c = pts.iter().fold([0.0, 0.0], |c, (p, v)| {
-            [c[0] + p[0] / (v * w), c[1] + p[1] / (v * w)]
-        });
-        let info: f64 = pts
-            .iter()
-            .map(|(p, v)| ((p[0] - c[0]).powi(2) + (p[1] - c[1]).powi(2)) / v)
-            .sum();
-        // No spread at all gives an infinite deviation, shown as 180 degrees.
-        let sigma = info.sqrt().recip();
-        if sigma > MAX_RELATIVE_HEADING_SIGMA {
-            let spread = pts
-                .iter()
-                .map(|(p, _)| (p[0] - c[0]).hypot(p[1] - c[1]))
-                .fold(0.0, f64::max);
-            out.push(format!(
-                "{}: its heading relative to the other users is barely observed (+-{:.0} deg): its {} \
-                 constraints to other users all lie within {spread:.1} m of one place, so the solve may \
-                 turn the whole track; evaluate it with care or give it loops elsewhere",
-                tracks[t].user,
-                sigma.to_degrees().min(180.0),
-                pts.len()
-            ));
-        }
-    }
-    out
+/// What joins the tracks besides their odometry: the loops, the placement's pairs of walks (unknown
+/// starts) and the chain links (anchored starts).
+pub struct WalkJoins<'a> {
+    pub loops: &'a [LoopEdge],
+    pub placed_pairs: &'a [(usize, usize)],
+    pub chain: &'a [ChainLink],
 }
 
 /// Loop-edge information: the position variance given, the heading nearly unknown.
@@ -161,32 +39,18 @@ fn loop_information(xy_variance: f64, orientation_variance: f64) -> Result<Infor
         .map_err(|e| Error::Invalid(format!("loop edge variance {xy_variance} m^2: {e}")))
 }
 
-/// What joins the tracks besides their odometry: the loops, the placement's pairs of walks (unknown
-/// starts) and the chain links (anchored starts).
-pub(super) struct WalkJoins<'a> {
-    pub loops: &'a [LoopEdge],
-    pub placed_pairs: &'a [(usize, usize)],
-    pub chain: &'a [ChainLink],
-}
-
 /// Vertices are the nodes, track after track; edges the odometry, the loops and the track links (the
 /// first node of every track joined to the first node of track 0, the paper's common start; under
 /// anchored starts the anchors and the chain links; under unknown ones the placement's links). Also
-/// returns each track's first vertex, the links and each track's odometry edges (edge indices).
-#[allow(clippy::type_complexity)]
-fn build_graph(
+/// with each track's first vertex, the links and each track's odometry edges.
+pub fn build_graph(
     tracks: &[Track],
     logs: &[&UserLog],
     fingerprints: &[Vec<Fingerprint>],
     joins: WalkJoins,
     model: &VarianceModel,
     cfg: &Config,
-) -> Result<(
-    PoseGraph,
-    Vec<usize>,
-    Vec<(usize, usize, f64)>,
-    Vec<std::ops::Range<usize>>,
-)> {
+) -> Result<BuiltGraph> {
     let WalkJoins {
         loops,
         placed_pairs,
@@ -305,5 +169,71 @@ fn build_graph(
             links.push((0, t, var));
         }
     }
-    Ok((g, first, links, odometry))
+    Ok(BuiltGraph {
+        graph: g,
+        first_vertex: first,
+        links,
+        odometry_edges: odometry,
+    })
+}
+
+/// Above this standard deviation (rad, ~17 degrees) a track's heading relative to the others is called
+/// unobserved.
+const MAX_RELATIVE_HEADING_SIGMA: f64 = 0.3;
+
+/// Tracks whose rotation relative to the other tracks the graph barely constrains, as warnings. Loops and
+/// links fix positions only (their heading variance is the paper's 1000), so a track is turned against the
+/// others only through the spread of its constraints to them: as a rigid body held at points `p_k` with
+/// variances `v_k`, its rotation's information is `sum |p_k - p_mean|^2 / v_k` (weighted mean). When all of
+/// them sit in one place, such as a common start and nothing else, the zero-transform loops there can
+/// turn the whole track at no cost elsewhere.
+pub fn weakly_oriented_tracks(
+    tracks: &[Track],
+    loops: &[LoopEdge],
+    links: &[(usize, usize, f64)],
+) -> Vec<String> {
+    let mut held: Vec<Vec<([f64; 2], f64)>> = vec![Vec::new(); tracks.len()];
+    let mut hold = |t: usize, node: usize, var: f64| {
+        let p = tracks[t].nodes[node].pose;
+        held[t].push(([p.x, p.y], var));
+    };
+    for l in loops.iter().filter(|l| l.a.track != l.b.track) {
+        hold(l.a.track, l.a.node, l.graph_variance());
+        hold(l.b.track, l.b.node, l.graph_variance());
+    }
+    for &(a, b, var) in links {
+        hold(a, 0, var);
+        hold(b, 0, var);
+    }
+    let mut out = Vec::new();
+    for (t, pts) in held.iter().enumerate() {
+        if pts.is_empty() {
+            continue;
+        }
+        let w: f64 = pts.iter().map(|(_, v)| 1.0 / v).sum();
+        let c = pts.iter().fold([0.0, 0.0], |c, (p, v)| {
+            [c[0] + p[0] / (v * w), c[1] + p[1] / (v * w)]
+        });
+        let info: f64 = pts
+            .iter()
+            .map(|(p, v)| ((p[0] - c[0]).powi(2) + (p[1] - c[1]).powi(2)) / v)
+            .sum();
+        // No spread at all gives an infinite deviation, shown as 180 degrees.
+        let sigma = info.sqrt().recip();
+        if sigma > MAX_RELATIVE_HEADING_SIGMA {
+            let spread = pts
+                .iter()
+                .map(|(p, _)| (p[0] - c[0]).hypot(p[1] - c[1]))
+                .fold(0.0, f64::max);
+            out.push(format!(
+                "{}: its heading relative to the other users is barely observed (+-{:.0} deg): its {} \
+                 constraints to other users all lie within {spread:.1} m of one place, so the solve may \
+                 turn the whole track; evaluate it with care or give it loops elsewhere",
+                tracks[t].user,
+                sigma.to_degrees().min(180.0),
+                pts.len()
+            ));
+        }
+    }
+    out
 }

@@ -1,10 +1,10 @@
 //! The motion stage: one track per walk (Tango-style poses or the step counter), each moved onto its
 //! anchor under anchored starts, its headings snapped to the building axes when asked for.
+use super::diagnostics::Diagnostics;
 use super::result::Motion;
-use crate::config::{Config, StartProtocol, Unanchored};
+use crate::config::{Config, DecidedKey, StartProtocol, Unanchored};
 use crate::dataset::{Dataset, UserLog};
 use crate::error::{Error, Result};
-use crate::pipeline::diagnostics::Diagnostics;
 use crate::stages::motion::{uses_tango, walk_track, BuildingAxes, Track};
 use rayon::prelude::*;
 
@@ -13,9 +13,9 @@ pub(super) struct Walks {
     pub tracks: Vec<Track>,
     /// Index into the dataset's users of each track.
     pub user_of_track: Vec<usize>,
-    /// Anchored starts: the walks with no waypoint (dataset user, track from the origin), which wait for
-    /// the anchored walks' map.
-    pub free: Vec<(usize, Track)>,
+    /// Anchored starts: the unanchored walks, with no waypoint (dataset user, track from the origin),
+    /// which wait for the anchored walks' map to be localised on.
+    pub unanchored: Vec<(usize, Track)>,
     /// With building axes: the tracks with the compass as measured, for the raw baseline.
     pub measured: Option<Vec<Track>>,
     pub axes: Option<BuildingAxes>,
@@ -50,14 +50,14 @@ pub(super) fn build(ds: &Dataset, cfg: &Config, warnings: &mut Diagnostics) -> R
     let mut tracks = Vec::new();
     let mut user_of_track = Vec::new();
     // Anchored starts: walks with no waypoint wait for the anchored walks' map.
-    let mut unanchored = Vec::new();
+    let mut waiting = Vec::new();
     for (k, r) in built.into_iter().enumerate() {
         let u = &ds.users[k];
         if cfg.start.protocol == StartProtocol::Anchored
             && cfg.start.unanchored == Unanchored::Localize
             && u.ground_truth.is_empty()
         {
-            unanchored.push(k);
+            waiting.push(k);
             continue;
         }
         match r {
@@ -73,12 +73,12 @@ pub(super) fn build(ds: &Dataset, cfg: &Config, warnings: &mut Diagnostics) -> R
             Err(e) => warnings.push(format!("{}: user left out: {e}", ds.users[k].name)),
         }
     }
-    let free = unanchored_tracks(ds, &unanchored, cfg, warnings);
-    if tracks.is_empty() && unanchored.len() == ds.users.len() {
+    let unanchored = unanchored_tracks(ds, &waiting, cfg, warnings);
+    if tracks.is_empty() && waiting.len() == ds.users.len() {
         return Err(Error::Invalid(format!(
             "{}: start.protocol = \"anchored\", but none of the {} walk(s) has a ground-truth waypoint to anchor it at (walks without one are localised on the anchored walks' map, so some must have one; start.protocol = \"unknown\" places walks from WiFi alone)",
             ds.source.display(),
-            unanchored.len()
+            waiting.len()
         )));
     }
     if tracks.is_empty() {
@@ -98,7 +98,7 @@ pub(super) fn build(ds: &Dataset, cfg: &Config, warnings: &mut Diagnostics) -> R
     Ok(Walks {
         tracks,
         user_of_track,
-        free,
+        unanchored,
         measured,
         axes,
     })
@@ -115,10 +115,10 @@ fn unanchored_tracks(
         .par_iter()
         .map(|&u| crate::stages::localize::walk_track(&ds.users[u], cfg))
         .collect();
-    let mut free = Vec::new();
+    let mut walks = Vec::new();
     for (&u, r) in users.iter().zip(built) {
         match r {
-            Ok(Some(tr)) => free.push((u, tr)),
+            Ok(Some(tr)) => walks.push((u, tr)),
             Ok(None) => warnings.push(format!(
                 "{}: fewer than two scans with motion: not localised",
                 ds.users[u].name
@@ -126,7 +126,7 @@ fn unanchored_tracks(
             Err(e) => warnings.push(format!("{}: not localised: {e}", ds.users[u].name)),
         }
     }
-    free
+    walks
 }
 
 /// The floor's walking directions (beyond the paper): learned from the step-counter tracks, which are
@@ -160,7 +160,7 @@ fn snap_to_axes(
         }
         Err(why) => {
             warnings.stage_idle(
-                "motion.building_axes",
+                DecidedKey::BuildingAxes,
                 format!("motion.building_axes: {why}"),
             );
             Ok((None, None))

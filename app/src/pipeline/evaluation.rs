@@ -1,0 +1,75 @@
+//! The evaluation stage, when there is ground truth: accuracy after one rigid alignment of all walks
+//! (except under anchored starts), how far apart each loop's ends are, how the walks overlap
+//! (`crate::stages::evaluate`).
+use super::motion::Walks;
+use super::result::{Estimate, Evaluation, Loops};
+use crate::config::{Config, StartProtocol};
+use crate::dataset::{Dataset, UserLog};
+use crate::stages::evaluate::{accuracy, Accuracy, Overlap};
+use crate::stages::frames::FrameAlignment;
+use crate::stages::motion::Track;
+use rfslam_graph::variables::Pose2;
+
+/// Under unknown starts with ground truth: how the walks overlap (evaluation only, so outside the
+/// placement's time, and before it leaves any walk out).
+pub(super) fn overlap(ds: &Dataset, walks: &Walks, cfg: &Config) -> Option<Overlap> {
+    if cfg.start.protocol != StartProtocol::Unknown {
+        return None;
+    }
+    let logs = walks.logs(ds);
+    let p = &cfg.placement;
+    crate::stages::evaluate::overlap_groups(&walks.tracks, &logs, p.consensus_radius, p.min_inliers)
+}
+
+/// The evaluation stage, when there is ground truth: accuracy after one rigid alignment of all walks
+/// (except under anchored starts), how far apart each loop's ends are, how the walks overlap.
+pub(super) fn evaluate(
+    ds: &Dataset,
+    walks: &Walks,
+    loops: &Loops,
+    estimate: &Estimate,
+    frames: Option<&FrameAlignment>,
+    overlap: Option<crate::stages::evaluate::Overlap>,
+    cfg: &Config,
+) -> Evaluation {
+    let logs = walks.logs(ds);
+    let accuracy = accuracy_of(
+        &walks.tracks,
+        &estimate.poses,
+        &logs,
+        walks.measured.as_deref(),
+        frames,
+        cfg,
+    );
+    Evaluation {
+        accuracy,
+        loop_precision: crate::stages::evaluate::loops::loop_precision(
+            &loops.edges,
+            &walks.tracks,
+            &logs,
+        ),
+        overlap,
+    }
+}
+
+/// Accuracy against the ground truth: after one rigid alignment of all walks, except under anchored
+/// starts. With snapped headings, the raw baseline with the compass as measured as well
+/// (walks placed under unknown starts were moved, so there only the snapped one).
+fn accuracy_of(
+    tracks: &[Track],
+    estimate: &[Vec<Pose2>],
+    logs: &[&UserLog],
+    measured: Option<&[Track]>,
+    frames: Option<&FrameAlignment>,
+    cfg: &Config,
+) -> Option<Accuracy> {
+    let align = cfg.start.protocol != StartProtocol::Anchored;
+    let mut acc = accuracy(tracks, estimate, logs, align)?;
+    if let Some(m) = measured {
+        if cfg.start.protocol != StartProtocol::Unknown {
+            acc.odometry_measured_headings = accuracy(m, estimate, logs, align).map(|a| a.odometry);
+        }
+    }
+    acc.odometry_frames_aligned = frames.is_some_and(|f| f.aligned() > 0);
+    Some(acc)
+}

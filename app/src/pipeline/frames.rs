@@ -1,0 +1,49 @@
+//! The frame alignment stage (common start, beyond the paper): each Tango-style track's frame turned
+//! into the others' by WiFi (`crate::stages::frames`).
+use super::diagnostics::Diagnostics;
+use super::fingerprints::Fingerprints;
+use super::motion::Walks;
+use crate::config::{Config, StartProtocol};
+use crate::dataset::Dataset;
+use crate::stages::frames::FrameAlignment;
+use crate::stages::motion::uses_tango;
+
+/// Whether the frame alignment applies (`frames.enabled`, common start only; ignored with a warning
+/// otherwise).
+pub(super) fn applies(cfg: &Config, warnings: &mut Diagnostics) -> bool {
+    if !cfg.frames.enabled {
+        return false;
+    }
+    if cfg.start.protocol != StartProtocol::Common {
+        warnings.push(format!(
+            "frames.enabled applies under start.protocol = \"common\" only: ignored under {}",
+            cfg.start.protocol.name()
+        ));
+        return false;
+    }
+    true
+}
+
+/// Common start (beyond the paper): the walks with each Tango-style track's frame turned into the
+/// others', and by how much.
+pub(super) fn align(
+    ds: &Dataset,
+    mut walks: Walks,
+    fingerprints: &Fingerprints,
+    cfg: &Config,
+    warnings: &mut Diagnostics,
+) -> (Walks, FrameAlignment) {
+    let movable: Vec<bool> = walks
+        .user_of_track
+        .iter()
+        .map(|&u| uses_tango(&ds.users[u], &cfg.motion))
+        .collect();
+    let (a, why) = crate::stages::frames::turn_tracks(
+        &mut walks.tracks,
+        &fingerprints.raw,
+        &movable,
+        &cfg.frames,
+    );
+    warnings.extend(why);
+    (walks, a)
+}
