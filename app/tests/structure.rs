@@ -45,33 +45,6 @@ fn code(path: &Path) -> String {
         .join("\n")
 }
 
-/// Identifiers that follow `prefix` in `text` (`crate::` gives `a` for `crate::a::b`, and `a`, `b` for
-/// `crate::{a::x, b}`).
-fn after(text: &str, prefix: &str) -> Vec<String> {
-    let mut out = Vec::new();
-    for (i, _) in text.match_indices(prefix) {
-        let rest = &text[i + prefix.len()..];
-        if let Some(group) = rest.strip_prefix('{') {
-            let inner = &group[..group.find('}').unwrap_or(group.len())];
-            for item in inner.split(',') {
-                let name: String = item
-                    .trim()
-                    .chars()
-                    .take_while(|c| c.is_alphanumeric() || *c == '_')
-                    .collect();
-                out.push(name);
-            }
-        } else {
-            out.push(
-                rest.chars()
-                    .take_while(|c| c.is_alphanumeric() || *c == '_')
-                    .collect(),
-            );
-        }
-    }
-    out
-}
-
 /// Tarjan's walk: visit order and low link per module, the stack and what is on it.
 #[derive(Default)]
 struct Tarjan {
@@ -130,45 +103,101 @@ fn circles(g: &Graph) -> Vec<Vec<String>> {
     t.circles
 }
 
-/// The circles among `src`'s top-level modules and among the files of each folder.
-fn import_circles(src: &Path) -> Vec<String> {
+/// The module paths `text` (the file at module path `me`) imports: `crate::a::b` as `[a, b]`, and
+/// `super::x` resolved against `me`'s parent. Only the leading identifiers count.
+fn imports(text: &str, me: &[String]) -> Vec<Vec<String>> {
+    let ident = |c: char| c.is_alphanumeric() || c == '_';
+    let path_at = |rest: &str| -> Vec<String> {
+        rest.split("::")
+            .map(|p| p.chars().take_while(|&c| ident(c)).collect::<String>())
+            .take_while(|p| !p.is_empty())
+            .collect()
+    };
+    let mut out = Vec::new();
+    for (prefix, base) in [
+        ("crate::", Vec::new()),
+        // A file's `super` is its folder's parent module; a folder's mod.rs's is the one above.
+        ("super::", {
+            let mut b = me.to_vec();
+            b.pop();
+            if me.last().is_some_and(|l| l == "mod") {
+                b.pop();
+            }
+            b
+        }),
+    ] {
+        for (i, _) in text.match_indices(prefix) {
+            if i > 0 && text[..i].ends_with(|c: char| ident(c) || c == ':') {
+                continue;
+            }
+            let rest = &text[i + prefix.len()..];
+            let heads: Vec<Vec<String>> = if let Some(group) = rest.strip_prefix('{') {
+                let inner = &group[..group.find('}').unwrap_or(group.len())];
+                inner.split(',').map(|item| path_at(item.trim())).collect()
+            } else {
+                vec![path_at(rest)]
+            };
+            for h in heads.into_iter().filter(|h| !h.is_empty()) {
+                let mut p = base.clone();
+                p.extend(h);
+                out.push(p);
+            }
+        }
+    }
+    out
+}
+
+/// The import graph among the children of every folder (the crate root is the folder `""`): a file
+/// under `a/x` importing `a/y/...` is an edge `x -> y` in folder `a`. A folder's `mod.rs` declares and
+/// re-exports its files, so its edges down into them are not counted.
+fn folder_graphs(src: &Path) -> BTreeMap<String, Graph> {
     let mods = modules(src);
-    let tops: BTreeSet<String> = mods.iter().map(|m| m[0].clone()).collect();
-    let mut top = Graph::new();
-    let mut inner: BTreeMap<String, Graph> = BTreeMap::new();
+    let exists = |path: &[String]| {
+        let mut p = src.to_path_buf();
+        path.iter().for_each(|x| p.push(x));
+        p.with_extension("rs").is_file() || p.is_dir()
+    };
+    let mut graphs: BTreeMap<String, Graph> = BTreeMap::new();
     for m in &mods {
         let mut path = src.to_path_buf();
         m.iter().for_each(|p| path.push(p));
         let text = code(&path.with_extension("rs"));
-        let me = &m[0];
-        top.entry(me.clone()).or_default();
-        for t in after(&text, "crate::") {
-            if tops.contains(&t) && &t != me {
-                top.entry(me.clone()).or_default().insert(t);
-            }
+        let own = if m.last().is_some_and(|l| l == "mod") {
+            &m[..m.len() - 1]
+        } else {
+            &m[..]
+        };
+        for depth in 0..own.len() {
+            let folder = own[..depth].join("/");
+            graphs
+                .entry(folder)
+                .or_default()
+                .entry(own[depth].clone())
+                .or_default();
         }
-        if m.len() == 2 && m[1] != "mod" {
-            let folder = src.join(me);
-            let sibling = |name: &str| {
-                folder.join(format!("{name}.rs")).is_file() || folder.join(name).is_dir()
-            };
-            let g = inner.entry(me.clone()).or_default();
-            g.entry(m[1].clone()).or_default();
-            let own = format!("crate::{me}::");
-            for name in after(&text, "super::")
-                .into_iter()
-                .chain(after(&text, &own))
-            {
-                if name != m[1] && sibling(&name) {
-                    g.entry(m[1].clone()).or_default().insert(name);
-                }
+        for imp in imports(&text, m) {
+            let common = own.iter().zip(&imp).take_while(|(a, b)| a == b).count();
+            if common >= own.len() || common >= imp.len() || !exists(&imp[..=common]) {
+                continue;
             }
+            let folder = own[..common].join("/");
+            graphs
+                .entry(folder)
+                .or_default()
+                .entry(own[common].clone())
+                .or_default()
+                .insert(imp[common].clone());
         }
     }
-    let mut out: Vec<String> = circles(&top).into_iter().map(|c| c.join(" <-> ")).collect();
-    for (folder, g) in &inner {
+    graphs
+}
+
+/// The circles among the children of every folder of `src`.
+fn import_circles(src: &Path) -> Vec<String> {
+    let mut out = Vec::new();
+    for (folder, g) in folder_graphs(src) {
         out.extend(
-            circles(g)
+            circles(&g)
                 .into_iter()
                 .map(|c| format!("{folder}/: {}", c.join(" <-> "))),
         );
@@ -246,4 +275,68 @@ fn no_source_file_is_over_500_lines() {
         .collect();
     long.sort();
     assert!(long.is_empty(), "files over 500 lines: {long:?}");
+}
+
+/// The application's top-level modules, from the bottom layer up: each may import only those before it.
+const LAYERS: &[&[&str]] = &[
+    &["error"],
+    &["io"],
+    &["dataset", "plot"],
+    &["config"],
+    &["stages", "simulate"],
+    &["pipeline"],
+    &["run_folder"],
+    &["commands"],
+];
+
+#[test]
+fn the_application_layers_import_only_downwards() {
+    let src = common::root().join("app/src");
+    let graphs = folder_graphs(&src);
+    let top = &graphs[""];
+    let layer = |m: &str| LAYERS.iter().position(|l| l.contains(&m));
+    let mut up = Vec::new();
+    for (from, tos) in top {
+        let lf = layer(from).unwrap_or_else(|| panic!("{from} is in no layer"));
+        for to in tos {
+            let lt = layer(to).unwrap_or_else(|| panic!("{to} is in no layer"));
+            if lt > lf {
+                up.push(format!("{from} -> {to}"));
+            }
+        }
+    }
+    assert!(up.is_empty(), "imports that run up a layer: {up:?}");
+    assert!(
+        top.len() <= 10,
+        "lib.rs lists {} top-level modules: {:?}",
+        top.len(),
+        top.keys()
+    );
+    // The layer order says it: the stages know nothing of the pipeline that runs them, and each
+    // has a module of its own.
+    assert!(graphs["stages"].len() >= 10, "{:?}", graphs["stages"].keys());
+}
+
+#[test]
+fn the_checker_reads_nested_and_grouped_imports() {
+    let me: Vec<String> = ["stages", "loops", "index"].map(String::from).to_vec();
+    let got = imports(
+        "use crate::config::{Config, X};\nuse super::offsets::densest_ball;\nuse crate::{io::output, dataset};\nuse rfslam_graph::crate::no;",
+        &me,
+    );
+    // A group counts as its module: only the first identifiers before `{` matter for the edges.
+    let want: Vec<Vec<String>> = [
+        vec!["config"],
+        vec!["io", "output"],
+        vec!["dataset"],
+        vec!["stages", "loops", "offsets", "densest_ball"],
+    ]
+    .iter()
+    .map(|v| v.iter().map(|s| s.to_string()).collect())
+    .collect();
+    let mut got = got;
+    got.sort();
+    let mut want = want;
+    want.sort();
+    assert_eq!(got, want);
 }

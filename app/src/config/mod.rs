@@ -8,6 +8,7 @@
 use documented::DocumentedFields;
 pub mod docs;
 pub mod edge_groups;
+pub mod loops;
 pub mod methods;
 pub mod modes;
 pub mod motion;
@@ -16,6 +17,7 @@ pub mod sections;
 mod validate;
 
 pub use edge_groups::EdgeGroup;
+pub use loops::{ConsensusLoops, LoopConfig, LoopMethod, PaperLoops};
 pub use methods::*;
 pub use motion::{MotionConfig, MotionNoise, MotionSource, StepLength};
 pub use protocol::{DecidedKey, ProtocolKey, ANCHORED_RSS_THRESHOLD, PROTOCOL_KEYS};

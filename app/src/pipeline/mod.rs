@@ -152,3 +152,21 @@ pub fn run(ds: &Dataset, opts: &PipelineOptions) -> Result<PipelineResult> {
     result.counts = Counts::of(&result, ds.num_scans(), candidates.len());
     Ok(result)
 }
+
+impl Joins {
+    /// What joined the walks: the frame alignment, the placement (unknown starts) and the chain links.
+    fn of(
+        frames: Option<crate::stages::frames::FrameAlignment>,
+        placed: Option<placement::Placed>,
+        chain: Vec<crate::stages::chain::ChainLink>,
+    ) -> Joins {
+        let (placement, unplaced) =
+            placed.map_or((None, Vec::new()), |p| (Some(p.placement), p.unplaced));
+        Joins {
+            frames,
+            placement,
+            unplaced,
+            chain,
+        }
+    }
+}

@@ -85,24 +85,6 @@ pub struct Joins {
     pub chain: Vec<ChainLink>,
 }
 
-impl Joins {
-    /// What joined the walks: the frame alignment, the placement (unknown starts) and the chain links.
-    pub(super) fn of(
-        frames: Option<FrameAlignment>,
-        placed: Option<super::placement::Placed>,
-        chain: Vec<ChainLink>,
-    ) -> Joins {
-        let (placement, unplaced) =
-            placed.map_or((None, Vec::new()), |p| (Some(p.placement), p.unplaced));
-        Joins {
-            frames,
-            placement,
-            unplaced,
-            chain,
-        }
-    }
-}
-
 /// The loop detection and turning matching stages.
 pub struct Loops {
     /// Per track, the turns detected.
