@@ -227,7 +227,10 @@ fn bad_input_gets_file_line_and_reason() {
     // Bad options.
     let good = write(&dir, "good.g2o", TRIANGLE.as_bytes());
     let e = stderr(&solve(&[&good, "--backend", "magic"]));
-    assert!(e.contains("unknown backend \"magic\""), "{e}");
+    assert!(
+        e.contains("invalid value 'magic' for '--backend") && e.contains("possible values: "),
+        "{e}"
+    );
     let e = stderr(&solve(&[&good, "--threads", "0"]));
     assert!(e.contains("threads must be"), "{e}");
     let e = stderr(&solve(&[&good, "--robust", "odometry=tukey:1"]));

@@ -314,7 +314,11 @@ fn the_application_layers_import_only_downwards() {
     );
     // The layer order says it: the stages know nothing of the pipeline that runs them, and each
     // has a module of its own.
-    assert!(graphs["stages"].len() >= 10, "{:?}", graphs["stages"].keys());
+    assert!(
+        graphs["stages"].len() >= 10,
+        "{:?}",
+        graphs["stages"].keys()
+    );
 }
 
 #[test]

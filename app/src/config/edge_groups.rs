@@ -27,35 +27,6 @@ pub enum EdgeGroup {
 }
 
 impl EdgeGroup {
-    /// Every group, in the order reports list them.
-    pub const ALL: [EdgeGroup; 7] = [
-        EdgeGroup::Odometry,
-        EdgeGroup::FingerprintLoop,
-        EdgeGroup::TurningLoop,
-        EdgeGroup::TrackLink,
-        EdgeGroup::Prior,
-        EdgeGroup::ChainLink,
-        EdgeGroup::ChainTie,
-    ];
-
-    /// The group's name in the graph, configs and reports.
-    pub fn name(self) -> &'static str {
-        match self {
-            EdgeGroup::Odometry => "odometry",
-            EdgeGroup::FingerprintLoop => "fingerprint_loop",
-            EdgeGroup::TurningLoop => "turning_loop",
-            EdgeGroup::TrackLink => "track_link",
-            EdgeGroup::Prior => "prior",
-            EdgeGroup::ChainLink => "chain_link",
-            EdgeGroup::ChainTie => "chain_tie",
-        }
-    }
-
-    /// The group named `s`.
-    pub fn from_name(s: &str) -> Option<EdgeGroup> {
-        EdgeGroup::ALL.into_iter().find(|g| g.name() == s)
-    }
-
     /// What its edges measure, for the backend.
     pub fn kind(self) -> EdgeKind {
         match self {
@@ -101,9 +72,19 @@ impl EdgeGroup {
     /// `loss` on every loop-like group, none elsewhere.
     pub fn loop_policy(loss: RobustLoss) -> RobustPolicy {
         let mut p = RobustPolicy::none();
-        for g in EdgeGroup::ALL.into_iter().filter(|g| g.is_loop_like()) {
+        for g in EdgeGroup::ALL.iter().filter(|g| g.is_loop_like()) {
             p.set_group(g.name(), loss.nontrivial());
         }
         p
     }
 }
+
+crate::named!(EdgeGroup {
+    Odometry => "odometry",
+    FingerprintLoop => "fingerprint_loop",
+    TurningLoop => "turning_loop",
+    TrackLink => "track_link",
+    Prior => "prior",
+    ChainLink => "chain_link",
+    ChainTie => "chain_tie",
+});

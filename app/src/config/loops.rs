@@ -15,16 +15,6 @@ pub enum LoopMethod {
     Consensus,
 }
 
-impl LoopMethod {
-    /// As the config spells it.
-    pub fn name(self) -> &'static str {
-        match self {
-            LoopMethod::Paper => "paper",
-            LoopMethod::Consensus => "consensus",
-        }
-    }
-}
-
 /// How loops are found (`[loops]`): the method, the keys both methods share, and each method's own
 /// keys. In TOML the methods' keys sit flat in `[loops]`, as they always have (`LoopKeys`).
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize, DocumentedFields)]
@@ -198,3 +188,5 @@ impl From<LoopConfig> for LoopKeys {
         }
     }
 }
+
+crate::named!(LoopMethod { Paper => "paper", Consensus => "consensus" });

@@ -12,6 +12,7 @@ pub mod loops;
 pub mod methods;
 pub mod modes;
 pub mod motion;
+pub mod names;
 pub mod protocol;
 pub mod sections;
 mod validate;

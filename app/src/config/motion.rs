@@ -162,3 +162,5 @@ impl MotionNoise {
         Ok(())
     }
 }
+
+crate::named!(MotionSource { Auto => "auto", Tango => "tango", Step => "step" });

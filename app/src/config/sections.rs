@@ -18,16 +18,6 @@ pub enum RssWeighting {
     Offset,
 }
 
-impl RssWeighting {
-    /// As the config spells it.
-    pub fn name(self) -> &'static str {
-        match self {
-            RssWeighting::Raw => "raw",
-            RssWeighting::Offset => "offset",
-        }
-    }
-}
-
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize, DocumentedFields)]
 #[serde(deny_unknown_fields, default)]
 pub struct FingerprintConfig {
@@ -221,17 +211,6 @@ pub enum StartProtocol {
     Unknown,
 }
 
-impl StartProtocol {
-    pub fn name(self) -> &'static str {
-        match self {
-            StartProtocol::Auto => "auto",
-            StartProtocol::Common => "common",
-            StartProtocol::Anchored => "anchored",
-            StartProtocol::Unknown => "unknown",
-        }
-    }
-}
-
 /// Placing walks with unknown starts (`start.protocol = "unknown"`).
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize, DocumentedFields)]
 #[serde(deny_unknown_fields, default)]
@@ -323,3 +302,8 @@ impl Default for StartConfig {
         }
     }
 }
+
+crate::named!(RssWeighting { Raw => "raw", Offset => "offset" });
+crate::named!(ModelWindow { Fixed => "fixed", Centered => "centered" });
+crate::named!(StartProtocol { Auto => "auto", Common => "common", Anchored => "anchored", Unknown => "unknown" });
+crate::named!(Unanchored { Localize => "localize", LeaveOut => "leave_out" });

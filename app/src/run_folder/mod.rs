@@ -35,20 +35,6 @@ pub enum RadioMapFormat {
     None,
 }
 
-impl RadioMapFormat {
-    /// From `both`, `csv`, `csv.gz`, `json` or `none`.
-    pub fn from_name(s: &str) -> Option<Self> {
-        Some(match s {
-            "both" => RadioMapFormat::Both,
-            "csv" => RadioMapFormat::Csv,
-            "csv.gz" => RadioMapFormat::CsvGz,
-            "json" => RadioMapFormat::Json,
-            "none" => RadioMapFormat::None,
-            _ => return None,
-        })
-    }
-}
-
 /// What a run folder holds beyond its fixed files.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
 pub struct WriteOptions {
@@ -105,3 +91,5 @@ pub fn safe(name: &str) -> String {
         })
         .collect()
 }
+
+crate::named!(RadioMapFormat { Both => "both", Csv => "csv", CsvGz => "csv.gz", Json => "json", None => "none" });

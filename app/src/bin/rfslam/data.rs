@@ -1,5 +1,5 @@
 //! `rfslam simulate`, `convert` and `pdr`: datasets made, converted and dead-reckoned.
-use clap::Args;
+use clap::{Args, ValueEnum};
 use rfslam::error::{Error, Result};
 use std::path::PathBuf;
 
@@ -32,8 +32,8 @@ pub(super) struct SimulateArgs {
     #[arg(long)]
     duration: Option<f64>,
     /// Which motion to write: tango (odometry.csv), step (accelerometer.csv and heading.csv) or both.
-    #[arg(long, default_value = "both")]
-    pdr: String,
+    #[arg(long, value_enum, default_value_t = WrittenMotion::Both)]
+    pdr: WrittenMotion,
     /// Seconds between Tango-like poses [config default: 5, as the paper's Tango logged].
     #[arg(long)]
     tango_interval: Option<f64>,
@@ -75,9 +75,9 @@ pub(super) struct ConvertArgs {
 pub(super) struct PdrArgs {
     /// Input dataset with ground truth.
     input: PathBuf,
-    /// Step length model: fixed or weinberg.
-    #[arg(long, default_value = "fixed")]
-    step_model: String,
+    /// Step length model.
+    #[arg(long, value_enum, default_value_t = StepModel::Fixed)]
+    step_model: StepModel,
     /// Fixed step length, metres.
     #[arg(long, default_value_t = 0.7)]
     step_length: f64,
@@ -120,15 +120,10 @@ pub(super) fn run_simulate(a: SimulateArgs) -> Result<()> {
     };
     cfg.validate()
         .map_err(|m| Error::Options(format!("simulation: {m}")))?;
-    let (tango, step) = match a.pdr.as_str() {
-        "both" => (true, true),
-        "tango" => (true, false),
-        "step" => (false, true),
-        other => {
-            return Err(Error::Options(format!(
-                "--pdr must be tango, step or both, got {other:?}"
-            )))
-        }
+    let (tango, step) = match a.pdr {
+        WrittenMotion::Both => (true, true),
+        WrittenMotion::Tango => (true, false),
+        WrittenMotion::Step => (false, true),
     };
     let (mut ds, truth) = rfslam::simulate::simulate_with_truth(&cfg);
     for u in &mut ds.users {
@@ -151,7 +146,7 @@ pub(super) fn run_simulate(a: SimulateArgs) -> Result<()> {
             .as_ref()
             .map(|p| format!(" --config {}", p.display()))
             .unwrap_or_default(),
-        a.pdr,
+        a.pdr.to_possible_value().expect("named").get_name(),
         cfg.to_toml()
     );
     rfslam::dataset::format::write_dataset_with(&ds, &a.out, &[("simulation.toml", made)])?;
@@ -213,20 +208,15 @@ pub(super) fn run_convert(a: ConvertArgs) -> Result<()> {
 
 pub(super) fn run_pdr(a: PdrArgs) -> Result<()> {
     use rfslam::stages::motion::{Pdr, StepLength};
-    let step_length = match a.step_model.as_str() {
-        "fixed" => StepLength::Fixed {
+    let step_length = match a.step_model {
+        StepModel::Fixed => StepLength::Fixed {
             metres: a.step_length,
         },
-        "weinberg" => StepLength::Weinberg {
+        StepModel::Weinberg => StepLength::Weinberg {
             k: a.weinberg_k,
             min: 0.3,
             max: 1.2,
         },
-        other => {
-            return Err(Error::Options(format!(
-                "unknown --step-model {other:?} (fixed or weinberg)"
-            )))
-        }
     };
     let ds = open_dataset(&a.input, false)?;
     let mut pdr = Pdr {
@@ -277,4 +267,24 @@ pub(super) fn run_pdr(a: PdrArgs) -> Result<()> {
         rfslam::io::output::write_file_atomically(path, text.as_bytes())?;
     }
     Ok(())
+}
+
+/// Which motion `rfslam simulate` writes.
+#[derive(Clone, Copy, clap::ValueEnum)]
+pub(super) enum WrittenMotion {
+    /// odometry.csv.
+    Tango,
+    /// accelerometer.csv and heading.csv.
+    Step,
+    /// Both.
+    Both,
+}
+
+/// The step length model of `rfslam pdr`.
+#[derive(Clone, Copy, clap::ValueEnum)]
+pub(super) enum StepModel {
+    /// --step-length metres every step.
+    Fixed,
+    /// Weinberg's K (a_max - a_min)^(1/4), with --weinberg-k.
+    Weinberg,
 }

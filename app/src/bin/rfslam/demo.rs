@@ -16,7 +16,7 @@ pub(super) struct DemoArgs {
     #[arg(long)]
     sim_config: Option<PathBuf>,
     /// Solver backend.
-    #[arg(long, default_value = if cfg!(feature = "ceres") { "ceres" } else { "rust" })]
+    #[arg(long, default_value = rfslam_graph::backends::available()[0], value_parser = super::backend_names())]
     backend: String,
 }
 

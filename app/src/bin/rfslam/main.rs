@@ -11,6 +11,7 @@ use data::{ConvertArgs, PdrArgs, SimulateArgs};
 use demo::{DemoArgs, SolverDemoArgs};
 use localize::LocalizeArgs;
 use rfslam::error::{Error, Result};
+use rfslam_graph::backends;
 use rfslam_graph::optimizers::{
     FillOrdering, InitialGuess, LinearSolver, Minimizer, SolverOptions,
 };
@@ -77,8 +78,8 @@ enum Command {
 
 #[derive(Args)]
 struct SolverArgs {
-    /// Solver backend: ceres or rust.
-    #[arg(long, default_value = "ceres")]
+    /// Solver backend (the first one this build has by default).
+    #[arg(long, default_value = backends::available()[0], value_parser = backend_names())]
     backend: String,
     /// Minimiser: dogleg (Ceres's DOGLEG trust region: the Gauss-Newton step whenever it fits, so
     /// Gauss-Newton near the optimum), lm (Levenberg-Marquardt, Ceres's default, step for step on both
@@ -171,11 +172,11 @@ struct PipelineArgs {
     #[arg(long)]
     config: Option<PathBuf>,
     /// Solver backend (overrides the configuration).
-    #[arg(long)]
+    #[arg(long, value_parser = backend_names())]
     backend: Option<String>,
-    /// Motion source (overrides the configuration): auto, tango or step.
-    #[arg(long)]
-    motion: Option<String>,
+    /// Motion source (overrides the configuration).
+    #[arg(long, value_enum)]
+    motion: Option<rfslam::config::MotionSource>,
 }
 
 impl PipelineArgs {
@@ -184,8 +185,8 @@ impl PipelineArgs {
         if let Some(b) = &self.backend {
             config.solver.backend = b.clone();
         }
-        if let Some(m) = &self.motion {
-            config.motion.source = motion_source(m)?;
+        if let Some(m) = self.motion {
+            config.motion.source = m;
         }
         rfslam_graph::backends::by_name(&config.solver.backend)?;
         Ok(config)
@@ -257,16 +258,7 @@ fn load_config(path: Option<&Path>) -> Result<rfslam::config::Config> {
     }
 }
 
-fn motion_source(m: &str) -> Result<rfslam::config::MotionSource> {
-    use rfslam::config::MotionSource;
-    Ok(match m {
-        "auto" => MotionSource::Auto,
-        "tango" => MotionSource::Tango,
-        "step" => MotionSource::Step,
-        other => {
-            return Err(Error::Options(format!(
-                "unknown --motion {other:?} (auto, tango or step)"
-            )))
-        }
-    })
+/// The backends this build has, as `--backend` accepts them.
+fn backend_names() -> clap::builder::PossibleValuesParser {
+    clap::builder::PossibleValuesParser::new(backends::available())
 }

@@ -78,15 +78,14 @@ pub(super) struct SummarizeArgs {
 pub(super) struct OutputArgs {
     /// Radio map files to write: both (radio_map.csv and radio_map.json, which `rfslam localize`
     /// reads), csv, csv.gz, json or none.
-    #[arg(long, default_value = "both", value_parser = ["both", "csv", "csv.gz", "json", "none"])]
-    radio_map: String,
+    #[arg(long, value_enum, default_value_t = rfslam::run_folder::RadioMapFormat::Both)]
+    radio_map: rfslam::run_folder::RadioMapFormat,
 }
 
 impl OutputArgs {
     fn options(&self) -> rfslam::run_folder::WriteOptions {
         rfslam::run_folder::WriteOptions {
-            radio_map: rfslam::run_folder::RadioMapFormat::from_name(&self.radio_map)
-                .expect("clap checked the value"),
+            radio_map: self.radio_map,
         }
     }
 }
@@ -134,8 +133,8 @@ pub(super) struct SweepArgs {
     /// The dataset (with ground truth).
     dataset: PathBuf,
     /// Parameter to vary (theta_r, theta_s, r, w, theta_f); repeat with --values for a grid.
-    #[arg(long, required = true)]
-    param: Vec<String>,
+    #[arg(long, required = true, value_enum)]
+    param: Vec<rfslam::commands::experiments::sweep::Param>,
     /// Comma-separated values, one --values per --param.
     #[arg(long, required = true, allow_hyphen_values = true)]
     values: Vec<String>,
@@ -367,7 +366,7 @@ pub(super) fn run_eval(a: EvalArgs) -> Result<()> {
 }
 
 pub(super) fn run_sweep(a: SweepArgs) -> Result<()> {
-    use rfslam::commands::experiments::sweep::{self, Param};
+    use rfslam::commands::experiments::sweep;
     if a.param.len() != a.values.len() {
         return Err(Error::Options("give one --values per --param".into()));
     }
@@ -381,7 +380,7 @@ pub(super) fn run_sweep(a: SweepArgs) -> Result<()> {
                     .map_err(|_| Error::Options(format!("--values {v:?}: {x:?} is not a number")))
             })
             .collect::<Result<Vec<f64>>>()?;
-        grid.push((Param::from_name(p)?, values));
+        grid.push((*p, values));
     }
     let config = a.pipeline.config()?;
     rfslam::io::output::check_output_dir(&a.out)?;

@@ -22,31 +22,6 @@ pub enum Param {
 }
 
 impl Param {
-    pub fn from_name(s: &str) -> Result<Param> {
-        Ok(match s {
-            "theta_r" => Param::ThetaR,
-            "theta_s" => Param::ThetaS,
-            "r" => Param::R,
-            "w" => Param::W,
-            "theta_f" => Param::ThetaF,
-            other => {
-                return Err(Error::Options(format!(
-                    "unknown sweep parameter {other:?} (theta_r, theta_s, r, w, theta_f)"
-                )))
-            }
-        })
-    }
-
-    pub fn name(self) -> &'static str {
-        match self {
-            Param::ThetaR => "theta_r",
-            Param::ThetaS => "theta_s",
-            Param::R => "r",
-            Param::W => "w",
-            Param::ThetaF => "theta_f",
-        }
-    }
-
     fn apply(self, c: &mut Config, v: f64) -> Result<()> {
         match self {
             Param::ThetaR => c.fingerprint.rss_threshold = Some(v),
@@ -323,6 +298,8 @@ mod tests {
             .ends_with(",odometry_mean,scaled_mean,scale"));
         assert!(plot(&rows).contains("theta_s = 0.7"));
         assert!(sweep(&ds, &base, &[(Param::W, vec![2.5])], false).is_err());
-        assert!(Param::from_name("theta_x").is_err());
+        assert!(Param::from_name("theta_x").is_none());
     }
 }
+
+crate::named!(Param { ThetaR => "theta_r", ThetaS => "theta_s", R => "r", W => "w", ThetaF => "theta_f" });
