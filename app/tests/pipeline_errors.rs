@@ -234,3 +234,39 @@ fn corrupted_datasets_run_or_fail_naming_file_and_line() {
     eprintln!("corrupted datasets: {ran} ran, {failed} failed with the file named");
     assert!(ran > 0 && failed > 0, "{ran} ran, {failed} failed");
 }
+
+#[test]
+fn a_key_of_the_loop_method_not_in_use_is_a_warning_in_the_report() {
+    // Walks that start apart, each with a waypoint: the protocol is anchored, which finds loops by
+    // consensus, so the paper's theta_s changes nothing, and the run must say so.
+    let ds = simulate(&SimConfig {
+        users: 4,
+        duration: 120.0,
+        seed: 3,
+        start_anywhere: true,
+        ..Default::default()
+    });
+    let mut opts = rfslam::pipeline::PipelineOptions::default();
+    opts.config.solver.backend = "rust".into();
+    opts.config.loops.paper.similarity_threshold = 0.8;
+    let r = run(&ds, &opts).unwrap();
+    let w: Vec<&String> = r
+        .warnings
+        .iter()
+        .filter(|w| w.contains("loops.similarity_threshold"))
+        .collect();
+    assert_eq!(
+        w,
+        ["loops.similarity_threshold is set but not used, so it changes nothing: this run's loops.method is consensus (start.protocol anchored sets it; set loops.method yourself to choose)"],
+        "{:?}",
+        r.warnings
+    );
+    // Chosen by the config itself, the paper's rule uses it and nothing is said.
+    opts.config.loops.method = Some(rfslam::config::LoopMethod::Paper);
+    let r = run(&ds, &opts).unwrap();
+    assert!(
+        !r.warnings.iter().any(|w| w.contains("not used")),
+        "{:?}",
+        r.warnings
+    );
+}
