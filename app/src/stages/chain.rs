@@ -15,7 +15,9 @@ use std::collections::BTreeMap;
 /// A link from the last node of track `from` to the first node of track `to`.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize)]
 pub struct ChainLink {
+    /// The index of the earlier track, whose last node the link starts at.
     pub from: usize,
+    /// The index of the later track, whose first node the link ends at.
     pub to: usize,
     /// The pause between the two nodes, s.
     pub gap: f64,

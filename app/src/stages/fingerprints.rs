@@ -10,6 +10,8 @@ use crate::config::{FingerprintConfig, RssWeighting};
 use crate::dataset::Scan;
 use serde::{Deserialize, Serialize};
 
+/// A scan's fingerprint: its readings at or above the RSS threshold, a sparse vector over interned
+/// BSSIDs.
 #[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
 pub struct Fingerprint {
     /// BSSID ids, ascending.
@@ -21,6 +23,7 @@ pub struct Fingerprint {
 }
 
 impl Fingerprint {
+    /// The fingerprint of a scan, its RSS weighted as `fingerprint.weighting` says.
     pub fn from_scan(scan: &Scan, cfg: &FingerprintConfig) -> Self {
         let mut ids = Vec::with_capacity(scan.readings.len());
         let mut values = Vec::with_capacity(scan.readings.len());
@@ -48,10 +51,12 @@ impl Fingerprint {
         Fingerprint { ids, values, norm }
     }
 
+    /// Number of access points in the fingerprint.
     pub fn len(&self) -> usize {
         self.ids.len()
     }
 
+    /// True when it has no access points or a zero norm (it is then similar to nothing).
     pub fn is_empty(&self) -> bool {
         self.ids.is_empty() || self.norm == 0.0
     }

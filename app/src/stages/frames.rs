@@ -36,7 +36,9 @@ const SIMILARITY_POWER: i32 = 8;
 /// One pair of tracks' agreed yaw difference.
 #[derive(Clone, Debug, PartialEq, Serialize)]
 pub struct PairYaw {
+    /// The lower-index track of the pair.
     pub a: usize,
+    /// The higher-index track of the pair.
     pub b: usize,
     /// `yaw_a - yaw_b`, rad.
     pub difference: f64,
@@ -49,15 +51,18 @@ pub struct PairYaw {
 /// What the alignment did: per track the yaw its frame was turned by (`None`: left as it was).
 #[derive(Clone, Debug, Default, Serialize)]
 pub struct FrameAlignment {
+    /// The yaw each track's frame was turned by about its first node, rad (`None`: left as it was).
     pub yaws: Vec<Option<f64>>,
     /// The track whose frame the others were turned into (none when step-counter tracks hold north).
     pub reference: Option<usize>,
+    /// The supported pairs of tracks the yaws were synchronised from.
     pub pairs: Vec<PairYaw>,
     /// Matches that voted.
     pub votes: usize,
 }
 
 impl FrameAlignment {
+    /// Number of tracks whose frame was turned.
     pub fn aligned(&self) -> usize {
         self.yaws.iter().filter(|y| y.is_some()).count()
     }

@@ -16,6 +16,7 @@ use rfslam_graph::variables::Pose2;
 
 /// The graph and where each track lies in it.
 pub struct BuiltGraph {
+    /// The pose graph: one vertex per node, track after track.
     pub graph: PoseGraph,
     /// First vertex of each track (its nodes are consecutive vertices).
     pub first_vertex: Vec<usize>,
@@ -28,8 +29,12 @@ pub struct BuiltGraph {
 /// What joins the tracks besides their odometry: the loops, the placement's pairs of walks (unknown
 /// starts) and the chain links (anchored starts).
 pub struct WalkJoins<'a> {
+    /// The loop edges.
     pub loops: &'a [LoopEdge],
+    /// Pairs of walks `(a, b)` the placement joined, each an edge between their first nodes (unknown
+    /// starts; empty otherwise).
     pub placed_pairs: &'a [(usize, usize)],
+    /// The chain links (anchored starts; empty otherwise).
     pub chain: &'a [ChainLink],
 }
 

@@ -17,7 +17,9 @@ use std::path::Path;
 /// One similarity bin.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct ModelBin {
+    /// The similarity the bin starts at (inclusive).
     pub lo: f64,
+    /// The similarity the bin ends at (exclusive; the last bin also holds 1).
     pub hi: f64,
     /// Training samples in the bin.
     pub count: usize,
@@ -32,12 +34,16 @@ pub struct ModelBin {
 /// The trained lookup table `var(d|s)`.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct VarianceModel {
+    /// The similarity bin width `r` (with centred windows, each window's width).
     pub bin_size: f64,
     /// Fixed bins of width `bin_size`, or centred windows tabulated every [`CENTERED_STEP`].
     #[serde(default)]
     pub window: ModelWindow,
+    /// The bins, ascending in similarity from 0 to 1.
     pub bins: Vec<ModelBin>,
+    /// Number of training samples `(s, d)` the model was trained on.
     pub training_pairs: usize,
+    /// The fewest samples a bin needs to be trusted (`model.min_bin_samples`).
     pub min_bin_samples: usize,
     /// A thinned sample of the training pairs `(s, d)` for plots.
     pub scatter: Vec<(f32, f32)>,
@@ -195,11 +201,14 @@ impl VarianceModel {
         self.bins[Self::index(s, step, self.bins.len())].variance
     }
 
+    /// Writes the model to `path` as JSON, atomically.
     pub fn save(&self, path: &Path) -> Result<()> {
         let text = serde_json::to_string_pretty(self).expect("model serialises");
         crate::io::output::write_file_atomically(path, text.as_bytes())
     }
 
+    /// Reads a model saved by [`VarianceModel::save`], checking that its bins fit its bin size and that
+    /// every variance is positive.
     pub fn load(path: &Path) -> Result<Self> {
         let text = std::fs::read_to_string(path).map_err(|e| Error::io(path, e))?;
         let m: VarianceModel = serde_json::from_str(&text)

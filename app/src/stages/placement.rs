@@ -20,11 +20,15 @@ use std::collections::BTreeMap;
 /// The consensus offset of one pair of walks: `offset = t_b - t_a`.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize)]
 pub struct PairOffset {
+    /// The lower-index track of the pair.
     pub a: usize,
+    /// The higher-index track of the pair.
     pub b: usize,
+    /// The translation of `b` minus that of `a`, [x, y] m.
     pub offset: [f64; 2],
-    /// Matches agreeing with the offset, and all matches of the pair.
+    /// Matches agreeing with the offset, counted as distinct nodes (the fewer of the two walks').
     pub inliers: usize,
+    /// All matches of the pair (for a link, its agreeing ones).
     pub matches: usize,
     /// Distance between the offset and the synchronised translations, m.
     pub residual: f64,
@@ -45,10 +49,12 @@ pub struct Placement {
     /// The links the placed walks are joined by (the walk each leaned on when it joined, and every pair
     /// offset agreeing with the placement), with their residuals after the synchronisation.
     pub links: Vec<PairOffset>,
+    /// Number of fingerprint matches (candidates across walks) the offsets were found from.
     pub matches: usize,
 }
 
 impl Placement {
+    /// Number of tracks placed.
     pub fn placed(&self) -> usize {
         self.offsets.iter().flatten().count()
     }

@@ -23,6 +23,7 @@ use serde::Serialize;
 /// What the refit did, walk by walk (the move applied, after damping).
 #[derive(Clone, Debug, Default, Serialize)]
 pub struct RefitReport {
+    /// The move applied to each walk, in track order.
     pub moves: Vec<WalkMove>,
     /// Mean distance a node moved, m.
     pub mean_shift: f64,

@@ -8,18 +8,23 @@ use serde::Serialize;
 /// by `translation`.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize)]
 pub struct WalkMove {
+    /// The rotation about the walk's first node, rad.
     pub rotation: f64,
+    /// The scale about the walk's first node (1 keeps its length).
     pub scale: f64,
+    /// The shift applied after the rotation and scaling, [x, y] m.
     pub translation: [f64; 2],
 }
 
 impl WalkMove {
+    /// The move that leaves a walk where it is.
     pub const IDENTITY: WalkMove = WalkMove {
         rotation: 0.0,
         scale: 1.0,
         translation: [0.0, 0.0],
     };
 
+    /// The pose `p` moved: rotated and scaled about `pivot` (the walk's first node), then translated.
     pub fn apply(&self, pivot: [f64; 2], p: &Pose2) -> Pose2 {
         let (s, c) = self.rotation.sin_cos();
         let (x, y) = (p.x - pivot[0], p.y - pivot[1]);
@@ -47,9 +52,13 @@ impl WalkMove {
 /// node `node` of the refitted walk, node `other_node` of walk `other`, standard deviation `sigma`.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Tie {
+    /// The index of the refitted walk's node that is held.
     pub node: usize,
+    /// The index of the other walk.
     pub other: usize,
+    /// The index of the node of walk `other` it is held near.
     pub other_node: usize,
+    /// The tie's position standard deviation, m.
     pub sigma: f64,
 }
 
@@ -61,13 +70,17 @@ pub const SUPPORT_FLOOR: f64 = 1e-3;
 /// counts `s^similarity_power * exp(-d2 / (2 sigma^2))`.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Kernel {
+    /// The spatial kernel's standard deviation, m.
     pub sigma: f64,
+    /// The exponent on the similarity (0 counts every match alike).
     pub similarity_power: f64,
     /// Convolve the spatial kernel with each map position's covariance, when the map has them.
     pub map_uncertainty: bool,
 }
 
 impl Kernel {
+    /// The support of a match of similarity `s` at squared distance `d2` (m^2): the similarity's part
+    /// times the distance's.
     pub fn weight(&self, s: f64, d2: f64) -> f64 {
         self.similarity_weight(s) * self.spatial(d2)
     }

@@ -18,16 +18,21 @@ const CHI2_2_95: f64 = 5.991;
 pub struct LoopPrecision {
     /// `fingerprint`, `turning` or `all`.
     pub kind: String,
+    /// Number of loops of the kind kept.
     pub loops: usize,
     /// Those with ground truth at both ends.
     pub scored: usize,
+    /// Share of the scored loops whose truth distance between the ends is at most 3 m, 0 to 1.
     pub within_3m: f64,
+    /// Share of the scored loops whose truth distance between the ends is at most 5 m, 0 to 1.
     pub within_5m: f64,
+    /// Share of the scored loops whose truth distance between the ends is at most 10 m, 0 to 1.
     pub within_10m: f64,
-    /// Median truth distance between the two ends, m (0 when none is scored).
+    /// Median truth distance between the two ends, m (NaN when none is scored).
     pub median: f64,
     /// The shares weighted by each loop's information in the graph (`1 / graph variance`).
     pub weighted_within_3m: f64,
+    /// The share within 5 m, weighted by information.
     pub weighted_within_5m: f64,
     /// Share of loops whose truth distance lies inside their own 95 % ellipse.
     pub inside_own_95: f64,

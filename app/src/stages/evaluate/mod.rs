@@ -16,12 +16,19 @@ pub use pdr::{learn_building_axes, pdr_at_waypoints, PdrEvaluation, WalkPdr};
 /// Summary of a set of position errors, metres.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, serde::Deserialize)]
 pub struct ErrorStats {
+    /// Number of errors (all figures are 0 when there are none).
     pub count: usize,
+    /// Mean error, m.
     pub mean: f64,
+    /// Standard deviation of the errors (population, over `count`), m.
     pub std: f64,
+    /// Median error, m.
     pub median: f64,
+    /// 90th percentile of the errors (linearly interpolated), m.
     pub p90: f64,
+    /// Largest error, m.
     pub max: f64,
+    /// Root mean square error, m.
     pub rmse: f64,
 }
 
@@ -34,6 +41,7 @@ impl ErrorStats {
         )
     }
 
+    /// The statistics of `errors` (m); all zero when it is empty.
     pub fn from_errors(errors: &[f64]) -> Self {
         if errors.is_empty() {
             return ErrorStats::default();
@@ -106,23 +114,31 @@ pub fn ground_truth_at(gt: &[crate::dataset::GroundTruth], t: f64) -> Option<[f6
 /// One user's figures.
 #[derive(Clone, Debug, Serialize)]
 pub struct UserAccuracy {
+    /// The user's name.
     pub user: String,
+    /// Errors of the estimate at the user's ground-truth samples, m.
     pub estimate: ErrorStats,
+    /// Errors of the raw odometry at the same samples, m.
     pub odometry: ErrorStats,
 }
 
 /// The estimate's errors after a similarity alignment, and the scale it took (ground truth over map).
 #[derive(Clone, Debug, Serialize)]
 pub struct ScaledAccuracy {
+    /// The similarity transform's scale.
     pub scale: f64,
+    /// Errors of the similarity-aligned estimate, m.
     pub errors: ErrorStats,
 }
 
 /// Accuracy of the estimate and of the raw odometry against ground truth.
 #[derive(Clone, Debug, Serialize)]
 pub struct Accuracy {
+    /// How the errors were measured (which samples, which alignment), in words.
     pub protocol: String,
+    /// Errors of the estimate at every ground-truth sample within a track's time span, m.
     pub estimate: ErrorStats,
+    /// Errors of the raw odometry at the same samples, m.
     pub odometry: ErrorStats,
     /// Raw odometry moved, walk by walk, by the translation that best fits that walk's own ground truth:
     /// it uses the ground truth, so it is a lower bound a SLAM estimate should approach.
@@ -134,15 +150,18 @@ pub struct Accuracy {
     /// With `frames.enabled`: the raw odometry is in the frames the WiFi alignment turned it into.
     #[serde(skip_serializing_if = "std::ops::Not::not")]
     pub odometry_frames_aligned: bool,
+    /// Each user's errors, for users with ground truth within their track's span.
     pub per_user: Vec<UserAccuracy>,
     /// With an alignment, a diagnostic: the estimate aligned by a similarity transform (one scale as
     /// well). A common start (or WiFi alone) cannot observe the map's common scale, which is the tracks'
     /// mean odometry scale; this shows how much of the error it is.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub estimate_scaled: Option<ScaledAccuracy>,
-    /// The rigid transforms applied (estimate frame to ground truth, odometry frame to ground truth);
-    /// the identity when no alignment is made.
+    /// The rigid transform applied to the estimate (estimate frame to ground truth); the identity when
+    /// no alignment is made.
     pub estimate_alignment: Pose2,
+    /// The rigid transform applied to the raw odometry (odometry frame to ground truth); the identity
+    /// when no alignment is made.
     pub odometry_alignment: Pose2,
     /// Error at each ground-truth sample, `(track, estimate error, odometry error)`.
     #[serde(skip)]

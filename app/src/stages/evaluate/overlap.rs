@@ -10,7 +10,10 @@ use serde::Serialize;
 /// so the largest group bounds how many walks one frame can hold at that precision.
 #[derive(Clone, Debug, PartialEq, Serialize)]
 pub struct Overlap {
+    /// A node counts as near another walk when its truth position lies within this of one of that
+    /// walk's, m.
     pub radius: f64,
+    /// How many of one walk's nodes must be near the other walk for the two to overlap.
     pub min_nodes: usize,
     /// Walks with ground truth at two nodes or more.
     pub walks: usize,
@@ -19,6 +22,7 @@ pub struct Overlap {
 }
 
 impl Overlap {
+    /// The size of the largest group (0 when there is none).
     pub fn largest(&self) -> usize {
         self.groups.first().copied().unwrap_or(0)
     }

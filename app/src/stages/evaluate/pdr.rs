@@ -8,6 +8,7 @@ use serde::Serialize;
 /// Dead reckoning of one walk against its waypoints.
 #[derive(Clone, Debug, Serialize)]
 pub struct WalkPdr {
+    /// The walk's (user's) name.
     pub walk: String,
     /// Errors at every waypoint after the first (the start is placed on the first), metres.
     pub errors: Vec<f64>,
@@ -20,14 +21,19 @@ pub struct WalkPdr {
 /// PDR of a floor against its waypoints.
 #[derive(Clone, Debug, Serialize)]
 pub struct PdrEvaluation {
+    /// How the errors were measured, in words.
     pub protocol: String,
+    /// Each walk with at least two waypoints.
     pub walks: Vec<WalkPdr>,
     /// Walks that could not be dead-reckoned, with the reason.
     pub skipped: Vec<String>,
+    /// Errors at the later waypoints of all walks together, m.
     pub errors: ErrorStats,
     /// PDR distance / waypoint polyline length: median and interquartile range over walks.
     pub distance_ratio_median: f64,
+    /// The first quartile of that ratio.
     pub distance_ratio_q1: f64,
+    /// The third quartile of that ratio.
     pub distance_ratio_q3: f64,
 }
 

@@ -23,11 +23,13 @@ pub struct RelativeError {
     pub delta: f64,
     /// Sample pairs `(i, j)`.
     pub pairs: usize,
-    /// Translation error of the estimate and of the raw odometry, m.
+    /// Translation error of the estimate, m.
     pub estimate: ErrorStats,
+    /// Translation error of the raw odometry, m.
     pub odometry: ErrorStats,
-    /// Heading-of-travel error, degrees.
+    /// Heading-of-travel error of the estimate, degrees.
     pub estimate_heading: ErrorStats,
+    /// Heading-of-travel error of the raw odometry, degrees.
     pub odometry_heading: ErrorStats,
 }
 

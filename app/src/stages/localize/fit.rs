@@ -10,9 +10,13 @@ use rfslam_graph::variables::Pose2;
 /// `translation`; `score` is the log-likelihood of its fingerprints on the map.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct WalkFit {
+    /// The walk's centroid, the rotation's pivot, [x, y] m in the PDR's frame.
     pub centre: [f64; 2],
+    /// The rotation about `centre`, rad.
     pub rotation: f64,
+    /// The shift applied after the rotation, [x, y] m.
     pub translation: [f64; 2],
+    /// The log-likelihood of the walk's fingerprints on the map at this placement.
     pub score: f64,
     /// How much better the fit explains the fingerprints than the best candidate placing the walk's
     /// centroid at least [`AMBIGUITY_DISTANCE`] away (log-likelihood; infinite when there is none): a
@@ -21,6 +25,7 @@ pub struct WalkFit {
 }
 
 impl WalkFit {
+    /// The PDR pose `p` placed on the map: rotated about `centre`, then translated.
     pub fn apply(&self, p: &Pose2) -> Pose2 {
         crate::stages::walkfit::WalkMove {
             rotation: self.rotation,

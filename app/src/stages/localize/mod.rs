@@ -32,6 +32,7 @@ use rfslam_graph::robust::{RobustLoss, RobustPolicy};
 use rfslam_graph::variables::Pose2;
 
 impl LocalizeConfig {
+    /// The fit's kernel from the localisation settings.
     pub fn kernel(&self) -> Kernel {
         Kernel {
             sigma: self.kernel_sigma,
@@ -45,8 +46,11 @@ impl LocalizeConfig {
 /// that placed its PDR before the pose graph bent it.
 #[derive(Clone, Debug)]
 pub struct Localized {
+    /// A pose per node of the track, in the map's frame (m, rad).
     pub poses: Vec<Pose2>,
+    /// Number of nodes with a position prior from matches near the placed walk (in the last round).
     pub matched: usize,
+    /// The rigid fit that placed the walk's PDR.
     pub fit: WalkFit,
 }
 
@@ -54,8 +58,11 @@ pub struct Localized {
 /// the same phone's previous or next walk (`crate::stages::chain`).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct PlaceTie {
+    /// Index of the walk's node that is held.
     pub node: usize,
+    /// The place it is held near, [x, y] m in the map's frame.
     pub position: [f64; 2],
+    /// The tie's position standard deviation, m.
     pub sigma: f64,
 }
 
@@ -165,8 +172,11 @@ pub fn localize_tied(
 /// of the dataset, its track (dead-reckoned from the origin) and where it was placed.
 #[derive(Clone, Debug)]
 pub struct LocalizedWalk {
+    /// Index of the user in the dataset.
     pub user: usize,
+    /// Its track, dead-reckoned from the origin.
     pub track: Track,
+    /// Where it was placed on the map.
     pub placed: Localized,
     /// Its nodes held by chain links to the anchored walks ([`PlaceTie`]).
     pub ties: usize,

@@ -159,6 +159,7 @@ impl RadioMap {
         self.covariances.get(j).copied()
     }
 
+    /// Whether the map carries position covariances.
     pub fn has_covariances(&self) -> bool {
         !self.covariances.is_empty()
     }
@@ -186,6 +187,7 @@ impl RadioMap {
         self.insert(position, Fingerprint::from_scan(scan, &self.measure));
     }
 
+    /// Adds `fingerprint` at `position` ([x, y] m), indexing its access points.
     pub fn insert(&mut self, position: [f64; 2], fingerprint: Fingerprint) {
         let g = self.fingerprints.len() as u32;
         if !fingerprint.is_empty() {
@@ -208,10 +210,12 @@ impl RadioMap {
             .is_some_and(|p| !p.is_empty())
     }
 
+    /// Number of fingerprints on the map.
     pub fn len(&self) -> usize {
         self.positions.len()
     }
 
+    /// True when the map has no fingerprints.
     pub fn is_empty(&self) -> bool {
         self.positions.is_empty()
     }

@@ -22,33 +22,46 @@ use crate::stages::motion::Track;
 use rfslam_graph::variables::Pose2;
 use serde::Serialize;
 
+/// A node of one track: the track's index and the node's index in it.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord, Hash, Serialize)]
 pub struct NodeRef {
+    /// The track's index.
     pub track: usize,
+    /// The node's index in the track's nodes.
     pub node: usize,
 }
 
 /// A pair similar enough to be a loop.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize)]
 pub struct LoopCandidate {
+    /// One node of the pair.
     pub a: NodeRef,
+    /// The other node of the pair.
     pub b: NodeRef,
+    /// The cosine similarity of the two nodes' fingerprints, 0 to 1.
     pub similarity: f64,
 }
 
+/// What made a loop: a fingerprint match alone, or matching turns.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
 #[serde(rename_all = "snake_case")]
 pub enum LoopKind {
+    /// A fingerprint loop, its xy variance from var(d|s).
     Fingerprint,
+    /// A turning loop: both poses at detected turns whose segments match by ICP.
     Turning,
 }
 
 /// A loop edge: zero transform between `a` and `b` with the given position variance.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize)]
 pub struct LoopEdge {
+    /// One node of the loop.
     pub a: NodeRef,
+    /// The other node of the loop.
     pub b: NodeRef,
+    /// Whether it is a fingerprint or a turning loop.
     pub kind: LoopKind,
+    /// The cosine similarity of the two nodes' fingerprints, 0 to 1.
     pub similarity: f64,
     /// Its own position variance, per axis, m^2: what it says of its error.
     pub xy_variance: f64,

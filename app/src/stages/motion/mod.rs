@@ -20,6 +20,7 @@ use serde::{Deserialize, Serialize};
 /// A graph node: the user's pose when a scan was taken.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 pub struct Node {
+    /// Time of the scan, s (the log's clock).
     pub t: f64,
     /// Index of the scan in the user's log.
     pub scan: usize,
@@ -32,8 +33,11 @@ pub struct Node {
 /// An odometry measurement between consecutive nodes `k` and `k + 1`.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct OdometryEdge {
+    /// Index of the edge's first node `k`.
     pub from: usize,
+    /// The motion from node `k` to `k + 1` in node `k`'s frame (m, rad).
     pub measurement: Pose2,
+    /// Its information matrix (inverse covariance) from the motion noise model.
     pub information: Information,
 }
 
@@ -41,10 +45,15 @@ pub struct OdometryEdge {
 /// trajectory (every step or odometry pose) for turning matching and plots.
 #[derive(Clone, Debug, Default)]
 pub struct Track {
+    /// The user's name (the log's).
     pub user: String,
+    /// One node per scan, in time order.
     pub nodes: Vec<Node>,
+    /// The odometry edges, edge `k` from node `k` to `k + 1`.
     pub edges: Vec<OdometryEdge>,
+    /// Every step's or odometry sample's pose with its time (s), in the odometry frame.
     pub dense: Vec<(f64, Pose2)>,
+    /// What went wrong but did not stop the track, for the report.
     pub warnings: Vec<String>,
 }
 

@@ -20,7 +20,9 @@ impl StepLength {
 /// The PDR stage's settings.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
 pub struct Pdr {
+    /// How steps are found in the accelerometer magnitude.
     pub counter: StepCounter,
+    /// How long each step is.
     pub step_length: StepLength,
     /// The floor's walking directions: compass headings near one are snapped to it (`super::axes`).
     #[serde(skip)]

@@ -12,6 +12,7 @@
 use crate::dataset::AccelSample;
 use serde::{Deserialize, Serialize};
 
+/// The step counter's settings (Zee's auto-correlation, with this crate's stop and idle rules).
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 pub struct StepCounter {
     /// Shortest gait cycle searched, seconds (paper: 40 samples at 50 Hz).
@@ -54,6 +55,7 @@ impl Default for StepCounter {
 /// One detected step.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 pub struct Step {
+    /// Time of the step's peak, s.
     pub t: f64,
     /// Peak-to-trough range of the magnitude over the step, m/s^2 (for Weinberg's step length).
     pub range: f64,
@@ -62,6 +64,7 @@ pub struct Step {
 /// What the counter found.
 #[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
 pub struct StepDetection {
+    /// The steps found, in time order.
     pub steps: Vec<Step>,
     /// Walking intervals `(start, end)`, seconds.
     pub walking: Vec<(f64, f64)>,

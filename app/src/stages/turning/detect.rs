@@ -6,6 +6,7 @@
 use rfslam_graph::variables::circular_mean;
 use serde::{Deserialize, Serialize};
 
+/// The turn detector's settings.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 pub struct TurnDetector {
     /// Window in poses (paper: 40).

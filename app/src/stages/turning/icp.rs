@@ -8,8 +8,10 @@ use serde::{Deserialize, Serialize};
 /// Source subsampling of the multi-start stage.
 const COARSE_STRIDE: usize = 4;
 
+/// The ICP's settings.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 pub struct Icp {
+    /// Most iterations of one alignment (per initial rotation).
     pub max_iterations: usize,
     /// Stop when an iteration moves the transform by less than this (metres and radians).
     pub tolerance: f64,
@@ -24,13 +26,16 @@ impl Default for Icp {
     }
 }
 
+/// An ICP alignment of a source point set to a target.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 pub struct IcpResult {
     /// Maps source points into the target frame.
     pub transform: Pose2,
     /// Mean squared distance from each transformed source point to its nearest target point, m^2.
     pub fitness: f64,
+    /// Iterations run, those of the coarse start that won included.
     pub iterations: usize,
+    /// Whether the last alignment stopped by `tolerance` rather than at `max_iterations`.
     pub converged: bool,
 }
 

@@ -19,6 +19,7 @@ pub const START_ROTATIONS: [f64; 4] = [
     -std::f64::consts::FRAC_PI_2,
 ];
 
+/// The turn matcher's settings.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 pub struct TurnMatcher {
     /// Window in poses (paper: 40, the same `w` as detection).
@@ -27,6 +28,7 @@ pub struct TurnMatcher {
     pub fitness_threshold: f64,
     /// Interpolation step along the segment, metres.
     pub spacing: f64,
+    /// How the segments are aligned.
     pub icp: Icp,
 }
 
@@ -44,7 +46,9 @@ impl Default for TurnMatcher {
 /// The comparison of two turn candidates.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 pub struct TurnMatch {
+    /// The best alignment over the initial rotations.
     pub icp: IcpResult,
+    /// Whether its fitness is below `fitness_threshold`: a turning loop.
     pub is_match: bool,
 }
 
