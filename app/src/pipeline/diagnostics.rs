@@ -9,6 +9,7 @@ use crate::config::{Config, DecidedKey};
 pub struct Said {
     /// The config key of the optional stage that found nothing to do, if that is what this is.
     pub stage_key: Option<DecidedKey>,
+    /// The text said.
     pub text: String,
 }
 

@@ -40,6 +40,7 @@ use stages::{Stages, Step};
 /// What to run with.
 #[derive(Clone, Debug, Default)]
 pub struct PipelineOptions {
+    /// The configuration as given: the keys it leaves unset, the start protocol decides.
     pub config: Config,
     /// A model trained elsewhere (`--model`), used instead of training on this dataset.
     pub model: Option<VarianceModel>,

@@ -151,13 +151,19 @@ pub(super) fn per_track_covariances(
 /// fixed.
 #[derive(Clone, Copy, Debug, serde::Serialize)]
 pub struct Uncertainty {
+    /// Median of the nodes' 1-sigma semi-major axes, m.
     pub median_sigma: f64,
+    /// Their 90th percentile (nearest rank), m.
     pub p90_sigma: f64,
+    /// The largest, m.
     pub max_sigma: f64,
+    /// Time taken to compute the marginals, s.
     pub seconds: f64,
 }
 
 impl Uncertainty {
+    /// The summary of per-track position covariances `[xx, xy, yy]` (m^2), computed in `seconds`;
+    /// `None` when every covariance is zero (all nodes held fixed).
     pub fn of(covariances: &[Vec<[f64; 3]>], seconds: f64) -> Option<Uncertainty> {
         let mut sigma: Vec<f64> = covariances
             .iter()
@@ -181,6 +187,7 @@ impl Uncertainty {
         })
     }
 
+    /// The summary as one line of the report.
     pub fn summary_line(&self) -> String {
         format!(
             "marginals: position 1-sigma (semi-major axis) median {:.2} m, p90 {:.2} m, max {:.2} m ({:.3} s); written as cov_xx, cov_xy, cov_yy",

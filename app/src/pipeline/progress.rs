@@ -12,7 +12,12 @@ pub enum Progress {
     Terminal,
     /// One line per stage on stderr, `TIME LABEL STAGE SECONDS s`; `verbose` adds the solver's
     /// iterations.
-    Lines { label: String, verbose: bool },
+    Lines {
+        /// What each line names the run by.
+        label: String,
+        /// Also log the solver's iterations.
+        verbose: bool,
+    },
 }
 
 impl Progress {

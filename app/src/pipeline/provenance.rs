@@ -11,9 +11,9 @@ use std::time::SystemTime;
 /// A run's provenance, as `report.json` and the batch summary record it.
 #[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
 pub struct Provenance {
-    /// rfslam's version, and the git commit it was built from (`git describe`; empty outside a
-    /// checkout).
+    /// rfslam's version.
     pub version: String,
+    /// The git commit rfslam was built from (`git describe`; empty outside a checkout).
     pub git_commit: String,
     /// SHA-256 of the configuration as run (every protocol-decided key filled), as TOML.
     pub config_hash: String,
@@ -22,10 +22,13 @@ pub struct Provenance {
     pub options_hash: String,
     /// SHA-256 over the input files' relative paths, sizes and contents, in path order.
     pub input_fingerprint: String,
+    /// The solver backend run with (`solver.backend`).
     pub backend: String,
+    /// The host's name (`unknown` when it cannot be read).
     pub host: String,
-    /// UTC, RFC 3339.
+    /// When the run started, UTC, RFC 3339.
     pub started_at: String,
+    /// When the run finished, UTC, RFC 3339.
     pub finished_at: String,
 }
 

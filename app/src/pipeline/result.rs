@@ -19,22 +19,33 @@ use serde::Serialize;
 
 /// Everything the pipeline produced.
 pub struct PipelineResult {
+    /// What the run was set up with.
     pub setup: Setup,
+    /// The tracks.
     pub motion: Motion,
+    /// The fingerprints and the variance model.
     pub radio: Radio,
+    /// What joined the walks besides the loops.
     pub joins: Joins,
+    /// The turns detected and the loops kept.
     pub loops: Loops,
+    /// The graph and its solution.
     pub solve: Solve,
+    /// The estimated poses.
     pub estimate: Estimate,
     /// Anchored starts: the walks with no waypoint, placed on the anchored walks' map after the solve
     /// (`start.unanchored = "localize"`); not part of the graph, the estimate or the radio map.
     pub localized: Vec<LocalizedWalk>,
+    /// Accuracy against the ground truth, where there is some.
     pub evaluation: Evaluation,
+    /// Counts for the report.
     pub counts: Counts,
+    /// Seconds per stage.
     pub times: StageTimes,
     /// What an optional stage the protocol turned on (not the config) found it could not do: said,
     /// not warned about.
     pub notes: Vec<String>,
+    /// What the user should act on, in the order the stages said it.
     pub warnings: Vec<String>,
     /// Where the results come from: version, configuration and input hashes, host, times.
     pub provenance: crate::pipeline::provenance::Provenance,
@@ -47,6 +58,7 @@ pub struct Setup {
     pub config: Config,
     /// The start protocol run with, and why when `start.protocol = "auto"` chose it.
     pub protocol: StartProtocol,
+    /// Why `start.protocol = "auto"` chose it (`None` when the config set the protocol).
     pub reason: Option<&'static str>,
     /// The keys the config left unset that the protocol set otherwise than the paper
     /// (`Config::protocol_choices`), as `key = value`.
@@ -59,6 +71,7 @@ pub struct Setup {
 /// The motion stage: a dead-reckoned track per walk in the graph, moved where the frame alignment or
 /// the placement put it.
 pub struct Motion {
+    /// A dead-reckoned track per walk in the graph.
     pub tracks: Vec<Track>,
     /// Index into the dataset's users of each track.
     pub user_of_track: Vec<usize>,
@@ -70,6 +83,7 @@ pub struct Motion {
 pub struct Radio {
     /// Per track, each node's fingerprint.
     pub fingerprints: Vec<Vec<Fingerprint>>,
+    /// The variance model `var(d|s)`: trained on this dataset, or the one given (`--model`).
     pub model: VarianceModel,
 }
 
@@ -80,6 +94,7 @@ pub struct Joins {
     /// Under unknown starts, how the walks were placed (track indices of the dataset's usable users,
     /// before the unplaced ones were left out) and the names of those left unplaced.
     pub placement: Option<Placement>,
+    /// The names of the walks left unplaced (unknown starts).
     pub unplaced: Vec<String>,
     /// Links from the end of one walk to the start of the same phone's next walk (`[chain]`).
     pub chain: Vec<ChainLink>,
@@ -120,6 +135,7 @@ pub struct Solve {
     /// Track links `(from track, to track, xy variance)` between first nodes: every track to track 0
     /// under the common start, placed walks to each other under unknown starts.
     pub links: Vec<(usize, usize, f64)>,
+    /// The solution of `graph`: a pose per vertex and the solve's summary.
     pub solution: Solution,
     /// With `solver.estimate_variances`: the estimated variance factors.
     pub variances: Option<VarianceReport>,
@@ -138,11 +154,14 @@ pub struct Estimate {
     /// With `solver.marginals`: per track each node's position covariance `[xx, xy, yy]` at the
     /// estimate (turned and stretched with its walk's refit), and their summary.
     pub covariances: Option<Vec<Vec<[f64; 3]>>>,
+    /// With `solver.marginals`: the summary of those covariances (`None` also when every node is held
+    /// fixed).
     pub uncertainty: Option<super::Uncertainty>,
 }
 
 /// Against the ground truth, when there is some.
 pub struct Evaluation {
+    /// The estimate's and the raw odometry's errors at the ground-truth samples.
     pub accuracy: Option<Accuracy>,
     /// How far apart, in truth, the two ends of each kept loop are.
     pub loop_precision: Option<Vec<LoopPrecision>>,
@@ -153,19 +172,29 @@ pub struct Evaluation {
 /// Counts for the report.
 #[derive(Clone, Debug, Default, Serialize)]
 pub struct Counts {
+    /// Number of tracks (walks in the graph).
     pub users: usize,
+    /// Number of nodes, all tracks'.
     pub nodes: usize,
+    /// Number of scans in the dataset, all users'.
     pub scans: usize,
+    /// Mean number of access points in a node's fingerprint.
     pub mean_aps_per_fingerprint: f64,
+    /// Loop candidates found, before turning matching made them loops.
     pub loop_candidates: usize,
+    /// Fingerprint loops kept.
     pub fingerprint_loops: usize,
+    /// Turning loops kept.
     pub turning_loops: usize,
+    /// Track links between first nodes in the graph.
     pub track_links: usize,
     /// Links between one phone's consecutive walks (`[chain]`).
     pub chain_links: usize,
     /// Walks with no waypoint placed on the anchored walks' map (not in the graph).
     pub localized_walks: usize,
+    /// Turns detected, all tracks'.
     pub turns_detected: usize,
+    /// Training samples `(s, d)` of the variance model used.
     pub training_pairs: usize,
 }
 

@@ -20,6 +20,7 @@ macro_rules! stage_table {
         #[derive(Clone, Debug, Default, Serialize)]
         pub struct StageTimes {
             $($(#[$doc])* pub $key: f64,)*
+            /// The whole run, s.
             pub total: f64,
         }
 
@@ -41,18 +42,29 @@ macro_rules! stage_table {
 }
 
 stage_table! {
+    /// Dead reckoning the walks into tracks, s.
     Motion => motion, Some("motion");
+    /// Reading each node's fingerprint, s.
     Fingerprints => fingerprints, Some("fingerprints");
+    /// Training the variance model (or taking the one given), s.
     Training => training, Some("model training");
+    /// Aligning the tracks' frames (`frames.enabled`), s.
     Frames => frames, Some("frame alignment");
+    /// Placing the walks (unknown starts), s.
     Placement => placement, Some("placement");
+    /// Finding the loop candidates, s.
     LoopDetection => loop_detection, Some("loop detection");
+    /// Detecting turns and making the candidates loops, turning or fingerprint ones, s.
     TurningMatching => turning_matching, Some("turning matching");
+    /// Building the pose graph, s.
     Graph => graph, None;
+    /// Solving the graph, s.
     Optimization => optimization, Some("optimization");
+    /// The walk refit after the solve (`refit.enabled`), s.
     Refit => refit, Some("walk refit");
-    /// Placing the walks with no waypoint on the anchored walks' map (`start.unanchored`).
+    /// Placing the walks with no waypoint on the anchored walks' map (`start.unanchored`), s.
     Localization => localization, Some("localisation");
+    /// Evaluating against the ground truth, s.
     Evaluation => evaluation, None;
 }
 
