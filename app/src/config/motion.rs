@@ -9,10 +9,13 @@ use serde::{Deserialize, Serialize};
 pub enum MotionSource {
     /// Tango-style odometry when the user has it, else the step counter.
     Auto,
+    /// Tango-style odometry (`odometry.csv`).
     Tango,
+    /// The step counter's PDR (accelerometer and compass).
     Step,
 }
 
+/// The `[motion]` section: where tracks come from and how noisy they are.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize, DocumentedFields)]
 #[serde(deny_unknown_fields, default)]
 pub struct MotionConfig {
@@ -72,10 +75,20 @@ impl Default for MotionConfig {
 #[serde(tag = "model", rename_all = "snake_case")]
 pub enum StepLength {
     /// A fixed length in metres (the paper: the same for everybody, 0.7 m).
-    Fixed { metres: f64 },
+    Fixed {
+        /// The step length, m.
+        metres: f64,
+    },
     /// Weinberg's model `K * (a_max - a_min)^(1/4)` from the magnitude's range over the step (m/s^2),
     /// clamped to `[min, max]` metres. `K` depends on the person and phone: calibrate it.
-    Weinberg { k: f64, min: f64, max: f64 },
+    Weinberg {
+        /// Weinberg's `K`, m per (m/s^2)^(1/4).
+        k: f64,
+        /// The shortest step, m.
+        min: f64,
+        /// The longest step, m.
+        max: f64,
+    },
 }
 
 impl Default for StepLength {

@@ -27,6 +27,7 @@ impl RssWeighting {
     }
 }
 
+/// The `[fingerprint]` section: the RSS threshold theta_r and how RSS enters the cosine similarity.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize, DocumentedFields)]
 #[serde(deny_unknown_fields, default)]
 pub struct FingerprintConfig {
@@ -91,6 +92,7 @@ pub enum ModelWindow {
     Centered,
 }
 
+/// The `[model]` section: the variance model var(d|s) learned by binning.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize, DocumentedFields)]
 #[serde(deny_unknown_fields, default)]
 pub struct ModelConfig {
@@ -316,6 +318,7 @@ impl From<LoopConfig> for LoopKeys {
     }
 }
 
+/// The `[turning]` section: turning detection and ICP matching.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize, DocumentedFields)]
 #[serde(deny_unknown_fields, default)]
 pub struct TurningConfig {
@@ -347,6 +350,7 @@ impl Default for TurningConfig {
     }
 }
 
+/// The `[solver]` section: the pose-graph solve.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize, DocumentedFields)]
 #[serde(deny_unknown_fields, default)]
 pub struct SolverConfig {
@@ -417,6 +421,7 @@ pub enum StartProtocol {
 }
 
 impl StartProtocol {
+    /// The protocol's name as the config writes it (`start.protocol`).
     pub fn name(self) -> &'static str {
         match self {
             StartProtocol::Auto => "auto",
@@ -486,6 +491,7 @@ pub enum Unanchored {
     LeaveOut,
 }
 
+/// The `[start]` section: the start protocol and its anchors.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize, DocumentedFields)]
 #[serde(deny_unknown_fields, default)]
 pub struct StartConfig {

@@ -11,7 +11,9 @@ use rfslam_graph::variables::wrap_angle;
 /// A 3-axis sample in the device frame at time `t` (s).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Vec3Sample {
+    /// Time of the sample, s.
     pub t: f64,
+    /// The x, y and z axis readings, in the sensor's own unit.
     pub v: [f64; 3],
 }
 

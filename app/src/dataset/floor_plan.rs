@@ -9,7 +9,9 @@ use std::path::Path;
 /// Outlines in floor metres.
 #[derive(Clone, Debug, Default, PartialEq)]
 pub struct FloorPlan {
+    /// The floor's extent along x, m.
     pub width: f64,
+    /// The floor's extent along y, m.
     pub height: f64,
     /// Closed rings (floor outline first when there is one), each as its vertices.
     pub rings: Vec<Vec<[f64; 2]>>,

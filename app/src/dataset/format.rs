@@ -9,10 +9,15 @@ use rayon::prelude::*;
 use rfslam_graph::variables::Pose2;
 use std::path::Path;
 
+/// A user's WiFi detections (`t,bssid,rss_dbm`), in the user folder.
 pub const WIFI: &str = "wifi.csv";
+/// A user's visual-inertial odometry poses (`t,x,y,theta`), in the user folder (optional).
 pub const ODOMETRY: &str = "odometry.csv";
+/// A user's raw accelerometer (`t,ax,ay,az`), in the user folder (optional).
 pub const ACCELEROMETER: &str = "accelerometer.csv";
+/// A user's compass heading in the map frame (`t,heading`), in the user folder (optional).
 pub const HEADING: &str = "heading.csv";
+/// A user's reference positions in the map frame (`t,x,y`), in the user folder (optional).
 pub const GROUND_TRUTH: &str = "ground_truth.csv";
 /// The building's wall segments, in the dataset folder itself (optional).
 pub const WALLS: &str = "walls.csv";

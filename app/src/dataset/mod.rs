@@ -22,6 +22,7 @@ pub struct BssidTable {
 }
 
 impl BssidTable {
+    /// The id of `bssid` (trimmed, lower-cased), giving it the next id when it is new.
     pub fn intern(&mut self, bssid: &str) -> u32 {
         // Most names come normalised already: look them up without allocating.
         if let Some(&id) = self.index.get(bssid) {
@@ -44,14 +45,17 @@ impl BssidTable {
         other.names.iter().map(|n| self.intern(n)).collect()
     }
 
+    /// The lower-case MAC address of id `id`.
     pub fn name(&self, id: u32) -> &str {
         &self.names[id as usize]
     }
 
+    /// Number of distinct BSSIDs.
     pub fn len(&self) -> usize {
         self.names.len()
     }
 
+    /// True when no BSSID has been interned.
     pub fn is_empty(&self) -> bool {
         self.names.is_empty()
     }
@@ -60,25 +64,32 @@ impl BssidTable {
 /// One access point heard in a scan.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 pub struct Reading {
+    /// The access point's BSSID id in the dataset's [`BssidTable`].
     pub bssid: u32,
+    /// Received signal strength, dBm (negative).
     pub rss_dbm: f64,
 }
 
 /// One WiFi scan: the readings reported together at time `t`, sorted by BSSID id, each BSSID once.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct Scan {
+    /// Time of the scan, s.
     pub t: f64,
+    /// The access points heard.
     pub readings: Vec<Reading>,
 }
 
 /// A raw accelerometer sample (m/s^2, device frame).
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 pub struct AccelSample {
+    /// Time of the sample, s.
     pub t: f64,
+    /// Acceleration along the device's x, y and z axes, m/s^2.
     pub a: [f64; 3],
 }
 
 impl AccelSample {
+    /// The acceleration's norm, m/s^2.
     pub fn magnitude(&self) -> f64 {
         (self.a[0] * self.a[0] + self.a[1] * self.a[1] + self.a[2] * self.a[2]).sqrt()
     }
@@ -87,38 +98,51 @@ impl AccelSample {
 /// A compass heading in the map frame: radians counter-clockwise from +x (east).
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 pub struct HeadingSample {
+    /// Time of the sample, s.
     pub t: f64,
+    /// The heading, rad counter-clockwise from +x (east).
     pub heading: f64,
 }
 
 /// A pose from visual-inertial odometry (Tango-style), in the user's own frame.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 pub struct TimedPose {
+    /// Time of the pose, s.
     pub t: f64,
+    /// The pose in the user's odometry frame (m, rad).
     pub pose: Pose2,
 }
 
 /// A ground-truth position (a surveyed waypoint or a reference track), map frame.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 pub struct GroundTruth {
+    /// Time of the position, s.
     pub t: f64,
+    /// Map x (east), m.
     pub x: f64,
+    /// Map y (north), m.
     pub y: f64,
 }
 
 /// Everything one user's phone logged. Every stream is sorted by time.
 #[derive(Clone, Debug, Default, PartialEq)]
 pub struct UserLog {
+    /// The user's name (its folder's, or its ILC walk file's without `.txt`).
     pub name: String,
     /// Where it came from (a folder or a walk file), for messages.
     pub source: PathBuf,
     /// The phone that recorded it, when the log says (ILC headers' brand and model, `user.toml`): one
     /// phone's walks recorded back to back can be chained (`[chain]`).
     pub device: Option<String>,
+    /// The WiFi scans.
     pub scans: Vec<Scan>,
+    /// Visual-inertial odometry poses (Tango-style); empty when the log has none.
     pub odometry: Vec<TimedPose>,
+    /// Raw accelerometer samples, for the step counter; empty when the log has none.
     pub accelerometer: Vec<AccelSample>,
+    /// Compass headings in the map frame; empty when the log has none.
     pub heading: Vec<HeadingSample>,
+    /// Ground-truth positions, for evaluation only; empty when the log has none.
     pub ground_truth: Vec<GroundTruth>,
 }
 
@@ -132,9 +156,13 @@ impl UserLog {
 /// A dataset: several users in one building, with one BSSID table.
 #[derive(Clone, Debug, Default)]
 pub struct Dataset {
+    /// The dataset's name: its folder's, or for ILC the last two parts of its path (`site1/F4`).
     pub name: String,
+    /// The folder or walk file it was read from.
     pub source: PathBuf,
+    /// Every user's log.
     pub users: Vec<UserLog>,
+    /// The BSSID ids of all the users' readings.
     pub bssids: BssidTable,
     /// Things skipped or repaired while reading, each naming its file.
     pub warnings: Vec<String>,
@@ -198,6 +226,7 @@ impl Dataset {
         format::read_dataset(path)
     }
 
+    /// Number of scans, all users'.
     pub fn num_scans(&self) -> usize {
         self.users.iter().map(|u| u.scans.len()).sum()
     }

@@ -14,6 +14,7 @@ pub enum Preset {
 }
 
 impl Preset {
+    /// The preset's settings.
     pub fn config(self) -> SimConfig {
         match self {
             Preset::Paper => SimConfig::paper(),
@@ -39,20 +40,27 @@ impl std::str::FromStr for Preset {
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct SimConfig {
+    /// Seed of every random stream: the same seed and settings give the same data.
     pub seed: u64,
+    /// Number of users (walks).
     pub users: usize,
     /// Walking time per user, seconds.
     pub duration: f64,
-    /// Floor size, metres, with corridors every `corridor_spacing` along both axes.
+    /// Floor size along x, m, with corridors every `corridor_spacing` along both axes.
     pub width: f64,
+    /// Floor size along y, m.
     pub height: f64,
+    /// Distance between corridors along x and along y, m.
     pub corridor_spacing: [f64; 2],
+    /// Number of access points (each broadcasting `bssids_per_ap` BSSIDs).
     pub access_points: usize,
-    /// RSS at 1 m, dBm, and the path-loss exponent.
+    /// RSS at 1 m, dBm.
     pub tx_power: f64,
+    /// The path-loss exponent: RSS falls by 10 times this dB per decade of distance.
     pub path_loss_exponent: f64,
-    /// Spatially correlated shadowing: standard deviation (dB) and correlation length (m).
+    /// Spatially correlated shadowing: its standard deviation, dB.
     pub shadowing_db: f64,
+    /// Correlation length of the shadowing, m.
     pub shadowing_length: f64,
     /// Per-scan fading, dB.
     pub fading_db: f64,
@@ -61,19 +69,25 @@ pub struct SimConfig {
     /// Over this many dB above the floor the chance of hearing an AP falls linearly to zero (phones lose
     /// weak APs well before the floor).
     pub detection_ramp_db: f64,
+    /// Chance that a reading that would be heard is missed anyway.
     pub miss_probability: f64,
+    /// Time between WiFi scans, s.
     pub scan_interval: f64,
+    /// Walking speed, m/s.
     pub speed: f64,
     /// Probability per second of starting a pause (3-8 s).
     pub pause_rate: f64,
-    /// Tango-like odometry: scale error (fraction, per user), heading drift (rad per sqrt(s)).
+    /// Tango-like odometry: standard deviation of the per-user scale error, a fraction.
     pub tango_scale_sigma: f64,
+    /// Tango-like heading drift, rad per sqrt(s).
     pub tango_heading_drift: f64,
-    /// Step-counter data: mean step length (m) and its per-step spread.
+    /// Step-counter data: mean step length, m.
     pub step_length: f64,
+    /// Standard deviation of each step's length about the mean, m.
     pub step_length_sigma: f64,
-    /// Compass: per-user bias and the amplitude of local magnetic disturbance, radians.
+    /// Compass: standard deviation of the per-user bias, rad.
     pub compass_bias_sigma: f64,
+    /// Amplitude of the local magnetic disturbance, rad.
     pub compass_disturbance: f64,
     /// Seconds between Tango-like poses, rounded to whole scan intervals (the paper's Tango logged every
     /// 5 s; rfslam interpolates the poses at the scans).

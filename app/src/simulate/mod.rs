@@ -26,9 +26,10 @@ pub struct SimTruth {
     pub steps: Vec<usize>,
     /// Each mobile hotspot's position once a second, `(t, [x, y])`.
     pub hotspots: Vec<Vec<(f64, [f64; 2])>>,
-    /// With the scan cache (`cache_seconds`): the readings the scans heard, and the cache's
-    /// re-reports a phone would have logged beside them (written into the scans with `keep_cached`).
+    /// With the scan cache (`cache_seconds`): the readings the scans heard.
     pub fresh_entries: usize,
+    /// With the scan cache: the cache's re-reports a phone would have logged beside them (written into
+    /// the scans with `keep_cached`).
     pub cached_entries: usize,
 }
 
