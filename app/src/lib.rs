@@ -23,6 +23,8 @@
 //! print!("{}", r.full_report(&ds.name, None));
 //! rfslam::run_folder::write_run(&r, &ds, "F4-out".as_ref(), &Default::default()).unwrap();
 //! ```
+#![warn(missing_docs)]
+
 pub mod commands;
 pub mod config;
 pub mod dataset;

@@ -15,11 +15,17 @@ use std::path::Path;
 /// One odometry kind's result.
 #[derive(Clone, Debug)]
 pub struct DemoRun {
+    /// The odometry kind: Tango-like or the step counter.
     pub source: MotionSource,
+    /// Errors of the estimate at the ground-truth samples, m.
     pub estimate: ErrorStats,
+    /// Errors of the raw odometry at the same samples, m.
     pub odometry: ErrorStats,
+    /// Fingerprint loops kept.
     pub fingerprint_loops: usize,
+    /// Turning loops kept.
     pub turning_loops: usize,
+    /// The pipeline's time, s.
     pub seconds: f64,
     /// The estimate aligned with one scale as well, and that scale (`Accuracy::estimate_scaled`).
     pub scaled: Option<crate::stages::evaluate::ScaledAccuracy>,

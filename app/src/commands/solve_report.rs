@@ -6,25 +6,38 @@ use std::path::Path;
 /// The JSON report of one `rfslam solve`.
 #[derive(Clone, Debug, Serialize)]
 pub struct SolveReport {
+    /// The graph file solved.
     pub file: String,
+    /// The backend that solved it.
     pub backend: String,
+    /// Number of vertices (poses).
     pub vertices: usize,
+    /// Number of edges.
     pub edges: usize,
+    /// `sum e^T Omega e` at the graph's own poses, without robust losses.
     pub initial_chi2: f64,
+    /// `sum e^T Omega e` at the solution, without robust losses.
     pub final_chi2: f64,
+    /// Minimiser iterations, successful and unsuccessful steps.
     pub iterations: usize,
+    /// Why it stopped, as Ceres prints it (`CONVERGENCE`, `NO_CONVERGENCE`); empty before a solve.
     pub termination: String,
+    /// The minimiser's own words on why it stopped.
     pub message: String,
+    /// Solving time (the ordering, the initial guess and the backend's own total), s.
     pub solve_seconds: f64,
     /// Reading the file plus solving plus writing outputs.
     pub total_seconds: f64,
+    /// Reading the graph file (and its edge groups), s.
     pub load_seconds: f64,
     /// Peak resident memory of the process (Linux `VmHWM`), when known.
     pub peak_rss_bytes: Option<u64>,
+    /// The solve's whole summary.
     pub summary: SolveSummary,
 }
 
 impl SolveReport {
+    /// The report of solving `file`, read in `load_seconds`, all done in `total_seconds`.
     pub fn new(file: &Path, summary: SolveSummary, load_seconds: f64, total_seconds: f64) -> Self {
         SolveReport {
             file: file.display().to_string(),

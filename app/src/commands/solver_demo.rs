@@ -14,20 +14,30 @@ use std::path::{Path, PathBuf};
 /// One backend's line of the demo table.
 #[derive(Clone, Debug)]
 pub struct DemoRow {
+    /// The backend's name.
     pub backend: String,
+    /// `sum e^T Omega e` at the odometry's poses.
     pub initial_chi2: f64,
+    /// `sum e^T Omega e` at the solution.
     pub final_chi2: f64,
+    /// Minimiser iterations.
     pub iterations: usize,
+    /// The solve's time, s.
     pub solve_seconds: f64,
     /// Position RMSE against the ground truth, metres.
     pub rmse: f64,
 }
 
+/// What the solver demo did.
 #[derive(Clone, Debug)]
 pub struct DemoResult {
+    /// The folder it wrote into.
     pub out: PathBuf,
+    /// Position RMSE of the odometry (the initial guess) against the ground truth, m.
     pub odometry_rmse: f64,
+    /// A line per backend.
     pub rows: Vec<DemoRow>,
+    /// The table as markdown (also written as `summary.md`).
     pub table: String,
 }
 

@@ -6,9 +6,13 @@ use svg::node::element::{Group, Line, Polyline, Rectangle, Text};
 /// A plot with independent x and y axes: lines and scatter points (for curves such as var(d|s)).
 #[derive(Clone, Debug, Default)]
 pub struct XyPlot {
+    /// Title above the plot.
     pub title: String,
+    /// The x axis's label.
     pub x_label: String,
+    /// The y axis's label.
     pub y_label: String,
+    /// Curves drawn as polylines.
     pub lines: Vec<Series>,
     /// `(name, colour, points)` drawn as small dots.
     pub scatter: Vec<(String, String, Vec<[f64; 2]>)>,
@@ -18,6 +22,7 @@ pub struct XyPlot {
 }
 
 impl XyPlot {
+    /// The plot as an SVG document (720 x 480 px).
     pub fn render(&self) -> String {
         let (w, h, m) = (720.0, 480.0, 60.0);
         let pts = self
@@ -155,14 +160,18 @@ impl XyPlot {
 /// estimate and the raw odometry), the value written at the bar's end.
 #[derive(Clone, Debug, Default)]
 pub struct BarPlot {
+    /// Title above the plot.
     pub title: String,
+    /// The value axis's label.
     pub x_label: String,
+    /// The rows' names, top to bottom.
     pub categories: Vec<String>,
     /// `(name, colour, one value per category)`; a non-finite value draws no bar.
     pub series: Vec<(String, String, Vec<f64>)>,
 }
 
 impl BarPlot {
+    /// The plot as an SVG document (760 px wide, as tall as its rows need).
     pub fn render(&self) -> String {
         let (label_w, m, bar_h) = (160.0, 40.0, 12.0);
         let row_h = bar_h * self.series.len().max(1) as f64 + 10.0;

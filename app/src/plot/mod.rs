@@ -19,14 +19,20 @@ pub const PALETTE: [&str; 8] = [
 /// One polyline of the plot.
 #[derive(Clone, Debug)]
 pub struct Series {
+    /// Legend entry (a trajectory plot shows none when empty).
     pub name: String,
+    /// Stroke colour, an SVG colour such as `#1f77b4`.
     pub color: String,
+    /// The vertices, in the plot's units (m for trajectories).
     pub points: Vec<[f64; 2]>,
+    /// Drawn dashed (trajectory plots).
     pub dashed: bool,
+    /// Stroke width, px (trajectory plots; an `XyPlot` draws its lines 2.5 px wide).
     pub width: f64,
 }
 
 impl Series {
+    /// A solid series 1.5 px wide.
     pub fn new(name: &str, color: &str, points: Vec<[f64; 2]>) -> Self {
         Series {
             name: name.into(),
@@ -37,6 +43,7 @@ impl Series {
         }
     }
 
+    /// The series drawn dashed.
     pub fn dashed(mut self) -> Self {
         self.dashed = true;
         self
@@ -46,8 +53,11 @@ impl Series {
 /// A set of segments drawn thin (loop closures, correspondences).
 #[derive(Clone, Debug)]
 pub struct Segments {
+    /// Legend entry (none when empty).
     pub name: String,
+    /// Stroke colour, an SVG colour such as `#1f77b4`.
     pub color: String,
+    /// The segments' end points, in the plot's units.
     pub segments: Vec<([f64; 2], [f64; 2])>,
     /// Stroke width, px.
     pub width: f64,

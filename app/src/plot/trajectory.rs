@@ -43,8 +43,11 @@ pub fn clip_segments(
 /// A trajectory plot in metres.
 #[derive(Clone, Debug, Default)]
 pub struct TrajectoryPlot {
+    /// Title above the plot.
     pub title: String,
+    /// Polylines: walks, estimates, ground truth.
     pub series: Vec<Series>,
+    /// Thin segments: loops, links, correspondences.
     pub segments: Vec<Segments>,
     /// Wall segments or outlines drawn grey underneath everything.
     pub background: Vec<([f64; 2], [f64; 2])>,
@@ -58,6 +61,7 @@ const WALLS: &str = "#c7c7c7";
 const MARGIN: f64 = 50.0;
 
 impl TrajectoryPlot {
+    /// An empty plot titled `title`.
     pub fn new(title: &str) -> Self {
         TrajectoryPlot {
             title: title.into(),

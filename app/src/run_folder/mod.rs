@@ -28,10 +28,13 @@ pub enum RadioMapFormat {
     /// `radio_map.csv` and `radio_map.json` (what `rfslam localize` reads).
     #[default]
     Both,
+    /// `radio_map.csv` only.
     Csv,
     /// `radio_map.csv.gz`.
     CsvGz,
+    /// `radio_map.json` only.
     Json,
+    /// No radio map.
     None,
 }
 
@@ -52,6 +55,7 @@ impl RadioMapFormat {
 /// What a run folder holds beyond its fixed files.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
 pub struct WriteOptions {
+    /// Which radio map files to write.
     pub radio_map: RadioMapFormat,
 }
 

@@ -6,7 +6,9 @@ use std::path::{Path, PathBuf};
 /// One dataset of a batch: its output folder's name and its input.
 #[derive(Clone, Debug, PartialEq, Eq)]
 pub struct Entry {
+    /// The output folder's name, unique in the batch.
     pub name: String,
+    /// The dataset's path (a folder or an ILC walk file).
     pub input: PathBuf,
 }
 
@@ -132,7 +134,9 @@ pub fn names(inputs: &[PathBuf]) -> Vec<String> {
 /// A part of a batch: the `index`-th (from 0) of `count` interleaved parts.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub struct Shard {
+    /// Which part, from 0.
     pub index: usize,
+    /// How many parts the batch is split into (at least 1).
     pub count: usize,
 }
 

@@ -27,6 +27,7 @@ const SKIPPED: &str = "skipped: done with the same input, options and version";
 /// What to run with.
 #[derive(Clone, Debug, Default)]
 pub struct BatchOptions {
+    /// The configuration every dataset is run with.
     pub config: Config,
     /// One variance model for every dataset instead of training on each.
     pub model: Option<VarianceModel>,

@@ -16,14 +16,22 @@ pub struct Figures {
     /// The input the run read.
     #[serde(default)]
     pub dataset: String,
+    /// The run's counts.
     pub counts: Counts,
+    /// The run's accuracy (`None` without ground truth).
     pub accuracy: Option<Accuracy>,
+    /// How far apart, in truth, the ends of the kept loops are, per loop kind (`None` without ground
+    /// truth).
     #[serde(default)]
     pub loop_precision: Option<Vec<crate::stages::evaluate::loops::LoopPrecision>>,
+    /// Under unknown starts: where the walks were placed.
     pub placement: Option<Placed>,
+    /// The run's warnings.
     #[serde(default)]
     pub warnings: Vec<String>,
+    /// The run's times.
     pub times: Times,
+    /// Where the run's results come from: version, configuration and input hashes, host, times.
     #[serde(default)]
     pub provenance: Provenance,
 }
@@ -31,11 +39,17 @@ pub struct Figures {
 /// The report's counts the summary shows.
 #[derive(Clone, Debug, Default, PartialEq, Deserialize)]
 pub struct Counts {
+    /// Number of tracks (walks in the graph).
     pub users: usize,
+    /// Number of nodes, all tracks'.
     pub nodes: usize,
+    /// Fingerprint loops kept.
     pub fingerprint_loops: usize,
+    /// Turning loops kept.
     pub turning_loops: usize,
+    /// Links between one phone's consecutive walks.
     pub chain_links: usize,
+    /// Walks with no waypoint placed on the anchored walks' map (not in the graph).
     pub localized_walks: usize,
 }
 
@@ -43,9 +57,13 @@ pub struct Counts {
 /// was snapped) and the per-walk oracle.
 #[derive(Clone, Debug, Default, PartialEq, Deserialize)]
 pub struct Accuracy {
+    /// Errors of the estimate at the ground-truth samples, m.
     pub estimate: ErrorStats,
+    /// Errors of the raw odometry at the same samples (headings snapped with `motion.building_axes`), m.
     pub odometry: ErrorStats,
+    /// With `motion.building_axes`: the raw odometry's errors with the compass headings as measured, m.
     pub odometry_measured_headings: Option<ErrorStats>,
+    /// The raw odometry moved, walk by walk, by the translation that best fits its own ground truth, m.
     pub odometry_oracle_translation: ErrorStats,
 }
 
@@ -61,28 +79,36 @@ impl Accuracy {
 /// Under unknown starts: the walks' offsets (`null`: unplaced).
 #[derive(Clone, Debug, Default, PartialEq, Deserialize)]
 pub struct Placed {
+    /// Each track's translation, [x, y] m (`None`: unplaced).
     pub offsets: Vec<Option<[f64; 2]>>,
 }
 
 /// The pipeline's seconds.
 #[derive(Clone, Debug, Default, PartialEq, Deserialize)]
 pub struct Times {
+    /// The whole run, s.
     pub total: f64,
 }
 
 /// A failure record, `OUT/NAME.failed.json`.
 #[derive(Clone, Debug, Default, PartialEq, serde::Serialize, Deserialize)]
 pub struct Failure {
+    /// The dataset's name in the batch.
     pub name: String,
+    /// The input the run read.
     pub input: String,
+    /// The error the run stopped with.
     pub error: String,
+    /// What was to be run (version, configuration and input hashes), where and when.
     pub provenance: Provenance,
 }
 
 /// How a dataset of the batch stands.
 #[derive(Clone, Debug, PartialEq)]
 pub enum Status {
+    /// Done: the figures of its `report.json`.
     Done(Box<Figures>),
+    /// Failed: its failure record.
     Failed(Box<Failure>),
     /// Expected (in the list) but neither done nor failed: not run yet, or in flight, or killed.
     Missing,
@@ -91,8 +117,11 @@ pub enum Status {
 /// One dataset's line of the summary.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Row {
+    /// The dataset's name in the batch (its run folder's).
     pub name: String,
+    /// The input it reads, as its report, failure record or the expected list says.
     pub input: String,
+    /// Whether it is done, failed or missing.
     pub status: Status,
 }
 

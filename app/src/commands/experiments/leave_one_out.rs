@@ -22,9 +22,13 @@ pub enum MapPositions {
 /// estimate becomes the radio map, then localised on it. Returns the errors of the localised walks and
 /// of the same walks' raw PDR anchored at their first waypoint, and the walks that could not be placed.
 pub struct LeaveOneOut {
+    /// Errors of the localised walks at their waypoints, m.
     pub localized: ErrorStats,
+    /// Errors of the same walks' raw PDR, anchored at their first waypoint, m.
     pub anchored_pdr: ErrorStats,
+    /// Number of walks localised.
     pub walks: usize,
+    /// The walks that could not be localised, each as `NAME: why`.
     pub failed: Vec<String>,
     /// Each localised walk, in the dataset's order.
     pub per_walk: Vec<LeftOut>,
@@ -34,13 +38,19 @@ pub struct LeaveOneOut {
 /// its fit turned it and how many of its nodes matched the map.
 #[derive(Clone, Debug)]
 pub struct LeftOut {
+    /// The walk's (user's) name.
     pub user: String,
+    /// Errors of the localised walk at its waypoints, m.
     pub localized: Vec<f64>,
+    /// Errors of its raw PDR anchored at its first waypoint, at the same waypoints, m.
     pub anchored_pdr: Vec<f64>,
+    /// The rotation its fit turned it by, rad.
     pub rotation: f64,
     /// The fit's margin over the best fit elsewhere ([`super::WalkFit::margin`]).
     pub margin: f64,
+    /// Number of its nodes with a position prior from matches near the fitted place.
     pub matched: usize,
+    /// Number of its nodes.
     pub nodes: usize,
 }
 

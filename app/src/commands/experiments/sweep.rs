@@ -14,14 +14,20 @@ use std::fmt::Write as _;
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
 #[serde(rename_all = "snake_case")]
 pub enum Param {
+    /// theta_r: the RSS threshold, dBm (`fingerprint.rss_threshold`).
     ThetaR,
+    /// theta_s: the loop candidates' similarity threshold (`loops.similarity_threshold`).
     ThetaS,
+    /// r: the variance model's bin width (`model.bin_size`).
     R,
+    /// w: the turning window, poses (`turning.window`).
     W,
+    /// theta_f: the ICP fitness threshold, m^2 (`turning.fitness_threshold`).
     ThetaF,
 }
 
 impl Param {
+    /// The parameter of the paper's name `theta_r`, `theta_s`, `r`, `w` or `theta_f`.
     pub fn from_name(s: &str) -> Result<Param> {
         Ok(match s {
             "theta_r" => Param::ThetaR,
@@ -37,6 +43,7 @@ impl Param {
         })
     }
 
+    /// The paper's name of the parameter.
     pub fn name(self) -> &'static str {
         match self {
             Param::ThetaR => "theta_r",
@@ -70,21 +77,34 @@ impl Param {
 /// One setting's result.
 #[derive(Clone, Debug, Serialize)]
 pub struct SweepRow {
+    /// The setting: each swept parameter's value.
     pub setting: Vec<(Param, f64)>,
+    /// Mean error of the estimate at the ground-truth samples, m.
     pub mean: f64,
+    /// Standard deviation of those errors, m.
     pub std: f64,
+    /// Largest of those errors, m.
     pub max: f64,
+    /// Median of those errors, m.
     pub median: f64,
+    /// Fingerprint loops kept.
     pub fingerprint_loops: usize,
+    /// Turning loops kept.
     pub turning_loops: usize,
+    /// Turns detected, all tracks'.
     pub turns: usize,
+    /// Mean number of access points (MACs) in a node's fingerprint.
     pub macs_per_fingerprint: f64,
+    /// Time finding the loop candidates, s.
     pub loop_detection_seconds: f64,
+    /// Time of the turning matching, s.
     pub turning_seconds: f64,
+    /// Mean error of the raw odometry at the same samples, m.
     pub odometry_mean: f64,
     /// The estimate's mean error aligned with one scale as well, and that scale (a diagnostic,
     /// `Accuracy::estimate_scaled`; none without an alignment).
     pub scaled_mean: Option<f64>,
+    /// The similarity transform's scale.
     pub scale: Option<f64>,
 }
 
