@@ -18,6 +18,7 @@ pub enum RssWeighting {
     Offset,
 }
 
+/// The `[fingerprint]` section: the RSS threshold theta_r and how RSS enters the cosine similarity.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize, DocumentedFields)]
 #[serde(deny_unknown_fields, default)]
 pub struct FingerprintConfig {
@@ -82,6 +83,7 @@ pub enum ModelWindow {
     Centered,
 }
 
+/// The `[model]` section: the variance model var(d|s) learned by binning.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize, DocumentedFields)]
 #[serde(deny_unknown_fields, default)]
 pub struct ModelConfig {
@@ -111,6 +113,7 @@ impl Default for ModelConfig {
     }
 }
 
+/// The `[turning]` section: turning detection and ICP matching (the paper's W, theta_t, theta_f).
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize, DocumentedFields)]
 #[serde(deny_unknown_fields, default)]
 pub struct TurningConfig {
@@ -142,6 +145,7 @@ impl Default for TurningConfig {
     }
 }
 
+/// The `[solver]` section: the pose-graph solve.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize, DocumentedFields)]
 #[serde(deny_unknown_fields, default)]
 pub struct SolverConfig {
@@ -270,6 +274,7 @@ pub enum Unanchored {
     LeaveOut,
 }
 
+/// The `[start]` section: the start protocol and its anchors.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize, DocumentedFields)]
 #[serde(deny_unknown_fields, default)]
 pub struct StartConfig {
