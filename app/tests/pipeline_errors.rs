@@ -33,10 +33,11 @@ fn no_loop_found_is_a_warning_not_a_failure() {
 }
 
 #[test]
-fn a_track_linked_to_the_others_only_at_the_start_is_reported_as_unoriented() {
-    // Two users of 200 s who share only the common start (3 loops there, all within 2 m): the solve turns
-    // one track about the start (measured: 30 m mean error against 1.7 m for the raw odometry), and the
-    // run must say that their relative heading is not observed.
+fn a_track_linked_to_the_others_only_at_the_start_keeps_its_odometry_heading() {
+    // Two users of 200 s who share only the common start (3 loops there, all within 2 m). The loops'
+    // zero headings used to turn one track about the start (30 m mean error against 1.7 m for the raw
+    // odometry); its track link now holds the relative heading the odometry starts with, and the run
+    // says so.
     let ds = simulate(&SimConfig {
         users: 2,
         duration: 200.0,
@@ -49,6 +50,20 @@ fn a_track_linked_to_the_others_only_at_the_start_is_reported_as_unoriented() {
         .filter(|w| w.contains("heading relative to the other users is barely observed"))
         .collect();
     assert_eq!(unoriented.len(), 2, "{:?}", r.warnings);
+    assert!(unoriented
+        .iter()
+        .all(|w| w.contains("its track link holds it")));
+    assert_eq!(
+        r.solve.solution.summary.termination,
+        Some(rfslam_graph::optimizers::Termination::Convergence)
+    );
+    let a = r.evaluation.accuracy.as_ref().unwrap();
+    assert!(
+        a.estimate.rmse < 1.1 * a.odometry.rmse,
+        "{} against the odometry's {}",
+        a.estimate.rmse,
+        a.odometry.rmse
+    );
     // The paper's four users of 600 s meet all over the building: no such warning.
     let r = run(
         &simulate(&SimConfig::default()),

@@ -73,7 +73,7 @@ pub const MODE_KEYS: &[ModeKeys] = &[
         decided_by: Decider::Decided(DecidedKey::LoopMethod),
     },
     ModeKeys {
-        keys: &["loops.link_tracks"],
+        keys: &["loops.link_tracks", "start.link_heading_variance"],
         except: &[],
         in_use: |_, r| r.start.protocol == StartProtocol::Common,
         instead: protocol,

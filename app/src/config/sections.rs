@@ -295,6 +295,11 @@ pub struct StartConfig {
     /// median deviation of ~8 degrees from the walking direction), rad^2; under `unknown`, of the
     /// compass prior on each walk's first node.
     pub anchor_heading_variance: f64,
+    /// Common start: the variance of two users' relative heading at the start as their odometry
+    /// gives it, rad^2 (0.08: two compasses' 0.04; beyond the paper). A user whose heading relative to
+    /// the others the loops do not observe (they all lie in one place) is held there by its track
+    /// link, instead of by the loops' zero headings, which only say their heading is unknown.
+    pub link_heading_variance: f64,
 }
 
 impl Default for StartConfig {
@@ -304,6 +309,7 @@ impl Default for StartConfig {
             unanchored: Unanchored::Localize,
             anchor_xy_variance: 1.0,
             anchor_heading_variance: 0.04,
+            link_heading_variance: 0.08,
         }
     }
 }

@@ -146,6 +146,10 @@ impl Config {
                 "start.anchor_heading_variance",
                 self.start.anchor_heading_variance,
             ),
+            (
+                "start.link_heading_variance",
+                self.start.link_heading_variance,
+            ),
         ] {
             if !(v.is_finite() && v > 0.0) {
                 return Err(format!("{k} must be positive, got {v}"));

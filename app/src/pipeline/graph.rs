@@ -27,7 +27,13 @@ pub(super) fn build(
     let built = build_graph(tracks, &logs, fingerprints, joins, model, cfg)?;
     // Under anchored and unknown starts each walk's first node has a compass heading prior.
     if cfg.start.protocol == StartProtocol::Common {
-        let weak = weakly_oriented_tracks(tracks, loops, &built.links);
+        let weak = weakly_oriented_tracks(
+            tracks,
+            loops,
+            &built.links,
+            &built.heading_ties,
+            cfg.start.link_heading_variance,
+        );
         let tango = user_of_track
             .iter()
             .any(|&u| uses_tango(&ds.users[u], &cfg.motion));

@@ -35,6 +35,7 @@ pub(super) fn solve(built: BuiltGraph, cfg: &Config, warnings: &mut Diagnostics)
         first_vertex,
         links,
         odometry_edges,
+        ..
     } = built;
     let odometry_edges = odometry_edges.as_slice();
     let backend = rfslam_graph::backends::by_name(&cfg.solver.backend)?;

@@ -12,7 +12,7 @@ use crate::stages::model::VarianceModel;
 use crate::stages::motion::Track;
 use rfslam_graph::graph::PoseGraph;
 use rfslam_graph::noise::Information;
-use rfslam_graph::variables::Pose2;
+use rfslam_graph::variables::{wrap_angle, Pose2};
 
 /// The graph and where each track lies in it.
 pub struct BuiltGraph {
@@ -22,6 +22,9 @@ pub struct BuiltGraph {
     pub first_vertex: Vec<usize>,
     /// Track links `(from track, to track, xy variance)`.
     pub links: Vec<(usize, usize, f64)>,
+    /// Under the common start, the tracks whose link also holds their relative heading
+    /// (`start.link_heading_variance`): those the loops cannot turn against the others.
+    pub heading_ties: Vec<usize>,
     /// Each track's odometry edges (edge indices).
     pub odometry_edges: Vec<std::ops::Range<usize>>,
 }
@@ -105,6 +108,7 @@ pub fn build_graph(
             .map_err(|e| Error::Invalid(format!("loop edge: {e}")))?;
     }
     let mut links = Vec::new();
+    let mut heading_ties = Vec::new();
     if cfg.start.protocol == StartProtocol::Anchored {
         let s = &cfg.start;
         let info = Information::from_variances([
@@ -158,26 +162,37 @@ pub fn build_graph(
             links.push((a, b, var));
         }
     } else if cfg.loops.link_tracks {
-        for t in 1..tracks.len() {
-            // The variance the model gives the two first fingerprints' similarity.
-            let s = fingerprints[0][0].similarity(&fingerprints[t][0]);
-            let var = model.variance(s);
+        // The variance the model gives the two first fingerprints' similarity.
+        let var = |t: usize| model.variance(fingerprints[0][0].similarity(&fingerprints[t][0]));
+        links = (1..tracks.len()).map(|t| (0, t, var(t))).collect();
+        let holds = heading_holds(tracks, loops, &links);
+        let weak = |t: usize| holds[t].as_ref().is_some_and(HeadingHold::is_weak);
+        for &(_, t, var) in &links {
+            // A track the loops cannot turn against the others keeps the relative heading its
+            // odometry starts with: the loops' zero headings say only that theirs is unknown.
+            let (measurement, heading_variance) = if weak(t) || weak(0) {
+                heading_ties.push(t);
+                let dth = wrap_angle(tracks[t].nodes[0].pose.theta - tracks[0].nodes[0].pose.theta);
+                (Pose2::new(0.0, 0.0, dth), cfg.start.link_heading_variance)
+            } else {
+                (Pose2::IDENTITY, orient)
+            };
             EdgeGroup::TrackLink
                 .add(
                     &mut g,
                     Some(vid(0, 0)),
                     vid(t, 0),
-                    Pose2::IDENTITY,
-                    loop_information(var, orient)?,
+                    measurement,
+                    loop_information(var, heading_variance)?,
                 )
                 .map_err(|e| Error::Invalid(format!("track link: {e}")))?;
-            links.push((0, t, var));
         }
     }
     Ok(BuiltGraph {
         graph: g,
         first_vertex: first,
         links,
+        heading_ties,
         odometry_edges: odometry,
     })
 }
@@ -186,17 +201,36 @@ pub fn build_graph(
 /// unobserved.
 const MAX_RELATIVE_HEADING_SIGMA: f64 = 0.3;
 
-/// Tracks whose rotation relative to the other tracks the graph barely constrains, as warnings. Loops and
-/// links fix positions only (their heading variance is the paper's 1000), so a track is turned against the
-/// others only through the spread of its constraints to them: as a rigid body held at points `p_k` with
-/// variances `v_k`, its rotation's information is `sum |p_k - p_mean|^2 / v_k` (weighted mean). When all of
-/// them sit in one place, such as a common start and nothing else, the zero-transform loops there can
-/// turn the whole track at no cost elsewhere.
-pub fn weakly_oriented_tracks(
+/// How the graph's position constraints to other tracks hold a track's heading against theirs.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct HeadingHold {
+    /// The standard deviation of its rotation relative to the others, rad (infinite: no spread).
+    pub sigma: f64,
+    /// How far its constraints lie from their weighted centre, at most, m.
+    pub spread: f64,
+    /// How many constraints to other tracks it has.
+    pub constraints: usize,
+}
+
+impl HeadingHold {
+    /// Barely observed: above `MAX_RELATIVE_HEADING_SIGMA`.
+    pub fn is_weak(&self) -> bool {
+        self.sigma > MAX_RELATIVE_HEADING_SIGMA
+    }
+}
+
+/// Per track, how its loops to other tracks and its links hold its heading against the others';
+/// `None` for a track with no such constraint. Loops and links fix positions only (their heading
+/// variance is the paper's 1000), so a track is turned against the others only through the spread of
+/// its constraints to them: as a rigid body held at points `p_k` with variances `v_k`, its rotation's
+/// information is `sum |p_k - p_mean|^2 / v_k` (weighted mean). When all of them sit in one place, such
+/// as a common start and nothing else, the zero-transform loops there can turn the whole track at no
+/// cost elsewhere.
+pub fn heading_holds(
     tracks: &[Track],
     loops: &[LoopEdge],
     links: &[(usize, usize, f64)],
-) -> Vec<String> {
+) -> Vec<Option<HeadingHold>> {
     let mut held: Vec<Vec<([f64; 2], f64)>> = vec![Vec::new(); tracks.len()];
     let mut hold = |t: usize, node: usize, var: f64| {
         let p = tracks[t].nodes[node].pose;
@@ -210,35 +244,65 @@ pub fn weakly_oriented_tracks(
         hold(a, 0, var);
         hold(b, 0, var);
     }
-    let mut out = Vec::new();
-    for (t, pts) in held.iter().enumerate() {
-        if pts.is_empty() {
-            continue;
-        }
-        let w: f64 = pts.iter().map(|(_, v)| 1.0 / v).sum();
-        let c = pts.iter().fold([0.0, 0.0], |c, (p, v)| {
-            [c[0] + p[0] / (v * w), c[1] + p[1] / (v * w)]
-        });
-        let info: f64 = pts
-            .iter()
-            .map(|(p, v)| ((p[0] - c[0]).powi(2) + (p[1] - c[1]).powi(2)) / v)
-            .sum();
-        // No spread at all gives an infinite deviation, shown as 180 degrees.
-        let sigma = info.sqrt().recip();
-        if sigma > MAX_RELATIVE_HEADING_SIGMA {
+    held.iter()
+        .map(|pts| {
+            if pts.is_empty() {
+                return None;
+            }
+            let w: f64 = pts.iter().map(|(_, v)| 1.0 / v).sum();
+            let c = pts.iter().fold([0.0, 0.0], |c, (p, v)| {
+                [c[0] + p[0] / (v * w), c[1] + p[1] / (v * w)]
+            });
+            let info: f64 = pts
+                .iter()
+                .map(|(p, v)| ((p[0] - c[0]).powi(2) + (p[1] - c[1]).powi(2)) / v)
+                .sum();
             let spread = pts
                 .iter()
                 .map(|(p, _)| (p[0] - c[0]).hypot(p[1] - c[1]))
                 .fold(0.0, f64::max);
-            out.push(format!(
-                "{}: its heading relative to the other users is barely observed (+-{:.0} deg): its {} \
-                 constraints to other users all lie within {spread:.1} m of one place, so the solve may \
-                 turn the whole track; evaluate it with care or give it loops elsewhere",
+            Some(HeadingHold {
+                sigma: info.sqrt().recip(),
+                spread,
+                constraints: pts.len(),
+            })
+        })
+        .collect()
+}
+
+/// Tracks whose rotation relative to the other tracks the loops barely constrain, as warnings
+/// ([`heading_holds`]); those in `tied` are held by their link at the relative heading their odometry
+/// starts with, and the warning says so.
+pub fn weakly_oriented_tracks(
+    tracks: &[Track],
+    loops: &[LoopEdge],
+    links: &[(usize, usize, f64)],
+    tied: &[usize],
+    tie_variance: f64,
+) -> Vec<String> {
+    let holds = heading_holds(tracks, loops, links);
+    let tied_any = !tied.is_empty();
+    holds
+        .iter()
+        .enumerate()
+        .filter_map(|(t, h)| Some((t, (*h)?)))
+        .filter(|(_, h)| h.is_weak())
+        .map(|(t, h)| {
+            let seen = format!(
+                "{}: its heading relative to the other users is barely observed by the loops (+-{:.0}                  deg): its {} constraints to other users all lie within {:.1} m of one place",
                 tracks[t].user,
-                sigma.to_degrees().min(180.0),
-                pts.len()
-            ));
-        }
-    }
-    out
+                h.sigma.to_degrees().min(180.0),
+                h.constraints,
+                h.spread
+            );
+            if tied_any && (tied.contains(&t) || t == 0) {
+                format!(
+                    "{seen}, so its track link holds it at the relative heading its odometry starts                      with (+-{:.0} deg, start.link_heading_variance)",
+                    tie_variance.sqrt().to_degrees()
+                )
+            } else {
+                format!("{seen}, so the solve may turn the whole track; evaluate it with care or give it loops elsewhere")
+            }
+        })
+        .collect()
 }
