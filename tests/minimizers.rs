@@ -239,3 +239,25 @@ fn ceres_has_no_gauss_newton_and_says_which_to_use() {
         .to_string();
     assert!(e.contains("Gauss-Newton") && e.contains("dogleg"), "{e}");
 }
+
+/// The dogleg's and Gauss–Newton's damping caps the diagonal; Levenberg–Marquardt keeps Ceres's bounds;
+/// a damping the bounds cannot express is an options error naming it.
+#[test]
+fn gauss_newton_damping_caps_the_diagonal_of_the_dogleg_only() {
+    let o = SolverOptions::default();
+    assert_eq!(o.diagonal_bounds(), (1e-6, 1e-12 / 1e-8));
+    let lm = SolverOptions {
+        minimizer: Minimizer::LevenbergMarquardt,
+        ..Default::default()
+    };
+    assert_eq!(lm.diagonal_bounds(), (1e-6, 1e32));
+    let g = GridWorld::default().generate().graph;
+    for bad in [0.0, f64::NAN, 1e-15] {
+        let o = SolverOptions {
+            gauss_newton_damping: bad,
+            ..Default::default()
+        };
+        let err = optimizers::solve(&g, &RustBackend, &o).unwrap_err();
+        assert!(err.to_string().contains("gauss_newton_damping"), "{err}");
+    }
+}

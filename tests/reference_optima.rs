@@ -67,6 +67,14 @@ fn check_backend(name: &str, options: &SolverOptions, label: &str) {
             Some(optimizers::Termination::Convergence),
             "{fname}"
         );
+        if fname == "ais2klinik.g2o" && label == "defaults" {
+            // Gauss-Newton's pace (factrs and apex-solver take 6 to 7), not a crawl to the tolerance.
+            assert!(
+                sol.summary.iterations <= 8,
+                "{name} on ais2klinik: {} iterations",
+                sol.summary.iterations
+            );
+        }
     }
 }
 

@@ -240,8 +240,10 @@ fn ceres_options(o: &SolverOptions) -> Result<ffi::CeresOptions> {
         max_trust_region_radius: o.max_trust_region_radius,
         min_trust_region_radius: o.min_trust_region_radius,
         min_relative_decrease: o.min_relative_decrease,
-        min_lm_diagonal: o.min_lm_diagonal,
-        max_lm_diagonal: o.max_lm_diagonal,
+        // Ceres's dogleg damps its Gauss-Newton step by `1e-8 D^2` with `D^2` in these bounds: the cap
+        // sets the damping of SolverOptions::gauss_newton_damping.
+        min_lm_diagonal: o.diagonal_bounds().0,
+        max_lm_diagonal: o.diagonal_bounds().1,
         max_solver_time_seconds: o.max_solver_time_seconds,
         linear_solver: match o.linear_solver {
             LinearSolver::SparseNormalCholesky => 0,

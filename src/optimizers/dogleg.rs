@@ -8,7 +8,7 @@ use super::SolverOptions;
 
 /// Ceres's `kMinMu` and `kMaxMu`: the Gauss–Newton solve is regularised by `mu D^2`, `mu` raised tenfold
 /// while the factorisation fails.
-const MIN_MU: f64 = 1e-8;
+const MIN_MU: f64 = super::MIN_GAUSS_NEWTON_MU;
 const MAX_MU: f64 = 1.0;
 const MU_INCREASE: f64 = 10.0;
 const INCREASE_THRESHOLD: f64 = 0.75;
@@ -48,11 +48,12 @@ impl Dogleg {
     fn prepare(&mut self, core: &mut Core<'_>, a: &mut [f64], dx: &mut [f64]) -> Option<()> {
         let n = core.p.dim();
         let pat = &core.p.pattern;
+        let (min, max) = core.o.diagonal_bounds();
         self.diagonal = (0..n)
             .map(|k| {
                 let s = core.scaling[k];
                 (s * s * core.lin.h[pat.diagonal_index(k)])
-                    .clamp(core.o.min_lm_diagonal, core.o.max_lm_diagonal)
+                    .clamp(min, max)
                     .sqrt()
             })
             .collect();

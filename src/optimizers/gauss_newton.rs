@@ -11,7 +11,7 @@ use super::Termination;
 use crate::error::Result;
 use std::time::Instant;
 
-const MIN_MU: f64 = 1e-8;
+const MIN_MU: f64 = super::MIN_GAUSS_NEWTON_MU;
 const MAX_MU: f64 = 1.0;
 const ARMIJO: f64 = 1e-4;
 /// Halvings of the step before the line search gives up (the parameter tolerance usually stops it first).

@@ -154,6 +154,14 @@ pub struct SolverOptions {
     pub min_lm_diagonal: f64,
     /// See `min_lm_diagonal`.
     pub max_lm_diagonal: f64,
+    /// The least damping of the dogleg's and Gauss–Newton's step, relative to the Jacobi-scaled
+    /// diagonal: they solve `(J^T J + mu D^2) dx = -g` with Ceres's fixed `mu >= 1e-8`, and `D^2` is
+    /// clamped at `gauss_newton_damping / 1e-8` (on both backends, so Ceres's dogleg takes the same
+    /// steps). Ceres's own dogleg is `1e-8`; at that damping ill-conditioned graphs crawl (ais2klinik:
+    /// 41 iterations, stopped 9.5e-5 above its optimum), at 1e-12 they take Gauss–Newton's steps
+    /// (ais2klinik: 5 iterations to rel 1e-7).
+    #[serde(default = "default_gauss_newton_damping")]
+    pub gauss_newton_damping: f64,
     /// Wall-clock limit for the minimiser. Ceres: 1e9 s.
     pub max_solver_time_seconds: f64,
     /// The linear solver of each step.
@@ -165,6 +173,13 @@ pub struct SolverOptions {
     /// Robust loss per edge kind.
     pub robust: RobustPolicy,
 }
+
+fn default_gauss_newton_damping() -> f64 {
+    1e-12
+}
+
+/// Ceres's dogleg's least `mu` (`kMinMu`), which the dogleg and Gauss–Newton share.
+pub(crate) const MIN_GAUSS_NEWTON_MU: f64 = 1e-8;
 
 impl Default for SolverOptions {
     fn default() -> Self {
@@ -182,6 +197,7 @@ impl Default for SolverOptions {
             min_relative_decrease: 1e-3,
             min_lm_diagonal: 1e-6,
             max_lm_diagonal: 1e32,
+            gauss_newton_damping: default_gauss_newton_damping(),
             max_solver_time_seconds: 1e9,
             linear_solver: LinearSolver::SparseNormalCholesky,
             ordering: FillOrdering::Auto,
@@ -191,6 +207,18 @@ impl Default for SolverOptions {
 }
 
 impl SolverOptions {
+    /// The clamp `[min, max]` of the diagonal `D^2` that damps each step: the LM diagonal for
+    /// Levenberg–Marquardt, capped at `gauss_newton_damping / 1e-8` for the dogleg and Gauss–Newton.
+    pub fn diagonal_bounds(&self) -> (f64, f64) {
+        let max = match self.minimizer {
+            Minimizer::LevenbergMarquardt => self.max_lm_diagonal,
+            Minimizer::Dogleg | Minimizer::GaussNewton => self
+                .max_lm_diagonal
+                .min(self.gauss_newton_damping / MIN_GAUSS_NEWTON_MU),
+        };
+        (self.min_lm_diagonal, max)
+    }
+
     /// Rejects options no backend can act on, before anything crosses into C++.
     pub fn validate(&self) -> Result<()> {
         let positive = [
@@ -203,6 +231,7 @@ impl SolverOptions {
             ("min_lm_diagonal", self.min_lm_diagonal),
             ("max_lm_diagonal", self.max_lm_diagonal),
             ("max_solver_time_seconds", self.max_solver_time_seconds),
+            ("gauss_newton_damping", self.gauss_newton_damping),
         ];
         for (name, v) in positive {
             if !(v.is_finite() && v > 0.0) {
@@ -240,6 +269,14 @@ impl SolverOptions {
             return Err(Error::Options(
                 "min_lm_diagonal must not exceed max_lm_diagonal".into(),
             ));
+        }
+        let (min, max) = self.diagonal_bounds();
+        if min > max {
+            return Err(Error::Options(format!(
+                "gauss_newton_damping {:e} is below min_lm_diagonal * 1e-8 = {:e}",
+                self.gauss_newton_damping,
+                min * MIN_GAUSS_NEWTON_MU
+            )));
         }
         if self.threads == 0 || self.threads > 1024 {
             return Err(Error::Options(format!(

@@ -300,16 +300,17 @@ impl<'a> Core<'a> {
         self.summary.iterations = self.summary.successful_steps + self.summary.unsuccessful_steps;
     }
 
-    /// Factorises `H + mu * D` (`D` the clamped diagonal of the Jacobi-scaled `J^T J`, unscaled again)
+    /// Factorises `H + mu * D` (`D` the diagonal of the Jacobi-scaled `J^T J` clamped to
+    /// [`SolverOptions::diagonal_bounds`], unscaled again)
     /// and solves for `-g`; `None` when the factorisation fails or the step is not finite.
     pub fn damped_step(&mut self, mu: f64, a: &mut [f64], dx: &mut [f64]) -> Option<()> {
         let pat = &self.p.pattern;
+        let (min, max) = self.o.diagonal_bounds();
         a.copy_from_slice(&self.lin.h);
         for k in 0..self.p.dim() {
             let d = pat.diagonal_index(k);
             let s = self.scaling[k];
-            let diag =
-                (s * s * self.lin.h[d]).clamp(self.o.min_lm_diagonal, self.o.max_lm_diagonal);
+            let diag = (s * s * self.lin.h[d]).clamp(min, max);
             a[d] += mu * diag / (s * s);
         }
         if !self.solver.factorize(a) {
