@@ -33,6 +33,7 @@ std::unique_ptr<ceres::LossFunction> MakeLoss(const LossSpec& spec) {
   switch (spec.kind) {
     case 1: return std::make_unique<ceres::HuberLoss>(spec.scale);
     case 2: return std::make_unique<ceres::CauchyLoss>(spec.scale);
+    case 3: return std::make_unique<DcsLoss>(spec.scale);
     default: throw std::invalid_argument("unknown robust loss code " + std::to_string(spec.kind));
   }
 }

@@ -23,6 +23,7 @@ pub mod io;
 pub(crate) mod linear;
 pub mod noise;
 pub mod optimizers;
+pub mod outliers;
 pub mod residuals;
 pub mod robust;
 pub mod synth;

@@ -13,7 +13,9 @@
 #ifndef RFSLAM_POSE_GRAPH_2D_H_
 #define RFSLAM_POSE_GRAPH_2D_H_
 
+#include <algorithm>
 #include <cmath>
+#include <limits>
 #include <stdexcept>
 #include <string>
 
@@ -139,6 +141,52 @@ class PosePrior2Error : public ceres::SizedCostFunction<3, 3> {
  private:
   RelativePose2Error between_;
 };
+
+// Dynamic covariance scaling (Agarwal et al., ICRA 2013) as a loss on s = |U e|^2 = e^T Omega e: the
+// edge's information is scaled by DCS's d^2, d = min(1, 2 phi / (phi + s)), which is rho'(s) for
+//   rho(s) = s                           for s <= phi
+//   rho(s) = 3 phi - 4 phi^2 / (phi + s)  otherwise (bounded by 3 phi)
+//   rho'(s) = 4 phi^2 / (phi + s)^2,  rho''(s) = -8 phi^2 / (phi + s)^3.
+// The same rho as rfslam's Rust `RobustLoss::Dcs`.
+class DcsLoss : public ceres::LossFunction {
+ public:
+  explicit DcsLoss(double phi) : phi_(phi) {
+    if (!(phi > 0.0) || !std::isfinite(phi)) throw std::invalid_argument("DCS phi must be positive and finite");
+  }
+  void Evaluate(double s, double rho[3]) const override {
+    if (s <= phi_) {
+      rho[0] = s;
+      rho[1] = 1.0;
+      rho[2] = 0.0;
+      return;
+    }
+    const double q = phi_ + s, p2 = phi_ * phi_;
+    rho[0] = 3.0 * phi_ - 4.0 * p2 / q;
+    rho[1] = std::max(4.0 * p2 / (q * q), std::numeric_limits<double>::min());
+    rho[2] = -8.0 * p2 / (q * q * q);
+  }
+
+ private:
+  double phi_;
+};
+
+// Graduated non-convexity (Yang et al., RA-L 2020) is an outer loop, not a loss: solve, then set each
+// loop's weight from its residual s = e^T Omega e, a threshold c2 and the control parameter mu, and
+// solve again (e.g. with a ceres::LossFunctionWrapper around a ceres::ScaledLoss(nullptr, w, ...)).
+// TLS starts at mu = c2 / (2 s_max - c2) and multiplies mu by 1.4 each round until the weights are
+// all 0 or 1; GM starts at mu = 2 s_max / c2 and divides by 1.4 down to 1. rfslam's Rust
+// `optimizers::solve` runs this loop for both backends; these are its weights.
+//   TLS: w = 1 for s <= mu/(mu+1) c2, 0 for s >= (mu+1)/mu c2, else sqrt(c2 mu (mu+1) / s) - mu
+//   GM:  w = (mu c2 / (s + mu c2))^2
+inline double GncTlsWeight(double s, double c2, double mu) {
+  if (s <= mu / (mu + 1.0) * c2) return 1.0;
+  if (s >= (mu + 1.0) / mu * c2) return 0.0;
+  return std::min(1.0, std::max(0.0, std::sqrt(c2 * mu * (mu + 1.0) / s) - mu));
+}
+inline double GncGmWeight(double s, double c2, double mu) {
+  const double m = mu * c2;
+  return (m / (s + m)) * (m / (s + m));
+}
 
 // Adds the edge Xi -> Xj to `problem`, whitened by the information matrix. `pose_i` and `pose_j` are
 // 3-double blocks (x, y, theta); `manifold` (e.g. a Pose2Manifold owned by the caller) is set on both.

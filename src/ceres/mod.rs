@@ -35,7 +35,7 @@ mod ffi {
     }
 
     struct LossSpec {
-        /// 1 Huber, 2 Cauchy.
+        /// 1 Huber, 2 Cauchy, 3 DCS.
         kind: u8,
         scale: f64,
     }
@@ -141,6 +141,13 @@ fn flatten(graph: &PoseGraph, options: &SolverOptions) -> Result<FlatGraph> {
         let spec = match loss {
             Some(RobustLoss::Huber(a)) => ffi::LossSpec { kind: 1, scale: a },
             Some(RobustLoss::Cauchy(a)) => ffi::LossSpec { kind: 2, scale: a },
+            Some(RobustLoss::Dcs(phi)) => ffi::LossSpec {
+                kind: 3,
+                scale: phi,
+            },
+            Some(l @ (RobustLoss::GncTls(_) | RobustLoss::GncGm(_))) => {
+                return Err(super::optimizers::gnc_outside_solve(l))
+            }
             // A policy gives the trivial loss as none: no loss object.
             Some(RobustLoss::Trivial) | None => {
                 loss_index.push(255u8);

@@ -2,7 +2,9 @@
 //! the file's edge order: `edge,kind,group,loss,from,to` (`from` empty for a prior, `loss` as
 //! `cauchy:1`, `huber:0.5` or `none`). Read back onto the same g2o file, it restores every edge's kind
 //! and group (g2o takes consecutive ids for odometry) and each group's robust loss, so a solve of the
-//! file is the solve that wrote it.
+//! file is the solve that wrote it. After a robust solve a seventh column, `weight`, gives every
+//! edge's final weight (its loss's `rho'`, DCS's `d^2` or GNC's weight; below 0.1 it was rejected);
+//! the reader takes either form and ignores the weights.
 use crate::error::{Error, Result};
 use crate::graph::{EdgeKind, PoseGraph};
 use crate::robust::{RobustLoss, RobustPolicy};
@@ -12,22 +14,56 @@ use std::path::Path;
 /// The sidecar's header line.
 pub const EDGES_HEADER: &str = "edge,kind,group,loss,from,to";
 
+/// The header of a sidecar with each edge's final weight.
+pub const WEIGHTED_EDGES_HEADER: &str = "edge,kind,group,loss,from,to,weight";
+
 /// The sidecar of `graph` under `policy`, as text.
 pub fn edges_csv(graph: &PoseGraph, policy: &RobustPolicy) -> String {
+    sidecar(graph, policy, None)
+}
+
+/// The sidecar with a `weight` column: `weights` per edge, as
+/// [`crate::SolveSummary::edge_weights`] (empty: no robust loss, every weight 1).
+pub fn weighted_edges_csv(graph: &PoseGraph, policy: &RobustPolicy, weights: &[f64]) -> String {
+    sidecar(graph, policy, Some(weights))
+}
+
+/// Writes [`weighted_edges_csv`] whole, then moves it into place.
+pub fn write_weighted_edges_csv(
+    graph: &PoseGraph,
+    policy: &RobustPolicy,
+    weights: &[f64],
+    path: &Path,
+) -> Result<()> {
+    super::write_file_atomically(path, weighted_edges_csv(graph, policy, weights).as_bytes())
+}
+
+fn sidecar(graph: &PoseGraph, policy: &RobustPolicy, weights: Option<&[f64]>) -> String {
     let losses = policy.per_group(graph);
     let vs = graph.vertices();
-    let mut s = format!("{EDGES_HEADER}\n");
+    let header = if weights.is_some() {
+        WEIGHTED_EDGES_HEADER
+    } else {
+        EDGES_HEADER
+    };
+    let mut s = format!("{header}\n");
     for (k, e) in graph.edges().iter().enumerate() {
         let group = graph.group(e.group);
         let loss = losses[e.group.index()].unwrap_or(RobustLoss::Trivial);
         let from = e.from.map_or(String::new(), |i| vs[i].id.to_string());
-        let _ = writeln!(
+        let _ = write!(
             s,
             "{k},{},{},{loss},{from},{}",
             e.kind.name(),
             group.name,
             vs[e.to].id
         );
+        match weights {
+            Some(w) => {
+                let _ = writeln!(s, ",{}", w.get(k).copied().unwrap_or(1.0));
+            }
+            None => s.push('\n'),
+        }
     }
     s
 }
@@ -49,10 +85,16 @@ pub fn read_edges_csv(path: &Path, graph: &mut PoseGraph) -> Result<RobustPolicy
 pub fn apply_edges_csv(text: &str, path: &Path, graph: &mut PoseGraph) -> Result<RobustPolicy> {
     let err = |line: usize, reason: String| Error::parse(path, line, reason);
     let mut lines = text.lines().enumerate();
-    match lines.next() {
-        Some((_, h)) if h.trim_end() == EDGES_HEADER => {}
-        _ => return Err(err(1, format!("the first line must be {EDGES_HEADER:?}"))),
-    }
+    let fields = match lines.next() {
+        Some((_, h)) if h.trim_end() == EDGES_HEADER => 6,
+        Some((_, h)) if h.trim_end() == WEIGHTED_EDGES_HEADER => 7,
+        _ => {
+            return Err(err(
+                1,
+                format!("the first line must be {EDGES_HEADER:?} or {WEIGHTED_EDGES_HEADER:?}"),
+            ))
+        }
+    };
     let mut policy = RobustPolicy::none();
     let mut loss_of: std::collections::BTreeMap<String, RobustLoss> = Default::default();
     let mut rows = 0;
@@ -62,8 +104,17 @@ pub fn apply_edges_csv(text: &str, path: &Path, graph: &mut PoseGraph) -> Result
             continue;
         }
         let f: Vec<&str> = line.split(',').map(str::trim).collect();
-        if f.len() != 6 {
-            return Err(err(line_no, format!("{} fields, expected 6", f.len())));
+        if f.len() != fields {
+            return Err(err(
+                line_no,
+                format!("{} fields, expected {fields}", f.len()),
+            ));
+        }
+        if fields == 7 && !f[6].parse::<f64>().is_ok_and(|w| (0.0..=1.0).contains(&w)) {
+            return Err(err(
+                line_no,
+                format!("weight {:?} is not a number in [0, 1]", f[6]),
+            ));
         }
         let edge: usize = f[0]
             .parse()
@@ -184,6 +235,20 @@ mod tests {
         assert_eq!(back.vertices(), g.vertices());
         assert_eq!(named(&back), named(&g));
         assert_eq!(named(&g)[2], ("wifi".into(), Some(RobustLoss::Cauchy(1.5))));
+        // With weights, and a loss of the GNC family: read back the same.
+        policy.set_group("wifi", Some(RobustLoss::GncTls(30.0)));
+        let weighted = weighted_edges_csv(&g, &policy, &[1.0, 1.0, 0.0, 1.0]);
+        assert!(
+            weighted.contains("2,loop,wifi,gnc:tls:30,0,2,0\n"),
+            "{weighted}"
+        );
+        let read = apply_edges_csv(&weighted, Path::new("w.csv"), &mut back).unwrap();
+        assert_eq!(
+            read.per_group(&back)[back.group_id("wifi").unwrap().index()],
+            Some(RobustLoss::GncTls(30.0))
+        );
+        let bad = weighted.replace(",0,2,0\n", ",0,2,x\n");
+        assert!(apply_edges_csv(&bad, Path::new("w.csv"), &mut back).is_err());
     }
 
     #[test]

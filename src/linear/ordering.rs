@@ -68,6 +68,7 @@ impl FillOrdering {
 }
 
 /// A permutation of blocks: `perm[new] = old`, `perm_inv[old] = new`.
+#[derive(Clone)]
 pub struct BlockPermutation {
     pub perm: Vec<usize>,
     // Read by the Ceres backend, which is handed the order.
@@ -185,12 +186,14 @@ pub fn nested_dissection_order(
 }
 
 /// A concrete ordering of a pattern, with its supernodal analysis.
+#[derive(Clone)]
 pub struct Analysis {
     /// Never `Auto`.
     pub ordering: FillOrdering,
     #[cfg_attr(not(feature = "ceres"), allow(dead_code))]
     pub blocks: BlockPermutation,
-    pub symbolic: SymbolicCholesky<usize>,
+    /// Shared: a GNC solve hands one analysis to every round.
+    pub symbolic: std::sync::Arc<SymbolicCholesky<usize>>,
 }
 
 /// Orders and analyses `pattern` as `ordering` says (for `Auto`, both, see [`AUTO_ND_RATIO`]).
@@ -204,7 +207,7 @@ pub fn analyse(pattern: &BlockPattern, ordering: FillOrdering) -> Result<Analysi
         Ok(Analysis {
             ordering,
             blocks,
-            symbolic,
+            symbolic: std::sync::Arc::new(symbolic),
         })
     };
     match ordering {

@@ -11,7 +11,7 @@ use faer::{Conj, MatMut, Par, Side};
 
 pub struct SparseCholesky {
     pattern: BlockPattern,
-    symbolic: SymbolicCholesky<usize>,
+    symbolic: std::sync::Arc<SymbolicCholesky<usize>>,
     l_values: Vec<f64>,
     mem: MemBuffer,
     par: Par,
@@ -39,7 +39,7 @@ impl SparseCholesky {
         blocks: &BlockPermutation,
     ) -> Result<Self, String> {
         let symbolic = symbolic_for(&pattern, blocks)?;
-        Self::ready(pattern, threads, ordering, symbolic)
+        Self::ready(pattern, threads, ordering, std::sync::Arc::new(symbolic))
     }
 
     /// With the analysis [`analyse`] made of this pattern.
@@ -55,7 +55,7 @@ impl SparseCholesky {
         pattern: BlockPattern,
         threads: usize,
         ordering: FillOrdering,
-        symbolic: SymbolicCholesky<usize>,
+        symbolic: std::sync::Arc<SymbolicCholesky<usize>>,
     ) -> Result<Self, String> {
         let par = if threads > 1 {
             Par::rayon(threads)

@@ -31,6 +31,15 @@ impl Backend for RustBackend {
         analysis: Option<Analysis>,
     ) -> Result<Solution> {
         let start = Instant::now();
+        if let Some(l) = options
+            .robust
+            .per_group(graph)
+            .into_iter()
+            .flatten()
+            .find(|l| l.is_gnc())
+        {
+            return Err(super::gnc_outside_solve(l));
+        }
         let problem = Problem::new(graph, options);
         let fail = |message| Error::Solve {
             backend: "rust",

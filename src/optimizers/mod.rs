@@ -2,6 +2,7 @@
 //! [`Backend`] trait that makes backends interchangeable.
 mod dogleg;
 mod gauss_newton;
+mod gnc;
 mod initialization;
 pub mod levenberg_marquardt;
 mod marginals;
@@ -302,6 +303,7 @@ pub struct Solution {
 
 /// The fill-reducing ordering and supernodal analysis of a gauge-fixed graph's normal equations, made
 /// once per [`solve`] and shared by the initial guess and the backend (opaque).
+#[derive(Clone)]
 pub struct Analysis(pub(crate) crate::linear::ordering::Analysis);
 
 impl Analysis {
@@ -317,6 +319,10 @@ impl Analysis {
         crate::linear::ordering::analyse(&pattern, options.ordering).map(|a| Some(Analysis(a)))
     }
 }
+
+/// An edge whose final weight (its loss's `rho'`, or GNC's weight) is below this counts as rejected
+/// in the summary: DCS weighs a loop 0.1 at about 5.3 phi, Cauchy at `s = 9 a^2`.
+pub const REJECTED_BELOW: f64 = 0.1;
 
 /// A pose-graph solver. Implementations minimise the objective of [`crate::residuals`] with the
 /// graph's fixed vertices held constant; [`solve`] handles the gauge and validation for them.
@@ -339,6 +345,13 @@ pub trait Backend: Sync {
     /// The poses' marginal covariances at the graph's poses ([`Marginals`]). The graph is valid and its
     /// gauge fixed.
     fn marginals(&self, graph: &PoseGraph, options: &SolverOptions) -> Result<Marginals>;
+}
+
+/// The error of a backend handed a GNC loss directly: GNC is [`solve`]'s outer loop.
+pub(crate) fn gnc_outside_solve(loss: crate::robust::RobustLoss) -> Error {
+    Error::Options(format!(
+        "{loss} is an outer loop around the backends: solve through optimizers::solve"
+    ))
 }
 
 /// An option that must be a positive finite number: an options error naming it otherwise.
@@ -373,8 +386,53 @@ pub fn marginals(
     backend.marginals(&g, options)
 }
 
-/// Each group's edges, loss and chi2 before and after.
-fn group_summaries(g: &PoseGraph, poses: &[Pose2], options: &SolverOptions) -> Vec<GroupSummary> {
+/// `sum rho(e^T Omega e)` over the edges, each with its group's loss (GNC's at the end of its
+/// schedule): what a robust solve minimises, comparable between starts.
+fn robust_objective(g: &PoseGraph, poses: &[Pose2], options: &SolverOptions) -> f64 {
+    let losses = options.robust.per_group(g);
+    g.edges()
+        .iter()
+        .map(|e| {
+            let s = crate::graph::edge_chi2(e, poses);
+            losses[e.group.index()].map_or(s, |l| l.evaluate(s)[0])
+        })
+        .sum()
+}
+
+/// A GNC solve as a solution with its rounds counted, and its weights.
+fn sol_rounds(r: gnc::GncSolve) -> (Solution, Option<Vec<f64>>) {
+    let mut sol = r.solution;
+    sol.summary.robust_rounds = r.rounds;
+    (sol, Some(r.weights))
+}
+
+/// Every edge's final weight: GNC's where it ran, else its loss's `rho'` at its chi2 (1 without one).
+fn edge_weights(
+    g: &PoseGraph,
+    poses: &[Pose2],
+    options: &SolverOptions,
+    gnc: Option<&[f64]>,
+) -> Vec<f64> {
+    let losses = options.robust.per_group(g);
+    g.edges()
+        .iter()
+        .enumerate()
+        .map(|(k, e)| match losses[e.group.index()] {
+            Some(l) if l.is_gnc() => gnc.map_or(1.0, |w| w[k]),
+            Some(l) => l.weight(crate::graph::edge_chi2(e, poses)),
+            None => 1.0,
+        })
+        .collect()
+}
+
+/// Each group's edges, loss, chi2 before and after, and edges rejected (weight below
+/// [`REJECTED_BELOW`]).
+fn group_summaries(
+    g: &PoseGraph,
+    poses: &[Pose2],
+    options: &SolverOptions,
+    weights: &[f64],
+) -> Vec<GroupSummary> {
     let losses = options.robust.per_group(g);
     let mut out: Vec<GroupSummary> = g
         .groups()
@@ -388,9 +446,12 @@ fn group_summaries(g: &PoseGraph, poses: &[Pose2], options: &SolverOptions) -> V
         })
         .collect();
     let initial = g.poses();
-    for e in g.edges() {
+    for (k, e) in g.edges().iter().enumerate() {
         let s = &mut out[e.group.index()];
         s.edges += 1;
+        if weights.get(k).is_some_and(|&w| w < REJECTED_BELOW) {
+            s.rejected += 1;
+        }
         s.initial_chi2 += crate::graph::edge_chi2(e, &initial);
         s.final_chi2 += crate::graph::edge_chi2(e, poses);
     }
@@ -429,8 +490,53 @@ pub fn solve(
             },
         )?;
     let given = g.poses();
-    g.set_poses(&start_poses);
-    let mut sol = backend.solve_analysed(&g, options, analysis)?;
+    let run = |g: &mut PoseGraph, start: &[Pose2], analysis: Option<Analysis>| {
+        g.set_poses(start);
+        if options.robust.has_gnc() {
+            gnc::solve(g, backend, options, analysis).map(sol_rounds)
+        } else {
+            Ok((backend.solve_analysed(g, options, analysis)?, None))
+        }
+    };
+    let (mut sol, mut gnc_weights) = run(&mut g, &start_poses, analysis.clone())?;
+    let mut init = init;
+    if options.init == InitialGuess::Auto && !options.robust.is_empty() {
+        // A second start, LAGO, which false loops can bend but which finds the basin the graph's own
+        // poses can miss (FR079 from its odometry under DCS): the lower robust objective wins.
+        g.set_poses(&given);
+        let lago_options = SolverOptions {
+            init: InitialGuess::Lago,
+            ..options.clone()
+        };
+        let lago =
+            initialization::initial_poses(&g, &lago_options, analysis.as_ref().map(|a| &a.0));
+        if let Ok((lago_poses, lago_init)) = lago {
+            let (second, second_weights) = run(&mut g, &lago_poses, analysis)?;
+            let own = robust_objective(&g, &sol.poses, options);
+            let other = robust_objective(&g, &second.poses, options);
+            let reason = format!(
+                "two starts under robust losses, the lower robust objective kept: LAGO's solve {other:.6e}, the graph's own poses' {own:.6e}"
+            );
+            // LAGO's only when clearly lower: two starts that reach one optimum keep the first, on
+            // every backend alike.
+            if other < own * (1.0 - 1e-6) {
+                let skipped = sol.summary.timings.solve_seconds;
+                sol = second;
+                gnc_weights = second_weights;
+                init = InitSummary {
+                    requested: init.requested,
+                    reason,
+                    seconds: init.seconds + lago_init.seconds,
+                    ..lago_init
+                };
+                sol.summary.timings.solve_seconds += skipped;
+            } else {
+                sol.summary.timings.solve_seconds += second.summary.timings.solve_seconds;
+                init.reason = reason;
+                init.seconds += lago_init.seconds;
+            }
+        }
+    }
     g.set_poses(&given);
     if sol.poses.iter().any(|p| !p.is_finite()) {
         return Err(Error::Solve {
@@ -446,7 +552,10 @@ pub fn solve(
     sol.summary.timings.solve_seconds += analysis_seconds + init.seconds;
     sol.summary.init = init;
     sol.summary.final_chi2 = g.chi2_at(&sol.poses);
-    sol.summary.groups = group_summaries(&g, &sol.poses, options);
+    if !options.robust.is_empty() {
+        sol.summary.edge_weights = edge_weights(&g, &sol.poses, options, gnc_weights.as_deref());
+    }
+    sol.summary.groups = group_summaries(&g, &sol.poses, options, &sol.summary.edge_weights);
     sol.summary.gauge_fixed = gauge;
     sol.summary.warnings.extend(warnings);
     if sol.summary.termination == Some(Termination::NoConvergence) {

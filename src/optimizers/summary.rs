@@ -83,6 +83,8 @@ pub struct GroupSummary {
     pub initial_chi2: f64,
     /// See `initial_chi2`.
     pub final_chi2: f64,
+    /// Edges whose final weight is below [`super::REJECTED_BELOW`] (0 without a loss).
+    pub rejected: usize,
 }
 
 /// The summary of one solve.
@@ -118,7 +120,12 @@ pub struct SolveSummary {
     pub initial_cost: f64,
     /// See `initial_cost`.
     pub final_cost: f64,
-    /// Successful plus unsuccessful steps (Ceres's "Iterations").
+    /// Every edge's final weight, in edge order, when some edge has a robust loss (else empty): its
+    /// loss's `rho'(e^T Omega e)` at the solution (DCS's `d^2`), or GNC's last weight (0 rejects).
+    pub edge_weights: Vec<f64>,
+    /// GNC's rounds (each a backend solve; 0 without GNC).
+    pub robust_rounds: usize,
+    /// Successful plus unsuccessful steps (Ceres's "Iterations"; GNC: over all rounds).
     pub iterations: usize,
     /// Steps accepted.
     pub successful_steps: usize,
@@ -174,12 +181,35 @@ impl SolveSummary {
         let _ = writeln!(s, "{:<34}{:>16}", "Threads", self.threads);
         let _ = writeln!(s, "{:<34}{:>16}", "Robust losses", self.robust);
         for g in &self.groups {
+            let rejected = if g.loss == "none" {
+                String::new()
+            } else {
+                format!(", {} rejected", g.rejected)
+            };
             let _ = writeln!(
                 s,
                 "{:<34}{:>16}",
                 format!("  {} ({}, {})", g.name, g.kind, g.loss),
-                format!("{} edges", g.edges)
+                format!("{} edges{rejected}", g.edges)
             );
+        }
+        let rejected: Vec<String> = self
+            .edge_weights
+            .iter()
+            .enumerate()
+            .filter(|(_, &w)| w < super::REJECTED_BELOW)
+            .map(|(k, w)| format!("{k} ({w:.1e})"))
+            .collect();
+        if !rejected.is_empty() {
+            let more = if rejected.len() > 8 { ", ..." } else { "" };
+            let _ = writeln!(
+                s,
+                "  rejected edges (index, weight): {}{more}",
+                rejected[..rejected.len().min(8)].join(", ")
+            );
+        }
+        if self.robust_rounds > 0 {
+            let _ = writeln!(s, "{:<34}{:>16}", "GNC rounds", self.robust_rounds);
         }
         let _ = writeln!(s);
         let _ = writeln!(s, "{:<34}{:>16.9e}", "Initial chi2", self.initial_chi2);

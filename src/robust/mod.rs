@@ -1,5 +1,9 @@
 //! Robust losses, Ceres's convention: an edge contributes `rho(s)` with `s = e^T Omega e` to
-//! `2 * cost`, where without a loss `rho(s) = s`.
+//! `2 * cost`, where without a loss `rho(s) = s`. Huber, Cauchy and DCS are closed-form losses that
+//! both backends evaluate; GNC ([`gnc`]) is an outer loop above the backends that reweights edges
+//! between solves.
+pub mod gnc;
+
 use crate::graph::{EdgeKind, PoseGraph};
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
@@ -14,6 +18,17 @@ pub enum RobustLoss {
     Huber(f64),
     /// `rho(s) = a^2 log(1 + s / a^2)`.
     Cauchy(f64),
+    /// Dynamic covariance scaling (Agarwal, Tipaldi, Spinello, Stachniss, Burgard, ICRA 2013) with its
+    /// `phi`: the edge's information is scaled by `w = d^2`, `d = min(1, 2 phi / (phi + s))`, which is
+    /// the loss whose derivative is that weight: `rho(s) = s` for `s <= phi`, else
+    /// `3 phi - 4 phi^2 / (phi + s)` (bounded by `3 phi`: a false loop adds at most that).
+    Dcs(f64),
+    /// Graduated non-convexity (Yang, Antonante, Tzoumas, Carlone, RA-L 2020) with the truncated
+    /// least-squares loss `rho(s) = min(s, c2)`, `c2` the threshold on `s`: an outer loop
+    /// ([`gnc`]) from the convex surrogate to the loss, each round a weighted least-squares solve.
+    GncTls(f64),
+    /// GNC with the Geman–McClure loss `rho(s) = c2 s / (c2 + s)`.
+    GncGm(f64),
     /// `rho(s) = s`: plain least squares (Ceres's `TrivialLoss`), to switch a default loss off. A policy
     /// stores it as no loss at all.
     #[serde(rename = "none", alias = "trivial")]
@@ -44,23 +59,72 @@ impl RobustLoss {
                 let inv = 1.0 / sum;
                 [b * sum.ln(), inv.max(f64::MIN_POSITIVE), -c * inv * inv]
             }
+            // rho = s up to phi, then 3 phi - 4 phi^2 / (phi + s):
+            // rho' = 4 phi^2 / (phi + s)^2 (DCS's weight), rho'' = -8 phi^2 / (phi + s)^3.
+            RobustLoss::Dcs(phi) => {
+                if s <= phi {
+                    [s, 1.0, 0.0]
+                } else {
+                    let q = phi + s;
+                    let p2 = phi * phi;
+                    [
+                        3.0 * phi - 4.0 * p2 / q,
+                        (4.0 * p2 / (q * q)).max(f64::MIN_POSITIVE),
+                        -8.0 * p2 / (q * q * q),
+                    ]
+                }
+            }
+            // GNC's losses at the end of their schedule (the backends never minimise them directly).
+            RobustLoss::GncTls(c2) => {
+                if s <= c2 {
+                    [s, 1.0, 0.0]
+                } else {
+                    [c2, f64::MIN_POSITIVE, 0.0]
+                }
+            }
+            RobustLoss::GncGm(c2) => {
+                let q = c2 + s;
+                [
+                    c2 * s / q,
+                    (c2 * c2 / (q * q)).max(f64::MIN_POSITIVE),
+                    -2.0 * c2 * c2 / (q * q * q),
+                ]
+            }
             RobustLoss::Trivial => [s, 1.0, 0.0],
         }
+    }
+
+    /// The weight the loss gives an edge at `s`: `rho'(s)`, the factor on its information in the
+    /// Gauss–Newton model (1 without a loss; DCS's `d^2`).
+    pub fn weight(&self, s: f64) -> f64 {
+        self.evaluate(s)[1]
+    }
+
+    /// Whether this is a GNC loss, which [`crate::optimizers::solve`] runs as an outer loop.
+    pub fn is_gnc(&self) -> bool {
+        matches!(self, RobustLoss::GncTls(_) | RobustLoss::GncGm(_))
     }
 
     /// The scale `a`; none for the trivial loss.
     pub fn scale(&self) -> Option<f64> {
         match *self {
-            RobustLoss::Huber(a) | RobustLoss::Cauchy(a) => Some(a),
+            RobustLoss::Huber(a)
+            | RobustLoss::Cauchy(a)
+            | RobustLoss::Dcs(a)
+            | RobustLoss::GncTls(a)
+            | RobustLoss::GncGm(a) => Some(a),
             RobustLoss::Trivial => None,
         }
     }
 
-    /// `huber`, `cauchy` or `none`.
+    /// `huber`, `cauchy`, `dcs`, `gnc:tls`, `gnc:gm` or `none`.
     pub fn name(&self) -> &'static str {
         match self {
             RobustLoss::Huber(_) => "huber",
             RobustLoss::Cauchy(_) => "cauchy",
+            RobustLoss::Dcs(_) => "dcs",
+            RobustLoss::GncTls(_) => "gnc:tls",
+            RobustLoss::GncGm(_) => "gnc:gm",
             RobustLoss::Trivial => "none",
         }
     }
@@ -82,29 +146,50 @@ impl fmt::Display for RobustLoss {
 
 impl FromStr for RobustLoss {
     type Err = String;
-    /// `huber:1.0` or `cauchy:2.5` (scale defaults to 1), or `none`.
+    /// `huber:1.0`, `cauchy:2.5`, `dcs:1` (the scale defaults to 1), `gnc:tls` or `gnc:gm` (the
+    /// threshold on `e^T Omega e` defaults to [`gnc::DEFAULT_THRESHOLD`]; `gnc:tls:9` sets it), or
+    /// `none`.
     fn from_str(s: &str) -> Result<Self, Self::Err> {
         if s == "none" || s == "trivial" {
             return Ok(RobustLoss::Trivial);
         }
-        let (name, scale) = match s.split_once(':') {
-            Some((n, v)) => (
-                n,
-                v.parse::<f64>()
-                    .map_err(|_| format!("robust loss scale {v:?} is not a number"))?,
-            ),
-            None => (s, 1.0),
+        let (name, value) = match s.strip_prefix("gnc:") {
+            Some(rest) => match rest.split_once(':') {
+                Some((n, v)) => (format!("gnc:{n}"), Some(v)),
+                None => (s.to_string(), None),
+            },
+            None => match s.split_once(':') {
+                Some((n, v)) => (n.to_string(), Some(v)),
+                None => (s.to_string(), None),
+            },
+        };
+        let default = if name.starts_with("gnc:") {
+            gnc::DEFAULT_THRESHOLD
+        } else {
+            1.0
+        };
+        let scale = match value {
+            Some(v) => v
+                .parse::<f64>()
+                .map_err(|_| format!("robust loss scale {v:?} is not a number"))?,
+            None => default,
         };
         if !(scale.is_finite() && scale > 0.0) {
             return Err(format!(
                 "robust loss scale must be positive and finite, got {scale}"
             ));
         }
-        match name {
+        match name.as_str() {
             "huber" => Ok(RobustLoss::Huber(scale)),
             "cauchy" => Ok(RobustLoss::Cauchy(scale)),
+            "dcs" => Ok(RobustLoss::Dcs(scale)),
+            "gnc:tls" => Ok(RobustLoss::GncTls(scale)),
+            "gnc:gm" => Ok(RobustLoss::GncGm(scale)),
+            "switchable" => Err(
+                "switchable constraints are not implemented: use dcs:PHI, their closed form (Agarwal et al. 2013), or gnc:tls".into(),
+            ),
             other => Err(format!(
-                "unknown robust loss {other:?} (use huber, cauchy or none)"
+                "unknown robust loss {other:?} (use huber, cauchy, dcs, gnc:tls, gnc:gm or none)"
             )),
         }
     }
@@ -168,6 +253,14 @@ impl RobustPolicy {
             .collect()
     }
 
+    /// Whether some group or kind has a GNC loss.
+    pub fn has_gnc(&self) -> bool {
+        self.by_kind
+            .values()
+            .chain(self.by_group.values())
+            .any(RobustLoss::is_gnc)
+    }
+
     /// Whether no edge can get a loss.
     pub fn is_empty(&self) -> bool {
         self.by_kind.is_empty() && self.by_group.values().all(|l| l.nontrivial().is_none())
@@ -227,6 +320,20 @@ mod tests {
         assert!((r - 4f64.ln()).abs() < 1e-12);
         assert!((d1 - 0.25).abs() < 1e-12);
         assert!((d2 + 1.0 / 16.0).abs() < 1e-12);
+        // DCS: quadratic up to phi, then weight (2 phi / (phi + s))^2, rho continuous and bounded.
+        let d = RobustLoss::Dcs(2.0);
+        assert_eq!(d.evaluate(1.5), [1.5, 1.0, 0.0]);
+        let [r, w, _] = d.evaluate(6.0);
+        assert!((w - (4.0f64 / 8.0).powi(2)).abs() < 1e-15);
+        assert!((r - (6.0 - 16.0 / 8.0)).abs() < 1e-12);
+        assert!((d.evaluate(2.0 + 1e-9)[0] - 2.0).abs() < 1e-8);
+        assert!(d.evaluate(1e12)[0] < 6.0);
+        // The derivative is the weight, numerically.
+        for l in [d, RobustLoss::GncGm(3.0), RobustLoss::Cauchy(1.5)] {
+            let h = 1e-6;
+            let num = (l.evaluate(7.0 + h)[0] - l.evaluate(7.0 - h)[0]) / (2.0 * h);
+            assert!((num - l.weight(7.0)).abs() < 1e-7, "{l}");
+        }
     }
 
     #[test]
@@ -263,6 +370,22 @@ mod tests {
         assert_eq!(RobustLoss::Trivial.evaluate(3.0), [3.0, 1.0, 0.0]);
         assert_eq!(RobustLoss::Trivial.to_string(), "none");
         assert!(p.apply_arg("tukey:1").is_err());
+        assert_eq!("dcs:2".parse(), Ok(RobustLoss::Dcs(2.0)));
+        assert_eq!("dcs".parse(), Ok(RobustLoss::Dcs(1.0)));
+        assert_eq!(
+            "gnc:tls".parse(),
+            Ok(RobustLoss::GncTls(gnc::DEFAULT_THRESHOLD))
+        );
+        assert_eq!("gnc:gm:4".parse(), Ok(RobustLoss::GncGm(4.0)));
+        for l in [
+            RobustLoss::Dcs(2.0),
+            RobustLoss::GncTls(3.0),
+            RobustLoss::GncGm(4.0),
+        ] {
+            assert_eq!(l.to_string().parse(), Ok(l), "{l}");
+        }
+        assert!(p.apply_arg("gnc:tukey").is_err());
+        assert!(p.apply_arg("switchable").unwrap_err().contains("dcs"));
         assert!(p.apply_arg("huber:-1").is_err());
         assert!(p.apply_arg("two words=huber:1").is_err());
     }

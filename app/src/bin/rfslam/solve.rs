@@ -21,9 +21,14 @@ pub(super) struct SolveArgs {
     /// Write the optimised graph as g2o.
     #[arg(long)]
     out: Option<PathBuf>,
-    /// Write a JSON report (summary, timings, peak memory).
+    /// Write a JSON report (summary, timings, peak memory; with a robust loss every edge's final
+    /// weight as `edge_weights`).
     #[arg(long)]
     report_json: Option<PathBuf>,
+    /// Write the edge sidecar (`graph_edges.csv`'s format) with a `weight` column: every edge's final
+    /// weight (below 0.1: rejected; DCS's d^2, GNC's weight).
+    #[arg(long)]
+    edges_out: Option<PathBuf>,
     /// Write each vertex's marginal covariance at the solution as CSV (id, then the upper triangle of
     /// its x, y, theta covariance; empty for a fixed vertex), computed by the same backend.
     #[arg(long)]
@@ -68,7 +73,7 @@ pub(super) fn run_solve(a: SolveArgs) -> Result<()> {
     let start = Instant::now();
     let mut options = a.solver.options()?;
     let backend = rfslam_graph::backends::by_name(&a.solver.backend)?;
-    for out in [&a.out, &a.report_json].into_iter().flatten() {
+    for out in [&a.out, &a.report_json, &a.edges_out].into_iter().flatten() {
         if same_file(out, &a.file) {
             return Err(Error::Invalid(format!(
                 "refusing to overwrite the input {}",
@@ -106,6 +111,14 @@ pub(super) fn run_solve(a: SolveArgs) -> Result<()> {
                 .expect("gauge ids are vertices of the graph");
         }
         rfslam_graph::io::write_g2o(&g, out)?;
+    }
+    if let Some(path) = &a.edges_out {
+        rfslam_graph::io::edges::write_weighted_edges_csv(
+            &loaded.graph,
+            &options.robust,
+            &sol.summary.edge_weights,
+            path,
+        )?;
     }
     let marginals_seconds = match &a.marginals {
         Some(path) => {

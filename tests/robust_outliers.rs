@@ -1,0 +1,173 @@
+//! False loops cannot break the recommended loop loss (DCS, `dcs:1`): with 1000 random (and 100
+//! grouped) Vertigo-style false loops on M3500, intel and city10000, the vertex RMSE against the clean
+//! solution after one rigid alignment is at most max(0.1 m, 1 % of the clean graph's extent), at least
+//! 99 % of the false loops are rejected and 99 % of the true ones kept. Without false loops the robust
+//! solve ends at the clean optimum. GNC runs above both backends and agrees between them.
+mod common;
+
+use rfslam_graph::optimizers::{self, Backend, RustBackend, SolverOptions};
+use rfslam_graph::outliers::{
+    add_false_loops, aligned_rmse, extent, rejection_shares, OutlierKind,
+};
+use rfslam_graph::robust::{RobustLoss, RobustPolicy};
+use rfslam_graph::synth::GridWorld;
+
+/// The README's loss for loops.
+const RECOMMENDED: RobustLoss = RobustLoss::Dcs(1.0);
+const SEED: u64 = 1;
+
+fn robust() -> SolverOptions {
+    SolverOptions {
+        robust: RobustPolicy::on_loops(RECOMMENDED),
+        ..Default::default()
+    }
+}
+
+fn check(graph: &str, count: usize, kind: OutlierKind, backend: &dyn Backend) {
+    let Some(dir) = common::shared_or_skip("posegraph", "robust_outliers") else {
+        return;
+    };
+    let g = rfslam_graph::io::read_graph(&dir.join(format!("{graph}.g2o")))
+        .unwrap()
+        .graph;
+    let clean = optimizers::solve(&g, backend, &SolverOptions::default()).unwrap();
+    let noisy = add_false_loops(&g, count, kind, SEED).unwrap();
+    let sol = optimizers::solve(&noisy.graph, backend, &robust()).unwrap();
+    let rmse = aligned_rmse(&sol.poses, &clean.poses);
+    let bound = (0.01 * extent(&clean.poses)).max(0.1);
+    let (rejected, kept) =
+        rejection_shares(&noisy.graph, &sol.summary.edge_weights, &noisy.false_loops);
+    eprintln!(
+        "{} {graph} {count} {kind:?}: RMSE {rmse:.4} m (bound {bound:.3}), false rejected {:.2} %, true kept {:.2} %",
+        backend.name(),
+        100.0 * rejected,
+        100.0 * kept
+    );
+    assert!(rmse <= bound, "{graph}: RMSE {rmse} > {bound}");
+    assert!(rejected >= 0.99, "{graph}: {rejected}");
+    assert!(kept >= 0.99, "{graph}: {kept}");
+    let loops = sol
+        .summary
+        .groups
+        .iter()
+        .find(|s| s.name == "loop")
+        .unwrap();
+    assert!(loops.rejected >= noisy.false_loops.len() * 99 / 100);
+}
+
+#[test]
+fn dcs_rejects_random_false_loops() {
+    for graph in ["M3500", "intel", "city10000"] {
+        check(graph, 1000, OutlierKind::Random, &RustBackend);
+    }
+}
+
+#[test]
+fn dcs_rejects_grouped_false_loops() {
+    for graph in ["M3500", "intel", "city10000"] {
+        check(graph, 100, OutlierKind::Grouped, &RustBackend);
+    }
+}
+
+#[cfg(feature = "ceres")]
+#[test]
+fn dcs_rejects_false_loops_on_ceres() {
+    check(
+        "intel",
+        1000,
+        OutlierKind::Random,
+        &rfslam_graph::ceres::CeresBackend,
+    );
+}
+
+/// Without false loops GNC-TLS ends at every shared graph's reference optimum but MITb's, and DCS at M3500's,
+/// intel's, city10000's and ais2klinik's (on CSAIL, FR079 and MITb the minimum of DCS's objective
+/// with phi = 1 leaves out true loops: docs/SOLVER.md).
+#[test]
+fn robust_losses_keep_the_clean_optimum() {
+    let Some(dir) = common::shared_or_skip("posegraph", "robust_clean_optimum") else {
+        return;
+    };
+    let readme = std::fs::read_to_string(dir.join("../README.md")).unwrap();
+    let refs = common::reference_chi2(&readme);
+    assert!(refs.len() >= 7);
+    // The README's table also lists the 3-D graphs of posegraph3d/.
+    for (file, reference) in refs.iter().filter(|(f, _)| dir.join(f).exists()) {
+        let g = rfslam_graph::io::read_graph(&dir.join(file)).unwrap().graph;
+        let dcs_holds = !matches!(file.as_str(), "CSAIL.g2o" | "FR079.g2o" | "MITb.g2o");
+        // MITb (20 loops) both lose from their first, robust, solve: docs/SOLVER.md.
+        let gnc_holds = file != "MITb.g2o";
+        let losses = [
+            Some(RECOMMENDED).filter(|_| dcs_holds),
+            Some("gnc:tls".parse().unwrap()).filter(|_| gnc_holds),
+        ];
+        for loss in losses.into_iter().flatten() {
+            let o = SolverOptions {
+                robust: RobustPolicy::on_loops(loss),
+                ..Default::default()
+            };
+            let sol = optimizers::solve(&g, &RustBackend, &o).unwrap();
+            let rel = (sol.summary.final_chi2 - reference) / reference;
+            eprintln!(
+                "{file} {loss}: chi2 {:.6} rel {rel:.1e}",
+                sol.summary.final_chi2
+            );
+            assert!(
+                rel.abs() <= 1e-5,
+                "{file} {loss}: {}",
+                sol.summary.final_chi2
+            );
+            assert!(
+                sol.summary.edge_weights.iter().all(|&w| w > 0.1),
+                "{file} {loss}"
+            );
+        }
+    }
+}
+
+/// GNC is one outer loop for both backends: on intel with 100 random false loops both reject them
+/// all, in the same rounds, to the same poses; a backend handed a GNC loss directly says to use
+/// `solve`.
+#[test]
+fn gnc_runs_above_both_backends() {
+    let Some(dir) = common::shared_or_skip("posegraph", "gnc_runs_above_both_backends") else {
+        return;
+    };
+    let g = rfslam_graph::io::read_graph(&dir.join("intel.g2o"))
+        .unwrap()
+        .graph;
+    let clean = optimizers::solve(&g, &RustBackend, &SolverOptions::default()).unwrap();
+    let noisy = add_false_loops(&g, 100, OutlierKind::Random, SEED).unwrap();
+    for loss in ["gnc:tls", "gnc:gm"] {
+        let o = SolverOptions {
+            robust: RobustPolicy::on_loops(loss.parse().unwrap()),
+            ..Default::default()
+        };
+        let r = optimizers::solve(&noisy.graph, &RustBackend, &o).unwrap();
+        let (rejected, kept) =
+            rejection_shares(&noisy.graph, &r.summary.edge_weights, &noisy.false_loops);
+        let rmse = aligned_rmse(&r.poses, &clean.poses);
+        eprintln!(
+            "{loss}: {} rounds, RMSE {rmse:.4}, rejected {rejected}, kept {kept}",
+            r.summary.robust_rounds
+        );
+        assert!(r.summary.robust_rounds > 1);
+        assert!(rejected == 1.0 && kept >= 0.99 && rmse < 0.1, "{loss}");
+        #[cfg(feature = "ceres")]
+        {
+            let c =
+                optimizers::solve(&noisy.graph, &rfslam_graph::ceres::CeresBackend, &o).unwrap();
+            assert_eq!(c.summary.robust_rounds, r.summary.robust_rounds, "{loss}");
+            let d = aligned_rmse(&c.poses, &r.poses);
+            assert!(d < 1e-6, "{loss}: backends differ by {d}");
+        }
+    }
+    let mut fixed = GridWorld::default().generate().graph;
+    fixed.fix_gauge();
+    let o = SolverOptions {
+        robust: RobustPolicy::on_loops(RobustLoss::GncTls(9.0)),
+        ..Default::default()
+    };
+    let err = RustBackend.solve(&fixed, &o).unwrap_err().to_string();
+    assert!(err.contains("outer loop"), "{err}");
+}
