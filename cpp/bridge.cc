@@ -16,26 +16,29 @@ namespace rfslam {
 namespace ffi {
 namespace {
 
-ceres::LinearSolverType LinearSolverFromCode(uint8_t code) {
-  switch (code) {
-    case 0: return ceres::SPARSE_NORMAL_CHOLESKY;
-    case 1: return ceres::DENSE_NORMAL_CHOLESKY;
-    case 2: return ceres::DENSE_QR;
-    case 3: return ceres::CGNR;
-    default: throw std::invalid_argument("unknown linear solver code " + std::to_string(code));
+ceres::LinearSolverType ToCeres(LinearSolverKind kind) {
+  switch (kind) {
+    case LinearSolverKind::SparseNormalCholesky: return ceres::SPARSE_NORMAL_CHOLESKY;
+    case LinearSolverKind::DenseNormalCholesky: return ceres::DENSE_NORMAL_CHOLESKY;
+    case LinearSolverKind::DenseQr: return ceres::DENSE_QR;
+    case LinearSolverKind::Cgnr: return ceres::CGNR;
   }
+  throw std::invalid_argument("unknown linear solver " + std::to_string(static_cast<int>(kind)));
 }
 
+// The loss of `spec`; null for the trivial loss.
 std::unique_ptr<ceres::LossFunction> MakeLoss(const LossSpec& spec) {
+  if (spec.kind == LossKind::Trivial) return nullptr;
   if (!(spec.scale > 0.0) || !std::isfinite(spec.scale)) {
     throw std::invalid_argument("robust loss scale must be positive and finite");
   }
   switch (spec.kind) {
-    case 1: return std::make_unique<ceres::HuberLoss>(spec.scale);
-    case 2: return std::make_unique<ceres::CauchyLoss>(spec.scale);
-    case 3: return std::make_unique<DcsLoss>(spec.scale);
-    default: throw std::invalid_argument("unknown robust loss code " + std::to_string(spec.kind));
+    case LossKind::Huber: return std::make_unique<ceres::HuberLoss>(spec.scale);
+    case LossKind::Cauchy: return std::make_unique<ceres::CauchyLoss>(spec.scale);
+    case LossKind::Dcs: return std::make_unique<DcsLoss>(spec.scale);
+    default: break;
   }
+  throw std::invalid_argument("unknown robust loss " + std::to_string(static_cast<int>(spec.kind)));
 }
 
 void Check(bool ok, const std::string& what) {
@@ -50,23 +53,20 @@ struct BuiltProblem {
   std::unique_ptr<ceres::Problem> problem;
 };
 
-std::unique_ptr<BuiltProblem> Build(rust::Slice<double> poses, rust::Slice<const uint8_t> fixed,
-                                    rust::Slice<const int64_t> edge_from, rust::Slice<const uint32_t> edge_to,
-                                    rust::Slice<const double> measurements, rust::Slice<const double> sqrt_info,
-                                    rust::Slice<const uint8_t> edge_loss, rust::Slice<const LossSpec> losses) {
+std::unique_ptr<BuiltProblem> Build(Graph2d& g) {
   // Everything Ceres would CHECK-fail (abort) on is checked here first, so it becomes an exception.
-  const size_t n = fixed.size();
-  const size_t m = edge_to.size();
-  Check(poses.size() == 3 * n, "poses must hold 3 values per vertex");
-  Check(edge_from.size() == m && measurements.size() == 3 * m && sqrt_info.size() == 9 * m &&
-            edge_loss.size() == m,
+  const size_t n = g.fixed.size();
+  const size_t m = g.edge_to.size();
+  Check(g.poses.size() == 3 * n, "poses must hold 3 values per vertex");
+  Check(g.edge_from.size() == m && g.edge_is_prior.size() == m && g.measurements.size() == 3 * m &&
+            g.sqrt_info.size() == 9 * m && g.edge_loss.size() == m,
         "edge arrays have inconsistent lengths");
-  for (double v : poses) Check(std::isfinite(v), "a pose is not finite");
-  for (double v : measurements) Check(std::isfinite(v), "a measurement is not finite");
-  for (double v : sqrt_info) Check(std::isfinite(v), "a square-root information entry is not finite");
+  for (double v : g.poses) Check(std::isfinite(v), "a pose is not finite");
+  for (double v : g.measurements) Check(std::isfinite(v), "a measurement is not finite");
+  for (double v : g.sqrt_info) Check(std::isfinite(v), "a square-root information entry is not finite");
 
   auto built = std::make_unique<BuiltProblem>();
-  for (const LossSpec& spec : losses) built->losses.push_back(MakeLoss(spec));
+  for (const LossSpec& spec : g.losses) built->losses.push_back(MakeLoss(spec));
 
   ceres::Problem::Options problem_options;
   problem_options.manifold_ownership = ceres::DO_NOT_TAKE_OWNERSHIP;
@@ -75,25 +75,22 @@ std::unique_ptr<BuiltProblem> Build(rust::Slice<double> poses, rust::Slice<const
   built->problem = std::make_unique<ceres::Problem>(problem_options);
   ceres::Problem& problem = *built->problem;
 
-  double* p = poses.data();
+  double* p = g.poses.data();
   for (size_t i = 0; i < n; ++i) {
     problem.AddParameterBlock(p + 3 * i, 3, &built->manifold);
-    if (fixed[i] != 0) problem.SetParameterBlockConstant(p + 3 * i);
+    if (g.fixed[i]) problem.SetParameterBlockConstant(p + 3 * i);
   }
   for (size_t k = 0; k < m; ++k) {
-    const int64_t from = edge_from[k];
-    const uint32_t to = edge_to[k];
+    const bool prior = g.edge_is_prior[k];
+    const uint32_t from = g.edge_from[k], to = g.edge_to[k];
     Check(to < n, "edge " + std::to_string(k) + " refers to a vertex out of range");
-    Check(from >= -1 && from < static_cast<int64_t>(n), "edge " + std::to_string(k) + " has a bad start");
-    Check(from != static_cast<int64_t>(to), "edge " + std::to_string(k) + " joins a vertex to itself");
-    ceres::LossFunction* loss = nullptr;
-    if (edge_loss[k] != 255) {
-      Check(edge_loss[k] < built->losses.size(), "edge " + std::to_string(k) + " has a bad loss index");
-      loss = built->losses[edge_loss[k]].get();
-    }
-    const Eigen::Vector3d z(measurements[3 * k], measurements[3 * k + 1], measurements[3 * k + 2]);
-    const Eigen::Map<const Eigen::Matrix<double, 3, 3, Eigen::RowMajor>> u(sqrt_info.data() + 9 * k);
-    if (from < 0) {
+    Check(prior || from < n, "edge " + std::to_string(k) + " has a bad start");
+    Check(prior || from != to, "edge " + std::to_string(k) + " joins a vertex to itself");
+    Check(g.edge_loss[k] < built->losses.size(), "edge " + std::to_string(k) + " has a bad loss index");
+    ceres::LossFunction* loss = built->losses[g.edge_loss[k]].get();
+    const Eigen::Vector3d z(g.measurements[3 * k], g.measurements[3 * k + 1], g.measurements[3 * k + 2]);
+    const Eigen::Map<const Eigen::Matrix<double, 3, 3, Eigen::RowMajor>> u(g.sqrt_info.data() + 9 * k);
+    if (prior) {
       problem.AddResidualBlock(new PosePrior2Error(z, u), loss, p + 3 * to);
     } else {
       problem.AddResidualBlock(new RelativePose2Error(z, u), loss, p + 3 * from, p + 3 * to);
@@ -102,28 +99,25 @@ std::unique_ptr<BuiltProblem> Build(rust::Slice<double> poses, rust::Slice<const
   return built;
 }
 
-CeresSummary Solve(rust::Slice<double> poses, rust::Slice<const uint8_t> fixed,
-                   rust::Slice<const int64_t> edge_from, rust::Slice<const uint32_t> edge_to,
-                   rust::Slice<const double> measurements, rust::Slice<const double> sqrt_info,
-                   rust::Slice<const uint8_t> edge_loss, rust::Slice<const LossSpec> losses,
-                   const CeresOptions& o, rust::Slice<const int32_t> elimination_group) {
-  const size_t n = fixed.size();
-  auto built = Build(poses, fixed, edge_from, edge_to, measurements, sqrt_info, edge_loss, losses);
+CeresSummary Solve(Graph2d& g, const CeresOptions& o, rust::Slice<const int32_t> elimination_group) {
+  const size_t n = g.fixed.size();
+  auto built = Build(g);
   ceres::Problem& problem = *built->problem;
-  double* p = poses.data();
+  double* p = g.poses.data();
 
   ceres::Solver::Options options;
   options.minimizer_type = ceres::TRUST_REGION;
   switch (o.trust_region_strategy) {
-    case 0: options.trust_region_strategy_type = ceres::LEVENBERG_MARQUARDT; break;
-    case 1:
+    case StrategyKind::LevenbergMarquardt: options.trust_region_strategy_type = ceres::LEVENBERG_MARQUARDT; break;
+    case StrategyKind::Dogleg:
       options.trust_region_strategy_type = ceres::DOGLEG;
       options.dogleg_type = ceres::TRADITIONAL_DOGLEG;
       break;
     default:
-      throw std::invalid_argument("unknown trust region strategy code " + std::to_string(o.trust_region_strategy));
+      throw std::invalid_argument("unknown trust region strategy " +
+                                  std::to_string(static_cast<int>(o.trust_region_strategy)));
   }
-  options.linear_solver_type = LinearSolverFromCode(o.linear_solver);
+  options.linear_solver_type = ToCeres(o.linear_solver);
   options.sparse_linear_algebra_library_type = ceres::SUITE_SPARSE;
   if (!elimination_group.empty()) {
     Check(elimination_group.size() == n, "elimination groups must be given for every vertex");
@@ -157,11 +151,11 @@ CeresSummary Solve(rust::Slice<double> poses, rust::Slice<const uint8_t> fixed,
 
   CeresSummary out;
   switch (s.termination_type) {
-    case ceres::CONVERGENCE: out.termination = 0; break;
-    case ceres::NO_CONVERGENCE: out.termination = 1; break;
-    case ceres::FAILURE: out.termination = 2; break;
-    case ceres::USER_SUCCESS: out.termination = 3; break;
-    case ceres::USER_FAILURE: out.termination = 4; break;
+    case ceres::CONVERGENCE: out.termination = TerminationKind::Convergence; break;
+    case ceres::NO_CONVERGENCE: out.termination = TerminationKind::NoConvergence; break;
+    case ceres::FAILURE: out.termination = TerminationKind::Failure; break;
+    case ceres::USER_SUCCESS: out.termination = TerminationKind::UserSuccess; break;
+    case ceres::USER_FAILURE: out.termination = TerminationKind::UserFailure; break;
   }
   out.message = s.message;
   out.initial_cost = s.initial_cost;
@@ -202,15 +196,11 @@ CeresSummary Solve(rust::Slice<double> poses, rust::Slice<const uint8_t> fixed,
 
 // Fills `covariances` (9 row-major values per vertex; NaN for a fixed one) with ceres::Covariance
 // (sparse QR, the loss functions applied) at `poses`.
-void Covariances(rust::Slice<double> poses, rust::Slice<const uint8_t> fixed,
-                 rust::Slice<const int64_t> edge_from, rust::Slice<const uint32_t> edge_to,
-                 rust::Slice<const double> measurements, rust::Slice<const double> sqrt_info,
-                 rust::Slice<const uint8_t> edge_loss, rust::Slice<const LossSpec> losses, int32_t threads,
-                 rust::Slice<double> covariances) {
-  const size_t n = fixed.size();
+void Covariances(Graph2d& g, int32_t threads, rust::Slice<double> covariances) {
+  const size_t n = g.fixed.size();
   Check(covariances.size() == 9 * n, "covariances must hold 9 values per vertex");
-  auto built = Build(poses, fixed, edge_from, edge_to, measurements, sqrt_info, edge_loss, losses);
-  double* p = poses.data();
+  auto built = Build(g);
+  double* p = g.poses.data();
   ceres::Covariance::Options co;
   co.num_threads = threads;
   co.algorithm_type = ceres::SPARSE_QR;
@@ -221,7 +211,7 @@ void Covariances(rust::Slice<double> poses, rust::Slice<const uint8_t> fixed,
   ceres::Covariance covariance(co);
   std::vector<std::pair<const double*, const double*>> blocks;
   for (size_t i = 0; i < n; ++i) {
-    if (fixed[i] == 0) blocks.emplace_back(p + 3 * i, p + 3 * i);
+    if (!g.fixed[i]) blocks.emplace_back(p + 3 * i, p + 3 * i);
   }
   if (!covariance.Compute(blocks, built->problem.get())) {
     throw std::runtime_error(
@@ -230,7 +220,7 @@ void Covariances(rust::Slice<double> poses, rust::Slice<const uint8_t> fixed,
   }
   for (size_t i = 0; i < n; ++i) {
     double* out = covariances.data() + 9 * i;
-    if (fixed[i] != 0) {
+    if (g.fixed[i]) {
       for (int k = 0; k < 9; ++k) out[k] = std::numeric_limits<double>::quiet_NaN();
     } else if (!covariance.GetCovarianceBlock(p + 3 * i, p + 3 * i, out)) {
       throw std::runtime_error("ceres::Covariance has no block for vertex " + std::to_string(i));
@@ -240,14 +230,9 @@ void Covariances(rust::Slice<double> poses, rust::Slice<const uint8_t> fixed,
 
 }  // namespace
 
-void pose_graph_2d_covariances(rust::Slice<double> poses, rust::Slice<const uint8_t> fixed,
-                               rust::Slice<const int64_t> edge_from, rust::Slice<const uint32_t> edge_to,
-                               rust::Slice<const double> measurements, rust::Slice<const double> sqrt_info,
-                               rust::Slice<const uint8_t> edge_loss, rust::Slice<const LossSpec> losses,
-                               int32_t threads, rust::Slice<double> covariances) {
+void pose_graph_2d_covariances(Graph2d& graph, int32_t threads, rust::Slice<double> covariances) {
   try {
-    Covariances(poses, fixed, edge_from, edge_to, measurements, sqrt_info, edge_loss, losses, threads,
-                covariances);
+    Covariances(graph, threads, covariances);
   } catch (const std::exception&) {
     throw;
   } catch (...) {
@@ -255,15 +240,11 @@ void pose_graph_2d_covariances(rust::Slice<double> poses, rust::Slice<const uint
   }
 }
 
-CeresSummary solve_pose_graph_2d(rust::Slice<double> poses, rust::Slice<const uint8_t> fixed,
-                                 rust::Slice<const int64_t> edge_from, rust::Slice<const uint32_t> edge_to,
-                                 rust::Slice<const double> measurements, rust::Slice<const double> sqrt_info,
-                                 rust::Slice<const uint8_t> edge_loss, rust::Slice<const LossSpec> losses,
-                                 const CeresOptions& options, rust::Slice<const int32_t> elimination_group) {
+CeresSummary solve_pose_graph_2d(Graph2d& graph, const CeresOptions& options,
+                                 rust::Slice<const int32_t> elimination_group) {
   // cxx converts std::exception into Err; anything else is wrapped so nothing escapes unhandled.
   try {
-    return Solve(poses, fixed, edge_from, edge_to, measurements, sqrt_info, edge_loss, losses, options,
-                 elimination_group);
+    return Solve(graph, options, elimination_group);
   } catch (const std::exception&) {
     throw;
   } catch (...) {

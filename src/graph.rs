@@ -17,30 +17,11 @@ pub enum EdgeKind {
     Prior,
 }
 
-impl EdgeKind {
-    /// Every kind, in order.
-    pub const ALL: [EdgeKind; 3] = [EdgeKind::Odometry, EdgeKind::Loop, EdgeKind::Prior];
-
-    /// `odometry`, `loop` or `prior`: also the name of the kind's default group.
-    pub fn name(self) -> &'static str {
-        match self {
-            EdgeKind::Odometry => "odometry",
-            EdgeKind::Loop => "loop",
-            EdgeKind::Prior => "prior",
-        }
-    }
-
-    /// The kind named `s`.
-    pub fn from_name(s: &str) -> Option<EdgeKind> {
-        EdgeKind::ALL.into_iter().find(|k| k.name() == s)
-    }
-}
-
-impl std::fmt::Display for EdgeKind {
-    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        f.write_str(self.name())
-    }
-}
+crate::names::names!(EdgeKind, "edge kind" {
+    Odometry => "odometry",
+    Loop => "loop",
+    Prior => "prior",
+});
 
 /// A group of edges, named by the caller (e.g. `wifi_loop`): robust losses, variance components and
 /// the summary's counts are per group. Every edge of a group has the group's kind. An edge added

@@ -21,6 +21,7 @@ pub mod error;
 pub mod graph;
 pub mod io;
 pub(crate) mod linear;
+mod names;
 pub mod noise;
 pub mod optimizers;
 pub mod outliers;

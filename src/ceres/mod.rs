@@ -1,4 +1,5 @@
-//! The Ceres Solver backend: the graph crosses into C++ (`cpp/bridge.cc`) in one call as flat arrays and
+//! The Ceres Solver backend: the graph crosses into C++ (`cpp/bridge.cc`) in one call as one struct of
+//! flat arrays (`Graph2d`), with shared enums for every choice, and
 //! comes back as poses plus Ceres's `Solver::Summary`. C++ exceptions become `Err`; inputs Ceres would
 //! abort on are rejected before the call.
 use crate::error::{Error, Result};
@@ -15,6 +16,41 @@ use std::time::Instant;
 
 #[cxx::bridge(namespace = "rfslam::ffi")]
 mod ffi {
+    /// Ceres's linear solver.
+    #[repr(u8)]
+    enum LinearSolverKind {
+        SparseNormalCholesky,
+        DenseNormalCholesky,
+        DenseQr,
+        Cgnr,
+    }
+
+    /// Ceres's trust-region strategy (the dogleg is `TRADITIONAL_DOGLEG`).
+    #[repr(u8)]
+    enum StrategyKind {
+        LevenbergMarquardt,
+        Dogleg,
+    }
+
+    /// A loss function: `Trivial` is none (a null `LossFunction*`).
+    #[repr(u8)]
+    enum LossKind {
+        Trivial,
+        Huber,
+        Cauchy,
+        Dcs,
+    }
+
+    /// Ceres's `TerminationType`.
+    #[repr(u8)]
+    enum TerminationKind {
+        Convergence,
+        NoConvergence,
+        Failure,
+        UserSuccess,
+        UserFailure,
+    }
+
     struct CeresOptions {
         max_iterations: i32,
         threads: i32,
@@ -28,16 +64,28 @@ mod ffi {
         min_lm_diagonal: f64,
         max_lm_diagonal: f64,
         max_solver_time_seconds: f64,
-        /// 0 sparse normal Cholesky, 1 dense normal Cholesky, 2 dense QR, 3 CGNR.
-        linear_solver: u8,
-        /// 0 Levenberg–Marquardt, 1 traditional dogleg.
-        trust_region_strategy: u8,
+        linear_solver: LinearSolverKind,
+        trust_region_strategy: StrategyKind,
     }
 
     struct LossSpec {
-        /// 1 Huber, 2 Cauchy, 3 DCS.
-        kind: u8,
+        kind: LossKind,
         scale: f64,
+    }
+
+    /// The whole graph, crossing in one call: 3 pose values per vertex; edge k joins `edge_from[k]`
+    /// (ignored for a prior) to `edge_to[k]` with 3 measurement values and the 9 row-major values of the
+    /// upper square-root information, and the loss `losses[edge_loss[k]]`.
+    struct Graph2d {
+        poses: Vec<f64>,
+        fixed: Vec<bool>,
+        edge_is_prior: Vec<bool>,
+        edge_from: Vec<u32>,
+        edge_to: Vec<u32>,
+        measurements: Vec<f64>,
+        sqrt_info: Vec<f64>,
+        edge_loss: Vec<u32>,
+        losses: Vec<LossSpec>,
     }
 
     struct CeresIteration {
@@ -53,8 +101,7 @@ mod ffi {
     }
 
     struct CeresSummary {
-        /// 0 convergence, 1 no convergence, 2 failure, 3 user success, 4 user failure.
-        termination: u8,
+        termination: TerminationKind,
         message: String,
         initial_cost: f64,
         final_cost: f64,
@@ -76,30 +123,14 @@ mod ffi {
     unsafe extern "C++" {
         include!("rfslam-graph/cpp/bridge.h");
 
-        #[allow(clippy::too_many_arguments)]
         fn solve_pose_graph_2d(
-            poses: &mut [f64],
-            fixed: &[u8],
-            edge_from: &[i64],
-            edge_to: &[u32],
-            measurements: &[f64],
-            sqrt_info: &[f64],
-            edge_loss: &[u8],
-            losses: &[LossSpec],
+            graph: &mut Graph2d,
             options: &CeresOptions,
             elimination_group: &[i32],
         ) -> Result<CeresSummary>;
 
-        #[allow(clippy::too_many_arguments)]
         fn pose_graph_2d_covariances(
-            poses: &mut [f64],
-            fixed: &[u8],
-            edge_from: &[i64],
-            edge_to: &[u32],
-            measurements: &[f64],
-            sqrt_info: &[f64],
-            edge_loss: &[u8],
-            losses: &[LossSpec],
+            graph: &mut Graph2d,
             threads: i32,
             covariances: &mut [f64],
         ) -> Result<()>;
@@ -110,89 +141,72 @@ mod ffi {
 #[derive(Clone, Copy, Debug, Default)]
 pub struct CeresBackend;
 
-/// The flat arrays the bridge takes.
-struct FlatGraph {
-    poses: Vec<f64>,
-    fixed: Vec<u8>,
-    from: Vec<i64>,
-    to: Vec<u32>,
-    z: Vec<f64>,
-    sqrt_info: Vec<f64>,
-    loss_of_edge: Vec<u8>,
-    losses: Vec<ffi::LossSpec>,
-}
-
-fn flatten(graph: &PoseGraph, options: &SolverOptions) -> Result<FlatGraph> {
-    if graph.vertices().len() > u32::MAX as usize {
+fn flatten(graph: &PoseGraph, options: &SolverOptions) -> Result<ffi::Graph2d> {
+    if graph.vertices().len() > u32::MAX as usize || graph.edges().len() > u32::MAX as usize {
         return Err(Error::Invalid(
-            "too many vertices for the Ceres backend".into(),
+            "too large a graph for the Ceres backend".into(),
         ));
     }
-    let mut poses = Vec::with_capacity(3 * graph.vertices().len());
-    let mut fixed = Vec::with_capacity(graph.vertices().len());
+    let n = graph.vertices().len();
+    let mut poses = Vec::with_capacity(3 * n);
+    let mut fixed = Vec::with_capacity(n);
     for v in graph.vertices() {
         poses.extend(v.pose.to_array());
-        fixed.push(v.fixed as u8);
+        fixed.push(v.fixed);
     }
-    // One loss object per distinct loss the groups use.
-    let mut losses: Vec<ffi::LossSpec> = Vec::new();
+    // One loss object per distinct loss the groups use; the first is the trivial loss.
+    let mut losses = vec![ffi::LossSpec {
+        kind: ffi::LossKind::Trivial,
+        scale: 1.0,
+    }];
     let mut loss_index = Vec::with_capacity(graph.groups().len());
     for loss in options.robust.per_group(graph) {
         let spec = match loss {
-            Some(RobustLoss::Huber(a)) => ffi::LossSpec { kind: 1, scale: a },
-            Some(RobustLoss::Cauchy(a)) => ffi::LossSpec { kind: 2, scale: a },
-            Some(RobustLoss::Dcs(phi)) => ffi::LossSpec {
-                kind: 3,
-                scale: phi,
-            },
+            Some(RobustLoss::Huber(a)) => (ffi::LossKind::Huber, a),
+            Some(RobustLoss::Cauchy(a)) => (ffi::LossKind::Cauchy, a),
+            Some(RobustLoss::Dcs(phi)) => (ffi::LossKind::Dcs, phi),
             Some(l @ (RobustLoss::GncTls(_) | RobustLoss::GncGm(_))) => {
                 return Err(super::optimizers::gnc_outside_solve(l))
             }
-            // A policy gives the trivial loss as none: no loss object.
-            Some(RobustLoss::Trivial) | None => {
-                loss_index.push(255u8);
-                continue;
-            }
+            // A policy gives the trivial loss as none.
+            Some(RobustLoss::Trivial) | None => (ffi::LossKind::Trivial, 1.0),
         };
-        let at = match losses
+        let at = losses
             .iter()
-            .position(|l| l.kind == spec.kind && l.scale.to_bits() == spec.scale.to_bits())
-        {
-            Some(i) => i,
-            None => {
-                losses.push(spec);
+            .position(|l| l.kind == spec.0 && l.scale.to_bits() == spec.1.to_bits())
+            .unwrap_or_else(|| {
+                losses.push(ffi::LossSpec {
+                    kind: spec.0,
+                    scale: spec.1,
+                });
                 losses.len() - 1
-            }
-        };
-        if at >= 255 {
-            return Err(Error::Invalid(
-                "the Ceres backend takes at most 255 distinct robust losses".into(),
-            ));
-        }
-        loss_index.push(at as u8);
+            });
+        loss_index.push(at as u32);
     }
     let m = graph.edges().len();
-    let mut flat = FlatGraph {
+    let mut flat = ffi::Graph2d {
         poses,
         fixed,
-        from: Vec::with_capacity(m),
-        to: Vec::with_capacity(m),
-        z: Vec::with_capacity(3 * m),
+        edge_is_prior: Vec::with_capacity(m),
+        edge_from: Vec::with_capacity(m),
+        edge_to: Vec::with_capacity(m),
+        measurements: Vec::with_capacity(3 * m),
         sqrt_info: Vec::with_capacity(9 * m),
-        loss_of_edge: Vec::with_capacity(m),
+        edge_loss: Vec::with_capacity(m),
         losses,
     };
     for e in graph.edges() {
-        flat.from.push(e.from.map_or(-1, |i| i as i64));
-        flat.to.push(e.to as u32);
-        flat.z.extend(e.measurement.to_array());
+        flat.edge_is_prior.push(e.from.is_none());
+        flat.edge_from.push(e.from.unwrap_or(0) as u32);
+        flat.edge_to.push(e.to as u32);
+        flat.measurements.extend(e.measurement.to_array());
         let u = e.information.sqrt_upper();
         for r in 0..3 {
             for c in 0..3 {
                 flat.sqrt_info.push(u[(r, c)]);
             }
         }
-        flat.loss_of_edge.push(loss_index[e.group.index()]);
+        flat.edge_loss.push(loss_index[e.group.index()]);
     }
     Ok(flat)
 }
@@ -228,8 +242,8 @@ fn ceres_ordering(
 
 fn ceres_options(o: &SolverOptions) -> Result<ffi::CeresOptions> {
     let trust_region_strategy = match o.minimizer {
-        Minimizer::LevenbergMarquardt => 0,
-        Minimizer::Dogleg => 1,
+        Minimizer::LevenbergMarquardt => ffi::StrategyKind::LevenbergMarquardt,
+        Minimizer::Dogleg => ffi::StrategyKind::Dogleg,
         Minimizer::GaussNewton => {
             return Err(Error::Options(
                 "the ceres backend has no Gauss-Newton minimiser (Ceres's trust-region strategies are lm and dogleg, its line searches quasi-Newton): use --minimizer dogleg, which takes the Gauss-Newton step whenever it fits its trust region, or the rust backend".into(),
@@ -253,10 +267,10 @@ fn ceres_options(o: &SolverOptions) -> Result<ffi::CeresOptions> {
         max_lm_diagonal: o.diagonal_bounds().1,
         max_solver_time_seconds: o.max_solver_time_seconds,
         linear_solver: match o.linear_solver {
-            LinearSolver::SparseNormalCholesky => 0,
-            LinearSolver::DenseNormalCholesky => 1,
-            LinearSolver::DenseQr => 2,
-            LinearSolver::Cgnr => 3,
+            LinearSolver::SparseNormalCholesky => ffi::LinearSolverKind::SparseNormalCholesky,
+            LinearSolver::DenseNormalCholesky => ffi::LinearSolverKind::DenseNormalCholesky,
+            LinearSolver::DenseQr => ffi::LinearSolverKind::DenseQr,
+            LinearSolver::Cgnr => ffi::LinearSolverKind::Cgnr,
         },
     })
 }
@@ -286,10 +300,6 @@ impl Backend for CeresBackend {
         "ceres"
     }
 
-    fn solve(&self, graph: &PoseGraph, options: &SolverOptions) -> Result<Solution> {
-        self.solve_analysed(graph, options, None)
-    }
-
     fn solve_analysed(
         &self,
         graph: &PoseGraph,
@@ -303,22 +313,14 @@ impl Backend for CeresBackend {
             backend: "ceres",
             message,
         };
-        let s = ffi::solve_pose_graph_2d(
-            &mut flat.poses,
-            &flat.fixed,
-            &flat.from,
-            &flat.to,
-            &flat.z,
-            &flat.sqrt_info,
-            &flat.loss_of_edge,
-            &flat.losses,
-            &ceres_options,
-            &ceres_ordering(graph, options, analysis)?,
-        )
-        .map_err(|e| fail(e.what().to_string()))?;
+        let ordering = ceres_ordering(graph, options, analysis)?;
+        let s = ffi::solve_pose_graph_2d(&mut flat, &ceres_options, &ordering)
+            .map_err(|e| fail(e.what().to_string()))?;
         let termination = match s.termination {
-            0 | 3 => Termination::Convergence,
-            1 => Termination::NoConvergence,
+            ffi::TerminationKind::Convergence | ffi::TerminationKind::UserSuccess => {
+                Termination::Convergence
+            }
+            ffi::TerminationKind::NoConvergence => Termination::NoConvergence,
             _ => return Err(fail(s.message.clone())),
         };
         let poses: Vec<Pose2> = flat
@@ -382,22 +384,12 @@ impl Backend for CeresBackend {
         let start = Instant::now();
         let mut flat = flatten(graph, options)?;
         let mut out = vec![0.0; 9 * graph.vertices().len()];
-        ffi::pose_graph_2d_covariances(
-            &mut flat.poses,
-            &flat.fixed,
-            &flat.from,
-            &flat.to,
-            &flat.z,
-            &flat.sqrt_info,
-            &flat.loss_of_edge,
-            &flat.losses,
-            options.threads as i32,
-            &mut out,
-        )
-        .map_err(|e| Error::Solve {
-            backend: "ceres",
-            message: e.what().to_string(),
-        })?;
+        ffi::pose_graph_2d_covariances(&mut flat, options.threads as i32, &mut out).map_err(
+            |e| Error::Solve {
+                backend: "ceres",
+                message: e.what().to_string(),
+            },
+        )?;
         let covariances = graph
             .vertices()
             .iter()

@@ -36,27 +36,13 @@ pub enum FillOrdering {
     NestedDissection,
 }
 
+crate::names::names!(FillOrdering, "ordering" {
+    Auto => "auto",
+    Amd => "amd",
+    NestedDissection => "nested_dissection",
+});
+
 impl FillOrdering {
-    /// Its name in configs and on the command line.
-    pub fn name(self) -> &'static str {
-        match self {
-            FillOrdering::Auto => "auto",
-            FillOrdering::Amd => "amd",
-            FillOrdering::NestedDissection => "nested_dissection",
-        }
-    }
-
-    /// The ordering named `s`.
-    pub fn from_name(s: &str) -> Option<Self> {
-        [
-            FillOrdering::Auto,
-            FillOrdering::Amd,
-            FillOrdering::NestedDissection,
-        ]
-        .into_iter()
-        .find(|o| o.name() == s)
-    }
-
     /// How reports call a concrete (not `Auto`) ordering.
     pub fn describe(self) -> &'static str {
         match self {

@@ -36,27 +36,11 @@ pub enum InitialGuess {
     Lago,
 }
 
-impl InitialGuess {
-    /// Its name in configs and on the command line.
-    pub fn name(self) -> &'static str {
-        match self {
-            InitialGuess::Auto => "auto",
-            InitialGuess::Odometry => "odometry",
-            InitialGuess::Lago => "lago",
-        }
-    }
-
-    /// The initial guess named `s`.
-    pub fn from_name(s: &str) -> Option<Self> {
-        [
-            InitialGuess::Auto,
-            InitialGuess::Odometry,
-            InitialGuess::Lago,
-        ]
-        .into_iter()
-        .find(|g| g.name() == s)
-    }
-}
+crate::names::names!(InitialGuess, "initial guess" {
+    Auto => "auto",
+    Odometry => "odometry",
+    Lago => "lago",
+});
 
 /// What the initial guess did, for the summary.
 #[derive(Clone, Debug, Default, PartialEq, Serialize)]

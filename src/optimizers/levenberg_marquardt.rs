@@ -20,10 +20,6 @@ impl Backend for RustBackend {
         "rust"
     }
 
-    fn solve(&self, graph: &PoseGraph, options: &SolverOptions) -> Result<Solution> {
-        self.solve_analysed(graph, options, None)
-    }
-
     fn solve_analysed(
         &self,
         graph: &PoseGraph,

@@ -44,29 +44,12 @@ pub enum LinearSolver {
     Cgnr,
 }
 
-impl LinearSolver {
-    /// Its name on the command line and in reports.
-    pub fn name(self) -> &'static str {
-        match self {
-            LinearSolver::SparseNormalCholesky => "sparse_normal_cholesky",
-            LinearSolver::DenseNormalCholesky => "dense_normal_cholesky",
-            LinearSolver::DenseQr => "dense_qr",
-            LinearSolver::Cgnr => "cgnr",
-        }
-    }
-
-    /// The linear solver named `s`.
-    pub fn from_name(s: &str) -> Option<Self> {
-        [
-            LinearSolver::SparseNormalCholesky,
-            LinearSolver::DenseNormalCholesky,
-            LinearSolver::DenseQr,
-            LinearSolver::Cgnr,
-        ]
-        .into_iter()
-        .find(|l| l.name() == s)
-    }
-}
+crate::names::names!(LinearSolver, "linear solver" {
+    SparseNormalCholesky => "sparse_normal_cholesky",
+    DenseNormalCholesky => "dense_normal_cholesky",
+    DenseQr => "dense_qr",
+    Cgnr => "cgnr",
+});
 
 /// The minimiser: how each step is chosen from the normal equations.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
@@ -89,27 +72,13 @@ pub enum Minimizer {
     GaussNewton,
 }
 
+crate::names::names!(Minimizer, "minimizer" {
+    LevenbergMarquardt => "lm",
+    Dogleg => "dogleg",
+    GaussNewton => "gn",
+});
+
 impl Minimizer {
-    /// Its name on the command line and in configs.
-    pub fn name(self) -> &'static str {
-        match self {
-            Minimizer::LevenbergMarquardt => "lm",
-            Minimizer::Dogleg => "dogleg",
-            Minimizer::GaussNewton => "gn",
-        }
-    }
-
-    /// The minimiser named `s`.
-    pub fn from_name(s: &str) -> Option<Self> {
-        [
-            Minimizer::LevenbergMarquardt,
-            Minimizer::Dogleg,
-            Minimizer::GaussNewton,
-        ]
-        .into_iter()
-        .find(|m| m.name() == s)
-    }
-
     /// As the summary reports it, in Ceres's words where Ceres has it.
     pub fn describe(self) -> &'static str {
         match self {
@@ -329,18 +298,18 @@ pub const REJECTED_BELOW: f64 = 0.1;
 pub trait Backend: Sync {
     /// Short name used on the command line and in reports (`ceres`, `rust`).
     fn name(&self) -> &'static str;
-    /// Minimises the objective from the graph's poses. The graph is valid and its gauge fixed.
-    fn solve(&self, graph: &PoseGraph, options: &SolverOptions) -> Result<Solution>;
-    /// As [`Backend::solve`], with the graph's [`Analysis`] already made (when the linear solver is the
-    /// sparse normal Cholesky), so a backend that orders the same way need not again.
+    /// Minimises the objective from the graph's poses, with the graph's [`Analysis`] when [`solve`]
+    /// made one (the sparse normal Cholesky's ordering), so a backend that orders the same way need
+    /// not again. The graph is valid and its gauge fixed. The one method a backend implements.
     fn solve_analysed(
         &self,
         graph: &PoseGraph,
         options: &SolverOptions,
         analysis: Option<Analysis>,
-    ) -> Result<Solution> {
-        let _ = analysis;
-        self.solve(graph, options)
+    ) -> Result<Solution>;
+    /// [`Backend::solve_analysed`] without an analysis: the backend orders the graph itself.
+    fn solve(&self, graph: &PoseGraph, options: &SolverOptions) -> Result<Solution> {
+        self.solve_analysed(graph, options, None)
     }
     /// The poses' marginal covariances at the graph's poses ([`Marginals`]). The graph is valid and its
     /// gauge fixed.

@@ -1,0 +1,66 @@
+//! One macro for the enums named on the command line, in configs and in reports: `name`, `from_name`,
+//! `ALL`, `Display` and `FromStr` from one table of names, instead of a hand-written pair each.
+
+/// `names!(Type, "what it is" { Variant => "name", ... })`.
+macro_rules! names {
+    ($ty:ident, $what:literal { $($variant:ident => $name:literal),+ $(,)? }) => {
+        impl $ty {
+            /// Every variant, in order.
+            pub const ALL: [$ty; [$($name),+].len()] = [$($ty::$variant),+];
+
+            /// Its name on the command line, in configs and in reports.
+            pub fn name(self) -> &'static str {
+                match self {
+                    $($ty::$variant => $name),+
+                }
+            }
+
+            /// The variant named `s`.
+            pub fn from_name(s: &str) -> Option<Self> {
+                Self::ALL.into_iter().find(|v| v.name() == s)
+            }
+        }
+
+        impl std::fmt::Display for $ty {
+            fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+                f.write_str(self.name())
+            }
+        }
+
+        impl std::str::FromStr for $ty {
+            type Err = String;
+            fn from_str(s: &str) -> Result<Self, String> {
+                Self::from_name(s).ok_or_else(|| {
+                    format!(
+                        "unknown {} {s:?} (one of {})",
+                        $what,
+                        [$($name),+].join(", ")
+                    )
+                })
+            }
+        }
+    };
+}
+
+pub(crate) use names;
+
+#[cfg(test)]
+mod tests {
+    use crate::optimizers::{InitialGuess, LinearSolver, Minimizer};
+    use crate::{linear::FillOrdering, EdgeKind};
+
+    #[test]
+    fn names_round_trip() {
+        for m in Minimizer::ALL {
+            assert_eq!(m.to_string().parse::<Minimizer>(), Ok(m));
+        }
+        for l in LinearSolver::ALL {
+            assert_eq!(LinearSolver::from_name(l.name()), Some(l));
+        }
+        assert_eq!("lago".parse(), Ok(InitialGuess::Lago));
+        assert_eq!("amd".parse(), Ok(FillOrdering::Amd));
+        assert_eq!(EdgeKind::ALL.len(), 3);
+        let e = "tls".parse::<Minimizer>().unwrap_err();
+        assert!(e.contains("lm, dogleg, gn"), "{e}");
+    }
+}
