@@ -20,10 +20,6 @@ impl Backend for RustBackend {
         "rust"
     }
 
-    fn solve(&self, graph: &PoseGraph, options: &SolverOptions) -> Result<Solution> {
-        self.solve_analysed(graph, options, None)
-    }
-
     fn solve_analysed(
         &self,
         graph: &PoseGraph,
@@ -31,6 +27,15 @@ impl Backend for RustBackend {
         analysis: Option<Analysis>,
     ) -> Result<Solution> {
         let start = Instant::now();
+        if let Some(l) = options
+            .robust
+            .per_group(graph)
+            .into_iter()
+            .flatten()
+            .find(|l| l.is_gnc())
+        {
+            return Err(super::gnc_outside_solve(l));
+        }
         let problem = Problem::new(graph, options);
         let fail = |message| Error::Solve {
             backend: "rust",

@@ -2,6 +2,7 @@
 //! [`Backend`] trait that makes backends interchangeable.
 mod dogleg;
 mod gauss_newton;
+mod gnc;
 mod initialization;
 pub mod levenberg_marquardt;
 mod marginals;
@@ -43,29 +44,12 @@ pub enum LinearSolver {
     Cgnr,
 }
 
-impl LinearSolver {
-    /// Its name on the command line and in reports.
-    pub fn name(self) -> &'static str {
-        match self {
-            LinearSolver::SparseNormalCholesky => "sparse_normal_cholesky",
-            LinearSolver::DenseNormalCholesky => "dense_normal_cholesky",
-            LinearSolver::DenseQr => "dense_qr",
-            LinearSolver::Cgnr => "cgnr",
-        }
-    }
-
-    /// The linear solver named `s`.
-    pub fn from_name(s: &str) -> Option<Self> {
-        [
-            LinearSolver::SparseNormalCholesky,
-            LinearSolver::DenseNormalCholesky,
-            LinearSolver::DenseQr,
-            LinearSolver::Cgnr,
-        ]
-        .into_iter()
-        .find(|l| l.name() == s)
-    }
-}
+crate::names::names!(LinearSolver, "linear solver" {
+    SparseNormalCholesky => "sparse_normal_cholesky",
+    DenseNormalCholesky => "dense_normal_cholesky",
+    DenseQr => "dense_qr",
+    Cgnr => "cgnr",
+});
 
 /// The minimiser: how each step is chosen from the normal equations.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
@@ -88,27 +72,13 @@ pub enum Minimizer {
     GaussNewton,
 }
 
+crate::names::names!(Minimizer, "minimizer" {
+    LevenbergMarquardt => "lm",
+    Dogleg => "dogleg",
+    GaussNewton => "gn",
+});
+
 impl Minimizer {
-    /// Its name on the command line and in configs.
-    pub fn name(self) -> &'static str {
-        match self {
-            Minimizer::LevenbergMarquardt => "lm",
-            Minimizer::Dogleg => "dogleg",
-            Minimizer::GaussNewton => "gn",
-        }
-    }
-
-    /// The minimiser named `s`.
-    pub fn from_name(s: &str) -> Option<Self> {
-        [
-            Minimizer::LevenbergMarquardt,
-            Minimizer::Dogleg,
-            Minimizer::GaussNewton,
-        ]
-        .into_iter()
-        .find(|m| m.name() == s)
-    }
-
     /// As the summary reports it, in Ceres's words where Ceres has it.
     pub fn describe(self) -> &'static str {
         match self {
@@ -154,6 +124,14 @@ pub struct SolverOptions {
     pub min_lm_diagonal: f64,
     /// See `min_lm_diagonal`.
     pub max_lm_diagonal: f64,
+    /// The least damping of the dogleg's and Gauss–Newton's step, relative to the Jacobi-scaled
+    /// diagonal: they solve `(J^T J + mu D^2) dx = -g` with Ceres's fixed `mu >= 1e-8`, and `D^2` is
+    /// clamped at `gauss_newton_damping / 1e-8` (on both backends, so Ceres's dogleg takes the same
+    /// steps). Ceres's own dogleg is `1e-8`; at that damping ill-conditioned graphs crawl (ais2klinik:
+    /// 41 iterations, stopped 9.5e-5 above its optimum), at 1e-12 they take Gauss–Newton's steps
+    /// (ais2klinik: 5 iterations to rel 1e-7).
+    #[serde(default = "default_gauss_newton_damping")]
+    pub gauss_newton_damping: f64,
     /// Wall-clock limit for the minimiser. Ceres: 1e9 s.
     pub max_solver_time_seconds: f64,
     /// The linear solver of each step.
@@ -165,6 +143,13 @@ pub struct SolverOptions {
     /// Robust loss per edge kind.
     pub robust: RobustPolicy,
 }
+
+fn default_gauss_newton_damping() -> f64 {
+    1e-12
+}
+
+/// Ceres's dogleg's least `mu` (`kMinMu`), which the dogleg and Gauss–Newton share.
+pub(crate) const MIN_GAUSS_NEWTON_MU: f64 = 1e-8;
 
 impl Default for SolverOptions {
     fn default() -> Self {
@@ -182,6 +167,7 @@ impl Default for SolverOptions {
             min_relative_decrease: 1e-3,
             min_lm_diagonal: 1e-6,
             max_lm_diagonal: 1e32,
+            gauss_newton_damping: default_gauss_newton_damping(),
             max_solver_time_seconds: 1e9,
             linear_solver: LinearSolver::SparseNormalCholesky,
             ordering: FillOrdering::Auto,
@@ -191,6 +177,18 @@ impl Default for SolverOptions {
 }
 
 impl SolverOptions {
+    /// The clamp `[min, max]` of the diagonal `D^2` that damps each step: the LM diagonal for
+    /// Levenberg–Marquardt, capped at `gauss_newton_damping / 1e-8` for the dogleg and Gauss–Newton.
+    pub fn diagonal_bounds(&self) -> (f64, f64) {
+        let max = match self.minimizer {
+            Minimizer::LevenbergMarquardt => self.max_lm_diagonal,
+            Minimizer::Dogleg | Minimizer::GaussNewton => self
+                .max_lm_diagonal
+                .min(self.gauss_newton_damping / MIN_GAUSS_NEWTON_MU),
+        };
+        (self.min_lm_diagonal, max)
+    }
+
     /// Rejects options no backend can act on, before anything crosses into C++.
     pub fn validate(&self) -> Result<()> {
         let positive = [
@@ -203,6 +201,7 @@ impl SolverOptions {
             ("min_lm_diagonal", self.min_lm_diagonal),
             ("max_lm_diagonal", self.max_lm_diagonal),
             ("max_solver_time_seconds", self.max_solver_time_seconds),
+            ("gauss_newton_damping", self.gauss_newton_damping),
         ];
         for (name, v) in positive {
             if !(v.is_finite() && v > 0.0) {
@@ -241,6 +240,14 @@ impl SolverOptions {
                 "min_lm_diagonal must not exceed max_lm_diagonal".into(),
             ));
         }
+        let (min, max) = self.diagonal_bounds();
+        if min > max {
+            return Err(Error::Options(format!(
+                "gauss_newton_damping {:e} is below min_lm_diagonal * 1e-8 = {:e}",
+                self.gauss_newton_damping,
+                min * MIN_GAUSS_NEWTON_MU
+            )));
+        }
         if self.threads == 0 || self.threads > 1024 {
             return Err(Error::Options(format!(
                 "threads must be in 1..=1024, got {}",
@@ -265,6 +272,7 @@ pub struct Solution {
 
 /// The fill-reducing ordering and supernodal analysis of a gauge-fixed graph's normal equations, made
 /// once per [`solve`] and shared by the initial guess and the backend (opaque).
+#[derive(Clone)]
 pub struct Analysis(pub(crate) crate::linear::ordering::Analysis);
 
 impl Analysis {
@@ -281,27 +289,38 @@ impl Analysis {
     }
 }
 
+/// An edge whose final weight (its loss's `rho'`, or GNC's weight) is below this counts as rejected
+/// in the summary: DCS weighs a loop 0.1 at about 5.3 phi, Cauchy at `s = 9 a^2`.
+pub const REJECTED_BELOW: f64 = 0.1;
+
 /// A pose-graph solver. Implementations minimise the objective of [`crate::residuals`] with the
 /// graph's fixed vertices held constant; [`solve`] handles the gauge and validation for them.
 pub trait Backend: Sync {
     /// Short name used on the command line and in reports (`ceres`, `rust`).
     fn name(&self) -> &'static str;
-    /// Minimises the objective from the graph's poses. The graph is valid and its gauge fixed.
-    fn solve(&self, graph: &PoseGraph, options: &SolverOptions) -> Result<Solution>;
-    /// As [`Backend::solve`], with the graph's [`Analysis`] already made (when the linear solver is the
-    /// sparse normal Cholesky), so a backend that orders the same way need not again.
+    /// Minimises the objective from the graph's poses, with the graph's [`Analysis`] when [`solve`]
+    /// made one (the sparse normal Cholesky's ordering), so a backend that orders the same way need
+    /// not again. The graph is valid and its gauge fixed. The one method a backend implements.
     fn solve_analysed(
         &self,
         graph: &PoseGraph,
         options: &SolverOptions,
         analysis: Option<Analysis>,
-    ) -> Result<Solution> {
-        let _ = analysis;
-        self.solve(graph, options)
+    ) -> Result<Solution>;
+    /// [`Backend::solve_analysed`] without an analysis: the backend orders the graph itself.
+    fn solve(&self, graph: &PoseGraph, options: &SolverOptions) -> Result<Solution> {
+        self.solve_analysed(graph, options, None)
     }
     /// The poses' marginal covariances at the graph's poses ([`Marginals`]). The graph is valid and its
     /// gauge fixed.
     fn marginals(&self, graph: &PoseGraph, options: &SolverOptions) -> Result<Marginals>;
+}
+
+/// The error of a backend handed a GNC loss directly: GNC is [`solve`]'s outer loop.
+pub(crate) fn gnc_outside_solve(loss: crate::robust::RobustLoss) -> Error {
+    Error::Options(format!(
+        "{loss} is an outer loop around the backends: solve through optimizers::solve"
+    ))
 }
 
 /// An option that must be a positive finite number: an options error naming it otherwise.
@@ -336,8 +355,53 @@ pub fn marginals(
     backend.marginals(&g, options)
 }
 
-/// Each group's edges, loss and chi2 before and after.
-fn group_summaries(g: &PoseGraph, poses: &[Pose2], options: &SolverOptions) -> Vec<GroupSummary> {
+/// `sum rho(e^T Omega e)` over the edges, each with its group's loss (GNC's at the end of its
+/// schedule): what a robust solve minimises, comparable between starts.
+fn robust_objective(g: &PoseGraph, poses: &[Pose2], options: &SolverOptions) -> f64 {
+    let losses = options.robust.per_group(g);
+    g.edges()
+        .iter()
+        .map(|e| {
+            let s = crate::graph::edge_chi2(e, poses);
+            losses[e.group.index()].map_or(s, |l| l.evaluate(s)[0])
+        })
+        .sum()
+}
+
+/// A GNC solve as a solution with its rounds counted, and its weights.
+fn sol_rounds(r: gnc::GncSolve) -> (Solution, Option<Vec<f64>>) {
+    let mut sol = r.solution;
+    sol.summary.robust_rounds = r.rounds;
+    (sol, Some(r.weights))
+}
+
+/// Every edge's final weight: GNC's where it ran, else its loss's `rho'` at its chi2 (1 without one).
+fn edge_weights(
+    g: &PoseGraph,
+    poses: &[Pose2],
+    options: &SolverOptions,
+    gnc: Option<&[f64]>,
+) -> Vec<f64> {
+    let losses = options.robust.per_group(g);
+    g.edges()
+        .iter()
+        .enumerate()
+        .map(|(k, e)| match losses[e.group.index()] {
+            Some(l) if l.is_gnc() => gnc.map_or(1.0, |w| w[k]),
+            Some(l) => l.weight(crate::graph::edge_chi2(e, poses)),
+            None => 1.0,
+        })
+        .collect()
+}
+
+/// Each group's edges, loss, chi2 before and after, and edges rejected (weight below
+/// [`REJECTED_BELOW`]).
+fn group_summaries(
+    g: &PoseGraph,
+    poses: &[Pose2],
+    options: &SolverOptions,
+    weights: &[f64],
+) -> Vec<GroupSummary> {
     let losses = options.robust.per_group(g);
     let mut out: Vec<GroupSummary> = g
         .groups()
@@ -351,9 +415,12 @@ fn group_summaries(g: &PoseGraph, poses: &[Pose2], options: &SolverOptions) -> V
         })
         .collect();
     let initial = g.poses();
-    for e in g.edges() {
+    for (k, e) in g.edges().iter().enumerate() {
         let s = &mut out[e.group.index()];
         s.edges += 1;
+        if weights.get(k).is_some_and(|&w| w < REJECTED_BELOW) {
+            s.rejected += 1;
+        }
         s.initial_chi2 += crate::graph::edge_chi2(e, &initial);
         s.final_chi2 += crate::graph::edge_chi2(e, poses);
     }
@@ -392,8 +459,53 @@ pub fn solve(
             },
         )?;
     let given = g.poses();
-    g.set_poses(&start_poses);
-    let mut sol = backend.solve_analysed(&g, options, analysis)?;
+    let run = |g: &mut PoseGraph, start: &[Pose2], analysis: Option<Analysis>| {
+        g.set_poses(start);
+        if options.robust.has_gnc() {
+            gnc::solve(g, backend, options, analysis).map(sol_rounds)
+        } else {
+            Ok((backend.solve_analysed(g, options, analysis)?, None))
+        }
+    };
+    let (mut sol, mut gnc_weights) = run(&mut g, &start_poses, analysis.clone())?;
+    let mut init = init;
+    if options.init == InitialGuess::Auto && !options.robust.is_empty() {
+        // A second start, LAGO, which false loops can bend but which finds the basin the graph's own
+        // poses can miss (FR079 from its odometry under DCS): the lower robust objective wins.
+        g.set_poses(&given);
+        let lago_options = SolverOptions {
+            init: InitialGuess::Lago,
+            ..options.clone()
+        };
+        let lago =
+            initialization::initial_poses(&g, &lago_options, analysis.as_ref().map(|a| &a.0));
+        if let Ok((lago_poses, lago_init)) = lago {
+            let (second, second_weights) = run(&mut g, &lago_poses, analysis)?;
+            let own = robust_objective(&g, &sol.poses, options);
+            let other = robust_objective(&g, &second.poses, options);
+            let reason = format!(
+                "two starts under robust losses, the lower robust objective kept: LAGO's solve {other:.6e}, the graph's own poses' {own:.6e}"
+            );
+            // LAGO's only when clearly lower: two starts that reach one optimum keep the first, on
+            // every backend alike.
+            if other < own * (1.0 - 1e-6) {
+                let skipped = sol.summary.timings.solve_seconds;
+                sol = second;
+                gnc_weights = second_weights;
+                init = InitSummary {
+                    requested: init.requested,
+                    reason,
+                    seconds: init.seconds + lago_init.seconds,
+                    ..lago_init
+                };
+                sol.summary.timings.solve_seconds += skipped;
+            } else {
+                sol.summary.timings.solve_seconds += second.summary.timings.solve_seconds;
+                init.reason = reason;
+                init.seconds += lago_init.seconds;
+            }
+        }
+    }
     g.set_poses(&given);
     if sol.poses.iter().any(|p| !p.is_finite()) {
         return Err(Error::Solve {
@@ -409,7 +521,10 @@ pub fn solve(
     sol.summary.timings.solve_seconds += analysis_seconds + init.seconds;
     sol.summary.init = init;
     sol.summary.final_chi2 = g.chi2_at(&sol.poses);
-    sol.summary.groups = group_summaries(&g, &sol.poses, options);
+    if !options.robust.is_empty() {
+        sol.summary.edge_weights = edge_weights(&g, &sol.poses, options, gnc_weights.as_deref());
+    }
+    sol.summary.groups = group_summaries(&g, &sol.poses, options, &sol.summary.edge_weights);
     sol.summary.gauge_fixed = gauge;
     sol.summary.warnings.extend(warnings);
     if sol.summary.termination == Some(Termination::NoConvergence) {
