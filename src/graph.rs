@@ -17,7 +17,7 @@ pub enum EdgeKind {
     Prior,
 }
 
-crate::names::names!(EdgeKind, "edge kind" {
+crate::names!(EdgeKind, "edge kind" {
     Odometry => "odometry",
     Loop => "loop",
     Prior => "prior",

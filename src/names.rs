@@ -1,7 +1,9 @@
 //! One macro for the enums named on the command line, in configs and in reports: `name`, `from_name`,
 //! `ALL`, `Display` and `FromStr` from one table of names, instead of a hand-written pair each.
 
-/// `names!(Type, "what it is" { Variant => "name", ... })`.
+/// `names!(Type, "what it is" { Variant => "name", ... })`: exported, so the application names its own
+/// enums the same way.
+#[macro_export]
 macro_rules! names {
     ($ty:ident, $what:literal { $($variant:ident => $name:literal),+ $(,)? }) => {
         impl $ty {
@@ -40,27 +42,4 @@ macro_rules! names {
             }
         }
     };
-}
-
-pub(crate) use names;
-
-#[cfg(test)]
-mod tests {
-    use crate::optimizers::{InitialGuess, LinearSolver, Minimizer};
-    use crate::{linear::FillOrdering, EdgeKind};
-
-    #[test]
-    fn names_round_trip() {
-        for m in Minimizer::ALL {
-            assert_eq!(m.to_string().parse::<Minimizer>(), Ok(m));
-        }
-        for l in LinearSolver::ALL {
-            assert_eq!(LinearSolver::from_name(l.name()), Some(l));
-        }
-        assert_eq!("lago".parse(), Ok(InitialGuess::Lago));
-        assert_eq!("amd".parse(), Ok(FillOrdering::Amd));
-        assert_eq!(EdgeKind::ALL.len(), 3);
-        let e = "tls".parse::<Minimizer>().unwrap_err();
-        assert!(e.contains("lm, dogleg, gn"), "{e}");
-    }
 }

@@ -36,7 +36,7 @@ pub enum FillOrdering {
     NestedDissection,
 }
 
-crate::names::names!(FillOrdering, "ordering" {
+crate::names!(FillOrdering, "ordering" {
     Auto => "auto",
     Amd => "amd",
     NestedDissection => "nested_dissection",

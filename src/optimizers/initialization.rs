@@ -36,14 +36,14 @@ pub enum InitialGuess {
     Lago,
 }
 
-crate::names::names!(InitialGuess, "initial guess" {
+crate::names!(InitialGuess, "initial guess" {
     Auto => "auto",
     Odometry => "odometry",
     Lago => "lago",
 });
 
 /// What the initial guess did, for the summary.
-#[derive(Clone, Debug, Default, PartialEq, Serialize)]
+#[derive(Clone, Debug, Default, PartialEq, Serialize, serde::Deserialize)]
 pub struct InitSummary {
     /// What was asked for (`auto`, `odometry`, `lago`).
     pub requested: String,

@@ -4,7 +4,7 @@ use serde::Serialize;
 use std::fmt::Write;
 
 /// Why the minimiser stopped. Failures are errors, not terminations.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, serde::Deserialize)]
 #[serde(rename_all = "snake_case")]
 pub enum Termination {
     /// A tolerance was met (see the message for which).
@@ -24,7 +24,7 @@ impl Termination {
 }
 
 /// One row of the minimiser's progress, as Ceres prints it.
-#[derive(Clone, Debug, PartialEq, Serialize)]
+#[derive(Clone, Debug, PartialEq, Serialize, serde::Deserialize)]
 pub struct IterationLog {
     /// 0 is the initial point.
     pub iteration: usize,
@@ -47,7 +47,7 @@ pub struct IterationLog {
 }
 
 /// Time spent per phase, in seconds.
-#[derive(Clone, Debug, Default, PartialEq, Serialize)]
+#[derive(Clone, Debug, Default, PartialEq, Serialize, serde::Deserialize)]
 pub struct Timings {
     /// Building the problem: the fill-reducing ordering and symbolic factorisation (made once per solve,
     /// before the initial guess, which reuses it), plus the backend's own (Ceres: its preprocessor).
@@ -69,7 +69,7 @@ pub struct Timings {
 }
 
 /// One edge group of a solved graph.
-#[derive(Clone, Debug, Default, PartialEq, Serialize)]
+#[derive(Clone, Debug, Default, PartialEq, Serialize, serde::Deserialize)]
 pub struct GroupSummary {
     /// The group's name.
     pub name: String,
@@ -88,7 +88,7 @@ pub struct GroupSummary {
 }
 
 /// The summary of one solve.
-#[derive(Clone, Debug, Default, PartialEq, Serialize)]
+#[derive(Clone, Debug, Default, PartialEq, Serialize, serde::Deserialize)]
 pub struct SolveSummary {
     /// The backend that solved it.
     pub backend: String,
