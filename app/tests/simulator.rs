@@ -243,7 +243,7 @@ fn simulate_writes_only_the_motion_asked_for() {
         .output()
         .unwrap();
     assert!(!bad.status.success());
-    assert!(String::from_utf8_lossy(&bad.stderr).contains("--pdr must be tango, step or both"));
+    assert!(String::from_utf8_lossy(&bad.stderr).contains("invalid value"));
 }
 
 #[test]

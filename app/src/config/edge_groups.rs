@@ -79,7 +79,7 @@ impl EdgeGroup {
     }
 }
 
-crate::named!(EdgeGroup {
+rfslam_graph::names!(EdgeGroup, "edge group" {
     Odometry => "odometry",
     FingerprintLoop => "fingerprint_loop",
     TurningLoop => "turning_loop",
@@ -88,3 +88,4 @@ crate::named!(EdgeGroup {
     ChainLink => "chain_link",
     ChainTie => "chain_tie",
 });
+crate::value_enum!(EdgeGroup);

@@ -189,4 +189,5 @@ impl From<LoopConfig> for LoopKeys {
     }
 }
 
-crate::named!(LoopMethod { Paper => "paper", Consensus => "consensus" });
+rfslam_graph::names!(LoopMethod, "loop method" { Paper => "paper", Consensus => "consensus" });
+crate::value_enum!(LoopMethod);

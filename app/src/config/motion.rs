@@ -176,4 +176,5 @@ impl MotionNoise {
     }
 }
 
-crate::named!(MotionSource { Auto => "auto", Tango => "tango", Step => "step" });
+rfslam_graph::names!(MotionSource, "motion source" { Auto => "auto", Tango => "tango", Step => "step" });
+crate::value_enum!(MotionSource);

@@ -1,60 +1,16 @@
-//! Enums a user spells by name (config values, command-line flags, report keys): one list of
-//! `variant => "name"` per enum gives its `name`, `from_name`, `ALL`, `Display`, `FromStr` and
-//! clap's `ValueEnum`, instead of a hand-written pair of matches each. Serde spells them the same,
-//! as a test checks.
+//! Enums a user spells by name (config values, command-line flags, report keys): the backend's
+//! `rfslam_graph::names!` gives each its `name`, `from_name`, `ALL`, `Display` and `FromStr` from one
+//! list of `variant => "name"`, and [`value_enum!`](crate::value_enum) its clap `ValueEnum`. Serde
+//! spells them the same, as a test checks.
 
-/// Implements the names of a fieldless enum: `named!(Kind { A => "a", B => "b" });`.
+/// Implements clap's `ValueEnum` for an enum named by `rfslam_graph::names!`, so a flag takes the
+/// same names a config does: `value_enum!(Kind);`.
 #[macro_export]
-macro_rules! named {
-    ($ty:ident { $($variant:ident => $name:literal),+ $(,)? }) => {
-        impl $ty {
-            /// Every value, in declaration order.
-            pub const ALL: &'static [$ty] = &[$($ty::$variant),+];
-
-            /// The name configs, flags and reports spell it by.
-            pub fn name(self) -> &'static str {
-                match self {
-                    $($ty::$variant => $name,)+
-                }
-            }
-
-            /// The value spelled `s`.
-            pub fn from_name(s: &str) -> Option<$ty> {
-                match s {
-                    $($name => Some($ty::$variant),)+
-                    _ => None,
-                }
-            }
-
-            /// Every name, as a list for messages: `a, b or c`.
-            pub fn names() -> String {
-                let names: Vec<&str> = Self::ALL.iter().map(|v| v.name()).collect();
-                match names.split_last() {
-                    Some((last, [])) => last.to_string(),
-                    Some((last, rest)) => format!("{} or {last}", rest.join(", ")),
-                    None => String::new(),
-                }
-            }
-        }
-
-        impl std::fmt::Display for $ty {
-            fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-                f.write_str(self.name())
-            }
-        }
-
-        impl std::str::FromStr for $ty {
-            type Err = String;
-            fn from_str(s: &str) -> Result<Self, String> {
-                $ty::from_name(s).ok_or_else(|| {
-                    format!("unknown {} {s:?} ({})", stringify!($ty), $ty::names())
-                })
-            }
-        }
-
+macro_rules! value_enum {
+    ($ty:ident) => {
         impl clap::ValueEnum for $ty {
             fn value_variants<'a>() -> &'a [Self] {
-                Self::ALL
+                &Self::ALL
             }
             fn to_possible_value(&self) -> Option<clap::builder::PossibleValue> {
                 Some(clap::builder::PossibleValue::new(self.name()))
@@ -93,28 +49,27 @@ mod tests {
             }
         }
         check(
-            RssWeighting::ALL,
+            &RssWeighting::ALL,
             RssWeighting::name,
             RssWeighting::from_name,
         );
-        check(LoopMethod::ALL, LoopMethod::name, LoopMethod::from_name);
+        check(&LoopMethod::ALL, LoopMethod::name, LoopMethod::from_name);
         check(
-            StartProtocol::ALL,
+            &StartProtocol::ALL,
             StartProtocol::name,
             StartProtocol::from_name,
         );
-        check(Unanchored::ALL, Unanchored::name, Unanchored::from_name);
+        check(&Unanchored::ALL, Unanchored::name, Unanchored::from_name);
         check(
-            MotionSource::ALL,
+            &MotionSource::ALL,
             MotionSource::name,
             MotionSource::from_name,
         );
-        check(ModelWindow::ALL, ModelWindow::name, ModelWindow::from_name);
-        check(EdgeGroup::ALL, EdgeGroup::name, EdgeGroup::from_name);
-        assert_eq!(StartProtocol::names(), "auto, common, anchored or unknown");
+        check(&ModelWindow::ALL, ModelWindow::name, ModelWindow::from_name);
+        check(&EdgeGroup::ALL, EdgeGroup::name, EdgeGroup::from_name);
         assert!("commn"
             .parse::<StartProtocol>()
             .unwrap_err()
-            .contains("auto, common, anchored or unknown"));
+            .contains("auto, common, anchored, unknown"));
     }
 }

@@ -314,7 +314,11 @@ impl Default for StartConfig {
     }
 }
 
-crate::named!(RssWeighting { Raw => "raw", Offset => "offset" });
-crate::named!(ModelWindow { Fixed => "fixed", Centered => "centered" });
-crate::named!(StartProtocol { Auto => "auto", Common => "common", Anchored => "anchored", Unknown => "unknown" });
-crate::named!(Unanchored { Localize => "localize", LeaveOut => "leave_out" });
+rfslam_graph::names!(RssWeighting, "RSS weighting" { Raw => "raw", Offset => "offset" });
+crate::value_enum!(RssWeighting);
+rfslam_graph::names!(ModelWindow, "model window" { Fixed => "fixed", Centered => "centered" });
+crate::value_enum!(ModelWindow);
+rfslam_graph::names!(StartProtocol, "start protocol" { Auto => "auto", Common => "common", Anchored => "anchored", Unknown => "unknown" });
+crate::value_enum!(StartProtocol);
+rfslam_graph::names!(Unanchored, "unanchored policy" { Localize => "localize", LeaveOut => "leave_out" });
+crate::value_enum!(Unanchored);

@@ -150,7 +150,7 @@ pub(super) fn per_track_covariances(
 /// How sure the solve is of the nodes' positions (`solver.marginals`): each node's 1-sigma semi-major
 /// axis (the square root of its position covariance's largest eigenvalue), m, over the nodes not held
 /// fixed.
-#[derive(Clone, Copy, Debug, serde::Serialize)]
+#[derive(Clone, Copy, Debug, serde::Serialize, serde::Deserialize)]
 pub struct Uncertainty {
     /// Median of the nodes' 1-sigma semi-major axes, m.
     pub median_sigma: f64,

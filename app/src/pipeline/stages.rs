@@ -17,7 +17,7 @@ macro_rules! stage_table {
 
         /// Seconds per stage (the paper's "computational time" table has training, loop detection,
         /// turning matching and optimisation).
-        #[derive(Clone, Debug, Default, Serialize)]
+        #[derive(Clone, Debug, Default, Serialize, serde::Deserialize)]
         pub struct StageTimes {
             $($(#[$doc])* pub $key: f64,)*
             /// The whole run, s.

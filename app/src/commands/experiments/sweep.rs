@@ -320,4 +320,5 @@ mod tests {
     }
 }
 
-crate::named!(Param { ThetaR => "theta_r", ThetaS => "theta_s", R => "r", W => "w", ThetaF => "theta_f" });
+rfslam_graph::names!(Param, "sweep parameter" { ThetaR => "theta_r", ThetaS => "theta_s", R => "r", W => "w", ThetaF => "theta_f" });
+crate::value_enum!(Param);
