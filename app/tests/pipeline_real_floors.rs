@@ -253,8 +253,12 @@ fn anchored_walks_on_real_floors_end_better_than_their_dead_reckoning() {
         // And the loops are right: measured 70.8 / 73.4 % within 5 m, 95.3 / 96.9 % within 10 m, 94.8 /
         // 94.0 % inside their own 95 % ellipse (B1 / F4).
         let p = &rd.evaluation.loop_precision.as_ref().unwrap()[0];
-        assert!(p.within_5m > 0.70 && p.within_10m > 0.95, "{floor}: {p:?}");
-        assert!((0.92..0.97).contains(&p.inside_own_95), "{floor}: {p:?}");
+        let (within_5m, within_10m) = (p.within_5m.unwrap(), p.within_10m.unwrap());
+        assert!(within_5m > 0.70 && within_10m > 0.95, "{floor}: {p:?}");
+        assert!(
+            (0.92..0.97).contains(&p.inside_own_95.unwrap()),
+            "{floor}: {p:?}"
+        );
     }
 }
 

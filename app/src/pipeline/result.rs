@@ -152,7 +152,7 @@ pub struct Evaluation {
 }
 
 /// Counts for the report.
-#[derive(Clone, Debug, Default, Serialize)]
+#[derive(Clone, Debug, Default, Serialize, serde::Deserialize)]
 pub struct Counts {
     /// Number of tracks (walks in the graph).
     pub users: usize,

@@ -5,6 +5,7 @@ mod interchange;
 mod plots;
 pub mod read;
 mod report;
+pub use report::RunReport;
 mod tables;
 
 pub use interchange::{read_tum, tum_lines, VERTICES_HEADER};
@@ -96,4 +97,5 @@ pub fn safe(name: &str) -> String {
         .collect()
 }
 
-crate::named!(RadioMapFormat { Both => "both", Csv => "csv", CsvGz => "csv.gz", Json => "json", None => "none" });
+rfslam_graph::names!(RadioMapFormat, "radio map format" { Both => "both", Csv => "csv", CsvGz => "csv.gz", Json => "json", None => "none" });
+crate::value_enum!(RadioMapFormat);

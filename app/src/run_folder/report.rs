@@ -6,203 +6,222 @@ use crate::dataset::Dataset;
 use crate::error::Result;
 use crate::pipeline::PipelineResult;
 use rfslam_graph::optimizers::SolveSummary;
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
 use std::path::Path;
 
 /// The estimated odometry scales, named by user.
-#[derive(Serialize)]
-struct OdometryScales<'a> {
-    rounds: usize,
-    converged: bool,
-    last_change: f64,
-    per_track: Vec<TrackScale<'a>>,
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct OdometryScales {
+    pub rounds: usize,
+    pub converged: bool,
+    pub last_change: f64,
+    pub per_track: Vec<TrackScale>,
 }
 
-#[derive(Serialize)]
-struct TrackScale<'a> {
-    user: &'a str,
-    scale: f64,
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct TrackScale {
+    pub user: String,
+    pub scale: f64,
 }
 
-#[derive(Serialize)]
-struct WalkRefit<'a> {
-    user: &'a str,
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct WalkRefit {
+    pub user: String,
     #[serde(flatten)]
-    moved: crate::stages::walkfit::WalkMove,
+    pub moved: crate::stages::walkfit::WalkMove,
 }
 
-#[derive(Serialize)]
-struct Refit<'a> {
-    mean_shift: f64,
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Refit {
+    pub mean_shift: f64,
     /// The median fitted scale, and whether it was divided out (`refit.keep_common_scale`).
-    common_scale: f64,
-    common_scale_divided: bool,
-    per_track: Vec<WalkRefit<'a>>,
+    pub common_scale: f64,
+    pub common_scale_divided: bool,
+    pub per_track: Vec<WalkRefit>,
 }
 
-#[derive(Serialize)]
-struct TrackYaw<'a> {
-    user: &'a str,
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct TrackYaw {
+    pub user: String,
     /// The yaw the track's frame was turned by about its first node, rad; null: kept as it was.
-    yaw: Option<f64>,
+    pub yaw: Option<f64>,
 }
 
-#[derive(Serialize)]
-struct Frames<'a> {
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Frames {
     /// The user whose frame the others were turned into; null when step-counter tracks hold north.
-    reference: Option<&'a str>,
-    votes: usize,
-    per_track: Vec<TrackYaw<'a>>,
+    pub reference: Option<String>,
+    pub votes: usize,
+    pub per_track: Vec<TrackYaw>,
     /// The supported pairs (track indices in `per_track`'s order).
-    pairs: &'a [crate::stages::frames::PairYaw],
+    pub pairs: Vec<crate::stages::frames::PairYaw>,
 }
 
 /// A walk localised on the map: how many of its nodes had a match near the fitted place, the rigid fit
 /// that placed its PDR (rotation about its centroid, translation), its log-likelihood and its margin.
-#[derive(Serialize)]
-struct LocalizedReport<'a> {
-    user: &'a str,
-    nodes: usize,
-    matched: usize,
-    fit_rotation: f64,
-    fit_translation: [f64; 2],
-    fit_score: f64,
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct LocalizedReport {
+    pub user: String,
+    pub nodes: usize,
+    pub matched: usize,
+    pub fit_rotation: f64,
+    pub fit_translation: [f64; 2],
+    pub fit_score: f64,
     /// Over the best fit placing the walk 6 m or more away (null: no match suggests another place).
-    fit_margin: f64,
+    pub fit_margin: Option<f64>,
     /// Its nodes held by chain links to anchored walks.
-    chain_ties: usize,
+    pub chain_ties: usize,
 }
 
 /// `report.json`.
-#[derive(Serialize)]
-struct Report<'a> {
-    dataset: String,
+#[derive(Clone, Debug, Serialize, Deserialize)]
+pub struct RunReport {
+    /// The input the run read.
+    pub dataset: String,
     /// rfslam's version and commit, the configuration's and the input's hashes, host and times.
-    provenance: &'a crate::pipeline::provenance::Provenance,
+    pub provenance: crate::pipeline::provenance::Provenance,
     /// `Dataset::truth_fingerprint`: `rfslam eval` refuses a dataset whose ground truth differs.
-    truth_fingerprint: String,
-    parameters: &'a Config,
-    counts: &'a crate::pipeline::Counts,
+    pub truth_fingerprint: String,
+    /// The configuration as run: the start protocol resolved and every key it decides filled in.
+    pub parameters: Config,
+    /// Users, nodes, scans, loops and links of the run.
+    pub counts: crate::pipeline::Counts,
     /// Seconds per stage.
-    times: &'a crate::pipeline::StageTimes,
-    solver: &'a SolveSummary,
+    pub times: crate::pipeline::StageTimes,
+    /// The solver's summary: why it stopped, chi2, iterations, times.
+    pub solver: SolveSummary,
     /// With `solver.estimate_variances`: each round's variance components and the total factors.
-    variances: Option<&'a rfslam_graph::optimizers::VarianceReport>,
+    pub variances: Option<rfslam_graph::optimizers::VarianceReport>,
     /// With `motion.estimate_scale`: each track's odometry scale.
-    odometry_scales: Option<OdometryScales<'a>>,
+    pub odometry_scales: Option<OdometryScales>,
     /// With `refit.enabled`: how each walk was moved after the solve (rotation and scale about its first
     /// node, then a translation; the positions written are the moved ones).
-    refit: Option<Refit<'a>>,
+    pub refit: Option<Refit>,
     /// With `solver.marginals`: the spread of the nodes' position uncertainty (each node's covariance is
     /// in its trajectory and radio-map rows).
-    marginals: Option<&'a crate::pipeline::Uncertainty>,
+    pub marginals: Option<crate::pipeline::Uncertainty>,
     /// With `frames.enabled` (common start): the yaw each Tango-style track's frame was turned by.
-    frames: Option<Frames<'a>>,
+    pub frames: Option<Frames>,
     /// With `motion.building_axes`: the walking directions the step headings were snapped to.
-    building_axes: Option<&'a crate::stages::motion::BuildingAxes>,
-    accuracy: Option<&'a crate::stages::evaluate::Accuracy>,
+    pub building_axes: Option<crate::stages::motion::BuildingAxes>,
+    /// With ground truth: the estimate's and the dead reckoning's errors.
+    pub accuracy: Option<crate::stages::evaluate::Accuracy>,
     /// With ground truth: how far apart, in truth, each kept loop's two ends are, per loop kind.
-    loop_precision: Option<&'a [crate::stages::evaluate::loops::LoopPrecision]>,
+    pub loop_precision: Option<Vec<crate::stages::evaluate::loops::LoopPrecision>>,
     /// The keys the config left unset that the start protocol set otherwise than the paper.
-    protocol_choices: &'a [String],
-    warnings: &'a [String],
+    pub protocol_choices: Vec<String>,
+    /// What the user should act on.
+    pub warnings: Vec<String>,
     /// What optional stages the protocol turned on could not do.
-    notes: &'a [String],
+    pub notes: Vec<String>,
     /// Unknown starts: the pair offsets and walk translations found from WiFi (track indices count the
     /// usable users in dataset order), and the walks left unplaced.
-    placement: Option<&'a crate::stages::placement::Placement>,
-    unplaced: &'a [String],
+    pub placement: Option<crate::stages::placement::Placement>,
+    /// Unknown starts: the walks left unplaced, by name.
+    pub unplaced: Vec<String>,
     /// Anchored starts: the walks with no waypoint, localised on the anchored walks' map after the solve
     /// (their trajectories are written beside the others'; they are not in the graph or the radio map).
-    localized: Vec<LocalizedReport<'a>>,
+    pub localized: Vec<LocalizedReport>,
     /// Unknown starts with ground truth: the walks' overlap groups (evaluation only).
-    overlap: Option<&'a crate::stages::evaluate::Overlap>,
+    pub overlap: Option<crate::stages::evaluate::Overlap>,
     /// The frame of every position written: the graph frame (track 0 starts at the origin), or, with
     /// ground truth, that frame as is (alignments are in `accuracy`).
-    frame: &'static str,
+    pub frame: String,
+}
+
+/// `report.json`: the dataset, the parameters as run, counts, times, the solver summary, accuracy and
+/// what each optional stage did.
+impl RunReport {
+    /// The report of `r`, a run of `ds`.
+    pub fn of(r: &PipelineResult, ds: &Dataset) -> RunReport {
+        let users = |t: usize| r.motion.tracks[t].user.clone();
+        RunReport {
+            dataset: ds.source.display().to_string(),
+            provenance: r.provenance.clone(),
+            truth_fingerprint: ds.truth_fingerprint(),
+            // As run: the start protocol resolved, and every key it decides filled in.
+            parameters: r.setup.config.clone(),
+            counts: r.counts.clone(),
+            times: r.times.clone(),
+            solver: r.solve.solution.summary.clone(),
+            variances: r.solve.variances.clone(),
+            odometry_scales: r.solve.scales.as_ref().map(|s| OdometryScales {
+                rounds: s.rounds,
+                converged: s.converged,
+                last_change: s.last_change,
+                per_track: (s.scales.iter().enumerate())
+                    .map(|(t, &scale)| TrackScale {
+                        user: users(t),
+                        scale,
+                    })
+                    .collect(),
+            }),
+            refit: r.estimate.refit.as_ref().map(|f| Refit {
+                mean_shift: f.mean_shift,
+                common_scale: f.common_scale,
+                common_scale_divided: f.common_scale_divided,
+                per_track: (f.moves.iter().enumerate())
+                    .map(|(t, m)| WalkRefit {
+                        user: users(t),
+                        moved: *m,
+                    })
+                    .collect(),
+            }),
+            marginals: r.estimate.uncertainty,
+            frames: r.joins.frames.as_ref().map(|f| Frames {
+                reference: f.reference.map(users),
+                votes: f.votes,
+                per_track: (f.yaws.iter().enumerate())
+                    .map(|(t, &yaw)| TrackYaw {
+                        user: users(t),
+                        yaw,
+                    })
+                    .collect(),
+                pairs: f.pairs.clone(),
+            }),
+            building_axes: r.motion.axes,
+            accuracy: r.evaluation.accuracy.clone(),
+            loop_precision: r.evaluation.loop_precision.clone(),
+            protocol_choices: r.setup.choices.clone(),
+            warnings: r.warnings.clone(),
+            notes: r.notes.clone(),
+            placement: r.joins.placement.clone(),
+            overlap: r.evaluation.overlap.clone(),
+            unplaced: r.joins.unplaced.clone(),
+            localized: (r.localized.iter())
+                .map(|w| LocalizedReport {
+                    user: w.track.user.clone(),
+                    nodes: w.placed.poses.len(),
+                    matched: w.placed.matched,
+                    fit_rotation: w.placed.fit.rotation,
+                    fit_translation: w.placed.fit.translation,
+                    fit_score: w.placed.fit.score,
+                    fit_margin: w
+                        .placed
+                        .fit
+                        .margin
+                        .is_finite()
+                        .then_some(w.placed.fit.margin),
+                    chain_ties: w.ties,
+                })
+                .collect(),
+            frame: frame_of(r.setup.protocol).into(),
+        }
+    }
+
+    /// Reads a `report.json`; an error names the file and line.
+    pub fn read(path: &Path) -> Result<RunReport> {
+        let text = std::fs::read_to_string(path).map_err(|e| crate::error::Error::io(path, e))?;
+        serde_json::from_str(&text).map_err(|e| {
+            crate::error::Error::parse(path, e.line(), format!("not a run report: {e}"))
+        })
+    }
 }
 
 /// `report.json`: the dataset, the parameters as run, counts, times, the solver summary, accuracy and
 /// what each optional stage did.
 pub(super) fn write_report(r: &PipelineResult, ds: &Dataset, path: &Path) -> Result<()> {
-    let report = Report {
-        dataset: ds.source.display().to_string(),
-        provenance: &r.provenance,
-        truth_fingerprint: ds.truth_fingerprint(),
-        // As run: the start protocol resolved, and every key it decides filled in.
-        parameters: &r.setup.config,
-        counts: &r.counts,
-        times: &r.times,
-        solver: &r.solve.solution.summary,
-        variances: r.solve.variances.as_ref(),
-        odometry_scales: r.solve.scales.as_ref().map(|s| OdometryScales {
-            rounds: s.rounds,
-            converged: s.converged,
-            last_change: s.last_change,
-            per_track: r
-                .motion
-                .tracks
-                .iter()
-                .zip(&s.scales)
-                .map(|(t, &scale)| TrackScale {
-                    user: &t.user,
-                    scale,
-                })
-                .collect(),
-        }),
-        refit: r.estimate.refit.as_ref().map(|f| Refit {
-            mean_shift: f.mean_shift,
-            common_scale: f.common_scale,
-            common_scale_divided: f.common_scale_divided,
-            per_track: r
-                .motion
-                .tracks
-                .iter()
-                .zip(&f.moves)
-                .map(|(t, m)| WalkRefit {
-                    user: &t.user,
-                    moved: *m,
-                })
-                .collect(),
-        }),
-        marginals: r.estimate.uncertainty.as_ref(),
-        frames: r.joins.frames.as_ref().map(|f| Frames {
-            reference: f.reference.map(|k| r.motion.tracks[k].user.as_str()),
-            votes: f.votes,
-            per_track: r
-                .motion
-                .tracks
-                .iter()
-                .zip(&f.yaws)
-                .map(|(t, &yaw)| TrackYaw { user: &t.user, yaw })
-                .collect(),
-            pairs: &f.pairs,
-        }),
-        building_axes: r.motion.axes.as_ref(),
-        accuracy: r.evaluation.accuracy.as_ref(),
-        loop_precision: r.evaluation.loop_precision.as_deref(),
-        protocol_choices: &r.setup.choices,
-        warnings: &r.warnings,
-        notes: &r.notes,
-        placement: r.joins.placement.as_ref(),
-        overlap: r.evaluation.overlap.as_ref(),
-        unplaced: &r.joins.unplaced,
-        localized: r
-            .localized
-            .iter()
-            .map(|w| LocalizedReport {
-                user: &w.track.user,
-                nodes: w.placed.poses.len(),
-                matched: w.placed.matched,
-                fit_rotation: w.placed.fit.rotation,
-                fit_translation: w.placed.fit.translation,
-                fit_score: w.placed.fit.score,
-                fit_margin: w.placed.fit.margin,
-                chain_ties: w.ties,
-            })
-            .collect(),
-        frame: frame_of(r.setup.protocol),
-    };
+    let report = RunReport::of(r, ds);
     write(
         path,
         &serde_json::to_string_pretty(&report).expect("report serialises"),

@@ -34,7 +34,7 @@ const ROUNDS: usize = 5;
 const SIMILARITY_POWER: i32 = 8;
 
 /// One pair of tracks' agreed yaw difference.
-#[derive(Clone, Debug, PartialEq, Serialize)]
+#[derive(Clone, Debug, PartialEq, Serialize, serde::Deserialize)]
 pub struct PairYaw {
     /// The lower-index track of the pair.
     pub a: usize,
@@ -49,7 +49,7 @@ pub struct PairYaw {
 }
 
 /// What the alignment did: per track the yaw its frame was turned by (`None`: left as it was).
-#[derive(Clone, Debug, Default, Serialize)]
+#[derive(Clone, Debug, Default, Serialize, serde::Deserialize)]
 pub struct FrameAlignment {
     /// The yaw each track's frame was turned by about its first node, rad (`None`: left as it was).
     pub yaws: Vec<Option<f64>>,

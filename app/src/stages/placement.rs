@@ -18,7 +18,7 @@ use serde::Serialize;
 use std::collections::BTreeMap;
 
 /// The consensus offset of one pair of walks: `offset = t_b - t_a`.
-#[derive(Clone, Copy, Debug, PartialEq, Serialize)]
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, serde::Deserialize)]
 pub struct PairOffset {
     /// The lower-index track of the pair.
     pub a: usize,
@@ -38,7 +38,7 @@ pub struct PairOffset {
 }
 
 /// Where each walk goes.
-#[derive(Clone, Debug, Default, Serialize)]
+#[derive(Clone, Debug, Default, Serialize, serde::Deserialize)]
 pub struct Placement {
     /// Translation per track (`None`: unplaced).
     pub offsets: Vec<Option<[f64; 2]>>,

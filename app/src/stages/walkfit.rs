@@ -6,7 +6,7 @@ use serde::Serialize;
 
 /// How one walk was moved: rotated by `rotation` and scaled by `scale` about its first node, then moved
 /// by `translation`.
-#[derive(Clone, Copy, Debug, PartialEq, Serialize)]
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, serde::Deserialize)]
 pub struct WalkMove {
     /// The rotation about the walk's first node, rad.
     pub rotation: f64,

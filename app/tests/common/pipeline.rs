@@ -13,24 +13,14 @@ pub fn small() -> Dataset {
     })
 }
 
-/// Gives every reading of user `u` a BSSID of its own (past every id in use), so no scan of it is like
-/// any other.
+/// Gives every reading of user `u` a BSSID of its own (a new name in the table), so no scan of it is
+/// like any other.
 pub fn deafen(ds: &mut Dataset, u: usize) {
-    let mut next = ds
-        .users
-        .iter()
-        .flat_map(|u| &u.scans)
-        .flat_map(|s| &s.readings)
-        .map(|r| r.bssid + 1)
-        .max()
-        .unwrap_or(0)
-        .max(ds.bssids.len() as u32);
-    for s in &mut ds.users[u].scans {
-        for r in &mut s.readings {
-            r.bssid = next;
-            next += 1;
-        }
+    let mut scans = std::mem::take(&mut ds.users[u].scans);
+    for (k, r) in scans.iter_mut().flat_map(|s| &mut s.readings).enumerate() {
+        r.bssid = ds.bssids.intern(&format!("deaf:{u}:{k}"));
     }
+    ds.users[u].scans = scans;
 }
 
 pub fn count_edges(

@@ -5,90 +5,11 @@
 use super::list::Entry;
 use crate::error::{Error, Result};
 use crate::pipeline::provenance::Provenance;
-use crate::stages::evaluate::ErrorStats;
+use crate::run_folder::RunReport;
+use crate::stages::evaluate::{Accuracy, ErrorStats};
 use serde::Deserialize;
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
-
-/// What a run's `report.json` says, as much as the summary shows.
-#[derive(Clone, Debug, Default, PartialEq, Deserialize)]
-pub struct Figures {
-    /// The input the run read.
-    #[serde(default)]
-    pub dataset: String,
-    /// The run's counts.
-    pub counts: Counts,
-    /// The run's accuracy (`None` without ground truth).
-    pub accuracy: Option<Accuracy>,
-    /// How far apart, in truth, the ends of the kept loops are, per loop kind (`None` without ground
-    /// truth).
-    #[serde(default)]
-    pub loop_precision: Option<Vec<crate::stages::evaluate::loops::LoopPrecision>>,
-    /// Under unknown starts: where the walks were placed.
-    pub placement: Option<Placed>,
-    /// The run's warnings.
-    #[serde(default)]
-    pub warnings: Vec<String>,
-    /// The run's times.
-    pub times: Times,
-    /// Where the run's results come from: version, configuration and input hashes, host, times.
-    #[serde(default)]
-    pub provenance: Provenance,
-}
-
-/// The report's counts the summary shows.
-#[derive(Clone, Debug, Default, PartialEq, Deserialize)]
-pub struct Counts {
-    /// Number of tracks (walks in the graph).
-    pub users: usize,
-    /// Number of nodes, all tracks'.
-    pub nodes: usize,
-    /// Fingerprint loops kept.
-    pub fingerprint_loops: usize,
-    /// Turning loops kept.
-    pub turning_loops: usize,
-    /// Links between one phone's consecutive walks.
-    pub chain_links: usize,
-    /// Walks with no waypoint placed on the anchored walks' map (not in the graph).
-    pub localized_walks: usize,
-}
-
-/// The accuracy rows the summary shows: the estimate, the raw odometry (as measured when the compass
-/// was snapped) and the per-walk oracle.
-#[derive(Clone, Debug, Default, PartialEq, Deserialize)]
-pub struct Accuracy {
-    /// Errors of the estimate at the ground-truth samples, m.
-    pub estimate: ErrorStats,
-    /// Errors of the raw odometry at the same samples (headings snapped with `motion.building_axes`), m.
-    pub odometry: ErrorStats,
-    /// With `motion.building_axes`: the raw odometry's errors with the compass headings as measured, m.
-    pub odometry_measured_headings: Option<ErrorStats>,
-    /// The raw odometry moved, walk by walk, by the translation that best fits its own ground truth, m.
-    pub odometry_oracle_translation: ErrorStats,
-}
-
-impl Accuracy {
-    /// The raw dead reckoning, compass as measured.
-    pub fn raw(&self) -> &ErrorStats {
-        self.odometry_measured_headings
-            .as_ref()
-            .unwrap_or(&self.odometry)
-    }
-}
-
-/// Under unknown starts: the walks' offsets (`null`: unplaced).
-#[derive(Clone, Debug, Default, PartialEq, Deserialize)]
-pub struct Placed {
-    /// Each track's translation, [x, y] m (`None`: unplaced).
-    pub offsets: Vec<Option<[f64; 2]>>,
-}
-
-/// The pipeline's seconds.
-#[derive(Clone, Debug, Default, PartialEq, Deserialize)]
-pub struct Times {
-    /// The whole run, s.
-    pub total: f64,
-}
 
 /// A failure record, `OUT/NAME.failed.json`.
 #[derive(Clone, Debug, Default, PartialEq, serde::Serialize, Deserialize)]
@@ -104,10 +25,10 @@ pub struct Failure {
 }
 
 /// How a dataset of the batch stands.
-#[derive(Clone, Debug, PartialEq)]
+#[derive(Clone, Debug)]
 pub enum Status {
     /// Done: the figures of its `report.json`.
-    Done(Box<Figures>),
+    Done(Box<RunReport>),
     /// Failed: its failure record.
     Failed(Box<Failure>),
     /// Expected (in the list) but neither done nor failed: not run yet, or in flight, or killed.
@@ -115,7 +36,7 @@ pub enum Status {
 }
 
 /// One dataset's line of the summary.
-#[derive(Clone, Debug, PartialEq)]
+#[derive(Clone, Debug)]
 pub struct Row {
     /// The dataset's name in the batch (its run folder's).
     pub name: String,
@@ -144,7 +65,7 @@ pub fn collect(out: &Path, expected: Option<&[Entry]>) -> Result<Vec<Row>> {
             continue;
         }
         if p.is_dir() && p.join("report.json").is_file() {
-            let f: Figures = read_json(&p.join("report.json"))?;
+            let f = RunReport::read(&p.join("report.json"))?;
             found.insert(
                 file.clone(),
                 Row {
@@ -189,8 +110,14 @@ pub fn write(out: &Path, rows: &[Row]) -> Result<()> {
     Ok(())
 }
 
-fn pct(v: f64) -> String {
-    format!("{:.1}", 100.0 * v)
+/// A share in per cent; empty where it does not exist (report.json's `null`).
+fn pct(v: Option<f64>) -> String {
+    v.map_or(String::new(), |v| format!("{:.1}", 100.0 * v))
+}
+
+/// A figure as the CSV writes it; empty where it does not exist.
+fn figure(v: Option<f64>) -> String {
+    v.map_or(String::new(), |v| v.to_string())
 }
 
 /// The summary as a markdown table.
@@ -405,11 +332,11 @@ pub fn csv(rows: &[Row]) -> String {
                 match f.loop_precision.as_ref().and_then(|p| p.first()) {
                     Some(p) => rec.extend([
                         p.scored.to_string(),
-                        p.within_3m.to_string(),
-                        p.within_5m.to_string(),
-                        p.within_10m.to_string(),
-                        p.median.to_string(),
-                        p.inside_own_95.to_string(),
+                        figure(p.within_3m),
+                        figure(p.within_5m),
+                        figure(p.within_10m),
+                        figure(p.median),
+                        figure(p.inside_own_95),
                     ]),
                     None => rec.extend(std::iter::repeat_n(String::new(), 6)),
                 }
@@ -455,19 +382,19 @@ mod tests {
     fn rows_come_from_the_folders_found_and_the_list_names_the_missing() {
         let dir = std::env::temp_dir().join(format!("rfslam-summary-{}", std::process::id()));
         let _ = std::fs::remove_dir_all(&dir);
-        std::fs::create_dir_all(dir.join("a")).unwrap();
-        std::fs::write(
-            dir.join("a/report.json"),
-            r#"{"counts": {"users": 3, "nodes": 40, "fingerprint_loops": 9, "turning_loops": 1, "chain_links": 2, "localized_walks": 0},
-               "accuracy": {"estimate": {"count": 5, "mean": 2, "std": 1, "median": 1.5, "p90": 3, "max": 4, "rmse": 2.5},
-                            "odometry": {"count": 5, "mean": 3, "std": 1, "median": 2.5, "p90": 4, "max": 6, "rmse": 3.5},
-                            "odometry_measured_headings": null,
-                            "odometry_oracle_translation": {"count": 5, "mean": 1, "std": 1, "median": 1.0, "p90": 2, "max": 3, "rmse": 1.2}},
-               "warnings": ["w"], "times": {"total": 0.5},
-               "provenance": {"version": "0.1.0", "git_commit": "", "config_hash": "c", "options_hash": "o",
-                              "input_fingerprint": "i", "backend": "rust", "host": "h", "started_at": "s", "finished_at": "f"}}"#,
-        )
-        .unwrap();
+        // A real run's report, as rfslam writes it.
+        let ds = crate::simulate::simulate(&crate::simulate::SimConfig {
+            users: 2,
+            duration: 120.0,
+            seed: 3,
+            ..Default::default()
+        });
+        let mut opts = crate::pipeline::PipelineOptions::default();
+        opts.config.solver.backend = "rust".into();
+        let run = crate::pipeline::run(&ds, &opts).unwrap();
+        let written = crate::run_folder::RunReport::of(&run, &ds);
+        let write = crate::run_folder::WriteOptions::default();
+        crate::run_folder::write_run(&run, &ds, &dir.join("a"), &write).unwrap();
         std::fs::write(
             dir.join("b.failed.json"),
             r#"{"name": "b", "input": "in/b", "error": "no walk | files", "provenance": {"version": "0.1.0", "git_commit": "", "config_hash": "", "options_hash": "o", "input_fingerprint": "", "backend": "rust", "host": "h", "started_at": "s", "finished_at": "f"}}"#,
@@ -485,7 +412,7 @@ mod tests {
         assert_eq!(rows.len(), 3);
         assert!(matches!(rows[0].status, Status::Done(_)));
         assert!(matches!(rows[1].status, Status::Failed(_)));
-        assert_eq!(rows[2].status, Status::Missing);
+        assert!(matches!(rows[2].status, Status::Missing));
         let md = markdown(&rows);
         let bars: Vec<usize> = md
             .lines()
@@ -493,10 +420,16 @@ mod tests {
             .map(|l| l.matches('|').count() - l.matches("\\|").count())
             .collect();
         assert!(bars.iter().all(|&n| n == bars[0]), "{md}");
-        assert!(
-            md.contains("| 1.50 / 2.50 | 2.50 / 3.50 | 1.00 / 1.20 | 28.6 % |"),
-            "{md}"
+        let acc = written.accuracy.as_ref().unwrap();
+        let cell = |e: &ErrorStats| format!("{:.2} / {:.2}", e.median, e.rmse);
+        let gain = 100.0 * (1.0 - acc.estimate.rmse / acc.raw().rmse);
+        let row = format!(
+            "| {} | {} | {} | {gain:.1} % |",
+            cell(&acc.estimate),
+            cell(acc.raw()),
+            cell(&acc.odometry_oracle_translation)
         );
+        assert!(md.contains(&row), "{row} not in {md}");
         assert!(md.contains("1 done, 1 failed, 1 missing."), "{md}");
         let text = csv(&rows);
         let mut r = csv::Reader::from_reader(text.as_bytes());
@@ -504,9 +437,10 @@ mod tests {
         let records: Vec<csv::StringRecord> = r.records().map(|x| x.unwrap()).collect();
         assert!(records.iter().all(|x| x.len() == header.len()));
         let col = |name: &str| header.iter().position(|h| h == name).unwrap();
-        assert_eq!(&records[0][col("chain_links")], "2");
-        assert_eq!(&records[0][col("oracle_rmse")], "1.2");
-        assert_eq!(&records[0][col("host")], "h");
+        let oracle = acc.odometry_oracle_translation.rmse.to_string();
+        assert_eq!(&records[0][col("walks")], "2");
+        assert_eq!(&records[0][col("oracle_rmse")], oracle);
+        assert_eq!(&records[0][col("host")], written.provenance.host);
         assert_eq!(&records[1][col("error")], "no walk | files");
         assert_eq!(&records[2][col("status")], "missing");
         assert_eq!(not_done(&rows).len(), 2);

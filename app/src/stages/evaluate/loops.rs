@@ -23,21 +23,24 @@ pub struct LoopPrecision {
     /// Those with ground truth at both ends.
     pub scored: usize,
     /// Share of the scored loops whose truth distance between the ends is at most 3 m, 0 to 1.
-    pub within_3m: f64,
+    pub within_3m: Option<f64>,
     /// Share of the scored loops whose truth distance between the ends is at most 5 m, 0 to 1.
-    pub within_5m: f64,
+    pub within_5m: Option<f64>,
     /// Share of the scored loops whose truth distance between the ends is at most 10 m, 0 to 1.
-    pub within_10m: f64,
-    /// Median truth distance between the two ends, m (NaN when none is scored).
-    pub median: f64,
+    pub within_10m: Option<f64>,
+    /// Median truth distance between the two ends, m.
+    pub median: Option<f64>,
     /// The shares weighted by each loop's information in the graph (`1 / graph variance`).
-    pub weighted_within_3m: f64,
+    pub weighted_within_3m: Option<f64>,
     /// The share within 5 m, weighted by information.
-    pub weighted_within_5m: f64,
+    pub weighted_within_5m: Option<f64>,
     /// Share of loops whose truth distance lies inside their own 95 % ellipse.
-    pub inside_own_95: f64,
+    pub inside_own_95: Option<f64>,
     /// Share of the walks with ground truth that a loop within 5 m joins (as either end).
-    pub walks_joined_5m: f64,
+    ///
+    /// Every figure here is `None` (`null` in report.json) when no loop of the kind is scored: a share
+    /// or median of nothing does not exist.
+    pub walks_joined_5m: Option<f64>,
 }
 
 /// Each loop's two ends at the ground truth interpolated at their times (`None` where a walk has none).
@@ -76,15 +79,16 @@ pub fn loop_precision(
     let of = |kind: &str, pick: &dyn Fn(&LoopEdge) -> bool| {
         let n = loops.iter().filter(|l| pick(l)).count();
         let mine: Vec<&(&LoopEdge, f64)> = scored.iter().filter(|(l, _)| pick(l)).collect();
-        let share =
-            |m: f64| mine.iter().filter(|(_, d)| *d <= m).count() as f64 / mine.len().max(1) as f64;
-        let total_info: f64 = mine.iter().map(|(l, _)| 1.0 / l.graph_variance()).sum();
+        // A share of nothing does not exist; sums start at +0 (an empty f64 sum is -0).
+        let of_scored = |v: f64| (!mine.is_empty()).then_some(v);
+        let share = |m: f64| {
+            of_scored(mine.iter().filter(|(_, d)| *d <= m).count() as f64 / mine.len() as f64)
+        };
+        let info = |l: &LoopEdge| 1.0 / l.graph_variance();
+        let total_info = mine.iter().fold(0.0, |s, (l, _)| s + info(l));
         let weighted = |m: f64| {
-            mine.iter()
-                .filter(|(_, d)| *d <= m)
-                .map(|(l, _)| 1.0 / l.graph_variance())
-                .sum::<f64>()
-                / total_info.max(f64::MIN_POSITIVE)
+            let within = (mine.iter().filter(|(_, d)| *d <= m)).fold(0.0, |s, (l, _)| s + info(l));
+            of_scored(within / total_info.max(f64::MIN_POSITIVE))
         };
         let mut d: Vec<f64> = mine.iter().map(|(_, d)| *d).collect();
         d.sort_by(f64::total_cmp);
@@ -95,6 +99,10 @@ pub fn loop_precision(
             .collect();
         joined.sort_unstable();
         joined.dedup();
+        let inside = mine
+            .iter()
+            .filter(|(l, d)| d * d <= CHI2_2_95 * l.xy_variance)
+            .count();
         LoopPrecision {
             kind: kind.into(),
             loops: n,
@@ -102,19 +110,11 @@ pub fn loop_precision(
             within_3m: share(3.0),
             within_5m: share(5.0),
             within_10m: share(10.0),
-            median: if d.is_empty() {
-                f64::NAN
-            } else {
-                quantile(&d, 0.5)
-            },
+            median: of_scored(quantile(&d, 0.5)),
             weighted_within_3m: weighted(3.0),
             weighted_within_5m: weighted(5.0),
-            inside_own_95: mine
-                .iter()
-                .filter(|(l, d)| d * d <= CHI2_2_95 * l.xy_variance)
-                .count() as f64
-                / mine.len().max(1) as f64,
-            walks_joined_5m: joined.len() as f64 / with_truth as f64,
+            inside_own_95: of_scored(inside as f64 / mine.len().max(1) as f64),
+            walks_joined_5m: of_scored(joined.len() as f64 / with_truth as f64),
         }
     };
     let mut out = vec![of("all", &|_| true)];
@@ -129,6 +129,11 @@ pub fn loop_precision(
     Some(out)
 }
 
+/// `12.3 %`, or `–` for a share that does not exist.
+pub fn percent(share: Option<f64>) -> String {
+    share.map_or("–".into(), |v| format!("{:.1} %", 100.0 * v))
+}
+
 /// A markdown table of the rows.
 pub fn table(rows: &[LoopPrecision]) -> String {
     let mut s = String::from(
@@ -136,17 +141,17 @@ pub fn table(rows: &[LoopPrecision]) -> String {
     );
     for r in rows {
         s += &format!(
-            "| {} | {} | {} | {:.1} % | {:.1} % | {:.1} % | {:.2} | {:.1} % | {:.1} % | {:.1} % |\n",
+            "| {} | {} | {} | {} | {} | {} | {} | {} | {} | {} |\n",
             r.kind,
             r.loops,
             r.scored,
-            100.0 * r.within_3m,
-            100.0 * r.within_5m,
-            100.0 * r.within_10m,
-            r.median,
-            100.0 * r.weighted_within_5m,
-            100.0 * r.inside_own_95,
-            100.0 * r.walks_joined_5m
+            percent(r.within_3m),
+            percent(r.within_5m),
+            percent(r.within_10m),
+            r.median.map_or("–".into(), |m| format!("{m:.2}")),
+            percent(r.weighted_within_5m),
+            percent(r.inside_own_95),
+            percent(r.walks_joined_5m)
         );
     }
     s
@@ -199,12 +204,19 @@ mod tests {
         let p = &loop_precision(&loops, &tracks, &refs).unwrap()[0];
         assert_eq!((p.loops, p.scored), (3, 3));
         // The first is a same-walk loop 10 m apart in truth.
-        assert!((p.within_5m - 1.0 / 3.0).abs() < 1e-12, "{p:?}");
-        assert!((p.within_10m - 2.0 / 3.0).abs() < 1e-12);
-        assert!((p.median - 10.0).abs() < 1e-12);
-        assert!((p.inside_own_95 - 1.0 / 3.0).abs() < 1e-12);
+        let near = |v: Option<f64>, want: f64| (v.unwrap() - want).abs() < 1e-12;
+        assert!(near(p.within_5m, 1.0 / 3.0), "{p:?}");
+        assert!(near(p.within_10m, 2.0 / 3.0));
+        assert!(near(p.median, 10.0));
+        assert!(near(p.inside_own_95, 1.0 / 3.0));
         // By information: 1/4 of (1 + 1/4 + 1).
-        assert!((p.weighted_within_5m - 0.25 / 2.25).abs() < 1e-12);
-        assert_eq!(p.walks_joined_5m, 1.0);
+        assert!(near(p.weighted_within_5m, 0.25 / 2.25));
+        assert_eq!(p.walks_joined_5m, Some(1.0));
+        // With none scored, no figure exists (and none is -0).
+        let none = &loop_precision(&[], &tracks, &refs).unwrap()[0];
+        assert_eq!(
+            (none.median, none.within_5m, none.weighted_within_3m),
+            (None, None, None)
+        );
     }
 }

@@ -15,8 +15,10 @@ pub use pdr::{learn_building_axes, pdr_at_waypoints, PdrEvaluation, WalkPdr};
 
 /// Summary of a set of position errors, metres.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, serde::Deserialize)]
+#[serde(into = "StatsFile", from = "StatsFile")]
 pub struct ErrorStats {
-    /// Number of errors (all figures are 0 when there are none).
+    /// Number of errors (all figures are 0 when there are none, and `null` in report.json: a median of
+    /// nothing does not exist).
     pub count: usize,
     /// Mean error, m.
     pub mean: f64,
@@ -30,6 +32,48 @@ pub struct ErrorStats {
     pub max: f64,
     /// Root mean square error, m.
     pub rmse: f64,
+}
+
+/// [`ErrorStats`] as a report holds them: the figures of no errors are `null`.
+#[derive(Serialize, serde::Deserialize)]
+struct StatsFile {
+    count: usize,
+    mean: Option<f64>,
+    std: Option<f64>,
+    median: Option<f64>,
+    p90: Option<f64>,
+    max: Option<f64>,
+    rmse: Option<f64>,
+}
+
+impl From<ErrorStats> for StatsFile {
+    fn from(e: ErrorStats) -> Self {
+        let some = |v: f64| (e.count > 0).then_some(v);
+        StatsFile {
+            count: e.count,
+            mean: some(e.mean),
+            std: some(e.std),
+            median: some(e.median),
+            p90: some(e.p90),
+            max: some(e.max),
+            rmse: some(e.rmse),
+        }
+    }
+}
+
+impl From<StatsFile> for ErrorStats {
+    fn from(f: StatsFile) -> Self {
+        let v = |v: Option<f64>| v.unwrap_or(0.0);
+        ErrorStats {
+            count: f.count,
+            mean: v(f.mean),
+            std: v(f.std),
+            median: v(f.median),
+            p90: v(f.p90),
+            max: v(f.max),
+            rmse: v(f.rmse),
+        }
+    }
 }
 
 impl ErrorStats {
@@ -112,7 +156,7 @@ pub fn ground_truth_at(gt: &[crate::dataset::GroundTruth], t: f64) -> Option<[f6
 }
 
 /// One user's figures.
-#[derive(Clone, Debug, Serialize)]
+#[derive(Clone, Debug, Serialize, serde::Deserialize)]
 pub struct UserAccuracy {
     /// The user's name.
     pub user: String,
@@ -123,7 +167,7 @@ pub struct UserAccuracy {
 }
 
 /// The estimate's errors after a similarity alignment, and the scale it took (ground truth over map).
-#[derive(Clone, Debug, Serialize)]
+#[derive(Clone, Debug, Serialize, serde::Deserialize)]
 pub struct ScaledAccuracy {
     /// The similarity transform's scale.
     pub scale: f64,
@@ -132,7 +176,7 @@ pub struct ScaledAccuracy {
 }
 
 /// Accuracy of the estimate and of the raw odometry against ground truth.
-#[derive(Clone, Debug, Serialize)]
+#[derive(Clone, Debug, Serialize, serde::Deserialize)]
 pub struct Accuracy {
     /// How the errors were measured (which samples, which alignment), in words.
     pub protocol: String,
@@ -145,17 +189,17 @@ pub struct Accuracy {
     pub odometry_oracle_translation: ErrorStats,
     /// With `motion.building_axes`: the raw odometry with the compass headings as measured (`odometry`
     /// then has them snapped to the floor's walking directions).
-    #[serde(skip_serializing_if = "Option::is_none")]
+    #[serde(default, skip_serializing_if = "Option::is_none")]
     pub odometry_measured_headings: Option<ErrorStats>,
     /// With `frames.enabled`: the raw odometry is in the frames the WiFi alignment turned it into.
-    #[serde(skip_serializing_if = "std::ops::Not::not")]
+    #[serde(default, skip_serializing_if = "std::ops::Not::not")]
     pub odometry_frames_aligned: bool,
     /// Each user's errors, for users with ground truth within their track's span.
     pub per_user: Vec<UserAccuracy>,
     /// With an alignment, a diagnostic: the estimate aligned by a similarity transform (one scale as
     /// well). A common start (or WiFi alone) cannot observe the map's common scale, which is the tracks'
     /// mean odometry scale; this shows how much of the error it is.
-    #[serde(skip_serializing_if = "Option::is_none")]
+    #[serde(default, skip_serializing_if = "Option::is_none")]
     pub estimate_scaled: Option<ScaledAccuracy>,
     /// The rigid transform applied to the estimate (estimate frame to ground truth); the identity when
     /// no alignment is made.
@@ -169,6 +213,13 @@ pub struct Accuracy {
 }
 
 impl Accuracy {
+    /// The raw dead reckoning, compass as measured (the snapped one when it was not snapped).
+    pub fn raw(&self) -> &ErrorStats {
+        self.odometry_measured_headings
+            .as_ref()
+            .unwrap_or(&self.odometry)
+    }
+
     /// The accuracy as a markdown table (the estimate, its similarity-aligned diagnostic, the raw
     /// odometry rows), then each user's line when there are at most 12.
     pub fn table(&self) -> String {

@@ -8,7 +8,7 @@ use serde::Serialize;
 /// walks overlap where at least `min_nodes` of one's nodes come within `radius` of the other's; the groups
 /// are the connected sets of overlapping walks. A placement from WiFi links walks through places they share,
 /// so the largest group bounds how many walks one frame can hold at that precision.
-#[derive(Clone, Debug, PartialEq, Serialize)]
+#[derive(Clone, Debug, PartialEq, Serialize, serde::Deserialize)]
 pub struct Overlap {
     /// A node counts as near another walk when its truth position lies within this of one of that
     /// walk's, m.

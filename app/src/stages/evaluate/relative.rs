@@ -17,7 +17,7 @@ use serde::Serialize;
 const MIN_HEADING_BASELINE: f64 = 0.5;
 
 /// The RPE over one travelled distance.
-#[derive(Clone, Debug, Serialize)]
+#[derive(Clone, Debug, Serialize, serde::Deserialize)]
 pub struct RelativeError {
     /// `D`, metres travelled along the truth.
     pub delta: f64,

@@ -12,7 +12,7 @@ use serde::Serialize;
 use std::f64::consts::FRAC_PI_2;
 
 /// Four walking directions `theta + k pi/2`.
-#[derive(Clone, Copy, Debug, PartialEq, Serialize)]
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, serde::Deserialize)]
 pub struct BuildingAxes {
     /// The first direction, rad in `(-pi/4, pi/4]`.
     pub theta: f64,
