@@ -291,6 +291,16 @@ impl PoseGraph {
         self.edges[edge].measurement = measurement;
     }
 
+    /// Keeps only the edges for which `keep(index, edge)` holds (the vertices stay): a graph without
+    /// some measurements, e.g. loops held out to test the others.
+    pub fn retain_edges(&mut self, mut keep: impl FnMut(usize, &Edge) -> bool) {
+        let mut i = 0;
+        self.edges.retain(|e| {
+            i += 1;
+            keep(i - 1, e)
+        });
+    }
+
     /// How many vertices are held fixed.
     pub fn num_fixed(&self) -> usize {
         self.vertices.iter().filter(|v| v.fixed).count()

@@ -86,3 +86,22 @@ fn chi2_by_value() {
     let expect = 2.0 * ex * ex + 3.0 * ey * ey + 4.0 * 0.01;
     assert!((g.chi2() - expect).abs() < 1e-12);
 }
+
+#[test]
+fn retained_edges_keep_their_order_and_the_vertices() {
+    let mut g = PoseGraph::new();
+    for id in 0..3 {
+        g.add_vertex(id, Pose2::new(id as f64, 0.0, 0.0)).unwrap();
+    }
+    let m = |x: f64| Pose2::new(x, 0.0, 0.0);
+    g.add_edge(Some(0), 1, m(1.0), info(), EdgeKind::Odometry)
+        .unwrap();
+    g.add_edge(Some(1), 2, m(2.0), info(), EdgeKind::Odometry)
+        .unwrap();
+    g.add_edge(Some(0), 2, m(3.0), info(), EdgeKind::Loop)
+        .unwrap();
+    g.retain_edges(|i, e| i != 1 && e.kind != EdgeKind::Prior);
+    let kept: Vec<f64> = g.edges().iter().map(|e| e.measurement.x).collect();
+    assert_eq!(kept, [1.0, 3.0]);
+    assert_eq!(g.vertices().len(), 3);
+}
