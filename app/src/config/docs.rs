@@ -39,6 +39,7 @@ pub fn field_doc(key: &str) -> Option<&'static str> {
         "chain" => of::<ChainConfig>(field),
         "frames" => of::<FramesConfig>(field),
         "localize" => of::<LocalizeConfig>(field),
+        "trust" => of::<TrustConfig>(field),
         _ => None,
     }
 }

@@ -193,3 +193,46 @@ impl Default for LocalizeConfig {
         }
     }
 }
+
+/// The trust check after the solve (beyond the paper, `crate::stages::trust`): the loops, held out a
+/// fold at a time, must be better predicted by the solve without them than by dead reckoning, or the
+/// estimate is not trusted. Defaults: on, 5 folds, a drop of 2 in held-out cost, graphs up to 20000
+/// nodes; falling back to dead reckoning is the start protocol's choice.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize, DocumentedFields)]
+#[serde(deny_unknown_fields, default)]
+pub struct TrustConfig {
+    /// After the solve, test its loops on loops it did not see (beyond the paper: on small
+    /// buildings a few consistent but wrong loops can turn the walks against each other).
+    pub enabled: bool,
+    /// Trust: the WiFi and turning loops are split into this many folds (contiguous blocks in the
+    /// graph's order), each held out of one solve.
+    pub folds: usize,
+    /// Trust: the held-out loops' cost (chi2 through the loop loss) at the solves without them must be
+    /// at least this much below their cost at dead reckoning (the solve with no loop).
+    pub min_gain: f64,
+    /// Trust: graphs with more nodes than this skip the check (it costs one solve per fold); a note
+    /// says so.
+    pub max_nodes: usize,
+    /// Trust: an estimate not trusted is replaced by dead reckoning (the solve with no loop); false
+    /// keeps it and only warns.
+    pub fallback: Option<bool>,
+}
+
+impl TrustConfig {
+    /// `fallback`, else on (as read alone; `Config::for_protocol` gives the protocol's default).
+    pub fn falls_back(&self) -> bool {
+        self.fallback.unwrap_or(true)
+    }
+}
+
+impl Default for TrustConfig {
+    fn default() -> Self {
+        TrustConfig {
+            enabled: true,
+            folds: 5,
+            min_gain: 2.0,
+            max_nodes: 20_000,
+            fallback: None,
+        }
+    }
+}

@@ -58,6 +58,8 @@ pub struct Config {
     pub frames: FramesConfig,
     /// Localisation on a radio map: `rfslam localize`, and unanchored walks of anchored runs.
     pub localize: LocalizeConfig,
+    /// The trust check of the solve against held-out loops (beyond the paper).
+    pub trust: TrustConfig,
 }
 
 impl Config {

@@ -24,6 +24,8 @@ pub enum DecidedKey {
     PairCap,
     /// `solver.loop_loss`.
     LoopLoss,
+    /// `trust.fallback`.
+    TrustFallback,
 }
 
 impl DecidedKey {
@@ -38,6 +40,7 @@ impl DecidedKey {
             DecidedKey::LoopMethod => "loops.method",
             DecidedKey::PairCap => "loops.pair_cap",
             DecidedKey::LoopLoss => "solver.loop_loss",
+            DecidedKey::TrustFallback => "trust.fallback",
         }
     }
 
@@ -178,6 +181,17 @@ pub const PROTOCOL_KEYS: &[ProtocolKey] = &[
                 rfslam_graph::robust::RobustLoss::to_string(&l)
             })
         },
+        method: false,
+    },
+    ProtocolKey {
+        key: DecidedKey::TrustFallback,
+        unset: |c| c.trust.fallback.is_none(),
+        fill: |c, p| {
+            // Anchors bound the drift, and on the shared floors the check cannot see what the loops
+            // gain (site1/F4: held-out cost 359.2 against 354.6 while the RMSE falls 4.48 -> 3.85 m).
+            c.trust.fallback.get_or_insert(!crowd(p));
+        },
+        show: |c| c.trust.falls_back().to_string(),
         method: false,
     },
 ];

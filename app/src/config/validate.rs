@@ -259,6 +259,18 @@ impl Config {
         if fr.matches == 0 || fr.min_support == 0 {
             return Err("frames.matches and frames.min_support must be at least 1".into());
         }
+        if self.trust.folds < 2 {
+            return Err(format!(
+                "trust.folds must be at least 2, got {}",
+                self.trust.folds
+            ));
+        }
+        if !(self.trust.min_gain.is_finite() && self.trust.min_gain >= 0.0) {
+            return Err(format!(
+                "trust.min_gain must be zero or positive, got {}",
+                self.trust.min_gain
+            ));
+        }
         for (k, loss) in [
             ("solver.loop_loss", self.solver.loop_loss),
             ("placement.loop_loss", Some(pl.loop_loss)),
@@ -333,6 +345,10 @@ mod tests {
             (
                 "[frames]\nmin_support = 0\n",
                 "c.toml: frames.matches and frames.min_support must be at least 1",
+            ),
+            (
+                "[trust]\nfolds = 1\n",
+                "c.toml: trust.folds must be at least 2, got 1",
             ),
             (
                 "[localize]\nkernel_sigma = 0.0\n",

@@ -22,6 +22,7 @@ mod result;
 pub mod setup;
 mod stages;
 mod summary;
+mod trust;
 mod turning;
 
 pub use optimization::{solver_options, Uncertainty};
@@ -107,6 +108,13 @@ pub fn run(ds: &Dataset, opts: &PipelineOptions) -> Result<PipelineResult> {
     })?;
     let solved = s.run(Step::Optimization, |w| optimization::solve(built, cfg, w))?;
     s.iterations(&solved.solution.summary);
+    let (solved, trust) = match cfg.trust.enabled {
+        true => {
+            let (solved, report) = s.run(Step::Trust, |w| trust::check(solved, cfg, w))?;
+            (solved, Some(report))
+        }
+        false => (solved, None),
+    };
     let poses = optimization::per_track(&walks.tracks, &solved);
     let refit = s.run_if(cfg.refit.is_enabled(), Step::Refit, |_| {
         refit::refit(&walks.tracks, &poses, &fps.raw, &chain, &solved, cfg)
@@ -140,6 +148,7 @@ pub fn run(ds: &Dataset, opts: &PipelineOptions) -> Result<PipelineResult> {
         joins: Joins::of(frames, placed, chain),
         loops,
         solve: solved,
+        trust,
         estimate,
         localized: localized.unwrap_or_default(),
         evaluation,

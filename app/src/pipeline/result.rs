@@ -31,6 +31,9 @@ pub struct PipelineResult {
     pub loops: Loops,
     /// The graph and its solution.
     pub solve: Solve,
+    /// With `trust.enabled`: whether the solve predicts its held-out loops better than dead reckoning,
+    /// and whether the estimate fell back to dead reckoning.
+    pub trust: Option<crate::stages::trust::TrustReport>,
     /// The estimated poses.
     pub estimate: Estimate,
     /// Anchored starts: the walks with no waypoint, placed on the anchored walks' map after the solve

@@ -60,6 +60,8 @@ stage_table! {
     Graph => graph, None;
     /// Solving the graph, s.
     Optimization => optimization, Some("optimization");
+    /// Testing the solve on held-out loops (`trust.enabled`), s.
+    Trust => trust, Some("trust check");
     /// The walk refit after the solve (`refit.enabled`), s.
     Refit => refit, Some("walk refit");
     /// Placing the walks with no waypoint on the anchored walks' map (`start.unanchored`), s.

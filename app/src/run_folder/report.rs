@@ -90,6 +90,9 @@ pub struct RunReport {
     pub times: crate::pipeline::StageTimes,
     /// The solver's summary: why it stopped, chi2, iterations, times.
     pub solver: SolveSummary,
+    /// With `trust.enabled`: whether the solve predicts its loops, held out a fold at a time, better than
+    /// dead reckoning does; `fell_back`: the positions written are dead reckoning.
+    pub trust: Option<crate::stages::trust::TrustReport>,
     /// With `solver.estimate_variances`: each round's variance components and the total factors.
     pub variances: Option<rfslam_graph::optimizers::VarianceReport>,
     /// With `motion.estimate_scale`: each track's odometry scale.
@@ -144,6 +147,7 @@ impl RunReport {
             counts: r.counts.clone(),
             times: r.times.clone(),
             solver: r.solve.solution.summary.clone(),
+            trust: r.trust.clone(),
             variances: r.solve.variances.clone(),
             odometry_scales: r.solve.scales.as_ref().map(|s| OdometryScales {
                 rounds: s.rounds,

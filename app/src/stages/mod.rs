@@ -8,6 +8,7 @@
 //! - [`loops`]: the loop candidates (the paper's theta_s gate, or the consensus for anchored walks);
 //! - [`turning`]: turning detection and ICP matching;
 //! - [`graph`]: the SE(2) pose graph of odometry, loops, anchors and links;
+//! - [`trust`]: after the solve, whether it predicts loops it did not see better than dead reckoning does;
 //! - [`refit`]: each walk moved whole to where its fingerprints agree (beyond the paper), on the
 //!   kernel fit it shares with [`chain`] and [`localize`] ([`walkfit`]);
 //! - [`localize`]: a walk placed on a radio map;
@@ -23,5 +24,6 @@ pub mod model;
 pub mod motion;
 pub mod placement;
 pub mod refit;
+pub mod trust;
 pub mod turning;
 pub mod walkfit;

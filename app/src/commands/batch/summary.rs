@@ -123,7 +123,7 @@ fn figure(v: Option<f64>) -> String {
 /// The summary as a markdown table.
 pub fn markdown(rows: &[Row]) -> String {
     let mut s = String::from(
-        "| dataset | status | walks | nodes | loops (fingerprint / turning) | chain links | walks localised | walks placed | C-SLAM-RF median / RMSE (m) | raw PDR median / RMSE (m) | per-walk oracle median / RMSE (m) | RMSE below raw | loops within 3 / 5 / 10 m (%) | loops inside own 95 % ellipse (%) | seconds |\n|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|\n",
+        "| dataset | status | walks | nodes | loops (fingerprint / turning) | chain links | walks localised | walks placed | C-SLAM-RF median / RMSE (m) | raw PDR median / RMSE (m) | per-walk oracle median / RMSE (m) | RMSE below raw | loops within 3 / 5 / 10 m (%) | loops inside own 95 % ellipse (%) | trust (held-out cost gain) | seconds |\n|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|\n",
     );
     for r in rows {
         match &r.status {
@@ -163,6 +163,15 @@ pub fn markdown(rows: &[Row]) -> String {
                         p.offsets.len()
                     )
                 });
+                let trust = f.trust.as_ref().map_or(String::new(), |t| {
+                    let gain = t.gain().map_or(String::new(), |g| format!(" ({g:+.1})"));
+                    match (t.trusted, t.fell_back) {
+                        (None, _) => "not checked".into(),
+                        (Some(true), _) => format!("yes{gain}"),
+                        (Some(false), true) => format!("no: dead reckoning{gain}"),
+                        (Some(false), false) => format!("no{gain}"),
+                    }
+                });
                 let warned = match f.warnings.len() {
                     0 => String::new(),
                     1 => " (1 warning)".into(),
@@ -170,7 +179,7 @@ pub fn markdown(rows: &[Row]) -> String {
                 };
                 let _ = writeln!(
                     s,
-                    "| {} | ok{warned} | {} | {} | {} / {} | {} | {} | {placed} | {est} | {raw} | {oracle} | {gain} | {lp} | {inside} | {:.2} |",
+                    "| {} | ok{warned} | {} | {} | {} / {} | {} | {} | {placed} | {est} | {raw} | {oracle} | {gain} | {lp} | {inside} | {trust} | {:.2} |",
                     r.name, c.users, c.nodes, c.fingerprint_loops, c.turning_loops, c.chain_links,
                     c.localized_walks, f.times.total
                 );
@@ -181,7 +190,7 @@ pub fn markdown(rows: &[Row]) -> String {
                     "| {} | failed: {} |{}",
                     r.name,
                     f.error.replace('|', "\\|"),
-                    " |".repeat(13)
+                    " |".repeat(14)
                 );
             }
             Status::Missing => {
@@ -189,7 +198,7 @@ pub fn markdown(rows: &[Row]) -> String {
                     s,
                     "| {} | missing (not run, in flight or killed) |{}",
                     r.name,
-                    " |".repeat(13)
+                    " |".repeat(14)
                 );
             }
         }
@@ -243,7 +252,7 @@ pub fn plot(rows: &[Row]) -> String {
 }
 
 /// The summary CSV's columns.
-pub const CSV_HEADER: [&str; 35] = [
+pub const CSV_HEADER: [&str; 38] = [
     "dataset",
     "input",
     "status",
@@ -268,6 +277,9 @@ pub const CSV_HEADER: [&str; 35] = [
     "loops_within_10m",
     "loops_median_m",
     "loops_inside_own_95",
+    "trusted",
+    "trust_gain",
+    "fell_back",
     "seconds",
     "warnings",
     "version",
@@ -340,6 +352,14 @@ pub fn csv(rows: &[Row]) -> String {
                     ]),
                     None => rec.extend(std::iter::repeat_n(String::new(), 6)),
                 }
+                let trust = f.trust.as_ref();
+                rec.extend([
+                    trust
+                        .and_then(|t| t.trusted)
+                        .map_or(String::new(), |t| t.to_string()),
+                    figure(trust.and_then(|t| t.gain())),
+                    trust.map_or(String::new(), |t| t.fell_back.to_string()),
+                ]);
                 rec.extend([f.times.total.to_string(), f.warnings.len().to_string()]);
                 rec.extend(provenance_fields(&f.provenance));
             }
