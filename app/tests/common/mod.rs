@@ -2,6 +2,7 @@
 #![allow(dead_code)]
 
 pub mod pipeline;
+pub mod slurm;
 use std::path::{Path, PathBuf};
 
 /// The workspace root (the checkout), above this package's folder.
