@@ -12,7 +12,7 @@ use std::path::Path;
 pub const VERTICES_HEADER: [&str; 4] = ["vertex", "user", "node", "t"];
 
 /// `graph.g2o` (solved, its gauge fixed), `graph_initial.g2o` (the initial guess the solve started
-/// from, every edge), `graph_edges.csv` and `graph_vertices.csv`.
+/// from, every edge), `graph_edges.csv` (with each edge's final weight) and `graph_vertices.csv`.
 pub(super) fn write_graphs(r: &PipelineResult, dir: &Path) -> Result<()> {
     let mut solved = r.solve.graph.clone();
     solved.set_poses(&r.solve.solution.poses);
@@ -22,9 +22,11 @@ pub(super) fn write_graphs(r: &PipelineResult, dir: &Path) -> Result<()> {
     rfslam_graph::io::write_g2o(&solved, &dir.join("graph.g2o"))?;
     rfslam_graph::io::write_g2o(&r.solve.graph, &dir.join("graph_initial.g2o"))?;
     let policy = crate::pipeline::solver_options(&r.setup.config).robust;
-    rfslam_graph::io::edges::write_edges_csv(
+    // With a robust loss, each edge's final weight too (below 0.1: the solve rejected it).
+    rfslam_graph::io::edges::write_weighted_edges_csv(
         &r.solve.graph,
         &policy,
+        &r.solve.solution.summary.edge_weights,
         &dir.join("graph_edges.csv"),
     )?;
     let path = dir.join("graph_vertices.csv");

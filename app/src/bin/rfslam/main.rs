@@ -87,12 +87,12 @@ struct SolverArgs {
     /// no Gauss-Newton). The default differs from Ceres's so that a plain solve converges on every
     /// standard graph.
     #[arg(long, default_value = SolverOptions::default().minimizer.name())]
-    minimizer: String,
+    minimizer: Minimizer,
     /// Initial guess: auto (LAGO, unless an edge has a robust loss or the graph's own poses have a lower
     /// chi2), lago (headings then positions by two linear solves, Carlone et al.), odometry (the file's
     /// own poses, as Ceres starts). Shared by both backends.
     #[arg(long, default_value = SolverOptions::default().init.name())]
-    init: String,
+    init: InitialGuess,
     /// Maximum iterations (Ceres's default is 50; from LAGO's start few are needed).
     #[arg(long, default_value_t = SolverOptions::default().max_iterations)]
     max_iterations: usize,
@@ -100,12 +100,12 @@ struct SolverArgs {
     #[arg(long, default_value_t = 1)]
     threads: usize,
     /// Linear solver: sparse_normal_cholesky, dense_normal_cholesky (both backends); dense_qr, cgnr (ceres).
-    #[arg(long, default_value = "sparse_normal_cholesky")]
-    linear_solver: String,
+    #[arg(long, default_value = SolverOptions::default().linear_solver.name())]
+    linear_solver: LinearSolver,
     /// Fill-reducing ordering of the sparse Cholesky: auto (nested_dissection when its factor has under
     /// 0.6 of amd's nonzeros), amd, nested_dissection (METIS).
-    #[arg(long, default_value = "auto")]
-    ordering: String,
+    #[arg(long, default_value = SolverOptions::default().ordering.name())]
+    ordering: FillOrdering,
     /// Relative cost-change tolerance.
     #[arg(long, default_value_t = 1e-6)]
     function_tolerance: f64,
@@ -115,9 +115,12 @@ struct SolverArgs {
     /// Relative step-size tolerance.
     #[arg(long, default_value_t = 1e-8)]
     parameter_tolerance: f64,
-    /// Robust loss, repeatable: `huber:1.0`, `cauchy:2` or `none` on every loop edge; `KIND=LOSS` for
-    /// every edge of a kind (odometry, loop, prior); `GROUP=LOSS` for one edge group (as named in an
-    /// --edges sidecar, e.g. fingerprint_loop). A group's own loss wins over its kind's.
+    /// Robust loss, repeatable: `huber:1.0`, `cauchy:2`, `dcs:1` (dynamic covariance scaling),
+    /// `gnc:tls[:C2]` or `gnc:gm[:C2]` (graduated non-convexity, truncated least squares or
+    /// Geman-McClure) or `none` on every loop edge; `KIND=LOSS` for every edge of a kind (odometry,
+    /// loop, prior); `GROUP=LOSS` for one edge group (as named in an --edges sidecar, e.g.
+    /// fingerprint_loop). A group's own loss wins over its kind's. For wrong loops use `loop=dcs:1` or
+    /// `loop=gnc:tls` (docs/SOLVER.md); `rfslam solve --edges-out FILE` writes each edge's final weight.
     #[arg(long)]
     robust: Vec<String>,
 }
@@ -130,33 +133,16 @@ impl SolverArgs {
                 .apply_arg(r)
                 .map_err(|e| Error::Options(format!("--robust {r}: {e}")))?;
         }
-        let linear_solver = LinearSolver::from_name(&self.linear_solver).ok_or_else(|| {
-            Error::Options(format!("unknown --linear-solver {:?}", self.linear_solver))
-        })?;
-        let ordering = FillOrdering::from_name(&self.ordering)
-            .ok_or_else(|| Error::Options(format!("unknown --ordering {:?}", self.ordering)))?;
-        let minimizer = Minimizer::from_name(&self.minimizer).ok_or_else(|| {
-            Error::Options(format!(
-                "unknown --minimizer {:?} (lm, dogleg or gn)",
-                self.minimizer
-            ))
-        })?;
-        let init = InitialGuess::from_name(&self.init).ok_or_else(|| {
-            Error::Options(format!(
-                "unknown --init {:?} (auto, lago or odometry)",
-                self.init
-            ))
-        })?;
         let o = SolverOptions {
             max_iterations: self.max_iterations,
-            minimizer,
-            init,
-            ordering,
+            minimizer: self.minimizer,
+            init: self.init,
+            ordering: self.ordering,
             threads: self.threads,
             function_tolerance: self.function_tolerance,
             gradient_tolerance: self.gradient_tolerance,
             parameter_tolerance: self.parameter_tolerance,
-            linear_solver,
+            linear_solver: self.linear_solver,
             robust,
             ..SolverOptions::default()
         };
