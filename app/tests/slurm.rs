@@ -32,17 +32,7 @@ fn an_array_job_of_shards_gives_what_one_batch_gives() {
 
     let out = dir.join("out");
     let rfslam = common::rfslam_bin();
-    let script = dir.join("shard.sh");
-    std::fs::write(
-        &script,
-        format!(
-            "#!/bin/sh\nexec {} batch --list {} --shard auto --out {} --resume --backend rust\n",
-            rfslam.display(),
-            list_file.display(),
-            out.display()
-        ),
-    )
-    .unwrap();
+    let script = slurm::shard_script(&dir, &list_file, &out);
     let d = dir.display();
     let array = cluster.run(
         "/usr/bin/sbatch",

@@ -127,17 +127,7 @@ fn a_hundred_small_and_degenerate_buildings_end_once_each_through_a_cancelled_an
 
     let out = dir.join("out");
     let rfslam = common::rfslam_bin();
-    let script = dir.join("shard.sh");
-    std::fs::write(
-        &script,
-        format!(
-            "#!/bin/sh\nexec {} batch --list {} --shard auto --out {} --resume --backend rust\n",
-            rfslam.display(),
-            list_file.display(),
-            out.display()
-        ),
-    )
-    .unwrap();
+    let script = slurm::shard_script(&dir, &list_file, &out);
     let d = dir.display();
     let submit = |round: usize| {
         let id = cluster.run(

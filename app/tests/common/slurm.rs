@@ -208,6 +208,23 @@ pub fn summary_without_times(out: &Path) -> Vec<Vec<String>> {
     rows
 }
 
+/// `DIR/shard.sh`, docs/BATCH.md's array task: `rfslam batch --list LIST --shard auto --out OUT
+/// --resume` (the Rust backend).
+pub fn shard_script(dir: &Path, list: &Path, out: &Path) -> PathBuf {
+    let script = dir.join("shard.sh");
+    std::fs::write(
+        &script,
+        format!(
+            "#!/bin/sh\nexec {} batch --list {} --shard auto --out {} --resume --backend rust\n",
+            super::rfslam_bin().display(),
+            list.display(),
+            out.display()
+        ),
+    )
+    .unwrap();
+    script
+}
+
 /// Skips (saying so) when Slurm cannot start here, unless `RFSLAM_REQUIRE_SLURM` is set (CI sets it):
 /// then it is a failure.
 pub fn or_skip(test: &str) -> bool {
