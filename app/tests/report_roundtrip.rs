@@ -69,13 +69,14 @@ fn every_report_of_a_degenerate_run_reads_back_as_written() {
             StartProtocol::Common,
             StartProtocol::Anchored,
             StartProtocol::Unknown,
+            StartProtocol::Seeded,
         ] {
             for seed in [3, 31] {
                 let what = format!("{case:?} {protocol:?} seed {seed}");
                 let ds = dataset(case, seed);
                 let r = match run(&ds, &options(case, protocol)) {
                     Ok(r) => r,
-                    // Anchored starts need waypoints: a clear error, not a report.
+                    // Anchored and seeded starts need waypoints: a clear error, not a report.
                     Err(e) if matches!(case, Case::NoGroundTruth) => {
                         assert!(e.to_string().contains("waypoint"), "{what}: {e}");
                         continue;
@@ -112,8 +113,8 @@ fn every_report_of_a_degenerate_run_reads_back_as_written() {
     deaf.users.iter_mut().for_each(|u| u.scans.clear());
     let e = run(&deaf, &options(Case::AsGenerated, StartProtocol::Common)).err();
     assert!(format!("{e:?}").contains("WiFi"), "{e:?}");
-    // Every case but the anchored run without ground truth (2 seeds) gave a report.
-    assert_eq!(read, 5 * 3 * 2 - 2);
+    // Every case but the anchored and seeded runs without ground truth (2 seeds each) gave a report.
+    assert_eq!(read, 5 * 4 * 2 - 4);
     // And `rfslam summarize` reads them all back, as a batch on Slurm does.
     let rows = rfslam::commands::batch::collect(&root, None).unwrap();
     assert_eq!(rows.len(), read);

@@ -112,6 +112,21 @@ pub const MODE_KEYS: &[ModeKeys] = &[
         decided_by: Decider::Protocol,
     },
     ModeKeys {
+        keys: &[
+            "start.seed_walks",
+            "start.seed_fraction",
+            "start.seed_draw",
+            "start.grow_margin",
+            "start.grow_matched",
+            "start.grow_rounds",
+            "start.placed_xy_variance",
+        ],
+        except: &[],
+        in_use: |_, r| r.start.protocol == StartProtocol::Seeded,
+        instead: protocol,
+        decided_by: Decider::Protocol,
+    },
+    ModeKeys {
         keys: &["start.anchor_heading_variance"],
         except: &[],
         in_use: |_, r| {

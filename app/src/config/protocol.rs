@@ -72,7 +72,7 @@ pub struct ProtocolKey {
 pub const ANCHORED_RSS_THRESHOLD: f64 = -80.0;
 
 fn crowd(p: StartProtocol) -> bool {
-    p == StartProtocol::Anchored
+    matches!(p, StartProtocol::Anchored | StartProtocol::Seeded)
 }
 
 /// Every protocol-decided key, in the order runs list them.

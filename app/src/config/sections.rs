@@ -213,6 +213,10 @@ pub enum StartProtocol {
     /// No ground truth at all: walks are placed relative to each other from WiFi (`[placement]`), those
     /// that cannot be linked are reported as unplaced.
     Unknown,
+    /// A few walks anchored at their first waypoint (`start.seed_walks`, or a `start.seed_fraction`
+    /// of them drawn), the others localised on the map as it grows, the most confident first, each
+    /// joining the map anchored where it was placed (beyond the paper).
+    Seeded,
 }
 
 /// Placing walks with unknown starts (`start.protocol = "unknown"`).
@@ -283,7 +287,8 @@ pub struct StartConfig {
     /// when at least half the walks have a waypoint (the others are localised on their map, see
     /// start.unanchored), else unknown), common (the paper: all users start at one place, first
     /// nodes linked), anchored (each track's first node gets a prior at its first ground-truth
-    /// waypoint) or unknown (no ground truth: walks placed from WiFi, see [placement]).
+    /// waypoint), unknown (no ground truth: walks placed from WiFi, see [placement]) or seeded (a
+    /// few walks anchored, the others placed onto the map as it grows, see start.seed_fraction).
     pub protocol: StartProtocol,
     /// Anchored starts: what becomes of a walk with no ground-truth waypoint: localize (placed on
     /// the anchored walks' radio map after their solve, as `rfslam localize` places a walk; written
@@ -300,6 +305,27 @@ pub struct StartConfig {
     /// the others the loops do not observe (they all lie in one place) is held there by its track
     /// link, instead of by the loops' zero headings, which only say their heading is unknown.
     pub link_heading_variance: f64,
+    /// Seeded starts: the walks anchored at their first waypoint, by name; empty: a
+    /// start.seed_fraction of the walks with a waypoint, drawn.
+    pub seed_walks: Vec<String>,
+    /// Seeded starts: the share of the walks with a waypoint that are anchored when start.seed_walks
+    /// is empty (at least one), drawn reproducibly with start.seed_draw.
+    pub seed_fraction: f64,
+    /// Seeded starts: the seed of that draw.
+    pub seed_draw: u64,
+    /// Seeded starts: a walk joins the map when its localisation's margin (the log-likelihood over
+    /// the best fit 6 m or more away) is at least this; each round adds the most confident, at most
+    /// as many as the map holds.
+    pub grow_margin: f64,
+    /// Seeded starts: and when at least this share of its nodes matched the map near where it was
+    /// placed (a walk mostly off the map so far fits it anywhere).
+    pub grow_matched: f64,
+    /// Seeded starts: rounds of placing and solving at most; the walks still unplaced are localised
+    /// on the last map and reported as unplaced.
+    pub grow_rounds: usize,
+    /// Seeded starts: position variance of the anchor of a walk placed onto the map, m^2 (its
+    /// placement's error, about 3 m at the median on ILC's floors).
+    pub placed_xy_variance: f64,
 }
 
 impl Default for StartConfig {
@@ -310,6 +336,13 @@ impl Default for StartConfig {
             anchor_xy_variance: 1.0,
             anchor_heading_variance: 0.04,
             link_heading_variance: 0.08,
+            seed_walks: Vec::new(),
+            seed_fraction: 0.1,
+            seed_draw: 1,
+            grow_margin: 5.0,
+            grow_matched: 0.95,
+            grow_rounds: 8,
+            placed_xy_variance: 9.0,
         }
     }
 }
@@ -318,7 +351,7 @@ rfslam_graph::names!(RssWeighting, "RSS weighting" { Raw => "raw", Offset => "of
 crate::value_enum!(RssWeighting);
 rfslam_graph::names!(ModelWindow, "model window" { Fixed => "fixed", Centered => "centered" });
 crate::value_enum!(ModelWindow);
-rfslam_graph::names!(StartProtocol, "start protocol" { Auto => "auto", Common => "common", Anchored => "anchored", Unknown => "unknown" });
+rfslam_graph::names!(StartProtocol, "start protocol" { Auto => "auto", Common => "common", Anchored => "anchored", Unknown => "unknown", Seeded => "seeded" });
 crate::value_enum!(StartProtocol);
 rfslam_graph::names!(Unanchored, "unanchored policy" { Localize => "localize", LeaveOut => "leave_out" });
 crate::value_enum!(Unanchored);

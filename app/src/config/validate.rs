@@ -259,6 +259,31 @@ impl Config {
         if fr.matches == 0 || fr.min_support == 0 {
             return Err("frames.matches and frames.min_support must be at least 1".into());
         }
+        let st = &self.start;
+        if !(st.seed_fraction > 0.0 && st.seed_fraction <= 1.0) {
+            return Err(format!(
+                "start.seed_fraction must be in (0, 1], got {}",
+                st.seed_fraction
+            ));
+        }
+        if !(0.0..=1.0).contains(&st.grow_matched) {
+            return Err(format!(
+                "start.grow_matched must be in [0, 1], got {}",
+                st.grow_matched
+            ));
+        }
+        if !(st.placed_xy_variance.is_finite() && st.placed_xy_variance > 0.0) {
+            return Err(format!(
+                "start.placed_xy_variance must be positive, got {}",
+                st.placed_xy_variance
+            ));
+        }
+        if !st.grow_margin.is_finite() {
+            return Err(format!(
+                "start.grow_margin must be finite, got {}",
+                st.grow_margin
+            ));
+        }
         if self.trust.folds < 2 {
             return Err(format!(
                 "trust.folds must be at least 2, got {}",
@@ -345,6 +370,10 @@ mod tests {
             (
                 "[frames]\nmin_support = 0\n",
                 "c.toml: frames.matches and frames.min_support must be at least 1",
+            ),
+            (
+                "[start]\nseed_fraction = 0.0\n",
+                "c.toml: start.seed_fraction must be in (0, 1], got 0",
             ),
             (
                 "[trust]\nfolds = 1\n",

@@ -19,6 +19,7 @@ pub mod progress;
 pub mod provenance;
 mod refit;
 mod result;
+pub mod seeded;
 pub mod setup;
 mod stages;
 mod summary;
@@ -51,10 +52,23 @@ pub struct PipelineOptions {
     /// already: a batch's resume check does, and hashing a large input again takes seconds. Used only
     /// for the dataset read from that path.
     pub input_fingerprint: Option<(std::path::PathBuf, String)>,
+    /// Seeded starts: the dataset's users anchored where an earlier round placed them, each with its
+    /// anchor's position variance, m^2 (the seeded protocol sets it).
+    pub placed_walks: Vec<(usize, f64)>,
 }
 
 /// Runs the pipeline on a dataset.
 pub fn run(ds: &Dataset, opts: &PipelineOptions) -> Result<PipelineResult> {
+    if setup::resolve(opts.config.start.protocol, ds).0 == StartProtocol::Seeded {
+        return seeded::run(ds, opts);
+    }
+    run_on(ds, ds, opts)
+}
+
+/// Runs the pipeline on `view`, scored against `truth`'s ground truth: the same walks, `view` holding
+/// only the waypoints the run may use (the seeded protocol's anchors).
+fn run_on(view: &Dataset, truth: &Dataset, opts: &PipelineOptions) -> Result<PipelineResult> {
+    let ds = view;
     let started_at = std::time::SystemTime::now();
     let setup = setup::setup(&opts.config, ds)?;
     let cfg = &setup.config;
@@ -82,7 +96,7 @@ pub fn run(ds: &Dataset, opts: &PipelineOptions) -> Result<PipelineResult> {
         (walks, None)
     };
     // Before the placement leaves any walk out.
-    let overlap = evaluation::overlap(ds, &walks, cfg);
+    let overlap = evaluation::overlap(truth, &walks, cfg);
     let (mut walks, fps, placed) = if cfg.start.protocol == StartProtocol::Unknown {
         let (walks, fps, p) = s.run(Step::Placement, |w| {
             placement::place(ds, walks, fps, cfg, w)
@@ -98,10 +112,14 @@ pub fn run(ds: &Dataset, opts: &PipelineOptions) -> Result<PipelineResult> {
     let loops = s.run(Step::TurningMatching, |w| {
         turning::turning_loops(&candidates, &walks.tracks, &model, cfg, w)
     });
+    let placed_anchors: Vec<(usize, f64)> = (walks.user_of_track.iter().enumerate())
+        .filter_map(|(t, u)| Some((t, opts.placed_walks.iter().find(|p| p.0 == *u)?.1)))
+        .collect();
     let walk_joins = WalkJoins {
         loops: &loops.edges,
         placed_pairs: placed.as_ref().map_or(&[], |p| p.pairs.as_slice()),
         chain: &chain,
+        placed_anchors: &placed_anchors,
     };
     let built = s.run(Step::Graph, |w| {
         graph::build(ds, &walks, &fps.raw, walk_joins, &model, cfg, w)
@@ -125,7 +143,15 @@ pub fn run(ds: &Dataset, opts: &PipelineOptions) -> Result<PipelineResult> {
         localization::localize_walks(ds, &walks, &estimate, unanchored, &unanchored_links, cfg, w)
     });
     let evaluation = s.run(Step::Evaluation, |_| {
-        evaluation::evaluate(ds, &walks, &loops, &estimate, frames.as_ref(), overlap, cfg)
+        evaluation::evaluate(
+            truth,
+            &walks,
+            &loops,
+            &estimate,
+            frames.as_ref(),
+            overlap,
+            cfg,
+        )
     });
 
     let (times, notes, warnings) = s.finish(&opts.config);
@@ -149,6 +175,7 @@ pub fn run(ds: &Dataset, opts: &PipelineOptions) -> Result<PipelineResult> {
         loops,
         solve: solved,
         trust,
+        seeded: None,
         estimate,
         localized: localized.unwrap_or_default(),
         evaluation,

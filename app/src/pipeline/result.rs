@@ -34,6 +34,8 @@ pub struct PipelineResult {
     /// With `trust.enabled`: whether the solve predicts its held-out loops better than dead reckoning,
     /// and whether the estimate fell back to dead reckoning.
     pub trust: Option<crate::stages::trust::TrustReport>,
+    /// Seeded starts: the seeds, the walks placed onto the map round by round and those not placed.
+    pub seeded: Option<super::seeded::SeededReport>,
     /// The estimated poses.
     pub estimate: Estimate,
     /// Anchored starts: the walks with no waypoint, placed on the anchored walks' map after the solve

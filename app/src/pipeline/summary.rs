@@ -55,6 +55,21 @@ impl PipelineResult {
                 p.links.len()
             ));
         }
+        if let Some(s) = &r.seeded {
+            let errors = s.placed_errors.map_or(String::new(), |e| {
+                format!(
+                    "; placed walks {:.2} m median, {:.2} m p90 from the truth",
+                    e.median, e.p90
+                )
+            });
+            out.push(format!(
+                "seeded starts: {} seeds; {} walks placed onto the map in {} rounds, {} not placed{errors}",
+                s.seeds.len(),
+                s.placed.len(),
+                s.rounds,
+                s.unplaced.len()
+            ));
+        }
         if let Some(o) = &r.evaluation.overlap {
             out.push(format!(
                 "overlap (ground truth, evaluation only): walks within {} m of each other at {}+ nodes form {} groups; the largest holds {} of {} walks, the most one frame can link at that precision",

@@ -120,6 +120,9 @@ pub struct RunReport {
     /// Unknown starts: the pair offsets and walk translations found from WiFi (track indices count the
     /// usable users in dataset order), and the walks left unplaced.
     pub placement: Option<crate::stages::placement::Placement>,
+    /// Seeded starts: the seeds, the walks placed onto the map round by round (with their margins), the
+    /// walks not placed with the reason, and the placed walks' errors.
+    pub seeded: Option<crate::pipeline::seeded::SeededReport>,
     /// Unknown starts: the walks left unplaced, by name.
     pub unplaced: Vec<String>,
     /// Anchored starts: the walks with no waypoint, localised on the anchored walks' map after the solve
@@ -191,6 +194,7 @@ impl RunReport {
             notes: r.notes.clone(),
             placement: r.joins.placement.clone(),
             overlap: r.evaluation.overlap.clone(),
+            seeded: r.seeded.clone(),
             unplaced: r.joins.unplaced.clone(),
             localized: (r.localized.iter())
                 .map(|w| LocalizedReport {
@@ -238,6 +242,10 @@ pub(crate) fn frame_of(protocol: StartProtocol) -> &'static str {
         StartProtocol::Anchored => {
             "the floor's frame, metres (as the ground truth): each walk's first node is anchored at its \
              first waypoint"
+        }
+        StartProtocol::Seeded => {
+            "the floor's frame, metres (as the ground truth): the seed walks are anchored at their \
+             first waypoints, the others where the growing map placed them"
         }
         StartProtocol::Unknown => {
             "graph frame: the placement's, fixed to one placed walk at its own odometry (no ground truth \

@@ -39,6 +39,9 @@ pub struct WalkJoins<'a> {
     pub placed_pairs: &'a [(usize, usize)],
     /// The chain links (anchored starts; empty otherwise).
     pub chain: &'a [ChainLink],
+    /// Seeded starts: the tracks anchored where an earlier round placed them, each with its anchor's
+    /// position variance (m^2), as loose as that placement.
+    pub placed_anchors: &'a [(usize, f64)],
 }
 
 /// Loop-edge information: the position variance given, the heading nearly unknown.
@@ -63,6 +66,7 @@ pub fn build_graph(
         loops,
         placed_pairs,
         chain,
+        placed_anchors,
     } = joins;
     let mut g = PoseGraph::new();
     let mut first = Vec::with_capacity(tracks.len());
@@ -111,15 +115,15 @@ pub fn build_graph(
     let mut heading_ties = Vec::new();
     if cfg.start.protocol == StartProtocol::Anchored {
         let s = &cfg.start;
-        let info = Information::from_variances([
-            s.anchor_xy_variance,
-            s.anchor_xy_variance,
-            s.anchor_heading_variance,
-        ])
-        .map_err(|e| Error::Invalid(format!("anchor prior: {e}")))?;
+        let prior = |xy: f64| {
+            Information::from_variances([xy, xy, s.anchor_heading_variance])
+                .map_err(|e| Error::Invalid(format!("anchor prior: {e}")))
+        };
         // `user_track` moved each track onto its anchor: the prior holds its first node there.
         for (t, tr) in tracks.iter().enumerate() {
             if !logs[t].ground_truth.is_empty() {
+                let placed = placed_anchors.iter().find(|(p, _)| *p == t);
+                let info = prior(placed.map_or(s.anchor_xy_variance, |p| p.1))?;
                 EdgeGroup::Prior
                     .add(&mut g, None, vid(t, 0), tr.nodes[0].pose, info)
                     .map_err(|e| Error::Invalid(format!("anchor prior: {e}")))?;

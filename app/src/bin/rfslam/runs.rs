@@ -274,6 +274,7 @@ pub(super) fn run_pipeline(a: RunArgs) -> Result<()> {
         model,
         progress: rfslam::pipeline::progress::Progress::for_stderr(&ds.name, a.verbose),
         input_fingerprint: None,
+        ..Default::default()
     };
     let r = rfslam::pipeline::run(&ds, &opts)?;
     for w in &r.warnings {

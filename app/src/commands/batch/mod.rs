@@ -120,6 +120,7 @@ fn run_one(
         model: opts.model.clone(),
         progress,
         input_fingerprint: planned.map(|p| (entry.input.clone(), p.input_fingerprint.clone())),
+        ..Default::default()
     };
     let r = pipeline::run(&ds, &popts)?;
     crate::run_folder::write_run_into(&r, &ds, dir, &opts.write)?;

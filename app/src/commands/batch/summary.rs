@@ -115,6 +115,16 @@ fn pct(v: Option<f64>) -> String {
     v.map_or(String::new(), |v| format!("{:.1}", 100.0 * v))
 }
 
+/// The walks placed and those there were to place: unknown starts' placement, or the seeded
+/// protocol's walks other than the seeds.
+fn placed_of(f: &RunReport) -> Option<(usize, usize)> {
+    if let Some(s) = &f.seeded {
+        return Some((s.placed.len(), s.placed.len() + s.unplaced.len()));
+    }
+    let p = f.placement.as_ref()?;
+    Some((p.offsets.iter().flatten().count(), p.offsets.len()))
+}
+
 /// A figure as the CSV writes it; empty where it does not exist.
 fn figure(v: Option<f64>) -> String {
     v.map_or(String::new(), |v| v.to_string())
@@ -156,13 +166,7 @@ pub fn markdown(rows: &[Row]) -> String {
                     _ => (String::new(), String::new()),
                 };
                 let c = &f.counts;
-                let placed = f.placement.as_ref().map_or(String::new(), |p| {
-                    format!(
-                        "{} of {}",
-                        p.offsets.iter().flatten().count(),
-                        p.offsets.len()
-                    )
-                });
+                let placed = placed_of(f).map_or(String::new(), |(k, n)| format!("{k} of {n}"));
                 let trust = f.trust.as_ref().map_or(String::new(), |t| {
                     let gain = t.gain().map_or(String::new(), |g| format!(" ({g:+.1})"));
                     match (t.trusted, t.fell_back) {
@@ -326,11 +330,8 @@ pub fn csv(rows: &[Row]) -> String {
                     ]
                     .map(|v| v.to_string()),
                 );
-                match &f.placement {
-                    Some(p) => rec.extend([
-                        p.offsets.iter().flatten().count().to_string(),
-                        p.offsets.len().to_string(),
-                    ]),
+                match placed_of(f) {
+                    Some((k, n)) => rec.extend([k.to_string(), n.to_string()]),
                     None => rec.extend([String::new(), String::new()]),
                 }
                 match &f.accuracy {

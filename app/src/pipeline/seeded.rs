@@ -1,0 +1,240 @@
+//! Seeded starts (beyond the paper): a few walks anchored at their first waypoint, the crowd placed onto
+//! their map as it grows. Each round runs the anchored pipeline on what is anchored so far, localises
+//! every other walk on its map (as `rfslam localize` does) and anchors the most confident where they
+//! were placed, at most doubling the map; the next round solves them all together.
+use super::{run_on, PipelineOptions, PipelineResult};
+use crate::config::{StartConfig, StartProtocol, Unanchored};
+use crate::dataset::{Dataset, GroundTruth};
+use crate::error::{Error, Result};
+use crate::stages::evaluate::ErrorStats;
+use crate::stages::localize::errors_at_ground_truth;
+use serde::{Deserialize, Serialize};
+use std::collections::BTreeMap;
+
+/// A walk the seeded protocol placed onto the map.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct PlacedWalk {
+    /// The walk.
+    pub user: String,
+    /// The round that placed it (1: on the seeds' map).
+    pub round: usize,
+    /// Its localisation's margin then (the log-likelihood over the best fit 6 m or more away).
+    pub margin: f64,
+}
+
+/// A walk the seeded protocol did not place.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct UnplacedWalk {
+    /// The walk.
+    pub user: String,
+    /// Why.
+    pub reason: String,
+}
+
+/// What the seeded protocol did (`report.json`'s `seeded`).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct SeededReport {
+    /// The walks anchored at their first waypoint.
+    pub seeds: Vec<String>,
+    /// The walks placed onto the map, most confident first within a round.
+    pub placed: Vec<PlacedWalk>,
+    /// The walks not placed, with the reason; those with a track are still localised on the last map
+    /// (`localized`), unsure.
+    pub unplaced: Vec<UnplacedWalk>,
+    /// Rounds of placing and solving run.
+    pub rounds: usize,
+    /// With ground truth: the placed walks' position errors at every ground-truth sample (no
+    /// alignment: the seeds' frame is the floor's).
+    pub placed_errors: Option<ErrorStats>,
+    /// With ground truth: the share of placed walks whose median error is over 10 m; null with none.
+    pub placed_beyond_10m: Option<f64>,
+}
+
+/// The seed walks: `start.seed_walks` by name, else a `start.seed_fraction` of the walks with a
+/// waypoint (at least one), drawn with `start.seed_draw`.
+fn seeds(ds: &Dataset, s: &StartConfig) -> Result<Vec<usize>> {
+    let with_waypoint: Vec<usize> = (0..ds.users.len())
+        .filter(|&u| !ds.users[u].ground_truth.is_empty())
+        .collect();
+    if !s.seed_walks.is_empty() {
+        return (s.seed_walks.iter())
+            .map(|name| {
+                let u = ds.users.iter().position(|u| &u.name == name);
+                u.filter(|&u| !ds.users[u].ground_truth.is_empty())
+                    .ok_or_else(|| {
+                        Error::Options(format!(
+                            "start.seed_walks: {name:?} is not a walk of {} with a waypoint",
+                            ds.source.display()
+                        ))
+                    })
+            })
+            .collect();
+    }
+    if with_waypoint.is_empty() {
+        return Err(Error::Invalid(format!(
+            "{}: start.protocol = \"seeded\", but no walk has a waypoint to anchor it at",
+            ds.source.display()
+        )));
+    }
+    use rand::{RngExt, SeedableRng};
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(s.seed_draw);
+    let mut keyed: Vec<(u64, usize)> = (with_waypoint.iter())
+        .map(|&u| (rng.random::<u64>(), u))
+        .collect();
+    keyed.sort_unstable();
+    let k = ((s.seed_fraction * with_waypoint.len() as f64).round() as usize).max(1);
+    let mut chosen: Vec<usize> = keyed.into_iter().take(k).map(|(_, u)| u).collect();
+    chosen.sort_unstable();
+    Ok(chosen)
+}
+
+/// `ds` with only the anchors as waypoints: each anchored walk's one waypoint, no other walk's.
+fn view(ds: &Dataset, anchors: &BTreeMap<usize, GroundTruth>) -> Dataset {
+    let mut v = ds.clone();
+    for (u, log) in v.users.iter_mut().enumerate() {
+        log.ground_truth = anchors.get(&u).map(|g| vec![*g]).unwrap_or_default();
+    }
+    v
+}
+
+/// Runs `ds` under seeded starts.
+pub(super) fn run(ds: &Dataset, opts: &PipelineOptions) -> Result<PipelineResult> {
+    opts.config.validate()?;
+    let s = &opts.config.start;
+    let seeds = seeds(ds, s)?;
+    let mut anchors: BTreeMap<usize, GroundTruth> = (seeds.iter())
+        .map(|&u| (u, ds.users[u].ground_truth[0]))
+        .collect();
+    // Each round is an anchored run; the seeded keys are this loop's, not the round's.
+    let mut inner = opts.clone();
+    inner.config.start = StartConfig {
+        protocol: StartProtocol::Anchored,
+        unanchored: Unanchored::Localize,
+        ..StartConfig {
+            anchor_xy_variance: s.anchor_xy_variance,
+            anchor_heading_variance: s.anchor_heading_variance,
+            link_heading_variance: s.link_heading_variance,
+            ..StartConfig::default()
+        }
+    };
+    let started_at = std::time::SystemTime::now();
+    let mut placed: Vec<PlacedWalk> = Vec::new();
+    let mut round = 0;
+    let last = loop {
+        inner.placed_walks = (anchors.keys())
+            .filter(|u| !seeds.contains(u))
+            .map(|&u| (u, s.placed_xy_variance))
+            .collect();
+        let r = run_on(&view(ds, &anchors), ds, &inner)?;
+        let mut confident: Vec<_> = (r.localized.iter())
+            .filter(|w| w.placed.fit.margin >= s.grow_margin)
+            .filter(|w| w.placed.matched as f64 >= s.grow_matched * w.placed.poses.len() as f64)
+            .collect();
+        // The most confident first; ties by dataset order, so the rounds do not depend on threads.
+        confident.sort_by(|a, b| {
+            (b.placed.fit.margin.total_cmp(&a.placed.fit.margin)).then(a.user.cmp(&b.user))
+        });
+        confident.truncate(anchors.len());
+        if confident.is_empty() || round == s.grow_rounds {
+            break r;
+        }
+        round += 1;
+        for w in confident {
+            let (first, at) = (&w.track.nodes[0], &w.placed.poses[0]);
+            let anchor = GroundTruth {
+                t: first.t,
+                x: at.x,
+                y: at.y,
+            };
+            anchors.insert(w.user, anchor);
+            placed.push(PlacedWalk {
+                user: ds.users[w.user].name.clone(),
+                round,
+                margin: w.placed.fit.margin,
+            });
+        }
+    };
+    let mut r = finish(ds, last, &seeds, placed, round, s);
+    // As run: the given start section, and the provenance of the seeded run as a whole.
+    r.setup.config.start = StartConfig {
+        protocol: StartProtocol::Seeded,
+        ..s.clone()
+    };
+    r.provenance = super::provenance::Provenance::of_run(
+        &opts.config,
+        &r.setup.config,
+        &ds.source,
+        (opts.input_fingerprint.as_ref())
+            .filter(|(path, _)| *path == ds.source)
+            .map(|(_, f)| f.as_str()),
+        started_at,
+    )?;
+    Ok(r)
+}
+
+/// The last round's result as a seeded run's: its protocol, and what the rounds did.
+fn finish(
+    ds: &Dataset,
+    mut r: PipelineResult,
+    seeds: &[usize],
+    placed: Vec<PlacedWalk>,
+    rounds: usize,
+    s: &StartConfig,
+) -> PipelineResult {
+    r.setup.protocol = StartProtocol::Seeded;
+    let name = |u: usize| ds.users[u].name.clone();
+    let is_placed = |n: &str| placed.iter().any(|p| p.user == n);
+    let mut unplaced = Vec::new();
+    for u in (0..ds.users.len()).filter(|u| !seeds.contains(u)) {
+        let n = name(u);
+        if is_placed(&n) {
+            continue;
+        }
+        let reason = match r.localized.iter().find(|w| w.user == u) {
+            Some(w) if w.placed.fit.margin >= s.grow_margin => format!(
+                "confident (margin {:.1}), but start.grow_rounds ({}) ended the growth first",
+                w.placed.fit.margin, s.grow_rounds
+            ),
+            Some(w) => format!(
+                "its best place on the last map has margin {:.1}, under start.grow_margin ({}): a place 6 m or more away fits almost as well",
+                w.placed.fit.margin, s.grow_margin
+            ),
+            None => "not localised (report.json's warnings say why)".into(),
+        };
+        unplaced.push(UnplacedWalk { user: n, reason });
+    }
+    // The placed walks' errors against the truth, at their solved poses (no alignment).
+    let (mut errors, mut beyond, mut scored) = (Vec::new(), 0, 0);
+    for (t, tr) in r.motion.tracks.iter().enumerate() {
+        let u = r.motion.user_of_track[t];
+        if seeds.contains(&u) || !is_placed(&ds.users[u].name) {
+            continue;
+        }
+        let e = errors_at_ground_truth(tr, &r.estimate.poses[t], &ds.users[u]);
+        if e.is_empty() {
+            continue;
+        }
+        scored += 1;
+        if ErrorStats::from_errors(&e).median > 10.0 {
+            beyond += 1;
+        }
+        errors.extend(e);
+    }
+    let report = SeededReport {
+        seeds: seeds.iter().map(|&u| name(u)).collect(),
+        rounds,
+        placed_errors: (!errors.is_empty()).then(|| ErrorStats::from_errors(&errors)),
+        placed_beyond_10m: (scored > 0).then(|| beyond as f64 / scored as f64),
+        placed,
+        unplaced,
+    };
+    if !report.unplaced.is_empty() {
+        r.warnings.push(format!(
+            "seeded starts: {} of {} walks not placed (report.json's seeded.unplaced says why)",
+            report.unplaced.len(),
+            ds.users.len() - seeds.len()
+        ));
+    }
+    r.seeded = Some(report);
+    r
+}
