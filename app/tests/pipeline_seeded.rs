@@ -59,7 +59,13 @@ fn a_seeded_crowd_grows_from_a_tenth_of_its_walks() {
     assert!(e.median < 1.3 * full, "{} vs {full}", e.median);
     assert_eq!(s.placed_beyond_10m, Some(0.0));
     // The same draw every time, and the rounds do not depend on threads.
-    let again = run(&ds, &with(StartProtocol::Seeded, |_| {})).unwrap();
+    let one_thread = rayon::ThreadPoolBuilder::new()
+        .num_threads(1)
+        .build()
+        .unwrap();
+    let again = one_thread
+        .install(|| run(&ds, &with(StartProtocol::Seeded, |_| {})))
+        .unwrap();
     assert_eq!(again.seeded.as_ref(), Some(s));
     assert_eq!(again.estimate.poses, seeded.estimate.poses);
 }

@@ -210,8 +210,8 @@ pub struct TrustConfig {
     /// Trust: the held-out loops' cost (chi2 through the loop loss) at the solves without them must be
     /// at least this much below their cost at dead reckoning (the solve with no loop).
     pub min_gain: f64,
-    /// Trust: graphs with more nodes than this skip the check (it costs one solve per fold); a note
-    /// says so.
+    /// Trust: graphs with more nodes than this skip the check (it costs one solve per fold); a
+    /// warning says so.
     pub max_nodes: usize,
     /// Trust: an estimate not trusted is replaced by dead reckoning (the solve with no loop); false
     /// keeps it and only warns.

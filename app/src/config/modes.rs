@@ -40,12 +40,32 @@ pub struct ModeKeys {
     pub decided_by: Decider,
 }
 
+/// Whether walks are anchored at waypoints (anchored, and the seeded protocol's rounds).
+fn anchors(r: &Config) -> bool {
+    matches!(
+        r.start.protocol,
+        StartProtocol::Anchored | StartProtocol::Seeded
+    )
+}
+
+/// Whether walks start apart (anchored, seeded or unknown).
+fn apart(r: &Config) -> bool {
+    anchors(r) || r.start.protocol == StartProtocol::Unknown
+}
+
 fn protocol(c: &Config) -> String {
     format!("this run's start.protocol is {}", c.start.protocol.name())
 }
 
 /// Every mode-dependent group of keys.
 pub const MODE_KEYS: &[ModeKeys] = &[
+    ModeKeys {
+        keys: &["trust.*"],
+        except: &["trust.enabled"],
+        in_use: |_, r| r.trust.enabled,
+        instead: |_| "this run's trust.enabled is false".into(),
+        decided_by: Decider::Key("trust.enabled"),
+    },
     ModeKeys {
         keys: &[
             "loops.similarity_threshold",
@@ -89,25 +109,25 @@ pub const MODE_KEYS: &[ModeKeys] = &[
     ModeKeys {
         keys: &["placement.loop_loss"],
         except: &[],
-        in_use: |g, r| {
-            g.solver.loop_loss.is_none()
-                && matches!(
-                    r.start.protocol,
-                    StartProtocol::Anchored | StartProtocol::Unknown
-                )
-        },
-        instead: |r| match r.start.protocol {
-            StartProtocol::Anchored | StartProtocol::Unknown => {
-                "solver.loop_loss is set, and it wins".into()
-            }
-            _ => protocol(r),
+        in_use: |g, r| g.solver.loop_loss.is_none() && apart(r),
+        instead: |r| match apart(r) {
+            true => "solver.loop_loss is set, and it wins".into(),
+            false => protocol(r),
         },
         decided_by: Decider::Protocol,
     },
     ModeKeys {
-        keys: &["start.unanchored", "start.anchor_xy_variance"],
+        // Seeded rounds always localise the walks not yet placed.
+        keys: &["start.unanchored"],
         except: &[],
         in_use: |_, r| r.start.protocol == StartProtocol::Anchored,
+        instead: protocol,
+        decided_by: Decider::Protocol,
+    },
+    ModeKeys {
+        keys: &["start.anchor_xy_variance"],
+        except: &[],
+        in_use: |_, r| anchors(r),
         instead: protocol,
         decided_by: Decider::Protocol,
     },
@@ -129,12 +149,7 @@ pub const MODE_KEYS: &[ModeKeys] = &[
     ModeKeys {
         keys: &["start.anchor_heading_variance"],
         except: &[],
-        in_use: |_, r| {
-            matches!(
-                r.start.protocol,
-                StartProtocol::Anchored | StartProtocol::Unknown
-            )
-        },
+        in_use: |_, r| apart(r),
         instead: protocol,
         decided_by: Decider::Protocol,
     },
@@ -142,8 +157,9 @@ pub const MODE_KEYS: &[ModeKeys] = &[
         keys: &["localize.*"],
         except: &[],
         in_use: |_, r| {
-            r.start.protocol == StartProtocol::Anchored
-                && r.start.unanchored == Unanchored::Localize
+            r.start.protocol == StartProtocol::Seeded
+                || (r.start.protocol == StartProtocol::Anchored
+                    && r.start.unanchored == Unanchored::Localize)
         },
         instead: |r| match r.start.protocol {
             StartProtocol::Anchored => "this run's start.unanchored is leave_out".into(),
@@ -154,7 +170,7 @@ pub const MODE_KEYS: &[ModeKeys] = &[
     ModeKeys {
         keys: &["chain.*"],
         except: &["chain.enabled"],
-        in_use: |_, r| r.chain.is_enabled() && r.start.protocol == StartProtocol::Anchored,
+        in_use: |_, r| r.chain.is_enabled() && anchors(r),
         instead: |r| match r.chain.is_enabled() {
             false => "this run's chain.enabled is false".into(),
             true => protocol(r),

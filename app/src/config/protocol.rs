@@ -171,7 +171,7 @@ pub const PROTOCOL_KEYS: &[ProtocolKey] = &[
         key: DecidedKey::LoopLoss,
         unset: |c| c.solver.loop_loss.is_none(),
         fill: |c, p| {
-            if matches!(p, StartProtocol::Anchored | StartProtocol::Unknown) {
+            if crowd(p) || p == StartProtocol::Unknown {
                 let l = c.placement.loop_loss;
                 c.solver.loop_loss.get_or_insert(l);
             }

@@ -278,6 +278,11 @@ impl Config {
                 st.placed_xy_variance
             ));
         }
+        let mut named = st.seed_walks.clone();
+        named.sort();
+        if let Some(w) = named.windows(2).find(|w| w[0] == w[1]) {
+            return Err(format!("start.seed_walks names {:?} twice", w[0]));
+        }
         if !st.grow_margin.is_finite() {
             return Err(format!(
                 "start.grow_margin must be finite, got {}",

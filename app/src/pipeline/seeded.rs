@@ -18,8 +18,9 @@ pub struct PlacedWalk {
     pub user: String,
     /// The round that placed it (1: on the seeds' map).
     pub round: usize,
-    /// Its localisation's margin then (the log-likelihood over the best fit 6 m or more away).
-    pub margin: f64,
+    /// Its localisation's margin then (the log-likelihood over the best fit 6 m or more away); null
+    /// when no place that far fits at all.
+    pub margin: Option<f64>,
 }
 
 /// A walk the seeded protocol did not place.
@@ -150,11 +151,22 @@ pub(super) fn run(ds: &Dataset, opts: &PipelineOptions) -> Result<PipelineResult
             placed.push(PlacedWalk {
                 user: ds.users[w.user].name.clone(),
                 round,
-                margin: w.placed.fit.margin,
+                margin: w
+                    .placed
+                    .fit
+                    .margin
+                    .is_finite()
+                    .then_some(w.placed.fit.margin),
             });
         }
     };
     let mut r = finish(ds, last, &seeds, placed, round, s);
+    // The keys the user set that a seeded run does not use (the rounds saw only their own config).
+    let resolved = opts.config.for_protocol(StartProtocol::Seeded);
+    let rounds_unused = std::mem::take(&mut r.setup.unused);
+    r.warnings.retain(|w| !rounds_unused.contains(w));
+    r.setup.unused = opts.config.unused_keys(&resolved, None);
+    r.warnings.extend(r.setup.unused.iter().cloned());
     // As run: the given start section, and the provenance of the seeded run as a whole.
     r.setup.config.start = StartConfig {
         protocol: StartProtocol::Seeded,
@@ -190,14 +202,24 @@ fn finish(
         if is_placed(&n) {
             continue;
         }
+        let confident = |w: &&crate::stages::localize::LocalizedWalk| {
+            w.placed.fit.margin >= s.grow_margin
+                && w.placed.matched as f64 >= s.grow_matched * w.placed.poses.len() as f64
+        };
         let reason = match r.localized.iter().find(|w| w.user == u) {
-            Some(w) if w.placed.fit.margin >= s.grow_margin => format!(
+            Some(w) if confident(&w) => format!(
                 "confident (margin {:.1}), but start.grow_rounds ({}) ended the growth first",
                 w.placed.fit.margin, s.grow_rounds
             ),
-            Some(w) => format!(
+            Some(w) if w.placed.fit.margin < s.grow_margin => format!(
                 "its best place on the last map has margin {:.1}, under start.grow_margin ({}): a place 6 m or more away fits almost as well",
                 w.placed.fit.margin, s.grow_margin
+            ),
+            Some(w) => format!(
+                "{} of its {} nodes matched the last map where it fits best, under start.grow_matched ({}): it is mostly off the map so far",
+                w.placed.matched,
+                w.placed.poses.len(),
+                s.grow_matched
             ),
             None => "not localised (report.json's warnings say why)".into(),
         };

@@ -18,6 +18,8 @@ macro_rules! stage_table {
         /// Seconds per stage (the paper's "computational time" table has training, loop detection,
         /// turning matching and optimisation).
         #[derive(Clone, Debug, Default, Serialize, serde::Deserialize)]
+        // A stage added later reads as 0 s from older reports.
+        #[serde(default)]
         pub struct StageTimes {
             $($(#[$doc])* pub $key: f64,)*
             /// The whole run, s.

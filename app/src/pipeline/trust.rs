@@ -5,7 +5,7 @@ use super::optimization::solver_options;
 use super::result::Solve;
 use crate::config::{Config, EdgeGroup};
 use crate::error::Result;
-use crate::stages::trust::{held_out_cost, TrustReport};
+use crate::stages::trust::{held_out_cost, HeldOut, TrustReport};
 use rfslam_graph::optimizers;
 
 /// The groups the check holds out: loops claimed from WiFi and turns. Track links, anchors and chain
@@ -64,19 +64,20 @@ pub(super) fn check(
         .collect();
     let loss = cfg.loop_loss();
     let rho = |s: f64| loss.map_or(s, |l| l.evaluate(s)[0]);
-    let (held, dead, dead_poses) = held_out_cost(graph, &tested, &links, folds, &rho, &mut solve)?;
-    let trusted = held <= dead - t.min_gain;
-    let mut r = report(
-        Some(held),
-        Some(dead),
-        Some(trusted),
-        format!(
+    let h = held_out_cost(graph, &tested, &links, folds, &rho, &mut solve)?;
+    let (held, dead) = (h.cost, h.dead_reckoning_cost);
+    // A single loop has no others to be tested against: the safer estimate is kept.
+    let trusted = folds >= 2 && held <= dead - t.min_gain;
+    let why = match folds {
+        1 => "one loop: no other to test it against".to_string(),
+        _ => format!(
             "the {} loops, held out in {folds} folds, cost {held:.1} at the solves without them and \
              {dead:.1} at dead reckoning; trusted when at least {} lower",
             tested.len(),
             t.min_gain
         ),
-    );
+    };
+    let mut r = report(Some(held), Some(dead), Some(trusted), why);
     if !trusted {
         r.fell_back = t.falls_back();
         let then = match t.falls_back() {
@@ -89,11 +90,36 @@ pub(super) fn check(
             r.reason
         ));
         if t.falls_back() {
-            solved.solution.poses = dead_poses;
-            if solved.marginals.take().is_some() {
-                warnings.push("trust: the marginals were of the solve not trusted: none written");
-            }
+            fall_back(&mut solved, &tested, h, cfg)?;
         }
     }
     Ok((solved, r))
+}
+
+/// `solved` made dead reckoning: its poses, its marginals (when asked for) of the dead-reckoning
+/// graph, and a weight of 0 on every tested loop, so that graph_edges.csv says they were set aside.
+fn fall_back(solved: &mut Solve, tested: &[usize], h: HeldOut, cfg: &Config) -> Result<()> {
+    if solved.marginals.is_some() {
+        let backend = rfslam_graph::backends::by_name(&cfg.solver.backend)?;
+        let m = optimizers::marginals(
+            &h.dead_reckoning,
+            &h.dead_reckoning_poses,
+            backend.as_ref(),
+            &solver_options(cfg),
+        )?;
+        solved.marginals = Some(m);
+    }
+    let summary = &mut solved.solution.summary;
+    let mut weights = std::mem::take(&mut summary.edge_weights);
+    weights.resize(solved.graph.edges().len(), 1.0);
+    for &i in tested {
+        weights[i] = 0.0;
+    }
+    summary.edge_weights = weights;
+    summary.warnings.push(
+        "trust: the positions written are dead reckoning; chi2 and cost above are of the solve not trusted"
+            .into(),
+    );
+    solved.solution.poses = h.dead_reckoning_poses;
+    Ok(())
 }

@@ -53,8 +53,8 @@ impl TrustReport {
 /// The held-out cost of the edges `tested` of `graph` (indices into its edges, ascending), split into
 /// `folds` contiguous folds, and their cost at dead reckoning: the solve without them, with each edge of
 /// `links` (the start protocol's links between walks) measuring what the graph's own poses say. An
-/// edge's cost is `rho` of its chi2; `solve` solves a graph. Returns `(held-out cost, dead-reckoning
-/// cost, dead-reckoning poses)`.
+/// edge's cost is `rho` of its chi2; `solve` solves a graph. Returns the held-out cost, the
+/// dead-reckoning cost, and the dead-reckoning graph and poses.
 pub fn held_out_cost<E>(
     graph: &PoseGraph,
     tested: &[usize],
@@ -62,7 +62,7 @@ pub fn held_out_cost<E>(
     folds: usize,
     rho: &dyn Fn(f64) -> f64,
     solve: &mut dyn FnMut(&PoseGraph) -> Result<Vec<Pose2>, E>,
-) -> Result<(f64, f64, Vec<Pose2>), E> {
+) -> Result<HeldOut, E> {
     let is_tested = |i: usize| tested.binary_search(&i).ok();
     let without = |drop: &dyn Fn(usize) -> bool| {
         let mut g = graph.clone();
@@ -77,7 +77,8 @@ pub fn held_out_cost<E>(
         dead.set_measurement(i, from.between(&poses[e.to]));
     }
     dead.retain_edges(|i, _| is_tested(i).is_none());
-    let dead = solve(&dead)?;
+    let dead_graph = dead;
+    let dead = solve(&dead_graph)?;
     let cost = |k: usize, poses: &[Pose2]| rho(edge_chi2(&graph.edges()[tested[k]], poses));
     let at_dead = (0..tested.len()).fold(0.0, |s, k| s + cost(k, &dead));
     let n = tested.len();
@@ -88,7 +89,24 @@ pub fn held_out_cost<E>(
             .filter(|k| k * folds / n == f)
             .fold(0.0, |s, k| s + cost(k, &poses));
     }
-    Ok((held_out, at_dead, dead))
+    Ok(HeldOut {
+        cost: held_out,
+        dead_reckoning_cost: at_dead,
+        dead_reckoning: dead_graph,
+        dead_reckoning_poses: dead,
+    })
+}
+
+/// What [`held_out_cost`] found.
+pub struct HeldOut {
+    /// The held-out loops' cost at the solves without them.
+    pub cost: f64,
+    /// Their cost at dead reckoning.
+    pub dead_reckoning_cost: f64,
+    /// The dead-reckoning graph: without the tested loops, the links agreeing with the start.
+    pub dead_reckoning: PoseGraph,
+    /// Its solution.
+    pub dead_reckoning_poses: Vec<Pose2>,
 }
 
 #[cfg(test)]
@@ -148,7 +166,8 @@ mod tests {
             .map(|k| (2 * k, 2 * k + 16, Pose2::IDENTITY))
             .collect();
         let g = square(0.05, &right);
-        let (held, dead, _) = held_out_cost(&g, &tested(&g), &[], 4, &|s| s, &mut solve).unwrap();
+        let h = held_out_cost(&g, &tested(&g), &[], 4, &|s| s, &mut solve).unwrap();
+        let (held, dead) = (h.cost, h.dead_reckoning_cost);
         assert!(
             held < dead - 2.0,
             "right loops: held out {held}, dead reckoning {dead}"
@@ -161,7 +180,8 @@ mod tests {
             })
             .collect();
         let g = square(0.05, &wrong);
-        let (held, dead, _) = held_out_cost(&g, &tested(&g), &[], 4, &|s| s, &mut solve).unwrap();
+        let h = held_out_cost(&g, &tested(&g), &[], 4, &|s| s, &mut solve).unwrap();
+        let (held, dead) = (h.cost, h.dead_reckoning_cost);
         assert!(
             held > dead - 2.0,
             "wrong loops: held out {held}, dead reckoning {dead}"

@@ -65,13 +65,27 @@ pub fn collect(out: &Path, expected: Option<&[Entry]>) -> Result<Vec<Row>> {
             continue;
         }
         if p.is_dir() && p.join("report.json").is_file() {
-            let f = RunReport::read(&p.join("report.json"))?;
+            // One report that cannot be read (another version's, a damaged file) is its row's
+            // failure, not the whole summary's.
+            let status = match RunReport::read(&p.join("report.json")) {
+                Ok(f) => Status::Done(Box::new(f)),
+                Err(e) => Status::Failed(Box::new(Failure {
+                    name: file.clone(),
+                    input: String::new(),
+                    error: format!("its report cannot be read: {e}"),
+                    provenance: Provenance::default(),
+                })),
+            };
+            let input = match &status {
+                Status::Done(f) => f.dataset.clone(),
+                _ => String::new(),
+            };
             found.insert(
                 file.clone(),
                 Row {
                     name: file,
-                    input: f.dataset.clone(),
-                    status: Status::Done(Box::new(f)),
+                    input,
+                    status,
                 },
             );
         } else if let Some(name) = file.strip_suffix(".failed.json") {
@@ -337,7 +351,8 @@ pub fn csv(rows: &[Row]) -> String {
                 match &f.accuracy {
                     Some(a) => {
                         for e in [&a.estimate, a.raw(), &a.odometry_oracle_translation] {
-                            rec.extend([e.median.to_string(), e.rmse.to_string()]);
+                            let has = |v: f64| figure((e.count > 0).then_some(v));
+                            rec.extend([has(e.median), has(e.rmse)]);
                         }
                     }
                     None => rec.extend(std::iter::repeat_n(String::new(), 6)),
@@ -465,6 +480,20 @@ mod tests {
         assert_eq!(&records[1][col("error")], "no walk | files");
         assert_eq!(&records[2][col("status")], "missing");
         assert_eq!(not_done(&rows).len(), 2);
+        std::fs::remove_dir_all(&dir).unwrap();
+    }
+
+    #[test]
+    fn an_unreadable_report_is_its_rows_failure() {
+        let dir = std::env::temp_dir().join(format!("rfslam-summary-bad-{}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&dir);
+        std::fs::create_dir_all(dir.join("old")).unwrap();
+        std::fs::write(dir.join("old/report.json"), r#"{"dataset": "x"}"#).unwrap();
+        let rows = collect(&dir, None).unwrap();
+        match &rows[0].status {
+            Status::Failed(f) => assert!(f.error.contains("cannot be read"), "{}", f.error),
+            _ => panic!("read as done"),
+        }
         std::fs::remove_dir_all(&dir).unwrap();
     }
 }

@@ -36,11 +36,10 @@ pub struct LoopPrecision {
     pub weighted_within_5m: Option<f64>,
     /// Share of loops whose truth distance lies inside their own 95 % ellipse.
     pub inside_own_95: Option<f64>,
-    /// Share of the walks with ground truth that a loop within 5 m joins (as either end).
-    ///
-    /// Every figure here is `None` (`null` in report.json) when no loop of the kind is scored: a share
-    /// or median of nothing does not exist.
-    pub walks_joined_5m: Option<f64>,
+    /// Share of the walks with ground truth that a loop within 5 m joins (as either end): 0 when no
+    /// loop is scored. The figures above are `None` (`null` in report.json) then: a share or median
+    /// of no loops does not exist.
+    pub walks_joined_5m: f64,
 }
 
 /// Each loop's two ends at the ground truth interpolated at their times (`None` where a walk has none).
@@ -114,7 +113,7 @@ pub fn loop_precision(
             weighted_within_3m: weighted(3.0),
             weighted_within_5m: weighted(5.0),
             inside_own_95: of_scored(inside as f64 / mine.len().max(1) as f64),
-            walks_joined_5m: of_scored(joined.len() as f64 / with_truth as f64),
+            walks_joined_5m: joined.len() as f64 / with_truth as f64,
         }
     };
     let mut out = vec![of("all", &|_| true)];
@@ -151,7 +150,7 @@ pub fn table(rows: &[LoopPrecision]) -> String {
             r.median.map_or("–".into(), |m| format!("{m:.2}")),
             percent(r.weighted_within_5m),
             percent(r.inside_own_95),
-            percent(r.walks_joined_5m)
+            percent(Some(r.walks_joined_5m))
         );
     }
     s
@@ -211,7 +210,7 @@ mod tests {
         assert!(near(p.inside_own_95, 1.0 / 3.0));
         // By information: 1/4 of (1 + 1/4 + 1).
         assert!(near(p.weighted_within_5m, 0.25 / 2.25));
-        assert_eq!(p.walks_joined_5m, Some(1.0));
+        assert_eq!(p.walks_joined_5m, 1.0);
         // With none scored, no figure exists (and none is -0).
         let none = &loop_precision(&[], &tracks, &refs).unwrap()[0];
         assert_eq!(
