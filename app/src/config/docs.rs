@@ -40,6 +40,7 @@ pub fn field_doc(key: &str) -> Option<&'static str> {
         "frames" => of::<FramesConfig>(field),
         "localize" => of::<LocalizeConfig>(field),
         "trust" => of::<TrustConfig>(field),
+        "floor_plan" => of::<FloorPlanConfig>(field),
         _ => None,
     }
 }
@@ -73,7 +74,12 @@ fn comment(text: &str) -> String {
 impl Config {
     /// The defaults (or this config) as TOML, each key with its meaning.
     pub fn to_commented_toml(&self) -> String {
-        let text = toml::to_string_pretty(self).expect("config serialises");
+        let mut text = toml::to_string_pretty(self).expect("config serialises");
+        if self.floor_plan.is_default() {
+            // Not serialised when default (see `FloorPlanConfig::is_default`), but printed.
+            let section = toml::to_string_pretty(&self.floor_plan).expect("config serialises");
+            text.push_str(&format!("\n[floor_plan]\n{section}"));
+        }
         // Optional keys left unset do not serialise (they are the keys the start protocol decides):
         // they are listed, commented out, at the end of their table, so every key is shown where it
         // belongs. Looked up by full path: a bare key such as `enabled` is in several tables.

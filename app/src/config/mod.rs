@@ -8,6 +8,7 @@
 use documented::DocumentedFields;
 pub mod docs;
 pub mod edge_groups;
+pub mod floor_plan;
 pub mod loops;
 pub mod methods;
 pub mod modes;
@@ -18,6 +19,7 @@ pub mod sections;
 mod validate;
 
 pub use edge_groups::EdgeGroup;
+pub use floor_plan::FloorPlanConfig;
 pub use loops::{ConsensusLoops, LoopConfig, LoopMethod, PaperLoops};
 pub use methods::*;
 pub use motion::{MotionConfig, MotionNoise, MotionSource, StepLength};
@@ -60,6 +62,9 @@ pub struct Config {
     pub localize: LocalizeConfig,
     /// The trust check of the solve against held-out loops (beyond the paper).
     pub trust: TrustConfig,
+    /// The floor plan as an optional input: walks matched to its corridors (beyond the paper).
+    #[serde(skip_serializing_if = "FloorPlanConfig::is_default")]
+    pub floor_plan: FloorPlanConfig,
 }
 
 impl Config {

@@ -271,6 +271,9 @@ impl Config {
                 self.trust.min_gain
             ));
         }
+        if let Some(problem) = self.floor_plan.problems().into_iter().next() {
+            return Err(problem);
+        }
         for (k, loss) in [
             ("solver.loop_loss", self.solver.loop_loss),
             ("placement.loop_loss", Some(pl.loop_loss)),

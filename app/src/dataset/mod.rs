@@ -6,6 +6,7 @@ pub mod floor_plan;
 pub mod format;
 pub mod ilc;
 pub mod limits;
+pub mod plan_areas;
 
 use crate::error::{Error, Result};
 use rfslam_graph::variables::Pose2;

@@ -1,12 +1,13 @@
 //! The C-SLAM-RF pipeline as a short sequence of named stages (`run`), each stage's glue in the file
 //! named after it, calling its method in `crate::stages`: setup -> motion -> fingerprints -> model
 //! (training) -> [frames | placement | chain] -> loops (detection) -> turning (matching) -> graph ->
-//! optimization -> [refit] -> [localization of unanchored walks] -> evaluation. `stages` is their
+//! optimization -> [trust] -> [floor plan] -> [refit] -> [localization of unanchored walks] -> evaluation. `stages` is their
 //! table, `result` what they produce, grouped by stage.
 mod chain;
 pub mod diagnostics;
 mod evaluation;
 mod fingerprints;
+mod floor_plan;
 mod frames;
 mod graph;
 mod localization;
@@ -27,7 +28,8 @@ mod turning;
 
 pub use optimization::{solver_options, Uncertainty};
 pub use result::{
-    Counts, Estimate, Evaluation, Joins, Loops, Motion, PipelineResult, Radio, Setup, Solve,
+    Counts, Estimate, Evaluation, Joins, Loops, Motion, PipelineResult, PlanUsed, Radio, Setup,
+    Solve,
 };
 pub use stages::StageTimes;
 
@@ -60,6 +62,7 @@ pub fn run(ds: &Dataset, opts: &PipelineOptions) -> Result<PipelineResult> {
     let cfg = &setup.config;
     let mut s = Stages::start(&opts.progress);
     s.warnings.extend(setup.unused.iter().cloned());
+    let plan = floor_plan::load(ds, cfg)?;
 
     let walks = s.run(Step::Motion, |w| motion::build(ds, cfg, w))?;
     let fps = s.run(Step::Fingerprints, |w| {
@@ -115,11 +118,28 @@ pub fn run(ds: &Dataset, opts: &PipelineOptions) -> Result<PipelineResult> {
         }
         false => (solved, None),
     };
+    let (solved, plan_report) = match &plan {
+        Some(p) => {
+            let fell_back = trust.as_ref().is_some_and(|t| t.fell_back);
+            let (solved, r) = s.run(Step::FloorPlan, |w| {
+                floor_plan::apply(p, ds, &walks, solved, fell_back, cfg, w)
+            })?;
+            (solved, Some(r))
+        }
+        None => (solved, None),
+    };
     let poses = optimization::per_track(&walks.tracks, &solved);
     let refit = s.run_if(cfg.refit.is_enabled(), Step::Refit, |_| {
         refit::refit(&walks.tracks, &poses, &fps.raw, &chain, &solved, cfg)
     });
     let estimate = refit::estimate(&walks.tracks, &solved, poses, refit);
+    let plan = plan.zip(plan_report).map(|(p, mut report)| {
+        report.estimate_inside = floor_plan::estimate_inside(&p, &estimate.poses);
+        PlanUsed {
+            report,
+            area: p.area,
+        }
+    });
     let unanchored = std::mem::take(&mut walks.unanchored);
     let localized = s.run_if(!unanchored.is_empty(), Step::Localization, |w| {
         localization::localize_walks(ds, &walks, &estimate, unanchored, &unanchored_links, cfg, w)
@@ -150,6 +170,7 @@ pub fn run(ds: &Dataset, opts: &PipelineOptions) -> Result<PipelineResult> {
         solve: solved,
         trust,
         estimate,
+        floor_plan: plan,
         localized: localized.unwrap_or_default(),
         evaluation,
         setup,

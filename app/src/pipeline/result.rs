@@ -36,6 +36,8 @@ pub struct PipelineResult {
     pub trust: Option<crate::stages::trust::TrustReport>,
     /// The estimated poses.
     pub estimate: Estimate,
+    /// With `floor_plan.path`: the plan's walkable area and what matching on it did.
+    pub floor_plan: Option<PlanUsed>,
     /// Anchored starts: the walks with no waypoint, placed on the anchored walks' map after the solve
     /// (`start.unanchored = "localize"`); not part of the graph, the estimate or the radio map.
     pub localized: Vec<LocalizedWalk>,
@@ -142,6 +144,14 @@ pub struct Estimate {
     /// With `solver.marginals`: the summary of those covariances (`None` also when every node is held
     /// fixed).
     pub uncertainty: Option<super::Uncertainty>,
+}
+
+/// A floor plan used: its walkable area (for the plots) and its report.
+pub struct PlanUsed {
+    /// What the plan did.
+    pub report: crate::stages::floor_plan::FloorPlanReport,
+    /// The plan's walkable area.
+    pub area: crate::stages::floor_plan::WalkableArea,
 }
 
 /// Against the ground truth, when there is some.

@@ -62,6 +62,8 @@ stage_table! {
     Optimization => optimization, Some("optimization");
     /// Testing the solve on held-out loops (`trust.enabled`), s.
     Trust => trust, Some("trust check");
+    /// Matching the walks on the floor plan and solving again (`floor_plan.path`), s.
+    FloorPlan => floor_plan, Some("floor plan");
     /// The walk refit after the solve (`refit.enabled`), s.
     Refit => refit, Some("walk refit");
     /// Placing the walks with no waypoint on the anchored walks' map (`start.unanchored`), s.

@@ -130,6 +130,9 @@ pub struct RunReport {
     /// The frame of every position written: the graph frame (track 0 starts at the origin), or, with
     /// ground truth, that frame as is (alignments are in `accuracy`).
     pub frame: String,
+    /// The floor plan, when the run used one (`floor_plan.path`); absent from a map-free run's report.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub floor_plan: Option<crate::stages::floor_plan::FloorPlanReport>,
 }
 
 /// `report.json`: the dataset, the parameters as run, counts, times, the solver summary, accuracy and
@@ -210,6 +213,7 @@ impl RunReport {
                 })
                 .collect(),
             frame: frame_of(r.setup.protocol).into(),
+            floor_plan: r.floor_plan.as_ref().map(|p| p.report.clone()),
         }
     }
 

@@ -12,10 +12,12 @@
 //! - [`refit`]: each walk moved whole to where its fingerprints agree (beyond the paper), on the
 //!   kernel fit it shares with [`chain`] and [`localize`] ([`walkfit`]);
 //! - [`localize`]: a walk placed on a radio map;
+//! - [`floor_plan`]: the walkable area of a floor plan and walks matched on it (optional);
 //! - [`evaluate`]: accuracy against ground truth.
 pub mod chain;
 pub mod evaluate;
 pub mod fingerprints;
+pub mod floor_plan;
 pub mod frames;
 pub mod graph;
 pub mod localize;

@@ -177,6 +177,10 @@ struct PipelineArgs {
     /// Motion source (overrides the configuration).
     #[arg(long, value_enum)]
     motion: Option<rfslam::config::MotionSource>,
+    /// Floor plan (overrides `floor_plan.path`): a GeoJSON file, or `auto` for an ILC floor's own
+    /// geojson_map.json. Without one the run is map-free.
+    #[arg(long, value_name = "PATH|auto")]
+    floor_plan: Option<String>,
 }
 
 impl PipelineArgs {
@@ -187,6 +191,10 @@ impl PipelineArgs {
         }
         if let Some(m) = self.motion {
             config.motion.source = m;
+        }
+        if let Some(p) = &self.floor_plan {
+            config.floor_plan.path = Some(p.clone());
+            config.validate()?;
         }
         rfslam_graph::backends::by_name(&config.solver.backend)?;
         Ok(config)

@@ -1,0 +1,172 @@
+//! The floor plan stage (beyond the paper; `floor_plan.path`): each anchored walk of the solve matched
+//! on the plan's walkable area (`crate::stages::floor_plan`), the matched positions added to the graph
+//! as position priors (`floor_plan` group, heading free), and the graph solved again from the first
+//! solve's poses, so the WiFi loops and the plan agree in one estimate.
+use super::diagnostics::Diagnostics;
+use super::motion::Walks;
+use super::optimization::solver_options;
+use super::result::Solve;
+use crate::config::{Config, EdgeGroup, StartProtocol};
+use crate::dataset::plan_areas::read_plan_areas;
+use crate::dataset::Dataset;
+use crate::error::{Error, Result};
+use crate::stages::floor_plan::{
+    match_walk, share_inside, FloorPlanReport, MatchOptions, WalkableArea,
+};
+use rfslam_graph::graph::EdgeKind;
+use rfslam_graph::noise::Information;
+use rfslam_graph::optimizers::{self, InitialGuess};
+use rfslam_graph::variables::Pose2;
+use std::path::PathBuf;
+
+/// A plan read and rasterised.
+pub(super) struct Plan {
+    pub path: PathBuf,
+    pub area: WalkableArea,
+}
+
+/// The plan `floor_plan.path` names ("auto": the dataset's own `geojson_map.json`), as its walkable
+/// area.
+pub(super) fn load(ds: &Dataset, cfg: &Config) -> Result<Option<Plan>> {
+    let fp = &cfg.floor_plan;
+    let Some(given) = fp.path.as_deref() else {
+        return Ok(None);
+    };
+    let path = match given {
+        "auto" => {
+            let p = ds.source.join("geojson_map.json");
+            if !p.is_file() {
+                return Err(Error::Options(format!(
+                    "floor_plan.path = \"auto\" takes an ILC floor's own plan, and {} has none",
+                    p.display()
+                )));
+            }
+            p
+        }
+        p => PathBuf::from(p),
+    };
+    let size = ds.floor_plan.as_ref().map(|p| (p.width, p.height));
+    let areas = read_plan_areas(&path, size, &fp.walkable_rooms)?;
+    let area = WalkableArea::new(&areas, fp.cell, fp.tolerance);
+    Ok(Some(Plan { path, area }))
+}
+
+/// Matches the walks on the plan and solves again with the matched positions as priors.
+pub(super) fn apply(
+    plan: &Plan,
+    ds: &Dataset,
+    walks: &Walks,
+    mut solved: Solve,
+    fell_back: bool,
+    cfg: &Config,
+    warnings: &mut Diagnostics,
+) -> Result<(Solve, FloorPlanReport)> {
+    let logs = walks.logs(ds);
+    let truth = logs
+        .iter()
+        .flat_map(|l| l.ground_truth.iter().map(|g| [g.x, g.y]));
+    let mut report = FloorPlanReport {
+        path: plan.path.display().to_string(),
+        walkable_share: plan.area.share_of_outline(),
+        ground_truth_inside: share_inside(&plan.area, truth),
+        ..Default::default()
+    };
+    if cfg.start.protocol != StartProtocol::Anchored {
+        let why = "the plan is used only under anchored starts (a walk's start places it)";
+        warnings.push(format!("floor_plan: {why}"));
+        report.not_used = Some(why.into());
+        return Ok((solved, report));
+    }
+    let fp = &cfg.floor_plan;
+    let opts = MatchOptions {
+        particles: fp.particles,
+        scale_sigma: fp.scale_sigma,
+        heading_sigma: fp.heading_sigma,
+        step_sigma: fp.step_sigma,
+        start_sigma: fp.start_sigma,
+        seed: fp.seed,
+    };
+    let info = Information::from_variances([fp.prior_sigma.powi(2), fp.prior_sigma.powi(2), 1e6])
+        .map_err(|e| Error::Invalid(format!("floor plan prior: {e}")))?;
+    let graph = &mut solved.graph;
+    // A fallen-back estimate is dead reckoning: its second solve keeps the loops out too.
+    if fell_back {
+        let held: Vec<_> = [EdgeGroup::FingerprintLoop, EdgeGroup::TurningLoop]
+            .iter()
+            .filter_map(|g| graph.group_id(g.name()))
+            .collect();
+        graph.retain_edges(|_, e| !held.contains(&e.group));
+    }
+    let poses = solved.solution.poses.clone();
+    graph.set_poses(&poses);
+    let group = graph
+        .add_group("floor_plan", EdgeKind::Prior)
+        .map_err(|e| Error::Invalid(format!("floor plan prior: {e}")))?;
+    for (t, tr) in walks.tracks.iter().enumerate() {
+        if logs[t].ground_truth.is_empty() {
+            continue;
+        }
+        let first = solved.first_vertex[t];
+        let world = &poses[first..first + tr.nodes.len()];
+        let (path, at_node) = dense_path(tr, world);
+        let m = match_walk(&plan.area, &path, &opts, t as u64);
+        report.walks_matched += 1;
+        report.lost_steps += m.lost_steps;
+        for (k, &i) in at_node.iter().enumerate().skip(1) {
+            let v = &graph.vertices()[first + k];
+            let (id, theta) = (v.id, world[k].theta);
+            let [x, y] = m.positions[i];
+            graph
+                .add_edge_in(group, None, id, Pose2::new(x, y, theta), info)
+                .map_err(|e| Error::Invalid(format!("floor plan prior: {e}")))?;
+        }
+    }
+    let backend = rfslam_graph::backends::by_name(&cfg.solver.backend)?;
+    let mut sopts = solver_options(cfg);
+    sopts.init = InitialGuess::Odometry;
+    solved.solution = optimizers::solve(graph, backend.as_ref(), &sopts)?;
+    warnings.extend(solved.solution.summary.warnings.iter().cloned());
+    if solved.marginals.is_some() {
+        solved.marginals = Some(optimizers::marginals(
+            graph,
+            &solved.solution.poses,
+            backend.as_ref(),
+            &sopts,
+        )?);
+    }
+    Ok((solved, report))
+}
+
+/// A walk's estimated path: its nodes' solved positions, and between two nodes the dense odometry
+/// carried by the earlier node's solved pose (points closer than 0.5 m dropped); with the index of
+/// each node in it.
+fn dense_path(tr: &crate::stages::motion::Track, world: &[Pose2]) -> (Vec<[f64; 2]>, Vec<usize>) {
+    let mut path: Vec<[f64; 2]> = Vec::new();
+    let mut at_node = Vec::with_capacity(tr.nodes.len());
+    let mut d = 0;
+    for (k, node) in tr.nodes.iter().enumerate() {
+        at_node.push(path.len());
+        path.push([world[k].x, world[k].y]);
+        let Some(next) = tr.nodes.get(k + 1) else {
+            break;
+        };
+        while d < tr.dense.len() && tr.dense[d].0 <= node.t {
+            d += 1;
+        }
+        let to_world = |p: &Pose2| world[k].compose(&node.pose.between(p));
+        while d < tr.dense.len() && tr.dense[d].0 < next.t {
+            let w = to_world(&tr.dense[d].1);
+            let last = path[path.len() - 1];
+            if (w.x - last[0]).hypot(w.y - last[1]) >= 0.5 {
+                path.push([w.x, w.y]);
+            }
+            d += 1;
+        }
+    }
+    (path, at_node)
+}
+
+/// The share of the estimate's nodes in the walkable area.
+pub(super) fn estimate_inside(plan: &Plan, poses: &[Vec<Pose2>]) -> Option<f64> {
+    share_inside(&plan.area, poses.iter().flatten().map(|p| [p.x, p.y]))
+}
