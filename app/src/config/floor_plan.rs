@@ -29,6 +29,9 @@ pub struct FloorPlanConfig {
     pub step_sigma: f64,
     /// Plan: spread of the particles about the walk's anchored start, m.
     pub start_sigma: f64,
+    /// Plan: a matched position outside the walkable area moves to its nearest walkable point when
+    /// that is at most this far, m.
+    pub snap: f64,
     /// Plan: standard deviation of the prior each matched position puts on its node in the second
     /// solve, m.
     pub prior_sigma: f64,
@@ -50,6 +53,7 @@ impl Default for FloorPlanConfig {
             heading_sigma: 0.02,
             step_sigma: 0.1,
             start_sigma: 0.5,
+            snap: 2.0,
             prior_sigma: 1.0,
             seed: 0,
         }
@@ -78,6 +82,7 @@ impl FloorPlanConfig {
             ("heading_sigma", self.heading_sigma, true),
             ("step_sigma", self.step_sigma, true),
             ("start_sigma", self.start_sigma, true),
+            ("snap", self.snap, true),
             ("prior_sigma", self.prior_sigma, false),
         ];
         for (key, v, zero_ok) in positive {

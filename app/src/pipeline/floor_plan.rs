@@ -102,6 +102,7 @@ pub(super) fn apply(
     let group = graph
         .add_group("floor_plan", EdgeKind::Prior)
         .map_err(|e| Error::Invalid(format!("floor plan prior: {e}")))?;
+    let mut matched = Vec::new();
     for (t, tr) in walks.tracks.iter().enumerate() {
         if logs[t].ground_truth.is_empty() {
             continue;
@@ -115,12 +116,15 @@ pub(super) fn apply(
         for (k, &i) in at_node.iter().enumerate().skip(1) {
             let v = &graph.vertices()[first + k];
             let (id, theta) = (v.id, world[k].theta);
-            let [x, y] = m.positions[i];
+            let p = m.positions[i];
+            let [x, y] = plan.area.snap(p, fp.snap).unwrap_or(p);
+            matched.push([x, y]);
             graph
                 .add_edge_in(group, None, id, Pose2::new(x, y, theta), info)
                 .map_err(|e| Error::Invalid(format!("floor plan prior: {e}")))?;
         }
     }
+    report.matched_inside = share_inside(&plan.area, matched);
     let backend = rfslam_graph::backends::by_name(&cfg.solver.backend)?;
     let mut sopts = solver_options(cfg);
     sopts.init = InitialGuess::Odometry;

@@ -75,6 +75,7 @@ pub fn match_walk(area: &WalkableArea, path: &[[f64; 2]], o: &MatchOptions, walk
         let d = [w[1][0] - w[0][0], w[1][1] - w[0][1]];
         let len = (d[0] * d[0] + d[1] * d[1]).sqrt();
         alive.clear();
+        let mut ends = Vec::new();
         for (k, p) in ps.iter().enumerate() {
             let phi = p.phi + o.heading_sigma * len.sqrt() * normal(&mut rng);
             let (sin, cos) = phi.sin_cos();
@@ -86,11 +87,15 @@ pub fn match_walk(area: &WalkableArea, path: &[[f64; 2]], o: &MatchOptions, walk
             moved[k] = Particle { pos, phi, ..*p };
             if area.step_ok(p.pos, pos) {
                 alive.push(k);
+            } else if area.is_near(pos) {
+                ends.push(k);
             }
         }
+        // No step possible: keep those that at least end in the area (a wall the plan has and the
+        // building has not, a door), else all.
         if alive.is_empty() {
             lost_steps += 1;
-            alive.extend(0..n);
+            alive = if ends.is_empty() { (0..n).collect() } else { ends };
         }
         let chosen: Vec<u32> = (0..n)
             .map(|_| alive[rng.random_range(0..alive.len())] as u32)

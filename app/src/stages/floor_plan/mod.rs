@@ -20,6 +20,8 @@ pub struct FloorPlanReport {
     pub lost_steps: usize,
     /// Share of the ground-truth points in the walkable area (how well the plan fits the floor).
     pub ground_truth_inside: Option<f64>,
+    /// Share of the matched positions (the second solve's priors) in the walkable area.
+    pub matched_inside: Option<f64>,
     /// Share of the estimate's nodes in the walkable area.
     pub estimate_inside: Option<f64>,
     /// Why the plan was not used in the estimate, when it was not.

@@ -13,6 +13,8 @@ pub struct WalkableArea {
     ny: usize,
     inside: Vec<bool>,
     near: Vec<bool>,
+    /// Per cell, the nearest inside cell (by a brushfire from the inside cells), within `snap_cells`.
+    nearest: Vec<u32>,
     outline_cells: usize,
 }
 
@@ -41,6 +43,7 @@ impl WalkableArea {
             ny,
             inside: vec![false; nx * ny],
             near: Vec::new(),
+            nearest: Vec::new(),
             outline_cells: 0,
         };
         let outline = area.fill(&plan.outline.rings);
@@ -52,7 +55,62 @@ impl WalkableArea {
             }
         }
         area.near = area.dilate(tolerance);
+        area.nearest = area.brushfire();
         area
+    }
+
+    /// Each cell's nearest inside cell (`u32::MAX` for none): inside cells seed a breadth-first
+    /// sweep (8 neighbours) that hands each cell the seed nearest in Euclidean distance among its
+    /// neighbours' seeds, the usual approximation of a distance transform.
+    fn brushfire(&self) -> Vec<u32> {
+        let (nx, ny) = (self.nx as i64, self.ny as i64);
+        let mut nearest = vec![u32::MAX; self.nx * self.ny];
+        let mut queue = std::collections::VecDeque::new();
+        for (k, _) in self.inside.iter().enumerate().filter(|(_, c)| **c) {
+            nearest[k] = k as u32;
+            queue.push_back(k);
+        }
+        let d2 = |a: usize, b: usize| {
+            let (ax, ay) = ((a % self.nx) as i64, (a / self.nx) as i64);
+            let (bx, by) = ((b % self.nx) as i64, (b / self.nx) as i64);
+            (ax - bx).pow(2) + (ay - by).pow(2)
+        };
+        while let Some(k) = queue.pop_front() {
+            let (i, j) = ((k % self.nx) as i64, (k / self.nx) as i64);
+            let seed = nearest[k] as usize;
+            for (dx, dy) in [(-1, 0), (1, 0), (0, -1), (0, 1), (-1, -1), (1, 1), (-1, 1), (1, -1)] {
+                let (x, y) = (i + dx, j + dy);
+                if !((0..nx).contains(&x) && (0..ny).contains(&y)) {
+                    continue;
+                }
+                let n = (y * nx + x) as usize;
+                let old = nearest[n];
+                if old == u32::MAX || d2(n, seed) < d2(n, old as usize) {
+                    nearest[n] = seed as u32;
+                    queue.push_back(n);
+                }
+            }
+        }
+        nearest
+    }
+
+    /// The centre of the walkable cell nearest `p`, when one is within `radius` metres (`p` itself
+    /// when inside).
+    pub fn snap(&self, p: [f64; 2], radius: f64) -> Option<[f64; 2]> {
+        if self.contains(p) {
+            return Some(p);
+        }
+        let k = *self.nearest.get(self.index(p)?)?;
+        if k == u32::MAX {
+            return None;
+        }
+        let (i, j) = (k as usize % self.nx, k as usize / self.nx);
+        let c = [
+            self.origin[0] + (i as f64 + 0.5) * self.cell,
+            self.origin[1] + (j as f64 + 0.5) * self.cell,
+        ];
+        let d = ((c[0] - p[0]).powi(2) + (c[1] - p[1]).powi(2)).sqrt();
+        (d <= radius).then_some(c)
     }
 
     /// The cells whose centre is inside `rings` (even-odd), by scanlines through the cell centres.
@@ -218,6 +276,9 @@ mod tests {
             "through the shop's wall"
         );
         assert_eq!(share_inside(&a, [[7.0, 7.0], [1.0, 1.0]]), Some(0.5));
+        let snapped = a.snap([4.0, 5.1], 2.0).unwrap();
+        assert!((snapped[0] - 5.125).abs() < 1e-9 && (snapped[1] - 5.125).abs() < 1e-9);
+        assert_eq!(a.snap([1.0, 5.0], 2.0), None, "too far");
         assert_eq!(share_inside(&a, []), None);
     }
 }
