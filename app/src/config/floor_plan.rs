@@ -48,13 +48,13 @@ impl Default for FloorPlanConfig {
                 .to_vec(),
             tolerance: 0.75,
             cell: 0.25,
-            particles: 300,
+            particles: 1000,
             scale_sigma: 0.05,
             heading_sigma: 0.02,
             step_sigma: 0.1,
             start_sigma: 0.5,
             snap: 2.0,
-            prior_sigma: 1.0,
+            prior_sigma: 0.1,
             seed: 0,
         }
     }

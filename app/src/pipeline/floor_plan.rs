@@ -1,7 +1,7 @@
 //! The floor plan stage (beyond the paper; `floor_plan.path`): each anchored walk of the solve matched
 //! on the plan's walkable area (`crate::stages::floor_plan`), the matched positions added to the graph
 //! as position priors (`floor_plan` group, heading free), and the graph solved again from the first
-//! solve's poses, so the WiFi loops and the plan agree in one estimate.
+//! solve's poses (moved by the refit, when on), so the WiFi loops and the plan agree in one estimate.
 use super::diagnostics::Diagnostics;
 use super::motion::Walks;
 use super::optimization::solver_options;
@@ -57,6 +57,7 @@ pub(super) fn apply(
     ds: &Dataset,
     walks: &Walks,
     mut solved: Solve,
+    start: &[Vec<Pose2>],
     fell_back: bool,
     cfg: &Config,
     warnings: &mut Diagnostics,
@@ -97,7 +98,7 @@ pub(super) fn apply(
             .collect();
         graph.retain_edges(|_, e| !held.contains(&e.group));
     }
-    let poses = solved.solution.poses.clone();
+    let poses: Vec<Pose2> = start.iter().flatten().copied().collect();
     graph.set_poses(&poses);
     let group = graph
         .add_group("floor_plan", EdgeKind::Prior)
@@ -130,13 +131,8 @@ pub(super) fn apply(
     sopts.init = InitialGuess::Odometry;
     solved.solution = optimizers::solve(graph, backend.as_ref(), &sopts)?;
     warnings.extend(solved.solution.summary.warnings.iter().cloned());
-    if solved.marginals.is_some() {
-        solved.marginals = Some(optimizers::marginals(
-            graph,
-            &solved.solution.poses,
-            backend.as_ref(),
-            &sopts,
-        )?);
+    if solved.marginals.take().is_some() {
+        warnings.push("floor_plan: the marginals were of the solve before the plan: none written");
     }
     Ok((solved, report))
 }

@@ -118,20 +118,25 @@ pub fn run(ds: &Dataset, opts: &PipelineOptions) -> Result<PipelineResult> {
         }
         false => (solved, None),
     };
-    let (solved, plan_report) = match &plan {
-        Some(p) => {
-            let fell_back = trust.as_ref().is_some_and(|t| t.fell_back);
-            let (solved, r) = s.run(Step::FloorPlan, |w| {
-                floor_plan::apply(p, ds, &walks, solved, fell_back, cfg, w)
-            })?;
-            (solved, Some(r))
-        }
-        None => (solved, None),
-    };
     let poses = optimization::per_track(&walks.tracks, &solved);
     let refit = s.run_if(cfg.refit.is_enabled(), Step::Refit, |_| {
         refit::refit(&walks.tracks, &poses, &fps.raw, &chain, &solved, cfg)
     });
+    // The plan after the refit: it matches the walks where the refit put them, and the second solve
+    // starts there (the refit's report kept, its poses replaced).
+    let (solved, poses, refit, plan_report) = match &plan {
+        Some(p) => {
+            let fell_back = trust.as_ref().is_some_and(|t| t.fell_back);
+            let start = refit.as_ref().map_or(&poses, |(moved, _)| moved);
+            let (solved, r) = s.run(Step::FloorPlan, |w| {
+                floor_plan::apply(p, ds, &walks, solved, start, fell_back, cfg, w)
+            })?;
+            let poses = optimization::per_track(&walks.tracks, &solved);
+            let refit = refit.map(|(_, report)| (poses.clone(), report));
+            (solved, poses, refit, Some(r))
+        }
+        None => (solved, poses, refit, None),
+    };
     let estimate = refit::estimate(&walks.tracks, &solved, poses, refit);
     let plan = plan.zip(plan_report).map(|(p, mut report)| {
         report.estimate_inside = floor_plan::estimate_inside(&p, &estimate.poses);
