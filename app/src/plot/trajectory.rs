@@ -1,6 +1,6 @@
 //! Trajectory plots in metres: walks, segments (loops, links) and walls, with a legend.
 use super::{nice_step, page, r, ticks, Segments, Series};
-use svg::node::element::{Group, Line, Polyline, Text};
+use svg::node::element::{Group, Line, Polyline, Rectangle, Text};
 
 /// The parts of `segments` inside the box `[x0, y0, x1, y1]` (Liang-Barsky clipping): a floor plan cut
 /// to the neighbourhood of one walk.
@@ -53,12 +53,16 @@ pub struct TrajectoryPlot {
     pub background: Vec<([f64; 2], [f64; 2])>,
     /// The background's legend entry ("walls" when empty).
     pub background_name: String,
+    /// A floor plan's walkable area as rectangles `[x0, y0, x1, y1]`, shaded under everything.
+    pub area: Vec<[f64; 4]>,
 }
 
 const WIDTH: f64 = 900.0;
 /// Walls and outlines: light, so loops and walks drawn over them stand out.
 const WALLS: &str = "#c7c7c7";
 const MARGIN: f64 = 50.0;
+/// A floor plan's walkable area: a pale green, under the walls.
+const AREA: &str = "#e3f2e1";
 
 impl TrajectoryPlot {
     /// An empty plot titled `title`.
@@ -174,6 +178,19 @@ impl TrajectoryPlot {
             }
             g
         };
+        if !self.area.is_empty() {
+            let mut g = Group::new().set("fill", AREA).set("stroke", "none");
+            for a in &self.area {
+                g = g.add(
+                    Rectangle::new()
+                        .set("x", r(tx(a[0])))
+                        .set("y", r(ty(a[3])))
+                        .set("width", r((a[2] - a[0]) * scale))
+                        .set("height", r((a[3] - a[1]) * scale)),
+                );
+            }
+            doc = doc.add(g);
+        }
         if !self.background.is_empty() {
             doc = doc.add(lines(
                 Group::new().set("stroke", WALLS).set("stroke-width", 1.5),

@@ -58,6 +58,8 @@ struct View {
     estimate: Pose2,
     odometry: Pose2,
     floor: Vec<([f64; 2], [f64; 2])>,
+    /// The floor plan's walkable area, when the run used one.
+    area: Vec<[f64; 4]>,
 }
 
 impl View {
@@ -74,10 +76,12 @@ impl View {
             .as_ref()
             .map(|f| f.segments())
             .unwrap_or_default();
+        let area = r.floor_plan.as_ref().map_or(Vec::new(), |p| p.area.runs());
         View {
             estimate,
             odometry,
             floor,
+            area,
         }
     }
 
@@ -88,8 +92,9 @@ impl View {
     /// The floor's outlines within 5 m of the plot's walks.
     fn floor_around(&self, p: &mut TrajectoryPlot) {
         if let Some([x0, y0, x1, y1]) = p.bounds() {
-            p.background =
-                crate::plot::clip_segments(&self.floor, [x0 - 5.0, y0 - 5.0, x1 + 5.0, y1 + 5.0]);
+            let b = [x0 - 5.0, y0 - 5.0, x1 + 5.0, y1 + 5.0];
+            p.background = crate::plot::clip_segments(&self.floor, b);
+            p.area = self.area_in(b);
         }
     }
 
@@ -184,8 +189,24 @@ impl View {
                 }
             }
             p.background = crate::plot::clip_segments(&self.floor, b);
+            p.area = self.area_in(b);
         }
         p
+    }
+
+    /// The walkable area's rectangles clipped to the box `b`.
+    fn area_in(&self, b: [f64; 4]) -> Vec<[f64; 4]> {
+        (self.area.iter())
+            .filter(|a| a[2] >= b[0] && a[0] <= b[2] && a[3] >= b[1] && a[1] <= b[3])
+            .map(|a| {
+                [
+                    a[0].max(b[0]),
+                    a[1].max(b[1]),
+                    a[2].min(b[2]),
+                    a[3].min(b[3]),
+                ]
+            })
+            .collect()
     }
 
     /// Every walk's estimate over the floor, the walks localised on the map dashed in black (placed on
@@ -196,6 +217,7 @@ impl View {
             ds.name
         ));
         all.background = self.floor.clone();
+        all.area = self.area.clone();
         for (t, tr) in r.motion.tracks.iter().enumerate() {
             // A crowd of walks gets no legend entries (unnamed series are left out of it).
             let name = if r.motion.tracks.len() <= 40 {

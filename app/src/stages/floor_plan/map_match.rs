@@ -95,7 +95,11 @@ pub fn match_walk(area: &WalkableArea, path: &[[f64; 2]], o: &MatchOptions, walk
         // building has not, a door), else all.
         if alive.is_empty() {
             lost_steps += 1;
-            alive = if ends.is_empty() { (0..n).collect() } else { ends };
+            alive = if ends.is_empty() {
+                (0..n).collect()
+            } else {
+                ends
+            };
         }
         let chosen: Vec<u32> = (0..n)
             .map(|_| alive[rng.random_range(0..alive.len())] as u32)

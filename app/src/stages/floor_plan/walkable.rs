@@ -78,7 +78,16 @@ impl WalkableArea {
         while let Some(k) = queue.pop_front() {
             let (i, j) = ((k % self.nx) as i64, (k / self.nx) as i64);
             let seed = nearest[k] as usize;
-            for (dx, dy) in [(-1, 0), (1, 0), (0, -1), (0, 1), (-1, -1), (1, 1), (-1, 1), (1, -1)] {
+            for (dx, dy) in [
+                (-1, 0),
+                (1, 0),
+                (0, -1),
+                (0, 1),
+                (-1, -1),
+                (1, 1),
+                (-1, 1),
+                (1, -1),
+            ] {
                 let (x, y) = (i + dx, j + dy);
                 if !((0..nx).contains(&x) && (0..ny).contains(&y)) {
                     continue;
@@ -204,20 +213,27 @@ impl WalkableArea {
         inside as f64 / self.outline_cells.max(1) as f64
     }
 
-    /// The walkable cells' centres and the cell size, for drawing.
-    pub fn cells(&self) -> (Vec<[f64; 2]>, f64) {
-        let c = self.cell;
-        let centres = (self.inside.iter().enumerate())
-            .filter(|(_, x)| **x)
-            .map(|(k, _)| {
-                let (i, j) = (k % self.nx, k / self.nx);
-                [
-                    self.origin[0] + (i as f64 + 0.5) * c,
-                    self.origin[1] + (j as f64 + 0.5) * c,
-                ]
-            })
-            .collect();
-        (centres, c)
+    /// The area as rectangles `[x0, y0, x1, y1]`, one per run of walkable cells in a row, for drawing.
+    pub fn runs(&self) -> Vec<[f64; 4]> {
+        let (c, [ox, oy]) = (self.cell, self.origin);
+        let mut out = Vec::new();
+        for j in 0..self.ny {
+            let row = &self.inside[j * self.nx..(j + 1) * self.nx];
+            let mut i = 0;
+            while i < self.nx {
+                if !row[i] {
+                    i += 1;
+                    continue;
+                }
+                let start = i;
+                while i < self.nx && row[i] {
+                    i += 1;
+                }
+                let y = oy + j as f64 * c;
+                out.push([ox + start as f64 * c, y, ox + i as f64 * c, y + c]);
+            }
+        }
+        out
     }
 }
 
