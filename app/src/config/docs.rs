@@ -94,6 +94,9 @@ impl Config {
             .map(|row| row.key.name())
             .filter(|k| !present(k))
             .collect();
+        // `floor_plan.path` unset is the map-free default: listed like the protocol's unset keys.
+        let plan_unset = self.floor_plan.path.is_none().then_some("floor_plan.path");
+        let unset: Vec<&str> = unset.into_iter().chain(plan_unset).collect();
         let unset_in = |table: &str| -> String {
             unset
                 .iter()
