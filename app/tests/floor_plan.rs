@@ -56,9 +56,15 @@ fn with_the_plan_every_shared_floor_keeps_to_its_corridors() {
         assert!(a.estimate.median <= ratio * oracle.median, "{floor}");
         assert!(a.estimate.rmse <= (1.0 - gain) * raw.rmse, "{floor}");
         assert!(share >= inside, "{floor}: {share}");
-        assert!(a.estimate.median < map_free.median, "{floor}: the plan helps");
+        assert!(
+            a.estimate.median < map_free.median,
+            "{floor}: the plan helps"
+        );
         assert!(a.estimate.rmse < map_free.rmse, "{floor}: the plan helps");
-        assert!(plan.ground_truth_inside.unwrap() >= 0.97, "{floor}: the plan fits");
+        assert!(
+            plan.ground_truth_inside.unwrap() >= 0.97,
+            "{floor}: the plan fits"
+        );
         assert!((0.15..0.35).contains(&plan.walkable_share), "{floor}");
         assert!(free.floor_plan.is_none(), "map-free by default");
     }
@@ -89,7 +95,10 @@ fn a_malformed_plan_is_an_error_naming_the_file_and_the_problem() {
         let e = run(&ds, &opts).err().expect("a bad plan fails").to_string();
         assert!(e.contains(name) && e.contains(want), "{e}");
     }
-    let e = run(&ds, &options(Some(dir.join("missing.json").to_str().unwrap())));
+    let e = run(
+        &ds,
+        &options(Some(dir.join("missing.json").to_str().unwrap())),
+    );
     assert!(e.err().unwrap().to_string().contains("missing.json"));
     // `auto` on a dataset that is not an ILC floor: says so.
     let e = run(&ds, &options(Some("auto"))).err().unwrap().to_string();

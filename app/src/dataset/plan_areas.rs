@@ -107,7 +107,7 @@ pub fn read_plan_areas(
     }
     let outline = polygons.remove(marked.unwrap_or(0)).1;
     let area: f64 = outline.rings.first().map_or(0.0, |r| ring_area(r).abs());
-    if !(area > 0.0) {
+    if area.is_nan() || area <= 0.0 {
         return Err(bad("the floor outline has no area".into()));
     }
     Ok(PlanAreas {

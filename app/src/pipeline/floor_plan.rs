@@ -51,14 +51,20 @@ pub(super) fn load(ds: &Dataset, cfg: &Config) -> Result<Option<Plan>> {
     Ok(Some(Plan { path, area }))
 }
 
+/// Where the second solve starts: the poses per track (moved by the refit, when on), and whether the
+/// trust check fell back to dead reckoning.
+pub(super) struct Start<'a> {
+    pub poses: &'a [Vec<Pose2>],
+    pub fell_back: bool,
+}
+
 /// Matches the walks on the plan and solves again with the matched positions as priors.
 pub(super) fn apply(
     plan: &Plan,
     ds: &Dataset,
     walks: &Walks,
     mut solved: Solve,
-    start: &[Vec<Pose2>],
-    fell_back: bool,
+    start: Start,
     cfg: &Config,
     warnings: &mut Diagnostics,
 ) -> Result<(Solve, FloorPlanReport)> {
@@ -91,14 +97,14 @@ pub(super) fn apply(
         .map_err(|e| Error::Invalid(format!("floor plan prior: {e}")))?;
     let graph = &mut solved.graph;
     // A fallen-back estimate is dead reckoning: its second solve keeps the loops out too.
-    if fell_back {
+    if start.fell_back {
         let held: Vec<_> = [EdgeGroup::FingerprintLoop, EdgeGroup::TurningLoop]
             .iter()
             .filter_map(|g| graph.group_id(g.name()))
             .collect();
         graph.retain_edges(|_, e| !held.contains(&e.group));
     }
-    let poses: Vec<Pose2> = start.iter().flatten().copied().collect();
+    let poses: Vec<Pose2> = start.poses.iter().flatten().copied().collect();
     graph.set_poses(&poses);
     let group = graph
         .add_group("floor_plan", EdgeKind::Prior)

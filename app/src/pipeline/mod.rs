@@ -127,9 +127,10 @@ pub fn run(ds: &Dataset, opts: &PipelineOptions) -> Result<PipelineResult> {
     let (solved, poses, refit, plan_report) = match &plan {
         Some(p) => {
             let fell_back = trust.as_ref().is_some_and(|t| t.fell_back);
-            let start = refit.as_ref().map_or(&poses, |(moved, _)| moved);
+            let poses = refit.as_ref().map_or(&poses, |(moved, _)| moved);
+            let start = floor_plan::Start { poses, fell_back };
             let (solved, r) = s.run(Step::FloorPlan, |w| {
-                floor_plan::apply(p, ds, &walks, solved, start, fell_back, cfg, w)
+                floor_plan::apply(p, ds, &walks, solved, start, cfg, w)
             })?;
             let poses = optimization::per_track(&walks.tracks, &solved);
             let refit = refit.map(|(_, report)| (poses.clone(), report));
