@@ -105,3 +105,46 @@ fn a_malformed_plan_is_an_error_naming_the_file_and_the_problem() {
     assert!(e.contains("floor_plan.path = \"auto\""), "{e}");
     std::fs::remove_dir_all(&dir).unwrap();
 }
+
+#[test]
+fn a_plan_in_metres_is_used_and_reported_and_reads_back() {
+    let ds = simulate(&SimConfig {
+        users: 3,
+        duration: 300.0,
+        seed: 5,
+        ..Default::default()
+    });
+    let dir = std::env::temp_dir().join(format!("rfslam_metre_plan_{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let path = dir.join("plan.json");
+    // One open floor, larger than any walk: everything walkable.
+    std::fs::write(
+        &path,
+        r#"{"type": "FeatureCollection", "units": "m", "features": [{"type": "Feature",
+          "properties": {"type": "floor"}, "geometry": {"type": "Polygon",
+          "coordinates": [[[-1500, -1500], [1500, -1500], [1500, 1500], [-1500, 1500]]]}}]}"#,
+    )
+    .unwrap();
+    let mut opts = options(Some(path.to_str().unwrap()));
+    opts.config.start.protocol = rfslam::config::StartProtocol::Anchored;
+    let r = run(&ds, &opts).unwrap();
+    let plan = &r.floor_plan.as_ref().unwrap().report;
+    assert_eq!(plan.walks_matched, 3);
+    assert_eq!(plan.estimate_inside, Some(1.0));
+    assert_eq!(plan.not_used, None);
+    let again = run(&ds, &opts).unwrap();
+    assert_eq!(
+        again.estimate.poses, r.estimate.poses,
+        "seeded: the same twice"
+    );
+    let report = rfslam::run_folder::RunReport::of(&r, &ds);
+    let text = serde_json::to_string(&report).unwrap();
+    let back: rfslam::run_folder::RunReport = serde_json::from_str(&text).unwrap();
+    assert_eq!(back.floor_plan.as_ref(), Some(plan));
+    // Under the common start the plan is read but not used, and the report says why.
+    opts.config.start.protocol = rfslam::config::StartProtocol::Common;
+    let r = run(&ds, &opts).unwrap();
+    let why = r.floor_plan.unwrap().report.not_used.unwrap();
+    assert!(why.contains("anchored"), "{why}");
+    std::fs::remove_dir_all(&dir).unwrap();
+}

@@ -17,7 +17,7 @@ pub struct FloorPlanConfig {
     pub walkable_rooms: Vec<String>,
     /// Plan: a point this close to the walkable area counts as in it when matching, m.
     pub tolerance: f64,
-    /// Plan: the raster cell of the walkable area, m.
+    /// Plan: the raster cell of the walkable area (larger for a plan over 16 million cells), m.
     pub cell: f64,
     /// Plan: particles per walk in the map matching.
     pub particles: usize,

@@ -4,6 +4,10 @@
 //! off, still counts as in a corridor.
 pub use crate::dataset::plan_areas::{PlanAreas, Polygon};
 
+/// The most cells a raster takes (about 100 MB with its tables): a plan larger than that at the cell
+/// asked for gets larger cells.
+const MAX_CELLS: usize = 16_000_000;
+
 /// The walkable area on a grid of square cells.
 #[derive(Clone, Debug)]
 pub struct WalkableArea {
@@ -19,7 +23,8 @@ pub struct WalkableArea {
 }
 
 impl WalkableArea {
-    /// The area of `plan` on cells of `cell` metres, `near` within `tolerance` metres of it.
+    /// The area of `plan` on cells of `cell` metres (larger where the plan would need more than
+    /// `MAX_CELLS`), `near` within `tolerance` metres of it.
     pub fn new(plan: &PlanAreas, cell: f64, tolerance: f64) -> WalkableArea {
         let pts = plan.outline.rings.iter().flatten();
         let (mut lo, mut hi) = ([f64::INFINITY; 2], [f64::NEG_INFINITY; 2]);
@@ -32,6 +37,9 @@ impl WalkableArea {
         if !(lo[0] < hi[0] && lo[1] < hi[1]) {
             (lo, hi) = ([0.0; 2], [cell; 2]);
         }
+        let span =
+            (hi[0] - lo[0] + 2.0 * (tolerance + cell)) * (hi[1] - lo[1] + 2.0 * (tolerance + cell));
+        let cell = cell.max((span / MAX_CELLS as f64).sqrt());
         let margin = tolerance + cell;
         let origin = [lo[0] - margin, lo[1] - margin];
         let nx = ((hi[0] - lo[0] + 2.0 * margin) / cell).ceil() as usize;
