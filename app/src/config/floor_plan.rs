@@ -35,6 +35,8 @@ pub struct FloorPlanConfig {
     /// Plan: standard deviation of the prior each matched position puts on its node in the second
     /// solve, m.
     pub prior_sigma: f64,
+    /// Plan: rounds of matching and solving (each matches the last solve's walks).
+    pub rounds: usize,
     /// Plan: the map matching's random seed (results are reproducible for one seed).
     pub seed: u64,
 }
@@ -55,6 +57,7 @@ impl Default for FloorPlanConfig {
             start_sigma: 0.5,
             snap: 2.0,
             prior_sigma: 0.1,
+            rounds: 1,
             seed: 0,
         }
     }
@@ -101,6 +104,9 @@ impl FloorPlanConfig {
                 "floor_plan.cell must be at most 5 m, got {}",
                 self.cell
             ));
+        }
+        if self.rounds == 0 {
+            out.push("floor_plan.rounds must be at least 1, got 0".into());
         }
         if self.particles == 0 {
             out.push("floor_plan.particles must be at least 1, got 0".into());

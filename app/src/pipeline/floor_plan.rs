@@ -104,39 +104,46 @@ pub(super) fn apply(
             .collect();
         graph.retain_edges(|_, e| !held.contains(&e.group));
     }
-    let poses: Vec<Pose2> = start.poses.iter().flatten().copied().collect();
-    graph.set_poses(&poses);
+    let mut poses: Vec<Pose2> = start.poses.iter().flatten().copied().collect();
     let group = graph
         .add_group("floor_plan", EdgeKind::Prior)
         .map_err(|e| Error::Invalid(format!("floor plan prior: {e}")))?;
-    let mut matched = Vec::new();
-    for (t, tr) in walks.tracks.iter().enumerate() {
-        if logs[t].ground_truth.is_empty() {
-            continue;
-        }
-        let first = solved.first_vertex[t];
-        let world = &poses[first..first + tr.nodes.len()];
-        let (path, at_node) = dense_path(tr, world);
-        let m = match_walk(&plan.area, &path, &opts, t as u64);
-        report.walks_matched += 1;
-        report.lost_steps += m.lost_steps;
-        for (k, &i) in at_node.iter().enumerate().skip(1) {
-            let v = &graph.vertices()[first + k];
-            let (id, theta) = (v.id, world[k].theta);
-            let p = m.positions[i];
-            let [x, y] = plan.area.snap(p, fp.snap).unwrap_or(p);
-            matched.push([x, y]);
-            graph
-                .add_edge_in(group, None, id, Pose2::new(x, y, theta), info)
-                .map_err(|e| Error::Invalid(format!("floor plan prior: {e}")))?;
-        }
-    }
-    report.matched_inside = share_inside(&plan.area, matched);
     let backend = rfslam_graph::backends::by_name(&cfg.solver.backend)?;
     let mut sopts = solver_options(cfg);
     sopts.init = InitialGuess::Odometry;
-    solved.solution = optimizers::solve(graph, backend.as_ref(), &sopts)?;
-    warnings.extend(solved.solution.summary.warnings.iter().cloned());
+    for round in 0..fp.rounds {
+        // Each round matches the last solve's walks and replaces the priors before it.
+        graph.retain_edges(|_, e| e.group != group);
+        graph.set_poses(&poses);
+        let mut matched = Vec::new();
+        for (t, tr) in walks.tracks.iter().enumerate() {
+            if logs[t].ground_truth.is_empty() {
+                continue;
+            }
+            let first = solved.first_vertex[t];
+            let world = &poses[first..first + tr.nodes.len()];
+            let (path, at_node) = dense_path(tr, world);
+            let m = match_walk(&plan.area, &path, &opts, t as u64);
+            if round == 0 {
+                report.walks_matched += 1;
+                report.lost_steps += m.lost_steps;
+            }
+            for (k, &i) in at_node.iter().enumerate().skip(1) {
+                let v = &graph.vertices()[first + k];
+                let (id, theta) = (v.id, world[k].theta);
+                let p = m.positions[i];
+                let [x, y] = plan.area.snap(p, fp.snap).unwrap_or(p);
+                matched.push([x, y]);
+                graph
+                    .add_edge_in(group, None, id, Pose2::new(x, y, theta), info)
+                    .map_err(|e| Error::Invalid(format!("floor plan prior: {e}")))?;
+            }
+        }
+        report.matched_inside = share_inside(&plan.area, matched);
+        solved.solution = optimizers::solve(graph, backend.as_ref(), &sopts)?;
+        warnings.extend(solved.solution.summary.warnings.iter().cloned());
+        poses.clone_from(&solved.solution.poses);
+    }
     if solved.marginals.take().is_some() {
         warnings.push("floor_plan: the marginals were of the solve before the plan: none written");
     }
