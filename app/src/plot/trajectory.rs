@@ -105,7 +105,8 @@ impl TrajectoryPlot {
         // Unnamed series (a crowd's walks) have no legend entry.
         let entries = self.series.iter().filter(|s| !s.name.is_empty()).count()
             + self.segments.len()
-            + usize::from(!self.background.is_empty());
+            + usize::from(!self.background.is_empty())
+            + usize::from(!self.area.is_empty());
         let height = (y1 - y0) * scale + 2.0 * MARGIN + 20.0 * entries as f64 + 50.0;
         // y grows upwards in the plot.
         let tx = |x: f64| MARGIN + (x - x0) * scale;
@@ -226,7 +227,7 @@ impl TrajectoryPlot {
         // Legend below the plot.
         let mut y = ty(y0) + 55.0;
         // Each entry's line is drawn as its series is (dashed or not).
-        let legend: Vec<(&str, &str, bool)> = self
+        let mut legend: Vec<(&str, &str, bool)> = self
             .series
             .iter()
             .map(|s| (s.name.as_str(), s.color.as_str(), s.dashed))
@@ -245,14 +246,19 @@ impl TrajectoryPlot {
                 (name, WALLS, false)
             }))
             .collect();
+        if !self.area.is_empty() {
+            legend.push(("walkable area (floor plan)", AREA, false));
+        }
         for (name, color, dashed) in legend {
+            // The area's swatch is a band of its fill, the others a line.
+            let width = if color == AREA { 10 } else { 3 };
             let mut swatch = Line::new()
                 .set("x1", MARGIN)
                 .set("x2", MARGIN + 30.0)
                 .set("y1", r(y))
                 .set("y2", r(y))
                 .set("stroke", color)
-                .set("stroke-width", 3);
+                .set("stroke-width", width);
             if dashed {
                 swatch = swatch.set("stroke-dasharray", "6,4");
             }
