@@ -126,4 +126,23 @@ fn a_seeded_real_floor_places_what_it_can_and_reports_the_rest() {
     assert!(s.placed.len() >= 15 && e.median < 6.0, "{s:?}");
     assert_eq!(s.placed.len() + s.unplaced.len(), 98);
     assert!(s.unplaced.iter().all(|u| !u.reason.is_empty()));
+    // With the floor's plan, a placement through walls is not confident: fewer placed, closer.
+    let planned = with(StartProtocol::Seeded, |c| {
+        c.floor_plan.path = Some("auto".into())
+    });
+    let r = run(&ds, &planned).unwrap();
+    let p = r.seeded.as_ref().unwrap();
+    let pe = p.placed_errors.unwrap();
+    eprintln!(
+        "site1/F4 seeded 10 % with the plan: {} placed; median {:.2} m, p90 {:.2} m, over 10 m {:?}",
+        p.placed.len(),
+        pe.median,
+        pe.p90,
+        p.placed_beyond_10m
+    );
+    // Measured: 18 placed, median 4.7 m, p90 13.5 m (19.9 without the plan), 29 % over 10 m.
+    assert!(
+        p.placed.len() >= 12 && pe.p90 < e.p90 && pe.median < 5.5,
+        "{p:?}"
+    );
 }

@@ -138,6 +138,7 @@ pub const MODE_KEYS: &[ModeKeys] = &[
             "start.seed_draw",
             "start.grow_margin",
             "start.grow_matched",
+            "start.grow_inside",
             "start.grow_rounds",
             "start.placed_xy_variance",
         ],

@@ -320,6 +320,9 @@ pub struct StartConfig {
     /// Seeded starts: and when at least this share of its nodes matched the map near where it was
     /// placed (a walk mostly off the map so far fits it anywhere).
     pub grow_matched: f64,
+    /// Seeded starts with a floor plan: and when at least this share of its placed nodes lie in the
+    /// plan's walkable area (a placement through walls is not confident).
+    pub grow_inside: f64,
     /// Seeded starts: rounds of placing and solving at most; the walks still unplaced are localised
     /// on the last map and reported as unplaced.
     pub grow_rounds: usize,
@@ -341,6 +344,7 @@ impl Default for StartConfig {
             seed_draw: 1,
             grow_margin: 5.0,
             grow_matched: 0.95,
+            grow_inside: 0.9,
             grow_rounds: 8,
             placed_xy_variance: 9.0,
         }

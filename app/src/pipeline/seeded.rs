@@ -7,6 +7,7 @@ use crate::config::{StartConfig, StartProtocol, Unanchored};
 use crate::dataset::{Dataset, GroundTruth};
 use crate::error::{Error, Result};
 use crate::stages::evaluate::ErrorStats;
+use crate::stages::floor_plan::share_inside;
 use crate::stages::localize::errors_at_ground_truth;
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
@@ -119,6 +120,14 @@ pub(super) fn run(ds: &Dataset, opts: &PipelineOptions) -> Result<PipelineResult
         }
     };
     let started_at = std::time::SystemTime::now();
+    // With a floor plan, a placement through walls is not confident (the plan is read once here).
+    let plan = super::floor_plan::load(ds, &opts.config)?;
+    let inside = |w: &crate::stages::localize::LocalizedWalk| {
+        plan.as_ref().is_none_or(|p| {
+            let points = w.placed.poses.iter().map(|q| [q.x, q.y]);
+            share_inside(&p.area, points).is_some_and(|share| share >= s.grow_inside)
+        })
+    };
     let mut placed: Vec<PlacedWalk> = Vec::new();
     let mut round = 0;
     let last = loop {
@@ -130,6 +139,7 @@ pub(super) fn run(ds: &Dataset, opts: &PipelineOptions) -> Result<PipelineResult
         let mut confident: Vec<_> = (r.localized.iter())
             .filter(|w| w.placed.fit.margin >= s.grow_margin)
             .filter(|w| w.placed.matched as f64 >= s.grow_matched * w.placed.poses.len() as f64)
+            .filter(|w| inside(w))
             .collect();
         // The most confident first; ties by dataset order, so the rounds do not depend on threads.
         confident.sort_by(|a, b| {
