@@ -20,7 +20,7 @@ pub mod progress;
 pub mod provenance;
 mod refit;
 mod result;
-pub mod seeded;
+mod seeded;
 pub mod setup;
 mod stages;
 mod summary;

@@ -35,7 +35,7 @@ pub struct PipelineResult {
     /// and whether the estimate fell back to dead reckoning.
     pub trust: Option<crate::stages::trust::TrustReport>,
     /// Seeded starts: the seeds, the walks placed onto the map round by round and those not placed.
-    pub seeded: Option<super::seeded::SeededReport>,
+    pub seeded: Option<crate::stages::seeded::SeededReport>,
     /// The estimated poses.
     pub estimate: Estimate,
     /// With `floor_plan.path`: the plan's walkable area and what matching on it did.

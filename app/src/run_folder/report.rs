@@ -122,7 +122,7 @@ pub struct RunReport {
     pub placement: Option<crate::stages::placement::Placement>,
     /// Seeded starts: the seeds, the walks placed onto the map round by round (with their margins), the
     /// walks not placed with the reason, and the placed walks' errors.
-    pub seeded: Option<crate::pipeline::seeded::SeededReport>,
+    pub seeded: Option<crate::stages::seeded::SeededReport>,
     /// Unknown starts: the walks left unplaced, by name.
     pub unplaced: Vec<String>,
     /// Anchored starts: the walks with no waypoint, localised on the anchored walks' map after the solve

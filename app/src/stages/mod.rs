@@ -12,6 +12,7 @@
 //! - [`refit`]: each walk moved whole to where its fingerprints agree (beyond the paper), on the
 //!   kernel fit it shares with [`chain`] and [`localize`] ([`walkfit`]);
 //! - [`localize`]: a walk placed on a radio map;
+//! - [`seeded`]: the seed walks of seeded starts, and what their growth reports;
 //! - [`floor_plan`]: the walkable area of a floor plan and walks matched on it (optional);
 //! - [`evaluate`]: accuracy against ground truth.
 pub mod chain;
@@ -26,6 +27,7 @@ pub mod model;
 pub mod motion;
 pub mod placement;
 pub mod refit;
+pub mod seeded;
 pub mod trust;
 pub mod turning;
 pub mod walkfit;

@@ -1,0 +1,85 @@
+//! Seeded starts (beyond the paper): which walks seed the map, and what the growth reports. The rounds
+//! themselves run the whole anchored pipeline, so they live in `crate::pipeline` (its `seeded` glue).
+use crate::config::StartConfig;
+use crate::dataset::Dataset;
+use crate::error::{Error, Result};
+use crate::stages::evaluate::ErrorStats;
+use serde::{Deserialize, Serialize};
+
+/// A walk the seeded protocol placed onto the map.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct PlacedWalk {
+    /// The walk.
+    pub user: String,
+    /// The round that placed it (1: on the seeds' map).
+    pub round: usize,
+    /// Its localisation's margin then (the log-likelihood over the best fit 6 m or more away); null
+    /// when no place that far fits at all.
+    pub margin: Option<f64>,
+}
+
+/// A walk the seeded protocol did not place.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct UnplacedWalk {
+    /// The walk.
+    pub user: String,
+    /// Why.
+    pub reason: String,
+}
+
+/// What the seeded protocol did (`report.json`'s `seeded`).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct SeededReport {
+    /// The walks anchored at their first waypoint.
+    pub seeds: Vec<String>,
+    /// The walks placed onto the map, most confident first within a round.
+    pub placed: Vec<PlacedWalk>,
+    /// The walks not placed, with the reason; those with a track are still localised on the last map
+    /// (`localized`), unsure.
+    pub unplaced: Vec<UnplacedWalk>,
+    /// Rounds of placing and solving run.
+    pub rounds: usize,
+    /// With ground truth: the placed walks' position errors at every ground-truth sample (no
+    /// alignment: the seeds' frame is the floor's).
+    pub placed_errors: Option<ErrorStats>,
+    /// With ground truth: the share of placed walks whose median error is over 10 m; null with none.
+    pub placed_beyond_10m: Option<f64>,
+}
+
+/// The seed walks: `start.seed_walks` by name, else a `start.seed_fraction` of the walks with a
+/// waypoint (at least one), drawn with `start.seed_draw`.
+pub fn seeds(ds: &Dataset, s: &StartConfig) -> Result<Vec<usize>> {
+    let with_waypoint: Vec<usize> = (0..ds.users.len())
+        .filter(|&u| !ds.users[u].ground_truth.is_empty())
+        .collect();
+    if !s.seed_walks.is_empty() {
+        return (s.seed_walks.iter())
+            .map(|name| {
+                let u = ds.users.iter().position(|u| &u.name == name);
+                u.filter(|&u| !ds.users[u].ground_truth.is_empty())
+                    .ok_or_else(|| {
+                        Error::Options(format!(
+                            "start.seed_walks: {name:?} is not a walk of {} with a waypoint",
+                            ds.source.display()
+                        ))
+                    })
+            })
+            .collect();
+    }
+    if with_waypoint.is_empty() {
+        return Err(Error::Invalid(format!(
+            "{}: start.protocol = \"seeded\", but no walk has a waypoint to anchor it at",
+            ds.source.display()
+        )));
+    }
+    use rand::{RngExt, SeedableRng};
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(s.seed_draw);
+    let mut keyed: Vec<(u64, usize)> = (with_waypoint.iter())
+        .map(|&u| (rng.random::<u64>(), u))
+        .collect();
+    keyed.sort_unstable();
+    let k = ((s.seed_fraction * with_waypoint.len() as f64).round() as usize).max(1);
+    let mut chosen: Vec<usize> = keyed.into_iter().take(k).map(|(_, u)| u).collect();
+    chosen.sort_unstable();
+    Ok(chosen)
+}
