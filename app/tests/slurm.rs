@@ -20,15 +20,13 @@ fn an_array_job_of_shards_gives_what_one_batch_gives() {
     let cluster = Cluster::start(&dir);
     let data = dir.join("data");
     let names: Vec<String> = (0..6).map(|k| format!("floor{k}")).collect();
-    let mut list = String::new();
     for (k, n) in names.iter().enumerate() {
         let seed = (40 + k).to_string();
         let args = ["--seed", &seed, "--users", "3", "--duration", "200"];
         common::simulate(&data.join(n), &args);
-        list += &format!("{n}\t{}\n", data.join(n).display());
     }
-    let list_file = dir.join("datasets.list");
-    std::fs::write(&list_file, list).unwrap();
+    let entries: Vec<_> = names.iter().map(|n| (n.clone(), data.join(n))).collect();
+    let list_file = slurm::write_list(&dir, "datasets.list", &entries);
 
     let out = dir.join("out");
     let rfslam = common::rfslam_bin();

@@ -117,13 +117,14 @@ fn a_hundred_small_and_degenerate_buildings_end_once_each_through_a_cancelled_an
     let cluster = Cluster::start(&dir);
     let data = dir.join("data");
     let list: Vec<(String, Kind)> = buildings();
-    let mut text = String::new();
     for (seed, (name, kind)) in list.iter().enumerate() {
         generate(&data.join(name), *kind, 1 + seed as u64);
-        text += &format!("{name}\t{}\n", data.join(name).display());
     }
-    let list_file = dir.join("buildings.list");
-    std::fs::write(&list_file, text).unwrap();
+    let entries: Vec<_> = list
+        .iter()
+        .map(|(n, _)| (n.clone(), data.join(n)))
+        .collect();
+    let list_file = slurm::write_list(&dir, "buildings.list", &entries);
 
     let out = dir.join("out");
     let rfslam = common::rfslam_bin();

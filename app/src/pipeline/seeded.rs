@@ -8,8 +8,8 @@ use crate::dataset::{Dataset, GroundTruth};
 use crate::error::Result;
 use crate::stages::evaluate::ErrorStats;
 use crate::stages::floor_plan::share_inside;
-use crate::stages::localize::errors_at_ground_truth;
-use crate::stages::seeded::{seeds, PlacedWalk, SeededReport, UnplacedWalk};
+use crate::stages::localize::{errors_at_ground_truth, LocalizedWalk};
+use crate::stages::seeded::{not_confident, seeds, PlacedWalk, SeededReport, UnplacedWalk};
 use std::collections::BTreeMap;
 
 /// `ds` with only the anchors as waypoints: each anchored walk's one waypoint, no other walk's.
@@ -44,11 +44,11 @@ pub(super) fn run(ds: &Dataset, opts: &PipelineOptions) -> Result<PipelineResult
     let started_at = std::time::SystemTime::now();
     // With a floor plan, a placement through walls is not confident (the plan is read once here).
     let plan = super::floor_plan::load(ds, &opts.config)?;
-    let inside = |w: &crate::stages::localize::LocalizedWalk| {
-        plan.as_ref().is_none_or(|p| {
-            let points = w.placed.poses.iter().map(|q| [q.x, q.y]);
-            share_inside(&p.area, points).is_some_and(|share| share >= s.grow_inside)
-        })
+    let why_not = |w: &LocalizedWalk| {
+        let inside = plan
+            .as_ref()
+            .and_then(|p| share_inside(&p.area, w.placed.poses.iter().map(|q| [q.x, q.y])));
+        not_confident(w, s, inside)
     };
     let mut placed: Vec<PlacedWalk> = Vec::new();
     let mut round = 0;
@@ -59,9 +59,7 @@ pub(super) fn run(ds: &Dataset, opts: &PipelineOptions) -> Result<PipelineResult
             .collect();
         let r = run_on(&view(ds, &anchors), ds, &inner)?;
         let mut confident: Vec<_> = (r.localized.iter())
-            .filter(|w| w.placed.fit.margin >= s.grow_margin)
-            .filter(|w| w.placed.matched as f64 >= s.grow_matched * w.placed.poses.len() as f64)
-            .filter(|w| inside(w))
+            .filter(|w| why_not(w).is_none())
             .collect();
         // The most confident first; ties by dataset order, so the rounds do not depend on threads.
         confident.sort_by(|a, b| {
@@ -92,7 +90,7 @@ pub(super) fn run(ds: &Dataset, opts: &PipelineOptions) -> Result<PipelineResult
             });
         }
     };
-    let mut r = finish(ds, last, &seeds, placed, round, s);
+    let mut r = finish(ds, last, &seeds, placed, round, s, &why_not);
     // The keys the user set that a seeded run does not use (the rounds saw only their own config).
     let resolved = opts.config.for_protocol(StartProtocol::Seeded);
     let rounds_unused = std::mem::take(&mut r.setup.unused);
@@ -124,6 +122,7 @@ fn finish(
     placed: Vec<PlacedWalk>,
     rounds: usize,
     s: &StartConfig,
+    why_not: &dyn Fn(&LocalizedWalk) -> Option<String>,
 ) -> PipelineResult {
     r.setup.protocol = StartProtocol::Seeded;
     let name = |u: usize| ds.users[u].name.clone();
@@ -134,25 +133,11 @@ fn finish(
         if is_placed(&n) {
             continue;
         }
-        let confident = |w: &&crate::stages::localize::LocalizedWalk| {
-            w.placed.fit.margin >= s.grow_margin
-                && w.placed.matched as f64 >= s.grow_matched * w.placed.poses.len() as f64
-        };
         let reason = match r.localized.iter().find(|w| w.user == u) {
-            Some(w) if confident(&w) => format!(
-                "confident (margin {:.1}), but start.grow_rounds ({}) ended the growth first",
-                w.placed.fit.margin, s.grow_rounds
-            ),
-            Some(w) if w.placed.fit.margin < s.grow_margin => format!(
-                "its best place on the last map has margin {:.1}, under start.grow_margin ({}): a place 6 m or more away fits almost as well",
-                w.placed.fit.margin, s.grow_margin
-            ),
-            Some(w) => format!(
-                "{} of its {} nodes matched the last map where it fits best, under start.grow_matched ({}): it is mostly off the map so far",
-                w.placed.matched,
-                w.placed.poses.len(),
-                s.grow_matched
-            ),
+            Some(w) => why_not(w).unwrap_or_else(|| {
+                let rounds = s.grow_rounds;
+                format!("confident, but start.grow_rounds ({rounds}) ended the growth first")
+            }),
             None => "not localised (report.json's warnings say why)".into(),
         };
         unplaced.push(UnplacedWalk { user: n, reason });

@@ -4,6 +4,7 @@ use crate::config::StartConfig;
 use crate::dataset::Dataset;
 use crate::error::{Error, Result};
 use crate::stages::evaluate::ErrorStats;
+use crate::stages::localize::LocalizedWalk;
 use serde::{Deserialize, Serialize};
 
 /// A walk the seeded protocol placed onto the map.
@@ -82,4 +83,31 @@ pub fn seeds(ds: &Dataset, s: &StartConfig) -> Result<Vec<usize>> {
     let mut chosen: Vec<usize> = keyed.into_iter().take(k).map(|(_, u)| u).collect();
     chosen.sort_unstable();
     Ok(chosen)
+}
+
+/// Why a walk localised on the map is not confident enough to join it (`None`: it is): its margin
+/// under `start.grow_margin`, too few nodes matched (`start.grow_matched`), or with a floor plan too
+/// few of them in the walkable area (`inside`, the share; `start.grow_inside`).
+pub fn not_confident(w: &LocalizedWalk, s: &StartConfig, inside: Option<f64>) -> Option<String> {
+    let (margin, nodes) = (w.placed.fit.margin, w.placed.poses.len());
+    if margin < s.grow_margin {
+        return Some(format!(
+            "its best place has margin {margin:.1}, under start.grow_margin ({}): a place 6 m or more away fits almost as well",
+            s.grow_margin
+        ));
+    }
+    if (w.placed.matched as f64) < s.grow_matched * nodes as f64 {
+        return Some(format!(
+            "{} of its {nodes} nodes matched the map where it fits best, under start.grow_matched ({}): it is mostly off the map so far",
+            w.placed.matched, s.grow_matched
+        ));
+    }
+    match inside {
+        Some(share) if share < s.grow_inside => Some(format!(
+            "{:.0} % of its nodes lie in the floor plan's walkable area, under start.grow_inside ({}): it would cross walls",
+            100.0 * share,
+            s.grow_inside
+        )),
+        _ => None,
+    }
 }

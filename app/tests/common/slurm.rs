@@ -208,6 +208,16 @@ pub fn summary_without_times(out: &Path) -> Vec<Vec<String>> {
     rows
 }
 
+/// `DIR/FILE`, a batch list of `NAME<TAB>PATH` lines.
+pub fn write_list(dir: &Path, file: &str, entries: &[(String, PathBuf)]) -> PathBuf {
+    let text: String = (entries.iter())
+        .map(|(name, path)| format!("{name}\t{}\n", path.display()))
+        .collect();
+    let list = dir.join(file);
+    std::fs::write(&list, text).unwrap();
+    list
+}
+
 /// `DIR/shard.sh`, docs/BATCH.md's array task: `rfslam batch --list LIST --shard auto --out OUT
 /// --resume` (the Rust backend).
 pub fn shard_script(dir: &Path, list: &Path, out: &Path) -> PathBuf {
