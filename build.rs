@@ -27,12 +27,14 @@ fn main() {
         "cpp/bridge.cc",
         "cpp/bridge.h",
         "cpp/rfslam/pose_graph_2d.h",
+        "cpp/rfslam/pose_graph_3d.h",
         "src/ceres/mod.rs",
     ] {
         println!("cargo:rerun-if-changed={f}");
     }
     cxx_build::bridge("src/ceres/mod.rs")
         .file("cpp/bridge.cc")
+        .include("cpp")
         .include(&ceres_include)
         .include(&eigen_include)
         .std("c++17")

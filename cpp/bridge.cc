@@ -10,6 +10,7 @@
 #include <vector>
 
 #include "rfslam-graph/cpp/rfslam/pose_graph_2d.h"
+#include "rfslam-graph/cpp/rfslam/pose_graph_3d.h"
 #include "rfslam-graph/src/ceres/mod.rs.h"
 
 namespace rfslam {
@@ -46,12 +47,74 @@ void Check(bool ok, const std::string& what) {
 }
 
 // A ceres::Problem over `poses` with the graph's residuals; it owns its cost functions, `losses` and
-// `manifold` must outlive it.
+// the manifolds must outlive it. `stride` doubles per pose block.
 struct BuiltProblem {
   std::vector<std::unique_ptr<ceres::LossFunction>> losses;
   Pose2Manifold manifold;
+  Pose3Manifold manifold3;
   std::unique_ptr<ceres::Problem> problem;
+  size_t stride = 3;
 };
+
+std::unique_ptr<BuiltProblem> NewProblem(const rust::Vec<LossSpec>& specs) {
+  auto built = std::make_unique<BuiltProblem>();
+  for (const LossSpec& spec : specs) built->losses.push_back(MakeLoss(spec));
+  ceres::Problem::Options problem_options;
+  problem_options.manifold_ownership = ceres::DO_NOT_TAKE_OWNERSHIP;
+  problem_options.loss_function_ownership = ceres::DO_NOT_TAKE_OWNERSHIP;
+  problem_options.cost_function_ownership = ceres::TAKE_OWNERSHIP;
+  built->problem = std::make_unique<ceres::Problem>(problem_options);
+  return built;
+}
+
+// The edge checks Ceres would CHECK-fail (abort) on, as exceptions.
+void CheckEdge(size_t k, bool prior, uint32_t from, uint32_t to, size_t n, uint32_t loss, size_t losses) {
+  Check(to < n, "edge " + std::to_string(k) + " refers to a vertex out of range");
+  Check(prior || from < n, "edge " + std::to_string(k) + " has a bad start");
+  Check(prior || from != to, "edge " + std::to_string(k) + " joins a vertex to itself");
+  Check(loss < losses, "edge " + std::to_string(k) + " has a bad loss index");
+}
+
+// The 3-D graph's problem: one 7-double block per pose, g2o's EDGE_SE3:QUAT residual (autodiff).
+std::unique_ptr<BuiltProblem> Build3(Graph3d& g) {
+  const size_t n = g.fixed.size();
+  const size_t m = g.edge_to.size();
+  Check(g.poses.size() == 7 * n, "poses must hold 7 values per vertex");
+  Check(g.edge_from.size() == m && g.edge_is_prior.size() == m && g.measurements.size() == 7 * m &&
+            g.sqrt_info.size() == 36 * m && g.edge_loss.size() == m,
+        "edge arrays have inconsistent lengths");
+  for (double v : g.poses) Check(std::isfinite(v), "a pose is not finite");
+  for (double v : g.measurements) Check(std::isfinite(v), "a measurement is not finite");
+  for (double v : g.sqrt_info) Check(std::isfinite(v), "a square-root information entry is not finite");
+  auto built = NewProblem(g.losses);
+  built->stride = 7;
+  ceres::Problem& problem = *built->problem;
+  double* p = g.poses.data();
+  for (size_t i = 0; i < n; ++i) {
+    problem.AddParameterBlock(p + 7 * i, 7, &built->manifold3);
+    if (g.fixed[i]) problem.SetParameterBlockConstant(p + 7 * i);
+  }
+  for (size_t k = 0; k < m; ++k) {
+    const bool prior = g.edge_is_prior[k];
+    const uint32_t from = g.edge_from[k], to = g.edge_to[k];
+    CheckEdge(k, prior, from, to, n, g.edge_loss[k], built->losses.size());
+    ceres::LossFunction* loss = built->losses[g.edge_loss[k]].get();
+    const double* z = g.measurements.data() + 7 * k;
+    const Eigen::Vector3d t(z[0], z[1], z[2]);
+    const Eigen::Quaterniond q(z[6], z[3], z[4], z[5]);
+    const Eigen::Map<const Eigen::Matrix<double, 6, 6, Eigen::RowMajor>> u(g.sqrt_info.data() + 36 * k);
+    if (prior) {
+      problem.AddResidualBlock(new ceres::AutoDiffCostFunction<Pose3PriorError, 6, 7>(
+                                   new Pose3PriorError(t, q, u)),
+                               loss, p + 7 * to);
+    } else {
+      problem.AddResidualBlock(new ceres::AutoDiffCostFunction<RelativePose3Error, 6, 7, 7>(
+                                   new RelativePose3Error(t, q, u)),
+                               loss, p + 7 * from, p + 7 * to);
+    }
+  }
+  return built;
+}
 
 std::unique_ptr<BuiltProblem> Build(Graph2d& g) {
   // Everything Ceres would CHECK-fail (abort) on is checked here first, so it becomes an exception.
@@ -65,14 +128,7 @@ std::unique_ptr<BuiltProblem> Build(Graph2d& g) {
   for (double v : g.measurements) Check(std::isfinite(v), "a measurement is not finite");
   for (double v : g.sqrt_info) Check(std::isfinite(v), "a square-root information entry is not finite");
 
-  auto built = std::make_unique<BuiltProblem>();
-  for (const LossSpec& spec : g.losses) built->losses.push_back(MakeLoss(spec));
-
-  ceres::Problem::Options problem_options;
-  problem_options.manifold_ownership = ceres::DO_NOT_TAKE_OWNERSHIP;
-  problem_options.loss_function_ownership = ceres::DO_NOT_TAKE_OWNERSHIP;
-  problem_options.cost_function_ownership = ceres::TAKE_OWNERSHIP;
-  built->problem = std::make_unique<ceres::Problem>(problem_options);
+  auto built = NewProblem(g.losses);
   ceres::Problem& problem = *built->problem;
 
   double* p = g.poses.data();
@@ -83,10 +139,7 @@ std::unique_ptr<BuiltProblem> Build(Graph2d& g) {
   for (size_t k = 0; k < m; ++k) {
     const bool prior = g.edge_is_prior[k];
     const uint32_t from = g.edge_from[k], to = g.edge_to[k];
-    Check(to < n, "edge " + std::to_string(k) + " refers to a vertex out of range");
-    Check(prior || from < n, "edge " + std::to_string(k) + " has a bad start");
-    Check(prior || from != to, "edge " + std::to_string(k) + " joins a vertex to itself");
-    Check(g.edge_loss[k] < built->losses.size(), "edge " + std::to_string(k) + " has a bad loss index");
+    CheckEdge(k, prior, from, to, n, g.edge_loss[k], built->losses.size());
     ceres::LossFunction* loss = built->losses[g.edge_loss[k]].get();
     const Eigen::Vector3d z(g.measurements[3 * k], g.measurements[3 * k + 1], g.measurements[3 * k + 2]);
     const Eigen::Map<const Eigen::Matrix<double, 3, 3, Eigen::RowMajor>> u(g.sqrt_info.data() + 9 * k);
@@ -99,11 +152,11 @@ std::unique_ptr<BuiltProblem> Build(Graph2d& g) {
   return built;
 }
 
-CeresSummary Solve(Graph2d& g, const CeresOptions& o, rust::Slice<const int32_t> elimination_group) {
-  const size_t n = g.fixed.size();
-  auto built = Build(g);
-  ceres::Problem& problem = *built->problem;
-  double* p = g.poses.data();
+// Solves a built problem over `n` pose blocks at `p` (each `built.stride` doubles).
+CeresSummary Solve(BuiltProblem& built, double* p, size_t n, const CeresOptions& o,
+                   rust::Slice<const int32_t> elimination_group) {
+  ceres::Problem& problem = *built.problem;
+  const size_t stride = built.stride;
 
   ceres::Solver::Options options;
   options.minimizer_type = ceres::TRUST_REGION;
@@ -122,7 +175,7 @@ CeresSummary Solve(Graph2d& g, const CeresOptions& o, rust::Slice<const int32_t>
   if (!elimination_group.empty()) {
     Check(elimination_group.size() == n, "elimination groups must be given for every vertex");
     auto ordering = std::make_shared<ceres::ParameterBlockOrdering>();
-    for (size_t i = 0; i < n; ++i) ordering->AddElementToGroup(p + 3 * i, elimination_group[i]);
+    for (size_t i = 0; i < n; ++i) ordering->AddElementToGroup(p + stride * i, elimination_group[i]);
     options.linear_solver_ordering = ordering;
   }
   options.max_num_iterations = o.max_iterations;
@@ -244,7 +297,20 @@ CeresSummary solve_pose_graph_2d(Graph2d& graph, const CeresOptions& options,
                                  rust::Slice<const int32_t> elimination_group) {
   // cxx converts std::exception into Err; anything else is wrapped so nothing escapes unhandled.
   try {
-    return Solve(graph, options, elimination_group);
+    auto built = Build(graph);
+    return Solve(*built, graph.poses.data(), graph.fixed.size(), options, elimination_group);
+  } catch (const std::exception&) {
+    throw;
+  } catch (...) {
+    throw std::runtime_error("unknown C++ exception in the Ceres backend");
+  }
+}
+
+CeresSummary solve_pose_graph_3d(Graph3d& graph, const CeresOptions& options,
+                                 rust::Slice<const int32_t> elimination_group) {
+  try {
+    auto built = Build3(graph);
+    return Solve(*built, graph.poses.data(), graph.fixed.size(), options, elimination_group);
   } catch (const std::exception&) {
     throw;
   } catch (...) {

@@ -1,7 +1,6 @@
-//! The SE(2) pose graph: vertices (poses), edges (relative measurements with information) and the gauge.
-use crate::noise::Information;
-use crate::residuals::edge_error;
-use crate::variables::Pose2;
+//! The pose graph, SE(2) or SE(3): vertices (poses), edges (relative measurements with information)
+//! and the gauge.
+use crate::variables::{Pose, Pose2};
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
 
@@ -47,26 +46,26 @@ pub struct Group {
 
 #[derive(Clone, Debug, PartialEq)]
 /// A pose to estimate.
-pub struct Vertex {
+pub struct Vertex<P: Pose = Pose2> {
     /// The id the input gave (g2o/TORO vertex id).
     pub id: u64,
     /// Its current estimate (the initial guess before a solve).
-    pub pose: Pose2,
+    pub pose: P,
     /// Held constant by every backend.
     pub fixed: bool,
 }
 
 /// A measurement `z` of `Xi^-1 Xj`, or of `Xj` itself when `from` is `None` (a prior).
 #[derive(Clone, Debug, PartialEq)]
-pub struct Edge {
+pub struct Edge<P: Pose = Pose2> {
     /// Vertex index (not id) of `Xi`; `None` for a unary prior.
     pub from: Option<usize>,
     /// Vertex index (not id) of `Xj`.
     pub to: usize,
     /// The measured relative pose (or absolute pose, for a prior).
-    pub measurement: Pose2,
+    pub measurement: P,
     /// The measurement's information (inverse covariance).
-    pub information: Information,
+    pub information: P::Information,
     /// What the edge measures (its group's kind).
     pub kind: EdgeKind,
     /// The group it was added to.
@@ -116,23 +115,38 @@ pub struct Component {
     pub anchored: bool,
 }
 
-#[derive(Clone, Debug, Default, PartialEq)]
-/// An SE(2) pose graph: vertices in the order added, edges, edge groups.
-pub struct PoseGraph {
-    vertices: Vec<Vertex>,
-    edges: Vec<Edge>,
+#[derive(Clone, Debug, PartialEq)]
+/// A pose graph of [`Pose2`] (the default) or [`Pose3`](crate::Pose3): vertices in the order added,
+/// edges, edge groups.
+pub struct PoseGraph<P: Pose = Pose2> {
+    vertices: Vec<Vertex<P>>,
+    edges: Vec<Edge<P>>,
     index: BTreeMap<u64, usize>,
     groups: Vec<Group>,
 }
 
-impl PoseGraph {
+/// A graph of poses in space.
+pub type PoseGraph3 = PoseGraph<crate::Pose3>;
+
+impl<P: Pose> Default for PoseGraph<P> {
+    fn default() -> Self {
+        PoseGraph {
+            vertices: Vec::new(),
+            edges: Vec::new(),
+            index: BTreeMap::new(),
+            groups: Vec::new(),
+        }
+    }
+}
+
+impl<P: Pose> PoseGraph<P> {
     /// An empty graph.
     pub fn new() -> Self {
         Self::default()
     }
 
     /// Adds a vertex; returns its index.
-    pub fn add_vertex(&mut self, id: u64, pose: Pose2) -> Result<usize, GraphError> {
+    pub fn add_vertex(&mut self, id: u64, pose: P) -> Result<usize, GraphError> {
         if !pose.is_finite() {
             return Err(GraphError::NonFinitePose(id));
         }
@@ -195,8 +209,8 @@ impl PoseGraph {
         &mut self,
         from: Option<u64>,
         to: u64,
-        measurement: Pose2,
-        information: Information,
+        measurement: P,
+        information: P::Information,
         kind: EdgeKind,
     ) -> Result<usize, GraphError> {
         let group = self.add_group(kind.name(), kind)?;
@@ -210,8 +224,8 @@ impl PoseGraph {
         group: GroupId,
         from: Option<u64>,
         to: u64,
-        measurement: Pose2,
-        information: Information,
+        measurement: P,
+        information: P::Information,
     ) -> Result<usize, GraphError> {
         let kind = self.groups[group.index()].kind;
         match (kind, from) {
@@ -256,12 +270,12 @@ impl PoseGraph {
     }
 
     /// The vertices, in the order added.
-    pub fn vertices(&self) -> &[Vertex] {
+    pub fn vertices(&self) -> &[Vertex<P>] {
         &self.vertices
     }
 
     /// The edges, in the order added.
-    pub fn edges(&self) -> &[Edge] {
+    pub fn edges(&self) -> &[Edge<P>] {
         &self.edges
     }
 
@@ -282,18 +296,18 @@ impl PoseGraph {
     }
 
     /// Replaces one edge's information (e.g. reweighted by variance-component estimation).
-    pub fn set_information(&mut self, edge: usize, information: Information) {
+    pub fn set_information(&mut self, edge: usize, information: P::Information) {
         self.edges[edge].information = information;
     }
 
     /// Replaces one edge's measurement (e.g. odometry rescaled by an estimated track scale).
-    pub fn set_measurement(&mut self, edge: usize, measurement: Pose2) {
+    pub fn set_measurement(&mut self, edge: usize, measurement: P) {
         self.edges[edge].measurement = measurement;
     }
 
     /// Keeps only the edges for which `keep(index, edge)` holds (the vertices stay): a graph without
     /// some measurements, e.g. loops held out to test the others.
-    pub fn retain_edges(&mut self, mut keep: impl FnMut(usize, &Edge) -> bool) {
+    pub fn retain_edges(&mut self, mut keep: impl FnMut(usize, &Edge<P>) -> bool) {
         let mut i = 0;
         self.edges.retain(|e| {
             i += 1;
@@ -307,12 +321,12 @@ impl PoseGraph {
     }
 
     /// Every vertex's pose, in vertex order.
-    pub fn poses(&self) -> Vec<Pose2> {
+    pub fn poses(&self) -> Vec<P> {
         self.vertices.iter().map(|v| v.pose).collect()
     }
 
     /// Replaces every pose (e.g. with a solver's result). Panics if the length differs: a programming error.
-    pub fn set_poses(&mut self, poses: &[Pose2]) {
+    pub fn set_poses(&mut self, poses: &[P]) {
         assert_eq!(
             poses.len(),
             self.vertices.len(),
@@ -324,7 +338,7 @@ impl PoseGraph {
     }
 
     /// The objective `sum e^T Omega e` at the given poses.
-    pub fn chi2_at(&self, poses: &[Pose2]) -> f64 {
+    pub fn chi2_at(&self, poses: &[P]) -> f64 {
         self.edges.iter().map(|e| edge_chi2(e, poses)).sum()
     }
 
@@ -435,13 +449,13 @@ impl PoseGraph {
 }
 
 /// One edge's contribution `e^T Omega e`.
-pub fn edge_chi2(edge: &Edge, poses: &[Pose2]) -> f64 {
-    let e = edge_error(
+pub fn edge_chi2<P: Pose>(edge: &Edge<P>, poses: &[P]) -> f64 {
+    P::edge_chi2(
         edge.from.map(|i| &poses[i]),
         &poses[edge.to],
         &edge.measurement,
-    );
-    edge.information.mahalanobis_sq(&e)
+        &edge.information,
+    )
 }
 
 #[cfg(test)]

@@ -1,4 +1,4 @@
-//! rfslam-graph: SE(2) pose-graph optimisation with g2o's objective.
+//! rfslam-graph: SE(2) and SE(3) pose-graph optimisation with g2o's objective.
 //!
 //! A [`PoseGraph`] holds poses and edges; each edge is an odometry, loop or prior measurement
 //! ([`EdgeKind`]) in a group the caller names ([`GroupId`]), and robust losses and variance
@@ -31,7 +31,7 @@ pub mod synth;
 pub mod variables;
 
 pub use error::{Error, Result};
-pub use graph::{Edge, EdgeKind, GroupId, PoseGraph, Vertex};
-pub use noise::Information;
+pub use graph::{Edge, EdgeKind, GroupId, PoseGraph, PoseGraph3, Vertex};
+pub use noise::{Information, Information6};
 pub use optimizers::{Backend, RustBackend, Solution, SolveSummary, SolverOptions};
-pub use variables::Pose2;
+pub use variables::{Pose, Pose2, Pose3};

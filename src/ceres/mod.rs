@@ -3,15 +3,15 @@
 //! comes back as poses plus Ceres's `Solver::Summary`. C++ exceptions become `Err`; inputs Ceres would
 //! abort on are rejected before the call.
 use crate::error::{Error, Result};
-use crate::graph::PoseGraph;
+use crate::graph::{PoseGraph, PoseGraph3};
 use crate::linear::ordering::analyse;
 use crate::linear::{BlockPattern, FillOrdering};
 use crate::optimizers::{
-    Backend, IterationLog, LinearSolver, Minimizer, Solution, SolveSummary, SolverOptions,
-    Termination, Timings,
+    Backend, IterationLog, LinearSolver, Minimizer, Solution, Solution3, SolveSummary,
+    SolverOptions, Termination, Timings,
 };
 use crate::robust::RobustLoss;
-use crate::variables::Pose2;
+use crate::variables::{Pose, Pose2, Pose3};
 use std::time::Instant;
 
 #[cxx::bridge(namespace = "rfslam::ffi")]
@@ -88,6 +88,20 @@ mod ffi {
         losses: Vec<LossSpec>,
     }
 
+    /// A 3-D graph as [`Graph2d`] holds a 2-D one: 7 pose values per vertex and per measurement
+    /// (`x y z qx qy qz qw`), and 36 row-major values of the upper square-root information per edge.
+    struct Graph3d {
+        poses: Vec<f64>,
+        fixed: Vec<bool>,
+        edge_is_prior: Vec<bool>,
+        edge_from: Vec<u32>,
+        edge_to: Vec<u32>,
+        measurements: Vec<f64>,
+        sqrt_info: Vec<f64>,
+        edge_loss: Vec<u32>,
+        losses: Vec<LossSpec>,
+    }
+
     struct CeresIteration {
         iteration: i32,
         cost: f64,
@@ -129,6 +143,12 @@ mod ffi {
             elimination_group: &[i32],
         ) -> Result<CeresSummary>;
 
+        fn solve_pose_graph_3d(
+            graph: &mut Graph3d,
+            options: &CeresOptions,
+            elimination_group: &[i32],
+        ) -> Result<CeresSummary>;
+
         fn pose_graph_2d_covariances(
             graph: &mut Graph2d,
             threads: i32,
@@ -141,20 +161,17 @@ mod ffi {
 #[derive(Clone, Copy, Debug, Default)]
 pub struct CeresBackend;
 
-fn flatten(graph: &PoseGraph, options: &SolverOptions) -> Result<ffi::Graph2d> {
+/// One loss object per distinct loss the groups use (the first is the trivial loss), and each
+/// group's index into them.
+fn loss_table<P: Pose>(
+    graph: &PoseGraph<P>,
+    options: &SolverOptions,
+) -> Result<(Vec<ffi::LossSpec>, Vec<u32>)> {
     if graph.vertices().len() > u32::MAX as usize || graph.edges().len() > u32::MAX as usize {
         return Err(Error::Invalid(
             "too large a graph for the Ceres backend".into(),
         ));
     }
-    let n = graph.vertices().len();
-    let mut poses = Vec::with_capacity(3 * n);
-    let mut fixed = Vec::with_capacity(n);
-    for v in graph.vertices() {
-        poses.extend(v.pose.to_array());
-        fixed.push(v.fixed);
-    }
-    // One loss object per distinct loss the groups use; the first is the trivial loss.
     let mut losses = vec![ffi::LossSpec {
         kind: ffi::LossKind::Trivial,
         scale: 1.0,
@@ -182,6 +199,18 @@ fn flatten(graph: &PoseGraph, options: &SolverOptions) -> Result<ffi::Graph2d> {
                 losses.len() - 1
             });
         loss_index.push(at as u32);
+    }
+    Ok((losses, loss_index))
+}
+
+fn flatten(graph: &PoseGraph, options: &SolverOptions) -> Result<ffi::Graph2d> {
+    let (losses, loss_index) = loss_table(graph, options)?;
+    let n = graph.vertices().len();
+    let mut poses = Vec::with_capacity(3 * n);
+    let mut fixed = Vec::with_capacity(n);
+    for v in graph.vertices() {
+        poses.extend(v.pose.to_array());
+        fixed.push(v.fixed);
     }
     let m = graph.edges().len();
     let mut flat = ffi::Graph2d {
@@ -211,11 +240,45 @@ fn flatten(graph: &PoseGraph, options: &SolverOptions) -> Result<ffi::Graph2d> {
     Ok(flat)
 }
 
+fn flatten3(graph: &PoseGraph3, options: &SolverOptions) -> Result<ffi::Graph3d> {
+    let (losses, loss_index) = loss_table(graph, options)?;
+    let m = graph.edges().len();
+    let mut flat = ffi::Graph3d {
+        poses: graph
+            .vertices()
+            .iter()
+            .flat_map(|v| v.pose.to_xyz_quat())
+            .collect(),
+        fixed: graph.vertices().iter().map(|v| v.fixed).collect(),
+        edge_is_prior: Vec::with_capacity(m),
+        edge_from: Vec::with_capacity(m),
+        edge_to: Vec::with_capacity(m),
+        measurements: Vec::with_capacity(7 * m),
+        sqrt_info: Vec::with_capacity(36 * m),
+        edge_loss: Vec::with_capacity(m),
+        losses,
+    };
+    for e in graph.edges() {
+        flat.edge_is_prior.push(e.from.is_none());
+        flat.edge_from.push(e.from.unwrap_or(0) as u32);
+        flat.edge_to.push(e.to as u32);
+        flat.measurements.extend(e.measurement.to_xyz_quat());
+        let u = e.information.sqrt_upper();
+        for r in 0..6 {
+            for c in 0..6 {
+                flat.sqrt_info.push(u[(r, c)]);
+            }
+        }
+        flat.edge_loss.push(loss_index[e.group.index()]);
+    }
+    Ok(flat)
+}
+
 /// The elimination group of each vertex for Ceres's `linear_solver_ordering` (empty: Ceres's own AMD).
 /// `Auto` is decided by the analysis the Rust backend makes; a nested-dissection order is handed over as
 /// one group per pose, which Ceres 2.1 (it has no `NESDIS` option) follows exactly.
-fn ceres_ordering(
-    graph: &PoseGraph,
+fn ceres_ordering<P: Pose>(
+    graph: &PoseGraph<P>,
     o: &SolverOptions,
     analysis: Option<crate::optimizers::Analysis>,
 ) -> Result<Vec<i32>> {
@@ -295,6 +358,76 @@ fn shorten_orderings(report: &str) -> String {
         + if report.ends_with('\n') { "\n" } else { "" }
 }
 
+fn fail(message: String) -> Error {
+    Error::Solve {
+        backend: "ceres",
+        message,
+    }
+}
+
+/// The solution and summary from Ceres's report, for a graph of any pose type.
+fn solution<P: Pose>(
+    graph: &PoseGraph<P>,
+    options: &SolverOptions,
+    start: Instant,
+    s: &ffi::CeresSummary,
+    poses: Vec<P>,
+) -> Result<Solution<P>> {
+    let termination = match s.termination {
+        ffi::TerminationKind::Convergence | ffi::TerminationKind::UserSuccess => {
+            Termination::Convergence
+        }
+        ffi::TerminationKind::NoConvergence => Termination::NoConvergence,
+        _ => return Err(fail(s.message.clone())),
+    };
+    let solve_seconds = start.elapsed().as_secs_f64();
+    let summary = SolveSummary {
+        backend: "ceres".into(),
+        minimizer: options.minimizer.describe().into(),
+        linear_solver: s.linear_solver.clone(),
+        threads: options.threads,
+        robust: options.robust.describe(),
+        vertices: graph.vertices().len(),
+        free_vertices: graph.vertices().iter().filter(|v| !v.fixed).count(),
+        edges: graph.edges().len(),
+        initial_cost: s.initial_cost,
+        final_cost: s.final_cost,
+        iterations: (s.successful_steps + s.unsuccessful_steps) as usize,
+        successful_steps: s.successful_steps as usize,
+        unsuccessful_steps: s.unsuccessful_steps as usize,
+        termination: Some(termination),
+        message: s.message.clone(),
+        timings: Timings {
+            preprocess_seconds: s.preprocessor_seconds,
+            residual_evaluation_seconds: s.residual_evaluation_seconds,
+            jacobian_evaluation_seconds: s.jacobian_evaluation_seconds,
+            linear_solver_seconds: s.linear_solver_seconds,
+            minimizer_seconds: s.minimizer_seconds,
+            postprocess_seconds: s.postprocessor_seconds,
+            solve_seconds,
+            total_seconds: solve_seconds,
+        },
+        iterations_log: s
+            .iterations
+            .iter()
+            .map(|it| IterationLog {
+                iteration: it.iteration as usize,
+                cost: it.cost,
+                cost_change: it.cost_change,
+                gradient_max_norm: it.gradient_max_norm,
+                step_norm: it.step_norm,
+                relative_decrease: it.relative_decrease,
+                trust_region_radius: it.trust_region_radius,
+                step_is_successful: it.step_is_successful,
+                iteration_seconds: it.iteration_seconds,
+            })
+            .collect(),
+        native_report: shorten_orderings(&s.full_report),
+        ..Default::default()
+    };
+    Ok(Solution { poses, summary })
+}
+
 impl Backend for CeresBackend {
     fn name(&self) -> &'static str {
         "ceres"
@@ -309,71 +442,38 @@ impl Backend for CeresBackend {
         let start = Instant::now();
         let ceres_options = ceres_options(options)?;
         let mut flat = flatten(graph, options)?;
-        let fail = |message: String| Error::Solve {
-            backend: "ceres",
-            message,
-        };
         let ordering = ceres_ordering(graph, options, analysis)?;
         let s = ffi::solve_pose_graph_2d(&mut flat, &ceres_options, &ordering)
             .map_err(|e| fail(e.what().to_string()))?;
-        let termination = match s.termination {
-            ffi::TerminationKind::Convergence | ffi::TerminationKind::UserSuccess => {
-                Termination::Convergence
-            }
-            ffi::TerminationKind::NoConvergence => Termination::NoConvergence,
-            _ => return Err(fail(s.message.clone())),
-        };
-        let poses: Vec<Pose2> = flat
+        let poses = flat
             .poses
             .chunks_exact(3)
             .map(|c| Pose2::new(c[0], c[1], c[2]))
             .collect();
-        let solve_seconds = start.elapsed().as_secs_f64();
-        let summary = SolveSummary {
-            backend: "ceres".into(),
-            minimizer: options.minimizer.describe().into(),
-            linear_solver: s.linear_solver.clone(),
-            threads: options.threads,
-            robust: options.robust.describe(),
-            vertices: graph.vertices().len(),
-            free_vertices: graph.vertices().iter().filter(|v| !v.fixed).count(),
-            edges: graph.edges().len(),
-            initial_cost: s.initial_cost,
-            final_cost: s.final_cost,
-            iterations: (s.successful_steps + s.unsuccessful_steps) as usize,
-            successful_steps: s.successful_steps as usize,
-            unsuccessful_steps: s.unsuccessful_steps as usize,
-            termination: Some(termination),
-            message: s.message.clone(),
-            timings: Timings {
-                preprocess_seconds: s.preprocessor_seconds,
-                residual_evaluation_seconds: s.residual_evaluation_seconds,
-                jacobian_evaluation_seconds: s.jacobian_evaluation_seconds,
-                linear_solver_seconds: s.linear_solver_seconds,
-                minimizer_seconds: s.minimizer_seconds,
-                postprocess_seconds: s.postprocessor_seconds,
-                solve_seconds,
-                total_seconds: solve_seconds,
-            },
-            iterations_log: s
-                .iterations
-                .iter()
-                .map(|it| IterationLog {
-                    iteration: it.iteration as usize,
-                    cost: it.cost,
-                    cost_change: it.cost_change,
-                    gradient_max_norm: it.gradient_max_norm,
-                    step_norm: it.step_norm,
-                    relative_decrease: it.relative_decrease,
-                    trust_region_radius: it.trust_region_radius,
-                    step_is_successful: it.step_is_successful,
-                    iteration_seconds: it.iteration_seconds,
-                })
-                .collect(),
-            native_report: shorten_orderings(&s.full_report),
-            ..Default::default()
-        };
-        Ok(Solution { poses, summary })
+        solution(graph, options, start, &s, poses)
+    }
+
+    fn solve3_analysed(
+        &self,
+        graph: &PoseGraph3,
+        options: &SolverOptions,
+        analysis: Option<crate::optimizers::Analysis>,
+    ) -> Result<Solution3> {
+        let start = Instant::now();
+        let ceres_options = ceres_options(options)?;
+        let mut flat = flatten3(graph, options)?;
+        let ordering = ceres_ordering(graph, options, analysis)?;
+        let s = ffi::solve_pose_graph_3d(&mut flat, &ceres_options, &ordering)
+            .map_err(|e| fail(e.what().to_string()))?;
+        let poses = flat
+            .poses
+            .chunks_exact(7)
+            .map(|c| {
+                Pose3::from_xyz_quat([c[0], c[1], c[2]], [c[3], c[4], c[5], c[6]])
+                    .ok_or_else(|| fail("Ceres returned a quaternion of zero length".into()))
+            })
+            .collect::<Result<Vec<_>>>()?;
+        solution(graph, options, start, &s, poses)
     }
 
     fn marginals(

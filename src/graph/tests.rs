@@ -1,4 +1,5 @@
 use super::*;
+use crate::noise::Information;
 
 fn info() -> Information {
     Information::identity()

@@ -1,8 +1,8 @@
 //! Line-level parsing shared by the g2o and TORO readers: fields, numbers and the initial guess.
 use crate::error::{Error, Result};
 use crate::graph::{EdgeKind, PoseGraph};
-use crate::noise::Information;
-use crate::variables::Pose2;
+use crate::noise::{Information, Information6};
+use crate::variables::{Pose, Pose2};
 use std::collections::{BTreeMap, VecDeque};
 use std::path::Path;
 
@@ -76,6 +76,13 @@ impl<'a> Fields<'a> {
         Information::from_upper_triangle(upper)
             .map_err(|e| self.err(format!("{}: {}", self.tag, e)))
     }
+
+    /// A 6x6 information from its 21 upper-triangle entries, row by row.
+    pub fn information6(&self, upper: [f64; 21]) -> Result<Information6> {
+        Information6::from_upper_rows(&upper)
+            .expect("21 entries")
+            .map_err(|e| self.err(format!("{}: {}", self.tag, e)))
+    }
 }
 
 /// A read failure at `line`: bytes that are not text are the file's fault, anything else the system's.
@@ -120,25 +127,35 @@ pub(crate) fn for_each_record<R: std::io::BufRead>(
 }
 
 /// An edge as read, before vertex ids are resolved (vertices may come after edges).
-pub(crate) struct RawEdge {
+pub(crate) struct RawEdge<P: Pose> {
     pub line: usize,
     pub from: Option<u64>,
     pub to: u64,
-    pub measurement: Pose2,
-    pub information: Information,
+    pub measurement: P,
+    pub information: P::Information,
 }
 
 /// Collects records and builds the graph once the whole file is read.
-#[derive(Default)]
-pub(crate) struct GraphBuilder {
-    pub graph: PoseGraph,
+pub(crate) struct GraphBuilder<P: Pose = Pose2> {
+    pub graph: PoseGraph<P>,
     pub vertex_lines: BTreeMap<u64, usize>,
-    pub edges: Vec<RawEdge>,
+    pub edges: Vec<RawEdge<P>>,
     pub fixes: Vec<(usize, u64)>,
 }
 
-impl GraphBuilder {
-    pub fn vertex(&mut self, f: &Fields<'_>, id: u64, pose: Pose2) -> Result<()> {
+impl<P: Pose> Default for GraphBuilder<P> {
+    fn default() -> Self {
+        GraphBuilder {
+            graph: PoseGraph::default(),
+            vertex_lines: BTreeMap::new(),
+            edges: Vec::new(),
+            fixes: Vec::new(),
+        }
+    }
+}
+
+impl<P: Pose> GraphBuilder<P> {
+    pub fn vertex(&mut self, f: &Fields<'_>, id: u64, pose: P) -> Result<()> {
         if let Some(first) = self.vertex_lines.get(&id) {
             return Err(f.err(format!(
                 "duplicate vertex id {id} (first defined on line {first})"
@@ -156,8 +173,8 @@ impl GraphBuilder {
         f: &Fields<'_>,
         from: Option<u64>,
         to: u64,
-        measurement: Pose2,
-        information: Information,
+        measurement: P,
+        information: P::Information,
     ) -> Result<()> {
         if from == Some(to) {
             return Err(f.err(format!("{}: edge joins vertex {to} to itself", f.tag)));
@@ -173,7 +190,7 @@ impl GraphBuilder {
     }
 
     /// Resolves ids, composes an initial guess when the file has no vertices, applies `FIX`.
-    pub fn finish(self, file: &Path, format: super::GraphFormat) -> Result<super::LoadedGraph> {
+    pub fn finish(self, file: &Path, format: super::GraphFormat) -> Result<super::LoadedGraph<P>> {
         let (graph, composed) = self.build(file)?;
         let mut warnings = Vec::new();
         if composed {
@@ -190,7 +207,7 @@ impl GraphBuilder {
         })
     }
 
-    fn build(mut self, file: &Path) -> Result<(PoseGraph, bool)> {
+    fn build(mut self, file: &Path) -> Result<(PoseGraph<P>, bool)> {
         let composed = self.graph.vertices().is_empty();
         if composed {
             if self.edges.is_empty() {
@@ -235,8 +252,8 @@ fn classify(from: Option<u64>, to: u64) -> EdgeKind {
 /// breadth-first search: sequential edges cost nothing, so whole chains are composed before any loop edge
 /// is used). Each part no edge reaches starts again at the origin; the gauge and components warning
 /// handle it.
-fn compose_initial_guess(edges: &[RawEdge]) -> Vec<(u64, Pose2)> {
-    let mut adj: BTreeMap<u64, Vec<(u64, Pose2)>> = BTreeMap::new();
+fn compose_initial_guess<P: Pose>(edges: &[RawEdge<P>]) -> Vec<(u64, P)> {
+    let mut adj: BTreeMap<u64, Vec<(u64, P)>> = BTreeMap::new();
     for e in edges {
         adj.entry(e.to).or_default();
         if let Some(i) = e.from {
@@ -246,13 +263,13 @@ fn compose_initial_guess(edges: &[RawEdge]) -> Vec<(u64, Pose2)> {
                 .push((i, e.measurement.inverse()));
         }
     }
-    let mut placed: BTreeMap<u64, Pose2> = BTreeMap::new();
+    let mut placed: BTreeMap<u64, P> = BTreeMap::new();
     let ids: Vec<u64> = adj.keys().copied().collect();
     for &root in &ids {
         if placed.contains_key(&root) {
             continue;
         }
-        let mut queue = VecDeque::from([(root, Pose2::IDENTITY)]);
+        let mut queue = VecDeque::from([(root, P::IDENTITY)]);
         while let Some((cur, pose)) = queue.pop_front() {
             if placed.contains_key(&cur) {
                 continue;

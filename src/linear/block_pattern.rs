@@ -1,9 +1,10 @@
-//! The sparsity of `J^T J` for a pose graph: one 3x3 block per pair of free poses joined by an edge, stored
+//! The sparsity of `J^T J` for a pose graph: one 3x3 (6x6 in 3-D) block per pair of free poses joined by an edge, stored
 //! as the upper triangle of a scalar CSC matrix so each block's entries have fixed, precomputed slots.
 //! The same block graph with 1x1 or 2x2 blocks carries the initial guess's heading and position systems.
 use crate::graph::PoseGraph;
+use crate::variables::Pose;
 use faer::sparse::SymbolicSparseColMatRef;
-use nalgebra::Matrix3;
+use nalgebra::{Matrix3, SMatrix};
 
 /// A 3x3 matrix as the row arrays [`BlockPattern::add_block`] takes.
 #[inline]
@@ -33,7 +34,7 @@ pub struct BlockPattern {
 impl BlockPattern {
     /// The pattern of a pose graph's free poses, with each vertex's block (`None` when fixed) and each
     /// block's vertex.
-    pub fn of_free_poses(graph: &PoseGraph) -> (Self, Vec<Option<u32>>, Vec<usize>) {
+    pub fn of_free_poses<P: Pose>(graph: &PoseGraph<P>) -> (Self, Vec<Option<u32>>, Vec<usize>) {
         let mut block_of = vec![None; graph.vertices().len()];
         let mut free = Vec::new();
         for (i, v) in graph.vertices().iter().enumerate() {
@@ -47,7 +48,13 @@ impl BlockPattern {
             .iter()
             .filter_map(|e| Some((block_of[e.from?]?, block_of[e.to]?)))
             .collect();
-        (BlockPattern::new(free.len(), pairs), block_of, free)
+        let pattern = BlockPattern::new(free.len(), pairs);
+        let pattern = if P::DOF == 3 {
+            pattern
+        } else {
+            pattern.resized(P::DOF)
+        };
+        (pattern, block_of, free)
     }
 
     /// From the block pairs that interact (any order, duplicates allowed).
@@ -190,6 +197,27 @@ impl BlockPattern {
                 for (r, row) in m.iter().enumerate() {
                     values[start + r] += row[c];
                 }
+            }
+        }
+    }
+
+    /// Adds a `D x D` block `m` at block `(a, b)` with `a <= b`, as [`Self::add_block`] does.
+    #[inline]
+    pub fn add_matrix<const D: usize>(
+        &self,
+        values: &mut [f64],
+        a: u32,
+        b: u32,
+        off: usize,
+        m: &SMatrix<f64, D, D>,
+    ) {
+        debug_assert_eq!(self.bs, D);
+        let base = D * b as usize;
+        for c in 0..D {
+            let start = self.col_ptr[base + c] + off;
+            let rows = if a == b { c + 1 } else { D };
+            for r in 0..rows {
+                values[start + r] += m[(r, c)];
             }
         }
     }

@@ -1,6 +1,6 @@
-//! The information matrix `Omega` (inverse covariance) of a 3-dof planar measurement, and the square-root
-//! factor that weights residuals.
-use nalgebra::{Matrix3, Vector3};
+//! The information matrix `Omega` (inverse covariance) of a planar (3-dof) or 3-D (6-dof) measurement,
+//! and the square-root factor that weights residuals.
+use nalgebra::{Matrix3, SMatrix, SVector, Vector3};
 use serde::{Deserialize, Serialize};
 
 /// Why a matrix is not a valid information matrix.
@@ -17,26 +17,31 @@ pub enum InformationError {
     NotPositiveDefinite,
 }
 
-/// A symmetric positive definite 3x3 information matrix over `(x, y, theta)`.
+/// A symmetric positive definite `N x N` information matrix: over `(x, y, theta)` for a planar
+/// measurement ([`Information`]), over `(x, y, z, qx, qy, qz)` for a 3-D one ([`Information6`]).
 ///
-/// Constructed only through validating constructors, so every `Information` has a Cholesky factor.
-#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
-#[serde(try_from = "[[f64; 3]; 3]", into = "[[f64; 3]; 3]")]
-pub struct Information {
-    m: Matrix3<f64>,
+/// Constructed only through validating constructors, so every one has a Cholesky factor.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct InformationOf<const N: usize> {
+    m: SMatrix<f64, N, N>,
     /// Upper factor `U = L^T` with `Omega = L L^T = U^T U`; residuals are weighted as `r = U e`.
-    sqrt: Matrix3<f64>,
+    sqrt: SMatrix<f64, N, N>,
 }
 
-impl Information {
+/// The information of a planar measurement `(x, y, theta)`.
+pub type Information = InformationOf<3>;
+/// The information of a 3-D measurement `(x, y, z, qx, qy, qz)`, in g2o's order.
+pub type Information6 = InformationOf<6>;
+
+impl<const N: usize> InformationOf<N> {
     /// Validates a full matrix: finite, symmetric (to a relative 1e-9), positive definite.
-    pub fn new(m: Matrix3<f64>) -> Result<Self, InformationError> {
+    pub fn new(m: SMatrix<f64, N, N>) -> Result<Self, InformationError> {
         if m.iter().any(|v| !v.is_finite()) {
             return Err(InformationError::NonFinite);
         }
         let scale = m.abs().max().max(f64::MIN_POSITIVE);
-        for i in 0..3 {
-            for j in (i + 1)..3 {
+        for i in 0..N {
+            for j in (i + 1)..N {
                 if (m[(i, j)] - m[(j, i)]).abs() > 1e-9 * scale {
                     return Err(InformationError::NotSymmetric(i, j));
                 }
@@ -47,15 +52,63 @@ impl Information {
             .cholesky()
             .ok_or(InformationError::NotPositiveDefinite)?;
         let l = chol.l();
-        if (0..3).any(|i| l[(i, i)] <= 0.0 || !l[(i, i)].is_finite()) {
+        if (0..N).any(|i| l[(i, i)] <= 0.0 || !l[(i, i)].is_finite()) {
             return Err(InformationError::NotPositiveDefinite);
         }
-        Ok(Information {
+        Ok(InformationOf {
             m: sym,
             sqrt: l.transpose(),
         })
     }
 
+    /// From the upper triangle row by row (g2o's order: `I11 I12 .. I1N I22 ..`), `N (N + 1) / 2`
+    /// entries; `None` when the count is wrong.
+    pub fn from_upper_rows(u: &[f64]) -> Option<Result<Self, InformationError>> {
+        if u.len() != N * (N + 1) / 2 {
+            return None;
+        }
+        let mut m = SMatrix::<f64, N, N>::zeros();
+        let mut k = 0;
+        for i in 0..N {
+            for j in i..N {
+                m[(i, j)] = u[k];
+                m[(j, i)] = u[k];
+                k += 1;
+            }
+        }
+        Some(Self::new(m))
+    }
+
+    /// The upper triangle row by row, g2o's order.
+    pub fn upper_rows(&self) -> Vec<f64> {
+        (0..N)
+            .flat_map(|i| (i..N).map(move |j| (i, j)))
+            .map(|(i, j)| self.m[(i, j)])
+            .collect()
+    }
+
+    /// Unit information.
+    pub fn identity() -> Self {
+        Self::new(SMatrix::identity()).expect("identity is SPD")
+    }
+
+    /// The information matrix `Omega`.
+    pub fn matrix(&self) -> &SMatrix<f64, N, N> {
+        &self.m
+    }
+
+    /// The upper-triangular square root `U` (`Omega = U^T U`).
+    pub fn sqrt_upper(&self) -> &SMatrix<f64, N, N> {
+        &self.sqrt
+    }
+
+    /// `e^T Omega e`.
+    pub fn mahalanobis_sq(&self, e: &SVector<f64, N>) -> f64 {
+        (self.sqrt * e).norm_squared()
+    }
+}
+
+impl InformationOf<3> {
     /// From the upper triangle in g2o order `I11 I12 I13 I22 I23 I33`.
     pub fn from_upper_triangle(u: [f64; 6]) -> Result<Self, InformationError> {
         Self::new(Matrix3::new(
@@ -75,21 +128,6 @@ impl Information {
             1.0 / var[1],
             1.0 / var[2],
         )))
-    }
-
-    /// Unit information.
-    pub fn identity() -> Self {
-        Self::new(Matrix3::identity()).expect("identity is SPD")
-    }
-
-    /// The information matrix `Omega`.
-    pub fn matrix(&self) -> &Matrix3<f64> {
-        &self.m
-    }
-
-    /// The upper-triangular square root `U` (`Omega = U^T U`).
-    pub fn sqrt_upper(&self) -> &Matrix3<f64> {
-        &self.sqrt
     }
 
     /// Upper triangle in g2o order `I11 I12 I13 I22 I23 I33`.
@@ -120,11 +158,6 @@ impl Information {
         let d = Matrix3::from_diagonal(&s);
         Self::new(d * self.m * d)
     }
-
-    /// `e^T Omega e`.
-    pub fn mahalanobis_sq(&self, e: &Vector3<f64>) -> f64 {
-        (self.sqrt * e).norm_squared()
-    }
 }
 
 impl TryFrom<[[f64; 3]; 3]> for Information {
@@ -142,6 +175,20 @@ impl From<Information> for [[f64; 3]; 3] {
             [m[(1, 0)], m[(1, 1)], m[(1, 2)]],
             [m[(2, 0)], m[(2, 1)], m[(2, 2)]],
         ]
+    }
+}
+
+// As its rows, validated on the way in.
+impl Serialize for Information {
+    fn serialize<S: serde::Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
+        <[[f64; 3]; 3]>::from(*self).serialize(s)
+    }
+}
+
+impl<'de> Deserialize<'de> for Information {
+    fn deserialize<D: serde::Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
+        let rows = <[[f64; 3]; 3]>::deserialize(d)?;
+        Self::try_from(rows).map_err(serde::de::Error::custom)
     }
 }
 

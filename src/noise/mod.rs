@@ -1,4 +1,4 @@
 //! Measurement noise: information matrices and their square roots.
 pub mod information;
 
-pub use information::{Information, InformationError};
+pub use information::{Information, Information6, InformationError, InformationOf};

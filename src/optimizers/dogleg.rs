@@ -3,6 +3,7 @@
 //! the trust region is a ball of the radius; the step is the Gauss–Newton step when it fits, else the
 //! point where the path from the origin through the Cauchy point to the Gauss–Newton step leaves the
 //! ball. A rejected step shrinks the radius and reuses the factorisation.
+use super::normal_equations::Tangent;
 use super::trust_region::{Core, Strategy};
 use super::SolverOptions;
 
@@ -45,7 +46,12 @@ impl Dogleg {
     }
 
     /// Gradient, Cauchy point and Gauss–Newton step at the current linearisation.
-    fn prepare(&mut self, core: &mut Core<'_>, a: &mut [f64], dx: &mut [f64]) -> Option<()> {
+    fn prepare<P: Tangent<D>, const D: usize>(
+        &mut self,
+        core: &mut Core<'_, P, D>,
+        a: &mut [f64],
+        dx: &mut [f64],
+    ) -> Option<()> {
         let n = core.p.dim();
         let pat = &core.p.pattern;
         let (min, max) = core.o.diagonal_bounds();
@@ -80,7 +86,11 @@ impl Dogleg {
     }
 
     /// The traditional dogleg step in `D S^-1` coordinates, written to `dx` unscaled.
-    fn interpolate(&mut self, core: &Core<'_>, dx: &mut [f64]) {
+    fn interpolate<P: Tangent<D>, const D: usize>(
+        &mut self,
+        core: &Core<'_, P, D>,
+        dx: &mut [f64],
+    ) {
         let g = &self.gradient;
         let gn = &self.gauss_newton;
         let gradient_norm = g.iter().map(|v| v * v).sum::<f64>().sqrt();
@@ -123,8 +133,13 @@ impl Dogleg {
     }
 }
 
-impl Strategy for Dogleg {
-    fn compute_step(&mut self, core: &mut Core<'_>, a: &mut [f64], dx: &mut [f64]) -> Option<()> {
+impl<P: Tangent<D>, const D: usize> Strategy<P, D> for Dogleg {
+    fn compute_step(
+        &mut self,
+        core: &mut Core<'_, P, D>,
+        a: &mut [f64],
+        dx: &mut [f64],
+    ) -> Option<()> {
         if !self.reuse {
             self.reuse = true;
             self.prepare(core, a, dx)?;

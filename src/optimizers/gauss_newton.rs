@@ -4,6 +4,7 @@
 //! least `1e-4 alpha` of the linear prediction `-g^T dx` (Armijo). Near the optimum the full step is
 //! always taken, so an iteration costs one linearisation, one factorisation and one cost evaluation.
 //! The termination tests are the trust-region loop's, in its order.
+use super::normal_equations::Tangent;
 use super::trust_region::{
     free_distance, free_norm, plus, Core, Step, MAX_CONSECUTIVE_INVALID_STEPS,
 };
@@ -17,7 +18,7 @@ const ARMIJO: f64 = 1e-4;
 /// Halvings of the step before the line search gives up (the parameter tolerance usually stops it first).
 const MAX_HALVINGS: usize = 30;
 
-pub(super) fn minimize(core: &mut Core<'_>) -> Result<()> {
+pub(super) fn minimize<P: Tangent<D>, const D: usize>(core: &mut Core<'_, P, D>) -> Result<()> {
     if !core.begin()? {
         return Ok(());
     }

@@ -137,14 +137,23 @@ fn heading_information(omega: &Matrix3<f64>) -> f64 {
 
 /// Adds `m[r][c]` (`r, c < bs`) for the pair of free blocks `(a, b)` into `h`: both diagonal blocks get
 /// their own terms, the block above the diagonal the coupling.
-struct Assembler<'a> {
-    pattern: &'a BlockPattern,
-    h: Vec<f64>,
-    rhs: Vec<f64>,
+pub(super) struct Assembler<'a> {
+    pub(super) pattern: &'a BlockPattern,
+    pub(super) h: Vec<f64>,
+    pub(super) rhs: Vec<f64>,
 }
 
-impl Assembler<'_> {
-    fn diagonal(&mut self, a: u32, r: usize, c: usize, v: f64) {
+impl<'a> Assembler<'a> {
+    /// A zero system on `pattern`.
+    pub(super) fn new(pattern: &'a BlockPattern) -> Self {
+        Assembler {
+            pattern,
+            h: vec![0.0; pattern.nnz()],
+            rhs: vec![0.0; pattern.dim()],
+        }
+    }
+
+    pub(super) fn diagonal(&mut self, a: u32, r: usize, c: usize, v: f64) {
         if r <= c {
             let off = self.pattern.diagonal_offset(a);
             self.pattern.add_entry(&mut self.h, a, off, r, c, v);
@@ -152,7 +161,14 @@ impl Assembler<'_> {
     }
 
     /// `v` at `(r, c)` of block `(a, b)` (and so `(c, r)` of `(b, a)`), `a != b`.
-    fn coupling(&mut self, a: u32, b: u32, r: usize, c: usize, v: f64) -> Result<(), String> {
+    pub(super) fn coupling(
+        &mut self,
+        a: u32,
+        b: u32,
+        r: usize,
+        c: usize,
+        v: f64,
+    ) -> Result<(), String> {
         let (lo, hi, r, c) = if a < b { (a, b, r, c) } else { (b, a, c, r) };
         let off = self
             .pattern
@@ -163,13 +179,24 @@ impl Assembler<'_> {
     }
 
     fn solve(self, solver: &mut SparseCholesky, what: &str) -> Result<Vec<f64>, String> {
+        let mut x = self.rhs.clone();
+        self.solve_for(solver, what, &mut x)?;
+        Ok(x)
+    }
+
+    /// Factorises and solves for `x` (the right-hand side on entry), which must come back finite.
+    pub(super) fn solve_for(
+        &self,
+        solver: &mut SparseCholesky,
+        what: &str,
+        x: &mut [f64],
+    ) -> Result<(), String> {
         if !solver.factorize(&self.h) {
             return Err(format!("the {what} system is singular"));
         }
-        let mut x = self.rhs;
-        solver.solve_in_place(&mut x);
+        solver.solve_in_place(x);
         if x.iter().all(|v| v.is_finite()) {
-            Ok(x)
+            Ok(())
         } else {
             Err(format!("the {what} solve gave non-finite values"))
         }

@@ -3,11 +3,11 @@
 //! order), so its iteration counts can be compared with the Ceres backend's one for one. The backend
 //! runs the minimiser [`SolverOptions::minimizer`] names: this strategy, the dogleg, or Gauss–Newton.
 use super::dogleg::Dogleg;
-use super::normal_equations::Problem;
+use super::normal_equations::{Problem, Tangent};
 use super::trust_region::{minimize, Core, Strategy};
-use super::{Analysis, Backend, LinearSolver, Minimizer, Solution, SolverOptions};
+use super::{Analysis, Backend, LinearSolver, Minimizer, Solution, Solution3, SolverOptions};
 use crate::error::{Error, Result};
-use crate::graph::PoseGraph;
+use crate::graph::{PoseGraph, PoseGraph3};
 use crate::linear::{DenseCholesky, NormalSolver, SparseCholesky};
 use std::time::Instant;
 
@@ -26,60 +26,78 @@ impl Backend for RustBackend {
         options: &SolverOptions,
         analysis: Option<Analysis>,
     ) -> Result<Solution> {
-        let start = Instant::now();
-        if let Some(l) = options
-            .robust
-            .per_group(graph)
-            .into_iter()
-            .flatten()
-            .find(|l| l.is_gnc())
-        {
-            return Err(super::gnc_outside_solve(l));
-        }
-        let problem = Problem::new(graph, options);
-        let fail = |message| Error::Solve {
-            backend: "rust",
-            message,
-        };
-        let solver: Box<dyn NormalSolver> = match (options.linear_solver, analysis) {
-            (LinearSolver::SparseNormalCholesky, Some(a)) => Box::new(
-                SparseCholesky::from_analysis(problem.pattern.clone(), options.threads, a.0)
-                    .map_err(fail)?,
-            ),
-            (LinearSolver::SparseNormalCholesky, None) => Box::new(
-                SparseCholesky::new(problem.pattern.clone(), options.threads, options.ordering)
-                    .map_err(fail)?,
-            ),
-            (LinearSolver::DenseNormalCholesky, _) => {
-                Box::new(DenseCholesky::new(problem.pattern.clone()))
-            }
-            (other, _) => {
-                return Err(Error::Options(format!(
-                    "the rust backend supports sparse_normal_cholesky and dense_normal_cholesky, not {}",
-                    other.name()
-                )))
-            }
-        };
-        let preprocess = start.elapsed().as_secs_f64();
-        let mut core = Core::new(&problem, solver, options, graph.poses());
-        core.summary.timings.preprocess_seconds = preprocess;
-        match options.minimizer {
-            Minimizer::LevenbergMarquardt => {
-                minimize(&mut core, &mut LevenbergMarquardt::new(options))?
-            }
-            Minimizer::Dogleg => minimize(&mut core, &mut Dogleg::new(options))?,
-            Minimizer::GaussNewton => super::gauss_newton::minimize(&mut core)?,
-        }
-        let Core { x, mut summary, .. } = core;
-        summary.minimizer = options.minimizer.describe().into();
-        summary.timings.solve_seconds = start.elapsed().as_secs_f64();
-        summary.timings.total_seconds = summary.timings.solve_seconds;
-        Ok(Solution { poses: x, summary })
+        solve_on(graph, options, analysis)
+    }
+
+    fn solve3_analysed(
+        &self,
+        graph: &PoseGraph3,
+        options: &SolverOptions,
+        analysis: Option<Analysis>,
+    ) -> Result<Solution3> {
+        solve_on(graph, options, analysis)
     }
 
     fn marginals(&self, graph: &PoseGraph, options: &SolverOptions) -> Result<super::Marginals> {
         super::marginals::rust_marginals(graph, options)
     }
+}
+
+/// The pure-Rust solve of a graph of any pose type, from its own poses.
+fn solve_on<P: Tangent<D>, const D: usize>(
+    graph: &PoseGraph<P>,
+    options: &SolverOptions,
+    analysis: Option<Analysis>,
+) -> Result<Solution<P>> {
+    let start = Instant::now();
+    if let Some(l) = options
+        .robust
+        .per_group(graph)
+        .into_iter()
+        .flatten()
+        .find(|l| l.is_gnc())
+    {
+        return Err(super::gnc_outside_solve(l));
+    }
+    let problem = Problem::new(graph, options);
+    let fail = |message| Error::Solve {
+        backend: "rust",
+        message,
+    };
+    let solver: Box<dyn NormalSolver> = match (options.linear_solver, analysis) {
+        (LinearSolver::SparseNormalCholesky, Some(a)) => Box::new(
+            SparseCholesky::from_analysis(problem.pattern.clone(), options.threads, a.0)
+                .map_err(fail)?,
+        ),
+        (LinearSolver::SparseNormalCholesky, None) => Box::new(
+            SparseCholesky::new(problem.pattern.clone(), options.threads, options.ordering)
+                .map_err(fail)?,
+        ),
+        (LinearSolver::DenseNormalCholesky, _) => {
+            Box::new(DenseCholesky::new(problem.pattern.clone()))
+        }
+        (other, _) => {
+            return Err(Error::Options(format!(
+            "the rust backend supports sparse_normal_cholesky and dense_normal_cholesky, not {}",
+            other.name()
+        )))
+        }
+    };
+    let preprocess = start.elapsed().as_secs_f64();
+    let mut core = Core::new(&problem, solver, options, graph.poses());
+    core.summary.timings.preprocess_seconds = preprocess;
+    match options.minimizer {
+        Minimizer::LevenbergMarquardt => {
+            minimize(&mut core, &mut LevenbergMarquardt::new(options))?
+        }
+        Minimizer::Dogleg => minimize(&mut core, &mut Dogleg::new(options))?,
+        Minimizer::GaussNewton => super::gauss_newton::minimize(&mut core)?,
+    }
+    let Core { x, mut summary, .. } = core;
+    summary.minimizer = options.minimizer.describe().into();
+    summary.timings.solve_seconds = start.elapsed().as_secs_f64();
+    summary.timings.total_seconds = summary.timings.solve_seconds;
+    Ok(Solution { poses: x, summary })
 }
 
 /// Ceres's `LevenbergMarquardtStrategy`: `(J^T J + D / radius) dx = -g`, `D` the clamped diagonal of the
@@ -98,8 +116,13 @@ impl LevenbergMarquardt {
     }
 }
 
-impl Strategy for LevenbergMarquardt {
-    fn compute_step(&mut self, core: &mut Core<'_>, a: &mut [f64], dx: &mut [f64]) -> Option<()> {
+impl<P: Tangent<D>, const D: usize> Strategy<P, D> for LevenbergMarquardt {
+    fn compute_step(
+        &mut self,
+        core: &mut Core<'_, P, D>,
+        a: &mut [f64],
+        dx: &mut [f64],
+    ) -> Option<()> {
         // Ceres damps by the clamped diagonal of the scaled J^T J over the trust region's radius.
         core.damped_step(1.0 / self.radius, a, dx)
     }
@@ -116,7 +139,7 @@ impl Strategy for LevenbergMarquardt {
     }
 
     fn step_invalid(&mut self) {
-        self.step_rejected();
+        <Self as Strategy<P, D>>::step_rejected(self);
     }
 
     fn radius(&self) -> f64 {

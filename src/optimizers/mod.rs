@@ -1,5 +1,6 @@
 //! Solving a pose graph: the options every backend takes, the summary every backend returns, and the
 //! [`Backend`] trait that makes backends interchangeable.
+mod chordal;
 mod dogleg;
 mod gauss_newton;
 mod gnc;
@@ -9,6 +10,7 @@ mod marginals;
 mod normal_equations;
 pub mod odometry_scale;
 mod options;
+mod solve3;
 mod summary;
 mod trust_region;
 pub mod variance_components;
@@ -20,25 +22,29 @@ pub use marginals::Marginals;
 pub use odometry_scale::{solve_estimating_scales, ScaleOptions, ScaleReport};
 pub(crate) use options::MIN_GAUSS_NEWTON_MU;
 pub use options::{LinearSolver, Minimizer, SolverOptions};
+pub use solve3::solve3;
 pub use summary::{GroupSummary, IterationLog, SolveSummary, Termination, Timings};
 pub use variance_components::{
     solve_estimating_variances, solve_estimating_variances_from, VarianceOptions, VarianceReport,
 };
 
 use crate::error::{Error, Result};
-use crate::graph::PoseGraph;
+use crate::graph::{PoseGraph, PoseGraph3};
 pub use crate::linear::FillOrdering;
-use crate::variables::Pose2;
+use crate::variables::{Pose, Pose2, Pose3};
 use std::time::Instant;
 
 /// A solved graph: one pose per vertex (in vertex order) and the summary.
 #[derive(Clone, Debug)]
-pub struct Solution {
+pub struct Solution<P = Pose2> {
     /// The optimised pose of every vertex, in vertex order.
-    pub poses: Vec<Pose2>,
+    pub poses: Vec<P>,
     /// How the solve went.
     pub summary: SolveSummary,
 }
+
+/// A solved 3-D graph.
+pub type Solution3 = Solution<Pose3>;
 
 /// The fill-reducing ordering and supernodal analysis of a gauge-fixed graph's normal equations, made
 /// once per [`solve`] and shared by the initial guess and the backend (opaque).
@@ -47,8 +53,8 @@ pub struct Analysis(pub(crate) crate::linear::ordering::Analysis);
 
 impl Analysis {
     /// Analyses `graph`'s free poses under `options.ordering` (for the sparse normal Cholesky).
-    fn of(
-        graph: &PoseGraph,
+    fn of<P: Pose>(
+        graph: &PoseGraph<P>,
         options: &SolverOptions,
     ) -> std::result::Result<Option<Analysis>, String> {
         if options.linear_solver != LinearSolver::SparseNormalCholesky {
@@ -84,6 +90,20 @@ pub trait Backend: Sync {
     /// The poses' marginal covariances at the graph's poses ([`Marginals`]). The graph is valid and its
     /// gauge fixed.
     fn marginals(&self, graph: &PoseGraph, options: &SolverOptions) -> Result<Marginals>;
+    /// [`Backend::solve_analysed`] for a graph in 3-D; [`solve3`] calls it. A backend without one
+    /// says so.
+    fn solve3_analysed(
+        &self,
+        graph: &PoseGraph3,
+        options: &SolverOptions,
+        analysis: Option<Analysis>,
+    ) -> Result<Solution3> {
+        let _ = (graph, options, analysis);
+        Err(Error::Options(format!(
+            "the {} backend has no 3-D solver",
+            self.name()
+        )))
+    }
 }
 
 /// The error of a backend handed a GNC loss directly: GNC is [`solve`]'s outer loop.
@@ -127,7 +147,7 @@ pub fn marginals(
 
 /// `sum rho(e^T Omega e)` over the edges, each with its group's loss (GNC's at the end of its
 /// schedule): what a robust solve minimises, comparable between starts.
-fn robust_objective(g: &PoseGraph, poses: &[Pose2], options: &SolverOptions) -> f64 {
+fn robust_objective<P: Pose>(g: &PoseGraph<P>, poses: &[P], options: &SolverOptions) -> f64 {
     let losses = options.robust.per_group(g);
     g.edges()
         .iter()
@@ -146,9 +166,9 @@ fn sol_rounds(r: gnc::GncSolve) -> (Solution, Option<Vec<f64>>) {
 }
 
 /// Every edge's final weight: GNC's where it ran, else its loss's `rho'` at its chi2 (1 without one).
-fn edge_weights(
-    g: &PoseGraph,
-    poses: &[Pose2],
+fn edge_weights<P: Pose>(
+    g: &PoseGraph<P>,
+    poses: &[P],
     options: &SolverOptions,
     gnc: Option<&[f64]>,
 ) -> Vec<f64> {
@@ -166,9 +186,9 @@ fn edge_weights(
 
 /// Each group's edges, loss, chi2 before and after, and edges rejected (weight below
 /// [`REJECTED_BELOW`]).
-fn group_summaries(
-    g: &PoseGraph,
-    poses: &[Pose2],
+fn group_summaries<P: Pose>(
+    g: &PoseGraph<P>,
+    poses: &[P],
     options: &SolverOptions,
     weights: &[f64],
 ) -> Vec<GroupSummary> {
@@ -196,6 +216,62 @@ fn group_summaries(
     }
     out.retain(|s| s.edges > 0);
     out
+}
+
+/// What [`solve`] and [`solve3`] learnt before the backend ran, for the summary.
+pub(crate) struct Completion {
+    pub(crate) initial_chi2: f64,
+    pub(crate) analysis_seconds: f64,
+    pub(crate) init: InitSummary,
+    pub(crate) gnc_weights: Option<Vec<f64>>,
+    pub(crate) gauge: Vec<u64>,
+    pub(crate) warnings: Vec<String>,
+}
+
+/// Checks a backend's solution and completes its summary by one definition, whatever the backend
+/// minimised internally: chi2, timings, weights, groups, gauge and warnings.
+pub(crate) fn complete<P: Pose>(
+    sol: &mut Solution<P>,
+    g: &PoseGraph<P>,
+    backend: &dyn Backend,
+    options: &SolverOptions,
+    c: Completion,
+) -> Result<()> {
+    let Completion {
+        initial_chi2,
+        analysis_seconds,
+        init,
+        gnc_weights,
+        gauge,
+        warnings,
+    } = c;
+    if sol.poses.iter().any(|p| !p.is_finite()) {
+        return Err(Error::Solve {
+            backend: backend.name(),
+            message: "the solution has non-finite poses".into(),
+        });
+    }
+    // chi2 is computed here, by one definition, whatever the backend minimised internally.
+    sol.summary.vertices = g.vertices().len();
+    sol.summary.initial_chi2 = initial_chi2;
+    // The ordering and the initial guess are part of the solve.
+    sol.summary.timings.preprocess_seconds += analysis_seconds;
+    sol.summary.timings.solve_seconds += analysis_seconds + init.seconds;
+    sol.summary.init = init;
+    sol.summary.final_chi2 = g.chi2_at(&sol.poses);
+    if !options.robust.is_empty() {
+        sol.summary.edge_weights = edge_weights(g, &sol.poses, options, gnc_weights.as_deref());
+    }
+    sol.summary.groups = group_summaries(g, &sol.poses, options, &sol.summary.edge_weights);
+    sol.summary.gauge_fixed = gauge;
+    sol.summary.warnings.extend(warnings);
+    if sol.summary.termination == Some(Termination::NoConvergence) {
+        sol.summary.warnings.push(format!(
+            "the solve stopped before converging ({}): the estimate may not be the optimum; allow more iterations",
+            sol.summary.message.trim_end_matches('.')
+        ));
+    }
+    Ok(())
 }
 
 /// Solves a graph with any backend: validates the options, fixes the gauge (the first vertex of every
@@ -277,32 +353,20 @@ pub fn solve(
         }
     }
     g.set_poses(&given);
-    if sol.poses.iter().any(|p| !p.is_finite()) {
-        return Err(Error::Solve {
-            backend: backend.name(),
-            message: "the solution has non-finite poses".into(),
-        });
-    }
-    // chi2 is computed here, by one definition, whatever the backend minimised internally.
-    sol.summary.vertices = g.vertices().len();
-    sol.summary.initial_chi2 = initial_chi2;
-    // The ordering and the initial guess are part of the solve.
-    sol.summary.timings.preprocess_seconds += analysis_seconds;
-    sol.summary.timings.solve_seconds += analysis_seconds + init.seconds;
-    sol.summary.init = init;
-    sol.summary.final_chi2 = g.chi2_at(&sol.poses);
-    if !options.robust.is_empty() {
-        sol.summary.edge_weights = edge_weights(&g, &sol.poses, options, gnc_weights.as_deref());
-    }
-    sol.summary.groups = group_summaries(&g, &sol.poses, options, &sol.summary.edge_weights);
-    sol.summary.gauge_fixed = gauge;
-    sol.summary.warnings.extend(warnings);
-    if sol.summary.termination == Some(Termination::NoConvergence) {
-        sol.summary.warnings.push(format!(
-            "the solve stopped before converging ({}): the estimate may not be the optimum; allow more iterations",
-            sol.summary.message.trim_end_matches('.')
-        ));
-    }
+    complete(
+        &mut sol,
+        &g,
+        backend,
+        options,
+        Completion {
+            initial_chi2,
+            analysis_seconds,
+            init,
+            gnc_weights,
+            gauge,
+            warnings,
+        },
+    )?;
     sol.summary.timings.total_seconds = start.elapsed().as_secs_f64();
     Ok(sol)
 }

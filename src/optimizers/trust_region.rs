@@ -1,42 +1,40 @@
 //! The minimisers' shared state (point, linearisation, Jacobi scaling, summary, termination tests) and
 //! the trust-region loop, state for state as Ceres's `TrustRegionMinimizer`: a [`Strategy`]
 //! (Levenberg–Marquardt or dogleg) proposes each step and moves the radius.
-use super::normal_equations::{Linearization, Problem};
+use super::normal_equations::{Linearization, Problem, Tangent};
 use super::{IterationLog, SolveSummary, SolverOptions, Termination};
 use crate::error::{Error, Result};
 use crate::linear::NormalSolver;
-use crate::variables::{wrap_angle, Pose2};
+use crate::variables::Pose2;
 use std::time::Instant;
 
 /// Consecutive invalid steps tolerated before giving up (Ceres's default).
 pub(super) const MAX_CONSECUTIVE_INVALID_STEPS: usize = 5;
 
-/// Ceres's `Plus` for our manifold: Euclidean in x, y; the angle wrapped.
-pub(super) fn plus(x: &[Pose2], free: &[usize], dx: &[f64], out: &mut [Pose2]) {
+/// Ceres's `Plus` on every free pose.
+pub(super) fn plus<P: Tangent<D>, const D: usize>(
+    x: &[P],
+    free: &[usize],
+    dx: &[f64],
+    out: &mut [P],
+) {
     out.copy_from_slice(x);
     for (b, &v) in free.iter().enumerate() {
-        let p = &x[v];
-        out[v] = Pose2::new(
-            p.x + dx[3 * b],
-            p.y + dx[3 * b + 1],
-            wrap_angle(p.theta + dx[3 * b + 2]),
-        );
+        out[v] = x[v].retract(&dx[D * b..D * b + D]);
     }
 }
 
-pub(super) fn free_norm(x: &[Pose2], free: &[usize]) -> f64 {
-    free.iter()
-        .map(|&v| x[v].x * x[v].x + x[v].y * x[v].y + x[v].theta * x[v].theta)
-        .sum::<f64>()
-        .sqrt()
+pub(super) fn free_norm<P: Tangent<D>, const D: usize>(x: &[P], free: &[usize]) -> f64 {
+    free.iter().map(|&v| x[v].norm_sq()).sum::<f64>().sqrt()
 }
 
-pub(super) fn free_distance(a: &[Pose2], b: &[Pose2], free: &[usize]) -> f64 {
+pub(super) fn free_distance<P: Tangent<D>, const D: usize>(
+    a: &[P],
+    b: &[P],
+    free: &[usize],
+) -> f64 {
     free.iter()
-        .map(|&v| {
-            let (p, q) = (a[v], b[v]);
-            (p.x - q.x).powi(2) + (p.y - q.y).powi(2) + (p.theta - q.theta).powi(2)
-        })
+        .map(|&v| a[v].distance_sq(&b[v]))
         .sum::<f64>()
         .sqrt()
 }
@@ -63,9 +61,14 @@ impl Step {
 }
 
 /// A trust-region strategy: Ceres's `TrustRegionStrategy`.
-pub(super) trait Strategy {
+pub(super) trait Strategy<P: Tangent<D> = Pose2, const D: usize = 3> {
     /// The step `dx` (unscaled) at the current linearisation; `None` when the linear solve fails.
-    fn compute_step(&mut self, core: &mut Core<'_>, a: &mut [f64], dx: &mut [f64]) -> Option<()>;
+    fn compute_step(
+        &mut self,
+        core: &mut Core<'_, P, D>,
+        a: &mut [f64],
+        dx: &mut [f64],
+    ) -> Option<()>;
     fn step_accepted(&mut self, quality: f64, options: &SolverOptions);
     fn step_rejected(&mut self);
     fn step_invalid(&mut self);
@@ -73,25 +76,25 @@ pub(super) trait Strategy {
 }
 
 /// The state every minimiser shares.
-pub(super) struct Core<'a> {
-    pub p: &'a Problem,
+pub(super) struct Core<'a, P: Tangent<D> = Pose2, const D: usize = 3> {
+    pub p: &'a Problem<P, D>,
     pub solver: Box<dyn NormalSolver>,
     pub o: &'a SolverOptions,
-    pub x: Vec<Pose2>,
+    pub x: Vec<P>,
     /// Norm of the current point; -1 until the first accepted step, as in Ceres.
     pub x_norm: f64,
-    pub lin: Linearization,
+    pub lin: Linearization<D>,
     pub scaling: Vec<f64>,
     pub summary: SolveSummary,
     pub start: Instant,
 }
 
-impl<'a> Core<'a> {
+impl<'a, P: Tangent<D>, const D: usize> Core<'a, P, D> {
     pub fn new(
-        p: &'a Problem,
+        p: &'a Problem<P, D>,
         solver: Box<dyn NormalSolver>,
         o: &'a SolverOptions,
-        x: Vec<Pose2>,
+        x: Vec<P>,
     ) -> Self {
         let summary = SolveSummary {
             backend: "rust".into(),
@@ -136,7 +139,7 @@ impl<'a> Core<'a> {
     }
 
     /// The cost at `candidate`, timed as residual evaluation.
-    pub fn cost_at(&mut self, candidate: &[Pose2]) -> f64 {
+    pub fn cost_at(&mut self, candidate: &[P]) -> f64 {
         let rt = Instant::now();
         let c = self.p.cost(candidate);
         self.summary.timings.residual_evaluation_seconds += rt.elapsed().as_secs_f64();
@@ -148,11 +151,7 @@ impl<'a> Core<'a> {
         let g = &self.lin.g;
         let mut m: f64 = 0.0;
         for (b, &v) in self.p.free.iter().enumerate() {
-            let th = self.x[v].theta;
-            m = m
-                .max(g[3 * b].abs())
-                .max(g[3 * b + 1].abs())
-                .max((th - wrap_angle(th - g[3 * b + 2])).abs());
+            m = m.max(self.x[v].gradient_max_norm(&g[D * b..D * b + D]));
         }
         m
     }
@@ -324,8 +323,37 @@ impl<'a> Core<'a> {
     }
 }
 
+/// A step whose cost fell by more than this many times the model's prediction is tried longer.
+const EXTEND_ABOVE: f64 = 1.5;
+/// The longest extension, in steps.
+const EXTEND_AT_MOST: f64 = 10.0;
+
+/// Where the cost fell by `quality` times the model's prediction, the model's curvature along the
+/// step is `2 - quality` times the cost's (a quadratic along the line), so the line's minimum is
+/// `1 / (2 - quality)` steps away. Tries it; on a lower cost, puts it in `candidate` and returns it.
+fn extend<P: Tangent<D>, const D: usize>(
+    core: &mut Core<'_, P, D>,
+    dx: &[f64],
+    quality: f64,
+    candidate: &mut [P],
+    candidate_cost: f64,
+) -> Option<f64> {
+    let alpha = (1.0 / (2.0 - quality).max(1.0 / EXTEND_AT_MOST)).min(EXTEND_AT_MOST);
+    let longer: Vec<f64> = dx.iter().map(|d| alpha * d).collect();
+    let mut far = core.x.clone();
+    plus(&core.x, &core.p.free, &longer, &mut far);
+    let c = core.cost_at(&far);
+    (c < candidate_cost).then(|| {
+        candidate.copy_from_slice(&far);
+        c
+    })
+}
+
 /// Ceres's trust-region loop with `strategy`.
-pub(super) fn minimize(core: &mut Core<'_>, strategy: &mut dyn Strategy) -> Result<()> {
+pub(super) fn minimize<P: Tangent<D>, const D: usize>(
+    core: &mut Core<'_, P, D>,
+    strategy: &mut dyn Strategy<P, D>,
+) -> Result<()> {
     if !core.begin()? {
         return Ok(());
     }
@@ -369,6 +397,14 @@ pub(super) fn minimize(core: &mut Core<'_>, strategy: &mut dyn Strategy) -> Resu
             break;
         }
         let quality = cost_change / model_change;
+        let (cost_change, step_norm) = if P::EXTEND_STEPS && quality > EXTEND_ABOVE {
+            extend(core, &dx, quality, &mut candidate, candidate_cost)
+                .map_or((cost_change, step_norm), |c| {
+                    (cost - c, free_distance(&core.x, &candidate, &core.p.free))
+                })
+        } else {
+            (cost_change, step_norm)
+        };
         if quality > core.o.min_relative_decrease {
             std::mem::swap(&mut core.x, &mut candidate);
             core.x_norm = free_norm(&core.x, &core.p.free);

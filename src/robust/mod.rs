@@ -245,7 +245,7 @@ impl RobustPolicy {
     }
 
     /// The loss of each of `graph`'s groups, indexed by [`crate::GroupId::index`].
-    pub fn per_group(&self, graph: &PoseGraph) -> Vec<Option<RobustLoss>> {
+    pub fn per_group<P: crate::Pose>(&self, graph: &PoseGraph<P>) -> Vec<Option<RobustLoss>> {
         graph
             .groups()
             .iter()

@@ -1,0 +1,144 @@
+//! Solving a 3-D graph with any backend: the gauge, the initial guess (chordal, the 3-D LAGO) and the
+//! summary, as [`super::solve`] does in 2-D. GNC's outer loop is 2-D only; every other loss applies.
+use super::chordal::chordal;
+use super::SolverOptions;
+use super::{complete, Analysis, Backend, Completion, InitSummary, InitialGuess, Solution3};
+use crate::error::{Error, Result};
+use crate::graph::PoseGraph3;
+use crate::linear::ordering::amd_order;
+use crate::linear::{BlockPattern, FillOrdering};
+use std::time::Instant;
+
+/// Solves a 3-D graph: validates the options, fixes the gauge (the first vertex of every component
+/// nothing anchors), starts from [`SolverOptions::init`] (`lago` means chordal initialisation here),
+/// and checks the result is finite.
+pub fn solve3(
+    graph: &PoseGraph3,
+    backend: &dyn Backend,
+    options: &SolverOptions,
+) -> Result<Solution3> {
+    let start = Instant::now();
+    options.validate()?;
+    if graph.vertices().is_empty() {
+        return Err(Error::Invalid("the graph has no vertices".into()));
+    }
+    if let Some(l) = options
+        .robust
+        .per_group(graph)
+        .into_iter()
+        .flatten()
+        .find(|l| l.is_gnc())
+    {
+        return Err(Error::Options(format!(
+            "{l} is not available for 3-D graphs: use dcs, cauchy or huber"
+        )));
+    }
+    let warnings: Vec<String> = graph.components_warning().into_iter().collect();
+    let mut g = graph.clone();
+    let gauge = g.fix_gauge();
+    let initial_chi2 = g.chi2();
+    let analysis_start = Instant::now();
+    let analysis = Analysis::of(&g, options).map_err(|message| Error::Solve {
+        backend: backend.name(),
+        message,
+    })?;
+    let analysis_seconds = analysis_start.elapsed().as_secs_f64();
+    let given = g.poses();
+    let init = initial_poses(&g, options, analysis.as_ref()).map_err(|message| Error::Solve {
+        backend: backend.name(),
+        message: format!("initial guess {}: {message}", options.init.name()),
+    })?;
+    let (poses, init) = init;
+    g.set_poses(&poses);
+    let mut sol = backend.solve3_analysed(&g, options, analysis)?;
+    g.set_poses(&given);
+    complete(
+        &mut sol,
+        &g,
+        backend,
+        options,
+        Completion {
+            initial_chi2,
+            analysis_seconds,
+            init,
+            gnc_weights: None,
+            gauge,
+            warnings,
+        },
+    )?;
+    sol.summary.timings.total_seconds = start.elapsed().as_secs_f64();
+    Ok(sol)
+}
+
+/// The start and what was done: the graph's own poses, or chordal initialisation (`auto` takes it
+/// when no edge has a robust loss and its chi2 is lower).
+fn initial_poses(
+    g: &PoseGraph3,
+    options: &SolverOptions,
+    analysis: Option<&Analysis>,
+) -> std::result::Result<(Vec<crate::Pose3>, InitSummary), String> {
+    let t = Instant::now();
+    let given = g.poses();
+    let given_chi2 = g.chi2_at(&given);
+    let mut s = InitSummary {
+        requested: options.init.name().into(),
+        used: "odometry".into(),
+        chi2: given_chi2,
+        ..Default::default()
+    };
+    let robust = options
+        .robust
+        .per_group(g)
+        .iter()
+        .any(|l| l.is_some_and(|l| l.nontrivial().is_some()));
+    let chordal = || {
+        let (pattern, _, _) = BlockPattern::of_free_poses(g);
+        match analysis {
+            Some(a) => chordal(g, options, &pattern, (a.0.ordering, &a.0.blocks)),
+            None => {
+                let blocks = amd_order(pattern.block_symbolic())?;
+                chordal(g, options, &pattern, (FillOrdering::Amd, &blocks))
+            }
+        }
+    };
+    let poses = match options.init {
+        InitialGuess::Odometry => {
+            s.reason = "the graph's own poses, as asked".into();
+            given
+        }
+        InitialGuess::Auto if robust => {
+            s.reason = "the graph's own poses: some edges have a robust loss, which the chordal initialisation's linear solves cannot apply".into();
+            given
+        }
+        InitialGuess::Lago => {
+            let poses = chordal()?;
+            s.used = "chordal".into();
+            s.reason = "as asked (chordal initialisation, the 3-D counterpart of LAGO)".into();
+            s.chi2 = g.chi2_at(&poses);
+            poses
+        }
+        InitialGuess::Auto => match chordal() {
+            Err(why) => {
+                s.reason =
+                    format!("the graph's own poses: the chordal initialisation failed ({why})");
+                given
+            }
+            Ok(poses) => {
+                let chi2 = g.chi2_at(&poses);
+                if chi2 < given_chi2 {
+                    s.used = "chordal".into();
+                    s.reason = format!(
+                        "the chordal initialisation's chi2 {chi2:.6e} is below the graph's own {given_chi2:.6e}"
+                    );
+                    s.chi2 = chi2;
+                    poses
+                } else {
+                    s.reason = format!("the graph's own poses: their chi2 {given_chi2:.6e} is already at or below the chordal initialisation's {chi2:.6e}");
+                    given
+                }
+            }
+        },
+    };
+    s.seconds = t.elapsed().as_secs_f64();
+    Ok((poses, s))
+}
