@@ -10,7 +10,8 @@ use super::{same_file, SolverArgs};
 
 #[derive(Args)]
 pub(super) struct SolveArgs {
-    /// The graph: g2o (VERTEX_SE2/EDGE_SE2/EDGE_PRIOR_SE2/FIX) or TORO (VERTEX2/EDGE2).
+    /// The graph: g2o in 2-D (VERTEX_SE2/EDGE_SE2/EDGE_PRIOR_SE2/FIX) or 3-D
+    /// (VERTEX_SE3:QUAT/EDGE_SE3:QUAT/EDGE_SE3_PRIOR/FIX), or TORO (VERTEX2/EDGE2).
     file: PathBuf,
     /// The edge sidecar written beside the graph (`graph_edges.csv` of `rfslam run`): every edge's group
     /// and each group's robust loss, applied before --robust.
@@ -81,6 +82,9 @@ pub(super) fn run_solve(a: SolveArgs) -> Result<()> {
             )));
         }
     }
+    if rfslam_graph::io::sniff_format(&a.file)? == rfslam_graph::io::GraphFormat::G2o3 {
+        return run_solve3(a, options, backend.as_ref(), start);
+    }
     let mut loaded = rfslam_graph::io::read_graph(&a.file)?;
     if let Some(edges) = &a.edges {
         let mut policy = rfslam_graph::io::edges::read_edges_csv(edges, &mut loaded.graph)?;
@@ -99,9 +103,7 @@ pub(super) fn run_solve(a: SolveArgs) -> Result<()> {
     for w in &sol.summary.warnings {
         eprintln!("rfslam: warning: {w}");
     }
-    if sol.summary.termination == Some(optimizers::Termination::NoConvergence) {
-        eprintln!("rfslam: hint: --max-iterations N allows more iterations");
-    }
+    hint_iterations(&sol.summary);
     if let Some(out) = &a.out {
         let mut g = loaded.graph.clone();
         g.set_poses(&sol.poses);
@@ -142,14 +144,31 @@ pub(super) fn run_solve(a: SolveArgs) -> Result<()> {
         None => None,
     };
     sol.summary.timings.total_seconds = start.elapsed().as_secs_f64();
+    print_and_report(&a, &sol.summary, load_seconds, marginals_seconds, start)
+}
+
+fn hint_iterations(summary: &optimizers::SolveSummary) {
+    if summary.termination == Some(optimizers::Termination::NoConvergence) {
+        eprintln!("rfslam: hint: --max-iterations N allows more iterations");
+    }
+}
+
+/// The summary on the terminal and the JSON report, alike in 2-D and 3-D.
+fn print_and_report(
+    a: &SolveArgs,
+    summary: &optimizers::SolveSummary,
+    load_seconds: f64,
+    marginals_seconds: Option<f64>,
+    start: Instant,
+) -> Result<()> {
     if !a.quiet {
         if a.iterations {
-            println!("{}", sol.summary.iteration_table());
+            println!("{}", summary.iteration_table());
         }
-        if a.native_report && !sol.summary.native_report.is_empty() {
-            println!("{}", sol.summary.native_report);
+        if a.native_report && !summary.native_report.is_empty() {
+            println!("{}", summary.native_report);
         }
-        print!("{}", sol.summary.full_report());
+        print!("{}", summary.full_report());
         println!(
             "Load (read {}):{:>w$.6}",
             a.file.display(),
@@ -162,11 +181,53 @@ pub(super) fn run_solve(a: SolveArgs) -> Result<()> {
     }
     if let Some(path) = &a.report_json {
         let total = start.elapsed().as_secs_f64();
-        let report = SolveReport::new(&a.file, sol.summary.clone(), load_seconds, total);
+        let report = SolveReport::new(&a.file, summary.clone(), load_seconds, total);
         let text = serde_json::to_string_pretty(&report).expect("report serialises");
         rfslam::io::output::write_file_atomically(path, text.as_bytes())?;
     }
     Ok(())
+}
+
+/// `rfslam solve` on a 3-D graph: the same summary, `--robust`, `--out` and `--report-json`.
+fn run_solve3(
+    a: SolveArgs,
+    options: rfslam_graph::SolverOptions,
+    backend: &dyn rfslam_graph::Backend,
+    start: Instant,
+) -> Result<()> {
+    for (given, flag) in [
+        (a.edges.is_some(), "--edges"),
+        (a.edges_out.is_some(), "--edges-out"),
+        (a.marginals.is_some(), "--marginals"),
+    ] {
+        if given {
+            return Err(Error::Options(format!(
+                "{flag} is for 2-D graphs; {} is a 3-D graph",
+                a.file.display()
+            )));
+        }
+    }
+    let loaded = rfslam_graph::io::read_graph3(&a.file)?;
+    let load_seconds = start.elapsed().as_secs_f64();
+    for w in &loaded.warnings {
+        eprintln!("rfslam: warning: {w}");
+    }
+    let mut sol = optimizers::solve3(&loaded.graph, backend, &options)?;
+    for w in &sol.summary.warnings {
+        eprintln!("rfslam: warning: {w}");
+    }
+    hint_iterations(&sol.summary);
+    if let Some(out) = &a.out {
+        let mut g = loaded.graph.clone();
+        g.set_poses(&sol.poses);
+        for id in &sol.summary.gauge_fixed {
+            g.set_fixed(*id, true)
+                .expect("gauge ids are vertices of the graph");
+        }
+        rfslam_graph::io::write_g2o3(&g, out)?;
+    }
+    sol.summary.timings.total_seconds = start.elapsed().as_secs_f64();
+    print_and_report(&a, &sol.summary, load_seconds, None, start)
 }
 
 /// One row of `rfslam compare`.
