@@ -29,6 +29,7 @@ fn main() {
         "cpp/rfslam/pose_graph_2d.h",
         "cpp/rfslam/pose_graph_3d.h",
         "src/ceres/mod.rs",
+        "src/ceres/flatten.rs",
     ] {
         println!("cargo:rerun-if-changed={f}");
     }

@@ -10,26 +10,8 @@ use std::sync::OnceLock;
 
 const DATA: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/../shared/data/posegraph3d");
 
-/// Compiles `cpp/examples/NAME.cc` against Debian's Ceres into the scratch folder.
-fn compile(name: &str, dir: &Path) -> PathBuf {
-    let root = env!("CARGO_MANIFEST_DIR");
-    let exe = dir.join(name);
-    let cxx = std::env::var("CXX").unwrap_or_else(|_| "c++".into());
-    let out = Command::new(&cxx)
-        .args(["-std=c++17", "-O2", "-I"])
-        .arg(format!("{root}/cpp"))
-        .args(["-I", "/usr/include/eigen3"])
-        .arg(format!("{root}/cpp/examples/{name}.cc"))
-        .args(["-lceres", "-lglog", "-o"])
-        .arg(&exe)
-        .output()
-        .expect("a C++ compiler is installed");
-    assert!(
-        out.status.success(),
-        "compiling {name} failed:\n{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    exe
+fn compile(name: &str, dir: &std::path::Path) -> std::path::PathBuf {
+    common::compile_cpp_example(name, dir)
 }
 
 /// The g2o example, compiled once for the tests that run it.

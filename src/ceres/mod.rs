@@ -10,9 +10,12 @@ use crate::optimizers::{
     Backend, IterationLog, LinearSolver, Minimizer, Solution, Solution3, SolveSummary,
     SolverOptions, Termination, Timings,
 };
-use crate::robust::RobustLoss;
 use crate::variables::{Pose, Pose2, Pose3};
 use std::time::Instant;
+
+mod flatten;
+
+use flatten::{flatten, flatten3};
 
 #[cxx::bridge(namespace = "rfslam::ffi")]
 mod ffi {
@@ -160,119 +163,6 @@ mod ffi {
 /// Ceres 2.1+ (Debian's libceres-dev: SuiteSparse CHOLMOD) through the C++ bridge.
 #[derive(Clone, Copy, Debug, Default)]
 pub struct CeresBackend;
-
-/// One loss object per distinct loss the groups use (the first is the trivial loss), and each
-/// group's index into them.
-fn loss_table<P: Pose>(
-    graph: &PoseGraph<P>,
-    options: &SolverOptions,
-) -> Result<(Vec<ffi::LossSpec>, Vec<u32>)> {
-    if graph.vertices().len() > u32::MAX as usize || graph.edges().len() > u32::MAX as usize {
-        return Err(Error::Invalid(
-            "too large a graph for the Ceres backend".into(),
-        ));
-    }
-    let mut losses = vec![ffi::LossSpec {
-        kind: ffi::LossKind::Trivial,
-        scale: 1.0,
-    }];
-    let mut loss_index = Vec::with_capacity(graph.groups().len());
-    for loss in options.robust.per_group(graph) {
-        let spec = match loss {
-            Some(RobustLoss::Huber(a)) => (ffi::LossKind::Huber, a),
-            Some(RobustLoss::Cauchy(a)) => (ffi::LossKind::Cauchy, a),
-            Some(RobustLoss::Dcs(phi)) => (ffi::LossKind::Dcs, phi),
-            Some(l @ (RobustLoss::GncTls(_) | RobustLoss::GncGm(_))) => {
-                return Err(super::optimizers::gnc_outside_solve(l))
-            }
-            // A policy gives the trivial loss as none.
-            Some(RobustLoss::Trivial) | None => (ffi::LossKind::Trivial, 1.0),
-        };
-        let at = losses
-            .iter()
-            .position(|l| l.kind == spec.0 && l.scale.to_bits() == spec.1.to_bits())
-            .unwrap_or_else(|| {
-                losses.push(ffi::LossSpec {
-                    kind: spec.0,
-                    scale: spec.1,
-                });
-                losses.len() - 1
-            });
-        loss_index.push(at as u32);
-    }
-    Ok((losses, loss_index))
-}
-
-fn flatten(graph: &PoseGraph, options: &SolverOptions) -> Result<ffi::Graph2d> {
-    let (losses, loss_index) = loss_table(graph, options)?;
-    let n = graph.vertices().len();
-    let mut poses = Vec::with_capacity(3 * n);
-    let mut fixed = Vec::with_capacity(n);
-    for v in graph.vertices() {
-        poses.extend(v.pose.to_array());
-        fixed.push(v.fixed);
-    }
-    let m = graph.edges().len();
-    let mut flat = ffi::Graph2d {
-        poses,
-        fixed,
-        edge_is_prior: Vec::with_capacity(m),
-        edge_from: Vec::with_capacity(m),
-        edge_to: Vec::with_capacity(m),
-        measurements: Vec::with_capacity(3 * m),
-        sqrt_info: Vec::with_capacity(9 * m),
-        edge_loss: Vec::with_capacity(m),
-        losses,
-    };
-    for e in graph.edges() {
-        flat.edge_is_prior.push(e.from.is_none());
-        flat.edge_from.push(e.from.unwrap_or(0) as u32);
-        flat.edge_to.push(e.to as u32);
-        flat.measurements.extend(e.measurement.to_array());
-        let u = e.information.sqrt_upper();
-        for r in 0..3 {
-            for c in 0..3 {
-                flat.sqrt_info.push(u[(r, c)]);
-            }
-        }
-        flat.edge_loss.push(loss_index[e.group.index()]);
-    }
-    Ok(flat)
-}
-
-fn flatten3(graph: &PoseGraph3, options: &SolverOptions) -> Result<ffi::Graph3d> {
-    let (losses, loss_index) = loss_table(graph, options)?;
-    let m = graph.edges().len();
-    let mut flat = ffi::Graph3d {
-        poses: graph
-            .vertices()
-            .iter()
-            .flat_map(|v| v.pose.to_xyz_quat())
-            .collect(),
-        fixed: graph.vertices().iter().map(|v| v.fixed).collect(),
-        edge_is_prior: Vec::with_capacity(m),
-        edge_from: Vec::with_capacity(m),
-        edge_to: Vec::with_capacity(m),
-        measurements: Vec::with_capacity(7 * m),
-        sqrt_info: Vec::with_capacity(36 * m),
-        edge_loss: Vec::with_capacity(m),
-        losses,
-    };
-    for e in graph.edges() {
-        flat.edge_is_prior.push(e.from.is_none());
-        flat.edge_from.push(e.from.unwrap_or(0) as u32);
-        flat.edge_to.push(e.to as u32);
-        flat.measurements.extend(e.measurement.to_xyz_quat());
-        let u = e.information.sqrt_upper();
-        for r in 0..6 {
-            for c in 0..6 {
-                flat.sqrt_info.push(u[(r, c)]);
-            }
-        }
-        flat.edge_loss.push(loss_index[e.group.index()]);
-    }
-    Ok(flat)
-}
 
 /// The elimination group of each vertex for Ceres's `linear_solver_ordering` (empty: Ceres's own AMD).
 /// `Auto` is decided by the analysis the Rust backend makes; a nested-dissection order is handed over as

@@ -34,14 +34,7 @@ pub fn read<R: BufRead>(reader: R, file: &Path) -> Result<LoadedGraph> {
                 let info = f.information(f.nums::<6>(4)?)?;
                 b.edge(&f, None, j, Pose2::new(x, y, th), info)?;
             }
-            "FIX" => {
-                if f.rest.is_empty() {
-                    return Err(f.err("FIX needs at least one vertex id"));
-                }
-                for k in 0..f.rest.len() {
-                    b.fixes.push((f.line, f.id(k)?));
-                }
-            }
+            "FIX" => b.fix(&f)?,
             other => {
                 return Err(f.err(format!(
                     "unsupported record {other:?} (rfslam reads VERTEX_SE2, EDGE_SE2, EDGE_PRIOR_SE2 and FIX)"

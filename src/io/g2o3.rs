@@ -42,14 +42,7 @@ pub fn read<R: BufRead>(reader: R, file: &Path) -> Result<LoadedGraph<Pose3>> {
                 let info = f.information6(f.nums::<21>(9)?)?;
                 b.edge(&f, None, j, pose(&f, 2)?, info)?;
             }
-            "FIX" => {
-                if f.rest.is_empty() {
-                    return Err(f.err("FIX needs at least one vertex id"));
-                }
-                for k in 0..f.rest.len() {
-                    b.fixes.push((f.line, f.id(k)?));
-                }
-            }
+            "FIX" => b.fix(&f)?,
             other => {
                 return Err(f.err(format!(
                     "unsupported record {other:?} in a 3-D graph (rfslam reads VERTEX_SE3:QUAT, EDGE_SE3:QUAT, EDGE_SE3_PRIOR and FIX)"

@@ -155,6 +155,17 @@ impl<P: Pose> Default for GraphBuilder<P> {
 }
 
 impl<P: Pose> GraphBuilder<P> {
+    /// A `FIX id...` record.
+    pub fn fix(&mut self, f: &Fields<'_>) -> Result<()> {
+        if f.rest.is_empty() {
+            return Err(f.err("FIX needs at least one vertex id"));
+        }
+        for k in 0..f.rest.len() {
+            self.fixes.push((f.line, f.id(k)?));
+        }
+        Ok(())
+    }
+
     pub fn vertex(&mut self, f: &Fields<'_>, id: u64, pose: P) -> Result<()> {
         if let Some(first) = self.vertex_lines.get(&id) {
             return Err(f.err(format!(

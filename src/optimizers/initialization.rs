@@ -14,7 +14,7 @@ use crate::graph::PoseGraph;
 use crate::linear::ordering::{amd_order, Analysis, BlockPermutation};
 use crate::linear::{BlockPattern, FillOrdering, NormalSolver, SparseCholesky};
 use crate::residuals::edge_error_and_jacobians;
-use crate::variables::{wrap_angle, Pose2};
+use crate::variables::{wrap_angle, Pose, Pose2};
 use nalgebra::Matrix3;
 use serde::{Deserialize, Serialize};
 use std::cmp::Reverse;
@@ -75,6 +75,20 @@ pub(crate) fn initial_poses(
             }
         }
     };
+    let (poses, mut s) = choose(graph, options, ("LAGO", "lago", "as asked"), lago)?;
+    s.seconds = start.elapsed().as_secs_f64();
+    Ok((poses, s))
+}
+
+/// The start `options.init` asks for: the graph's own poses, or a linear initial guess (`linear`,
+/// named `label` in the reasons and `used` in the summary), which `auto` takes when no loss is robust
+/// and it lowers chi2.
+pub(crate) fn choose<P: Pose>(
+    graph: &PoseGraph<P>,
+    options: &SolverOptions,
+    (label, used, as_asked): (&str, &str, &str),
+    linear: impl FnOnce() -> Result<Vec<P>, String>,
+) -> Result<(Vec<P>, InitSummary), String> {
     let given = graph.poses();
     let given_chi2 = graph.chi2_at(&given);
     let mut s = InitSummary {
@@ -94,37 +108,37 @@ pub(crate) fn initial_poses(
             given
         }
         InitialGuess::Auto if robust => {
-            s.reason = "the graph's own poses: some edges have a robust loss, which LAGO's linear solves cannot apply".into();
+            s.reason = format!("the graph's own poses: some edges have a robust loss, which {label}'s linear solves cannot apply");
             given
         }
         InitialGuess::Lago => {
-            let poses = lago()?;
-            s.used = "lago".into();
-            s.reason = "as asked".into();
+            let poses = linear()?;
+            s.used = used.into();
+            s.reason = as_asked.into();
             s.chi2 = graph.chi2_at(&poses);
             poses
         }
-        InitialGuess::Auto => match lago() {
+        InitialGuess::Auto => match linear() {
             Err(why) => {
-                s.reason = format!("the graph's own poses: LAGO failed ({why})");
+                s.reason = format!("the graph's own poses: {label} failed ({why})");
                 given
             }
             Ok(poses) => {
                 let chi2 = graph.chi2_at(&poses);
                 if chi2 < given_chi2 {
-                    s.used = "lago".into();
-                    s.reason =
-                        format!("LAGO's chi2 {chi2:.6e} is below the graph's own {given_chi2:.6e}");
+                    s.used = used.into();
+                    s.reason = format!(
+                        "{label}'s chi2 {chi2:.6e} is below the graph's own {given_chi2:.6e}"
+                    );
                     s.chi2 = chi2;
                     poses
                 } else {
-                    s.reason = format!("the graph's own poses: their chi2 {given_chi2:.6e} is already at or below LAGO's {chi2:.6e}");
+                    s.reason = format!("the graph's own poses: their chi2 {given_chi2:.6e} is already at or below {label}'s {chi2:.6e}");
                     given
                 }
             }
         },
     };
-    s.seconds = start.elapsed().as_secs_f64();
     Ok((poses, s))
 }
 

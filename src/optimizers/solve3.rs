@@ -1,8 +1,9 @@
 //! Solving a 3-D graph with any backend: the gauge, the initial guess (chordal, the 3-D LAGO) and the
 //! summary, as [`super::solve`] does in 2-D. GNC's outer loop is 2-D only; every other loss applies.
 use super::chordal::chordal;
+use super::initialization::choose;
 use super::SolverOptions;
-use super::{complete, Analysis, Backend, Completion, InitSummary, InitialGuess, Solution3};
+use super::{complete, Analysis, Backend, Completion, InitSummary, Solution3};
 use crate::error::{Error, Result};
 use crate::graph::PoseGraph3;
 use crate::linear::ordering::amd_order;
@@ -78,19 +79,6 @@ fn initial_poses(
     analysis: Option<&Analysis>,
 ) -> std::result::Result<(Vec<crate::Pose3>, InitSummary), String> {
     let t = Instant::now();
-    let given = g.poses();
-    let given_chi2 = g.chi2_at(&given);
-    let mut s = InitSummary {
-        requested: options.init.name().into(),
-        used: "odometry".into(),
-        chi2: given_chi2,
-        ..Default::default()
-    };
-    let robust = options
-        .robust
-        .per_group(g)
-        .iter()
-        .any(|l| l.is_some_and(|l| l.nontrivial().is_some()));
     let chordal = || {
         let (pattern, _, _) = BlockPattern::of_free_poses(g);
         match analysis {
@@ -101,44 +89,12 @@ fn initial_poses(
             }
         }
     };
-    let poses = match options.init {
-        InitialGuess::Odometry => {
-            s.reason = "the graph's own poses, as asked".into();
-            given
-        }
-        InitialGuess::Auto if robust => {
-            s.reason = "the graph's own poses: some edges have a robust loss, which the chordal initialisation's linear solves cannot apply".into();
-            given
-        }
-        InitialGuess::Lago => {
-            let poses = chordal()?;
-            s.used = "chordal".into();
-            s.reason = "as asked (chordal initialisation, the 3-D counterpart of LAGO)".into();
-            s.chi2 = g.chi2_at(&poses);
-            poses
-        }
-        InitialGuess::Auto => match chordal() {
-            Err(why) => {
-                s.reason =
-                    format!("the graph's own poses: the chordal initialisation failed ({why})");
-                given
-            }
-            Ok(poses) => {
-                let chi2 = g.chi2_at(&poses);
-                if chi2 < given_chi2 {
-                    s.used = "chordal".into();
-                    s.reason = format!(
-                        "the chordal initialisation's chi2 {chi2:.6e} is below the graph's own {given_chi2:.6e}"
-                    );
-                    s.chi2 = chi2;
-                    poses
-                } else {
-                    s.reason = format!("the graph's own poses: their chi2 {given_chi2:.6e} is already at or below the chordal initialisation's {chi2:.6e}");
-                    given
-                }
-            }
-        },
-    };
+    let label = (
+        "the chordal initialisation",
+        "chordal",
+        "as asked (chordal initialisation, the 3-D counterpart of LAGO)",
+    );
+    let (poses, mut s) = choose(g, options, label, chordal)?;
     s.seconds = t.elapsed().as_secs_f64();
     Ok((poses, s))
 }

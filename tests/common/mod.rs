@@ -40,3 +40,25 @@ pub fn scratch(name: &str) -> PathBuf {
     std::fs::create_dir_all(&d).unwrap();
     d
 }
+
+/// Compiles `cpp/examples/NAME.cc` against Debian's Ceres into `dir`.
+pub fn compile_cpp_example(name: &str, dir: &std::path::Path) -> PathBuf {
+    let root = env!("CARGO_MANIFEST_DIR");
+    let exe = dir.join(name);
+    let cxx = std::env::var("CXX").unwrap_or_else(|_| "c++".into());
+    let out = std::process::Command::new(&cxx)
+        .args(["-std=c++17", "-O2", "-I"])
+        .arg(format!("{root}/cpp"))
+        .args(["-I", "/usr/include/eigen3"])
+        .arg(format!("{root}/cpp/examples/{name}.cc"))
+        .args(["-lceres", "-lglog", "-o"])
+        .arg(&exe)
+        .output()
+        .expect("a C++ compiler is installed");
+    assert!(
+        out.status.success(),
+        "compiling {name} failed:\n{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    exe
+}
