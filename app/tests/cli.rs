@@ -200,7 +200,7 @@ fn bad_input_gets_file_line_and_reason() {
         ("empty.g2o", String::new(), 1, "empty file"),
         (
             "record.g2o",
-            "VERTEX_SE3:QUAT 0 0 0 0 0 0 0 1\n".into(),
+            "VERTEX_SE3:EULER 0 0 0 0 0 0 0\n".into(),
             1,
             "unsupported record",
         ),
