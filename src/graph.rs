@@ -1,5 +1,6 @@
 //! The pose graph, SE(2) or SE(3): vertices (poses), edges (relative measurements with information)
 //! and the gauge.
+use crate::residuals::Residual;
 use crate::variables::{Pose, Pose2};
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
@@ -337,16 +338,6 @@ impl<P: Pose> PoseGraph<P> {
         }
     }
 
-    /// The objective `sum e^T Omega e` at the given poses.
-    pub fn chi2_at(&self, poses: &[P]) -> f64 {
-        self.edges.iter().map(|e| edge_chi2(e, poses)).sum()
-    }
-
-    /// The objective at the graph's own poses.
-    pub fn chi2(&self) -> f64 {
-        self.chi2_at(&self.poses())
-    }
-
     /// Connected components (through edges; priors anchor), in order of their first vertex.
     pub fn components(&self) -> Vec<Component> {
         let n = self.vertices.len();
@@ -448,8 +439,20 @@ impl<P: Pose> PoseGraph<P> {
     }
 }
 
+impl<P: Residual> PoseGraph<P> {
+    /// The objective `sum e^T Omega e` at the given poses.
+    pub fn chi2_at(&self, poses: &[P]) -> f64 {
+        self.edges.iter().map(|e| edge_chi2(e, poses)).sum()
+    }
+
+    /// The objective at the graph's own poses.
+    pub fn chi2(&self) -> f64 {
+        self.chi2_at(&self.poses())
+    }
+}
+
 /// One edge's contribution `e^T Omega e`.
-pub fn edge_chi2<P: Pose>(edge: &Edge<P>, poses: &[P]) -> f64 {
+pub fn edge_chi2<P: Residual>(edge: &Edge<P>, poses: &[P]) -> f64 {
     P::edge_chi2(
         edge.from.map(|i| &poses[i]),
         &poses[edge.to],

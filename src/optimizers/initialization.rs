@@ -14,7 +14,7 @@ use crate::graph::PoseGraph;
 use crate::linear::ordering::{amd_order, Analysis, BlockPermutation};
 use crate::linear::{BlockPattern, FillOrdering, NormalSolver, SparseCholesky};
 use crate::residuals::edge_error_and_jacobians;
-use crate::variables::{wrap_angle, Pose, Pose2};
+use crate::variables::{wrap_angle, Pose2};
 use nalgebra::Matrix3;
 use serde::{Deserialize, Serialize};
 use std::cmp::Reverse;
@@ -83,7 +83,7 @@ pub(crate) fn initial_poses(
 /// The start `options.init` asks for: the graph's own poses, or a linear initial guess (`linear`,
 /// named `label` in the reasons and `used` in the summary), which `auto` takes when no loss is robust
 /// and it lowers chi2.
-pub(crate) fn choose<P: Pose>(
+pub(crate) fn choose<P: crate::residuals::Residual>(
     graph: &PoseGraph<P>,
     options: &SolverOptions,
     (label, used, as_asked): (&str, &str, &str),

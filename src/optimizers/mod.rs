@@ -31,6 +31,7 @@ pub use variance_components::{
 use crate::error::{Error, Result};
 use crate::graph::{PoseGraph, PoseGraph3};
 pub use crate::linear::FillOrdering;
+use crate::residuals::Residual;
 use crate::variables::{Pose, Pose2, Pose3};
 use std::time::Instant;
 
@@ -147,7 +148,7 @@ pub fn marginals(
 
 /// `sum rho(e^T Omega e)` over the edges, each with its group's loss (GNC's at the end of its
 /// schedule): what a robust solve minimises, comparable between starts.
-fn robust_objective<P: Pose>(g: &PoseGraph<P>, poses: &[P], options: &SolverOptions) -> f64 {
+fn robust_objective<P: Residual>(g: &PoseGraph<P>, poses: &[P], options: &SolverOptions) -> f64 {
     let losses = options.robust.per_group(g);
     g.edges()
         .iter()
@@ -166,7 +167,7 @@ fn sol_rounds(r: gnc::GncSolve) -> (Solution, Option<Vec<f64>>) {
 }
 
 /// Every edge's final weight: GNC's where it ran, else its loss's `rho'` at its chi2 (1 without one).
-fn edge_weights<P: Pose>(
+fn edge_weights<P: Residual>(
     g: &PoseGraph<P>,
     poses: &[P],
     options: &SolverOptions,
@@ -186,7 +187,7 @@ fn edge_weights<P: Pose>(
 
 /// Each group's edges, loss, chi2 before and after, and edges rejected (weight below
 /// [`REJECTED_BELOW`]).
-fn group_summaries<P: Pose>(
+fn group_summaries<P: Residual>(
     g: &PoseGraph<P>,
     poses: &[P],
     options: &SolverOptions,
@@ -230,7 +231,7 @@ pub(crate) struct Completion {
 
 /// Checks a backend's solution and completes its summary by one definition, whatever the backend
 /// minimised internally: chi2, timings, weights, groups, gauge and warnings.
-pub(crate) fn complete<P: Pose>(
+pub(crate) fn complete<P: Residual>(
     sol: &mut Solution<P>,
     g: &PoseGraph<P>,
     backend: &dyn Backend,

@@ -5,14 +5,16 @@ use super::SolverOptions;
 use crate::graph::PoseGraph;
 use crate::linear::BlockPattern;
 use crate::noise::InformationOf;
-use crate::residuals::{edge_error_and_jacobians, edge_error_and_jacobians3};
+use crate::residuals::{edge_error_and_jacobians, edge_error_and_jacobians3, Residual};
 use crate::robust::RobustLoss;
 use crate::variables::{wrap_angle, Pose, Pose2, Pose3};
 use nalgebra::{SMatrix, SVector};
 use std::time::Instant;
 
 /// What the trust region needs of a pose type with a `D`-dimensional tangent space.
-pub(crate) trait Tangent<const D: usize>: Pose<Information = InformationOf<D>> {
+pub(crate) trait Tangent<const D: usize>:
+    Residual + Pose<Information = InformationOf<D>>
+{
     /// Whether an accepted step that did far better than its model is tried longer (see
     /// `trust_region::extend`). In 3-D, g2o's rotation error `vec(q)` saturates as an edge's
     /// rotation error grows, and graphs with large rotational residuals (tinyGrid3D) have directions

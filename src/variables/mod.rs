@@ -24,8 +24,6 @@ pub trait Pose: Copy + std::fmt::Debug + PartialEq + Send + Sync + 'static {
     fn compose(&self, other: &Self) -> Self;
     /// `X^-1`.
     fn inverse(&self) -> Self;
-    /// `e^T Omega e` of measurement `z` of `Xi^-1 Xj` (of `Xj`, for a prior with `xi` `None`).
-    fn edge_chi2(xi: Option<&Self>, xj: &Self, z: &Self, information: &Self::Information) -> f64;
 }
 
 impl Pose for Pose2 {
@@ -41,9 +39,6 @@ impl Pose for Pose2 {
     fn inverse(&self) -> Self {
         Pose2::inverse(self)
     }
-    fn edge_chi2(xi: Option<&Self>, xj: &Self, z: &Self, information: &Self::Information) -> f64 {
-        information.mahalanobis_sq(&crate::residuals::edge_error(xi, xj, z))
-    }
 }
 
 impl Pose for Pose3 {
@@ -58,8 +53,5 @@ impl Pose for Pose3 {
     }
     fn inverse(&self) -> Self {
         Pose3::inverse(self)
-    }
-    fn edge_chi2(xi: Option<&Self>, xj: &Self, z: &Self, information: &Self::Information) -> f64 {
-        information.mahalanobis_sq(&crate::residuals::edge_error3(xi, xj, z))
     }
 }
