@@ -1,8 +1,11 @@
-//! rfslam-graph beside its Rust peers on the shared pose graphs, one table:
+//! rfslam-graph beside its Rust peers on the shared pose graphs, one table per dimension:
 //!
 //! ```text
 //! cargo run --release -p rfslam-peers -- ../shared/data/posegraph/*.g2o [/tmp/crowd-out/graph_initial.g2o]
+//! cargo run --release -p rfslam-peers -- ../shared/data/posegraph3d/*.g2o
 //! ```
+//!
+//! A 3-D file (`EDGE_SE3:QUAT`) goes to every peer's SE(3) solve; a peer without one is left out.
 //!
 //! Every solver gets the same graph as rfslam reads it (CSAIL's initial guess composed from its
 //! odometry; the gauge vertex held fixed, or pinned by a stiff prior where a peer cannot fix one), is
@@ -19,14 +22,15 @@ mod factrs_peer;
 mod rfslam_peer;
 mod tiny;
 
-use rfslam_graph::{Pose2, PoseGraph};
+use rfslam_graph::io::GraphFormat;
+use rfslam_graph::{Pose2, Pose3, PoseGraph, PoseGraph3};
 use std::panic::{catch_unwind, AssertUnwindSafe};
 use std::path::{Path, PathBuf};
 use std::time::Instant;
 
 /// A solver's result on one graph.
-pub struct Outcome {
-    pub poses: Vec<Pose2>,
+pub struct Outcome<P = Pose2> {
+    pub poses: Vec<P>,
     /// Iterations, where the solver tells.
     pub iterations: Option<usize>,
     /// The optimise call alone, s.
@@ -37,6 +41,11 @@ pub struct Outcome {
 pub trait Peer {
     fn name(&self) -> String;
     fn solve(&self, graph: &PoseGraph) -> Result<Outcome, String>;
+    /// The same in 3-D; `None` for a peer without SE(3).
+    fn solve3(&self, graph: &PoseGraph3) -> Option<Result<Outcome<Pose3>, String>> {
+        let _ = graph;
+        None
+    }
 }
 
 /// Times `f` alone.
@@ -54,8 +63,16 @@ fn reference_chi2(file: &Path) -> Option<f64> {
         .filter(|l| l.starts_with('|') && l.contains(name))
         .find_map(|l| {
             let cells: Vec<&str> = l.split('|').map(str::trim).collect();
+            // The first number of the last cell (torus3D's carries a remark after it).
             (cells.get(1) == Some(&name))
-                .then(|| cells.get(cells.len().checked_sub(2)?)?.parse().ok())
+                .then(|| {
+                    cells
+                        .get(cells.len().checked_sub(2)?)?
+                        .split_whitespace()
+                        .next()?
+                        .parse()
+                        .ok()
+                })
                 .flatten()
         })
 }
@@ -105,19 +122,50 @@ fn main() {
         Box::new(apex::Apex::levenberg_marquardt()),
         Box::new(tiny::Tiny),
     ];
-    let graphs: Vec<(String, PoseGraph, Option<f64>)> = files
+    let (planar, spatial): (Vec<PathBuf>, Vec<PathBuf>) = files.into_iter().partition(|f| {
+        rfslam_graph::io::sniff_format(f).unwrap_or_else(|e| fail(&format!("{}: {e}", f.display())))
+            != GraphFormat::G2o3
+    });
+    if !planar.is_empty() {
+        let graphs = load(&planar, |f| {
+            rfslam_graph::io::read_graph(f).map(|l| l.graph)
+        });
+        table(&graphs, &peers, repeat, budget, |p, g| Some(p.solve(g)));
+    }
+    if !spatial.is_empty() {
+        let graphs = load(&spatial, |f| {
+            rfslam_graph::io::read_graph3(f).map(|l| l.graph)
+        });
+        table(&graphs, &peers, repeat, budget, |p, g| p.solve3(g));
+    }
+}
+
+/// Each file's name, graph with its gauge fixed, and README reference.
+fn load<P: rfslam_graph::residuals::Residual>(
+    files: &[PathBuf],
+    read: impl Fn(&Path) -> rfslam_graph::Result<PoseGraph<P>>,
+) -> Vec<(String, PoseGraph<P>, Option<f64>)> {
+    files
         .iter()
         .map(|f| {
-            let loaded = rfslam_graph::io::read_graph(f)
-                .unwrap_or_else(|e| fail(&format!("{}: {e}", f.display())));
-            let mut g = loaded.graph;
+            let mut g = read(f).unwrap_or_else(|e| fail(&format!("{}: {e}", f.display())));
             g.fix_gauge();
             let name = f
                 .file_stem()
                 .map_or("?".into(), |s| s.to_string_lossy().into_owned());
             (name, g, reference_chi2(f))
         })
-        .collect();
+        .collect()
+}
+
+/// Runs every peer that can on every graph, interleaved, and prints the table.
+fn table<P: rfslam_graph::residuals::Residual>(
+    graphs: &[(String, PoseGraph<P>, Option<f64>)],
+    peers: &[Box<dyn Peer>],
+    repeat: usize,
+    budget: f64,
+    solve: impl Fn(&dyn Peer, &PoseGraph<P>) -> Option<Result<Outcome<P>, String>>,
+) {
     let mut cells: Vec<Vec<Cell>> = graphs
         .iter()
         .map(|_| {
@@ -139,8 +187,12 @@ fn main() {
                 if cell.error.is_some() || cell.times.iter().any(|&t| t > budget) {
                     continue;
                 }
-                let result = catch_unwind(AssertUnwindSafe(|| peer.solve(graph)))
-                    .unwrap_or_else(|_| Err("panicked".into()));
+                let result = catch_unwind(AssertUnwindSafe(|| solve(peer.as_ref(), graph)))
+                    .unwrap_or_else(|_| Some(Err("panicked".into())));
+                let Some(result) = result else {
+                    cell.error = Some("no SE(3)".into());
+                    continue;
+                };
                 match result {
                     Ok(out) if out.poses.len() == graph.vertices().len() => {
                         cell.times.push(out.seconds);
@@ -183,6 +235,9 @@ fn main() {
         for (pi, peer) in peers.iter().enumerate() {
             let c = &mut cells[gi][pi];
             if let Some(e) = &c.error {
+                if e == "no SE(3)" {
+                    continue;
+                }
                 println!("| {gname} | {} | failed: {e} | | | |", peer.name());
                 continue;
             }

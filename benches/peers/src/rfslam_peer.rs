@@ -1,7 +1,8 @@
-//! rfslam-graph itself: `optimizers::solve` timed whole (validation, gauge, initial guess, minimiser).
+//! rfslam-graph itself: `optimizers::solve` (or `solve3`) timed whole (validation, gauge, initial guess,
+//! minimiser).
 use crate::{timed, Outcome, Peer};
 use rfslam_graph::optimizers::{self, InitialGuess, Minimizer, SolverOptions};
-use rfslam_graph::PoseGraph;
+use rfslam_graph::{Pose3, PoseGraph, PoseGraph3};
 
 pub struct Rfslam {
     backend: &'static str,
@@ -57,5 +58,21 @@ impl Peer for Rfslam {
             iterations: Some(sol.summary.iterations),
             seconds,
         })
+    }
+
+    fn solve3(&self, graph: &PoseGraph3) -> Option<Result<Outcome<Pose3>, String>> {
+        let run = || {
+            let backend =
+                rfslam_graph::backends::by_name(self.backend).map_err(|e| e.to_string())?;
+            let (sol, seconds) =
+                timed(|| optimizers::solve3(graph, backend.as_ref(), &self.options));
+            let sol = sol.map_err(|e| e.to_string())?;
+            Ok(Outcome {
+                poses: sol.poses,
+                iterations: Some(sol.summary.iterations),
+                seconds,
+            })
+        };
+        Some(run())
     }
 }
