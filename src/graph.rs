@@ -127,7 +127,7 @@ pub struct PoseGraph<P: Pose = Pose2> {
 }
 
 /// A graph of poses in space.
-pub type PoseGraph3 = PoseGraph<crate::Pose3>;
+pub type PoseGraph3 = PoseGraph<crate::variables::Pose3>;
 
 impl<P: Pose> Default for PoseGraph<P> {
     fn default() -> Self {

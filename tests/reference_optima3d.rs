@@ -127,9 +127,17 @@ fn sphere_from_odometry_says_why_it_stopped() {
         "sphere2500 from odometry: chi2 {:.6}, {}",
         sol.summary.final_chi2, sol.summary.message
     );
-    assert!(sol.summary.termination.is_some());
-    assert!(!sol.summary.message.is_empty());
+    assert_eq!(sol.summary.termination, Some(Termination::Convergence));
+    assert!(
+        sol.summary
+            .message
+            .starts_with("Function tolerance reached"),
+        "{}",
+        sol.summary.message
+    );
     assert_eq!(sol.summary.init.used, "odometry");
+    // g2o's optimum (the shared README), reached from the odometry by the dogleg.
+    assert!((sol.summary.final_chi2 - 727.149247).abs() / 727.149247 < 1e-5);
 }
 
 #[cfg(feature = "ceres")]

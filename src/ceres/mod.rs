@@ -255,6 +255,17 @@ fn fail(message: String) -> Error {
     }
 }
 
+/// Ceres's termination, or its message as the error of a failed solve.
+fn termination(s: &ffi::CeresSummary) -> Result<Termination> {
+    match s.termination {
+        ffi::TerminationKind::Convergence | ffi::TerminationKind::UserSuccess => {
+            Ok(Termination::Convergence)
+        }
+        ffi::TerminationKind::NoConvergence => Ok(Termination::NoConvergence),
+        _ => Err(fail(s.message.clone())),
+    }
+}
+
 /// The solution and summary from Ceres's report, for a graph of any pose type.
 fn solution<P: Pose>(
     graph: &PoseGraph<P>,
@@ -263,13 +274,7 @@ fn solution<P: Pose>(
     s: &ffi::CeresSummary,
     poses: Vec<P>,
 ) -> Result<Solution<P>> {
-    let termination = match s.termination {
-        ffi::TerminationKind::Convergence | ffi::TerminationKind::UserSuccess => {
-            Termination::Convergence
-        }
-        ffi::TerminationKind::NoConvergence => Termination::NoConvergence,
-        _ => return Err(fail(s.message.clone())),
-    };
+    let termination = termination(s)?;
     let solve_seconds = start.elapsed().as_secs_f64();
     let summary = SolveSummary {
         backend: "ceres".into(),
@@ -355,6 +360,8 @@ impl Backend for CeresBackend {
         let ordering = ceres_ordering(graph, options, analysis)?;
         let s = ffi::solve_pose_graph_3d(&mut flat, &ceres_options, &ordering)
             .map_err(|e| fail(e.what().to_string()))?;
+        // Ceres's own words first: a failed solve may leave poses that are not poses.
+        termination(&s)?;
         let poses = flat
             .poses
             .chunks_exact(7)

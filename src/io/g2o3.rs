@@ -1,8 +1,9 @@
 //! g2o's SE(3) records, as its `types_slam3d` registers them:
 //! `VERTEX_SE3:QUAT id x y z qx qy qz qw`, `EDGE_SE3:QUAT i j dx dy dz dqx dqy dqz dqw` followed by the
 //! 21 upper-triangle entries of the 6x6 information (translation first, then the rotation's vector
-//! part), and `FIX id...`. A prior is `EDGE_SE3_PRIOR` as g2o reads it with the identity offset:
-//! `EDGE_SE3_PRIOR id 0 x y z qx qy qz qw` + 21 entries (the `0` names the parameter).
+//! part), and `FIX id...`. A prior is g2o's `EDGE_SE3_PRIOR id p x y z qx qy qz qw` + 21 entries, `p` a
+//! `PARAMS_SE3OFFSET p x y z qx qy qz qw` that must be the identity (parameter 0 may go undeclared, as
+//! earlier rfslam versions wrote it).
 use super::records::{for_each_record, Fields, GraphBuilder};
 use super::{GraphFormat, LoadedGraph};
 use crate::error::Result;
@@ -13,15 +14,30 @@ use std::path::Path;
 
 fn pose(f: &Fields<'_>, start: usize) -> Result<Pose3> {
     let [x, y, z, qx, qy, qz, qw] = f.nums::<7>(start)?;
-    Pose3::from_xyz_quat([x, y, z], [qx, qy, qz, qw])
-        .ok_or_else(|| f.err(format!("{}: the quaternion has zero length", f.tag)))
+    Pose3::from_xyz_quat([x, y, z], [qx, qy, qz, qw]).ok_or_else(|| {
+        f.err(format!(
+            "{}: the quaternion cannot be normalised (zero, or too large a norm)",
+            f.tag
+        ))
+    })
 }
 
 /// Reads a 3-D g2o stream; `file` names it in errors.
 pub fn read<R: BufRead>(reader: R, file: &Path) -> Result<LoadedGraph<Pose3>> {
     let mut b = GraphBuilder::<Pose3>::default();
+    // Declared offsets (all the identity); parameter 0 needs no declaration.
+    let mut params = std::collections::BTreeSet::from([0u64]);
     for_each_record(reader, file, |f| {
         match f.tag {
+            "PARAMS_SE3OFFSET" => {
+                f.expect_len(8, "id x y z qx qy qz qw")?;
+                let id = f.id(0)?;
+                let offset = pose(&f, 1)?;
+                if offset.t.norm() > 0.0 || offset.q.angle() > 0.0 {
+                    return Err(f.err("PARAMS_SE3OFFSET: only the identity offset is read"));
+                }
+                params.insert(id);
+            }
             "VERTEX_SE3:QUAT" => {
                 f.expect_len(8, "id x y z qx qy qz qw")?;
                 let id = f.id(0)?;
@@ -36,8 +52,11 @@ pub fn read<R: BufRead>(reader: R, file: &Path) -> Result<LoadedGraph<Pose3>> {
             "EDGE_SE3_PRIOR" => {
                 f.expect_len(30, "id 0 x y z qx qy qz qw and 21 information entries")?;
                 let j = f.id(0)?;
-                if f.rest[1] != "0" {
-                    return Err(f.err("EDGE_SE3_PRIOR: only the identity offset (parameter 0) is read"));
+                let p = f.id(1)?;
+                if !params.contains(&p) {
+                    return Err(f.err(format!(
+                        "EDGE_SE3_PRIOR: parameter {p} is not declared by a PARAMS_SE3OFFSET line"
+                    )));
                 }
                 let info = f.information6(f.nums::<21>(9)?)?;
                 b.edge(&f, None, j, pose(&f, 2)?, info)?;
@@ -45,7 +64,7 @@ pub fn read<R: BufRead>(reader: R, file: &Path) -> Result<LoadedGraph<Pose3>> {
             "FIX" => b.fix(&f)?,
             other => {
                 return Err(f.err(format!(
-                    "unsupported record {other:?} in a 3-D graph (rfslam reads VERTEX_SE3:QUAT, EDGE_SE3:QUAT, EDGE_SE3_PRIOR and FIX)"
+                    "unsupported record {other:?} in a 3-D graph (rfslam reads VERTEX_SE3:QUAT, EDGE_SE3:QUAT, EDGE_SE3_PRIOR, PARAMS_SE3OFFSET and FIX)"
                 )))
             }
         }
@@ -78,6 +97,10 @@ pub fn write<W: Write>(graph: &PoseGraph3, w: &mut W) -> std::io::Result<()> {
         .collect();
     if !fixed.is_empty() {
         writeln!(w, "FIX {}", fixed.join(" "))?;
+    }
+    if graph.edges().iter().any(|e| e.from.is_none()) {
+        // g2o reads a prior only with its offset parameter declared.
+        writeln!(w, "PARAMS_SE3OFFSET 0 0 0 0 0 0 0 1")?;
     }
     let vs = graph.vertices();
     for e in graph.edges() {
@@ -123,8 +146,30 @@ mod tests {
         assert!(g.chi2() < 1e-12);
         let mut out = Vec::new();
         write(&g, &mut out).unwrap();
+        let text = String::from_utf8(out.clone()).unwrap();
+        assert!(
+            text.contains("PARAMS_SE3OFFSET 0 0 0 0 0 0 0 1\n"),
+            "{text}"
+        );
         let back = read(out.as_slice(), Path::new("back.g2o")).unwrap().graph;
         assert_eq!(back, g);
+    }
+
+    #[test]
+    fn priors_need_a_declared_identity_offset() {
+        let v = "VERTEX_SE3:QUAT 0 0 0 0 0 0 0 1\n";
+        let prior = |p: u32| format!("EDGE_SE3_PRIOR 0 {p} 1 0 0 0 0 0 1 {INFO}\n");
+        assert!(parse(&format!(
+            "PARAMS_SE3OFFSET 3 0 0 0 0 0 0 1\n{v}{}",
+            prior(3)
+        ))
+        .is_ok());
+        let (l, r) = parse_err(&format!("{v}{}", prior(3)));
+        assert_eq!(l, 2);
+        assert!(r.contains("parameter 3 is not declared"), "{r}");
+        let (l, r) = parse_err("PARAMS_SE3OFFSET 1 0.1 0 0 0 0 0 1\n");
+        assert_eq!(l, 1);
+        assert!(r.contains("only the identity offset"), "{r}");
     }
 
     #[test]
@@ -147,7 +192,7 @@ mod tests {
         assert_eq!(l, 2);
         assert!(r.contains("needs 8 values"), "{r}");
         let (_, r) = parse_err("VERTEX_SE3:QUAT 0 0 0 0 0 0 0 0\n");
-        assert!(r.contains("zero length"), "{r}");
+        assert!(r.contains("cannot be normalised"), "{r}");
         let (_, r) = parse_err("VERTEX_SE3:QUAT 0 0 0 nan 0 0 0 1\n");
         assert!(r.contains("NaN"), "{r}");
         let bad_info = INFO.replacen("1", "-1", 1);

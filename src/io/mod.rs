@@ -81,7 +81,11 @@ pub fn sniff_format(path: &Path) -> Result<GraphFormat> {
             None => continue,
             Some(t) if t.starts_with('#') => continue,
             Some("VERTEX2") | Some("EDGE2") => return Ok(GraphFormat::Toro),
-            Some(t) if t.starts_with("VERTEX_SE3") || t.starts_with("EDGE_SE3") => {
+            Some(t)
+                if t.starts_with("VERTEX_SE3")
+                    || t.starts_with("EDGE_SE3")
+                    || t == "PARAMS_SE3OFFSET" =>
+            {
                 return Ok(GraphFormat::G2o3)
             }
             Some(_) => return Ok(GraphFormat::G2o),

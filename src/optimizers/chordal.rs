@@ -5,8 +5,9 @@
 //! decouple (`row_r(Rj)^T = Rij^T row_r(Ri)^T`), so one factorisation on the 3x3-block graph serves the
 //! three rows. Each vertex's matrix is then projected to the nearest rotation (SVD). Positions next, with
 //! the rotations held: g2o's translation error `Rz^T (Ri^T (tj - ti) - tz)` is linear in the positions,
-//! so one more solve on the same graph is its exact minimum. `w` is the mean of the rotation part's
-//! information diagonal; the translation part is weighted by its own block of the information.
+//! so one more solve on the same graph is its minimum under the translation block of the information
+//! (the block coupling translation and rotation errors is left out). `w` is the mean of the rotation
+//! part's information diagonal.
 use super::initialization::Assembler;
 use super::SolverOptions;
 use crate::graph::PoseGraph3;
@@ -165,9 +166,15 @@ fn add_rows(rhs: &mut [Vec<f64>; 3], a: u32, w: f64, target_t: &Matrix3<f64>) {
     }
 }
 
-/// The rotation nearest to `m` in the Frobenius norm: `U diag(1, 1, det(U V^T)) V^T`.
+/// The rotation nearest to `m` in the Frobenius norm: `U diag(1, 1, det(U V^T)) V^T`. Scaled to unit
+/// size first (the nearest rotation does not change), with a bounded SVD, so no input can overflow
+/// or loop.
 fn nearest_rotation(m: &Matrix3<f64>) -> Option<UnitQuaternion<f64>> {
-    let svd = m.svd(true, true);
+    let size = m.amax();
+    if !(size.is_finite() && size > 0.0) {
+        return None;
+    }
+    let svd = (m / size).try_svd(true, true, f64::EPSILON, 100)?;
     let (u, v_t) = (svd.u?, svd.v_t?);
     let d = (u * v_t).determinant().signum();
     let r = u * Matrix3::from_diagonal(&Vector3::new(1.0, 1.0, d)) * v_t;

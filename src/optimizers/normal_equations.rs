@@ -91,7 +91,7 @@ impl Tangent<6> for Pose3 {
     }
     #[inline]
     fn retract(&self, d: &[f64]) -> Self {
-        self.plus(d)
+        self.plus(d.try_into().expect("a 3-D block has 6 scalars"))
     }
     fn norm_sq(&self) -> f64 {
         self.ambient_norm_sq()

@@ -2,8 +2,9 @@
 //! summary, as [`super::solve`] does in 2-D. GNC's outer loop is 2-D only; every other loss applies.
 use super::chordal::chordal;
 use super::initialization::choose;
+use super::solve::{complete, prepare, Completion, Prepared};
 use super::SolverOptions;
-use super::{complete, Analysis, Backend, Completion, InitSummary, Solution3};
+use super::{Analysis, Backend, InitSummary, Solution3};
 use crate::error::{Error, Result};
 use crate::graph::PoseGraph3;
 use crate::linear::ordering::amd_order;
@@ -19,10 +20,6 @@ pub fn solve3(
     options: &SolverOptions,
 ) -> Result<Solution3> {
     let start = Instant::now();
-    options.validate()?;
-    if graph.vertices().is_empty() {
-        return Err(Error::Invalid("the graph has no vertices".into()));
-    }
     if let Some(l) = options
         .robust
         .per_group(graph)
@@ -34,16 +31,14 @@ pub fn solve3(
             "{l} is not available for 3-D graphs: use dcs, cauchy or huber"
         )));
     }
-    let warnings: Vec<String> = graph.components_warning().into_iter().collect();
-    let mut g = graph.clone();
-    let gauge = g.fix_gauge();
-    let initial_chi2 = g.chi2();
-    let analysis_start = Instant::now();
-    let analysis = Analysis::of(&g, options).map_err(|message| Error::Solve {
-        backend: backend.name(),
-        message,
-    })?;
-    let analysis_seconds = analysis_start.elapsed().as_secs_f64();
+    let Prepared {
+        mut g,
+        gauge,
+        warnings,
+        initial_chi2,
+        analysis,
+        analysis_seconds,
+    } = prepare(graph, backend, options)?;
     let given = g.poses();
     let init = initial_poses(&g, options, analysis.as_ref()).map_err(|message| Error::Solve {
         backend: backend.name(),

@@ -328,16 +328,17 @@ const EXTEND_ABOVE: f64 = 1.5;
 /// The longest extension, in steps.
 const EXTEND_AT_MOST: f64 = 10.0;
 
-/// Where the cost fell by `quality` times the model's prediction, the model's curvature along the
-/// step is `2 - quality` times the cost's (a quadratic along the line), so the line's minimum is
-/// `1 / (2 - quality)` steps away. Tries it; on a lower cost, puts it in `candidate` and returns it.
+/// Where the cost fell by `quality` times the model's prediction, the cost's curvature along the
+/// step is `2 - quality` times the model's (a quadratic along the line), so the line's minimum is
+/// `1 / (2 - quality)` steps away. Tries it; on a lower cost, puts it in `candidate` and returns its
+/// cost and the longer step.
 fn extend<P: Tangent<D>, const D: usize>(
     core: &mut Core<'_, P, D>,
     dx: &[f64],
     quality: f64,
     candidate: &mut [P],
     candidate_cost: f64,
-) -> Option<f64> {
+) -> Option<(f64, Vec<f64>)> {
     let alpha = (1.0 / (2.0 - quality).max(1.0 / EXTEND_AT_MOST)).min(EXTEND_AT_MOST);
     let longer: Vec<f64> = dx.iter().map(|d| alpha * d).collect();
     let mut far = core.x.clone();
@@ -345,7 +346,7 @@ fn extend<P: Tangent<D>, const D: usize>(
     let c = core.cost_at(&far);
     (c < candidate_cost).then(|| {
         candidate.copy_from_slice(&far);
-        c
+        (c, longer)
     })
 }
 
@@ -397,14 +398,17 @@ pub(super) fn minimize<P: Tangent<D>, const D: usize>(
             break;
         }
         let quality = cost_change / model_change;
-        let (cost_change, step_norm) = if P::EXTEND_STEPS && quality > EXTEND_ABOVE {
-            extend(core, &dx, quality, &mut candidate, candidate_cost)
-                .map_or((cost_change, step_norm), |c| {
-                    (cost - c, free_distance(&core.x, &candidate, &core.p.free))
-                })
-        } else {
-            (cost_change, step_norm)
-        };
+        // An extended step is logged by its own numbers; the radius follows the model's quality on
+        // the step it proposed (well above 1 here, so it grows as for any very good step).
+        let mut logged = (cost_change, step_norm, quality);
+        if P::EXTEND_STEPS && quality > EXTEND_ABOVE {
+            if let Some((c, longer)) = extend(core, &dx, quality, &mut candidate, candidate_cost) {
+                let model = core.lin.model_cost_change(core.p, &longer);
+                let norm = free_distance(&core.x, &candidate, &core.p.free);
+                logged = (cost - c, norm, (cost - c) / model);
+            }
+        }
+        let (cost_change, step_norm, relative_decrease) = logged;
         if quality > core.o.min_relative_decrease {
             std::mem::swap(&mut core.x, &mut candidate);
             core.x_norm = free_norm(&core.x, &core.p.free);
@@ -415,7 +419,7 @@ pub(super) fn minimize<P: Tangent<D>, const D: usize>(
                 cost: core.lin.cost,
                 cost_change,
                 step_norm,
-                relative_decrease: quality,
+                relative_decrease,
                 successful: true,
             };
             core.log(iteration, step, strategy.radius(), it_start);

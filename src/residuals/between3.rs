@@ -45,11 +45,11 @@ pub fn edge_error_and_jacobians3(xi: Option<&Pose3>, xj: &Pose3, z: &Pose3) -> E
     let ri_t = pi.q.inverse().to_rotation_matrix().into_inner();
     let rz_t = z.q.inverse().to_rotation_matrix().into_inner();
     let u = ri_t * (xj.t - pi.t);
-    let et = rz_t * (u - z.t);
     let qe = z.q.inverse() * pi.q.inverse() * xj.q;
     let s = if qe.w < 0.0 { -1.0 } else { 1.0 };
     let v = Vector3::new(qe.i, qe.j, qe.k);
-    let e = Vector6::new(et.x, et.y, et.z, s * v.x, s * v.y, s * v.z);
+    // The error by edge_error3's arithmetic, so a linearisation's cost is the cost's to the bit.
+    let e = edge_error3(xi, xj, z);
     let m = rz_t * ri_t;
     let wi = Matrix3::identity() * qe.w;
     let mut d_xj = Matrix6::zeros();
@@ -105,7 +105,7 @@ mod tests {
         for prior in [false, true] {
             let from = (!prior).then_some(&xi);
             let j = edge_error_and_jacobians3(from, &xj, &z);
-            assert!((j.e - edge_error3(from, &xj, &z)).norm() < 1e-12);
+            assert_eq!(j.e, edge_error3(from, &xj, &z));
             let h = 1e-6;
             for k in 0..6 {
                 let mut d = [0.0; 6];

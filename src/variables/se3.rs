@@ -25,8 +25,8 @@ impl Pose3 {
         q: UnitQuaternion::new_unchecked(Quaternion::new(1.0, 0.0, 0.0, 0.0)),
     };
 
-    /// From a position and a quaternion's `(qx, qy, qz, qw)`, normalised; `None` when the quaternion
-    /// has no direction (zero or non-finite norm).
+    /// From a position and a quaternion's `(qx, qy, qz, qw)`, normalised; `None` when either is not
+    /// finite or the quaternion cannot be normalised (its norm is zero or overflows).
     pub fn from_xyz_quat(t: [f64; 3], q: [f64; 4]) -> Option<Self> {
         let raw = Quaternion::new(q[3], q[0], q[1], q[2]);
         let n = raw.norm();
@@ -81,7 +81,7 @@ impl Pose3 {
     }
 
     /// `X + d` on the tangent space `(dt, dw)` (see the module doc).
-    pub fn plus(&self, d: &[f64]) -> Pose3 {
+    pub fn plus(&self, d: &[f64; 6]) -> Pose3 {
         let w = Vector3::new(d[3], d[4], d[5]);
         Pose3 {
             t: self.t + Vector3::new(d[0], d[1], d[2]),
@@ -90,9 +90,9 @@ impl Pose3 {
     }
 
     /// The planar part `(x, y, yaw)`, yaw the heading of the body's x axis in the outer xy plane.
-    pub fn planar(&self) -> crate::Pose2 {
+    pub fn planar(&self) -> super::Pose2 {
         let r = self.q.to_rotation_matrix();
-        crate::Pose2::new(self.t.x, self.t.y, r[(1, 0)].atan2(r[(0, 0)]))
+        super::Pose2::new(self.t.x, self.t.y, r[(1, 0)].atan2(r[(0, 0)]))
     }
 
     /// The squared norm of the ambient parameters `(t, q)` (Ceres's `x_norm` on a 7-double block).

@@ -105,14 +105,7 @@ pub(super) fn run_solve(a: SolveArgs) -> Result<()> {
     }
     hint_iterations(&sol.summary);
     if let Some(out) = &a.out {
-        let mut g = loaded.graph.clone();
-        g.set_poses(&sol.poses);
-        // Keep the gauge the solve used, so solving the written graph again changes nothing.
-        for id in &sol.summary.gauge_fixed {
-            g.set_fixed(*id, true)
-                .expect("gauge ids are vertices of the graph");
-        }
-        rfslam_graph::io::write_g2o(&g, out)?;
+        rfslam_graph::io::write_g2o(&solved(&loaded.graph, &sol), out)?;
     }
     if let Some(path) = &a.edges_out {
         rfslam_graph::io::edges::write_weighted_edges_csv(
@@ -145,6 +138,21 @@ pub(super) fn run_solve(a: SolveArgs) -> Result<()> {
     };
     sol.summary.timings.total_seconds = start.elapsed().as_secs_f64();
     print_and_report(&a, &sol.summary, load_seconds, marginals_seconds, start)
+}
+
+/// The graph at the solution, with the gauge the solve used held fixed, so solving the written graph
+/// again changes nothing.
+fn solved<P: rfslam_graph::Pose>(
+    graph: &rfslam_graph::PoseGraph<P>,
+    sol: &optimizers::Solution<P>,
+) -> rfslam_graph::PoseGraph<P> {
+    let mut g = graph.clone();
+    g.set_poses(&sol.poses);
+    for id in &sol.summary.gauge_fixed {
+        g.set_fixed(*id, true)
+            .expect("gauge ids are vertices of the graph");
+    }
+    g
 }
 
 fn hint_iterations(summary: &optimizers::SolveSummary) {
@@ -218,13 +226,7 @@ fn run_solve3(
     }
     hint_iterations(&sol.summary);
     if let Some(out) = &a.out {
-        let mut g = loaded.graph.clone();
-        g.set_poses(&sol.poses);
-        for id in &sol.summary.gauge_fixed {
-            g.set_fixed(*id, true)
-                .expect("gauge ids are vertices of the graph");
-        }
-        rfslam_graph::io::write_g2o3(&g, out)?;
+        rfslam_graph::io::write_g2o3(&solved(&loaded.graph, &sol), out)?;
     }
     sol.summary.timings.total_seconds = start.elapsed().as_secs_f64();
     print_and_report(&a, &sol.summary, load_seconds, None, start)
