@@ -22,12 +22,19 @@ use serde::{Deserialize, Serialize};
 /// cost, so only a clear gain hands METIS's order over.
 pub const AUTO_ND_RATIO: f64 = 0.6;
 
+/// `Auto` analyses nested dissection at all only when AMD's factor holds more than this many nonzeros
+/// per scalar column. Below it the fill is light, METIS's analysis costs more than the factorisations
+/// it could save, and it never won: the reference graphs hold 8-48 per column (city10000, the most, 48;
+/// nested dissection 0.71 of AMD's), the 100k crowd 671 (nested dissection 0.46). On intel the skipped
+/// analysis is 4 ms of a 19 ms solve.
+pub const AUTO_ND_MIN_FILL: f64 = 100.0;
+
 /// Which fill-reducing ordering the sparse Cholesky uses.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
 pub enum FillOrdering {
-    /// Both orderings are analysed (symbolically: no numeric work); nested dissection is kept when its
-    /// factor has fewer than 0.6 times AMD's nonzeros, AMD otherwise.
+    /// AMD is analysed (symbolically: no numeric work), and where its factor holds over 100 nonzeros
+    /// per column nested dissection too, kept when its factor has fewer than 0.6 times AMD's nonzeros.
     #[default]
     Auto,
     /// Approximate minimum degree (Ceres: `linear_solver_ordering_type = AMD`).
@@ -182,7 +189,8 @@ pub struct Analysis {
     pub symbolic: std::sync::Arc<SymbolicCholesky<usize>>,
 }
 
-/// Orders and analyses `pattern` as `ordering` says (for `Auto`, both, see [`AUTO_ND_RATIO`]).
+/// Orders and analyses `pattern` as `ordering` says (for `Auto`, AMD and, where its fill is heavy,
+/// nested dissection: see [`AUTO_ND_MIN_FILL`] and [`AUTO_ND_RATIO`]).
 pub fn analyse(pattern: &BlockPattern, ordering: FillOrdering) -> Result<Analysis, String> {
     let with = |ordering: FillOrdering| -> Result<Analysis, String> {
         let blocks = match ordering {
@@ -200,6 +208,9 @@ pub fn analyse(pattern: &BlockPattern, ordering: FillOrdering) -> Result<Analysi
         FillOrdering::Auto if cfg!(not(feature = "metis")) => with(FillOrdering::Amd),
         FillOrdering::Auto => {
             let amd = with(FillOrdering::Amd)?;
+            if (amd.symbolic.len_val() as f64) <= AUTO_ND_MIN_FILL * pattern.dim() as f64 {
+                return Ok(amd);
+            }
             let nd = with(FillOrdering::NestedDissection)?;
             Ok(
                 if (nd.symbolic.len_val() as f64) < AUTO_ND_RATIO * amd.symbolic.len_val() as f64 {
