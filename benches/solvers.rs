@@ -3,7 +3,9 @@
 //! from LAGO's initial guess, `defaults`) and as Ceres solves (Levenberg–Marquardt from the file's
 //! poses, `lm_odometry`, up to 1000 iterations).
 //! A synthetic grid graph is benchmarked too, so the bench runs without the shared data. The `marginals`
-//! group times each backend's marginal covariances of every pose at the optimum (grid and intel).
+//! group times each backend's marginal covariances of every pose at the optimum (grid and intel). The
+//! `solvers3` group times both backends' 3-D solves (defaults: the dogleg from the chordal guess) on
+//! ../shared/data/posegraph3d's sphere2500, parking-garage and torus3D.
 use criterion::{criterion_group, criterion_main, BenchmarkId, Criterion};
 use rfslam_graph::optimizers::{self, InitialGuess, Minimizer, SolverOptions};
 use rfslam_graph::synth::GridWorld;
@@ -87,5 +89,31 @@ fn marginals(c: &mut Criterion) {
     group.finish();
 }
 
-criterion_group!(benches, solvers, marginals);
+fn solvers3(c: &mut Criterion) {
+    let mut group = c.benchmark_group("solvers3");
+    group
+        .sample_size(10)
+        .measurement_time(Duration::from_secs(8))
+        .warm_up_time(Duration::from_secs(1));
+    let dir = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../shared/data/posegraph3d");
+    for name in ["sphere2500", "parking-garage", "torus3D"] {
+        let graph = match rfslam_graph::io::read_graph3(&dir.join(format!("{name}.g2o"))) {
+            Ok(l) => l.graph,
+            Err(e) => {
+                eprintln!("SKIPPED {name}: {e}");
+                continue;
+            }
+        };
+        for backend in rfslam_graph::backends::available() {
+            let b = rfslam_graph::backends::by_name(backend).unwrap();
+            let options = SolverOptions::default();
+            group.bench_with_input(BenchmarkId::new(backend, name), &graph, |bench, g| {
+                bench.iter(|| optimizers::solve3(g, b.as_ref(), &options).unwrap())
+            });
+        }
+    }
+    group.finish();
+}
+
+criterion_group!(benches, solvers, marginals, solvers3);
 criterion_main!(benches);
