@@ -1,0 +1,51 @@
+#!/usr/bin/env bash
+# The floor plan's defaults by leave-one-floor-out and leave-one-building-out (docs/FLOOR_PLAN.md):
+# runs the eight shared floors anchored with the plan over a grid of `[floor_plan] prior_sigma` by
+# `tolerance`, then picks a setting on the training floors (by mean RMSE below the raw PDR, alone and
+# with the estimate's mean share in the walkable area at least 95 %) and scores it on the held-out ones.
+# Usage:  bash scripts/floor-plan-folds.sh [WORK_DIR]     (default: target/floor-plan-folds)
+set -euo pipefail
+cd "$(dirname "$0")/.."
+work=${1:-target/floor-plan-folds}
+floors=../shared/data/ilc20
+[ -d "$floors" ] || { echo "SKIPPED: $floors is not present"; exit 0; }
+cargo build --release -q
+mkdir -p "$work"
+for p in 0.1 0.3 1.0; do
+  for t in 0.5 0.75 1.0; do
+    c="$work/c_${p}_${t}.toml"
+    printf '[floor_plan]\npath = "auto"\nprior_sigma = %s\ntolerance = %s\n' "$p" "$t" >"$c"
+    [ -f "$work/out_${p}_${t}/summary.csv" ] || ./target/release/rfslam batch --backend rust --radio-map none \
+      --config "$c" --out "$work/out_${p}_${t}" --jobs 2 "$floors"/*/* >"$work/log_${p}_${t}.txt" 2>&1
+  done
+done
+python3 - "$work" <<'PY'
+import csv, json, statistics as st, sys
+work = sys.argv[1]
+grid = [(p, t) for p in ("0.1", "0.3", "1.0") for t in ("0.5", "0.75", "1.0")]
+site1, site2 = ["B1", "site1_F2", "F4"], ["F1", "site2_F2", "F3", "F5", "F7"]
+floors = site1 + site2
+def score(c, floor):
+    rows = csv.DictReader(open(f"{work}/out_{c[0]}_{c[1]}/summary.csv"))
+    row = next(r for r in rows if r["dataset"] == floor)
+    report = json.load(open(f"{work}/out_{c[0]}_{c[1]}/{floor}/report.json"))
+    inside = report["floor_plan"]["estimate_inside"]
+    return 1 - float(row["estimate_rmse"]) / float(row["raw_rmse"]), inside
+s = {c: {f: score(c, f) for f in floors} for c in grid}
+def pick(train, bound):
+    ok = [c for c in grid if bound is None or st.mean(s[c][f][1] for f in train) >= bound]
+    return max(ok, key=lambda c: st.mean(s[c][f][0] for f in train))
+default = ("0.1", "0.75")
+for bound, what in ((None, "by RMSE alone"), (0.95, "with the mean inside >= 95 %")):
+    print(f"{what}:")
+    for name, train, test in (("site1 -> site2", site1, site2), ("site2 -> site1", site2, site1)):
+        c = pick(train, bound)
+        held = 100 * st.mean(s[c][f][0] for f in test)
+        dflt = 100 * st.mean(s[default][f][0] for f in test)
+        inside = [100 * s[c][f][1] for f in test]
+        print(f"  {name}: prior {c[0]} m, tolerance {c[1]} m; held out {held:.1f} % below raw "
+              f"(defaults {dflt:.1f} %), {min(inside):.1f}-{max(inside):.1f} % inside")
+    lofo = [(f, pick([g for g in floors if g != f], bound)) for f in floors]
+    held = 100 * st.mean(s[c][f][0] for f, c in lofo)
+    print(f"  leave-one-floor-out: picks {sorted(set(c for _, c in lofo))}, held out {held:.1f} %")
+PY
