@@ -56,15 +56,7 @@ pub fn write<W: Write>(graph: &PoseGraph, w: &mut W) -> std::io::Result<()> {
             v.id, v.pose.x, v.pose.y, v.pose.theta
         )?;
     }
-    let fixed: Vec<String> = graph
-        .vertices()
-        .iter()
-        .filter(|v| v.fixed)
-        .map(|v| v.id.to_string())
-        .collect();
-    if !fixed.is_empty() {
-        writeln!(w, "FIX {}", fixed.join(" "))?;
-    }
+    super::records::write_fixed(graph, w)?;
     let vs = graph.vertices();
     for e in graph.edges() {
         let z = e.measurement;

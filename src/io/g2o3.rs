@@ -89,15 +89,7 @@ pub fn write<W: Write>(graph: &PoseGraph3, w: &mut W) -> std::io::Result<()> {
             join(&v.pose.to_xyz_quat())
         )?;
     }
-    let fixed: Vec<String> = graph
-        .vertices()
-        .iter()
-        .filter(|v| v.fixed)
-        .map(|v| v.id.to_string())
-        .collect();
-    if !fixed.is_empty() {
-        writeln!(w, "FIX {}", fixed.join(" "))?;
-    }
+    super::records::write_fixed(graph, w)?;
     if graph.edges().iter().any(|e| e.from.is_none()) {
         // g2o reads a prior only with its offset parameter declared.
         writeln!(w, "PARAMS_SE3OFFSET 0 0 0 0 0 0 0 1")?;

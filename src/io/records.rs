@@ -301,3 +301,20 @@ fn compose_initial_guess<P: Pose>(edges: &[RawEdge<P>]) -> Vec<(u64, P)> {
     }
     placed.into_iter().collect()
 }
+
+/// A `FIX` line naming the fixed vertices, when there are any.
+pub(crate) fn write_fixed<P: Pose, W: std::io::Write>(
+    graph: &PoseGraph<P>,
+    w: &mut W,
+) -> std::io::Result<()> {
+    let fixed: Vec<String> = graph
+        .vertices()
+        .iter()
+        .filter(|v| v.fixed)
+        .map(|v| v.id.to_string())
+        .collect();
+    if fixed.is_empty() {
+        return Ok(());
+    }
+    writeln!(w, "FIX {}", fixed.join(" "))
+}

@@ -11,26 +11,33 @@
 use super::initialization::Assembler;
 use super::SolverOptions;
 use crate::graph::PoseGraph3;
-use crate::linear::ordering::BlockPermutation;
+use crate::linear::ordering::{amd_order, Analysis};
 use crate::linear::{BlockPattern, FillOrdering, SparseCholesky};
 use crate::variables::Pose3;
 use nalgebra::{Matrix3, Rotation3, UnitQuaternion, Vector3};
 
-/// Chordal rotations, then positions, for a graph whose every component is anchored; `pattern` is the
-/// free poses' block graph (any block size) and `order` its fill-reducing order.
+/// Chordal rotations, then positions, for a graph whose every component is anchored, in the
+/// minimiser's fill-reducing order (`analysis`; AMD without one).
 pub(crate) fn chordal(
     graph: &PoseGraph3,
     options: &SolverOptions,
-    pattern: &BlockPattern,
-    order: (FillOrdering, &BlockPermutation),
+    analysis: Option<&Analysis>,
 ) -> Result<Vec<Pose3>, String> {
-    let (_, block_of, free) = BlockPattern::of_free_poses(graph);
+    let (pattern, block_of, free) = BlockPattern::of_free_poses(graph);
     let mut poses = graph.poses();
     if free.is_empty() {
         return Ok(poses);
     }
     let p3 = pattern.resized(3);
-    let mut solver = SparseCholesky::with_blocks(p3.clone(), options.threads, order.0, order.1)?;
+    let amd;
+    let (ordering, blocks) = match analysis {
+        Some(a) => (a.ordering, &a.blocks),
+        None => {
+            amd = amd_order(pattern.block_symbolic())?;
+            (FillOrdering::Amd, &amd)
+        }
+    };
+    let mut solver = SparseCholesky::with_blocks(p3.clone(), options.threads, ordering, blocks)?;
 
     // Rotations: the same matrix for the three rows, one right-hand side per row.
     let mut sys = Assembler::new(&p3);

@@ -14,11 +14,16 @@ use std::time::Instant;
 /// A graph made ready for a backend: a copy with its gauge fixed, and what was found on the way.
 pub(crate) struct Prepared<P: Residual> {
     pub(crate) g: PoseGraph<P>,
-    pub(crate) gauge: Vec<u64>,
-    pub(crate) warnings: Vec<String>,
-    pub(crate) initial_chi2: f64,
     pub(crate) analysis: Option<Analysis>,
-    pub(crate) analysis_seconds: f64,
+    pub(crate) found: Found,
+}
+
+/// What preparing a graph found, for the summary.
+pub(crate) struct Found {
+    gauge: Vec<u64>,
+    warnings: Vec<String>,
+    initial_chi2: f64,
+    analysis_seconds: f64,
 }
 
 /// Validates the options, fixes the gauge (the first vertex of every component nothing anchors),
@@ -44,11 +49,13 @@ pub(crate) fn prepare<P: Residual>(
     })?;
     Ok(Prepared {
         g,
-        gauge,
-        warnings,
-        initial_chi2,
         analysis,
-        analysis_seconds: analysis_start.elapsed().as_secs_f64(),
+        found: Found {
+            gauge,
+            warnings,
+            initial_chi2,
+            analysis_seconds: analysis_start.elapsed().as_secs_f64(),
+        },
     })
 }
 
@@ -127,12 +134,9 @@ fn group_summaries<P: Residual>(
 
 /// What [`solve`] and [`solve3`] learnt before the backend ran, for the summary.
 pub(crate) struct Completion {
-    pub(crate) initial_chi2: f64,
-    pub(crate) analysis_seconds: f64,
+    pub(crate) found: Found,
     pub(crate) init: InitSummary,
     pub(crate) gnc_weights: Option<Vec<f64>>,
-    pub(crate) gauge: Vec<u64>,
-    pub(crate) warnings: Vec<String>,
 }
 
 /// Checks a backend's solution and completes its summary by one definition, whatever the backend
@@ -145,12 +149,15 @@ pub(crate) fn complete<P: Residual>(
     c: Completion,
 ) -> Result<()> {
     let Completion {
-        initial_chi2,
-        analysis_seconds,
+        found:
+            Found {
+                gauge,
+                warnings,
+                initial_chi2,
+                analysis_seconds,
+            },
         init,
         gnc_weights,
-        gauge,
-        warnings,
     } = c;
     if sol.poses.iter().any(|p| !p.is_finite()) {
         return Err(Error::Solve {
@@ -191,11 +198,8 @@ pub fn solve(
     let start = Instant::now();
     let Prepared {
         mut g,
-        gauge,
-        warnings,
-        initial_chi2,
         analysis,
-        analysis_seconds,
+        found,
     } = prepare(graph, backend, options)?;
     let (start_poses, init) =
         initialization::initial_poses(&g, options, analysis.as_ref().map(|a| &a.0)).map_err(
@@ -259,12 +263,9 @@ pub fn solve(
         backend,
         options,
         Completion {
-            initial_chi2,
-            analysis_seconds,
+            found,
             init,
             gnc_weights,
-            gauge,
-            warnings,
         },
     )?;
     sol.summary.timings.total_seconds = start.elapsed().as_secs_f64();

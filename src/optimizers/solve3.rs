@@ -7,8 +7,6 @@ use super::SolverOptions;
 use super::{Analysis, Backend, InitSummary, Solution3};
 use crate::error::{Error, Result};
 use crate::graph::PoseGraph3;
-use crate::linear::ordering::amd_order;
-use crate::linear::{BlockPattern, FillOrdering};
 use std::time::Instant;
 
 /// Solves a 3-D graph: validates the options, fixes the gauge (the first vertex of every component
@@ -33,11 +31,8 @@ pub fn solve3(
     }
     let Prepared {
         mut g,
-        gauge,
-        warnings,
-        initial_chi2,
         analysis,
-        analysis_seconds,
+        found,
     } = prepare(graph, backend, options)?;
     let given = g.poses();
     let init = initial_poses(&g, options, analysis.as_ref()).map_err(|message| Error::Solve {
@@ -54,12 +49,9 @@ pub fn solve3(
         backend,
         options,
         Completion {
-            initial_chi2,
-            analysis_seconds,
+            found,
             init,
             gnc_weights: None,
-            gauge,
-            warnings,
         },
     )?;
     sol.summary.timings.total_seconds = start.elapsed().as_secs_f64();
@@ -74,16 +66,7 @@ fn initial_poses(
     analysis: Option<&Analysis>,
 ) -> std::result::Result<(Vec<crate::Pose3>, InitSummary), String> {
     let t = Instant::now();
-    let chordal = || {
-        let (pattern, _, _) = BlockPattern::of_free_poses(g);
-        match analysis {
-            Some(a) => chordal(g, options, &pattern, (a.0.ordering, &a.0.blocks)),
-            None => {
-                let blocks = amd_order(pattern.block_symbolic())?;
-                chordal(g, options, &pattern, (FillOrdering::Amd, &blocks))
-            }
-        }
-    };
+    let chordal = || chordal(g, options, analysis.map(|a| &a.0));
     let label = (
         "the chordal initialisation",
         "chordal",

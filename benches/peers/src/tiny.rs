@@ -159,6 +159,53 @@ fn tiny_se3(p: &Pose3) -> [f64; 7] {
     [qx, qy, qz, qw, x, y, z]
 }
 
+/// The vertex's name in tiny-solver's problem.
+fn name(i: usize) -> String {
+    format!("x{i}")
+}
+
+/// Adds one edge's factor (a prior's on `to` alone).
+fn add(
+    problem: &mut Problem,
+    dim: usize,
+    from: Option<usize>,
+    to: usize,
+    f: Box<dyn tiny_solver::factors::FactorImpl + Send>,
+) {
+    let b = name(to);
+    match from.map(name) {
+        Some(a) => problem.add_residual_block(dim, &[&a, &b], f, None),
+        None => problem.add_residual_block(dim, &[&b], f, None),
+    };
+}
+
+/// Runs Gauss–Newton from `init`, timed, and reads every vertex back with `pose`.
+fn run<P>(
+    problem: &Problem,
+    init: &HashMap<String, na::DVector<f64>>,
+    n: usize,
+    counter: &AtomicUsize,
+    pose: impl Fn(&na::DVector<f64>) -> Result<P, String>,
+) -> Result<Outcome<P>, String> {
+    let optimizer = GaussNewtonOptimizer::new();
+    let (result, seconds) = timed(|| optimizer.optimize(problem, init, None));
+    let result = result.ok_or("the optimiser gave no result (a linear solve failed)")?;
+    let poses = (0..n)
+        .map(|i| {
+            pose(
+                result
+                    .get(&name(i))
+                    .ok_or("a pose is missing from the result")?,
+            )
+        })
+        .collect::<Result<Vec<_>, String>>()?;
+    Ok(Outcome {
+        poses,
+        iterations: Some(counter.load(Ordering::Relaxed)),
+        seconds,
+    })
+}
+
 impl Peer for Tiny {
     fn name(&self) -> String {
         "tiny-solver GN (g2o objective)".into()
@@ -167,7 +214,6 @@ impl Peer for Tiny {
     fn solve(&self, g: &PoseGraph) -> Result<Outcome, String> {
         let mut problem = Problem::new();
         let mut init: HashMap<String, na::DVector<f64>> = HashMap::new();
-        let name = |i: usize| format!("x{i}");
         for (i, v) in g.vertices().iter().enumerate() {
             init.insert(
                 name(i),
@@ -188,35 +234,17 @@ impl Peer for Tiny {
                 u: [0, 1, 2].map(|r| [0, 1, 2].map(|c| su[(r, c)])),
                 jacobians: (k == 0).then(|| counter.clone()),
             };
-            let (a, b) = (e.from.map(name), name(e.to));
-            match &a {
-                Some(a) => problem.add_residual_block(3, &[a, &b], Box::new(factor), None),
-                None => problem.add_residual_block(3, &[&b], Box::new(factor), None),
-            };
+            add(&mut problem, 3, e.from, e.to, Box::new(factor));
         }
-        let optimizer = GaussNewtonOptimizer::new();
-        let (result, seconds) = timed(|| optimizer.optimize(&problem, &init, None));
-        let result = result.ok_or("the optimiser gave no result (a linear solve failed)")?;
-        let poses = (0..g.vertices().len())
-            .map(|i| {
-                let p = result
-                    .get(&name(i))
-                    .ok_or("a pose is missing from the result")?;
-                Ok(Pose2::new(p[0], p[1], p[2]))
-            })
-            .collect::<Result<Vec<_>, String>>()?;
-        Ok(Outcome {
-            poses,
-            iterations: Some(counter.load(Ordering::Relaxed)),
-            seconds,
+        run(&problem, &init, g.vertices().len(), &counter, |p| {
+            Ok(Pose2::new(p[0], p[1], p[2]))
         })
     }
 
     fn solve3(&self, g: &PoseGraph3) -> Option<Result<Outcome<Pose3>, String>> {
-        let run = || {
+        let solve = || {
             let mut problem = Problem::new();
             let mut init: HashMap<String, na::DVector<f64>> = HashMap::new();
-            let name = |i: usize| format!("x{i}");
             let manifold = Arc::new(tiny_solver::manifold::se3::SE3Manifold);
             for (i, v) in g.vertices().iter().enumerate() {
                 init.insert(name(i), na::DVector::from_vec(tiny_se3(&v.pose).to_vec()));
@@ -244,30 +272,13 @@ impl Peer for Tiny {
                     u: std::array::from_fn(|r| std::array::from_fn(|c| su[(r, c)])),
                     jacobians: (k == 0).then(|| counter.clone()),
                 };
-                let (a, b) = (e.from.map(name), name(e.to));
-                match &a {
-                    Some(a) => problem.add_residual_block(6, &[a, &b], Box::new(factor), None),
-                    None => problem.add_residual_block(6, &[&b], Box::new(factor), None),
-                };
+                add(&mut problem, 6, e.from, e.to, Box::new(factor));
             }
-            let optimizer = GaussNewtonOptimizer::new();
-            let (result, seconds) = timed(|| optimizer.optimize(&problem, &init, None));
-            let result = result.ok_or("the optimiser gave no result (a linear solve failed)")?;
-            let poses = (0..g.vertices().len())
-                .map(|i| {
-                    let p = result
-                        .get(&name(i))
-                        .ok_or("a pose is missing from the result")?;
-                    Pose3::from_xyz_quat([p[4], p[5], p[6]], [p[0], p[1], p[2], p[3]])
-                        .ok_or_else(|| "a zero quaternion in the result".to_string())
-                })
-                .collect::<Result<Vec<_>, String>>()?;
-            Ok(Outcome {
-                poses,
-                iterations: Some(counter.load(Ordering::Relaxed)),
-                seconds,
+            run(&problem, &init, g.vertices().len(), &counter, |p| {
+                Pose3::from_xyz_quat([p[4], p[5], p[6]], [p[0], p[1], p[2], p[3]])
+                    .ok_or_else(|| "a zero quaternion in the result".to_string())
             })
         };
-        Some(run())
+        Some(solve())
     }
 }
