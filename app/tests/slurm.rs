@@ -8,7 +8,6 @@
 mod common;
 
 use common::slurm::{self, Cluster};
-use std::process::Command;
 
 #[test]
 fn an_array_job_of_shards_gives_what_one_batch_gives() {
@@ -71,14 +70,7 @@ fn an_array_job_of_shards_gives_what_one_batch_gives() {
     );
 
     let local = dir.join("local");
-    let o = Command::new(&rfslam)
-        .args(["batch", "--list"])
-        .arg(&list_file)
-        .arg("--out")
-        .arg(&local)
-        .args(["--backend", "rust"])
-        .output()
-        .unwrap();
+    let o = slurm::local_batch(&rfslam, &list_file, &local);
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     assert_eq!(
         slurm::trajectories(&out, &names),

@@ -11,7 +11,6 @@ mod common;
 
 use common::slurm::{self, Cluster};
 use std::path::Path;
-use std::process::Command;
 use std::time::{Duration, Instant};
 
 /// What a generated building is.
@@ -249,14 +248,7 @@ fn a_hundred_small_and_degenerate_buildings_end_once_each_through_a_cancelled_an
 
     // One local batch of the same list writes the same trajectories.
     let local = dir.join("local");
-    let o = Command::new(&rfslam)
-        .args(["batch", "--list"])
-        .arg(&list_file)
-        .arg("--out")
-        .arg(&local)
-        .args(["--backend", "rust"])
-        .output()
-        .unwrap();
+    let o = slurm::local_batch(&rfslam, &list_file, &local);
     assert_eq!(
         o.status.code(),
         Some(3),

@@ -250,3 +250,16 @@ pub fn or_skip(test: &str) -> bool {
         }
     }
 }
+
+/// `rfslam batch --list LIST --out OUT --backend rust` on this machine, outside Slurm: the reference
+/// the cluster's trajectories are compared with.
+pub fn local_batch(rfslam: &Path, list: &Path, out: &Path) -> std::process::Output {
+    Command::new(rfslam)
+        .args(["batch", "--list"])
+        .arg(list)
+        .arg("--out")
+        .arg(out)
+        .args(["--backend", "rust"])
+        .output()
+        .unwrap()
+}
