@@ -70,6 +70,49 @@ fn with_the_plan_every_shared_floor_keeps_to_its_corridors() {
     }
 }
 
+/// The two ways the issue asks to measure (docs/FLOOR_PLAN.md, "Two ways into the graph"): the
+/// distance residual alone helps over map-free, and the map matching, the default, helps more.
+#[test]
+fn the_distance_residual_helps_and_the_matching_helps_more() {
+    use rfslam::config::PlanMethod;
+    for floor in ["site1/F2", "site2/F7"] {
+        let test = "the_distance_residual_helps_and_the_matching_helps_more";
+        let Some(dir) = common::shared_or_skip(&format!("ilc20/{floor}"), test) else {
+            return;
+        };
+        let ds = Dataset::open(&dir, &IlcOptions::default()).unwrap();
+        let accuracy = |method: Option<PlanMethod>| {
+            let mut opts = options(method.map(|_| "auto"));
+            if let Some(m) = method {
+                opts.config.floor_plan.method = m;
+            }
+            let r = run(&ds, &opts).unwrap();
+            let plan = r.floor_plan.map(|p| p.report);
+            (r.evaluation.accuracy.unwrap().estimate, plan)
+        };
+        let (free, _) = accuracy(None);
+        let (matched, _) = accuracy(Some(PlanMethod::Match));
+        let (distance, plan) = accuracy(Some(PlanMethod::Distance));
+        eprintln!(
+            "{floor}: median / RMSE m: map-free {:.2} / {:.2}, distance {:.2} / {:.2}, matching {:.2} / {:.2}",
+            free.median, free.rmse, distance.median, distance.rmse, matched.median, matched.rmse
+        );
+        assert!(
+            distance.median < free.median && distance.rmse < free.rmse,
+            "{floor}"
+        );
+        assert!(
+            matched.median < distance.median && matched.rmse < distance.rmse,
+            "{floor}"
+        );
+        let d = plan.unwrap().distance.unwrap();
+        assert!(
+            d.rounds >= 1 && d.outside.last() < d.outside.first(),
+            "{floor}: {d:?}"
+        );
+    }
+}
+
 #[test]
 fn a_malformed_plan_is_an_error_naming_the_file_and_the_problem() {
     let ds = simulate(&SimConfig {

@@ -3,6 +3,30 @@
 use documented::DocumentedFields;
 use serde::{Deserialize, Serialize};
 
+/// How the plan enters the graph (docs/FLOOR_PLAN.md).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum PlanMethod {
+    /// Map matching: a particle filter per walk, its matched positions as priors.
+    Match,
+    /// The distance to the walkable area as a residual on every node.
+    Distance,
+    /// The matching, then the distance residual.
+    Both,
+}
+
+impl PlanMethod {
+    /// Whether the walks are map-matched.
+    pub fn matches(self) -> bool {
+        self != PlanMethod::Distance
+    }
+
+    /// Whether the distance residual is in the graph.
+    pub fn distance(self) -> bool {
+        self != PlanMethod::Match
+    }
+}
+
 /// The floor plan as an input (`crate::stages::floor_plan`): off unless `path` is set.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize, DocumentedFields)]
 #[serde(deny_unknown_fields, default)]
@@ -35,8 +59,17 @@ pub struct FloorPlanConfig {
     /// Plan: standard deviation of the prior each matched position puts on its node in the second
     /// solve, m.
     pub prior_sigma: f64,
+    /// Plan: how the plan enters the graph: "match" (each walk map-matched, the matched positions as
+    /// priors), "distance" (each node's distance to the walkable area as a residual) or "both" (the
+    /// matching, then the distance).
+    pub method: PlanMethod,
     /// Plan: rounds of matching and solving (each matches the last solve's walks).
     pub rounds: usize,
+    /// Plan: standard deviation of the distance residual, m.
+    pub distance_sigma: f64,
+    /// Plan: most relinearisations of the distance residual (it stops earlier once no node is
+    /// outside, or the same nodes are).
+    pub distance_rounds: usize,
     /// Plan: the map matching's random seed (results are reproducible for one seed).
     pub seed: u64,
 }
@@ -57,7 +90,10 @@ impl Default for FloorPlanConfig {
             start_sigma: 0.5,
             snap: 2.0,
             prior_sigma: 0.1,
+            method: PlanMethod::Match,
             rounds: 1,
+            distance_sigma: 1.0,
+            distance_rounds: 5,
             seed: 0,
         }
     }
@@ -87,6 +123,7 @@ impl FloorPlanConfig {
             ("start_sigma", self.start_sigma, true),
             ("snap", self.snap, true),
             ("prior_sigma", self.prior_sigma, false),
+            ("distance_sigma", self.distance_sigma, false),
         ];
         for (key, v, zero_ok) in positive {
             let ok = v.is_finite() && (v > 0.0 || (zero_ok && v == 0.0));
@@ -107,6 +144,9 @@ impl FloorPlanConfig {
         }
         if self.rounds == 0 {
             out.push("floor_plan.rounds must be at least 1, got 0".into());
+        }
+        if self.distance_rounds == 0 && self.method != PlanMethod::Match {
+            out.push("floor_plan.distance_rounds must be at least 1, got 0".into());
         }
         if self.particles == 0 {
             out.push("floor_plan.particles must be at least 1, got 0".into());

@@ -19,7 +19,7 @@ pub mod sections;
 mod validate;
 
 pub use edge_groups::EdgeGroup;
-pub use floor_plan::FloorPlanConfig;
+pub use floor_plan::{FloorPlanConfig, PlanMethod};
 pub use loops::{ConsensusLoops, LoopConfig, LoopMethod, PaperLoops};
 pub use methods::*;
 pub use motion::{MotionConfig, MotionNoise, MotionSource, StepLength};

@@ -10,8 +10,9 @@ use crate::config::{Config, EdgeGroup, StartProtocol};
 use crate::dataset::plan_areas::read_plan_areas;
 use crate::dataset::Dataset;
 use crate::error::{Error, Result};
+use crate::stages::floor_plan::distance::{linearise, WallPrior};
 use crate::stages::floor_plan::{
-    match_walk, share_inside, FloorPlanReport, MatchOptions, WalkableArea,
+    match_walk, share_inside, DistanceReport, FloorPlanReport, MatchOptions, WalkableArea,
 };
 use rfslam_graph::graph::EdgeKind;
 use rfslam_graph::noise::Information;
@@ -58,7 +59,8 @@ pub(super) struct Start<'a> {
     pub fell_back: bool,
 }
 
-/// Matches the walks on the plan and solves again with the matched positions as priors.
+/// Puts the plan in the graph (`floor_plan.method`: the matched positions as priors, the distance
+/// residual, or both in turn) and solves again.
 pub(super) fn apply(
     plan: &Plan,
     ds: &Dataset,
@@ -69,6 +71,7 @@ pub(super) fn apply(
     warnings: &mut Diagnostics,
 ) -> Result<(Solve, FloorPlanReport)> {
     let logs = walks.logs(ds);
+    let anchored: Vec<bool> = logs.iter().map(|l| !l.ground_truth.is_empty()).collect();
     let truth = logs
         .iter()
         .flat_map(|l| l.ground_truth.iter().map(|g| [g.x, g.y]));
@@ -84,17 +87,6 @@ pub(super) fn apply(
         report.not_used = Some(why.into());
         return Ok((solved, report));
     }
-    let fp = &cfg.floor_plan;
-    let opts = MatchOptions {
-        particles: fp.particles,
-        scale_sigma: fp.scale_sigma,
-        heading_sigma: fp.heading_sigma,
-        step_sigma: fp.step_sigma,
-        start_sigma: fp.start_sigma,
-        seed: fp.seed,
-    };
-    let info = Information::from_variances([fp.prior_sigma.powi(2), fp.prior_sigma.powi(2), 1e6])
-        .map_err(|e| Error::Invalid(format!("floor plan prior: {e}")))?;
     let graph = &mut solved.graph;
     // A fallen-back estimate is dead reckoning: its second solve keeps the loops out too.
     if start.fell_back {
@@ -105,19 +97,81 @@ pub(super) fn apply(
         graph.retain_edges(|_, e| !held.contains(&e.group));
     }
     let mut poses: Vec<Pose2> = start.poses.iter().flatten().copied().collect();
-    let group = graph
-        .add_group("floor_plan", EdgeKind::Prior)
-        .map_err(|e| Error::Invalid(format!("floor plan prior: {e}")))?;
-    let backend = rfslam_graph::backends::by_name(&cfg.solver.backend)?;
     let mut sopts = solver_options(cfg);
     sopts.init = InitialGuess::Odometry;
+    let solve = Resolve {
+        backend: rfslam_graph::backends::by_name(&cfg.solver.backend)?,
+        options: sopts,
+    };
+    let method = cfg.floor_plan.method;
+    if method.matches() {
+        let (s, p, r) = (&mut solved, &mut poses, &mut report);
+        match_rounds(plan, walks, &anchored, s, p, cfg, &solve, r, warnings)?;
+    }
+    if method.distance() {
+        let d = distance_rounds(plan, &mut solved, &mut poses, cfg, &solve, warnings)?;
+        report.distance = Some(d);
+    }
+    if solved.marginals.take().is_some() {
+        warnings.push("floor_plan: the marginals were of the solve before the plan: none written");
+    }
+    Ok((solved, report))
+}
+
+/// The second solve's backend and options.
+struct Resolve {
+    backend: Box<dyn optimizers::Backend>,
+    options: optimizers::SolverOptions,
+}
+
+impl Resolve {
+    /// Solves `solved`'s graph from `poses`, and takes its poses.
+    fn run(&self, solved: &mut Solve, poses: &mut Vec<Pose2>, w: &mut Diagnostics) -> Result<()> {
+        solved.graph.set_poses(poses);
+        solved.solution = optimizers::solve(&solved.graph, self.backend.as_ref(), &self.options)?;
+        w.extend(solved.solution.summary.warnings.iter().cloned());
+        poses.clone_from(&solved.solution.poses);
+        Ok(())
+    }
+}
+
+/// The map matching (`stages::floor_plan::map_match`): each anchored walk matched on the plan where
+/// the last solve put it, its matched nodes as position priors, and solved again, `floor_plan.rounds`
+/// times.
+#[allow(clippy::too_many_arguments)]
+fn match_rounds(
+    plan: &Plan,
+    walks: &Walks,
+    anchored: &[bool],
+    solved: &mut Solve,
+    poses: &mut Vec<Pose2>,
+    cfg: &Config,
+    solve: &Resolve,
+    report: &mut FloorPlanReport,
+    warnings: &mut Diagnostics,
+) -> Result<()> {
+    let fp = &cfg.floor_plan;
+    let opts = MatchOptions {
+        particles: fp.particles,
+        scale_sigma: fp.scale_sigma,
+        heading_sigma: fp.heading_sigma,
+        step_sigma: fp.step_sigma,
+        start_sigma: fp.start_sigma,
+        seed: fp.seed,
+    };
+    let invalid = |e: &dyn std::fmt::Display| Error::Invalid(format!("floor plan prior: {e}"));
+    let info = Information::from_variances([fp.prior_sigma.powi(2), fp.prior_sigma.powi(2), 1e6])
+        .map_err(|e| invalid(&e))?;
+    let group = (solved.graph)
+        .add_group("floor_plan", EdgeKind::Prior)
+        .map_err(|e| invalid(&e))?;
     for round in 0..fp.rounds {
         // Each round matches the last solve's walks and replaces the priors before it.
+        let graph = &mut solved.graph;
         graph.retain_edges(|_, e| e.group != group);
-        graph.set_poses(&poses);
         let mut matched = Vec::new();
         for (t, tr) in walks.tracks.iter().enumerate() {
-            if logs[t].ground_truth.is_empty() {
+            if !anchored[t] {
                 continue;
             }
             let first = solved.first_vertex[t];
@@ -136,18 +190,67 @@ pub(super) fn apply(
                 matched.push([x, y]);
                 graph
                     .add_edge_in(group, None, id, Pose2::new(x, y, theta), info)
-                    .map_err(|e| Error::Invalid(format!("floor plan prior: {e}")))?;
+                    .map_err(|e| invalid(&e))?;
             }
         }
         report.matched_inside = share_inside(&plan.area, matched);
-        solved.solution = optimizers::solve(graph, backend.as_ref(), &sopts)?;
-        warnings.extend(solved.solution.summary.warnings.iter().cloned());
-        poses.clone_from(&solved.solution.poses);
+        solve.run(solved, poses, warnings)?;
     }
-    if solved.marginals.take().is_some() {
-        warnings.push("floor_plan: the marginals were of the solve before the plan: none written");
+    Ok(())
+}
+
+/// The distance residual (`stages::floor_plan::distance`) on every node: linearised at the last solve's poses, solved, and again, until no node is outside, the
+/// same nodes are, or `floor_plan.distance_rounds` is reached.
+fn distance_rounds(
+    plan: &Plan,
+    solved: &mut Solve,
+    poses: &mut Vec<Pose2>,
+    cfg: &Config,
+    solve: &Resolve,
+    warnings: &mut Diagnostics,
+) -> Result<DistanceReport> {
+    let fp = &cfg.floor_plan;
+    let invalid = |e: &dyn std::fmt::Display| Error::Invalid(format!("floor plan distance: {e}"));
+    let group = (solved.graph)
+        .add_group("floor_plan_distance", EdgeKind::Prior)
+        .map_err(|e| invalid(&e))?;
+    let mut report = DistanceReport::default();
+    // Active set: a node's term stays while the node is at or beyond its wall line (the term pushes
+    // it in), and is dropped once the solve has put it inside that line.
+    let mut held: std::collections::BTreeMap<usize, WallPrior> = Default::default();
+    let mut last: Vec<usize> = Vec::new();
+    for _ in 0..fp.distance_rounds {
+        let mut next = std::collections::BTreeMap::new();
+        for (k, p) in poses.iter().enumerate() {
+            if let Some(lin) = linearise(&plan.area, [p.x, p.y], fp.distance_sigma) {
+                next.insert(k, lin.map_err(|e| invalid(&e))?);
+            } else if let Some(w) = held.get(&k).filter(|w| w.holds([p.x, p.y])) {
+                next.insert(k, *w);
+            }
+        }
+        let outside = (poses.iter())
+            .filter(|p| !plan.area.contains([p.x, p.y]))
+            .count();
+        report.outside.push(outside);
+        let active: Vec<usize> = next.keys().copied().collect();
+        if active.is_empty() || active == last {
+            break;
+        }
+        held = next;
+        let graph = &mut solved.graph;
+        graph.retain_edges(|_, e| e.group != group);
+        for (&k, w) in &held {
+            let id = graph.vertices()[k].id;
+            let z = Pose2::new(w.target[0], w.target[1], poses[k].theta);
+            graph
+                .add_edge_in(group, None, id, z, w.information)
+                .map_err(|e| invalid(&e))?;
+        }
+        solve.run(solved, poses, warnings)?;
+        report.rounds += 1;
+        last = active;
     }
-    Ok((solved, report))
+    Ok(report)
 }
 
 /// A walk's estimated path: its nodes' solved positions, and between two nodes the dense odometry

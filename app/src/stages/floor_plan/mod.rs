@@ -1,6 +1,7 @@
-//! The floor plan in the estimate (beyond the paper; optional): the walkable area ([`walkable`]) and
-//! each anchored walk matched on it ([`map_match`]); the pipeline feeds the matched positions back
-//! into the graph as priors and solves again.
+//! The floor plan in the estimate (beyond the paper; optional): the walkable area ([`walkable`]),
+//! each anchored walk matched on it ([`map_match`]) and the distance to it as a residual
+//! ([`distance`]); the pipeline feeds either into the graph as priors and solves again.
+pub mod distance;
 pub mod map_match;
 pub mod walkable;
 
@@ -26,4 +27,15 @@ pub struct FloorPlanReport {
     pub estimate_inside: Option<f64>,
     /// Why the plan was not used in the estimate, when it was not.
     pub not_used: Option<String>,
+    /// The distance residual's rounds, when `floor_plan.method` has it.
+    pub distance: Option<DistanceReport>,
+}
+
+/// The distance residual's relinearisations.
+#[derive(Clone, Debug, Default, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct DistanceReport {
+    /// Solves with it.
+    pub rounds: usize,
+    /// Nodes outside the walkable area at each linearisation (the last after the last solve).
+    pub outside: Vec<usize>,
 }

@@ -117,17 +117,31 @@ impl WalkableArea {
         if self.contains(p) {
             return Some(p);
         }
-        let k = *self.nearest.get(self.index(p)?)?;
+        let c = self.nearest_of(self.index(p)?)?;
+        let d = ((c[0] - p[0]).powi(2) + (c[1] - p[1]).powi(2)).sqrt();
+        (d <= radius).then_some(c)
+    }
+
+    /// The centre of the walkable cell nearest `p`; off the raster, the one nearest the raster's
+    /// closest cell (`None` when no cell is walkable).
+    pub fn nearest(&self, p: [f64; 2]) -> Option<[f64; 2]> {
+        let clamp =
+            |v: f64, o: f64, n: usize| ((v - o) / self.cell).floor().clamp(0.0, n as f64 - 1.0);
+        let i = clamp(p[0], self.origin[0], self.nx) as usize;
+        let j = clamp(p[1], self.origin[1], self.ny) as usize;
+        self.nearest_of(j * self.nx + i)
+    }
+
+    fn nearest_of(&self, cell: usize) -> Option<[f64; 2]> {
+        let k = *self.nearest.get(cell)?;
         if k == u32::MAX {
             return None;
         }
         let (i, j) = (k as usize % self.nx, k as usize / self.nx);
-        let c = [
+        Some([
             self.origin[0] + (i as f64 + 0.5) * self.cell,
             self.origin[1] + (j as f64 + 0.5) * self.cell,
-        ];
-        let d = ((c[0] - p[0]).powi(2) + (c[1] - p[1]).powi(2)).sqrt();
-        (d <= radius).then_some(c)
+        ])
     }
 
     /// The cells whose centre is inside `rings` (even-odd), by scanlines through the cell centres.
