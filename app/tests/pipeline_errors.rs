@@ -78,6 +78,25 @@ fn a_track_linked_to_the_others_only_at_the_start_keeps_its_odometry_heading() {
 }
 
 #[test]
+fn a_hand_built_dataset_reading_a_bssid_past_its_table_is_an_error() {
+    let mut ds = small();
+    let n = ds.bssids.len() as u32;
+    let scan = &mut ds.users[1].scans[3];
+    scan.readings.last_mut().unwrap().bssid = n + 7;
+    let t = scan.t;
+    let Err(err) = run(&ds, &with(MotionSource::Tango, "rust")) else {
+        panic!("a reading past the BSSID table must fail the run");
+    };
+    let err = err.to_string();
+    let walk = ds.users[1].source.display().to_string();
+    assert!(
+        err.contains(&walk) && err.contains(&format!("t = {t} s")),
+        "{err}"
+    );
+    assert!(err.contains(&format!("BSSID id {}", n + 7)), "{err}");
+}
+
+#[test]
 fn a_building_of_few_access_points_is_reported() {
     // Three APs: 0.3 per fingerprint at -70 dBm, and one-AP cosines of 1 join distant places (measured:
     // 28 m against 15 m raw odometry). The run must say why its loops cannot be trusted.

@@ -46,9 +46,10 @@ impl BssidTable {
         other.names.iter().map(|n| self.intern(n)).collect()
     }
 
-    /// The lower-case MAC address of id `id`.
+    /// The lower-case MAC address of id `id`; an id past the table (a hand-built dataset that
+    /// [`Dataset::check_bssids`] would reject) gives "".
     pub fn name(&self, id: u32) -> &str {
-        &self.names[id as usize]
+        self.names.get(id as usize).map_or("", String::as_str)
     }
 
     /// Number of distinct BSSIDs.
@@ -177,6 +178,29 @@ pub struct Dataset {
 }
 
 impl Dataset {
+    /// Every reading's BSSID id is in the table: readers guarantee it, a dataset built by hand may
+    /// not. The error names the walk and the scan.
+    pub fn check_bssids(&self) -> std::result::Result<(), String> {
+        for u in &self.users {
+            for s in &u.scans {
+                if let Some(r) = s
+                    .readings
+                    .iter()
+                    .find(|r| r.bssid as usize >= self.bssids.len())
+                {
+                    return Err(format!(
+                        "{}: the scan at t = {} s reads BSSID id {}, past the dataset's table of {}",
+                        u.source.display(),
+                        s.t,
+                        r.bssid,
+                        self.bssids.len()
+                    ));
+                }
+            }
+        }
+        Ok(())
+    }
+
     /// A 64-bit FNV-1a hash of every user's name and ground truth (times and positions, bit for bit), in
     /// hex: what an estimate is measured against. `rfslam run` records it and `rfslam eval` checks it, so
     /// an estimate is never scored against another building's truth. It leaves out the scans, which reader

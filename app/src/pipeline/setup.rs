@@ -9,6 +9,7 @@ use crate::error::{Error, Result};
 /// Both the given config and the filled one must be valid.
 pub fn setup(given: &Config, ds: &Dataset) -> Result<Setup> {
     given.validate()?;
+    ds.check_bssids().map_err(Error::Invalid)?;
     let (protocol, reason) = resolve(given.start.protocol, ds);
     let config = given.for_protocol(protocol);
     config.validate().map_err(|e| match e {
