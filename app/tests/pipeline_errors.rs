@@ -94,6 +94,14 @@ fn a_hand_built_dataset_reading_a_bssid_past_its_table_is_an_error() {
         "{err}"
     );
     assert!(err.contains(&format!("BSSID id {}", n + 7)), "{err}");
+    // Writing it out fails the same way, and writes nothing.
+    let out = std::env::temp_dir().join(format!("rfslam_bad_bssid_{}", std::process::id()));
+    let err = rfslam::dataset::format::write_dataset(&ds, &out).unwrap_err();
+    assert!(
+        err.to_string().contains("past the dataset's table"),
+        "{err}"
+    );
+    assert!(!out.exists());
 }
 
 #[test]

@@ -19,6 +19,7 @@ pub fn write_dataset(ds: &Dataset, out: &Path) -> Result<()> {
 /// Writes the dataset and, beside the user folders, the given `(file name, text)` files (the reader
 /// ignores top-level files other than `walls.csv`).
 pub fn write_dataset_with(ds: &Dataset, out: &Path, extra: &[(&str, String)]) -> Result<()> {
+    ds.check_bssids().map_err(Error::Invalid)?;
     write_dir_atomically(out, |root| {
         for (name, text) in extra {
             let p = root.join(name);
