@@ -21,16 +21,17 @@ fn options(plan: Option<&str>) -> PipelineOptions {
 
 /// Per floor, as measured (docs/FLOOR_PLAN.md): the estimate's median over the per-walk oracle's at
 /// most, its RMSE below the raw PDR's (compass as measured) by at least, and the share of its nodes
-/// in the walkable area at least. The issue asks for 1.3, 30 % and 95 %; site2/F2, F3 and F5 miss.
+/// in the walkable area at least. The issue asks for 1.3, 30 % and 95 %: site2/F3 and F5 miss the
+/// first, site2/F2 and F5 the second.
 const BOUNDS: [(&str, f64, f64, f64); 8] = [
-    ("site1/B1", 1.36, 0.32, 0.97),
-    ("site1/F2", 1.33, 0.36, 0.97),
-    ("site1/F4", 1.13, 0.37, 0.98),
-    ("site2/F1", 1.30, 0.41, 0.97),
-    ("site2/F2", 1.26, 0.18, 0.95),
-    ("site2/F3", 1.67, 0.38, 0.98),
-    ("site2/F5", 1.45, 0.12, 0.90),
-    ("site2/F7", 1.12, 0.45, 0.98),
+    ("site1/B1", 1.30, 0.32, 0.97),
+    ("site1/F2", 1.26, 0.38, 0.97),
+    ("site1/F4", 1.10, 0.38, 0.98),
+    ("site2/F1", 1.28, 0.42, 0.97),
+    ("site2/F2", 1.19, 0.21, 0.97),
+    ("site2/F3", 1.65, 0.39, 0.98),
+    ("site2/F5", 1.33, 0.15, 0.95),
+    ("site2/F7", 1.06, 0.48, 0.98),
 ];
 
 #[test]
@@ -70,45 +71,56 @@ fn with_the_plan_every_shared_floor_keeps_to_its_corridors() {
     }
 }
 
-/// The two ways the issue asks to measure (docs/FLOOR_PLAN.md, "Two ways into the graph"): the
-/// distance residual alone helps over map-free, and the map matching, the default, helps more.
+/// The two ways the issue asks to measure (docs/FLOOR_PLAN.md, "Two ways into the graph"): each alone
+/// helps over map-free, and both together (the default) beat either and keep the walks inside.
 #[test]
-fn the_distance_residual_helps_and_the_matching_helps_more() {
+fn the_matching_and_the_distance_residual_each_help_and_together_more() {
     use rfslam::config::PlanMethod;
     for floor in ["site1/F2", "site2/F7"] {
-        let test = "the_distance_residual_helps_and_the_matching_helps_more";
+        let test = "the_matching_and_the_distance_residual_each_help_and_together_more";
         let Some(dir) = common::shared_or_skip(&format!("ilc20/{floor}"), test) else {
             return;
         };
         let ds = Dataset::open(&dir, &IlcOptions::default()).unwrap();
-        let accuracy = |method: Option<PlanMethod>| {
+        let run_with = |method: Option<PlanMethod>| {
             let mut opts = options(method.map(|_| "auto"));
             if let Some(m) = method {
                 opts.config.floor_plan.method = m;
             }
+            if method == Some(PlanMethod::Distance) {
+                // Alone, the residual does best loose (the table's grid).
+                opts.config.floor_plan.distance_sigma = 1.0;
+            }
             let r = run(&ds, &opts).unwrap();
-            let plan = r.floor_plan.map(|p| p.report);
-            (r.evaluation.accuracy.unwrap().estimate, plan)
+            let inside = r.floor_plan.and_then(|p| p.report.estimate_inside);
+            (
+                r.evaluation.accuracy.unwrap().estimate,
+                inside.unwrap_or(0.0),
+            )
         };
-        let (free, _) = accuracy(None);
-        let (matched, _) = accuracy(Some(PlanMethod::Match));
-        let (distance, plan) = accuracy(Some(PlanMethod::Distance));
+        let (free, _) = run_with(None);
+        let (matched, matched_in) = run_with(Some(PlanMethod::Match));
+        let (distance, distance_in) = run_with(Some(PlanMethod::Distance));
+        let (both, both_in) = run_with(Some(PlanMethod::Both));
         eprintln!(
-            "{floor}: median / RMSE m: map-free {:.2} / {:.2}, distance {:.2} / {:.2}, matching {:.2} / {:.2}",
-            free.median, free.rmse, distance.median, distance.rmse, matched.median, matched.rmse
+            "{floor}: median / RMSE m, inside: map-free {:.2} / {:.2}, matching {:.2} / {:.2} {:.3}, \
+             distance {:.2} / {:.2} {:.3}, both {:.2} / {:.2} {:.3}",
+            free.median, free.rmse, matched.median, matched.rmse, matched_in, distance.median,
+            distance.rmse, distance_in, both.median, both.rmse, both_in
         );
+        for alone in [&matched, &distance] {
+            assert!(
+                alone.median < free.median && alone.rmse < free.rmse,
+                "{floor}"
+            );
+            assert!(
+                both.median < alone.median && both.rmse < alone.rmse,
+                "{floor}"
+            );
+        }
         assert!(
-            distance.median < free.median && distance.rmse < free.rmse,
+            both_in >= 0.95 && both_in > matched_in.max(distance_in),
             "{floor}"
-        );
-        assert!(
-            matched.median < distance.median && matched.rmse < distance.rmse,
-            "{floor}"
-        );
-        let d = plan.unwrap().distance.unwrap();
-        assert!(
-            d.rounds >= 1 && d.outside.last() < d.outside.first(),
-            "{floor}: {d:?}"
         );
     }
 }

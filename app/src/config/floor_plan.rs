@@ -65,7 +65,7 @@ pub struct FloorPlanConfig {
     pub method: PlanMethod,
     /// Plan: rounds of matching and solving (each matches the last solve's walks).
     pub rounds: usize,
-    /// Plan: standard deviation of the distance residual, m.
+    /// Plan: standard deviation of the distance residual, m (at least 0.001).
     pub distance_sigma: f64,
     /// Plan: most relinearisations of the distance residual (it stops earlier once no node is
     /// outside, or the same nodes are).
@@ -89,10 +89,10 @@ impl Default for FloorPlanConfig {
             step_sigma: 0.1,
             start_sigma: 0.5,
             snap: 2.0,
-            prior_sigma: 0.1,
-            method: PlanMethod::Match,
+            prior_sigma: 1.0,
+            method: PlanMethod::Both,
             rounds: 1,
-            distance_sigma: 1.0,
+            distance_sigma: 0.03,
             distance_rounds: 5,
             seed: 0,
         }
@@ -135,6 +135,13 @@ impl FloorPlanConfig {
                 };
                 out.push(format!("floor_plan.{key} must be {what}, got {v}"));
             }
+        }
+        if self.distance_sigma < 1e-3 {
+            // Below a millimetre the wall prior's stiff direction swamps its free ones in f64.
+            out.push(format!(
+                "floor_plan.distance_sigma must be at least 0.001 m, got {}",
+                self.distance_sigma
+            ));
         }
         if self.cell > 5.0 {
             out.push(format!(

@@ -18,6 +18,7 @@ use rfslam_graph::graph::EdgeKind;
 use rfslam_graph::noise::Information;
 use rfslam_graph::optimizers::{self, InitialGuess};
 use rfslam_graph::variables::Pose2;
+use std::collections::BTreeMap;
 use std::path::PathBuf;
 
 /// A plan read and rasterised.
@@ -110,6 +111,10 @@ pub(super) fn apply(
     }
     if method.distance() {
         let d = distance_rounds(plan, &mut solved, &mut poses, cfg, &solve, warnings)?;
+        if d.rounds == 0 && !method.matches() {
+            // Nothing outside: the estimate is still this stage's solve, from the refit's poses.
+            solve.run(&mut solved, &mut poses, warnings)?;
+        }
         report.distance = Some(d);
     }
     if solved.marginals.take().is_some() {
@@ -199,8 +204,9 @@ fn match_rounds(
     Ok(())
 }
 
-/// The distance residual (`stages::floor_plan::distance`) on every node: linearised at the last solve's poses, solved, and again, until no node is outside, the
-/// same nodes are, or `floor_plan.distance_rounds` is reached.
+/// The distance residual (`stages::floor_plan::distance`) on every node: linearised at the last
+/// solve's poses and solved again, until no node has a term, the terms are the last solve's, or
+/// `floor_plan.distance_rounds` solves are done.
 fn distance_rounds(
     plan: &Plan,
     solved: &mut Solve,
@@ -215,25 +221,28 @@ fn distance_rounds(
         .add_group("floor_plan_distance", EdgeKind::Prior)
         .map_err(|e| invalid(&e))?;
     let mut report = DistanceReport::default();
-    // Active set: a node's term stays while the node is at or beyond its wall line (the term pushes
-    // it in), and is dropped once the solve has put it inside that line.
-    let mut held: std::collections::BTreeMap<usize, WallPrior> = Default::default();
-    let mut last: Vec<usize> = Vec::new();
-    for _ in 0..fp.distance_rounds {
-        let mut next = std::collections::BTreeMap::new();
+    let mut held: BTreeMap<usize, WallPrior> = BTreeMap::new();
+    loop {
+        let outside = (poses.iter())
+            .filter(|p| !plan.area.contains([p.x, p.y]))
+            .count();
+        report.outside.push(outside);
+        if report.rounds == fp.distance_rounds {
+            break;
+        }
+        // A node outside gets a fresh term; one a solve put at its wall line keeps its term until a
+        // solve moves it further in (the active set).
+        let mut next = BTreeMap::new();
         for (k, p) in poses.iter().enumerate() {
-            if let Some(lin) = linearise(&plan.area, [p.x, p.y], fp.distance_sigma) {
+            if let Some(lin) = linearise(&plan.area, [p.x, p.y], p.theta, fp.distance_sigma) {
                 next.insert(k, lin.map_err(|e| invalid(&e))?);
             } else if let Some(w) = held.get(&k).filter(|w| w.holds([p.x, p.y])) {
                 next.insert(k, *w);
             }
         }
-        let outside = (poses.iter())
-            .filter(|p| !plan.area.contains([p.x, p.y]))
-            .count();
-        report.outside.push(outside);
-        let active: Vec<usize> = next.keys().copied().collect();
-        if active.is_empty() || active == last {
+        let same = next.len() == held.len()
+            && (next.iter().zip(&held)).all(|((a, x), (b, y))| a == b && x.target == y.target);
+        if next.is_empty() || same {
             break;
         }
         held = next;
@@ -241,14 +250,13 @@ fn distance_rounds(
         graph.retain_edges(|_, e| e.group != group);
         for (&k, w) in &held {
             let id = graph.vertices()[k].id;
-            let z = Pose2::new(w.target[0], w.target[1], poses[k].theta);
+            let z = Pose2::new(w.target[0], w.target[1], w.heading);
             graph
                 .add_edge_in(group, None, id, z, w.information)
                 .map_err(|e| invalid(&e))?;
         }
         solve.run(solved, poses, warnings)?;
         report.rounds += 1;
-        last = active;
     }
     Ok(report)
 }

@@ -4,12 +4,12 @@
 //!   r(p) = d_W(p) / sigma,   d_W(p) = min_{q in W} |p - q|,
 //! ```
 //!
-//! linearised at the node's position as a prior. With `q` the nearest walkable point and
+//! linearised at the node's position as a prior. With `q` the centre of the nearest walkable cell and
 //! `n = (p - q) / |p - q|`, the Gauss–Newton model of `r` is `n . (p' - q) / sigma`: a prior at `q`
 //! with information `n n^T / sigma^2`, stiff across the wall and free along it. Solving with these
 //! priors, relinearising and solving again is Gauss–Newton on `r` with the rest of the graph solved
-//! at each step; its fixed points are the stationary points of the objective with `r` in it. A node
-//! inside contributes nothing (the hinge), so the active nodes are recomputed at every round.
+//! at each step. Inside, `r` is zero (the hinge); the pipeline keeps a term on a node that a solve
+//! has put at its wall line until a solve moves it further in (an active set, [`WallPrior::holds`]).
 use super::WalkableArea;
 use rfslam_graph::noise::{Information, InformationError};
 
@@ -17,14 +17,18 @@ use rfslam_graph::noise::{Information, InformationError};
 /// prior's matrix stays positive definite while holding nothing but the distance.
 const FREE: f64 = 1e-6;
 
-/// The residual linearised at a node outside the area.
+/// The residual linearised at a node outside the area, as the pose prior `(target, heading)`.
 #[derive(Clone, Copy, Debug)]
 pub struct WallPrior {
-    /// The nearest walkable point `q`: the prior's position.
+    /// The nearest walkable cell's centre `q`: the prior's position.
     pub target: [f64; 2],
-    /// `n`, the unit normal from the area towards the node.
+    /// The prior's heading: the node's at the linearisation. A prior's position error is in its
+    /// measurement's frame, `R(heading)^T (p - q)`, so the information is turned by it.
+    pub heading: f64,
+    /// `n`, the unit normal from the area towards the node, in the world frame.
     pub normal: [f64; 2],
-    /// `n n^T / sigma^2`, and next to nothing along the wall and on the heading.
+    /// `m m^T / sigma^2` with `m = R(heading)^T n`, and next to nothing along the wall and on the
+    /// heading.
     pub information: Information,
 }
 
@@ -37,11 +41,12 @@ impl WallPrior {
     }
 }
 
-/// The residual linearised at `p`, when `p` is outside the area (`None` inside, or with no walkable
-/// cell).
+/// The residual linearised at a node at `p` with heading `heading`, when `p` is outside the area
+/// (`None` inside, or with no walkable cell).
 pub fn linearise(
     area: &WalkableArea,
     p: [f64; 2],
+    heading: f64,
     sigma: f64,
 ) -> Option<Result<WallPrior, InformationError>> {
     if area.contains(p) {
@@ -54,12 +59,14 @@ pub fn linearise(
         return None;
     }
     let (nx, ny, w) = (dx / d, dy / d, sigma.powi(-2));
+    let (s, c) = heading.sin_cos();
+    let (mx, my) = (c * nx + s * ny, -s * nx + c * ny);
     let m = nalgebra::Matrix3::new(
-        w * nx * nx + FREE,
-        w * nx * ny,
+        w * mx * mx + FREE,
+        w * mx * my,
         0.0,
-        w * nx * ny,
-        w * ny * ny + FREE,
+        w * mx * my,
+        w * my * my + FREE,
         0.0,
         0.0,
         0.0,
@@ -67,6 +74,7 @@ pub fn linearise(
     );
     Some(Information::new(m).map(|information| WallPrior {
         target: q,
+        heading,
         normal: [nx, ny],
         information,
     }))
@@ -93,12 +101,12 @@ mod tests {
     #[test]
     fn the_prior_holds_the_distance_across_the_wall_and_nothing_along_it() {
         let area = corridor();
-        assert!(linearise(&area, [5.0, 1.0], 0.1).is_none());
-        let w = linearise(&area, [5.1, 4.0], 0.1).unwrap().unwrap();
+        assert!(linearise(&area, [5.0, 1.0], 0.0, 0.1).is_none());
+        let w = linearise(&area, [5.1, 4.0], 0.0, 0.1).unwrap().unwrap();
         let (q, info) = (w.target, w.information);
         assert!(w.holds([5.0, 1.9]) && !w.holds([5.0, 1.8]));
         // Off the raster (its margin ends 0.75 m past the outline) it still finds the corridor.
-        let far = linearise(&area, [-30.0, 1.0], 0.1).unwrap().unwrap();
+        let far = linearise(&area, [-30.0, 1.0], 0.0, 0.1).unwrap().unwrap();
         assert!(
             (far.target[0] - 0.125).abs() < 1e-12 && far.normal[0] < -0.99,
             "{far:?}"
@@ -112,5 +120,31 @@ mod tests {
         // Across the wall (y) nearly 1/sigma^2; along it (x) and on the heading free.
         assert!((m[(1, 1)] - 100.0).abs() < 0.1, "{m}");
         assert!(m[(0, 0)] < 0.05 && m[(2, 2)] < 1e-5, "{m}");
+    }
+
+    #[test]
+    fn a_node_heading_along_the_y_axis_is_still_held_across_the_wall() {
+        use rfslam_graph::graph::{EdgeKind, PoseGraph};
+        use rfslam_graph::optimizers::{solve, RustBackend, SolverOptions};
+        use rfslam_graph::variables::Pose2;
+        let area = corridor();
+        let theta = std::f64::consts::FRAC_PI_2;
+        // Straight above a cell centre, so the wall line is level.
+        let w = linearise(&area, [5.125, 4.0], theta, 0.1).unwrap().unwrap();
+        // One node above the corridor, heading +y, pulled 1 m along x by a prior in world axes (free
+        // in y): the wall prior must bring it down to the corridor (y) and leave x to the pull.
+        let mut g = PoseGraph::new();
+        g.add_vertex(0, Pose2::new(5.125, 4.0, theta)).unwrap();
+        let loose = Information::from_variances([1.0, 1e4, 1.0]).unwrap();
+        let pull = g.add_group("pull", EdgeKind::Prior).unwrap();
+        (g.add_edge_in(pull, None, 0, Pose2::new(6.125, 4.0, 0.0), loose)).unwrap();
+        let wall = g.add_group("wall", EdgeKind::Prior).unwrap();
+        let z = Pose2::new(w.target[0], w.target[1], w.heading);
+        g.add_edge_in(wall, None, 0, z, w.information).unwrap();
+        let p = solve(&g, &RustBackend, &SolverOptions::default())
+            .unwrap()
+            .poses[0];
+        assert!((p.y - 1.875).abs() < 1e-3, "held across the wall: {p:?}");
+        assert!((p.x - 6.125).abs() < 1e-3, "free along it: {p:?}");
     }
 }

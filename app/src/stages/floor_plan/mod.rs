@@ -27,7 +27,9 @@ pub struct FloorPlanReport {
     pub estimate_inside: Option<f64>,
     /// Why the plan was not used in the estimate, when it was not.
     pub not_used: Option<String>,
-    /// The distance residual's rounds, when `floor_plan.method` has it.
+    /// The distance residual's rounds, when `floor_plan.method` has it (absent otherwise, so a
+    /// matching run's report is as before).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
     pub distance: Option<DistanceReport>,
 }
 
@@ -36,6 +38,6 @@ pub struct FloorPlanReport {
 pub struct DistanceReport {
     /// Solves with it.
     pub rounds: usize,
-    /// Nodes outside the walkable area at each linearisation (the last after the last solve).
+    /// Nodes outside the walkable area before the first solve and after each.
     pub outside: Vec<usize>,
 }
