@@ -135,7 +135,7 @@ fn one_phones_consecutive_walks_are_chained() {
     assert!(
         rows[0].starts_with("chain_link,walk0,")
             && rows[0].contains(",walk1,")
-            && rows[0].ends_with(&format!(",,{},", c.sigma * c.sigma)),
+            && rows[0].ends_with(&format!(",,{0},{0},{0},", c.sigma * c.sigma)),
         "{}",
         rows[0]
     );

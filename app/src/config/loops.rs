@@ -78,6 +78,15 @@ pub struct ConsensusLoops {
     /// Consensus: a loop's position variance is this times var(d|s), so that 95 % ellipses hold
     /// about 95 % of loops (chosen leave-one-floor-out on ILC 2.0).
     pub variance_scale: f64,
+    /// Consensus: a loop between two passes whose headings lie within this of each other (or of
+    /// opposite ones) is shaped by `along_scale` and `across_scale`, degrees (docs/LOOPS.md).
+    pub parallel_angle: f64,
+    /// Consensus: a loop between parallel passes has its variance along them times this (WiFi
+    /// places a match along a corridor to metres; 1: round; ILC 2.0 calibrates 1.8, docs/LOOPS.md).
+    pub along_scale: f64,
+    /// Consensus: and across them times this (two passes of one corridor lie within its width; 1:
+    /// round; ILC 2.0 calibrates 0.53).
+    pub across_scale: f64,
 }
 
 impl LoopConfig {
@@ -108,6 +117,9 @@ impl Default for LoopConfig {
                 consensus_radius: 4.0,
                 min_inlier_nodes: 2,
                 variance_scale: 0.1,
+                parallel_angle: 45.0,
+                along_scale: 1.0,
+                across_scale: 1.0,
             },
         }
     }
@@ -132,6 +144,9 @@ struct LoopKeys {
     consensus_radius: f64,
     min_inlier_nodes: usize,
     variance_scale: f64,
+    parallel_angle: f64,
+    along_scale: f64,
+    across_scale: f64,
 }
 
 impl Default for LoopKeys {
@@ -161,6 +176,9 @@ impl From<LoopKeys> for LoopConfig {
                 consensus_radius: k.consensus_radius,
                 min_inlier_nodes: k.min_inlier_nodes,
                 variance_scale: k.variance_scale,
+                parallel_angle: k.parallel_angle,
+                along_scale: k.along_scale,
+                across_scale: k.across_scale,
             },
         }
     }
@@ -185,6 +203,9 @@ impl From<LoopConfig> for LoopKeys {
             consensus_radius: q.consensus_radius,
             min_inlier_nodes: q.min_inlier_nodes,
             variance_scale: q.variance_scale,
+            parallel_angle: q.parallel_angle,
+            along_scale: q.along_scale,
+            across_scale: q.across_scale,
         }
     }
 }

@@ -101,10 +101,18 @@ impl Config {
             ("loops.gate", l.gate),
             ("loops.consensus_radius", l.consensus_radius),
             ("loops.variance_scale", l.variance_scale),
+            ("loops.along_scale", l.along_scale),
+            ("loops.across_scale", l.across_scale),
         ] {
             if !(v.is_finite() && v > 0.0) {
                 return Err(format!("{k} must be positive, got {v}"));
             }
+        }
+        if !(0.0..=90.0).contains(&l.parallel_angle) {
+            return Err(format!(
+                "loops.parallel_angle must be in [0, 90] degrees, got {}",
+                l.parallel_angle
+            ));
         }
         if !(0.0..=1.0).contains(&l.min_similarity) {
             return Err(format!(

@@ -18,8 +18,9 @@ pub(super) fn turning_loops(
     warnings: &mut Diagnostics,
 ) -> Loops {
     let turns = loops::detect_turns(tracks, &cfg.turning);
-    let scale = loops::finder(&cfg.loops).variance_scale();
-    let mut loop_edges = loops::classify(candidates, tracks, &turns, model, scale, &cfg.turning);
+    let finder = loops::finder(&cfg.loops);
+    let variance = (finder.variance_scale(), finder.shape());
+    let mut loop_edges = loops::classify(candidates, tracks, &turns, model, variance, &cfg.turning);
     if let Some(cap) = cfg.loops.pair_cap {
         loops::share_pair_information(&mut loop_edges, cap);
     }

@@ -32,7 +32,9 @@ pub const TRAJECTORY_HEADER: [&str; 9] = [
 pub const COVARIANCE_COLUMNS: [&str; 3] = ["cov_xx", "cov_xy", "cov_yy"];
 
 /// The columns of `loops.csv`: every loop, track link and chain link.
-pub const LOOPS_HEADER: [&str; 8] = [
+/// `xy_variance` is the loop's own per-axis variance; `along_variance` and `across_variance` are the
+/// graph's, along and across the first node's heading (its shape and its pair's share in them).
+pub const LOOPS_HEADER: [&str; 10] = [
     "kind",
     "user_a",
     "t_a",
@@ -40,6 +42,8 @@ pub const LOOPS_HEADER: [&str; 8] = [
     "t_b",
     "similarity",
     "xy_variance",
+    "along_variance",
+    "across_variance",
     "fitness",
 ];
 
@@ -166,6 +170,8 @@ pub(super) fn write_loops(r: &PipelineResult, path: &Path) -> Result<()> {
             tb.nodes[l.b.node].t.to_string(),
             l.similarity.to_string(),
             l.xy_variance.to_string(),
+            (l.graph_variance() * l.shape[0]).to_string(),
+            (l.graph_variance() * l.shape[1]).to_string(),
             l.fitness.map_or(String::new(), |f| f.to_string()),
         ])?;
     }
@@ -179,6 +185,8 @@ pub(super) fn write_loops(r: &PipelineResult, path: &Path) -> Result<()> {
             tb.nodes[0].t.to_string(),
             String::new(),
             var.to_string(),
+            var.to_string(),
+            var.to_string(),
             String::new(),
         ])?;
     }
@@ -191,6 +199,8 @@ pub(super) fn write_loops(r: &PipelineResult, path: &Path) -> Result<()> {
             b.user.clone(),
             b.nodes[0].t.to_string(),
             String::new(),
+            (c.sigma * c.sigma).to_string(),
+            (c.sigma * c.sigma).to_string(),
             (c.sigma * c.sigma).to_string(),
             String::new(),
         ])?;

@@ -46,7 +46,13 @@ pub struct WalkJoins<'a> {
 
 /// Loop-edge information: the position variance given, the heading nearly unknown.
 fn loop_information(xy_variance: f64, orientation_variance: f64) -> Result<Information> {
-    Information::from_variances([xy_variance, xy_variance, orientation_variance])
+    shaped_information(xy_variance, [1.0, 1.0], orientation_variance)
+}
+
+/// A loop's information: its variance times `shape` along and across the first node's heading (the
+/// frame its error is in).
+fn shaped_information(xy_variance: f64, shape: [f64; 2], orientation: f64) -> Result<Information> {
+    Information::from_variances([xy_variance * shape[0], xy_variance * shape[1], orientation])
         .map_err(|e| Error::Invalid(format!("loop edge variance {xy_variance} m^2: {e}")))
 }
 
@@ -107,7 +113,7 @@ pub fn build_graph(
                 Some(vid(l.a.track, l.a.node)),
                 vid(l.b.track, l.b.node),
                 Pose2::IDENTITY,
-                loop_information(l.graph_variance(), orient)?,
+                shaped_information(l.graph_variance(), l.shape, orient)?,
             )
             .map_err(|e| Error::Invalid(format!("loop edge: {e}")))?;
     }

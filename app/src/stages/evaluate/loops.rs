@@ -2,8 +2,8 @@
 //! truth interpolated at their times, and the distance between them is the loop's error (a loop claims
 //! zero). Per loop kind and for all loops: the share within 3, 5 and 10 m, the median, the same shares
 //! weighted by each edge's information in the graph, how many loops lie inside their own 95 % ellipse
-//! (`d^2 <= 5.991 v` for the loop's own per-axis variance `v`), and how many walks a loop within 5 m
-//! joins.
+//! (`u^2 / v_u + w^2 / v_w <= 5.991`, the truth offset `(u, w)` along and across the first node's
+//! heading, `v_u, v_w` the loop's variance with its shape), and how many walks a loop within 5 m joins.
 use super::{ground_truth_at, quantile};
 use crate::dataset::UserLog;
 use crate::stages::loops::{LoopEdge, LoopKind};
@@ -67,41 +67,46 @@ pub fn loop_precision(
     if with_truth == 0 {
         return None;
     }
-    let scored: Vec<(&LoopEdge, f64)> = loops
+    // Each scored loop with its truth distance, and whether the truth lies in its own 95 % ellipse,
+    // the shape in its first node's frame.
+    let scored: Vec<(&LoopEdge, f64, bool)> = loops
         .iter()
         .zip(truth_ends(loops, tracks, logs))
         .filter_map(|(l, ends)| {
             let (a, b) = ends?;
-            Some((l, (a[0] - b[0]).hypot(a[1] - b[1])))
+            let (dx, dy) = (b[0] - a[0], b[1] - a[1]);
+            let (s, c) = tracks[l.a.track].nodes[l.a.node].pose.theta.sin_cos();
+            let (along, across) = (c * dx + s * dy, -s * dx + c * dy);
+            let [ka, kc] = l.shape.map(|k| k * l.xy_variance);
+            let inside = along * along / ka + across * across / kc <= CHI2_2_95;
+            Some((l, dx.hypot(dy), inside))
         })
         .collect();
     let of = |kind: &str, pick: &dyn Fn(&LoopEdge) -> bool| {
         let n = loops.iter().filter(|l| pick(l)).count();
-        let mine: Vec<&(&LoopEdge, f64)> = scored.iter().filter(|(l, _)| pick(l)).collect();
+        let mine: Vec<&(&LoopEdge, f64, bool)> = scored.iter().filter(|(l, ..)| pick(l)).collect();
         // A share of nothing does not exist; sums start at +0 (an empty f64 sum is -0).
         let of_scored = |v: f64| (!mine.is_empty()).then_some(v);
         let share = |m: f64| {
-            of_scored(mine.iter().filter(|(_, d)| *d <= m).count() as f64 / mine.len() as f64)
+            of_scored(mine.iter().filter(|(_, d, _)| *d <= m).count() as f64 / mine.len() as f64)
         };
         let info = |l: &LoopEdge| 1.0 / l.graph_variance();
-        let total_info = mine.iter().fold(0.0, |s, (l, _)| s + info(l));
+        let total_info = mine.iter().fold(0.0, |s, (l, ..)| s + info(l));
         let weighted = |m: f64| {
-            let within = (mine.iter().filter(|(_, d)| *d <= m)).fold(0.0, |s, (l, _)| s + info(l));
+            let within =
+                (mine.iter().filter(|(_, d, _)| *d <= m)).fold(0.0, |s, (l, ..)| s + info(l));
             of_scored(within / total_info.max(f64::MIN_POSITIVE))
         };
-        let mut d: Vec<f64> = mine.iter().map(|(_, d)| *d).collect();
+        let mut d: Vec<f64> = mine.iter().map(|(_, d, _)| *d).collect();
         d.sort_by(f64::total_cmp);
         let mut joined: Vec<usize> = mine
             .iter()
-            .filter(|(_, d)| *d <= 5.0)
-            .flat_map(|(l, _)| [l.a.track, l.b.track])
+            .filter(|(_, d, _)| *d <= 5.0)
+            .flat_map(|(l, ..)| [l.a.track, l.b.track])
             .collect();
         joined.sort_unstable();
         joined.dedup();
-        let inside = mine
-            .iter()
-            .filter(|(l, d)| d * d <= CHI2_2_95 * l.xy_variance)
-            .count();
+        let inside = mine.iter().filter(|(.., inside)| *inside).count();
         LoopPrecision {
             kind: kind.into(),
             loops: n,
@@ -191,6 +196,7 @@ mod tests {
             kind: LoopKind::Fingerprint,
             similarity: 0.9,
             xy_variance: v,
+            shape: [1.0, 1.0],
             share: 1.0,
             fitness: None,
         };
@@ -211,6 +217,17 @@ mod tests {
         // By information: 1/4 of (1 + 1/4 + 1).
         assert!(near(p.weighted_within_5m, 0.25 / 2.25));
         assert_eq!(p.walks_joined_5m, 1.0);
+        // Shaped along the walks (heading 0, along x): the 4 m offset across them (y) is outside an
+        // ellipse long in x (16 / 0.5 > 5.991 at v = 4 x 0.125) and inside one long in y.
+        let shaped = |shape: [f64; 2]| {
+            let l = LoopEdge {
+                shape,
+                ..edge((0, 0), (1, 0), 4.0)
+            };
+            loop_precision(&[l], &tracks, &refs).unwrap()[0].inside_own_95
+        };
+        assert_eq!(shaped([4.0, 0.125]), Some(0.0));
+        assert_eq!(shaped([0.125, 4.0]), Some(1.0));
         // With none scored, no figure exists (and none is -0).
         let none = &loop_precision(&[], &tracks, &refs).unwrap()[0];
         assert_eq!(

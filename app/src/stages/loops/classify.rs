@@ -1,6 +1,6 @@
 //! Loop candidates to loop edges: a turning loop where both poses sit at turns whose segments match by
 //! ICP, else a fingerprint loop with the variance model's xy variance.
-use super::{LoopCandidate, LoopEdge, LoopKind, NodeRef};
+use super::{LoopCandidate, LoopEdge, LoopKind, LoopShape, NodeRef};
 use crate::config::TurningConfig;
 use crate::stages::model::VarianceModel;
 use crate::stages::motion::Track;
@@ -22,7 +22,8 @@ pub fn detect_turns(tracks: &[Track], cfg: &TurningConfig) -> Vec<Vec<Turn>> {
 }
 
 /// Turns candidates into loop edges: turning loops where both poses sit at turns whose segments match.
-/// A fingerprint loop's position variance is `variance_scale` times the model's.
+/// A fingerprint loop's position variance is `variance_scale` times the model's, shaped by `shape` on
+/// the two nodes' headings.
 /// Each pair of turns is matched once (segments centred on the detected turns), however many candidates
 /// fall near it.
 pub fn classify(
@@ -30,7 +31,7 @@ pub fn classify(
     tracks: &[Track],
     turns: &[Vec<Turn>],
     model: &VarianceModel,
-    variance_scale: f64,
+    (variance_scale, shape): (f64, LoopShape),
     cfg: &TurningConfig,
 ) -> Vec<LoopEdge> {
     let poses: Vec<Vec<Pose2>> = tracks
@@ -86,6 +87,10 @@ pub fn classify(
                 kind: LoopKind::Fingerprint,
                 similarity: c.similarity,
                 xy_variance: model.variance(c.similarity) * variance_scale,
+                shape: shape.factors(
+                    poses[c.a.track][c.a.node].theta,
+                    poses[c.b.track][c.b.node].theta,
+                ),
                 share: 1.0,
                 fitness: None,
             };
@@ -98,6 +103,7 @@ pub fn classify(
                         // paper's 5.0 is below every fingerprint variance of its model.
                         edge.kind = LoopKind::Turning;
                         edge.xy_variance = edge.xy_variance.min(cfg.xy_variance);
+                        edge.shape = [1.0, 1.0];
                     }
                 }
             }
@@ -138,6 +144,7 @@ mod tests {
             kind: LoopKind::Fingerprint,
             similarity: 0.9,
             xy_variance: 2.0,
+            shape: [1.0, 1.0],
             share: 1.0,
             fitness: None,
         };
@@ -170,7 +177,7 @@ mod tests {
             &[t],
             &[vec![]],
             &model,
-            1.0,
+            (1.0, LoopShape::ROUND),
             &TurningConfig::default(),
         );
         assert_eq!(e[0].kind, LoopKind::Fingerprint);
@@ -206,7 +213,7 @@ mod tests {
                 .map(|k| (0.75 + 0.002 * k as f64, distance))
                 .collect();
             let model = VarianceModel::train(&samples, &ModelConfig::default()).unwrap();
-            let e = classify(&[c], &tracks, &turns, &model, 1.0, &cfg);
+            let e = classify(&[c], &tracks, &turns, &model, (1.0, LoopShape::ROUND), &cfg);
             assert_eq!(e[0].kind, LoopKind::Turning, "{turns:?}");
             // The paper's 5.0 for a loop the model gives 9.0; the model's own 1.0 when it is smaller.
             assert_eq!(e[0].xy_variance, expected);

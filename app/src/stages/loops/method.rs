@@ -2,7 +2,7 @@
 //! within the odometric and heading gates) and the consensus for walks anchored apart
 //! ([`ConsensusLoops`]). Each owns how it prepares the fingerprints, how it finds candidates and how
 //! much it trusts them; `loops.method` (or the start protocol) picks one, and only its keys count.
-use super::LoopCandidate;
+use super::{LoopCandidate, LoopShape};
 use crate::config::{ConsensusLoops, LoopConfig, LoopMethod, PaperLoops};
 use crate::stages::fingerprints::Fingerprint;
 use crate::stages::motion::Track;
@@ -27,6 +27,11 @@ pub trait LoopFinder: Sync {
 
     /// The factor on var(d|s) that gives a candidate's position variance.
     fn variance_scale(&self) -> f64;
+
+    /// How a fingerprint loop's variance follows the passes' geometry.
+    fn shape(&self) -> LoopShape {
+        LoopShape::ROUND
+    }
 }
 
 impl LoopFinder for PaperLoops {
@@ -72,6 +77,14 @@ impl LoopFinder for ConsensusLoops {
 
     fn variance_scale(&self) -> f64 {
         self.variance_scale
+    }
+
+    fn shape(&self) -> LoopShape {
+        LoopShape {
+            parallel_cos: self.parallel_angle.to_radians().cos(),
+            along: self.along_scale,
+            across: self.across_scale,
+        }
     }
 }
 

@@ -65,11 +65,47 @@ pub struct LoopEdge {
     pub similarity: f64,
     /// Its own position variance, per axis, m^2: what it says of its error.
     pub xy_variance: f64,
+    /// The factors on that variance along and across node `a`'s heading, the frame the loop's error
+    /// is in (`[1, 1]`: round; see [`LoopShape`]).
+    pub shape: [f64; 2],
     /// The factor (1 or more) the graph multiplies that variance by, when the loops of one pair of walks
     /// share their information (`loops.pair_cap`): their errors are one error, not many.
     pub share: f64,
     /// ICP fitness, when the pair was matched as a turn.
     pub fitness: Option<f64>,
+}
+
+/// How a fingerprint loop's variance follows the two passes' geometry. Between passes that run side
+/// by side, WiFi places the match along them to metres, while the passes themselves lie within a
+/// corridor's width of each other: the error is long along the passes and short across them
+/// (docs/LOOPS.md, "The loops' shape"). Crossing passes keep a round variance.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct LoopShape {
+    /// `|cos|` of the heading difference at or above which two passes run side by side.
+    pub parallel_cos: f64,
+    /// The variance factor along the passes.
+    pub along: f64,
+    /// The variance factor across them.
+    pub across: f64,
+}
+
+impl LoopShape {
+    /// No shape: every loop round.
+    pub const ROUND: LoopShape = LoopShape {
+        parallel_cos: 2.0,
+        along: 1.0,
+        across: 1.0,
+    };
+
+    /// The factors along and across `heading_a` for a loop between passes at `heading_a` and
+    /// `heading_b`, rad.
+    pub fn factors(&self, heading_a: f64, heading_b: f64) -> [f64; 2] {
+        if (heading_b - heading_a).cos().abs() >= self.parallel_cos {
+            [self.along, self.across]
+        } else {
+            [1.0, 1.0]
+        }
+    }
 }
 
 impl LoopEdge {
@@ -133,5 +169,24 @@ pub(crate) mod test_support {
 
     pub(crate) fn fp(ids: &[u32]) -> Fingerprint {
         Fingerprint::new(ids.to_vec(), ids.iter().map(|_| -60.0).collect())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::LoopShape;
+
+    #[test]
+    fn only_passes_side_by_side_are_shaped() {
+        let s = LoopShape {
+            parallel_cos: 45f64.to_radians().cos(),
+            along: 1.8,
+            across: 0.5,
+        };
+        // The same way, the opposite way (within 45 degrees of either), and crossing.
+        assert_eq!(s.factors(0.3, 0.5), [1.8, 0.5]);
+        assert_eq!(s.factors(0.1, 0.1 + std::f64::consts::PI - 0.5), [1.8, 0.5]);
+        assert_eq!(s.factors(0.0, 1.2), [1.0, 1.0]);
+        assert_eq!(LoopShape::ROUND.factors(0.0, 0.0), [1.0, 1.0]);
     }
 }
