@@ -26,7 +26,8 @@ for f in floors:
         user = p.split("/")[-1][:-4]
         for r in csv.DictReader(open(p)):
             if r["truth_x"]:
-                nodes[(user, r["t"])] = [float(r[k]) for k in ("theta", "truth_x", "truth_y")]
+                # The dead-reckoning heading: the one the shape and its ellipse test use.
+                nodes[(user, r["t"])] = [float(r[k]) for k in ("odometry_theta", "truth_x", "truth_y")]
     rows[f] = []
     for l in csv.DictReader(open(f"{out}/{f}/loops.csv")):
         a, b = nodes.get((l["user_a"], l["t_a"])), nodes.get((l["user_b"], l["t_b"]))

@@ -99,6 +99,15 @@ fn the_matching_and_the_distance_residual_each_help_and_together_more() {
             )
         };
         let (free, _) = run_with(None);
+        let mut plan = options(Some("auto"));
+        plan.config.floor_plan.method = PlanMethod::Both;
+        let d = run(&ds, &plan).unwrap().floor_plan.unwrap().report.distance;
+        let d = d.expect("the residual's rounds are reported");
+        assert!(
+            d.rounds >= 1 && d.outside.len() == d.rounds + 1,
+            "{floor}: {d:?}"
+        );
+        assert!(d.outside.last() < d.outside.first(), "{floor}: {d:?}");
         let (matched, matched_in) = run_with(Some(PlanMethod::Match));
         let (distance, distance_in) = run_with(Some(PlanMethod::Distance));
         let (both, both_in) = run_with(Some(PlanMethod::Both));

@@ -67,8 +67,8 @@ pub struct FloorPlanConfig {
     pub rounds: usize,
     /// Plan: standard deviation of the distance residual, m (at least 0.001).
     pub distance_sigma: f64,
-    /// Plan: most relinearisations of the distance residual (it stops earlier once no node is
-    /// outside, or the same nodes are).
+    /// Plan: most solves with the distance residual (it stops earlier once no node has a term, or
+    /// the terms are the last solve's).
     pub distance_rounds: usize,
     /// Plan: the map matching's random seed (results are reproducible for one seed).
     pub seed: u64,
@@ -136,7 +136,7 @@ impl FloorPlanConfig {
                 out.push(format!("floor_plan.{key} must be {what}, got {v}"));
             }
         }
-        if self.distance_sigma < 1e-3 {
+        if self.distance_sigma > 0.0 && self.distance_sigma < 1e-3 {
             // Below a millimetre the wall prior's stiff direction swamps its free ones in f64.
             out.push(format!(
                 "floor_plan.distance_sigma must be at least 0.001 m, got {}",

@@ -82,10 +82,10 @@ pub struct ConsensusLoops {
     /// opposite ones) is shaped by `along_scale` and `across_scale`, degrees (docs/LOOPS.md).
     pub parallel_angle: f64,
     /// Consensus: a loop between parallel passes has its variance along them times this (WiFi
-    /// places a match along a corridor to metres; 1: round; ILC 2.0 calibrates 1.8, docs/LOOPS.md).
+    /// places a match along a corridor to metres; 1: round; ILC 2.0's folds give 1.76-1.91, docs/LOOPS.md).
     pub along_scale: f64,
     /// Consensus: and across them times this (two passes of one corridor lie within its width; 1:
-    /// round; ILC 2.0 calibrates 0.53).
+    /// round; ILC 2.0's folds give 0.51-0.58).
     pub across_scale: f64,
 }
 

@@ -241,7 +241,8 @@ fn distance_rounds(
             }
         }
         let same = next.len() == held.len()
-            && (next.iter().zip(&held)).all(|((a, x), (b, y))| a == b && x.target == y.target);
+            && (next.iter().zip(&held))
+                .all(|((a, x), (b, y))| a == b && x.target == y.target && x.normal == y.normal);
         if next.is_empty() || same {
             break;
         }

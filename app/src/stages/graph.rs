@@ -235,7 +235,8 @@ impl HeadingHold {
 /// its constraints to them: as a rigid body held at points `p_k` with variances `v_k`, its rotation's
 /// information is `sum |p_k - p_mean|^2 / v_k` (weighted mean). When all of them sit in one place, such
 /// as a common start and nothing else, the zero-transform loops there can turn the whole track at no
-/// cost elsewhere.
+/// cost elsewhere. Loops count as round here (their shape, `loops.along_scale`, keeps the area of
+/// their ellipse within a few percent at its calibration).
 pub fn heading_holds(
     tracks: &[Track],
     loops: &[LoopEdge],

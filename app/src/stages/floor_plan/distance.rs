@@ -6,7 +6,8 @@
 //!
 //! linearised at the node's position as a prior. With `q` the centre of the nearest walkable cell and
 //! `n = (p - q) / |p - q|`, the Gauss–Newton model of `r` is `n . (p' - q) / sigma`: a prior at `q`
-//! with information `n n^T / sigma^2`, stiff across the wall and free along it. Solving with these
+//! with information `n n^T / sigma^2` (in the world frame; the prior's own frame turns it), stiff
+//! across the wall and free along it. Solving with these
 //! priors, relinearising and solving again is Gauss–Newton on `r` with the rest of the graph solved
 //! at each step. Inside, `r` is zero (the hinge); the pipeline keeps a term on a node that a solve
 //! has put at its wall line until a solve moves it further in (an active set, [`WallPrior::holds`]).
