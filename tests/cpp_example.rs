@@ -1,11 +1,14 @@
 //! The C++ header is usable without Rust: compile the example against Debian's Ceres, run it on a
-//! generated graph, and check it reaches the same optimum as rfslam's Ceres backend.
+//! generated graph, and check it reaches the same optimum as rfslam's Ceres backend; and the
+//! walkable-area residual (`walkable_area.h`) pulls a drifting walk back into its corridor.
 #![cfg(feature = "ceres")]
 mod common;
 
 use rfslam_graph::optimizers::{self, InitialGuess, Minimizer, SolverOptions};
 use rfslam_graph::synth::GridWorld;
+use std::path::{Path, PathBuf};
 use std::process::Command;
+use std::sync::OnceLock;
 
 fn compile(name: &str, dir: &std::path::Path) -> std::path::PathBuf {
     common::compile_cpp_example(name, dir)
@@ -68,11 +71,17 @@ fn scalar_block_baseline_reaches_the_same_optimum() {
     );
 }
 
+/// The g2o example, compiled once for the tests that run it.
+fn example() -> &'static Path {
+    static EXE: OnceLock<PathBuf> = OnceLock::new();
+    EXE.get_or_init(|| compile("pose_graph_example", &common::scratch("cpp_example")))
+}
+
 #[test]
 fn cpp_example_compiles_runs_and_matches_the_bridge() {
-    let dir = common::scratch("cpp_example");
-    let exe = compile("pose_graph_example", &dir);
-    let (stdout, ours) = run_on_grid(&exe, &dir, 11, 0.6);
+    let exe = example();
+    let dir = exe.parent().unwrap();
+    let (stdout, ours) = run_on_grid(exe, dir, 11, 0.6);
     let value = |key: &str| value(&stdout, key);
     assert!(
         (value("initial_chi2 ") - ours.summary.initial_chi2).abs()
@@ -82,4 +91,74 @@ fn cpp_example_compiles_runs_and_matches_the_bridge() {
         (value("final_chi2 ") - ours.summary.final_chi2).abs() <= 1e-9 * ours.summary.final_chi2
     );
     assert_eq!(value("iterations ") as usize, ours.summary.iterations);
+}
+
+/// A corridor 20 m by 2 m as rfslam writes a walkable-area distance field (0.25 m cells, 1 m around).
+fn corridor_field() -> String {
+    let (ox, oy, c, nx, ny) = (-1.0, -1.0, 0.25, 88, 16);
+    let mut out = format!("# a corridor\nrfslam-walkable-distance 1\n{ox} {oy} {c} {nx} {ny}\n");
+    for j in 0..ny {
+        let y = oy + (j as f64 + 0.5) * c;
+        let row: Vec<String> = (0..nx)
+            .map(|i| {
+                let x = ox + (i as f64 + 0.5) * c;
+                let inside = (0.0..=20.0).contains(&x) && (0.0..=2.0).contains(&y);
+                let (qx, qy) = (x.clamp(0.125, 19.875), y.clamp(0.125, 1.875));
+                let d = if inside { 0.0 } else { (x - qx).hypot(y - qy) };
+                format!("{d:.2}")
+            })
+            .collect();
+        out.push_str(&row.join(" "));
+        out.push('\n');
+    }
+    out
+}
+
+#[test]
+fn the_walkable_area_residual_pulls_a_drifting_walk_into_its_corridor() {
+    let exe = example();
+    let dir = common::scratch("cpp_walkable");
+    let field = dir.join("walkable_distance.txt");
+    std::fs::write(&field, corridor_field()).unwrap();
+    // A walk along the corridor whose odometry drifts 0.15 m up per metre; its edges agree with the
+    // drift, so only the residual can bring it back.
+    let step = 0.99f64.hypot(0.15);
+    let heading = 0.15f64.atan2(0.99);
+    let mut g2o = String::new();
+    for k in 0..20 {
+        let (x, y) = (0.99 * k as f64, 1.0 + 0.15 * k as f64);
+        g2o += &format!("VERTEX_SE2 {k} {x} {y} {heading}\n");
+    }
+    for k in 0..19 {
+        g2o += &format!("EDGE_SE2 {k} {} {step} 0 0 10 0 0 10 0 100\n", k + 1);
+    }
+    let graph = dir.join("drift.g2o");
+    std::fs::write(&graph, g2o).unwrap();
+    let run = Command::new(exe)
+        .arg(&graph)
+        .arg(&field)
+        .arg("0.05")
+        .output()
+        .unwrap();
+    let stdout = String::from_utf8_lossy(&run.stdout).into_owned();
+    assert!(
+        run.status.success(),
+        "{stdout}{}",
+        String::from_utf8_lossy(&run.stderr)
+    );
+    // Measured: 7 of 20 vertices inside before, 18 after (the first is held, heading and all).
+    assert_eq!(value(&stdout, "inside_before "), 0.35, "{stdout}");
+    assert!(value(&stdout, "inside_after ") >= 0.9, "{stdout}");
+    // A field with a short row is an error naming the file and line.
+    let mut lines: Vec<String> = corridor_field().lines().map(String::from).collect();
+    let short = lines[3].rsplit_once(' ').unwrap().0.to_string();
+    lines[3] = short;
+    std::fs::write(&field, lines.join("\n")).unwrap();
+    let run = Command::new(exe).arg(&graph).arg(&field).output().unwrap();
+    let stderr = String::from_utf8_lossy(&run.stderr);
+    assert!(!run.status.success(), "{stderr}");
+    assert!(
+        stderr.contains("walkable_distance.txt:4: row 0 needs 88 distances"),
+        "{stderr}"
+    );
 }

@@ -181,12 +181,22 @@ fn a_plan_in_metres_is_used_and_reported_and_reads_back() {
     let dir = std::env::temp_dir().join(format!("rfslam_metre_plan_{}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();
     let path = dir.join("plan.json");
-    // One open floor, larger than any walk: everything walkable.
+    // One open floor, 50 m larger than the walks each way: everything walkable.
+    let truth = ds.users.iter().flat_map(|u| u.ground_truth.iter());
+    let (lo, hi) = truth.fold(([f64::MAX; 2], [f64::MIN; 2]), |(lo, hi), g| {
+        (
+            [lo[0].min(g.x), lo[1].min(g.y)],
+            [hi[0].max(g.x), hi[1].max(g.y)],
+        )
+    });
+    let ([x0, y0], [x1, y1]) = ([lo[0] - 50.0, lo[1] - 50.0], [hi[0] + 50.0, hi[1] + 50.0]);
     std::fs::write(
         &path,
-        r#"{"type": "FeatureCollection", "units": "m", "features": [{"type": "Feature",
-          "properties": {"type": "floor"}, "geometry": {"type": "Polygon",
-          "coordinates": [[[-1500, -1500], [1500, -1500], [1500, 1500], [-1500, 1500]]]}}]}"#,
+        format!(
+            r#"{{"type": "FeatureCollection", "units": "m", "features": [{{"type": "Feature",
+              "properties": {{"type": "floor"}}, "geometry": {{"type": "Polygon",
+              "coordinates": [[[{x0}, {y0}], [{x1}, {y0}], [{x1}, {y1}], [{x0}, {y1}]]]}}}}]}}"#
+        ),
     )
     .unwrap();
     let mut opts = options(Some(path.to_str().unwrap()));
@@ -201,6 +211,29 @@ fn a_plan_in_metres_is_used_and_reported_and_reads_back() {
         again.estimate.poses, r.estimate.poses,
         "seeded: the same twice"
     );
+    // The run folder holds the area as a distance field for Ceres users: the open floor is all 0.
+    let out = dir.join("out");
+    rfslam::run_folder::write_run(&r, &ds, &out, &Default::default()).unwrap();
+    let field = std::fs::read_to_string(out.join("walkable_distance.txt")).unwrap();
+    let mut lines = field.lines().filter(|l| !l.starts_with('#'));
+    assert_eq!(lines.next(), Some("rfslam-walkable-distance 1"));
+    let grid: Vec<f64> = (lines.next().unwrap().split(' ').map(|v| v.parse().unwrap())).collect();
+    let rows: Vec<&str> = lines.collect();
+    assert_eq!((grid.len(), rows.len()), (5, grid[4] as usize));
+    let d: Vec<f64> = rows
+        .iter()
+        .flat_map(|r| r.split(' '))
+        .map(|v| v.parse().unwrap())
+        .collect();
+    assert_eq!(d.len() as f64, grid[3] * grid[4]);
+    // 0 inside, and at most the raster's 1 m margin (the tolerance and a cell) outside.
+    let inside = d.iter().filter(|v| **v == 0.0).count();
+    assert!(
+        inside as f64 >= 0.95 * d.len() as f64,
+        "{inside} of {} cells at 0",
+        d.len()
+    );
+    assert!(d.iter().all(|v| *v <= 1.5), "the margin is about 1 m");
     let report = rfslam::run_folder::RunReport::of(&r, &ds);
     let text = serde_json::to_string(&report).unwrap();
     let back: rfslam::run_folder::RunReport = serde_json::from_str(&text).unwrap();

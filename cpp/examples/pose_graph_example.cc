@@ -2,10 +2,13 @@
 //
 //   c++ -std=c++17 -O2 -I cpp -I /usr/include/eigen3 cpp/examples/pose_graph_example.cc \
 //       -lceres -lglog -o pose_graph_example
-//   ./pose_graph_example graph.g2o
+//   ./pose_graph_example graph.g2o [walkable_distance.txt [SIGMA]]
 //
 // Reads VERTEX_SE2 / EDGE_SE2 lines, holds the first vertex fixed, solves with Levenberg–Marquardt on
-// SuiteSparse and prints the g2o chi2 before and after.
+// SuiteSparse and prints the g2o chi2 before and after. With a floor plan's distance field (rfslam
+// writes walkable_distance.txt with --floor-plan), every vertex also gets the walkable-area residual
+// (walkable_area.h, SIGMA metres, 0.1 by default), and the share of vertices inside is printed before
+// and after.
 #include <fstream>
 #include <iostream>
 #include <map>
@@ -13,10 +16,11 @@
 #include <string>
 
 #include "rfslam/pose_graph_2d.h"
+#include "rfslam/walkable_area.h"
 
 int main(int argc, char** argv) {
-  if (argc != 2) {
-    std::cerr << "usage: " << argv[0] << " GRAPH.g2o\n";
+  if (argc < 2 || argc > 4) {
+    std::cerr << "usage: " << argv[0] << " GRAPH.g2o [WALKABLE_DISTANCE.txt [SIGMA]]\n";
     return 2;
   }
   std::ifstream in(argv[1]);
@@ -81,6 +85,23 @@ int main(int argc, char** argv) {
     return 1;
   }
   problem.SetParameterBlockConstant(poses.begin()->second.data());
+  std::unique_ptr<rfslam::WalkableArea> area;
+  auto inside = [&]() {
+    int n = 0;
+    for (const auto& p : poses) n += area->field().At(p.second[0], p.second[1]) <= 0.0;
+    return static_cast<double>(n) / poses.size();
+  };
+  if (argc >= 3) {
+    try {
+      area = std::make_unique<rfslam::WalkableArea>(rfslam::ReadWalkableDistanceField(argv[2]));
+      const double sigma = argc == 4 ? std::stod(argv[3]) : 0.1;
+      for (auto& p : poses) rfslam::AddWalkableAreaResidual(&problem, *area, p.second.data(), sigma);
+    } catch (const std::exception& ex) {
+      std::cerr << ex.what() << "\n";
+      return 1;
+    }
+    std::cout << "inside_before " << inside() << "\n";
+  }
 
   ceres::Solver::Options options;
   options.linear_solver_type = ceres::SPARSE_NORMAL_CHOLESKY;
@@ -92,5 +113,6 @@ int main(int argc, char** argv) {
   std::cout << "initial_chi2 " << 2.0 * summary.initial_cost << "\n";
   std::cout << "final_chi2 " << 2.0 * summary.final_cost << "\n";
   std::cout << "iterations " << summary.num_successful_steps + summary.num_unsuccessful_steps << "\n";
+  if (area) std::cout << "inside_after " << inside() << "\n";
   return summary.IsSolutionUsable() ? 0 : 1;
 }

@@ -77,6 +77,9 @@ pub fn write_run_into(
     r.radio.model.save(&dir.join("model.json"))?;
     report::write_report(r, ds, &dir.join("report.json"))?;
     write(&dir.join("summary.txt"), &r.full_report(&ds.name, None))?;
+    if let Some(field) = (r.floor_plan.as_ref()).and_then(|p| p.area.distance_field()) {
+        write(&dir.join("walkable_distance.txt"), &field)?;
+    }
     plots::write_plots(r, ds, dir)
 }
 

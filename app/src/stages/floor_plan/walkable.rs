@@ -8,6 +8,9 @@ pub use crate::dataset::plan_areas::{PlanAreas, Polygon};
 /// asked for gets larger cells.
 const MAX_CELLS: usize = 16_000_000;
 
+/// The most cells a distance field is written for: a 500 m square floor at 0.25 m.
+pub const MAX_FIELD_CELLS: usize = 4_000_000;
+
 /// The walkable area on a grid of square cells.
 #[derive(Clone, Debug)]
 pub struct WalkableArea {
@@ -227,6 +230,42 @@ impl WalkableArea {
             let f = k as f64 / n as f64;
             self.is_near([a[0] + f * (b[0] - a[0]), a[1] + f * (b[1] - a[1])])
         })
+    }
+
+    /// The area as a distance field for Ceres users (`cpp/rfslam/walkable_area.h`): the format line,
+    /// `origin_x origin_y cell nx ny`, then per row of cells (increasing y) each cell centre's distance
+    /// to the nearest walkable cell's centre, 0 inside, to the centimetre. `None` for a raster over
+    /// `MAX_FIELD_CELLS`, whose text would pass 20 MB.
+    pub fn distance_field(&self) -> Option<String> {
+        use std::fmt::Write;
+        if self.nx * self.ny > MAX_FIELD_CELLS {
+            return None;
+        }
+        let mut out = String::from(
+            "# rfslam walkable-area distance field (docs/FLOOR_PLAN.md): per cell centre, the distance (m) to the\n\
+             # nearest walkable cell's centre, 0 inside; rows of cells at increasing y\n\
+             rfslam-walkable-distance 1\n",
+        );
+        let [ox, oy] = self.origin;
+        let _ = writeln!(out, "{ox} {oy} {} {} {}", self.cell, self.nx, self.ny);
+        for j in 0..self.ny {
+            for i in 0..self.nx {
+                let k = j * self.nx + i;
+                let d = match (self.inside[k], self.nearest_of(k)) {
+                    (true, _) | (false, None) => 0.0,
+                    (false, Some([x, y])) => {
+                        let c = [
+                            ox + (i as f64 + 0.5) * self.cell,
+                            oy + (j as f64 + 0.5) * self.cell,
+                        ];
+                        (x - c[0]).hypot(y - c[1])
+                    }
+                };
+                let sep = if i + 1 == self.nx { "\n" } else { " " };
+                let _ = write!(out, "{d:.2}{sep}");
+            }
+        }
+        Some(out)
     }
 
     /// The walkable area's share of the floor outline.
