@@ -139,15 +139,17 @@ pub(crate) struct Completion {
     pub(crate) gnc_weights: Option<Vec<f64>>,
 }
 
-/// Checks a backend's solution and completes its summary by one definition, whatever the backend
-/// minimised internally: chi2, timings, weights, groups, gauge and warnings.
+/// Ends a solve begun at `started`: puts `g` back at its `given` poses, checks the backend's solution
+/// and completes its summary by one definition, whatever the backend minimised internally: chi2,
+/// timings, weights, groups, gauge and warnings.
 pub(crate) fn complete<P: Residual>(
-    sol: &mut Solution<P>,
-    g: &PoseGraph<P>,
+    mut sol: Solution<P>,
+    (g, given, started): (&mut PoseGraph<P>, &[P], Instant),
     backend: &dyn Backend,
     options: &SolverOptions,
     c: Completion,
-) -> Result<()> {
+) -> Result<Solution<P>> {
+    g.set_poses(given);
     let Completion {
         found:
             Found {
@@ -185,7 +187,8 @@ pub(crate) fn complete<P: Residual>(
             sol.summary.message.trim_end_matches('.')
         ));
     }
-    Ok(())
+    sol.summary.timings.total_seconds = started.elapsed().as_secs_f64();
+    Ok(sol)
 }
 
 /// Solves a graph with any backend: validates the options, fixes the gauge (the first vertex of every
@@ -256,18 +259,10 @@ pub fn solve(
             }
         }
     }
-    g.set_poses(&given);
-    complete(
-        &mut sol,
-        &g,
-        backend,
-        options,
-        Completion {
-            found,
-            init,
-            gnc_weights,
-        },
-    )?;
-    sol.summary.timings.total_seconds = start.elapsed().as_secs_f64();
-    Ok(sol)
+    let completion = Completion {
+        found,
+        init,
+        gnc_weights,
+    };
+    complete(sol, (&mut g, &given, start), backend, options, completion)
 }

@@ -41,21 +41,13 @@ pub fn solve3(
     })?;
     let (poses, init) = init;
     g.set_poses(&poses);
-    let mut sol = backend.solve3_analysed(&g, options, analysis)?;
-    g.set_poses(&given);
-    complete(
-        &mut sol,
-        &g,
-        backend,
-        options,
-        Completion {
-            found,
-            init,
-            gnc_weights: None,
-        },
-    )?;
-    sol.summary.timings.total_seconds = start.elapsed().as_secs_f64();
-    Ok(sol)
+    let sol = backend.solve3_analysed(&g, options, analysis)?;
+    let completion = Completion {
+        found,
+        init,
+        gnc_weights: None,
+    };
+    complete(sol, (&mut g, &given, start), backend, options, completion)
 }
 
 /// The start and what was done: the graph's own poses, or chordal initialisation (`auto` takes it
