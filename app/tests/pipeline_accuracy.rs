@@ -120,7 +120,7 @@ fn the_paper_experiment_holds_over_five_simulated_buildings() {
         "error reductions, seeds 1-5: Tango-like {:?}, step counter {:?}",
         reductions[0], reductions[1]
     );
-    // Measured: Tango-like 84.6, 86.8, 85.8, 83.7, 86.0 % (mean 85.4); step counter 72.8, 55.4, 68.1,
+    // Measured: Tango-like 84.8, 86.8, 85.8, 83.7, 86.0 % (mean 85.4); step counter 72.9, 55.4, 68.2,
     // 76.1, 81.7 % (mean 70.8). Paper: 90.4 and 66.3 %.
     assert!(
         reductions[0].iter().all(|&r| r > 0.82),
@@ -294,8 +294,9 @@ fn odometry_scales_estimated_with_the_poses_match_the_simulated_ones() {
 #[test]
 fn tango_frames_facing_different_ways_are_turned_into_one_by_wifi() {
     // The demo's building (seed 1) with three users' Tango-like frames turned, as VIO sessions start in
-    // their own yaw. The paper's graph cannot gate loops across such frames (measured: 34 m mean error
-    // against 1.05 m); `[frames]` turns them back from WiFi alone.
+    // their own yaw. The paper's graph cannot gate loops across such frames, and the track links hold
+    // the frames as turned (measured: 88 m mean error against 1.04 m, the trust check not confirming
+    // the loops, and the run pointing to `[frames]`); `[frames]` turns them back from WiFi alone.
     let ds = simulate(&SimConfig::default());
     let turns = [0.0, 1.2, -2.0, 3.0];
     let mut turned = ds.clone();
@@ -342,7 +343,7 @@ fn tango_frames_facing_different_ways_are_turned_into_one_by_wifi() {
         let e = rfslam_graph::variables::wrap_angle(y1 - (y0 - turn));
         assert!(e.abs() < 0.01, "user {k}: turned back by {y1}, {e} off");
     }
-    // Measured: 1.05 m either way; the raw odometry with its frames aligned, 6.06 m (6.81 as simulated).
+    // Measured: 1.04 m either way; the raw odometry with its frames aligned, 6.06 m (6.81 as simulated).
     assert!((mean(&fixed) - mean(&as_given)).abs() < 0.02);
     assert!(mean(&fixed) < 1.2, "{}", mean(&fixed));
     let acc = fixed.evaluation.accuracy.as_ref().unwrap();

@@ -175,16 +175,16 @@ mod tests {
             assert!(out.join(f).is_file(), "{f} missing");
         }
         assert_eq!(runs.len(), 2);
-        // Measured 84.6 % and 72.8 % (docs/SIMULATOR.md); the paper reports 90.4 % and 66.3 %.
+        // Measured 84.8 % and 72.9 % (docs/SIMULATOR.md); the paper reports 90.4 % and 66.3 %.
         assert!(runs[0].reduction() > 80.0, "{}", runs[0].reduction());
         assert!(runs[1].reduction() > 68.0, "{}", runs[1].reduction());
-        // The scale diagnostic: measured 0.68 m with the map scaled by 0.983 (Tango-like, seed 1), below
-        // the rigidly aligned 1.05 m.
+        // The scale diagnostic: measured 0.67 m with the map scaled by 0.983 (Tango-like, seed 1), below
+        // the rigidly aligned 1.04 m.
         let scaled = runs[0].scaled.as_ref().unwrap();
         assert!(scaled.errors.mean < runs[0].estimate.mean, "{scaled:?}");
         assert!((scaled.scale - 0.983).abs() < 0.005, "{}", scaled.scale);
         assert!(
-            table.contains("Tango-like 0.68 m (the map scaled by 0.983)"),
+            table.contains("Tango-like 0.67 m (the map scaled by 0.983)"),
             "{table}"
         );
         assert!(

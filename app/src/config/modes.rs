@@ -96,7 +96,12 @@ pub const MODE_KEYS: &[ModeKeys] = &[
         decided_by: Decider::Decided(DecidedKey::LoopMethod),
     },
     ModeKeys {
-        keys: &["loops.link_tracks", "start.link_heading_variance"],
+        keys: &[
+            "loops.link_tracks",
+            "start.link_heading_variance",
+            "start.link_heading_variance_vio",
+            "start.link_xy_variance",
+        ],
         except: &[],
         in_use: |_, r| r.start.protocol == StartProtocol::Common,
         instead: protocol,

@@ -301,10 +301,18 @@ pub struct StartConfig {
     /// compass prior on each walk's first node.
     pub anchor_heading_variance: f64,
     /// Common start: the variance of two users' relative heading at the start as their odometry
-    /// gives it, rad^2 (0.08: two compasses' 0.04; beyond the paper). A user whose heading relative to
-    /// the others the loops do not observe (they all lie in one place) is held there by its track
-    /// link, instead of by the loops' zero headings, which only say their heading is unknown.
+    /// gives it when either is a step counter's (or [frames] turns VIO frames), rad^2 (0.08: two
+    /// compasses' 0.04; beyond the paper). A user whose heading relative to the others the loops do
+    /// not observe (they all lie in one place) is held there by its track link, instead of by the
+    /// loops' zero headings, which only say their heading is unknown.
     pub link_heading_variance: f64,
+    /// Common start: the same for two VIO tracks in one frame, rad^2 (0.002: 2.6 degrees; beyond the
+    /// paper). Tighter than loops spread over a floor, so every such link holds it.
+    pub link_heading_variance_vio: f64,
+    /// Common start: position variance of the track links, m^2 (beyond the paper: 1, the users
+    /// start within about a metre of each other), or "model": var(d|s) of the two first
+    /// fingerprints' similarity (the paper, which lets a cluster of loops elsewhere slide a start).
+    pub link_xy_variance: LinkXyVariance,
     /// Seeded starts: the walks anchored at their first waypoint, by name; empty: a
     /// start.seed_fraction of the walks with a waypoint, drawn.
     pub seed_walks: Vec<String>,
@@ -339,6 +347,8 @@ impl Default for StartConfig {
             anchor_xy_variance: 1.0,
             anchor_heading_variance: 0.04,
             link_heading_variance: 0.08,
+            link_heading_variance_vio: 0.002,
+            link_xy_variance: LinkXyVariance::Fixed(1.0),
             seed_walks: Vec::new(),
             seed_fraction: 0.1,
             seed_draw: 1,
@@ -347,6 +357,57 @@ impl Default for StartConfig {
             grow_inside: 0.9,
             grow_rounds: 8,
             placed_xy_variance: 9.0,
+        }
+    }
+}
+
+/// The common start's track-link position variance (`start.link_xy_variance`).
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(try_from = "RawLinkXy", into = "RawLinkXy")]
+pub enum LinkXyVariance {
+    /// This variance, m^2.
+    Fixed(f64),
+    /// var(d|s) of the two first fingerprints' similarity (the paper).
+    Model,
+}
+
+/// `LinkXyVariance` as written: a number or a word.
+#[derive(Serialize, Deserialize)]
+#[serde(untagged)]
+enum RawLinkXy {
+    Number(f64),
+    Word(String),
+}
+
+impl TryFrom<RawLinkXy> for LinkXyVariance {
+    type Error = String;
+    fn try_from(r: RawLinkXy) -> std::result::Result<Self, String> {
+        match r {
+            RawLinkXy::Number(v) => Ok(LinkXyVariance::Fixed(v)),
+            RawLinkXy::Word(w) if w == "model" => Ok(LinkXyVariance::Model),
+            RawLinkXy::Word(w) => Err(format!(
+                "start.link_xy_variance: expected a variance in m^2 or \"model\", got \"{w}\""
+            )),
+        }
+    }
+}
+
+impl From<LinkXyVariance> for RawLinkXy {
+    fn from(v: LinkXyVariance) -> Self {
+        match v {
+            LinkXyVariance::Fixed(v) => RawLinkXy::Number(v),
+            LinkXyVariance::Model => RawLinkXy::Word("model".into()),
+        }
+    }
+}
+
+impl StartConfig {
+    /// Common start: the relative heading variance of a track link, given whether both tracks are
+    /// VIO tracks in one frame.
+    pub fn link_heading_variance(&self, one_vio_frame: bool) -> f64 {
+        match one_vio_frame {
+            true => self.link_heading_variance_vio,
+            false => self.link_heading_variance,
         }
     }
 }

@@ -1,7 +1,7 @@
 //! Values that make no sense are errors before anything runs, naming the key.
 #[cfg(test)]
 use super::LoopConfig;
-use super::{Config, RssWeighting};
+use super::{Config, LinkXyVariance, RssWeighting};
 use crate::error::{Error, Result};
 
 impl Config {
@@ -157,6 +157,17 @@ impl Config {
             (
                 "start.link_heading_variance",
                 self.start.link_heading_variance,
+            ),
+            (
+                "start.link_heading_variance_vio",
+                self.start.link_heading_variance_vio,
+            ),
+            (
+                "start.link_xy_variance",
+                match self.start.link_xy_variance {
+                    LinkXyVariance::Fixed(v) => v,
+                    LinkXyVariance::Model => 1.0,
+                },
             ),
         ] {
             if !(v.is_finite() && v > 0.0) {
@@ -362,6 +373,22 @@ mod tests {
             .unwrap_err()
             .to_string();
         assert!(e.contains("motion.scale_sigma must be positive"), "{e}");
+        // The common start's link: a variance or the model's, nothing else.
+        let parse = |t: &str| Config::parse(t, Path::new("c.toml"));
+        let c = parse("[start]\nlink_xy_variance = \"model\"\n").unwrap();
+        assert_eq!(c.start.link_xy_variance, LinkXyVariance::Model);
+        let c = parse("[start]\nlink_xy_variance = 2\n").unwrap();
+        assert_eq!(c.start.link_xy_variance, LinkXyVariance::Fixed(2.0));
+        let e = parse("[start]\nlink_xy_variance = \"modl\"\n").unwrap_err();
+        let e = e.to_string();
+        assert!(
+            e.contains("c.toml:2:") && e.contains("or \"model\", got \"modl\""),
+            "{e}"
+        );
+        let e = parse("[start]\nlink_xy_variance = 0\n")
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("start.link_xy_variance must be positive"), "{e}");
         for (text, wanted) in [
             (
                 "[motion.step_length]\nmodel = \"fixed\"\nmetres = 0.0\n",

@@ -132,6 +132,7 @@ fn run_on(view: &Dataset, truth: &Dataset, opts: &PipelineOptions) -> Result<Pip
     let (solved, trust) = match cfg.trust.enabled {
         true => {
             let (solved, report) = s.run(Step::Trust, |w| trust::check(solved, cfg, w))?;
+            frames::hint_if_untrusted(ds, cfg, report.trusted, &mut s.warnings);
             (solved, Some(report))
         }
         false => (solved, None),

@@ -37,7 +37,6 @@ pub(super) fn run(ds: &Dataset, opts: &PipelineOptions) -> Result<PipelineResult
         ..StartConfig {
             anchor_xy_variance: s.anchor_xy_variance,
             anchor_heading_variance: s.anchor_heading_variance,
-            link_heading_variance: s.link_heading_variance,
             ..StartConfig::default()
         }
     };

@@ -2,14 +2,14 @@
 //! odometry, the loops, and by start protocol the track links (common start), the anchors and chain
 //! links (anchored) or the placement's links (unknown); and which tracks it barely turns against the
 //! others.
-use crate::config::{Config, EdgeGroup, StartProtocol};
+use crate::config::{Config, EdgeGroup, LinkXyVariance, StartProtocol};
 use crate::dataset::UserLog;
 use crate::error::{Error, Result};
 use crate::stages::chain::ChainLink;
 use crate::stages::fingerprints::Fingerprint;
 use crate::stages::loops::{LoopEdge, LoopKind};
 use crate::stages::model::VarianceModel;
-use crate::stages::motion::Track;
+use crate::stages::motion::{uses_tango, Track};
 use rfslam_graph::graph::PoseGraph;
 use rfslam_graph::noise::Information;
 use rfslam_graph::variables::{wrap_angle, Pose2};
@@ -22,9 +22,9 @@ pub struct BuiltGraph {
     pub first_vertex: Vec<usize>,
     /// Track links `(from track, to track, xy variance)`.
     pub links: Vec<(usize, usize, f64)>,
-    /// Under the common start, the tracks whose link also holds their relative heading
-    /// (`start.link_heading_variance`): those the loops cannot turn against the others.
-    pub heading_ties: Vec<usize>,
+    /// Under the common start, the tracks whose link also holds their heading relative to track
+    /// 0's, each with that variance (`start.link_heading_variance`), rad^2.
+    pub heading_ties: Vec<(usize, f64)>,
     /// Each track's odometry edges (edge indices).
     pub odometry_edges: Vec<std::ops::Range<usize>>,
 }
@@ -172,18 +172,28 @@ pub fn build_graph(
             links.push((a, b, var));
         }
     } else if cfg.loops.link_tracks {
-        // The variance the model gives the two first fingerprints' similarity.
-        let var = |t: usize| model.variance(fingerprints[0][0].similarity(&fingerprints[t][0]));
+        let var = |t: usize| match cfg.start.link_xy_variance {
+            LinkXyVariance::Fixed(v) => v,
+            // The variance the model gives the two first fingerprints' similarity.
+            LinkXyVariance::Model => {
+                model.variance(fingerprints[0][0].similarity(&fingerprints[t][0]))
+            }
+        };
         links = (1..tracks.len()).map(|t| (0, t, var(t))).collect();
+        let vio = |t: usize| uses_tango(logs[t], &cfg.motion) && !cfg.frames.enabled;
         let holds = heading_holds(tracks, loops, &links);
         let weak = |t: usize| holds[t].as_ref().is_some_and(HeadingHold::is_weak);
         for &(_, t, var) in &links {
-            // A track the loops cannot turn against the others keeps the relative heading its
-            // odometry starts with: the loops' zero headings say only that theirs is unknown.
-            let (measurement, heading_variance) = if weak(t) || weak(0) {
-                heading_ties.push(t);
+            // The users start together facing one way. Two VIO tracks in one frame know their
+            // relative heading to degrees, always tighter than loops; compasses know it to about 17
+            // degrees, which holds only a track whose loops all lie in one place (held always, it
+            // costs the step counter's demo 0.09 m).
+            let one_frame = vio(0) && vio(t);
+            let (measurement, heading_variance) = if one_frame || weak(t) || weak(0) {
                 let dth = wrap_angle(tracks[t].nodes[0].pose.theta - tracks[0].nodes[0].pose.theta);
-                (Pose2::new(0.0, 0.0, dth), cfg.start.link_heading_variance)
+                let v = cfg.start.link_heading_variance(one_frame);
+                heading_ties.push((t, v));
+                (Pose2::new(0.0, 0.0, dth), v)
             } else {
                 (Pose2::IDENTITY, orient)
             };
@@ -282,17 +292,21 @@ pub fn heading_holds(
 }
 
 /// Tracks whose rotation relative to the other tracks the loops barely constrain, as warnings
-/// ([`heading_holds`]); those in `tied` are held by their link at the relative heading their odometry
-/// starts with, and the warning says so.
+/// ([`heading_holds`]); `tied` holds the tracks whose link holds their relative heading, each with its
+/// variance, and the warning says so (track 0 is held by its tightest link).
 pub fn weakly_oriented_tracks(
     tracks: &[Track],
     loops: &[LoopEdge],
     links: &[(usize, usize, f64)],
-    tied: &[usize],
-    tie_variance: f64,
+    tied: &[(usize, f64)],
 ) -> Vec<String> {
     let holds = heading_holds(tracks, loops, links);
-    let tied_any = !tied.is_empty();
+    let tie = |t: usize| {
+        (tied.iter())
+            .filter(|&&(u, _)| u == t || t == 0)
+            .map(|&(_, v)| v)
+            .reduce(f64::min)
+    };
     holds
         .iter()
         .enumerate()
@@ -300,19 +314,23 @@ pub fn weakly_oriented_tracks(
         .filter(|(_, h)| h.is_weak())
         .map(|(t, h)| {
             let seen = format!(
-                "{}: its heading relative to the other users is barely observed by the loops (+-{:.0}                  deg): its {} constraints to other users all lie within {:.1} m of one place",
+                "{}: its heading relative to the other users is barely observed by the loops (+-{:.0} \
+                 deg): its {} constraints to other users all lie within {:.1} m of one place",
                 tracks[t].user,
                 h.sigma.to_degrees().min(180.0),
                 h.constraints,
                 h.spread
             );
-            if tied_any && (tied.contains(&t) || t == 0) {
-                format!(
-                    "{seen}, so its track link holds it at the relative heading its odometry starts                      with (+-{:.0} deg, start.link_heading_variance)",
-                    tie_variance.sqrt().to_degrees()
-                )
-            } else {
-                format!("{seen}, so the solve may turn the whole track; evaluate it with care or give it loops elsewhere")
+            match tie(t) {
+                Some(v) => format!(
+                    "{seen}, so its track link holds it at the relative heading its odometry starts \
+                     with (+-{:.0} deg, start.link_heading_variance)",
+                    v.sqrt().to_degrees()
+                ),
+                None => format!(
+                    "{seen}, so the solve may turn the whole track; evaluate it with care or give it \
+                     loops elsewhere"
+                ),
             }
         })
         .collect()
