@@ -224,7 +224,7 @@ fn loop_variances_estimated_from_the_solution_reweight_the_graph() {
         .unwrap()
         .xy_variance;
     assert!((var / (learned * factor) - 1.0).abs() < 1e-9);
-    // Measured: 0.80 m against 1.05 m with the model's variances as learned.
+    // Measured: 0.80 m against 1.04 m with the model's variances as learned.
     let (a, b) = (
         r.evaluation.accuracy.as_ref().unwrap().estimate.mean,
         plain.evaluation.accuracy.as_ref().unwrap().estimate.mean,
@@ -270,7 +270,7 @@ fn odometry_scales_estimated_with_the_poses_match_the_simulated_ones() {
             report.scales
         );
     }
-    // Measured: 0.87 m against 1.05 m with the odometry's scale as given.
+    // Measured: 0.85 m against 1.04 m with the odometry's scale as given.
     let (a, b) = (
         r.evaluation.accuracy.as_ref().unwrap().estimate.mean,
         plain.evaluation.accuracy.as_ref().unwrap().estimate.mean,
@@ -279,7 +279,7 @@ fn odometry_scales_estimated_with_the_poses_match_the_simulated_ones() {
     assert!(a < b - 0.1 && b > 1.0, "{a} vs {b}");
     assert!(plain.solve.scales.is_none());
     // With the scales estimated the odometry model is right enough for the loops' variance components:
-    // measured 0.69 m (89.9 % below the raw 6.81 m; the paper: 90.4 %).
+    // measured 0.68 m (90.0 % below the raw 6.81 m; the paper: 90.4 %).
     opts.config.solver.estimate_variances = vec![
         rfslam::config::edge_groups::EdgeGroup::FingerprintLoop,
         rfslam::config::edge_groups::EdgeGroup::TurningLoop,
@@ -320,6 +320,13 @@ fn tango_frames_facing_different_ways_are_turned_into_one_by_wifi() {
 
     let broken = run(&turned, &plain).unwrap();
     assert!(mean(&broken) > 10.0, "{}", mean(&broken));
+    // WiFi finds the three turned frames, and the run names them.
+    assert!(
+        (broken.warnings.iter()).any(|w| w.contains("VIO frames face other ways")
+            && ["user2", "user3", "user4"].iter().all(|u| w.contains(u))),
+        "{:?}",
+        broken.warnings
+    );
     assert!(
         broken
             .warnings

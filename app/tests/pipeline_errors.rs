@@ -50,9 +50,11 @@ fn a_track_linked_to_the_others_only_at_the_start_keeps_its_odometry_heading() {
         .filter(|w| w.contains("heading relative to the other users is barely observed"))
         .collect();
     assert_eq!(unoriented.len(), 2, "{:?}", r.warnings);
+    // Two VIO tracks in one frame: held at the VIO pair's variance, and the warning names its key.
     assert!(unoriented
         .iter()
-        .all(|w| w.contains("its track link holds it")));
+        .all(|w| w.contains("its track link holds it")
+            && w.contains("(+-3 deg, start.link_heading_variance_vio)")));
     assert_eq!(
         r.solve.solution.summary.termination,
         Some(rfslam_graph::optimizers::Termination::Convergence)

@@ -65,10 +65,11 @@ fn a_walk_is_localised_on_a_radio_map() {
         e.mean,
         unplaced.mean
     );
-    // Measured: 198 of 401 nodes, median 3.85 m with the similarity field (185 and 3.72 m without it;
-    // 3.87 m averaging each node's matches).
+    // Measured: 179 of 401 nodes, median 4.57 m with the similarity field. Before the common start's
+    // link held the start to a metre: 198 nodes and 3.85 m (185 and 3.72 m without the field), as the
+    // two-user step-counter map went from 3.48 to 4.20 m mean error (docs/MOTION.md).
     assert!(5 * l.matched > 2 * l.poses.len());
-    assert!(e.median < 4.2, "median {}", e.median);
+    assert!(e.median < 4.8, "median {}", e.median);
 }
 
 #[test]

@@ -361,9 +361,9 @@ impl Default for StartConfig {
     }
 }
 
-/// The common start's track-link position variance (`start.link_xy_variance`).
-#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
-#[serde(try_from = "RawLinkXy", into = "RawLinkXy")]
+/// The common start's track-link position variance (`start.link_xy_variance`): a number (m^2) or
+/// "model".
+#[derive(Clone, Copy, Debug, PartialEq)]
 pub enum LinkXyVariance {
     /// This variance, m^2.
     Fixed(f64),
@@ -371,43 +371,53 @@ pub enum LinkXyVariance {
     Model,
 }
 
-/// `LinkXyVariance` as written: a number or a word.
-#[derive(Serialize, Deserialize)]
-#[serde(untagged)]
-enum RawLinkXy {
-    Number(f64),
-    Word(String),
-}
-
-impl TryFrom<RawLinkXy> for LinkXyVariance {
-    type Error = String;
-    fn try_from(r: RawLinkXy) -> std::result::Result<Self, String> {
-        match r {
-            RawLinkXy::Number(v) => Ok(LinkXyVariance::Fixed(v)),
-            RawLinkXy::Word(w) if w == "model" => Ok(LinkXyVariance::Model),
-            RawLinkXy::Word(w) => Err(format!(
-                "start.link_xy_variance: expected a variance in m^2 or \"model\", got \"{w}\""
-            )),
+impl Serialize for LinkXyVariance {
+    fn serialize<S: serde::Serializer>(&self, s: S) -> std::result::Result<S::Ok, S::Error> {
+        match self {
+            LinkXyVariance::Fixed(v) => s.serialize_f64(*v),
+            LinkXyVariance::Model => s.serialize_str("model"),
         }
     }
 }
 
-impl From<LinkXyVariance> for RawLinkXy {
-    fn from(v: LinkXyVariance) -> Self {
-        match v {
-            LinkXyVariance::Fixed(v) => RawLinkXy::Number(v),
-            LinkXyVariance::Model => RawLinkXy::Word("model".into()),
+impl<'de> Deserialize<'de> for LinkXyVariance {
+    fn deserialize<D: serde::Deserializer<'de>>(d: D) -> std::result::Result<Self, D::Error> {
+        struct Visitor;
+        impl serde::de::Visitor<'_> for Visitor {
+            type Value = LinkXyVariance;
+            fn expecting(&self, f: &mut std::fmt::Formatter) -> std::fmt::Result {
+                f.write_str("a variance in m^2 or \"model\"")
+            }
+            fn visit_f64<E: serde::de::Error>(self, v: f64) -> std::result::Result<Self::Value, E> {
+                Ok(LinkXyVariance::Fixed(v))
+            }
+            fn visit_i64<E: serde::de::Error>(self, v: i64) -> std::result::Result<Self::Value, E> {
+                Ok(LinkXyVariance::Fixed(v as f64))
+            }
+            fn visit_u64<E: serde::de::Error>(self, v: u64) -> std::result::Result<Self::Value, E> {
+                Ok(LinkXyVariance::Fixed(v as f64))
+            }
+            fn visit_str<E: serde::de::Error>(
+                self,
+                v: &str,
+            ) -> std::result::Result<Self::Value, E> {
+                match v {
+                    "model" => Ok(LinkXyVariance::Model),
+                    _ => Err(E::invalid_value(serde::de::Unexpected::Str(v), &self)),
+                }
+            }
         }
+        d.deserialize_any(Visitor)
     }
 }
 
 impl StartConfig {
-    /// Common start: the relative heading variance of a track link, given whether both tracks are
-    /// VIO tracks in one frame.
-    pub fn link_heading_variance(&self, one_vio_frame: bool) -> f64 {
+    /// Common start: the relative heading variance of a track link and its key, given whether both
+    /// tracks are VIO tracks in one frame.
+    pub fn link_heading_variance(&self, one_vio_frame: bool) -> (f64, &'static str) {
         match one_vio_frame {
-            true => self.link_heading_variance_vio,
-            false => self.link_heading_variance,
+            true => (self.link_heading_variance_vio, "link_heading_variance_vio"),
+            false => (self.link_heading_variance, "link_heading_variance"),
         }
     }
 }

@@ -382,7 +382,14 @@ mod tests {
         let e = parse("[start]\nlink_xy_variance = \"modl\"\n").unwrap_err();
         let e = e.to_string();
         assert!(
-            e.contains("c.toml:2:") && e.contains("or \"model\", got \"modl\""),
+            e.contains("c.toml:2:") && e.contains("expected a variance in m^2 or \"model\""),
+            "{e}"
+        );
+        let e = parse("[start]\nlink_xy_variance = true\n")
+            .unwrap_err()
+            .to_string();
+        assert!(
+            e.contains("c.toml:2:") && e.contains("a variance in m^2 or \"model\""),
             "{e}"
         );
         let e = parse("[start]\nlink_xy_variance = 0\n")

@@ -27,8 +27,8 @@ pub(super) fn build(
     // Under anchored and unknown starts each walk's first node has a compass heading prior.
     if cfg.start.protocol == StartProtocol::Common {
         let weak = weakly_oriented_tracks(tracks, loops, &built.links, &built.heading_ties);
-        if !weak.is_empty() && super::frames::may_need(ds, cfg) {
-            warnings.push(super::frames::HINT);
+        if !weak.is_empty() && super::frames::may_need(ds, walks, cfg) {
+            super::frames::hint(warnings);
         }
         warnings.extend(weak);
     }

@@ -96,6 +96,7 @@ fn run_on(view: &Dataset, truth: &Dataset, opts: &PipelineOptions) -> Result<Pip
         let (walks, f) = s.run(Step::Frames, |w| frames::align(ds, walks, &fps, cfg, w));
         (walks, Some(f))
     } else {
+        frames::check(ds, &walks, &fps, cfg, &mut s.warnings);
         (walks, None)
     };
     // Before the placement leaves any walk out.
@@ -132,7 +133,6 @@ fn run_on(view: &Dataset, truth: &Dataset, opts: &PipelineOptions) -> Result<Pip
     let (solved, trust) = match cfg.trust.enabled {
         true => {
             let (solved, report) = s.run(Step::Trust, |w| trust::check(solved, cfg, w))?;
-            frames::hint_if_untrusted(ds, cfg, report.trusted, &mut s.warnings);
             (solved, Some(report))
         }
         false => (solved, None),

@@ -23,8 +23,8 @@ pub struct BuiltGraph {
     /// Track links `(from track, to track, xy variance)`.
     pub links: Vec<(usize, usize, f64)>,
     /// Under the common start, the tracks whose link also holds their heading relative to track
-    /// 0's, each with that variance (`start.link_heading_variance`), rad^2.
-    pub heading_ties: Vec<(usize, f64)>,
+    /// 0's, each with that variance (rad^2) and its key (`start.link_heading_variance` or `_vio`).
+    pub heading_ties: Vec<(usize, f64, &'static str)>,
     /// Each track's odometry edges (edge indices).
     pub odometry_edges: Vec<std::ops::Range<usize>>,
 }
@@ -185,14 +185,14 @@ pub fn build_graph(
         let weak = |t: usize| holds[t].as_ref().is_some_and(HeadingHold::is_weak);
         for &(_, t, var) in &links {
             // The users start together facing one way. Two VIO tracks in one frame know their
-            // relative heading to degrees, always tighter than loops; compasses know it to about 17
+            // relative heading to degrees, always tighter than loops; compasses know it to about 16
             // degrees, which holds only a track whose loops all lie in one place (held always, it
             // costs the step counter's demo 0.09 m).
             let one_frame = vio(0) && vio(t);
             let (measurement, heading_variance) = if one_frame || weak(t) || weak(0) {
                 let dth = wrap_angle(tracks[t].nodes[0].pose.theta - tracks[0].nodes[0].pose.theta);
-                let v = cfg.start.link_heading_variance(one_frame);
-                heading_ties.push((t, v));
+                let (v, key) = cfg.start.link_heading_variance(one_frame);
+                heading_ties.push((t, v, key));
                 (Pose2::new(0.0, 0.0, dth), v)
             } else {
                 (Pose2::IDENTITY, orient)
@@ -239,10 +239,11 @@ impl HeadingHold {
     }
 }
 
-/// Per track, how its loops to other tracks and its links hold its heading against the others';
-/// `None` for a track with no such constraint. Loops and links fix positions only (their heading
-/// variance is the paper's 1000), so a track is turned against the others only through the spread of
-/// its constraints to them: as a rigid body held at points `p_k` with variances `v_k`, its rotation's
+/// Per track, how its loops to other tracks and its links hold its heading against the others
+/// through their positions; `None` for a track with no such constraint. Loops fix positions only (their
+/// heading variance is the paper's 1000), and a link's heading tie is left out here: this is what
+/// decides whether the tie is needed. A track is turned against the others through the spread of its
+/// constraints to them: as a rigid body held at points `p_k` with variances `v_k`, its rotation's
 /// information is `sum |p_k - p_mean|^2 / v_k` (weighted mean). When all of them sit in one place, such
 /// as a common start and nothing else, the zero-transform loops there can turn the whole track at no
 /// cost elsewhere. Loops count as round here (their shape, `loops.along_scale`, keeps the area of
@@ -298,14 +299,14 @@ pub fn weakly_oriented_tracks(
     tracks: &[Track],
     loops: &[LoopEdge],
     links: &[(usize, usize, f64)],
-    tied: &[(usize, f64)],
+    tied: &[(usize, f64, &str)],
 ) -> Vec<String> {
     let holds = heading_holds(tracks, loops, links);
     let tie = |t: usize| {
         (tied.iter())
-            .filter(|&&(u, _)| u == t || t == 0)
-            .map(|&(_, v)| v)
-            .reduce(f64::min)
+            .filter(|&&(u, _, _)| u == t || t == 0)
+            .map(|&(_, v, key)| (v, key))
+            .reduce(|a, b| if b.0 < a.0 { b } else { a })
     };
     holds
         .iter()
@@ -322,9 +323,9 @@ pub fn weakly_oriented_tracks(
                 h.spread
             );
             match tie(t) {
-                Some(v) => format!(
+                Some((v, key)) => format!(
                     "{seen}, so its track link holds it at the relative heading its odometry starts \
-                     with (+-{:.0} deg, start.link_heading_variance)",
+                     with (+-{:.0} deg, start.{key})",
                     v.sqrt().to_degrees()
                 ),
                 None => format!(
