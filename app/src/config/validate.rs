@@ -162,14 +162,12 @@ impl Config {
                 "start.link_heading_variance_vio",
                 self.start.link_heading_variance_vio,
             ),
-            (
-                "start.link_xy_variance",
-                match self.start.link_xy_variance {
-                    LinkXyVariance::Fixed(v) => v,
-                    LinkXyVariance::Model => 1.0,
-                },
-            ),
-        ] {
+        ]
+        .into_iter()
+        .chain(match self.start.link_xy_variance {
+            LinkXyVariance::Fixed(v) => Some(("start.link_xy_variance", v)),
+            LinkXyVariance::Model => None,
+        }) {
             if !(v.is_finite() && v > 0.0) {
                 return Err(format!("{k} must be positive, got {v}"));
             }

@@ -22,11 +22,10 @@ pub(super) fn build(
 ) -> Result<BuiltGraph> {
     let tracks = &walks.tracks;
     let logs = walks.logs(ds);
-    let loops = joins.loops;
     let built = build_graph(tracks, &logs, fingerprints, joins, model, cfg)?;
     // Under anchored and unknown starts each walk's first node has a compass heading prior.
     if cfg.start.protocol == StartProtocol::Common {
-        let weak = weakly_oriented_tracks(tracks, loops, &built.links, &built.heading_ties);
+        let weak = weakly_oriented_tracks(tracks, &built.heading_holds, &built.heading_ties);
         if !weak.is_empty() && super::frames::may_need(ds, walks, cfg) {
             super::frames::hint(warnings);
         }

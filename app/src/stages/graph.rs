@@ -25,6 +25,9 @@ pub struct BuiltGraph {
     /// Under the common start, the tracks whose link also holds their heading relative to track
     /// 0's, each with that variance (rad^2) and its key (`start.link_heading_variance` or `_vio`).
     pub heading_ties: Vec<(usize, f64, &'static str)>,
+    /// Under the common start, how each track's loops and link hold its heading ([`heading_holds`]);
+    /// empty otherwise.
+    pub heading_holds: Vec<Option<HeadingHold>>,
     /// Each track's odometry edges (edge indices).
     pub odometry_edges: Vec<std::ops::Range<usize>>,
 }
@@ -119,6 +122,7 @@ pub fn build_graph(
     }
     let mut links = Vec::new();
     let mut heading_ties = Vec::new();
+    let mut holds = Vec::new();
     if cfg.start.protocol == StartProtocol::Anchored {
         let s = &cfg.start;
         let prior = |xy: f64| {
@@ -181,7 +185,7 @@ pub fn build_graph(
         };
         links = (1..tracks.len()).map(|t| (0, t, var(t))).collect();
         let vio = |t: usize| uses_tango(logs[t], &cfg.motion) && !cfg.frames.enabled;
-        let holds = heading_holds(tracks, loops, &links);
+        holds = heading_holds(tracks, loops, &links);
         let weak = |t: usize| holds[t].as_ref().is_some_and(HeadingHold::is_weak);
         for &(_, t, var) in &links {
             // The users start together facing one way. Two VIO tracks in one frame know their
@@ -208,11 +212,15 @@ pub fn build_graph(
                 .map_err(|e| Error::Invalid(format!("track link: {e}")))?;
         }
     }
+    if cfg.start.protocol == StartProtocol::Common && holds.is_empty() {
+        holds = heading_holds(tracks, loops, &links);
+    }
     Ok(BuiltGraph {
         graph: g,
         first_vertex: first,
         links,
         heading_ties,
+        heading_holds: holds,
         odometry_edges: odometry,
     })
 }
@@ -292,16 +300,14 @@ pub fn heading_holds(
         .collect()
 }
 
-/// Tracks whose rotation relative to the other tracks the loops barely constrain, as warnings
-/// ([`heading_holds`]); `tied` holds the tracks whose link holds their relative heading, each with its
-/// variance, and the warning says so (track 0 is held by its tightest link).
+/// Tracks whose rotation relative to the other tracks the loops barely constrain (`holds`, from
+/// [`heading_holds`]), as warnings; `tied` holds the tracks whose link holds their relative heading,
+/// each with its variance, and the warning says so (track 0 is held by its tightest link).
 pub fn weakly_oriented_tracks(
     tracks: &[Track],
-    loops: &[LoopEdge],
-    links: &[(usize, usize, f64)],
+    holds: &[Option<HeadingHold>],
     tied: &[(usize, f64, &str)],
 ) -> Vec<String> {
-    let holds = heading_holds(tracks, loops, links);
     let tie = |t: usize| {
         (tied.iter())
             .filter(|&&(u, _, _)| u == t || t == 0)

@@ -140,11 +140,16 @@ impl WalkableArea {
         if k == u32::MAX {
             return None;
         }
-        let (i, j) = (k as usize % self.nx, k as usize / self.nx);
-        Some([
+        Some(self.centre(k as usize))
+    }
+
+    /// The centre of cell `k` (row-major, rows at increasing y).
+    fn centre(&self, k: usize) -> [f64; 2] {
+        let (i, j) = (k % self.nx, k / self.nx);
+        [
             self.origin[0] + (i as f64 + 0.5) * self.cell,
             self.origin[1] + (j as f64 + 0.5) * self.cell,
-        ])
+        ]
     }
 
     /// The cells whose centre is inside `rings` (even-odd), by scanlines through the cell centres.
@@ -254,10 +259,7 @@ impl WalkableArea {
                 let d = match (self.inside[k], self.nearest_of(k)) {
                     (true, _) | (false, None) => 0.0,
                     (false, Some([x, y])) => {
-                        let c = [
-                            ox + (i as f64 + 0.5) * self.cell,
-                            oy + (j as f64 + 0.5) * self.cell,
-                        ];
+                        let c = self.centre(k);
                         (x - c[0]).hypot(y - c[1])
                     }
                 };
