@@ -43,6 +43,11 @@ fn main() {
         .flag_if_supported("-Wno-unused-parameter")
         .define("GLOG_USE_GLOG_EXPORT", None)
         .compile("rfslam_ceres");
+    // Debian's libceres names ATLAS's libf77blas.so.3 before CHOLMOD's libblas.so.3, so CHOLMOD's dgemm
+    // bound to ATLAS even where the libblas.so.3 alternative is OpenBLAS. The bridge refers to dgemm_
+    // (it reports the BLAS), and linking libblas.so.3 first puts the system's choice first in the
+    // process's symbol scope: docs/SOLVER.md, "The Ceres backend's speed".
+    println!("cargo:rustc-link-lib=blas");
     println!("cargo:rustc-link-lib=ceres");
     println!("cargo:rustc-link-lib=glog");
 }

@@ -2,8 +2,13 @@
 // rfslam/pose_graph_2d.h, solves it with Levenberg–Marquardt or the dogleg and reports Ceres's summary back.
 #include "rfslam-graph/cpp/bridge.h"
 
+#include <climits>
+#include <cstdlib>
+#include <dlfcn.h>
+
 #include <limits>
 #include <memory>
+#include <mutex>
 #include <sstream>
 #include <stdexcept>
 #include <string>
@@ -12,6 +17,11 @@
 #include "rfslam-graph/cpp/rfslam/pose_graph_2d.h"
 #include "rfslam-graph/cpp/rfslam/pose_graph_3d.h"
 #include "rfslam-graph/src/ceres/mod.rs.h"
+
+// Declared for its address only (BlasLibrary): CHOLMOD calls it, rfslam does not.
+extern "C" void dgemm_(const char*, const char*, const int*, const int*, const int*, const double*,
+                       const double*, const int*, const double*, const int*, const double*, double*,
+                       const int*);
 
 namespace rfslam {
 namespace ffi {
@@ -25,6 +35,58 @@ ceres::LinearSolverType ToCeres(LinearSolverKind kind) {
     case LinearSolverKind::Cgnr: return ceres::CGNR;
   }
   throw std::invalid_argument("unknown linear solver " + std::to_string(static_cast<int>(kind)));
+}
+
+// Debian's CHOLMOD is built with OpenMP and opens a 4-thread region per supernode, whatever Ceres's
+// num_threads says. On a pose graph's small supernodes the wake-ups cost more than they save (the 100k
+// crowd's linear solver: 31.5 s against 21.4 s serial, docs/SOLVER.md). So while a one-thread solve runs,
+// OpenMP regions run serially (max-active-levels 0), and the setting is restored after. The symbols are
+// looked up at run time: a CHOLMOD without OpenMP has none, and then nothing is done.
+class SerialOpenMp {
+ public:
+  explicit SerialOpenMp(bool serial) : active_(serial) {
+    if (!active_) return;
+    State& st = Shared();
+    std::lock_guard<std::mutex> lock(st.mutex);
+    if (st.users++ > 0) return;
+    auto get = reinterpret_cast<int (*)()>(dlsym(RTLD_DEFAULT, "omp_get_max_active_levels"));
+    auto set = reinterpret_cast<void (*)(int)>(dlsym(RTLD_DEFAULT, "omp_set_max_active_levels"));
+    st.set = (get != nullptr) ? set : nullptr;
+    if (st.set == nullptr) return;
+    st.saved = get();
+    st.set(0);
+  }
+  ~SerialOpenMp() {
+    if (!active_) return;
+    State& st = Shared();
+    std::lock_guard<std::mutex> lock(st.mutex);
+    if (--st.users == 0 && st.set != nullptr) st.set(st.saved);
+  }
+  SerialOpenMp(const SerialOpenMp&) = delete;
+  SerialOpenMp& operator=(const SerialOpenMp&) = delete;
+
+ private:
+  // Shared by concurrent solves: the first sets, the last restores.
+  struct State {
+    std::mutex mutex;
+    int users = 0;
+    int saved = 0;
+    void (*set)(int) = nullptr;
+  };
+  static State& Shared() {
+    static State state;
+    return state;
+  }
+  const bool active_;
+};
+
+// The file that CHOLMOD's BLAS calls bind to (the first `dgemm_` in the process's global scope, after
+// following Debian's alternatives), for the summary: it sets the speed of the sparse factorisation.
+std::string BlasLibrary() {
+  Dl_info info;
+  if (dladdr(reinterpret_cast<void*>(&dgemm_), &info) == 0 || info.dli_fname == nullptr) return "unknown";
+  char resolved[PATH_MAX];
+  return realpath(info.dli_fname, resolved) != nullptr ? std::string(resolved) : std::string(info.dli_fname);
 }
 
 // The loss of `spec`; null for the trivial loss.
@@ -200,7 +262,10 @@ CeresSummary Solve(BuiltProblem& built, double* p, size_t n, const CeresOptions&
   if (!options.IsValid(&why)) throw std::invalid_argument("invalid Ceres options: " + why);
 
   ceres::Solver::Summary s;
-  ceres::Solve(options, &problem, &s);
+  {
+    const SerialOpenMp serial(o.threads == 1);
+    ceres::Solve(options, &problem, &s);
+  }
 
   CeresSummary out;
   switch (s.termination_type) {
@@ -227,7 +292,8 @@ CeresSummary Solve(BuiltProblem& built, double* p, size_t n, const CeresOptions&
   ls << ceres::LinearSolverTypeToString(s.linear_solver_type_used);
   if (s.linear_solver_type_used == ceres::SPARSE_NORMAL_CHOLESKY) {
     ls << " (" << ceres::SparseLinearAlgebraLibraryTypeToString(s.sparse_linear_algebra_library_type)
-       << (elimination_group.empty() ? ", AMD" : ", rfslam nested dissection") << ")";
+       << (elimination_group.empty() ? ", AMD" : ", rfslam nested dissection") << ", BLAS " << BlasLibrary()
+       << ")";
   }
   out.linear_solver = ls.str();
   out.full_report = s.FullReport();
@@ -266,7 +332,12 @@ void Covariances(Graph2d& g, int32_t threads, rust::Slice<double> covariances) {
   for (size_t i = 0; i < n; ++i) {
     if (!g.fixed[i]) blocks.emplace_back(p + 3 * i, p + 3 * i);
   }
-  if (!covariance.Compute(blocks, built->problem.get())) {
+  bool computed;
+  {
+    const SerialOpenMp serial(threads == 1);
+    computed = covariance.Compute(blocks, built->problem.get());
+  }
+  if (!computed) {
     throw std::runtime_error(
         "ceres::Covariance failed: J^T J at the estimate is rank deficient (some pose is not pinned by its "
         "edges)");

@@ -108,6 +108,35 @@ fn same_iterations_under_default_options() {
     }
 }
 
+/// CHOLMOD's BLAS calls bind to the system's `libblas.so.3` choice (Debian's alternatives), not to the
+/// ATLAS library that Debian's libceres also names; the summary says which file it is.
+#[test]
+fn ceres_runs_on_the_systems_blas_and_names_it() {
+    let g = GridWorld {
+        poses: 200,
+        seed: 4,
+        ..Default::default()
+    }
+    .generate()
+    .graph;
+    let c = optimizers::solve(&g, &CeresBackend, &SolverOptions::default()).unwrap();
+    let ls = &c.summary.linear_solver;
+    let file = ls
+        .split(", BLAS ")
+        .nth(1)
+        .and_then(|t| t.strip_suffix(')'))
+        .unwrap_or_else(|| panic!("no BLAS in {ls:?}"));
+    assert!(std::path::Path::new(file).is_file(), "{ls:?}");
+    let alternative = std::path::Path::new("/usr/lib/x86_64-linux-gnu/libblas.so.3");
+    if alternative.exists() {
+        assert_eq!(
+            std::path::Path::new(file),
+            std::fs::canonicalize(alternative).unwrap(),
+            "{ls:?}"
+        );
+    }
+}
+
 #[test]
 fn initial_cost_is_half_chi2_on_both_sides() {
     let g = GridWorld {

@@ -164,9 +164,14 @@ mod ffi {
 #[derive(Clone, Copy, Debug, Default)]
 pub struct CeresBackend;
 
+/// Consecutive pivots of a nested-dissection order that share one Ceres elimination group. Ceres 2.1
+/// (it has no `NESDIS` option) orders the groups by constrained AMD, which with one pose per group took
+/// 1.4 s of its 1.7 s preprocessing on the 100k crowd; runs of 16 take 0.3 s at the same fill.
+const CERES_GROUP_PIVOTS: usize = 16;
+
 /// The elimination group of each vertex for Ceres's `linear_solver_ordering` (empty: Ceres's own AMD).
 /// `Auto` is decided by the analysis the Rust backend makes; a nested-dissection order is handed over as
-/// one group per pose, which Ceres 2.1 (it has no `NESDIS` option) follows exactly.
+/// groups of [`CERES_GROUP_PIVOTS`] consecutive pivots, each ordered within by Ceres's AMD.
 fn ceres_ordering<P: Pose>(
     graph: &PoseGraph<P>,
     o: &SolverOptions,
@@ -186,10 +191,15 @@ fn ceres_ordering<P: Pose>(
     if analysis.ordering == FillOrdering::Amd || pattern.n_blocks() >= i32::MAX as usize {
         return Ok(Vec::new());
     }
-    // Fixed poses in group 0 (Ceres drops them), free pose at elimination step k in group k + 1.
+    // Fixed poses in group 0 (Ceres drops them), the free pose at elimination step k in group
+    // k / CERES_GROUP_PIVOTS + 1.
     Ok(block_of
         .iter()
-        .map(|b| b.map_or(0, |b| analysis.blocks.perm_inv[b as usize] as i32 + 1))
+        .map(|b| {
+            b.map_or(0, |b| {
+                (analysis.blocks.perm_inv[b as usize] / CERES_GROUP_PIVOTS) as i32 + 1
+            })
+        })
         .collect())
 }
 
