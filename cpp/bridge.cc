@@ -37,41 +37,59 @@ ceres::LinearSolverType ToCeres(LinearSolverKind kind) {
   throw std::invalid_argument("unknown linear solver " + std::to_string(static_cast<int>(kind)));
 }
 
-// Debian's CHOLMOD is built with OpenMP and opens a 4-thread region per supernode, whatever Ceres's
-// num_threads says. On a pose graph's small supernodes the wake-ups cost more than they save (the 100k
-// crowd's linear solver: 31.5 s against 21.4 s serial, docs/SOLVER.md). So while a one-thread solve runs,
-// OpenMP regions run serially (max-active-levels 0), and the setting is restored after. The symbols are
-// looked up at run time: a CHOLMOD without OpenMP has none, and then nothing is done.
-class SerialOpenMp {
+// While a one-thread solve runs, the libraries under CHOLMOD run on one thread too, and their settings
+// are restored after (the first of concurrent solves sets them, the last restores):
+// - Debian's CHOLMOD is built with OpenMP and opens a 4-thread region per supernode, whatever Ceres's
+//   num_threads says; on a pose graph's small supernodes the wake-ups cost more than they save (the
+//   100k crowd's linear solver: 31.5 s against 21.4 s serial, docs/SOLVER.md). OpenMP's
+//   max-active-levels 0 runs its regions serially.
+// - OpenBLAS's pthread build (the serial one is not safe when two solves call it at once) starts one
+//   thread per core.
+// The symbols are looked up at run time: without OpenMP or OpenBLAS there is nothing to set.
+class SerialLibraries {
  public:
-  explicit SerialOpenMp(bool serial) : active_(serial) {
+  explicit SerialLibraries(bool serial) : active_(serial) {
     if (!active_) return;
     State& st = Shared();
     std::lock_guard<std::mutex> lock(st.mutex);
     if (st.users++ > 0) return;
-    auto get = reinterpret_cast<int (*)()>(dlsym(RTLD_DEFAULT, "omp_get_max_active_levels"));
-    auto set = reinterpret_cast<void (*)(int)>(dlsym(RTLD_DEFAULT, "omp_set_max_active_levels"));
-    st.set = (get != nullptr) ? set : nullptr;
-    if (st.set == nullptr) return;
-    st.saved = get();
-    st.set(0);
+    st.omp.Take("omp_get_max_active_levels", "omp_set_max_active_levels", 0);
+    st.blas.Take("openblas_get_num_threads", "openblas_set_num_threads", 1);
   }
-  ~SerialOpenMp() {
+  ~SerialLibraries() {
     if (!active_) return;
     State& st = Shared();
     std::lock_guard<std::mutex> lock(st.mutex);
-    if (--st.users == 0 && st.set != nullptr) st.set(st.saved);
+    if (--st.users > 0) return;
+    st.omp.Restore();
+    st.blas.Restore();
   }
-  SerialOpenMp(const SerialOpenMp&) = delete;
-  SerialOpenMp& operator=(const SerialOpenMp&) = delete;
+  SerialLibraries(const SerialLibraries&) = delete;
+  SerialLibraries& operator=(const SerialLibraries&) = delete;
 
  private:
-  // Shared by concurrent solves: the first sets, the last restores.
+  // An integer setting reached through a getter and a setter in some loaded library.
+  struct Setting {
+    void (*set)(int) = nullptr;
+    int saved = 0;
+    void Take(const char* getter, const char* setter, int value) {
+      auto get = reinterpret_cast<int (*)()>(dlsym(RTLD_DEFAULT, getter));
+      set = reinterpret_cast<void (*)(int)>(dlsym(RTLD_DEFAULT, setter));
+      if (get == nullptr || set == nullptr) {
+        set = nullptr;
+        return;
+      }
+      saved = get();
+      set(value);
+    }
+    void Restore() {
+      if (set != nullptr) set(saved);
+    }
+  };
   struct State {
     std::mutex mutex;
     int users = 0;
-    int saved = 0;
-    void (*set)(int) = nullptr;
+    Setting omp, blas;
   };
   static State& Shared() {
     static State state;
@@ -263,7 +281,7 @@ CeresSummary Solve(BuiltProblem& built, double* p, size_t n, const CeresOptions&
 
   ceres::Solver::Summary s;
   {
-    const SerialOpenMp serial(o.threads == 1);
+    const SerialLibraries serial(o.threads == 1);
     ceres::Solve(options, &problem, &s);
   }
 
@@ -334,7 +352,7 @@ void Covariances(Graph2d& g, int32_t threads, rust::Slice<double> covariances) {
   }
   bool computed;
   {
-    const SerialOpenMp serial(threads == 1);
+    const SerialLibraries serial(threads == 1);
     computed = covariance.Compute(blocks, built->problem.get());
   }
   if (!computed) {

@@ -112,6 +112,30 @@ fn ceres_backend_reaches_g2o_optima_with_tight_tolerances() {
     check_backend("ceres", &tight());
 }
 
+/// Three Ceres solves at once (a sweep's or a batch's threads) give what one alone gives, bit for bit.
+/// With Debian's serial OpenBLAS under CHOLMOD they did not (invalid steps, then an error), so rfslam
+/// installs its pthread build and runs it on one thread during a one-thread solve.
+#[cfg(feature = "ceres")]
+#[test]
+fn concurrent_ceres_solves_match_a_solve_alone() {
+    let Some((dir, _)) = shared_3d() else {
+        return;
+    };
+    let file = dir.join("sphere2500.g2o");
+    let o = SolverOptions::default();
+    let alone = solve("ceres", &file, &o);
+    let together: Vec<_> = std::thread::scope(|s| {
+        let runs: Vec<_> = (0..3)
+            .map(|_| s.spawn(|| solve("ceres", &file, &o)))
+            .collect();
+        runs.into_iter().map(|r| r.join().unwrap()).collect()
+    });
+    for sol in &together {
+        assert_eq!(sol.summary.final_chi2, alone.summary.final_chi2);
+        assert_eq!(sol.poses, alone.poses);
+    }
+}
+
 /// From the odometry alone sphere2500 is the classic failure: the summary must still say why it stopped.
 #[test]
 fn sphere_from_odometry_says_why_it_stopped() {
