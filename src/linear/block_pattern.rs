@@ -161,6 +161,17 @@ impl BlockPattern {
             .map(|k| self.bs * k)
     }
 
+    /// The blocks `a < b` that interact with block `b`, ascending (block `(a, b)` at offset `bs` times the
+    /// position).
+    pub fn above(&self, b: u32) -> &[u32] {
+        &self.above[b as usize]
+    }
+
+    /// Where scalar column `c`'s entries start in the values.
+    pub fn col_start(&self, c: usize) -> usize {
+        self.col_ptr[c]
+    }
+
     /// Offset of the diagonal block within each of its columns.
     pub fn diagonal_offset(&self, b: u32) -> usize {
         self.bs * self.above[b as usize].len()

@@ -1,5 +1,6 @@
 //! Linear algebra for the normal equations `(J^T J + D) dx = -J^T r`: the 3x3 block sparsity pattern of
 //! `J^T J`, and Cholesky factorisations of it (faer's supernodal sparse LLT, or dense for small graphs).
+pub mod block_cholesky;
 pub mod block_pattern;
 pub mod dense_cholesky;
 pub mod ordering;

@@ -2,6 +2,7 @@
 //! trajectories; nested dissection (METIS) wins by a wide margin on crowd graphs, where many walks pass
 //! every corridor and every separator is thick (`docs/SOLVER.md` has the figures). `Auto` analyses both
 //! and keeps nested dissection when it is clearly smaller.
+use super::block_cholesky::{has_block_solver, BlockSymbolic};
 use super::BlockPattern;
 use faer::dyn_stack::{MemBuffer, MemStack};
 use faer::perm::PermRef;
@@ -178,15 +179,42 @@ pub fn nested_dissection_order(
     Ok(BlockPermutation { perm, perm_inv })
 }
 
-/// A concrete ordering of a pattern, with its supernodal analysis.
+/// The symbolic factorisation of an ordered pattern.
+pub enum Symbolic {
+    /// Light fill (faer's rule would pick its scalar simplicial LLT): the block simplicial LLT's.
+    Block(std::sync::Arc<BlockSymbolic>),
+    /// faer's own: supernodal on heavy fill, or any fill with a block size that has no block solver.
+    Faer(std::sync::Arc<SymbolicCholesky<usize>>),
+}
+
+impl Symbolic {
+    /// Scalar nonzeros of the factor, as faer stores it (supernodal: with its padding).
+    pub fn len_val(&self) -> usize {
+        match self {
+            Symbolic::Block(b) => b.scalar_nnz(),
+            Symbolic::Faer(f) => f.len_val(),
+        }
+    }
+}
+
+impl Clone for Symbolic {
+    fn clone(&self) -> Self {
+        match self {
+            Symbolic::Block(b) => Symbolic::Block(std::sync::Arc::clone(b)),
+            Symbolic::Faer(f) => Symbolic::Faer(std::sync::Arc::clone(f)),
+        }
+    }
+}
+
+/// A concrete ordering of a pattern, with its symbolic analysis.
 #[derive(Clone)]
 pub struct Analysis {
     /// Never `Auto`.
     pub ordering: FillOrdering,
     #[cfg_attr(not(feature = "ceres"), allow(dead_code))]
     pub blocks: BlockPermutation,
-    /// Shared: a GNC solve hands one analysis to every round.
-    pub symbolic: std::sync::Arc<SymbolicCholesky<usize>>,
+    /// Shared (behind `Arc`s): a GNC solve hands one analysis to every round.
+    pub symbolic: Symbolic,
 }
 
 /// Orders and analyses `pattern` as `ordering` says (for `Auto`, AMD and, where its fill is heavy,
@@ -201,7 +229,7 @@ pub fn analyse(pattern: &BlockPattern, ordering: FillOrdering) -> Result<Analysi
         Ok(Analysis {
             ordering,
             blocks,
-            symbolic: std::sync::Arc::new(symbolic),
+            symbolic,
         })
     };
     match ordering {
@@ -224,9 +252,20 @@ pub fn analyse(pattern: &BlockPattern, ordering: FillOrdering) -> Result<Analysi
     }
 }
 
-/// Supernodal analysis of the scalar pattern under a block permutation, each block's scalars kept
-/// together so supernodes stay aligned to blocks.
-pub fn symbolic_for(
+/// The symbolic analysis under a block permutation: the block simplicial one where faer's rule would
+/// take its simplicial LLT (and a block solver exists), faer's otherwise.
+pub fn symbolic_for(pattern: &BlockPattern, bperm: &BlockPermutation) -> Result<Symbolic, String> {
+    if has_block_solver(pattern.block_size()) {
+        if let Some(block) = BlockSymbolic::new(pattern, bperm) {
+            return Ok(Symbolic::Block(std::sync::Arc::new(block)));
+        }
+    }
+    faer_symbolic_for(pattern, bperm).map(|f| Symbolic::Faer(std::sync::Arc::new(f)))
+}
+
+/// faer's analysis of the scalar pattern under a block permutation, each block's scalars kept together
+/// so supernodes stay aligned to blocks.
+pub fn faer_symbolic_for(
     pattern: &BlockPattern,
     bperm: &BlockPermutation,
 ) -> Result<SymbolicCholesky<usize>, String> {

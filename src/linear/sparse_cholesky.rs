@@ -1,22 +1,31 @@
-//! Sparse Cholesky of the normal matrix with faer: the fill-reducing ordering (on the 3x3 block graph,
-//! expanded to scalars; see [`super::ordering`]) and the supernodal symbolic analysis are done once per
-//! solve; each iteration only refactorises numerically.
-use super::ordering::{analyse, symbolic_for, Analysis, BlockPermutation, FillOrdering};
+//! Sparse Cholesky of the normal matrix: the fill-reducing ordering (on the 3x3 block graph, expanded to
+//! scalars; see [`super::ordering`]) and the symbolic analysis are done once per solve; each iteration
+//! only refactorises numerically. Heavy fill goes to faer's supernodal LLT; where faer would choose its
+//! scalar simplicial LLT, the block simplicial one of [`super::block_cholesky`] runs instead.
+use super::block_cholesky::AnyBlockLlt;
+use super::ordering::{analyse, symbolic_for, Analysis, BlockPermutation, FillOrdering, Symbolic};
 use super::{BlockPattern, NormalSolver};
 use faer::dyn_stack::{MemBuffer, MemStack, StackReq};
 use faer::linalg::cholesky::llt::factor::LltRegularization;
-use faer::sparse::linalg::cholesky::{LltRef, SymbolicCholesky};
+use faer::sparse::linalg::cholesky::{LltRef, SymbolicCholesky, SymbolicCholeskyRaw};
 use faer::sparse::SparseColMatRef;
 use faer::{Conj, MatMut, Par, Side};
 
 pub struct SparseCholesky {
     pattern: BlockPattern,
-    symbolic: std::sync::Arc<SymbolicCholesky<usize>>,
-    l_values: Vec<f64>,
-    mem: MemBuffer,
-    par: Par,
+    kind: Kind,
     ordering: FillOrdering,
     factored: bool,
+}
+
+enum Kind {
+    Block(AnyBlockLlt),
+    Faer {
+        symbolic: std::sync::Arc<SymbolicCholesky<usize>>,
+        l_values: Vec<f64>,
+        mem: MemBuffer,
+        par: Par,
+    },
 }
 
 impl SparseCholesky {
@@ -30,7 +39,7 @@ impl SparseCholesky {
         Self::from_analysis(pattern, threads, analysis)
     }
 
-    /// With an ordering already found for the same block graph (any block size): only the supernodal
+    /// With an ordering already found for the same block graph (any block size): only the symbolic
     /// analysis is made.
     pub fn with_blocks(
         pattern: BlockPattern,
@@ -39,7 +48,7 @@ impl SparseCholesky {
         blocks: &BlockPermutation,
     ) -> Result<Self, String> {
         let symbolic = symbolic_for(&pattern, blocks)?;
-        Self::ready(pattern, threads, ordering, std::sync::Arc::new(symbolic))
+        Self::ready(pattern, threads, ordering, symbolic)
     }
 
     /// With the analysis [`analyse`] made of this pattern.
@@ -55,8 +64,21 @@ impl SparseCholesky {
         pattern: BlockPattern,
         threads: usize,
         ordering: FillOrdering,
-        symbolic: std::sync::Arc<SymbolicCholesky<usize>>,
+        symbolic: Symbolic,
     ) -> Result<Self, String> {
+        let symbolic = match symbolic {
+            Symbolic::Block(b) => {
+                let llt = AnyBlockLlt::new(&pattern, b)
+                    .ok_or("no block solver for this block size (a bug)".to_string())?;
+                return Ok(SparseCholesky {
+                    pattern,
+                    kind: Kind::Block(llt),
+                    ordering,
+                    factored: false,
+                });
+            }
+            Symbolic::Faer(f) => f,
+        };
         let par = if threads > 1 {
             Par::rayon(threads)
         } else {
@@ -71,10 +93,12 @@ impl SparseCholesky {
         let l_values = vec![0.0; symbolic.len_val()];
         Ok(SparseCholesky {
             pattern,
-            symbolic,
-            l_values,
-            mem,
-            par,
+            kind: Kind::Faer {
+                symbolic,
+                l_values,
+                mem,
+                par,
+            },
             ordering,
             factored: false,
         })
@@ -86,54 +110,92 @@ impl SparseCholesky {
         assert!(self.factored, "solve before a successful factorisation");
         let n = self.pattern.dim();
         assert_eq!(rhs.len(), n * cols);
-        let mut mem =
-            MemBuffer::try_new(self.symbolic.solve_in_place_scratch::<f64>(cols, self.par))
-                .map_err(|_| "out of memory for the solve".to_string())?;
-        let llt = LltRef::<'_, usize, f64>::new(&self.symbolic, &self.l_values);
-        llt.solve_in_place_with_conj(
-            Conj::No,
-            MatMut::from_column_major_slice_mut(rhs, n, cols),
-            self.par,
-            MemStack::new(&mut mem),
-        );
+        match &mut self.kind {
+            Kind::Block(llt) => {
+                rhs.chunks_exact_mut(n.max(1))
+                    .for_each(|col| llt.solve_in_place(col));
+            }
+            Kind::Faer {
+                symbolic,
+                l_values,
+                par,
+                ..
+            } => {
+                let mut mem =
+                    MemBuffer::try_new(symbolic.solve_in_place_scratch::<f64>(cols, *par))
+                        .map_err(|_| "out of memory for the solve".to_string())?;
+                let llt = LltRef::<'_, usize, f64>::new(symbolic, l_values);
+                llt.solve_in_place_with_conj(
+                    Conj::No,
+                    MatMut::from_column_major_slice_mut(rhs, n, cols),
+                    *par,
+                    MemStack::new(&mut mem),
+                );
+            }
+        }
         Ok(())
     }
 }
 
 impl NormalSolver for SparseCholesky {
     fn factorize(&mut self, upper_values: &[f64]) -> bool {
-        let a = SparseColMatRef::new(self.pattern.symbolic(), upper_values);
-        let ok = self
-            .symbolic
-            .factorize_numeric_llt(
-                &mut self.l_values,
-                a,
-                Side::Upper,
-                LltRegularization::default(),
-                self.par,
-                MemStack::new(&mut self.mem),
-                Default::default(),
-            )
-            .is_ok();
-        self.factored = ok;
-        ok
+        self.factored = match &mut self.kind {
+            Kind::Block(llt) => llt.factorize(upper_values),
+            Kind::Faer {
+                symbolic,
+                l_values,
+                mem,
+                par,
+            } => {
+                let a = SparseColMatRef::new(self.pattern.symbolic(), upper_values);
+                symbolic
+                    .factorize_numeric_llt(
+                        l_values,
+                        a,
+                        Side::Upper,
+                        LltRegularization::default(),
+                        *par,
+                        MemStack::new(mem),
+                        Default::default(),
+                    )
+                    .is_ok()
+            }
+        };
+        self.factored
     }
 
     fn solve_in_place(&mut self, rhs: &mut [f64]) {
         assert!(self.factored, "solve before a successful factorisation");
-        let llt = LltRef::<'_, usize, f64>::new(&self.symbolic, &self.l_values);
-        let n = rhs.len();
-        llt.solve_in_place_with_conj(
-            Conj::No,
-            MatMut::from_column_major_slice_mut(rhs, n, 1),
-            self.par,
-            MemStack::new(&mut self.mem),
-        );
+        match &mut self.kind {
+            Kind::Block(llt) => llt.solve_in_place(rhs),
+            Kind::Faer {
+                symbolic,
+                l_values,
+                mem,
+                par,
+            } => {
+                let llt = LltRef::<'_, usize, f64>::new(symbolic, l_values);
+                let n = rhs.len();
+                llt.solve_in_place_with_conj(
+                    Conj::No,
+                    MatMut::from_column_major_slice_mut(rhs, n, 1),
+                    *par,
+                    MemStack::new(mem),
+                );
+            }
+        }
     }
 
     fn describe(&self) -> String {
+        let kind = match &self.kind {
+            Kind::Block(_) => "block simplicial LLT",
+            Kind::Faer { symbolic, .. } => match symbolic.raw() {
+                SymbolicCholeskyRaw::Supernodal(_) => "faer supernodal LLT",
+                SymbolicCholeskyRaw::Simplicial(_) => "faer simplicial LLT",
+            },
+        };
         format!(
-            "sparse_normal_cholesky (faer supernodal LLT, {})",
+            "sparse_normal_cholesky ({kind}, {})",
             self.ordering.describe()
         )
     }

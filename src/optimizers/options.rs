@@ -10,7 +10,8 @@ use serde::{Deserialize, Serialize};
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
 pub enum LinearSolver {
-    /// Sparse Cholesky of the normal equations (Ceres: SuiteSparse CHOLMOD; Rust: faer supernodal LLT).
+    /// Sparse Cholesky of the normal equations (Ceres: SuiteSparse CHOLMOD; Rust: faer's supernodal LLT,
+    /// or a block simplicial LLT where the fill is light).
     SparseNormalCholesky,
     /// Dense Cholesky of the normal equations: only for small graphs.
     DenseNormalCholesky,
