@@ -5,7 +5,6 @@
 //!
 //! Row `k` of `L` solves `L[..k, ..k] z = A[..k, k]` over the pattern of row `k` (its elimination-tree
 //! reach), with `L[k, i] = z_i^T`; then `L[k, k] = chol(A[k, k] - sum_i z_i^T z_i)`.
-use super::ordering::BlockPermutation;
 use super::BlockPattern;
 use nalgebra::{Cholesky, SMatrix, SVector};
 
@@ -52,10 +51,11 @@ pub struct BlockSymbolic {
 impl BlockSymbolic {
     /// `None` where faer would take its supernodal factorisation (heavy fill, where supernodes pay);
     /// that is decided from the column counts, before any row pattern is stored.
-    pub fn new(pattern: &BlockPattern, blocks: &BlockPermutation) -> Option<Self> {
+    /// Under the block permutation `perm[new] = old`, `perm_inv[old] = new`.
+    pub fn new(pattern: &BlockPattern, perm: &[usize], perm_inv: &[usize]) -> Option<Self> {
         let nb = pattern.n_blocks();
         let bs = pattern.block_size();
-        let inv = &blocks.perm_inv;
+        let inv = perm_inv;
         // Permuted upper-triangle columns, rows ascending, with where each block's values are.
         let mut cols: Vec<Vec<Source>> = vec![Vec::new(); nb];
         for b in 0..nb as u32 {
@@ -122,7 +122,7 @@ impl BlockSymbolic {
             row_ptr.push(row_col.len());
         }
         Some(BlockSymbolic {
-            perm: blocks.perm.clone(),
+            perm: perm.to_vec(),
             src_ptr,
             src,
             row_ptr,
@@ -358,11 +358,10 @@ impl AnyBlockLlt {
 
 #[cfg(test)]
 mod tests {
-    use super::super::ordering::amd_order;
     use super::*;
 
     /// Against a dense solve, on a ring with chords (fill beyond the pattern) plus two lone blocks (a
-    /// forest, not a tree) under AMD, for every block size a solver uses.
+    /// forest, not a tree) in a shuffled order, for every block size a solver uses.
     fn solves_like_a_dense_cholesky<const D: usize>() {
         let n = 42u32;
         let pairs: Vec<(u32, u32)> = (0..40)
@@ -393,8 +392,13 @@ mod tests {
             });
             p.add_matrix(&mut v, b, b, p.diagonal_offset(b), &d);
         }
-        let order = amd_order(p.block_symbolic()).unwrap();
-        let symbolic = BlockSymbolic::new(&p, &order).expect("light fill");
+        // A fixed shuffle (i -> 17 i mod 42) stands in for a fill-reducing order.
+        let perm: Vec<usize> = (0..n as usize).map(|i| 17 * i % n as usize).collect();
+        let mut perm_inv = vec![0; n as usize];
+        for (new, &old) in perm.iter().enumerate() {
+            perm_inv[old] = new;
+        }
+        let symbolic = BlockSymbolic::new(&p, &perm, &perm_inv).expect("light fill");
         let mut llt = BlockLlt::<D>::new(&p, std::sync::Arc::new(symbolic));
         assert!(llt.factorize(&v));
         let dim = p.dim();
@@ -411,50 +415,6 @@ mod tests {
         let mut bad = v.clone();
         bad[p.diagonal_index(0)] = -100.0;
         assert!(!llt.factorize(&bad));
-    }
-
-    /// The block analysis takes over exactly where faer's would be simplicial, with faer's count of
-    /// nonzeros: a chain (light), a grid with random long loops (heavier), for SE(2) and SE(3) blocks.
-    #[test]
-    fn decides_and_counts_as_faer_does() {
-        use super::super::ordering::faer_symbolic_for;
-        use faer::sparse::linalg::cholesky::SymbolicCholeskyRaw;
-        let mut seed = 3u64;
-        let mut rnd = move |n: u64| {
-            seed = seed
-                .wrapping_mul(6364136223846793005)
-                .wrapping_add(1442695040888963407);
-            (seed >> 33) % n
-        };
-        let chain: Vec<(u32, u32)> = (0..299).map(|i| (i, i + 1)).collect();
-        let loopy: Vec<(u32, u32)> = chain
-            .iter()
-            .copied()
-            .chain((0..150).map(|_| (rnd(300) as u32, rnd(300) as u32)))
-            .collect();
-        let mut kinds = Vec::new();
-        for pairs in [chain, loopy] {
-            for bs in [3, 6] {
-                let p = BlockPattern::new(300, pairs.clone()).resized(bs);
-                let order = amd_order(p.block_symbolic()).unwrap();
-                let faer = faer_symbolic_for(&p, &order).unwrap();
-                let ours = BlockSymbolic::new(&p, &order);
-                match faer.raw() {
-                    SymbolicCholeskyRaw::Simplicial(_) => {
-                        assert_eq!(ours.expect("simplicial").scalar_nnz(), faer.len_val());
-                        kinds.push("simplicial");
-                    }
-                    SymbolicCholeskyRaw::Supernodal(_) => {
-                        assert!(ours.is_none());
-                        kinds.push("supernodal");
-                    }
-                }
-            }
-        }
-        assert!(
-            kinds.contains(&"simplicial") && kinds.contains(&"supernodal"),
-            "{kinds:?}"
-        );
     }
 
     #[test]

@@ -65,8 +65,6 @@ impl FillOrdering {
 #[derive(Clone)]
 pub struct BlockPermutation {
     pub perm: Vec<usize>,
-    // Read by the Ceres backend, which is handed the order.
-    #[cfg_attr(not(feature = "ceres"), allow(dead_code))]
     pub perm_inv: Vec<usize>,
 }
 
@@ -256,7 +254,7 @@ pub fn analyse(pattern: &BlockPattern, ordering: FillOrdering) -> Result<Analysi
 /// take its simplicial LLT (and a block solver exists), faer's otherwise.
 pub fn symbolic_for(pattern: &BlockPattern, bperm: &BlockPermutation) -> Result<Symbolic, String> {
     if has_block_solver(pattern.block_size()) {
-        if let Some(block) = BlockSymbolic::new(pattern, bperm) {
+        if let Some(block) = BlockSymbolic::new(pattern, &bperm.perm, &bperm.perm_inv) {
             return Ok(Symbolic::Block(std::sync::Arc::new(block)));
         }
     }
@@ -400,6 +398,54 @@ mod tests {
         assert_eq!(
             analyse(&p, FillOrdering::Auto).unwrap().ordering,
             FillOrdering::NestedDissection
+        );
+    }
+}
+
+#[cfg(test)]
+mod block_rule_tests {
+    use super::*;
+
+    /// The block analysis takes over exactly where faer's would be simplicial, with faer's count of
+    /// nonzeros: a chain (light), a grid with random long loops (heavier), for SE(2) and SE(3) blocks.
+    #[test]
+    fn decides_and_counts_as_faer_does() {
+        use faer::sparse::linalg::cholesky::SymbolicCholeskyRaw;
+        let mut seed = 3u64;
+        let mut rnd = move |n: u64| {
+            seed = seed
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            (seed >> 33) % n
+        };
+        let chain: Vec<(u32, u32)> = (0..299).map(|i| (i, i + 1)).collect();
+        let loopy: Vec<(u32, u32)> = chain
+            .iter()
+            .copied()
+            .chain((0..150).map(|_| (rnd(300) as u32, rnd(300) as u32)))
+            .collect();
+        let mut kinds = Vec::new();
+        for pairs in [chain, loopy] {
+            for bs in [3, 6] {
+                let p = BlockPattern::new(300, pairs.clone()).resized(bs);
+                let order = amd_order(p.block_symbolic()).unwrap();
+                let faer = faer_symbolic_for(&p, &order).unwrap();
+                let ours = BlockSymbolic::new(&p, &order.perm, &order.perm_inv);
+                match faer.raw() {
+                    SymbolicCholeskyRaw::Simplicial(_) => {
+                        assert_eq!(ours.expect("simplicial").scalar_nnz(), faer.len_val());
+                        kinds.push("simplicial");
+                    }
+                    SymbolicCholeskyRaw::Supernodal(_) => {
+                        assert!(ours.is_none());
+                        kinds.push("supernodal");
+                    }
+                }
+            }
+        }
+        assert!(
+            kinds.contains(&"simplicial") && kinds.contains(&"supernodal"),
+            "{kinds:?}"
         );
     }
 }
