@@ -47,7 +47,7 @@ pub struct Solution<P = Pose2> {
 /// A solved 3-D graph.
 pub type Solution3 = Solution<Pose3>;
 
-/// The fill-reducing ordering and supernodal analysis of a gauge-fixed graph's normal equations, made
+/// The fill-reducing ordering and symbolic analysis of a gauge-fixed graph's normal equations, made
 /// once per [`solve`] and shared by the initial guess and the backend (opaque).
 #[derive(Clone)]
 pub struct Analysis(pub(crate) crate::linear::ordering::Analysis);
