@@ -49,18 +49,17 @@ pub struct BlockSymbolic {
 }
 
 impl BlockSymbolic {
-    /// `None` where faer would take its supernodal factorisation (heavy fill, where supernodes pay);
-    /// that is decided from the column counts, before any row pattern is stored.
-    /// Under the block permutation `perm[new] = old`, `perm_inv[old] = new`.
+    /// The analysis under the block permutation `perm[new] = old`, `perm_inv[old] = new`; `None` where
+    /// faer would take its supernodal factorisation (heavy fill, where supernodes pay), decided from the
+    /// column counts before any row pattern is stored.
     pub fn new(pattern: &BlockPattern, perm: &[usize], perm_inv: &[usize]) -> Option<Self> {
         let nb = pattern.n_blocks();
         let bs = pattern.block_size();
-        let inv = perm_inv;
         // Permuted upper-triangle columns, rows ascending, with where each block's values are.
         let mut cols: Vec<Vec<Source>> = vec![Vec::new(); nb];
         for b in 0..nb as u32 {
             for (k, &a) in pattern.above(b).iter().enumerate() {
-                let (pa, pb) = (inv[a as usize], inv[b as usize]);
+                let (pa, pb) = (perm_inv[a as usize], perm_inv[b as usize]);
                 let (row, col) = if pa < pb { (pa, pb) } else { (pb, pa) };
                 cols[col].push(Source {
                     row: row as u32,
