@@ -5,7 +5,8 @@
 # with the estimate's mean share in the walkable area at least 95 %) and scores it on the held-out ones.
 # Then the same folds over how the plan enters the graph (`method`, `distance_sigma`), picking on the
 # training floors the setting that keeps at least 95 % of every floor's estimate in the walkable area
-# (the issue's bound), best by mean RMSE below the raw PDR.
+# (the issue's bound), best by mean RMSE below the raw PDR. Last, the same folds over
+# `dead_reckoning` (match a walk's own dead reckoning too, and keep the match that crosses fewer walls).
 # Usage:  bash scripts/floor-plan-folds.sh [WORK_DIR]     (default: target/floor-plan-folds)
 set -euo pipefail
 cd "$(dirname "$0")/.."
@@ -29,6 +30,12 @@ for m in $methods; do
   [ "$sigma" = - ] || printf 'distance_sigma = %s\n' "$sigma" >>"$c"
   [ -f "$work/mout_${name}_${sigma}/summary.csv" ] || ./target/release/rfslam batch --backend rust --radio-map none \
     --config "$c" --out "$work/mout_${name}_${sigma}" --jobs 2 "$floors"/*/* >"$work/mlog_${name}_${sigma}.txt" 2>&1
+done
+for dr in true false; do
+  c="$work/d_${dr}.toml"
+  printf '[floor_plan]\npath = "auto"\ndead_reckoning = %s\n' "$dr" >"$c"
+  [ -f "$work/dout_${dr}_/summary.csv" ] || ./target/release/rfslam batch --backend rust --radio-map none \
+    --config "$c" --out "$work/dout_${dr}_" --jobs 2 "$floors"/*/* >"$work/dlog_${dr}.txt" 2>&1
 done
 python3 - "$work" $methods <<'PY'
 import csv, json, statistics as st, sys
@@ -79,4 +86,18 @@ held = 100 * st.mean(m[c][f][0] for f, c in lofo)
 inside = [100 * m[c][f][1] for f, c in lofo]
 print(f"  leave-one-floor-out: picks {[(f, c) for f, c in lofo]}, held out {held:.1f} %, "
       f"{min(inside):.1f}-{max(inside):.1f} % inside")
+print("the dead reckoning matched too (by mean RMSE below the raw PDR):")
+d = {c: {f: score(c, f, "dout") for f in floors} for c in (("true", ""), ("false", ""))}
+for c in d:
+    gain = [100 * d[c][f][0] for f in floors]
+    print(f"  dead_reckoning = {c[0]}: {st.mean(gain):.1f} % below raw, per floor "
+          + ", ".join(f"{f} {g:.1f}" for f, g in zip(floors, gain)))
+def pick_d(train):
+    return max(d, key=lambda c: st.mean(d[c][f][0] for f in train))
+for name, train, test in (("site1 -> site2", site1, site2), ("site2 -> site1", site2, site1)):
+    c = pick_d(train)
+    print(f"  {name}: {c[0]}; held out {100 * st.mean(d[c][f][0] for f in test):.1f} % below raw")
+lofo = [(f, pick_d([g for g in floors if g != f])[0]) for f in floors]
+held = 100 * st.mean(d[(c, "")][f][0] for f, c in lofo)
+print(f"  leave-one-floor-out: picks {[(f, c) for f, c in lofo]}, held out {held:.1f} %")
 PY

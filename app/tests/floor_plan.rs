@@ -21,8 +21,8 @@ fn options(plan: Option<&str>) -> PipelineOptions {
 
 /// Per floor, as measured (docs/FLOOR_PLAN.md): the estimate's median over the per-walk oracle's at
 /// most, its RMSE below the raw PDR's (compass as measured) by at least, and the share of its nodes
-/// in the walkable area at least. The issue asks for 1.3, 30 % and 95 %: site2/F3 and F5 miss the
-/// first, site2/F2 and F5 the second.
+/// in the walkable area at least. The issue asks for 1.3, 30 % and 95 %: site2/F3 misses the first,
+/// site2/F2 and F5 the second.
 const BOUNDS: [(&str, f64, f64, f64); 8] = [
     ("site1/B1", 1.30, 0.32, 0.97),
     ("site1/F2", 1.26, 0.38, 0.97),
@@ -30,7 +30,7 @@ const BOUNDS: [(&str, f64, f64, f64); 8] = [
     ("site2/F1", 1.28, 0.42, 0.97),
     ("site2/F2", 1.19, 0.21, 0.97),
     ("site2/F3", 1.65, 0.39, 0.98),
-    ("site2/F5", 1.33, 0.15, 0.95),
+    ("site2/F5", 1.30, 0.20, 0.95),
     ("site2/F7", 1.06, 0.48, 0.98),
 ];
 
@@ -69,6 +69,37 @@ fn with_the_plan_every_shared_floor_keeps_to_its_corridors() {
         assert!((0.15..0.35).contains(&plan.walkable_share), "{floor}");
         assert!(free.floor_plan.is_none(), "map-free by default");
     }
+}
+
+/// On site2/F5 the WiFi puts walks in the wrong corridor (docs/FLOOR_PLAN.md): matched where the solve
+/// put them, their particles cross walls. Their own dead reckoning from the solved start crosses fewer
+/// for 5 of the 43 walks, and matching those instead lowers the median and the RMSE.
+#[test]
+fn a_walk_the_loops_put_through_walls_is_matched_from_its_dead_reckoning() {
+    let test = "a_walk_the_loops_put_through_walls_is_matched_from_its_dead_reckoning";
+    let Some(dir) = common::shared_or_skip("ilc20/site2/F5", test) else {
+        return;
+    };
+    let ds = Dataset::open(&dir, &IlcOptions::default()).unwrap();
+    let mut off = options(Some("auto"));
+    off.config.floor_plan.dead_reckoning = false;
+    let outcome = |opts: &PipelineOptions| {
+        let r = run(&ds, opts).unwrap();
+        let plan = r.floor_plan.unwrap().report;
+        (r.evaluation.accuracy.unwrap().estimate, plan)
+    };
+    let (with, plan) = outcome(&options(Some("auto")));
+    let (without, plan_off) = outcome(&off);
+    eprintln!(
+        "site2/F5: {} walks from their dead reckoning, lost steps {} (without {}), median / RMSE {:.2} / {:.2} m (without {:.2} / {:.2})",
+        plan.walks_from_dead_reckoning, plan.lost_steps, plan_off.lost_steps, with.median, with.rmse,
+        without.median, without.rmse
+    );
+    assert_eq!(plan_off.walks_from_dead_reckoning, 0);
+    assert!(plan.walks_from_dead_reckoning >= 3, "{plan:?}");
+    assert!(plan.lost_steps + 20 <= plan_off.lost_steps, "{plan:?}");
+    assert!(with.median <= without.median - 0.05, "{with:?}");
+    assert!(with.rmse <= without.rmse - 0.15, "{with:?}");
 }
 
 /// The two ways the issue asks to measure (docs/FLOOR_PLAN.md, "Two ways into the graph"): each alone

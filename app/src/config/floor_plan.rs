@@ -65,6 +65,9 @@ pub struct FloorPlanConfig {
     pub method: PlanMethod,
     /// Plan: rounds of matching and solving (each matches the last solve's walks).
     pub rounds: usize,
+    /// Plan: also match a walk's own dead reckoning from its solved start, and take it when it
+    /// crosses fewer walls (loses fewer steps) than where the solve put the walk.
+    pub dead_reckoning: bool,
     /// Plan: standard deviation of the distance residual, m (at least 0.001).
     pub distance_sigma: f64,
     /// Plan: most solves with the distance residual (it stops earlier once no node has a term, or
@@ -92,6 +95,7 @@ impl Default for FloorPlanConfig {
             prior_sigma: 1.0,
             method: PlanMethod::Both,
             rounds: 1,
+            dead_reckoning: true,
             distance_sigma: 0.03,
             distance_rounds: 5,
             seed: 0,

@@ -12,7 +12,7 @@ use crate::dataset::Dataset;
 use crate::error::{Error, Result};
 use crate::stages::floor_plan::distance::{linearise, WallPrior};
 use crate::stages::floor_plan::{
-    match_walk, share_inside, DistanceReport, FloorPlanReport, MatchOptions, WalkableArea,
+    match_walk, share_inside, DistanceReport, FloorPlanReport, MatchOptions, Matched, WalkableArea,
 };
 use rfslam_graph::graph::EdgeKind;
 use rfslam_graph::noise::Information;
@@ -181,11 +181,11 @@ fn match_rounds(
             }
             let first = solved.first_vertex[t];
             let world = &poses[first..first + tr.nodes.len()];
-            let (path, at_node) = dense_path(tr, world);
-            let m = match_walk(&plan.area, &path, &opts, t as u64);
+            let (m, at_node, from_dr) = match_one(plan, tr, world, &opts, t, fp.dead_reckoning);
             if round == 0 {
                 report.walks_matched += 1;
                 report.lost_steps += m.lost_steps;
+                report.walks_from_dead_reckoning += usize::from(from_dr);
             }
             for (k, &i) in at_node.iter().enumerate().skip(1) {
                 let v = &graph.vertices()[first + k];
@@ -202,6 +202,36 @@ fn match_rounds(
         solve.run(solved, poses, warnings)?;
     }
     Ok(())
+}
+
+/// One walk matched where the last solve put it; with `dead_reckoning`, its own dead reckoning from
+/// the solved start is matched too and taken when it loses fewer steps (the loops moved the walk
+/// through walls). With the index of each node in the matched path, and whether it was the dead
+/// reckoning.
+fn match_one(
+    plan: &Plan,
+    tr: &crate::stages::motion::Track,
+    world: &[Pose2],
+    opts: &MatchOptions,
+    t: usize,
+    dead_reckoning: bool,
+) -> (Matched, Vec<usize>, bool) {
+    let (path, at_node) = dense_path(tr, world);
+    let m = match_walk(&plan.area, &path, opts, t as u64);
+    if !dead_reckoning || m.lost_steps == 0 {
+        return (m, at_node, false);
+    }
+    let first = tr.nodes[0].pose;
+    let dr: Vec<Pose2> = (tr.nodes.iter())
+        .map(|n| world[0].compose(&first.between(&n.pose)))
+        .collect();
+    let (dr_path, dr_at_node) = dense_path(tr, &dr);
+    let d = match_walk(&plan.area, &dr_path, opts, t as u64);
+    if d.lost_steps < m.lost_steps {
+        (d, dr_at_node, true)
+    } else {
+        (m, at_node, false)
+    }
 }
 
 /// The distance residual (`stages::floor_plan::distance`) on every node: linearised at the last

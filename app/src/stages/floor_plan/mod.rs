@@ -19,6 +19,10 @@ pub struct FloorPlanReport {
     pub walks_matched: usize,
     /// Steps at which every particle of a walk left the area, over all walks.
     pub lost_steps: usize,
+    /// Walks matched from their own dead reckoning, which lost fewer steps than where the solve put
+    /// them (`floor_plan.dead_reckoning`).
+    #[serde(default)]
+    pub walks_from_dead_reckoning: usize,
     /// Share of the ground-truth points in the walkable area (how well the plan fits the floor).
     pub ground_truth_inside: Option<f64>,
     /// Share of the matched positions (the second solve's priors) in the walkable area.
