@@ -293,6 +293,36 @@ fn unknown_starts_on_a_real_floor_report_unplaced_walks() {
     assert!(p.placed() >= 5);
     assert!(a.estimate.median < 5.0);
     assert!(r.warnings.iter().any(|w| w.contains("could not be placed")));
+    // Every walk left out says why: the most support it reached, or that nothing matched.
+    for u in &r.joins.unplaced {
+        assert!(
+            u.reason.contains("placement.min_inliers") || u.reason.contains("is to a placed walk"),
+            "{u:?}"
+        );
+    }
+    let reached: Vec<usize> = (r.joins.unplaced.iter())
+        .filter_map(|u| {
+            u.reason
+                .split(" agree on ")
+                .nth(1)?
+                .split(' ')
+                .next()?
+                .parse()
+                .ok()
+        })
+        .collect();
+    let min = opts.config.placement.min_inliers;
+    assert!(
+        !reached.is_empty() && reached.iter().all(|&s| s < min),
+        "{reached:?}"
+    );
+    // The score the issue asks for: how much of the largest group is placed, and how well.
+    let s = r.evaluation.placement.as_ref().unwrap();
+    eprintln!("ILC F4, unknown starts: {s:?}");
+    // Measured: all 8 placed walks in the group of 96, none over 10 m off (p90 7.4 m).
+    assert_eq!((s.group, s.group_placed, s.placed), (96, 8, 8), "{s:?}");
+    assert_eq!((s.median, s.p90), (a.estimate.median, a.estimate.p90));
+    assert_eq!(s.beyond_10m, 0.0, "{s:?}");
 }
 
 #[test]

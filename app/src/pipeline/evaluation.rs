@@ -5,7 +5,7 @@ use super::motion::Walks;
 use super::result::{Estimate, Evaluation, Loops};
 use crate::config::{Config, StartProtocol};
 use crate::dataset::{Dataset, UserLog};
-use crate::stages::evaluate::{accuracy, Accuracy, Overlap};
+use crate::stages::evaluate::{accuracy, Accuracy, Overlap, PlacementScore};
 use crate::stages::frames::FrameAlignment;
 use crate::stages::motion::Track;
 use rfslam_graph::variables::Pose2;
@@ -41,6 +41,11 @@ pub(super) fn evaluate(
         frames,
         cfg,
     );
+    let placed: Vec<String> = walks.tracks.iter().map(|t| t.user.clone()).collect();
+    let placement = overlap
+        .as_ref()
+        .zip(accuracy.as_ref())
+        .map(|(o, a)| PlacementScore::of(o, &placed, a));
     Evaluation {
         accuracy,
         loop_precision: crate::stages::evaluate::loops::loop_precision(
@@ -49,6 +54,7 @@ pub(super) fn evaluate(
             &logs,
         ),
         overlap,
+        placement,
     }
 }
 

@@ -1,5 +1,5 @@
 //! The placement stage (unknown starts): walks placed relative to each other from WiFi alone
-//! (`crate::stages::placement`); those that cannot be are left out, named.
+//! (`crate::stages::placement`); those that cannot be are left out, named, with the reason.
 use super::diagnostics::Diagnostics;
 use super::fingerprints::{retain, Fingerprints};
 use super::motion::Walks;
@@ -8,12 +8,13 @@ use crate::dataset::Dataset;
 use crate::error::{Error, Result};
 use crate::stages::motion::translate;
 use crate::stages::placement::Placement;
+use crate::stages::seeded::UnplacedWalk;
 
 /// Unknown starts: how the walks were placed.
 pub(super) struct Placed {
     pub placement: Placement,
-    /// The walks left out, by name.
-    pub unplaced: Vec<String>,
+    /// The walks left out, and why.
+    pub unplaced: Vec<UnplacedWalk>,
     /// The placement's pairs of walks, as indices of the walks kept.
     pub pairs: Vec<(usize, usize)>,
 }
@@ -29,9 +30,19 @@ pub(super) fn place(
 ) -> Result<(Walks, Fingerprints, Placed)> {
     let p = crate::stages::placement::place(&walks.tracks, &fingerprints.raw, &cfg.placement);
     let placed: Vec<bool> = p.offsets.iter().map(Option::is_some).collect();
-    let unplaced: Vec<String> = (walks.tracks.iter().zip(&placed))
-        .filter(|(_, &placed)| !placed)
-        .map(|(tr, _)| tr.user.clone())
+    let min = cfg.placement.min_inliers;
+    let unplaced: Vec<UnplacedWalk> = (walks.tracks.iter().enumerate())
+        .filter(|&(k, _)| !placed[k])
+        .map(|(k, tr)| UnplacedWalk {
+            user: tr.user.clone(),
+            reason: match p.support.get(k).copied().flatten() {
+                Some(s) => format!(
+                    "its WiFi matches to the placed walks agree on {s} node{} at most, under placement.min_inliers ({min})",
+                    if s == 1 { "" } else { "s" }
+                ),
+                None => "none of its fingerprint matches is to a placed walk".into(),
+            },
+        })
         .collect();
     if unplaced.len() == walks.tracks.len() {
         return Err(Error::Invalid(format!(
@@ -70,7 +81,10 @@ pub(super) fn place(
             "{} of {} walks could not be placed from WiFi and are left out: {}{}",
             unplaced.len(),
             p.offsets.len(),
-            unplaced[..unplaced.len().min(SHOWN)].join(" "),
+            (unplaced[..unplaced.len().min(SHOWN)].iter())
+                .map(|u| u.user.as_str())
+                .collect::<Vec<_>>()
+                .join(" "),
             if more > 0 {
                 format!(" and {more} more (all in report.json, \"unplaced\")")
             } else {

@@ -101,8 +101,8 @@ pub struct Joins {
     /// Under unknown starts, how the walks were placed (track indices of the dataset's usable users,
     /// before the unplaced ones were left out) and the names of those left unplaced.
     pub placement: Option<Placement>,
-    /// The names of the walks left unplaced (unknown starts).
-    pub unplaced: Vec<String>,
+    /// The walks left unplaced (unknown starts), and why.
+    pub unplaced: Vec<crate::stages::seeded::UnplacedWalk>,
     /// Links from the end of one walk to the start of the same phone's next walk (`[chain]`).
     pub chain: Vec<ChainLink>,
 }
@@ -164,6 +164,8 @@ pub struct Evaluation {
     pub loop_precision: Option<Vec<LoopPrecision>>,
     /// Under unknown starts: how the walks overlap, the bound on how many walks one frame can hold.
     pub overlap: Option<Overlap>,
+    /// Under unknown starts: how much of the largest overlap group was placed, and how well.
+    pub placement: Option<crate::stages::evaluate::PlacementScore>,
 }
 
 /// Counts for the report.

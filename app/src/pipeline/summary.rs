@@ -80,6 +80,16 @@ impl PipelineResult {
                 o.walks
             ));
         }
+        if let Some(p) = &r.evaluation.placement {
+            out.push(format!(
+                "placed (ground truth, evaluation only): {} of the largest group's {} walks; the placed walks {:.2} m median, {:.2} m p90 after one rigid alignment, {:.0} % of them over 10 m off",
+                p.group_placed,
+                p.group,
+                p.median,
+                p.p90,
+                100.0 * p.beyond_10m
+            ));
+        }
         let s = &r.solve.solution.summary;
         out.push(format!(
             "solver ({}): chi2 {:.4e} -> {:.4e} in {} iterations, {} ({})",

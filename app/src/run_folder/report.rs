@@ -123,13 +123,19 @@ pub struct RunReport {
     /// Seeded starts: the seeds, the walks placed onto the map round by round (with their margins), the
     /// walks not placed with the reason, and the placed walks' errors.
     pub seeded: Option<crate::stages::seeded::SeededReport>,
-    /// Unknown starts: the walks left unplaced, by name.
-    pub unplaced: Vec<String>,
+    /// Unknown starts: the walks left unplaced, and why (a report written before the reasons were
+    /// has names alone, read with an empty reason).
+    #[serde(deserialize_with = "unplaced_walks")]
+    pub unplaced: Vec<crate::stages::seeded::UnplacedWalk>,
     /// Anchored starts: the walks with no waypoint, localised on the anchored walks' map after the solve
     /// (their trajectories are written beside the others'; they are not in the graph or the radio map).
     pub localized: Vec<LocalizedReport>,
     /// Unknown starts with ground truth: the walks' overlap groups (evaluation only).
     pub overlap: Option<crate::stages::evaluate::Overlap>,
+    /// Unknown starts with ground truth: how much of the largest overlap group was placed, the placed
+    /// walks' median and p90 error after one rigid alignment, and the share over 10 m off.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub placement_score: Option<crate::stages::evaluate::PlacementScore>,
     /// The frame of every position written: the graph frame (track 0 starts at the origin), or, with
     /// ground truth, that frame as is (alignments are in `accuracy`).
     pub frame: String,
@@ -197,6 +203,7 @@ impl RunReport {
             notes: r.notes.clone(),
             placement: r.joins.placement.clone(),
             overlap: r.evaluation.overlap.clone(),
+            placement_score: r.evaluation.placement.clone(),
             seeded: r.seeded.clone(),
             unplaced: r.joins.unplaced.clone(),
             localized: (r.localized.iter())
@@ -259,4 +266,26 @@ pub(crate) fn frame_of(protocol: StartProtocol) -> &'static str {
             "graph frame: the first node of the first track is held at its odometry pose"
         }
     }
+}
+
+/// `unplaced` as written now, or as a list of names (older reports).
+fn unplaced_walks<'de, D: serde::Deserializer<'de>>(
+    d: D,
+) -> std::result::Result<Vec<crate::stages::seeded::UnplacedWalk>, D::Error> {
+    #[derive(Deserialize)]
+    #[serde(untagged)]
+    enum Entry {
+        Walk(crate::stages::seeded::UnplacedWalk),
+        Name(String),
+    }
+    Ok(Vec::<Entry>::deserialize(d)?
+        .into_iter()
+        .map(|e| match e {
+            Entry::Walk(w) => w,
+            Entry::Name(user) => crate::stages::seeded::UnplacedWalk {
+                user,
+                reason: String::new(),
+            },
+        })
+        .collect())
 }

@@ -51,6 +51,12 @@ pub struct Placement {
     pub links: Vec<PairOffset>,
     /// Number of fingerprint matches (candidates across walks) the offsets were found from.
     pub matches: usize,
+    /// Per track, the distinct nodes agreeing with where it went: for a placed walk, the support it
+    /// joined with (the seed pair's for the first two); for one left out, the most its matches to the
+    /// placed walks reached (under `placement.min_inliers`); `None` when none of its matches reach a
+    /// placed walk.
+    #[serde(default)]
+    pub support: Vec<Option<usize>>,
 }
 
 impl Placement {
@@ -154,16 +160,24 @@ fn pair_offsets(
 
 /// Walks placed one at a time: each round the unplaced walk whose matches to all placed walks agree on
 /// the most distinct nodes joins at that consensus (evidence from many short walks adds up where no
-/// single pair overlaps enough). Returns the translations and, per placed walk, the walk it leaned on most.
+/// single pair overlaps enough). Returns the translations, per placed walk the walk it leaned on most,
+/// and per walk its support ([`Placement::support`]).
 #[allow(clippy::type_complexity)]
 fn grow(
     n: usize,
     seed: &PairOffset,
     by_pair: &BTreeMap<(usize, usize), Vec<Hypothesis>>,
     cfg: &PlacementConfig,
-) -> (Vec<Option<[f64; 2]>>, Vec<Option<(usize, usize)>>) {
+) -> (
+    Vec<Option<[f64; 2]>>,
+    Vec<Option<(usize, usize)>>,
+    Vec<Option<usize>>,
+) {
     let mut t: Vec<Option<[f64; 2]>> = vec![None; n];
     let mut parent = vec![None; n];
+    let mut support_of = vec![None; n];
+    support_of[seed.a] = Some(seed.inliers);
+    support_of[seed.b] = Some(seed.inliers);
     t[seed.a] = Some([0.0, 0.0]);
     t[seed.b] = Some(seed.offset);
     parent[seed.b] = Some((seed.a, seed.inliers));
@@ -190,6 +204,7 @@ fn grow(
                 continue;
             }
             let (c, support) = consensus(&hyps, cfg.consensus_radius);
+            support_of[u] = Some(support);
             if support >= cfg.min_inliers && best.is_none_or(|b| support > b.1) {
                 // The placed walk giving most agreeing hypotheses.
                 let r2 = cfg.consensus_radius * cfg.consensus_radius;
@@ -212,8 +227,9 @@ fn grow(
         };
         t[u] = Some(c);
         parent[u] = Some((v, support));
+        support_of[u] = Some(support);
     }
-    (t, parent)
+    (t, parent, support_of)
 }
 
 /// Robust synchronisation of the used pairs over the walks in `member`, the anchor at the origin.
@@ -303,6 +319,7 @@ pub fn place(
         pairs: Vec::new(),
         links: Vec::new(),
         matches,
+        support: vec![None; n],
     };
     // The seed: the pair of walks agreeing on the most nodes (ties by pair, so the result repeats).
     let Some(seed) = pairs
@@ -319,7 +336,7 @@ pub fn place(
         out.pairs = pairs;
         return out;
     };
-    let (grown, parent) = grow(n, &seed, &by_pair, cfg);
+    let (grown, parent, support) = grow(n, &seed, &by_pair, cfg);
     let member: Vec<bool> = grown.iter().map(|t| t.is_some()).collect();
     let init: Vec<[f64; 2]> = grown.iter().map(|t| t.unwrap_or([0.0; 2])).collect();
     // Refinement: the links walks were placed by, and every pair offset that agrees with the placement,
@@ -364,6 +381,7 @@ pub fn place(
     out.anchor = Some(seed.a);
     out.pairs = pairs;
     out.links = links;
+    out.support = support;
     out
 }
 

@@ -19,7 +19,7 @@ pub struct PlacedWalk {
     pub margin: Option<f64>,
 }
 
-/// A walk the seeded protocol did not place.
+/// A walk a start protocol did not place (seeded, or unknown starts' placement), and why.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct UnplacedWalk {
     /// The walk.

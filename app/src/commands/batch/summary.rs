@@ -139,6 +139,36 @@ fn placed_of(f: &RunReport) -> Option<(usize, usize)> {
     Some((p.offsets.iter().flatten().count(), p.offsets.len()))
 }
 
+/// How the placed walks did against the ground truth (unknown or seeded starts).
+struct PlacedScore {
+    /// Unknown starts: the largest overlap group's walks placed, and its size.
+    group: Option<(usize, usize)>,
+    median: f64,
+    p90: f64,
+    beyond_10m: f64,
+}
+
+/// Unknown starts: `placement_score` (after one rigid alignment); seeded: the placed walks' errors
+/// (in the anchors' frame).
+fn placed_score(f: &RunReport) -> Option<PlacedScore> {
+    if let Some(p) = &f.placement_score {
+        return Some(PlacedScore {
+            group: Some((p.group_placed, p.group)),
+            median: p.median,
+            p90: p.p90,
+            beyond_10m: p.beyond_10m,
+        });
+    }
+    let s = f.seeded.as_ref()?;
+    let e = s.placed_errors?;
+    Some(PlacedScore {
+        group: None,
+        median: e.median,
+        p90: e.p90,
+        beyond_10m: s.placed_beyond_10m.unwrap_or(0.0),
+    })
+}
+
 /// A figure as the CSV writes it; empty where it does not exist.
 fn figure(v: Option<f64>) -> String {
     v.map_or(String::new(), |v| v.to_string())
@@ -147,7 +177,7 @@ fn figure(v: Option<f64>) -> String {
 /// The summary as a markdown table.
 pub fn markdown(rows: &[Row]) -> String {
     let mut s = String::from(
-        "| dataset | status | walks | nodes | loops (fingerprint / turning) | chain links | walks localised | walks placed | C-SLAM-RF median / RMSE (m) | raw PDR median / RMSE (m) | per-walk oracle median / RMSE (m) | RMSE below raw | loops within 3 / 5 / 10 m (%) | loops inside own 95 % ellipse (%) | trust (held-out cost gain) | seconds |\n|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|\n",
+        "| dataset | status | walks | nodes | loops (fingerprint / turning) | chain links | walks localised | walks placed | placed walks: of overlap group, median / p90 (m), over 10 m | C-SLAM-RF median / RMSE (m) | raw PDR median / RMSE (m) | per-walk oracle median / RMSE (m) | RMSE below raw | loops within 3 / 5 / 10 m (%) | loops inside own 95 % ellipse (%) | trust (held-out cost gain) | seconds |\n|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|\n",
     );
     for r in rows {
         match &r.status {
@@ -181,6 +211,17 @@ pub fn markdown(rows: &[Row]) -> String {
                 };
                 let c = &f.counts;
                 let placed = placed_of(f).map_or(String::new(), |(k, n)| format!("{k} of {n}"));
+                let scored = placed_score(f).map_or(String::new(), |p| {
+                    let group = p
+                        .group
+                        .map_or(String::new(), |(k, n)| format!("{k} of {n}, "));
+                    format!(
+                        "{group}{:.2} / {:.2}, {:.0} %",
+                        p.median,
+                        p.p90,
+                        100.0 * p.beyond_10m
+                    )
+                });
                 let trust = f.trust.as_ref().map_or(String::new(), |t| {
                     let gain = t.gain().map_or(String::new(), |g| format!(" ({g:+.1})"));
                     match (t.trusted, t.fell_back) {
@@ -197,7 +238,7 @@ pub fn markdown(rows: &[Row]) -> String {
                 };
                 let _ = writeln!(
                     s,
-                    "| {} | ok{warned} | {} | {} | {} / {} | {} | {} | {placed} | {est} | {raw} | {oracle} | {gain} | {lp} | {inside} | {trust} | {:.2} |",
+                    "| {} | ok{warned} | {} | {} | {} / {} | {} | {} | {placed} | {scored} | {est} | {raw} | {oracle} | {gain} | {lp} | {inside} | {trust} | {:.2} |",
                     r.name, c.users, c.nodes, c.fingerprint_loops, c.turning_loops, c.chain_links,
                     c.localized_walks, f.times.total
                 );
@@ -208,7 +249,7 @@ pub fn markdown(rows: &[Row]) -> String {
                     "| {} | failed: {} |{}",
                     r.name,
                     f.error.replace('|', "\\|"),
-                    " |".repeat(14)
+                    " |".repeat(15)
                 );
             }
             Status::Missing => {
@@ -216,7 +257,7 @@ pub fn markdown(rows: &[Row]) -> String {
                     s,
                     "| {} | missing (not run, in flight or killed) |{}",
                     r.name,
-                    " |".repeat(14)
+                    " |".repeat(15)
                 );
             }
         }
@@ -270,7 +311,7 @@ pub fn plot(rows: &[Row]) -> String {
 }
 
 /// The summary CSV's columns.
-pub const CSV_HEADER: [&str; 38] = [
+pub const CSV_HEADER: [&str; 43] = [
     "dataset",
     "input",
     "status",
@@ -283,6 +324,11 @@ pub const CSV_HEADER: [&str; 38] = [
     "walks_localized",
     "walks_placed",
     "walks_placeable",
+    "overlap_group",
+    "overlap_group_placed",
+    "placed_median",
+    "placed_p90",
+    "placed_beyond_10m",
     "estimate_median",
     "estimate_rmse",
     "raw_median",
@@ -348,6 +394,15 @@ pub fn csv(rows: &[Row]) -> String {
                     Some((k, n)) => rec.extend([k.to_string(), n.to_string()]),
                     None => rec.extend([String::new(), String::new()]),
                 }
+                let p = placed_score(f);
+                let group = p.as_ref().and_then(|p| p.group);
+                rec.extend([
+                    group.map_or(String::new(), |g| g.1.to_string()),
+                    group.map_or(String::new(), |g| g.0.to_string()),
+                    figure(p.as_ref().map(|p| p.median)),
+                    figure(p.as_ref().map(|p| p.p90)),
+                    figure(p.as_ref().map(|p| p.beyond_10m)),
+                ]);
                 match &f.accuracy {
                     Some(a) => {
                         for e in [&a.estimate, a.raw(), &a.odometry_oracle_translation] {

@@ -10,7 +10,7 @@ pub mod loops;
 mod overlap;
 mod pdr;
 pub mod relative;
-pub use overlap::{overlap_groups, Overlap};
+pub use overlap::{overlap_groups, Overlap, PlacementScore};
 pub use pdr::{learn_building_axes, pdr_at_waypoints, PdrEvaluation, WalkPdr};
 
 /// Summary of a set of position errors, metres.

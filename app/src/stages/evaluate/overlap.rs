@@ -19,6 +19,50 @@ pub struct Overlap {
     pub walks: usize,
     /// Group sizes, largest first.
     pub groups: Vec<usize>,
+    /// The walks of the largest group (not written: [`PlacementScore`] counts them).
+    #[serde(skip)]
+    pub largest_walks: Vec<String>,
+}
+
+/// Under unknown starts, with ground truth: how much of the crowd one frame holds, and how well
+/// (`report.json`'s `placement_score`). Errors are the estimate's after the one rigid alignment of all
+/// placed walks together (`accuracy.estimate`).
+#[derive(Clone, Debug, PartialEq, Serialize, serde::Deserialize)]
+pub struct PlacementScore {
+    /// The ground truth's largest overlap group: how many walks it holds.
+    pub group: usize,
+    /// How many of them were placed.
+    pub group_placed: usize,
+    /// Walks placed that have ground truth.
+    pub placed: usize,
+    /// The placed walks' median error at their ground-truth samples, m.
+    pub median: f64,
+    /// Their 90th percentile, m.
+    pub p90: f64,
+    /// Share of the placed walks whose own median error is over 10 m.
+    pub beyond_10m: f64,
+}
+
+impl PlacementScore {
+    /// The score of placing `placed` (the walks in the estimate, by name) with the `accuracy` their
+    /// estimate reached, against the ground truth's `overlap`.
+    pub fn of(overlap: &Overlap, placed: &[String], accuracy: &super::Accuracy) -> PlacementScore {
+        let group_placed = (overlap.largest_walks.iter())
+            .filter(|w| placed.contains(w))
+            .count();
+        let walks: Vec<&super::UserAccuracy> = (accuracy.per_user.iter())
+            .filter(|u| u.estimate.count > 0)
+            .collect();
+        let beyond = walks.iter().filter(|u| u.estimate.median > 10.0).count();
+        PlacementScore {
+            group: overlap.largest(),
+            group_placed,
+            placed: walks.len(),
+            median: accuracy.estimate.median,
+            p90: accuracy.estimate.p90,
+            beyond_10m: beyond as f64 / walks.len().max(1) as f64,
+        }
+    }
 }
 
 impl Overlap {
@@ -90,6 +134,17 @@ pub fn overlap_groups(
         let r = find(&mut root, k);
         size[r] += 1;
     }
+    // The largest group's root: ties by the lowest root, so the group named repeats.
+    let biggest = (0..tracks.len())
+        .filter(|&r| size[r] > 0)
+        .max_by_key(|&r| (size[r], std::cmp::Reverse(r)));
+    let largest_walks = match biggest {
+        Some(b) => (with_truth.iter())
+            .filter(|&&k| find(&mut root, k) == b)
+            .map(|&k| tracks[k].user.clone())
+            .collect(),
+        None => Vec::new(),
+    };
     let mut groups: Vec<usize> = size.into_iter().filter(|&s| s > 0).collect();
     groups.sort_unstable_by(|a, b| b.cmp(a));
     Some(Overlap {
@@ -97,5 +152,6 @@ pub fn overlap_groups(
         min_nodes,
         walks: with_truth.len(),
         groups,
+        largest_walks,
     })
 }
