@@ -81,6 +81,17 @@ fn unknown_starts_place_a_simulated_crowd_of_short_walks() {
     );
     // Measured: 58 of 60 placed, 3.40 m (median 3.17) against 7.28 m.
     assert!(p.placed() as f64 >= 0.95 * p.offsets.len() as f64);
+    // The two left out say why, and the score counts the overlap group.
+    assert_eq!(r.joins.unplaced.len(), p.offsets.len() - p.placed());
+    assert!(r
+        .joins
+        .unplaced
+        .iter()
+        .all(|u| u.reason.contains("placed walk")));
+    let s = r.evaluation.placement.as_ref().unwrap();
+    eprintln!("simulated crowd, unknown starts: {s:?}");
+    assert!(s.group_placed as f64 >= 0.95 * s.group as f64, "{s:?}");
+    assert_eq!(s.beyond_10m, 0.0, "{s:?}");
     assert!(a.estimate.mean < 4.0 && a.estimate.median < 3.6);
     assert!(a.estimate.mean < 0.6 * a.odometry.mean);
 }

@@ -36,6 +36,9 @@ pub(super) fn place(
         .map(|(k, tr)| UnplacedWalk {
             user: tr.user.clone(),
             reason: match p.support.get(k).copied().flatten() {
+                _ if p.pairs.is_empty() => format!(
+                    "no two walks' WiFi matches agree on an offset (placement.min_inliers {min}): the longest walk alone sets the frame"
+                ),
                 Some(s) => format!(
                     "its WiFi matches to the placed walks agree on {s} node{} at most, under placement.min_inliers ({min})",
                     if s == 1 { "" } else { "s" }
