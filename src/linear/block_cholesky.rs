@@ -369,13 +369,8 @@ mod tests {
             .collect();
         let p = BlockPattern::new(n as usize, pairs.clone()).resized(D);
         let mut v = vec![0.0; p.nnz()];
-        let mut seed = 7u64;
-        let mut rnd = || {
-            seed = seed
-                .wrapping_mul(6364136223846793005)
-                .wrapping_add(1442695040888963407);
-            (seed >> 11) as f64 / (1u64 << 53) as f64 - 0.5
-        };
+        let mut next = crate::linear::test_lcg(7);
+        let mut rnd = || (next() >> 11) as f64 / (1u64 << 53) as f64 - 0.5;
         for &(a, b) in &pairs {
             let (a, b) = (a.min(b), a.max(b));
             let m = SMatrix::<f64, D, D>::from_fn(|_, _| rnd());

@@ -20,3 +20,15 @@ pub trait NormalSolver {
     /// What to call it in reports.
     fn describe(&self) -> String;
 }
+
+/// A seeded 64-bit generator for the tests' random graphs and values (Knuth's MMIX LCG): the same
+/// numbers on every machine, with no dependency.
+#[cfg(test)]
+pub(crate) fn test_lcg(mut seed: u64) -> impl FnMut() -> u64 {
+    move || {
+        seed = seed
+            .wrapping_mul(6364136223846793005)
+            .wrapping_add(1442695040888963407);
+        seed
+    }
+}

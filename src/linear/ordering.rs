@@ -356,13 +356,8 @@ mod tests {
         // 100 walkers, 300 poses each, wandering a 20 x 20 grid of places; each pose is looped to the
         // last 3 poses of other walks seen at its place, as a crowd's fingerprint loops are.
         let (walkers, steps, side) = (100usize, 300usize, 20i64);
-        let mut seed = 12345u64;
-        let mut rand = move |n: u64| {
-            seed = seed
-                .wrapping_mul(6364136223846793005)
-                .wrapping_add(1442695040888963407);
-            (seed >> 33) % n
-        };
+        let mut next = crate::linear::test_lcg(12345);
+        let mut rand = move |n: u64| (next() >> 33) % n;
         let mut at_place: Vec<Vec<(usize, u32)>> = vec![Vec::new(); (side * side) as usize];
         let mut pairs = vec![];
         for w in 0..walkers {
@@ -411,13 +406,8 @@ mod block_rule_tests {
     #[test]
     fn decides_and_counts_as_faer_does() {
         use faer::sparse::linalg::cholesky::SymbolicCholeskyRaw;
-        let mut seed = 3u64;
-        let mut rnd = move |n: u64| {
-            seed = seed
-                .wrapping_mul(6364136223846793005)
-                .wrapping_add(1442695040888963407);
-            (seed >> 33) % n
-        };
+        let mut next = crate::linear::test_lcg(3);
+        let mut rnd = move |n: u64| (next() >> 33) % n;
         let chain: Vec<(u32, u32)> = (0..299).map(|i| (i, i + 1)).collect();
         let loopy: Vec<(u32, u32)> = chain
             .iter()

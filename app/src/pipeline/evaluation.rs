@@ -41,11 +41,11 @@ pub(super) fn evaluate(
         frames,
         cfg,
     );
-    let placed: Vec<String> = walks.tracks.iter().map(|t| t.user.clone()).collect();
-    let placement = overlap
-        .as_ref()
-        .zip(accuracy.as_ref())
-        .map(|(o, a)| PlacementScore::of(o, &placed, a));
+    // Under unknown starts the walks left are the placed ones.
+    let placement = overlap.as_ref().zip(accuracy.as_ref()).map(|(o, a)| {
+        let placed: Vec<String> = walks.tracks.iter().map(|t| t.user.clone()).collect();
+        PlacementScore::of(o, &placed, a)
+    });
     Evaluation {
         accuracy,
         loop_precision: crate::stages::evaluate::loops::loop_precision(
