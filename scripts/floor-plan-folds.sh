@@ -23,7 +23,7 @@ for p in 0.1 0.3 1.0; do
       --config "$c" --out "$work/out_${p}_${t}" --jobs 2 "$floors"/*/* >"$work/log_${p}_${t}.txt" 2>&1
   done
 done
-methods="match:- both:0.01 both:0.03 both:0.1 both:1.0 distance:0.3 distance:1.0"
+methods="match:- both:0.003 both:0.01 both:0.03 both:0.1 both:1.0 distance:0.3 distance:1.0"
 for m in $methods; do
   name=${m%%:*}; sigma=${m##*:}; c="$work/m_${name}_${sigma}.toml"
   printf '[floor_plan]\npath = "auto"\nmethod = "%s"\n' "$name" >"$c"
@@ -54,7 +54,7 @@ s = {c: {f: score(c, f) for f in floors} for c in grid}
 def pick(train, bound):
     ok = [c for c in grid if bound is None or st.mean(s[c][f][1] for f in train) >= bound]
     return max(ok, key=lambda c: st.mean(s[c][f][0] for f in train))
-default = ("1.0", "0.75")
+default = ("1.0", "1.0")
 for bound, what in ((None, "by RMSE alone"), (0.95, "with the mean inside >= 95 %")):
     print(f"{what}:")
     for name, train, test in (("site1 -> site2", site1, site2), ("site2 -> site1", site2, site1)):

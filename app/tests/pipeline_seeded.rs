@@ -140,7 +140,7 @@ fn a_seeded_real_floor_places_what_it_can_and_reports_the_rest() {
         pe.p90,
         p.placed_beyond_10m
     );
-    // Measured: 17 placed, median 3.5 m, p90 12.1 m (19.9 without the plan), 13 % over 10 m.
+    // Measured: 16 placed, median 3.9 m, p90 13.2 m (19.9 without the plan), 21 % over 10 m.
     assert!(
         p.placed.len() >= 12 && pe.p90 < e.p90 && pe.median < 5.5,
         "{p:?}"

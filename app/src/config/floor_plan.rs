@@ -84,7 +84,7 @@ impl Default for FloorPlanConfig {
             walkable_rooms: ["zidongfuti", "xiuxiqu", "churukou"]
                 .map(String::from)
                 .to_vec(),
-            tolerance: 0.75,
+            tolerance: 1.0,
             cell: 0.25,
             particles: 1000,
             scale_sigma: 0.05,
@@ -96,7 +96,7 @@ impl Default for FloorPlanConfig {
             method: PlanMethod::Both,
             rounds: 1,
             dead_reckoning: true,
-            distance_sigma: 0.03,
+            distance_sigma: 0.01,
             distance_rounds: 5,
             seed: 0,
         }

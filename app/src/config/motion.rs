@@ -65,7 +65,7 @@ impl Default for MotionConfig {
             scale_sigma: 0.05,
             building_axes: None,
             axis_gate: 0.35,
-            axis_min_strength: 0.3,
+            axis_min_strength: 0.2,
         }
     }
 }
