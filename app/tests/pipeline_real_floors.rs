@@ -300,16 +300,10 @@ fn unknown_starts_on_a_real_floor_report_unplaced_walks() {
             "{u:?}"
         );
     }
-    let reached: Vec<usize> = (r.joins.unplaced.iter())
-        .filter_map(|u| {
-            u.reason
-                .split(" agree on ")
-                .nth(1)?
-                .split(' ')
-                .next()?
-                .parse()
-                .ok()
-        })
+    // The support each walk left out reached stays under the bound that would have placed it.
+    let reached: Vec<usize> = (p.offsets.iter().zip(&p.support))
+        .filter(|(o, _)| o.is_none())
+        .filter_map(|(_, s)| *s)
         .collect();
     let min = opts.config.placement.min_inliers;
     assert!(
