@@ -6,6 +6,7 @@
 //! - [`protocol`]: the keys the start protocol decides, one row each;
 //! - [`validate`](Config::validate) and the printed, documented TOML ([`docs`]).
 use documented::DocumentedFields;
+mod bounds;
 pub mod docs;
 pub mod edge_groups;
 pub mod floor_plan;

@@ -27,8 +27,10 @@ pub struct MotionConfig {
     /// Odometry noise of Tango-style tracks: an edge that travelled d metres and turned dth radians
     /// has position variance sigma_xy0^2 + sigma_xy_per_m^2 d (m^2) and heading variance
     /// sigma_theta0^2 + sigma_theta_per_rad^2 |dth| + sigma_theta_per_m^2 d (rad^2).
+    #[serde(deserialize_with = "tango_noise")]
     pub tango_noise: MotionNoise,
     /// Odometry noise of step-counter tracks, as tango_noise.
+    #[serde(deserialize_with = "pdr_noise")]
     pub pdr_noise: MotionNoise,
     /// Estimate one odometry scale per track with the poses (beyond the paper: a step length or VIO
     /// scale error stretches a whole track, which odometry edges cannot express).
@@ -117,6 +119,38 @@ impl StepLength {
     }
 }
 
+/// A noise table given in part keeps its default's other keys, as every section merges over the defaults.
+fn merged<'de, D: serde::Deserializer<'de>>(
+    base: MotionNoise,
+    d: D,
+) -> Result<MotionNoise, D::Error> {
+    #[derive(Deserialize)]
+    #[serde(deny_unknown_fields)]
+    struct Part {
+        sigma_xy0: Option<f64>,
+        sigma_xy_per_m: Option<f64>,
+        sigma_theta0: Option<f64>,
+        sigma_theta_per_rad: Option<f64>,
+        sigma_theta_per_m: Option<f64>,
+    }
+    let p = Part::deserialize(d)?;
+    Ok(MotionNoise {
+        sigma_xy0: p.sigma_xy0.unwrap_or(base.sigma_xy0),
+        sigma_xy_per_m: p.sigma_xy_per_m.unwrap_or(base.sigma_xy_per_m),
+        sigma_theta0: p.sigma_theta0.unwrap_or(base.sigma_theta0),
+        sigma_theta_per_rad: p.sigma_theta_per_rad.unwrap_or(base.sigma_theta_per_rad),
+        sigma_theta_per_m: p.sigma_theta_per_m.unwrap_or(base.sigma_theta_per_m),
+    })
+}
+
+fn tango_noise<'de, D: serde::Deserializer<'de>>(d: D) -> Result<MotionNoise, D::Error> {
+    merged(MotionNoise::TANGO, d)
+}
+
+fn pdr_noise<'de, D: serde::Deserializer<'de>>(d: D) -> Result<MotionNoise, D::Error> {
+    merged(MotionNoise::PDR, d)
+}
+
 /// The odometry noise model (`crate::stages::motion::noise`): variances grow linearly with distance and turn.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize, DocumentedFields)]
 #[serde(deny_unknown_fields)]
@@ -165,6 +199,10 @@ impl MotionNoise {
             if !(v.is_finite() && v >= 0.0) {
                 return Err(format!("{k} must be finite and not negative, got {v}"));
             }
+            // Metres or radians: beyond this no edge constrains anything, and the variances overflow.
+            if v > 1e3 {
+                return Err(format!("{k} must be at most 1000, got {v}"));
+            }
         }
         if !(self.sigma_xy0 > 0.0 && self.sigma_theta0 > 0.0) {
             return Err(format!(
@@ -178,3 +216,37 @@ impl MotionNoise {
 
 rfslam_graph::names!(MotionSource, "motion source" { Auto => "auto", Tango => "tango", Step => "step" });
 crate::value_enum!(MotionSource);
+
+#[cfg(test)]
+mod tests {
+    use crate::config::Config;
+    use std::path::Path;
+
+    #[test]
+    fn a_noise_table_given_in_part_keeps_its_defaults_other_keys() {
+        let c = Config::parse(
+            "[motion.tango_noise]\nsigma_xy0 = 0.5\n[motion.pdr_noise]\nsigma_theta0 = 0.1\n",
+            Path::new("c.toml"),
+        )
+        .unwrap();
+        let (t, p) = (c.motion.tango_noise, c.motion.pdr_noise);
+        assert_eq!(t.sigma_xy0, 0.5);
+        assert_eq!(t.sigma_xy_per_m, super::MotionNoise::TANGO.sigma_xy_per_m);
+        assert_eq!(p.sigma_theta0, 0.1);
+        assert_eq!(p.sigma_xy0, super::MotionNoise::PDR.sigma_xy0);
+        let e = Config::parse("[motion.tango_noise]\nsigma_xy = 1\n", Path::new("c.toml"))
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("unknown field `sigma_xy`"), "{e}");
+        let e = Config::parse(
+            "[motion.pdr_noise]\nsigma_xy0 = 1e308\n",
+            Path::new("c.toml"),
+        )
+        .unwrap_err()
+        .to_string();
+        assert!(
+            e.contains("motion.pdr_noise: sigma_xy0 must be at most 1000"),
+            "{e}"
+        );
+    }
+}

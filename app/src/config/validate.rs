@@ -331,7 +331,7 @@ impl Config {
                 }
             }
         }
-        Ok(())
+        self.check_bounds()
     }
 }
 
