@@ -328,6 +328,38 @@ fn eval_follows_the_runs_protocol() {
     );
     let (same, _) = eval(Some("--no-align"));
     assert_eq!(same, text);
+    // A user's trajectory removed is named; a value beyond any floor is an error with its line.
+    let traj = out.join("trajectories");
+    let mut files: Vec<_> = std::fs::read_dir(&traj)
+        .unwrap()
+        .map(|e| e.unwrap().path())
+        .filter(|p| p.extension().is_some_and(|x| x == "csv"))
+        .collect();
+    files.sort();
+    std::fs::remove_file(&files[0]).unwrap();
+    let (_, note) = eval(None);
+    assert!(
+        note.contains("1 user(s) with ground truth have no trajectory"),
+        "{note}"
+    );
+    let text = std::fs::read_to_string(&files[1]).unwrap();
+    let mut lines: Vec<String> = text.lines().map(String::from).collect();
+    let mut cells: Vec<&str> = lines[2].split(',').collect();
+    cells[1] = "1e308";
+    lines[2] = cells.join(",");
+    std::fs::write(&files[1], lines.join("\n") + "\n").unwrap();
+    let o = Command::new(common::rfslam_bin())
+        .arg("eval")
+        .arg(&data)
+        .arg("--estimate")
+        .arg(&out)
+        .output()
+        .unwrap();
+    let e = String::from_utf8_lossy(&o.stderr);
+    assert!(
+        !o.status.success() && e.contains(":3: x: 1e308 is beyond 1e6 m"),
+        "{e}"
+    );
 }
 
 /// `solver.marginals`: every node's position covariance beside its estimate (trajectories, radio map,

@@ -6,6 +6,10 @@ use crate::variables::{Pose, Pose2};
 use std::collections::{BTreeMap, VecDeque};
 use std::path::Path;
 
+/// The largest magnitude of a number in a graph file: its square times an information entry of the
+/// same size stays finite (CSAIL's information reaches 4e8).
+const MAX_MAGNITUDE: f64 = 1e15;
+
 /// The fields of one line, with the position for error messages.
 pub(crate) struct Fields<'a> {
     pub file: &'a Path,
@@ -56,6 +60,15 @@ impl<'a> Fields<'a> {
         if !v.is_finite() {
             return Err(self.err(format!(
                 "{}: field {} is {} (NaN and infinity are not allowed)",
+                self.tag,
+                k + 2,
+                s
+            )));
+        }
+        // Squared and weighted, a larger value overflows the cost (1e160 m squared is infinite).
+        if v.abs() > MAX_MAGNITUDE {
+            return Err(self.err(format!(
+                "{}: field {} is {}, beyond +-{MAX_MAGNITUDE:e} (metres, radians and information entries)",
                 self.tag,
                 k + 2,
                 s

@@ -267,13 +267,13 @@ pub fn read_user(
         });
         Ok(())
     })?;
-    let disorder = u
-        .ground_truth
-        .windows(2)
-        .filter(|w| w[1].t < w[0].t)
-        .count();
-    warn_order(warnings, &f, "ground_truth", (disorder, 0));
-    u.ground_truth.sort_by(|a, b| a.t.total_cmp(&b.t));
+    // Two positions at one time cannot both be the truth: the first is kept, as for the motion streams.
+    warn_order(
+        warnings,
+        &f,
+        "ground_truth",
+        sort_and_dedup(&mut u.ground_truth, |g| g.t),
+    );
     if !has_wifi || u.scans.is_empty() {
         warnings.push(format!("{}: user has no WiFi scans", dir.display()));
     }
@@ -281,6 +281,44 @@ pub fn read_user(
         warnings.push(format!(
             "{}: user has neither odometry.csv nor accelerometer.csv: no motion",
             dir.display()
+        ));
+    }
+    // A stream file with no rows, or a file rfslam does not read (a misspelt name), would otherwise
+    // change which motion source a walk takes without a word.
+    for (file, empty) in [
+        (ODOMETRY, u.odometry.is_empty()),
+        (ACCELEROMETER, u.accelerometer.is_empty()),
+        (HEADING, u.heading.is_empty()),
+        (GROUND_TRUTH, u.ground_truth.is_empty()),
+    ] {
+        if empty && dir.join(file).is_file() {
+            warnings.push(format!(
+                "{}: no rows, read as absent",
+                dir.join(file).display()
+            ));
+        }
+    }
+    let known = [
+        WIFI,
+        ODOMETRY,
+        ACCELEROMETER,
+        HEADING,
+        GROUND_TRUTH,
+        USER_INFO,
+    ];
+    let mut unknown: Vec<String> = std::fs::read_dir(dir)
+        .map_err(|e| Error::io(dir, e))?
+        .filter_map(|e| e.ok())
+        .map(|e| e.file_name().to_string_lossy().into_owned())
+        .filter(|n| !n.starts_with('.') && !known.contains(&n.as_str()))
+        .collect();
+    unknown.sort();
+    if !unknown.is_empty() {
+        warnings.push(format!(
+            "{}: not read (the files a user folder holds: {}): {}",
+            dir.display(),
+            known.join(", "),
+            unknown.join(" ")
         ));
     }
     Ok(u)

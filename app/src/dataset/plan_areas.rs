@@ -7,6 +7,7 @@
 //! The outline is the feature whose `properties.type` (or `category`) is `"floor"`, else the first
 //! feature; every other polygon is a room. A room is walkable when its `properties.walkable` says so,
 //! else when its `properties.name` is one of the walkable names (case-insensitive).
+use crate::dataset::limits::Quantity;
 use crate::error::{Error, Result};
 use serde::{Deserialize, Serialize};
 use serde_json::Value;
@@ -46,20 +47,48 @@ pub fn read_plan_areas(
     let features = v["features"]
         .as_array()
         .ok_or_else(|| bad("not a GeoJSON FeatureCollection: no `features` array".into()))?;
-    let metres = matches!(v["units"].as_str(), Some("m" | "metres" | "meters"));
+    let metres = match &v["units"] {
+        Value::Null => false,
+        u if matches!(u.as_str(), Some("m" | "metres" | "meters")) => true,
+        u => {
+            return Err(bad(format!(
+                "\"units\" is {u}: a plan in metres says \"m\"; a lon/lat plan has no units"
+            )))
+        }
+    };
     let mut polygons: Vec<(bool, Polygon)> = Vec::new();
     for (i, f) in features.iter().enumerate() {
         let g = &f["geometry"];
+        let p = &f["properties"];
+        let is_floor = p["type"] == "floor" || p["category"] == "floor";
         let depth = match g["type"].as_str() {
             Some("Polygon") => 1,
             Some("MultiPolygon") => 2,
+            // Points and lines are labels; but an outline that is not an area is a broken plan.
+            _ if is_floor => {
+                return Err(bad(format!(
+                    "feature {i} is the floor outline, but its geometry is {}, not a Polygon or MultiPolygon",
+                    g["type"]
+                )))
+            }
             _ => continue,
         };
         let mut rings = Vec::new();
         rings_of(&g["coordinates"], depth, &mut rings)
             .map_err(|m| bad(format!("feature {i}: {m}")))?;
-        let p = &f["properties"];
-        let is_floor = p["type"] == "floor" || p["category"] == "floor";
+        // A vertex far outside the plan's range would stretch the raster or squash every other vertex.
+        for q in rings.iter().flatten() {
+            let why = if metres {
+                q.iter().find_map(|&c| Quantity::Coordinate.out_of_range(c))
+            } else {
+                (q[0].abs() > 180.0 || q[1].abs() > 90.0).then(|| {
+                    format!("[{:e}, {:e}] is not a longitude and latitude in degrees (a plan in metres says \"units\": \"m\")", q[0], q[1])
+                })
+            };
+            if let Some(why) = why {
+                return Err(bad(format!("feature {i}: a vertex {why}")));
+            }
+        }
         let name = p["name"].as_str().unwrap_or("").to_string();
         let walkable = p["walkable"]
             .as_bool()
@@ -225,6 +254,26 @@ mod tests {
                 "f.json",
                 r#"{"features": [{"geometry": {"type": "Polygon", "coordinates": [[[0, 0], [1, 0], [1, 1]]]}}]}"#,
                 "needs the floor's size",
+            ),
+            (
+                "g.json",
+                r#"{"units": "km", "features": []}"#,
+                "\"units\" is \"km\"",
+            ),
+            (
+                "h.json",
+                r#"{"units": "m", "features": [{"properties": {"type": "floor"}, "geometry": {"type": "Point", "coordinates": [0, 0]}}]}"#,
+                "feature 0 is the floor outline, but its geometry is \"Point\"",
+            ),
+            (
+                "i.json",
+                r#"{"units": "m", "features": [{"geometry": {"type": "Polygon", "coordinates": [[[0, 0], [1e308, 0], [1, 1]]]}}]}"#,
+                "feature 0: a vertex 1e308 is beyond 1e6 m",
+            ),
+            (
+                "j.json",
+                r#"{"features": [{"geometry": {"type": "Polygon", "coordinates": [[[0, 0], [500, 0], [1, 1]]]}}]}"#,
+                "feature 0: a vertex [5e2, 0e0] is not a longitude and latitude",
             ),
         ];
         for (name, text, want) in cases {

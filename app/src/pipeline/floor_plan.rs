@@ -50,6 +50,12 @@ pub(super) fn load(ds: &Dataset, cfg: &Config) -> Result<Option<Plan>> {
     let size = ds.floor_plan.as_ref().map(|p| (p.width, p.height));
     let areas = read_plan_areas(&path, size, &fp.walkable_rooms)?;
     let area = WalkableArea::new(&areas, fp.cell, fp.tolerance);
+    if area.share_of_outline() <= 0.0 {
+        return Err(Error::Invalid(format!(
+            "{}: the floor plan leaves nothing walkable (its rooms cover the whole outline; mark open areas with \"walkable\": true or list them in floor_plan.walkable_rooms)",
+            path.display()
+        )));
+    }
     Ok(Some(Plan { path, area }))
 }
 

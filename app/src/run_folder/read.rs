@@ -110,6 +110,16 @@ pub fn read_run(
                         ),
                     )
                 })?;
+            // t, x, y, theta, odometry_x, odometry_y, odometry_theta: in the ranges a dataset holds.
+            use crate::dataset::limits::Quantity::{Angle, Coordinate, Time};
+            let ranges = [
+                Time, Coordinate, Coordinate, Angle, Coordinate, Coordinate, Angle,
+            ];
+            for ((q, x), name) in ranges.iter().zip(&v).zip(TRAJECTORY_HEADER) {
+                if let Some(why) = q.out_of_range(*x) {
+                    return Err(Error::parse(&f, k + 2, format!("{name}: {why}")));
+                }
+            }
             e.push(Pose2::new(v[1], v[2], v[3]));
             nodes.push(Node {
                 t: v[0],

@@ -159,3 +159,35 @@ fn round_trips_and_reports_bad_rows() {
     std::fs::remove_dir_all(&root).unwrap();
     std::fs::remove_dir_all(&out).unwrap();
 }
+
+#[test]
+fn empty_streams_unknown_files_and_repeated_truth_are_named() {
+    let root = tmp("odd");
+    let u = root.join("bob");
+    std::fs::create_dir_all(&u).unwrap();
+    std::fs::write(u.join(WIFI), "t,bssid,rss_dbm\n1.0,AA:01,-60\n").unwrap();
+    std::fs::write(u.join(ODOMETRY), "t,x,y,theta\n").unwrap();
+    std::fs::write(u.join("odometery.csv"), "t,x,y,theta\n0,0,0,0\n").unwrap();
+    std::fs::write(u.join(GROUND_TRUTH), "t,x,y\n0,0,0\n0,50,0\n1,1,0\n").unwrap();
+    let ds = read_dataset(&root).unwrap();
+    let has = |s: &str| ds.warnings.iter().any(|w| w.contains(s));
+    assert!(
+        has("odometry.csv: no rows, read as absent"),
+        "{:?}",
+        ds.warnings
+    );
+    assert!(
+        has("not read (the files a user folder holds"),
+        "{:?}",
+        ds.warnings
+    );
+    assert!(has("): odometery.csv"), "{:?}", ds.warnings);
+    assert!(
+        has("dropped 1 ground_truth row(s) repeating a time"),
+        "{:?}",
+        ds.warnings
+    );
+    let g = &ds.users[0].ground_truth;
+    assert_eq!((g.len(), g[0].x), (2, 0.0));
+    std::fs::remove_dir_all(&root).unwrap();
+}

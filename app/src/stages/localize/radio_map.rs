@@ -1,6 +1,7 @@
 //! Fingerprints at known positions: the map `rfslam localize` places walks on, as `rfslam run` writes it
 //! (`radio_map.json`) or built from a solved run's walks.
 use crate::config::{Config, FingerprintConfig};
+use crate::dataset::limits::Quantity;
 use crate::dataset::{BssidTable, Reading, Scan};
 use crate::error::{Error, Result};
 use crate::stages::fingerprints::Fingerprint;
@@ -84,8 +85,24 @@ impl RadioMap {
                     path.display()
                 )));
             }
+            // The dataset readers' ranges: a position 1e12 m off would size the localisation's raster.
+            let bad = |q: Quantity, v: f64| q.out_of_range(v);
+            if let Some(why) =
+                bad(Quantity::Coordinate, e.x).or_else(|| bad(Quantity::Coordinate, e.y))
+            {
+                return Err(Error::Invalid(format!(
+                    "{}: fingerprint {k}'s position: {why}",
+                    path.display()
+                )));
+            }
             let mut readings = Vec::with_capacity(e.readings.len());
             for &(b, rss) in &e.readings {
+                if let Some(why) = bad(Quantity::Rss, rss) {
+                    return Err(Error::Invalid(format!(
+                        "{}: fingerprint {k}'s RSS: {why}",
+                        path.display()
+                    )));
+                }
                 let id = *ids.get(b as usize).ok_or_else(|| {
                     Error::Invalid(format!(
                         "{}: fingerprint {k} names BSSID index {b}, beyond the {} listed",

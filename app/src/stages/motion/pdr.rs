@@ -88,6 +88,39 @@ impl Pdr {
                 .warnings
                 .push(format!("{src}: no steps detected: the user never walks"));
         }
+        // A stream on another clock (or cut short) leaves the scans without steps or headings.
+        let span = |first: Option<f64>, last: Option<f64>| first.zip(last);
+        let scans = span(
+            log.scans.first().map(|s| s.t),
+            log.scans.last().map(|s| s.t),
+        );
+        for (what, stream, fate) in [
+            (
+                "accelerometer",
+                span(
+                    log.accelerometer.first().map(|a| a.t),
+                    log.accelerometer.last().map(|a| a.t),
+                ),
+                "no steps are counted outside it",
+            ),
+            (
+                "compass heading",
+                span(
+                    log.heading.first().map(|h| h.t),
+                    log.heading.last().map(|h| h.t),
+                ),
+                "the heading is held at its nearest end outside it",
+            ),
+        ] {
+            if let Some(share) = scans.zip(stream).and_then(|(s, a)| covered(a, s)) {
+                if share < MIN_COVER {
+                    track.warnings.push(format!(
+                        "{src}: the {what} covers {:.0} % of the WiFi scans' time span: {fate} (is it on another clock?)",
+                        100.0 * share
+                    ));
+                }
+            }
+        }
         track
             .connect(noise)
             .map_err(|e| Error::Invalid(format!("{src}: {e}")))?;
@@ -99,6 +132,15 @@ impl Pdr {
         let h = log.heading_at(t)?;
         Some(self.axes.map_or(h, |a| a.snap(h)))
     }
+}
+
+/// Below this share of the scans' time span covered, a motion stream gets a warning.
+const MIN_COVER: f64 = 0.5;
+
+/// The share of `span` that `stream` covers; `None` for an instant (a walk of one scan).
+fn covered(stream: (f64, f64), span: (f64, f64)) -> Option<f64> {
+    let length = span.1 - span.0;
+    (length > 0.0).then(|| ((stream.1.min(span.1) - stream.0.max(span.0)).max(0.0)) / length)
 }
 
 /// Steps further apart than this (seconds) have a pause between them.
@@ -190,6 +232,31 @@ mod tests {
         };
         assert!((e.length(16.0) - 0.9).abs() < 1e-12);
         assert_eq!(e.length(1e6), 1.2);
+        assert!(track.warnings.is_empty(), "{:?}", track.warnings);
+        // The same walk with its compass on another clock, and its accelerometer cut short.
+        let late = UserLog {
+            heading: (log.heading.iter())
+                .map(|h| HeadingSample {
+                    t: h.t + 5000.0,
+                    ..*h
+                })
+                .collect(),
+            accelerometer: log.accelerometer[..log.accelerometer.len() / 4].to_vec(),
+            ..log.clone()
+        };
+        let w = Pdr::default()
+            .track(&late, Pose2::IDENTITY, &MotionNoise::PDR)
+            .unwrap()
+            .warnings;
+        assert!(
+            w.iter()
+                .any(|m| m.contains("the compass heading covers 0 %")),
+            "{w:?}"
+        );
+        assert!(
+            w.iter().any(|m| m.contains("the accelerometer covers 2")),
+            "{w:?}"
+        );
     }
 
     #[test]
