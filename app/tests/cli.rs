@@ -174,6 +174,12 @@ fn bad_input_gets_file_line_and_reason() {
             "NaN and infinity",
         ),
         (
+            "huge.g2o",
+            format!("{v2}EDGE_SE2 0 1 1e308 0 0 1 0 0 1 0 1\n"),
+            3,
+            "field 4 is 1e308, beyond +-1e15",
+        ),
+        (
             "spd.g2o",
             format!("{v2}EDGE_SE2 0 1 1 0 0 1 2 0 1 0 1\n"),
             3,
@@ -235,6 +241,12 @@ fn bad_input_gets_file_line_and_reason() {
     assert!(e.contains("threads must be"), "{e}");
     let e = stderr(&solve(&[&good, "--robust", "odometry=tukey:1"]));
     assert!(e.contains("unknown robust loss"), "{e}");
+    // A group no edge is in would set no loss.
+    let e = stderr(&solve(&[&good, "--robust", "LOOP=cauchy:1"]));
+    assert!(
+        e.contains("--robust LOOP=...: no edge of") && e.contains("its groups: odometry, loop"),
+        "{e}"
+    );
     let e = stderr(&solve(&[
         &good,
         "--backend",

@@ -236,6 +236,17 @@ impl RobustPolicy {
         };
     }
 
+    /// The groups given a loss of their own (or none against their kind's), by name.
+    pub fn groups(&self) -> impl Iterator<Item = &str> {
+        self.by_group.keys().map(String::as_str)
+    }
+
+    /// Of [`RobustPolicy::groups`], those that no group in `present` is called: a misspelt name would
+    /// otherwise set no edge's loss, silently.
+    pub fn unknown_groups<'a>(&'a self, present: &[&str]) -> Vec<&'a str> {
+        self.groups().filter(|g| !present.contains(g)).collect()
+    }
+
     /// The loss of an edge of `kind` in the group named `group`.
     pub fn loss(&self, group: &str, kind: EdgeKind) -> Option<RobustLoss> {
         match self.by_group.get(group) {

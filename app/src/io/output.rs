@@ -17,6 +17,25 @@ pub fn check_output_dir(out: &Path) -> Result<()> {
             "{} exists and is not a folder",
             out.display()
         )));
+    } else if out.symlink_metadata().is_ok() {
+        return Err(Error::Invalid(format!(
+            "{} is a symbolic link to nothing: choose another output folder or remove it",
+            out.display()
+        )));
+    }
+    // The nearest existing ancestor must be a folder, or the run would fail only when it writes.
+    if let Some(up) = out
+        .ancestors()
+        .skip(1)
+        .find(|a| a.as_os_str().is_empty() || a.exists())
+    {
+        if !up.as_os_str().is_empty() && !up.is_dir() {
+            return Err(Error::Invalid(format!(
+                "{}: {} is not a folder",
+                out.display(),
+                up.display()
+            )));
+        }
     }
     Ok(())
 }
@@ -43,7 +62,10 @@ pub fn write_dir_atomically(out: &Path, write: impl FnOnce(&Path) -> Result<()>)
     if out.exists() {
         std::fs::remove_dir(out).map_err(|e| Error::io(out, e))?;
     }
-    std::fs::rename(&tmp, out).map_err(|e| Error::io(out, e))
+    std::fs::rename(&tmp, out).map_err(|e| {
+        let _ = std::fs::remove_dir_all(&tmp);
+        Error::io(out, e)
+    })
 }
 
 pub use rfslam_graph::io::write_file_atomically;
@@ -91,6 +113,18 @@ mod tests {
             .unwrap_err()
             .to_string()
             .contains("not empty"));
+        // Refused before any work: a link to nothing, and a folder under a file.
+        let link = base.join("dangling");
+        std::os::unix::fs::symlink(base.join("nowhere"), &link).unwrap();
+        let e = check_output_dir(&link).unwrap_err().to_string();
+        assert!(e.contains("symbolic link to nothing"), "{e}");
+        std::fs::write(base.join("afile"), "x").unwrap();
+        let e = check_output_dir(&base.join("afile/sub/deeper"))
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("afile is not a folder"), "{e}");
+        assert!(check_output_dir(&base.join("new/sub")).is_ok());
+        assert!(check_output_dir(Path::new("relative-new")).is_ok());
         std::fs::remove_dir_all(&base).unwrap();
     }
 

@@ -317,6 +317,19 @@ pub(super) fn run_config(a: ConfigArgs) -> Result<()> {
 pub(super) fn run_eval(a: EvalArgs) -> Result<()> {
     let ds = open_dataset(&a.dataset, false)?;
     let (tracks, estimate, logs) = rfslam::run_folder::read_run(&a.estimate, &ds)?;
+    // A user with ground truth but no trajectory is left out of every figure: say so.
+    let absent: Vec<&str> = (ds.users.iter().enumerate())
+        .filter(|(u, log)| !logs.contains(u) && !log.ground_truth.is_empty())
+        .map(|(_, log)| log.name.as_str())
+        .collect();
+    if !absent.is_empty() {
+        eprintln!(
+            "rfslam: warning: {} user(s) with ground truth have no trajectory in {} (left out by the run, or removed), so the figures leave them out: {}",
+            absent.len(),
+            a.estimate.join("trajectories").display(),
+            absent.join(" ")
+        );
+    }
     let logs = ds.logs_of(&logs);
     let protocol = rfslam::run_folder::run_protocol(&a.estimate)?;
     let align = if a.no_align || a.align {

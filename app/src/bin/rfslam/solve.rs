@@ -70,6 +70,27 @@ pub(super) struct CompareArgs {
     csv: Option<PathBuf>,
 }
 
+/// A `--robust` group that no edge of the graph is in would set no loss: an error, not a silent no-op.
+fn known_groups(
+    policy: &rfslam_graph::robust::RobustPolicy,
+    groups: &[rfslam_graph::graph::Group],
+    file: &std::path::Path,
+) -> Result<()> {
+    let names: Vec<&str> = groups.iter().map(|g| g.name.as_str()).collect();
+    match policy.unknown_groups(&names).first() {
+        Some(g) => Err(Error::Options(format!(
+            "--robust {g}=...: no edge of {} is in a group or of a kind called {g:?} (its groups: {}; kinds: {})",
+            file.display(),
+            names.join(", "),
+            (rfslam_graph::graph::EdgeKind::ALL.iter())
+                .map(|k| k.name())
+                .collect::<Vec<_>>()
+                .join(", ")
+        ))),
+        None => Ok(()),
+    }
+}
+
 pub(super) fn run_solve(a: SolveArgs) -> Result<()> {
     let start = Instant::now();
     let mut options = a.solver.options()?;
@@ -99,6 +120,7 @@ pub(super) fn run_solve(a: SolveArgs) -> Result<()> {
     for w in &loaded.warnings {
         eprintln!("rfslam: warning: {w}");
     }
+    known_groups(&options.robust, loaded.graph.groups(), &a.file)?;
     let mut sol = optimizers::solve(&loaded.graph, backend.as_ref(), &options)?;
     for w in &sol.summary.warnings {
         eprintln!("rfslam: warning: {w}");
@@ -216,6 +238,7 @@ fn run_solve3(
         }
     }
     let loaded = rfslam_graph::io::read_graph3(&a.file)?;
+    known_groups(&options.robust, loaded.graph.groups(), &a.file)?;
     let load_seconds = start.elapsed().as_secs_f64();
     for w in &loaded.warnings {
         eprintln!("rfslam: warning: {w}");

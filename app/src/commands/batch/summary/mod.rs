@@ -67,10 +67,20 @@ pub fn collect(out: &Path, expected: Option<&[Entry]>) -> Result<Vec<Row>> {
         if file.starts_with('.') {
             continue;
         }
-        if p.is_dir() && p.join("report.json").is_file() {
+        if p.is_dir() {
             // One report that cannot be read (another version's, a damaged file) is its row's
-            // failure, not the whole summary's.
-            let status = match RunReport::read(&p.join("report.json")) {
+            // failure, not the whole summary's. A run folder is renamed into place whole, so one
+            // without its report was damaged after.
+            let report = p.join("report.json");
+            let read = if report.is_file() {
+                RunReport::read(&report)
+            } else {
+                Err(Error::Invalid(format!(
+                    "{}: the run folder has no report.json file (damaged after the run: run it again with rfslam batch --resume)",
+                    p.display()
+                )))
+            };
+            let status = match read {
                 Ok(f) => Status::Done(Box::new(f)),
                 Err(e) => Status::Failed(Box::new(Failure {
                     name: file.clone(),
@@ -412,6 +422,17 @@ mod tests {
         match &rows[0].status {
             Status::Failed(f) => assert!(f.error.contains("cannot be read"), "{}", f.error),
             _ => panic!("read as done"),
+        }
+        // A run folder whose report is gone, or is not a file, is a failed row, not left out.
+        std::fs::create_dir_all(dir.join("gone")).unwrap();
+        std::fs::create_dir_all(dir.join("dir/report.json")).unwrap();
+        let rows = collect(&dir, None).unwrap();
+        assert_eq!(rows.len(), 3);
+        for r in &rows[..2] {
+            match &r.status {
+                Status::Failed(f) => assert!(f.error.contains("has no report.json"), "{}", f.error),
+                _ => panic!("{} not failed", r.name),
+            }
         }
         std::fs::remove_dir_all(&dir).unwrap();
     }
