@@ -289,15 +289,18 @@ fn eval_follows_the_runs_protocol() {
     let report: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(out.join("report.json")).unwrap()).unwrap();
     assert_eq!(report["parameters"]["start"]["protocol"], "anchored");
-    let eval = |flag: Option<&str>| {
-        let o = Command::new(common::rfslam_bin())
+    let eval_output = |flag: Option<&str>| {
+        Command::new(common::rfslam_bin())
             .arg("eval")
             .arg(&data)
             .arg("--estimate")
             .arg(&out)
             .args(flag)
             .output()
-            .unwrap();
+            .unwrap()
+    };
+    let eval = |flag: Option<&str>| {
+        let o = eval_output(flag);
         assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
         (
             String::from_utf8_lossy(&o.stdout).into_owned(),
@@ -348,13 +351,7 @@ fn eval_follows_the_runs_protocol() {
     cells[1] = "1e308";
     lines[2] = cells.join(",");
     std::fs::write(&files[1], lines.join("\n") + "\n").unwrap();
-    let o = Command::new(common::rfslam_bin())
-        .arg("eval")
-        .arg(&data)
-        .arg("--estimate")
-        .arg(&out)
-        .output()
-        .unwrap();
+    let o = eval_output(None);
     let e = String::from_utf8_lossy(&o.stderr);
     assert!(
         !o.status.success() && e.contains(":3: x: 1e308 is beyond 1e6 m"),
