@@ -1,6 +1,6 @@
-//! Upper bounds for the keys that size a search or a raster. Each is positive and finite by
+//! Upper bounds for the keys whose huge values break a later stage. Each is positive and finite by
 //! `validate.rs`, but a value far beyond its range would make a grid of billions of cells (an abort on
-//! allocation), a search that runs for hours, or a raster whose step overflows.
+//! allocation), a search that runs for hours, a raster whose step overflows, or a singular loop.
 use super::Config;
 
 /// The largest refit prior deviations: its grids span two deviations each way, the translation's in
@@ -67,11 +67,7 @@ impl Config {
                 } else {
                     format!("{max:.4}")
                 };
-                let got = if v >= 1e6 {
-                    format!("{v:e}")
-                } else {
-                    format!("{v}")
-                };
+                let got = crate::dataset::limits::shown(v);
                 return Err(format!("{k} must be at most {shown}{unit}, got {got}"));
             }
         }

@@ -47,13 +47,16 @@ impl Quantity {
                 "outside -200..0 dBm: RSS is in dBm, below 0",
             ),
         };
-        // Short exponent form for huge values, as a user would type them.
-        let shown = if v.abs() >= 1e6 {
-            format!("{v:e}")
-        } else {
-            format!("{v}")
-        };
-        (!ok).then(|| format!("{shown} is {reason}"))
+        (!ok).then(|| format!("{} is {reason}", shown(v)))
+    }
+}
+
+/// `v` for an error message: huge values in short exponent form, as a user would type them.
+pub fn shown(v: f64) -> String {
+    if v.abs() >= 1e6 {
+        format!("{v:e}")
+    } else {
+        format!("{v}")
     }
 }
 

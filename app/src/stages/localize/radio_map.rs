@@ -86,10 +86,8 @@ impl RadioMap {
                 )));
             }
             // The dataset readers' ranges: a position 1e12 m off would size the localisation's raster.
-            let bad = |q: Quantity, v: f64| q.out_of_range(v);
-            if let Some(why) =
-                bad(Quantity::Coordinate, e.x).or_else(|| bad(Quantity::Coordinate, e.y))
-            {
+            let coordinate = |v: f64| Quantity::Coordinate.out_of_range(v);
+            if let Some(why) = coordinate(e.x).or_else(|| coordinate(e.y)) {
                 return Err(Error::Invalid(format!(
                     "{}: fingerprint {k}'s position: {why}",
                     path.display()
@@ -97,7 +95,7 @@ impl RadioMap {
             }
             let mut readings = Vec::with_capacity(e.readings.len());
             for &(b, rss) in &e.readings {
-                if let Some(why) = bad(Quantity::Rss, rss) {
+                if let Some(why) = Quantity::Rss.out_of_range(rss) {
                     return Err(Error::Invalid(format!(
                         "{}: fingerprint {k}'s RSS: {why}",
                         path.display()
@@ -339,6 +337,29 @@ mod tests {
             .unwrap_err()
             .to_string();
         assert!(e.contains("1 of 2 fingerprints have a covariance"), "{e}");
+        // Positions and RSS beyond what a dataset holds: a 1e308 position once sized a raster.
+        let ok = std::fs::read_to_string(dir.join("plain.json")).unwrap();
+        for (name, from, to, want) in [
+            (
+                "far.json",
+                r#""x": 2.0"#,
+                r#""x": 1e308"#,
+                "fingerprint 1's position: 1e308 is beyond 1e6 m",
+            ),
+            (
+                "loud.json",
+                "-60.0]",
+                "50.0]",
+                "fingerprint 1's RSS: 50 is outside -200..0 dBm",
+            ),
+        ] {
+            let path = dir.join(name);
+            std::fs::write(&path, ok.replace(from, to)).unwrap();
+            let e = RadioMap::load(&path, &mut BssidTable::default(), &Config::default())
+                .unwrap_err()
+                .to_string();
+            assert!(e.contains(want), "{e}");
+        }
         std::fs::remove_dir_all(&dir).unwrap();
     }
 

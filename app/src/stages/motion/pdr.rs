@@ -89,26 +89,16 @@ impl Pdr {
                 .push(format!("{src}: no steps detected: the user never walks"));
         }
         // A stream on another clock (or cut short) leaves the scans without steps or headings.
-        let span = |first: Option<f64>, last: Option<f64>| first.zip(last);
-        let scans = span(
-            log.scans.first().map(|s| s.t),
-            log.scans.last().map(|s| s.t),
-        );
+        let scans = span(&log.scans, |s| s.t);
         for (what, stream, fate) in [
             (
                 "accelerometer",
-                span(
-                    log.accelerometer.first().map(|a| a.t),
-                    log.accelerometer.last().map(|a| a.t),
-                ),
+                span(&log.accelerometer, |a| a.t),
                 "no steps are counted outside it",
             ),
             (
                 "compass heading",
-                span(
-                    log.heading.first().map(|h| h.t),
-                    log.heading.last().map(|h| h.t),
-                ),
+                span(&log.heading, |h| h.t),
                 "the heading is held at its nearest end outside it",
             ),
         ] {
@@ -136,6 +126,11 @@ impl Pdr {
 
 /// Below this share of the scans' time span covered, a motion stream gets a warning.
 const MIN_COVER: f64 = 0.5;
+
+/// The first and last time of a time-ordered stream; `None` when it is empty.
+fn span<T>(v: &[T], t: impl Fn(&T) -> f64) -> Option<(f64, f64)> {
+    Some((t(v.first()?), t(v.last()?)))
+}
 
 /// The share of `span` that `stream` covers; `None` for an instant (a walk of one scan).
 fn covered(stream: (f64, f64), span: (f64, f64)) -> Option<f64> {
@@ -254,7 +249,8 @@ mod tests {
             "{w:?}"
         );
         assert!(
-            w.iter().any(|m| m.contains("the accelerometer covers 2")),
+            w.iter()
+                .any(|m| m.contains("the accelerometer covers 24 %")),
             "{w:?}"
         );
     }
