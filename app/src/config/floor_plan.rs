@@ -3,6 +3,11 @@
 use documented::DocumentedFields;
 use serde::{Deserialize, Serialize};
 
+/// The most particles per walk the map matching takes (the default is 1000).
+const PARTICLES_MAX: usize = 100_000;
+/// The most rounds of matching, or of the distance residual, and solving.
+const ROUNDS_MAX: usize = 20;
+
 /// How the plan enters the graph (docs/FLOOR_PLAN.md).
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "lowercase")]
@@ -153,14 +158,18 @@ impl FloorPlanConfig {
                 self.cell
             ));
         }
-        if self.rounds == 0 {
-            out.push("floor_plan.rounds must be at least 1, got 0".into());
-        }
-        if self.distance_rounds == 0 && self.method != PlanMethod::Match {
-            out.push("floor_plan.distance_rounds must be at least 1, got 0".into());
-        }
-        if self.particles == 0 {
-            out.push("floor_plan.particles must be at least 1, got 0".into());
+        // Each round is a match or a solve of the whole floor, and each particle a walk's copy per
+        // step: beyond these a run takes hours or aborts on allocation.
+        for (key, v, max) in [
+            ("particles", self.particles, PARTICLES_MAX),
+            ("rounds", self.rounds, ROUNDS_MAX),
+            ("distance_rounds", self.distance_rounds, ROUNDS_MAX),
+        ] {
+            if v == 0 && !(key == "distance_rounds" && self.method == PlanMethod::Match) {
+                out.push(format!("floor_plan.{key} must be at least 1, got 0"));
+            } else if v > max {
+                out.push(format!("floor_plan.{key} must be at most {max}, got {v}"));
+            }
         }
         if self.path.as_deref() == Some("") {
             out.push("floor_plan.path is empty: give a file, \"auto\", or leave it unset".into());

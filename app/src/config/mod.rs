@@ -28,7 +28,7 @@ pub use protocol::{DecidedKey, ProtocolKey, ANCHORED_RSS_THRESHOLD, PROTOCOL_KEY
 pub use sections::*;
 
 use crate::error::{Error, Result};
-use crate::io::toml_file::from_toml;
+use crate::io::toml_file::{from_toml, key_line};
 use rfslam_graph::robust::RobustLoss;
 use serde::{Deserialize, Serialize};
 use std::path::Path;
@@ -110,7 +110,7 @@ impl Config {
     pub fn parse(text: &str, path: &Path) -> Result<Config> {
         let c: Config = from_toml(text, path)?;
         c.validate().map_err(|e| match e {
-            Error::Options(m) => Error::parse(path, 0, m),
+            Error::Options(m) => Error::parse(path, key_line(text, &m), m),
             other => other,
         })?;
         Ok(c)

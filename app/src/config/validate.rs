@@ -7,7 +7,7 @@ use crate::error::{Error, Result};
 impl Config {
     /// Values that make no sense are errors before anything runs.
     pub fn validate(&self) -> Result<()> {
-        self.check().map_err(Error::Options)
+        (self.check()).map_err(|m| Error::Options(crate::dataset::limits::short_numbers(&m)))
     }
 
     fn check(&self) -> std::result::Result<(), String> {
@@ -24,6 +24,14 @@ impl Config {
             return Err(format!(
                 "fingerprint.rss_threshold must be a negative dBm value, got {}",
                 f.threshold()
+            ));
+        }
+        // Below the weakest RSS a receiver reports, the floor would outweigh every reading.
+        if f.offset_floor.is_nan() || f.offset_floor < crate::dataset::limits::RSS_MIN {
+            return Err(format!(
+                "fingerprint.offset_floor must be at least {} dBm (no receiver reports less), got {}",
+                crate::dataset::limits::RSS_MIN,
+                f.offset_floor
             ));
         }
         if f.weighting() == RssWeighting::Offset && f.offset_floor >= f.threshold() {
@@ -397,47 +405,67 @@ mod tests {
         for (text, wanted) in [
             (
                 "[motion.step_length]\nmodel = \"fixed\"\nmetres = 0.0\n",
-                "c.toml: motion.step_length: a fixed step length must be in (0, 3] m, got 0",
+                "c.toml:1: motion.step_length: a fixed step length must be in (0, 3] m, got 0",
             ),
             (
                 "[chain]\nenabled = true\nsigma = 0.0\n",
-                "c.toml: chain.sigma must be positive, got 0",
+                "c.toml:3: chain.sigma must be positive, got 0",
             ),
             (
                 "[chain]\nspeed = -1.0\n",
-                "c.toml: chain.speed must be zero or positive, got -1",
+                "c.toml:2: chain.speed must be zero or positive, got -1",
             ),
             (
                 "[frames]\nenabled = true\nmin_similarity = 1.0\n",
-                "c.toml: frames.min_similarity must be in [0, 1), got 1",
+                "c.toml:3: frames.min_similarity must be in [0, 1), got 1",
             ),
             (
                 "[frames]\nmin_distance = 0.0\n",
-                "c.toml: frames.min_distance must be positive, got 0",
+                "c.toml:2: frames.min_distance must be positive, got 0",
             ),
             (
                 "[frames]\nmin_support = 0\n",
-                "c.toml: frames.matches and frames.min_support must be at least 1",
+                "c.toml:2: frames.matches and frames.min_support must be at least 1",
             ),
             (
                 "[start]\nseed_fraction = 0.0\n",
-                "c.toml: start.seed_fraction must be in (0, 1], got 0",
+                "c.toml:2: start.seed_fraction must be in (0, 1], got 0",
             ),
             (
                 "[trust]\nfolds = 1\n",
-                "c.toml: trust.folds must be at least 2, got 1",
+                "c.toml:2: trust.folds must be at least 2, got 1",
             ),
             (
                 "[localize]\nkernel_sigma = 0.0\n",
-                "c.toml: localize.kernel_sigma must be positive, got 0",
+                "c.toml:2: localize.kernel_sigma must be positive, got 0",
             ),
             (
                 "[localize]\nmax_rotation = -0.1\n",
-                "c.toml: localize.max_rotation must be zero or positive, got -0.1",
+                "c.toml:2: localize.max_rotation must be zero or positive, got -0.1",
             ),
             (
                 "[localize]\nrounds = 0\n",
-                "c.toml: localize.matches and localize.rounds must be at least 1",
+                "c.toml:2: localize.matches and localize.rounds must be at least 1",
+            ),
+            (
+                "[fingerprint]\noffset_floor = -1e308\n",
+                "c.toml:2: fingerprint.offset_floor must be at least -200 dBm (no receiver reports less), got -1e308",
+            ),
+            (
+                "[floor_plan]\nparticles = 4000000000\n",
+                "c.toml:2: floor_plan.particles must be at most 100000, got 4000000000",
+            ),
+            (
+                "[floor_plan]\nmethod = \"distance\"\ndistance_rounds = 0\n",
+                "c.toml:3: floor_plan.distance_rounds must be at least 1, got 0",
+            ),
+            (
+                "[floor_plan]\nrounds = 4000000000\n",
+                "c.toml:2: floor_plan.rounds must be at most 20, got 4000000000",
+            ),
+            (
+                "[refit]\nscale_sigma = 1e308\n",
+                "c.toml:2: refit.scale_sigma must be at most 0.2500, got 1e308",
             ),
             (
                 "[start]\nunanchored = \"drop\"\n",
@@ -446,7 +474,7 @@ mod tests {
             (
                 "[motion.tango_noise]\nsigma_xy0 = 0.0\nsigma_xy_per_m = 0.05\nsigma_theta0 = 0.0\n\
                  sigma_theta_per_rad = 0.02\nsigma_theta_per_m = 0.005\n",
-                "c.toml: motion.tango_noise: sigma_xy0 and sigma_theta0 must be positive",
+                "c.toml:2: motion.tango_noise: sigma_xy0 and sigma_theta0 must be positive",
             ),
         ] {
             let e = Config::parse(text, Path::new("c.toml"))

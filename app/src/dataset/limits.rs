@@ -3,6 +3,9 @@
 //! 1e308 m/s^2 sample flattens a whole walk's step counter. Readers reject such values where they read them,
 //! naming the file and line.
 
+/// The weakest RSS any receiver reports, dBm.
+pub const RSS_MIN: f64 = -200.0;
+
 /// A quantity read from a log, with the largest magnitude a phone can report.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Quantity {
@@ -43,7 +46,7 @@ impl Quantity {
                 "beyond 1000 rad/s, more than any phone gyroscope reports",
             ),
             Quantity::Rss => (
-                (-200.0..=0.0).contains(&v),
+                (RSS_MIN..=0.0).contains(&v),
                 "outside -200..0 dBm: RSS is in dBm, below 0",
             ),
         };
@@ -58,6 +61,28 @@ pub fn shown(v: f64) -> String {
     } else {
         format!("{v}")
     }
+}
+
+/// `message` with every number of more than 15 digits (a huge value printed in full) `shown` in
+/// exponent form: the checks print values as they are, and 1e308 has 309 digits.
+pub fn short_numbers(message: &str) -> String {
+    let (mut out, mut rest) = (String::with_capacity(message.len()), message);
+    while let Some(at) = rest.find(|c: char| c.is_ascii_digit()) {
+        let sign = usize::from(rest[..at].ends_with('-'));
+        out.push_str(&rest[..at - sign]);
+        let len = rest[at..]
+            .find(|c: char| !(c.is_ascii_digit() || c == '.'))
+            .unwrap_or(rest.len() - at);
+        let number = rest[at - sign..at + len].trim_end_matches('.');
+        let digits = number.chars().filter(char::is_ascii_digit).count();
+        match number.parse::<f64>() {
+            Ok(v) if digits > 15 => out.push_str(&shown(v)),
+            _ => out.push_str(number),
+        }
+        rest = &rest[at - sign + number.len()..];
+    }
+    out.push_str(rest);
+    out
 }
 
 #[cfg(test)]
@@ -86,5 +111,16 @@ mod tests {
         assert!(Rss.out_of_range(-93.0).is_none());
         assert!(Rss.out_of_range(3.0).is_some());
         assert!(Rss.out_of_range(-1e9).is_some());
+    }
+
+    #[test]
+    fn huge_values_in_a_message_are_shortened() {
+        let huge = format!("x must be at most 0.25, got {} (or {})", 1e308, -1e300);
+        assert_eq!(
+            super::short_numbers(&huge),
+            "x must be at most 0.25, got 1e308 (or -1e300)"
+        );
+        let plain = "loops.max_per_node must be 1 to 100, got 4000000000; line 3.";
+        assert_eq!(super::short_numbers(plain), plain);
     }
 }

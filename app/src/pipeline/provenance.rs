@@ -111,7 +111,12 @@ pub fn input_fingerprint(input: &Path) -> Result<String> {
     }
     if input.is_dir() {
         let mut stack = vec![input.to_path_buf()];
+        // A folder is read once: a symbolic link back up the tree (a loop) adds nothing to hash.
+        let mut seen = std::collections::BTreeSet::new();
         while let Some(dir) = stack.pop() {
+            if !seen.insert(std::fs::canonicalize(&dir).map_err(|e| Error::io(&dir, e))?) {
+                continue;
+            }
             for e in std::fs::read_dir(&dir).map_err(|e| Error::io(&dir, e))? {
                 let p = e.map_err(|e| Error::io(&dir, e))?.path();
                 if p.file_name()
@@ -217,7 +222,11 @@ mod tests {
         let two = input_fingerprint(&dir).unwrap();
         assert_ne!(one, two);
         std::fs::rename(dir.join("a/x.txt"), dir.join("a/y.txt")).unwrap();
-        assert_ne!(two, input_fingerprint(&dir).unwrap());
+        let three = input_fingerprint(&dir).unwrap();
+        assert_ne!(two, three);
+        // A link back up the tree is a loop: its folder was read already, and the hash holds.
+        std::os::unix::fs::symlink("..", dir.join("a/up")).unwrap();
+        assert_eq!(three, input_fingerprint(&dir).unwrap());
         std::fs::remove_dir_all(&dir).unwrap();
     }
 }

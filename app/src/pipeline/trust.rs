@@ -74,7 +74,7 @@ pub(super) fn check(
             "the {} loops, held out in {folds} folds, cost {held:.1} at the solves without them and \
              {dead:.1} at dead reckoning; trusted when at least {} lower",
             tested.len(),
-            t.min_gain
+            crate::dataset::limits::shown(t.min_gain)
         ),
     };
     let mut r = report(Some(held), Some(dead), Some(trusted), why);

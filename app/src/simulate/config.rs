@@ -216,7 +216,10 @@ impl SimConfig {
     pub fn load_over(path: &std::path::Path, preset: Option<Preset>) -> crate::Result<SimConfig> {
         let text = std::fs::read_to_string(path).map_err(|e| crate::Error::io(path, e))?;
         let c = Self::from_text(&text, path, preset)?;
-        c.validate().map_err(|m| crate::Error::parse(path, 0, m))?;
+        c.validate().map_err(|m| {
+            let line = crate::io::toml_file::key_line(&text, &m);
+            crate::Error::parse(path, line, crate::dataset::limits::short_numbers(&m))
+        })?;
         Ok(c)
     }
 
