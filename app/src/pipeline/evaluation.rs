@@ -16,9 +16,13 @@ pub(super) fn overlap(ds: &Dataset, walks: &Walks, cfg: &Config) -> Option<Overl
     if cfg.start.protocol != StartProtocol::Unknown {
         return None;
     }
-    let logs = walks.logs(ds);
-    let p = &cfg.placement;
-    crate::stages::evaluate::overlap_groups(&walks.tracks, &logs, p.consensus_radius, p.min_inliers)
+    use crate::stages::evaluate::{overlap_groups, OVERLAP_MIN_NODES, OVERLAP_RADIUS};
+    overlap_groups(
+        &walks.tracks,
+        &walks.logs(ds),
+        OVERLAP_RADIUS,
+        OVERLAP_MIN_NODES,
+    )
 }
 
 /// The evaluation stage, when there is ground truth: accuracy after one rigid alignment of all walks

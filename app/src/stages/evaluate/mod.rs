@@ -11,6 +11,7 @@ mod overlap;
 mod pdr;
 pub mod relative;
 pub use overlap::{overlap_groups, Overlap, PlacementScore};
+pub use overlap::{MIN_NODES as OVERLAP_MIN_NODES, RADIUS as OVERLAP_RADIUS};
 pub use pdr::{learn_building_axes, pdr_at_waypoints, PdrEvaluation, WalkPdr};
 
 /// Summary of a set of position errors, metres.

@@ -4,6 +4,13 @@ use crate::dataset::UserLog;
 use crate::stages::motion::Track;
 use serde::Serialize;
 
+/// Two walks overlap where this many of one's nodes lie within [`RADIUS`] of the other's: the
+/// placement's defaults (`placement.min_inliers`, `consensus_radius`), fixed, so that runs with other
+/// settings are scored against the same group.
+pub const MIN_NODES: usize = 3;
+/// See [`MIN_NODES`], m.
+pub const RADIUS: f64 = 3.0;
+
 /// How the walks overlap according to the ground truth (evaluation only, never used for estimation): two
 /// walks overlap where at least `min_nodes` of one's nodes come within `radius` of the other's; the groups
 /// are the connected sets of overlapping walks. A placement from WiFi links walks through places they share,
@@ -47,9 +54,9 @@ impl PlacementScore {
     /// The score of placing `placed` (the walks in the estimate, by name) with the `accuracy` their
     /// estimate reached, against the ground truth's `overlap`.
     pub fn of(overlap: &Overlap, placed: &[String], accuracy: &super::Accuracy) -> PlacementScore {
-        let group_placed = (overlap.largest_walks.iter())
-            .filter(|w| placed.contains(w))
-            .count();
+        // By name, each once: a user's log split into two walks is one placed user.
+        let group: std::collections::BTreeSet<&String> = overlap.largest_walks.iter().collect();
+        let group_placed = group.iter().filter(|w| placed.contains(w)).count();
         let walks: Vec<&super::UserAccuracy> = (accuracy.per_user.iter())
             .filter(|u| u.estimate.count > 0)
             .collect();
