@@ -99,8 +99,8 @@ pub(super) struct ConfigArgs {
     #[arg(long)]
     config: Option<PathBuf>,
     /// Print it as a run under this start protocol uses it, the keys left unset filled in (common,
-    /// anchored or unknown; a run under `auto` prints the protocol it chose).
-    #[arg(long, value_parser = ["common", "anchored", "unknown"])]
+    /// anchored, unknown or seeded; a run under `auto` prints the protocol it chose).
+    #[arg(long, value_parser = ["common", "anchored", "unknown", "seeded"])]
     protocol: Option<String>,
 }
 
@@ -295,6 +295,7 @@ pub(super) fn run_config(a: ConfigArgs) -> Result<()> {
         let p = match p {
             "anchored" => StartProtocol::Anchored,
             "unknown" => StartProtocol::Unknown,
+            "seeded" => StartProtocol::Seeded,
             _ => StartProtocol::Common,
         };
         c = c.for_protocol(p);
