@@ -330,6 +330,15 @@ fn simulate_reads_a_config_records_it_and_rejects_bad_values() {
     );
     for (text, message) in [
         ("speed = -1.0\n", "speed must be positive"),
+        // Far beyond a walker's range, the phone's logs would hold NaN accelerations.
+        (
+            "users = 2\nspeed = 1e308\n",
+            "sim.toml:2: speed must lie in [0, 10] m/s, got 1e308",
+        ),
+        (
+            "tx_power = -1e308\n",
+            "sim.toml:1: tx_power must lie in [-100, 50] dBm, got -1e308",
+        ),
         (
             "miss_probability = 1.5\n",
             "miss_probability must lie in [0, 1)",

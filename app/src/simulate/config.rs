@@ -325,6 +325,68 @@ impl SimConfig {
                 return Err(format!("{name} must be finite, got {v}"));
             }
         }
+        // Beyond these the simulated phone writes values no reader takes (NaN accelerations, walls at
+        // 1e307 m) or a building nobody walks: the physical ranges, with room to spare.
+        let pi = std::f64::consts::PI;
+        for (name, v, lo, hi, unit) in [
+            ("width", self.width, 1.0, 1e4, " m"),
+            ("height", self.height, 1.0, 1e4, " m"),
+            ("speed", self.speed, 0.0, 10.0, " m/s"),
+            ("step_length", self.step_length, 0.0, 3.0, " m"),
+            ("step_length_sigma", self.step_length_sigma, 0.0, 1.0, " m"),
+            ("tango_scale_sigma", self.tango_scale_sigma, 0.0, 1.0, ""),
+            (
+                "tango_heading_drift",
+                self.tango_heading_drift,
+                0.0,
+                1.0,
+                " rad/sqrt(s)",
+            ),
+            (
+                "compass_bias_sigma",
+                self.compass_bias_sigma,
+                0.0,
+                pi,
+                " rad",
+            ),
+            (
+                "compass_disturbance",
+                self.compass_disturbance,
+                0.0,
+                pi,
+                " rad",
+            ),
+            ("pause_rate", self.pause_rate, 0.0, 1.0, " per s"),
+            ("tx_power", self.tx_power, -100.0, 50.0, " dBm"),
+            (
+                "hotspot_tx_power",
+                self.hotspot_tx_power,
+                -100.0,
+                50.0,
+                " dBm",
+            ),
+            ("detection_floor", self.detection_floor, -200.0, 0.0, " dBm"),
+            ("path_loss_exponent", self.path_loss_exponent, 0.0, 10.0, ""),
+            ("shadowing_db", self.shadowing_db, 0.0, 50.0, " dB"),
+            ("fading_db", self.fading_db, 0.0, 50.0, " dB"),
+            (
+                "detection_ramp_db",
+                self.detection_ramp_db,
+                0.0,
+                100.0,
+                " dB",
+            ),
+            ("wall_loss_db", self.wall_loss_db, 0.0, 200.0, " dB"),
+            ("shadowing_length", self.shadowing_length, 0.0, 1e4, " m"),
+            ("corridor_width", self.corridor_width, 0.0, 100.0, " m"),
+            ("ap_height", self.ap_height, 0.0, 1000.0, " m"),
+            ("scan_lag[1]", self.scan_lag[1], 0.0, 60.0, " s"),
+            ("cache_seconds", self.cache_seconds, 0.0, 3600.0, " s"),
+        ] {
+            if !(lo..=hi).contains(&v) {
+                return Err(format!("{name} must lie in [{lo}, {hi}]{unit}, got {v}"));
+            }
+        }
         if self.scan_lag[0] > self.scan_lag[1] {
             return Err(format!(
                 "scan_lag must be [earliest, latest] with earliest <= latest, got {:?}",
