@@ -146,3 +146,35 @@ fn a_seeded_real_floor_places_what_it_can_and_reports_the_rest() {
         "{p:?}"
     );
 }
+
+/// A seeded run's rounds are long work: each says what it solves and what it localises, on the log.
+#[test]
+fn a_seeded_run_logs_its_rounds() {
+    let dir = common::scratch("seeded_rounds");
+    let data = dir.join("crowd");
+    let args = ["--preset", "real", "--start-anywhere", "--users", "10"];
+    common::simulate(&data, &[&args[..], &["--duration", "120"]].concat());
+    let cfg = dir.join("seeded.toml");
+    std::fs::write(
+        &cfg,
+        "[start]\nprotocol = \"seeded\"\nseed_fraction = 0.2\n",
+    )
+    .unwrap();
+    let o = common::rfslam_with_config(
+        &["run", data.to_str().unwrap(), "--backend", "rust"],
+        "--config",
+        &cfg,
+        &dir.join("out"),
+    );
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(o.status.success(), "{err}");
+    // stderr is a pipe here, so the progress is log lines.
+    assert!(
+        err.contains("seeded round 1: solving 2 anchored walks (2 seeds, 0 placed), then localising the other 8 on their map"),
+        "{err}"
+    );
+    assert!(
+        err.contains("seeded: ") && err.contains(" of 8 walks placed in "),
+        "{err}"
+    );
+}

@@ -44,6 +44,15 @@ impl Progress {
         }
     }
 
+    /// Shows a step between stages, such as a seeded run's round: a line on a terminal too.
+    pub fn step(&self, what: &str) {
+        match self {
+            Progress::Quiet => {}
+            Progress::Terminal => eprintln!("{what}"),
+            Progress::Lines { .. } => self.line(what),
+        }
+    }
+
     /// Whether the solver's iterations are wanted.
     pub fn verbose(&self) -> bool {
         matches!(self, Progress::Lines { verbose: true, .. })

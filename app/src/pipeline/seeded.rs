@@ -56,6 +56,14 @@ pub(super) fn run(ds: &Dataset, opts: &PipelineOptions) -> Result<PipelineResult
             .filter(|u| !seeds.contains(u))
             .map(|&u| (u, s.placed_xy_variance))
             .collect();
+        opts.progress.step(&format!(
+            "seeded round {}: solving {} anchored walks ({} seeds, {} placed), then localising the other {} on their map",
+            round + 1,
+            anchors.len(),
+            seeds.len(),
+            placed.len(),
+            ds.users.len() - anchors.len()
+        ));
         let r = run_on(&view(ds, &anchors), ds, &inner)?;
         let mut confident: Vec<_> = (r.localized.iter())
             .filter(|w| why_not(w).is_none())
@@ -89,6 +97,12 @@ pub(super) fn run(ds: &Dataset, opts: &PipelineOptions) -> Result<PipelineResult
             });
         }
     };
+    opts.progress.step(&format!(
+        "seeded: {} of {} walks placed in {round} round{}",
+        placed.len(),
+        ds.users.len() - seeds.len(),
+        if round == 1 { "" } else { "s" }
+    ));
     let mut r = finish(ds, last, &seeds, placed, round, s, &why_not);
     // The keys the user set that a seeded run does not use (the rounds saw only their own config).
     let resolved = opts.config.for_protocol(StartProtocol::Seeded);

@@ -62,11 +62,14 @@ impl PipelineResult {
                     e.median, e.p90
                 )
             });
+            let n = |k: usize, one: &str, many: &str| {
+                format!("{k} {}", if k == 1 { one } else { many })
+            };
             out.push(format!(
-                "seeded starts: {} seeds; {} walks placed onto the map in {} rounds, {} not placed{errors}",
-                s.seeds.len(),
-                s.placed.len(),
-                s.rounds,
+                "seeded starts: {}; {} placed onto the map in {}, {} not placed{errors}",
+                n(s.seeds.len(), "seed", "seeds"),
+                n(s.placed.len(), "walk", "walks"),
+                n(s.rounds, "round", "rounds"),
                 s.unplaced.len()
             ));
         }
