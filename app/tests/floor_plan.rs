@@ -274,6 +274,35 @@ fn a_plan_in_metres_is_used_and_reported_and_reads_back() {
     let text = serde_json::to_string(&report).unwrap();
     let back: rfslam::run_folder::RunReport = serde_json::from_str(&text).unwrap();
     assert_eq!(back.floor_plan.as_ref(), Some(plan));
+    // The same floor 10 km away holds none of the walks' starts: it is not used, and the estimate is
+    // the map-free one.
+    let far = dir.join("far.json");
+    let shifted = |v: f64| v + 1e4;
+    std::fs::write(
+        &far,
+        format!(
+            r#"{{"type": "FeatureCollection", "units": "m", "features": [{{"type": "Feature",
+              "properties": {{"type": "floor"}}, "geometry": {{"type": "Polygon",
+              "coordinates": [[[{a}, {y0}], [{b}, {y0}], [{b}, {y1}], [{a}, {y1}]]]}}}}]}}"#,
+            a = shifted(x0),
+            b = shifted(x1),
+        ),
+    )
+    .unwrap();
+    let mut away = options(Some(far.to_str().unwrap()));
+    away.config.start.protocol = rfslam::config::StartProtocol::Anchored;
+    let r_far = run(&ds, &away).unwrap();
+    let why = (r_far.floor_plan.as_ref().unwrap().report.not_used.clone()).unwrap();
+    assert!(
+        why.contains("only 0 of the 3 walks' anchored starts") && why.contains("different frames"),
+        "{why}"
+    );
+    assert!(r_far.warnings.iter().any(|w| w.contains("far.json")));
+    away.config.floor_plan.path = None;
+    assert_eq!(
+        r_far.estimate.poses,
+        run(&ds, &away).unwrap().estimate.poses
+    );
     // Under the common start the plan is read but not used, and the report says why.
     opts.config.start.protocol = rfslam::config::StartProtocol::Common;
     let r = run(&ds, &opts).unwrap();

@@ -21,6 +21,10 @@ use rfslam_graph::variables::Pose2;
 use std::collections::BTreeMap;
 use std::path::PathBuf;
 
+/// The least share of the anchored starts a plan must hold in its walkable area to be used (on the
+/// shared floors 97-100 % of all waypoints lie in it).
+const MIN_STARTS_INSIDE: f64 = 0.5;
+
 /// A plan read and rasterised.
 pub(super) struct Plan {
     pub path: PathBuf,
@@ -92,6 +96,27 @@ pub(super) fn apply(
         let why = "the plan is used only under anchored starts (a walk's start places it)";
         warnings.push(format!("floor_plan: {why}"));
         report.not_used = Some(why.into());
+        return Ok((solved, report));
+    }
+    // The anchors are the walks' given starts: a plan that holds few of them is in another frame or
+    // unit (a lon/lat outline read as the wrong floor, a plan in feet), and matching on it would pull
+    // every walk off its start.
+    let starts: Vec<[f64; 2]> = (logs.iter())
+        .filter_map(|l| l.ground_truth.first().map(|g| [g.x, g.y]))
+        .collect();
+    let inside = starts.iter().filter(|&&p| plan.area.contains(p)).count();
+    if (inside as f64) < MIN_STARTS_INSIDE * starts.len() as f64 {
+        let why = format!(
+            "only {inside} of the {} walks' anchored starts lie in its walkable area (at least {:.0} % \
+             must): the plan and the walks are in different frames or units",
+            starts.len(),
+            100.0 * MIN_STARTS_INSIDE
+        );
+        warnings.push(format!(
+            "floor_plan: {}: {why}; not used",
+            plan.path.display()
+        ));
+        report.not_used = Some(why);
         return Ok((solved, report));
     }
     let graph = &mut solved.graph;

@@ -146,14 +146,22 @@ fn run_on(view: &Dataset, truth: &Dataset, opts: &PipelineOptions) -> Result<Pip
     let (solved, poses, refit, plan_report) = match &plan {
         Some(p) => {
             let fell_back = trust.as_ref().is_some_and(|t| t.fell_back);
-            let poses = refit.as_ref().map_or(&poses, |(moved, _)| moved);
-            let start = floor_plan::Start { poses, fell_back };
+            let from = refit.as_ref().map_or(&poses, |(moved, _)| moved);
+            let start = floor_plan::Start {
+                poses: from,
+                fell_back,
+            };
             let (solved, r) = s.run(Step::FloorPlan, |w| {
                 floor_plan::apply(p, ds, &walks, solved, start, cfg, w)
             })?;
-            let poses = optimization::per_track(&walks.tracks, &solved);
-            let refit = refit.map(|(_, report)| (poses.clone(), report));
-            (solved, poses, refit, Some(r))
+            if r.not_used.is_some() {
+                // Not used: the first solve and the refit stand as they were.
+                (solved, poses, refit, Some(r))
+            } else {
+                let poses = optimization::per_track(&walks.tracks, &solved);
+                let refit = refit.map(|(_, report)| (poses.clone(), report));
+                (solved, poses, refit, Some(r))
+            }
         }
         None => (solved, poses, refit, None),
     };
