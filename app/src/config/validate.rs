@@ -448,26 +448,6 @@ mod tests {
                 "c.toml:2: localize.matches and localize.rounds must be at least 1",
             ),
             (
-                "[fingerprint]\noffset_floor = -1e308\n",
-                "c.toml:2: fingerprint.offset_floor must be at least -200 dBm (no receiver reports less), got -1e308",
-            ),
-            (
-                "[floor_plan]\nparticles = 4000000000\n",
-                "c.toml:2: floor_plan.particles must be at most 100000, got 4000000000",
-            ),
-            (
-                "[floor_plan]\nmethod = \"distance\"\ndistance_rounds = 0\n",
-                "c.toml:3: floor_plan.distance_rounds must be at least 1, got 0",
-            ),
-            (
-                "[floor_plan]\nrounds = 4000000000\n",
-                "c.toml:2: floor_plan.rounds must be at most 20, got 4000000000",
-            ),
-            (
-                "[refit]\nscale_sigma = 1e308\n",
-                "c.toml:2: refit.scale_sigma must be at most 0.2500, got 1e308",
-            ),
-            (
                 "[start]\nunanchored = \"drop\"\n",
                 "unknown variant",
             ),

@@ -36,7 +36,7 @@ pub struct Overlap {
 /// placed walks together (`accuracy.estimate`).
 #[derive(Clone, Debug, PartialEq, Serialize, serde::Deserialize)]
 pub struct PlacementScore {
-    /// The ground truth's largest overlap group: how many walks it holds.
+    /// The ground truth's largest overlap group: how many users' walks it holds (each user once).
     pub group: usize,
     /// How many of them were placed.
     pub group_placed: usize,
@@ -54,7 +54,7 @@ impl PlacementScore {
     /// The score of placing `placed` (the walks in the estimate, by name) with the `accuracy` their
     /// estimate reached, against the ground truth's `overlap`.
     pub fn of(overlap: &Overlap, placed: &[String], accuracy: &super::Accuracy) -> PlacementScore {
-        // By name, each once: a user's log split into two walks is one placed user.
+        // By name, each once: a user's log split into two walks is one user, as `placed` counts them.
         let group: std::collections::BTreeSet<&String> = overlap.largest_walks.iter().collect();
         let group_placed = group.iter().filter(|w| placed.contains(w)).count();
         let walks: Vec<&super::UserAccuracy> = (accuracy.per_user.iter())
@@ -62,7 +62,7 @@ impl PlacementScore {
             .collect();
         let beyond = walks.iter().filter(|u| u.estimate.median > 10.0).count();
         PlacementScore {
-            group: overlap.largest(),
+            group: group.len(),
             group_placed,
             placed: walks.len(),
             median: accuracy.estimate.median,
