@@ -147,7 +147,7 @@ fn a_seeded_real_floor_places_what_it_can_and_reports_the_rest() {
     );
 }
 
-/// A seeded run's rounds are long work: each says what it solves and what it localises, on the log.
+/// A seeded run's rounds are long work: each solve says what it anchors and localises, on the log.
 #[test]
 fn a_seeded_run_logs_its_rounds() {
     let dir = common::scratch("seeded_rounds");
@@ -170,7 +170,7 @@ fn a_seeded_run_logs_its_rounds() {
     assert!(o.status.success(), "{err}");
     // stderr is a pipe here, so the progress is log lines.
     assert!(
-        err.contains("seeded round 1: solving 2 anchored walks (2 seeds, 0 placed), then localising the other 8 on their map"),
+        err.contains("seeded solve 1: 2 anchored walks (2 seeds, 0 placed), then the other 8 localised on their map"),
         "{err}"
     );
     assert!(

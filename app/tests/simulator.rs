@@ -333,7 +333,7 @@ fn simulate_reads_a_config_records_it_and_rejects_bad_values() {
         // Far beyond a walker's range, the phone's logs would hold NaN accelerations.
         (
             "users = 2\nspeed = 1e308\n",
-            "sim.toml:2: speed must lie in [0, 10] m/s, got 1e308",
+            "sim.toml:2: speed must lie in (0, 10] m/s, got 1e308",
         ),
         (
             "tx_power = -1e308\n",

@@ -165,7 +165,10 @@ impl FloorPlanConfig {
             ("rounds", self.rounds, ROUNDS_MAX),
             ("distance_rounds", self.distance_rounds, ROUNDS_MAX),
         ] {
-            if v == 0 && !(key == "distance_rounds" && self.method == PlanMethod::Match) {
+            if key == "distance_rounds" && self.method == PlanMethod::Match {
+                continue; // the matching alone never reads it
+            }
+            if v == 0 {
                 out.push(format!("floor_plan.{key} must be at least 1, got 0"));
             } else if v > max {
                 out.push(format!("floor_plan.{key} must be at most {max}, got {v}"));

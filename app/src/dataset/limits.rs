@@ -56,32 +56,47 @@ impl Quantity {
 
 /// `v` for an error message: huge values in short exponent form, as a user would type them.
 pub fn shown(v: f64) -> String {
-    if v.abs() >= 1e6 {
+    if v.abs() >= 1e6 || (v != 0.0 && v.abs() < 1e-4) {
         format!("{v:e}")
     } else {
         format!("{v}")
     }
 }
 
-/// `message` with every number of more than 15 digits (a huge value printed in full) `shown` in
-/// exponent form: the checks print values as they are, and 1e308 has 309 digits.
+/// `message` with every number of more than 15 digits (a huge or tiny value printed in full) `shown`
+/// in exponent form: the checks print values as they are, and 1e308 has 309 digits. A digit run that
+/// is part of a word (a walk named `phone_1536574302123456789`) is left as it is.
 pub fn short_numbers(message: &str) -> String {
-    let (mut out, mut rest) = (String::with_capacity(message.len()), message);
-    while let Some(at) = rest.find(|c: char| c.is_ascii_digit()) {
-        let sign = usize::from(rest[..at].ends_with('-'));
-        out.push_str(&rest[..at - sign]);
-        let len = rest[at..]
-            .find(|c: char| !(c.is_ascii_digit() || c == '.'))
-            .unwrap_or(rest.len() - at);
-        let number = rest[at - sign..at + len].trim_end_matches('.');
-        let digits = number.chars().filter(char::is_ascii_digit).count();
-        match number.parse::<f64>() {
-            Ok(v) if digits > 15 => out.push_str(&shown(v)),
-            _ => out.push_str(number),
+    let b = message.as_bytes();
+    let wordy = |c: u8| c.is_ascii_alphanumeric() || c == b'_' || c == b'"' || c >= 0x80;
+    // Whether the digit at `i` continues a word: after a letter, or after a dash that follows one.
+    let in_word =
+        |i: usize| i > 0 && (wordy(b[i - 1]) || (b[i - 1] == b'-' && i > 1 && wordy(b[i - 2])));
+    let (mut out, mut copied, mut i) = (String::with_capacity(message.len()), 0, 0);
+    while i < b.len() {
+        if !b[i].is_ascii_digit() || in_word(i) {
+            i += 1;
+            continue;
         }
-        rest = &rest[at - sign + number.len()..];
+        let mut end = i;
+        while end < b.len() && (b[end].is_ascii_digit() || b[end] == b'.') {
+            end += 1;
+        }
+        while b[end - 1] == b'.' {
+            end -= 1;
+        }
+        let from = i - usize::from(i > 0 && b[i - 1] == b'-');
+        let digits = b[i..end].iter().filter(|c| c.is_ascii_digit()).count();
+        let ends_word = end < b.len() && wordy(b[end]);
+        if let (true, Ok(v)) = (digits > 15 && !ends_word, message[from..end].parse::<f64>()) {
+            // Every cut is at an ASCII byte, so at a character boundary.
+            out.push_str(&message[copied..from]);
+            out.push_str(&shown(v));
+            copied = end;
+        }
+        i = end;
     }
-    out.push_str(rest);
+    out.push_str(&message[copied..]);
     out
 }
 
@@ -122,5 +137,15 @@ mod tests {
         );
         let plain = "loops.max_per_node must be 1 to 100, got 4000000000; line 3.";
         assert_eq!(super::short_numbers(plain), plain);
+        let tiny = format!("localize.rotation_step ({}) is too fine", 1e-300);
+        assert_eq!(
+            super::short_numbers(&tiny),
+            "localize.rotation_step (1e-300) is too fine"
+        );
+        // Digits inside a name stay, and so does a dash that is part of it.
+        let names = "start.seed_walks names \"phone_1536574302123456789\" and user-12345678901234567 twice, got é 1e308";
+        let big = format!("{names} {}", 1e300);
+        let want = format!("{names} 1e300");
+        assert_eq!(super::short_numbers(&big), want);
     }
 }

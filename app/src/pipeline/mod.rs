@@ -142,7 +142,7 @@ fn run_on(view: &Dataset, truth: &Dataset, opts: &PipelineOptions) -> Result<Pip
         refit::refit(&walks.tracks, &poses, &fps.raw, &chain, &solved, cfg)
     });
     // The plan after the refit: it matches the walks where the refit put them, and the second solve
-    // starts there (the refit's report kept, its poses replaced).
+    // starts there (the refit's report kept, its poses replaced by that solve's, when the plan is used).
     let (solved, poses, refit, plan_report) = match &plan {
         Some(p) => {
             let fell_back = trust.as_ref().is_some_and(|t| t.fell_back);

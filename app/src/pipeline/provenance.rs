@@ -5,7 +5,7 @@ use crate::config::Config;
 use crate::error::{Error, Result};
 use serde::{Deserialize, Serialize};
 use sha2::{Digest, Sha256};
-use std::path::Path;
+use std::path::{Path, PathBuf};
 use std::time::SystemTime;
 
 /// A run's provenance, as `report.json` and the batch summary record it.
@@ -110,13 +110,15 @@ pub fn input_fingerprint(input: &Path) -> Result<String> {
         return Ok(String::new());
     }
     if input.is_dir() {
-        let mut stack = vec![input.to_path_buf()];
-        // A folder is read once: a symbolic link back up the tree (a loop) adds nothing to hash.
-        let mut seen = std::collections::BTreeSet::new();
-        while let Some(dir) = stack.pop() {
-            if !seen.insert(std::fs::canonicalize(&dir).map_err(|e| Error::io(&dir, e))?) {
+        // Each folder with the real paths of the folders above it: a link back up the tree is a loop,
+        // skipped; a link to a folder elsewhere (an alias) is hashed under its own name.
+        let mut stack = vec![(input.to_path_buf(), Vec::<PathBuf>::new())];
+        while let Some((dir, mut above)) = stack.pop() {
+            let real = std::fs::canonicalize(&dir).map_err(|e| Error::io(&dir, e))?;
+            if above.contains(&real) {
                 continue;
             }
+            above.push(real);
             for e in std::fs::read_dir(&dir).map_err(|e| Error::io(&dir, e))? {
                 let p = e.map_err(|e| Error::io(&dir, e))?.path();
                 if p.file_name()
@@ -125,7 +127,7 @@ pub fn input_fingerprint(input: &Path) -> Result<String> {
                     continue;
                 }
                 if p.is_dir() {
-                    stack.push(p);
+                    stack.push((p, above.clone()));
                 } else {
                     files.push(p);
                 }
@@ -227,6 +229,9 @@ mod tests {
         // A link back up the tree is a loop: its folder was read already, and the hash holds.
         std::os::unix::fs::symlink("..", dir.join("a/up")).unwrap();
         assert_eq!(three, input_fingerprint(&dir).unwrap());
+        // A link to a folder beside it is an alias: hashed under its own name too.
+        std::os::unix::fs::symlink("a", dir.join("b")).unwrap();
+        assert_ne!(three, input_fingerprint(&dir).unwrap());
         std::fs::remove_dir_all(&dir).unwrap();
     }
 }

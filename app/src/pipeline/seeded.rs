@@ -57,7 +57,7 @@ pub(super) fn run(ds: &Dataset, opts: &PipelineOptions) -> Result<PipelineResult
             .map(|&u| (u, s.placed_xy_variance))
             .collect();
         opts.progress.step(&format!(
-            "seeded round {}: solving {} anchored walks ({} seeds, {} placed), then localising the other {} on their map",
+            "seeded solve {}: {} anchored walks ({} seeds, {} placed), then the other {} localised on their map",
             round + 1,
             anchors.len(),
             seeds.len(),
@@ -98,10 +98,11 @@ pub(super) fn run(ds: &Dataset, opts: &PipelineOptions) -> Result<PipelineResult
         }
     };
     opts.progress.step(&format!(
-        "seeded: {} of {} walks placed in {round} round{}",
+        "seeded: {} of {} walks placed in {round} growth round{} ({} solves)",
         placed.len(),
         ds.users.len() - seeds.len(),
-        if round == 1 { "" } else { "s" }
+        if round == 1 { "" } else { "s" },
+        round + 1
     ));
     let mut r = finish(ds, last, &seeds, placed, round, s, &why_not);
     // The keys the user set that a seeded run does not use (the rounds saw only their own config).

@@ -384,7 +384,15 @@ impl SimConfig {
             ("cache_seconds", self.cache_seconds, 0.0, 3600.0, " s"),
         ] {
             if !(lo..=hi).contains(&v) {
-                return Err(format!("{name} must lie in [{lo}, {hi}]{unit}, got {v}"));
+                // Those checked positive above open at 0.
+                let open = if lo == 0.0 && positive.iter().any(|(k, _)| *k == name) {
+                    "("
+                } else {
+                    "["
+                };
+                return Err(format!(
+                    "{name} must lie in {open}{lo}, {hi}]{unit}, got {v}"
+                ));
             }
         }
         if self.scan_lag[0] > self.scan_lag[1] {

@@ -118,8 +118,12 @@ pub(super) fn run_simulate(a: SimulateArgs) -> Result<()> {
         keep_cached: a.keep_cached || base.keep_cached,
         ..base
     };
-    cfg.validate()
-        .map_err(|m| Error::Options(format!("simulation: {m}")))?;
+    cfg.validate().map_err(|m| {
+        Error::Options(format!(
+            "simulation: {}",
+            rfslam::dataset::limits::short_numbers(&m)
+        ))
+    })?;
     let (tango, step) = match a.pdr {
         WrittenMotion::Both => (true, true),
         WrittenMotion::Tango => (true, false),

@@ -22,11 +22,12 @@ pub struct Overlap {
     pub radius: f64,
     /// How many of one walk's nodes must be near the other walk for the two to overlap.
     pub min_nodes: usize,
-    /// Walks with ground truth at two nodes or more.
+    /// Walks with ground truth at two nodes or more, each user once (a log split into two walks is one
+    /// walker, as the accuracy counts them).
     pub walks: usize,
-    /// Group sizes, largest first.
+    /// Group sizes in users, largest first.
     pub groups: Vec<usize>,
-    /// The walks of the largest group (not written: [`PlacementScore`] counts them).
+    /// The users of the largest group, by name (not written: [`PlacementScore`] counts them).
     #[serde(skip)]
     pub largest_walks: Vec<String>,
 }
@@ -36,7 +37,7 @@ pub struct Overlap {
 /// placed walks together (`accuracy.estimate`).
 #[derive(Clone, Debug, PartialEq, Serialize, serde::Deserialize)]
 pub struct PlacementScore {
-    /// The ground truth's largest overlap group: how many users' walks it holds (each user once).
+    /// The ground truth's largest overlap group: how many walks it holds.
     pub group: usize,
     /// How many of them were placed.
     pub group_placed: usize,
@@ -54,15 +55,15 @@ impl PlacementScore {
     /// The score of placing `placed` (the walks in the estimate, by name) with the `accuracy` their
     /// estimate reached, against the ground truth's `overlap`.
     pub fn of(overlap: &Overlap, placed: &[String], accuracy: &super::Accuracy) -> PlacementScore {
-        // By name, each once: a user's log split into two walks is one user, as `placed` counts them.
-        let group: std::collections::BTreeSet<&String> = overlap.largest_walks.iter().collect();
-        let group_placed = group.iter().filter(|w| placed.contains(w)).count();
+        let group_placed = (overlap.largest_walks.iter())
+            .filter(|w| placed.contains(w))
+            .count();
         let walks: Vec<&super::UserAccuracy> = (accuracy.per_user.iter())
             .filter(|u| u.estimate.count > 0)
             .collect();
         let beyond = walks.iter().filter(|u| u.estimate.median > 10.0).count();
         PlacementScore {
-            group: group.len(),
+            group: overlap.largest(),
             group_placed,
             placed: walks.len(),
             median: accuracy.estimate.median,
@@ -136,28 +137,30 @@ pub fn overlap_groups(
             root[ra.max(rb)] = ra.min(rb);
         }
     }
-    let mut size = vec![0usize; tracks.len()];
+    // Sizes in users, each once: a user's log split into two walks is one walker.
+    let mut users: Vec<std::collections::BTreeSet<&str>> = vec![Default::default(); tracks.len()];
     for &k in &with_truth {
         let r = find(&mut root, k);
-        size[r] += 1;
+        users[r].insert(tracks[k].user.as_str());
     }
+    let size: Vec<usize> = users.iter().map(|u| u.len()).collect();
     // The largest group's root: ties by the lowest root, so the group named repeats.
     let biggest = (0..tracks.len())
         .filter(|&r| size[r] > 0)
         .max_by_key(|&r| (size[r], std::cmp::Reverse(r)));
-    let largest_walks = match biggest {
-        Some(b) => (with_truth.iter())
-            .filter(|&&k| find(&mut root, k) == b)
-            .map(|&k| tracks[k].user.clone())
-            .collect(),
-        None => Vec::new(),
-    };
+    let largest_walks = biggest.map_or(Vec::new(), |b| {
+        users[b].iter().map(|u| u.to_string()).collect()
+    });
+    let walkers: std::collections::BTreeSet<&str> = with_truth
+        .iter()
+        .map(|&k| tracks[k].user.as_str())
+        .collect();
     let mut groups: Vec<usize> = size.into_iter().filter(|&s| s > 0).collect();
     groups.sort_unstable_by(|a, b| b.cmp(a));
     Some(Overlap {
         radius,
         min_nodes,
-        walks: with_truth.len(),
+        walks: walkers.len(),
         groups,
         largest_walks,
     })

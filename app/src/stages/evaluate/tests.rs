@@ -123,13 +123,24 @@ fn overlap_groups_link_walks_through_shared_places() {
             log,
         )
     };
-    let (tracks, logs): (Vec<Track>, Vec<UserLog>) =
+    let (mut tracks, logs): (Vec<Track>, Vec<UserLog>) =
         [walk(0.0, 0.0), walk(8.0, 1.0), walk(0.0, 50.0)]
             .into_iter()
             .unzip();
+    for (k, t) in tracks.iter_mut().enumerate() {
+        t.user = format!("walker{k}");
+    }
     let refs: Vec<&UserLog> = logs.iter().collect();
     let o = overlap_groups(&tracks, &refs, 1.2, 3).unwrap();
     assert_eq!((o.walks, o.groups.clone(), o.largest()), (3, vec![2, 1], 2));
+    // One walker's log split into the first two walks: one user, in a group of one.
+    let mut split = tracks.clone();
+    split[1].user = "walker0".into();
+    let o = overlap_groups(&split, &refs, 1.2, 3).unwrap();
+    assert_eq!(
+        (o.walks, o.groups.clone(), o.largest_walks),
+        (2, vec![1, 1], vec!["walker0".to_string()])
+    );
     // Nowhere closer than 1 m, and only three nodes within 1.2 m.
     assert_eq!(
         overlap_groups(&tracks, &refs, 0.9, 1).unwrap().groups,
