@@ -62,11 +62,9 @@ impl Config {
             ),
         ] {
             if v > max {
-                let shown = if max.fract() == 0.0 {
-                    format!("{max}")
-                } else {
-                    format!("{max:.4}")
-                };
+                // pi/4 as 0.7854, 0.25 as itself.
+                let digits = format!("{max:.4}");
+                let shown = digits.trim_end_matches('0').trim_end_matches('.');
                 let got = crate::dataset::limits::shown(v);
                 return Err(format!("{k} must be at most {shown}{unit}, got {got}"));
             }
@@ -113,7 +111,7 @@ mod tests {
             ),
             (
                 "[refit]\nscale_sigma = 1e308\n",
-                "c.toml:2: refit.scale_sigma must be at most 0.2500, got 1e308",
+                "c.toml:2: refit.scale_sigma must be at most 0.25, got 1e308",
             ),
             (
                 "[refit]\nrotation_sigma = 2\n",

@@ -293,40 +293,9 @@ impl SimConfig {
                 return Err(format!("{name} must be positive, got {v}"));
             }
         }
-        let non_negative = [
-            ("path_loss_exponent", self.path_loss_exponent),
-            ("shadowing_db", self.shadowing_db),
-            ("fading_db", self.fading_db),
-            ("detection_ramp_db", self.detection_ramp_db),
-            ("pause_rate", self.pause_rate),
-            ("tango_scale_sigma", self.tango_scale_sigma),
-            ("tango_heading_drift", self.tango_heading_drift),
-            ("step_length_sigma", self.step_length_sigma),
-            ("compass_bias_sigma", self.compass_bias_sigma),
-            ("compass_disturbance", self.compass_disturbance),
-            ("wall_loss_db", self.wall_loss_db),
-            ("corridor_width", self.corridor_width),
-            ("ap_height", self.ap_height),
-            ("scan_lag[0]", self.scan_lag[0]),
-            ("scan_lag[1]", self.scan_lag[1]),
-            ("cache_seconds", self.cache_seconds),
-        ];
-        for (name, v) in non_negative {
-            if !(v.is_finite() && v >= 0.0) {
-                return Err(format!("{name} must be non-negative, got {v}"));
-            }
-        }
-        for (name, v) in [
-            ("tx_power", self.tx_power),
-            ("hotspot_tx_power", self.hotspot_tx_power),
-            ("detection_floor", self.detection_floor),
-        ] {
-            if !v.is_finite() {
-                return Err(format!("{name} must be finite, got {v}"));
-            }
-        }
-        // Beyond these the simulated phone writes values no reader takes (NaN accelerations, walls at
-        // 1e307 m) or a building nobody walks: the physical ranges, with room to spare.
+        // The physical ranges, with room to spare (NaN and infinity fall outside them). Beyond these the
+        // simulated phone writes values no reader takes (NaN accelerations, walls at 1e307 m) or a
+        // building nobody walks.
         let pi = std::f64::consts::PI;
         for (name, v, lo, hi, unit) in [
             ("width", self.width, 1.0, 1e4, " m"),
@@ -380,6 +349,7 @@ impl SimConfig {
             ("shadowing_length", self.shadowing_length, 0.0, 1e4, " m"),
             ("corridor_width", self.corridor_width, 0.0, 100.0, " m"),
             ("ap_height", self.ap_height, 0.0, 1000.0, " m"),
+            ("scan_lag[0]", self.scan_lag[0], 0.0, 60.0, " s"),
             ("scan_lag[1]", self.scan_lag[1], 0.0, 60.0, " s"),
             ("cache_seconds", self.cache_seconds, 0.0, 3600.0, " s"),
         ] {
