@@ -110,8 +110,9 @@ std::string BlasLibrary() {
 // The loss of `spec`; null for the trivial loss.
 std::unique_ptr<ceres::LossFunction> MakeLoss(const LossSpec& spec) {
   if (spec.kind == LossKind::Trivial) return nullptr;
-  if (!(spec.scale > 0.0) || !std::isfinite(spec.scale)) {
-    throw std::invalid_argument("robust loss scale must be positive and finite");
+  // As RobustLoss::check (SCALE_RANGE): Cauchy's a^2 and 1 / a^2 must not overflow.
+  if (!(spec.scale >= 1e-150 && spec.scale <= 1e150)) {
+    throw std::invalid_argument("robust loss scale must lie within 1e-150 and 1e150");
   }
   switch (spec.kind) {
     case LossKind::Huber: return std::make_unique<ceres::HuberLoss>(spec.scale);

@@ -167,6 +167,37 @@ fn localize_command_places_walks_on_a_written_map() {
         anchored.as_os_str(),
     ]);
     assert_eq!(text.matches("nodes matched the map").count(), 2, "{text}");
+    // Walks of one scan each: none can be placed, so no file of headers alone and no success.
+    let deaf = base.join("deaf");
+    common::copy_dir(&bare, &deaf);
+    for u in ["user1", "user2"] {
+        let wifi = deaf.join(u).join("wifi.csv");
+        let text = std::fs::read_to_string(&wifi).unwrap();
+        let first = text
+            .lines()
+            .nth(1)
+            .unwrap()
+            .split(',')
+            .next()
+            .unwrap()
+            .to_string();
+        let kept: Vec<&str> = (text.lines())
+            .enumerate()
+            .filter(|(i, l)| *i == 0 || l.split(',').next() == Some(first.as_str()))
+            .map(|(_, l)| l)
+            .collect();
+        std::fs::write(&wifi, kept.join("\n") + "\n").unwrap();
+    }
+    let none = base.join("none.csv");
+    let o = Command::new(common::rfslam_bin())
+        .args([s("localize"), deaf.clone().into(), s("--map")])
+        .arg(out.join("radio_map.json"))
+        .args([s("--out"), none.clone().into()])
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(!o.status.success() && !none.exists(), "{err}");
+    assert!(err.contains("none of its 2 walks could be placed"), "{err}");
     // A file that is not a radio map: a clear error naming it.
     let o = Command::new(common::rfslam_bin())
         .args([

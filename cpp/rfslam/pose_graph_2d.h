@@ -151,7 +151,8 @@ class PosePrior2Error : public ceres::SizedCostFunction<3, 3> {
 class DcsLoss : public ceres::LossFunction {
  public:
   explicit DcsLoss(double phi) : phi_(phi) {
-    if (!(phi > 0.0) || !std::isfinite(phi)) throw std::invalid_argument("DCS phi must be positive and finite");
+    // As the Rust losses' SCALE_RANGE: phi^2 must not overflow.
+    if (!(phi >= 1e-150 && phi <= 1e150)) throw std::invalid_argument("DCS phi must lie within 1e-150 and 1e150");
   }
   void Evaluate(double s, double rho[3]) const override {
     if (s <= phi_) {

@@ -168,6 +168,7 @@ impl SolverOptions {
 
     /// Rejects options no backend can act on, before anything crosses into C++.
     pub fn validate(&self) -> Result<()> {
+        self.robust.check().map_err(Error::Options)?;
         let positive = [
             (
                 "initial_trust_region_radius",

@@ -10,6 +10,9 @@ use std::collections::BTreeMap;
 use std::fmt;
 use std::str::FromStr;
 
+/// The scales a loss takes ([`RobustLoss::check`]).
+pub const SCALE_RANGE: std::ops::RangeInclusive<f64> = 1e-150..=1e150;
+
 /// A robust loss with its scale `a` (in units of the whitened residual norm).
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(tag = "loss", content = "scale", rename_all = "snake_case")]
@@ -117,6 +120,20 @@ impl RobustLoss {
         }
     }
 
+    /// The scale must lie in [`SCALE_RANGE`]: near the ends of f64, Cauchy's `a^2` or `1 / a^2`
+    /// overflows and both backends evaluate NaN.
+    pub fn check(&self) -> Result<(), String> {
+        match self.scale() {
+            Some(a) if !(a.is_finite() && a > 0.0) => Err(format!(
+                "robust loss scale must be positive and finite, got {a}"
+            )),
+            Some(a) if !SCALE_RANGE.contains(&a) => Err(format!(
+                "robust loss scale must lie within 1e-150 and 1e150, got {a:e}"
+            )),
+            _ => Ok(()),
+        }
+    }
+
     /// `huber`, `cauchy`, `dcs`, `gnc:tls`, `gnc:gm` or `none`.
     pub fn name(&self) -> &'static str {
         match self {
@@ -174,24 +191,20 @@ impl FromStr for RobustLoss {
                 .map_err(|_| format!("robust loss scale {v:?} is not a number"))?,
             None => default,
         };
-        if !(scale.is_finite() && scale > 0.0) {
-            return Err(format!(
-                "robust loss scale must be positive and finite, got {scale}"
-            ));
-        }
-        match name.as_str() {
-            "huber" => Ok(RobustLoss::Huber(scale)),
-            "cauchy" => Ok(RobustLoss::Cauchy(scale)),
-            "dcs" => Ok(RobustLoss::Dcs(scale)),
-            "gnc:tls" => Ok(RobustLoss::GncTls(scale)),
-            "gnc:gm" => Ok(RobustLoss::GncGm(scale)),
-            "switchable" => Err(
+        let loss = match name.as_str() {
+            "huber" => RobustLoss::Huber(scale),
+            "cauchy" => RobustLoss::Cauchy(scale),
+            "dcs" => RobustLoss::Dcs(scale),
+            "gnc:tls" => RobustLoss::GncTls(scale),
+            "gnc:gm" => RobustLoss::GncGm(scale),
+            "switchable" => return Err(
                 "switchable constraints are not implemented: use dcs:PHI, their closed form (Agarwal et al. 2013), or gnc:tls".into(),
             ),
-            other => Err(format!(
+            other => return Err(format!(
                 "unknown robust loss {other:?} (use huber, cauchy, dcs, gnc:tls, gnc:gm or none)"
             )),
-        }
+        };
+        loss.check().map(|()| loss)
     }
 }
 
@@ -264,6 +277,13 @@ impl RobustPolicy {
             .collect()
     }
 
+    /// Every loss's [`RobustLoss::check`], naming the first that fails.
+    pub fn check(&self) -> Result<(), String> {
+        (self.by_kind.values())
+            .chain(self.by_group.values())
+            .try_for_each(RobustLoss::check)
+    }
+
     /// Whether some group or kind has a GNC loss.
     pub fn has_gnc(&self) -> bool {
         self.by_kind
@@ -318,6 +338,22 @@ impl RobustPolicy {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn scales_whose_square_overflows_are_rejected_everywhere() {
+        // Cauchy at 1e308 used to give NaN costs: an error on the rust backend, silent on Ceres.
+        for arg in ["cauchy:1e308", "huber:1e-300", "gnc:tls:1e200"] {
+            let e = arg.parse::<RobustLoss>().unwrap_err();
+            assert!(e.contains("within 1e-150 and 1e150"), "{arg}: {e}");
+        }
+        assert!("cauchy:1e150".parse::<RobustLoss>().is_ok());
+        let mut options = crate::SolverOptions::default();
+        options
+            .robust
+            .set_group("fingerprint_loop", Some(RobustLoss::Cauchy(1e308)));
+        let e = options.validate().unwrap_err().to_string();
+        assert!(e.contains("got 1e308"), "{e}");
+    }
 
     #[test]
     fn losses_by_value() {

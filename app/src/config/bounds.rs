@@ -2,6 +2,7 @@
 //! `validate.rs`, but a value far beyond its range would make a grid of billions of cells (an abort on
 //! allocation), a search that runs for hours, a raster whose step overflows, or a singular loop.
 use super::Config;
+use crate::dataset::limits::shown;
 
 /// The largest refit prior deviations: its grids span two deviations each way, the translation's in
 /// 1 m steps, so 10 m already scores 41 x 41 shifts per walk.
@@ -14,8 +15,19 @@ const LOCALIZE_ROTATION_STEPS_MAX: f64 = 720.0;
 /// margin (three deviations) would swamp the map.
 const LOCALIZE_SIGMA_MAX: f64 = 100.0;
 /// The loops' variance multipliers: a loop 1000 times looser than calibrated says nothing, and a
-/// far larger variance leaves its information matrix singular in floating point.
+/// far larger variance leaves its information matrix singular in floating point; 1000 times tighter
+/// and the solver's steps fail.
 const LOOP_SCALE_MAX: f64 = 1e3;
+const LOOP_SCALE_MIN: f64 = 1e-3;
+/// The tightest prior variance, m^2 or rad^2 (a millimetre, a milliradian): no phone measures finer,
+/// and far tighter variances overflow their information matrices.
+const VARIANCE_MIN: f64 = 1e-6;
+/// The finest similarity bins of the variance model: a thousand, of which few can hold
+/// `model.min_bin_samples`; a finer width allocates a table without end.
+const BIN_SIZE_MIN: f64 = 1e-3;
+/// The similarity weights' largest power: 0.9^64 is 0.001, so beyond it only exact duplicates weigh,
+/// and every weight underflows to zero.
+const SIMILARITY_POWER_MAX: f64 = 64.0;
 
 impl Config {
     pub(super) fn check_bounds(&self) -> Result<(), String> {
@@ -60,15 +72,28 @@ impl Config {
                 LOCALIZE_SIGMA_MAX,
                 " m",
             ),
+            (
+                "refit.similarity_power",
+                r.similarity_power,
+                SIMILARITY_POWER_MAX,
+                "",
+            ),
+            (
+                "localize.similarity_power",
+                lo.similarity_power,
+                SIMILARITY_POWER_MAX,
+                "",
+            ),
         ] {
             if v > max {
                 // pi/4 as 0.7854, 0.25 as itself.
                 let digits = format!("{max:.4}");
-                let shown = digits.trim_end_matches('0').trim_end_matches('.');
-                let got = crate::dataset::limits::shown(v);
-                return Err(format!("{k} must be at most {shown}{unit}, got {got}"));
+                let bound = digits.trim_end_matches('0').trim_end_matches('.');
+                let got = shown(v);
+                return Err(format!("{k} must be at most {bound}{unit}, got {got}"));
             }
         }
+        self.check_minima()?;
         if lo.rotation_step > 0.0
             && lo.max_rotation / lo.rotation_step > LOCALIZE_ROTATION_STEPS_MAX
         {
@@ -78,6 +103,99 @@ impl Config {
             ));
         }
         Ok(())
+    }
+
+    /// Positive keys whose tiny values break a later stage (already positive by `validate.rs`).
+    fn check_minima(&self) -> Result<(), String> {
+        let (l, st) = (&self.loops, &self.start);
+        let link = match st.link_xy_variance {
+            super::LinkXyVariance::Fixed(v) => v,
+            super::LinkXyVariance::Model => VARIANCE_MIN,
+        };
+        let v = VARIANCE_MIN;
+        for (k, value, min, unit) in [
+            ("model.bin_size", self.model.bin_size, BIN_SIZE_MIN, ""),
+            (
+                "loops.variance_scale",
+                l.consensus.variance_scale,
+                LOOP_SCALE_MIN,
+                "",
+            ),
+            (
+                "loops.along_scale",
+                l.consensus.along_scale,
+                LOOP_SCALE_MIN,
+                "",
+            ),
+            (
+                "loops.across_scale",
+                l.consensus.across_scale,
+                LOOP_SCALE_MIN,
+                "",
+            ),
+            (
+                "loops.orientation_variance",
+                l.orientation_variance,
+                v,
+                " rad^2",
+            ),
+            ("turning.xy_variance", self.turning.xy_variance, v, " m^2"),
+            ("start.anchor_xy_variance", st.anchor_xy_variance, v, " m^2"),
+            (
+                "start.anchor_heading_variance",
+                st.anchor_heading_variance,
+                v,
+                " rad^2",
+            ),
+            (
+                "start.link_heading_variance",
+                st.link_heading_variance,
+                v,
+                " rad^2",
+            ),
+            (
+                "start.link_heading_variance_vio",
+                st.link_heading_variance_vio,
+                v,
+                " rad^2",
+            ),
+            ("start.link_xy_variance", link, v, " m^2"),
+            ("start.placed_xy_variance", st.placed_xy_variance, v, " m^2"),
+            (
+                "placement.link_xy_variance",
+                self.placement.link_xy_variance,
+                v,
+                " m^2",
+            ),
+            (
+                "localize.fix_variance",
+                self.localize.fix_variance,
+                v,
+                " m^2",
+            ),
+            (
+                "localize.heading_variance",
+                self.localize.heading_variance,
+                v,
+                " rad^2",
+            ),
+            // A millimetre, as floor_plan.distance_sigma.
+            (
+                "floor_plan.prior_sigma",
+                self.floor_plan.prior_sigma,
+                1e-3,
+                " m",
+            ),
+        ] {
+            if value < min {
+                let (min, got) = (shown(min), shown(value));
+                return Err(format!("{k} must be at least {min}{unit}, got {got}"));
+            }
+        }
+        // The localisation priors' Cauchy scale, by the robust losses' own rule.
+        let loss = rfslam_graph::robust::RobustLoss::Cauchy(self.localize.prior_loss);
+        loss.check()
+            .map_err(|e| format!("localize.prior_loss: {e}"))
     }
 }
 
@@ -132,6 +250,39 @@ mod tests {
             (
                 "[loops]\nvariance_scale = 1e308\n",
                 "loops.variance_scale must be at most 1000",
+            ),
+            // Tiny positive values: a panic on allocation, singular priors, failed solves.
+            (
+                "[model]\nbin_size = 1e-308\n",
+                "c.toml:2: model.bin_size must be at least 0.001, got 1e-308",
+            ),
+            (
+                "[loops]\nacross_scale = 1e-308\n",
+                "loops.across_scale must be at least 0.001, got 1e-308",
+            ),
+            (
+                "[start]\nanchor_heading_variance = 1e-308\n",
+                "c.toml:2: start.anchor_heading_variance must be at least 1e-6 rad^2, got 1e-308",
+            ),
+            (
+                "[placement]\nlink_xy_variance = 1e-308\n",
+                "placement.link_xy_variance must be at least 1e-6 m^2",
+            ),
+            (
+                "[floor_plan]\nprior_sigma = 1e-308\n",
+                "floor_plan.prior_sigma must be at least 0.001 m",
+            ),
+            (
+                "[localize]\nsimilarity_power = 1e308\n",
+                "localize.similarity_power must be at most 64, got 1e308",
+            ),
+            (
+                "[localize]\nprior_loss = 1e-308\n",
+                "localize.prior_loss: robust loss scale must lie within 1e-150 and 1e150, got 1e-308",
+            ),
+            (
+                "[solver.loop_loss]\nloss = \"cauchy\"\nscale = 1e308\n",
+                "solver.loop_loss: robust loss scale must lie within 1e-150 and 1e150",
             ),
         ] {
             let e = Config::parse(toml, Path::new("c.toml"))

@@ -100,18 +100,19 @@ impl Default for StepLength {
 }
 
 impl StepLength {
-    /// A fixed length in (0, 3] m; Weinberg's `k` positive and `0 < min <= max <= 3` m (no stride is longer).
+    /// A fixed length in [0.1, 3] m; Weinberg's `k` positive and `0.1 <= min <= max <= 3` m (no
+    /// stride is longer, and no walker's step shorter).
     pub fn validate(&self) -> std::result::Result<(), String> {
-        let step = |v: f64| v.is_finite() && v > 0.0 && v <= 3.0;
+        let step = |v: f64| (0.1..=3.0).contains(&v);
         match *self {
             StepLength::Fixed { metres } if !step(metres) => Err(format!(
-                "a fixed step length must be in (0, 3] m, got {metres}"
+                "a fixed step length must be in [0.1, 3] m, got {metres}"
             )),
             StepLength::Weinberg { k, min, max }
                 if !(k.is_finite() && k > 0.0 && step(min) && step(max) && min <= max) =>
             {
                 Err(format!(
-                    "Weinberg needs k > 0 and 0 < min <= max <= 3 m, got k = {k}, min = {min}, max = {max}"
+                    "Weinberg needs k > 0 and 0.1 <= min <= max <= 3 m, got k = {k}, min = {min}, max = {max}"
                 ))
             }
             _ => Ok(()),

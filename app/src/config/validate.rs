@@ -333,10 +333,8 @@ impl Config {
             ("solver.loop_loss", self.solver.loop_loss),
             ("placement.loop_loss", Some(pl.loop_loss)),
         ] {
-            if let Some(a) = loss.and_then(|l| l.scale()) {
-                if !(a.is_finite() && a > 0.0) {
-                    return Err(format!("{k}: the scale must be positive, got {a}"));
-                }
+            if let Some(e) = loss.and_then(|l| l.check().err()) {
+                return Err(format!("{k}: {e}"));
             }
         }
         self.check_bounds()
@@ -405,7 +403,7 @@ mod tests {
         for (text, wanted) in [
             (
                 "[motion.step_length]\nmodel = \"fixed\"\nmetres = 0.0\n",
-                "c.toml:1: motion.step_length: a fixed step length must be in (0, 3] m, got 0",
+                "c.toml:1: motion.step_length: a fixed step length must be in [0.1, 3] m, got 0",
             ),
             (
                 "[chain]\nenabled = true\nsigma = 0.0\n",

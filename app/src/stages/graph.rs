@@ -3,6 +3,7 @@
 //! links (anchored) or the placement's links (unknown); and which tracks it barely turns against the
 //! others.
 use crate::config::{Config, EdgeGroup, LinkXyVariance, StartProtocol};
+use crate::dataset::limits::shown;
 use crate::dataset::UserLog;
 use crate::error::{Error, Result};
 use crate::stages::chain::ChainLink;
@@ -56,7 +57,10 @@ fn loop_information(xy_variance: f64, orientation_variance: f64) -> Result<Infor
 /// frame its error is in).
 fn shaped_information(xy_variance: f64, shape: [f64; 2], orientation: f64) -> Result<Information> {
     Information::from_variances([xy_variance * shape[0], xy_variance * shape[1], orientation])
-        .map_err(|e| Error::Invalid(format!("loop edge variance {xy_variance} m^2: {e}")))
+        .map_err(|e| {
+            let (xy, th) = (shown(xy_variance), shown(orientation));
+            Error::Invalid(format!("loop edge variances {xy} m^2, {th} rad^2: {e}"))
+        })
 }
 
 /// Vertices are the nodes, track after track; edges the odometry, the loops and the track links (the

@@ -171,6 +171,15 @@ pub(super) fn run_localize(a: LocalizeArgs) -> Result<()> {
         }
         drawn.push((log, w));
     }
+    // A file of headers alone, and exit status 0, would read as a success.
+    if drawn.is_empty() {
+        return Err(Error::Invalid(format!(
+            "{}: none of its {} walks could be placed on {} (the warnings above say why)",
+            a.input.display(),
+            ds.users.len(),
+            map_path.display()
+        )));
+    }
     if let Some(out) = &a.out {
         let csv = rfslam::io::output::csv_table(&["user", "t", "x", "y", "theta"], rows);
         rfslam::io::output::write_file_atomically(out, csv.as_bytes())?;
