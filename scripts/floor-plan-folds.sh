@@ -9,12 +9,8 @@
 # `dead_reckoning` (match a walk's own dead reckoning too, and keep the match that crosses fewer walls).
 # Usage:  bash scripts/floor-plan-folds.sh [WORK_DIR]     (default: target/floor-plan-folds)
 set -euo pipefail
-cd "$(dirname "$0")/.."
-work=${1:-target/floor-plan-folds}
-floors=../shared/data/ilc20
-[ -d "$floors" ] || { echo "SKIPPED: $floors is not present"; exit 0; }
-cargo build --release -q
-mkdir -p "$work"
+source "$(dirname "$0")/floors.sh"
+floors_setup target/floor-plan-folds "${1:-}"
 for p in 0.1 0.3 1.0; do
   for t in 0.5 0.75 1.0; do
     c="$work/c_${p}_${t}.toml"

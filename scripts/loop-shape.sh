@@ -5,12 +5,8 @@
 # `across_scale` on seven floors at a time (95 % of the parallel loops inside their 95 % ellipse).
 # Usage:  bash scripts/loop-shape.sh [WORK_DIR]     (default: target/loop-shape)
 set -euo pipefail
-cd "$(dirname "$0")/.."
-work=${1:-target/loop-shape}
-floors=../shared/data/ilc20
-[ -d "$floors" ] || { echo "SKIPPED: $floors is not present"; exit 0; }
-cargo build --release -q
-mkdir -p "$work"
+source "$(dirname "$0")/floors.sh"
+floors_setup target/loop-shape "${1:-}"
 printf '[loops]\nalong_scale = 1.0\nacross_scale = 1.0\n' >"$work/round.toml"
 [ -f "$work/out/summary.csv" ] || ./target/release/rfslam batch --backend rust --radio-map none \
   --config "$work/round.toml" --out "$work/out" --jobs 2 "$floors"/*/* >"$work/log.txt" 2>&1

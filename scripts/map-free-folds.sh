@@ -6,12 +6,8 @@
 # together, and scores them on the held-out floors against the defaults.
 # Usage:  bash scripts/map-free-folds.sh [WORK_DIR]     (default: target/map-free-folds)
 set -euo pipefail
-cd "$(dirname "$0")/.."
-work=${1:-target/map-free-folds}
-floors=../shared/data/ilc20
-[ -d "$floors" ] || { echo "SKIPPED: $floors is not present"; exit 0; }
-cargo build --release -q
-mkdir -p "$work"
+source "$(dirname "$0")/floors.sh"
+floors_setup target/map-free-folds "${1:-}"
 # key=default:other,other (section.key as in `rfslam config --print`)
 grid="loops.variance_scale=0.1:0.05,0.2 loops.consensus_radius=4.0:3.0,6.0 loops.min_similarity=0.5:0.4,0.6
 loops.pair_cap=1:3 refit.rotation_sigma=0.2:0.1,0.3 refit.scale_sigma=0.1:0.05,0.2 refit.damping=0.5:0.25,0.75
