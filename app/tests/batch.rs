@@ -293,3 +293,18 @@ fn a_failed_dataset_exits_3_and_leaves_its_error() {
     }
     assert_eq!(done(&sharded).len(), 8);
 }
+
+#[test]
+fn no_jobs_at_once_is_an_error_not_one() {
+    let out = PathBuf::from(env!("CARGO_TARGET_TMPDIR")).join("batch_no_jobs");
+    let _ = std::fs::remove_dir_all(&out);
+    let o = batch(Path::new("unused.list"), &out, &["--jobs", "0"])
+        .output()
+        .unwrap();
+    let stderr = String::from_utf8_lossy(&o.stderr);
+    assert!(!o.status.success() && !out.exists(), "{stderr}");
+    assert!(
+        stderr.contains("--jobs") && stderr.contains("at least 1"),
+        "{stderr}"
+    );
+}

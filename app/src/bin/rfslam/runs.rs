@@ -56,7 +56,7 @@ pub(super) struct BatchArgs {
     #[arg(long)]
     model: Option<PathBuf>,
     /// Datasets run at once (each run is parallel inside as well).
-    #[arg(long, default_value_t = 1)]
+    #[arg(long, default_value_t = 1, value_parser = at_least_one)]
     jobs: usize,
     #[command(flatten)]
     output: OutputArgs,
@@ -414,4 +414,13 @@ pub(super) fn run_sweep(a: SweepArgs) -> Result<()> {
     })?;
     print!("{table}");
     Ok(())
+}
+
+/// `--jobs`: 0 would run nothing at once, so it is an error rather than read as 1.
+fn at_least_one(v: &str) -> std::result::Result<usize, String> {
+    match v.parse::<usize>() {
+        Ok(0) => Err("must be at least 1".into()),
+        Ok(n) => Ok(n),
+        Err(e) => Err(e.to_string()),
+    }
 }

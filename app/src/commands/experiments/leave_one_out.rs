@@ -191,6 +191,24 @@ pub fn leave_one_out(
             Err(f) => failed.push(f),
         }
     }
+    // A table of no walks would read as a result.
+    if kept.is_empty() {
+        let why = failed
+            .iter()
+            .take(3)
+            .cloned()
+            .collect::<Vec<_>>()
+            .join("; ");
+        return Err(Error::Invalid(format!(
+            "{}: leave-one-walk-out localised no walk with waypoints{}",
+            ds.name,
+            if why.is_empty() {
+                String::new()
+            } else {
+                format!(" ({why})")
+            }
+        )));
+    }
     Ok(LeaveOneOut {
         localized: ErrorStats::from_errors(&loc),
         anchored_pdr: ErrorStats::from_errors(&pdr),
