@@ -301,3 +301,31 @@ fn floors_without_rotation_vector_or_last_seen() {
         assert!(e.rmse <= rmse_max, "{name}: rmse {}", e.rmse);
     }
 }
+
+/// A step length no walker takes is an error before any file is read, not a dead reckoning of
+/// zero-length steps.
+#[test]
+fn pdr_refuses_a_step_length_out_of_range() {
+    for (args, expect) in [
+        (
+            &["--step-length", "1e-308"][..],
+            "--step-length: metres must be in [0.1, 3] m",
+        ),
+        (
+            &["--step-model", "weinberg", "--weinberg-k=-1"][..],
+            "--weinberg-k: Weinberg needs k > 0",
+        ),
+    ] {
+        let o = std::process::Command::new(common::rfslam_bin())
+            .arg("pdr")
+            .arg("no-such-dataset")
+            .args(args)
+            .output()
+            .unwrap();
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert!(
+            !o.status.success() && err.contains(expect),
+            "{args:?}: {err}"
+        );
+    }
+}

@@ -120,6 +120,28 @@ fn run_writes_every_output_and_refuses_to_overwrite() {
         "{}",
         String::from_utf8_lossy(&o.stderr)
     );
+    // A trajectory out of time order, or with no rows, is an error naming its file, not a user left out.
+    let bent = dir.join("bent");
+    common::copy_dir(&out, &bent);
+    let user1 = bent.join("trajectories").join("user1.csv");
+    let text = std::fs::read_to_string(&user1).unwrap();
+    let mut lines: Vec<&str> = text.lines().collect();
+    lines[1..].reverse();
+    for (rows, expect) in [
+        (lines.join("\n"), "user1.csv:3: t "),
+        (lines[0].to_string(), "user1.csv:1: a header and no rows"),
+    ] {
+        std::fs::write(&user1, rows + "\n").unwrap();
+        let o = Command::new(common::rfslam_bin())
+            .arg("eval")
+            .arg(&data)
+            .arg("--estimate")
+            .arg(&bent)
+            .output()
+            .unwrap();
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert!(!o.status.success() && err.contains(expect), "{err}");
+    }
     // A second run into the same folder is refused; a model from the first can be reused.
     let again = Command::new(common::rfslam_bin())
         .arg("run")

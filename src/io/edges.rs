@@ -84,6 +84,8 @@ pub fn read_edges_csv(path: &Path, graph: &mut PoseGraph) -> Result<RobustPolicy
 /// [`read_edges_csv`] on text; `path` names it in errors.
 pub fn apply_edges_csv(text: &str, path: &Path, graph: &mut PoseGraph) -> Result<RobustPolicy> {
     let err = |line: usize, reason: String| Error::parse(path, line, reason);
+    // A spreadsheet's UTF-8 byte-order mark, as the dataset readers allow it.
+    let text = text.strip_prefix('\u{feff}').unwrap_or(text);
     let mut lines = text.lines().enumerate();
     let fields = match lines.next() {
         Some((_, h)) if h.trim_end() == EDGES_HEADER => 6,

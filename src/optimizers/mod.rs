@@ -22,7 +22,7 @@ pub use levenberg_marquardt::RustBackend;
 pub use marginals::Marginals;
 pub use odometry_scale::{solve_estimating_scales, ScaleOptions, ScaleReport};
 pub(crate) use options::MIN_GAUSS_NEWTON_MU;
-pub use options::{LinearSolver, Minimizer, SolverOptions};
+pub use options::{LinearSolver, Minimizer, SolverOptions, MAX_ITERATIONS, MAX_THREADS};
 pub use solve::solve;
 pub use solve3::solve3;
 pub use summary::{GroupSummary, IterationLog, SolveSummary, Termination, Timings};

@@ -6,6 +6,11 @@ pub use crate::linear::FillOrdering;
 use crate::robust::RobustPolicy;
 use serde::{Deserialize, Serialize};
 
+/// The most threads a solve takes (Ceres's own checks refuse more).
+pub const MAX_THREADS: usize = 1024;
+/// The most iterations a solve takes: Ceres counts them in an `int`.
+pub const MAX_ITERATIONS: usize = i32::MAX as usize;
+
 /// The linear solver used for each Levenberg–Marquardt step.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
@@ -226,13 +231,13 @@ impl SolverOptions {
                 min * MIN_GAUSS_NEWTON_MU
             )));
         }
-        if self.threads == 0 || self.threads > 1024 {
+        if !(1..=MAX_THREADS).contains(&self.threads) {
             return Err(Error::Options(format!(
-                "threads must be in 1..=1024, got {}",
+                "threads must be in 1..={MAX_THREADS}, got {}",
                 self.threads
             )));
         }
-        if self.max_iterations > i32::MAX as usize {
+        if self.max_iterations > MAX_ITERATIONS {
             return Err(Error::Options("max_iterations is too large".into()));
         }
         Ok(())

@@ -186,9 +186,10 @@ impl SolveSummary {
             } else {
                 format!(", {} rejected", g.rejected)
             };
+            // A space between, however long the group's name (the columns add up as elsewhere).
             let _ = writeln!(
                 s,
-                "{:<34}{:>16}",
+                "{:<34} {:>15}",
                 format!("  {} ({}, {})", g.name, g.kind, g.loss),
                 format!("{} edges{rejected}", g.edges)
             );

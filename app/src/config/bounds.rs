@@ -94,6 +94,20 @@ impl Config {
             }
         }
         self.check_minima()?;
+        // The backends' own limits, here so that the error names the config's line.
+        use rfslam_graph::optimizers::{MAX_ITERATIONS, MAX_THREADS};
+        if !(1..=MAX_THREADS).contains(&self.solver.threads) {
+            let n = self.solver.threads;
+            return Err(format!(
+                "solver.threads must be in 1..={MAX_THREADS}, got {n}"
+            ));
+        }
+        if self.solver.max_iterations > MAX_ITERATIONS {
+            let n = self.solver.max_iterations;
+            return Err(format!(
+                "solver.max_iterations must be at most {MAX_ITERATIONS}, got {n}"
+            ));
+        }
         if lo.rotation_step > 0.0
             && lo.max_rotation / lo.rotation_step > LOCALIZE_ROTATION_STEPS_MAX
         {
@@ -250,6 +264,14 @@ mod tests {
             (
                 "[loops]\nvariance_scale = 1e308\n",
                 "loops.variance_scale must be at most 1000",
+            ),
+            (
+                "[solver]\nthreads = 100000\n",
+                "c.toml:2: solver.threads must be in 1..=1024, got 100000",
+            ),
+            (
+                "[fingerprint]\nrss_threshold = -1e308\n",
+                "c.toml:2: fingerprint.rss_threshold must be a negative dBm value, at least -200, got -1e308",
             ),
             // Tiny positive values: a panic on allocation, singular priors, failed solves.
             (

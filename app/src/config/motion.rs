@@ -106,7 +106,7 @@ impl StepLength {
         let step = |v: f64| (0.1..=3.0).contains(&v);
         match *self {
             StepLength::Fixed { metres } if !step(metres) => Err(format!(
-                "a fixed step length must be in [0.1, 3] m, got {metres}"
+                "metres must be in [0.1, 3] m (a fixed step length), got {metres}"
             )),
             StepLength::Weinberg { k, min, max }
                 if !(k.is_finite() && k > 0.0 && step(min) && step(max) && min <= max) =>

@@ -20,9 +20,10 @@ impl Config {
             );
         }
         let f = &self.fingerprint;
-        if !(f.threshold().is_finite() && f.threshold() < 0.0) {
+        if !(f.threshold() >= crate::dataset::limits::RSS_MIN && f.threshold() < 0.0) {
             return Err(format!(
-                "fingerprint.rss_threshold must be a negative dBm value, got {}",
+                "fingerprint.rss_threshold must be a negative dBm value, at least {}, got {}",
+                crate::dataset::limits::RSS_MIN,
                 f.threshold()
             ));
         }
@@ -179,9 +180,6 @@ impl Config {
             if !(v.is_finite() && v > 0.0) {
                 return Err(format!("{k} must be positive, got {v}"));
             }
-        }
-        if self.solver.threads == 0 {
-            return Err("solver.threads must be at least 1".into());
         }
         let pl = &self.placement;
         if !(0.0..=1.0).contains(&pl.similarity_threshold)
@@ -403,7 +401,7 @@ mod tests {
         for (text, wanted) in [
             (
                 "[motion.step_length]\nmodel = \"fixed\"\nmetres = 0.0\n",
-                "c.toml:1: motion.step_length: a fixed step length must be in [0.1, 3] m, got 0",
+                "c.toml:3: motion.step_length: metres must be in [0.1, 3] m (a fixed step length), got 0",
             ),
             (
                 "[chain]\nenabled = true\nsigma = 0.0\n",

@@ -27,18 +27,7 @@ impl FloorPlan {
         if !info.is_file() {
             return Ok(None);
         }
-        let text = std::fs::read_to_string(&info).map_err(|e| Error::io(&info, e))?;
-        let v: Value = serde_json::from_str(&text)
-            .map_err(|e| Error::parse(&info, e.line(), e.to_string()))?;
-        let size = |k: &str| {
-            v["map_info"][k]
-                .as_f64()
-                .filter(|x| x.is_finite() && *x > 0.0)
-                .ok_or_else(|| {
-                    Error::parse(&info, 1, format!("map_info.{k} must be a positive number"))
-                })
-        };
-        let (width, height) = (size("width")?, size("height")?);
+        let (width, height) = read_floor_size(&info)?;
         let rect = vec![[0.0, 0.0], [width, 0.0], [width, height], [0.0, height]];
         let mut plan = FloorPlan {
             width,
@@ -65,6 +54,30 @@ impl FloorPlan {
             .chain(self.walls.iter().copied())
             .collect()
     }
+}
+
+/// A floor's size in metres, at most this: ILC's floors are 60-300 m across.
+const FLOOR_SIZE_MAX: f64 = 10_000.0;
+
+/// `map_info.width` and `height` of an ILC `floor_info.json`, metres.
+pub(crate) fn read_floor_size(info: &Path) -> Result<(f64, f64)> {
+    let text = std::fs::read_to_string(info).map_err(|e| Error::io(info, e))?;
+    let v: Value =
+        serde_json::from_str(&text).map_err(|e| Error::parse(info, e.line(), e.to_string()))?;
+    let size = |k: &str| {
+        let bad = || {
+            let got = match v["map_info"][k].as_f64() {
+                Some(x) => crate::dataset::limits::shown(x),
+                None => v["map_info"][k].to_string(),
+            };
+            let why = format!("map_info.{k} must be a size in metres, above 0 and at most {FLOOR_SIZE_MAX}, got {got}");
+            Error::parse(info, 1, why)
+        };
+        (v["map_info"][k].as_f64())
+            .filter(|x| *x > 0.0 && *x <= FLOOR_SIZE_MAX)
+            .ok_or_else(bad)
+    };
+    Ok((size("width")?, size("height")?))
 }
 
 /// The outer and inner rings of every polygon, mapped from the floor feature's lon/lat box (or the box
@@ -182,6 +195,17 @@ mod tests {
         let plan = FloorPlan::read_ilc(&dir, &mut w).unwrap().unwrap();
         assert_eq!(plan.rings.len(), 1);
         assert!(w[0].contains("geojson_map.json"), "{w:?}");
+        // A floor no building has is an error naming floor_info.json (it used to reach the plan's
+        // reader as an outline of no area, blamed on geojson_map.json).
+        for size in ["1e308", "0", "-5", "\"wide\""] {
+            let info = format!(r#"{{"map_info": {{"height": 50.0, "width": {size}}}}}"#);
+            std::fs::write(dir.join("floor_info.json"), info).unwrap();
+            let e = FloorPlan::read_ilc(&dir, &mut w).unwrap_err().to_string();
+            assert!(
+                e.contains("floor_info.json:1: map_info.width must be a size in metres"),
+                "{e}"
+            );
+        }
         std::fs::remove_dir_all(&dir).unwrap();
     }
 }

@@ -52,6 +52,15 @@ pub fn read_floor(floor: &Path, options: &IlcOptions) -> Result<Dataset> {
         })
         .collect();
     files.sort();
+    // `gzip -k` or `gunzip -k` leaves both: the walk would be read twice, as two walkers.
+    let stem = |p: &PathBuf| p.to_string_lossy().trim_end_matches(".gz").to_string();
+    if let Some(w) = files.windows(2).find(|w| stem(&w[0]) == stem(&w[1])) {
+        return Err(Error::Invalid(format!(
+            "{} and {} are one walk twice: remove one",
+            w[0].display(),
+            w[1].display()
+        )));
+    }
     if files.is_empty() {
         return Err(Error::Invalid(format!(
             "{}: no walk files (*.txt, *.txt.gz)",
@@ -163,6 +172,9 @@ pub fn heading_from_rotation_vector(x: f64, y: f64, z: f64) -> Option<f64> {
     ))
 }
 
+/// The longest line a walk file may hold: ILC's are under 200 bytes (a WiFi line with a long SSID).
+const MAX_LINE_BYTES: usize = 64_000;
+
 /// Reads one walk. Malformed lines are skipped and counted; I/O failures (including a truncated gzip)
 /// and a walk with nothing usable are errors.
 fn read_walk(file: &Path, options: &IlcOptions) -> Result<Walk> {
@@ -194,16 +206,27 @@ fn read_walk(file: &Path, options: &IlcOptions) -> Result<Walk> {
     let mut lineno = 0usize;
     loop {
         buf.clear();
-        let n = reader.read_until(b'\n', &mut buf).map_err(|e| {
-            Error::Invalid(format!(
-                "{}: read failed after line {lineno} ({e}); the file may be truncated",
-                file.display()
-            ))
-        })?;
+        // At most one byte past the longest line, so a file of no newlines (a gzip of zeros
+        // decompresses to gigabytes) is not held in memory whole.
+        let n = (reader.by_ref().take(MAX_LINE_BYTES as u64 + 1))
+            .read_until(b'\n', &mut buf)
+            .map_err(|e| {
+                Error::Invalid(format!(
+                    "{}: read failed after line {lineno} ({e}); the file may be truncated",
+                    file.display()
+                ))
+            })?;
         if n == 0 {
             break;
         }
         lineno += 1;
+        if buf.len() > MAX_LINE_BYTES {
+            return Err(Error::Invalid(format!(
+                "{}:{lineno}: a line longer than {} kB: not an ILC log",
+                file.display(),
+                MAX_LINE_BYTES / 1000
+            )));
+        }
         let line = String::from_utf8_lossy(&buf);
         let line = line.trim_end_matches(['\n', '\r']);
         if line.is_empty() {
@@ -315,7 +338,13 @@ fn read_walk(file: &Path, options: &IlcOptions) -> Result<Walk> {
         ));
     }
     sort_and_dedup(&mut log.heading, |s| s.t);
-    log.ground_truth.sort_by(|a, b| a.t.total_cmp(&b.t));
+    // Two positions at one time cannot both be the truth: the first is kept, as the CSV reader does.
+    let (_, dup) = sort_and_dedup(&mut log.ground_truth, |g| g.t);
+    if dup > 0 {
+        warnings.push(format!(
+            "{fname}: dropped {dup} waypoint(s) with a repeated time (the file's first kept)"
+        ));
+    }
     let gaps = log
         .accelerometer
         .windows(2)

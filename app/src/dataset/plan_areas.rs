@@ -151,17 +151,7 @@ fn floor_size_next_to(plan: &Path) -> Result<Option<(f64, f64)>> {
     if !info.is_file() {
         return Ok(None);
     }
-    let text = std::fs::read_to_string(&info).map_err(|e| Error::io(&info, e))?;
-    let v: Value =
-        serde_json::from_str(&text).map_err(|e| Error::parse(&info, e.line(), e.to_string()))?;
-    let size = |k: &str| {
-        (v["map_info"][k].as_f64())
-            .filter(|x| x.is_finite() && *x > 0.0)
-            .ok_or_else(|| {
-                Error::parse(&info, 1, format!("map_info.{k} must be a positive number"))
-            })
-    };
-    Ok(Some((size("width")?, size("height")?)))
+    super::floor_plan::read_floor_size(&info).map(Some)
 }
 
 /// The rings of a Polygon's (`depth` 1) or MultiPolygon's (2) coordinates.

@@ -120,6 +120,14 @@ pub fn read_run(
                     return Err(Error::parse(&f, k + 2, format!("{name}: {why}")));
                 }
             }
+            // The writer's order; out of it, the ground truth would be matched to the wrong nodes.
+            if let Some(last) = nodes.last().map(|n: &Node| n.t).filter(|&l| v[0] < l) {
+                let why = format!(
+                    "t {} is before the row above's {last}: rows are in time order",
+                    v[0]
+                );
+                return Err(Error::parse(&f, k + 2, why));
+            }
             e.push(Pose2::new(v[1], v[2], v[3]));
             nodes.push(Node {
                 t: v[0],
@@ -127,6 +135,9 @@ pub fn read_run(
                 pose: Pose2::new(v[4], v[5], v[6]),
                 distance: 0.0,
             });
+        }
+        if nodes.is_empty() {
+            return Err(Error::parse(&f, 1, "a header and no rows: no trajectory"));
         }
         tracks.push(Track {
             user: ds.users[u].name.clone(),

@@ -222,6 +222,11 @@ pub(super) fn run_pdr(a: PdrArgs) -> Result<()> {
             max: 1.2,
         },
     };
+    let flag = match a.step_model {
+        StepModel::Fixed => "--step-length",
+        StepModel::Weinberg => "--weinberg-k",
+    };
+    (step_length.validate()).map_err(|e| Error::Options(format!("{flag}: {e}")))?;
     let ds = open_dataset(&a.input, false)?;
     let mut pdr = Pdr {
         step_length,

@@ -149,3 +149,43 @@ fn wifi_without_last_seen_is_judged_by_its_rss() {
     assert_eq!(n, 6);
     std::fs::remove_dir_all(&dir).unwrap();
 }
+
+#[test]
+fn a_floor_rejects_endless_lines_twice_read_walks_and_two_truths_at_once() {
+    let floor = std::env::temp_dir().join(format!("rfslam-ilc-floor-{}", std::process::id()));
+    let dir = floor.join("path_data_files");
+    std::fs::create_dir_all(&dir).unwrap();
+    // One moment with two waypoints: the file's first is kept, with a warning.
+    let text = walk_text() + "\n9000\tTYPE_WAYPOINT\t55.0\t2.0\n";
+    std::fs::write(dir.join("a.txt"), &text).unwrap();
+    let ds = read_floor(&floor, &IlcOptions::default()).unwrap();
+    assert_eq!(ds.users[0].ground_truth.len(), 2);
+    assert_eq!(ds.users[0].ground_truth[1].x, 5.0);
+    assert!(
+        (ds.warnings.iter()).any(|w| w.contains("dropped 1 waypoint(s) with a repeated time")),
+        "{:?}",
+        ds.warnings
+    );
+    // The same walk beside its gzip would be read as two walkers.
+    std::fs::write(dir.join("a.txt.gz"), b"").unwrap();
+    let e = read_floor(&floor, &IlcOptions::default())
+        .unwrap_err()
+        .to_string();
+    assert!(
+        e.contains("a.txt") && e.contains("a.txt.gz") && e.contains("one walk twice"),
+        "{e}"
+    );
+    std::fs::remove_file(dir.join("a.txt.gz")).unwrap();
+    // A line of 100 kB (a gzip of zeros decompresses to gigabytes of one line): the walk is skipped,
+    // its error names the line, and reading stops there.
+    let long = walk_text() + "\n" + &"0".repeat(100_000) + "\n";
+    std::fs::write(dir.join("b.txt"), long).unwrap();
+    let ds = read_floor(&floor, &IlcOptions::default()).unwrap();
+    assert_eq!(ds.users.len(), 1);
+    assert!(
+        (ds.warnings.iter()).any(|w| w.contains("b.txt:17: a line longer than 64 kB")),
+        "{:?}",
+        ds.warnings
+    );
+    std::fs::remove_dir_all(&floor).unwrap();
+}
