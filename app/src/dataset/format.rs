@@ -159,6 +159,21 @@ fn warn_order(
     }
 }
 
+/// A warning for a position stream that moves faster than anyone walks ([`super::limits::too_fast`]).
+pub(crate) fn warn_fast(
+    warnings: &mut Vec<String>,
+    file: &Path,
+    rows: impl IntoIterator<Item = (f64, f64, f64)>,
+) {
+    if let (n @ 1.., Some(t)) = super::limits::too_fast(rows) {
+        warnings.push(format!(
+            "{}: {n} row(s) move faster than {} m/s from the row before, the first at t = {t:.3} s: a glitch?",
+            file.display(),
+            super::limits::SPEED_MAX
+        ));
+    }
+}
+
 /// Reads one user folder.
 pub fn read_user(
     dir: &Path,
@@ -218,6 +233,11 @@ pub fn read_user(
         "odometry",
         sort_and_dedup(&mut u.odometry, |p| p.t),
     );
+    warn_fast(
+        warnings,
+        &f,
+        u.odometry.iter().map(|p| (p.t, p.pose.x, p.pose.y)),
+    );
     let f = dir.join(ACCELEROMETER);
     read_csv(&f, &["t", "ax", "ay", "az"], &[], |_, _, n| {
         u.accelerometer.push(AccelSample {
@@ -274,6 +294,7 @@ pub fn read_user(
         "ground_truth",
         sort_and_dedup(&mut u.ground_truth, |g| g.t),
     );
+    warn_fast(warnings, &f, u.ground_truth.iter().map(|g| (g.t, g.x, g.y)));
     if !has_wifi || u.scans.is_empty() {
         warnings.push(format!("{}: user has no WiFi scans", dir.display()));
     }

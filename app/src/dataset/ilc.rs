@@ -345,6 +345,8 @@ fn read_walk(file: &Path, options: &IlcOptions) -> Result<Walk> {
             "{fname}: dropped {dup} waypoint(s) with a repeated time (the file's first kept)"
         ));
     }
+    let waypoints = log.ground_truth.iter().map(|g| (g.t, g.x, g.y));
+    super::format::warn_fast(&mut warnings, file, waypoints);
     let gaps = log
         .accelerometer
         .windows(2)

@@ -6,6 +6,28 @@
 /// The weakest RSS any receiver reports, dBm.
 pub const RSS_MIN: f64 = -200.0;
 
+/// Faster than any walker runs, m/s: a position stream that moves faster between two rows holds a
+/// glitch within the ranges below (one odometry row 1000 km off).
+pub const SPEED_MAX: f64 = 20.0;
+
+/// How many consecutive `(t, x, y)` rows (sorted by time) move faster than [`SPEED_MAX`], and the
+/// first such row's time.
+pub fn too_fast(rows: impl IntoIterator<Item = (f64, f64, f64)>) -> (usize, Option<f64>) {
+    let (mut n, mut first, mut last) = (0, None, None::<(f64, f64, f64)>);
+    for (t, x, y) in rows {
+        if let Some((t0, x0, y0)) = last {
+            // Rows at one time are dropped by the readers; a gap of under 1 ms is not a speed.
+            let dt = (t - t0).max(1e-3);
+            if (x - x0).hypot(y - y0) > SPEED_MAX * dt {
+                n += 1;
+                first = first.or(Some(t));
+            }
+        }
+        last = Some((t, x, y));
+    }
+    (n, first)
+}
+
 /// A quantity read from a log, with the largest magnitude a phone can report.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Quantity {
@@ -103,6 +125,21 @@ pub fn short_numbers(message: &str) -> String {
 #[cfg(test)]
 mod tests {
     use super::Quantity::*;
+
+    #[test]
+    fn a_position_that_jumps_is_counted_and_a_walk_is_not() {
+        let walk = (0..100).map(|k| (k as f64 * 0.5, k as f64 * 0.7, 0.0));
+        assert_eq!(super::too_fast(walk), (0, None));
+        // One row 1000 km off: the jump there and the one back.
+        let glitch = (0..100).map(|k| {
+            (
+                k as f64 * 0.5,
+                if k == 40 { 1e6 } else { k as f64 * 0.7 },
+                0.0,
+            )
+        });
+        assert_eq!(super::too_fast(glitch), (2, Some(20.0)));
+    }
 
     #[test]
     fn values_a_phone_logs_pass_and_glitches_do_not() {
