@@ -58,6 +58,22 @@ impl Error {
     }
 }
 
+/// The text of the file at `path`; bytes that are not UTF-8 are an error naming their line (the
+/// standard reader says only "stream did not contain valid UTF-8").
+pub fn read_text(path: &std::path::Path) -> Result<String> {
+    let bytes = std::fs::read(path).map_err(|e| Error::io(path, e))?;
+    String::from_utf8(bytes).map_err(|e| {
+        let at = e.utf8_error().valid_up_to();
+        let bytes = e.as_bytes();
+        let line = 1 + bytes[..at].iter().filter(|&&b| b == b'\n').count();
+        Error::parse(
+            path,
+            line,
+            format!("byte 0x{:02x} is not UTF-8 text", bytes[at]),
+        )
+    })
+}
+
 /// `:LINE`, or nothing for line 0 (an error about the whole file, such as a config value out of range).
 fn line_suffix(line: usize) -> String {
     if line == 0 {
@@ -69,3 +85,17 @@ fn line_suffix(line: usize) -> String {
 
 /// The crate's result type.
 pub type Result<T, E = Error> = std::result::Result<T, E>;
+
+#[cfg(test)]
+mod tests {
+    #[test]
+    fn text_that_is_not_utf8_names_its_line() {
+        let path = std::env::temp_dir().join(format!("rfslam-latin1-{}.toml", std::process::id()));
+        std::fs::write(&path, b"[run]\nname = \"caf\xe9\"\n").unwrap();
+        let e = super::read_text(&path).unwrap_err().to_string();
+        assert!(e.ends_with(":2: byte 0xe9 is not UTF-8 text"), "{e}");
+        std::fs::write(&path, "[run]\nname = \"café\"\n").unwrap();
+        assert!(super::read_text(&path).unwrap().contains("café"));
+        std::fs::remove_file(&path).unwrap();
+    }
+}

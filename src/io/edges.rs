@@ -77,7 +77,7 @@ pub fn write_edges_csv(graph: &PoseGraph, policy: &RobustPolicy, path: &Path) ->
 /// edge into its group and returns the groups' losses. Every row must match its edge's kind and
 /// vertices, and every edge must have its row.
 pub fn read_edges_csv(path: &Path, graph: &mut PoseGraph) -> Result<RobustPolicy> {
-    let text = std::fs::read_to_string(path).map_err(|e| Error::io(path, e))?;
+    let text = crate::error::read_text(path)?;
     apply_edges_csv(&text, path, graph)
 }
 

@@ -102,7 +102,7 @@ impl Config {
 
     /// Reads a TOML file; missing keys take their defaults, unknown keys are errors.
     pub fn load(path: &Path) -> Result<Config> {
-        let text = std::fs::read_to_string(path).map_err(|e| Error::io(path, e))?;
+        let text = crate::error::read_text(path)?;
         Self::parse(&text, path)
     }
 

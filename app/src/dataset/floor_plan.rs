@@ -61,7 +61,7 @@ const FLOOR_SIZE_MAX: f64 = 10_000.0;
 
 /// `map_info.width` and `height` of an ILC `floor_info.json`, metres.
 pub(crate) fn read_floor_size(info: &Path) -> Result<(f64, f64)> {
-    let text = std::fs::read_to_string(info).map_err(|e| Error::io(info, e))?;
+    let text = crate::error::read_text(info)?;
     let v: Value =
         serde_json::from_str(&text).map_err(|e| Error::parse(info, e.line(), e.to_string()))?;
     let size = |k: &str| {
@@ -83,7 +83,7 @@ pub(crate) fn read_floor_size(info: &Path) -> Result<(f64, f64)> {
 /// The outer and inner rings of every polygon, mapped from the floor feature's lon/lat box (or the box
 /// of everything when no feature is marked `floor`).
 fn read_geojson(path: &Path, width: f64, height: f64) -> Result<Vec<Vec<[f64; 2]>>> {
-    let text = std::fs::read_to_string(path).map_err(|e| Error::io(path, e))?;
+    let text = crate::error::read_text(path)?;
     let v: Value =
         serde_json::from_str(&text).map_err(|e| Error::parse(path, e.line(), e.to_string()))?;
     let features = v["features"]

@@ -100,7 +100,7 @@ fn read_csv(
                 Error::parse(
                     file,
                     line,
-                    format!("column {} ({field:?}) is not a number", header[k]),
+                    format!("column {} ({:?}) is not a number", header[k], clip(field)),
                 )
             })?;
             if !v.is_finite() {
@@ -108,8 +108,9 @@ fn read_csv(
                     file,
                     line,
                     format!(
-                        "column {} is {field} (NaN and infinity are not allowed)",
-                        header[k]
+                        "column {} is {} (NaN and infinity are not allowed)",
+                        header[k],
+                        clip(field)
                     ),
                 ));
             }
@@ -139,6 +140,14 @@ fn quantity_of(column: &str) -> Option<Quantity> {
     })
 }
 
+/// A field for an error message: one of thousands of characters by its start and length.
+fn clip(field: &str) -> String {
+    match field.char_indices().nth(24) {
+        Some((end, _)) => format!("{}... ({} characters)", &field[..end], field.len()),
+        None => field.to_string(),
+    }
+}
+
 fn warn_order(
     warnings: &mut Vec<String>,
     file: &Path,
@@ -155,21 +164,6 @@ fn warn_order(
         warnings.push(format!(
             "{}: dropped {dups} {what} row(s) repeating a time",
             file.display()
-        ));
-    }
-}
-
-/// A warning for a position stream that moves faster than anyone walks ([`super::limits::too_fast`]).
-pub(crate) fn warn_fast(
-    warnings: &mut Vec<String>,
-    file: &Path,
-    rows: impl IntoIterator<Item = (f64, f64, f64)>,
-) {
-    if let (n @ 1.., Some(t)) = super::limits::too_fast(rows) {
-        warnings.push(format!(
-            "{}: {n} row(s) move faster than {} m/s from the row before, the first at t = {t:.3} s: a glitch?",
-            file.display(),
-            super::limits::SPEED_MAX
         ));
     }
 }
@@ -233,7 +227,7 @@ pub fn read_user(
         "odometry",
         sort_and_dedup(&mut u.odometry, |p| p.t),
     );
-    warn_fast(
+    super::limits::warn_fast(
         warnings,
         &f,
         u.odometry.iter().map(|p| (p.t, p.pose.x, p.pose.y)),
@@ -294,7 +288,7 @@ pub fn read_user(
         "ground_truth",
         sort_and_dedup(&mut u.ground_truth, |g| g.t),
     );
-    warn_fast(warnings, &f, u.ground_truth.iter().map(|g| (g.t, g.x, g.y)));
+    super::limits::warn_fast(warnings, &f, u.ground_truth.iter().map(|g| (g.t, g.x, g.y)));
     if !has_wifi || u.scans.is_empty() {
         warnings.push(format!("{}: user has no WiFi scans", dir.display()));
     }
@@ -422,7 +416,7 @@ fn read_toml<T: serde::de::DeserializeOwned>(path: &Path) -> Result<Option<T>> {
     if !path.exists() {
         return Ok(None);
     }
-    let text = std::fs::read_to_string(path).map_err(|e| Error::io(path, e))?;
+    let text = crate::error::read_text(path)?;
     crate::io::toml_file::from_toml(&text, path).map(Some)
 }
 

@@ -236,6 +236,9 @@ fn read_walk(file: &Path, options: &IlcOptions) -> Result<Walk> {
             for kv in line.split('\t') {
                 if let Some(v) = kv.strip_prefix("startTime:") {
                     start_ms = v.trim().parse().ok();
+                    if start_ms.is_none() {
+                        malformed.push(lineno);
+                    }
                 } else if let Some(v) = kv.strip_prefix("Brand:") {
                     brand = Some(v.trim().to_string());
                 } else if let Some(v) = kv.strip_prefix("Model:") {
@@ -346,7 +349,7 @@ fn read_walk(file: &Path, options: &IlcOptions) -> Result<Walk> {
         ));
     }
     let waypoints = log.ground_truth.iter().map(|g| (g.t, g.x, g.y));
-    super::format::warn_fast(&mut warnings, file, waypoints);
+    super::limits::warn_fast(&mut warnings, file, waypoints);
     let gaps = log
         .accelerometer
         .windows(2)

@@ -28,6 +28,21 @@ pub fn too_fast(rows: impl IntoIterator<Item = (f64, f64, f64)>) -> (usize, Opti
     (n, first)
 }
 
+/// A warning for a position stream that moves faster than anyone walks ([`too_fast`]).
+pub(crate) fn warn_fast(
+    warnings: &mut Vec<String>,
+    file: &std::path::Path,
+    rows: impl IntoIterator<Item = (f64, f64, f64)>,
+) {
+    if let (n @ 1.., Some(t)) = too_fast(rows) {
+        warnings.push(format!(
+            "{}: {n} row(s) move faster than {} m/s from the row before, the first at t = {t:.3} s: a glitch?",
+            file.display(),
+            SPEED_MAX
+        ));
+    }
+}
+
 /// A quantity read from a log, with the largest magnitude a phone can report.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Quantity {

@@ -40,7 +40,7 @@ pub fn read_plan_areas(
     floor_size: Option<(f64, f64)>,
     walkable_names: &[String],
 ) -> Result<PlanAreas> {
-    let text = std::fs::read_to_string(path).map_err(|e| Error::io(path, e))?;
+    let text = crate::error::read_text(path)?;
     let v: Value =
         serde_json::from_str(&text).map_err(|e| Error::parse(path, e.line(), e.to_string()))?;
     let bad = |m: String| Error::parse(path, 1, m);

@@ -230,7 +230,7 @@ impl RunReport {
 
     /// Reads a `report.json`; an error names the file and line.
     pub fn read(path: &Path) -> Result<RunReport> {
-        let text = std::fs::read_to_string(path).map_err(|e| crate::error::Error::io(path, e))?;
+        let text = crate::error::read_text(path)?;
         serde_json::from_str(&text).map_err(|e| {
             crate::error::Error::parse(path, e.line(), format!("not a run report: {e}"))
         })

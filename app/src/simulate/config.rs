@@ -214,7 +214,7 @@ impl SimConfig {
 
     /// As `load`, with `preset` (when given) in place of the file's own.
     pub fn load_over(path: &std::path::Path, preset: Option<Preset>) -> crate::Result<SimConfig> {
-        let text = std::fs::read_to_string(path).map_err(|e| crate::Error::io(path, e))?;
+        let text = crate::error::read_text(path)?;
         let c = Self::from_text(&text, path, preset)?;
         c.validate().map_err(|m| {
             let line = crate::io::toml_file::key_line(&text, &m);

@@ -210,7 +210,7 @@ impl VarianceModel {
     /// Reads a model saved by [`VarianceModel::save`], checking that its bins fit its bin size and that
     /// every variance is positive.
     pub fn load(path: &Path) -> Result<Self> {
-        let text = std::fs::read_to_string(path).map_err(|e| Error::io(path, e))?;
+        let text = crate::error::read_text(path)?;
         let m: VarianceModel = serde_json::from_str(&text)
             .map_err(|e| Error::parse(path, e.line(), format!("not a variance model: {e}")))?;
         let n = (1.0 / Self::step_of(m.window, m.bin_size)).ceil() as usize;

@@ -295,7 +295,7 @@ pub(super) fn run_compare(a: CompareArgs) -> Result<()> {
                         file.display()
                     )));
                 }
-                let text = std::fs::read_to_string(&report).map_err(|e| Error::io(&report, e))?;
+                let text = rfslam::error::read_text(&report)?;
                 let v: serde_json::Value = serde_json::from_str(&text)
                     .map_err(|e| Error::Invalid(format!("{}: {e}", report.display())))?;
                 times.push(v["solve_seconds"].as_f64().unwrap_or(f64::NAN));

@@ -27,7 +27,7 @@ pub fn entries(inputs: &[PathBuf]) -> Vec<Entry> {
 /// Reads a list file: one dataset a line, `PATH` or `NAME<TAB>PATH`; blank lines and `#` comments are
 /// skipped; a relative path is relative to the list file's folder. Names not given are made by [`names`].
 pub fn read_list(path: &Path) -> Result<Vec<Entry>> {
-    let text = std::fs::read_to_string(path).map_err(|e| Error::io(path, e))?;
+    let text = crate::error::read_text(path)?;
     let base = path.parent().unwrap_or(Path::new("."));
     let mut given: Vec<(Option<String>, PathBuf)> = Vec::new();
     for (i, line) in text.lines().enumerate() {

@@ -47,7 +47,7 @@ impl RadioMap {
             fingerprint: Option<FingerprintConfig>,
             fingerprints: Vec<Entry>,
         }
-        let text = std::fs::read_to_string(path).map_err(|e| Error::io(path, e))?;
+        let text = crate::error::read_text(path)?;
         let f: File = serde_json::from_str(&text)
             .map_err(|e| Error::parse(path, e.line(), format!("not a radio map: {e}")))?;
         let ids: Vec<u32> = f.bssids.iter().map(|b| bssids.intern(b)).collect();

@@ -50,7 +50,7 @@ pub struct Row {
 }
 
 fn read_json<T: serde::de::DeserializeOwned>(path: &Path) -> Result<T> {
-    let text = std::fs::read_to_string(path).map_err(|e| Error::io(path, e))?;
+    let text = crate::error::read_text(path)?;
     serde_json::from_str(&text).map_err(|e| Error::parse(path, e.line(), e.to_string()))
 }
 
