@@ -144,7 +144,13 @@ pub fn input_fingerprint(input: &Path) -> Result<String> {
             .unwrap_or(f)
             .to_string_lossy()
             .into_owned();
-        let bytes = std::fs::read(f).map_err(|e| Error::io(f, e))?;
+        // A link that leads nowhere (dangling, or to itself) is no input the run read: its target's
+        // name stands for it.
+        let bytes = match (std::fs::read(f), std::fs::read_link(f)) {
+            (Ok(b), _) => b,
+            (Err(_), Ok(target)) => target.to_string_lossy().into_owned().into_bytes(),
+            (Err(e), Err(_)) => return Err(Error::io(f, e)),
+        };
         h.update((rel.len() as u64).to_le_bytes());
         h.update(rel.as_bytes());
         h.update((bytes.len() as u64).to_le_bytes());
@@ -231,6 +237,9 @@ mod tests {
         assert_eq!(three, input_fingerprint(&dir).unwrap());
         // A link to a folder beside it is an alias: hashed under its own name too.
         std::os::unix::fs::symlink("a", dir.join("b")).unwrap();
+        // A link to itself, and one to nothing, are hashed by their targets' names.
+        std::os::unix::fs::symlink("self", dir.join("a/self")).unwrap();
+        std::os::unix::fs::symlink("gone", dir.join("a/dangling")).unwrap();
         assert_ne!(three, input_fingerprint(&dir).unwrap());
         std::fs::remove_dir_all(&dir).unwrap();
     }
