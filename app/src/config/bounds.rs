@@ -122,9 +122,10 @@ impl Config {
     /// Positive keys whose tiny values break a later stage (already positive by `validate.rs`).
     fn check_minima(&self) -> Result<(), String> {
         let (l, st) = (&self.loops, &self.start);
+        // "model" takes var(d|s), learned from the data: no value of the user's to check.
         let link = match st.link_xy_variance {
             super::LinkXyVariance::Fixed(v) => v,
-            super::LinkXyVariance::Model => VARIANCE_MIN,
+            super::LinkXyVariance::Model => f64::INFINITY,
         };
         let v = VARIANCE_MIN;
         for (k, value, min, unit) in [

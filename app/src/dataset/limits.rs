@@ -10,8 +10,8 @@ pub const RSS_MIN: f64 = -200.0;
 /// glitch within the ranges below (one odometry row 1000 km off).
 pub const SPEED_MAX: f64 = 20.0;
 
-/// How many consecutive `(t, x, y)` rows (sorted by time) move faster than [`SPEED_MAX`], and the
-/// first such row's time.
+/// How many steps between consecutive `(t, x, y)` rows (sorted by time) are faster than
+/// [`SPEED_MAX`], and the time of the first such step's later row.
 pub fn too_fast(rows: impl IntoIterator<Item = (f64, f64, f64)>) -> (usize, Option<f64>) {
     let (mut n, mut first, mut last) = (0, None, None::<(f64, f64, f64)>);
     for (t, x, y) in rows {
