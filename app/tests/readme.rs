@@ -1,5 +1,6 @@
 //! Every `rfslam` command in the README runs as written: its placeholders (DATASET, OUT, ...) stand for
 //! a small simulated building, in the order the README gives them.
+//! And the docs' `cargo` commands name test targets and packages that exist.
 mod common;
 
 use std::path::Path;
@@ -108,4 +109,67 @@ fn every_rfslam_command_in_the_readme_runs_as_written() {
             "{written} not written"
         );
     }
+}
+
+/// The docs' shell commands, from code spans (which may wrap lines) and fenced blocks, whitespace
+/// collapsed.
+fn doc_commands(text: &str) -> Vec<String> {
+    let (mut spans, mut prose, mut fenced) = (Vec::new(), String::new(), false);
+    for line in text.lines() {
+        if line.trim_start().starts_with("```") {
+            fenced = !fenced;
+        } else if fenced {
+            spans.push(line.to_string());
+        } else {
+            prose.push_str(line);
+            prose.push(' ');
+        }
+    }
+    spans.extend(prose.split('`').skip(1).step_by(2).map(String::from));
+    spans
+        .iter()
+        .map(|s| s.split_whitespace().collect::<Vec<_>>().join(" "))
+        .collect()
+}
+
+#[test]
+fn the_docs_commands_name_test_targets_and_packages_that_exist() {
+    let root = common::root();
+    let mut files = vec![root.join("README.md")];
+    for e in std::fs::read_dir(root.join("docs")).unwrap() {
+        let p = e.unwrap().path();
+        if p.extension().is_some_and(|x| x == "md") {
+            files.push(p);
+        }
+    }
+    files.sort();
+    let mut checked = 0;
+    for f in &files {
+        let text = std::fs::read_to_string(f).unwrap();
+        for c in doc_commands(&text) {
+            let words: Vec<&str> = c.split(' ').collect();
+            for w in words.windows(2) {
+                if w[0] == "--test" {
+                    let t = w[1];
+                    assert!(
+                        root.join(format!("app/tests/{t}.rs")).is_file()
+                            || root.join(format!("tests/{t}.rs")).is_file(),
+                        "{}: `{c}` names no test target {t}",
+                        f.display()
+                    );
+                    checked += 1;
+                }
+                if w[0] == "--path" && c.starts_with("cargo install") {
+                    let p = root.join(w[1]);
+                    assert!(
+                        p.join("src/main.rs").is_file() || p.join("src/bin").is_dir(),
+                        "{}: `{c}` installs a package with no binary",
+                        f.display()
+                    );
+                    checked += 1;
+                }
+            }
+        }
+    }
+    assert!(checked > 10, "only {checked} commands checked");
 }
