@@ -1,5 +1,5 @@
-//! Walks that start apart: placed from WiFi alone under unknown starts, and one phone's consecutive walks
-//! chained.
+//! Walks that start apart: placed from WiFi alone under unknown starts (by pair offsets, then on the
+//! placed walks' map), and one phone's consecutive walks chained.
 mod common;
 
 use common::pipeline::*;
@@ -170,4 +170,46 @@ fn one_phones_consecutive_walks_are_chained() {
         "{:?}",
         r.warnings
     );
+}
+
+#[test]
+fn unknown_starts_localise_the_walks_the_pairs_leave_out() {
+    // `rfslam simulate --preset real --start-anywhere --users 40 --duration 300 --seed 1`, step counter:
+    // the pair offsets place few walks, and the rest are grown onto their map round by round.
+    let ds = simulate(&SimConfig {
+        users: 40,
+        duration: 300.0,
+        seed: 1,
+        start_anywhere: true,
+        ..SimConfig::real()
+    });
+    let mut opts = rfslam::pipeline::PipelineOptions::default();
+    opts.config.start.protocol = StartProtocol::Unknown;
+    opts.config.solver.backend = "rust".into();
+    opts.config.motion.source = MotionSource::Step;
+    let r = run(&ds, &opts).unwrap();
+    let by_pairs = r.joins.placement.as_ref().unwrap().placed();
+    let s = r.evaluation.placement.as_ref().unwrap();
+    eprintln!(
+        "real-preset crowd, unknown starts: {by_pairs} placed by pairs, {} localised, {} unplaced; {s:?}",
+        r.localized.len(),
+        r.joins.unplaced.len()
+    );
+    // Measured: 9 placed by pairs, 27 localised, 36 of the 40 at 2.72 m median (p90 6.62 m).
+    assert_eq!(by_pairs + r.localized.len() + r.joins.unplaced.len(), 40);
+    assert_eq!(s.placed, by_pairs + r.localized.len());
+    assert!(r.localized.len() >= 24, "{}", r.localized.len());
+    assert!(s.group_placed >= 34, "{s:?}");
+    assert_eq!(s.beyond_10m, 0.0, "{s:?}");
+    assert!(s.median < 3.0 && s.p90 < 8.0, "{s:?}");
+    // Each walk left out says what the pairs and the map said.
+    for u in &r.joins.unplaced {
+        assert!(u.reason.contains("on the placed walks' map"), "{u:?}");
+    }
+    // Off, the pairs' placement alone, as before.
+    opts.config.placement.localize_margin = f64::INFINITY;
+    let off = run(&ds, &opts).unwrap();
+    assert!(off.localized.is_empty());
+    assert_eq!(off.joins.placement.as_ref().unwrap().placed(), by_pairs);
+    assert_eq!(off.joins.unplaced.len(), 40 - by_pairs);
 }

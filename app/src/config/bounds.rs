@@ -292,6 +292,10 @@ mod tests {
                 "placement.link_xy_variance must be at least 1e-6 m^2",
             ),
             (
+                "[placement]\nlocalize_margin = nan\n",
+                "placement.localize_margin must be at least 0 (inf: none)",
+            ),
+            (
                 "[floor_plan]\nprior_sigma = 1e-308\n",
                 "floor_plan.prior_sigma must be at least 0.001 m",
             ),

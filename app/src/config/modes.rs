@@ -41,6 +41,18 @@ pub struct ModeKeys {
 }
 
 /// Whether walks are anchored at waypoints (anchored, and the seeded protocol's rounds).
+/// Unknown starts that localise the walks the pair offsets leave out.
+fn localizes_rest(r: &Config) -> bool {
+    r.start.protocol == StartProtocol::Unknown && r.placement.localize_margin.is_finite()
+}
+
+fn rest_instead(r: &Config) -> String {
+    match r.start.protocol {
+        StartProtocol::Unknown => "this run's placement.localize_margin is inf".into(),
+        _ => protocol(r),
+    }
+}
+
 fn anchors(r: &Config) -> bool {
     matches!(
         r.start.protocol,
@@ -145,14 +157,20 @@ pub const MODE_KEYS: &[ModeKeys] = &[
             "start.seed_fraction",
             "start.seed_draw",
             "start.grow_margin",
-            "start.grow_matched",
             "start.grow_inside",
             "start.grow_rounds",
-            "start.placed_xy_variance",
         ],
         except: &[],
         in_use: |_, r| r.start.protocol == StartProtocol::Seeded,
         instead: protocol,
+        decided_by: Decider::Protocol,
+    },
+    ModeKeys {
+        // Unknown starts localise the walks the pair offsets leave out, and grow the same way.
+        keys: &["start.grow_matched", "start.placed_xy_variance"],
+        except: &[],
+        in_use: |_, r| r.start.protocol == StartProtocol::Seeded || localizes_rest(r),
+        instead: rest_instead,
         decided_by: Decider::Protocol,
     },
     ModeKeys {
@@ -167,11 +185,13 @@ pub const MODE_KEYS: &[ModeKeys] = &[
         except: &[],
         in_use: |_, r| {
             r.start.protocol == StartProtocol::Seeded
+                || localizes_rest(r)
                 || (r.start.protocol == StartProtocol::Anchored
                     && r.start.unanchored == Unanchored::Localize)
         },
         instead: |r| match r.start.protocol {
             StartProtocol::Anchored => "this run's start.unanchored is leave_out".into(),
+            StartProtocol::Unknown => rest_instead(r),
             _ => format!("{} (`rfslam localize` uses them)", protocol(r)),
         },
         decided_by: Decider::Protocol,

@@ -248,6 +248,10 @@ pub struct PlacementConfig {
     /// Walks without a common start (start.protocol anchored or unknown): robust loss on loop and
     /// link edges (unless solver.loop_loss is set); {loss = "none"} for plain least squares.
     pub loop_loss: RobustLoss,
+    /// Unknown starts: a walk the pair offsets leave out is localised on the placed walks' solved map
+    /// (as `rfslam localize` places a walk) and placed there, beside the graph, when its margin is at
+    /// least this and start.grow_matched of its nodes matched; inf: none is.
+    pub localize_margin: f64,
 }
 
 impl Default for PlacementConfig {
@@ -263,6 +267,7 @@ impl Default for PlacementConfig {
             iterations: 50,
             link_xy_variance: 4.0,
             loop_loss: RobustLoss::Cauchy(1.0),
+            localize_margin: 20.0,
         }
     }
 }
@@ -325,8 +330,8 @@ pub struct StartConfig {
     /// the best fit 6 m or more away) is at least this; each round adds the most confident, at most
     /// as many as the map holds.
     pub grow_margin: f64,
-    /// Seeded starts: and when at least this share of its nodes matched the map near where it was
-    /// placed (a walk mostly off the map so far fits it anywhere).
+    /// Seeded starts (and unknown starts' localised walks): and when at least this share of its nodes
+    /// matched the map near where it was placed (a walk mostly off the map so far fits it anywhere).
     pub grow_matched: f64,
     /// Seeded starts with a floor plan: and when at least this share of its placed nodes lie in the
     /// plan's walkable area (a placement through walls is not confident).

@@ -202,6 +202,9 @@ impl Config {
         if pl.min_inliers == 0 {
             return Err("placement.min_inliers must be at least 1".into());
         }
+        if pl.localize_margin.is_nan() || pl.localize_margin < 0.0 {
+            return Err("placement.localize_margin must be at least 0 (inf: none)".into());
+        }
         let r = &self.refit;
         for (k, v) in [
             ("refit.kernel_sigma", r.kernel_sigma),

@@ -7,6 +7,7 @@ use crate::config::{Config, StartProtocol};
 use crate::dataset::{Dataset, UserLog};
 use crate::stages::evaluate::{accuracy, Accuracy, Overlap, PlacementScore};
 use crate::stages::frames::FrameAlignment;
+use crate::stages::localize::{errors_at_ground_truth, LocalizedWalk};
 use crate::stages::motion::Track;
 use rfslam_graph::variables::Pose2;
 
@@ -27,6 +28,7 @@ pub(super) fn overlap(ds: &Dataset, walks: &Walks, cfg: &Config) -> Option<Overl
 
 /// The evaluation stage, when there is ground truth: accuracy after one rigid alignment of all walks
 /// (except under anchored starts), how far apart each loop's ends are, how the walks overlap.
+#[allow(clippy::too_many_arguments)]
 pub(super) fn evaluate(
     ds: &Dataset,
     walks: &Walks,
@@ -34,6 +36,7 @@ pub(super) fn evaluate(
     estimate: &Estimate,
     frames: Option<&FrameAlignment>,
     overlap: Option<crate::stages::evaluate::Overlap>,
+    localized: &[LocalizedWalk],
     cfg: &Config,
 ) -> Evaluation {
     let logs = walks.logs(ds);
@@ -45,10 +48,20 @@ pub(super) fn evaluate(
         frames,
         cfg,
     );
-    // Under unknown starts the walks left are the placed ones.
+    // Under unknown starts the walks left are the placed ones, with those localised on their map
+    // (measured after the same alignment).
     let placement = overlap.as_ref().zip(accuracy.as_ref()).map(|(o, a)| {
-        let placed: Vec<String> = walks.tracks.iter().map(|t| t.user.clone()).collect();
-        PlacementScore::of(o, &placed, a)
+        let mut placed: Vec<String> = walks.tracks.iter().map(|t| t.user.clone()).collect();
+        let beside: Vec<Vec<f64>> = (localized.iter())
+            .map(|w| {
+                let poses: Vec<Pose2> = (w.placed.poses.iter())
+                    .map(|p| a.estimate_alignment.compose(p))
+                    .collect();
+                errors_at_ground_truth(&w.track, &poses, &ds.users[w.user])
+            })
+            .collect();
+        placed.extend(localized.iter().map(|w| w.track.user.clone()));
+        PlacementScore::of(o, &placed, a, &beside)
     });
     Evaluation {
         accuracy,

@@ -101,7 +101,7 @@ fn run_on(view: &Dataset, truth: &Dataset, opts: &PipelineOptions) -> Result<Pip
     };
     // Before the placement leaves any walk out.
     let overlap = evaluation::overlap(truth, &walks, cfg);
-    let (mut walks, fps, placed) = if cfg.start.protocol == StartProtocol::Unknown {
+    let (mut walks, fps, mut placed) = if cfg.start.protocol == StartProtocol::Unknown {
         let (walks, fps, p) = s.run(Step::Placement, |w| {
             placement::place(ds, walks, fps, cfg, w)
         })?;
@@ -174,9 +174,32 @@ fn run_on(view: &Dataset, truth: &Dataset, opts: &PipelineOptions) -> Result<Pip
         }
     });
     let unanchored = std::mem::take(&mut walks.unanchored);
-    let localized = s.run_if(!unanchored.is_empty(), Step::Localization, |w| {
-        localization::localize_walks(ds, &walks, &estimate, unanchored, &unanchored_links, cfg, w)
-    });
+    let localized = s.run_if(
+        !unanchored.is_empty(),
+        Step::Localization,
+        |w| match placed.as_mut() {
+            Some(p) => placement::localize_rest(
+                ds,
+                &walks,
+                &estimate,
+                unanchored,
+                p,
+                cfg,
+                &opts.progress,
+                w,
+            ),
+            None => localization::localize_walks(
+                ds,
+                &walks,
+                &estimate,
+                unanchored,
+                &unanchored_links,
+                cfg,
+                w,
+            ),
+        },
+    );
+    let localized = localized.unwrap_or_default();
     let evaluation = s.run(Step::Evaluation, |_| {
         evaluation::evaluate(
             truth,
@@ -185,6 +208,7 @@ fn run_on(view: &Dataset, truth: &Dataset, opts: &PipelineOptions) -> Result<Pip
             &estimate,
             frames.as_ref(),
             overlap,
+            &localized,
             cfg,
         )
     });
@@ -213,7 +237,7 @@ fn run_on(view: &Dataset, truth: &Dataset, opts: &PipelineOptions) -> Result<Pip
         seeded: None,
         estimate,
         floor_plan: plan,
-        localized: localized.unwrap_or_default(),
+        localized,
         evaluation,
         setup,
         counts: Counts::default(),

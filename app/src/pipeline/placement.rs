@@ -1,14 +1,18 @@
 //! The placement stage (unknown starts): walks placed relative to each other from WiFi alone
-//! (`crate::stages::placement`); those that cannot be are left out, named, with the reason.
+//! (`crate::stages::placement`); those that cannot be wait, out of the graph, to be localised on the
+//! placed walks' solved map, and join them only when that is sure. The rest are left out, named, with
+//! the reason.
 use super::diagnostics::Diagnostics;
 use super::fingerprints::{retain, Fingerprints};
 use super::motion::Walks;
+use super::result::Estimate;
 use crate::config::Config;
 use crate::dataset::Dataset;
 use crate::error::{Error, Result};
-use crate::stages::motion::translate;
+use crate::stages::localize::LocalizedWalk;
+use crate::stages::motion::{translate, Track};
 use crate::stages::placement::Placement;
-use crate::stages::seeded::UnplacedWalk;
+use crate::stages::seeded::{not_confident, Confidence, UnplacedWalk};
 
 /// Unknown starts: how the walks were placed.
 pub(super) struct Placed {
@@ -58,6 +62,12 @@ pub(super) fn place(
             translate(tr, o[0], o[1]);
         }
     }
+    if cfg.placement.localize_margin.is_finite() {
+        walks.unanchored = (walks.tracks.iter().enumerate())
+            .filter(|&(k, _)| !placed[k])
+            .map(|(k, tr)| (walks.user_of_track[k], tr.clone()))
+            .collect();
+    }
     retain(&mut walks.tracks, &placed);
     retain(&mut walks.user_of_track, &placed);
     fingerprints.retain(&placed);
@@ -81,9 +91,14 @@ pub(super) fn place(
         const SHOWN: usize = 10;
         let more = unplaced.len().saturating_sub(SHOWN);
         warnings.push(format!(
-            "{} of {} walks could not be placed from WiFi and are left out: {}{}",
+            "{} of {} walks could not be placed from WiFi pairs and {}: {}{}",
             unplaced.len(),
             p.offsets.len(),
+            if cfg.placement.localize_margin.is_finite() {
+                "wait to be localised on the placed walks' map"
+            } else {
+                "are left out"
+            },
             (unplaced[..unplaced.len().min(SHOWN)].iter())
                 .map(|u| u.user.as_str())
                 .collect::<Vec<_>>()
@@ -101,4 +116,111 @@ pub(super) fn place(
         pairs,
     };
     Ok((walks, fingerprints, placed))
+}
+
+/// Unknown starts: the walks the pair offsets left out (`waiting`), localised on the placed walks'
+/// solved map. Each round the sure ones (`placement.localize_margin`, `start.grow_matched`) are placed
+/// and join the map for the next, at `start.placed_xy_variance`, as the seeded protocol grows (but
+/// beside the graph: it is not solved again), until a round places none. The others keep their place
+/// in `placed.unplaced`, with the last round's reason.
+#[allow(clippy::too_many_arguments)]
+pub(super) fn localize_rest(
+    ds: &Dataset,
+    walks: &Walks,
+    estimate: &Estimate,
+    mut waiting: Vec<(usize, Track)>,
+    placed: &mut Placed,
+    cfg: &Config,
+    progress: &super::progress::Progress,
+    warnings: &mut Diagnostics,
+) -> Vec<LocalizedWalk> {
+    let sure = Confidence::unknown(&cfg.placement);
+    let mut map = Walks {
+        tracks: walks.tracks.clone(),
+        user_of_track: walks.user_of_track.clone(),
+        unanchored: Vec::new(),
+        measured: None,
+        axes: None,
+    };
+    let mut at = Estimate {
+        poses: estimate.poses.clone(),
+        refit: None,
+        covariances: estimate.covariances.clone(),
+        uncertainty: None,
+    };
+    let mut kept: Vec<LocalizedWalk> = Vec::new();
+    // Why each walk still waiting is not placed, as of the last round that tried it.
+    let mut why: std::collections::BTreeMap<usize, String> = Default::default();
+    // Each round places one walk at least, so there are at most as many rounds as walks waiting.
+    while !waiting.is_empty() {
+        progress.step(&format!(
+            "unknown starts: {} walks localised on the map of {} placed",
+            waiting.len(),
+            map.tracks.len()
+        ));
+        // Each round's own warnings would repeat: the outcome is reported once, below.
+        let mut said = Diagnostics::default();
+        let batch = std::mem::take(&mut waiting);
+        let round =
+            super::localization::localize_walks(ds, &map, &at, batch.clone(), &[], cfg, &mut said);
+        let mut joined = Vec::new();
+        for w in round {
+            match not_confident(&w, sure, &cfg.start, None) {
+                None => joined.push(w),
+                Some(reason) => {
+                    why.insert(w.user, reason);
+                    waiting.push((w.user, w.track));
+                }
+            }
+        }
+        // Walks with nothing to match yet may match the walks that join now.
+        // A walk's track by its user and first node's time (a log may hold several walks).
+        let key = |u: usize, t: &Track| (u, t.nodes.first().map(|n| n.t.to_bits()));
+        for (u, track) in batch {
+            let k = key(u, &track);
+            if waiting.iter().any(|w| key(w.0, &w.1) == k)
+                || joined.iter().any(|w| key(w.user, &w.track) == k)
+            {
+                continue;
+            }
+            let prefix = format!("{}: not localised: ", ds.users[u].name);
+            let error = (said.texts())
+                .find_map(|t| t.strip_prefix(prefix.as_str()))
+                .unwrap_or("no fit");
+            why.insert(u, format!("it could not be localised there ({error})"));
+            waiting.push((u, track));
+        }
+        waiting.sort_by_key(|w| key(w.0, &w.1));
+        if joined.is_empty() {
+            break;
+        }
+        for w in &joined {
+            why.remove(&w.user);
+            map.tracks.push(w.track.clone());
+            map.user_of_track.push(w.user);
+            at.poses.push(w.placed.poses.clone());
+            if let Some(c) = at.covariances.as_mut() {
+                let v = cfg.start.placed_xy_variance;
+                c.push(vec![[v, 0.0, v]; w.placed.poses.len()]);
+            }
+        }
+        kept.extend(joined);
+    }
+    for u in &mut placed.unplaced {
+        let k = ds.users.iter().position(|d| d.name == u.user);
+        if let Some(reason) = k.and_then(|k| why.get(&k)) {
+            u.reason = format!("{}; on the placed walks' map, {reason}", u.reason);
+        }
+    }
+    placed
+        .unplaced
+        .retain(|u| !kept.iter().any(|w| w.track.user == u.user));
+    if !kept.is_empty() {
+        warnings.push(format!(
+            "{} of the walks the WiFi pairs left out were localised on the placed walks' map and placed there (not in the graph or the radio map); {} stay unplaced (report.json's \"unplaced\" says why)",
+            kept.len(),
+            placed.unplaced.len()
+        ));
+    }
+    kept
 }

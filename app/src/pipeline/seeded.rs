@@ -9,7 +9,9 @@ use crate::error::Result;
 use crate::stages::evaluate::ErrorStats;
 use crate::stages::floor_plan::share_inside;
 use crate::stages::localize::{errors_at_ground_truth, LocalizedWalk};
-use crate::stages::seeded::{not_confident, seeds, PlacedWalk, SeededReport, UnplacedWalk};
+use crate::stages::seeded::{
+    not_confident, seeds, Confidence, PlacedWalk, SeededReport, UnplacedWalk,
+};
 use std::collections::BTreeMap;
 
 /// `ds` with only the anchors as waypoints: each anchored walk's one waypoint, no other walk's.
@@ -47,7 +49,7 @@ pub(super) fn run(ds: &Dataset, opts: &PipelineOptions) -> Result<PipelineResult
         let inside = plan
             .as_ref()
             .and_then(|p| share_inside(&p.area, w.placed.poses.iter().map(|q| [q.x, q.y])));
-        not_confident(w, s, inside)
+        not_confident(w, Confidence::seeded(s), s, inside)
     };
     let mut placed: Vec<PlacedWalk> = Vec::new();
     let mut round = 0;

@@ -47,12 +47,17 @@ impl PipelineResult {
         }
         if let Some(p) = &r.joins.placement {
             out.push(format!(
-                "placement: {} of {} walks placed from WiFi ({} matches; {} walk pairs with a consensus offset; {} links between placed walks)",
+                "placement: {} of {} walks placed from WiFi ({} matches; {} walk pairs with a consensus offset; {} links between placed walks){}",
                 p.placed(),
                 p.offsets.len(),
                 p.matches,
                 p.pairs.len(),
-                p.links.len()
+                p.links.len(),
+                if r.localized.is_empty() {
+                    String::new()
+                } else {
+                    format!("; {} more localised on their map", r.localized.len())
+                }
             ));
         }
         if let Some(s) = &r.seeded {
@@ -152,10 +157,17 @@ impl PipelineResult {
             let matched: usize = r.localized.iter().map(|w| w.placed.matched).sum();
             let nodes: usize = r.localized.iter().map(|w| w.placed.poses.len()).sum();
             let tied = r.localized.iter().filter(|w| w.ties > 0).count();
-            out.push(format!(
-                "localisation: {} walk(s) with no waypoint placed on the anchored walks' map ({matched} of {nodes} nodes matched near their fitted place; {tied} held by chain links to anchored walks; trajectories written, not in the graph or the radio map)",
-                r.localized.len()
-            ));
+            out.push(if r.joins.placement.is_some() {
+                format!(
+                    "localisation: {} walk(s) the WiFi pairs left out placed on the placed walks' map ({matched} of {nodes} nodes matched near their fitted place; trajectories written, not in the graph or the radio map)",
+                    r.localized.len()
+                )
+            } else {
+                format!(
+                    "localisation: {} walk(s) with no waypoint placed on the anchored walks' map ({matched} of {nodes} nodes matched near their fitted place; {tied} held by chain links to anchored walks; trajectories written, not in the graph or the radio map)",
+                    r.localized.len()
+                )
+            });
         }
         if let Some(f) = r.joins.frames.as_ref().filter(|f| f.aligned() > 0) {
             let turned: Vec<String> = r

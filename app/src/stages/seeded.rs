@@ -1,6 +1,6 @@
 //! Seeded starts (beyond the paper): which walks seed the map, and what the growth reports. The rounds
 //! themselves run the whole anchored pipeline, so they live in `crate::pipeline` (its `seeded` glue).
-use crate::config::StartConfig;
+use crate::config::{PlacementConfig, StartConfig};
 use crate::dataset::Dataset;
 use crate::error::{Error, Result};
 use crate::stages::evaluate::ErrorStats;
@@ -85,15 +85,47 @@ pub fn seeds(ds: &Dataset, s: &StartConfig) -> Result<Vec<usize>> {
     Ok(chosen)
 }
 
+/// How sure a localised walk must be to join the map: its least margin, with the key that sets it.
+#[derive(Clone, Copy, Debug)]
+pub struct Confidence {
+    /// The least margin (the log-likelihood over the best fit 6 m or more away).
+    pub margin: f64,
+    /// The key `margin` comes from, for the reasons.
+    pub margin_key: &'static str,
+}
+
+impl Confidence {
+    /// Seeded starts' growth: `start.grow_margin`.
+    pub fn seeded(s: &StartConfig) -> Confidence {
+        Confidence {
+            margin: s.grow_margin,
+            margin_key: "start.grow_margin",
+        }
+    }
+
+    /// Unknown starts' walks localised on the placed walks' map: `placement.localize_margin`.
+    pub fn unknown(p: &PlacementConfig) -> Confidence {
+        Confidence {
+            margin: p.localize_margin,
+            margin_key: "placement.localize_margin",
+        }
+    }
+}
+
 /// Why a walk localised on the map is not confident enough to join it (`None`: it is): its margin
-/// under `start.grow_margin`, too few nodes matched (`start.grow_matched`), or with a floor plan too
-/// few of them in the walkable area (`inside`, the share; `start.grow_inside`).
-pub fn not_confident(w: &LocalizedWalk, s: &StartConfig, inside: Option<f64>) -> Option<String> {
+/// under `c`'s, too few nodes matched (`start.grow_matched`), or with a floor plan too few of them in
+/// the walkable area (`inside`, the share; `start.grow_inside`).
+pub fn not_confident(
+    w: &LocalizedWalk,
+    c: Confidence,
+    s: &StartConfig,
+    inside: Option<f64>,
+) -> Option<String> {
     let (margin, nodes) = (w.placed.fit.margin, w.placed.poses.len());
-    if margin < s.grow_margin {
+    if margin < c.margin {
         return Some(format!(
-            "its best place has margin {margin:.1}, under start.grow_margin ({}): a place 6 m or more away fits almost as well",
-            s.grow_margin
+            "its best place has margin {margin:.1}, under {} ({}): a place 6 m or more away fits almost as well",
+            c.margin_key, c.margin
         ));
     }
     if (w.placed.matched as f64) < s.grow_matched * nodes as f64 {

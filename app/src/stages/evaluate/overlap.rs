@@ -34,7 +34,8 @@ pub struct Overlap {
 
 /// Under unknown starts, with ground truth: how much of the crowd one frame holds, and how well
 /// (`report.json`'s `placement_score`). Errors are the estimate's after the one rigid alignment of all
-/// placed walks together (`accuracy.estimate`).
+/// walks placed in the graph together (`accuracy.estimate`), and those of the walks localised on their
+/// map after the same alignment.
 #[derive(Clone, Debug, PartialEq, Serialize, serde::Deserialize)]
 pub struct PlacementScore {
     /// The ground truth's largest overlap group: how many walks it holds.
@@ -52,23 +53,39 @@ pub struct PlacementScore {
 }
 
 impl PlacementScore {
-    /// The score of placing `placed` (the walks in the estimate, by name) with the `accuracy` their
-    /// estimate reached, against the ground truth's `overlap`.
-    pub fn of(overlap: &Overlap, placed: &[String], accuracy: &super::Accuracy) -> PlacementScore {
+    /// The score of placing `placed` (the walks placed, by name) with the `accuracy` the graph's
+    /// estimate reached and the `beside` errors of each walk localised on its map, against the ground
+    /// truth's `overlap`.
+    pub fn of(
+        overlap: &Overlap,
+        placed: &[String],
+        accuracy: &super::Accuracy,
+        beside: &[Vec<f64>],
+    ) -> PlacementScore {
         let group_placed = (overlap.largest_walks.iter())
             .filter(|w| placed.contains(w))
             .count();
-        let walks: Vec<&super::UserAccuracy> = (accuracy.per_user.iter())
+        let mut medians: Vec<f64> = (accuracy.per_user.iter())
             .filter(|u| u.estimate.count > 0)
+            .map(|u| u.estimate.median)
             .collect();
-        let beyond = walks.iter().filter(|u| u.estimate.median > 10.0).count();
+        let (mut errors, mut all) = (Vec::new(), accuracy.estimate);
+        for e in beside.iter().filter(|e| !e.is_empty()) {
+            medians.push(super::ErrorStats::from_errors(e).median);
+            errors.extend_from_slice(e);
+        }
+        if !errors.is_empty() {
+            errors.extend(accuracy.errors.iter().map(|e| e.1));
+            all = super::ErrorStats::from_errors(&errors);
+        }
+        let beyond = medians.iter().filter(|&&m| m > 10.0).count();
         PlacementScore {
             group: overlap.largest(),
             group_placed,
-            placed: walks.len(),
-            median: accuracy.estimate.median,
-            p90: accuracy.estimate.p90,
-            beyond_10m: beyond as f64 / walks.len().max(1) as f64,
+            placed: medians.len(),
+            median: all.median,
+            p90: all.p90,
+            beyond_10m: beyond as f64 / medians.len().max(1) as f64,
         }
     }
 }

@@ -148,8 +148,12 @@ fn placed_of(f: &RunReport) -> Option<(usize, usize)> {
     if let Some(s) = &f.seeded {
         return Some((s.placed.len(), s.placed.len() + s.unplaced.len()));
     }
+    // Unknown starts: placed by the pair offsets, or localised on their walks' map.
     let p = f.placement.as_ref()?;
-    Some((p.offsets.iter().flatten().count(), p.offsets.len()))
+    Some((
+        p.offsets.iter().flatten().count() + f.localized.len(),
+        p.offsets.len(),
+    ))
 }
 
 /// How the placed walks did against the ground truth (unknown or seeded starts).
