@@ -206,6 +206,17 @@ fn unknown_starts_localise_the_walks_the_pairs_leave_out() {
     for u in &r.joins.unplaced {
         assert!(u.reason.contains("on the placed walks' map"), "{u:?}");
     }
+    // A localised walk's trajectory carries its ground truth, as the placed walks' do.
+    let out = common::scratch("pipeline_localised").join("out");
+    write_outputs(&r, &ds, &out, &Default::default()).unwrap();
+    let name = &r.localized[0].track.user;
+    let csv = std::fs::read_to_string(out.join(format!("trajectories/{name}.csv"))).unwrap();
+    let row: Vec<&str> = csv.lines().nth(1).unwrap().split(',').collect();
+    assert!(
+        row[7].parse::<f64>().is_ok() && row[8].parse::<f64>().is_ok(),
+        "{row:?}"
+    );
+    assert!(out.join(format!("trajectories/{name}.truth.tum")).is_file());
     // Off, the pairs' placement alone, as before.
     opts.config.placement.localize_margin = f64::INFINITY;
     let off = run(&ds, &opts).unwrap();

@@ -40,7 +40,6 @@ pub struct ModeKeys {
     pub decided_by: Decider,
 }
 
-/// Whether walks are anchored at waypoints (anchored, and the seeded protocol's rounds).
 /// Unknown starts that localise the walks the pair offsets leave out.
 fn localizes_rest(r: &Config) -> bool {
     r.start.protocol == StartProtocol::Unknown && r.placement.localize_margin.is_finite()
@@ -53,6 +52,7 @@ fn rest_instead(r: &Config) -> String {
     }
 }
 
+/// Whether walks are anchored at waypoints (anchored, and the seeded protocol's rounds).
 fn anchors(r: &Config) -> bool {
     matches!(
         r.start.protocol,
@@ -171,7 +171,7 @@ pub const MODE_KEYS: &[ModeKeys] = &[
         except: &[],
         in_use: |_, r| r.start.protocol == StartProtocol::Seeded || localizes_rest(r),
         instead: rest_instead,
-        decided_by: Decider::Protocol,
+        decided_by: Decider::Key("placement.localize_margin"),
     },
     ModeKeys {
         keys: &["start.anchor_heading_variance"],

@@ -211,7 +211,8 @@ pub enum StartProtocol {
     /// ground truth is used.
     Anchored,
     /// No ground truth at all: walks are placed relative to each other from WiFi (`[placement]`), those
-    /// that cannot be linked are reported as unplaced.
+    /// the pairs cannot link are localised on the placed walks' map when sure, the rest reported as
+    /// unplaced.
     Unknown,
     /// A few walks anchored at their first waypoint (`start.seed_walks`, or a `start.seed_fraction`
     /// of them drawn), the others localised on the map as it grows, the most confident first, each
@@ -340,7 +341,8 @@ pub struct StartConfig {
     /// on the last map and reported as unplaced.
     pub grow_rounds: usize,
     /// Seeded starts: position variance of the anchor of a walk placed onto the map, m^2 (its
-    /// placement's error, about 3 m at the median on ILC's floors).
+    /// placement's error, about 3 m at the median on ILC's floors); unknown starts: of a localised
+    /// walk's nodes in the map the next walks are localised on, with solver.marginals.
     pub placed_xy_variance: f64,
 }
 

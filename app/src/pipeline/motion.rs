@@ -14,7 +14,8 @@ pub(super) struct Walks {
     /// Index into the dataset's users of each track.
     pub user_of_track: Vec<usize>,
     /// Anchored starts: the unanchored walks, with no waypoint (dataset user, track from the origin),
-    /// which wait for the anchored walks' map to be localised on.
+    /// which wait for the anchored walks' map to be localised on; unknown starts: the walks the pair
+    /// offsets left out, which wait for the placed walks' map.
     pub unanchored: Vec<(usize, Track)>,
     /// With building axes: the tracks with the compass as measured, for the raw baseline.
     pub measured: Option<Vec<Track>>,

@@ -120,9 +120,10 @@ pub(super) fn place(
 
 /// Unknown starts: the walks the pair offsets left out (`waiting`), localised on the placed walks'
 /// solved map. Each round the sure ones (`placement.localize_margin`, `start.grow_matched`) are placed
-/// and join the map for the next, at `start.placed_xy_variance`, as the seeded protocol grows (but
-/// beside the graph: it is not solved again), until a round places none. The others keep their place
-/// in `placed.unplaced`, with the last round's reason.
+/// and join the map for the next (at `start.placed_xy_variance`), all of a round's at once, until a
+/// round places none. Unlike the seeded protocol's growth the graph is not solved again, so a round
+/// costs only the localisations: at most one per waiting walk. The others keep their place in
+/// `placed.unplaced`, with the last round's reason.
 #[allow(clippy::too_many_arguments)]
 pub(super) fn localize_rest(
     ds: &Dataset,
@@ -215,12 +216,10 @@ pub(super) fn localize_rest(
     placed
         .unplaced
         .retain(|u| !kept.iter().any(|w| w.track.user == u.user));
-    if !kept.is_empty() {
-        warnings.push(format!(
-            "{} of the walks the WiFi pairs left out were localised on the placed walks' map and placed there (not in the graph or the radio map); {} stay unplaced (report.json's \"unplaced\" says why)",
-            kept.len(),
-            placed.unplaced.len()
-        ));
-    }
+    warnings.push(format!(
+        "{} of the walks the WiFi pairs left out were localised on the placed walks' map and placed there (not in the graph or the radio map); {} stay unplaced (report.json's \"unplaced\" says why)",
+        kept.len(),
+        placed.unplaced.len()
+    ));
     kept
 }

@@ -41,7 +41,8 @@ pub struct PipelineResult {
     /// With `floor_plan.path`: the plan's walkable area and what matching on it did.
     pub floor_plan: Option<PlanUsed>,
     /// Anchored starts: the walks with no waypoint, placed on the anchored walks' map after the solve
-    /// (`start.unanchored = "localize"`); not part of the graph, the estimate or the radio map.
+    /// (`start.unanchored = "localize"`); unknown starts: the walks the pair offsets left out, placed
+    /// on the placed walks' map. Not part of the graph, the estimate or the radio map.
     pub localized: Vec<LocalizedWalk>,
     /// Accuracy against the ground truth, where there is some.
     pub evaluation: Evaluation,

@@ -68,7 +68,8 @@ stage_table! {
     FloorPlan => floor_plan, Some("floor plan");
     /// The walk refit after the solve (`refit.enabled`), s.
     Refit => refit, Some("walk refit");
-    /// Placing the walks with no waypoint on the anchored walks' map (`start.unanchored`), s.
+    /// Placing the walks with no waypoint on the anchored walks' map (`start.unanchored`), or under
+    /// unknown starts those the pair offsets left out on the placed walks' map, s.
     Localization => localization, Some("localisation");
     /// Evaluating against the ground truth, s.
     Evaluation => evaluation, None;

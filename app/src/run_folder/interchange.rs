@@ -1,10 +1,11 @@
 //! What a run writes for other tools: the pose graph before and after the solve in g2o, with the edge
 //! and vertex sidecars that say what g2o cannot (each edge's group and loss, each vertex's user and
 //! time), and every trajectory in TUM's format for evo.
-use crate::dataset::Dataset;
+use crate::dataset::{Dataset, UserLog};
 use crate::error::{Error, Result};
 use crate::pipeline::PipelineResult;
 use crate::stages::evaluate::ground_truth_at;
+use crate::stages::motion::Track;
 use rfslam_graph::variables::Pose2;
 use std::path::Path;
 
@@ -69,18 +70,7 @@ pub(super) fn write_tum(r: &PipelineResult, ds: &Dataset, traj: &Path) -> Result
             &times,
             &odometry,
         )?;
-        let log = &ds.users[r.motion.user_of_track[t]];
-        let truth: Vec<(f64, Pose2)> = tr
-            .nodes
-            .iter()
-            .filter_map(|n| {
-                ground_truth_at(&log.ground_truth, n.t).map(|g| (n.t, Pose2::new(g[0], g[1], 0.0)))
-            })
-            .collect();
-        if !truth.is_empty() {
-            let (times, poses): (Vec<f64>, Vec<Pose2>) = truth.into_iter().unzip();
-            write_tum_file(&traj.join(format!("{name}.truth.tum")), &times, &poses)?;
-        }
+        write_truth(traj, &name, &ds.users[r.motion.user_of_track[t]], tr)?;
     }
     for w in &r.localized {
         let name = super::safe(&w.track.user);
@@ -92,6 +82,21 @@ pub(super) fn write_tum(r: &PipelineResult, ds: &Dataset, traj: &Path) -> Result
             &times,
             &odometry,
         )?;
+        write_truth(traj, &name, &ds.users[w.user], &w.track)?;
+    }
+    Ok(())
+}
+
+/// `NAME.truth.tum`: the ground truth at the track's nodes, where the log has some.
+fn write_truth(traj: &Path, name: &str, log: &UserLog, tr: &Track) -> Result<()> {
+    let truth: Vec<(f64, Pose2)> = (tr.nodes.iter())
+        .filter_map(|n| {
+            ground_truth_at(&log.ground_truth, n.t).map(|g| (n.t, Pose2::new(g[0], g[1], 0.0)))
+        })
+        .collect();
+    if !truth.is_empty() {
+        let (times, poses): (Vec<f64>, Vec<Pose2>) = truth.into_iter().unzip();
+        write_tum_file(&traj.join(format!("{name}.truth.tum")), &times, &poses)?;
     }
     Ok(())
 }

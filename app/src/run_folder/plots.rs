@@ -163,10 +163,12 @@ impl View {
     /// map it was placed on.
     fn localized_plot(&self, r: &PipelineResult, w: &LocalizedWalk) -> TrajectoryPlot {
         let placed = Self::moved(&self.estimate, &w.placed.poses);
-        let mut p = TrajectoryPlot::new(&format!(
-            "{}: localised on the map of the anchored walks (no waypoint)",
-            w.track.user
-        ));
+        let what = if r.joins.placement.is_some() {
+            "localised on the placed walks' map (the WiFi pairs left it out)"
+        } else {
+            "localised on the map of the anchored walks (no waypoint)"
+        };
+        let mut p = TrajectoryPlot::new(&format!("{}: {what}", w.track.user));
         p.series
             .push(Series::new("localised on the map", "#000000", placed).dashed());
         if let Some([x0, y0, x1, y1]) = p.bounds() {
@@ -236,7 +238,7 @@ impl View {
             let name = if r.motion.tracks.len() + r.localized.len() <= 40 {
                 format!("{} (localised on the map)", w.track.user)
             } else if k == 0 {
-                "walks with no waypoint, localised on the map".into()
+                "walks localised on the map".into()
             } else {
                 String::new()
             };

@@ -127,8 +127,9 @@ pub struct RunReport {
     /// has names alone, read with an empty reason).
     #[serde(deserialize_with = "unplaced_walks")]
     pub unplaced: Vec<crate::stages::seeded::UnplacedWalk>,
-    /// Anchored starts: the walks with no waypoint, localised on the anchored walks' map after the solve
-    /// (their trajectories are written beside the others'; they are not in the graph or the radio map).
+    /// Anchored starts: the walks with no waypoint, localised on the anchored walks' map after the solve;
+    /// unknown starts: the walks the pair offsets left out, on the placed walks' map (their
+    /// trajectories are written beside the others'; they are not in the graph or the radio map).
     pub localized: Vec<LocalizedReport>,
     /// Unknown starts with ground truth: the walks' overlap groups (evaluation only).
     pub overlap: Option<crate::stages::evaluate::Overlap>,

@@ -113,7 +113,7 @@ fn covariance_fields(r: &PipelineResult, t: usize, k: usize) -> Vec<String> {
 }
 
 /// One CSV per walk: estimate, odometry and ground truth at every node; the walks localised on the map
-/// too (no truth, by construction).
+/// too (with no waypoint under anchored starts, so no truth there).
 pub(super) fn write_trajectories(r: &PipelineResult, ds: &Dataset, traj: &Path) -> Result<()> {
     let cov = r.estimate.covariances.is_some();
     for (t, tr) in r.motion.tracks.iter().enumerate() {
@@ -134,18 +134,20 @@ pub(super) fn write_trajectories(r: &PipelineResult, ds: &Dataset, traj: &Path) 
         }
         w.finish()?;
     }
-    // Walks with no waypoint, placed on the map: no truth, by construction; not in the graph, so no
-    // covariance either.
+    // Walks placed on the map: not in the graph, so no covariance.
     for wk in &r.localized {
+        let log = &ds.users[wk.user];
         let path = traj.join(format!("{}.csv", safe(&wk.track.user)));
         let mut w = Table::create(&path, &TRAJECTORY_HEADER, cov)?;
         for (n, e) in wk.track.nodes.iter().zip(&wk.placed.poses) {
+            let g = ground_truth_at(&log.ground_truth, n.t);
             let mut row: Vec<String> = [n.t, e.x, e.y, e.theta, n.pose.x, n.pose.y, n.pose.theta]
                 .iter()
                 .map(f64::to_string)
                 .collect();
-            let blanks = if cov { 5 } else { 2 };
-            row.extend(std::iter::repeat_n(String::new(), blanks));
+            row.push(g.map_or(String::new(), |g| g[0].to_string()));
+            row.push(g.map_or(String::new(), |g| g[1].to_string()));
+            row.extend(std::iter::repeat_n(String::new(), if cov { 3 } else { 0 }));
             w.row(&row)?;
         }
         w.finish()?;
