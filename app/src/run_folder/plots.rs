@@ -180,10 +180,10 @@ impl View {
                 // Each stretch of the walk inside the box.
                 let pts = Self::moved(&self.estimate, est);
                 for run in pts.split(|q| !inside(q)).filter(|run| run.len() >= 2) {
-                    let name = if named {
-                        ""
-                    } else {
-                        "anchored walks (the map)"
+                    let name = match (named, r.joins.placement.is_some()) {
+                        (true, _) => "",
+                        (false, true) => "placed walks (the map)",
+                        (false, false) => "anchored walks (the map)",
                     };
                     named = true;
                     p.series
@@ -233,14 +233,12 @@ impl View {
                 Self::moved(&self.estimate, &r.estimate.poses[t]),
             ));
         }
-        // A crowd names the localised walks once in the legend.
+        // Drawn alike, so named once (report.json's `localized` names them).
         for (k, w) in r.localized.iter().enumerate() {
-            let name = if r.motion.tracks.len() + r.localized.len() <= 40 {
-                format!("{} (localised on the map)", w.track.user)
-            } else if k == 0 {
-                "walks localised on the map".into()
-            } else {
-                String::new()
+            let name = match (k, r.localized.len()) {
+                (0, 1) => format!("{} (localised on the map)", w.track.user),
+                (0, n) => format!("{n} walks localised on the map"),
+                _ => String::new(),
             };
             all.series.push(
                 Series::new(
