@@ -5,7 +5,6 @@ use super::motion::Walks;
 use super::result::Estimate;
 use crate::config::Config;
 use crate::dataset::Dataset;
-use crate::error::Error;
 use crate::stages::chain::ChainLink;
 use crate::stages::localize::{self, LocalizedWalk, PlaceTie, RadioMap};
 use crate::stages::motion::Track;
@@ -24,6 +23,43 @@ pub(super) fn localize_walks(
     cfg: &Config,
     warnings: &mut Diagnostics,
 ) -> Vec<LocalizedWalk> {
+    let users: Vec<usize> = unanchored.iter().map(|w| w.0).collect();
+    let placed = try_localize(ds, walks, estimate, unanchored, unanchored_links, cfg);
+    let mut localized = Vec::new();
+    for (u, p) in users.into_iter().zip(placed) {
+        match p {
+            Ok(w) => localized.push(w),
+            Err(e) => warnings.push(format!("{}: not localised: {e}", ds.users[u].name)),
+        }
+    }
+    let unsure: Vec<&str> = localized
+        .iter()
+        .filter(|w| w.placed.fit.margin < localize::UNSURE_MARGIN)
+        .map(|w| w.track.user.as_str())
+        .collect();
+    if !unsure.is_empty() {
+        warnings.push(format!(
+            "{} of {} localised walks fit a place {} m or more away almost as well (margin under {}: report.json's fit_margin), so they may be placed in the wrong corridor: {}",
+            unsure.len(),
+            localized.len(),
+            localize::AMBIGUITY_DISTANCE,
+            localize::UNSURE_MARGIN,
+            unsure.join(" ")
+        ));
+    }
+    localized
+}
+
+/// [`localize_walks`]'s fits, one per walk of `unanchored` in its order: the placed walk, or why it
+/// could not be placed.
+pub(super) fn try_localize(
+    ds: &Dataset,
+    walks: &Walks,
+    estimate: &Estimate,
+    unanchored: Vec<(usize, Track)>,
+    unanchored_links: &[ChainLink],
+    cfg: &Config,
+) -> Vec<crate::Result<LocalizedWalk>> {
     let (tracks, user_of_track) = (&walks.tracks, &walks.user_of_track);
     let (estimate, covariances) = (&estimate.poses, estimate.covariances.as_deref());
     let scans = |t: usize| ds.users[user_of_track[t]].scans.as_slice();
@@ -51,36 +87,12 @@ pub(super) fn localize_walks(
             })
             .collect()
     };
-    let placed: Vec<crate::Result<LocalizedWalk>> = unanchored
+    unanchored
         .into_par_iter()
         .enumerate()
         .map(|(k, (u, track))| {
             let ties = ties_of(k, &track);
             localize::localize_track(u, &ds.users[u], track, &map, &ties, cfg)
-                .map_err(|e| Error::Invalid(format!("{}: not localised: {e}", ds.users[u].name)))
         })
-        .collect();
-    let mut localized = Vec::new();
-    for p in placed {
-        match p {
-            Ok(w) => localized.push(w),
-            Err(e) => warnings.push(e.to_string()),
-        }
-    }
-    let unsure: Vec<&str> = localized
-        .iter()
-        .filter(|w| w.placed.fit.margin < localize::UNSURE_MARGIN)
-        .map(|w| w.track.user.as_str())
-        .collect();
-    if !unsure.is_empty() {
-        warnings.push(format!(
-            "{} of {} localised walks fit a place {} m or more away almost as well (margin under {}: report.json's fit_margin), so they may be placed in the wrong corridor: {}",
-            unsure.len(),
-            localized.len(),
-            localize::AMBIGUITY_DISTANCE,
-            localize::UNSURE_MARGIN,
-            unsure.join(" ")
-        ));
-    }
-    localized
+        .collect()
 }

@@ -159,39 +159,24 @@ pub(super) fn localize_rest(
             waiting.len(),
             map.tracks.len()
         ));
-        // Each round's own warnings would repeat: the outcome is reported once, below.
-        let mut said = Diagnostics::default();
         let batch = std::mem::take(&mut waiting);
-        let round =
-            super::localization::localize_walks(ds, &map, &at, batch.clone(), &[], cfg, &mut said);
+        let round = super::localization::try_localize(ds, &map, &at, batch.clone(), &[], cfg);
         let mut joined = Vec::new();
-        for w in round {
-            match not_confident(&w, sure, &cfg.start, None) {
-                None => joined.push(w),
-                Some(reason) => {
-                    why.insert(w.user, reason);
-                    waiting.push((w.user, w.track));
-                }
-            }
-        }
-        // Walks with nothing to match yet may match the walks that join now.
-        // A walk's track by its user and first node's time (a log may hold several walks).
-        let key = |u: usize, t: &Track| (u, t.nodes.first().map(|n| n.t.to_bits()));
-        for (u, track) in batch {
-            let k = key(u, &track);
-            if waiting.iter().any(|w| key(w.0, &w.1) == k)
-                || joined.iter().any(|w| key(w.user, &w.track) == k)
-            {
-                continue;
-            }
-            let prefix = format!("{}: not localised: ", ds.users[u].name);
-            let error = (said.texts())
-                .find_map(|t| t.strip_prefix(prefix.as_str()))
-                .unwrap_or("no fit");
-            why.insert(u, format!("it could not be localised there ({error})"));
+        for ((u, track), fit) in batch.into_iter().zip(round) {
+            // A walk with nothing to match yet may match the walks that join now: it waits too.
+            let reason = match fit {
+                Ok(w) => match not_confident(&w, sure, &cfg.start, None) {
+                    None => {
+                        joined.push(w);
+                        continue;
+                    }
+                    Some(reason) => reason,
+                },
+                Err(e) => format!("it could not be localised there ({e})"),
+            };
+            why.insert(u, reason);
             waiting.push((u, track));
         }
-        waiting.sort_by_key(|w| key(w.0, &w.1));
         if joined.is_empty() {
             break;
         }
