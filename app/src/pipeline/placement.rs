@@ -172,7 +172,7 @@ pub(super) fn localize_rest(
                     }
                     Some(reason) => reason,
                 },
-                Err(e) => format!("it could not be localised there ({e})"),
+                Err(e) => format!("it could not be localised there: {e}"),
             };
             why.insert(u, reason);
             waiting.push((u, track));
