@@ -313,8 +313,14 @@ fn read_walk(file: &Path, options: &IlcOptions) -> Result<Walk> {
                     None | Some("") => Some(None),
                     Some(s) => s.parse::<i64>().ok().map(Some),
                 };
+                // The frequency is not used, but one that is not a positive number (MHz) marks a
+                // line whose columns are not what they seem.
+                let frequency_ok = match f.get(5).map(|s| s.trim()) {
+                    None | Some("") => true,
+                    Some(s) => s.parse::<f64>().is_ok_and(|v| v.is_finite() && v > 0.0),
+                };
                 match (num(4, Quantity::Rss), last_seen) {
-                    (Some(rss), Some(ls)) if !bssid.is_empty() => {
+                    (Some(rss), Some(ls)) if !bssid.is_empty() && frequency_ok => {
                         wifi.push((t_ms, bssid.to_string(), rss, ls))
                     }
                     _ => malformed.push(lineno),

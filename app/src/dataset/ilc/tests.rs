@@ -122,6 +122,9 @@ fn wifi_without_last_seen_is_judged_by_its_rss() {
         "7000\tTYPE_WIFI\tnet\tAA:00:00:00:00:03\t-80",
         // A last_seen column that is there but not a number is still malformed.
         "9000\tTYPE_WIFI\tnet\tAA:00:00:00:00:03\t-80\t2412\tsoon",
+        // So is a frequency that is not a positive number of MHz.
+        "9000\tTYPE_WIFI\tnet\tAA:00:00:00:00:03\t-80\tabc\t9000",
+        "9000\tTYPE_WIFI\tnet\tAA:00:00:00:00:03\t-80\t-5\t9000",
     ]
     .join("\n");
     let dir = std::env::temp_dir().join(format!("rfslam-ilc-nols-{}", std::process::id()));
@@ -137,7 +140,7 @@ fn wifi_without_last_seen_is_judged_by_its_rss() {
     assert_eq!(rss, vec![vec![-50.0, -70.0], vec![-68.0], vec![-80.0]]);
     let w = ds.warnings.join("\n");
     assert!(w.contains("7 WiFi entries without last_seen_ms"), "{w}");
-    assert!(w.contains("1 malformed line(s) (lines 9)"), "{w}");
+    assert!(w.contains("3 malformed line(s) (lines 9, 10, 11)"), "{w}");
     // Keeping cached entries keeps every one (AP1's two bands in the first scan merged).
     let all = read_walks(
         std::slice::from_ref(&file),
