@@ -79,10 +79,16 @@ fn unknown_starts_place_a_simulated_crowd_of_short_walks() {
         a.estimate.median,
         a.odometry.mean
     );
-    // Measured: 58 of 60 placed, 3.40 m (median 3.17) against 7.28 m.
+    // Measured: 58 of 60 placed by the pairs and the other 2 localised, 3.32 m (median 2.97)
+    // against 7.28 m.
     assert!(p.placed() as f64 >= 0.95 * p.offsets.len() as f64);
-    // The two left out say why, and the score counts the overlap group.
-    assert_eq!(r.joins.unplaced.len(), p.offsets.len() - p.placed());
+    // The two left out are localised on the placed walks' map (any left out would say why), and
+    // the score counts the overlap group.
+    assert_eq!(
+        r.joins.unplaced.len() + r.localized.len(),
+        p.offsets.len() - p.placed()
+    );
+    assert_eq!(r.localized.len(), 2);
     assert!(r
         .joins
         .unplaced
@@ -195,13 +201,13 @@ fn unknown_starts_localise_the_walks_the_pairs_leave_out() {
         r.localized.len(),
         r.joins.unplaced.len()
     );
-    // Measured: 9 placed by pairs, 27 localised, 36 of the 40 at 2.72 m median (p90 6.62 m).
+    // Measured: 9 placed by pairs, 31 localised, all 40 at 3.10 m median (p90 7.78 m).
     assert_eq!(by_pairs + r.localized.len() + r.joins.unplaced.len(), 40);
     assert_eq!(s.placed, by_pairs + r.localized.len());
-    assert!(r.localized.len() >= 24, "{}", r.localized.len());
-    assert!(s.group_placed >= 34, "{s:?}");
+    assert!(r.localized.len() >= 29, "{}", r.localized.len());
+    assert!(s.group_placed >= 38, "{s:?}");
     assert_eq!(s.beyond_10m, 0.0, "{s:?}");
-    assert!(s.median < 3.0 && s.p90 < 8.0, "{s:?}");
+    assert!(s.median < 3.3 && s.p90 < 8.0, "{s:?}");
     // Each walk left out says what the pairs and the map said.
     for u in &r.joins.unplaced {
         assert!(u.reason.contains("on the placed walks' map"), "{u:?}");
@@ -223,4 +229,34 @@ fn unknown_starts_localise_the_walks_the_pairs_leave_out() {
     assert!(off.localized.is_empty());
     assert_eq!(off.joins.placement.as_ref().unwrap().placed(), by_pairs);
     assert_eq!(off.joins.unplaced.len(), 40 - by_pairs);
+}
+
+#[test]
+fn unknown_starts_grow_a_crowd_from_two_walks() {
+    // The same crowd at seed 2: the pair offsets place only two walks, and the rest, most of them
+    // only partly on that small map at first, are grown onto it (placement.localize_matched).
+    let ds = simulate(&SimConfig {
+        users: 40,
+        duration: 300.0,
+        seed: 2,
+        start_anywhere: true,
+        ..SimConfig::real()
+    });
+    let mut opts = rfslam::pipeline::PipelineOptions::default();
+    opts.config.start.protocol = StartProtocol::Unknown;
+    opts.config.solver.backend = "rust".into();
+    opts.config.motion.source = MotionSource::Step;
+    let r = run(&ds, &opts).unwrap();
+    let by_pairs = r.joins.placement.as_ref().unwrap().placed();
+    let s = r.evaluation.placement.as_ref().unwrap();
+    eprintln!(
+        "seed 2: {by_pairs} placed by pairs, {} localised; {s:?}",
+        r.localized.len()
+    );
+    // Measured: 2 placed by pairs, 38 localised, all 40 at 4.08 m median (p90 9.42 m), none over
+    // 10 m off (3 of 40 when a walk had to be 95 % on the map).
+    assert!(by_pairs <= 3, "{by_pairs}");
+    assert!(s.group_placed >= 38, "{s:?}");
+    assert_eq!(s.beyond_10m, 0.0, "{s:?}");
+    assert!(s.median < 4.5 && s.p90 < 10.0, "{s:?}");
 }

@@ -296,6 +296,10 @@ mod tests {
                 "placement.localize_margin must be at least 0 (inf: none)",
             ),
             (
+                "[placement]\nlocalize_matched = 1.5\n",
+                "placement.localize_matched must be in [0, 1], got 1.5",
+            ),
+            (
                 "[floor_plan]\nprior_sigma = 1e-308\n",
                 "floor_plan.prior_sigma must be at least 0.001 m",
             ),

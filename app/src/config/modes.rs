@@ -121,7 +121,7 @@ pub const MODE_KEYS: &[ModeKeys] = &[
     },
     ModeKeys {
         keys: &["placement.*"],
-        except: &["placement.loop_loss"],
+        except: &["placement.loop_loss", "placement.localize_matched"],
         in_use: |_, r| r.start.protocol == StartProtocol::Unknown,
         instead: protocol,
         decided_by: Decider::Protocol,
@@ -167,9 +167,23 @@ pub const MODE_KEYS: &[ModeKeys] = &[
     },
     ModeKeys {
         // Unknown starts localise the walks the pair offsets leave out, and grow the same way.
-        keys: &["start.grow_matched", "start.placed_xy_variance"],
+        keys: &["start.placed_xy_variance"],
         except: &[],
         in_use: |_, r| r.start.protocol == StartProtocol::Seeded || localizes_rest(r),
+        instead: rest_instead,
+        decided_by: Decider::Key("placement.localize_margin"),
+    },
+    ModeKeys {
+        keys: &["start.grow_matched"],
+        except: &[],
+        in_use: |_, r| r.start.protocol == StartProtocol::Seeded,
+        instead: protocol,
+        decided_by: Decider::Protocol,
+    },
+    ModeKeys {
+        keys: &["placement.localize_matched"],
+        except: &[],
+        in_use: |_, r| localizes_rest(r),
         instead: rest_instead,
         decided_by: Decider::Key("placement.localize_margin"),
     },

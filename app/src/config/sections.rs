@@ -251,8 +251,11 @@ pub struct PlacementConfig {
     pub loop_loss: RobustLoss,
     /// Unknown starts: a walk the pair offsets leave out is localised on the placed walks' solved map
     /// (as `rfslam localize` places a walk) and placed there, beside the graph, when its margin is at
-    /// least this and start.grow_matched of its nodes matched; inf: none is.
+    /// least this and localize_matched of its nodes matched; inf: none is.
     pub localize_margin: f64,
+    /// Unknown starts: the least share of such a walk's nodes matched near where it fits best (a walk
+    /// that only begins on the map so far can join it and extend it).
+    pub localize_matched: f64,
 }
 
 impl Default for PlacementConfig {
@@ -268,7 +271,8 @@ impl Default for PlacementConfig {
             iterations: 50,
             link_xy_variance: 4.0,
             loop_loss: RobustLoss::Cauchy(1.0),
-            localize_margin: 20.0,
+            localize_margin: 30.0,
+            localize_matched: 0.6,
         }
     }
 }

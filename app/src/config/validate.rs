@@ -292,11 +292,16 @@ impl Config {
                 st.seed_fraction
             ));
         }
-        if !(0.0..=1.0).contains(&st.grow_matched) {
-            return Err(format!(
-                "start.grow_matched must be in [0, 1], got {}",
-                st.grow_matched
-            ));
+        for (k, v) in [
+            ("start.grow_matched", st.grow_matched),
+            (
+                "placement.localize_matched",
+                self.placement.localize_matched,
+            ),
+        ] {
+            if !(0.0..=1.0).contains(&v) {
+                return Err(format!("{k} must be in [0, 1], got {v}"));
+            }
         }
         if !(st.placed_xy_variance.is_finite() && st.placed_xy_variance > 0.0) {
             return Err(format!(

@@ -119,11 +119,11 @@ pub(super) fn place(
 }
 
 /// Unknown starts: the walks the pair offsets left out (`waiting`), localised on the placed walks'
-/// solved map. Each round the sure ones (`placement.localize_margin`, `start.grow_matched`) are placed
-/// and join the map for the next (at `start.placed_xy_variance`), all of a round's at once, until a
-/// round places none. Unlike the seeded protocol's growth the graph is not solved again, so a round
-/// costs only the localisations: at most one per waiting walk. The others keep their place in
-/// `placed.unplaced`, with the last round's reason.
+/// solved map. Each round the sure ones (`placement.localize_margin`, `placement.localize_matched`)
+/// are placed and join the map for the next (at `start.placed_xy_variance`), the surest first and at
+/// most doubling it, until a round places none. Unlike the seeded protocol's growth the graph is not
+/// solved again, so a round costs only the localisations: at most one per waiting walk. The others
+/// keep their place in `placed.unplaced`, with the last round's reason.
 #[allow(clippy::too_many_arguments)]
 pub(super) fn localize_rest(
     ds: &Dataset,
@@ -179,6 +179,15 @@ pub(super) fn localize_rest(
         }
         if joined.is_empty() {
             break;
+        }
+        // The surest first, and at most as many as the map holds: the rest wait for a larger map
+        // (measured closer on the simulated crowds than all of a round's at once: docs/RESULTS.md).
+        joined.sort_by(|a, b| {
+            (b.placed.fit.margin.total_cmp(&a.placed.fit.margin)).then(a.user.cmp(&b.user))
+        });
+        for w in joined.split_off(map.tracks.len().clamp(1, joined.len())) {
+            why.insert(w.user, "a surer walk joined the map first".into());
+            waiting.push((w.user, w.track));
         }
         for w in &joined {
             why.remove(&w.user);

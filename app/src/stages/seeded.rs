@@ -85,36 +85,46 @@ pub fn seeds(ds: &Dataset, s: &StartConfig) -> Result<Vec<usize>> {
     Ok(chosen)
 }
 
-/// How sure a localised walk must be to join the map: its least margin, with the key that sets it.
+/// How sure a localised walk must be to join the map: its least margin and share of nodes matched,
+/// with the keys that set them.
 #[derive(Clone, Copy, Debug)]
 pub struct Confidence {
     /// The least margin (the log-likelihood over the best fit 6 m or more away).
     pub margin: f64,
     /// The key `margin` comes from, for the reasons.
     pub margin_key: &'static str,
+    /// The least share of the walk's nodes matched near where it fits best.
+    pub matched: f64,
+    /// The key `matched` comes from.
+    pub matched_key: &'static str,
 }
 
 impl Confidence {
-    /// Seeded starts' growth: `start.grow_margin`.
+    /// Seeded starts' growth: `start.grow_margin`, `start.grow_matched`.
     pub fn seeded(s: &StartConfig) -> Confidence {
         Confidence {
             margin: s.grow_margin,
             margin_key: "start.grow_margin",
+            matched: s.grow_matched,
+            matched_key: "start.grow_matched",
         }
     }
 
-    /// Unknown starts' walks localised on the placed walks' map: `placement.localize_margin`.
+    /// Unknown starts' walks localised on the placed walks' map: `placement.localize_margin`,
+    /// `placement.localize_matched`.
     pub fn unknown(p: &PlacementConfig) -> Confidence {
         Confidence {
             margin: p.localize_margin,
             margin_key: "placement.localize_margin",
+            matched: p.localize_matched,
+            matched_key: "placement.localize_matched",
         }
     }
 }
 
 /// Why a walk localised on the map is not confident enough to join it (`None`: it is): its margin
-/// under `c`'s, too few nodes matched (`start.grow_matched`), or with a floor plan too few of them in
-/// the walkable area (`inside`, the share; `start.grow_inside`).
+/// or its share of nodes matched under `c`'s, or with a floor plan too few of its nodes in the
+/// walkable area (`inside`, the share; `start.grow_inside`).
 pub fn not_confident(
     w: &LocalizedWalk,
     c: Confidence,
@@ -128,10 +138,10 @@ pub fn not_confident(
             c.margin_key, c.margin
         ));
     }
-    if (w.placed.matched as f64) < s.grow_matched * nodes as f64 {
+    if (w.placed.matched as f64) < c.matched * nodes as f64 {
         return Some(format!(
-            "{} of its {nodes} nodes matched the map where it fits best, under start.grow_matched ({}): it is mostly off the map so far",
-            w.placed.matched, s.grow_matched
+            "{} of its {nodes} nodes matched the map where it fits best, under {} ({}): it is mostly off the map so far",
+            w.placed.matched, c.matched_key, c.matched
         ));
     }
     match inside {
