@@ -201,13 +201,13 @@ fn unknown_starts_localise_the_walks_the_pairs_leave_out() {
         r.localized.len(),
         r.joins.unplaced.len()
     );
-    // Measured: 9 placed by pairs, 31 localised, all 40 at 3.10 m median (p90 7.78 m).
+    // Measured: 9 placed by pairs, 31 localised, all 40 at 2.94 m median (p90 7.29 m).
     assert_eq!(by_pairs + r.localized.len() + r.joins.unplaced.len(), 40);
     assert_eq!(s.placed, by_pairs + r.localized.len());
     assert!(r.localized.len() >= 29, "{}", r.localized.len());
     assert!(s.group_placed >= 38, "{s:?}");
     assert_eq!(s.beyond_10m, 0.0, "{s:?}");
-    assert!(s.median < 3.3 && s.p90 < 8.0, "{s:?}");
+    assert!(s.median < 3.1 && s.p90 < 7.6, "{s:?}");
     // Each walk left out says what the pairs and the map said.
     for u in &r.joins.unplaced {
         assert!(u.reason.contains("on the placed walks' map"), "{u:?}");
@@ -253,10 +253,10 @@ fn unknown_starts_grow_a_crowd_from_two_walks() {
         "seed 2: {by_pairs} placed by pairs, {} localised; {s:?}",
         r.localized.len()
     );
-    // Measured: 2 placed by pairs, 38 localised, all 40 at 4.08 m median (p90 9.42 m), none over
+    // Measured: 2 placed by pairs, 38 localised, all 40 at 4.02 m median (p90 9.00 m), none over
     // 10 m off (3 of 40 when a walk had to be 95 % on the map).
     assert!(by_pairs <= 3, "{by_pairs}");
     assert!(s.group_placed >= 38, "{s:?}");
     assert_eq!(s.beyond_10m, 0.0, "{s:?}");
-    assert!(s.median < 4.5 && s.p90 < 10.0, "{s:?}");
+    assert!(s.median < 4.3 && s.p90 < 9.5, "{s:?}");
 }

@@ -201,6 +201,13 @@ pub(super) fn localize_rest(
         }
         kept.extend(joined);
     }
+    if !kept.is_empty() {
+        progress.step(&format!(
+            "unknown starts: {} localised walks fitted again on the whole map",
+            kept.len()
+        ));
+        refine(ds, &map, &at, walks.tracks.len(), &mut kept, sure, cfg);
+    }
     for u in &mut placed.unplaced {
         let k = ds.users.iter().position(|d| d.name == u.user);
         if let Some(reason) = k.and_then(|k| why.get(&k)) {
@@ -216,4 +223,60 @@ pub(super) fn localize_rest(
         placed.unplaced.len()
     ));
     kept
+}
+
+/// The last pass over the walks `kept` (localised round by round; track `base + i` of `map`, placed at
+/// `at`, is `kept[i]`): each is fitted again on the whole map without itself, all against the same
+/// map, so the walks placed early on a small map see the ones that joined after; a new place is
+/// taken when it is sure (`sure`). Leaving the walk out keeps its own nodes from holding it where it
+/// is.
+fn refine(
+    ds: &Dataset,
+    map: &Walks,
+    at: &Estimate,
+    base: usize,
+    kept: &mut [LocalizedWalk],
+    sure: Confidence,
+    cfg: &Config,
+) {
+    use rayon::prelude::*;
+    fn skip<T: Clone>(v: &[T], k: usize) -> Vec<T> {
+        (v.iter().enumerate())
+            .filter(|&(j, _)| j != k)
+            .map(|(_, x)| x.clone())
+            .collect()
+    }
+    let without = |k: usize| {
+        let m = Walks {
+            tracks: skip(&map.tracks, k),
+            user_of_track: skip(&map.user_of_track, k),
+            unanchored: Vec::new(),
+            measured: None,
+            axes: None,
+        };
+        let e = Estimate {
+            poses: skip(&at.poses, k),
+            refit: None,
+            covariances: at.covariances.as_deref().map(|c| skip(c, k)),
+            uncertainty: None,
+        };
+        (m, e)
+    };
+    let again: Vec<Option<LocalizedWalk>> = (0..kept.len())
+        .into_par_iter()
+        .map(|i| {
+            let (m, e) = without(base + i);
+            let one = vec![(kept[i].user, kept[i].track.clone())];
+            let fit = super::localization::try_localize(ds, &m, &e, one, &[], cfg);
+            fit.into_iter()
+                .next()
+                .and_then(|f| f.ok())
+                .filter(|w| not_confident(w, sure, &cfg.start, None).is_none())
+        })
+        .collect();
+    for (w, new) in kept.iter_mut().zip(again) {
+        if let Some(new) = new {
+            *w = new;
+        }
+    }
 }
