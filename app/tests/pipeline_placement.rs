@@ -223,6 +223,16 @@ fn unknown_starts_localise_the_walks_the_pairs_leave_out() {
         "{row:?}"
     );
     assert!(out.join(format!("trajectories/{name}.truth.tum")).is_file());
+    // The localised walks are in the radio map too, every node of theirs.
+    let map: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("radio_map.json")).unwrap())
+            .unwrap();
+    let entries = map["fingerprints"].as_array().unwrap();
+    let nodes = |u: &str| entries.iter().filter(|e| e["user"] == u).count();
+    assert_eq!(nodes(name), r.localized[0].placed.poses.len());
+    let graph_nodes: usize = r.motion.tracks.iter().map(|t| t.nodes.len()).sum();
+    let localised_nodes: usize = r.localized.iter().map(|w| w.placed.poses.len()).sum();
+    assert_eq!(entries.len(), graph_nodes + localised_nodes);
     // Off, the pairs' placement alone, as before.
     opts.config.placement.localize_margin = f64::INFINITY;
     let off = run(&ds, &opts).unwrap();

@@ -218,7 +218,7 @@ pub(super) fn localize_rest(
         .unplaced
         .retain(|u| !kept.iter().any(|w| w.track.user == u.user));
     warnings.push(format!(
-        "{} of the walks the WiFi pairs left out were localised on the placed walks' map and placed there (not in the graph or the radio map); {} stay unplaced (report.json's \"unplaced\" says why)",
+        "{} of the walks the WiFi pairs left out were localised on the placed walks' map and placed there (in the radio map, not in the graph); {} stay unplaced (report.json's \"unplaced\" says why)",
         kept.len(),
         placed.unplaced.len()
     ));

@@ -129,7 +129,8 @@ pub struct RunReport {
     pub unplaced: Vec<crate::stages::seeded::UnplacedWalk>,
     /// Anchored starts: the walks with no waypoint, localised on the anchored walks' map after the solve;
     /// unknown starts: the walks the pair offsets left out, on the placed walks' map (their
-    /// trajectories are written beside the others'; they are not in the graph or the radio map).
+    /// trajectories are written beside the others'; they are not in the graph, and only unknown
+    /// starts' are in the radio map).
     pub localized: Vec<LocalizedReport>,
     /// Unknown starts with ground truth: the walks' overlap groups (evaluation only).
     pub overlap: Option<crate::stages::evaluate::Overlap>,

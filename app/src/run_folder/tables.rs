@@ -258,26 +258,67 @@ fn write_radio_map_csv<W: std::io::Write>(
     )?;
     let mut f = ryu::Buffer::new();
     let mut row: Vec<String> = Vec::new();
-    for (t, tr) in r.motion.tracks.iter().enumerate() {
-        let log = &ds.users[r.motion.user_of_track[t]];
-        for (k, n) in tr.nodes.iter().enumerate() {
-            let p = r.estimate.poses[t][k];
-            // The node's part of every row, formatted once.
-            let node: Vec<String> = std::iter::once(tr.user.clone())
-                .chain([n.t, p.x, p.y].iter().map(|v| f.format(*v).to_string()))
-                .collect();
-            let tail = covariance_fields(r, t, k);
-            for rd in &log.scans[n.scan].readings {
-                row.clear();
-                row.extend(node.iter().cloned());
-                row.push(ds.bssids.name(rd.bssid).to_string());
-                row.push(f.format(rd.rss_dbm).to_string());
-                row.extend(tail.iter().cloned());
-                w.row(&row)?;
-            }
+    for m in map_nodes(r, ds) {
+        // The node's part of every row, formatted once.
+        let node: Vec<String> = std::iter::once(m.user.to_string())
+            .chain(
+                [m.t, m.pose.x, m.pose.y]
+                    .iter()
+                    .map(|v| f.format(*v).to_string()),
+            )
+            .collect();
+        let tail: Vec<String> = m.cov.iter().flatten().map(f64::to_string).collect();
+        for rd in &m.scan.readings {
+            row.clear();
+            row.extend(node.iter().cloned());
+            row.push(ds.bssids.name(rd.bssid).to_string());
+            row.push(f.format(rd.rss_dbm).to_string());
+            row.extend(tail.iter().cloned());
+            w.row(&row)?;
         }
     }
     w.finish()
+}
+
+/// A node of the radio map: where a scan was taken, by whom, and (with `solver.marginals`) how
+/// well that place is known.
+struct MapNode<'a> {
+    user: &'a str,
+    t: f64,
+    pose: rfslam_graph::variables::Pose2,
+    cov: Option<[f64; 3]>,
+    scan: &'a crate::dataset::Scan,
+}
+
+/// The radio map's nodes: every solved walk's, then under unknown starts the walks localised on
+/// their map (placed there only when sure), at the variance they joined it with
+/// (`start.placed_xy_variance`). Under anchored starts a localised walk may be unsure, so it stays
+/// out.
+fn map_nodes<'a>(r: &'a PipelineResult, ds: &'a Dataset) -> impl Iterator<Item = MapNode<'a>> {
+    let solved = r.motion.tracks.iter().enumerate().flat_map(move |(t, tr)| {
+        let log = &ds.users[r.motion.user_of_track[t]];
+        tr.nodes.iter().enumerate().map(move |(k, n)| MapNode {
+            user: &tr.user,
+            t: n.t,
+            pose: r.estimate.poses[t][k],
+            cov: r.estimate.covariances.as_ref().map(|c| c[t][k]),
+            scan: &log.scans[n.scan],
+        })
+    });
+    let grown = r.setup.protocol == crate::config::StartProtocol::Unknown;
+    let v = r.setup.config.start.placed_xy_variance;
+    let cov = r.estimate.covariances.is_some().then_some([v, 0.0, v]);
+    let localized = (r.localized.iter().filter(move |_| grown)).flat_map(move |w| {
+        let log = &ds.users[w.user];
+        (w.track.nodes.iter().zip(&w.placed.poses)).map(move |(n, p)| MapNode {
+            user: &w.track.user,
+            t: n.t,
+            pose: *p,
+            cov,
+            scan: &log.scans[n.scan],
+        })
+    });
+    solved.chain(localized)
 }
 
 fn write_radio_map_json(r: &PipelineResult, ds: &Dataset, path: &Path) -> Result<()> {
@@ -310,21 +351,18 @@ fn write_radio_map_json(r: &PipelineResult, ds: &Dataset, path: &Path) -> Result
             .collect(),
         fingerprints: Vec::new(),
     };
-    for (t, tr) in r.motion.tracks.iter().enumerate() {
-        let log = &ds.users[r.motion.user_of_track[t]];
-        for (k, n) in tr.nodes.iter().enumerate() {
-            let p = r.estimate.poses[t][k];
-            let scan = &log.scans[n.scan];
-            map.fingerprints.push(Entry {
-                user: &tr.user,
-                t: n.t,
-                x: p.x,
-                y: p.y,
-                theta: p.theta,
-                cov: r.estimate.covariances.as_ref().map(|c| c[t][k]),
-                readings: scan.readings.iter().map(|r| (r.bssid, r.rss_dbm)).collect(),
-            });
-        }
+    for m in map_nodes(r, ds) {
+        map.fingerprints.push(Entry {
+            user: m.user,
+            t: m.t,
+            x: m.pose.x,
+            y: m.pose.y,
+            theta: m.pose.theta,
+            cov: m.cov,
+            readings: (m.scan.readings.iter())
+                .map(|r| (r.bssid, r.rss_dbm))
+                .collect(),
+        });
     }
     use std::io::Write as _;
     let file = std::fs::File::create(path).map_err(io(path))?;
