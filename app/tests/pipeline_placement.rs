@@ -178,14 +178,13 @@ fn one_phones_consecutive_walks_are_chained() {
     );
 }
 
-#[test]
-fn unknown_starts_localise_the_walks_the_pairs_leave_out() {
-    // `rfslam simulate --preset real --start-anywhere --users 40 --duration 300 --seed 1`, step counter:
-    // the pair offsets place few walks, and the rest are grown onto their map round by round.
+/// `rfslam simulate --preset real --start-anywhere --users 40 --duration 300 --seed SEED`, run under
+/// unknown starts with the step counter.
+fn step_crowd(seed: u64) -> (rfslam::dataset::Dataset, rfslam::pipeline::PipelineOptions) {
     let ds = simulate(&SimConfig {
         users: 40,
         duration: 300.0,
-        seed: 1,
+        seed,
         start_anywhere: true,
         ..SimConfig::real()
     });
@@ -193,6 +192,14 @@ fn unknown_starts_localise_the_walks_the_pairs_leave_out() {
     opts.config.start.protocol = StartProtocol::Unknown;
     opts.config.solver.backend = "rust".into();
     opts.config.motion.source = MotionSource::Step;
+    (ds, opts)
+}
+
+#[test]
+fn unknown_starts_localise_the_walks_the_pairs_leave_out() {
+    // `rfslam simulate --preset real --start-anywhere --users 40 --duration 300 --seed 1`, step counter:
+    // the pair offsets place few walks, and the rest are grown onto their map round by round.
+    let (ds, mut opts) = step_crowd(1);
     let r = run(&ds, &opts).unwrap();
     let by_pairs = r.joins.placement.as_ref().unwrap().placed();
     let s = r.evaluation.placement.as_ref().unwrap();
@@ -245,17 +252,7 @@ fn unknown_starts_localise_the_walks_the_pairs_leave_out() {
 fn unknown_starts_grow_a_crowd_from_two_walks() {
     // The same crowd at seed 2: the pair offsets place only two walks, and the rest, most of them
     // only partly on that small map at first, are grown onto it (placement.localize_matched).
-    let ds = simulate(&SimConfig {
-        users: 40,
-        duration: 300.0,
-        seed: 2,
-        start_anywhere: true,
-        ..SimConfig::real()
-    });
-    let mut opts = rfslam::pipeline::PipelineOptions::default();
-    opts.config.start.protocol = StartProtocol::Unknown;
-    opts.config.solver.backend = "rust".into();
-    opts.config.motion.source = MotionSource::Step;
+    let (ds, opts) = step_crowd(2);
     let r = run(&ds, &opts).unwrap();
     let by_pairs = r.joins.placement.as_ref().unwrap().placed();
     let s = r.evaluation.placement.as_ref().unwrap();
