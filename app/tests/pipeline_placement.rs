@@ -261,7 +261,7 @@ fn unknown_starts_grow_a_crowd_from_two_walks() {
         r.localized.len()
     );
     // Measured: 2 placed by pairs, 38 localised, all 40 at 4.02 m median (p90 9.00 m), none over
-    // 10 m off (3 of 40 when a walk had to be 95 % on the map).
+    // 10 m off (only 3 of 40 placed when a walk had to be 95 % on the map).
     assert!(by_pairs <= 3, "{by_pairs}");
     assert!(s.group_placed >= 38, "{s:?}");
     assert_eq!(s.beyond_10m, 0.0, "{s:?}");

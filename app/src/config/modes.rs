@@ -185,7 +185,7 @@ pub const MODE_KEYS: &[ModeKeys] = &[
         except: &[],
         in_use: |_, r| localizes_rest(r),
         instead: rest_instead,
-        decided_by: Decider::Key("placement.localize_margin"),
+        decided_by: Decider::Protocol,
     },
     ModeKeys {
         keys: &["start.anchor_heading_variance"],
@@ -416,6 +416,18 @@ mod tests {
         auto.start.protocol = StartProtocol::Auto;
         let w = auto.unused_keys(&auto.for_protocol(StartProtocol::Anchored), auto_reason);
         assert!(w[0].ends_with("(start.protocol = \"auto\" chose it: the walks start apart and each has a ground-truth waypoint to start at)"), "{w:?}");
+        // The localised walks' share under unknown starts; the seeded growth's elsewhere.
+        let grown = parse("[start]\ngrow_matched = 0.5\n[placement]\nlocalize_matched = 0.5\n");
+        let w = grown.unused_keys(&grown.for_protocol(StartProtocol::Unknown), None);
+        assert_eq!(w.len(), 1, "{w:?}");
+        assert!(w[0].starts_with("start.grow_matched is set"), "{w:?}");
+        let w = grown.unused_keys(&grown.for_protocol(StartProtocol::Anchored), None);
+        assert!(
+            w.iter()
+                .any(|w| w.starts_with("placement.localize_matched is set")
+                    && w.ends_with("start.protocol is anchored")),
+            "{w:?}"
+        );
         // The defaults set nothing.
         let d = Config::default();
         for p in [

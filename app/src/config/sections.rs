@@ -335,8 +335,8 @@ pub struct StartConfig {
     /// the best fit 6 m or more away) is at least this; each round adds the most confident, at most
     /// as many as the map holds.
     pub grow_margin: f64,
-    /// Seeded starts (and unknown starts' localised walks): and when at least this share of its nodes
-    /// matched the map near where it was placed (a walk mostly off the map so far fits it anywhere).
+    /// Seeded starts: and when at least this share of its nodes matched the map near where it was
+    /// placed (a walk mostly off the map so far fits it anywhere).
     pub grow_matched: f64,
     /// Seeded starts with a floor plan: and when at least this share of its placed nodes lie in the
     /// plan's walkable area (a placement through walls is not confident).
@@ -346,7 +346,8 @@ pub struct StartConfig {
     pub grow_rounds: usize,
     /// Seeded starts: position variance of the anchor of a walk placed onto the map, m^2 (its
     /// placement's error, about 3 m at the median on ILC's floors); unknown starts: of a localised
-    /// walk's nodes in the map the next walks are localised on, with solver.marginals.
+    /// walk's nodes in the map the next walks are localised on, and in the radio map written with
+    /// solver.marginals.
     pub placed_xy_variance: f64,
 }
 

@@ -185,8 +185,8 @@ pub(super) fn localize_rest(
         joined.sort_by(|a, b| {
             (b.placed.fit.margin.total_cmp(&a.placed.fit.margin)).then(a.user.cmp(&b.user))
         });
+        // Those put off are tried again next round, which gives them their reason.
         for w in joined.split_off(map.tracks.len().clamp(1, joined.len())) {
-            why.insert(w.user, "a surer walk joined the map first".into());
             waiting.push((w.user, w.track));
         }
         for w in &joined {
@@ -201,12 +201,13 @@ pub(super) fn localize_rest(
         }
         kept.extend(joined);
     }
+    let mut unsure = 0;
     if !kept.is_empty() {
         progress.step(&format!(
             "unknown starts: {} localised walks fitted again on the whole map",
             kept.len()
         ));
-        refine(ds, &map, &at, walks.tracks.len(), &mut kept, sure, cfg);
+        unsure = refine(ds, &map, &at, walks.tracks.len(), &mut kept, sure, cfg);
     }
     for u in &mut placed.unplaced {
         let k = ds.users.iter().position(|d| d.name == u.user);
@@ -218,9 +219,14 @@ pub(super) fn localize_rest(
         .unplaced
         .retain(|u| !kept.iter().any(|w| w.track.user == u.user));
     warnings.push(format!(
-        "{} of the walks the WiFi pairs left out were localised on the placed walks' map and placed there (in the radio map, not in the graph); {} stay unplaced (report.json's \"unplaced\" says why)",
+        "{} of the walks the WiFi pairs left out were localised on the placed walks' map and placed there (in the radio map a run writes, not in the graph); {} stay unplaced (report.json's \"unplaced\" says why){}",
         kept.len(),
-        placed.unplaced.len()
+        placed.unplaced.len(),
+        if unsure > 0 {
+            format!("; {unsure} of the placed are not sure on the whole map without themselves, and keep the place their round gave them")
+        } else {
+            String::new()
+        }
     ));
     kept
 }
@@ -229,7 +235,8 @@ pub(super) fn localize_rest(
 /// `at`, is `kept[i]`): each is fitted again on the whole map without itself, all against the same
 /// map, so the walks placed early on a small map see the ones that joined after; a new place is
 /// taken when it is sure (`sure`). Leaving the walk out keeps its own nodes from holding it where it
-/// is.
+/// is (walks placed through it still do). Returns how many were not sure there and kept their
+/// round's place.
 fn refine(
     ds: &Dataset,
     map: &Walks,
@@ -238,7 +245,7 @@ fn refine(
     kept: &mut [LocalizedWalk],
     sure: Confidence,
     cfg: &Config,
-) {
+) -> usize {
     use rayon::prelude::*;
     fn skip<T: Clone>(v: &[T], k: usize) -> Vec<T> {
         (v.iter().enumerate())
@@ -274,9 +281,12 @@ fn refine(
                 .filter(|w| not_confident(w, sure, &cfg.start, None).is_none())
         })
         .collect();
+    let mut unsure = 0;
     for (w, new) in kept.iter_mut().zip(again) {
-        if let Some(new) = new {
-            *w = new;
+        match new {
+            Some(new) => *w = new,
+            None => unsure += 1,
         }
     }
+    unsure
 }

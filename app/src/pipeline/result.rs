@@ -42,7 +42,8 @@ pub struct PipelineResult {
     pub floor_plan: Option<PlanUsed>,
     /// Anchored starts: the walks with no waypoint, placed on the anchored walks' map after the solve
     /// (`start.unanchored = "localize"`); unknown starts: the walks the pair offsets left out, placed
-    /// on the placed walks' map. Not part of the graph, the estimate or the radio map.
+    /// on the placed walks' map. Not part of the graph or the estimate; unknown starts' (placed only
+    /// when sure) are in the radio map.
     pub localized: Vec<LocalizedWalk>,
     /// Accuracy against the ground truth, where there is some.
     pub evaluation: Evaluation,
@@ -190,7 +191,8 @@ pub struct Counts {
     pub track_links: usize,
     /// Links between one phone's consecutive walks (`[chain]`).
     pub chain_links: usize,
-    /// Walks with no waypoint placed on the anchored walks' map (not in the graph).
+    /// Walks localised on the map (anchored starts: with no waypoint; unknown starts: left out by
+    /// the pair offsets), not in the graph.
     pub localized_walks: usize,
     /// Turns detected, all tracks'.
     pub turns_detected: usize,

@@ -159,7 +159,7 @@ impl PipelineResult {
             let tied = r.localized.iter().filter(|w| w.ties > 0).count();
             out.push(if r.joins.placement.is_some() {
                 format!(
-                    "localisation: {} walk(s) the WiFi pairs left out placed on the placed walks' map ({matched} of {nodes} nodes matched near their fitted place; trajectories written, in the radio map, not in the graph)",
+                    "localisation: {} walk(s) the WiFi pairs left out placed on the placed walks' map ({matched} of {nodes} nodes matched near their fitted place; trajectories written, in the radio map a run writes, not in the graph)",
                     r.localized.len()
                 )
             } else {

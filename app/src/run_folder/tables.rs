@@ -134,7 +134,8 @@ pub(super) fn write_trajectories(r: &PipelineResult, ds: &Dataset, traj: &Path) 
         }
         w.finish()?;
     }
-    // Walks placed on the map: not in the graph, so no covariance.
+    // Walks placed on the map: not in the graph, so no marginal covariance (the radio map gives
+    // unknown starts' the variance they joined the map with).
     for wk in &r.localized {
         let log = &ds.users[wk.user];
         let path = traj.join(format!("{}.csv", safe(&wk.track.user)));
