@@ -48,6 +48,9 @@ fn main() {
     // (it reports the BLAS), and linking libblas.so.3 first puts the system's choice first in the
     // process's symbol scope: docs/SOLVER.md, "The Ceres backend's speed".
     println!("cargo:rustc-link-lib=blas");
+    // The bridge's GOMP_parallel runs CHOLMOD's OpenMP regions inline during one-thread solves; CHOLMOD
+    // binds to it only if the executable exports it (app/build.rs does the same for rfslam's binary).
+    println!("cargo:rustc-link-arg=-Wl,--export-dynamic-symbol=GOMP_parallel");
     println!("cargo:rustc-link-lib=ceres");
     println!("cargo:rustc-link-lib=glog");
 }

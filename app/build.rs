@@ -19,5 +19,8 @@ fn main() {
             println!("cargo:rerun-if-changed={}", p.display());
         }
     }
+    // rfslam-graph's Ceres bridge defines GOMP_parallel (one-thread solves run CHOLMOD's OpenMP regions
+    // inline); CHOLMOD binds to it only if the executable exports it. Without the bridge nothing matches.
+    println!("cargo:rustc-link-arg=-Wl,--export-dynamic-symbol=GOMP_parallel");
     println!("cargo:rerun-if-changed=build.rs");
 }

@@ -2,6 +2,7 @@
 // rfslam/pose_graph_2d.h, solves it with Levenberg–Marquardt or the dogleg and reports Ceres's summary back.
 #include "rfslam-graph/cpp/bridge.h"
 
+#include <atomic>
 #include <climits>
 #include <cstdlib>
 #include <dlfcn.h>
@@ -22,10 +23,15 @@
 extern "C" void dgemm_(const char*, const char*, const int*, const int*, const int*, const double*,
                        const double*, const int*, const double*, const int*, const double*, double*,
                        const int*);
+// OpenMP's entry for a parallel region, defined at the end of this file.
+extern "C" void GOMP_parallel(void (*fn)(void*), void* data, unsigned num_threads, unsigned flags);
 
 namespace rfslam {
 namespace ffi {
 namespace {
+
+// Non-zero while a one-thread solve runs: OpenMP regions then run inline (GOMP_parallel, below).
+std::atomic<int> inline_openmp{0};
 
 ceres::LinearSolverType ToCeres(LinearSolverKind kind) {
   switch (kind) {
@@ -42,7 +48,7 @@ ceres::LinearSolverType ToCeres(LinearSolverKind kind) {
 // - Debian's CHOLMOD is built with OpenMP and opens a 4-thread region per supernode, whatever Ceres's
 //   num_threads says; on a pose graph's small supernodes the wake-ups cost more than they save (the
 //   100k crowd's linear solver: 31.5 s against 21.4 s serial, docs/SOLVER.md). OpenMP's
-//   max-active-levels 0 runs its regions serially.
+//   max-active-levels 0 runs its regions serially, and rfslam's GOMP_parallel runs them inline.
 // - OpenBLAS's pthread build (the serial one is not safe when two solves call it at once) starts one
 //   thread per core.
 // The symbols are looked up at run time: without OpenMP or OpenBLAS there is nothing to set.
@@ -53,6 +59,7 @@ class SerialLibraries {
     State& st = Shared();
     std::lock_guard<std::mutex> lock(st.mutex);
     if (st.users++ > 0) return;
+    inline_openmp.store(1);
     st.omp.Take("omp_get_max_active_levels", "omp_set_max_active_levels", 0);
     st.blas.Take("openblas_get_num_threads", "openblas_set_num_threads", 1);
   }
@@ -61,6 +68,7 @@ class SerialLibraries {
     State& st = Shared();
     std::lock_guard<std::mutex> lock(st.mutex);
     if (--st.users > 0) return;
+    inline_openmp.store(0);
     st.omp.Restore();
     st.blas.Restore();
   }
@@ -107,6 +115,12 @@ std::string BlasLibrary() {
   return realpath(info.dli_fname, resolved) != nullptr ? std::string(resolved) : std::string(info.dli_fname);
 }
 
+// Whether CHOLMOD's `#pragma omp parallel` binds to rfslam's GOMP_parallel (below; the executable
+// exports it, build.rs), so that one-thread solves run its regions inline.
+bool OpenMpInline() {
+  return dlsym(RTLD_DEFAULT, "GOMP_parallel") == reinterpret_cast<void*>(&GOMP_parallel);
+}
+
 // The loss of `spec`; null for the trivial loss.
 std::unique_ptr<ceres::LossFunction> MakeLoss(const LossSpec& spec) {
   if (spec.kind == LossKind::Trivial) return nullptr;
@@ -131,7 +145,6 @@ void Check(bool ok, const std::string& what) {
 // the manifolds must outlive it. `stride` doubles per pose block.
 struct BuiltProblem {
   std::vector<std::unique_ptr<ceres::LossFunction>> losses;
-  Pose2Manifold manifold;
   Pose3Manifold manifold3;
   std::unique_ptr<ceres::Problem> problem;
   size_t stride = 3;
@@ -149,11 +162,14 @@ std::unique_ptr<BuiltProblem> NewProblem(const rust::Vec<LossSpec>& specs) {
 }
 
 // The edge checks Ceres would CHECK-fail (abort) on, as exceptions.
+// The message is built only for a bad edge: per edge, four strings cost a third of the problem's setup.
 void CheckEdge(size_t k, bool prior, uint32_t from, uint32_t to, size_t n, uint32_t loss, size_t losses) {
-  Check(to < n, "edge " + std::to_string(k) + " refers to a vertex out of range");
-  Check(prior || from < n, "edge " + std::to_string(k) + " has a bad start");
-  Check(prior || from != to, "edge " + std::to_string(k) + " joins a vertex to itself");
-  Check(loss < losses, "edge " + std::to_string(k) + " has a bad loss index");
+  const char* why = !(to < n)                ? " refers to a vertex out of range"
+                    : !(prior || from < n)   ? " has a bad start"
+                    : !(prior || from != to) ? " joins a vertex to itself"
+                    : !(loss < losses)       ? " has a bad loss index"
+                                             : nullptr;
+  if (why != nullptr) throw std::invalid_argument("edge " + std::to_string(k) + why);
 }
 
 // The 3-D graph's problem: one 7-double block per pose, g2o's EDGE_SE3:QUAT residual (autodiff).
@@ -214,7 +230,10 @@ std::unique_ptr<BuiltProblem> Build(Graph2d& g) {
 
   double* p = g.poses.data();
   for (size_t i = 0; i < n; ++i) {
-    problem.AddParameterBlock(p + 3 * i, 3, &built->manifold);
+    // No manifold: Pose2Manifold's Jacobian is the identity, and Ceres would still multiply every
+    // Jacobian block by it and ask its sizes by virtual calls (a tenth of the solve on city10000). The
+    // residual wraps its angle, so only the returned angles need wrapping (src/ceres/mod.rs).
+    problem.AddParameterBlock(p + 3 * i, 3);
     if (g.fixed[i]) problem.SetParameterBlockConstant(p + 3 * i);
   }
   for (size_t k = 0; k < m; ++k) {
@@ -311,7 +330,8 @@ CeresSummary Solve(BuiltProblem& built, double* p, size_t n, const CeresOptions&
   ls << ceres::LinearSolverTypeToString(s.linear_solver_type_used);
   if (s.linear_solver_type_used == ceres::SPARSE_NORMAL_CHOLESKY) {
     ls << " (" << ceres::SparseLinearAlgebraLibraryTypeToString(s.sparse_linear_algebra_library_type)
-       << (elimination_group.empty() ? ", AMD" : ", rfslam nested dissection") << ", BLAS " << BlasLibrary()
+       << (elimination_group.empty() ? ", AMD" : ", rfslam nested dissection")
+       << (o.threads == 1 && OpenMpInline() ? ", OpenMP inline" : "") << ", BLAS " << BlasLibrary()
        << ")";
   }
   out.linear_solver = ls.str();
@@ -410,3 +430,19 @@ CeresSummary solve_pose_graph_3d(Graph3d& graph, const CeresOptions& options,
 
 }  // namespace ffi
 }  // namespace rfslam
+
+// GCC's entry for `#pragma omp parallel`, which CHOLMOD's supernodal factorisation enters a few times
+// per supernode. A serial region in libgomp still builds a one-thread team and ends it at a barrier (a
+// malloc and a futex syscall each): a sixth of the Ceres backend's solve on city10000 (docs/SOLVER.md).
+// While a one-thread solve runs, the body runs inline instead, as an orphaned construct (one thread,
+// number 0), which is what the serial region computes; otherwise libgomp's own runs. rfslam's
+// executables export this definition (build.rs) so that CHOLMOD binds to it.
+extern "C" void GOMP_parallel(void (*fn)(void*), void* data, unsigned num_threads, unsigned flags) {
+  using Real = void (*)(void (*)(void*), void*, unsigned, unsigned);
+  static const Real real = reinterpret_cast<Real>(dlvsym(RTLD_NEXT, "GOMP_parallel", "GOMP_4.0"));
+  if (rfslam::ffi::inline_openmp.load(std::memory_order_relaxed) != 0 || real == nullptr) {
+    fn(data);
+    return;
+  }
+  real(fn, data, num_threads, flags);
+}

@@ -109,7 +109,8 @@ fn same_iterations_under_default_options() {
 }
 
 /// CHOLMOD's BLAS calls bind to the system's `libblas.so.3` choice (Debian's alternatives), not to the
-/// ATLAS library that Debian's libceres also names; the summary says which file it is.
+/// ATLAS library that Debian's libceres also names, and its OpenMP regions to the bridge's inline
+/// entry; the summary says both.
 #[test]
 fn ceres_runs_on_the_systems_blas_and_names_it() {
     let g = GridWorld {
@@ -121,6 +122,8 @@ fn ceres_runs_on_the_systems_blas_and_names_it() {
     .graph;
     let c = optimizers::solve(&g, &CeresBackend, &SolverOptions::default()).unwrap();
     let ls = &c.summary.linear_solver;
+    // One thread (the default): CHOLMOD's OpenMP regions bind to the bridge's inline GOMP_parallel.
+    assert!(ls.contains(", OpenMP inline, "), "{ls:?}");
     let file = ls
         .split(", BLAS ")
         .nth(1)

@@ -350,10 +350,11 @@ impl Backend for CeresBackend {
         let ordering = ceres_ordering(graph, options, analysis)?;
         let s = ffi::solve_pose_graph_2d(&mut flat, &ceres_options, &ordering)
             .map_err(|e| fail(e.what().to_string()))?;
+        // The bridge's 2-D blocks have no manifold (cpp/bridge.cc, Build): the angles come back unwrapped.
         let poses = flat
             .poses
             .chunks_exact(3)
-            .map(|c| Pose2::new(c[0], c[1], c[2]))
+            .map(|c| Pose2::new(c[0], c[1], crate::variables::so2::wrap_angle(c[2])))
             .collect();
         solution(graph, options, start, &s, poses)
     }

@@ -1,0 +1,6 @@
+//! rfslam-graph's Ceres bridge defines GOMP_parallel (one-thread solves run CHOLMOD's OpenMP regions
+//! inline); CHOLMOD binds to it only if the executable exports it, as the root build.rs does for its own.
+fn main() {
+    println!("cargo:rustc-link-arg=-Wl,--export-dynamic-symbol=GOMP_parallel");
+    println!("cargo:rerun-if-changed=build.rs");
+}
