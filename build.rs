@@ -50,7 +50,9 @@ fn main() {
     println!("cargo:rustc-link-lib=blas");
     // The bridge's GOMP_parallel runs CHOLMOD's OpenMP regions inline during one-thread solves; CHOLMOD
     // binds to it only if the executable exports it (app/build.rs does the same for rfslam's binary).
-    println!("cargo:rustc-link-arg=-Wl,--export-dynamic-symbol=GOMP_parallel");
+    if std::env::var("CARGO_CFG_TARGET_OS").as_deref() == Ok("linux") {
+        println!("cargo:rustc-link-arg=-Wl,--export-dynamic-symbol=GOMP_parallel");
+    }
     println!("cargo:rustc-link-lib=ceres");
     println!("cargo:rustc-link-lib=glog");
 }

@@ -20,7 +20,11 @@ fn main() {
         }
     }
     // rfslam-graph's Ceres bridge defines GOMP_parallel (one-thread solves run CHOLMOD's OpenMP regions
-    // inline); CHOLMOD binds to it only if the executable exports it. Without the bridge nothing matches.
-    println!("cargo:rustc-link-arg=-Wl,--export-dynamic-symbol=GOMP_parallel");
+    // inline); CHOLMOD binds to it only if the executable exports it.
+    if std::env::var_os("CARGO_FEATURE_CERES").is_some()
+        && std::env::var("CARGO_CFG_TARGET_OS").as_deref() == Ok("linux")
+    {
+        println!("cargo:rustc-link-arg=-Wl,--export-dynamic-symbol=GOMP_parallel");
+    }
     println!("cargo:rerun-if-changed=build.rs");
 }

@@ -23,15 +23,15 @@
 extern "C" void dgemm_(const char*, const char*, const int*, const int*, const int*, const double*,
                        const double*, const int*, const double*, const int*, const double*, double*,
                        const int*);
-// OpenMP's entry for a parallel region, defined at the end of this file.
-extern "C" void GOMP_parallel(void (*fn)(void*), void* data, unsigned num_threads, unsigned flags);
 
 namespace rfslam {
 namespace ffi {
 namespace {
 
-// Non-zero while a one-thread solve runs: OpenMP regions then run inline (GOMP_parallel, below).
+// Non-zero while a one-thread solve runs (SerialLibraries): OpenMP regions outside any team then run
+// inline (GOMP_parallel, below). Counted per thread, so that a solve's summary says whether any did.
 std::atomic<int> inline_openmp{0};
+thread_local unsigned long inlined_regions = 0;
 
 ceres::LinearSolverType ToCeres(LinearSolverKind kind) {
   switch (kind) {
@@ -115,12 +115,6 @@ std::string BlasLibrary() {
   return realpath(info.dli_fname, resolved) != nullptr ? std::string(resolved) : std::string(info.dli_fname);
 }
 
-// Whether CHOLMOD's `#pragma omp parallel` binds to rfslam's GOMP_parallel (below; the executable
-// exports it, build.rs), so that one-thread solves run its regions inline.
-bool OpenMpInline() {
-  return dlsym(RTLD_DEFAULT, "GOMP_parallel") == reinterpret_cast<void*>(&GOMP_parallel);
-}
-
 // The loss of `spec`; null for the trivial loss.
 std::unique_ptr<ceres::LossFunction> MakeLoss(const LossSpec& spec) {
   if (spec.kind == LossKind::Trivial) return nullptr;
@@ -142,7 +136,7 @@ void Check(bool ok, const std::string& what) {
 }
 
 // A ceres::Problem over `poses` with the graph's residuals; it owns its cost functions, `losses` and
-// the manifolds must outlive it. `stride` doubles per pose block.
+// the 3-D manifold must outlive it. `stride` doubles per pose block.
 struct BuiltProblem {
   std::vector<std::unique_ptr<ceres::LossFunction>> losses;
   Pose3Manifold manifold3;
@@ -231,8 +225,8 @@ std::unique_ptr<BuiltProblem> Build(Graph2d& g) {
   double* p = g.poses.data();
   for (size_t i = 0; i < n; ++i) {
     // No manifold: Pose2Manifold's Jacobian is the identity, and Ceres would still multiply every
-    // Jacobian block by it and ask its sizes by virtual calls (a tenth of the solve on city10000). The
-    // residual wraps its angle, so only the returned angles need wrapping (src/ceres/mod.rs).
+    // Jacobian block by it and ask its sizes by virtual calls (city10000's Jacobians 12.4 against 9.0 ms,
+    // docs/EXPERIMENTS.md). The residual wraps its angle; src/ceres/mod.rs wraps the returned ones.
     problem.AddParameterBlock(p + 3 * i, 3);
     if (g.fixed[i]) problem.SetParameterBlockConstant(p + 3 * i);
   }
@@ -300,10 +294,12 @@ CeresSummary Solve(BuiltProblem& built, double* p, size_t n, const CeresOptions&
   if (!options.IsValid(&why)) throw std::invalid_argument("invalid Ceres options: " + why);
 
   ceres::Solver::Summary s;
+  inlined_regions = 0;
   {
     const SerialLibraries serial(o.threads == 1);
     ceres::Solve(options, &problem, &s);
   }
+  const bool inlined = inlined_regions > 0;
 
   CeresSummary out;
   switch (s.termination_type) {
@@ -331,7 +327,7 @@ CeresSummary Solve(BuiltProblem& built, double* p, size_t n, const CeresOptions&
   if (s.linear_solver_type_used == ceres::SPARSE_NORMAL_CHOLESKY) {
     ls << " (" << ceres::SparseLinearAlgebraLibraryTypeToString(s.sparse_linear_algebra_library_type)
        << (elimination_group.empty() ? ", AMD" : ", rfslam nested dissection")
-       << (o.threads == 1 && OpenMpInline() ? ", OpenMP inline" : "") << ", BLAS " << BlasLibrary()
+       << (inlined ? ", OpenMP inline" : "") << ", BLAS " << BlasLibrary()
        << ")";
   }
   out.linear_solver = ls.str();
@@ -431,16 +427,32 @@ CeresSummary solve_pose_graph_3d(Graph3d& graph, const CeresOptions& options,
 }  // namespace ffi
 }  // namespace rfslam
 
+namespace {
+using ParallelEntry = void (*)(void (*)(void*), void*, unsigned, unsigned);
+
+// libgomp's own GOMP_parallel: the next definition after this one, or libgomp's if it was loaded first.
+ParallelEntry LibgompParallel() {
+  void* f = dlvsym(RTLD_NEXT, "GOMP_parallel", "GOMP_4.0");
+  if (f == nullptr) {
+    if (void* gomp = dlopen("libgomp.so.1", RTLD_NOLOAD | RTLD_LAZY)) f = dlvsym(gomp, "GOMP_parallel", "GOMP_4.0");
+  }
+  return reinterpret_cast<ParallelEntry>(f);
+}
+}  // namespace
+
 // GCC's entry for `#pragma omp parallel`, which CHOLMOD's supernodal factorisation enters a few times
 // per supernode. A serial region in libgomp still builds a one-thread team and ends it at a barrier (a
 // malloc and a futex syscall each): a sixth of the Ceres backend's solve on city10000 (docs/SOLVER.md).
-// While a one-thread solve runs, the body runs inline instead, as an orphaned construct (one thread,
-// number 0), which is what the serial region computes; otherwise libgomp's own runs. rfslam's
-// executables export this definition (build.rs) so that CHOLMOD binds to it.
+// While a one-thread solve runs, a region entered outside any team runs its body inline, as an orphaned
+// construct (one thread, number 0): what the serial region computes. Inside a team the body would see
+// that team's size and split its loops, so libgomp's own runs there, as everywhere else. rfslam's
+// executables export this definition (build.rs), which CHOLMOD's versioned reference then binds to.
 extern "C" void GOMP_parallel(void (*fn)(void*), void* data, unsigned num_threads, unsigned flags) {
-  using Real = void (*)(void (*)(void*), void*, unsigned, unsigned);
-  static const Real real = reinterpret_cast<Real>(dlvsym(RTLD_NEXT, "GOMP_parallel", "GOMP_4.0"));
-  if (rfslam::ffi::inline_openmp.load(std::memory_order_relaxed) != 0 || real == nullptr) {
+  static const ParallelEntry real = LibgompParallel();
+  static const auto level = reinterpret_cast<int (*)()>(dlsym(RTLD_DEFAULT, "omp_get_level"));
+  const bool outside_team = level == nullptr || level() == 0;
+  if (real == nullptr || (outside_team && rfslam::ffi::inline_openmp.load(std::memory_order_relaxed) != 0)) {
+    ++rfslam::ffi::inlined_regions;
     fn(data);
     return;
   }

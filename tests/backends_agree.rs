@@ -109,8 +109,7 @@ fn same_iterations_under_default_options() {
 }
 
 /// CHOLMOD's BLAS calls bind to the system's `libblas.so.3` choice (Debian's alternatives), not to the
-/// ATLAS library that Debian's libceres also names, and its OpenMP regions to the bridge's inline
-/// entry; the summary says both.
+/// ATLAS library that Debian's libceres also names; the summary says which file it is.
 #[test]
 fn ceres_runs_on_the_systems_blas_and_names_it() {
     let g = GridWorld {
@@ -122,8 +121,6 @@ fn ceres_runs_on_the_systems_blas_and_names_it() {
     .graph;
     let c = optimizers::solve(&g, &CeresBackend, &SolverOptions::default()).unwrap();
     let ls = &c.summary.linear_solver;
-    // One thread (the default): CHOLMOD's OpenMP regions bind to the bridge's inline GOMP_parallel.
-    assert!(ls.contains(", OpenMP inline, "), "{ls:?}");
     let file = ls
         .split(", BLAS ")
         .nth(1)
@@ -138,6 +135,35 @@ fn ceres_runs_on_the_systems_blas_and_names_it() {
             "{ls:?}"
         );
     }
+}
+
+/// One thread (the default): CHOLMOD's OpenMP regions run inline through the bridge's GOMP_parallel,
+/// which this test binary exports (build.rs), and the summary says so; two threads reach the same optimum.
+/// city10000, because CHOLMOD enters its regions only in the supernodal factorisation, which its
+/// analysis picks for graphs as dense in loops as that one (not for intel or M3500).
+#[test]
+fn one_thread_solves_run_cholmods_openmp_regions_inline() {
+    let Some(dir) = common::shared_or_skip(
+        "posegraph",
+        "one_thread_solves_run_cholmods_openmp_regions_inline",
+    ) else {
+        return;
+    };
+    let g = rfslam_graph::io::read_graph(&dir.join("city10000.g2o"))
+        .unwrap()
+        .graph;
+    let one = optimizers::solve(&g, &CeresBackend, &SolverOptions::default()).unwrap();
+    let ls = &one.summary.linear_solver;
+    assert!(ls.contains(", OpenMP inline, "), "{ls:?}");
+    let two_threads = SolverOptions {
+        threads: 2,
+        ..Default::default()
+    };
+    // Whether its regions run inline depends on the other tests' one-thread solves running meanwhile
+    // (the setting is the process's, as OpenMP's own max-active-levels is); its optimum does not.
+    let two = optimizers::solve(&g, &CeresBackend, &two_threads).unwrap();
+    let (a, b) = (one.summary.final_chi2, two.summary.final_chi2);
+    assert!((a - b).abs() <= 1e-9 * a, "{a} vs {b}");
 }
 
 #[test]

@@ -10,7 +10,7 @@ use crate::optimizers::{
     Backend, IterationLog, LinearSolver, Minimizer, Solution, Solution3, SolveSummary,
     SolverOptions, Termination, Timings,
 };
-use crate::variables::{Pose, Pose2, Pose3};
+use crate::variables::{wrap_angle, Pose, Pose2, Pose3};
 use std::time::Instant;
 
 mod flatten;
@@ -350,11 +350,16 @@ impl Backend for CeresBackend {
         let ordering = ceres_ordering(graph, options, analysis)?;
         let s = ffi::solve_pose_graph_2d(&mut flat, &ceres_options, &ordering)
             .map_err(|e| fail(e.what().to_string()))?;
-        // The bridge's 2-D blocks have no manifold (cpp/bridge.cc, Build): the angles come back unwrapped.
+        // The bridge's 2-D blocks have no manifold (cpp/bridge.cc, Build): the free poses' angles come
+        // back unwrapped; the fixed ones stay as given, as in the Rust backend.
         let poses = flat
             .poses
             .chunks_exact(3)
-            .map(|c| Pose2::new(c[0], c[1], crate::variables::so2::wrap_angle(c[2])))
+            .zip(&flat.fixed)
+            .map(|(c, &fixed)| {
+                let theta = if fixed { c[2] } else { wrap_angle(c[2]) };
+                Pose2::new(c[0], c[1], theta)
+            })
             .collect();
         solution(graph, options, start, &s, poses)
     }
