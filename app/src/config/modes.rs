@@ -159,6 +159,7 @@ pub const MODE_KEYS: &[ModeKeys] = &[
             "start.grow_margin",
             "start.grow_inside",
             "start.grow_rounds",
+            "start.grow_matched",
         ],
         except: &[],
         in_use: |_, r| r.start.protocol == StartProtocol::Seeded,
@@ -172,13 +173,6 @@ pub const MODE_KEYS: &[ModeKeys] = &[
         in_use: |_, r| r.start.protocol == StartProtocol::Seeded || localizes_rest(r),
         instead: rest_instead,
         decided_by: Decider::Key("placement.localize_margin"),
-    },
-    ModeKeys {
-        keys: &["start.grow_matched"],
-        except: &[],
-        in_use: |_, r| r.start.protocol == StartProtocol::Seeded,
-        instead: protocol,
-        decided_by: Decider::Protocol,
     },
     ModeKeys {
         keys: &["placement.localize_matched"],
