@@ -10,6 +10,7 @@
 #include <limits>
 #include <memory>
 #include <mutex>
+#include <optional>
 #include <sstream>
 #include <stdexcept>
 #include <string>
@@ -131,8 +132,19 @@ std::unique_ptr<ceres::LossFunction> MakeLoss(const LossSpec& spec) {
   throw std::invalid_argument("unknown robust loss " + std::to_string(static_cast<int>(spec.kind)));
 }
 
-void Check(bool ok, const std::string& what) {
+// A literal, not a std::string: Build checks every value, and a string per call (allocated, copied,
+// freed) was most of city10000's problem setup.
+void Check(bool ok, const char* what) {
   if (!ok) throw std::invalid_argument(what);
+}
+
+// Throws naming `what` and the first non-finite value's index.
+void CheckFinite(const rust::Vec<double>& values, const char* what) {
+  for (size_t i = 0; i < values.size(); ++i) {
+    if (!std::isfinite(values[i])) {
+      throw std::invalid_argument(std::string(what) + " " + std::to_string(i) + " is not finite");
+    }
+  }
 }
 
 // A ceres::Problem over `poses` with the graph's residuals; it owns its cost functions, `losses` and
@@ -140,17 +152,26 @@ void Check(bool ok, const std::string& what) {
 struct BuiltProblem {
   std::vector<std::unique_ptr<ceres::LossFunction>> losses;
   Pose3Manifold manifold3;
+  // The 2-D residuals live here, one array each, not one allocation per edge that Ceres owns and
+  // counts in a table: with those, building and freeing city10000's problem took a tenth of its solve.
+  std::vector<std::optional<RelativePose2Error>> between;
+  std::vector<std::optional<PosePrior2Error>> priors;
+  // Last, so it goes first: it refers to everything above.
   std::unique_ptr<ceres::Problem> problem;
   size_t stride = 3;
 };
 
-std::unique_ptr<BuiltProblem> NewProblem(const rust::Vec<LossSpec>& specs) {
+// `owns_costs`: whether the problem owns the cost functions it is given (the 3-D ones).
+std::unique_ptr<BuiltProblem> NewProblem(const rust::Vec<LossSpec>& specs, bool owns_costs) {
   auto built = std::make_unique<BuiltProblem>();
   for (const LossSpec& spec : specs) built->losses.push_back(MakeLoss(spec));
   ceres::Problem::Options problem_options;
   problem_options.manifold_ownership = ceres::DO_NOT_TAKE_OWNERSHIP;
   problem_options.loss_function_ownership = ceres::DO_NOT_TAKE_OWNERSHIP;
-  problem_options.cost_function_ownership = ceres::TAKE_OWNERSHIP;
+  problem_options.cost_function_ownership = owns_costs ? ceres::TAKE_OWNERSHIP : ceres::DO_NOT_TAKE_OWNERSHIP;
+  // Build and Build3 check every edge before Ceres sees it, and the pose blocks are disjoint by
+  // construction: Ceres's own checks (a sorted copy per residual) would only repeat them.
+  problem_options.disable_all_safety_checks = true;
   built->problem = std::make_unique<ceres::Problem>(problem_options);
   return built;
 }
@@ -174,10 +195,10 @@ std::unique_ptr<BuiltProblem> Build3(Graph3d& g) {
   Check(g.edge_from.size() == m && g.edge_is_prior.size() == m && g.measurements.size() == 7 * m &&
             g.sqrt_info.size() == 36 * m && g.edge_loss.size() == m,
         "edge arrays have inconsistent lengths");
-  for (double v : g.poses) Check(std::isfinite(v), "a pose is not finite");
-  for (double v : g.measurements) Check(std::isfinite(v), "a measurement is not finite");
-  for (double v : g.sqrt_info) Check(std::isfinite(v), "a square-root information entry is not finite");
-  auto built = NewProblem(g.losses);
+  CheckFinite(g.poses, "pose value");
+  CheckFinite(g.measurements, "measurement value");
+  CheckFinite(g.sqrt_info, "square-root information entry");
+  auto built = NewProblem(g.losses, true);
   built->stride = 7;
   ceres::Problem& problem = *built->problem;
   double* p = g.poses.data();
@@ -215,12 +236,18 @@ std::unique_ptr<BuiltProblem> Build(Graph2d& g) {
   Check(g.edge_from.size() == m && g.edge_is_prior.size() == m && g.measurements.size() == 3 * m &&
             g.sqrt_info.size() == 9 * m && g.edge_loss.size() == m,
         "edge arrays have inconsistent lengths");
-  for (double v : g.poses) Check(std::isfinite(v), "a pose is not finite");
-  for (double v : g.measurements) Check(std::isfinite(v), "a measurement is not finite");
-  for (double v : g.sqrt_info) Check(std::isfinite(v), "a square-root information entry is not finite");
+  CheckFinite(g.poses, "pose value");
+  CheckFinite(g.measurements, "measurement value");
+  CheckFinite(g.sqrt_info, "square-root information entry");
 
-  auto built = NewProblem(g.losses);
+  auto built = NewProblem(g.losses, false);
   ceres::Problem& problem = *built->problem;
+  size_t priors = 0, betweens = 0;
+  for (bool prior : g.edge_is_prior) priors += prior ? 1 : 0;
+  // Sized once, never resized: Ceres keeps pointers into them (and a cost function cannot move).
+  built->priors = std::vector<std::optional<PosePrior2Error>>(priors);
+  built->between = std::vector<std::optional<RelativePose2Error>>(m - priors);
+  priors = 0;
 
   double* p = g.poses.data();
   for (size_t i = 0; i < n; ++i) {
@@ -238,9 +265,11 @@ std::unique_ptr<BuiltProblem> Build(Graph2d& g) {
     const Eigen::Vector3d z(g.measurements[3 * k], g.measurements[3 * k + 1], g.measurements[3 * k + 2]);
     const Eigen::Map<const Eigen::Matrix<double, 3, 3, Eigen::RowMajor>> u(g.sqrt_info.data() + 9 * k);
     if (prior) {
-      problem.AddResidualBlock(new PosePrior2Error(z, u), loss, p + 3 * to);
+      auto& cost = built->priors[priors++].emplace(z, u);
+      problem.AddResidualBlock(&cost, loss, p + 3 * to);
     } else {
-      problem.AddResidualBlock(new RelativePose2Error(z, u), loss, p + 3 * from, p + 3 * to);
+      auto& cost = built->between[betweens++].emplace(z, u);
+      problem.AddResidualBlock(&cost, loss, p + 3 * from, p + 3 * to);
     }
   }
   return built;
