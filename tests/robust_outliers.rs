@@ -5,7 +5,7 @@
 //! solve ends at the clean optimum. GNC runs above both backends and agrees between them.
 mod common;
 
-use rfslam_graph::optimizers::{self, Backend, RustBackend, SolverOptions};
+use rfslam_graph::optimizers::{self, Backend, PlainFirst, RustBackend, SolverOptions};
 use rfslam_graph::outliers::{
     add_false_loops, aligned_rmse, extent, rejection_shares, OutlierKind,
 };
@@ -53,6 +53,12 @@ fn check(graph: &str, count: usize, kind: OutlierKind, backend: &dyn Backend) {
         .find(|s| s.name == "loop")
         .unwrap();
     assert!(loops.rejected >= noisy.false_loops.len() * 99 / 100);
+    // The plain solve first saw the false loops, and the robust solve ran.
+    assert!(
+        matches!(sol.summary.plain_first, PlainFirst::RejectedAtStart { edges } if edges > 0),
+        "{:?}",
+        sol.summary.plain_first
+    );
 }
 
 #[test]
@@ -80,9 +86,9 @@ fn dcs_rejects_false_loops_on_ceres() {
     );
 }
 
-/// Without false loops GNC-TLS ends at every shared graph's reference optimum but MITb's, and DCS at M3500's,
-/// intel's, city10000's and ais2klinik's (on CSAIL, FR079 and MITb the minimum of DCS's objective
-/// with phi = 1 leaves out true loops: docs/SOLVER.md).
+/// Without false loops DCS and GNC-TLS end at every shared graph's clean optimum (the plain default
+/// solve's; on MITb below the README's reference, `tests/reference_optima.rs`): the plain solve they
+/// run first rejects no edge there, so it stands.
 #[test]
 fn robust_losses_keep_the_clean_optimum() {
     let Some(dir) = common::shared_or_skip("posegraph", "robust_clean_optimum") else {
@@ -92,22 +98,19 @@ fn robust_losses_keep_the_clean_optimum() {
     let refs = common::reference_chi2(&readme);
     assert!(refs.len() >= 7);
     // The README's table also lists the 3-D graphs of posegraph3d/.
-    for (file, reference) in refs.iter().filter(|(f, _)| dir.join(f).exists()) {
+    for (file, _) in refs.iter().filter(|(f, _)| dir.join(f).exists()) {
         let g = rfslam_graph::io::read_graph(&dir.join(file)).unwrap().graph;
-        let dcs_holds = !matches!(file.as_str(), "CSAIL.g2o" | "FR079.g2o" | "MITb.g2o");
-        // MITb (20 loops) both lose from their first, robust, solve: docs/SOLVER.md.
-        let gnc_holds = file != "MITb.g2o";
-        let losses = [
-            Some(RECOMMENDED).filter(|_| dcs_holds),
-            Some("gnc:tls".parse().unwrap()).filter(|_| gnc_holds),
-        ];
-        for loss in losses.into_iter().flatten() {
+        let clean = optimizers::solve(&g, &RustBackend, &SolverOptions::default())
+            .unwrap()
+            .summary
+            .final_chi2;
+        for loss in [RECOMMENDED, "gnc:tls".parse().unwrap()] {
             let o = SolverOptions {
                 robust: RobustPolicy::on_loops(loss),
                 ..Default::default()
             };
             let sol = optimizers::solve(&g, &RustBackend, &o).unwrap();
-            let rel = (sol.summary.final_chi2 - reference) / reference;
+            let rel = (sol.summary.final_chi2 - clean) / clean;
             eprintln!(
                 "{file} {loss}: chi2 {:.6} rel {rel:.1e}",
                 sol.summary.final_chi2
@@ -121,8 +124,35 @@ fn robust_losses_keep_the_clean_optimum() {
                 sol.summary.edge_weights.iter().all(|&w| w > 0.1),
                 "{file} {loss}"
             );
+            assert_eq!(sol.summary.plain_first, PlainFirst::Kept, "{file} {loss}");
         }
     }
+}
+
+/// Without the plain solve first, DCS ends at its own minimum: on CSAIL that leaves out three true
+/// loops (docs/SOLVER.md), far from the clean optimum.
+#[test]
+fn dcs_alone_ends_at_its_own_minimum() {
+    let Some(dir) = common::shared_or_skip("posegraph", "dcs_alone_ends_at_its_own_minimum") else {
+        return;
+    };
+    let g = rfslam_graph::io::read_graph(&dir.join("CSAIL.g2o"))
+        .unwrap()
+        .graph;
+    let o = SolverOptions {
+        plain_first: false,
+        ..robust()
+    };
+    let sol = optimizers::solve(&g, &RustBackend, &o).unwrap();
+    assert_eq!(sol.summary.plain_first, PlainFirst::NotRun);
+    let rejected = sol
+        .summary
+        .edge_weights
+        .iter()
+        .filter(|&&w| w < 0.1)
+        .count();
+    assert_eq!(rejected, 3);
+    assert!(sol.summary.final_chi2 > 1e4, "{}", sol.summary.final_chi2);
 }
 
 /// GNC is one outer loop for both backends: on intel with 100 random false loops both reject them

@@ -124,6 +124,19 @@ pub struct SolverOptions {
     pub ordering: FillOrdering,
     /// Robust loss per edge kind.
     pub robust: RobustPolicy,
+    /// Under rejecting losses only (DCS, GNC: [`RobustLoss::rejects`]), solve without them first; when
+    /// no edge's weight at that optimum is below [`super::REJECTED_BELOW`], no edge is an outlier by its
+    /// own loss and that optimum is the solution (the robust solve does not run). Else the robust solve
+    /// runs as without it. Without it DCS ends at its own minimum, which on CSAIL, FR079 and MITb leaves
+    /// true loops out (docs/SOLVER.md). Default true.
+    ///
+    /// [`RobustLoss::rejects`]: crate::robust::RobustLoss::rejects
+    #[serde(default = "default_plain_first")]
+    pub plain_first: bool,
+}
+
+fn default_plain_first() -> bool {
+    true
 }
 
 fn default_gauss_newton_damping() -> f64 {
@@ -154,6 +167,7 @@ impl Default for SolverOptions {
             linear_solver: LinearSolver::SparseNormalCholesky,
             ordering: FillOrdering::Auto,
             robust: RobustPolicy::none(),
+            plain_first: default_plain_first(),
         }
     }
 }

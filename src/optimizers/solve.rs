@@ -3,7 +3,8 @@
 use super::gnc;
 use super::initialization::{self, InitSummary, InitialGuess};
 use super::{
-    Analysis, Backend, GroupSummary, Solution, SolverOptions, Termination, REJECTED_BELOW,
+    Analysis, Backend, GroupSummary, PlainFirst, Solution, SolverOptions, Termination,
+    REJECTED_BELOW,
 };
 use crate::error::{Error, Result};
 use crate::graph::PoseGraph;
@@ -72,6 +73,88 @@ fn robust_objective<P: Residual>(g: &PoseGraph<P>, poses: &[P], options: &Solver
         .sum()
 }
 
+/// What [`plain_first`] found.
+pub(crate) enum FirstPlain<P> {
+    /// Its optimum is the solution, with its start.
+    Kept(Box<(Solution<P>, InitSummary)>),
+    /// The robust solve must run; the plain one took `seconds`.
+    Robust { outcome: PlainFirst, seconds: f64 },
+}
+
+/// [`SolverOptions::plain_first`] under rejecting losses: a solve without them (`start`, then
+/// `solve` from it), and whether its optimum stands: converged, with no edge's weight under its loss
+/// below [`REJECTED_BELOW`]. A start that already puts an edge below it (false loops bend LAGO) is not
+/// solved from: the plain optimum of a graph with outliers costs more iterations than the robust one.
+/// `g`'s poses are as given after.
+pub(crate) fn plain_first<P: Residual>(
+    g: &mut PoseGraph<P>,
+    options: &SolverOptions,
+    start: impl FnOnce(&PoseGraph<P>, &SolverOptions) -> Result<(Vec<P>, InitSummary)>,
+    solve: impl FnOnce(&PoseGraph<P>, &SolverOptions) -> Result<Solution<P>>,
+) -> FirstPlain<P> {
+    if !options.plain_first || !options.robust.only_rejecting(g) {
+        return FirstPlain::Robust {
+            outcome: PlainFirst::NotRun,
+            seconds: 0.0,
+        };
+    }
+    let plain = SolverOptions {
+        robust: crate::robust::RobustPolicy::none(),
+        ..options.clone()
+    };
+    let losses = options.robust.per_group(g);
+    let below = |g: &PoseGraph<P>, poses: &[P]| {
+        let rejected = |e: &&crate::graph::Edge<P>| {
+            losses[e.group.index()]
+                .is_some_and(|l| l.weight(crate::graph::edge_chi2(e, poses)) < REJECTED_BELOW)
+        };
+        g.edges().iter().filter(rejected).count()
+    };
+    let given = g.poses();
+    let t = Instant::now();
+    let outcome = match start(g, &plain) {
+        Err(_) => PlainFirst::Failed,
+        Ok((poses, init)) => match below(g, &poses) {
+            0 => {
+                g.set_poses(&poses);
+                let solved = solve(g, &plain);
+                g.set_poses(&given);
+                match solved {
+                    Ok(sol) if sol.summary.termination == Some(Termination::Convergence) => {
+                        match below(g, &sol.poses) {
+                            0 => return FirstPlain::Kept(Box::new((sol, init))),
+                            edges => PlainFirst::Rejected { edges },
+                        }
+                    }
+                    _ => PlainFirst::Failed,
+                }
+            }
+            edges => PlainFirst::RejectedAtStart { edges },
+        },
+    };
+    FirstPlain::Robust {
+        outcome,
+        seconds: t.elapsed().as_secs_f64(),
+    }
+}
+
+/// [`complete`] for the plain optimum [`plain_first`] kept.
+pub(crate) fn complete_plain<P: Residual>(
+    (mut sol, init): (Solution<P>, InitSummary),
+    found: Found,
+    at: (&mut PoseGraph<P>, &[P], Instant),
+    backend: &dyn Backend,
+    options: &SolverOptions,
+) -> Result<Solution<P>> {
+    sol.summary.plain_first = PlainFirst::Kept;
+    let completion = Completion {
+        found,
+        init,
+        gnc_weights: None,
+    };
+    complete(sol, at, backend, options, completion)
+}
+
 /// A GNC solve as a solution with its rounds counted, and its weights.
 fn sol_rounds(r: gnc::GncSolve) -> (Solution, Option<Vec<f64>>) {
     let mut sol = r.solution;
@@ -91,7 +174,9 @@ fn edge_weights<P: Residual>(
         .iter()
         .enumerate()
         .map(|(k, e)| match losses[e.group.index()] {
-            Some(l) if l.is_gnc() => gnc.map_or(1.0, |w| w[k]),
+            Some(l) if l.is_gnc() => {
+                gnc.map_or_else(|| l.weight(crate::graph::edge_chi2(e, poses)), |w| w[k])
+            }
             Some(l) => l.weight(crate::graph::edge_chi2(e, poses)),
             None => 1.0,
         })
@@ -204,14 +289,25 @@ pub fn solve(
         analysis,
         found,
     } = prepare(graph, backend, options)?;
-    let (start_poses, init) =
-        initialization::initial_poses(&g, options, analysis.as_ref().map(|a| &a.0)).map_err(
-            |message| Error::Solve {
-                backend: backend.name(),
-                message: format!("initial guess {}: {message}", options.init.name()),
-            },
-        )?;
     let given = g.poses();
+    let start_of = |g: &PoseGraph, o: &SolverOptions| {
+        initialization::initial_poses(g, o, analysis.as_ref().map(|a| &a.0)).map_err(|message| {
+            Error::Solve {
+                backend: backend.name(),
+                message: format!("initial guess {}: {message}", o.init.name()),
+            }
+        })
+    };
+    let first = plain_first(&mut g, options, start_of, |g, plain| {
+        backend.solve_analysed(g, plain, analysis.clone())
+    });
+    let (plain_outcome, plain_seconds) = match first {
+        FirstPlain::Kept(kept) => {
+            return complete_plain(*kept, found, (&mut g, &given, start), backend, options)
+        }
+        FirstPlain::Robust { outcome, seconds } => (outcome, seconds),
+    };
+    let (start_poses, init) = start_of(&g, options)?;
     let run = |g: &mut PoseGraph, start: &[Pose2], analysis: Option<Analysis>| {
         g.set_poses(start);
         if options.robust.has_gnc() {
@@ -259,6 +355,8 @@ pub fn solve(
             }
         }
     }
+    sol.summary.plain_first = plain_outcome;
+    sol.summary.timings.solve_seconds += plain_seconds;
     let completion = Completion {
         found,
         init,

@@ -2,7 +2,9 @@
 //! summary, as [`super::solve`] does in 2-D. GNC's outer loop is 2-D only; every other loss applies.
 use super::chordal::chordal;
 use super::initialization::choose;
-use super::solve::{complete, prepare, Completion, Prepared};
+use super::solve::{
+    complete, complete_plain, plain_first, prepare, Completion, FirstPlain, Prepared,
+};
 use super::SolverOptions;
 use super::{Analysis, Backend, InitSummary, Solution3};
 use crate::error::{Error, Result};
@@ -35,13 +37,26 @@ pub fn solve3(
         found,
     } = prepare(graph, backend, options)?;
     let given = g.poses();
-    let init = initial_poses(&g, options, analysis.as_ref()).map_err(|message| Error::Solve {
-        backend: backend.name(),
-        message: format!("initial guess {}: {message}", options.init.name()),
-    })?;
-    let (poses, init) = init;
+    let start_of = |g: &PoseGraph3, o: &SolverOptions| {
+        initial_poses(g, o, analysis.as_ref()).map_err(|message| Error::Solve {
+            backend: backend.name(),
+            message: format!("initial guess {}: {message}", o.init.name()),
+        })
+    };
+    let first = plain_first(&mut g, options, start_of, |g, plain| {
+        backend.solve3_analysed(g, plain, analysis.clone())
+    });
+    let (plain_outcome, plain_seconds) = match first {
+        FirstPlain::Kept(kept) => {
+            return complete_plain(*kept, found, (&mut g, &given, start), backend, options)
+        }
+        FirstPlain::Robust { outcome, seconds } => (outcome, seconds),
+    };
+    let (poses, init) = start_of(&g, options)?;
     g.set_poses(&poses);
-    let sol = backend.solve3_analysed(&g, options, analysis)?;
+    let mut sol = backend.solve3_analysed(&g, options, analysis)?;
+    sol.summary.plain_first = plain_outcome;
+    sol.summary.timings.solve_seconds += plain_seconds;
     let completion = Completion {
         found,
         init,

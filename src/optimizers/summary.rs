@@ -87,6 +87,37 @@ pub struct GroupSummary {
     pub rejected: usize,
 }
 
+/// What the plain least-squares solve that [`super::SolverOptions::plain_first`] runs first found.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, serde::Deserialize)]
+#[serde(rename_all = "snake_case", tag = "outcome")]
+pub enum PlainFirst {
+    /// Not run: no loss, a loss that does not reject (Huber, Cauchy), or the option off.
+    #[default]
+    NotRun,
+    /// No edge's weight below [`super::REJECTED_BELOW`] at the plain optimum: it is the solution.
+    Kept,
+    /// So many edges below it at the plain solve's start, which was not solved from: the robust
+    /// solve ran.
+    RejectedAtStart {
+        /// The edges below the bound.
+        edges: usize,
+    },
+    /// So many edges below it at the plain optimum, so the robust solve ran.
+    Rejected {
+        /// The edges below the bound.
+        edges: usize,
+    },
+    /// The plain solve failed or did not converge, so the robust solve ran.
+    Failed,
+}
+
+impl PlainFirst {
+    /// Whether it did not run (then the JSON report leaves it out).
+    pub fn not_run(&self) -> bool {
+        *self == PlainFirst::NotRun
+    }
+}
+
 /// The summary of one solve.
 #[derive(Clone, Debug, Default, PartialEq, Serialize, serde::Deserialize)]
 pub struct SolveSummary {
@@ -125,6 +156,9 @@ pub struct SolveSummary {
     pub edge_weights: Vec<f64>,
     /// GNC's rounds (each a backend solve; 0 without GNC).
     pub robust_rounds: usize,
+    /// The plain solve run first under rejecting losses, and what it found.
+    #[serde(default, skip_serializing_if = "PlainFirst::not_run")]
+    pub plain_first: PlainFirst,
     /// Successful plus unsuccessful steps (Ceres's "Iterations"; GNC: over all rounds).
     pub iterations: usize,
     /// Steps accepted.
@@ -208,6 +242,36 @@ impl SolveSummary {
                 "  rejected edges (index, weight): {}{more}",
                 rejected[..rejected.len().min(8)].join(", ")
             );
+        }
+        match self.plain_first {
+            PlainFirst::NotRun => {}
+            PlainFirst::Kept => {
+                let _ = writeln!(
+                    s,
+                    "  plain least squares first: kept (no edge below weight {} at its optimum)",
+                    super::REJECTED_BELOW
+                );
+            }
+            PlainFirst::Failed => {
+                let _ = writeln!(
+                    s,
+                    "  plain least squares first: did not converge, so the robust solve ran"
+                );
+            }
+            PlainFirst::RejectedAtStart { edges } => {
+                let _ = writeln!(
+                    s,
+                    "  plain least squares first: {edges} edges below weight {} at its start, so the robust solve ran",
+                    super::REJECTED_BELOW
+                );
+            }
+            PlainFirst::Rejected { edges } => {
+                let _ = writeln!(
+                    s,
+                    "  plain least squares first: {edges} edges below weight {} at its optimum, so the robust solve ran",
+                    super::REJECTED_BELOW
+                );
+            }
         }
         if self.robust_rounds > 0 {
             let _ = writeln!(s, "{:<34}{:>16}", "GNC rounds", self.robust_rounds);

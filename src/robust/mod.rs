@@ -103,6 +103,15 @@ impl RobustLoss {
         self.evaluate(s)[1]
     }
 
+    /// Whether the loss rejects edges, rather than only down-weighting them: DCS and GNC, whose weight
+    /// falls to zero as `s` grows. Huber and Cauchy are M-estimators whose answer is their own minimum.
+    pub fn rejects(&self) -> bool {
+        matches!(
+            self,
+            RobustLoss::Dcs(_) | RobustLoss::GncTls(_) | RobustLoss::GncGm(_)
+        )
+    }
+
     /// Whether this is a GNC loss, which [`crate::optimizers::solve`] runs as an outer loop.
     pub fn is_gnc(&self) -> bool {
         matches!(self, RobustLoss::GncTls(_) | RobustLoss::GncGm(_))
@@ -290,6 +299,12 @@ impl RobustPolicy {
             .values()
             .chain(self.by_group.values())
             .any(RobustLoss::is_gnc)
+    }
+
+    /// Whether some group of `graph` has a loss and every such loss [`RobustLoss::rejects`].
+    pub fn only_rejecting<P: crate::Pose>(&self, graph: &PoseGraph<P>) -> bool {
+        let losses: Vec<RobustLoss> = self.per_group(graph).into_iter().flatten().collect();
+        !losses.is_empty() && losses.iter().all(RobustLoss::rejects)
     }
 
     /// Whether no edge can get a loss.

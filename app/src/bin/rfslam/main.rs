@@ -123,6 +123,10 @@ struct SolverArgs {
     /// `loop=gnc:tls` (docs/SOLVER.md); `rfslam solve --edges-out FILE` writes each edge's final weight.
     #[arg(long)]
     robust: Vec<String>,
+    /// Under DCS or GNC alone, do not try plain least squares first (its optimum is kept when no edge's
+    /// weight there is below 0.1): the solve ends at the robust loss's own minimum (docs/SOLVER.md).
+    #[arg(long)]
+    no_plain_first: bool,
 }
 
 impl SolverArgs {
@@ -144,6 +148,7 @@ impl SolverArgs {
             parameter_tolerance: self.parameter_tolerance,
             linear_solver: self.linear_solver,
             robust,
+            plain_first: !self.no_plain_first,
             ..SolverOptions::default()
         };
         o.validate()?;
