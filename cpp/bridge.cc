@@ -147,8 +147,8 @@ void CheckFinite(const rust::Vec<double>& values, const char* what) {
   }
 }
 
-// A ceres::Problem over `poses` with the graph's residuals; it owns its cost functions, `losses` and
-// the 3-D manifold must outlive it. `stride` doubles per pose block.
+// A ceres::Problem over `poses` with the graph's residuals, and what it refers to: the losses, the 3-D
+// manifold and the 2-D cost functions (it owns the 3-D ones). `stride` doubles per pose block.
 struct BuiltProblem {
   std::vector<std::unique_ptr<ceres::LossFunction>> losses;
   Pose3Manifold manifold3;

@@ -11,6 +11,7 @@ use rfslam_graph::outliers::{
 };
 use rfslam_graph::robust::{RobustLoss, RobustPolicy};
 use rfslam_graph::synth::GridWorld;
+use rfslam_graph::{EdgeKind, Information, Pose2, PoseGraph};
 
 /// The README's loss for loops.
 const RECOMMENDED: RobustLoss = RobustLoss::Dcs(1.0);
@@ -124,9 +125,46 @@ fn robust_losses_keep_the_clean_optimum() {
                 sol.summary.edge_weights.iter().all(|&w| w > 0.1),
                 "{file} {loss}"
             );
-            assert_eq!(sol.summary.plain_first, PlainFirst::Kept, "{file} {loss}");
+            assert!(
+                matches!(sol.summary.plain_first, PlainFirst::Kept { .. }),
+                "{file} {loss}: {:?}",
+                sol.summary.plain_first
+            );
         }
     }
+}
+
+/// A false loop that the plain solve spreads over the cycle it closes passes the edge-by-edge test (its
+/// `s` at the plain optimum is about 1), but leaving it out, as DCS does, lowers chi2 by about 99:
+/// the robust solution stands. A chain of 100 one-metre steps, its ends joined by a loop 10 m short.
+#[test]
+fn a_false_loop_spread_over_its_cycle_is_still_rejected() {
+    let mut g = PoseGraph::new();
+    for i in 0..=100u64 {
+        g.add_vertex(i, Pose2::new(i as f64, 0.0, 0.0)).unwrap();
+    }
+    let info = Information::from_variances([0.01, 0.01, 1e-4]).unwrap();
+    let step = Pose2::new(1.0, 0.0, 0.0);
+    for i in 0..100u64 {
+        g.add_edge(Some(i), i + 1, step, info, EdgeKind::Odometry)
+            .unwrap();
+    }
+    let short = Pose2::new(90.0, 0.0, 0.0);
+    g.add_edge(Some(0), 100, short, info, EdgeKind::Loop)
+        .unwrap();
+    let sol = optimizers::solve(&g, &RustBackend, &robust()).unwrap();
+    let PlainFirst::Inconsistent { left_out } = sol.summary.plain_first else {
+        panic!("{:?}", sol.summary.plain_first);
+    };
+    assert_eq!(left_out.edges, 1);
+    assert!(
+        (left_out.chi2_drop - 99.0).abs() < 1.0 && left_out.bound < 17.0,
+        "{left_out:?}"
+    );
+    // The chain stays straight: the loop is rejected.
+    let end = sol.poses[100].to_array();
+    assert!((end[0] - 100.0).abs() < 1e-3, "{end:?}");
+    assert!(sol.summary.edge_weights[100] < 0.1);
 }
 
 /// Without the plain solve first, DCS ends at its own minimum: on CSAIL that leaves out three true

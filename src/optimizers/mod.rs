@@ -10,6 +10,7 @@ mod marginals;
 mod normal_equations;
 pub mod odometry_scale;
 mod options;
+mod plain_first;
 mod solve;
 mod solve3;
 mod summary;
@@ -25,7 +26,9 @@ pub(crate) use options::MIN_GAUSS_NEWTON_MU;
 pub use options::{LinearSolver, Minimizer, SolverOptions, MAX_ITERATIONS, MAX_THREADS};
 pub use solve::solve;
 pub use solve3::solve3;
-pub use summary::{GroupSummary, IterationLog, PlainFirst, SolveSummary, Termination, Timings};
+pub use summary::{
+    GroupSummary, IterationLog, LeftOut, PlainFirst, SolveSummary, Termination, Timings,
+};
 pub use variance_components::{
     solve_estimating_variances, solve_estimating_variances_from, VarianceOptions, VarianceReport,
 };

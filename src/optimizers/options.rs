@@ -124,11 +124,11 @@ pub struct SolverOptions {
     pub ordering: FillOrdering,
     /// Robust loss per edge kind.
     pub robust: RobustPolicy,
-    /// Under rejecting losses only (DCS, GNC: [`RobustLoss::rejects`]), solve without them first; when
-    /// no edge's weight at that optimum is below [`super::REJECTED_BELOW`], no edge is an outlier by its
-    /// own loss and that optimum is the solution (the robust solve does not run). Else the robust solve
-    /// runs as without it. Without it DCS ends at its own minimum, which on CSAIL, FR079 and MITb leaves
-    /// true loops out (docs/SOLVER.md). Default true.
+    /// Under rejecting losses only (DCS, GNC: [`RobustLoss::rejects`]), solve without them first, and
+    /// keep that optimum when no edge is an outlier there by its own loss: no edge's weight below
+    /// [`super::REJECTED_BELOW`], and the edges the robust solve rejects consistent with the rest by a
+    /// chi-square test (docs/SOLVER.md). Else the robust solution stands. Without it DCS ends at its
+    /// own minimum, which on CSAIL, FR079 and MITb leaves true loops out. Default true.
     ///
     /// [`RobustLoss::rejects`]: crate::robust::RobustLoss::rejects
     #[serde(default = "default_plain_first")]

@@ -2,9 +2,9 @@
 //! gauge, the analysis, the robust starts (2-D), the weights and the groups.
 use super::gnc;
 use super::initialization::{self, InitSummary, InitialGuess};
+use super::plain_first::{solve_plain_first, Solves};
 use super::{
-    Analysis, Backend, GroupSummary, PlainFirst, Solution, SolverOptions, Termination,
-    REJECTED_BELOW,
+    Analysis, Backend, GroupSummary, Solution, SolverOptions, Termination, REJECTED_BELOW,
 };
 use crate::error::{Error, Result};
 use crate::graph::PoseGraph;
@@ -73,88 +73,6 @@ fn robust_objective<P: Residual>(g: &PoseGraph<P>, poses: &[P], options: &Solver
         .sum()
 }
 
-/// What [`plain_first`] found.
-pub(crate) enum FirstPlain<P> {
-    /// Its optimum is the solution, with its start.
-    Kept(Box<(Solution<P>, InitSummary)>),
-    /// The robust solve must run; the plain one took `seconds`.
-    Robust { outcome: PlainFirst, seconds: f64 },
-}
-
-/// [`SolverOptions::plain_first`] under rejecting losses: a solve without them (`start`, then
-/// `solve` from it), and whether its optimum stands: converged, with no edge's weight under its loss
-/// below [`REJECTED_BELOW`]. A start that already puts an edge below it (false loops bend LAGO) is not
-/// solved from: the plain optimum of a graph with outliers costs more iterations than the robust one.
-/// `g`'s poses are as given after.
-pub(crate) fn plain_first<P: Residual>(
-    g: &mut PoseGraph<P>,
-    options: &SolverOptions,
-    start: impl FnOnce(&PoseGraph<P>, &SolverOptions) -> Result<(Vec<P>, InitSummary)>,
-    solve: impl FnOnce(&PoseGraph<P>, &SolverOptions) -> Result<Solution<P>>,
-) -> FirstPlain<P> {
-    if !options.plain_first || !options.robust.only_rejecting(g) {
-        return FirstPlain::Robust {
-            outcome: PlainFirst::NotRun,
-            seconds: 0.0,
-        };
-    }
-    let plain = SolverOptions {
-        robust: crate::robust::RobustPolicy::none(),
-        ..options.clone()
-    };
-    let losses = options.robust.per_group(g);
-    let below = |g: &PoseGraph<P>, poses: &[P]| {
-        let rejected = |e: &&crate::graph::Edge<P>| {
-            losses[e.group.index()]
-                .is_some_and(|l| l.weight(crate::graph::edge_chi2(e, poses)) < REJECTED_BELOW)
-        };
-        g.edges().iter().filter(rejected).count()
-    };
-    let given = g.poses();
-    let t = Instant::now();
-    let outcome = match start(g, &plain) {
-        Err(_) => PlainFirst::Failed,
-        Ok((poses, init)) => match below(g, &poses) {
-            0 => {
-                g.set_poses(&poses);
-                let solved = solve(g, &plain);
-                g.set_poses(&given);
-                match solved {
-                    Ok(sol) if sol.summary.termination == Some(Termination::Convergence) => {
-                        match below(g, &sol.poses) {
-                            0 => return FirstPlain::Kept(Box::new((sol, init))),
-                            edges => PlainFirst::Rejected { edges },
-                        }
-                    }
-                    _ => PlainFirst::Failed,
-                }
-            }
-            edges => PlainFirst::RejectedAtStart { edges },
-        },
-    };
-    FirstPlain::Robust {
-        outcome,
-        seconds: t.elapsed().as_secs_f64(),
-    }
-}
-
-/// [`complete`] for the plain optimum [`plain_first`] kept.
-pub(crate) fn complete_plain<P: Residual>(
-    (mut sol, init): (Solution<P>, InitSummary),
-    found: Found,
-    at: (&mut PoseGraph<P>, &[P], Instant),
-    backend: &dyn Backend,
-    options: &SolverOptions,
-) -> Result<Solution<P>> {
-    sol.summary.plain_first = PlainFirst::Kept;
-    let completion = Completion {
-        found,
-        init,
-        gnc_weights: None,
-    };
-    complete(sol, at, backend, options, completion)
-}
-
 /// A GNC solve as a solution with its rounds counted, and its weights.
 fn sol_rounds(r: gnc::GncSolve) -> (Solution, Option<Vec<f64>>) {
     let mut sol = r.solution;
@@ -163,7 +81,7 @@ fn sol_rounds(r: gnc::GncSolve) -> (Solution, Option<Vec<f64>>) {
 }
 
 /// Every edge's final weight: GNC's where it ran, else its loss's `rho'` at its chi2 (1 without one).
-fn edge_weights<P: Residual>(
+pub(crate) fn edge_weights<P: Residual>(
     g: &PoseGraph<P>,
     poses: &[P],
     options: &SolverOptions,
@@ -298,69 +216,64 @@ pub fn solve(
             }
         })
     };
-    let first = plain_first(&mut g, options, start_of, |g, plain| {
-        backend.solve_analysed(g, plain, analysis.clone())
-    });
-    let (plain_outcome, plain_seconds) = match first {
-        FirstPlain::Kept(kept) => {
-            return complete_plain(*kept, found, (&mut g, &given, start), backend, options)
-        }
-        FirstPlain::Robust { outcome, seconds } => (outcome, seconds),
+    let solve_plain = |g: &PoseGraph, o: &SolverOptions, analysed: bool| {
+        backend.solve_analysed(g, o, analysis.clone().filter(|_| analysed))
     };
-    let (start_poses, init) = start_of(&g, options)?;
-    let run = |g: &mut PoseGraph, start: &[Pose2], analysis: Option<Analysis>| {
-        g.set_poses(start);
-        if options.robust.has_gnc() {
-            gnc::solve(g, backend, options, analysis).map(sol_rounds)
-        } else {
-            Ok((backend.solve_analysed(g, options, analysis)?, None))
-        }
-    };
-    let (mut sol, mut gnc_weights) = run(&mut g, &start_poses, analysis.clone())?;
-    let mut init = init;
-    if options.init == InitialGuess::Auto && !options.robust.is_empty() {
-        // A second start, LAGO, which false loops can bend but which finds the basin the graph's own
-        // poses can miss (FR079 from its odometry under DCS): the lower robust objective wins.
-        g.set_poses(&given);
-        let lago_options = SolverOptions {
-            init: InitialGuess::Lago,
-            ..options.clone()
-        };
-        let lago =
-            initialization::initial_poses(&g, &lago_options, analysis.as_ref().map(|a| &a.0));
-        if let Ok((lago_poses, lago_init)) = lago {
-            let (second, second_weights) = run(&mut g, &lago_poses, analysis)?;
-            let own = robust_objective(&g, &sol.poses, options);
-            let other = robust_objective(&g, &second.poses, options);
-            let reason = format!(
-                "two starts under robust losses, the lower robust objective kept: LAGO's solve {other:.6e}, the graph's own poses' {own:.6e}"
-            );
-            // LAGO's only when clearly lower: two starts that reach one optimum keep the first, on
-            // every backend alike.
-            if other < own * (1.0 - 1e-6) {
-                let skipped = sol.summary.timings.solve_seconds;
-                sol = second;
-                gnc_weights = second_weights;
-                init = InitSummary {
-                    requested: init.requested,
-                    reason,
-                    seconds: init.seconds + lago_init.seconds,
-                    ..lago_init
-                };
-                sol.summary.timings.solve_seconds += skipped;
+    let robust = |g: &mut PoseGraph| {
+        let (start_poses, init) = start_of(g, options)?;
+        let run = |g: &mut PoseGraph, start: &[Pose2], analysis: Option<Analysis>| {
+            g.set_poses(start);
+            if options.robust.has_gnc() {
+                gnc::solve(g, backend, options, analysis).map(sol_rounds)
             } else {
-                sol.summary.timings.solve_seconds += second.summary.timings.solve_seconds;
-                init.reason = reason;
-                init.seconds += lago_init.seconds;
+                Ok((backend.solve_analysed(g, options, analysis)?, None))
+            }
+        };
+        let (mut sol, mut gnc_weights) = run(g, &start_poses, analysis.clone())?;
+        let mut init = init;
+        if options.init == InitialGuess::Auto && !options.robust.is_empty() {
+            // A second start, LAGO, which false loops can bend but which finds the basin the graph's
+            // own poses can miss (FR079 from its odometry under DCS): the lower robust objective wins.
+            g.set_poses(&given);
+            let lago_options = SolverOptions {
+                init: InitialGuess::Lago,
+                ..options.clone()
+            };
+            let lago =
+                initialization::initial_poses(g, &lago_options, analysis.as_ref().map(|a| &a.0));
+            if let Ok((lago_poses, lago_init)) = lago {
+                let (second, second_weights) = run(g, &lago_poses, analysis.clone())?;
+                let own = robust_objective(g, &sol.poses, options);
+                let other = robust_objective(g, &second.poses, options);
+                let reason = format!(
+                    "two starts under robust losses, the lower robust objective kept: LAGO's solve {other:.6e}, the graph's own poses' {own:.6e}"
+                );
+                // LAGO's only when clearly lower: two starts that reach one optimum keep the first,
+                // on every backend alike.
+                if other < own * (1.0 - 1e-6) {
+                    let skipped = sol.summary.timings.solve_seconds;
+                    sol = second;
+                    gnc_weights = second_weights;
+                    init = InitSummary {
+                        requested: init.requested,
+                        reason,
+                        seconds: init.seconds + lago_init.seconds,
+                        ..lago_init
+                    };
+                    sol.summary.timings.solve_seconds += skipped;
+                } else {
+                    sol.summary.timings.solve_seconds += second.summary.timings.solve_seconds;
+                    init.reason = reason;
+                    init.seconds += lago_init.seconds;
+                }
             }
         }
-    }
-    sol.summary.plain_first = plain_outcome;
-    sol.summary.timings.solve_seconds += plain_seconds;
-    let completion = Completion {
-        found,
-        init,
-        gnc_weights,
+        Ok((sol, gnc_weights, init))
     };
-    complete(sol, (&mut g, &given, start), backend, options, completion)
+    let solves = Solves {
+        start: start_of,
+        plain: solve_plain,
+        robust,
+    };
+    solve_plain_first((&mut g, &given, start), found, backend, options, solves)
 }

@@ -2,9 +2,8 @@
 //! summary, as [`super::solve`] does in 2-D. GNC's outer loop is 2-D only; every other loss applies.
 use super::chordal::chordal;
 use super::initialization::choose;
-use super::solve::{
-    complete, complete_plain, plain_first, prepare, Completion, FirstPlain, Prepared,
-};
+use super::plain_first::{solve_plain_first, Solves};
+use super::solve::{prepare, Prepared};
 use super::SolverOptions;
 use super::{Analysis, Backend, InitSummary, Solution3};
 use crate::error::{Error, Result};
@@ -43,26 +42,24 @@ pub fn solve3(
             message: format!("initial guess {}: {message}", o.init.name()),
         })
     };
-    let first = plain_first(&mut g, options, start_of, |g, plain| {
-        backend.solve3_analysed(g, plain, analysis.clone())
-    });
-    let (plain_outcome, plain_seconds) = match first {
-        FirstPlain::Kept(kept) => {
-            return complete_plain(*kept, found, (&mut g, &given, start), backend, options)
-        }
-        FirstPlain::Robust { outcome, seconds } => (outcome, seconds),
+    let solve_plain = |g: &PoseGraph3, o: &SolverOptions, analysed: bool| {
+        backend.solve3_analysed(g, o, analysis.clone().filter(|_| analysed))
     };
-    let (poses, init) = start_of(&g, options)?;
-    g.set_poses(&poses);
-    let mut sol = backend.solve3_analysed(&g, options, analysis)?;
-    sol.summary.plain_first = plain_outcome;
-    sol.summary.timings.solve_seconds += plain_seconds;
-    let completion = Completion {
-        found,
-        init,
-        gnc_weights: None,
+    let robust = |g: &mut PoseGraph3| {
+        let (poses, init) = start_of(g, options)?;
+        g.set_poses(&poses);
+        Ok((
+            backend.solve3_analysed(g, options, analysis.clone())?,
+            None,
+            init,
+        ))
     };
-    complete(sol, (&mut g, &given, start), backend, options, completion)
+    let solves = Solves {
+        start: start_of,
+        plain: solve_plain,
+        robust,
+    };
+    solve_plain_first((&mut g, &given, start), found, backend, options, solves)
 }
 
 /// The start and what was done: the graph's own poses, or chordal initialisation (`auto` takes it

@@ -88,27 +88,49 @@ pub struct GroupSummary {
 }
 
 /// What the plain least-squares solve that [`super::SolverOptions::plain_first`] runs first found.
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, serde::Deserialize)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, serde::Deserialize)]
 #[serde(rename_all = "snake_case", tag = "outcome")]
 pub enum PlainFirst {
     /// Not run: no loss, a loss that does not reject (Huber, Cauchy), or the option off.
     #[default]
     NotRun,
-    /// No edge's weight below [`super::REJECTED_BELOW`] at the plain optimum: it is the solution.
-    Kept,
-    /// So many edges below it at the plain solve's start, which was not solved from: the robust
-    /// solve ran.
+    /// No edge's weight below [`super::REJECTED_BELOW`] at the plain optimum, and the edges the robust
+    /// solve rejected (if any) consistent with the rest: the plain optimum is the solution.
+    Kept {
+        /// The test of the robust solve's rejected edges; `None` when it rejected none.
+        left_out: Option<LeftOut>,
+    },
+    /// So many edges below the bound at the plain solve's start, which was not solved from.
     RejectedAtStart {
         /// The edges below the bound.
         edges: usize,
     },
-    /// So many edges below it at the plain optimum, so the robust solve ran.
+    /// So many edges below the bound at the plain optimum.
     Rejected {
         /// The edges below the bound.
         edges: usize,
     },
-    /// The plain solve failed or did not converge, so the robust solve ran.
+    /// None below the bound at the plain optimum, but the robust solve's rejected edges are not
+    /// consistent with the rest: the robust solution stands.
+    Inconsistent {
+        /// The test that failed.
+        left_out: LeftOut,
+    },
+    /// The plain solve (or the refit without the rejected edges) failed or did not converge.
     Failed,
+}
+
+/// The test of the edges a robust solve rejected against the rest: how much chi2 drops when they are
+/// left out (the plain optimum's against the rest's own), and the chi-square 99.9 % quantile for
+/// their degrees of freedom.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, serde::Deserialize)]
+pub struct LeftOut {
+    /// Edges left out.
+    pub edges: usize,
+    /// The drop in chi2.
+    pub chi2_drop: f64,
+    /// Its bound.
+    pub bound: f64,
 }
 
 impl PlainFirst {
@@ -182,6 +204,9 @@ pub struct SolveSummary {
     pub native_report: String,
 }
 
+/// [`super::REJECTED_BELOW`], for the report's sentences.
+const REJECTED: f64 = super::REJECTED_BELOW;
+
 impl SolveSummary {
     /// A Ceres-like `FullReport()`.
     pub fn full_report(&self) -> String {
@@ -243,35 +268,29 @@ impl SolveSummary {
                 rejected[..rejected.len().min(8)].join(", ")
             );
         }
-        match self.plain_first {
-            PlainFirst::NotRun => {}
-            PlainFirst::Kept => {
-                let _ = writeln!(
-                    s,
-                    "  plain least squares first: kept (no edge below weight {} at its optimum)",
-                    super::REJECTED_BELOW
-                );
+        let plain = match self.plain_first {
+            PlainFirst::NotRun => String::new(),
+            PlainFirst::Kept { left_out: None } => {
+                format!("kept (no edge below weight {REJECTED} at its optimum)")
             }
-            PlainFirst::Failed => {
-                let _ = writeln!(
-                    s,
-                    "  plain least squares first: did not converge, so the robust solve ran"
-                );
-            }
-            PlainFirst::RejectedAtStart { edges } => {
-                let _ = writeln!(
-                    s,
-                    "  plain least squares first: {edges} edges below weight {} at its start, so the robust solve ran",
-                    super::REJECTED_BELOW
-                );
-            }
-            PlainFirst::Rejected { edges } => {
-                let _ = writeln!(
-                    s,
-                    "  plain least squares first: {edges} edges below weight {} at its optimum, so the robust solve ran",
-                    super::REJECTED_BELOW
-                );
-            }
+            PlainFirst::Kept { left_out: Some(t) } => format!(
+                "kept (no edge below weight {REJECTED} at its optimum; leaving out the {} edges the robust solve rejected lowers chi2 by {:.3}, within {:.3})",
+                t.edges, t.chi2_drop, t.bound
+            ),
+            PlainFirst::RejectedAtStart { edges } => format!(
+                "{edges} edges below weight {REJECTED} at its start, so the robust solve ran"
+            ),
+            PlainFirst::Rejected { edges } => format!(
+                "{edges} edges below weight {REJECTED} at its optimum, so the robust solve ran"
+            ),
+            PlainFirst::Inconsistent { left_out: t } => format!(
+                "not kept: leaving out the {} edges the robust solve rejected lowers chi2 by {:.3}, beyond {:.3}",
+                t.edges, t.chi2_drop, t.bound
+            ),
+            PlainFirst::Failed => "failed or did not converge, so the robust solve ran".into(),
+        };
+        if !plain.is_empty() {
+            let _ = writeln!(s, "  plain least squares first: {plain}");
         }
         if self.robust_rounds > 0 {
             let _ = writeln!(s, "{:<34}{:>16}", "GNC rounds", self.robust_rounds);
