@@ -1,6 +1,7 @@
 //! Solving a pose graph: the options every backend takes, the summary every backend returns, and the
 //! [`Backend`] trait that makes backends interchangeable.
 mod chordal;
+mod complete;
 mod dogleg;
 mod gauss_newton;
 mod gnc;

@@ -8,8 +8,8 @@
 //!    rejects edges, the plain optimum stands only when leaving them out lowers chi2 by no more than
 //!    the chi-square quantile for their degrees of freedom (a likelihood-ratio test of those edges
 //!    against the rest).
+use super::complete::{complete, edge_weights, Completion, Found};
 use super::initialization::InitSummary;
-use super::solve::{complete, edge_weights, Completion, Found};
 use super::{Backend, PlainFirst, Solution, SolverOptions, Termination, REJECTED_BELOW};
 use crate::error::Result;
 use crate::graph::PoseGraph;
