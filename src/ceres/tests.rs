@@ -55,10 +55,12 @@ fn priors_between_edges_reach_the_rust_backends_optimum() {
         rust.summary.final_chi2
     );
     for (a, b) in ceres.poses.iter().zip(&rust.poses) {
-        assert!(
-            (a.to_array()[0] - b.to_array()[0]).abs() < 1e-5,
-            "{a:?} vs {b:?}"
-        );
+        let close = a
+            .to_array()
+            .iter()
+            .zip(b.to_array())
+            .all(|(x, y)| (x - y).abs() < 1e-5);
+        assert!(close, "{a:?} vs {b:?}");
     }
 }
 
@@ -66,16 +68,24 @@ fn priors_between_edges_reach_the_rust_backends_optimum() {
 fn the_bridge_names_a_non_finite_value() {
     let g = chain_with_priors();
     let o = SolverOptions::default();
-    let mut flat = flatten(&g, &o).unwrap();
-    flat.poses[4] = f64::NAN;
-    let e = ffi::solve_pose_graph_2d(&mut flat, &ceres_options(&o).unwrap(), &[])
-        .err()
-        .unwrap();
-    assert_eq!(e.what(), "pose value 4 is not finite");
-    let mut flat = flatten(&g, &o).unwrap();
-    flat.sqrt_info[10] = f64::INFINITY;
-    let e = ffi::solve_pose_graph_2d(&mut flat, &ceres_options(&o).unwrap(), &[])
-        .err()
-        .unwrap();
-    assert_eq!(e.what(), "square-root information entry 10 is not finite");
+    type Spoil = fn(&mut ffi::Graph2d);
+    let cases: [(Spoil, &str); 3] = [
+        (|f| f.poses[4] = f64::NAN, "pose value 4 is not finite"),
+        (
+            |f| f.measurements[7] = f64::NAN,
+            "measurement value 7 is not finite",
+        ),
+        (
+            |f| f.sqrt_info[10] = f64::INFINITY,
+            "square-root information entry 10 is not finite",
+        ),
+    ];
+    for (spoil, message) in cases {
+        let mut flat = flatten(&g, &o).unwrap();
+        spoil(&mut flat);
+        let e = ffi::solve_pose_graph_2d(&mut flat, &ceres_options(&o).unwrap(), &[])
+            .err()
+            .unwrap();
+        assert_eq!(e.what(), message);
+    }
 }

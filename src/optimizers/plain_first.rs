@@ -103,13 +103,10 @@ fn plain_first<P: Residual>(
         };
     }
     let plain = plain_options(options);
-    let losses = options.robust.per_group(g);
+    // Each lossy edge's weight under its loss there (no GNC weights: the loss's own `rho'`).
     let below = |g: &PoseGraph<P>, poses: &[P]| {
-        let rejected = |e: &&crate::graph::Edge<P>| {
-            losses[e.group.index()]
-                .is_some_and(|l| l.weight(crate::graph::edge_chi2(e, poses)) < REJECTED_BELOW)
-        };
-        g.edges().iter().filter(rejected).count()
+        let weights = edge_weights(g, poses, options, None);
+        weights.iter().filter(|&&w| w < REJECTED_BELOW).count()
     };
     let given = g.poses();
     let t = Instant::now();

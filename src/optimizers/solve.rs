@@ -94,7 +94,7 @@ pub fn solve(
         })
     };
     let solve_plain = |g: &PoseGraph, o: &SolverOptions, analysed: bool| {
-        backend.solve_analysed(g, o, analysis.clone().filter(|_| analysed))
+        backend.solve_analysed(g, o, analysed.then(|| analysis.clone()).flatten())
     };
     let robust = |g: &mut PoseGraph| {
         let (start_poses, init) = start_of(g, options)?;

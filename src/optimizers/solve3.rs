@@ -43,7 +43,7 @@ pub fn solve3(
         })
     };
     let solve_plain = |g: &PoseGraph3, o: &SolverOptions, analysed: bool| {
-        backend.solve3_analysed(g, o, analysis.clone().filter(|_| analysed))
+        backend.solve3_analysed(g, o, analysed.then(|| analysis.clone()).flatten())
     };
     let robust = |g: &mut PoseGraph3| {
         let (poses, init) = start_of(g, options)?;
